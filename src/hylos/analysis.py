@@ -1,0 +1,295 @@
+"""One full kinetostatic analysis of a posture: contacts, L and J, statics, criteria.
+
+:func:`evaluate` is the batch-first core (leading batch axes on q and the pose);
+:func:`analyze` wraps it for one posture and returns a :class:`PostureAnalysis` record that the
+CLI prints or writes as JSON. :func:`nominal_on_slope` places the rigid nominal posture
+(alpha = 0, beta = -pi/2, Section 5) on a planar slope (Fig. 7, Eq. 29).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.criteria.objective import objective
+from hylos.criteria.stability import stability_margin, tipover_angles
+from hylos.criteria.traction import traction_ratios
+from hylos.errors import InvalidParameterError
+from hylos.kinetostatics.contact import ContactGeometry, contact_geometry
+from hylos.kinetostatics.statics import (
+    GRAVITY,
+    applied_wrench,
+    generalized_gravity,
+    joint_torques,
+    solve_contact_forces,
+)
+from hylos.kinetostatics.velocity import leg_jacobians, locomotion_matrices, stack_locomotion
+from hylos.model.vehicle import Vehicle
+from hylos.posture.placement import Pose, place_on_terrain
+from hylos.terrain.base import Terrain
+from hylos.terrain.plane import PlaneTerrain
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Batched analysis results (leading batch axes ``...``); see :func:`evaluate`.
+
+    forces (..., n, 3) [N] in contact frames; rho (..., n); theta (..., n_axes) [rad];
+    margin (...) [rad]; phi (...); com_world (..., 3) [m]; residual (...) |L^t f - w_t|;
+    torques (..., n, k) [N m]; L (..., n, 3, 6); J (..., n, 3, k).
+    """
+
+    contact: ContactGeometry
+    L: np.ndarray
+    J: np.ndarray
+    forces: np.ndarray
+    rho: np.ndarray
+    theta: np.ndarray
+    margin: np.ndarray
+    phi: np.ndarray
+    com_world: np.ndarray
+    mass: float
+    residual: np.ndarray
+    torques: np.ndarray
+
+
+def evaluate(
+    vehicle: Vehicle,
+    q: npt.ArrayLike,
+    position: npt.ArrayLike,
+    R_world_platform: npt.ArrayLike,
+    terrain: Terrain,
+    *,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    lump_mass: bool = False,
+    external_force: npt.ArrayLike | None = None,
+    external_moment: npt.ArrayLike | None = None,
+    k_s: float = 1.0,
+    k_rho: float = 1.0,
+    gravity: float = GRAVITY,
+) -> Evaluation:
+    """Contacts, L and J (Eq. 4-7), statics (Eq. 8, 9, 13) and criteria (Eq. 10-12).
+
+    Parameters
+    ----------
+    q : (..., n_legs, n_joints)
+    position : (..., 3) platform origin G in world [m].
+    R_world_platform : (..., 3, 3)
+    lump_mass : put all the mass at G, as the paper does, instead of the true COM.
+    external_force, external_moment : extra applied wrench, platform coordinates, about G.
+    """
+    q = vehicle.check_q(q)
+    chain = vehicle.chain(q)
+    R = np.asarray(R_world_platform, dtype=float)
+    p = np.asarray(position, dtype=float)
+    contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
+    L_legs = locomotion_matrices(contact)
+    J_legs = leg_jacobians(contact, chain)
+    com_p = np.zeros_like(chain.com) if lump_mass else chain.com
+    w = applied_wrench(R, com_p, chain.mass, external_force, external_moment, gravity)
+    statics = solve_contact_forces(stack_locomotion(L_legs), w)
+    torques = joint_torques(J_legs, statics.forces, generalized_gravity(chain, R, gravity))
+    rho = traction_ratios(statics.forces)
+    com_w = p + np.einsum("...ij,...j->...i", R, com_p)
+    # net applied force and moment about the COM, world frame
+    f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+    m_about_g = np.einsum("...ij,...j->...i", R, w[..., 3:])
+    m_w = m_about_g - np.cross(com_w - p, f_w)
+    has_moment = external_moment is not None or external_force is not None
+    theta = tipover_angles(
+        contact.point_world,
+        com_w,
+        f_w,
+        vehicle.support_cycle,
+        m_w if has_moment else None,
+        stability_method,
+    )
+    return Evaluation(
+        contact=contact,
+        L=L_legs,
+        J=J_legs,
+        forces=statics.forces,
+        rho=rho,
+        theta=theta,
+        margin=stability_margin(theta),
+        phi=objective(theta, rho, k_s, k_rho),
+        com_world=com_w,
+        mass=chain.mass,
+        residual=statics.residual,
+        torques=torques,
+    )
+
+
+@dataclass(frozen=True)
+class PostureAnalysis:
+    """The analysis of one posture, as printed by ``hylos analyze``.
+
+    Forces are those of the ground on each wheel, in its contact frame (t, l, n) [N]; angles in
+    rad; positions in world [m]. ``stable`` is m_s > 0; ``controllable`` is max rho_i < f_s.
+    """
+
+    vehicle: str
+    leg_names: tuple[str, ...]
+    axis_names: tuple[str, ...]
+    q: np.ndarray
+    pose: Pose
+    evaluation: Evaluation
+    friction: float
+    stability_method: str
+    contact_model: str
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.evaluation.margin > 0)
+
+    @property
+    def controllable(self) -> bool:
+        return bool(np.max(self.evaluation.rho) < self.friction)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly content (keys documented in the README)."""
+        e = self.evaluation
+        c = e.contact
+
+        def num(x: float) -> float | None:
+            x = float(x)
+            return x if math.isfinite(x) else None
+
+        wheels = []
+        for i, name in enumerate(self.leg_names):
+            f = e.forces[i]
+            wheels.append(
+                {
+                    "leg": name,
+                    "traction_N": float(f[0]),
+                    "lateral_N": float(f[1]),
+                    "normal_N": float(f[2]),
+                    "tangential_N": float(np.hypot(f[0], f[1])),
+                    "rho": num(e.rho[i]),
+                    "slipping": bool(e.rho[i] >= self.friction),
+                    "contact_point_world_m": c.point_world[i].tolist(),
+                    "contact_frame_world": {
+                        "t": c.frame_world[i, 0].tolist(),
+                        "l": c.frame_world[i, 1].tolist(),
+                        "n": c.frame_world[i, 2].tolist(),
+                    },
+                    "joint_torques_Nm": e.torques[i].tolist(),
+                }
+            )
+        axes = [
+            {"axis": name, "theta_rad": float(t), "theta_deg": math.degrees(float(t))}
+            for name, t in zip(self.axis_names, e.theta, strict=True)
+        ]
+        return {
+            "vehicle": self.vehicle,
+            "stability_method": self.stability_method,
+            "contact_model": self.contact_model,
+            "friction": self.friction,
+            "pose": {
+                "position_m": self.pose.position.tolist(),
+                "yaw_rad": float(self.pose.yaw),
+                "pitch_rad": float(self.pose.pitch),
+                "roll_rad": float(self.pose.roll),
+                "pitch_deg": math.degrees(float(self.pose.pitch)),
+                "roll_deg": math.degrees(float(self.pose.roll)),
+            },
+            "joints_rad": {leg: self.q[i].tolist() for i, leg in enumerate(self.leg_names)},
+            "wheels": wheels,
+            "tipover_axes": axes,
+            "stability_margin_rad": float(e.margin),
+            "stability_margin_deg": math.degrees(float(e.margin)),
+            "rho_max": num(np.max(e.rho)),
+            "phi": num(e.phi),
+            "com_world_m": e.com_world.tolist(),
+            "total_mass_kg": float(e.mass),
+            "statics_residual": float(e.residual),
+            "stable": self.stable,
+            "controllable": self.controllable,
+        }
+
+
+def axis_names(vehicle: Vehicle) -> tuple[str, ...]:
+    """Names of the tip-over axes, e.g. ('FL-RL', 'RL-RR', 'RR-FR', 'FR-FL')."""
+    cyc = vehicle.support_cycle
+    return tuple(
+        f"{vehicle.leg_names[a]}-{vehicle.leg_names[b]}"
+        for a, b in zip(cyc, cyc[1:] + cyc[:1], strict=True)
+    )
+
+
+def analyze(
+    vehicle: Vehicle,
+    q: npt.ArrayLike,
+    pose: Pose,
+    terrain: Terrain,
+    *,
+    friction: float | None = None,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    **kwargs,
+) -> PostureAnalysis:
+    """Analyse one posture (no batch axes). ``friction`` defaults to the vehicle's."""
+    mu = vehicle.friction if friction is None else float(friction)
+    if not math.isfinite(mu) or mu < 0:
+        raise InvalidParameterError(f"friction = {friction!r}: need a finite number >= 0")
+    q = vehicle.check_q(q)
+    if q.ndim != 2:
+        raise InvalidParameterError("analyze() takes one posture; use evaluate() for batches")
+    ev = evaluate(
+        vehicle,
+        q,
+        pose.position,
+        pose.rotation,
+        terrain,
+        contact_model=contact_model,
+        stability_method=stability_method,
+        **kwargs,
+    )
+    return PostureAnalysis(
+        vehicle=vehicle.name,
+        leg_names=vehicle.leg_names,
+        axis_names=axis_names(vehicle),
+        q=q,
+        pose=pose,
+        evaluation=ev,
+        friction=mu,
+        stability_method=stability_method,
+        contact_model=contact_model,
+    )
+
+
+def check_slope(slope: float, heading: float) -> None:
+    """Validate a slope [rad] in [0, pi/2) and a finite heading [rad]."""
+    if not (isinstance(slope, (int, float)) and math.isfinite(slope)):
+        raise InvalidParameterError(
+            f"slope = {slope!r}: need a finite number of degrees in [0, 90)"
+        )
+    if not 0 <= slope < math.pi / 2:
+        raise InvalidParameterError(
+            f"slope = {math.degrees(slope):.4g} deg: must be in [0, 90) deg"
+        )
+    if not (isinstance(heading, (int, float)) and math.isfinite(heading)):
+        raise InvalidParameterError(f"heading = {heading!r}: need a finite number of degrees")
+
+
+def slope_terrain(slope: float) -> PlaneTerrain:
+    """The planar slope of Fig. 7: eta_s [rad], descending towards world +x."""
+    return PlaneTerrain(slope=slope, downhill_azimuth=0.0)
+
+
+def nominal_on_slope(
+    vehicle: Vehicle, slope: float, heading: float, contact_model: str = "exact"
+) -> tuple[np.ndarray, Pose, PlaneTerrain]:
+    """The rigid nominal posture placed on a slope eta_s [rad] at heading theta_s [rad].
+
+    Returns (q, pose, terrain). The vehicle's yaw is theta_s (terrain descending towards +x).
+    """
+    check_slope(slope, heading)
+    terrain = slope_terrain(slope)
+    q = vehicle.q_nominal
+    pose = place_on_terrain(vehicle, q, terrain, (0.0, 0.0), heading, contact_model)
+    return q, pose, terrain

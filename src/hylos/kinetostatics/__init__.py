@@ -1,0 +1,39 @@
+"""Kinetostatics of wheel-legged vehicles (Section 2): contacts, velocity model, statics."""
+
+from hylos.kinetostatics.contact import (
+    CONTACT_MODELS,
+    ContactGeometry,
+    contact_frames,
+    contact_geometry,
+)
+from hylos.kinetostatics.statics import (
+    GRAVITY,
+    StaticSolution,
+    applied_wrench,
+    generalized_gravity,
+    joint_torques,
+    solve_contact_forces,
+)
+from hylos.kinetostatics.velocity import (
+    leg_jacobians,
+    locomotion_matrices,
+    stack_jacobian,
+    stack_locomotion,
+)
+
+__all__ = [
+    "CONTACT_MODELS",
+    "GRAVITY",
+    "ContactGeometry",
+    "StaticSolution",
+    "applied_wrench",
+    "contact_frames",
+    "contact_geometry",
+    "generalized_gravity",
+    "joint_torques",
+    "leg_jacobians",
+    "locomotion_matrices",
+    "solve_contact_forces",
+    "stack_jacobian",
+    "stack_locomotion",
+]

@@ -1,0 +1,119 @@
+"""Wheel-ground contact geometry: contact points P_i, contact frames R_i = (t_i, l_i, n_i), r_i.
+
+Frames: world (z up) and platform R = (G, x, y, z). A pose is the platform origin G in world
+coordinates and ``R_world_platform`` (see :mod:`hylos.geometry.rotations`).
+
+Contact model (DESIGN.md slip 7): the wheel is a disk of radius r_w with axis sigma_i. Its point
+closest to a (locally planar) terrain of normal n_i is ``P_i = C_i - r_w u_i`` with ``u_i`` the
+normal projected into the wheel plane, ``u_i = (n - (n.sigma) sigma)/|n - (n.sigma) sigma|``
+(``"exact"``, default). The paper's Appendix B-1 puts the contact straight below the centre
+along the platform z axis (``"paper"``). On a non-planar terrain the normal is re-evaluated
+below the current contact estimate a few times.
+
+Contact frame (Section 2): ``t_i = sigma_i x n_i / |sigma_i x n_i|``, ``l_i = n_i x t_i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.errors import InvalidParameterError, SingularConfigurationError
+from hylos.model.vehicle import ChainGeometry
+from hylos.terrain.base import Terrain
+
+CONTACT_MODELS = ("exact", "paper")
+
+
+@dataclass(frozen=True)
+class ContactGeometry:
+    """Contacts of all wheels at one pose (leading batch axes allowed).
+
+    Attributes
+    ----------
+    point_world : (..., n, 3) contact points P_i (lowest point of each wheel) [m], world.
+    frame_world : (..., n, 3, 3) rows t_i, l_i, n_i in world coordinates.
+    r : (..., n, 3) vectors G -> P_i in platform coordinates [m] (r_i of Eq. 1).
+    frame : (..., n, 3, 3) R_i: rows t_i, l_i, n_i in platform coordinates, so ``R_i @ u``
+        gives the contact-frame components of a platform-frame vector (Eq. 4).
+    gap : (..., n) signed distance of each wheel from the terrain along n_i [m]
+        (0 in contact, > 0 in the air, < 0 penetrating).
+    """
+
+    point_world: np.ndarray
+    frame_world: np.ndarray
+    r: np.ndarray
+    frame: np.ndarray
+    gap: np.ndarray
+
+
+def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Rows (t, l, n) with t = sigma x n / |sigma x n|, l = n x t; shape (..., 3, 3)."""
+    t = np.cross(sigma, normal)
+    norm = np.linalg.norm(t, axis=-1, keepdims=True)
+    if np.any(norm < 1e-9):
+        raise SingularConfigurationError(
+            "a wheel axis is parallel to the terrain normal (wheel lying flat): the contact frame "
+            "t = sigma x n is undefined; keep each wheel plane within 90 deg of the normal"
+        )
+    t = t / norm
+    lat = np.cross(normal, t)
+    return np.stack([t, lat, normal], axis=-2)
+
+
+def contact_geometry(
+    position: npt.ArrayLike,
+    R_world_platform: npt.ArrayLike,
+    chain: ChainGeometry,
+    wheel_radius: npt.ArrayLike,
+    terrain: Terrain,
+    model: str = "exact",
+    iterations: int = 3,
+) -> ContactGeometry:
+    """Contact points and frames of every wheel.
+
+    Parameters
+    ----------
+    position : (..., 3) platform origin G in world [m].
+    R_world_platform : (..., 3, 3) platform orientation.
+    chain : forward kinematics of the legs (platform frame).
+    wheel_radius : (n,) [m].
+    terrain : height/normal queries in world.
+    model : "exact" (disk-plane contact) or "paper" (Appendix B-1, straight below the centre).
+    """
+    if model not in CONTACT_MODELS:
+        raise InvalidParameterError(
+            f"contact model {model!r} unknown; choose one of {', '.join(CONTACT_MODELS)}"
+        )
+    p = np.asarray(position, dtype=float)
+    R = np.asarray(R_world_platform, dtype=float)
+    rw = np.asarray(wheel_radius, dtype=float)[..., None]
+    center_w = p[..., None, :] + np.einsum("...ij,...nj->...ni", R, chain.wheel_center)
+    sigma_w = np.einsum("...ij,...nj->...ni", R, chain.wheel_axis)
+    z_platform_w = np.broadcast_to(R[..., None, :, 2], center_w.shape)
+
+    def lowest_point(n: np.ndarray) -> np.ndarray:
+        if model == "paper":
+            return center_w - rw * z_platform_w
+        u = n - np.sum(n * sigma_w, axis=-1, keepdims=True) * sigma_w
+        un = np.linalg.norm(u, axis=-1, keepdims=True)
+        if np.any(un < 1e-9):
+            raise SingularConfigurationError(
+                "a wheel axis is parallel to the terrain normal: no lowest point is defined"
+            )
+        return center_w - rw * u / un
+
+    n = terrain.normal(center_w)
+    point = lowest_point(n)
+    for _ in range(max(iterations - 1, 0)):
+        n = terrain.normal(point)
+        point = lowest_point(n)
+    h = terrain.height(point)
+    gap = n[..., 2] * (point[..., 2] - h)
+    frame_w = contact_frames(sigma_w, n)
+    # platform coordinates: u_p = R^T u_w ; rows of frame are vectors, so frame_p = frame_w @ R
+    frame_p = frame_w @ R[..., None, :, :]
+    r = np.einsum("...ji,...nj->...ni", R, point - p[..., None, :])
+    return ContactGeometry(point_world=point, frame_world=frame_w, r=r, frame=frame_p, gap=gap)

@@ -1,0 +1,154 @@
+"""The vehicle interface every kinematics backend implements.
+
+A *vehicle* is a platform (the body whose frame R = (G, x, y, z) is the reference) carrying
+``n_legs`` serial wheel-leg chains. Each leg has the same number ``n_joints`` of joint slots
+(a leg with fewer joints is padded with inert slots whose axis is zero). Joint values are an
+array ``q`` of shape (..., n_legs, n_joints) [rad or m]; leading axes are a batch.
+
+A backend turns ``q`` into :class:`ChainGeometry`: everything the core math needs, in the
+platform frame, so that the core (contacts, kinetostatics, criteria) never sees MuJoCo or files.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.errors import InvalidParameterError, UnreachablePostureError
+
+#: Joint roles, one per joint slot of a leg.
+POSTURE, STEERING, WHEEL, INERT = "posture", "steering", "wheel", "inert"
+
+
+@dataclass(frozen=True)
+class ChainGeometry:
+    """Geometry of all wheel-leg chains at one (or a batch of) configuration(s).
+
+    All vectors are in platform coordinates, positions relative to the platform origin G [m].
+
+    Attributes
+    ----------
+    wheel_center : (..., n_legs, 3)
+    wheel_axis : (..., n_legs, 3) unit wheel spin axis sigma_i.
+    wheel_rotation : (..., n_legs, 3, 3) orientation of each wheel body (spin included),
+        ``R_platform_wheel``; used to follow material points of the wheel.
+    joint_axis : (..., n_legs, n_joints, 3) unit joint axes (zero for inert slots).
+    joint_anchor : (..., n_legs, n_joints, 3) a point on each joint axis.
+    joint_is_slide : (n_legs, n_joints) bool, prismatic joints (column = axis).
+    subtree_com : (..., n_legs, n_joints, 3) centre of mass of everything the joint moves.
+    subtree_mass : (n_legs, n_joints) mass of everything the joint moves [kg].
+    com : (..., 3) centre of mass of the whole vehicle.
+    mass : float, total mass [kg].
+    """
+
+    wheel_center: np.ndarray
+    wheel_axis: np.ndarray
+    wheel_rotation: np.ndarray
+    joint_axis: np.ndarray
+    joint_anchor: np.ndarray
+    joint_is_slide: np.ndarray
+    subtree_com: np.ndarray
+    subtree_mass: np.ndarray
+    com: np.ndarray
+    mass: float
+
+
+class Vehicle(ABC):
+    """A wheel-legged vehicle: names, limits, masses and a forward-kinematics backend.
+
+    Subclasses set the attributes in ``__init__`` and implement :meth:`chain`.
+
+    Attributes
+    ----------
+    name : str
+    leg_names : tuple of str, fixed order used everywhere (Hylos: FL, FR, RL, RR).
+    joint_names : tuple (per leg) of tuples (per slot) of str.
+    joint_roles : (n_legs, n_joints) array of role strings (posture/steering/wheel/inert).
+    wheel_radius : (n_legs,) [m]
+    q_nominal : (n_legs, n_joints) the nominal configuration.
+    q_lower, q_upper : (n_legs, n_joints) joint limits (+-inf where unlimited).
+    qdot_max : (n_legs, n_joints) joint speed limits [rad/s or m/s] (inf where none).
+    support_cycle : tuple of leg indices, counter-clockwise seen from above; consecutive pairs
+        (cyclically) are the tip-over axes.
+    friction : float, wheel-ground friction coefficient f_s used by default.
+    """
+
+    name: str
+    leg_names: tuple[str, ...]
+    joint_names: tuple[tuple[str, ...], ...]
+    joint_roles: np.ndarray
+    wheel_radius: np.ndarray
+    q_nominal: np.ndarray
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    qdot_max: np.ndarray
+    support_cycle: tuple[int, ...]
+    friction: float
+    backend: str = "abstract"
+
+    @property
+    def n_legs(self) -> int:
+        return len(self.leg_names)
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.q_nominal.shape[1])
+
+    @property
+    def total_mass(self) -> float:
+        return float(self.chain(self.q_nominal).mass)
+
+    def role_mask(self, role: str) -> np.ndarray:
+        """(n_legs, n_joints) bool mask of the joint slots with the given role."""
+        return self.joint_roles == role
+
+    @abstractmethod
+    def chain(self, q: npt.ArrayLike) -> ChainGeometry:
+        """Forward kinematics of every leg at ``q`` (..., n_legs, n_joints)."""
+
+    # --- validation helpers shared by all backends -----------------------------------------
+    def check_q(self, q: npt.ArrayLike) -> np.ndarray:
+        """Return ``q`` as a float array of shape (..., n_legs, n_joints) or raise."""
+        q = np.asarray(q, dtype=float)
+        if q.shape[-2:] != (self.n_legs, self.n_joints):
+            raise InvalidParameterError(
+                f"joint array for {self.name!r} has shape {q.shape}; expected (..., "
+                f"{self.n_legs}, {self.n_joints}) (legs {', '.join(self.leg_names)})"
+            )
+        if not np.all(np.isfinite(q)):
+            raise InvalidParameterError(f"joint array for {self.name!r} contains NaN or inf")
+        return q
+
+    def check_limits(self, q: npt.ArrayLike, tol: float = 1e-9) -> None:
+        """Raise :class:`UnreachablePostureError` naming the first leg/joint out of its limits."""
+        q = self.check_q(q)
+        low = q < self.q_lower - tol
+        high = q > self.q_upper + tol
+        bad = low | high
+        if np.any(bad):
+            idx = np.argwhere(bad)[0]
+            leg, j = int(idx[-2]), int(idx[-1])
+            value = float(q[tuple(idx)])
+            raise UnreachablePostureError(
+                f"leg {self.leg_names[leg]}: joint {self.joint_names[leg][j]!r} = "
+                f"{np.degrees(value):.2f} deg is outside its workspace "
+                f"[{np.degrees(self.q_lower[leg, j]):.1f}, {np.degrees(self.q_upper[leg, j]):.1f}]"
+                " deg"
+            )
+
+    def describe(self) -> dict:
+        """A JSON-friendly summary (names, joint counts)."""
+        roles = self.joint_roles
+        return {
+            "name": self.name,
+            "backend": self.backend,
+            "legs": list(self.leg_names),
+            "mass_kg": self.total_mass,
+            "joints_total": int(np.sum(roles != INERT)),
+            "posture_joints": int(np.sum(roles == POSTURE)),
+            "steering_joints": int(np.sum(roles == STEERING)),
+            "wheel_joints": int(np.sum(roles == WHEEL)),
+        }

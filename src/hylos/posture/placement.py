@@ -1,0 +1,140 @@
+"""Placing a vehicle on a terrain: the platform height, pitch and roll that put wheels on it.
+
+Given the joint configuration q, the platform's horizontal position (x, y) and its yaw, the
+remaining pose (z, pitch, roll) is solved so that every wheel touches the terrain (zero gap,
+see :mod:`hylos.kinetostatics.contact`). With four wheels and three unknowns this is a
+least-squares problem; a configuration whose residual gaps are not zero cannot have all its
+wheels on the ground and raises :class:`~hylos.errors.WheelsOffGroundError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.errors import WheelsOffGroundError
+from hylos.geometry.rotations import platform_to_world
+from hylos.kinetostatics.contact import contact_geometry
+from hylos.model.vehicle import Vehicle
+from hylos.terrain.base import Terrain
+
+GAP_TOLERANCE = 1e-7  #: [m] largest wheel gap accepted as "on the ground"
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Platform pose: origin G in world [m] and yaw, pitch, roll [rad] (Z-Y-X)."""
+
+    position: np.ndarray
+    yaw: np.ndarray
+    pitch: np.ndarray
+    roll: np.ndarray
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """R_world_platform, (..., 3, 3)."""
+        return platform_to_world(self.yaw, self.pitch, self.roll)
+
+
+def attitude_on_normal(normal: npt.ArrayLike, yaw: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """(pitch, roll) that make the platform z axis parallel to ``normal`` at the given yaw.
+
+    With n' = Rz(yaw)^t n: roll = asin(-n'_y), pitch = atan2(n'_x, n'_z). On a plane of slope
+    eta_s at heading theta_s this gives roll = asin(sin theta_s sin eta_s), as Eq. (29), and
+    pitch = atan(cos theta_s tan eta_s); Eq. (29)'s printed pitch asin(cos theta_s sin eta_s) is
+    exact only at theta_s = 0 or pi/2 (it is the roll-then-pitch order).
+    """
+    n = np.asarray(normal, dtype=float)
+    yaw = np.asarray(yaw, dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    nx = c * n[..., 0] + s * n[..., 1]
+    ny = -s * n[..., 0] + c * n[..., 1]
+    roll = np.arcsin(np.clip(-ny, -1.0, 1.0))
+    pitch = np.arctan2(nx, n[..., 2])
+    return pitch, roll
+
+
+def place_on_terrain(
+    vehicle: Vehicle,
+    q: npt.ArrayLike,
+    terrain: Terrain,
+    xy: npt.ArrayLike = (0.0, 0.0),
+    yaw: npt.ArrayLike = 0.0,
+    contact_model: str = "exact",
+    tolerance: float = GAP_TOLERANCE,
+    max_iterations: int = 30,
+) -> Pose:
+    """Solve (z, pitch, roll) so that all wheels touch ``terrain`` (batched Gauss-Newton).
+
+    Parameters
+    ----------
+    q : (..., n_legs, n_joints) joint configuration.
+    xy : (..., 2) horizontal position of the platform origin G in world [m].
+    yaw : (...) [rad].
+
+    Raises
+    ------
+    WheelsOffGroundError
+        When the least-squares residual leaves some wheel more than ``tolerance`` off the
+        ground; the message names the wheels and their gaps.
+    """
+    q = vehicle.check_q(q)
+    batch = q.shape[:-2]
+    chain = vehicle.chain(q)
+    xy = np.broadcast_to(np.asarray(xy, dtype=float), batch + (2,))
+    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), batch)
+    pitch, roll = attitude_on_normal(terrain.normal(xy), yaw)
+    R = platform_to_world(yaw, pitch, roll)
+    # initial height: contacts straight below at the mean depth of the wheels
+    depth = np.einsum("...ij,...nj->...ni", R, chain.wheel_center)[..., 2].mean(axis=-1)
+    z = terrain.height(xy) - depth + vehicle.wheel_radius.mean()
+    x = np.stack([z, pitch, roll], axis=-1)
+
+    def gaps(x: np.ndarray) -> np.ndarray:
+        pos = np.concatenate([xy, x[..., :1]], axis=-1)
+        Rx = platform_to_world(yaw, x[..., 1], x[..., 2])
+        return contact_geometry(pos, Rx, chain, vehicle.wheel_radius, terrain, contact_model).gap
+
+    eps = 1e-7
+    for _ in range(max_iterations):
+        g = gaps(x)
+        if np.all(np.abs(g) < 1e-13):
+            break
+        Jac = np.empty(g.shape + (3,))
+        for k in range(3):
+            dx = np.zeros(3)
+            dx[k] = eps
+            Jac[..., k] = (gaps(x + dx) - gaps(x - dx)) / (2 * eps)
+        step = (
+            np.linalg.lstsq(Jac, -g[..., None], rcond=None)[0][..., 0]
+            if not batch
+            else (_batched_lstsq(Jac, g))
+        )
+        x = x + step
+        if np.max(np.abs(step)) < 1e-14:
+            break
+    g = gaps(x)
+    worst = np.max(np.abs(g))
+    if not np.isfinite(worst) or worst > tolerance:
+        flat = g.reshape(-1, g.shape[-1])
+        row = int(np.argmax(np.max(np.abs(flat), axis=-1)))
+        detail = ", ".join(
+            f"{name} {1000 * gap:+.2f} mm"
+            for name, gap in zip(vehicle.leg_names, flat[row], strict=True)
+        )
+        raise WheelsOffGroundError(
+            f"the wheels of {vehicle.name!r} cannot all touch the terrain in this configuration "
+            f"(gaps after the best fit: {detail}; tolerance {1000 * tolerance:.1e} mm). Choose "
+            "leg angles whose wheels fit the ground, e.g. the posture solver's, or a symmetric "
+            "posture on a plane"
+        )
+    pos = np.concatenate([xy, x[..., :1]], axis=-1)
+    return Pose(position=pos, yaw=np.asarray(yaw, float), pitch=x[..., 1], roll=x[..., 2])
+
+
+def _batched_lstsq(A: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Least-squares step -A^+ g for stacks of small matrices (Gauss-Newton normal equations)."""
+    AtA = np.swapaxes(A, -1, -2) @ A + 1e-15 * np.eye(A.shape[-1])
+    return -np.linalg.solve(AtA, (np.swapaxes(A, -1, -2) @ g[..., None]))[..., 0]
