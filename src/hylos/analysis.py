@@ -18,6 +18,7 @@ from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError
+from hylos.geometry.rotations import cross
 from hylos.kinetostatics.contact import ContactGeometry, contact_geometry
 from hylos.kinetostatics.statics import (
     GRAVITY,
@@ -98,7 +99,7 @@ def evaluate(
     # net applied force and moment about the COM, world frame
     f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
     m_about_g = np.einsum("...ij,...j->...i", R, w[..., 3:])
-    m_w = m_about_g - np.cross(com_w - p, f_w)
+    m_w = m_about_g - cross(com_w - p, f_w)
     has_moment = external_moment is not None or external_force is not None
     theta = tipover_angles(
         contact.point_world,

@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import InvalidParameterError
+from hylos.geometry.rotations import cross
 
 STABILITY_METHODS = ("force-angle", "axis-centre")
 
@@ -29,9 +30,9 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle between vectors, robust near 0 and pi."""
-    cross = np.linalg.norm(np.cross(a, b), axis=-1)
+    sine = np.linalg.norm(cross(a, b), axis=-1)
     dot = np.sum(a * b, axis=-1)
-    return np.arctan2(cross, dot)
+    return np.arctan2(sine, dot)
 
 
 def tipover_angles(
@@ -68,7 +69,7 @@ def tipover_angles(
     if method == "axis-centre":
         h = 0.5 * (p0 + p1) - c
         theta = _angle(h, np.broadcast_to(f, h.shape))
-        sign = np.where(np.sum(np.cross(h, f) * a, axis=-1) > 0, 1.0, -1.0)
+        sign = np.where(np.sum(cross(h, f) * a, axis=-1) > 0, 1.0, -1.0)
         return sign * theta
     rel = p1 - c
     lvec = rel - np.sum(rel * a, axis=-1, keepdims=True) * a
@@ -77,9 +78,9 @@ def tipover_angles(
         nm = np.asarray(net_moment, dtype=float)[..., None, :]
         n_axis = np.sum(nm * a, axis=-1, keepdims=True) * a
         lnorm = np.linalg.norm(lvec, axis=-1, keepdims=True)
-        f_perp = f_perp + np.cross(lvec / lnorm, n_axis) / lnorm
+        f_perp = f_perp + cross(lvec / lnorm, n_axis) / lnorm
     theta = _angle(f_perp, lvec)
-    sign = np.where(np.sum(np.cross(lvec, f_perp) * a, axis=-1) > 0, 1.0, -1.0)
+    sign = np.where(np.sum(cross(lvec, f_perp) * a, axis=-1) > 0, 1.0, -1.0)
     return sign * theta
 
 

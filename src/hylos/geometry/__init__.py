@@ -1,6 +1,7 @@
 """Rigid-body geometry helpers: rotations, skew matrices, Euler-angle rates (Appendix A)."""
 
 from hylos.geometry.rotations import (
+    cross,
     euler_rate_matrix,
     platform_to_world,
     rotation_matrix_a1,
@@ -10,6 +11,7 @@ from hylos.geometry.rotations import (
 )
 
 __all__ = [
+    "cross",
     "euler_rate_matrix",
     "platform_to_world",
     "rotation_matrix_a1",

@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import InvalidParameterError, SingularConfigurationError
+from hylos.geometry.rotations import cross
 from hylos.model.vehicle import ChainGeometry
 from hylos.terrain.base import Terrain
 
@@ -51,7 +52,7 @@ class ContactGeometry:
 
 def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Rows (t, l, n) with t = sigma x n / |sigma x n|, l = n x t; shape (..., 3, 3)."""
-    t = np.cross(sigma, normal)
+    t = cross(sigma, normal)
     norm = np.linalg.norm(t, axis=-1, keepdims=True)
     if np.any(norm < 1e-9):
         raise SingularConfigurationError(
@@ -59,7 +60,7 @@ def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:
             "t = sigma x n is undefined; keep each wheel plane within 90 deg of the normal"
         )
     t = t / norm
-    lat = np.cross(normal, t)
+    lat = cross(normal, t)
     return np.stack([t, lat, normal], axis=-2)
 
 
@@ -107,7 +108,7 @@ def contact_geometry(
 
     n = terrain.normal(center_w)
     point = lowest_point(n)
-    for _ in range(max(iterations - 1, 0)):
+    for _ in range(0 if terrain.planar else max(iterations - 1, 0)):
         n = terrain.normal(point)
         point = lowest_point(n)
     h = terrain.height(point)

@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import SingularConfigurationError
+from hylos.geometry.rotations import cross
 from hylos.model.vehicle import ChainGeometry
 
 GRAVITY = 9.81  #: [m/s^2]
@@ -63,7 +64,7 @@ def applied_wrench(
     c = np.asarray(com, dtype=float)
     g_p = R[..., 2, :] * (-gravity)  # R^T (0, 0, -g)
     force = mass * g_p
-    moment = np.cross(c, force)
+    moment = cross(c, force)
     if external_force is not None:
         force = force + np.asarray(external_force, dtype=float)
     if external_moment is not None:
@@ -83,15 +84,18 @@ def solve_contact_forces(L: npt.ArrayLike, w_t: npt.ArrayLike) -> StaticSolution
     L = np.asarray(L, dtype=float)
     w = np.asarray(w_t, dtype=float)
     LtL = np.swapaxes(L, -1, -2) @ L
-    cond = np.linalg.cond(LtL)
-    if np.any(~np.isfinite(cond) | (cond > 1e12)):
+    try:
+        x = np.linalg.solve(LtL, w[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        x = np.full(w.shape, np.nan)
+    f = np.einsum("...ij,...j->...i", L, x)
+    residual = np.linalg.norm(np.einsum("...ji,...j->...i", L, f) - w, axis=-1)
+    scale = np.linalg.norm(w, axis=-1) + 1e-300
+    if np.any(~np.isfinite(residual) | (residual > 1e-6 * scale)):
         raise SingularConfigurationError(
             "L^t L is singular: the contacts cannot balance an arbitrary wrench (fewer than three "
             "non-collinear contacts?)"
         )
-    x = np.linalg.solve(LtL, w[..., None])[..., 0]
-    f = np.einsum("...ij,...j->...i", L, x)
-    residual = np.linalg.norm(np.einsum("...ji,...j->...i", L, f) - w, axis=-1)
     return StaticSolution(forces=f.reshape(f.shape[:-1] + (-1, 3)), wrench=w, residual=residual)
 
 
@@ -106,7 +110,7 @@ def generalized_gravity(
     R = np.asarray(R_world_platform, dtype=float)
     g_p = R[..., 2, :] * (-gravity)
     lever = chain.subtree_com - chain.joint_anchor
-    screw = np.cross(chain.joint_axis, lever)
+    screw = cross(chain.joint_axis, lever)
     screw = np.where(chain.joint_is_slide[..., None], chain.joint_axis, screw)
     return chain.subtree_mass * np.einsum("...nkj,...j->...nk", screw, g_p)
 

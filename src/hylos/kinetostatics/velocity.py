@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hylos.geometry.rotations import skew
+from hylos.geometry.rotations import cross, skew
 from hylos.kinetostatics.contact import ContactGeometry
 from hylos.model.vehicle import ChainGeometry
 
@@ -32,7 +32,7 @@ def locomotion_matrices(contact: ContactGeometry) -> np.ndarray:
 def leg_jacobians(contact: ContactGeometry, chain: ChainGeometry) -> np.ndarray:
     """Per-leg Jacobians J_i in the contact frames, Eq. (4); shape (..., n, 3, n_joints)."""
     lever = contact.r[..., :, None, :] - chain.joint_anchor  # (..., n, k, 3)
-    cols = np.cross(chain.joint_axis, lever)
+    cols = cross(chain.joint_axis, lever)
     cols = np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
     return np.einsum("...nij,...nkj->...nik", contact.frame, cols)
 

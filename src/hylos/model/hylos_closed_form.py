@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from hylos.geometry.rotations import cross
 from hylos.model.params import HylosParams
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
 
@@ -82,7 +83,7 @@ class HylosClosedForm(Vehicle):
 
         y = np.broadcast_to(np.array([0.0, 1.0, 0.0]), batch + (4, 3))
         mu = -d2  # steering axis, up along link 2
-        e1 = np.cross(y, mu)  # forward in the wheel plane at zero steering
+        e1 = cross(y, mu)  # forward in the wheel plane at zero steering
         cg, sg = np.cos(gamma)[..., None], np.sin(gamma)[..., None]
         sigma = cg * y - sg * e1  # Eq. (B-5), our signs
         forward = cg * e1 + sg * y  # e1 rotated by gamma about mu

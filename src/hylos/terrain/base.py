@@ -16,6 +16,8 @@ class Terrain(ABC):
     """
 
     name: str = "terrain"
+    #: True when the surface is a plane (one contact iteration is then exact).
+    planar: bool = False
 
     @abstractmethod
     def height(self, xy: npt.ArrayLike) -> np.ndarray:

@@ -21,6 +21,8 @@ class PlaneTerrain(Terrain):
     has the vehicle's left side uphill (positive roll).
     """
 
+    planar = True
+
     def __init__(self, slope: float = 0.0, downhill_azimuth: float = 0.0, z0: float = 0.0) -> None:
         for label, value in (("slope", slope), ("downhill_azimuth", downhill_azimuth), ("z0", z0)):
             if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):

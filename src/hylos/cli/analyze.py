@@ -1,0 +1,111 @@
+"""``hylos analyze``: the kinetostatic analysis of one posture on a planar slope."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from hylos.analysis import analyze, nominal_on_slope
+from hylos.cli.argtypes import angle_degrees, friction_coefficient, slope_degrees
+from hylos.criteria.stability import STABILITY_METHODS
+from hylos.kinetostatics.contact import CONTACT_MODELS
+from hylos.model.registry import get_vehicle
+
+POSTURES = ("nominal", "suboptimal", "optimal")
+
+
+def add_analyze_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "analyze",
+        help="contact forces, traction and tip-over stability of a posture on a slope",
+        description="Place a vehicle on a planar slope and print its contact forces, traction "
+        "ratios rho_i (Eq. 11), tip-over angles theta_i and margin m_s (Eq. 10) and Phi (Eq. 12).",
+    )
+    p.add_argument("--slope", type=slope_degrees, default=0.0, help="slope eta_s [deg], 0..90")
+    p.add_argument(
+        "--heading",
+        type=angle_degrees,
+        default=0.0,
+        help="heading theta_s of the vehicle x axis from the downhill line of maximum slope [deg]",
+    )
+    p.add_argument("--robot", default="hylos", help="built-in name or MJCF/URDF/TOML file")
+    p.add_argument("--friction", type=friction_coefficient, help="friction f_s (default: robot's)")
+    p.add_argument("--posture", choices=POSTURES, default="nominal", help="posture to analyse")
+    p.add_argument("--stability", choices=STABILITY_METHODS, default="force-angle")
+    p.add_argument("--contact", choices=CONTACT_MODELS, default="exact")
+    p.add_argument("--lump-mass", action="store_true", help="all mass at G, as the paper does")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run_analyze)
+
+
+def _posture(args: argparse.Namespace, vehicle, slope: float, heading: float, friction: float):
+    if args.posture == "nominal":
+        return nominal_on_slope(vehicle, slope, heading, args.contact)
+    from hylos.cli.posture_commands import posture_for  # issue 3's module
+
+    return posture_for(args.posture, vehicle, slope, heading, friction)
+
+
+def run_analyze(args: argparse.Namespace) -> int:
+    vehicle = get_vehicle(args.robot)
+    slope, heading = math.radians(args.slope), math.radians(args.heading)
+    friction = vehicle.friction if args.friction is None else args.friction
+    q, pose, terrain = _posture(args, vehicle, slope, heading, friction)
+    result = analyze(
+        vehicle,
+        q,
+        pose,
+        terrain,
+        friction=friction,
+        contact_model=args.contact,
+        stability_method=args.stability,
+        lump_mass=args.lump_mass,
+    )
+    data = result.to_dict()
+    data["posture"] = args.posture
+    data["slope_deg"] = args.slope
+    data["heading_deg"] = args.heading
+    if args.json:
+        json.dump(data, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(format_table(data))
+    return 0
+
+
+def format_table(d: dict) -> str:
+    """Readable table of an analysis dict (see PostureAnalysis.to_dict)."""
+    lines = [
+        f"{d['vehicle']} on a {d['slope_deg']:g} deg slope, heading {d['heading_deg']:g} deg, "
+        f"{d['posture']} posture (friction {d['friction']:g}, stability: {d['stability_method']})",
+        "",
+        f"{'wheel':<6}{'f_t [N]':>10}{'f_l [N]':>10}{'f_n [N]':>10}{'|f_tl| [N]':>12}"
+        f"{'rho':>8}  slipping",
+    ]
+    for w in d["wheels"]:
+        rho = "inf" if w["rho"] is None else f"{w['rho']:.3f}"
+        lines.append(
+            f"{w['leg']:<6}{w['traction_N']:>10.2f}{w['lateral_N']:>10.2f}{w['normal_N']:>10.2f}"
+            f"{w['tangential_N']:>12.2f}{rho:>8}  {'YES' if w['slipping'] else 'no'}"
+        )
+    lines += ["", f"{'tip-over axis':<14}{'theta [deg]':>12}"]
+    for a in d["tipover_axes"]:
+        lines.append(f"{a['axis']:<14}{a['theta_deg']:>12.2f}")
+    phi = "inf (not admissible)" if d["phi"] is None else f"{d['phi']:.4g}"
+    rho_max = "inf" if d["rho_max"] is None else f"{d['rho_max']:.3f}"
+    pose = d["pose"]
+    lines += [
+        "",
+        f"stability margin m_s = {d['stability_margin_deg']:.2f} deg "
+        f"({d['stability_margin_rad']:.4f} rad)",
+        f"max traction ratio   = {rho_max} (limit f_s = {d['friction']:g})",
+        f"Phi (Eq. 12)         = {phi}",
+        f"roll = {pose['roll_deg']:.2f} deg, pitch = {pose['pitch_deg']:.2f} deg, "
+        f"mass = {d['total_mass_kg']:.2f} kg",
+        f"verdict: {'stable' if d['stable'] else 'TIPS OVER'}, "
+        f"{'controllable' if d['controllable'] else 'NOT controllable (slips)'}",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,54 @@
+"""Shared helpers for the tests: random configurations and finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm
+
+from hylos.geometry import platform_to_world, skew
+from hylos.kinetostatics import contact_geometry
+
+
+def random_q(vehicle, rng, n):
+    lo = np.where(np.isfinite(vehicle.q_lower), vehicle.q_lower, -np.pi)
+    hi = np.where(np.isfinite(vehicle.q_upper), vehicle.q_upper, np.pi)
+    return rng.uniform(lo, hi, size=(n,) + vehicle.q_nominal.shape)
+
+
+def random_pose(rng, n):
+    pos = rng.uniform(-1, 1, size=(n, 3))
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    pitch = rng.uniform(-0.6, 0.6, n)
+    roll = rng.uniform(-0.6, 0.6, n)
+    return pos, platform_to_world(yaw, pitch, roll)
+
+
+def material_point_world(vehicle, q, pos, R, body_point):
+    """World position of points fixed in each wheel body (body_point: (..., n, 3) wheel coords)."""
+    ch = vehicle.chain(q)
+    local = ch.wheel_center + np.einsum("...nij,...nj->...ni", ch.wheel_rotation, body_point)
+    return pos[..., None, :] + np.einsum("...ij,...nj->...ni", R, local)
+
+
+def contact_material_velocity_fd(vehicle, q, qdot, pos, R, v, omega, terrain, h=1e-6):
+    """World velocity of the wheels' material points at the contacts, by central differences.
+
+    The platform moves with twist (v, omega) (platform frame) and the joints at rates qdot.
+    """
+    ch = vehicle.chain(q)
+    c = contact_geometry(pos, R, ch, vehicle.wheel_radius, terrain)
+    rel = c.r - ch.wheel_center
+    body_point = np.einsum("...nji,...nj->...ni", ch.wheel_rotation, rel)
+
+    def at(t):
+        Rt = R @ expm_batch(skew(omega * t))
+        pt = pos + np.einsum("...ij,...j->...i", R, v * t)
+        return material_point_world(vehicle, q + qdot * t, pt, Rt, body_point)
+
+    return (at(h) - at(-h)) / (2 * h), c
+
+
+def expm_batch(A):
+    if A.ndim == 2:
+        return expm(A)
+    return np.stack([expm(a) for a in A.reshape(-1, 3, 3)]).reshape(A.shape)
