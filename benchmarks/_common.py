@@ -35,7 +35,11 @@ def best_time(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> flo
 
 
 def machine() -> dict:
-    return {"python": platform.python_version(), "machine": platform.machine(), "cpus": os.cpu_count()}
+    return {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+    }
 
 
 def write(out: Path, name: str, rows: list[dict], extra: dict | None = None) -> Path:
@@ -49,6 +53,7 @@ def table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
     head = "  ".join(f"{h:>16}" for _, h, _ in columns)
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append("  ".join(f"{format(r[k], f):>16}" if k in r else f"{'-':>16}"
-                               for k, _, f in columns))
+        lines.append(
+            "  ".join(f"{format(r[k], f):>16}" if k in r else f"{'-':>16}" for k, _, f in columns)
+        )
     return "\n".join(lines)

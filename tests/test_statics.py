@@ -35,9 +35,13 @@ def test_residual_of_the_pseudo_inverse_solution():
     assert np.all(ev.residual <= 1e-9 * v.total_mass * GRAVITY)
     # second, independent check: the contact forces in world balance the weight directly
     F_world = np.einsum("bnji,bnj->bi", ev.contact.frame_world, ev.forces)
-    np.testing.assert_allclose(F_world, np.tile([0, 0, v.total_mass * GRAVITY], (500, 1)), atol=1e-8)
-    moments = np.cross(ev.contact.point_world - ev.com_world[:, None], np.einsum(
-        "bnji,bnj->bni", ev.contact.frame_world, ev.forces)).sum(axis=1)
+    np.testing.assert_allclose(
+        F_world, np.tile([0, 0, v.total_mass * GRAVITY], (500, 1)), atol=1e-8
+    )
+    moments = np.cross(
+        ev.contact.point_world - ev.com_world[:, None],
+        np.einsum("bnji,bnj->bni", ev.contact.frame_world, ev.forces),
+    ).sum(axis=1)
     np.testing.assert_allclose(moments, 0, atol=1e-8)
 
 
@@ -74,9 +78,7 @@ def test_flat_ground_symmetric_posture_has_equal_loads_and_geometric_margins():
 
 # side slope (left side uphill): the right axis RR-FR (index 2) is downhill;
 # facing downhill: the front axis FR-FL (index 3) is downhill.
-@pytest.mark.parametrize(
-    "heading_deg,half_base,axis", [(90.0, P.l_y, 2), (0.0, P.l_x + P.l_1, 3)]
-)
+@pytest.mark.parametrize("heading_deg,half_base,axis", [(90.0, P.l_y, 2), (0.0, P.l_x + P.l_1, 3)])
 def test_nominal_downhill_angle_is_geometric_and_vanishes_at_the_tipover_angle(
     heading_deg, half_base, axis
 ):
@@ -115,4 +117,6 @@ def test_wheel_torque_is_rw_times_traction_on_a_slope():
     np.testing.assert_allclose(ev.torques[:, 3], P.r_w * ev.forces[:, 0], atol=1e-12)
     # facing downhill the ground holds the wheels back (negative traction), equally shared by
     # the minimum-norm solution, and the sum balances m g sin(eta)
-    np.testing.assert_allclose(ev.forces[:, 0].sum(), -P.mass * GRAVITY * math.sin(math.radians(20)))
+    np.testing.assert_allclose(
+        ev.forces[:, 0].sum(), -P.mass * GRAVITY * math.sin(math.radians(20))
+    )
