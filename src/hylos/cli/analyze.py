@@ -75,6 +75,11 @@ def run_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _r(x: float) -> float:
+    """Round to the printed precision without showing a negative zero."""
+    return round(x, 2) + 0.0
+
+
 def format_table(d: dict) -> str:
     """Readable table of an analysis dict (see PostureAnalysis.to_dict)."""
     lines = [
@@ -86,8 +91,9 @@ def format_table(d: dict) -> str:
     ]
     for w in d["wheels"]:
         rho = "inf" if w["rho"] is None else f"{w['rho']:.3f}"
+        ft, fl, fn = (w[k] + 0.0 for k in ("traction_N", "lateral_N", "normal_N"))
         lines.append(
-            f"{w['leg']:<6}{w['traction_N']:>10.2f}{w['lateral_N']:>10.2f}{w['normal_N']:>10.2f}"
+            f"{w['leg']:<6}{_r(ft):>10.2f}{_r(fl):>10.2f}{_r(fn):>10.2f}"
             f"{w['tangential_N']:>12.2f}{rho:>8}  {'YES' if w['slipping'] else 'no'}"
         )
     lines += ["", f"{'tip-over axis':<14}{'theta [deg]':>12}"]
