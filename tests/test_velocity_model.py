@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from helpers import contact_material_velocity_fd, random_pose, random_q
 
+from helpers import contact_material_velocity_fd, random_pose, random_q
 from hylos.kinetostatics import (
     contact_geometry,
     leg_jacobians,
@@ -12,21 +12,14 @@ from hylos.kinetostatics import (
     stack_locomotion,
 )
 from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.model.registry import get_vehicle
 from hylos.terrain import PlaneTerrain
 
 N = 500
 
 
 def vehicles():
-    out = [HylosClosedForm()]
-    try:
-        from hylos.model.registry import get_vehicle
-
-        out.append(get_vehicle("hylos", backend="mujoco"))
-        out.append(get_vehicle("quadruped"))
-    except ImportError:  # the MuJoCo backend is optional at import time
-        pass
-    return out
+    return [HylosClosedForm(), get_vehicle("hylos", backend="mujoco"), get_vehicle("quadruped")]
 
 
 @pytest.fixture(params=vehicles(), ids=lambda v: f"{v.name}-{v.backend}")

@@ -1,0 +1,131 @@
+"""The CLI end to end: `hylos analyze`, `hylos robots`, `hylos model export-mjcf`, errors."""
+
+import json
+import math
+import subprocess
+import sys
+
+import mujoco
+import pytest
+
+from hylos.cli.main import main
+from hylos.model.params import HylosParams
+
+P = HylosParams()
+H_COM = P.l_2 + P.r_w + 4 * (0.3 * 0 + 0.3 * -0.1 + 0.4 * -0.2) / 12
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_analyze_table_on_a_side_slope(capsys):
+    code, out, err = run(capsys, "analyze", "--slope", "20", "--heading", "90")
+    assert code == 0 and err == ""
+    for word in ("FL", "RR", "rho", "tip-over axis", "stability margin", "verdict: stable"):
+        assert word in out
+    margin = math.degrees(math.atan(P.l_y / H_COM)) - 20
+    assert f"m_s = {margin:.2f} deg" in out
+
+
+def test_analyze_json_content(capsys):
+    code, out, _ = run(capsys, "analyze", "--slope", "10", "--heading", "0", "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["total_mass_kg"] == pytest.approx(12.0)
+    assert [w["leg"] for w in d["wheels"]] == ["FL", "FR", "RL", "RR"]
+    total_normal = sum(w["normal_N"] for w in d["wheels"])
+    assert total_normal == pytest.approx(12 * 9.81 * math.cos(math.radians(10)))
+    for w in d["wheels"]:
+        assert len(w["contact_point_world_m"]) == 3
+        assert set(w["contact_frame_world"]) == {"t", "l", "n"}
+    assert d["pose"]["pitch_deg"] == pytest.approx(10.0)
+    assert d["stable"] and d["controllable"]
+    assert d["stability_method"] == "force-angle"
+    assert len(d["com_world_m"]) == 3
+
+
+def test_analyze_reports_tipover_and_slip(capsys):
+    code, out, _ = run(capsys, "analyze", "--slope", "40", "--heading", "90")
+    assert code == 0
+    assert "TIPS OVER" in out and "inf (not admissible)" in out
+    code, out, _ = run(capsys, "analyze", "--slope", "30", "--heading", "0", "--friction", "0.3")
+    assert "NOT controllable" in out and "YES" in out
+
+
+def test_analyze_paper_options_change_the_result(capsys):
+    _, a, _ = run(capsys, "analyze", "--slope", "15", "--heading", "30", "--json")
+    _, b, _ = run(
+        capsys,
+        "analyze",
+        "--slope",
+        "15",
+        "--heading",
+        "30",
+        "--json",
+        "--lump-mass",
+        "--stability",
+        "axis-centre",
+        "--contact",
+        "paper",
+    )
+    a, b = json.loads(a), json.loads(b)
+    assert b["stability_method"] == "axis-centre" and b["contact_model"] == "paper"
+    assert a["stability_margin_rad"] != pytest.approx(b["stability_margin_rad"])
+
+
+@pytest.mark.parametrize(
+    "argv,fragment",
+    [
+        (["analyze", "--slope", "90"], "slope must be in [0, 90) degrees"),
+        (["analyze", "--slope", "nan"], "slope must be a finite number"),
+        (["analyze", "--slope", "abc"], "slope must be a number"),
+        (["analyze", "--friction", "-0.1"], "friction must be >= 0"),
+        (["analyze", "--posture", "wobbly"], "invalid choice"),
+    ],
+)
+def test_bad_flags_exit_non_zero_with_one_message(capsys, argv, fragment):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err
+
+
+def test_library_errors_print_one_line(capsys, tmp_path):
+    code, out, err = run(capsys, "analyze", "--robot", "nosuchbot")
+    assert code == 2 and out == ""
+    assert err.startswith("hylos: error: unknown robot 'nosuchbot'") and err.count("\n") == 1
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body name='platform'>")
+    code, _, err = run(capsys, "analyze", "--robot", str(bad))
+    assert code == 2 and "hylos: error:" in err and "Traceback" not in err
+
+
+def test_robots_lists_both_vehicles_with_mobility(capsys):
+    code, out, _ = run(capsys, "robots", "--json")
+    rows = {r["name"]: r for r in json.loads(out)}
+    assert rows["hylos"]["mobility_index"] == 10 and rows["hylos"]["joints_total"] == 16
+    assert "quadruped" in rows
+    code, out, _ = run(capsys, "robots")
+    assert code == 0 and "hylos" in out and "quadruped" in out
+
+
+def test_export_mjcf_round_trips(capsys, tmp_path):
+    path = tmp_path / "hylos.xml"
+    code, out, _ = run(capsys, "model", "export-mjcf", str(path))
+    assert code == 0 and path.is_file()
+    model = mujoco.MjModel.from_xml_path(str(path))
+    assert model.nu == 16
+    code, _, err = run(capsys, "model", "export-mjcf", str(tmp_path / "no" / "dir" / "x.xml"))
+    assert code == 2 and "does not exist" in err
+
+
+def test_console_script_version_and_no_traceback():
+    exe = [sys.executable, "-m", "hylos.cli.main"]
+    r = subprocess.run(exe + ["--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("hylos ")
+    r = subprocess.run(exe + ["analyze", "--robot", "x"], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
