@@ -37,6 +37,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HylosError as exc:
         print(f"hylos: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `hylos analyze --json | head`: the reader left
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except KeyboardInterrupt:
         print("hylos: interrupted", file=sys.stderr)
         return 130
