@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from helpers import random_pose, random_q
 
+from helpers import random_pose, random_q
 from hylos.analysis import evaluate, nominal_on_slope
 from hylos.kinetostatics import (
     GRAVITY,
