@@ -1,0 +1,200 @@
+"""Contact, solver and actuator settings of the dynamic simulation, applied to an MjSpec.
+
+Found by the holding study of ``tests/test_mujoco_sim.py::test_braked_hylos_holds_on_34deg``
+(and ``benchmarks/bench_mujoco.py --study``): a braked 12 kg Hylos on a 34 deg slope, facing
+downhill and sideways, settles and then must not creep. The numbers:
+
+* **solver**: ``implicitfast`` at 2 ms, elliptic friction cone, ``impratio = 30`` (elliptic
+  cones with a high impratio make friction "hard" relative to the normal force, which is what
+  stops the slow creep of MuJoCo's soft friction; 10 left 0.06-0.25 mm/s, 30 leaves 0.02-0.08,
+  100 0.006-0.02 mm/s; the pyramidal cone creeps 4 mm/s);
+* **contacts**: ``condim = 3``, ``solref = (0.004, 1.0)`` — the time constant 4 ms is twice
+  the time step (MuJoCo's recommended minimum for stability), critically damped;
+  ``solimp = (0.95, 0.99, 0.001, 0.5, 2)`` — stiffer than the default (0.9, 0.95), so the
+  wheels sink about 1 mm under load instead of several;
+* **joints**: armature 0.01 kg m^2 on every actuated hinge (gearbox rotor inertia; it also keeps
+  the light wheel and steering bodies well conditioned);
+* **actuators** (as on Hylos): hip and knee are *velocity-commanded servos with position
+  holding*: MuJoCo ``intvelocity`` (the command is a joint rate limited to the speed limit by
+  ``ctrlrange``, integrated into a position set-point tracked with stiffness
+  ``leg_kp = 2000 N m/rad``; a pure ``velocity`` actuator has a steady-state *speed* error
+  under load, so the legs of a loaded robot would sag: 30 N at 0.2 m with kv = 100 gives
+  0.06 rad/s of drift); wheels are *rate servos*, also ``intvelocity`` with
+  ``wheel_kp = 100 N m/rad`` (a braked wheel, command 0, holds its angle instead of creeping
+  at torque/kv); steering is a position servo ``steer_kp = 20 N m/rad``. Damping by
+  ``dampratio = 1`` (MuJoCo computes kv from the joint's inertia).
+
+Measured creep (platform speed from 1.5 s to 3.5 s after release, MuJoCo 4.0.1, 2 ms, the
+generated Hylos MJCF with its 3 cm cylinder wheels): :data:`MEASURED_CREEP`. The MJCF's own
+settings (velocity servos kv = 2 on the wheels, impratio 10, default solref/solimp) creep
+43 mm/s facing downhill and 14 mm/s sideways, mostly through the wheel servo (0.82 N m of
+holding torque per wheel at kv = 2 N m s/rad is 0.4 rad/s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+
+import mujoco
+
+from hylos.errors import InvalidParameterError
+
+#: actuator kinds assigned to joint roles.
+ROLE_ACTUATORS = {"posture": "intvelocity", "wheel": "intvelocity", "steering": "position"}
+#: activation (set-point) range given to intvelocity actuators of unlimited joints [rad].
+UNLIMITED_ACTRANGE = 1.0e6
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """Solver and contact parameters (see the module docstring for the study)."""
+
+    timestep: float = 0.002
+    integrator: str = "implicitfast"
+    cone: str = "elliptic"
+    impratio: float = 30.0
+    solref: tuple[float, float] = (0.004, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    condim: int = 3
+    armature: float = 0.01
+    iterations: int = 100
+    tolerance: float = 1e-8
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.timestep) and self.timestep > 0):
+            raise InvalidParameterError(f"timestep = {self.timestep!r} s: must be > 0")
+        if self.solref[0] < 2 * self.timestep:
+            raise InvalidParameterError(
+                f"solref time constant {self.solref[0]} s is below twice the time step "
+                f"({2 * self.timestep} s); MuJoCo's soft contacts need >= 2 dt to be stable"
+            )
+        if self.integrator not in _INTEGRATORS:
+            raise InvalidParameterError(
+                f"integrator {self.integrator!r}; choose one of {', '.join(_INTEGRATORS)}"
+            )
+        if self.cone not in _CONES:
+            raise InvalidParameterError(f"cone {self.cone!r}; choose one of {', '.join(_CONES)}")
+        if self.condim not in (1, 3, 4, 6):
+            raise InvalidParameterError(f"condim = {self.condim}: must be 1, 3, 4 or 6")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ActuatorSettings:
+    """Servo gains of the simulated Hylos actuators (see the module docstring)."""
+
+    leg_kp: float = 2000.0
+    wheel_kp: float = 100.0
+    steer_kp: float = 20.0
+    dampratio: float = 1.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+_INTEGRATORS = {
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+_CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+
+#: creep speed [m/s] of the braked Hylos on a 34 deg slope with the defaults above (heading
+#: 0 = facing downhill, 90 = side slope), cylinder wheels; the sphere wheels of the engine's
+#: default are checked in tests/test_mujoco_sim.py (< 0.2 mm/s).
+MEASURED_CREEP: dict[str, float] = {
+    "heading 0 deg": 2.1e-5,
+    "heading 45 deg": 5.1e-5,
+    "heading 90 deg": 7.7e-5,
+    "heading 180 deg": 2.1e-5,
+}
+
+
+def apply_contact_settings(spec: mujoco.MjSpec, settings: ContactSettings | None = None) -> None:
+    """Set the solver options of ``spec`` and the contact parameters of every colliding geom.
+
+    Every geom with a nonzero ``contype`` or ``conaffinity`` gets ``condim``, ``solref`` and
+    ``solimp``; every hinge and slide joint gets the armature (free joints are left alone).
+    Call it after the terrain is added so that the terrain geom gets the same settings.
+    """
+    s = settings if settings is not None else ContactSettings()
+    spec.option.timestep = s.timestep
+    spec.option.integrator = _INTEGRATORS[s.integrator]
+    spec.option.cone = _CONES[s.cone]
+    spec.option.impratio = s.impratio
+    spec.option.iterations = s.iterations
+    spec.option.tolerance = s.tolerance
+    for g in spec.geoms:
+        if g.contype or g.conaffinity:
+            g.condim = s.condim
+            g.solref = list(s.solref)
+            g.solimp = list(s.solimp)
+    for j in spec.joints:
+        if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            j.armature = s.armature
+
+
+def apply_actuator_settings(
+    spec: mujoco.MjSpec,
+    joint_roles: Iterable[tuple[str, str]],
+    speed_limits: dict[str, float],
+    settings: ActuatorSettings | None = None,
+) -> dict[str, str]:
+    """Replace the actuators of the vehicle's joints by Hylos-like servos.
+
+    Parameters
+    ----------
+    spec : the model being built.
+    joint_roles : (joint name, role) pairs, role in "posture", "steering", "wheel".
+    speed_limits : joint name -> speed limit [rad/s] (the ``ctrlrange`` of rate commands).
+    settings : gains.
+
+    Returns
+    -------
+    dict joint name -> actuator name (``{joint}_act``). Existing actuators on those joints are
+    deleted first; the command of posture and wheel actuators is a joint rate [rad/s], of
+    steering actuators an angle [rad].
+    """
+    a = settings if settings is not None else ActuatorSettings()
+    roles = dict(joint_roles)
+    joints = {j.name: j for j in spec.joints}
+    for name in roles:
+        if name not in joints:
+            raise InvalidParameterError(
+                f"joint {name!r} is not in the model; joints are: {', '.join(sorted(joints))}"
+            )
+    for act in list(spec.actuators):
+        if act.target in roles:
+            spec.delete(act)
+    out: dict[str, str] = {}
+    for name, role in roles.items():
+        if role not in ROLE_ACTUATORS:
+            continue
+        j = joints[name]
+        act = spec.add_actuator(name=f"{name}_act", target=name)
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        lo, hi = (float(j.range[0]), float(j.range[1]))
+        has_range = j.limited == mujoco.mjtLimited.mjLIMITED_TRUE or (
+            j.limited == mujoco.mjtLimited.mjLIMITED_AUTO and hi > lo
+        )
+        if ROLE_ACTUATORS[role] == "position":
+            act.set_to_position(kp=a.steer_kp, dampratio=a.dampratio)
+            if has_range:
+                act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                act.ctrlrange = [lo, hi]
+        else:
+            kp = a.leg_kp if role == "posture" else a.wheel_kp
+            act.set_to_intvelocity(kp=kp, dampratio=a.dampratio)
+            act.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.actrange = [lo, hi] if has_range else [-UNLIMITED_ACTRANGE, UNLIMITED_ACTRANGE]
+            v = float(speed_limits.get(name, math.inf))
+            if math.isfinite(v):
+                act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                act.ctrlrange = [-v, v]
+        out[name] = act.name
+    return out

@@ -1,0 +1,1281 @@
+"""The dynamic engine: a wheel-legged vehicle on a terrain in MuJoCo, with Hylos-like actuators,
+simulated sensors, the posture controller in the loop, safety checks, faults and video.
+
+Building (:func:`build_simulation_model`): the vehicle's MJCF (e.g.
+:func:`hylos.model.mjcf_hylos.hylos_mjcf`) is parsed into an ``MjSpec``; the terrain replaces
+the flat ground (:mod:`hylos.sim.mujoco_terrain`); actuators become Hylos-like servos and the
+contact/solver settings of :mod:`hylos.sim.mujoco_settings` are applied; every wheel gets a
+MuJoCo ``contact`` sensor (net force, world frame) and, by default, a *sphere* collision geom of
+the wheel radius (``wheel_collision="sphere"``; the model's own cylinder becomes visual only).
+A sphere touches a surface straight below its centre along the normal, as the zero-width disk of
+the kinetostatic model does when the wheel plane contains the normal: with the 3 cm cylinder the
+support would jump to the tyre's outer edge as soon as the platform rolls, moving the side-slope
+tip-over angle of the nominal Hylos from 35.1 to about 37.8 deg. ``"cylinder"`` keeps the model's
+geometry.
+
+Actuators (as on Hylos): hip and knee take a joint *rate* command [rad/s], limited to the speed
+limit, and hold position under load (``intvelocity``); steering takes an angle (position servo);
+wheels take a rate (``intvelocity`` rate servo, so a zero command brakes).
+
+Sensors: a two-axis inclinometer (roll and pitch of the platform relative to gravity, with
+white noise and a bias; seeded), joint encoders (optionally quantised), and per-wheel contact
+forces (the contact sensors, read as one array: no Python loop over contacts).
+
+Loop (:class:`MujocoSimulation`): physics at ``timestep`` (2 ms), log samples at ``log_rate``,
+the controller at its rate (10 Hz) on the simulated sensors. Stepping between events uses
+``mj_step(..., nstep=k)``, so Python runs only at log/control/frame instants.
+
+Safety: a run ends cleanly, with the reason, when the true stability margin m_s (Eq. 10, from
+the true contact points and centre of mass) stays below 0 for ``tipover_hold`` seconds, or when
+|roll| or |pitch| passes its limit. MuJoCo's divergence warnings (bad qacc/qpos/qvel) raise
+:class:`~hylos.errors.SimulationError` (MuJoCo would otherwise reset the state silently).
+
+Faults (:class:`FaultConfig`): inclinometer noise/bias, a leg actuator stuck or slowed, a hole
+in the terrain (a wheel losing contact), a payload mass offset; each run records the list.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
+
+from hylos.criteria.stability import stability_margin, tipover_angles  # noqa: E402
+from hylos.errors import InvalidParameterError, SimulationError  # noqa: E402
+from hylos.kinetostatics.statics import GRAVITY  # noqa: E402
+from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle  # noqa: E402
+from hylos.posture.placement import Pose, place_on_terrain  # noqa: E402
+from hylos.sim.mujoco_settings import (  # noqa: E402
+    ActuatorSettings,
+    ContactSettings,
+    apply_actuator_settings,
+    apply_contact_settings,
+)
+from hylos.sim.mujoco_terrain import add_terrain  # noqa: E402
+from hylos.terrain.base import Terrain  # noqa: E402
+from hylos.terrain.heightfield import HeightfieldTerrain, with_hole  # noqa: E402
+
+CONTROLLER_MODES = ("none", "suboptimal", "optimal")
+WHEEL_COLLISIONS = ("sphere", "cylinder")
+_DIVERGENCE = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+_CAPACITY = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
+
+
+# --- configuration ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SensorConfig:
+    """The simulated sensors of a healthy robot.
+
+    inclinometer_noise : standard deviation of white noise on roll and pitch [rad].
+    inclinometer_bias : (roll, pitch) constant offsets [rad].
+    encoder_resolution : quantisation step of the joint encoders [rad]; 0 = exact.
+    """
+
+    inclinometer_noise: float = math.radians(0.1)
+    inclinometer_bias: tuple[float, float] = (0.0, 0.0)
+    encoder_resolution: float = 0.0
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    """Faults injected in one run (all off by default).
+
+    inclinometer_noise, inclinometer_bias : added to the sensor's own [rad].
+    stuck_joints : joint names whose actuator holds its position from ``start_time`` on.
+    slowed_joints : (joint name, factor in (0, 1)) pairs: commanded rates and speed limit times
+        the factor from ``start_time`` on.
+    hole : (x, y, radius, depth) [m] of a pit cut into the (heightfield) terrain.
+    payload_mass, payload_offset : a point mass [kg] at an offset [m] in the platform frame, not
+        known to the controller.
+    """
+
+    inclinometer_noise: float = 0.0
+    inclinometer_bias: tuple[float, float] = (0.0, 0.0)
+    stuck_joints: tuple[str, ...] = ()
+    slowed_joints: tuple[tuple[str, float], ...] = ()
+    hole: tuple[float, float, float, float] | None = None
+    payload_mass: float = 0.0
+    payload_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start_time: float = 0.0
+
+    def active(self) -> list[str]:
+        """Human-readable list of the active faults (empty when healthy)."""
+        out = []
+        if self.inclinometer_noise > 0:
+            out.append(f"inclinometer noise {math.degrees(self.inclinometer_noise):.2f} deg")
+        if any(b != 0 for b in self.inclinometer_bias):
+            r, p = (math.degrees(b) for b in self.inclinometer_bias)
+            out.append(f"inclinometer bias roll {r:+.2f} deg, pitch {p:+.2f} deg")
+        for j in self.stuck_joints:
+            out.append(f"actuator {j} stuck from t = {self.start_time:g} s")
+        for j, f in self.slowed_joints:
+            out.append(f"actuator {j} slowed to {100 * f:.0f}% from t = {self.start_time:g} s")
+        if self.hole is not None:
+            x, y, r, d = self.hole
+            out.append(f"hole at ({x:g}, {y:g}) m, radius {r:g} m, depth {d:g} m")
+        if self.payload_mass > 0:
+            out.append(
+                f"payload {self.payload_mass:g} kg at {tuple(self.payload_offset)} m (platform)"
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """When a run is stopped as a tip-over: m_s < 0 held for ``tipover_hold`` [s], or an
+    attitude angle past its limit [rad]."""
+
+    max_roll: float = math.radians(60.0)
+    max_pitch: float = math.radians(60.0)
+    tipover_hold: float = 0.2
+    stop_on_tipover: bool = True
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """One dynamic run.
+
+    duration [s]; speed: forward speed command [m/s]; control_rate, log_rate [Hz];
+    start_xy [m], yaw [rad]: initial placement (z, pitch, roll solved on the terrain);
+    settle_time [s]: braked rest before t = 0 (not logged); speed_ramp [s]: time to reach the
+    speed; seed: sensor noise.
+    """
+
+    duration: float = 5.0
+    speed: float = 0.0
+    control_rate: float = 10.0
+    log_rate: float = 50.0
+    start_xy: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
+    settle_time: float = 0.3
+    speed_ramp: float = 0.5
+    seed: int = 0
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    faults: FaultConfig = field(default_factory=FaultConfig)
+    safety: SafetyLimits = field(default_factory=SafetyLimits)
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    actuators: ActuatorSettings = field(default_factory=ActuatorSettings)
+    wheel_collision: str = "sphere"
+
+    def __post_init__(self) -> None:
+        for label in ("duration", "control_rate", "log_rate"):
+            v = getattr(self, label)
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidParameterError(f"{label} = {v!r}: must be a finite number > 0")
+        for label in ("settle_time", "speed_ramp"):
+            v = getattr(self, label)
+            if not (math.isfinite(v) and v >= 0):
+                raise InvalidParameterError(f"{label} = {v!r}: must be a finite number >= 0")
+        if not math.isfinite(self.speed):
+            raise InvalidParameterError(f"speed = {self.speed!r}: must be finite [m/s]")
+        if self.wheel_collision not in WHEEL_COLLISIONS:
+            raise InvalidParameterError(
+                f"wheel_collision {self.wheel_collision!r}; choose one of "
+                f"{', '.join(WHEEL_COLLISIONS)}"
+            )
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    """Headless MP4 output: ``path``, frame size [px], frames per second, camera distance [m]."""
+
+    path: str | Path
+    width: int = 320
+    height: int = 240
+    fps: float = 25.0
+    distance: float = 1.8
+    azimuth: float = 135.0
+    elevation: float = -25.0
+
+
+# --- controller interface ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller sees at a control instant.
+
+    t [s]; roll, pitch: inclinometer [rad] (REP-103, relative to gravity); q: encoders
+    (n_legs, n_joints) [rad]; speed: the forward speed command [m/s] at this instant;
+    wheel_load: (n_legs,) contact-sensor force of the ground on each wheel along the platform's
+    z axis [N] (0 for a wheel in the air).
+    """
+
+    t: float
+    roll: float
+    pitch: float
+    q: np.ndarray
+    speed: float
+    wheel_load: np.ndarray | None = None
+
+
+class Controller(Protocol):
+    """A posture controller: ``command(measurement)`` -> (n_legs, n_joints) joint commands.
+
+    Posture and wheel slots are rates [rad/s], steering slots angles [rad], inert slots ignored.
+    """
+
+    name: str
+
+    def command(self, m: Measurement) -> np.ndarray: ...
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (np.cross costs ~20 us per call on small arrays)."""
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape)
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def wheel_rate_signs(vehicle: Vehicle) -> np.ndarray:
+    """(n_legs,) +1/-1: the sign of wheel rate that drives each wheel forward (+x) at nominal.
+
+    A wheel rolling forward on flat ground needs omega x (-r_w z) = -v x, i.e. an angular
+    velocity +v/r_w about +y; the sign is that of the wheel axis' y component.
+    """
+    axis = vehicle.chain(vehicle.q_nominal).wheel_axis
+    s = np.sign(axis[:, 1])
+    s[s == 0] = 1.0
+    return s
+
+
+class RigidController:
+    """The rigid nominal posture: legs and steering held, wheels at speed/r_w (no posture control).
+
+    The joint set-points are those at the first call (the posture the run starts with).
+    """
+
+    name = "none"
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.vehicle = vehicle
+        self._signs = wheel_rate_signs(vehicle)
+        self._steer0: np.ndarray | None = None
+
+    def command(self, m: Measurement) -> np.ndarray:
+        v = self.vehicle
+        if self._steer0 is None:
+            self._steer0 = m.q.copy()
+        out = np.zeros_like(m.q)
+        steer = v.role_mask(STEERING)
+        out[steer] = self._steer0[steer]
+        wheel = v.role_mask(WHEEL)
+        out[wheel] = (m.speed / v.wheel_radius * self._signs)[np.any(wheel, axis=1)]
+        return out
+
+
+class SimpleSuboptimalController:
+    """A compact sub-optimal posture controller (Eqs. 24, 26-28 with a simplified Eq. 22).
+
+    Stand-in for the controller of :mod:`hylos.control` when it is not available. Target
+    (Section 5): roll 0, pitch ``pitch_target``, z_g = ``z_g_target`` (default: the nominal
+    posture's), wheelbases from Eq. (28). Measured posture: roll and pitch from the inclinometer,
+    z_g and x_i from the encoders (contacts straight below the wheel centres, the paper's
+    simplified model over the average contact plane). Posture rates ``pdot = K (p* - p)``
+    (Eq. 24) become per-leg contact velocities in the platform frame::
+
+        z_i' = -(v_z + (omega x r_i)_z),  v_z = -z_g' (Eq. 26),  omega = (roll', pitch', 0)
+        x_i' = K_x (x_i* - x_i)
+
+    and joint rates by the least-squares inverse of each leg's posture Jacobian (rows x, z of
+    d(wheel centre)/dq, from the joint screws of the vehicle's chain geometry). All legs'
+    rates are scaled by one factor so none exceeds its speed limit; wheel rates follow
+    Eq. (17): ``(v + x_i')/r_w``.
+
+    A rigid platform on four stiff legs rests on a diagonal when the terrain is twisted (one
+    wheel in the air); the posture vector (roll, pitch, z_g) cannot see that mode. With
+    ``k_twist > 0`` and a four-wheel vehicle, the measured wheel loads feed back on the twist
+    mode ``w = (+1, -1, -1, +1)/2`` (FL, FR, RL, RR): ``z_i' += k_twist w_i (w . f)/(m g)`` [m/s],
+    which lifts the overloaded diagonal and lowers the other until the loads balance (a load
+    balancing term of our own; the paper's simulator had compliant wheel-soil contacts instead).
+    """
+
+    name = "suboptimal"
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        gains: Sequence[float] = (4.0, 4.0, 2.0, 1.0),
+        pitch_target: float = 0.0,
+        z_g_target: float | None = None,
+        k_twist: float = 0.3,
+    ) -> None:
+        from hylos.posture.suboptimal import suboptimal_wheelbases
+
+        self.vehicle = vehicle
+        self.k_roll, self.k_pitch, self.k_z, self.k_x = (float(g) for g in gains)
+        self._posture = vehicle.role_mask(POSTURE)
+        self._wheel = vehicle.role_mask(WHEEL)
+        self._steer = vehicle.role_mask(STEERING)
+        self._signs = wheel_rate_signs(vehicle)
+        self._rw = vehicle.wheel_radius
+        c0 = self._contacts(vehicle.q_nominal[None])[0]
+        self.z_g_target = float(c0[:, 2].mean()) if z_g_target is None else float(z_g_target)
+        self.pitch_target = float(pitch_target)
+        self.x_target = suboptimal_wheelbases(c0[:, 0], self.z_g_target, self.pitch_target)
+        self._qmax = vehicle.qdot_max
+        self._lim = np.where(self._posture, self._qmax, np.inf)
+        self._slots = [j for j in range(vehicle.n_joints) if np.any(self._posture[:, j])]
+        self._slide = np.asarray(vehicle.chain(vehicle.q_nominal).joint_is_slide, dtype=bool)
+        self._wheel_rows = np.any(self._wheel, axis=1)
+        self._steer0: np.ndarray | None = None
+        self.k_twist = float(k_twist)
+        self._weight = vehicle.total_mass * GRAVITY
+        self._twist = self._twist_mode(vehicle)
+
+    @staticmethod
+    def _twist_mode(vehicle: Vehicle) -> np.ndarray | None:
+        """(+1, -1, -1, +1)/2 in the legs' order for a 4-wheel vehicle (signs of x_i y_i)."""
+        if vehicle.n_legs != 4:
+            return None
+        c = vehicle.chain(vehicle.q_nominal).wheel_center
+        w = np.sign(c[:, 0] * c[:, 1])
+        return w / 2 if np.all(w != 0) and w.sum() == 0 else None
+
+    def _contacts(self, q: np.ndarray) -> np.ndarray:
+        c = self.vehicle.chain(q).wheel_center.copy()
+        c[..., 2] -= self._rw
+        return c
+
+    def command(self, m: Measurement) -> np.ndarray:
+        q = m.q
+        if self._steer0 is None:
+            self._steer0 = q.copy()
+        chain = self.vehicle.chain(q)
+        r = chain.wheel_center.copy()
+        r[:, 2] -= self._rw
+        # posture Jacobian d(wheel centre)/dq of each leg: axis x (centre - anchor) for a hinge,
+        # the axis for a slide (platform frame), rows x and z, posture slots only
+        slots = self._slots
+        axis = chain.joint_axis[:, slots]
+        lever = chain.wheel_center[:, None, :] - chain.joint_anchor[:, slots]
+        col = np.where(self._slide[:, slots, None], axis, _cross(axis, lever))
+        col = col * self._posture[:, slots, None]
+        jac = np.swapaxes(col[..., [0, 2]], -1, -2)  # (n, 2, len(slots))
+        # Eq. (24): posture rates
+        roll_dot = self.k_roll * (0.0 - m.roll)
+        pitch_dot = self.k_pitch * (self.pitch_target - m.pitch)
+        z_g = r[:, 2].mean()
+        zg_dot = self.k_z * (self.z_g_target - z_g)
+        x_dot = self.k_x * (self.x_target - r[:, 0])
+        omega = np.array([roll_dot, pitch_dot, 0.0])
+        v_z = -zg_dot  # Eq. (26)
+        z_dot = -(v_z + omega[0] * r[:, 1] - omega[1] * r[:, 0])  # (omega x r)_z
+        if self._twist is not None and self.k_twist > 0 and m.wheel_load is not None:
+            z_dot = z_dot + self.k_twist * self._twist * (self._twist @ m.wheel_load) / self._weight
+        target = np.stack([x_dot, z_dot], axis=-1)[..., None]
+        jt = np.swapaxes(jac, -1, -2)
+        qd = np.linalg.solve(jt @ jac + 1e-9 * np.eye(len(slots)), jt @ target)[..., 0]
+        out = np.zeros_like(q)
+        for a, j in enumerate(slots):
+            out[:, j] = np.where(self._posture[:, j], qd[:, a], 0.0)
+        ratio = np.max(np.abs(out) / self._lim)
+        if ratio > 1:
+            out[self._posture] /= ratio
+            x_dot = x_dot / ratio
+        out[self._steer] = self._steer0[self._steer]
+        # the contact moves at x_dot relative to the platform: the wheel rolls by v + x_dot
+        wheel_rate = (m.speed + x_dot) / self._rw * self._signs
+        out[self._wheel] = wheel_rate[self._wheel_rows]
+        return out
+
+
+class PostureControllerAdapter:
+    """Runs :class:`hylos.control.controller.PostureController` (Eq. 24, 22, 23) on the
+    simulated sensors: inclinometer and encoders in, joint rates and steering angles out.
+
+    The trajectory input is ``v_t = (speed, 0, 0)`` (straight ahead). ``last`` keeps the last
+    :class:`~hylos.control.controller.ControlCommand` (posture error, saturation flags).
+    """
+
+    def __init__(self, controller) -> None:
+        from hylos.control.controller import SensorReading
+
+        self._reading = SensorReading
+        self.inner = controller
+        self.vehicle = controller.vehicle
+        self.name = (
+            getattr(controller.target, "name", "posture") if controller.mode != "none" else "none"
+        )
+        self._steer = self.vehicle.role_mask(STEERING)
+        self._steer_rows = np.any(self._steer, axis=1)
+        target = controller.target
+        self.pitch_target = float(getattr(target, "pitch", 0.0))
+        self.last = None
+        controller.reset()
+
+    def command(self, m: Measurement) -> np.ndarray:
+        reading = self._reading(pitch=np.asarray(m.pitch), roll=np.asarray(m.roll), q=m.q, time=m.t)
+        cmd = self.inner.step(reading, np.array([m.speed, 0.0, 0.0]))
+        self.last = cmd
+        out = np.array(cmd.qdot, dtype=float)
+        out[self._steer] = np.asarray(cmd.steering)[self._steer_rows]
+        return out
+
+
+def make_controller(mode: str, vehicle: Vehicle, *, rate_hz: float = 10.0, **kwargs) -> Controller:
+    """The controller of a mode: "none" (rigid nominal), "suboptimal", "optimal".
+
+    "suboptimal" is :class:`hylos.control.controller.PostureController` with its sub-optimal
+    target (Eq. 28) when that module is importable, else :class:`SimpleSuboptimalController`;
+    ``implementation="simple"`` forces the latter. "optimal" uses ``hylos.control``'s on-line
+    optimal target (``OptimalTarget``) when it exists.
+    """
+    if mode not in CONTROLLER_MODES:
+        raise InvalidParameterError(
+            f"controller {mode!r} unknown; choose one of {', '.join(CONTROLLER_MODES)}"
+        )
+    if mode == "none":
+        return RigidController(vehicle)
+    implementation = kwargs.pop("implementation", "library")
+    try:
+        from hylos.control import controller as control
+    except ImportError:  # pragma: no cover - the library ships hylos.control
+        control = None
+    if mode == "suboptimal":
+        if implementation == "simple" or control is None:
+            return SimpleSuboptimalController(vehicle, **kwargs)
+        return PostureControllerAdapter(
+            control.PostureController(vehicle, rate_hz=rate_hz, **kwargs)
+        )
+    target_cls = getattr(control, "OptimalTarget", None) if control is not None else None
+    if target_cls is None:
+        raise InvalidParameterError(
+            "controller 'optimal' needs an on-line optimal posture target "
+            "(hylos.control.controller.OptimalTarget), which this installation lacks; use "
+            "'suboptimal' or 'none'"
+        )
+    target = (
+        target_cls.for_vehicle(vehicle)
+        if hasattr(target_cls, "for_vehicle")
+        else target_cls(vehicle)
+    )
+    return PostureControllerAdapter(
+        control.PostureController(vehicle, target=target, rate_hz=rate_hz, **kwargs)
+    )
+
+
+# --- model building -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ModelMap:
+    """Where the vehicle lives in the compiled model (ids and addresses; -1 for inert slots)."""
+
+    platform_body: int
+    root_body: int
+    free_qpos: int
+    free_dof: int
+    joint_qpos: np.ndarray
+    joint_dof: np.ndarray
+    actuator: np.ndarray
+    wheel_bodies: np.ndarray
+    wheel_geoms: np.ndarray
+    force_sensor_adr: np.ndarray
+    terrain_geom: int
+
+
+def _collision_wheel_geoms(spec: mujoco.MjSpec, body_name: str) -> list:
+    body = spec.body(body_name)
+    return [g for g in body.geoms if g.contype or g.conaffinity]
+
+
+def build_simulation_model(
+    vehicle: Vehicle,
+    xml: str,
+    terrain: Terrain,
+    *,
+    platform_body: str = "platform",
+    contact: ContactSettings | None = None,
+    actuators: ActuatorSettings | None = None,
+    wheel_collision: str = "sphere",
+    faults: FaultConfig | None = None,
+) -> tuple[mujoco.MjModel, ModelMap, mujoco.MjSpec]:
+    """Compile the vehicle on the terrain with Hylos-like actuators, sensors and settings.
+
+    ``vehicle`` gives the joint names and roles, wheel radii and speed limits; ``xml`` is its
+    MJCF (joint names as in ``vehicle.joint_names``). Returns (model, map, spec).
+    """
+    faults = faults if faults is not None else FaultConfig()
+    spec = mujoco.MjSpec.from_string(xml)
+    friction = float(vehicle.friction)
+    add_terrain(spec, terrain, friction=friction)
+    names = vehicle.joint_names
+    roles = vehicle.joint_roles
+    joints = {j.name for j in spec.joints}
+    pairs, limits = [], {}
+    for i in range(vehicle.n_legs):
+        for j in range(vehicle.n_joints):
+            if roles[i, j] in (POSTURE, STEERING, WHEEL):
+                if names[i][j] not in joints:
+                    raise InvalidParameterError(
+                        f"joint {names[i][j]!r} of {vehicle.name!r} is not in the MJCF; its "
+                        f"joints are: {', '.join(sorted(joints))}"
+                    )
+                pairs.append((names[i][j], str(roles[i, j])))
+                limits[names[i][j]] = float(vehicle.qdot_max[i, j])
+    apply_actuator_settings(spec, pairs, limits, actuators)
+    # wheels: collision geom and contact sensor
+    wheel_joint = {i: names[i][int(np.argmax(roles[i] == WHEEL))] for i in range(vehicle.n_legs)}
+    body_of = {}
+    for b in spec.bodies:
+        for jt in b.joints:
+            body_of[jt.name] = b.name
+    wheel_geom_names = []
+    for i in range(vehicle.n_legs):
+        bname = body_of[wheel_joint[i]]
+        geoms = _collision_wheel_geoms(spec, bname)
+        if wheel_collision == "sphere":
+            for g in geoms:
+                g.contype = 0
+                g.conaffinity = 0
+            gname = f"{vehicle.leg_names[i]}_wheel_contact"
+            spec.body(bname).add_geom(
+                name=gname,
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[float(vehicle.wheel_radius[i]), 0, 0],
+                contype=1,
+                conaffinity=0,
+                group=3,
+                rgba=[0, 0, 0, 0],
+                friction=[friction, 0.005, 0.0001],
+                mass=0.0,
+            )
+        else:
+            if not geoms:
+                raise InvalidParameterError(
+                    f"wheel body {bname!r} has no colliding geom; use wheel_collision='sphere'"
+                )
+            gname = geoms[0].name
+            if not gname:
+                gname = geoms[0].name = f"{vehicle.leg_names[i]}_wheel_contact"
+        wheel_geom_names.append(gname)
+        spec.add_sensor(
+            name=f"{vehicle.leg_names[i]}_contact_force",
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname=gname,
+            intprm=[3, 3, 1],  # data found|force, reduce netforce, num 1
+        )
+    if faults.payload_mass > 0:
+        spec.body(platform_body).add_body(
+            name="payload",
+            pos=list(faults.payload_offset),
+            mass=float(faults.payload_mass),
+            inertia=[1e-5, 1e-5, 1e-5],
+            explicitinertial=True,
+        )
+    apply_contact_settings(spec, contact)
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise SimulationError(f"MuJoCo could not compile the simulation model: {exc}") from None
+
+    def jid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+    pb = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, platform_body)
+    if pb < 0:
+        raise InvalidParameterError(f"platform body {platform_body!r} is not in the model")
+    root = int(model.body_rootid[pb])
+    free = [j for j in range(model.njnt) if model.jnt_bodyid[j] == root]
+    if not free or model.jnt_type[free[0]] != mujoco.mjtJoint.mjJNT_FREE:
+        raise InvalidParameterError(
+            f"the root body of {platform_body!r} has no free joint; the dynamic engine needs a "
+            "floating base"
+        )
+    shape = roles.shape
+    qadr = np.full(shape, -1)
+    dadr = np.full(shape, -1)
+    act = np.full(shape, -1)
+    act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)}
+    for i in range(shape[0]):
+        for j in range(shape[1]):
+            if roles[i, j] in (POSTURE, STEERING, WHEEL):
+                k = jid(names[i][j])
+                qadr[i, j] = model.jnt_qposadr[k]
+                dadr[i, j] = model.jnt_dofadr[k]
+                act[i, j] = act_of_joint.get(k, -1)
+    wb = np.array([model.jnt_bodyid[jid(wheel_joint[i])] for i in range(vehicle.n_legs)], dtype=int)
+    wg = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in wheel_geom_names])
+    sadr = np.array(
+        [
+            model.sensor_adr[
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{leg}_contact_force")
+            ]
+            for leg in vehicle.leg_names
+        ]
+    )
+    tg = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain")
+    mapping = ModelMap(
+        platform_body=pb,
+        root_body=root,
+        free_qpos=int(model.jnt_qposadr[free[0]]),
+        free_dof=int(model.jnt_dofadr[free[0]]),
+        joint_qpos=qadr,
+        joint_dof=dadr,
+        actuator=act,
+        wheel_bodies=wb,
+        wheel_geoms=wg,
+        force_sensor_adr=sadr,
+        terrain_geom=tg,
+    )
+    return model, mapping, spec
+
+
+# --- results ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SimResult:
+    """A finished run: the log (arrays over samples), the outcome and timing.
+
+    Log arrays (k samples at ``log_rate``): t (k,) [s]; position (k, 3) [m] platform origin;
+    roll, pitch, yaw (k,) [rad] true attitude (roll/pitch relative to gravity);
+    roll_measured, pitch_measured (k,) inclinometer at the last control instant [rad];
+    q (k, n, j) joints [rad]; command (k, n, j) actuator commands; wheel_force (k, n, 3) [N]
+    net force of the ground on each wheel, world frame; normal_force (k, n) [N] its component
+    along the terrain normal below the wheel; contact_points (k, n, 3) [m]; com (k, 3) [m];
+    margin (k,) true m_s [rad] (Eq. 10, force-angle, from the true contact points and COM).
+    """
+
+    vehicle: str
+    leg_names: tuple[str, ...]
+    controller: str
+    t: np.ndarray
+    position: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    roll_measured: np.ndarray
+    pitch_measured: np.ndarray
+    q: np.ndarray
+    command: np.ndarray
+    wheel_force: np.ndarray
+    normal_force: np.ndarray
+    contact_points: np.ndarray
+    com: np.ndarray
+    margin: np.ndarray
+    tipped_over: bool
+    reason: str
+    faults: tuple[str, ...]
+    sim_time: float
+    wall_time: float
+    physics_steps: int
+    timestep: float
+    warnings: tuple[str, ...]
+    roll_target: float = 0.0
+    pitch_target: float = 0.0
+    video_frames: int = 0
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Flat log columns (name -> (k,) array) for CSV/Parquet writers."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for a, name in enumerate("xyz"):
+            cols[name] = self.position[:, a]
+        cols.update(
+            roll=self.roll,
+            pitch=self.pitch,
+            yaw=self.yaw,
+            roll_measured=self.roll_measured,
+            pitch_measured=self.pitch_measured,
+            margin=self.margin,
+        )
+        for i, leg in enumerate(self.leg_names):
+            cols[f"fn_{leg}"] = self.normal_force[:, i]
+            for j in range(self.q.shape[2]):
+                cols[f"q_{leg}_{j}"] = self.q[:, i, j]
+        return cols
+
+    def summary(self) -> dict:
+        """Metrics of Figs 10-12 (JSON-friendly): attitude errors, force balance, m_s."""
+        fn = self.normal_force
+        std = fn.std(axis=1) if len(fn) else np.zeros(0)
+        mean_load = fn.mean() if fn.size else math.nan
+        after = self.t >= 0
+
+        def mx(a: np.ndarray) -> float:
+            return float(np.max(a)) if a.size else math.nan
+
+        return {
+            "vehicle": self.vehicle,
+            "engine": "mujoco",
+            "controller": self.controller,
+            "max_roll_error_deg": math.degrees(mx(np.abs(self.roll[after] - self.roll_target))),
+            "max_pitch_error_deg": math.degrees(mx(np.abs(self.pitch[after] - self.pitch_target))),
+            "normal_force_std_max_N": mx(std),
+            "normal_force_std_mean_N": float(std.mean()) if std.size else math.nan,
+            "normal_force_min_over_mean": float(fn.min() / mean_load) if fn.size else math.nan,
+            "margin_mean_rad": float(np.mean(self.margin)) if self.margin.size else math.nan,
+            "margin_min_rad": float(np.min(self.margin)) if self.margin.size else math.nan,
+            "tipped_over": self.tipped_over,
+            "reason": self.reason,
+            "faults": list(self.faults),
+            "sim_time_s": self.sim_time,
+            "wall_time_s": self.wall_time,
+            "real_time_factor": self.real_time_factor,
+            "physics_steps": self.physics_steps,
+            "timestep_s": self.timestep,
+            "warnings": list(self.warnings),
+            "video_frames": self.video_frames,
+        }
+
+
+# --- the engine ---------------------------------------------------------------------------------
+def attitude_from_up(up_platform: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(roll, pitch) [rad] from the 'up' direction (against gravity) in platform coordinates.
+
+    For R = Rz(yaw) Ry(pitch) Rx(roll), world z in platform coordinates is
+    (-sin pitch, sin roll cos pitch, cos roll cos pitch), hence roll = atan2(u_y, u_z) and
+    pitch = atan2(-u_x, hypot(u_y, u_z)) (REP-103: positive pitch = nose down).
+    """
+    u = np.asarray(up_platform, dtype=float)
+    roll = np.arctan2(u[..., 1], u[..., 2])
+    pitch = np.arctan2(-u[..., 0], np.hypot(u[..., 1], u[..., 2]))
+    return roll, pitch
+
+
+def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return q
+
+
+class MujocoSimulation:
+    """A vehicle on a terrain in MuJoCo, ready to :meth:`run`.
+
+    Parameters
+    ----------
+    vehicle : the kinematic model (names, roles, limits, wheel radii); the controller uses it.
+    xml : the vehicle's MJCF.
+    terrain : a HeightfieldTerrain or PlaneTerrain (the same object serves the analysis).
+    config : run settings.
+    controller : a :class:`Controller`, or a mode name ("none", "suboptimal", "optimal").
+    platform_body : name of the platform body in the MJCF.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        xml: str,
+        terrain: Terrain,
+        config: SimConfig | None = None,
+        controller: Controller | str = "none",
+        *,
+        platform_body: str = "platform",
+    ) -> None:
+        self.config = cfg = config if config is not None else SimConfig()
+        self.vehicle = vehicle
+        faults = cfg.faults
+        if faults.hole is not None:
+            if not isinstance(terrain, HeightfieldTerrain):
+                raise InvalidParameterError(
+                    "the 'hole' fault needs a heightfield terrain; sample the terrain with "
+                    "HeightfieldTerrain.from_terrain(terrain, extent, cell) first"
+                )
+            x, y, r, d = faults.hole
+            terrain = with_hole(terrain, (x, y), r, d)
+        self.terrain = terrain
+        all_joints = {n for leg in vehicle.joint_names for n in leg}
+        for j in list(faults.stuck_joints) + [j for j, _ in faults.slowed_joints]:
+            if j not in all_joints:
+                raise InvalidParameterError(
+                    f"fault on joint {j!r}: no such joint; joints are "
+                    f"{', '.join(sorted(all_joints))}"
+                )
+        for j, f in faults.slowed_joints:
+            if not 0 < f < 1:
+                raise InvalidParameterError(f"slowed joint {j!r}: factor {f} must be in (0, 1)")
+        self.model, self.map, self.spec = build_simulation_model(
+            vehicle,
+            xml,
+            terrain,
+            platform_body=platform_body,
+            contact=cfg.contact,
+            actuators=cfg.actuators,
+            wheel_collision=cfg.wheel_collision,
+            faults=faults,
+        )
+        self.data = mujoco.MjData(self.model)
+        self.controller: Controller = (
+            make_controller(controller, vehicle, rate_hz=cfg.control_rate)
+            if isinstance(controller, str)
+            else controller
+        )
+        self.rng = np.random.default_rng(cfg.seed)
+        flat = {n: (i, j) for i, leg in enumerate(vehicle.joint_names) for j, n in enumerate(leg)}
+        self._stuck = np.zeros(vehicle.joint_roles.shape, dtype=bool)
+        for n in faults.stuck_joints:
+            self._stuck[flat[n]] = True
+        self._slow = np.ones(vehicle.joint_roles.shape)
+        for n, f in faults.slowed_joints:
+            self._slow[flat[n]] = f
+        self._cycle = np.array(vehicle.support_cycle, dtype=int)
+        self._force_idx = (self.map.force_sensor_adr[:, None] + np.arange(1, 4)).ravel()
+        self._cycle_next = np.roll(self._cycle, -1)
+        self._faulty_actuators = bool(faults.stuck_joints or faults.slowed_joints)
+        self._valid = self.map.joint_qpos >= 0
+        act = self.map.actuator
+        self._rate = vehicle.role_mask(POSTURE) | vehicle.role_mask(WHEEL)
+        self._rate_lim = np.where(self._rate, vehicle.qdot_max, np.inf)
+        self._steer_act = vehicle.role_mask(STEERING) & (act >= 0)
+        self._has_act = act >= 0
+        self._act_ids = act[self._has_act]
+        self._qpos_valid = self.map.joint_qpos[self._valid]
+        self._mass = float(np.sum(self.model.body_mass[self.map.root_body :]))
+        self.pose0: Pose | None = None
+        #: initial clearance of the wheels along the platform z axis [m] (0: touching)
+        self._lift = 0.0
+
+    # --- state --------------------------------------------------------------------------------
+    def reset(self, q0: np.ndarray | None = None) -> Pose:
+        """Place the vehicle (joint values q0, default nominal) on the terrain at rest."""
+        v, cfg, m, d = self.vehicle, self.config, self.model, self.data
+        q0 = v.q_nominal if q0 is None else v.check_q(q0)
+        pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
+        mujoco.mj_resetData(m, d)
+        fq = self.map.free_qpos
+        R = pose.rotation
+        # the platform body frame is the platform frame (origin G), wheels touching the ground
+        d.qpos[fq : fq + 3] = pose.position + self._lift * pose.rotation[..., :, 2]
+        d.qpos[fq + 3 : fq + 7] = _quat_from_matrix(R)
+        qa = self.map.joint_qpos
+        d.qpos[qa[self._valid]] = q0[self._valid]
+        for a in range(m.nu):
+            adr = m.actuator_actadr[a]
+            jq = m.jnt_qposadr[m.actuator_trnid[a, 0]]
+            if adr >= 0:
+                d.act[adr] = d.qpos[jq]
+        act = self.map.actuator
+        steer = v.role_mask(STEERING) & (act >= 0)
+        d.ctrl[act[steer]] = q0[steer]
+        mujoco.mj_forward(m, d)
+        self.pose0 = pose
+        return pose
+
+    def _up_platform(self) -> np.ndarray:
+        R = self.data.xmat[self.map.platform_body].reshape(3, 3)
+        g = self.model.opt.gravity
+        return -(R.T @ g) / np.linalg.norm(g)
+
+    def _encoders(self) -> np.ndarray:
+        q = np.zeros(self.vehicle.joint_roles.shape)
+        q[self._valid] = self.data.qpos[self.map.joint_qpos[self._valid]]
+        res = self.config.sensors.encoder_resolution
+        if res > 0:
+            q = np.round(q / res) * res
+        return q
+
+    def measure(self, t: float, speed: float, faults_on: bool) -> Measurement:
+        """Simulated sensors: inclinometer (noise, bias, faults) and encoders."""
+        s, f = self.config.sensors, self.config.faults
+        roll, pitch = attitude_from_up(self._up_platform())
+        noise = s.inclinometer_noise + (f.inclinometer_noise if faults_on else 0.0)
+        bias = np.array(s.inclinometer_bias) + (np.array(f.inclinometer_bias) if faults_on else 0.0)
+        e = self.rng.standard_normal(2) * noise if noise > 0 else np.zeros(2)
+        d = self.data
+        zp = d.xmat[self.map.platform_body].reshape(3, 3)[:, 2]
+        load = -(d.sensordata[self._force_idx].reshape(-1, 3) @ zp)
+        return Measurement(
+            t=t,
+            roll=float(roll + bias[0] + e[0]),
+            pitch=float(pitch + bias[1] + e[1]),
+            q=self._encoders(),
+            speed=speed,
+            wheel_load=load,
+        )
+
+    def _apply_command(self, cmd: np.ndarray, faults_on: bool) -> None:
+        d = self.data
+        cmd = np.array(cmd, dtype=float)
+        if cmd.shape != self._rate.shape or not np.all(np.isfinite(cmd[self._valid])):
+            raise SimulationError(
+                f"controller {self.controller.name!r} returned a command of shape {cmd.shape} "
+                f"or with NaN; expected finite values of shape {self._rate.shape}"
+            )
+        lim = self._rate_lim
+        if faults_on and (self._faulty_actuators):
+            cmd = np.where(self._rate, cmd * self._slow, cmd)
+            lim = lim * self._slow
+            cmd[self._stuck & self._rate] = 0.0
+            stuck_steer = self._stuck & self._steer_act
+            if np.any(stuck_steer):
+                cmd[stuck_steer] = d.qpos[self.map.joint_qpos[stuck_steer]]
+        np.clip(cmd, -lim, lim, out=cmd)
+        d.ctrl[self._act_ids] = cmd[self._has_act]
+
+    def true_margin(self) -> float:
+        """m_s (Eq. 10, force-angle) from MuJoCo's state: true contact points, COM, gravity.
+
+        A lean version of :func:`hylos.criteria.stability.tipover_angles` for one state (the
+        online safety check runs it at the control rate); the log's margin uses the library
+        function itself.
+        """
+        d = self.data
+        wb = self.map.wheel_bodies
+        pts, _ = self._contact_points(d.xpos[wb], d.xmat[wb])
+        c = d.subtree_com[self.map.root_body]
+        f = self.model.opt.gravity
+        p0 = pts[self._cycle]
+        a = pts[self._cycle_next] - p0
+        a /= np.sqrt(np.einsum("ij,ij->i", a, a))[:, None]
+        rel = p0 - c
+        lvec = rel - np.einsum("ij,ij->i", rel, a)[:, None] * a
+        fs = f - (a @ f)[:, None] * a
+        cr = _cross(lvec, fs)
+        ang = np.arctan2(np.sqrt(np.einsum("ij,ij->i", cr, cr)), np.einsum("ij,ij->i", lvec, fs))
+        sign = np.where(np.einsum("ij,ij->i", cr, a) > 0, 1.0, -1.0)
+        return float(np.min(sign * ang))
+
+    def _wheel_axes_world(self, xmat: np.ndarray) -> np.ndarray:
+        """(..., n, 3) wheel spin axes in world from the wheel bodies' orientations."""
+        wj = self._wheel_axis_local
+        R = xmat.reshape(xmat.shape[:-1] + (3, 3))
+        return np.einsum("...ij,...j->...i", R, wj)
+
+    @property
+    def _wheel_axis_local(self) -> np.ndarray:
+        if not hasattr(self, "_axis_local"):
+            m = self.model
+            axes = []
+            for b in self.map.wheel_bodies:
+                j = [k for k in range(m.njnt) if m.jnt_bodyid[k] == b][0]
+                axes.append(m.jnt_axis[j])
+            self._axis_local = np.array(axes)
+        return self._axis_local
+
+    def _contact_points(self, centre: np.ndarray, xmat: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Disk-terrain contact (DESIGN slip 7) below each wheel: (points, normals)."""
+        n = self.terrain.normal(centre[..., :2])
+        sigma = self._wheel_axes_world(xmat)
+        u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
+        u /= np.linalg.norm(u, axis=-1, keepdims=True)
+        return centre - self.vehicle.wheel_radius[:, None] * u, n
+
+    def _check_warnings(self) -> None:
+        w = self.data.warning
+        for kind in _DIVERGENCE:
+            if w[kind].number > 0:
+                raise SimulationError(
+                    f"MuJoCo diverged at t = {self.data.time:.4f} s "
+                    f"({mujoco.mjtWarning(kind).name} at DOF {w[kind].lastinfo}); "
+                    "reduce the time step or the contact stiffness, or check the model"
+                )
+
+    # --- running ------------------------------------------------------------------------------
+    def run(
+        self,
+        *,
+        video: VideoConfig | None = None,
+        progress: Callable[[float, float], None] | None = None,
+        gravity_tilt: Callable[[float], tuple[float, float]] | None = None,
+        q0: np.ndarray | None = None,
+    ) -> SimResult:
+        """Run ``config.duration`` seconds after a braked settling period.
+
+        Parameters
+        ----------
+        video : write a headless MP4.
+        progress : called with (t, duration) at every control instant.
+        gravity_tilt : t -> (slope, downhill azimuth) [rad]: tilt gravity instead of the terrain
+            (a tilting table: on flat ground equivalent to a planar slope), evaluated at the
+            control rate; ``None`` keeps gravity vertical.
+        q0 : initial joint values (default nominal).
+        """
+        cfg, m, d, v = self.config, self.model, self.data, self.vehicle
+        self.reset(q0)
+        dt = m.opt.timestep
+        g0 = float(np.linalg.norm(m.opt.gravity)) or GRAVITY
+
+        def set_gravity(t: float) -> None:
+            if gravity_tilt is None:
+                return
+            eta, az = gravity_tilt(t)
+            m.opt.gravity[:] = g0 * np.array(
+                [math.sin(eta) * math.cos(az), math.sin(eta) * math.sin(az), -math.cos(eta)]
+            )
+
+        hold = RigidController(v)
+        wall0 = time.perf_counter()
+        # settle, braked and held
+        set_gravity(0.0)
+        n_settle = int(round(cfg.settle_time / dt))
+        if n_settle:
+            self._apply_command(hold.command(self.measure(0.0, 0.0, False)), False)
+            mujoco.mj_step(m, d, nstep=n_settle)
+            self._check_warnings()
+        t_start = d.time
+        n_total = int(round(cfg.duration / dt))
+        n_ctrl = max(1, int(round(1.0 / (cfg.control_rate * dt))))
+        n_log = max(1, int(round(1.0 / (cfg.log_rate * dt))))
+        k_log = n_total // n_log + 1
+        nl, nj = v.joint_roles.shape
+        nb = len(self.map.wheel_bodies)
+        log_t = np.empty(k_log)
+        log_qpos = np.empty((k_log, m.nq))
+        log_sens = np.empty((k_log, m.nsensordata))
+        log_xpos = np.empty((k_log, nb, 3))
+        log_xmat = np.empty((k_log, nb, 9))
+        log_pmat = np.empty((k_log, 9))
+        log_com = np.empty((k_log, 3))
+        log_grav = np.empty((k_log, 3))
+        log_meas = np.empty((k_log, 2))
+        log_cmd = np.zeros((k_log, nl, nj))
+        renderer = None
+        frames_written = 0
+        if video is not None:
+            renderer, writer, cam = _open_video(m, video)
+            frame_times = np.arange(0.0, cfg.duration + 1e-9, 1.0 / video.fps)
+            frame_steps = list(np.round(frame_times / dt).astype(int))
+        else:
+            frame_steps = []
+        wb = self.map.wheel_bodies
+        pb = self.map.platform_body
+        rb = self.map.root_body
+        qa = self.map.joint_qpos
+        cmd = np.zeros((nl, nj))
+        meas = (0.0, 0.0)
+        below_since: float | None = None
+        tipped, reason = False, "completed"
+        k = 0
+        step = 0
+        next_ctrl, next_log = 0, 0
+        fi = 0
+        faults = self.config.faults
+        try:
+            while True:
+                t = step * dt
+                if step == next_log:
+                    log_t[k] = t
+                    log_qpos[k] = d.qpos
+                    log_sens[k] = d.sensordata
+                    log_xpos[k] = d.xpos[wb]
+                    log_xmat[k] = d.xmat[wb]
+                    log_pmat[k] = d.xmat[pb]
+                    log_com[k] = d.subtree_com[rb]
+                    log_grav[k] = m.opt.gravity
+                    log_meas[k] = meas
+                    log_cmd[k] = cmd
+                    k += 1
+                    next_log += n_log
+                    up = -(d.xmat[pb].reshape(3, 3).T @ m.opt.gravity)
+                    roll, pitch = attitude_from_up(up)
+                    sl = cfg.safety
+                    if abs(roll) > sl.max_roll or abs(pitch) > sl.max_pitch:
+                        tipped = True
+                        reason = (
+                            f"tipped over at t = {t:.2f} s: roll {math.degrees(roll):.1f} deg, "
+                            f"pitch {math.degrees(pitch):.1f} deg past the limits "
+                            f"({math.degrees(sl.max_roll):.0f}, "
+                            f"{math.degrees(sl.max_pitch):.0f} deg)"
+                        )
+                        if sl.stop_on_tipover:
+                            break
+                if fi < len(frame_steps) and step == frame_steps[fi]:
+                    cam.lookat[:] = d.xpos[pb]
+                    renderer.update_scene(d, camera=cam)
+                    writer.append_data(renderer.render())
+                    frames_written += 1
+                    fi += 1
+                if step >= n_total:
+                    break
+                if step == next_ctrl:
+                    set_gravity(t)
+                    faults_on = t >= faults.start_time
+                    ramp = 1.0 if cfg.speed_ramp <= 0 else min(1.0, t / cfg.speed_ramp)
+                    mm = self.measure(t, cfg.speed * ramp, faults_on)
+                    meas = (mm.roll, mm.pitch)
+                    cmd = np.asarray(self.controller.command(mm), dtype=float)
+                    self._apply_command(cmd, faults_on)
+                    next_ctrl += n_ctrl
+                    ms = self.true_margin()
+                    if ms < 0:
+                        below_since = t if below_since is None else below_since
+                        if t - below_since >= cfg.safety.tipover_hold - 1e-9 and not tipped:
+                            tipped = True
+                            reason = (
+                                f"tipped over at t = {below_since:.2f} s: true stability "
+                                f"margin m_s < 0 for {cfg.safety.tipover_hold:g} s"
+                            )
+                            if cfg.safety.stop_on_tipover:
+                                break
+                    else:
+                        below_since = None
+                    if progress is not None:
+                        progress(t, cfg.duration)
+                nxt = min(next_ctrl, next_log, n_total)
+                if fi < len(frame_steps):
+                    nxt = min(nxt, frame_steps[fi])
+                nstep = nxt - step
+                if nstep > 0:
+                    mujoco.mj_step(m, d, nstep=nstep)
+                    step = nxt
+                    self._check_warnings()
+                    if not np.isfinite(d.qacc).all():
+                        raise SimulationError(f"MuJoCo state is not finite at t = {d.time:.4f} s")
+        finally:
+            if renderer is not None:
+                writer.close()
+                renderer.close()
+        wall = time.perf_counter() - wall0
+        del t_start
+        # --- post-processing, vectorised over the log -------------------------------------------
+        s = slice(0, k)
+        fq = self.map.free_qpos
+        qpos = log_qpos[s]
+        q = np.zeros((k, nl, nj))
+        q[:, self._valid] = qpos[:, qa[self._valid]]
+        pmat = log_pmat[s].reshape(k, 3, 3)
+        grav = log_grav[s]
+        up = -np.einsum("kji,kj->ki", pmat, grav) / np.linalg.norm(grav, axis=-1, keepdims=True)
+        roll, pitch = attitude_from_up(up)
+        yaw = np.arctan2(pmat[:, 1, 0], pmat[:, 0, 0])
+        pts, normals = self._contact_points(log_xpos[s], log_xmat[s])
+        # the contact sensor reports the force of the wheel on the ground: negate
+        adr = self.map.force_sensor_adr
+        force = -np.stack([log_sens[s][:, a + 1 : a + 4] for a in adr], axis=1)
+        fn = np.sum(force * normals, axis=-1)
+        theta = tipover_angles(pts, log_com[s], self._mass * grav, v.support_cycle)
+        warnings = []
+        for kind in _CAPACITY:
+            if d.warning[kind].number > 0:
+                warnings.append(f"{mujoco.mjtWarning(kind).name} x{d.warning[kind].number}")
+        target_pitch = float(getattr(self.controller, "pitch_target", 0.0))
+        return SimResult(
+            vehicle=v.name,
+            leg_names=tuple(v.leg_names),
+            controller=self.controller.name,
+            t=log_t[s].copy(),
+            position=qpos[:, fq : fq + 3].copy(),
+            roll=roll,
+            pitch=pitch,
+            yaw=yaw,
+            roll_measured=log_meas[s, 0].copy(),
+            pitch_measured=log_meas[s, 1].copy(),
+            q=q,
+            command=log_cmd[s].copy(),
+            wheel_force=force,
+            normal_force=fn,
+            contact_points=pts,
+            com=log_com[s].copy(),
+            margin=stability_margin(theta),
+            tipped_over=tipped,
+            reason=reason,
+            faults=tuple(faults.active()),
+            sim_time=float(log_t[k - 1]) if k else 0.0,
+            wall_time=wall,
+            physics_steps=step + n_settle,
+            timestep=dt,
+            warnings=tuple(warnings),
+            roll_target=0.0,
+            pitch_target=target_pitch if self.controller.name != "none" else 0.0,
+            video_frames=frames_written,
+        )
+
+
+# --- video --------------------------------------------------------------------------------------
+def ensure_headless_gl() -> None:
+    """Use EGL for off-screen rendering when no backend was chosen (MUJOCO_GL unset at import)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from mujoco.rendering.classic import gl_context
+
+    if getattr(gl_context, "_MUJOCO_GL", "egl") == "" and not os.environ.get("DISPLAY"):
+        os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+        from mujoco.egl import GLContext
+
+        gl_context.GLContext = GLContext
+
+
+def _open_video(model: mujoco.MjModel, video: VideoConfig):
+    import imageio.v2 as iio
+
+    for label in ("width", "height"):
+        value = getattr(video, label)
+        if not (isinstance(value, int) and 16 <= value <= 4096):
+            raise InvalidParameterError(f"video {label} = {value!r}: need an integer in [16, 4096]")
+    if not (math.isfinite(video.fps) and video.fps > 0):
+        raise InvalidParameterError(f"video fps = {video.fps!r}: must be > 0")
+    ensure_headless_gl()
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, video.width)
+    model.vis.global_.offheight = max(model.vis.global_.offheight, video.height)
+    renderer = mujoco.Renderer(model, video.height, video.width)
+    path = Path(video.path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = iio.get_writer(
+        str(path),
+        fps=video.fps,
+        codec="libx264",
+        quality=7,
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+    )
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance = video.distance
+    cam.azimuth = video.azimuth
+    cam.elevation = video.elevation
+    return renderer, writer, cam
+
+
+def simulate(
+    vehicle: Vehicle,
+    xml: str,
+    terrain: Terrain,
+    config: SimConfig | None = None,
+    controller: Controller | str = "none",
+    **run_kwargs,
+) -> SimResult:
+    """Build a :class:`MujocoSimulation` and run it once (convenience)."""
+    return MujocoSimulation(vehicle, xml, terrain, config, controller).run(**run_kwargs)
+
+
+def hylos_simulation(
+    terrain: Terrain,
+    config: SimConfig | None = None,
+    controller: Controller | str = "none",
+    params=None,
+) -> MujocoSimulation:
+    """Hylos (closed-form kinematics for the controller, generated MJCF for MuJoCo)."""
+    from hylos.model.hylos_closed_form import HylosClosedForm
+    from hylos.model.mjcf_hylos import hylos_mjcf
+    from hylos.model.params import HylosParams
+
+    p = params if params is not None else HylosParams()
+    return MujocoSimulation(HylosClosedForm(p), hylos_mjcf(p), terrain, config, controller)
+
+
+__all__ = [
+    "CONTROLLER_MODES",
+    "Controller",
+    "FaultConfig",
+    "Measurement",
+    "ModelMap",
+    "MujocoSimulation",
+    "RigidController",
+    "SafetyLimits",
+    "SensorConfig",
+    "SimConfig",
+    "SimResult",
+    "SimpleSuboptimalController",
+    "VideoConfig",
+    "attitude_from_up",
+    "build_simulation_model",
+    "hylos_simulation",
+    "make_controller",
+    "simulate",
+]
