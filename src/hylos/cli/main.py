@@ -12,6 +12,7 @@ from hylos.errors import HylosError
 
 def build_parser() -> argparse.ArgumentParser:
     from hylos.cli.analyze import add_analyze_parser
+    from hylos.cli.posture_commands import add_optimize_parser, add_slope_map_parser
     from hylos.cli.robots import add_model_parser, add_robots_parser
 
     parser = argparse.ArgumentParser(
@@ -21,6 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"hylos {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     add_analyze_parser(sub)
+    add_optimize_parser(sub)
+    add_slope_map_parser(sub)
     add_robots_parser(sub)
     add_model_parser(sub)
     return parser

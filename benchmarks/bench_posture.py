@@ -1,0 +1,167 @@
+"""Benchmark: optimal-posture solve time (cold / warm-started) and slope-map time (Fig. 8).
+
+Run: ``python benchmarks/bench_posture.py [--out out/bench] [--n 200] [--quick]``.
+
+- Cold: :func:`optimal_posture` from its default start, on ``n`` random slopes (seeded;
+  eta_s uniform in [0, 40] deg, theta_s uniform in [0, 360) deg).
+- Warm (the on-line case, one control tick later): the terrain under the robot changed by up to
+  +-1 deg in slope and heading; x0 = the previous tick's optimum. Reported for the default
+  tolerance (1e-10, relative on Phi) and for the on-line setting 1e-6.
+- Slope map: nominal, sub-optimal and optimal postures over 0-60 deg x 0-360 deg at
+  1 x 5 deg (and coarser grids, to show how the time grows with resolution).
+
+One core: set OMP/OPENBLAS/MKL threads to 1 before numpy is imported.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from hylos.analysis import slope_terrain  # noqa: E402
+from hylos.model.hylos_closed_form import HylosClosedForm  # noqa: E402
+from hylos.posture.optimal import (  # noqa: E402
+    default_clearance,
+    default_posture_bounds,
+    optimal_posture,
+)
+from hylos.posture.slope_map import slope_map  # noqa: E402
+
+
+def _stats(times: list[float]) -> dict:
+    a = np.asarray(times) * 1e3
+    return {
+        "median_ms": float(np.median(a)),
+        "p95_ms": float(np.percentile(a, 95)),
+        "max_ms": float(a.max()),
+        "n": int(a.size),
+    }
+
+
+def bench_optimizer(n: int, seed: int = 0) -> dict:
+    v = HylosClosedForm()
+    bounds, clearance = default_posture_bounds(v), default_clearance(v)  # computed once, on-line
+    rng = np.random.default_rng(seed)
+    cold_t, warm_t, warm6_t = [], [], []
+    cold_it, warm_it, warm6_it = [], [], []
+    not_converged = {"cold": 0, "warm": 0, "warm_1e-6": 0}
+    for _ in range(n):
+        eta = rng.uniform(0, math.radians(40))
+        th = rng.uniform(0, 2 * math.pi)
+        t0 = time.perf_counter()
+        cold = optimal_posture(v, slope_terrain(eta), th, bounds=bounds, clearance=clearance)
+        cold_t.append(time.perf_counter() - t0)
+        cold_it.append(cold.iterations)
+        not_converged["cold"] += not cold.converged
+        eta2 = min(max(eta + rng.uniform(-1, 1) * math.radians(1), 0.0), math.radians(41))
+        th2 = th + rng.uniform(-1, 1) * math.radians(1)
+        for tol, times, its, key in (
+            (1e-10, warm_t, warm_it, "warm"),
+            (1e-6, warm6_t, warm6_it, "warm_1e-6"),
+        ):
+            t0 = time.perf_counter()
+            warm = optimal_posture(
+                v, slope_terrain(eta2), th2, x0=cold.p, bounds=bounds, clearance=clearance,
+                tolerance=tol,
+            )  # fmt: skip
+            times.append(time.perf_counter() - t0)
+            its.append(warm.iterations)
+            not_converged[key] += not warm.converged
+    return {
+        "cold": {**_stats(cold_t), "median_iterations": float(np.median(cold_it))},
+        "warm": {**_stats(warm_t), "median_iterations": float(np.median(warm_it))},
+        "warm_tol_1e-6": {**_stats(warm6_t), "median_iterations": float(np.median(warm6_it))},
+        "not_converged": not_converged,
+    }
+
+
+def bench_slope_map(grids: list[tuple[float, float]]) -> list[dict]:
+    v = HylosClosedForm()
+    out = []
+    for res_deg, head_deg in grids:
+        t0 = time.perf_counter()
+        m = slope_map(
+            v, resolution=math.radians(res_deg), heading_resolution=math.radians(head_deg)
+        )
+        total = time.perf_counter() - t0
+        out.append(
+            {
+                "resolution_deg": res_deg,
+                "heading_resolution_deg": head_deg,
+                "grid_points": int(m.slopes.size * m.headings.size),
+                "total_s": total,
+                "per_posture_s": m.compute_time,
+            }
+        )
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("out/bench"))
+    ap.add_argument("--n", type=int, default=200, help="random slopes for the solver timing")
+    ap.add_argument("--quick", action="store_true", help="n = 20 and coarse maps only")
+    args = ap.parse_args(argv)
+    n = 20 if args.quick else args.n
+    grids = [(4.0, 20.0), (2.0, 10.0)] + ([] if args.quick else [(1.0, 5.0)])
+
+    opt = bench_optimizer(n)
+    maps = bench_slope_map(grids)
+
+    print(f"optimal posture (SLSQP, Hylos closed form), {n} random slopes, one core")
+    print(f"{'case':<22s} {'median ms':>10s} {'p95 ms':>10s} {'max ms':>10s} {'iters':>7s}")
+    for key, label in (
+        ("cold", "cold start"),
+        ("warm", "warm, tol 1e-10"),
+        ("warm_tol_1e-6", "warm, tol 1e-6"),
+    ):
+        s = opt[key]
+        print(
+            f"{label:<22s} {s['median_ms']:10.2f} {s['p95_ms']:10.2f} {s['max_ms']:10.2f} "
+            f"{s['median_iterations']:7.1f}"
+        )
+    print(f"not converged: {opt['not_converged']}")
+    print()
+    print("slope map, 0-60 deg x 0-360 deg, postures nominal + suboptimal + optimal")
+    print(
+        f"{'grid':<12s} {'points':>7s} {'total s':>9s} {'nominal':>9s} {'subopt':>9s} "
+        f"{'optimal':>9s}"
+    )
+    for r in maps:
+        t = r["per_posture_s"]
+        grid = f"{r['resolution_deg']:g} x {r['heading_resolution_deg']:g}"
+        print(
+            f"{grid:<12s} {r['grid_points']:7d} {r['total_s']:9.2f} {t['nominal']:9.3f} "
+            f"{t['suboptimal']:9.3f} {t['optimal']:9.2f}"
+        )
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "bench_posture.json"
+    path.write_text(
+        json.dumps(
+            {
+                "machine": platform.platform(),
+                "python": platform.python_version(),
+                "optimizer": opt,
+                "slope_map": maps,
+                "goals": {"warm_ms": 5.0, "slope_map_1x5_s": 30.0},
+            },
+            indent=2,
+        )
+    )
+    print(f"\nwrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,231 @@
+"""``hylos optimize`` and ``hylos slope-map`` (issue 3), and :func:`posture_for` for analyze.
+
+Register with ``add_optimize_parser(sub)`` and ``add_slope_map_parser(sub)``; handlers raise
+:class:`~hylos.errors.HylosError` and leave the printing of errors to ``hylos.cli.main``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from hylos.analysis import check_slope, nominal_on_slope, slope_terrain
+from hylos.cli.argtypes import angle_degrees, friction_coefficient, positive_float, slope_degrees
+from hylos.errors import InvalidParameterError
+from hylos.model.vehicle import Vehicle
+from hylos.posture.optimal import METHODS, optimal_posture
+from hylos.posture.slope_map import POSTURES, slope_map, suboptimal_on_slope
+
+
+def posture_for(
+    name: str, vehicle: Vehicle, slope: float, heading: float, friction: float | None = None
+):
+    """(q, pose, terrain) of posture ``name`` on the slope of Fig. 7 (slope, heading in rad).
+
+    ``"nominal"``: the rigid nominal posture; ``"suboptimal"``: Section 4.4/5 (raises
+    :class:`~hylos.errors.UnreachablePostureError` outside the leg workspace); ``"optimal"``:
+    :func:`~hylos.posture.optimal.optimal_posture` (SLSQP).
+    """
+    if name not in POSTURES:
+        raise InvalidParameterError(
+            f"posture {name!r} unknown; choose one of {', '.join(POSTURES)}"
+        )
+    check_slope(slope, heading)
+    if name == "nominal":
+        return nominal_on_slope(vehicle, slope, heading)
+    if name == "suboptimal":
+        sol, terrain = suboptimal_on_slope(vehicle, slope, heading)
+        return sol.q, sol.pose, terrain
+    terrain = slope_terrain(slope)
+    res = optimal_posture(vehicle, terrain, heading, friction=friction)
+    return res.q, res.pose, terrain
+
+
+def _vehicle(name: str) -> Vehicle:
+    from hylos.model.registry import get_vehicle
+
+    return get_vehicle(name)
+
+
+# --- hylos optimize ---------------------------------------------------------------------------
+def add_optimize_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "optimize",
+        help="optimal posture p* = argmin Phi (Eq. 12) on a slope, within the leg workspace",
+        description="Find the posture vector p = (roll, pitch, z_g, x_i) (Eq. 15) that minimises "
+        "Phi (Eq. 12, forces by Eq. 13) on a planar slope, within the leg workspace, and print "
+        "it with the criteria at the optimum.",
+    )
+    p.add_argument("--slope", type=slope_degrees, required=True, help="slope eta_s [deg], 0..90")
+    p.add_argument(
+        "--heading",
+        type=angle_degrees,
+        required=True,
+        help="heading theta_s of the vehicle x axis from the downhill line of maximum slope [deg]",
+    )
+    p.add_argument("--robot", default="hylos", help="built-in name or MJCF/URDF/TOML file")
+    p.add_argument("--friction", type=friction_coefficient, help="friction f_s (default: robot's)")
+    p.add_argument("--method", choices=METHODS, default="slsqp", help="slsqp (default) or cg")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run_optimize)
+
+
+def run_optimize(args: argparse.Namespace) -> int:
+    vehicle = _vehicle(args.robot)
+    slope, heading = math.radians(args.slope), math.radians(args.heading)
+    check_slope(slope, heading)
+    res = optimal_posture(
+        vehicle, slope_terrain(slope), heading, friction=args.friction, method=args.method
+    )
+    data = res.to_dict()
+    data.update(vehicle=vehicle.name, slope_deg=args.slope, heading_deg=args.heading)
+    if args.json:
+        json.dump(data, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(format_optimum(data, vehicle.leg_names))
+    return 0
+
+
+def format_optimum(d: dict, legs: tuple[str, ...]) -> str:
+    """A short human-readable report of :meth:`OptimalPosture.to_dict`."""
+    lines = [
+        f"{d['vehicle']} on a {d['slope_deg']:g} deg slope, heading {d['heading_deg']:g} deg",
+        f"status: {d['status']} ({d['message']})",
+        f"method: {d['method']}, {d['iterations']} iterations, {d['evaluations']} batched "
+        f"evaluations, {1000 * d['solve_time_s']:.1f} ms",
+        f"Phi = {d['phi']}" if d["phi"] is not None else "Phi = inf (not admissible)",
+        "posture p*:",
+    ]
+    for key, val in d["posture"].items():
+        unit = "deg" if key in ("roll", "pitch") else "m"
+        shown = math.degrees(val) if unit == "deg" else val
+        lines.append(f"  {key:>8s} = {shown:+.4f} {unit}")
+    lines.append(
+        f"stability margin m_s = {d['stability_margin_deg']:.2f} deg, rho_max = "
+        f"{d['rho_max'] if d['rho_max'] is None else round(d['rho_max'], 4)} (f_s = "
+        f"{d['friction']:g}); stable: {d['stable']}, controllable: {d['controllable']}"
+    )
+    normals = ", ".join(f"{leg} {f:.1f}" for leg, f in zip(legs, d["normal_forces_N"], strict=True))
+    lines.append(f"normal forces [N]: {normals}")
+    lines.append("active workspace bounds: " + (", ".join(d["active_bounds"]) or "none"))
+    return "\n".join(lines) + "\n"
+
+
+# --- hylos slope-map --------------------------------------------------------------------------
+def add_slope_map_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "slope-map",
+        help="stability / controllability / workspace limit slopes per heading (Fig. 8)",
+        description="For each heading, the largest slope at which each posture is still stable "
+        "(m_s > 0), controllable (rho_max < f_s) and within the leg workspace (Section 5.1, "
+        "Fig. 8). Writes slope_limits.csv, slope_grid.csv, slope_map.json and slope_map.png.",
+    )
+    p.add_argument("--robot", default="hylos", help="built-in name or MJCF/URDF/TOML file")
+    p.add_argument("--friction", type=friction_coefficient, help="friction f_s (default: robot's)")
+    p.add_argument(
+        "--postures",
+        type=posture_list,
+        default=POSTURES,
+        help="comma-separated postures among nominal,suboptimal,optimal (default: all)",
+    )
+    p.add_argument("--resolution", type=positive_float, default=1.0, help="slope step [deg]")
+    p.add_argument(
+        "--heading-resolution", type=positive_float, default=5.0, help="heading step [deg]"
+    )
+    p.add_argument("--max-slope", type=positive_float, default=60.0, help="largest slope [deg]")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run_slope_map)
+
+
+def posture_list(text: str) -> tuple[str, ...]:
+    """argparse type: 'nominal,optimal' -> ('nominal', 'optimal'), names checked."""
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    bad = [n for n in names if n not in POSTURES]
+    if not names or bad or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(
+            f"postures {text!r}: give distinct names among {', '.join(POSTURES)}, comma-separated"
+        )
+    return names
+
+
+class ProgressBar:
+    """A tiny stderr progress bar: ``bar(label, done, total)``."""
+
+    def __init__(self, stream: TextIO | None = None, width: int = 30) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.width = width
+        self._t0 = time.perf_counter()
+        self._last = 0.0
+
+    def __call__(self, label: str, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if done < total and now - self._last < 0.25:
+            return
+        self._last = now
+        frac = done / max(total, 1)
+        fill = int(round(self.width * frac))
+        bar = "#" * fill + "-" * (self.width - fill)
+        self.stream.write(
+            f"\r{label:>10s} [{bar}] {100 * frac:5.1f}% {now - self._t0:6.1f} s"
+            + ("\n" if done >= total else "")
+        )
+        self.stream.flush()
+
+
+def run_slope_map(args: argparse.Namespace) -> int:
+    vehicle = _vehicle(args.robot)
+    if not args.max_slope < 89.0:
+        raise InvalidParameterError(f"--max-slope {args.max_slope:g}: must be below 89 deg")
+    result = slope_map(
+        vehicle,
+        friction=args.friction,
+        postures=args.postures,
+        resolution=math.radians(args.resolution),
+        heading_resolution=math.radians(args.heading_resolution),
+        max_slope=math.radians(args.max_slope),
+        progress=None if args.no_progress else ProgressBar(),
+    )
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    lim, grid = result.write_csv(out)
+    js = result.write_json(out / "slope_map.json")
+    from hylos.report.slope_map_figure import slope_map_figure
+
+    fig_path = out / "slope_map.png"
+    fig = slope_map_figure(result, fig_path)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    sys.stdout.write(format_limits(result))
+    for path in (lim, grid, js, fig_path):
+        sys.stdout.write(f"wrote {path}\n")
+    return 0
+
+
+def format_limits(result) -> str:
+    """Limits at theta_s = 0 and pi/2 (and the minimum over headings) per posture, in deg."""
+    lines = [
+        f"{result.vehicle}, f_s = {result.friction:g}: limit slopes [deg] "
+        "(>= means not reached on the grid)",
+        f"{'posture':>11s} {'criterion':>16s} {'theta=0':>8s} {'theta=90':>9s} {'min':>8s}",
+    ]
+    for k, name in enumerate(result.postures):
+        for crit in ("stability", "controllability", "workspace"):
+            lim = np.degrees(result.limits[crit][k])
+            bnd = result.bounded[crit][k]
+
+            def cell(j: int, lim=lim, bnd=bnd) -> str:
+                return ("" if bnd[j] else ">=") + f"{lim[j]:.1f}"
+
+            j90 = int(np.argmin(np.abs(result.headings - math.pi / 2)))
+            lines.append(f"{name:>11s} {crit:>16s} {cell(0):>8s} {cell(j90):>9s} {lim.min():8.1f}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,795 @@
+"""The optimal posture p* = argmin Phi(p) within the leg workspace, Section 3.2 (Eq. 12, 13).
+
+Decision variables: the posture vector p = (phi, psi, z_g, x_1..x_n) of Eq. (15) itself. The
+inverse posture model (:mod:`hylos.posture.inverse`) maps every p to the one configuration with
+all wheels on the ground, so the contact conditions are eliminated: searching p (7 numbers for
+Hylos, its posture mobilities of Section 4.1) instead of (q, pose) (8 joints + 3 pose with four
+contact equations) removes the equality constraints and the steering/wheel joints, which do not
+change Phi. Yaw and (x, y) belong to the trajectory, not the posture, and stay fixed. No further
+reduction by symmetry: on a slope at a general heading the optimum is not left/right symmetric.
+
+Objective: Phi of Eq. (12) with the contact forces of Eq. (13), computed by
+:func:`criteria_terms` (:func:`hylos.analysis.evaluate` without the Jacobians and torques).
+Phi is +inf where some theta_i <= 0 or f_n <= 0 (not admissible); the solvers see a finite
+extension (each 1/theta^2 and 1/f_n^2 continued below a small floor by its second-order Taylor
+polynomial), equal to Phi wherever the admissibility
+constraints below hold, so line searches never meet inf. Friction does not enter Eq. (12); it
+only decides whether the optimum is controllable (max rho_i < f_s).
+
+Constraints (all as g(p) >= 0): the leg workspace through the inverse model (each posture joint
+within vehicle.q_lower/q_upper; Hylos knees on cos(beta), smooth beyond the two-link reach), a
+ground clearance of the hips (see ``clearance``), theta_i >= THETA_FLOOR and f_n,i >= a small
+positive load.
+
+Scaling: the solvers minimise log(Phi_ext + 1e-9), which has the same minimisers and KKT points
+(multipliers scaled by 1/Phi) but keeps the gradient of order one whether Phi is 3 or 2e4 (a
+wheel close to lifting); the tolerance is then relative on Phi.
+
+Gradients: central finite differences (step 1e-6), all 2 m + 1 postures of one gradient in one
+batched ``evaluate`` call (leading batch axis); Phi and every constraint come from that batch.
+
+Methods: ``"slsqp"`` (scipy SLSQP, the constraints above exactly) and ``"cg"`` (the paper's
+conjugate gradient, scipy CG, which is unconstrained: the constraints enter through an exterior
+quadratic penalty raised in three rounds, so CG's optimum may violate an active bound by up to
+``CG_FEASIBILITY`` [rad]).
+
+The result never holds a non-finite posture: when a solver fails, the best admissible posture it
+evaluated (or the start) is returned with a status that says so.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TextIO
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import minimize
+
+from hylos.criteria.objective import objective
+from hylos.criteria.stability import stability_margin, tipover_angles
+from hylos.criteria.traction import traction_ratios
+from hylos.errors import InvalidParameterError, UnreachablePostureError, WheelsOffGroundError
+from hylos.kinetostatics.contact import CONTACT_MODELS, contact_geometry
+from hylos.kinetostatics.statics import GRAVITY, applied_wrench
+from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
+from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.model.vehicle import POSTURE, STEERING, Vehicle
+from hylos.posture.inverse import (
+    MAX_TILT,
+    check_posture_vector,
+    hylos_plane_ik,
+    newton_inverse,
+)
+from hylos.posture.placement import Pose, place_on_terrain
+from hylos.posture.vector import PITCH, ROLL, Z_G, posture_from_contacts, posture_names
+from hylos.terrain.base import Terrain
+from hylos.terrain.plane import PlaneTerrain
+
+METHODS = ("slsqp", "cg")
+THETA_FLOOR = 1e-3  #: [rad] smallest tip-over angle the optimiser accepts (theta_i > 0)
+LOAD_FLOOR = 1e-4  #: smallest normal load accepted, as a share of the weight (f_n > 0)
+FD_STEP = 1e-6  #: central-difference step on p [rad, m]
+FEASIBILITY = 1e-6  #: [rad, m] largest constraint violation accepted at an SLSQP optimum
+CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
+LOG_OFFSET = 1e-9  #: the solvers minimise log(Phi + LOG_OFFSET): same minimisers, Phi spans 1e0-1e5
+
+
+class OptimizationStatus(enum.Enum):
+    """Why the optimiser stopped."""
+
+    CONVERGED = "converged"  #: the solver's stopping test was met at an admissible posture
+    MAX_ITERATIONS = "max_iterations"  #: iteration budget spent; best admissible posture returned
+    STALLED = "stalled"  #: line search / precision loss before the test was met
+    INFEASIBLE = "infeasible"  #: no admissible posture within the workspace was found
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    """One optimiser iteration: its index, Phi [-], p, largest constraint violation, time [s]."""
+
+    iteration: int
+    phi: float
+    p: np.ndarray
+    max_violation: float
+    elapsed: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "p", np.array(self.p, dtype=float))
+        self.p.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class OptimalPosture:
+    """Result of :func:`optimal_posture`.
+
+    Attributes
+    ----------
+    status, message : why it stopped (``message`` says it in words).
+    method : "slsqp" or "cg"; gradients are central finite differences.
+    iterations : solver iterations; evaluations: batched ``evaluate`` calls.
+    phi : Phi(p*) of Eq. (12) (+inf only when status is INFEASIBLE and nothing admissible).
+    p : (3 + n,) p* = (roll [rad], pitch [rad], z_g [m], x_i [m]); always finite.
+    q : (n, k) joints [rad]; pose : platform pose (world).
+    theta : (n_axes,) tip-over angles [rad]; margin: m_s = min theta (Eq. 10).
+    rho : (n,) traction ratios (Eq. 11); rho_max = max rho.
+    normal_forces : (n,) f_n [N].
+    friction : f_s used for ``controllable``.
+    active : names of the workspace bounds active at p* (within 1e-6 rad).
+    max_violation : largest violation of a constraint at p* [rad or N].
+    solve_time : wall-clock time of the solve [s].
+    history : per-iteration records (empty unless requested).
+    """
+
+    status: OptimizationStatus
+    message: str
+    method: str
+    iterations: int
+    evaluations: int
+    phi: float
+    p: np.ndarray
+    q: np.ndarray
+    pose: Pose
+    theta: np.ndarray
+    margin: float
+    rho: np.ndarray
+    rho_max: float
+    normal_forces: np.ndarray
+    friction: float
+    active: tuple[str, ...]
+    max_violation: float
+    solve_time: float
+    posture_names: tuple[str, ...]
+    history: tuple[IterationRecord, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        for name in ("p", "q", "theta", "rho", "normal_forces"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def converged(self) -> bool:
+        return self.status is OptimizationStatus.CONVERGED
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.margin > 0)
+
+    @property
+    def controllable(self) -> bool:
+        return bool(self.rho_max < self.friction)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly content (angles also in degrees)."""
+
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(float(x)) else None
+
+        return {
+            "status": self.status.value,
+            "message": self.message,
+            "method": self.method,
+            "gradient": "central finite differences",
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "solve_time_s": self.solve_time,
+            "phi": num(self.phi),
+            "posture": dict(zip(self.posture_names, self.p.tolist(), strict=True)),
+            "roll_deg": math.degrees(self.p[ROLL]),
+            "pitch_deg": math.degrees(self.p[PITCH]),
+            "joints_rad": self.q.tolist(),
+            "position_m": self.pose.position.tolist(),
+            "yaw_rad": float(self.pose.yaw),
+            "theta_rad": self.theta.tolist(),
+            "stability_margin_rad": float(self.margin),
+            "stability_margin_deg": math.degrees(float(self.margin)),
+            "rho": [num(r) for r in self.rho],
+            "rho_max": num(self.rho_max),
+            "normal_forces_N": self.normal_forces.tolist(),
+            "friction": self.friction,
+            "stable": self.stable,
+            "controllable": self.controllable,
+            "active_bounds": list(self.active),
+            "max_violation": self.max_violation,
+        }
+
+
+def _floor_inverse_square(x: np.ndarray, floor: float) -> np.ndarray:
+    """1/x^2 for x >= floor, continued below by its 2nd-order Taylor polynomial (finite, C^2)."""
+    d = x - floor
+    taylor = 1 / floor**2 - 2 * d / floor**3 + 3 * d**2 / floor**4
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(x >= floor, 1.0 / np.maximum(x, floor) ** 2, taylor)
+
+
+def nominal_posture_vector(vehicle: Vehicle, contact_model: str = "exact") -> np.ndarray:
+    """p of the nominal configuration on flat ground (roll = pitch = 0): x_n and z_g."""
+    flat = PlaneTerrain(0.0)
+    q = vehicle.q_nominal
+    pose = place_on_terrain(vehicle, q, flat, (0.0, 0.0), 0.0, contact_model)
+    chain = vehicle.chain(q)
+    contact = contact_geometry(
+        pose.position, pose.rotation, chain, vehicle.wheel_radius, flat, contact_model
+    )
+    return posture_from_contacts(0.0, 0.0, contact)
+
+
+def default_posture_bounds(vehicle: Vehicle, samples: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """A box on p that contains the leg workspace: |roll|, |pitch| <= 70 deg; z_g and each x_i
+    within the range of the wheel's lowest point (centre -+ r_w) over a grid of ``samples`` values
+    per posture joint spanning its limits (zero steering), widened by 2 r_w [m].
+    """
+    free = vehicle.role_mask(POSTURE)
+    k = int(free.sum(axis=1).max())
+    lo_q = np.where(np.isfinite(vehicle.q_lower), vehicle.q_lower, vehicle.q_nominal - np.pi)
+    hi_q = np.where(np.isfinite(vehicle.q_upper), vehicle.q_upper, vehicle.q_nominal + np.pi)
+    t = np.stack(np.meshgrid(*([np.linspace(0.0, 1.0, samples)] * k), indexing="ij"), -1)
+    t = t.reshape(-1, k)
+    q = np.broadcast_to(vehicle.q_nominal, (t.shape[0],) + free.shape).copy()
+    q[..., vehicle.role_mask(STEERING)] = 0.0
+    for leg in range(vehicle.n_legs):
+        slots = np.nonzero(free[leg])[0]
+        span = hi_q[leg, slots] - lo_q[leg, slots]
+        q[:, leg, slots] = lo_q[leg, slots] + t[:, : len(slots)] * span
+    c = vehicle.chain(q).wheel_center  # (S, n, 3)
+    rw = vehicle.wheel_radius
+    pad = 2 * rw
+    x_lo, x_hi = c[..., 0].min(0) - rw - pad, c[..., 0].max(0) + rw + pad
+    z_lo = float(np.mean(c[..., 2].min(0) - rw - pad))
+    z_hi = float(np.mean(c[..., 2].max(0) + rw + pad))
+    tilt = math.radians(70.0)
+    lo = np.concatenate([[-tilt, -tilt, z_lo], x_lo])
+    hi = np.concatenate([[tilt, tilt, min(z_hi, -1e-3)], x_hi])
+    return lo, hi
+
+
+#: default hip clearance, as a share of the hips' height above flat ground in the nominal posture
+CLEARANCE_SHARE = 0.4
+
+
+def default_clearance(vehicle: Vehicle) -> float:
+    """``CLEARANCE_SHARE`` x the nominal hip height above flat ground [m] (Hylos: 0.10 m)."""
+    p = nominal_posture_vector(vehicle)
+    hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, 2]
+    return CLEARANCE_SHARE * float(np.min(hips - p[Z_G]))
+
+
+@dataclass(frozen=True)
+class CriteriaTerms:
+    """The part of :class:`hylos.analysis.Evaluation` that Phi needs (batched)."""
+
+    forces: np.ndarray
+    rho: np.ndarray
+    theta: np.ndarray
+    margin: np.ndarray
+    phi: np.ndarray
+
+
+def criteria_terms(
+    vehicle: Vehicle,
+    q: np.ndarray,
+    position: np.ndarray,
+    R_world_platform: np.ndarray,
+    terrain: Terrain,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    lump_mass: bool = False,
+    k_s: float = 1.0,
+    k_rho: float = 1.0,
+) -> CriteriaTerms:
+    """Contacts, forces (Eq. 13), criteria (Eq. 10-12): :func:`hylos.analysis.evaluate`
+    without the leg Jacobians, joint torques and the conditioning check (the on-line path).
+
+    Shapes as in :func:`~hylos.analysis.evaluate`; the tests check that both agree.
+    """
+    chain = vehicle.chain(q)
+    contact = contact_geometry(
+        position, R_world_platform, chain, vehicle.wheel_radius, terrain, contact_model
+    )
+    L = stack_locomotion(locomotion_matrices(contact))
+    com_p = np.zeros_like(chain.com) if lump_mass else chain.com
+    w = applied_wrench(R_world_platform, com_p, chain.mass)
+    Lt = np.swapaxes(L, -1, -2)
+    x = np.linalg.solve(Lt @ L, w[..., None])  # f = L (L^t L)^-1 w_t, Eq. (13)
+    forces = (L @ x)[..., 0].reshape(L.shape[:-2] + (-1, 3))
+    rho = traction_ratios(forces)
+    com_w = position + np.einsum("...ij,...j->...i", R_world_platform, com_p)
+    f_w = np.einsum("...ij,...j->...i", R_world_platform, w[..., :3])
+    theta = tipover_angles(
+        contact.point_world, com_w, f_w, vehicle.support_cycle, None, stability_method
+    )
+    return CriteriaTerms(
+        forces=forces,
+        rho=rho,
+        theta=theta,
+        margin=stability_margin(theta),
+        phi=objective(theta, rho, k_s, k_rho),
+    )
+
+
+class _Problem:
+    """Phi, the constraints and their finite-difference Jacobians, batched (internal)."""
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        terrain: Terrain,
+        xy: np.ndarray,
+        yaw: float,
+        k_s: float,
+        k_rho: float,
+        contact_model: str,
+        stability_method: str,
+        lump_mass: bool,
+        clearance: float,
+    ) -> None:
+        self.vehicle = vehicle
+        self.clearance = clearance
+        #: the first joint anchor of each leg is fixed on the platform (platform coordinates)
+        self.hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, :]
+        self.terrain = terrain
+        self.xy = xy
+        self.yaw = yaw
+        self.k_s, self.k_rho = k_s, k_rho
+        self.contact_model = contact_model
+        self.stability_method = stability_method
+        self.lump_mass = lump_mass
+        self.closed = isinstance(vehicle, HylosClosedForm) and isinstance(terrain, PlaneTerrain)
+        self.normal = terrain.normal(xy)
+        self.height = terrain.height(xy)
+        free = vehicle.role_mask(POSTURE)
+        lo, hi = vehicle.q_lower[free], vehicle.q_upper[free]
+        self.free = free
+        self.lo_mask, self.hi_mask = np.isfinite(lo), np.isfinite(hi)
+        self.q_lo_all, self.q_hi_all = lo, hi
+        legs = np.nonzero(free)[0]
+        slots = np.nonzero(free)[1]
+        names = [vehicle.joint_names[i][j] for i, j in zip(legs, slots, strict=True)]
+        lo_names = [f"{n} >= {math.degrees(v):.1f} deg" for n, v in zip(names, lo, strict=True)]
+        hi_names = [f"{n} <= {math.degrees(v):.1f} deg" for n, v in zip(names, hi, strict=True)]
+        self.bound_names = tuple(
+            [n for n, m in zip(lo_names, self.lo_mask, strict=True) if m]
+            + [n for n, m in zip(hi_names, self.hi_mask, strict=True) if m]
+        )
+        self.n_bounds = len(self.bound_names)
+        self.weight = vehicle.total_mass * GRAVITY
+        self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
+        self.evaluations = 0
+        self._q_warm: np.ndarray | None = None
+
+    def configurations(self, P: np.ndarray):
+        """Inverse model for a batch (B, m) -> q, position, R, ok (B,)."""
+        if self.closed:
+            ik = hylos_plane_ik(
+                self.vehicle, P, self.normal, self.height, self.xy, self.yaw, self.contact_model
+            )
+            return ik.q, ik.position, ik.rotation, ik.cos_knee
+        q, pos, R, res, _ = newton_inverse(
+            self.vehicle, P, self.terrain, self.xy, self.yaw, self.contact_model, self._q_warm
+        )
+        ok = res < 1e-9
+        if np.any(ok):
+            self._q_warm = q[int(np.argmax(ok))]
+        return q, pos, R, ok
+
+    def limit_margins(self, q: np.ndarray, extra) -> np.ndarray:
+        """Signed distances to the posture-joint limits (>= 0 inside) [rad, first order].
+
+        For Hylos the knee margins are taken on cos(beta) (smooth beyond the two-link reach,
+        where the clipped beta would be flat) and scaled by 1/|sin(limit)| to be radians to
+        first order.
+        """
+        qf = q[..., self.free]
+        lo_m = qf - self.q_lo_all
+        hi_m = self.q_hi_all - qf
+        if self.closed:
+            c = extra  # cos of the knee angle, (..., 4)
+            prm = self.vehicle.params
+            knee_neg = self.vehicle.q_nominal[0, 1] < 0
+            s_lo, s_hi = abs(math.sin(prm.beta_min)) or 1.0, abs(math.sin(prm.beta_max)) or 1.0
+            d_lo = (c - math.cos(prm.beta_min)) / s_lo
+            d_hi = (math.cos(prm.beta_max) - c) / s_hi
+            lo_m[..., 1::2] = d_lo if knee_neg else -d_lo
+            hi_m[..., 1::2] = d_hi if knee_neg else -d_hi
+        return np.concatenate([lo_m[..., self.lo_mask], hi_m[..., self.hi_mask]], axis=-1)
+
+    def terms(self, P: np.ndarray) -> dict:
+        """Batched values at postures P (B, m): phi (true), phi_ext, constraints g (B, n_g)."""
+        self.evaluations += 1
+        q, pos, R, extra = self.configurations(P)
+        ok = np.ones(P.shape[:-1], dtype=bool) if self.closed else extra
+        ev = criteria_terms(
+            self.vehicle, q, pos, R, self.terrain, self.contact_model, self.stability_method,
+            self.lump_mass, self.k_s, self.k_rho,
+        )  # fmt: skip
+        f = ev.forces
+        fn = f[..., 2]
+        tang2 = f[..., 0] ** 2 + f[..., 1] ** 2
+        phi_ext = self.k_s * np.sum(_floor_inverse_square(ev.theta, THETA_FLOOR), -1)
+        phi_ext = phi_ext + self.k_rho * np.sum(
+            tang2 * _floor_inverse_square(fn, self.load_floor), -1
+        )
+        hips = pos[..., None, :] + np.einsum("...ij,nj->...ni", R, self.hips)
+        ground = hips[..., 2] - self.terrain.height(hips)
+        g = np.concatenate(
+            [
+                self.limit_margins(q, extra),
+                ground - self.clearance,
+                ev.theta - THETA_FLOOR,
+                (fn - self.load_floor) / self.weight,
+            ],
+            axis=-1,
+        )
+        bad = ~ok | ~np.isfinite(phi_ext)
+        phi_ext = np.where(bad, 1e12, phi_ext)
+        g = np.where(bad[..., None], -1.0, g)
+        return {
+            "phi": ev.phi, "phi_ext": phi_ext, "g": g, "q": q, "pos": pos, "ev": ev, "ok": ok,
+            "ground": ground,
+        }  # fmt: skip
+
+    def with_gradient(self, p: np.ndarray) -> dict:
+        """Values at p and central-difference Jacobians, from one batch of 2 m + 1 postures."""
+        m = p.shape[-1]
+        E = FD_STEP * np.eye(m)
+        P = np.concatenate([p[None], p + E, p - E], axis=0)
+        t = self.terms(P)
+        phi = t["phi_ext"]
+        grad = (phi[1 : m + 1] - phi[m + 1 :]) / (2 * FD_STEP)
+        gjac = (t["g"][1 : m + 1] - t["g"][m + 1 :]).T / (2 * FD_STEP)
+        return {
+            "phi": float(t["phi"][0]),
+            "phi_ext": float(phi[0]),
+            "grad": grad,
+            "log_phi": math.log(float(phi[0]) + LOG_OFFSET),
+            "log_grad": grad / (float(phi[0]) + LOG_OFFSET),
+            "g": t["g"][0],
+            "gjac": gjac,
+            "q": t["q"][0],
+            "pos": t["pos"][0],
+            "ev": t["ev"],
+            "ground": t["ground"][0],
+        }
+
+
+def _violation(g: np.ndarray, n_bounds: int) -> float:
+    return float(max(0.0, -float(np.min(g)))) if g.size else 0.0
+
+
+def optimal_posture(
+    vehicle: Vehicle,
+    terrain: Terrain,
+    yaw: float = 0.0,
+    *,
+    xy: npt.ArrayLike = (0.0, 0.0),
+    friction: float | None = None,
+    k_s: float = 1.0,
+    k_rho: float = 1.0,
+    method: str = "slsqp",
+    x0: npt.ArrayLike | None = None,
+    bounds: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+    max_iterations: int = 100,
+    tolerance: float = 1e-10,
+    callback: Callable[[IterationRecord], None] | None = None,
+    record_history: bool = False,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    lump_mass: bool = False,
+    clearance: float | None = None,
+    output: TextIO | None = None,
+) -> OptimalPosture:
+    """p* = argmin Phi(p) (Eq. 12, forces by Eq. 13) within the leg workspace.
+
+    Parameters
+    ----------
+    vehicle, terrain : the robot and the ground (world frame, z up).
+    yaw : platform yaw [rad]; on :func:`hylos.analysis.slope_terrain` it is the heading theta_s.
+    xy : platform origin (x, y) in world [m].
+    friction : f_s for the ``controllable`` verdict (default: the vehicle's); not in Phi.
+    k_s, k_rho : weights of Eq. (12), >= 0, not both zero.
+    method : "slsqp" (constrained, default) or "cg" (the paper's conjugate gradient, penalised).
+    x0 : (3 + n,) warm start p; default (cold): the better of the sub-optimal posture (roll 0,
+        pitch 0, nominal wheelbases and clearance, Eq. 28) and the rigid nominal posture.
+    bounds : (lower, upper) box on p; default :func:`default_posture_bounds`.
+    max_iterations, tolerance : solver budget and its stopping tolerance on Phi.
+    callback : called with an :class:`IterationRecord` after every iteration.
+    record_history : keep the records in the result.
+    clearance : smallest height [m] of every hip (first joint anchor, a corner of the platform)
+        above the terrain, measured vertically; default :func:`default_clearance`. Without it
+        Phi is lowest with the body dragged on the ground (a lower centre of mass always widens
+        the tip-over angles), which the paper leaves to the supervisor (Section 4.4).
+    output : a stream to print one line per iteration to (None: silent).
+
+    Raises
+    ------
+    InvalidParameterError
+        Bad weights, friction, method, bounds or x0 (checked before any work).
+    """
+    t_start = time.perf_counter()
+    if method not in METHODS:
+        raise InvalidParameterError(
+            f"method {method!r} unknown; choose one of {', '.join(METHODS)}"
+        )
+    if contact_model not in CONTACT_MODELS:
+        raise InvalidParameterError(
+            f"contact model {contact_model!r} unknown; choose one of {', '.join(CONTACT_MODELS)}"
+        )
+    for label, w in (("k_s", k_s), ("k_rho", k_rho)):
+        if not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
+            raise InvalidParameterError(f"{label} = {w!r}: need a finite weight >= 0")
+    if k_s == 0 and k_rho == 0:
+        raise InvalidParameterError("k_s and k_rho are both 0: Phi would be constant")
+    mu = vehicle.friction if friction is None else friction
+    if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
+        raise InvalidParameterError(f"friction = {friction!r}: need a finite number >= 0")
+    if not (isinstance(yaw, (int, float)) and math.isfinite(yaw)):
+        raise InvalidParameterError(f"yaw = {yaw!r}: need a finite angle [rad]")
+    if not (isinstance(max_iterations, int) and max_iterations >= 1):
+        raise InvalidParameterError(f"max_iterations = {max_iterations!r}: need an integer >= 1")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise InvalidParameterError(f"tolerance = {tolerance!r}: need a positive number")
+    names = posture_names(vehicle.leg_names)
+    m = len(names)
+    lo, hi = default_posture_bounds(vehicle) if bounds is None else bounds
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    if lo.shape != (m,) or hi.shape != (m,) or np.any(~(lo < hi)) or np.any(np.isnan(lo + hi)):
+        raise InvalidParameterError(
+            f"bounds must be two arrays of shape ({m},) with lower < upper for {', '.join(names)}"
+        )
+    tilt_cap = np.full(m, np.inf)
+    tilt_cap[[ROLL, PITCH]] = MAX_TILT
+    lo, hi = np.maximum(lo, -tilt_cap), np.minimum(hi, tilt_cap)
+    hi[Z_G] = min(hi[Z_G], -1e-6)
+    xy_arr = np.asarray(xy, dtype=float)
+    if xy_arr.shape != (2,) or not np.all(np.isfinite(xy_arr)):
+        raise InvalidParameterError(f"xy = {xy!r}: need two finite numbers [m]")
+    h_min = default_clearance(vehicle) if clearance is None else clearance
+    if not (isinstance(h_min, (int, float)) and math.isfinite(h_min)):
+        raise InvalidParameterError(f"clearance = {clearance!r}: need a finite height [m]")
+    prob = _Problem(
+        vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
+        stability_method, lump_mass, float(h_min),
+    )  # fmt: skip
+
+    # --- starting point -----------------------------------------------------------------------
+    if x0 is not None:
+        start = check_posture_vector(vehicle, x0).astype(float)
+        if start.shape != (m,):
+            raise InvalidParameterError(f"x0 has shape {start.shape}; expected ({m},)")
+        out = np.nonzero((start < lo) | (start > hi))[0]
+        if out.size:
+            k = int(out[0])
+            raise InvalidParameterError(
+                f"x0 {names[k]} = {start[k]:.4g} is outside the bounds [{lo[k]:.4g}, {hi[k]:.4g}]"
+            )
+    else:
+        start = _cold_start(vehicle, prob, lo, hi)
+
+    feas_tol = FEASIBILITY if method == "slsqp" else CG_FEASIBILITY
+    best: dict = {"p": None, "phi": np.inf, "viol": np.inf}
+    cache: dict = {}
+
+    def at(x: np.ndarray) -> dict:
+        key = x.tobytes()
+        if key not in cache:
+            if len(cache) > 64:
+                cache.clear()
+            r = prob.with_gradient(np.clip(x, lo, hi))
+            cache[key] = r
+            viol = _violation(r["g"], prob.n_bounds)
+            # fallback candidates must be strictly admissible: a point 1e-7 outside an active
+            # bound has a (spuriously) lower Phi than the solver's optimum on it
+            if np.isfinite(r["phi"]) and viol <= 1e-12 and r["phi"] < best["phi"]:
+                best.update(p=np.clip(x, lo, hi).copy(), phi=r["phi"], viol=viol)
+        return cache[key]
+
+    history: list[IterationRecord] = []
+    n_iter = [0]
+
+    def on_iteration(xk: np.ndarray) -> None:
+        n_iter[0] += 1
+        r = at(np.asarray(xk, dtype=float))
+        rec = IterationRecord(
+            iteration=n_iter[0],
+            phi=r["phi"],
+            p=xk,
+            max_violation=_violation(r["g"], prob.n_bounds),
+            elapsed=time.perf_counter() - t_start,
+        )
+        if record_history:
+            history.append(rec)
+        if output is not None:
+            print(
+                f"iter {rec.iteration:3d}  Phi {rec.phi:12.6g}  violation {rec.max_violation:.2e}",
+                file=output,
+            )
+        if callback is not None:
+            callback(rec)
+
+    at(start)
+    if method == "slsqp":
+        res = minimize(
+            lambda x: at(x)["log_phi"],
+            start,
+            jac=lambda x: at(x)["log_grad"],
+            method="SLSQP",
+            bounds=list(zip(lo, hi, strict=True)),
+            constraints=[
+                {"type": "ineq", "fun": lambda x: at(x)["g"], "jac": lambda x: at(x)["gjac"]}
+            ],
+            callback=on_iteration,
+            options={"maxiter": max_iterations, "ftol": tolerance},
+        )
+        raw_status = int(res.status)
+        status = (
+            OptimizationStatus.CONVERGED
+            if raw_status == 0
+            else OptimizationStatus.MAX_ITERATIONS
+            if raw_status == 9
+            else OptimizationStatus.STALLED
+        )
+        x_final, message, iterations = np.asarray(res.x, dtype=float), str(res.message), res.nit
+    else:
+        x_final, status, message, iterations = _penalised_cg(
+            at, start, lo, hi, max_iterations, tolerance, on_iteration
+        )
+
+    # --- verify, fall back if needed ------------------------------------------------------------
+    if not np.all(np.isfinite(x_final)):
+        x_final = start
+        status = OptimizationStatus.STALLED
+        message = f"solver returned a non-finite posture ({message}); kept the start"
+    x_final = np.clip(x_final, lo, hi)
+    r = at(x_final)
+    viol = _violation(r["g"], prob.n_bounds)
+    if not (np.isfinite(r["phi"]) and viol <= feas_tol):
+        if best["p"] is not None:
+            x_final = best["p"]
+            r = at(x_final)
+            viol = _violation(r["g"], prob.n_bounds)
+            if status is OptimizationStatus.CONVERGED:
+                status = OptimizationStatus.STALLED
+            message = (
+                f"{message}; the solver's last point was not admissible, returned the best "
+                "admissible posture it evaluated"
+            )
+        else:
+            status = OptimizationStatus.INFEASIBLE
+            message = (
+                f"{message}; no admissible posture (all wheels loaded, theta_i > 0, joints "
+                f"within limits) was found: largest violation {viol:.3g}"
+            )
+    if best["p"] is not None and r["phi"] > best["phi"] + 1e-9 * abs(best["phi"]):
+        # SLSQP's merit function may end above a point it visited (e.g. the start): keep the best
+        x_final = best["p"]
+        r = at(x_final)
+        viol = _violation(r["g"], prob.n_bounds)
+        message = f"{message}; returned the best admissible posture evaluated (lower Phi)"
+    g = r["g"]
+    limit_names = prob.bound_names + tuple(
+        f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
+    )
+    n_limits = len(limit_names)
+    active = tuple(name for name, val in zip(limit_names, g[:n_limits], strict=True) if val < 1e-6)
+    ev = r["ev"]
+    rho = ev.rho[0]
+    solve_time = time.perf_counter() - t_start
+    pose = Pose(
+        position=np.array(r["pos"]),
+        yaw=np.array(float(yaw)),
+        pitch=np.array(x_final[PITCH]),
+        roll=np.array(x_final[ROLL]),
+    )
+    return OptimalPosture(
+        status=status,
+        message=message,
+        method=method,
+        iterations=int(iterations),
+        evaluations=prob.evaluations,
+        phi=float(r["phi"]),
+        p=x_final,
+        q=r["q"],
+        pose=pose,
+        theta=ev.theta[0],
+        margin=float(ev.margin[0]),
+        rho=rho,
+        rho_max=float(np.max(rho)),
+        normal_forces=ev.forces[0, :, 2],
+        friction=float(mu),
+        active=active,
+        max_violation=viol,
+        solve_time=solve_time,
+        posture_names=names,
+        history=tuple(history),
+    )
+
+
+def _cold_start(vehicle: Vehicle, prob: _Problem, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The better (admissible, lower Phi) of the sub-optimal and the rigid nominal postures."""
+    candidates = [np.clip(nominal_posture_vector(vehicle, prob.contact_model), lo, hi)]
+    try:
+        pose = place_on_terrain(
+            vehicle, vehicle.q_nominal, prob.terrain, prob.xy, prob.yaw, prob.contact_model
+        )
+        chain = vehicle.chain(vehicle.q_nominal)
+        contact = contact_geometry(
+            pose.position, pose.rotation, chain, vehicle.wheel_radius, prob.terrain,
+            prob.contact_model,
+        )  # fmt: skip
+        candidates.append(np.clip(posture_from_contacts(pose.roll, pose.pitch, contact), lo, hi))
+    except (WheelsOffGroundError, UnreachablePostureError):
+        pass
+    P = np.stack(candidates)
+    t = prob.terms(P)
+    viol = np.maximum(0.0, -np.min(t["g"], axis=-1))
+    score = np.where(viol <= FEASIBILITY, t["phi_ext"], 1e15 + viol)
+    best = int(np.argmin(score))
+    if viol[best] <= FEASIBILITY:
+        return P[best].copy()
+    return _feasibility_phase(prob, P[int(np.argmin(viol))], lo, hi)
+
+
+def _feasibility_phase(prob: _Problem, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Phase 1: minimise sum min(0, g - 1e-4)^2 within the box (L-BFGS-B) for a strict start."""
+    margin = 1e-4
+
+    def fun(x):
+        r = prob.with_gradient(np.clip(x, lo, hi))
+        short = np.minimum(r["g"] - margin, 0.0)
+        return float(np.sum(short**2)), 2 * r["gjac"].T @ short
+
+    res = minimize(
+        fun, start, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
+        options={"maxiter": 200, "ftol": 1e-16, "gtol": 1e-14},
+    )  # fmt: skip
+    x = np.clip(np.asarray(res.x, dtype=float), lo, hi)
+    return x if np.all(np.isfinite(x)) else start
+
+
+def _penalised_cg(at, start, lo, hi, max_iterations, tolerance, on_iteration):
+    """Conjugate gradient (scipy CG) on Phi + c sum min(0, g)^2, c raised over three rounds."""
+    x = start.copy()
+    total = 0
+    status = OptimizationStatus.CONVERGED
+    message = ""
+    width = hi - lo
+
+    def box_pen(x):  # keep CG inside the box too (quadratic wall)
+        below = np.minimum(x - lo, 0.0) / width
+        above = np.minimum(hi - x, 0.0) / width
+        return below, above
+
+    for c in (1e3, 1e5, 1e7):
+
+        def fun(x, c=c):
+            r = at(x)
+            viol = np.minimum(r["g"], 0.0)
+            below, above = box_pen(x)
+            val = r["log_phi"] + c * (np.sum(viol**2) + np.sum(below**2) + np.sum(above**2))
+            grad = r["log_grad"] + 2 * c * (r["gjac"].T @ viol) + 2 * c * (below - above) / width
+            return val, grad
+
+        budget = max(max_iterations - total, 1)
+        res = minimize(
+            fun, x, jac=True, method="CG", callback=on_iteration,
+            options={"maxiter": budget, "gtol": max(tolerance, 1e-8) * 1e3},
+        )  # fmt: skip
+        total += int(res.nit)
+        if np.all(np.isfinite(res.x)):
+            x = np.asarray(res.x, dtype=float)
+        message = f"CG (penalty {c:.0e}): {res.message}"
+        if res.status == 1:
+            status = OptimizationStatus.MAX_ITERATIONS
+            break
+        if res.status != 0:
+            status = OptimizationStatus.STALLED
+        if total >= max_iterations:
+            status = OptimizationStatus.MAX_ITERATIONS
+            break
+    return x, status, message, total

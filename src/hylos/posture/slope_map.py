@@ -1,0 +1,548 @@
+"""Stability, controllability and leg-workspace limits on planar slopes (Section 5.1, Fig. 8).
+
+On the slope of Fig. 7 (slope eta_s, descending towards world +x; the vehicle's yaw is its
+heading theta_s), for each heading and each posture the map gives the largest slope at which the
+posture is still
+
+- stable: m_s > 0 (Eq. 10),
+- controllable: rho_max < f_s (Eq. 11),
+- reachable: every posture joint within the leg workspace (vehicle.q_lower/q_upper).
+
+Postures (Section 5):
+
+- ``"nominal"``: the rigid nominal posture (alpha = 0, beta = -pi/2), placed on the slope;
+- ``"suboptimal"``: Section 4.4 with Section 5's choices, roll = pitch = 0, z_g = -(l_2 + r_w)
+  and wheelbases from Eq. (28) with x_n = l_x + l_1 (for a generic vehicle: its nominal
+  wheelbases and clearance on flat ground). Its stability and controllability are evaluated
+  for the configuration the inverse model gives even outside the joint limits (the paper's
+  "theoretically very important" limit) as long as each leg reaches its wheel; its workspace
+  limit is where a joint first leaves its range;
+- ``"optimal"``: :func:`hylos.posture.optimal.optimal_posture` at each grid point (SLSQP,
+  warm-started from the previous slope of the same heading), always within the workspace.
+
+A limit is found on the slope grid: the first grid slope where the criterion fails, with the
+crossing placed by linear interpolation of the criterion's margin (m_s, f_s - rho_max, or the
+smallest joint-limit margin) between it and the previous grid slope. When nothing fails up to
+the largest slope of the grid the limit is that slope and ``*_bounded`` is False.
+
+The nominal and sub-optimal postures are evaluated for the whole grid in one batched
+:func:`hylos.analysis.evaluate` call (one plane per batch element).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.criteria.stability import stability_margin, tipover_angles
+from hylos.criteria.traction import traction_ratios
+from hylos.errors import InvalidParameterError
+from hylos.kinetostatics.contact import contact_geometry
+from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
+from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
+from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.model.params import HylosParams
+from hylos.model.vehicle import POSTURE, ChainGeometry, Vehicle
+from hylos.posture.inverse import (
+    PostureSolution,
+    hylos_plane_ik,
+    newton_inverse,
+    posture_to_configuration,
+)
+from hylos.posture.optimal import (
+    OptimalPosture,
+    default_clearance,
+    default_posture_bounds,
+    nominal_posture_vector,
+    optimal_posture,
+)
+from hylos.posture.placement import place_on_terrain
+from hylos.posture.suboptimal import suboptimal_posture
+from hylos.terrain.base import Terrain
+
+POSTURES = ("nominal", "suboptimal", "optimal")
+CRITERIA = ("stability", "controllability", "workspace")
+#: SLSQP tolerance on Phi for the optimal map (the limits agree with 1e-10 to 1e-3 deg, 3x faster)
+MAP_TOLERANCE = 1e-6
+WORKSPACE_TOLERANCE = 1e-6  #: [rad] a joint this close to its limit counts as within it
+
+
+class PlaneStack(Terrain):
+    """A batch of planes through the origin, slope ``slopes[b]`` descending towards world +x.
+
+    Queries must have the batch axis first: points of shape (B, ..., 2|3) [m].
+    """
+
+    name = "plane stack"
+
+    def __init__(self, slopes: npt.ArrayLike) -> None:
+        self.slopes = np.asarray(slopes, dtype=float)
+        self._n = np.stack(
+            [np.sin(self.slopes), np.zeros_like(self.slopes), np.cos(self.slopes)], -1
+        )
+        self._g = -np.tan(self.slopes)
+
+    def _shape(self, a: np.ndarray, arr: np.ndarray) -> np.ndarray:
+        return arr.reshape(arr.shape[:1] + (1,) * (a.ndim - 2) + arr.shape[1:])
+
+    def height(self, xy: npt.ArrayLike) -> np.ndarray:
+        a = self._xy(xy)
+        return self._shape(a, self._g) * a[..., 0]
+
+    def normal(self, xy: npt.ArrayLike) -> np.ndarray:
+        a = self._xy(xy)
+        return np.broadcast_to(self._shape(a, self._n), a.shape[:-1] + (3,)).copy()
+
+
+@dataclass(frozen=True)
+class SlopeMap:
+    """Limits of Fig. 8 and the grid values they come from.
+
+    Attributes
+    ----------
+    vehicle : vehicle name; friction: f_s.
+    postures : names, the first axis of every array below.
+    slopes : (n_eta,) grid slopes eta_s [rad]; headings: (n_theta,) theta_s [rad].
+    margin : (n_post, n_theta, n_eta) m_s [rad] (-inf where the posture does not exist).
+    rho_max : (n_post, n_theta, n_eta) (inf where a wheel is unloaded or the posture is absent).
+    workspace_margin : (n_post, n_theta, n_eta) smallest joint-limit margin [rad] (< 0 outside).
+    beyond_reach : (n_post, n_theta, n_eta) bool, True where a leg of the sub-optimal posture
+        cannot reach its wheel and the criteria come from the contacts alone with the whole mass
+        at G (the paper's model of Section 3.2: telescopic, massless legs).
+    limits : {criterion: (n_post, n_theta) largest slope [rad]} for stability, controllability,
+        workspace.
+    bounded : {criterion: (n_post, n_theta) bool} False where nothing failed on the grid.
+    compute_time : {posture: seconds}.
+    """
+
+    vehicle: str
+    friction: float
+    postures: tuple[str, ...]
+    slopes: np.ndarray
+    headings: np.ndarray
+    margin: np.ndarray
+    rho_max: np.ndarray
+    workspace_margin: np.ndarray
+    beyond_reach: np.ndarray
+    limits: dict
+    bounded: dict
+    compute_time: dict
+    stability_method: str = "force-angle"
+    contact_model: str = "exact"
+
+    def __post_init__(self) -> None:
+        for name in ("slopes", "headings", "margin", "rho_max", "workspace_margin", "beyond_reach"):
+            arr = np.array(getattr(self, name))
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        for name in ("limits", "bounded"):
+            d = {}
+            for k, v in getattr(self, name).items():
+                arr = np.array(v)
+                arr.setflags(write=False)
+                d[k] = arr
+            object.__setattr__(self, name, d)
+        object.__setattr__(self, "compute_time", dict(self.compute_time))
+
+    def limit(self, posture: str, criterion: str, heading: float) -> float:
+        """The limit slope [rad] of ``posture`` for ``criterion`` at the grid heading nearest to
+        ``heading`` [rad]."""
+        if posture not in self.postures:
+            raise InvalidParameterError(
+                f"posture {posture!r} not in this map; it has {', '.join(self.postures)}"
+            )
+        if criterion not in CRITERIA:
+            raise InvalidParameterError(
+                f"criterion {criterion!r} unknown; choose one of {', '.join(CRITERIA)}"
+            )
+        d = np.abs((self.headings - heading + np.pi) % (2 * np.pi) - np.pi)
+        return float(self.limits[criterion][self.postures.index(posture), int(np.argmin(d))])
+
+    def to_dict(self) -> dict:
+        """JSON-friendly content: settings, per-heading limits [deg], timings."""
+        out = {
+            "vehicle": self.vehicle,
+            "friction": self.friction,
+            "stability_method": self.stability_method,
+            "contact_model": self.contact_model,
+            "slopes_deg": np.degrees(self.slopes).tolist(),
+            "headings_deg": np.degrees(self.headings).tolist(),
+            "compute_time_s": self.compute_time,
+            "limits_deg": {},
+        }
+        for k, name in enumerate(self.postures):
+            out["limits_deg"][name] = {
+                crit: {
+                    "limit": np.degrees(self.limits[crit][k]).tolist(),
+                    "bounded": self.bounded[crit][k].tolist(),
+                }
+                for crit in CRITERIA
+            }
+        return out
+
+    def write_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2))
+        return path
+
+    def write_csv(self, directory: str | Path) -> tuple[Path, Path]:
+        """Write ``slope_limits.csv`` (one row per posture and heading) and ``slope_grid.csv``
+        (one row per posture, heading and slope) into ``directory``; angles in degrees."""
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        lim_path, grid_path = d / "slope_limits.csv", d / "slope_grid.csv"
+        with lim_path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            head = ["posture", "heading_deg"]
+            for c in CRITERIA:
+                head += [f"{c}_limit_deg", f"{c}_bounded"]
+            w.writerow(head)
+            for k, name in enumerate(self.postures):
+                for j, th in enumerate(self.headings):
+                    row = [name, f"{math.degrees(th):.6g}"]
+                    for c in CRITERIA:
+                        row += [
+                            f"{math.degrees(self.limits[c][k, j]):.6g}",
+                            int(self.bounded[c][k, j]),
+                        ]
+                    w.writerow(row)
+        with grid_path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(
+                ["posture", "heading_deg", "slope_deg", "margin_rad", "rho_max", "workspace_rad"]
+            )
+            for k, name in enumerate(self.postures):
+                for j, th in enumerate(self.headings):
+                    for i, eta in enumerate(self.slopes):
+                        w.writerow(
+                            [
+                                name,
+                                f"{math.degrees(th):.6g}",
+                                f"{math.degrees(eta):.6g}",
+                                f"{self.margin[k, j, i]:.9g}",
+                                f"{self.rho_max[k, j, i]:.9g}",
+                                f"{self.workspace_margin[k, j, i]:.9g}",
+                            ]
+                        )
+        return lim_path, grid_path
+
+
+def first_crossing(slopes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Largest slope before ``values`` (..., n_eta) first drops to <= 0, linearly interpolated.
+
+    Returns (limit (...) [rad], bounded (...) bool). A criterion failing at the first grid slope
+    gives that slope's value ... i.e. slopes[0]; one never failing gives slopes[-1], unbounded.
+    """
+    v = np.asarray(values, dtype=float)
+    v = np.where(np.isnan(v), -np.inf, v)
+    fail = v <= 0
+    bounded = np.any(fail, axis=-1)
+    k = np.argmax(fail, axis=-1)
+    km = np.maximum(k - 1, 0)
+    a = np.take_along_axis(v, km[..., None], -1)[..., 0]
+    b = np.take_along_axis(v, k[..., None], -1)[..., 0]
+    s0, s1 = slopes[km], slopes[k]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(np.isfinite(b) & (a > b), a / (a - b), 0.0)
+    frac = np.clip(np.nan_to_num(frac), 0.0, 1.0)
+    limit = np.where(k == 0, slopes[0], s0 + frac * (s1 - s0))
+    limit = np.where(bounded, limit, slopes[-1])
+    return limit, bounded
+
+
+def _suboptimal_vector(vehicle: Vehicle, pitch: float = 0.0, z_g: float | None = None):
+    """Section 5's sub-optimal posture vector (roll 0, Eq. 28 wheelbases)."""
+    if isinstance(vehicle, HylosClosedForm):
+        prm: HylosParams = vehicle.params
+        xn = np.array([1.0, 1.0, -1.0, -1.0]) * prm.x_nominal
+        zg = prm.z_nominal if z_g is None else z_g
+        return suboptimal_posture(xn, zg, pitch)
+    p0 = nominal_posture_vector(vehicle)
+    return suboptimal_posture(p0[3:], p0[2] if z_g is None else z_g, pitch)
+
+
+def suboptimal_on_slope(
+    vehicle: Vehicle,
+    slope: float,
+    heading: float,
+    *,
+    pitch: float = 0.0,
+    z_g: float | None = None,
+    check_limits: bool = True,
+    contact_model: str = "exact",
+) -> tuple[PostureSolution, Terrain]:
+    """The sub-optimal posture (Section 4.4/5) on the slope of Fig. 7 [rad]; raises
+    :class:`~hylos.errors.UnreachablePostureError` outside the leg workspace."""
+    from hylos.analysis import check_slope, slope_terrain  # lazy: analysis imports hylos.posture
+
+    check_slope(slope, heading)
+    terrain = slope_terrain(slope)
+    p = _suboptimal_vector(vehicle, pitch, z_g)
+    sol = posture_to_configuration(
+        vehicle, p, terrain, (0.0, 0.0), heading, contact_model=contact_model,
+        check_limits=check_limits,
+    )  # fmt: skip
+    return sol, terrain
+
+
+def _admissible(res: OptimalPosture) -> bool:
+    return res.max_violation <= 1e-6 and math.isfinite(res.phi)
+
+
+def _limit_margin(vehicle: Vehicle, q: np.ndarray) -> np.ndarray:
+    """Smallest distance of a posture joint to its limits [rad], (...)."""
+    free = vehicle.role_mask(POSTURE)
+    qf = q[..., free]
+    lo = vehicle.q_lower[free]
+    hi = vehicle.q_upper[free]
+    m = np.minimum(
+        np.where(np.isfinite(lo), qf - lo, np.inf), np.where(np.isfinite(hi), hi - qf, np.inf)
+    )
+    return np.min(m, axis=-1)
+
+
+def _lumped_criteria(vehicle, centers, pos, R, slopes, contact_model, stability_method):
+    """m_s and rho_max from wheel centres alone (zero steering: axis = platform y), mass at G."""
+    axis = np.broadcast_to(np.array([0.0, 1.0, 0.0]), centers.shape)
+    chain = ChainGeometry(
+        wheel_center=centers, wheel_axis=axis, wheel_rotation=np.empty(0), joint_axis=np.empty(0),
+        joint_anchor=np.empty(0), joint_is_slide=np.empty(0), subtree_com=np.empty(0),
+        subtree_mass=np.empty(0), com=np.zeros(centers.shape[:-2] + (3,)),
+        mass=vehicle.total_mass,
+    )  # fmt: skip
+    terrain = PlaneStack(slopes)
+    contact = contact_geometry(pos, R, chain, vehicle.wheel_radius, terrain, contact_model)
+    w = applied_wrench(R, chain.com, chain.mass)
+    forces = solve_contact_forces(stack_locomotion(locomotion_matrices(contact)), w).forces
+    f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+    theta = tipover_angles(
+        contact.point_world, pos, f_w, vehicle.support_cycle, None, stability_method
+    )
+    return stability_margin(theta), np.max(traction_ratios(forces), axis=-1)
+
+
+def _batch_criteria(vehicle, q, pos, R, slopes, contact_model, stability_method):
+    from hylos.analysis import evaluate  # lazy: hylos.analysis imports hylos.posture
+
+    ev = evaluate(
+        vehicle, q, pos, R, PlaneStack(slopes),
+        contact_model=contact_model, stability_method=stability_method,
+    )  # fmt: skip
+    return ev.margin, np.max(ev.rho, axis=-1)
+
+
+def slope_map(
+    vehicle: Vehicle,
+    *,
+    friction: float | None = None,
+    postures: Sequence[str] = POSTURES,
+    resolution: float = math.radians(1.0),
+    heading_resolution: float = math.radians(5.0),
+    max_slope: float = math.radians(60.0),
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    mirror: bool | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+    optimizer_options: dict | None = None,
+) -> SlopeMap:
+    """Compute the Fig. 8 limits on a (slope, heading) grid.
+
+    Parameters
+    ----------
+    friction : f_s (default: the vehicle's).
+    postures : any of "nominal", "suboptimal", "optimal".
+    resolution : slope step [rad]; the grid is 0, resolution, ..., max_slope.
+    heading_resolution : heading step [rad]; headings 0 .. 2 pi (exclusive).
+    max_slope : largest slope [rad], < 90 deg.
+    mirror : use the left/right symmetry of the vehicle (limits at -theta equal those at theta;
+        only headings in [0, pi] are computed). Default: True for the Hylos closed-form model.
+    progress : called as progress(posture, done, total) while the optimal map is computed.
+    optimizer_options : extra keyword arguments for :func:`optimal_posture`.
+    """
+    from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
+
+    mu = vehicle.friction if friction is None else friction
+    if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
+        raise InvalidParameterError(f"friction = {friction!r}: need a finite number >= 0")
+    for label, val, hi in (
+        ("resolution", resolution, math.radians(30)),
+        ("heading resolution", heading_resolution, math.radians(90)),
+    ):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and 0 < val <= hi):
+            raise InvalidParameterError(
+                f"{label} = {val!r} rad: need a step in (0, {math.degrees(hi):.0f}] deg"
+            )
+    if not (isinstance(max_slope, (int, float)) and 0 < max_slope < math.radians(89.0)):
+        raise InvalidParameterError(
+            f"max slope = {math.degrees(max_slope):.4g} deg: must be in (0, 89) deg"
+        )
+    postures = tuple(postures)
+    if (
+        not postures
+        or any(p not in POSTURES for p in postures)
+        or len(set(postures)) != len(postures)
+    ):
+        raise InvalidParameterError(
+            f"postures {', '.join(postures) or '(none)'}: choose distinct names among "
+            f"{', '.join(POSTURES)}"
+        )
+    n_eta = int(math.floor(max_slope / resolution + 1e-9)) + 1
+    slopes = np.arange(n_eta) * resolution
+    n_th = int(round(2 * math.pi / heading_resolution))
+    if abs(n_th * heading_resolution - 2 * math.pi) > 1e-9:
+        raise InvalidParameterError(
+            f"heading resolution {math.degrees(heading_resolution):.4g} deg must divide 360 deg"
+        )
+    headings = np.arange(n_th) * heading_resolution
+    if mirror is None:
+        mirror = isinstance(vehicle, HylosClosedForm)
+    # headings actually computed, and the index each output heading copies
+    if mirror:
+        folded = np.minimum(np.arange(n_th), (n_th - np.arange(n_th)) % n_th)
+        comp = np.unique(folded)
+    else:
+        folded = np.arange(n_th)
+        comp = folded
+    n_c = comp.size
+    TH, ETA = np.meshgrid(headings[comp], slopes, indexing="ij")  # (n_c, n_eta)
+
+    shape = (len(postures), n_c, n_eta)
+    margin = np.full(shape, -np.inf)
+    rho = np.full(shape, np.inf)
+    work = np.full(shape, -np.inf)
+    beyond = np.zeros(shape, dtype=bool)
+    times: dict = {}
+    for k, name in enumerate(postures):
+        t0 = time.perf_counter()
+        if name == "nominal":
+            q = np.broadcast_to(vehicle.q_nominal, TH.shape + vehicle.q_nominal.shape)
+            flat_q = q.reshape((-1,) + vehicle.q_nominal.shape)
+            stack = PlaneStack(ETA.ravel())
+            pose = place_on_terrain(
+                vehicle, flat_q, stack, np.zeros((flat_q.shape[0], 2)), TH.ravel(), contact_model
+            )
+            m_s, r = _batch_criteria(
+                vehicle, flat_q, pose.position, pose.rotation, ETA.ravel(), contact_model,
+                stability_method,
+            )  # fmt: skip
+            margin[k] = m_s.reshape(TH.shape)
+            rho[k] = r.reshape(TH.shape)
+            work[k] = _limit_margin(vehicle, q)
+        elif name == "suboptimal":
+            p = np.broadcast_to(_suboptimal_vector(vehicle), TH.shape + (3 + vehicle.n_legs,))
+            P = p.reshape(-1, p.shape[-1])
+            eta = ETA.ravel()
+            normal = np.stack([np.sin(eta), np.zeros_like(eta), np.cos(eta)], -1)
+            if isinstance(vehicle, HylosClosedForm):
+                ik = hylos_plane_ik(
+                    vehicle, P, normal, np.zeros_like(eta), np.zeros((eta.size, 2)), TH.ravel(),
+                    contact_model,
+                )  # fmt: skip
+                q, pos, R = ik.q, ik.position, ik.rotation
+                exists = np.all(ik.reachable, axis=-1)
+                lumped = ~exists
+                if np.any(lumped):  # telescopic, massless legs beyond the two-link reach
+                    m_l, r_l = _lumped_criteria(
+                        vehicle, ik.center[lumped], pos[lumped], R[lumped], eta[lumped],
+                        contact_model, stability_method,
+                    )  # fmt: skip
+                    lumped_margin = np.full(eta.shape, -np.inf)
+                    lumped_rho = np.full(eta.shape, np.inf)
+                    lumped_margin[lumped], lumped_rho[lumped] = m_l, r_l
+            else:
+                q, pos, R, res, _ = newton_inverse(
+                    vehicle, P, PlaneStack(eta), np.zeros((eta.size, 2)), TH.ravel(),
+                    contact_model,
+                )  # fmt: skip
+                exists = res < 1e-9
+                lumped = np.zeros_like(exists)
+            m_s, r = _batch_criteria(vehicle, q, pos, R, eta, contact_model, stability_method)
+            m_s = np.where(exists, m_s, -np.inf)
+            r = np.where(exists, r, np.inf)
+            if np.any(lumped):
+                m_s = np.where(lumped, lumped_margin, m_s)
+                r = np.where(lumped, lumped_rho, r)
+            margin[k] = m_s.reshape(TH.shape)
+            rho[k] = r.reshape(TH.shape)
+            beyond[k] = lumped.reshape(TH.shape)
+            work[k] = np.where(exists, _limit_margin(vehicle, q), -np.inf).reshape(TH.shape)
+        else:
+            opts = dict(optimizer_options or {})
+            opts.setdefault("bounds", default_posture_bounds(vehicle))
+            opts.setdefault("clearance", default_clearance(vehicle))
+            opts.setdefault("tolerance", MAP_TOLERANCE)
+            total = n_c * n_eta
+            done = 0
+            first: OptimalPosture | None = None
+            for j in range(n_c):
+                prev = None
+                for i in range(n_eta):
+                    if i == 0 and first is not None:
+                        res = first  # flat ground: the heading does not matter
+                    else:
+                        res = optimal_posture(
+                            vehicle, slope_terrain(float(slopes[i])), float(TH[j, i]),
+                            friction=mu, x0=None if prev is None else prev.p,
+                            contact_model=contact_model, stability_method=stability_method,
+                            **opts,
+                        )  # fmt: skip
+                        if prev is not None and not _admissible(res):
+                            res = optimal_posture(
+                                vehicle,
+                                slope_terrain(float(slopes[i])),
+                                float(TH[j, i]),
+                                friction=mu,
+                                contact_model=contact_model,
+                                stability_method=stability_method,
+                                **opts,
+                            )  # fmt: skip  (the warm start failed: retry cold)
+                        if i == 0:
+                            first = res
+                    prev = res
+                    ok = _admissible(res)
+                    margin[k, j, i] = res.margin if ok else -np.inf
+                    rho[k, j, i] = res.rho_max if ok else np.inf
+                    work[k, j, i] = _limit_margin(vehicle, res.q) if ok else -np.inf
+                    done += 1
+                    if progress is not None:
+                        progress(name, done, total)
+        times[name] = time.perf_counter() - t0
+        if progress is not None and name != "optimal":
+            progress(name, 1, 1)
+
+    # limits per computed heading, then unfold to all headings
+    limits, bounded = {}, {}
+    for crit, vals in (
+        ("stability", margin),
+        ("controllability", mu - rho),
+        ("workspace", work + WORKSPACE_TOLERANCE),
+    ):
+        lim, bnd = first_crossing(slopes, vals)
+        pos_of = np.searchsorted(comp, folded)
+        limits[crit], bounded[crit] = lim[:, pos_of], bnd[:, pos_of]
+    pos_of = np.searchsorted(comp, folded)
+    return SlopeMap(
+        vehicle=vehicle.name,
+        friction=float(mu),
+        postures=postures,
+        slopes=slopes,
+        headings=headings,
+        margin=margin[:, pos_of],
+        rho_max=rho[:, pos_of],
+        workspace_margin=work[:, pos_of],
+        beyond_reach=beyond[:, pos_of],
+        limits=limits,
+        bounded=bounded,
+        compute_time=times,
+        stability_method=stability_method,
+        contact_model=contact_model,
+    )
