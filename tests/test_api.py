@@ -9,6 +9,7 @@ PACKAGES = [
     "hylos.kinetostatics",
     "hylos.criteria",
     "hylos.posture",
+    "hylos.control",
 ]
 
 

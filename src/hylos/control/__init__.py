@@ -1,1 +1,49 @@
-"""hylos.control."""
+"""Posture control (Sections 4.2-4.3): the inverse velocity model and the posture controller."""
+
+from hylos.control.controller import (
+    ControlCommand,
+    FixedTarget,
+    OptimalTarget,
+    PostureController,
+    PostureTarget,
+    SensorReading,
+    SuboptimalTarget,
+    TargetInput,
+    average_plane_normal,
+    nominal_posture,
+)
+from hylos.control.inverse_velocity import (
+    ZG_MODELS,
+    InverseVelocity,
+    coupling_matrix,
+    generic_steering_angle,
+    hylos_steering_angle,
+    inverse_velocity,
+    platform_contacts,
+    posture_inverse_velocity,
+    reduced_matrices,
+    selection_matrices,
+)
+
+__all__ = [
+    "ZG_MODELS",
+    "ControlCommand",
+    "FixedTarget",
+    "InverseVelocity",
+    "OptimalTarget",
+    "PostureController",
+    "PostureTarget",
+    "SensorReading",
+    "SuboptimalTarget",
+    "TargetInput",
+    "average_plane_normal",
+    "coupling_matrix",
+    "generic_steering_angle",
+    "hylos_steering_angle",
+    "inverse_velocity",
+    "nominal_posture",
+    "platform_contacts",
+    "posture_inverse_velocity",
+    "reduced_matrices",
+    "selection_matrices",
+]

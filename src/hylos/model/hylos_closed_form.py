@@ -15,7 +15,7 @@ The steering axis mu_i points up along link 2; positive steering turns the wheel
 (REP-103) when the leg is vertical, so the wheel axis is (Eq. B-5 with our signs)::
 
     sigma_i = cos(gamma_i) y - sin(gamma_i) e1_i,
-    e1_i = y x mu_i = (-sin(alpha+beta), 0, -s_x cos(alpha+beta))
+    e1_i = y x mu_i = (-sin(alpha+beta), 0, s_x cos(alpha+beta))
 
 which differs from the printed B-5 only by the sign of gamma (and the mirroring of rear legs).
 Joint slots per leg: (alpha: hip, beta: knee, gamma: steering, omega: wheel).

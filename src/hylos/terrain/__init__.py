@@ -1,6 +1,29 @@
-"""Terrains: the height/normal interface and its implementations."""
+"""Terrains: the height/normal interface, planes, profiles, heightfields and heightmap files."""
 
 from hylos.terrain.base import Terrain, normal_from_gradient
+from hylos.terrain.heightfield import (
+    ASYMMETRIC_BUMPS,
+    HeightfieldTerrain,
+    asymmetric_irregular,
+    random_rough,
+    with_hole,
+)
+from hylos.terrain.heightmap_io import load_heightmap, save_heightmap
 from hylos.terrain.plane import PlaneTerrain
+from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slopes
 
-__all__ = ["PlaneTerrain", "Terrain", "normal_from_gradient"]
+__all__ = [
+    "ASYMMETRIC_BUMPS",
+    "TWO_SLOPES_DEFAULTS",
+    "HeightfieldTerrain",
+    "PlaneTerrain",
+    "ProfileTerrain",
+    "Terrain",
+    "asymmetric_irregular",
+    "load_heightmap",
+    "normal_from_gradient",
+    "random_rough",
+    "save_heightmap",
+    "two_slopes",
+    "with_hole",
+]

@@ -1,0 +1,618 @@
+"""The posture controller of Section 4.3 (Fig. 6): ``pdot = K_p (p* - p)``, Eq. (24).
+
+What the controller sees is what the robot has (a :class:`SensorReading`): the inclinometer's
+pitch and roll, the leg joint positions and, optionally, known terrain normals. From them it
+
+1. estimates the contact normals: by default the paper's experimental estimator, the normal of
+   the least-squares (average) plane of the contact points P_i (Section 4.3), computed in the
+   platform frame from the leg kinematics (two fixed-point passes, since P_i depends on the
+   normal through the disk contact); or uses the known normals (``normals="known"``);
+2. measures the posture p = (roll, pitch, z_g, x_1..n) (Eq. 15; attitude from the
+   inclinometer, z_g and x_i from the estimated contacts);
+3. asks its :class:`PostureTarget` for p* (sub-optimal Eq. 28, fixed, or on-line optimal);
+4. computes ``pdot = K_p (p* - p)`` (Eq. 24, K_p diagonal) and, with the trajectory inputs
+   ``v_t = (v_x, v_y, yaw_rate)``, the joint rates and steering angles by Eq. (27), (22), (23)
+   (:func:`hylos.control.inverse_velocity.posture_inverse_velocity`);
+5. honours the actuator limits: if any joint rate exceeds its speed limit the *whole* rate
+   command is scaled by one factor (its direction, hence pure rolling, is kept) and the
+   saturation is reported; then each posture joint's rate is clipped so that it cannot pass its
+   position limit within one control period (that leg then behaves as a rigid leg at its stop;
+   reported as ``joint_limited``); steering angles are clipped to their range and to the
+   steering speed times the period (``steering_limited``).
+
+Sensor faults: a NaN or infinite reading raises :class:`~hylos.errors.SensorError`
+(``on_bad_sensor="raise"``, default) or, with ``"hold"``, returns a command with every joint
+rate zero and the steering held (``held=True``): never NaN to an actuator.
+
+``mode="none"`` is the rigid nominal posture (no posture control): posture joint rates are zero,
+only steering and wheel rates follow the trajectory.
+
+All arrays may carry leading batch axes (several runs in lockstep).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.control.inverse_velocity import (
+    STEERING_METHODS,
+    ZG_MODELS,
+    InverseVelocity,
+    platform_contacts,
+    posture_inverse_velocity,
+)
+from hylos.errors import InvalidParameterError, SensorError
+from hylos.kinetostatics.contact import ContactGeometry
+from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
+from hylos.posture.suboptimal import suboptimal_wheelbases
+from hylos.posture.vector import PITCH, ROLL, X_FIRST, Z_G, posture_from_contacts
+
+NORMAL_ESTIMATORS = ("average-plane", "known")
+MODES = ("posture", "none")
+SENSOR_POLICIES = ("raise", "hold")
+#: default diagonal gain of Eq. (24) for every posture component [1/s] (our assumption).
+DEFAULT_GAIN = 2.0
+
+
+# --- inputs and outputs ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class SensorReading:
+    """What the robot measures at one control tick (leading batch axes ``...`` allowed).
+
+    Attributes
+    ----------
+    pitch, roll : (...) inclinometer angles [rad] (REP-103: pitch > 0 nose down, roll > 0 left
+        side up).
+    q : (..., n, k) joint positions [rad].
+    normals : (..., n, 3) known terrain normals in *platform* coordinates, or None.
+    time : [s].
+    """
+
+    pitch: np.ndarray
+    roll: np.ndarray
+    q: np.ndarray
+    normals: np.ndarray | None = None
+    time: float = 0.0
+
+
+@dataclass(frozen=True)
+class TargetInput:
+    """What a posture target may use (platform frame; leading batch axes ``...``).
+
+    p : (..., 3 + n) measured posture; q : (..., n, k); pitch, roll : (...);
+    normals : (..., n, 3) the contact normals used by the controller; contact : the estimated
+    contacts; chain : leg kinematics at q; time [s].
+    """
+
+    time: float
+    p: np.ndarray
+    pitch: np.ndarray
+    roll: np.ndarray
+    q: np.ndarray
+    normals: np.ndarray
+    contact: ContactGeometry
+    chain: ChainGeometry
+
+
+@runtime_checkable
+class PostureTarget(Protocol):
+    """A posture target p*: called every control tick, returns (..., 3 + n) [rad, m].
+
+    Implementations: :class:`SuboptimalTarget` (Eq. 28), :class:`FixedTarget`, and the on-line
+    optimal target (``hylos.posture.optimal``, warm-started from its previous answer).
+    """
+
+    name: str
+
+    def __call__(self, inp: TargetInput) -> np.ndarray: ...
+
+
+def nominal_posture(vehicle: Vehicle) -> tuple[np.ndarray, float]:
+    """(x_nominal (n,), z_g) of the nominal configuration on flat ground [m].
+
+    For Hylos: x_n = +-(l_x + l_1) = +-0.30 m and z_g = -(l_2 + r_w) = -0.25 m (Section 5).
+    """
+    chain = vehicle.chain(vehicle.q_nominal)
+    up = np.tile([0.0, 0.0, 1.0], (vehicle.n_legs, 1))
+    c = platform_contacts(chain, vehicle.wheel_radius, up)
+    return c.r[:, 0].copy(), float(c.r[:, 2].mean())
+
+
+@dataclass
+class SuboptimalTarget:
+    """The sub-optimal posture of Section 4.4: roll 0, given pitch and z_g, Eq. (28) wheelbases.
+
+    Parameters
+    ----------
+    x_nominal : (n,) algebraic nominal wheelbases [m] (front > 0, rear < 0).
+    z_g : ground clearance [m] (negative).
+    pitch : target pitch psi [rad] (0 levels the platform, as in the paper's experiments).
+    use_measured_pitch : evaluate Eq. (28) at the measured pitch instead of the target pitch
+        (balances the loads while the pitch is still converging).
+    """
+
+    x_nominal: np.ndarray
+    z_g: float
+    pitch: float = 0.0
+    use_measured_pitch: bool = False
+    name: str = "suboptimal"
+
+    @classmethod
+    def for_vehicle(
+        cls, vehicle: Vehicle, z_g: float | None = None, pitch: float = 0.0, **kw
+    ) -> SuboptimalTarget:
+        """The paper's choice (Section 5): nominal wheelbases and clearance, zero pitch."""
+        xn, zg = nominal_posture(vehicle)
+        return cls(x_nominal=xn, z_g=zg if z_g is None else float(z_g), pitch=pitch, **kw)
+
+    def __call__(self, inp: TargetInput) -> np.ndarray:
+        batch = inp.p.shape[:-1]
+        psi = inp.pitch if self.use_measured_pitch else np.full(batch, self.pitch)
+        out = np.zeros(inp.p.shape)
+        out[..., ROLL] = 0.0
+        out[..., PITCH] = self.pitch
+        out[..., Z_G] = self.z_g
+        out[..., X_FIRST:] = suboptimal_wheelbases(self.x_nominal, np.full(batch, self.z_g), psi)
+        return out
+
+
+@dataclass
+class FixedTarget:
+    """A constant posture p* = (roll, pitch, z_g, x_1..n)."""
+
+    p: np.ndarray
+    name: str = "fixed"
+
+    def __call__(self, inp: TargetInput) -> np.ndarray:
+        return np.broadcast_to(np.asarray(self.p, dtype=float), inp.p.shape).copy()
+
+
+@dataclass
+class OptimalTarget:
+    """The on-line optimal posture p* = argmin Phi (Section 3.2), warm-started every tick.
+
+    The robot does not know the terrain: each tick the target builds the local plane of the
+    controller's contact normal (the mean of the normals, expressed in a yaw-free world frame
+    from the measured pitch and roll) and calls :func:`hylos.posture.optimal.optimal_posture`
+    on it at yaw 0, starting from its previous answer (cold start the first time). Each run of
+    a batch keeps its own warm start. If a solve fails (status not converged) the best posture
+    it returns is still used (always finite, see ``optimal_posture``).
+
+    Parameters
+    ----------
+    vehicle : the vehicle.
+    max_iterations : solver iterations per tick (a small budget: it is warm-started).
+    method : "slsqp" or "cg".
+    options : further keyword arguments for ``optimal_posture`` (k_s, k_rho, clearance...).
+    """
+
+    vehicle: Vehicle
+    max_iterations: int = 15
+    method: str = "slsqp"
+    options: dict = field(default_factory=dict)
+    name: str = "optimal"
+
+    def __post_init__(self) -> None:
+        try:
+            from hylos.posture.optimal import optimal_posture
+        except ImportError as exc:  # pragma: no cover - depends on the installation
+            raise InvalidParameterError(
+                f"the optimal posture target needs hylos.posture.optimal ({exc})"
+            ) from None
+        self._solve = optimal_posture
+        self._warm: dict[int, np.ndarray] = {}
+        self.last_results: list = []
+
+    @classmethod
+    def for_vehicle(cls, vehicle: Vehicle, **kw) -> OptimalTarget:
+        return cls(vehicle=vehicle, **kw)
+
+    def reset(self) -> None:
+        self._warm = {}
+
+    def __call__(self, inp: TargetInput) -> np.ndarray:
+        from hylos.geometry.rotations import platform_to_world
+        from hylos.terrain.plane import PlaneTerrain
+
+        flat_p = inp.p.reshape(-1, inp.p.shape[-1])
+        normals = inp.normals.reshape((-1,) + inp.normals.shape[-2:]).mean(axis=-2)
+        pitch = np.broadcast_to(inp.pitch, inp.p.shape[:-1]).reshape(-1)
+        roll = np.broadcast_to(inp.roll, inp.p.shape[:-1]).reshape(-1)
+        out = np.empty_like(flat_p)
+        self.last_results = []
+        for b in range(flat_p.shape[0]):
+            R = platform_to_world(0.0, pitch[b], roll[b])
+            n = R @ (normals[b] / np.linalg.norm(normals[b]))
+            slope = float(np.arccos(np.clip(n[2], -1.0, 1.0)))
+            azimuth = float(np.arctan2(n[1], n[0])) if slope > 1e-9 else 0.0
+            plane = PlaneTerrain(slope=min(slope, 1.5), downhill_azimuth=azimuth)
+            res = self._solve(
+                self.vehicle,
+                plane,
+                0.0,
+                x0=self._warm.get(b),
+                max_iterations=self.max_iterations,
+                method=self.method,
+                **self.options,
+            )
+            self.last_results.append(res)
+            self._warm[b] = np.array(res.p, dtype=float)
+            out[b] = res.p
+        return out.reshape(inp.p.shape)
+
+
+@dataclass(frozen=True)
+class ControlCommand:
+    """One control tick's output (leading batch axes ``...``).
+
+    Attributes
+    ----------
+    time : [s]
+    qdot : (..., n, k) joint rate commands [rad/s] (posture joints and wheels; steering 0).
+    steering : (..., n) steering angle commands [rad].
+    p, p_target, p_error : (..., 3 + n) measured posture, target, target - measured.
+    pdot : (..., 3 + n) the posture rate asked by Eq. (24).
+    v_t : (..., 3) trajectory inputs.
+    normals : (..., n, 3) contact normals used (platform frame).
+    scale : (...) the speed-limit scaling factor applied to the whole command (1: none).
+    speed_saturated : (...) True where scale < 1.
+    joint_limited : (..., n, k) True where a joint rate was clipped at a position limit.
+    steering_limited : (..., n) True where a steering angle was clipped (range or speed).
+    singular : (..., n) legs solved with the damped fallback.
+    held : (...) True where a bad sensor value made the controller hold.
+    """
+
+    time: float
+    qdot: np.ndarray
+    steering: np.ndarray
+    p: np.ndarray
+    p_target: np.ndarray
+    p_error: np.ndarray
+    pdot: np.ndarray
+    v_t: np.ndarray
+    normals: np.ndarray
+    scale: np.ndarray
+    speed_saturated: np.ndarray
+    joint_limited: np.ndarray
+    steering_limited: np.ndarray
+    singular: np.ndarray
+    held: np.ndarray
+
+
+# --- the normal estimator of Section 4.3 ----------------------------------------------------
+def average_plane_normal(
+    chain: ChainGeometry, wheel_radius: npt.ArrayLike, iterations: int = 2
+) -> np.ndarray:
+    """Unit normal (..., 3), platform frame, of the average plane of the contact points.
+
+    The least-squares plane through the P_i (smallest singular vector of the centred points),
+    oriented along +z of the platform; P_i from the disk contact with the previous estimate
+    (starting from the platform z axis).
+    """
+    batch = chain.wheel_center.shape[:-2]
+    n = np.broadcast_to(np.array([0.0, 0.0, 1.0]), batch + (3,))
+    for _ in range(max(iterations, 1)):
+        nn = np.broadcast_to(n[..., None, :], chain.wheel_center.shape)
+        r = platform_contacts(chain, wheel_radius, nn).r
+        centred = r - r.mean(axis=-2, keepdims=True)
+        _, _, vt = np.linalg.svd(centred, full_matrices=False)
+        n = vt[..., -1, :]
+        n = n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
+    return n
+
+
+# --- the controller -------------------------------------------------------------------------
+@dataclass
+class PostureController:
+    """Eq. (24) posture control with the inverse velocity model; see the module docstring.
+
+    Parameters
+    ----------
+    vehicle : the vehicle model.
+    target : a :class:`PostureTarget` (default: the sub-optimal posture of the vehicle).
+    gains : diagonal of K_p, (3 + n,) or one number [1/s] (default 2.0 for every component).
+    rate_hz : control rate (10 Hz as in the paper); the joint-limit look-ahead is 1/rate_hz.
+    mode : "posture" (control) or "none" (rigid nominal posture: legs locked).
+    normals : "average-plane" (paper's estimator, default) or "known" (reading.normals).
+    zg_model : v_z from z_g_dot, "exact" (default) or "paper" (Eq. 26).
+    singular : "damped" (default here: a singular leg is solved by damped least squares and
+        reported) or "raise".
+    on_bad_sensor : "raise" (SensorError) or "hold".
+    iterations : steering/contact fixed-point passes in the inverse model.
+    steering : "auto" (closed form for Hylos), "closed-form" or "generic" (Eq. 19 solved from
+        the steering joint screw).
+    """
+
+    vehicle: Vehicle
+    target: PostureTarget | None = None
+    gains: float | npt.ArrayLike = DEFAULT_GAIN
+    rate_hz: float = 10.0
+    mode: str = "posture"
+    normals: str = "average-plane"
+    zg_model: str = "exact"
+    singular: str = "damped"
+    on_bad_sensor: str = "raise"
+    iterations: int = 4
+    steering: str = "auto"
+    K: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for value, choices, what in (
+            (self.mode, MODES, "controller mode"),
+            (self.normals, NORMAL_ESTIMATORS, "normal estimator"),
+            (self.zg_model, ZG_MODELS, "z_g model"),
+            (self.on_bad_sensor, SENSOR_POLICIES, "bad-sensor policy"),
+            (self.singular, ("raise", "damped"), "singular policy"),
+            (self.steering, STEERING_METHODS, "steering method"),
+        ):
+            if value not in choices:
+                raise InvalidParameterError(
+                    f"{what} {value!r} unknown; choose one of {', '.join(choices)}"
+                )
+        if not (isinstance(self.rate_hz, (int, float)) and math.isfinite(self.rate_hz)):
+            raise InvalidParameterError(f"control rate {self.rate_hz!r}: need a number of Hz")
+        if self.rate_hz <= 0:
+            raise InvalidParameterError(f"control rate {self.rate_hz} Hz: must be > 0")
+        m = 3 + self.vehicle.n_legs
+        try:
+            K = np.broadcast_to(np.asarray(self.gains, dtype=float), (m,)).copy()
+        except (ValueError, TypeError):
+            K = np.full(m, np.nan)
+        if not np.all(np.isfinite(K)) or np.any(K < 0):
+            raise InvalidParameterError(
+                f"posture gains K_p must be {m} finite numbers >= 0 [1/s] (roll, pitch, z_g, "
+                f"x_1..x_{self.vehicle.n_legs}); got {self.gains!r}"
+            )
+        self.K = K
+        if self.target is None:
+            self.target = SuboptimalTarget.for_vehicle(self.vehicle)
+        if not callable(self.target):
+            raise InvalidParameterError("posture target must be callable (a PostureTarget)")
+        v = self.vehicle
+        self._posture = v.role_mask(POSTURE)
+        self._steer = v.role_mask(STEERING)
+        self._wheel = v.role_mask(WHEEL)
+        self._last_steering: np.ndarray | None = None
+
+    @property
+    def period(self) -> float:
+        """Control period 1 / rate_hz [s]."""
+        return 1.0 / self.rate_hz
+
+    def reset(self) -> None:
+        """Forget the steering memory (and the target's warm start, if it has ``reset``)."""
+        self._last_steering = None
+        reset = getattr(self.target, "reset", None)
+        if callable(reset):
+            reset()
+
+    # ------------------------------------------------------------------------------------
+    def _check_reading(self, reading: SensorReading) -> tuple[np.ndarray, ...]:
+        v = self.vehicle
+        q = np.asarray(reading.q, dtype=float)
+        pitch = np.asarray(reading.pitch, dtype=float)
+        roll = np.asarray(reading.roll, dtype=float)
+        if q.shape[-2:] != (v.n_legs, v.n_joints):
+            raise InvalidParameterError(
+                f"joint positions have shape {q.shape}; expected (..., {v.n_legs}, {v.n_joints})"
+            )
+        normals = None
+        if self.normals == "known":
+            if reading.normals is None:
+                raise InvalidParameterError(
+                    "normal estimator 'known' needs reading.normals (platform frame); pass them "
+                    "or use normals='average-plane'"
+                )
+            normals = np.asarray(reading.normals, dtype=float)
+        return q, pitch, roll, normals
+
+    def _bad(self, q, pitch, roll, normals) -> np.ndarray:
+        batch = q.shape[:-2]
+        bad = ~np.isfinite(pitch) | ~np.isfinite(roll) | ~np.all(np.isfinite(q), axis=(-1, -2))
+        if normals is not None:
+            bad = bad | ~np.all(np.isfinite(normals), axis=(-1, -2))
+        bad = bad | (np.abs(pitch) >= np.pi / 2) | (np.abs(roll) >= np.pi)
+        return np.broadcast_to(bad, batch)
+
+    def step(self, reading: SensorReading, v_t: npt.ArrayLike) -> ControlCommand:
+        """One control tick: the joint rate and steering commands for ``reading``.
+
+        Parameters
+        ----------
+        reading : the sensors (see :class:`SensorReading`).
+        v_t : (..., 3) trajectory inputs (v_x, v_y [m/s, platform frame], yaw_rate [rad/s]).
+        """
+        v = self.vehicle
+        q, pitch, roll, known = self._check_reading(reading)
+        batch = q.shape[:-2]
+        v_t = np.broadcast_to(np.asarray(v_t, dtype=float), batch + (3,))
+        if not np.all(np.isfinite(v_t)):
+            raise InvalidParameterError("trajectory inputs v_t contain NaN or inf")
+        bad = self._bad(q, pitch, roll, known)
+        if np.any(bad):
+            if self.on_bad_sensor == "raise":
+                raise SensorError(
+                    "a sensor value is NaN, infinite or out of range (inclinometer pitch within "
+                    "+-90 deg, roll within +-180 deg, finite joint positions and normals); the "
+                    "controller refuses to act on it (use on_bad_sensor='hold' to hold instead)"
+                )
+            # hold: compute on a sanitized copy, then zero the bad runs' commands
+            q = np.where(bad[..., None, None], v.q_nominal, q)
+            pitch = np.where(bad, 0.0, pitch)
+            roll = np.where(bad, 0.0, roll)
+            if known is not None:
+                known = np.where(bad[..., None, None], np.array([0.0, 0.0, 1.0]), known)
+        q_check = v.check_q(q)
+        chain = v.chain(q_check)
+        if known is None:
+            n_est = average_plane_normal(chain, v.wheel_radius)
+            normals = np.broadcast_to(n_est[..., None, :], chain.wheel_center.shape).copy()
+        else:
+            normals = known / np.linalg.norm(known, axis=-1, keepdims=True)
+        contact = platform_contacts(chain, v.wheel_radius, normals)
+        p = posture_from_contacts(roll, pitch, contact)
+        inp = TargetInput(reading.time, p, pitch, roll, q_check, normals, contact, chain)
+        p_star = np.asarray(self.target(inp), dtype=float)
+        if p_star.shape != p.shape or not np.all(np.isfinite(p_star)):
+            raise InvalidParameterError(
+                f"posture target {getattr(self.target, 'name', self.target)!r} returned "
+                f"{p_star.shape} (finite: {bool(np.all(np.isfinite(p_star)))}); expected a "
+                f"finite {p.shape} array"
+            )
+        error = p_star - p
+        pdot = self.K * error if self.mode == "posture" else np.zeros_like(error)
+        inv = posture_inverse_velocity(
+            v,
+            q_check,
+            pdot,
+            v_t,
+            pitch,
+            roll,
+            normals,
+            zg_model=self.zg_model,
+            singular=self.singular,
+            steering=self.steering,
+            iterations=self.iterations,
+        )
+        return self._limit(reading.time, q_check, inv, p, p_star, pdot, v_t, normals, bad)
+
+    def _speed_scale(self, qdot: np.ndarray) -> np.ndarray:
+        """Largest factor <= 1 that brings every joint rate within its speed limit, (...)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.abs(qdot) > 0, self.vehicle.qdot_max / np.abs(qdot), np.inf)
+        return np.minimum(1.0, np.min(ratio, axis=(-1, -2)))
+
+    def _joint_limits(
+        self, q: np.ndarray, qdot: np.ndarray, inv: InverseVelocity, scale: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Stop posture joints at their limits while the wheels keep rolling on the ground.
+
+        A joint that would pass a limit within one period gets the rate that just reaches it;
+        the other active joints of its leg are re-solved from the t and n rows of Eq. (18)
+        (rolling and contact kept; that leg's wheelbase row is dropped). A leg with all its
+        posture joints stopped cannot keep its contact by itself: the platform's (v_z, w_x,
+        w_y) are then changed as little as possible (lengths weighted by 0.3 m) so that its
+        contact row holds, and the legs are solved again. At most n_legs passes.
+        """
+        v = self.vehicle
+        dt = self.period
+        hi = (v.q_upper - q) / dt
+        lo = (v.q_lower - q) / dt
+        active = self._posture | self._wheel
+        fixed = np.zeros(qdot.shape, dtype=bool)
+        fixed_rate = np.zeros(qdot.shape)
+        v_p = inv.v_p * scale[..., None]
+        xdot = inv.xdot * scale[..., None]
+        J2 = inv.J_star[..., :2, :]  # t and n rows of J_i (active columns)
+        L2 = inv.L_star[..., :2, :]
+        arg_of = lambda vp: np.concatenate(  # noqa: E731
+            [np.broadcast_to(vp[..., None, :], xdot.shape + (6,)), xdot[..., None]], axis=-1
+        )
+        length = 0.3
+        for _ in range(v.n_legs + 1):
+            over = self._posture & ~fixed & ((qdot > hi + 1e-12) | (qdot < lo - 1e-12))
+            if not np.any(over):
+                break
+            fixed = fixed | over
+            fixed_rate = np.where(over, np.clip(qdot, lo, hi), fixed_rate)
+            locked_leg = np.all(fixed | ~self._posture, axis=-1)  # (..., n)
+            if np.any(locked_leg):
+                # platform correction: L_i[n] v_p = J_i[n] qdot_fixed for the locked legs
+                cols = [2, 3, 4]
+                A = L2[..., 1, :6][..., cols] * np.array([1.0, 1 / length, 1 / length])
+                r = np.einsum("...nk,...nk->...n", J2[..., 1, :], fixed_rate)
+                r = r - np.einsum("...nj,...j->...n", L2[..., 1, :6], v_p)
+                A = np.where(locked_leg[..., None], A, 0.0)
+                r = np.where(locked_leg, r, 0.0)
+                u = np.einsum("...in,...n->...i", np.linalg.pinv(A), r)
+                v_p = v_p.copy()
+                v_p[..., cols] += u * np.array([1.0, 1 / length, 1 / length])
+                qdot = np.einsum("...nkj,...nj->...nk", inv.M, arg_of(v_p))
+            # leg re-solve on the free active joints (t and n rows)
+            free = active & ~fixed
+            rhs = np.einsum("...nij,...nj->...ni", L2, arg_of(v_p))
+            rhs = rhs - np.einsum("...nik,...nk->...ni", J2, np.where(fixed, fixed_rate, 0.0))
+            Jf = np.where(free[..., None, :], J2, 0.0)
+            sol = np.einsum("...nki,...ni->...nk", np.linalg.pinv(Jf), rhs)
+            touched = np.any(fixed, axis=-1, keepdims=True)
+            resolved = np.where(fixed, fixed_rate, np.where(free, sol, 0.0))
+            qdot = np.where(touched, resolved, np.where(fixed, fixed_rate, qdot))
+        return qdot, fixed
+
+    def _limit(
+        self,
+        time: float,
+        q: np.ndarray,
+        inv: InverseVelocity,
+        p: np.ndarray,
+        p_star: np.ndarray,
+        pdot: np.ndarray,
+        v_t: np.ndarray,
+        normals: np.ndarray,
+        bad: np.ndarray,
+    ) -> ControlCommand:
+        v = self.vehicle
+        qdot = inv.qdot.copy()
+        if self.mode == "none":
+            qdot = np.where(self._posture, 0.0, qdot)
+        # 1) speed limits: one factor for the whole command (direction kept)
+        scale = self._speed_scale(qdot)
+        qdot = qdot * scale[..., None, None]
+        # 2) position limits of the posture joints within one period, keeping the contacts
+        limited = np.zeros(qdot.shape, dtype=bool)
+        if self.mode == "posture":
+            qdot, limited = self._joint_limits(q, qdot, inv, scale)
+            extra = self._speed_scale(qdot)
+            qdot = qdot * extra[..., None, None]
+            scale = scale * extra
+        # safety net: never command a posture joint past its limit within one period
+        dt = self.period
+        hi = np.maximum((v.q_upper - q) / dt, 0.0)
+        lo = np.minimum((v.q_lower - q) / dt, 0.0)
+        clipped = np.clip(qdot, lo, hi)
+        limited = limited | (self._posture & (clipped != qdot))
+        qdot = np.where(self._posture, clipped, qdot)
+        # 3) steering: range and speed
+        legs = np.arange(v.n_legs)
+        slot = np.argmax(self._steer, axis=-1)
+        has = self._steer.any(axis=-1)
+        current = q[..., legs, slot]
+        want = inv.steering
+        lo_s, hi_s = v.q_lower[legs, slot], v.q_upper[legs, slot]
+        rate = v.qdot_max[legs, slot] * dt
+        cmd = np.clip(want, lo_s, hi_s)
+        cmd = np.clip(cmd, current - rate, current + rate)
+        steering_limited = has & (np.abs(cmd - want) > 1e-12)
+        cmd = np.where(has, cmd, current)
+        # hold on bad sensors: nothing moves
+        held = np.asarray(bad)
+        if np.any(held):
+            qdot = np.where(held[..., None, None], 0.0, qdot)
+            last = self._last_steering
+            keep = current if last is None or np.shape(last) != np.shape(cmd) else last
+            cmd = np.where(held[..., None], keep, cmd)
+        self._last_steering = cmd.copy()
+        if not (np.all(np.isfinite(qdot)) and np.all(np.isfinite(cmd))):  # pragma: no cover
+            raise SensorError("the controller produced a non-finite command; refusing to send it")
+        return ControlCommand(
+            time=float(time),
+            qdot=qdot,
+            steering=cmd,
+            p=p,
+            p_target=p_star,
+            p_error=p_star - p,
+            pdot=pdot,
+            v_t=v_t,
+            normals=normals,
+            scale=scale,
+            speed_saturated=scale < 1.0,
+            joint_limited=limited,
+            steering_limited=steering_limited,
+            singular=inv.damped,
+            held=held,
+        )

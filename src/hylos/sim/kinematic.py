@@ -1,0 +1,654 @@
+"""The kinematic simulator: ideal rolling over any terrain, quasi-static forces and criteria.
+
+Each simulation step (``dt``, 100 Hz by default), for every run of a batch in lockstep:
+
+1. contacts of the wheels on the true terrain at the current pose and joints
+   (:func:`hylos.kinetostatics.contact_geometry`, disk contact);
+2. the support: the least-squares correction of (z, pitch, roll) that closes the wheel gaps
+   (one Gauss-Newton step per sim step, warm-started, so the gaps stay at the level of the
+   step's second-order motion). If the best four-wheel fit leaves a wheel more than
+   ``contact_tolerance`` (1 mm, tyre compliance) from the ground, the vehicle rests on the best
+   three: among the tripods whose dropped wheel is above the ground, the one with the lowest
+   centre of mass (the rest a rigid frame settles into); the lifted wheel is recorded;
+3. the platform twist consistent with rolling: ``v_p`` minimising sum_i |L_i v_p - J_i qdot_i|^2
+   over the wheels on the ground (Eq. 7, least squares), with qdot the applied joint rates
+   (posture, steering and wheel). It moves G (x, y, z) and the attitude (yaw, pitch, roll via
+   Eq. A-2);
+4. the joints integrate their rate commands (clipped to their limits); the steering joints
+   move towards their commanded angle at their speed limit.
+
+The controller (:class:`hylos.control.controller.PostureController`) runs at its own rate (10 Hz)
+on what a robot measures: inclinometer pitch/roll (optionally with Gaussian noise, seeded),
+joint positions and, if it asks for them, the true terrain normals at the contacts (platform
+frame). Between ticks its commands are held.
+
+Logged samples (``log_hz``) then get the quasi-static contact forces and criteria in one batched
+pass (:func:`quasi_static_criteria`: :func:`hylos.analysis.evaluate` when all wheels touch,
+the same equations on the supporting wheels otherwise). The kinematic simulator is the fast
+engine for studies; it ignores inertia (no tip-over dynamics: a negative margin is reported,
+the run goes on).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from hylos.analysis import axis_names, evaluate
+from hylos.control.controller import ControlCommand, PostureController, SensorReading
+from hylos.criteria.objective import objective
+from hylos.criteria.stability import stability_margin, tipover_angles
+from hylos.criteria.traction import traction_ratios
+from hylos.errors import InvalidParameterError, SimulationError
+from hylos.geometry.rotations import euler_rate_matrix, platform_to_world, skew
+from hylos.kinetostatics.contact import contact_geometry
+from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
+from hylos.kinetostatics.velocity import locomotion_matrices
+from hylos.model.vehicle import STEERING, Vehicle
+from hylos.posture.placement import attitude_on_normal
+from hylos.posture.vector import posture_from_contacts, posture_names
+from hylos.sim.log import SimLog
+from hylos.terrain.base import Terrain
+
+ENGINE_NAME = "kinematic"
+
+
+@dataclass(frozen=True)
+class KinematicConfig:
+    """Settings of the kinematic simulator.
+
+    dt : simulation step [s] (0.01: 100 Hz). log_hz : logging rate [Hz] (criteria are computed
+    for logged samples). contact_tolerance : largest wheel gap [m] still counted as contact
+    (tyre compliance) in the four-wheel fit. contact_model : "exact" or "paper".
+    stability_method : "force-angle" or "axis-centre". inclinometer_noise : standard deviation
+    of the pitch/roll noise [rad]. seed : of the noise generator.
+    """
+
+    dt: float = 0.01
+    log_hz: float = 20.0
+    contact_tolerance: float = 1e-3
+    contact_model: str = "exact"
+    stability_method: str = "force-angle"
+    inclinometer_noise: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for key in ("dt", "log_hz", "contact_tolerance", "inclinometer_noise"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise InvalidParameterError(f"kinematic sim {key} = {value!r}: need a number")
+        if self.dt <= 0 or self.dt > 0.1:
+            raise InvalidParameterError(f"sim step dt = {self.dt} s: must be in (0, 0.1]")
+        if self.log_hz <= 0:
+            raise InvalidParameterError(f"log_hz = {self.log_hz}: must be > 0")
+        if self.contact_tolerance <= 0 or self.inclinometer_noise < 0:
+            raise InvalidParameterError("contact_tolerance must be > 0, inclinometer_noise >= 0")
+
+
+@dataclass(frozen=True)
+class _Contacts:
+    """Per-step contacts: points and normals in world, r and normals in platform, gaps."""
+
+    point_world: np.ndarray
+    normal_world: np.ndarray
+    r: np.ndarray
+    normal: np.ndarray
+    gap: np.ndarray
+
+
+@dataclass
+class _State:
+    q: np.ndarray  # (B, n, k)
+    pos: np.ndarray  # (B, 3)
+    yaw: np.ndarray  # (B,)
+    pitch: np.ndarray
+    roll: np.ndarray
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of (..., 3) arrays (faster than np.cross on small arrays)."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates (..., 3) of 2-D points p (..., 2) in triangles (..., 3, 2)."""
+    a, b, c = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
+
+    def cross2(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
+
+    area = cross2(b - a, c - a)
+    area = np.where(np.abs(area) > 1e-12, area, 1e-12)
+    la = cross2(b - p, c - p) / area
+    lb = cross2(c - p, a - p) / area
+    return np.stack([la, lb, 1.0 - la - lb], axis=-1)
+
+
+def _plane_normal(points: np.ndarray) -> np.ndarray:
+    """Upward unit normal of the least-squares plane of (..., n, 3) points."""
+    c = points - points.mean(axis=-2, keepdims=True)
+    _, _, vt = np.linalg.svd(c, full_matrices=False)
+    n = vt[..., -1, :]
+    return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
+
+
+class KinematicSimulator:
+    """Steps a vehicle over a terrain under a posture controller (module docstring).
+
+    Parameters
+    ----------
+    vehicle : any Vehicle.
+    terrain : any Terrain (height/normal).
+    controller : the posture controller (its rate sets the control period; it must be a
+        multiple of ``config.dt`` within 1e-9).
+    config : :class:`KinematicConfig`.
+    """
+
+    engine = ENGINE_NAME
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        terrain: Terrain,
+        controller: PostureController,
+        config: KinematicConfig | None = None,
+    ) -> None:
+        self.vehicle = vehicle
+        self.terrain = terrain
+        self.controller = controller
+        self.config = config if config is not None else KinematicConfig()
+        ratio = controller.period / self.config.dt
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise InvalidParameterError(
+                f"control period {controller.period} s is not a multiple of the sim step "
+                f"{self.config.dt} s; choose a rate such that 1/rate = m * dt"
+            )
+        self.control_every = int(round(ratio))
+        self.log_every = max(1, int(round(1.0 / (self.config.log_hz * self.config.dt))))
+        self._steer = vehicle.role_mask(STEERING)
+        self._rw = vehicle.wheel_radius
+        self._last_normal: np.ndarray | None = None
+
+    # --- contacts and support ---------------------------------------------------------------
+    def _contacts(self, s: _State, chain) -> tuple[_Contacts, np.ndarray]:
+        """Disk contacts on the true terrain, as :func:`contact_geometry` (two normal passes)."""
+        R = platform_to_world(s.yaw, s.pitch, s.roll)
+        Rt = np.swapaxes(R, -1, -2)[:, None]  # (B, 1, 3, 3) row-vector form
+        center = s.pos[:, None, :] + (chain.wheel_center[..., None, :] @ Rt)[..., 0, :]
+        sigma = (chain.wheel_axis[..., None, :] @ Rt)[..., 0, :]
+        rw = self._rw[:, None]
+        if self.config.contact_model == "paper":
+            down = np.broadcast_to(R[:, None, :, 2], center.shape)
+            point = center - rw * down
+            n = self.terrain.normal(point)
+        else:
+            # warm start: the normal found at the previous step (else the one below the centre)
+            n = self._last_normal
+            if n is None or n.shape != center.shape:
+                n = self.terrain.normal(center)
+            for _ in range(2):
+                u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
+                point = center - rw * u / np.linalg.norm(u, axis=-1, keepdims=True)
+                if _ == 0:
+                    n = self.terrain.normal(point)
+            self._last_normal = n
+        gap = n[..., 2] * (point[..., 2] - self.terrain.height(point))
+        r = ((point - s.pos[:, None, :])[..., None, :] @ R[:, None])[..., 0, :]
+        n_p = (n[..., None, :] @ R[:, None])[..., 0, :]
+        return _Contacts(point_world=point, normal_world=n, r=r, normal=n_p, gap=gap), R
+
+    def _support(
+        self, s: _State, chain, contact: _Contacts, R: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(delta (B, 3) for (z, pitch, roll), in_contact (B, n), predicted gaps (B, n))."""
+        g = contact.gap
+        nrm = contact.normal_world
+        rho = contact.point_world - s.pos[:, None, :]
+        cy, sy = np.cos(s.yaw), np.sin(s.yaw)
+        cp, sp = np.cos(s.pitch), np.sin(s.pitch)
+        zero = np.zeros_like(cy)
+        a_p = np.stack([-sy, cy, zero], axis=-1)[:, None, :]  # d/dpitch rotation axis
+        a_r = np.stack([cy * cp, sy * cp, -sp], axis=-1)[:, None, :]  # d/droll axis
+        Jg = np.stack(
+            [
+                nrm[..., 2],
+                np.sum(_cross(a_p, rho) * nrm, axis=-1),
+                np.sum(_cross(a_r, rho) * nrm, axis=-1),
+            ],
+            axis=-1,
+        )  # (B, n, 3)
+        n = g.shape[-1]
+        Jt = np.swapaxes(Jg, -1, -2)
+        delta = -np.linalg.solve(Jt @ Jg, Jt @ g[..., None])[..., 0]
+        pred = g + (Jg @ delta[..., None])[..., 0]
+        in_contact = np.ones(g.shape, dtype=bool)
+        need = np.max(np.abs(pred), axis=-1) > self.config.contact_tolerance
+        if np.any(need) and n >= 4:
+            keep = ~np.eye(n, dtype=bool)  # tripod k drops wheel k
+            Jk = np.stack([Jg[:, keep[k]] for k in range(n)], axis=1)  # (B, n, n-1, 3)
+            gk = np.stack([g[:, keep[k]] for k in range(n)], axis=1)
+            Jkt = np.swapaxes(Jk, -1, -2)
+            dk = -np.linalg.solve(Jkt @ Jk, Jkt @ gk[..., None])[..., 0]  # (B, k, 3)
+            pred_k = g[:, None, :] + (Jg[:, None] @ dk[..., None])[..., 0]  # (B, k, n)
+            dropped = pred_k[:, np.arange(n), np.arange(n)]
+            com = s.pos + (R @ chain.com[..., None])[..., 0]  # (B, 3) world
+            valid = dropped >= -1e-7
+            if n == 4:
+                # the COM's vertical must fall inside the tripod (vertical loads all >= 0)
+                tri = np.array([np.flatnonzero(keep[k]) for k in range(n)])  # (4, 3)
+                P = contact.point_world[:, tri, :2]  # (B, 4, 3, 2)
+                bary = _barycentric(P, com[:, None, :2])  # (B, 4, 3)
+                score = np.where(valid, bary.min(axis=-1), -np.inf)
+                best = np.argmax(score, axis=-1)
+            else:  # lowest centre of mass
+                c_rel = (com - s.pos)[:, None, :]
+                Jc = np.stack(
+                    [np.ones_like(cy), _cross(a_p, c_rel)[:, 0, 2], _cross(a_r, c_rel)[:, 0, 2]],
+                    axis=-1,
+                )
+                score = np.where(valid, (dk @ Jc[:, None, :, None])[..., 0, 0], np.inf)
+                best = np.argmin(score, axis=-1)
+            use = need & np.any(valid, axis=-1)
+            rows = np.arange(len(best))
+            delta = np.where(use[:, None], dk[rows, best], delta)
+            pred = np.where(use[:, None], pred_k[rows, best], pred)
+            in_contact = np.where(use[:, None], keep[best], in_contact)
+        return delta, in_contact, pred
+
+    def _twist(
+        self, contact: _Contacts, chain, qdot: np.ndarray, in_contact: np.ndarray
+    ) -> np.ndarray:
+        """Least-squares rolling twist (B, 6) over the supporting wheels, Eq. (7).
+
+        ``L_i v_p = J_i qdot_i`` is ``R_i (v + w x r_i + u_i) = 0`` with ``u_i = sum_j qdot_ij
+        c_ij`` (the wheel's material velocity at P_i relative to the platform); R_i being
+        orthonormal, the least-squares twist minimises sum_i |v - [r_i]x w + u_i|^2, so the
+        normal equations need no contact frames.
+        """
+        lever = contact.r[..., None, :] - chain.joint_anchor
+        cols = _cross(chain.joint_axis, lever)
+        cols = np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
+        u = np.sum(qdot[..., None] * cols, axis=-2)  # (B, n, 3)
+        w = in_contact.astype(float)[..., None]
+        r = contact.r
+        # normal equations of A_i = [I, -[r_i]x]: sum_i w_i A_i^t A_i and -sum_i w_i A_i^t u_i
+        W = w.sum(axis=-2)[..., 0]  # (B,)
+        sr = (w * r).sum(axis=-2)  # (B, 3)
+        rr = (w[..., None] * r[..., :, None] * r[..., None, :]).sum(axis=-3)  # (B, 3, 3)
+        r2 = (w[..., 0] * np.sum(r * r, axis=-1)).sum(axis=-1)
+        N = np.zeros((len(W), 6, 6))
+        N[:, :3, :3] = W[:, None, None] * np.eye(3)
+        N[:, :3, 3:] = -skew(sr)
+        N[:, 3:, :3] = skew(sr)
+        N[:, 3:, 3:] = r2[:, None, None] * np.eye(3) - rr
+        rhs = np.concatenate([-(w * u).sum(axis=-2), -(w * _cross(r, u)).sum(axis=-2)], axis=-1)
+        return np.linalg.solve(N, rhs[..., None])[..., 0]
+
+    # --- one step ---------------------------------------------------------------------------
+    def _step(self, s: _State, qdot_cmd: np.ndarray, steer_cmd: np.ndarray, dt: float):
+        v = self.vehicle
+        chain = v.chain(s.q)
+        contact, R = self._contacts(s, chain)
+        delta, in_contact, pred = self._support(s, chain, contact, R)
+        # applied joint rates: commands, steering towards its command at its speed limit
+        legs = np.arange(v.n_legs)
+        slot = np.argmax(self._steer, axis=-1)
+        has = self._steer.any(axis=-1)
+        qdot = qdot_cmd.copy()
+        if np.any(has):
+            cur = s.q[:, legs, slot]
+            rate = v.qdot_max[legs, slot]
+            step = np.clip(steer_cmd - cur, -rate * dt, rate * dt) / dt
+            qdot[:, legs[has], slot[has]] = step[:, has]
+        twist = self._twist(contact, chain, qdot, in_contact)
+        # pose: correction of the support, then the rolling motion
+        vel_w = (R @ twist[:, :3, None])[..., 0]
+        E = euler_rate_matrix(s.pitch, s.roll)
+        rates = np.linalg.solve(E, twist[:, 3:, None])[..., 0]  # (roll, pitch, yaw) rates
+        pos = s.pos + vel_w * dt
+        pos[:, 2] += delta[:, 0]
+        new = _State(
+            q=np.clip(s.q + qdot * dt, v.q_lower, v.q_upper),
+            pos=pos,
+            yaw=s.yaw + rates[:, 2] * dt,
+            pitch=s.pitch + delta[:, 1] + rates[:, 1] * dt,
+            roll=s.roll + delta[:, 2] + rates[:, 0] * dt,
+        )
+        return new, contact, in_contact, pred, qdot, delta
+
+    # --- runs -------------------------------------------------------------------------------
+    def initial_state(
+        self, xy: npt.ArrayLike, yaw: npt.ArrayLike, q0: npt.ArrayLike | None = None
+    ) -> _State:
+        """Place the vehicle (all joints ``q0``, default nominal) at ``xy`` with ``yaw``."""
+        v = self.vehicle
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        B = xy.shape[0]
+        yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (B,)).copy()
+        q = v.q_nominal if q0 is None else np.asarray(q0, dtype=float)
+        q = np.broadcast_to(v.check_q(q), (B, v.n_legs, v.n_joints)).copy()
+        self._last_normal = None
+        v.check_limits(q)
+        pitch, roll = attitude_on_normal(self.terrain.normal(xy), yaw)
+        R = platform_to_world(yaw, pitch, roll)
+        chain = v.chain(q)
+        depth = np.einsum("bij,bnj->bni", R, chain.wheel_center)[..., 2].mean(axis=-1)
+        z = self.terrain.height(xy) - depth + self._rw.mean()
+        s = _State(q=q, pos=np.column_stack([xy, z]), yaw=yaw, pitch=pitch, roll=roll)
+        for _ in range(30):
+            contact, R = self._contacts(s, chain)
+            delta, _, _ = self._support(s, chain, contact, R)
+            s.pos[:, 2] += delta[:, 0]
+            s.pitch = s.pitch + delta[:, 1]
+            s.roll = s.roll + delta[:, 2]
+            if np.max(np.abs(delta)) < 1e-13:
+                break
+        return s
+
+    def run(
+        self,
+        duration: float,
+        v_t: npt.ArrayLike,
+        xy: npt.ArrayLike = (0.0, 0.0),
+        yaw: float = 0.0,
+        q0: npt.ArrayLike | None = None,
+        meta: dict[str, Any] | None = None,
+        heading_gain: float = 0.0,
+    ) -> SimLog:
+        """One run: ``v_t = (v_x, v_y, yaw_rate)`` held for ``duration`` [s]; returns its log.
+
+        ``heading_gain`` [1/s] > 0 adds a heading hold to the trajectory input (the trajectory
+        loop the paper does not detail): ``yaw_rate += gain * (yaw_0 - yaw)``, yaw from
+        odometry (the simulator's yaw).
+        """
+        return self.run_batch(
+            duration, np.atleast_2d(v_t), np.atleast_2d(xy), [yaw], q0, meta, heading_gain
+        )[0]
+
+    def run_batch(
+        self,
+        duration: float,
+        v_t: npt.ArrayLike,
+        xy: npt.ArrayLike,
+        yaw: npt.ArrayLike,
+        q0: npt.ArrayLike | None = None,
+        meta: dict[str, Any] | None = None,
+        heading_gain: float = 0.0,
+    ) -> list[SimLog]:
+        """B runs in lockstep (same vehicle, terrain, controller settings): v_t (B, 3),
+        xy (B, 2), yaw (B,) (initial yaw, also the heading held when ``heading_gain`` > 0).
+        Returns one log per run."""
+        if not (math.isfinite(heading_gain) and heading_gain >= 0):
+            raise InvalidParameterError(f"heading_gain = {heading_gain!r}: must be >= 0 [1/s]")
+        if not (math.isfinite(duration) and duration > 0):
+            raise InvalidParameterError(f"duration = {duration!r} s: must be > 0")
+        wall0 = _time.perf_counter()
+        v, cfg = self.vehicle, self.config
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        B = xy.shape[0]
+        v_t = np.broadcast_to(np.asarray(v_t, dtype=float), (B, 3)).copy()
+        self._last_normal = None
+        s = self.initial_state(xy, yaw, q0)
+        heading = s.yaw.copy()
+        rng = np.random.default_rng(cfg.seed)
+        n_steps = int(round(duration / cfg.dt))
+        self.controller.reset()
+        cmd: ControlCommand | None = None
+        rec: dict[str, list[np.ndarray]] = {k: [] for k in _RECORDED}
+        qdot_cmd = np.zeros_like(s.q)
+        steer_cmd = s.q[:, np.arange(v.n_legs), np.argmax(self._steer, axis=-1)]
+        for k in range(n_steps + 1):
+            t = k * cfg.dt
+            if k % self.control_every == 0 or k == n_steps:
+                chain = v.chain(s.q)
+                contact, R = self._contacts(s, chain)
+            if k % self.control_every == 0:
+                noise = cfg.inclinometer_noise
+                reading = SensorReading(
+                    pitch=s.pitch + (rng.normal(0.0, noise, B) if noise else 0.0),
+                    roll=s.roll + (rng.normal(0.0, noise, B) if noise else 0.0),
+                    q=s.q,
+                    normals=contact.normal,
+                    time=t,
+                )
+                v_cmd = v_t
+                if heading_gain > 0:
+                    v_cmd = v_t.copy()
+                    err = (heading - s.yaw + np.pi) % (2 * np.pi) - np.pi
+                    v_cmd[:, 2] += heading_gain * err
+                cmd = self.controller.step(reading, v_cmd)
+                qdot_cmd, steer_cmd = cmd.qdot, cmd.steering
+            if k == n_steps:
+                if k % self.log_every == 0:
+                    delta, in_contact, pred = self._support(s, chain, contact, R)
+                    self._record(rec, t, s, contact, in_contact, pred, qdot_cmd, cmd)
+                break
+            s_new, contact, in_contact, pred, qdot, delta = self._step(
+                s, qdot_cmd, steer_cmd, cfg.dt
+            )
+            if k % self.log_every == 0:
+                # log the supported pose (gaps closed), with its own contacts
+                s_log = _State(
+                    q=s.q,
+                    pos=s.pos + np.column_stack([np.zeros((B, 2)), delta[:, 0]]),
+                    yaw=s.yaw,
+                    pitch=s.pitch + delta[:, 1],
+                    roll=s.roll + delta[:, 2],
+                )
+                c_log, _ = self._contacts(s_log, v.chain(s.q))
+                self._record(rec, t, s_log, c_log, in_contact, pred, qdot, cmd)
+            s = s_new
+            if not np.all(np.isfinite(s.pos)):
+                raise SimulationError(
+                    f"the kinematic simulation diverged at t = {t:.3f} s (non-finite pose); "
+                    "check the terrain and the commands"
+                )
+        logs = self._finish(rec, B, dict(meta or {}, heading_gain=heading_gain), wall0)
+        return logs
+
+    def _record(self, rec, t, s, contact, in_contact, pred, qdot, cmd) -> None:
+        B = s.q.shape[0]
+        rec["time"].append(np.full(B, t))
+        rec["position"].append(s.pos.copy())
+        rec["yaw"].append(s.yaw.copy())
+        rec["pitch"].append(s.pitch.copy())
+        rec["roll"].append(s.roll.copy())
+        rec["q"].append(s.q.copy())
+        rec["qdot"].append(qdot.copy())
+        rec["in_contact"].append(in_contact.copy())
+        rec["gap"].append(np.where(in_contact, contact.gap, np.maximum(contact.gap, pred)))
+        rec["p"].append(posture_from_contacts(s.roll, s.pitch, contact))
+        n_g = _plane_normal(contact.point_world)
+        gp, gr = attitude_on_normal(n_g, s.yaw)
+        rec["ground_pitch"].append(gp)
+        rec["ground_roll"].append(gr)
+        rec["steering_cmd"].append(cmd.steering.copy())
+        rec["p_target"].append(cmd.p_target.copy())
+        rec["speed_scale"].append(np.asarray(cmd.scale, dtype=float).copy())
+        rec["speed_saturated"].append(np.asarray(cmd.speed_saturated).copy())
+        rec["joint_limited"].append(cmd.joint_limited.copy())
+        rec["steering_limited"].append(cmd.steering_limited.copy())
+
+    def _finish(self, rec, B: int, meta: dict, wall0: float) -> list[SimLog]:
+        v = self.vehicle
+        data = {k: np.stack(x, axis=1) for k, x in rec.items()}  # (B, T, ...)
+        T = data["time"].shape[1]
+        R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
+        crit = quasi_static_criteria(
+            v,
+            data["q"].reshape((B * T,) + data["q"].shape[2:]),
+            data["position"].reshape(B * T, 3),
+            R.reshape(B * T, 3, 3),
+            self.terrain,
+            data["in_contact"].reshape(B * T, -1),
+            contact_model=self.config.contact_model,
+            stability_method=self.config.stability_method,
+        )
+        for key, arr in crit.items():
+            data[key] = arr.reshape((B, T) + arr.shape[1:])
+        wall = _time.perf_counter() - wall0
+        legs = tuple(v.leg_names)
+        joints = tuple(name for leg in v.joint_names for name in leg)
+        labels = {
+            "position": (("x", "y", "z"),),
+            "q": (joints,),
+            "qdot": (joints,),
+            "joint_limited": (joints,),
+            "steering_cmd": (legs,),
+            "p": (posture_names(legs),),
+            "p_target": (posture_names(legs),),
+            "in_contact": (legs,),
+            "gap": (legs,),
+            "force": (legs, ("t", "l", "n")),
+            "rho": (legs,),
+            "theta": (axis_names(v),),
+            "steering_limited": (legs,),
+        }
+        base_meta = {
+            "engine": ENGINE_NAME,
+            "vehicle": v.name,
+            "backend": v.backend,
+            "terrain": self.terrain.describe(),
+            "dt": self.config.dt,
+            "control_rate_hz": self.controller.rate_hz,
+            "controller_mode": self.controller.mode,
+            "target": getattr(self.controller.target, "name", type(self.controller.target)),
+            "gains": self.controller.K.tolist(),
+            "normals": self.controller.normals,
+            "leg_names": list(legs),
+            "joint_names": list(joints),
+            "axis_names": list(axis_names(v)),
+            "posture_names": list(posture_names(legs)),
+            "stability_method": self.config.stability_method,
+            "contact_model": self.config.contact_model,
+            "batch_size": B,
+            "wall_time_s": wall,
+            "wall_time_per_run_s": wall / B,
+        }
+        base_meta.update(meta)
+        return [
+            SimLog(
+                channels={k: a[b] for k, a in data.items()},
+                labels=labels,
+                meta=dict(base_meta, run_index=b),
+            )
+            for b in range(B)
+        ]
+
+
+#: channels recorded during the run (the criteria are added afterwards).
+_RECORDED = (
+    "time",
+    "position",
+    "yaw",
+    "pitch",
+    "roll",
+    "ground_pitch",
+    "ground_roll",
+    "q",
+    "qdot",
+    "steering_cmd",
+    "p",
+    "p_target",
+    "in_contact",
+    "gap",
+    "speed_scale",
+    "speed_saturated",
+    "joint_limited",
+    "steering_limited",
+)
+
+
+def quasi_static_criteria(
+    vehicle: Vehicle,
+    q: np.ndarray,
+    position: np.ndarray,
+    R_world_platform: np.ndarray,
+    terrain: Terrain,
+    in_contact: np.ndarray,
+    *,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+) -> dict[str, np.ndarray]:
+    """Forces (S, n, 3), rho (S, n), theta (S, n_axes), margin (S,), phi (S,) for S samples.
+
+    Samples with every wheel on the ground use :func:`hylos.analysis.evaluate` (Eq. 8-13,
+    10-12); samples resting on a subset use the same equations on the supporting wheels: the
+    lifted wheel carries no force (rho = inf, so Phi = inf), the tip-over axes join the
+    supporting wheels in the support-cycle order (theta of a missing axis: NaN; the margin is
+    the minimum over the support polygon's axes).
+    """
+    S, n = in_contact.shape
+    cyc = vehicle.support_cycle
+    n_axes = len(cyc)
+    out = {
+        "force": np.zeros((S, n, 3)),
+        "rho": np.full((S, n), np.inf),
+        "theta": np.full((S, n_axes), np.nan),
+        "margin": np.zeros(S),
+        "phi": np.full(S, np.inf),
+    }
+    full = np.all(in_contact, axis=-1)
+    if np.any(full):
+        ev = evaluate(
+            vehicle,
+            q[full],
+            position[full],
+            R_world_platform[full],
+            terrain,
+            contact_model=contact_model,
+            stability_method=stability_method,
+        )
+        out["force"][full] = ev.forces
+        out["rho"][full] = ev.rho
+        out["theta"][full] = ev.theta
+        out["margin"][full] = ev.margin
+        out["phi"][full] = ev.phi
+    patterns = {tuple(row) for row in in_contact[~full]}
+    for pattern in patterns:
+        sel = np.all(in_contact == np.array(pattern), axis=-1)
+        legs = np.flatnonzero(pattern)
+        if len(legs) < 3:
+            continue
+        chain = vehicle.chain(q[sel])
+        R = R_world_platform[sel]
+        p = position[sel]
+        contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
+        L = locomotion_matrices(contact)[:, legs]
+        w = applied_wrench(R, chain.com, chain.mass)
+        st = solve_contact_forces(L.reshape(L.shape[0], -1, 6), w)
+        forces = np.zeros((len(p), n, 3))
+        forces[:, legs] = st.forces
+        rho = np.full((len(p), n), np.inf)
+        rho[:, legs] = traction_ratios(st.forces)
+        sub = tuple(i for i in cyc if i in set(legs.tolist()))
+        com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
+        f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+        th = tipover_angles(contact.point_world, com_w, f_w, sub, None, stability_method)
+        theta = np.full((len(p), n_axes), np.nan)
+        for j, a in enumerate(sub):
+            ia = cyc.index(a)
+            theta[:, ia] = th[:, j]  # the support axis starting at leg a
+        out["force"][sel] = forces
+        out["rho"][sel] = rho
+        out["theta"][sel] = theta
+        out["margin"][sel] = stability_margin(th)
+        out["phi"][sel] = objective(th, rho)
+    return out
+
+
+def replace_config(config: KinematicConfig, **kwargs: Any) -> KinematicConfig:
+    """A copy of ``config`` with some fields changed (validated)."""
+    return replace(config, **kwargs)

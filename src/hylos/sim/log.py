@@ -1,0 +1,220 @@
+"""Engine-independent time-series logs: in-memory NumPy channels, CSV and Parquet writers.
+
+A :class:`SimLog` is a set of named *channels*, each an array whose first axis is time (the
+``time`` channel, [s]), plus JSON-friendly metadata. Every engine (kinematic, MuJoCo) writes the
+same standard channels (:data:`STANDARD_CHANNELS`, units and frames listed there) and may add
+its own. For files, each channel is flattened to scalar columns named ``<channel>_<label>``
+with the labels given at construction (e.g. ``q_FL_hip``, ``force_FR_n``, ``p_x_RL``).
+
+Build a log sample by sample with :class:`LogBuilder` (``append`` a dict of arrays, then
+``build``), write it with :meth:`SimLog.to_csv` / :meth:`SimLog.to_parquet` (Parquet needs
+``pyarrow``: ``pip install 'hylos[parquet]'``) or :meth:`SimLog.save`.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from hylos.errors import HylosError, InvalidParameterError
+
+#: The channels every engine writes: name -> (unit, description).
+STANDARD_CHANNELS: dict[str, tuple[str, str]] = {
+    "time": ("s", "simulated time"),
+    "position": ("m", "platform origin G, world frame (x, y, z)"),
+    "yaw": ("rad", "platform yaw"),
+    "pitch": ("rad", "platform pitch (REP-103, > 0 nose down)"),
+    "roll": ("rad", "platform roll (REP-103, > 0 left side up)"),
+    "ground_pitch": ("rad", "pitch of the average plane of the contacts at the platform yaw"),
+    "ground_roll": ("rad", "roll of the average plane of the contacts (Fig. 14 'ground')"),
+    "q": ("rad", "joint positions per leg and slot"),
+    "qdot": ("rad/s", "joint rates applied per leg and slot"),
+    "steering_cmd": ("rad", "steering angle commands"),
+    "p": ("rad, m", "posture vector (roll, pitch, z_g, x_i) from the true contacts, Eq. 15"),
+    "p_target": ("rad, m", "posture target p*"),
+    "in_contact": ("bool", "wheel touches the ground"),
+    "gap": ("m", "wheel-ground distance along the normal (> 0 in the air)"),
+    "force": ("N", "contact force (f_t, f_l, f_n) of the ground on each wheel, contact frame"),
+    "rho": ("1", "traction ratio |f_tangential| / f_n (Eq. 11; inf when f_n <= 0)"),
+    "theta": ("rad", "tip-over stability angle of each axis (Eq. 10)"),
+    "margin": ("rad", "stability margin m_s = min theta_i (Eq. 10)"),
+    "phi": ("1", "posture objective Phi (Eq. 12; inf when not admissible)"),
+    "speed_scale": ("1", "speed-limit scale factor of the command (1: not saturated)"),
+    "speed_saturated": ("bool", "the command was scaled by the actuator speed limits"),
+    "joint_limited": ("bool", "a joint rate was clipped at its position limit, per joint"),
+    "steering_limited": ("bool", "a steering command was clipped (range or speed)"),
+}
+
+
+def _suffixes(labels: Sequence[Sequence[str]]) -> list[str]:
+    out = [""]
+    for axis in labels:
+        out = [f"{a}_{b}" if a else str(b) for a in out for b in axis]
+    return out
+
+
+@dataclass(frozen=True)
+class SimLog:
+    """A time series of named channels (first axis: time) with metadata.
+
+    Attributes
+    ----------
+    channels : read-only mapping name -> read-only array (T, ...).
+    labels : name -> per trailing axis, the labels of its entries (for column names).
+    meta : JSON-friendly metadata (engine, vehicle, terrain, scenario, leg and joint names...).
+    """
+
+    channels: Mapping[str, np.ndarray]
+    labels: Mapping[str, tuple[tuple[str, ...], ...]]
+    meta: Mapping[str, Any]
+
+    def __post_init__(self) -> None:
+        if "time" not in self.channels:
+            raise InvalidParameterError("a log needs a 'time' channel")
+        n = len(self.channels["time"])
+        frozen = {}
+        for name, arr in self.channels.items():
+            a = np.array(arr, copy=True)
+            if a.shape[:1] != (n,):
+                raise InvalidParameterError(
+                    f"log channel {name!r} has {a.shape[:1]} samples; 'time' has {n}"
+                )
+            a.setflags(write=False)
+            frozen[name] = a
+        object.__setattr__(self, "channels", MappingProxyType(frozen))
+        object.__setattr__(self, "labels", MappingProxyType(dict(self.labels)))
+        object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.channels[name]
+        except KeyError:
+            raise KeyError(
+                f"log has no channel {name!r}; channels are: {', '.join(self.channels)}"
+            ) from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.channels
+
+    def __len__(self) -> int:
+        return len(self.channels["time"])
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.channels["time"]
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Flattened 1-D columns ``<channel>_<label>`` (booleans as 0/1 ints)."""
+        out: dict[str, np.ndarray] = {}
+        for name, arr in self.channels.items():
+            flat = arr.reshape(len(arr), -1)
+            if arr.dtype == bool:
+                flat = flat.astype(np.int8)
+            if arr.ndim == 1:
+                out[name] = flat[:, 0]
+                continue
+            labels = self.labels.get(name)
+            if labels is None or math.prod(len(x) for x in labels) != flat.shape[1]:
+                labels = tuple(tuple(str(i) for i in range(s)) for s in arr.shape[1:])
+            for j, suffix in enumerate(_suffixes(labels)):
+                out[f"{name}_{suffix}"] = flat[:, j]
+        return out
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write every column to a CSV file (header row, one row per sample)."""
+        path = Path(path)
+        cols = self.columns()
+        names = list(cols)
+        data = np.column_stack([cols[n].astype(float) for n in names])
+        np.savetxt(path, data, fmt="%.10g", delimiter=",", header=",".join(names), comments="")
+        return path
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write every column to a Parquet file (needs pyarrow); metadata in the schema."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:  # pragma: no cover - depends on the environment
+            raise HylosError(
+                "writing Parquet needs pyarrow: pip install 'hylos[parquet]' (or pyarrow); "
+                "CSV needs nothing"
+            ) from None
+        path = Path(path)
+        cols = self.columns()
+        table = pa.table(cols)
+        meta = {b"hylos": json.dumps(dict(self.meta), default=str).encode()}
+        table = table.replace_schema_metadata(meta)
+        pq.write_table(table, path)
+        return path
+
+    def save(self, directory: str | Path, formats: Sequence[str] = ("csv",), stem: str = "log"):
+        """Write the log in each format ("csv", "parquet") under ``directory``; returns paths."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for fmt in formats:
+            if fmt == "csv":
+                paths.append(self.to_csv(directory / f"{stem}.csv"))
+            elif fmt == "parquet":
+                paths.append(self.to_parquet(directory / f"{stem}.parquet"))
+            else:
+                raise InvalidParameterError(
+                    f"log format {fmt!r} unknown; choose among csv, parquet"
+                )
+        return paths
+
+
+class LogBuilder:
+    """Accumulate samples (dicts of arrays) and build a :class:`SimLog`.
+
+    Parameters
+    ----------
+    labels : channel -> labels of its trailing axes (see :class:`SimLog`).
+    meta : metadata.
+    """
+
+    def __init__(
+        self,
+        labels: Mapping[str, tuple[tuple[str, ...], ...]] | None = None,
+        meta: Mapping[str, Any] | None = None,
+    ) -> None:
+        self._rows: dict[str, list[np.ndarray]] = {}
+        self.labels = dict(labels or {})
+        self.meta = dict(meta or {})
+
+    def append(self, **values: Any) -> None:
+        """Add one sample: each keyword is a channel (same channels every call)."""
+        if self._rows and set(values) != set(self._rows):
+            missing = set(self._rows) ^ set(values)
+            raise InvalidParameterError(f"log sample channels differ: {sorted(missing)}")
+        for k, v in values.items():
+            self._rows.setdefault(k, []).append(np.array(v, copy=True))
+
+    def extend(self, **values: np.ndarray) -> None:
+        """Add many samples at once (first axis: samples)."""
+        for k, v in values.items():
+            self._rows.setdefault(k, []).extend(np.asarray(v))
+
+    def build(self, **extra: np.ndarray) -> SimLog:
+        """The log; ``extra`` channels (full arrays) are added as they are."""
+        channels = {k: np.stack(v) for k, v in self._rows.items()}
+        channels.update(extra)
+        return SimLog(channels=channels, labels=self.labels, meta=self.meta)
+
+
+def read_csv_log(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a CSV written by :meth:`SimLog.to_csv` back into flat columns (for checks)."""
+    with Path(path).open() as fh:
+        reader = csv.reader(fh)
+        names = next(reader)
+        rows = [[float(x) for x in row] for row in reader]
+    data = np.array(rows, dtype=float).reshape(len(rows), len(names))
+    return {n: data[:, i] for i, n in enumerate(names)}

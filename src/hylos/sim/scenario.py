@@ -1,0 +1,500 @@
+"""Scenario files (TOML): what to simulate, validated, and the registries behind them.
+
+Layout (every key optional except ``[terrain] type``; defaults in brackets)::
+
+    name = "my-run"            description = "..."
+    duration = 30.0            # [s]                      seed = 0
+    [vehicle]     name = "hylos" (built-in name or model file), backend = "closed-form"
+    [terrain]     type = "two-slopes" | "plane" | "profile" | any registered type, + its keys
+    [motion]      speed [0.15 m/s], lateral [0 m/s], heading_deg [0], yaw_rate_deg [0 deg/s],
+                  start [[0, 0] m], heading_gain [0 1/s]
+    [controller]  type = "suboptimal" | "none" | "fixed" | "optimal"; rate_hz [10];
+                  gain [2.0] or gains [3 + n numbers]; normals ["average-plane" | "known"];
+                  zg_model ["exact" | "paper"]; z_g [m], pitch_deg [0] (suboptimal);
+                  posture [3 + n numbers: roll, pitch (rad), z_g, x_i (m)] (fixed)
+    [sim]         engine ["kinematic"], dt [0.01 s], log_hz [20], contact_tolerance [0.001 m]
+    [sensors]     inclinometer_noise_deg [0]
+    [outputs]     formats [["csv"]] (csv, parquet), figure [true]
+
+Terrain types live in :data:`TERRAIN_TYPES` (name -> :class:`TerrainType`: a factory and its
+keys with defaults); add one with :func:`register_terrain` (e.g. heightfields). Engines live in
+:data:`ENGINES` (name -> runner ``(scenario) -> SimLog``); the MuJoCo engine registers itself
+with :func:`register_engine`. Engine-specific sections (e.g. ``[mujoco]``) are declared with
+:func:`register_section` and kept in :attr:`Scenario.extra`.
+
+Every problem raises :class:`~hylos.errors.ScenarioError` naming the file, the key and the
+valid choices.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hylos.errors import HylosError, ScenarioError
+from hylos.terrain.base import Terrain
+from hylos.terrain.plane import PlaneTerrain
+from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slopes
+
+CONTROLLER_TYPES = ("none", "suboptimal", "fixed", "optimal")
+BUILTIN_SCENARIOS = ("paper-exp-slopes",)
+
+
+@dataclass(frozen=True)
+class TerrainType:
+    """A terrain factory and its keys: ``defaults`` maps key -> default (None: required)."""
+
+    factory: Callable[..., Terrain]
+    defaults: dict[str, Any]
+    description: str = ""
+
+
+def _plane(slope_deg: float, downhill_azimuth_deg: float, z0: float) -> Terrain:
+    return PlaneTerrain(math.radians(slope_deg), math.radians(downhill_azimuth_deg), z0)
+
+
+def _profile(
+    breakpoints: list, slopes_deg: list, blend: float, azimuth_deg: float, h0: float
+) -> Terrain:
+    return ProfileTerrain(
+        breakpoints,
+        [math.tan(math.radians(a)) for a in slopes_deg],
+        blend,
+        math.radians(azimuth_deg),
+        h0,
+    )
+
+
+#: terrain type name -> TerrainType.
+TERRAIN_TYPES: dict[str, TerrainType] = {
+    "plane": TerrainType(
+        _plane,
+        {"slope_deg": 0.0, "downhill_azimuth_deg": 0.0, "z0": 0.0},
+        "planar slope descending towards downhill_azimuth",
+    ),
+    "two-slopes": TerrainType(
+        two_slopes, dict(TWO_SLOPES_DEFAULTS), "the paper's first experiment (Fig. 13)"
+    ),
+    "profile": TerrainType(
+        _profile,
+        {"breakpoints": None, "slopes_deg": None, "blend": 0.0, "azimuth_deg": 0.0, "h0": 0.0},
+        "piecewise-linear height profile along azimuth (signed slopes, < 0 descends)",
+    ),
+}
+
+#: engine name -> runner(scenario) -> SimLog (filled below and by other engines).
+ENGINES: dict[str, Callable[[Scenario], Any]] = {}
+#: extra (engine-specific) sections accepted in scenario files.
+EXTRA_SECTIONS: set[str] = set()
+
+
+def register_terrain(name: str, terrain_type: TerrainType) -> None:
+    """Make ``[terrain] type = name`` available in scenario files."""
+    TERRAIN_TYPES[name] = terrain_type
+
+
+def register_engine(name: str, runner: Callable[[Scenario], Any]) -> None:
+    """Make ``--engine name`` / ``[sim] engine = name`` available."""
+    ENGINES[name] = runner
+
+
+def register_section(name: str) -> None:
+    """Accept an engine-specific top-level section ``[name]`` (kept in Scenario.extra)."""
+    EXTRA_SECTIONS.add(name)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario; angles converted to radians, see the module docstring."""
+
+    name: str
+    description: str
+    duration: float
+    seed: int
+    vehicle: str
+    backend: str
+    terrain_type: str
+    terrain_params: dict[str, Any]
+    speed: float
+    lateral: float
+    heading: float
+    yaw_rate: float
+    start: tuple[float, float]
+    heading_gain: float
+    controller: str
+    rate_hz: float
+    gains: tuple[float, ...] | float
+    normals: str
+    zg_model: str
+    z_g: float | None
+    pitch: float
+    posture: tuple[float, ...] | None
+    engine: str
+    dt: float
+    log_hz: float
+    contact_tolerance: float
+    inclinometer_noise: float
+    formats: tuple[str, ...]
+    figure: bool
+    source: str = "<dict>"
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def build_terrain(self) -> Terrain:
+        """The terrain, from :data:`TERRAIN_TYPES`."""
+        spec = TERRAIN_TYPES[self.terrain_type]
+        try:
+            return spec.factory(**self.terrain_params)
+        except HylosError as exc:
+            raise ScenarioError(f"{self.source}: [terrain] {exc}") from None
+
+    def build_vehicle(self):
+        """The vehicle (``hylos.model.registry.get_vehicle`` when available)."""
+        try:
+            from hylos.model.registry import get_vehicle
+        except ImportError:  # pragma: no cover - registry not there yet
+            from hylos.model.hylos_closed_form import HylosClosedForm
+
+            if self.vehicle != "hylos":
+                raise ScenarioError(
+                    f"{self.source}: vehicle {self.vehicle!r}: only 'hylos' is available"
+                ) from None
+            return HylosClosedForm()
+        return get_vehicle(self.vehicle, backend=self.backend)
+
+    def with_overrides(self, **kwargs: Any) -> Scenario:
+        """A copy with fields replaced (validated again)."""
+        data = dict(self.__dict__)
+        data.update(kwargs)
+        out = Scenario(**data)
+        _validate(out)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dict(self.__dict__)
+        d["heading_deg"] = math.degrees(self.heading)
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+# --- parsing --------------------------------------------------------------------------------
+_TOP = {"name", "description", "duration", "seed"}
+_SECTIONS: dict[str, dict[str, Any]] = {
+    "vehicle": {"name": "hylos", "backend": "closed-form"},
+    "terrain": {},  # per type
+    "motion": {
+        "speed": 0.15,
+        "lateral": 0.0,
+        "heading_deg": 0.0,
+        "yaw_rate_deg": 0.0,
+        "start": [0.0, 0.0],
+        "heading_gain": 0.0,
+    },
+    "controller": {
+        "type": "suboptimal",
+        "rate_hz": 10.0,
+        "gain": None,
+        "gains": None,
+        "normals": "average-plane",
+        "zg_model": "exact",
+        "z_g": None,
+        "pitch_deg": 0.0,
+        "posture": None,
+    },
+    "sim": {"engine": "kinematic", "dt": 0.01, "log_hz": 20.0, "contact_tolerance": 1e-3},
+    "sensors": {"inclinometer_noise_deg": 0.0},
+    "outputs": {"formats": ["csv"], "figure": True},
+}
+
+
+def _bad(source: str, key: str, msg: str) -> ScenarioError:
+    return ScenarioError(f"{source}: {key}: {msg}")
+
+
+def _number(source: str, key: str, value: Any, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _bad(source, key, f"{value!r} must be a finite number")
+    if positive and value <= 0:
+        raise _bad(source, key, f"{value!r} must be > 0")
+    if nonneg and value < 0:
+        raise _bad(source, key, f"{value!r} must be >= 0")
+    return float(value)
+
+
+def _table(source: str, data: dict, section: str) -> dict:
+    table = data.get(section, {})
+    if not isinstance(table, dict):
+        raise _bad(source, f"[{section}]", "must be a table")
+    allowed = _SECTIONS[section]
+    if section != "terrain":
+        for key in table:
+            if key not in allowed:
+                raise _bad(
+                    source,
+                    f"{section}.{key}",
+                    f"unknown key; valid keys are {', '.join(sorted(allowed))}",
+                )
+    return {**{k: v for k, v in allowed.items()}, **table}
+
+
+def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
+    """Validate a parsed scenario table and build a :class:`Scenario`."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a TOML table")
+    for key in data:
+        if key in _TOP or key in _SECTIONS or key in EXTRA_SECTIONS:
+            continue
+        valid = sorted(_TOP | set(_SECTIONS) | EXTRA_SECTIONS)
+        raise _bad(source, key, f"unknown key or section; valid ones are {', '.join(valid)}")
+    name = str(data.get("name", Path(source).stem if source != "<dict>" else "scenario"))
+    duration = _number(source, "duration", data.get("duration", 30.0), positive=True)
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise _bad(source, "seed", f"{seed!r} must be an integer")
+    veh = _table(source, data, "vehicle")
+    ter = data.get("terrain")
+    if not isinstance(ter, dict) or "type" not in ter:
+        raise _bad(
+            source,
+            "[terrain] type",
+            f"missing; choose one of {', '.join(sorted(TERRAIN_TYPES))}",
+        )
+    ttype = ter["type"]
+    if ttype not in TERRAIN_TYPES:
+        raise _bad(
+            source,
+            "terrain.type",
+            f"{ttype!r} unknown; choose one of {', '.join(sorted(TERRAIN_TYPES))}",
+        )
+    spec = TERRAIN_TYPES[ttype]
+    params = {}
+    for key, value in ter.items():
+        if key == "type":
+            continue
+        if key not in spec.defaults:
+            raise _bad(
+                source,
+                f"terrain.{key}",
+                f"unknown key for type {ttype!r}; valid keys are "
+                + ", ".join(sorted(spec.defaults)),
+            )
+        params[key] = value
+    for key, default in spec.defaults.items():
+        if key not in params:
+            if default is None:
+                raise _bad(source, f"terrain.{key}", f"required for terrain type {ttype!r}")
+            params[key] = default
+    mot = _table(source, data, "motion")
+    ctl = _table(source, data, "controller")
+    sim = _table(source, data, "sim")
+    sen = _table(source, data, "sensors")
+    out = _table(source, data, "outputs")
+    start = mot["start"]
+    if not (isinstance(start, list) and len(start) == 2):
+        raise _bad(source, "motion.start", f"{start!r} must be [x, y] in metres")
+    if ctl["gain"] is not None and ctl["gains"] is not None:
+        raise _bad(source, "controller.gains", "give either gain (one number) or gains, not both")
+    if ctl["gains"] is not None:
+        if not isinstance(ctl["gains"], list):
+            raise _bad(source, "controller.gains", "must be a list of numbers [1/s]")
+        gains: tuple[float, ...] | float = tuple(
+            _number(source, "controller.gains", g, nonneg=True) for g in ctl["gains"]
+        )
+    else:
+        g = 2.0 if ctl["gain"] is None else ctl["gain"]
+        gains = _number(source, "controller.gain", g, nonneg=True)
+    posture = ctl["posture"]
+    if posture is not None:
+        if not isinstance(posture, list):
+            raise _bad(source, "controller.posture", "must be a list (roll, pitch, z_g, x_i...)")
+        posture = tuple(_number(source, "controller.posture", x) for x in posture)
+    formats = out["formats"]
+    if isinstance(formats, str):
+        formats = [formats]
+    if not isinstance(formats, list):
+        raise _bad(source, "outputs.formats", "must be a list among csv, parquet")
+    figure = out["figure"]
+    if not isinstance(figure, bool):
+        raise _bad(source, "outputs.figure", f"{figure!r} must be true or false")
+    z_g = ctl["z_g"]
+    sc = Scenario(
+        name=name,
+        description=str(data.get("description", "")),
+        duration=duration,
+        seed=int(seed),
+        vehicle=str(veh["name"]),
+        backend=str(veh["backend"]),
+        terrain_type=ttype,
+        terrain_params=params,
+        speed=_number(source, "motion.speed", mot["speed"]),
+        lateral=_number(source, "motion.lateral", mot["lateral"]),
+        heading=math.radians(_number(source, "motion.heading_deg", mot["heading_deg"])),
+        yaw_rate=math.radians(_number(source, "motion.yaw_rate_deg", mot["yaw_rate_deg"])),
+        start=(
+            _number(source, "motion.start", start[0]),
+            _number(source, "motion.start", start[1]),
+        ),
+        heading_gain=_number(source, "motion.heading_gain", mot["heading_gain"], nonneg=True),
+        controller=str(ctl["type"]),
+        rate_hz=_number(source, "controller.rate_hz", ctl["rate_hz"], positive=True),
+        gains=gains,
+        normals=str(ctl["normals"]),
+        zg_model=str(ctl["zg_model"]),
+        z_g=None if z_g is None else _number(source, "controller.z_g", z_g),
+        pitch=math.radians(_number(source, "controller.pitch_deg", ctl["pitch_deg"])),
+        posture=posture,
+        engine=str(sim["engine"]),
+        dt=_number(source, "sim.dt", sim["dt"], positive=True),
+        log_hz=_number(source, "sim.log_hz", sim["log_hz"], positive=True),
+        contact_tolerance=_number(
+            source, "sim.contact_tolerance", sim["contact_tolerance"], positive=True
+        ),
+        inclinometer_noise=math.radians(
+            _number(
+                source, "sensors.inclinometer_noise_deg", sen["inclinometer_noise_deg"], nonneg=True
+            )
+        ),
+        formats=tuple(str(f) for f in formats),
+        figure=figure,
+        source=source,
+        extra={k: data[k] for k in EXTRA_SECTIONS if k in data},
+    )
+    _validate(sc)
+    return sc
+
+
+def _validate(sc: Scenario) -> None:
+    src = sc.source
+    from hylos.control.controller import NORMAL_ESTIMATORS
+    from hylos.control.inverse_velocity import ZG_MODELS
+
+    choices = {
+        "controller.type": (sc.controller, CONTROLLER_TYPES),
+        "controller.normals": (sc.normals, NORMAL_ESTIMATORS),
+        "controller.zg_model": (sc.zg_model, ZG_MODELS),
+    }
+    for key, (value, valid) in choices.items():
+        if value not in valid:
+            raise _bad(src, key, f"{value!r} unknown; choose one of {', '.join(valid)}")
+    if sc.engine not in ENGINES:
+        raise _bad(src, "sim.engine", f"{sc.engine!r} unknown; choose one of {', '.join(ENGINES)}")
+    for f in sc.formats:
+        if f not in ("csv", "parquet"):
+            raise _bad(src, "outputs.formats", f"{f!r} unknown; choose among csv, parquet")
+    if sc.controller == "fixed" and sc.posture is None:
+        raise _bad(src, "controller.posture", "required for type 'fixed' (roll, pitch, z_g, x_i)")
+    if sc.dt > 0.1:
+        raise _bad(src, "sim.dt", f"{sc.dt} s is too coarse; use <= 0.1 s")
+    ratio = 1.0 / (sc.rate_hz * sc.dt)
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise _bad(
+            src,
+            "controller.rate_hz",
+            f"{sc.rate_hz} Hz is not a divisor of the sim rate {1 / sc.dt:g} Hz",
+        )
+    if not math.isfinite(sc.duration) or sc.duration <= 0:
+        raise _bad(src, "duration", f"{sc.duration!r} must be > 0 s")
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name (:data:`BUILTIN_SCENARIOS`) or a TOML file path."""
+    text_name = str(name_or_path)
+    if text_name in BUILTIN_SCENARIOS and not isinstance(name_or_path, Path):
+        text = resources.files("hylos.sim").joinpath("data", f"{text_name}.toml").read_text()
+        source = f"built-in scenario {text_name}"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ScenarioError(
+                f"scenario {text_name!r} is neither a built-in scenario "
+                f"({', '.join(BUILTIN_SCENARIOS)}) nor an existing TOML file"
+            )
+        text = path.read_text()
+        source = str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+    return scenario_from_dict(data, source)
+
+
+# --- building the controller and running ----------------------------------------------------
+def build_controller(sc: Scenario, vehicle):
+    """The :class:`~hylos.control.controller.PostureController` the scenario asks for."""
+    from hylos.control.controller import FixedTarget, PostureController, SuboptimalTarget
+
+    if sc.controller in ("none", "suboptimal"):
+        target = SuboptimalTarget.for_vehicle(vehicle, z_g=sc.z_g, pitch=sc.pitch)
+    elif sc.controller == "fixed":
+        if len(sc.posture) != 3 + vehicle.n_legs:
+            raise _bad(
+                sc.source,
+                "controller.posture",
+                f"needs {3 + vehicle.n_legs} numbers for {vehicle.name!r}",
+            )
+        target = FixedTarget(np.asarray(sc.posture, dtype=float))
+    else:
+        target = optimal_target(vehicle)
+    gains = sc.gains
+    if isinstance(gains, tuple) and len(gains) != 3 + vehicle.n_legs:
+        raise _bad(
+            sc.source,
+            "controller.gains",
+            f"needs {3 + vehicle.n_legs} numbers (roll, pitch, z_g, x_i) for {vehicle.name!r}",
+        )
+    return PostureController(
+        vehicle,
+        target=target,
+        gains=gains,
+        rate_hz=sc.rate_hz,
+        mode="none" if sc.controller == "none" else "posture",
+        normals=sc.normals,
+        zg_model=sc.zg_model,
+    )
+
+
+def optimal_target(vehicle):
+    """The on-line optimal posture target (needs ``hylos.posture.optimal``)."""
+    try:
+        import hylos.posture.optimal  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ScenarioError(
+            "controller type 'optimal' needs hylos.posture.optimal (the posture optimiser), "
+            f"which is not available in this installation ({exc}); use 'suboptimal'"
+        ) from None
+    from hylos.control.controller import OptimalTarget
+
+    return OptimalTarget.for_vehicle(vehicle)
+
+
+def run_kinematic(sc: Scenario):
+    """Run a scenario on the kinematic engine; returns its :class:`~hylos.sim.log.SimLog`."""
+    from hylos.sim.kinematic import KinematicConfig, KinematicSimulator
+
+    vehicle = sc.build_vehicle()
+    terrain = sc.build_terrain()
+    controller = build_controller(sc, vehicle)
+    config = KinematicConfig(
+        dt=sc.dt,
+        log_hz=sc.log_hz,
+        contact_tolerance=sc.contact_tolerance,
+        inclinometer_noise=sc.inclinometer_noise,
+        seed=sc.seed,
+    )
+    sim = KinematicSimulator(vehicle, terrain, controller, config)
+    return sim.run(
+        sc.duration,
+        [sc.speed, sc.lateral, sc.yaw_rate],
+        xy=sc.start,
+        yaw=sc.heading,
+        meta={"scenario": sc.name, "scenario_source": sc.source, "seed": sc.seed},
+        heading_gain=sc.heading_gain,
+    )
+
+
+register_engine("kinematic", run_kinematic)

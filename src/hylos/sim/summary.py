@@ -1,0 +1,71 @@
+"""The summary of a simulation run, as a JSON-friendly dict (engine-independent)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from hylos.sim.log import SimLog
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
+    """Key figures of a run (the targets of Figs. 9-16).
+
+    Keys: ``pitch_error_max_deg`` / ``roll_error_max_deg`` (max |p* - p| in pitch and roll;
+    the target is the logged ``p_target``), ``pitch_range_deg`` / ``roll_range_deg`` (min, max),
+    ``ground_pitch_max_deg`` / ``ground_roll_max_deg`` (the equivalent slope angles of Fig. 14),
+    ``margin_mean_rad`` / ``margin_min_rad`` (m_s, Eq. 10), ``min_normal_over_mean`` (the
+    smallest normal force over the mean normal force, all wheels and samples),
+    ``normal_std_max_N`` / ``normal_std_mean_N`` (std of the four normal forces at each sample),
+    ``tipped_over`` (m_s < 0 at some sample), ``wheel_lift_fraction`` (share of samples with a
+    wheel in the air), ``speed_saturated_fraction``, ``joint_limited_fraction``,
+    ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``.
+    """
+    pitch = np.asarray(log["pitch"])
+    roll = np.asarray(log["roll"])
+    target = np.asarray(log["p_target"])
+    fn = np.asarray(log["force"])[..., 2]
+    margin = np.asarray(log["margin"])
+    in_contact = np.asarray(log["in_contact"])
+    t = np.asarray(log.time)
+    sim_time = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    if wall_time is None:
+        wall_time = float(log.meta.get("wall_time_per_run_s", float("nan")))
+    mean_fn = float(np.mean(fn))
+    pos = np.asarray(log["position"])
+    return {
+        "scenario": log.meta.get("scenario"),
+        "engine": log.meta.get("engine"),
+        "vehicle": log.meta.get("vehicle"),
+        "controller": log.meta.get("controller_mode"),
+        "target": str(log.meta.get("target")),
+        "pitch_error_max_deg": math.degrees(float(np.max(np.abs(target[:, 1] - pitch)))),
+        "roll_error_max_deg": math.degrees(float(np.max(np.abs(target[:, 0] - roll)))),
+        "pitch_range_deg": [math.degrees(float(pitch.min())), math.degrees(float(pitch.max()))],
+        "roll_range_deg": [math.degrees(float(roll.min())), math.degrees(float(roll.max()))],
+        "ground_pitch_max_deg": math.degrees(float(np.max(np.abs(log["ground_pitch"])))),
+        "ground_roll_max_deg": math.degrees(float(np.max(np.abs(log["ground_roll"])))),
+        "margin_mean_rad": float(np.mean(margin)),
+        "margin_min_rad": float(np.min(margin)),
+        "min_normal_over_mean": _num(np.min(fn) / mean_fn) if mean_fn > 0 else None,
+        "normal_std_max_N": float(np.max(np.std(fn, axis=-1))),
+        "normal_std_mean_N": float(np.mean(np.std(fn, axis=-1))),
+        "tipped_over": bool(np.any(margin < 0)),
+        "wheel_lift_fraction": float(np.mean(~np.all(in_contact, axis=-1))),
+        "speed_saturated_fraction": float(np.mean(log["speed_saturated"])),
+        "joint_limited_fraction": float(
+            np.mean(np.any(np.asarray(log["joint_limited"]).reshape(len(t), -1), axis=-1))
+        ),
+        "distance_m": float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=-1))),
+        "simulated_time_s": sim_time,
+        "wall_time_s": _num(wall_time),
+        "real_time_factor": _num(sim_time / wall_time) if wall_time and wall_time > 0 else None,
+        "stability_method": log.meta.get("stability_method"),
+    }

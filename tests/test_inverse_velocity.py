@@ -1,0 +1,204 @@
+"""Inverse velocity model (Eqs. 16-23): forward-model residual, pure rolling, Eq. 19, D, C."""
+
+import numpy as np
+import pytest
+
+from hylos.control.inverse_velocity import (
+    coupling_matrix,
+    generic_steering_angle,
+    hylos_steering_angle,
+    inverse_velocity,
+    platform_contacts,
+    posture_inverse_velocity,
+    selection_matrices,
+)
+from hylos.errors import SingularConfigurationError
+from hylos.geometry.rotations import euler_rate_matrix, platform_to_world
+from hylos.kinetostatics import leg_jacobians, locomotion_matrices
+from hylos.model.hylos_closed_form import HylosClosedForm
+
+VEHICLE = HylosClosedForm()
+
+
+def random_case(rng):
+    q = VEHICLE.q_nominal.copy()
+    q[:, 0] = rng.uniform(-0.6, 0.6, 4)
+    q[:, 1] = -np.pi / 2 + rng.uniform(-0.6, 0.6, 4)
+    q[:, 2] = rng.uniform(-0.5, 0.5, 4)
+    q[:, 3] = rng.uniform(-3, 3, 4)
+    n = rng.normal(size=(4, 3)) * [0.3, 0.3, 0.0] + [0, 0, 1.0]
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    v_p = rng.normal(size=6) * [0.2, 0.2, 0.05, 0.2, 0.2, 0.3]
+    v_p[0] += 0.3  # mostly forward
+    xdot = rng.normal(size=4) * 0.03
+    return q, n, v_p, xdot
+
+
+def wheel_material_point(q, r_platform):
+    """The coordinates, in the wheel body, of the wheel's material point at r_platform."""
+    ch = VEHICLE.chain(q)
+    return np.einsum("nji,nj->ni", ch.wheel_rotation, r_platform - ch.wheel_center)
+
+
+def world_point(q, position, R, body_pt):
+    ch = VEHICLE.chain(q)
+    local = ch.wheel_center + np.einsum("nij,nj->ni", ch.wheel_rotation, body_pt)
+    return position + local @ R.T
+
+
+def rotvec(w):
+    """exp([w]x) (Rodrigues)."""
+    th = np.linalg.norm(w)
+    if th < 1e-15:
+        return np.eye(3)
+    k = w / th
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+
+@pytest.mark.parametrize("method", ["closed-form", "generic"])
+def test_forward_model_residual_and_eq19(method):
+    rng = np.random.default_rng(4)
+    for _ in range(25):
+        q, n, v_p, xdot = random_case(rng)
+        res = inverse_velocity(VEHICLE, q, v_p, xdot, n, steering=method)
+        ch = VEHICLE.chain(res.q)
+        c = platform_contacts(ch, VEHICLE.wheel_radius, n)
+        L, J = locomotion_matrices(c), leg_jacobians(c, ch)
+        resid = np.einsum("nij,j->ni", L, v_p) - np.einsum("nij,nj->ni", J, res.qdot)
+        assert np.max(np.abs(resid)) <= 1e-9  # L v_p = J qdot, Eq. (7)
+        # Eq. (19) checked independently: velocity of P from the posture joints by finite
+        # differences of the wheel's material point, projected on the wheel axis
+        h = 1e-6
+        body = wheel_material_point(res.q, c.r)
+        dq = np.where(VEHICLE.role_mask("posture"), res.qdot, 0.0)
+        ch_p, ch_m = VEHICLE.chain(res.q + h * dq), VEHICLE.chain(res.q - h * dq)
+        p_p = ch_p.wheel_center + np.einsum("nij,nj->ni", ch_p.wheel_rotation, body)
+        p_m = ch_m.wheel_center + np.einsum("nij,nj->ni", ch_m.wheel_rotation, body)
+        v_leg = (p_p - p_m) / (2 * h)
+        v_prime = v_p[:3] + np.cross(v_p[3:], c.r) + v_leg
+        assert np.max(np.abs(np.sum(ch.wheel_axis * v_prime, axis=-1))) <= 1e-8
+        assert np.max(res.eq19_residual) <= 1e-9
+
+
+def test_closed_form_and_generic_steering_agree():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q, n, v_p, xdot = random_case(rng)
+        a = inverse_velocity(VEHICLE, q, v_p, xdot, n, steering="closed-form")
+        b = inverse_velocity(VEHICLE, q, v_p, xdot, n, steering="generic")
+        np.testing.assert_allclose(a.steering, b.steering, atol=1e-9)
+        np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-9)
+
+
+def test_pure_rolling_by_finite_differences_of_world_positions():
+    """Move platform and joints by +-h along the command: the wheel's material point at each
+    contact stays put in the world (zero velocity, Eq. 2)."""
+    rng = np.random.default_rng(6)
+    for _ in range(10):
+        q, n, v_p, xdot = random_case(rng)
+        res = inverse_velocity(VEHICLE, q, v_p, xdot, n)
+        c = res.contact
+        body = wheel_material_point(res.q, c.r)
+        pos0 = np.array([0.3, -0.2, 0.5])
+        R0 = platform_to_world(0.4, 0.1, -0.2)
+        h = 1e-5
+
+        def at(sign):
+            pos = pos0 + sign * h * (R0 @ v_p[:3])
+            R = R0 @ rotvec(sign * h * v_p[3:])  # omega in platform coordinates
+            return world_point(res.q + sign * h * res.qdot, pos, R, body)
+
+        vel = (at(+1) - at(-1)) / (2 * h)
+        speed = np.linalg.norm(v_p[:3]) + 0.3 * np.linalg.norm(v_p[3:])
+        assert np.max(np.abs(vel)) <= 1e-7 * max(speed, 1.0)
+        # and the wheel does turn: the material point is not simply fixed to the platform
+        assert np.max(np.abs(res.qdot[:, 3])) > 0.1
+
+
+def test_wheelbase_rates_are_reproduced():
+    """x_i of Appendix B is the wheel centre's x: its rate plus the contact drift is xdot."""
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        q, n, v_p, xdot = random_case(rng)
+        res = inverse_velocity(VEHICLE, q, v_p, xdot, n)
+        h = 1e-6
+        cx = (
+            VEHICLE.chain(res.q + h * res.qdot).wheel_center[:, 0]
+            - VEHICLE.chain(res.q - h * res.qdot).wheel_center[:, 0]
+        ) / (2 * h)
+        d = VEHICLE.chain(res.q).wheel_center - res.contact.r
+        np.testing.assert_allclose(cx + np.cross(v_p[3:], d)[:, 0], xdot, atol=1e-8)
+
+
+def test_steering_sign_turns_left_for_leftward_motion():
+    # nominal leg, contact velocity forward and to the left -> positive (left) steering
+    g = hylos_steering_angle(np.zeros(4), np.full(4, -np.pi / 2), np.tile([1.0, 0.5, 0], (4, 1)))
+    np.testing.assert_allclose(g, np.arctan(0.5))
+    # the paper's printed Eq. (23) gives the opposite sign for the front legs (its B-5)
+    paper = np.arctan(0.5 / (1.0 * np.sin(-np.pi / 2) - 0.0))
+    assert paper < 0 < g[0]
+    # generic solver: rotating sigma = y about mu = z by gamma, orthogonal to v'
+    gg = generic_steering_angle([0, 1.0, 0], [0, 0, 1.0], [1.0, 0.5, 0], 0.0)
+    np.testing.assert_allclose(gg, np.arctan(0.5))
+
+
+def test_singular_leg_raises_or_damps_never_nan():
+    q = VEHICLE.q_nominal.copy()
+    q[0, 0], q[0, 1] = -1.2, 0.0  # FL stretched: hip, knee and contact on one line ...
+    d2 = np.array([np.cos(-1.2), 0.0, np.sin(-1.2)])
+    n = np.tile([0.0, 0.0, 1.0], (4, 1))
+    n[0] = -d2  # ... when the normal is along the leg
+    v_p = np.array([0.2, 0, 0.01, 0, 0.05, 0])
+    with pytest.raises(SingularConfigurationError, match="leg FL"):
+        inverse_velocity(VEHICLE, q, v_p, np.zeros(4), n)
+    res = inverse_velocity(VEHICLE, q, v_p, np.zeros(4), n, singular="damped")
+    assert np.all(np.isfinite(res.qdot)) and np.all(np.isfinite(res.steering))
+    assert res.damped.tolist() == [True, False, False, False]
+
+
+def test_coupling_and_selection_matrices():
+    rng = np.random.default_rng(8)
+    pitch, roll = 0.3, -0.2
+    D = coupling_matrix(pitch, roll)
+    np.testing.assert_array_equal(D[:3, :3], np.eye(3))
+    np.testing.assert_allclose(D[3:, 3:], euler_rate_matrix(pitch, roll))
+    # A-2 checked against the derivative of R = Rz Ry Rx: [w]x = R^T dR/dt
+    rates = rng.normal(size=3)  # roll, pitch, yaw rates
+    h = 1e-6
+    ang = np.array([0.5, pitch, roll])  # yaw, pitch, roll
+    dang = np.array([rates[2], rates[1], rates[0]])
+    Rp, Rm = platform_to_world(*(ang + h * dang)), platform_to_world(*(ang - h * dang))
+    W = platform_to_world(*ang).T @ (Rp - Rm) / (2 * h)
+    w = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    np.testing.assert_allclose(D[3:, 3:] @ rates, w, atol=1e-8)
+    C_p, C_t, C_x = selection_matrices(4)
+    pdot = np.arange(1.0, 8.0)
+    vt = np.array([10.0, 20.0, 30.0])
+    op = C_p @ pdot + C_t @ vt
+    np.testing.assert_array_equal(op, [10, 20, -3, 1, 2, 30])
+    np.testing.assert_array_equal(C_x @ pdot, [4, 5, 6, 7])
+
+
+@pytest.mark.parametrize("zg_model", ["exact", "paper"])
+def test_posture_rates_give_the_asked_zg_rate(zg_model):
+    """'exact' makes the mean contact height move at z_g_dot; 'paper' (Eq. 26) is off by the
+    rolling of the contacts when the ground is not parallel to the platform."""
+    rng = np.random.default_rng(9)
+    q = VEHICLE.q_nominal.copy()
+    n = np.tile([np.sin(0.3), 0.0, np.cos(0.3)], (4, 1))  # ground pitched 0.3 rad
+    pdot = np.array([0.02, -0.03, 0.01, 0.0, 0.0, 0.0, 0.0])
+    res = posture_inverse_velocity(
+        VEHICLE, q, pdot, [0.15, 0.0, 0.0], 0.1, 0.05, n, zg_model=zg_model
+    )
+    h = 1e-6
+    zc = lambda qq: VEHICLE.chain(qq).wheel_center[:, 2].mean()  # noqa: E731
+    d = VEHICLE.chain(res.q).wheel_center - res.contact.r
+    zg_rate = (zc(res.q + h * res.qdot) - zc(res.q - h * res.qdot)) / (2 * h)
+    zg_rate -= np.cross(res.v_p[3:], d)[:, 2].mean() * 0  # the drift term is ~0 here
+    err = abs(zg_rate + np.cross(res.v_p[3:], d)[:, 2].mean() - pdot[2])
+    if zg_model == "exact":
+        assert err < 1e-9
+    else:
+        assert err > 1e-3  # v_x tan(0.3) ~ 0.046 m/s of unmodelled contact motion
+    assert rng is not None

@@ -1,0 +1,133 @@
+"""The kinematic simulator: Eq. 29 for the rigid nominal posture, bounded pitch/roll under
+control on the paper's two slopes, wheels on the ground, logs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hylos.control.controller import PostureController
+from hylos.geometry.rotations import platform_to_world
+from hylos.kinetostatics import contact_geometry
+from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.sim.kinematic import KinematicConfig, KinematicSimulator
+from hylos.sim.log import read_csv_log
+from hylos.sim.summary import summarize
+from hylos.terrain import PlaneTerrain
+from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, two_slopes
+
+VEHICLE = HylosClosedForm()
+HEADING = math.radians(38.0)
+#: bounds measured on paper-exp-slopes (see the report): |pitch|, |roll| [deg]
+BOUND_AVERAGE_PLANE = (5.0, 3.5)
+BOUND_KNOWN_NORMALS = (2.5, 1.5)
+
+
+def run(mode, duration, normals="average-plane", terrain=None, **kw):
+    c = PostureController(VEHICLE, mode=mode, normals=normals)
+    sim = KinematicSimulator(VEHICLE, terrain or two_slopes(), c, KinematicConfig(**kw))
+    return sim.run(duration, [0.15, 0.0, 0.0], yaw=HEADING, heading_gain=1.0)
+
+
+def on_planar_piece(log, lo, hi):
+    """Samples whose four contacts all lie on the straight part s in [lo, hi] (world x)."""
+    R = platform_to_world(log["yaw"], log["pitch"], log["roll"])
+    c = contact_geometry(
+        log["position"], R, VEHICLE.chain(log["q"]), VEHICLE.wheel_radius, two_slopes()
+    )
+    x = c.point_world[..., 0]
+    return np.all((x > lo) & (x < hi), axis=-1)
+
+
+def test_rigid_nominal_posture_follows_the_exact_slope_attitude():
+    d = TWO_SLOPES_DEFAULTS
+    log = run("none", 14.0)
+    b, k1 = d["blend"], d["run_up"]
+    sel = on_planar_piece(log, k1 + b, k1 + d["length_1"] - b)
+    assert sel.sum() > 50
+    eta = math.radians(18.0)
+    th = log["yaw"][sel]  # heading theta_s (the profile descends along +x)
+    roll_29 = np.arcsin(np.sin(th) * np.sin(eta))  # Eq. (29), exact in roll
+    pitch_exact = np.arctan(np.cos(th) * np.tan(eta))  # Eq. (29)'s pitch is approximate
+    np.testing.assert_allclose(log["roll"][sel], roll_29, atol=1e-6)
+    np.testing.assert_allclose(log["pitch"][sel], pitch_exact, atol=1e-6)
+    assert np.max(np.abs(log["yaw"] - HEADING)) < math.radians(2.0)
+    # the ground's equivalent angles (Fig. 14) equal the rigid posture's there
+    np.testing.assert_allclose(log["ground_pitch"][sel], log["pitch"][sel], atol=1e-6)
+
+
+def test_controlled_pitch_and_roll_stay_within_the_measured_bound():
+    log = run("posture", 16.0)
+    assert np.max(np.degrees(np.abs(log["pitch"]))) < BOUND_AVERAGE_PLANE[0]
+    assert np.max(np.degrees(np.abs(log["roll"]))) < BOUND_AVERAGE_PLANE[1]
+    assert np.max(np.degrees(log["ground_pitch"])) > 14.0  # it did go down the 18 deg slope
+
+
+@pytest.mark.slow
+def test_full_two_slope_run_bounds_with_and_without_control():
+    free = run("none", 50.0)
+    ctl = run("posture", 50.0)
+    known = run("posture", 50.0, normals="known")
+    assert np.max(np.degrees(free["pitch"])) > 27.5  # atan(cos 38 tan 34) = 27.99 deg
+    assert np.max(np.degrees(np.abs(ctl["pitch"]))) < BOUND_AVERAGE_PLANE[0]
+    assert np.max(np.degrees(np.abs(ctl["roll"]))) < BOUND_AVERAGE_PLANE[1]
+    assert np.max(np.degrees(np.abs(known["pitch"]))) < BOUND_KNOWN_NORMALS[0]
+    assert np.max(np.degrees(np.abs(known["roll"]))) < BOUND_KNOWN_NORMALS[1]
+    assert np.all(known["in_contact"])  # consistent normals: no wheel lifts
+    assert summarize(known)["margin_min_rad"] > 0.4
+
+
+def test_wheels_touch_the_ground_checked_independently():
+    log = run("posture", 8.0)
+    R = platform_to_world(log["yaw"], log["pitch"], log["roll"])
+    c = contact_geometry(
+        log["position"], R, VEHICLE.chain(log["q"]), VEHICLE.wheel_radius, two_slopes()
+    )
+    on = log["in_contact"]
+    assert np.max(np.abs(c.gap[on])) < 1.05e-3  # contact tolerance 1 mm + 2nd-order motion
+    assert np.all(c.gap[~on] > -1e-6)  # a lifted wheel is above the ground, never inside
+    assert np.all(np.isfinite(log["force"]))
+
+
+def test_on_a_plane_with_known_normals_all_wheels_roll_and_forces_balance():
+    log = run("posture", 3.0, normals="known", terrain=PlaneTerrain(math.radians(10.0)))
+    assert np.all(log["in_contact"])
+    fn = log["force"][..., 2]
+    # the normal forces carry the weight: sum of f_n n_z equals m g (no other vertical force)
+    # checked at the last sample, levelled on the 10 deg plane: n_z = cos(10 deg)
+    mg = 12.0 * 9.81
+    total = log["force"][-1]
+    assert np.all(fn > 0)
+    assert abs(np.sum(total[:, 2]) * math.cos(math.radians(10)) - mg) < 0.2 * mg
+    # distance travelled ~ 0.15 m/s x 3 s along the platform x
+    dist = np.sum(np.linalg.norm(np.diff(log["position"], axis=0), axis=-1))
+    assert dist == pytest.approx(0.45, rel=0.05)
+
+
+def test_batch_runs_equal_single_runs():
+    c = PostureController(VEHICLE)
+    sim = KinematicSimulator(VEHICLE, two_slopes(), c)
+    single = sim.run(2.0, [0.15, 0, 0], xy=(0.5, 0.0), yaw=HEADING)
+    batch = sim.run_batch(
+        2.0, [[0.1, 0, 0], [0.15, 0, 0]], [[0.0, 1.0], [0.5, 0.0]], [0.2, HEADING]
+    )
+    np.testing.assert_allclose(batch[1]["pitch"], single["pitch"], atol=1e-12)
+    np.testing.assert_allclose(batch[1]["q"], single["q"], atol=1e-12)
+    assert not np.allclose(batch[0]["pitch"], single["pitch"])
+
+
+def test_log_writers_round_trip(tmp_path):
+    log = run("posture", 1.0)
+    paths = log.save(tmp_path, ("csv", "parquet"))
+    back = read_csv_log(paths[0])
+    np.testing.assert_allclose(back["pitch"], log["pitch"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back["q_RL_knee"], log["q"][:, 2, 1], rtol=1e-9)
+    np.testing.assert_allclose(back["force_FR_n"], log["force"][:, 1, 2], rtol=1e-9)
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(paths[1])
+    np.testing.assert_allclose(table.column("p_x_FL").to_numpy(), log["p"][:, 3])
+    s = summarize(log)
+    assert s["simulated_time_s"] == pytest.approx(1.0)
+    with pytest.raises(KeyError, match="channels are"):
+        log["nope"]

@@ -1,0 +1,134 @@
+"""Scenario files: the built-in paper-exp-slopes, named errors for bad files, the CLI."""
+
+import argparse
+import json
+import math
+
+import pytest
+
+from hylos.cli.simulate import add_simulate_parser
+from hylos.errors import ScenarioError
+from hylos.sim.scenario import (
+    TERRAIN_TYPES,
+    TerrainType,
+    load_scenario,
+    register_terrain,
+    scenario_from_dict,
+)
+from hylos.terrain import PlaneTerrain
+
+MINIMAL = {"terrain": {"type": "plane", "slope_deg": 5.0}}
+
+
+def test_builtin_paper_scenario():
+    sc = load_scenario("paper-exp-slopes")
+    assert sc.speed == 0.15 and sc.heading == pytest.approx(math.radians(38.0))
+    assert sc.terrain_type == "two-slopes"
+    assert sc.terrain_params["first_deg"] == 18.0 and sc.terrain_params["second_deg"] == 34.0
+    assert sc.rate_hz == 10.0 and sc.dt == 0.01 and sc.controller == "suboptimal"
+    ter = sc.build_terrain()
+    assert ter.inclination([1.3, 0.0]) == pytest.approx(math.radians(18.0))
+    assert sc.build_vehicle().name == "hylos"
+
+
+@pytest.mark.parametrize(
+    "data, key, choices",
+    [
+        ({**MINIMAL, "speeed": 1.0}, "speeed", "duration"),
+        ({**MINIMAL, "motion": {"velocity": 1}}, "motion.velocity", "heading_deg"),
+        ({"terrain": {"type": "moon"}}, "terrain.type", "two-slopes"),
+        ({}, "[terrain] type", "plane"),
+        ({"terrain": {"type": "plane", "slope": 5}}, "terrain.slope", "slope_deg"),
+        ({"terrain": {"type": "profile"}}, "terrain.breakpoints", "required"),
+        ({**MINIMAL, "controller": {"type": "pid"}}, "controller.type", "suboptimal"),
+        ({**MINIMAL, "controller": {"normals": "lidar"}}, "controller.normals", "average-plane"),
+        ({**MINIMAL, "controller": {"rate_hz": 30.0}}, "controller.rate_hz", "divisor"),
+        ({**MINIMAL, "motion": {"speed": "fast"}}, "motion.speed", "number"),
+        ({**MINIMAL, "duration": -1}, "duration", "> 0"),
+        ({**MINIMAL, "sim": {"engine": "bullet"}}, "sim.engine", "kinematic"),
+        ({**MINIMAL, "outputs": {"formats": ["xlsx"]}}, "outputs.formats", "parquet"),
+        ({**MINIMAL, "controller": {"type": "fixed"}}, "controller.posture", "required"),
+    ],
+)
+def test_bad_scenarios_name_the_key_and_the_choices(data, key, choices):
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(data, "bad.toml")
+    msg = str(err.value)
+    assert "bad.toml" in msg and key in msg and choices in msg
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(ScenarioError, match="neither a built-in scenario"):
+        load_scenario(tmp_path / "missing.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[terrain\ntype = 'plane'")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(broken)
+    bad_slope = tmp_path / "steep.toml"
+    bad_slope.write_text('[terrain]\ntype = "plane"\nslope_deg = 95.0\n')
+    with pytest.raises(ScenarioError, match=r"\[terrain\].*slope"):
+        load_scenario(bad_slope).build_terrain()
+
+
+def test_terrain_registry_is_extensible():
+    register_terrain("flat-test", TerrainType(lambda z0: PlaneTerrain(0.0, 0.0, z0), {"z0": 0.0}))
+    try:
+        sc = scenario_from_dict({"terrain": {"type": "flat-test", "z0": 0.5}})
+        assert sc.build_terrain().height([1.0, 2.0]) == 0.5
+    finally:
+        del TERRAIN_TYPES["flat-test"]
+
+
+def run_cli(argv):
+    parser = argparse.ArgumentParser()
+    add_simulate_parser(parser.add_subparsers())
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_cli_writes_log_figure_and_summary(tmp_path, monkeypatch):
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    scen = tmp_path / "short.toml"
+    scen.write_text(
+        'name = "short"\nduration = 1.0\n[terrain]\ntype = "plane"\nslope_deg = 8.0\n'
+        "[motion]\nspeed = 0.1\nheading_deg = 30.0\n"
+    )
+    out = tmp_path / "out"
+    assert run_cli(["simulate", str(scen), "--out", str(out), "--format", "parquet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for key in (
+        "pitch_error_max_deg",
+        "roll_error_max_deg",
+        "margin_mean_rad",
+        "margin_min_rad",
+        "min_normal_over_mean",
+        "simulated_time_s",
+        "wall_time_s",
+        "tipped_over",
+    ):
+        assert key in summary
+    assert summary["simulated_time_s"] == pytest.approx(1.0)
+    assert (out / "log.parquet").is_file() and (out / "pitch_roll.png").is_file()
+    with pytest.raises(ScenarioError, match="engine 'bullet' unknown"):
+        run_cli(["simulate", str(scen), "--engine", "bullet", "--out", str(out)])
+    with pytest.raises(ScenarioError, match="neither a built-in"):
+        run_cli(["simulate", "no-such-scenario", "--out", str(out)])
+    # --controller none and --duration override the file
+    assert (
+        run_cli(
+            [
+                "simulate",
+                str(scen),
+                "--controller",
+                "none",
+                "--duration",
+                "0.5",
+                "--out",
+                str(out),
+                "--no-figure",
+            ]
+        )
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller"] == "none" and summary["simulated_time_s"] == pytest.approx(0.5)
