@@ -13,6 +13,7 @@ from hylos.errors import HylosError
 def build_parser() -> argparse.ArgumentParser:
     from hylos.cli.analyze import add_analyze_parser
     from hylos.cli.posture_commands import add_optimize_parser, add_slope_map_parser
+    from hylos.cli.reproduce import add_reproduce_parser
     from hylos.cli.robots import add_model_parser, add_robots_parser
     from hylos.cli.simulate import add_simulate_parser
 
@@ -26,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_optimize_parser(sub)
     add_slope_map_parser(sub)
     add_simulate_parser(sub)
+    add_reproduce_parser(sub)
     add_robots_parser(sub)
     add_model_parser(sub)
     return parser

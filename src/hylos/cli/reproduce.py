@@ -1,0 +1,32 @@
+"""``hylos reproduce``: the paper's results in one command, with a report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "reproduce",
+        help="re-compute the paper's results (Figs. 8-16) and write a report",
+        description="Run the Fig. 8 slope maps and the paper's simulations and experiments (with "
+        "and without posture control, and with on-line optimal posture control), then write "
+        "report.md and a self-contained report.html under --out.",
+    )
+    p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
+    p.add_argument(
+        "--quick", action="store_true", help="coarse maps and short simulations (about a minute)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
+    p.set_defaults(func=run_reproduce)
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    from hylos.report.reproduce import main_message, reproduce
+
+    results = reproduce(
+        args.out, quick=args.quick, progress_stream=None if args.no_progress else sys.stderr
+    )
+    print(main_message(results))
+    return 0
