@@ -119,6 +119,11 @@ def test_export_mjcf_round_trips(capsys, tmp_path):
     assert code == 0 and path.is_file()
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.nu == 16
+    sim = tmp_path / "hylos_sim.xml"
+    code, _, _ = run(capsys, "model", "export-mjcf", str(sim), "--simulation")
+    assert code == 0
+    sim_model = mujoco.MjModel.from_xml_path(str(sim))
+    assert sim_model.nsensor > 0 and sim_model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     code, _, err = run(capsys, "model", "export-mjcf", str(tmp_path / "no" / "dir" / "x.xml"))
     assert code == 2 and "does not exist" in err
 

@@ -24,6 +24,12 @@ def add_model_parser(subparsers: argparse._SubParsersAction) -> None:
     e = sub.add_parser("export-mjcf", help="write the MuJoCo MJCF model of a vehicle")
     e.add_argument("file", help="output .xml path")
     e.add_argument("--robot", default="hylos", help="built-in name or model file")
+    e.add_argument(
+        "--simulation",
+        action="store_true",
+        help="write the model as the MuJoCo engine simulates it: ground plane, contact settings, "
+        "Hylos-like actuators and wheel force sensors",
+    )
     e.set_defaults(func=run_export_mjcf)
 
 
@@ -52,6 +58,13 @@ def run_robots(args: argparse.Namespace) -> int:
 
 def run_export_mjcf(args: argparse.Namespace) -> int:
     text = vehicle_mjcf(args.robot)
+    if args.simulation:
+        from hylos.sim.mujoco_sim import build_simulation_model
+        from hylos.terrain.plane import PlaneTerrain
+
+        vehicle = get_vehicle(args.robot, backend="mujoco")
+        _, _, spec = build_simulation_model(vehicle, text, PlaneTerrain())
+        text = spec.to_xml()
     out = Path(args.file)
     if out.parent and not out.parent.exists():
         raise ModelFileError(
