@@ -1,39 +1,59 @@
 """``hylos simulate SCENARIO``: run a scenario, write its log, figures and summary JSON.
 
-Engines come from :data:`hylos.sim.scenario.ENGINES` (``kinematic`` here; the MuJoCo module
-registers ``mujoco`` with :func:`hylos.sim.scenario.register_engine`), so ``--engine`` accepts
-whatever is registered when the parser is built.
+Engines come from :data:`hylos.sim.scenario.ENGINES` (``kinematic``, and ``mujoco`` registered
+by :mod:`hylos.sim.mujoco_engine`, a plugin the scenario module imports), so ``--engine``
+accepts whatever is registered when the parser is built. ``--video`` (MP4 rendered headless)
+and ``--viewer`` (interactive MuJoCo window) need the MuJoCo engine.
+
+Outputs under ``--out``: ``log.csv`` / ``log.parquet``; ``summary.json`` (the keys of
+:func:`hylos.sim.summary.summarize` plus ``tipped_over_reason`` and ``faults_active`` for every
+engine, and MuJoCo's loop timing); figures ``pitch_roll.png`` (pitch and roll against the
+ground's equivalent angles, Figs. 14 and 16), ``attitude.png`` (Fig. 10), ``normal_forces.png``
+(Fig. 11), ``stability_margin.png`` (Fig. 12) and ``forces_margin.png`` (both); ``video.mp4``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TextIO
 
 from hylos.cli.argtypes import positive_float
-from hylos.errors import ScenarioError
-from hylos.sim.scenario import BUILTIN_SCENARIOS, CONTROLLER_TYPES, ENGINES, load_scenario
+from hylos.errors import HylosError, ScenarioError
+from hylos.sim.scenario import (
+    BUILTIN_SCENARIOS,
+    CONTROLLER_TYPES,
+    ENGINES,
+    load_plugins,
+    load_scenario,
+)
 
 
 def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``simulate`` on the main parser's subcommands."""
+    load_plugins()
     p = subparsers.add_parser(
         "simulate",
-        help="simulate a scenario (log, pitch/roll figure, summary JSON)",
+        help="simulate a scenario (log, figures, summary JSON, optional video)",
         description=(
             "Run a scenario: a built-in name ("
             + ", ".join(BUILTIN_SCENARIOS)
             + ") or a scenario TOML file. Writes log.csv (and log.parquet if asked), "
-            "pitch_roll.png, forces_margin.png and summary.json under --out."
+            "summary.json, pitch_roll.png, attitude.png, normal_forces.png, "
+            "stability_margin.png and forces_margin.png under --out (and video.mp4 with "
+            "--video)."
         ),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML path")
     p.add_argument(
         "--engine",
         default=None,
-        help="simulation engine (default: the scenario's, 'kinematic'); available: "
+        help="simulation engine (default: the scenario's); available: "
         + ", ".join(sorted(ENGINES)),
     )
     p.add_argument(
@@ -52,7 +72,79 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
         help="log format (repeat for several; default: the scenario's, csv)",
     )
     p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
+    p.add_argument(
+        "--video",
+        action="store_true",
+        help="MuJoCo engine: render an MP4 headless to OUT/video.mp4 (size and rate from "
+        "[mujoco.video], default 320x240 at 25 fps)",
+    )
+    p.add_argument(
+        "--viewer",
+        action="store_true",
+        help="MuJoCo engine: watch the run in MuJoCo's interactive viewer (needs a display)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_simulate)
+
+
+class ProgressBar:
+    """A one-line progress bar ``[#####-----] 12.3/20.0 s`` on a stream (stderr).
+
+    On a terminal it redraws in place (at most every 0.1 s of wall time); elsewhere (a log
+    file, CI) it prints a line at every 10 % so logs stay short.
+    """
+
+    def __init__(self, label: str, stream: TextIO | None = None, width: int = 30) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._last_wall = 0.0
+        self._last_decile = -1
+        self._drawn = False
+
+    def __call__(self, t: float, total: float) -> None:
+        frac = 0.0 if total <= 0 else min(max(t / total, 0.0), 1.0)
+        if self.tty:
+            now = time.perf_counter()
+            if now - self._last_wall < 0.1 and frac < 1.0:
+                return
+            self._last_wall = now
+            n = int(round(frac * self.width))
+            bar = "#" * n + "-" * (self.width - n)
+            self.stream.write(f"\r{self.label} [{bar}] {t:6.1f}/{total:.1f} s")
+            self.stream.flush()
+            self._drawn = True
+        else:
+            decile = int(frac * 10 + 1e-9)
+            if decile > self._last_decile:
+                self._last_decile = decile
+                self.stream.write(
+                    f"{self.label}: {100 * decile // 10:3d}% ({t:.1f}/{total:.1f} s)\n"
+                )
+                self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty and self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _viewer_progress(viewer, sim, inner: Callable[[float, float], None] | None):
+    """Progress callback that also syncs the viewer and paces the run at real time."""
+    wall0 = time.perf_counter()
+
+    def call(t: float, total: float) -> None:
+        if inner is not None:
+            inner(t, total)
+        if not viewer.is_running():
+            raise KeyboardInterrupt
+        viewer.sync()
+        lag = t - (time.perf_counter() - wall0)
+        if lag > 0:
+            time.sleep(lag)
+
+    return call
 
 
 def run_simulate(args: argparse.Namespace) -> int:
@@ -73,30 +165,123 @@ def run_simulate(args: argparse.Namespace) -> int:
         overrides["formats"] = tuple(args.format)
     if overrides:
         sc = sc.with_overrides(**overrides)
+    video = bool(getattr(args, "video", False))
+    viewer = bool(getattr(args, "viewer", False))
+    if (video or viewer) and sc.engine != "mujoco":
+        flag = "--video" if video else "--viewer"
+        raise HylosError(
+            f"{flag} needs the MuJoCo engine; the scenario runs on {sc.engine!r}: add "
+            "--engine mujoco"
+        )
+    if viewer:
+        from hylos.sim.mujoco_engine import display_available
+
+        if not display_available():
+            raise HylosError(
+                "--viewer needs a display, and none is available (DISPLAY and WAYLAND_DISPLAY "
+                "are unset); run without --viewer, or use --video to render an MP4 headless"
+            )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    bar = None if getattr(args, "no_progress", False) else ProgressBar(sc.name)
     t0 = time.perf_counter()
-    log = ENGINES[sc.engine](sc)
+    try:
+        if sc.engine == "mujoco":
+            log = _run_mujoco(sc, out, video, viewer, bar)
+        else:
+            log = ENGINES[sc.engine](sc)
+        if bar is not None:
+            bar(float(log.time[-1]), sc.duration)  # 100 % only when the run went to the end
+    finally:
+        if bar is not None:
+            bar.close()
     wall = time.perf_counter() - t0
     from hylos.sim.summary import summarize
 
     paths = log.save(out, sc.formats)
     summary = summarize(log, wall_time=wall)
+    summary.update(run_outcome(log))
     summary["scenario_file"] = sc.source
     summary["outputs"] = [str(p) for p in paths]
+    if video:
+        summary["outputs"].append(str(out / "video.mp4"))
     if sc.figure and not args.no_figure:
-        from hylos.report.timeseries_figures import plot_forces_margin, plot_pitch_roll
+        from hylos.report.timeseries_figures import (
+            plot_attitude,
+            plot_forces_margin,
+            plot_margin,
+            plot_normal_forces,
+            plot_pitch_roll,
+        )
 
         title = f"{sc.name}: {sc.engine}, controller {sc.controller}"
-        summary["outputs"].append(str(plot_pitch_roll(log, out / "pitch_roll.png", title=title)))
-        summary["outputs"].append(
-            str(plot_forces_margin(log, out / "forces_margin.png", title=title))
-        )
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        for fn, name in (
+            (plot_pitch_roll, "pitch_roll.png"),
+            (plot_attitude, "attitude.png"),
+            (plot_normal_forces, "normal_forces.png"),
+            (plot_margin, "stability_margin.png"),
+            (plot_forces_margin, "forces_margin.png"),
+        ):
+            summary["outputs"].append(str(fn(log, out / name, title=title)))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json) + "\n")
+    tipped = f"tipped over ({summary['tipped_over_reason']})" if summary["tipped_over"] else "held"
     print(
         f"{sc.name} [{sc.engine}, controller {sc.controller}]: {summary['simulated_time_s']:.1f} s "
         f"simulated in {wall:.2f} s; max pitch/roll error {summary['pitch_error_max_deg']:.2f} / "
         f"{summary['roll_error_max_deg']:.2f} deg; m_s mean {summary['margin_mean_rad']:.3f} "
-        f"min {summary['margin_min_rad']:.3f} rad; outputs in {out}"
+        f"min {summary['margin_min_rad']:.3f} rad; {tipped}; outputs in {out}"
     )
     return 0
+
+
+def _json(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return str(x)
+
+
+def run_outcome(log) -> dict:
+    """Engine-independent outcome keys: ``tipped_over``, ``tipped_over_reason``,
+    ``faults_active`` (MuJoCo's ``summary_extra`` when present; for the kinematic engine,
+    which has no tip-over dynamics, a negative m_s is reported with its first time)."""
+    extra = dict(log.meta.get("summary_extra", {}))
+    if "tipped_over_reason" not in extra:
+        import numpy as np
+
+        margin = np.asarray(log["margin"])
+        neg = np.flatnonzero(margin < 0)
+        if len(neg):
+            t = float(log.time[neg[0]])
+            extra["tipped_over"] = True
+            extra["tipped_over_reason"] = (
+                f"stability margin m_s < 0 from t = {t:.2f} s (quasi-static engine: the run "
+                "went on)"
+            )
+        else:
+            extra["tipped_over"] = False
+            extra["tipped_over_reason"] = "completed"
+    extra.setdefault("faults_active", [])
+    return extra
+
+
+def _run_mujoco(sc, out: Path, video: bool, viewer: bool, bar):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from hylos.sim.mujoco_engine import (
+        build_mujoco_simulation,
+        open_viewer,
+        run_mujoco,
+        video_config,
+    )
+
+    prepared = build_mujoco_simulation(sc)
+    sim, _, options = prepared
+    vcfg = video_config(sc, out / "video.mp4", options) if video else None
+    if not viewer:
+        return run_mujoco(sc, video=vcfg, progress=bar, prepared=prepared)
+    handle = open_viewer(sim)
+    try:
+        progress = _viewer_progress(handle, sim, bar)
+        return run_mujoco(sc, video=vcfg, progress=progress, prepared=prepared)
+    finally:
+        handle.close()

@@ -1,4 +1,12 @@
-"""Time-series figures of a run: pitch and roll against time (Fig. 14), normal forces, m_s."""
+"""Time-series figures of a run (any engine's :class:`~hylos.sim.log.SimLog`).
+
+* :func:`plot_pitch_roll` — pitch and roll against the ground's equivalent angles (Figs. 14, 16);
+* :func:`plot_attitude` — pitch and roll against their targets (Fig. 10);
+* :func:`plot_normal_forces` — the normal force of every wheel (Fig. 11), optionally beside a
+  second run (e.g. the rigid nominal posture);
+* :func:`plot_margin` — the stability margin m_s (Fig. 12), optionally with a second run;
+* :func:`plot_forces_margin` — normal forces and m_s of one run.
+"""
 
 from __future__ import annotations
 
@@ -77,3 +85,85 @@ def plot_forces_margin(log: SimLog, path: str | Path, title: str | None = None) 
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _finish(fig, path: str | Path, title: str | None, log: SimLog) -> Path:
+    plt = _pyplot()
+    fig.suptitle(title or str(log.meta.get("scenario", "")))
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_attitude(
+    log: SimLog,
+    path: str | Path,
+    compare: SimLog | None = None,
+    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    title: str | None = None,
+) -> Path:
+    """Pitch and roll [deg] against time with their targets p* (Fig. 10); ``compare`` adds a
+    second run dotted."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    t = log.time
+    target = np.asarray(log["p_target"])
+    for ax, key, col in ((axes[0], "pitch", 1), (axes[1], "roll", 0)):
+        ax.plot(t, np.degrees(target[:, col]), "k-", lw=1.0, label=f"target {key}")
+        ax.plot(t, np.degrees(log[key]), "C0-", lw=1.4, label=f"{key}, {labels[0]}")
+        if compare is not None:
+            ax.plot(compare.time, np.degrees(compare[key]), "C3:", lw=1.4, label=labels[1])
+        ax.set_ylabel(f"{key} [deg]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[1].set_xlabel("time [s]")
+    return _finish(fig, path, title, log)
+
+
+def plot_normal_forces(
+    log: SimLog,
+    path: str | Path,
+    compare: SimLog | None = None,
+    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    title: str | None = None,
+) -> Path:
+    """Normal force f_n [N] of every wheel against time (Fig. 11); with ``compare``, two panels
+    (``compare`` first, as the paper shows the rigid posture above the controlled one)."""
+    plt = _pyplot()
+    runs = [(compare, labels[1]), (log, labels[0])] if compare is not None else [(log, labels[0])]
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.8 * len(runs) + 0.6), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (run, label) in zip(axes, runs, strict=True):
+        legs = run.meta.get("leg_names", [])
+        fn = np.asarray(run["force"])[..., 2]
+        for i in range(fn.shape[1]):
+            ax.plot(run.time, fn[:, i], lw=1.1, label=legs[i] if i < len(legs) else str(i))
+        ax.set_ylabel("normal force [N]")
+        ax.set_title(label, fontsize=9)
+        ax.legend(loc="best", fontsize=8, ncol=4)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    return _finish(fig, path, title, log)
+
+
+def plot_margin(
+    log: SimLog,
+    path: str | Path,
+    compare: SimLog | None = None,
+    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    title: str | None = None,
+) -> Path:
+    """The stability margin m_s [rad] (Eq. 10) against time (Fig. 12), ``compare`` dotted."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 1, figsize=(8, 3.4))
+    ax.plot(log.time, log["margin"], "C2-", lw=1.5, label=labels[0])
+    if compare is not None:
+        ax.plot(compare.time, compare["margin"], "C3:", lw=1.5, label=labels[1])
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_ylabel("stability margin m_s [rad]")
+    ax.set_xlabel("time [s]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _finish(fig, path, title, log)

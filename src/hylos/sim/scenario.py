@@ -17,10 +17,17 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
     [outputs]     formats [["csv"]] (csv, parquet), figure [true]
 
 Terrain types live in :data:`TERRAIN_TYPES` (name -> :class:`TerrainType`: a factory and its
-keys with defaults); add one with :func:`register_terrain` (e.g. heightfields). Engines live in
-:data:`ENGINES` (name -> runner ``(scenario) -> SimLog``); the MuJoCo engine registers itself
-with :func:`register_engine`. Engine-specific sections (e.g. ``[mujoco]``) are declared with
-:func:`register_section` and kept in :attr:`Scenario.extra`.
+keys with defaults, and an optional ``prepare`` hook run at load time, e.g. to resolve a
+heightmap path relative to the scenario file); add one with :func:`register_terrain`. Engines
+live in :data:`ENGINES` (name -> runner ``(scenario) -> SimLog``). Engine-specific sections
+(e.g. ``[mujoco]``) are declared with :func:`register_section` (with a validator) and kept,
+validated, in :attr:`Scenario.extra`. The modules of :data:`PLUGINS`
+(:mod:`hylos.sim.mujoco_engine`: engine ``mujoco``, heightfield terrain types, ``[mujoco]``)
+are imported before the first scenario is parsed (:func:`load_plugins`).
+
+Built-in scenarios (:data:`BUILTIN_SCENARIOS`) are the TOML files of ``hylos/sim/data``:
+``paper-exp-slopes`` (Figs. 13-14), ``paper-sim-irregular`` (Figs. 9-12) and
+``paper-exp-irregular`` (Figs. 15-16).
 
 Every problem raises :class:`~hylos.errors.ScenarioError` naming the file, the key and the
 valid choices.
@@ -44,16 +51,32 @@ from hylos.terrain.plane import PlaneTerrain
 from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slopes
 
 CONTROLLER_TYPES = ("none", "suboptimal", "fixed", "optimal")
-BUILTIN_SCENARIOS = ("paper-exp-slopes",)
+
+
+def _builtin_names() -> tuple[str, ...]:
+    """The TOML files shipped in ``hylos/sim/data`` (their stems), sorted."""
+    data = resources.files("hylos.sim").joinpath("data")
+    return tuple(sorted(f.name[:-5] for f in data.iterdir() if f.name.endswith(".toml")))
+
+
+#: names of the built-in scenarios: every ``hylos/sim/data/*.toml`` (e.g. paper-exp-slopes,
+#: paper-exp-irregular, paper-sim-irregular).
+BUILTIN_SCENARIOS = _builtin_names()
 
 
 @dataclass(frozen=True)
 class TerrainType:
-    """A terrain factory and its keys: ``defaults`` maps key -> default (None: required)."""
+    """A terrain factory and its keys: ``defaults`` maps key -> default (None: required).
+
+    ``prepare(params, base_dir, source) -> params``, if given, runs when the scenario is loaded:
+    it may check the keys and resolve paths relative to ``base_dir`` (the scenario file's
+    folder), raising :class:`~hylos.errors.ScenarioError` naming the key.
+    """
 
     factory: Callable[..., Terrain]
     defaults: dict[str, Any]
     description: str = ""
+    prepare: Callable[[dict[str, Any], Path, str], dict[str, Any]] | None = None
 
 
 def _plane(slope_deg: float, downhill_azimuth_deg: float, z0: float) -> Terrain:
@@ -93,6 +116,27 @@ TERRAIN_TYPES: dict[str, TerrainType] = {
 ENGINES: dict[str, Callable[[Scenario], Any]] = {}
 #: extra (engine-specific) sections accepted in scenario files.
 EXTRA_SECTIONS: set[str] = set()
+#: validators of extra sections: name -> (table, source) -> validated table.
+SECTION_VALIDATORS: dict[str, Callable[[dict[str, Any], str], dict[str, Any]]] = {}
+#: modules imported (if importable) before a scenario is parsed: they register engines,
+#: terrain types and sections.
+PLUGINS = ("hylos.sim.mujoco_engine",)
+_plugins_loaded = False
+
+
+def load_plugins() -> None:
+    """Import the :data:`PLUGINS` once (a missing optional dependency is skipped)."""
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    import importlib
+
+    for name in PLUGINS:
+        try:
+            importlib.import_module(name)
+        except ImportError:  # pragma: no cover - optional engine not installed
+            pass
 
 
 def register_terrain(name: str, terrain_type: TerrainType) -> None:
@@ -105,9 +149,17 @@ def register_engine(name: str, runner: Callable[[Scenario], Any]) -> None:
     ENGINES[name] = runner
 
 
-def register_section(name: str) -> None:
-    """Accept an engine-specific top-level section ``[name]`` (kept in Scenario.extra)."""
+def register_section(
+    name: str, validate: Callable[[dict[str, Any], str], dict[str, Any]] | None = None
+) -> None:
+    """Accept an engine-specific top-level section ``[name]`` (kept in Scenario.extra).
+
+    ``validate(table, source)`` checks the table when the scenario is loaded and returns the
+    table kept (raising :class:`~hylos.errors.ScenarioError` naming the key).
+    """
     EXTRA_SECTIONS.add(name)
+    if validate is not None:
+        SECTION_VALIDATORS[name] = validate
 
 
 @dataclass(frozen=True)
@@ -246,6 +298,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a parsed scenario table and build a :class:`Scenario`."""
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a scenario must be a TOML table")
+    load_plugins()
     for key in data:
         if key in _TOP or key in _SECTIONS or key in EXTRA_SECTIONS:
             continue
@@ -289,6 +342,8 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
             if default is None:
                 raise _bad(source, f"terrain.{key}", f"required for terrain type {ttype!r}")
             params[key] = default
+    if spec.prepare is not None:
+        params = spec.prepare(dict(params), _base_dir(source), source)
     mot = _table(source, data, "motion")
     ctl = _table(source, data, "controller")
     sim = _table(source, data, "sim")
@@ -362,10 +417,28 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         formats=tuple(str(f) for f in formats),
         figure=figure,
         source=source,
-        extra={k: data[k] for k in EXTRA_SECTIONS if k in data},
+        extra={k: _extra_section(data, k, source) for k in EXTRA_SECTIONS if k in data},
     )
     _validate(sc)
     return sc
+
+
+def _base_dir(source: str) -> Path:
+    """Folder that relative paths of a scenario refer to: the file's, or the built-in data."""
+    prefix = "built-in scenario "
+    if source.startswith(prefix):
+        return Path(str(resources.files("hylos.sim").joinpath("data")))
+    if source == "<dict>":
+        return Path.cwd()
+    return Path(source).resolve().parent
+
+
+def _extra_section(data: dict, name: str, source: str) -> Any:
+    table = data[name]
+    if not isinstance(table, dict):
+        raise _bad(source, f"[{name}]", "must be a table")
+    validate = SECTION_VALIDATORS.get(name)
+    return validate(table, source) if validate is not None else table
 
 
 def _validate(sc: Scenario) -> None:
@@ -403,6 +476,7 @@ def _validate(sc: Scenario) -> None:
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A built-in scenario by name (:data:`BUILTIN_SCENARIOS`) or a TOML file path."""
+    load_plugins()
     text_name = str(name_or_path)
     if text_name in BUILTIN_SCENARIOS and not isinstance(name_or_path, Path):
         text = resources.files("hylos.sim").joinpath("data", f"{text_name}.toml").read_text()
