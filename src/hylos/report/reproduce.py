@@ -50,7 +50,7 @@ SIM_CASES = (
         "paper-sim-irregular",
         "mujoco",
         "Irregular asymmetric terrain, 0.30 m/s (Figs. 9-12)",
-        6.0,
+        9.0,
     ),
     SimCase(
         "exp_slopes",
