@@ -6,10 +6,13 @@ Run ``python benchmarks/bench_control.py [--out DIR] [--quick]``. Prints a table
 Measured:
 - controller step (10 Hz tick: normal estimate, Eq. 24, Eq. 27, Eq. 22/23, limits) for Hylos
   with the closed-form kinematics, with the generic steering solver, and on the MuJoCo backend
-  (the generic Jacobian path) when available;
+  (the generic Jacobian path) when available; each with the fused per-tick path (default,
+  ``hylos.control.fast``) and the general reference functions (``fast=False``); the goal is
+  <= 0.3 ms (15 % of the ~2.2 ms of MuJoCo physics per 0.1 s control period);
 - the kinematic simulator at a 100 Hz step on the two-slope terrain of paper-exp-slopes
   (0.15 m/s, heading 38 deg, controller at 10 Hz, criteria logged at 20 Hz), as a multiple of
-  real time: one run, and B runs in lockstep (aggregate simulated seconds per wall second).
+  real time: one run, and B runs in lockstep (aggregate simulated seconds per wall second),
+  with the posture controller's load balancing (default) and without it (``twist_gain=0``).
 """
 
 from __future__ import annotations
@@ -29,12 +32,16 @@ from hylos.sim.kinematic import KinematicSimulator
 from hylos.terrain.profile import two_slopes
 
 
-def time_call(fn, repeat: int) -> float:
+def time_call(fn, repeat: int, rounds: int = 5) -> float:
+    """Best of ``rounds`` mean times over ``repeat`` calls [s] (robust to a loaded machine)."""
     fn()  # warm-up
-    t0 = time.perf_counter()
-    for _ in range(repeat):
-        fn()
-    return (time.perf_counter() - t0) / repeat
+    best = math.inf
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / repeat)
+    return best
 
 
 def controller_rows(repeat: int) -> list[dict]:
@@ -51,15 +58,17 @@ def controller_rows(repeat: int) -> list[dict]:
         q = v.q_nominal.copy()
         q[:, 1] += rng.uniform(-0.2, 0.2, v.n_legs) * (v.joint_roles[:, 1] == "posture")
         reading = SensorReading(np.array(0.1), np.array(-0.05), q)
-        for steering in ("auto", "generic"):
-            if steering == "generic" and v.backend != "closed-form":
-                continue  # other backends always use the generic steering solver
-            c = PostureController(v, steering=steering)
-            dt = time_call(lambda c=c, r=reading: c.step(r, [0.15, 0.0, 0.0]), repeat)
-            name = f"controller step, {label}"
-            if steering == "generic":
-                name += ", generic steering"
-            rows.append({"what": name, "ms": 1e3 * dt})
+        loads = SensorReading(
+            np.array(0.1), np.array(-0.05), q, wheel_forces=np.array([40.0, 20.0, 18.0, 38.0])
+        )
+        cases = [("auto", True, reading, ""), ("auto", False, reading, ", reference (fast=False)")]
+        cases.append(("auto", True, loads, ", with wheel loads (twist term)"))
+        if v.backend == "closed-form":  # other backends always use the generic steering
+            cases.append(("generic", True, reading, ", generic steering"))
+        for steering, fast, r, suffix in cases:
+            c = PostureController(v, steering=steering, fast=fast)
+            dt = time_call(lambda c=c, r=r: c.step(r, [0.15, 0.0, 0.0]), repeat)
+            rows.append({"what": f"controller step, {label}{suffix}", "ms": 1e3 * dt})
     return rows
 
 
@@ -67,9 +76,10 @@ def sim_rows(duration: float, batches: list[int]) -> list[dict]:
     v = HylosClosedForm()
     ter = two_slopes()
     rows = []
-    for mode in ("posture", "none"):
+    for mode, twist in (("posture", None), ("posture", 0.0), ("none", None)):
         for B in batches:
-            c = PostureController(v, mode=mode)
+            kw = {} if twist is None else {"twist_gain": twist}
+            c = PostureController(v, mode=mode, **kw)
             sim = KinematicSimulator(v, ter, c)
             xy = np.zeros((B, 2))
             xy[:, 1] = np.arange(B) * 0.05
@@ -80,7 +90,9 @@ def sim_rows(duration: float, batches: list[int]) -> list[dict]:
             wall = time.perf_counter() - t0
             rows.append(
                 {
-                    "what": f"kinematic sim 100 Hz, two slopes, controller {mode}, batch {B}",
+                    "what": f"kinematic sim 100 Hz, two slopes, controller {mode}"
+                    + (", no twist term" if twist == 0.0 else "")
+                    + f", batch {B}",
                     "batch": B,
                     "simulated_s": duration * B,
                     "wall_s": wall,

@@ -175,3 +175,184 @@ def test_decay_after_saturation_and_limits_never_exceeded():
     sel = (t > end) & (t < end + 2.0)
     err = (log["p_target"] - log["p"])[:, 1]
     assert fit_rate(t[sel], err[sel]) == pytest.approx(1.0, rel=0.10)
+
+
+# --- the fused per-tick path equals the general reference ------------------------------------
+def random_reading(rng, batch=(), near_limits=False):
+    q = np.broadcast_to(VEHICLE.q_nominal, batch + (4, 4)).copy()
+    q[..., 0] += rng.uniform(-0.4, 0.4, batch + (4,))
+    q[..., 1] += rng.uniform(-0.4, 0.4, batch + (4,))
+    q[..., 2] = rng.uniform(-0.3, 0.3, batch + (4,))
+    q[..., 3] = rng.uniform(-3.0, 3.0, batch + (4,))
+    if near_limits:
+        q[..., 1] = VEHICLE.q_upper[:, 1] - rng.uniform(0.0, 0.03, batch + (4,))
+    q = np.clip(q, VEHICLE.q_lower, VEHICLE.q_upper)
+    normals = rng.normal(size=batch + (4, 3)) * [0.1, 0.1, 0.0] + [0.0, 0.0, 1.0]
+    return SensorReading(
+        pitch=rng.uniform(-0.3, 0.3, batch),
+        roll=rng.uniform(-0.3, 0.3, batch),
+        q=q,
+        normals=normals,
+        wheel_forces=rng.uniform(0.0, 60.0, batch + (4,)),
+    )
+
+
+def test_hylos_fast_chain_equals_the_closed_form():
+    from hylos.control.fast import hylos_chain
+
+    rng = np.random.default_rng(3)
+    q = np.broadcast_to(VEHICLE.q_nominal, (50, 4, 4)) + rng.uniform(-0.6, 0.6, (50, 4, 4))
+    a, b = VEHICLE.chain(q), hylos_chain(VEHICLE, q)
+    for name in ("wheel_center", "wheel_axis", "wheel_rotation", "joint_axis", "joint_anchor"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), atol=1e-14, err_msg=name)
+    np.testing.assert_allclose(b.subtree_com, a.subtree_com, atol=1e-14)
+    np.testing.assert_allclose(b.com, a.com, atol=1e-14)
+    assert b.mass == a.mass and np.array_equal(b.subtree_mass, a.subtree_mass)
+
+
+@pytest.mark.parametrize("batch", [(), (1,), (3,)])
+def test_fast_step_gives_the_reference_command(batch):
+    """Seeded random readings (both estimators, both z_g models, random gains, wheel loads,
+    joints near their limits): the fused path (plain-float kernel for one Hylos run, fused
+    arrays otherwise) gives the general functions' command to 1e-9."""
+    rng = np.random.default_rng(11 + len(batch))
+    limited = 0
+    for trial in range(60):
+        kw = {
+            "normals": ("average-plane", "known")[trial % 2],
+            "zg_model": ("exact", "paper")[(trial // 2) % 2],
+            "gains": rng.uniform(0.0, 4.0, 7),
+            "twist_gain": (0.0, 0.01, 0.2)[trial % 3],
+        }
+        near = trial % 5 == 4
+        if near:
+            kw["target"] = FixedTarget(np.r_[0.1, -0.1, -0.15, 0.3, 0.3, -0.3, -0.3])
+        r = random_reading(rng, batch, near_limits=near)
+        v_t = rng.uniform(-0.3, 0.3, 3)
+        a = PostureController(VEHICLE, fast=True, **kw).step(r, v_t)
+        b = PostureController(VEHICLE, fast=False, **kw).step(r, v_t)
+        np.testing.assert_allclose(a.qdot, b.qdot, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.steering, b.steering, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.scale, b.scale, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.p, b.p, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.twist_rate, b.twist_rate, rtol=0, atol=1e-12)
+        assert np.array_equal(a.joint_limited, b.joint_limited)
+        limited += bool(np.any(b.joint_limited))
+    assert limited > 0  # the joint-limit re-solve was exercised
+
+
+# --- load balancing on the twist mode (extension beyond the paper) ----------------------------
+def test_support_null_space_is_the_twist_for_a_rectangle():
+    from hylos.control.load_balance import support_null_projector, twist_mode
+
+    r = VEHICLE.chain(VEHICLE.q_nominal).wheel_center
+    np.testing.assert_allclose(twist_mode(r), [1.0, -1.0, -1.0, 1.0], atol=1e-12)
+    P = support_null_projector(r)
+    A = np.column_stack([np.ones(4), r[:, :2]])
+    np.testing.assert_allclose(P @ A, 0.0, atol=1e-12)  # no rigid plane mode
+    np.testing.assert_allclose(P, np.outer([1, -1, -1, 1], [1, -1, -1, 1]) / 4, atol=1e-12)
+    # an irregular quadrilateral: still a rank-one projector orthogonal to the plane modes
+    rng = np.random.default_rng(5)
+    rr = r + rng.uniform(-0.05, 0.05, r.shape)
+    Pq = support_null_projector(rr)
+    np.testing.assert_allclose(Pq @ Pq, Pq, atol=1e-12)
+    assert np.trace(Pq) == pytest.approx(1.0)
+    w = twist_mode(rr)
+    np.testing.assert_allclose(Pq, np.outer(w, w) / 4, atol=1e-12)
+
+
+def loads_reading(forces, q=None):
+    return SensorReading(
+        pitch=np.asarray(0.0),
+        roll=np.asarray(0.0),
+        q=VEHICLE.q_nominal if q is None else q,
+        wheel_forces=np.asarray(forces, dtype=float),
+    )
+
+
+def test_twist_term_is_a_no_op_with_equal_loads_on_flat_ground():
+    c = PostureController(VEHICLE, twist_gain=0.05)
+    plain = c.step(reading(), [0.15, 0.0, 0.0])
+    equal = c.step(loads_reading([29.4] * 4), [0.15, 0.0, 0.0])
+    np.testing.assert_allclose(equal.qdot, plain.qdot, atol=1e-12)
+    np.testing.assert_allclose(equal.twist_rate, 0.0, atol=1e-12)
+    assert float(equal.load_imbalance) == pytest.approx(0.0, abs=1e-12)
+    # loads that a plane motion would change (front heavier) are not the twist: still no-op
+    pitched = c.step(loads_reading([40.0, 40.0, 20.0, 20.0]), [0.15, 0.0, 0.0])
+    np.testing.assert_allclose(pitched.qdot, plain.qdot, atol=1e-12)
+
+
+def test_twist_term_extends_the_unloaded_diagonal_by_hand():
+    """Loads (40, 20, 20, 40) N: delta = (40 - 20 - 20 + 40) / 120 = 1/3 on (+1, -1, -1, +1),
+    so s = k_w delta w: FR and RL (unloaded) are pushed down at k_w/3, FL and RR lifted."""
+    from hylos.control.inverse_velocity import center_columns
+
+    k_w = 0.03
+    c = PostureController(VEHICLE, twist_gain=k_w)
+    cmd = c.step(loads_reading([40.0, 20.0, 20.0, 40.0]), [0.0, 0.0, 0.0])
+    assert float(cmd.load_imbalance) == pytest.approx(1 / 3)
+    np.testing.assert_allclose(cmd.twist_rate, k_w / 3 * np.array([1, -1, -1, 1]), atol=1e-12)
+    # wheel-centre height rates in the platform frame (platform at rest, n = z: the centre
+    # moves with the contact along n at s_i): down (extend) for FR, RL, up for FL, RR
+    zc = np.einsum("nk,nk->n", center_columns(VEHICLE.chain(VEHICLE.q_nominal))[..., 2], cmd.qdot)
+    np.testing.assert_allclose(zc, k_w / 3 * np.array([1, -1, -1, 1]), atol=1e-12)
+    assert zc[1] < 0 and zc[2] < 0
+    assert not bool(cmd.speed_saturated)
+
+
+def test_twist_term_respects_the_speed_and_joint_limits():
+    q = VEHICLE.q_nominal.copy()
+    q[[1, 2], 1] = VEHICLE.q_upper[[1, 2], 1] - 0.005  # unloaded legs near a stop
+    c = PostureController(VEHICLE, twist_gain=5.0)  # far too strong on purpose
+    cmd = c.step(loads_reading([60.0, 0.0, 0.0, 60.0], q), [0.15, 0.0, 0.0])
+    assert bool(cmd.speed_saturated)
+    assert np.all(np.abs(cmd.qdot) <= VEHICLE.qdot_max + 1e-12)
+    nxt = q + cmd.qdot * c.period
+    assert np.all(nxt <= VEHICLE.q_upper + 1e-12) and np.all(nxt >= VEHICLE.q_lower - 1e-12)
+
+
+def test_wheel_force_faults_refuse_or_hold_and_bad_options_are_named():
+    c = PostureController(VEHICLE)
+    with pytest.raises(SensorError, match="wheel forces"):
+        c.step(loads_reading([30.0, np.nan, 30.0, 30.0]), [0.1, 0, 0])
+    h = PostureController(VEHICLE, on_bad_sensor="hold")
+    held = h.step(loads_reading([30.0, np.inf, 30.0, 30.0]), [0.1, 0, 0])
+    assert bool(held.held) and np.all(held.qdot == 0.0) and np.all(held.twist_rate == 0.0)
+    with pytest.raises(InvalidParameterError, match="wheel_forces"):
+        c.step(loads_reading([30.0, 30.0, 30.0]), [0.1, 0, 0])
+    with pytest.raises(InvalidParameterError, match="twist_gain"):
+        PostureController(VEHICLE, twist_gain=-1.0)
+    # off (gain 0) or legs locked (mode none): the loads are not read at all
+    for off in (
+        PostureController(VEHICLE, twist_gain=0.0),
+        PostureController(VEHICLE, mode="none"),
+    ):
+        cmd = off.step(loads_reading([30.0, np.nan, 30.0, 30.0]), [0.1, 0, 0])
+        assert not bool(cmd.held) and np.all(cmd.twist_rate == 0.0)
+
+
+def test_a_lifted_wheel_comes_back_down_and_the_diagonal_loads_balance():
+    """FR's hip raised by 0.05 rad (its wheel 1 cm up): on flat ground Hylos rests on the FL-RR
+    diagonal with FR in the air. With the sensed loads the twist term extends FR/RL until FR
+    touches and the diagonal load difference decays; without it (paper controller) FR stays
+    up."""
+    from hylos.sim.kinematic import KinematicSimulator
+
+    q0 = VEHICLE.q_nominal.copy()
+    q0[1, 0] += 0.05
+    logs = {}
+    for k_w in (0.01, 0.0):
+        c = PostureController(VEHICLE, twist_gain=k_w)
+        sim = KinematicSimulator(VEHICLE, PlaneTerrain(0.0), c)
+        logs[k_w] = sim.run(4.0, [0.1, 0.0, 0.0], q0=q0)
+    on, off = logs[0.01], logs[0.0]
+    assert not np.all(on["in_contact"][0]) and not np.all(off["in_contact"][0])
+    t = on.time
+    assert np.all(on["in_contact"][t > 2.0])  # it came down and stays down
+    assert not np.any(np.all(off["in_contact"], axis=-1))  # never without the twist term
+    imb = np.abs(on["load_imbalance"])
+    assert imb[1] > 0.3 and np.all(imb[t > 3.0] < 0.05)
+    fn = on["force"][..., 2]
+    assert np.all(fn[t > 3.0] > 0.5 * fn[t > 3.0].mean())
+    assert np.all(np.abs(on["qdot"]) <= VEHICLE.qdot_max + 1e-9)
+    assert np.all(on["q"] <= VEHICLE.q_upper + 1e-9) and np.all(on["q"] >= VEHICLE.q_lower - 1e-9)

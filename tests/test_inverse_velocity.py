@@ -202,3 +202,49 @@ def test_posture_rates_give_the_asked_zg_rate(zg_model):
     else:
         assert err > 1e-3  # v_x tan(0.3) ~ 0.046 m/s of unmodelled contact motion
     assert rng is not None
+
+
+@pytest.mark.parametrize("zg_model", ["exact", "paper"])
+def test_normal_rate_moves_each_contact_along_its_normal_and_nothing_else(zg_model):
+    """With the load-balancing input s_i, the forward model (Eq. 4, built independently from
+    hylos.kinetostatics) gives J_i qdot_i - L_i v_p = R_i (wheel point velocity) = (0, *, s_i):
+    no rolling slip along t, normal velocity s_i; the wheelbase rows still hold."""
+    rng = np.random.default_rng(21)
+    for _ in range(20):
+        q, n, _, _ = random_case(rng)
+        pdot = rng.normal(size=7) * [0.05, 0.05, 0.01, 0.01, 0.01, 0.01, 0.01]
+        s = rng.normal(size=4) * 0.02
+        res = posture_inverse_velocity(
+            VEHICLE,
+            q,
+            pdot,
+            [0.2, 0.0, 0.05],
+            0.1,
+            -0.1,
+            n,
+            zg_model=zg_model,
+            normal_rate=s,
+            iterations=40,
+        )
+        c = res.contact
+        J = leg_jacobians(c, VEHICLE.chain(res.q))
+        L = locomotion_matrices(c)
+        slip = np.einsum("nik,nk->ni", J, res.qdot) - L @ res.v_p
+        np.testing.assert_allclose(slip[:, 0], 0.0, atol=1e-9)
+        np.testing.assert_allclose(slip[:, 2], s, atol=1e-9)
+        # without s the same call gives a different command only through N_i s_i
+        plain = posture_inverse_velocity(
+            VEHICLE, q, pdot, [0.2, 0.0, 0.05], 0.1, -0.1, n, zg_model=zg_model, iterations=40
+        )
+        assert not np.allclose(plain.qdot, res.qdot)
+
+
+def test_bad_normal_rate_is_named():
+    from hylos.errors import InvalidParameterError
+
+    n = np.tile([0.0, 0.0, 1.0], (4, 1))
+    with pytest.raises(InvalidParameterError, match="normal_rate"):
+        posture_inverse_velocity(
+            VEHICLE, VEHICLE.q_nominal, np.zeros(7), [0.1, 0, 0], 0, 0, n,
+            normal_rate=[0.0, np.nan, 0.0, 0.0],
+        )  # fmt: skip

@@ -23,8 +23,9 @@ BOUND_AVERAGE_PLANE = (5.0, 3.5)
 BOUND_KNOWN_NORMALS = (2.5, 1.5)
 
 
-def run(mode, duration, normals="average-plane", terrain=None, **kw):
-    c = PostureController(VEHICLE, mode=mode, normals=normals)
+def run(mode, duration, normals="average-plane", terrain=None, twist_gain=None, **kw):
+    ckw = {} if twist_gain is None else {"twist_gain": twist_gain}
+    c = PostureController(VEHICLE, mode=mode, normals=normals, **ckw)
     sim = KinematicSimulator(VEHICLE, terrain or two_slopes(), c, KinematicConfig(**kw))
     return sim.run(duration, [0.15, 0.0, 0.0], yaw=HEADING, heading_gain=1.0)
 
@@ -131,3 +132,44 @@ def test_log_writers_round_trip(tmp_path):
     assert s["simulated_time_s"] == pytest.approx(1.0)
     with pytest.raises(KeyError, match="channels are"):
         log["nope"]
+
+
+def test_load_balancing_keeps_every_wheel_down_on_the_two_slopes():
+    """paper-exp-slopes, first 16 s, average-plane normals: the paper's controller (no load
+    sensing, twist_gain=0) rests on a diagonal half of the time (measured 51 %); with the
+    sensed loads and the twist term (default) no wheel lifts and the margin stays high."""
+    ctl = run("posture", 16.0)
+    paper = run("posture", 16.0, twist_gain=0.0)
+    lifted = lambda log: float(np.mean(~np.all(log["in_contact"], axis=-1)))  # noqa: E731
+    assert lifted(paper) > 0.3
+    assert lifted(ctl) == 0.0
+    assert np.min(ctl["margin"]) > 0.45 and np.min(paper["margin"]) < 0.1
+    fn = ctl["force"][..., 2]
+    assert np.min(fn) > 0.5 * np.mean(fn)  # paper's Fig. 11 criterion
+
+
+def test_sensed_loads_equal_the_quasi_static_forces_when_all_wheels_touch():
+    """On a 10 deg plane with all wheels down (residual gaps ~0) the sensed loads are Eq. (13)'s
+    normal forces, as computed independently by quasi_static_criteria / evaluate; they carry
+    the weight (sum f_n ~ m g cos(10 deg), the friction forces carrying the rest)."""
+    from hylos.sim.kinematic import quasi_static_criteria
+
+    c = PostureController(VEHICLE)
+    sim = KinematicSimulator(VEHICLE, PlaneTerrain(math.radians(10.0)), c)
+    s = sim.initial_state(np.array([[0.0, 0.0], [0.3, 0.2]]), np.array([0.4, 1.3]))
+    chain = VEHICLE.chain(s.q)
+    contact, R = sim._contacts(s, chain)
+    _, in_contact, pred = sim._support(s, chain, contact, R)
+    assert np.all(in_contact) and np.max(np.abs(pred)) < 1e-9
+    loads = sim._sensed_loads(chain, contact, R, in_contact, pred)
+    ref = quasi_static_criteria(VEHICLE, s.q, s.pos, R, sim.terrain, in_contact)["force"]
+    np.testing.assert_allclose(loads, ref[..., 2], rtol=1e-9, atol=1e-9)
+    mg = VEHICLE.total_mass * 9.81
+    np.testing.assert_allclose(loads.sum(axis=-1), mg * math.cos(math.radians(10.0)), rtol=0.02)
+    # a lifted wheel senses nothing; the tyre term unloads a wheel standing proud
+    lifted = np.array([[True, False, True, True], [True, True, True, True]])
+    proud = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 5e-4, 0.0]])
+    l2 = sim._sensed_loads(chain, contact, R, lifted, proud)
+    assert l2[0, 1] == 0.0
+    k = VEHICLE.total_mass * 9.81 / (4 * sim.config.contact_tolerance)
+    assert l2[1, 2] == pytest.approx(max(loads[1, 2] - k * 5e-4, 0.0))

@@ -24,8 +24,18 @@ from hylos.control.inverse_velocity import (
     reduced_matrices,
     selection_matrices,
 )
+from hylos.control.load_balance import (
+    DEFAULT_TWIST_GAIN,
+    support_null_projector,
+    twist_mode,
+    twist_rates,
+)
 
 __all__ = [
+    "DEFAULT_TWIST_GAIN",
+    "support_null_projector",
+    "twist_mode",
+    "twist_rates",
     "ZG_MODELS",
     "ControlCommand",
     "FixedTarget",

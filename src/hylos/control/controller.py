@@ -24,6 +24,15 @@ Sensor faults: a NaN or infinite reading raises :class:`~hylos.errors.SensorErro
 (``on_bad_sensor="raise"``, default) or, with ``"hold"``, returns a command with every joint
 rate zero and the steering held (``held=True``): never NaN to an actuator.
 
+Load balancing (an extension beyond the paper, :mod:`hylos.control.load_balance`): when the
+reading carries sensed wheel loads (``SensorReading.wheel_forces``) and ``twist_gain > 0``
+(default :data:`~hylos.control.load_balance.DEFAULT_TWIST_GAIN`), each wheel is also asked to
+move along its contact normal at ``s_i = k_w n (P f)_i / sum f`` (the loads in the support's
+null space: for four legs the diagonal load difference on the twist mode (+1, -1, -1, +1)), so
+that the unloaded diagonal extends until it carries its share. The paper's sensors
+(inclinometer and encoders, no ``wheel_forces``) give exactly the paper's controller; a
+simulator that senses the loads gets the balancing. ``twist_gain=0`` turns it off.
+
 ``mode="none"`` is the rigid nominal posture (no posture control): posture joint rates are zero,
 only steering and wheel rates follow the trajectory.
 
@@ -33,12 +42,18 @@ All arrays may carry leading batch axes (several runs in lockstep).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
+from hylos.control.fast import (
+    FastPostureSolver,
+    average_plane_normal_fast,
+    fast_chain,
+    platform_contact_geometry,
+)
 from hylos.control.inverse_velocity import (
     STEERING_METHODS,
     ZG_MODELS,
@@ -46,6 +61,7 @@ from hylos.control.inverse_velocity import (
     platform_contacts,
     posture_inverse_velocity,
 )
+from hylos.control.load_balance import DEFAULT_TWIST_GAIN, twist_rates
 from hylos.errors import InvalidParameterError, SensorError
 from hylos.kinetostatics.contact import ContactGeometry
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
@@ -71,6 +87,10 @@ class SensorReading:
     q : (..., n, k) joint positions [rad].
     normals : (..., n, 3) known terrain normals in *platform* coordinates, or None.
     time : [s].
+    wheel_forces : (..., n) sensed normal contact forces [N] (>= 0; 0 for a wheel off the
+        ground), e.g. MuJoCo contact sensors or the kinematic simulator's quasi-static forces;
+        or None. Used only by the load-balancing (twist) extension of
+        :class:`PostureController` (``twist_gain``); NaN/inf is a sensor fault like any other.
     """
 
     pitch: np.ndarray
@@ -78,6 +98,7 @@ class SensorReading:
     q: np.ndarray
     normals: np.ndarray | None = None
     time: float = 0.0
+    wheel_forces: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -152,7 +173,16 @@ class SuboptimalTarget:
 
     def __call__(self, inp: TargetInput) -> np.ndarray:
         batch = inp.p.shape[:-1]
-        psi = inp.pitch if self.use_measured_pitch else np.full(batch, self.pitch)
+        if not self.use_measured_pitch:  # constant: computed once per batch shape
+            key = (batch, float(self.pitch), float(self.z_g), tuple(np.ravel(self.x_nominal)))
+            cache = self.__dict__.get("_cache")
+            if cache is None or cache[0] != key:
+                cache = (key, self._compute(inp, batch, np.full(batch, self.pitch)))
+                self.__dict__["_cache"] = cache
+            return cache[1].copy()
+        return self._compute(inp, batch, inp.pitch)
+
+    def _compute(self, inp: TargetInput, batch: tuple, psi) -> np.ndarray:
         out = np.zeros(inp.p.shape)
         out[..., ROLL] = 0.0
         out[..., PITCH] = self.pitch
@@ -265,6 +295,10 @@ class ControlCommand:
     steering_limited : (..., n) True where a steering angle was clipped (range or speed).
     singular : (..., n) legs solved with the damped fallback.
     held : (...) True where a bad sensor value made the controller hold.
+    twist_rate : (..., n) load-balancing normal rates s_i asked of the wheels, after the speed
+        scaling [m/s] (0 without wheel loads or with ``twist_gain=0``).
+    load_imbalance : (...) the sensed load imbalance on the twist mode (four wheels: the
+        diagonal load difference over the total, in [-1, 1]; 0 without wheel loads).
     """
 
     time: float
@@ -282,6 +316,8 @@ class ControlCommand:
     steering_limited: np.ndarray
     singular: np.ndarray
     held: np.ndarray
+    twist_rate: np.ndarray | None = None
+    load_imbalance: np.ndarray | None = None
 
 
 # --- the normal estimator of Section 4.3 ----------------------------------------------------
@@ -326,6 +362,10 @@ class PostureController:
     iterations : steering/contact fixed-point passes in the inverse model.
     steering : "auto" (closed form for Hylos), "closed-form" or "generic" (Eq. 19 solved from
         the steering joint screw).
+    twist_gain : k_w [m/s] of the load balancing (module docstring, extension beyond the
+        paper); acts only on readings with ``wheel_forces``; 0 turns it off.
+    fast : use the fused per-tick computations of :mod:`hylos.control.fast` (default); False
+        runs the general reference functions (same results to rounding; slower).
     """
 
     vehicle: Vehicle
@@ -339,6 +379,8 @@ class PostureController:
     on_bad_sensor: str = "raise"
     iterations: int = 4
     steering: str = "auto"
+    twist_gain: float = DEFAULT_TWIST_GAIN
+    fast: bool = True
     K: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -369,6 +411,12 @@ class PostureController:
                 f"x_1..x_{self.vehicle.n_legs}); got {self.gains!r}"
             )
         self.K = K
+        tg = self.twist_gain
+        if not (isinstance(tg, (int, float)) and math.isfinite(tg) and tg >= 0):
+            raise InvalidParameterError(
+                f"twist_gain = {tg!r}: need a finite number >= 0 [m/s] (0 turns the load "
+                "balancing off)"
+            )
         if self.target is None:
             self.target = SuboptimalTarget.for_vehicle(self.vehicle)
         if not callable(self.target):
@@ -378,6 +426,15 @@ class PostureController:
         self._steer = v.role_mask(STEERING)
         self._wheel = v.role_mask(WHEEL)
         self._last_steering: np.ndarray | None = None
+        self._solver = FastPostureSolver(v)
+        self._rw = np.asarray(v.wheel_radius, dtype=float)[:, None]
+        with np.errstate(divide="ignore"):
+            self._inv_qmax = np.where(v.qdot_max > 0, 1.0 / v.qdot_max, np.inf)
+        self._legs = np.arange(v.n_legs)
+        self._slot = np.argmax(self._steer, axis=-1)
+        self._has = self._steer.any(axis=-1)
+        self._lo_s = v.q_lower[self._legs, self._slot]
+        self._hi_s = v.q_upper[self._legs, self._slot]
 
     @property
     def period(self) -> float:
@@ -411,11 +468,26 @@ class PostureController:
             normals = np.asarray(reading.normals, dtype=float)
         return q, pitch, roll, normals
 
-    def _bad(self, q, pitch, roll, normals) -> np.ndarray:
+    def _check_forces(self, reading: SensorReading) -> np.ndarray | None:
+        """The wheel loads (..., n) [N] when the load balancing uses them, else None."""
+        f = getattr(reading, "wheel_forces", None)
+        if f is None or self.twist_gain <= 0 or self.mode != "posture":
+            return None
+        f = np.asarray(f, dtype=float)
+        if f.shape[-1:] != (self.vehicle.n_legs,):
+            raise InvalidParameterError(
+                f"wheel_forces have shape {f.shape}; expected (..., {self.vehicle.n_legs}) "
+                f"normal loads [N] (legs {', '.join(self.vehicle.leg_names)})"
+            )
+        return f
+
+    def _bad(self, q, pitch, roll, normals, forces=None) -> np.ndarray:
         batch = q.shape[:-2]
         bad = ~np.isfinite(pitch) | ~np.isfinite(roll) | ~np.all(np.isfinite(q), axis=(-1, -2))
         if normals is not None:
             bad = bad | ~np.all(np.isfinite(normals), axis=(-1, -2))
+        if forces is not None:
+            bad = bad | ~np.all(np.isfinite(forces), axis=-1)
         bad = bad | (np.abs(pitch) >= np.pi / 2) | (np.abs(roll) >= np.pi)
         return np.broadcast_to(bad, batch)
 
@@ -433,13 +505,15 @@ class PostureController:
         v_t = np.broadcast_to(np.asarray(v_t, dtype=float), batch + (3,))
         if not np.all(np.isfinite(v_t)):
             raise InvalidParameterError("trajectory inputs v_t contain NaN or inf")
-        bad = self._bad(q, pitch, roll, known)
+        forces = self._check_forces(reading)
+        bad = self._bad(q, pitch, roll, known, forces)
         if np.any(bad):
             if self.on_bad_sensor == "raise":
                 raise SensorError(
                     "a sensor value is NaN, infinite or out of range (inclinometer pitch within "
-                    "+-90 deg, roll within +-180 deg, finite joint positions and normals); the "
-                    "controller refuses to act on it (use on_bad_sensor='hold' to hold instead)"
+                    "+-90 deg, roll within +-180 deg, finite joint positions, normals and wheel "
+                    "forces); the controller refuses to act on it (use on_bad_sensor='hold' to "
+                    "hold instead)"
                 )
             # hold: compute on a sanitized copy, then zero the bad runs' commands
             q = np.where(bad[..., None, None], v.q_nominal, q)
@@ -447,14 +521,25 @@ class PostureController:
             roll = np.where(bad, 0.0, roll)
             if known is not None:
                 known = np.where(bad[..., None, None], np.array([0.0, 0.0, 1.0]), known)
+            if forces is not None:
+                forces = np.where(bad[..., None], 0.0, forces)
         q_check = v.check_q(q)
-        chain = v.chain(q_check)
+        fast = self.fast
+        chain = fast_chain(v, q_check) if fast else v.chain(q_check)
         if known is None:
-            n_est = average_plane_normal(chain, v.wheel_radius)
+            if fast:
+                n_est = average_plane_normal_fast(chain.wheel_center, chain.wheel_axis, self._rw)
+            else:
+                n_est = average_plane_normal(chain, v.wheel_radius)
             normals = np.broadcast_to(n_est[..., None, :], chain.wheel_center.shape).copy()
         else:
             normals = known / np.linalg.norm(known, axis=-1, keepdims=True)
-        contact = platform_contacts(chain, v.wheel_radius, normals)
+        if fast:
+            contact = platform_contact_geometry(
+                chain.wheel_center, chain.wheel_axis, self._rw, normals
+            )
+        else:
+            contact = platform_contacts(chain, v.wheel_radius, normals)
         p = posture_from_contacts(roll, pitch, contact)
         inp = TargetInput(reading.time, p, pitch, roll, q_check, normals, contact, chain)
         p_star = np.asarray(self.target(inp), dtype=float)
@@ -466,26 +551,54 @@ class PostureController:
             )
         error = p_star - p
         pdot = self.K * error if self.mode == "posture" else np.zeros_like(error)
-        inv = posture_inverse_velocity(
-            v,
-            q_check,
-            pdot,
-            v_t,
-            pitch,
-            roll,
-            normals,
-            zg_model=self.zg_model,
-            singular=self.singular,
-            steering=self.steering,
-            iterations=self.iterations,
+        if forces is not None:
+            s_twist, imbalance = twist_rates(contact.r, forces, self.twist_gain)
+        else:
+            s_twist, imbalance = None, np.zeros(batch)
+        if fast:
+            inv = self._solver.solve(
+                q_check,
+                chain,
+                normals,
+                pdot,
+                v_t,
+                pitch,
+                roll,
+                normal_rate=s_twist,
+                zg_model=self.zg_model,
+                singular=self.singular,
+                steering=self.steering,
+                iterations=self.iterations,
+            )
+        else:
+            inv = posture_inverse_velocity(
+                v,
+                q_check,
+                pdot,
+                v_t,
+                pitch,
+                roll,
+                normals,
+                zg_model=self.zg_model,
+                singular=self.singular,
+                steering=self.steering,
+                iterations=self.iterations,
+                normal_rate=s_twist,
+            )
+        cmd = self._limit(reading.time, q_check, inv, p, p_star, pdot, v_t, normals, bad)
+        return (
+            replace(cmd, load_imbalance=np.where(bad, 0.0, imbalance))
+            if forces is not None
+            else cmd
         )
-        return self._limit(reading.time, q_check, inv, p, p_star, pdot, v_t, normals, bad)
 
     def _speed_scale(self, qdot: np.ndarray) -> np.ndarray:
-        """Largest factor <= 1 that brings every joint rate within its speed limit, (...)."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(np.abs(qdot) > 0, self.vehicle.qdot_max / np.abs(qdot), np.inf)
-        return np.minimum(1.0, np.min(ratio, axis=(-1, -2)))
+        """Largest factor <= 1 that brings every joint rate within its speed limit, (...).
+
+        ``min(1, min_j qdot_max_j / |qdot_j|) = 1 / max(1, max_j |qdot_j| / qdot_max_j)``.
+        """
+        m = np.max(np.abs(qdot) * self._inv_qmax, axis=(-1, -2))
+        return 1.0 / np.maximum(m, 1.0)
 
     def _joint_limits(
         self, q: np.ndarray, qdot: np.ndarray, inv: InverseVelocity, scale: np.ndarray
@@ -503,11 +616,15 @@ class PostureController:
         dt = self.period
         hi = (v.q_upper - q) / dt
         lo = (v.q_lower - q) / dt
-        active = self._posture | self._wheel
         fixed = np.zeros(qdot.shape, dtype=bool)
+        if not np.any(self._posture & ((qdot > hi + 1e-12) | (qdot < lo - 1e-12))):
+            return qdot, fixed  # nothing reaches a limit within the period (usual case)
+        active = self._posture | self._wheel
         fixed_rate = np.zeros(qdot.shape)
         v_p = inv.v_p * scale[..., None]
         xdot = inv.xdot * scale[..., None]
+        s_n = inv.normal_rate * scale[..., None]  # load-balancing normal rates (n row rhs)
+        twist_q = inv.N * s_n[..., None]
         J2 = inv.J_star[..., :2, :]  # t and n rows of J_i (active columns)
         L2 = inv.L_star[..., :2, :]
         arg_of = lambda vp: np.concatenate(  # noqa: E731
@@ -525,17 +642,18 @@ class PostureController:
                 # platform correction: L_i[n] v_p = J_i[n] qdot_fixed for the locked legs
                 cols = [2, 3, 4]
                 A = L2[..., 1, :6][..., cols] * np.array([1.0, 1 / length, 1 / length])
-                r = np.einsum("...nk,...nk->...n", J2[..., 1, :], fixed_rate)
+                r = np.einsum("...nk,...nk->...n", J2[..., 1, :], fixed_rate) - s_n
                 r = r - np.einsum("...nj,...j->...n", L2[..., 1, :6], v_p)
                 A = np.where(locked_leg[..., None], A, 0.0)
                 r = np.where(locked_leg, r, 0.0)
                 u = np.einsum("...in,...n->...i", np.linalg.pinv(A), r)
                 v_p = v_p.copy()
                 v_p[..., cols] += u * np.array([1.0, 1 / length, 1 / length])
-                qdot = np.einsum("...nkj,...nj->...nk", inv.M, arg_of(v_p))
+                qdot = np.einsum("...nkj,...nj->...nk", inv.M, arg_of(v_p)) + twist_q
             # leg re-solve on the free active joints (t and n rows)
             free = active & ~fixed
             rhs = np.einsum("...nij,...nj->...ni", L2, arg_of(v_p))
+            rhs[..., 1] += s_n
             rhs = rhs - np.einsum("...nik,...nk->...ni", J2, np.where(fixed, fixed_rate, 0.0))
             Jf = np.where(free[..., None, :], J2, 0.0)
             sol = np.einsum("...nki,...ni->...nk", np.linalg.pinv(Jf), rhs)
@@ -567,9 +685,10 @@ class PostureController:
         limited = np.zeros(qdot.shape, dtype=bool)
         if self.mode == "posture":
             qdot, limited = self._joint_limits(q, qdot, inv, scale)
-            extra = self._speed_scale(qdot)
-            qdot = qdot * extra[..., None, None]
-            scale = scale * extra
+            if np.any(limited):
+                extra = self._speed_scale(qdot)
+                qdot = qdot * extra[..., None, None]
+                scale = scale * extra
         # safety net: never command a posture joint past its limit within one period
         dt = self.period
         hi = np.maximum((v.q_upper - q) / dt, 0.0)
@@ -578,14 +697,11 @@ class PostureController:
         limited = limited | (self._posture & (clipped != qdot))
         qdot = np.where(self._posture, clipped, qdot)
         # 3) steering: range and speed
-        legs = np.arange(v.n_legs)
-        slot = np.argmax(self._steer, axis=-1)
-        has = self._steer.any(axis=-1)
+        legs, slot, has = self._legs, self._slot, self._has
         current = q[..., legs, slot]
         want = inv.steering
-        lo_s, hi_s = v.q_lower[legs, slot], v.q_upper[legs, slot]
         rate = v.qdot_max[legs, slot] * dt
-        cmd = np.clip(want, lo_s, hi_s)
+        cmd = np.clip(want, self._lo_s, self._hi_s)
         cmd = np.clip(cmd, current - rate, current + rate)
         steering_limited = has & (np.abs(cmd - want) > 1e-12)
         cmd = np.where(has, cmd, current)
@@ -615,4 +731,6 @@ class PostureController:
             steering_limited=steering_limited,
             singular=inv.damped,
             held=held,
+            twist_rate=np.where(held[..., None], 0.0, inv.normal_rate * scale[..., None]),
+            load_imbalance=np.zeros(held.shape),
         )

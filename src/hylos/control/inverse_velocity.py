@@ -104,6 +104,10 @@ class InverseVelocity:
     eq19_residual : (..., n) |sigma_i . v'_i| [m/s] (0 when the steering is compatible).
     J_star, L_star : (..., n, 3, k), (..., n, 3, 7) the matrices of Eq. (21) at ``q``.
     M : (..., n, k, 7) the leg maps ``qdot_i = M_i (v_p, xdot_i)`` (Eq. 22).
+    normal_rate : (..., n) the extra normal velocity s_i of each wheel's material point at P_i
+        asked for (the load-balancing extension, 0 without it) [m/s].
+    N : (..., n, k) the joint rates per unit s_i (column of (J*_i)^+ for the n row), so that
+        ``qdot_i = M_i (v_p, xdot_i) + N_i s_i``.
     """
 
     qdot: np.ndarray
@@ -118,6 +122,8 @@ class InverseVelocity:
     J_star: np.ndarray
     L_star: np.ndarray
     M: np.ndarray
+    normal_rate: np.ndarray | None = None
+    N: np.ndarray | None = None
 
 
 # --- Eq. (27) and Appendix A ----------------------------------------------------------------
@@ -310,7 +316,7 @@ def _solve_legs(
     cond_max: float,
     damping: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """M_i = (J*_i)^+ L*_i (..., n, k, 7) with condition numbers and the damped flags."""
+    """M_i = (J*_i)^+ L*_i (..., n, k, 7), condition numbers, damped flags and (J*_i)^+."""
     U, s, Vt = np.linalg.svd(J_star, full_matrices=False)  # s: (..., n, 3)
     n_active = _active_mask(vehicle).sum(axis=-1)  # (n,)
     rank = np.minimum(3, n_active)
@@ -336,7 +342,7 @@ def _solve_legs(
     inv_damped = np.where(keep, s / (s * s + lam * lam), 0.0)
     inv = np.where(bad[..., None], inv_damped, inv_plain)
     pinv = np.einsum("...ji,...j,...kj->...ik", Vt, inv, U)  # (..., n, k, 3)
-    return pinv @ L_star, cond, bad
+    return pinv @ L_star, cond, bad, pinv
 
 
 def _steer(
@@ -381,6 +387,7 @@ def _solve(
     damping: float,
     iterations: int,
     tol: float,
+    normal_rate: np.ndarray | None = None,
 ) -> InverseVelocity:
     _check_option(singular, SINGULAR_POLICIES, "singular policy")
     _check_option(steering, STEERING_METHODS, "steering method")
@@ -398,12 +405,18 @@ def _solve(
         chain = vehicle.chain(q)
         contact = platform_contacts(chain, vehicle.wheel_radius, nrm)
         J_star, L_star, cols, ccols = reduced_matrices(vehicle, chain, contact, contact_drift)
-        M, cond, damped = _solve_legs(vehicle, J_star, L_star, singular, cond_max, damping)
-        v_p, xdot = twist_of(M, contact, chain, ccols)
+        M, cond, damped, pinv = _solve_legs(vehicle, J_star, L_star, singular, cond_max, damping)
+        # load balancing: J*_i qdot_i = L*_i (v_p, xdot_i) + (0, s_i, 0) (n row, see the
+        # controller), i.e. qdot_i gains N_i s_i with N_i the n column of (J*_i)^+
+        N = pinv[..., 1]
+        extra = None if normal_rate is None else N * normal_rate[..., None]
+        v_p, xdot = twist_of(M, contact, chain, ccols, extra)
         arg = np.concatenate(
             [np.broadcast_to(v_p[..., None, :], xdot.shape + (6,)), xdot[..., None]], axis=-1
         )
         qdot = np.einsum("...nkj,...nj->...nk", M, arg)
+        if extra is not None:
+            qdot = qdot + extra
         v, w = v_p[..., None, :3], v_p[..., None, 3:]
         v_prime = (
             v
@@ -441,6 +454,8 @@ def _solve(
         J_star=J_star,
         L_star=L_star,
         M=np.where(steer_mask[..., None], 0.0, M),
+        normal_rate=np.zeros(damped.shape) if normal_rate is None else normal_rate,
+        N=np.where(steer_mask, 0.0, N),
     )
 
 
@@ -482,7 +497,7 @@ def inverse_velocity(
             f"v_p must be (..., 6) and xdot (..., {vehicle.n_legs}); got {v_p.shape}, {xdot.shape}"
         )
 
-    def twist_of(M, contact, chain, ccols):
+    def twist_of(M, contact, chain, ccols, extra):
         return v_p, xdot
 
     return _solve(
@@ -540,6 +555,7 @@ def posture_inverse_velocity(
     damping: float = 1e-3,
     iterations: int = 30,
     tol: float = 1e-12,
+    normal_rate: npt.ArrayLike | None = None,
 ) -> InverseVelocity:
     """Joint rates for a posture rate and trajectory inputs: Eq. (27) then Eq. (22) and (23).
 
@@ -551,6 +567,11 @@ def posture_inverse_velocity(
     pitch, roll : (...) measured attitude [rad] (for D, Eq. A-3).
     normals : (..., n, 3) contact normals in platform coordinates.
     zg_model : "exact" (default) or "paper" (Eq. 25/26); see the module docstring.
+    normal_rate : (..., n) optional extra velocity s_i [m/s] of each wheel's material point at
+        P_i along the contact normal n_i (an extension beyond the paper, used by the
+        controller's load balancing: s_i < 0 pushes wheel i into the ground, i.e. extends its
+        leg; the platform twist is unchanged, so with the ``"exact"`` z_g model v_z also
+        accounts for the mean height change it causes). None: pure rolling, Eq. (16).
     """
     _check_option(zg_model, ZG_MODELS, "z_g model")
     pdot = np.asarray(pdot, dtype=float)
@@ -566,7 +587,15 @@ def posture_inverse_velocity(
             f"{v_t.shape}"
         )
 
-    def twist_of(M, contact, chain, ccols):
+    if normal_rate is not None:
+        normal_rate = np.asarray(normal_rate, dtype=float)
+        if normal_rate.shape[-1:] != (vehicle.n_legs,) or not np.all(np.isfinite(normal_rate)):
+            raise InvalidParameterError(
+                f"normal_rate must be a finite (..., {vehicle.n_legs}) array [m/s]; got shape "
+                f"{normal_rate.shape}"
+            )
+
+    def twist_of(M, contact, chain, ccols, extra):
         v_p, xdot = operational_velocity(pdot, v_t, pitch, roll, contact)
         if zg_model == "paper":
             return v_p, xdot
@@ -581,7 +610,10 @@ def posture_inverse_velocity(
         arg = np.concatenate(
             [np.broadcast_to(base[..., None, :], xdot.shape + (6,)), xdot[..., None]], axis=-1
         )
-        rest = (np.sum(G * arg, axis=-1) + drift).mean(axis=-1)
+        rest = np.sum(G * arg, axis=-1) + drift
+        if extra is not None:
+            rest = rest + np.sum(jz * extra, axis=-1)
+        rest = rest.mean(axis=-1)
         a = G[..., 2].mean(axis=-1)
         ok = np.abs(a) > 1e-6
         vz = np.where(ok, (pdot[..., 2] - rest) / np.where(ok, a, 1.0), v_p[..., 2])
@@ -601,4 +633,5 @@ def posture_inverse_velocity(
         damping=damping,
         iterations=iterations,
         tol=tol,
+        normal_rate=normal_rate,
     )

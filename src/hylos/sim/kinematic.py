@@ -20,7 +20,13 @@ Each simulation step (``dt``, 100 Hz by default), for every run of a batch in lo
 The controller (:class:`hylos.control.controller.PostureController`) runs at its own rate (10 Hz)
 on what a robot measures: inclinometer pitch/roll (optionally with Gaussian noise, seeded),
 joint positions and, if it asks for them, the true terrain normals at the contacts (platform
-frame). Between ticks its commands are held.
+frame). Between ticks its commands are held. When the controller's load balancing is on
+(``twist_gain > 0``, an extension beyond the paper) it also gets sensed normal wheel loads
+(``wheel_forces``): the quasi-static normal forces on the supporting wheels (Eq. 13, minimum
+norm, 0 on a lifted wheel) plus a tyre term ``-k_tyre * residual gap`` (the four-wheel fit leaves
+residual gaps in the twist mode, up to ``contact_tolerance``; a tyre of stiffness k_tyre turns
+them into load differences; default ``k_tyre = m g / (n contact_tolerance)``, so that a wheel at
+the tolerance is unloaded and the loads are continuous when it lifts), clipped at 0.
 
 Logged samples (``log_hz``) then get the quasi-static contact forces and criteria in one batched
 pass (:func:`quasi_static_criteria`: :func:`hylos.analysis.evaluate` when all wheels touch,
@@ -41,13 +47,14 @@ import numpy.typing as npt
 
 from hylos.analysis import axis_names, evaluate
 from hylos.control.controller import ControlCommand, PostureController, SensorReading
+from hylos.control.fast import fast_chain, fcross
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError, SimulationError
 from hylos.geometry.rotations import euler_rate_matrix, platform_to_world, skew
-from hylos.kinetostatics.contact import contact_geometry
-from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
+from hylos.kinetostatics.contact import contact_frames, contact_geometry
+from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
@@ -66,7 +73,9 @@ class KinematicConfig:
     for logged samples). contact_tolerance : largest wheel gap [m] still counted as contact
     (tyre compliance) in the four-wheel fit. contact_model : "exact" or "paper".
     stability_method : "force-angle" or "axis-centre". inclinometer_noise : standard deviation
-    of the pitch/roll noise [rad]. seed : of the noise generator.
+    of the pitch/roll noise [rad]. seed : of the noise generator. sense_wheel_forces : give
+    the controller sensed wheel loads (used by its load balancing, module docstring).
+    tyre_stiffness : k_tyre [N/m] of the sensed loads (None: m g / (n contact_tolerance)).
     """
 
     dt: float = 0.01
@@ -76,6 +85,8 @@ class KinematicConfig:
     stability_method: str = "force-angle"
     inclinometer_noise: float = 0.0
     seed: int = 0
+    sense_wheel_forces: bool = True
+    tyre_stiffness: float | None = None
 
     def __post_init__(self) -> None:
         for key in ("dt", "log_hz", "contact_tolerance", "inclinometer_noise"):
@@ -88,6 +99,11 @@ class KinematicConfig:
             raise InvalidParameterError(f"log_hz = {self.log_hz}: must be > 0")
         if self.contact_tolerance <= 0 or self.inclinometer_noise < 0:
             raise InvalidParameterError("contact_tolerance must be > 0, inclinometer_noise >= 0")
+        k = self.tyre_stiffness
+        if k is not None and not (isinstance(k, (int, float)) and math.isfinite(k) and k > 0):
+            raise InvalidParameterError(
+                f"tyre_stiffness = {k!r}: need a number > 0 [N/m] or None (m g / (n tol))"
+            )
 
 
 @dataclass(frozen=True)
@@ -112,14 +128,7 @@ class _State:
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of (..., 3) arrays (faster than np.cross on small arrays)."""
-    return np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        axis=-1,
-    )
+    return fcross(a, b)
 
 
 def _barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -296,12 +305,60 @@ class KinematicSimulator:
         rhs = np.concatenate([-(w * u).sum(axis=-2), -(w * _cross(r, u)).sum(axis=-2)], axis=-1)
         return np.linalg.solve(N, rhs[..., None])[..., 0]
 
-    # --- one step ---------------------------------------------------------------------------
-    def _step(self, s: _State, qdot_cmd: np.ndarray, steer_cmd: np.ndarray, dt: float):
+    def _sensed_loads(
+        self,
+        chain,
+        contact: _Contacts,
+        R: np.ndarray,
+        in_contact: np.ndarray,
+        pred: np.ndarray,
+    ) -> np.ndarray:
+        """Normal wheel loads (B, n) [N] a load sensor would give (module docstring).
+
+        Eq. (13) on the supporting wheels: ``f = W L (L^t W L)^-1 w_t`` with W = 1 on the rows
+        of wheels in contact and 0 on the lifted ones (the minimum-norm forces of the support),
+        then the tyre term ``- k_tyre * residual gap`` on the wheels in contact, clipped at 0.
+        """
         v = self.vehicle
-        chain = v.chain(s.q)
-        contact, R = self._contacts(s, chain)
-        delta, in_contact, pred = self._support(s, chain, contact, R)
+        n = v.n_legs
+        frame = contact_frames(chain.wheel_axis, contact.normal)  # (B, n, 3, 3) platform
+        L = np.concatenate([-frame, frame @ skew(contact.r)], axis=-1)  # Eq. (4), (B, n, 3, 6)
+        w_t = applied_wrench(R, chain.com, chain.mass)
+        Wm = in_contact.astype(float)[..., None, None]
+        WL = (Wm * L).reshape(L.shape[0], 3 * n, 6)
+        LtWL = np.swapaxes(WL, -1, -2) @ WL
+        x = np.linalg.solve(LtWL, w_t[..., None])  # (B, 6, 1)
+        fn = (WL @ x)[..., 0].reshape(-1, n, 3)[..., 2]
+        k = self.config.tyre_stiffness
+        if k is None:
+            k = chain.mass * GRAVITY / (n * self.config.contact_tolerance)
+        fn = fn - k * np.where(in_contact, pred, 0.0)
+        return np.maximum(np.where(in_contact, fn, 0.0), 0.0)
+
+    def _senses_loads(self) -> bool:
+        c = self.controller
+        return (
+            self.config.sense_wheel_forces
+            and c.mode == "posture"
+            and float(getattr(c, "twist_gain", 0.0)) > 0
+        )
+
+    # --- one step ---------------------------------------------------------------------------
+    def _step(
+        self,
+        s: _State,
+        qdot_cmd: np.ndarray,
+        steer_cmd: np.ndarray,
+        dt: float,
+        pre: tuple | None = None,
+    ):
+        v = self.vehicle
+        if pre is None:
+            chain = fast_chain(v, s.q)
+            contact, R = self._contacts(s, chain)
+            delta, in_contact, pred = self._support(s, chain, contact, R)
+        else:  # computed at this state already (control tick)
+            chain, contact, R, (delta, in_contact, pred) = pre
         # applied joint rates: commands, steering towards its command at its speed limit
         legs = np.arange(v.n_legs)
         slot = np.argmax(self._steer, axis=-1)
@@ -409,19 +466,27 @@ class KinematicSimulator:
         rec: dict[str, list[np.ndarray]] = {k: [] for k in _RECORDED}
         qdot_cmd = np.zeros_like(s.q)
         steer_cmd = s.q[:, np.arange(v.n_legs), np.argmax(self._steer, axis=-1)]
+        sense = self._senses_loads()
         for k in range(n_steps + 1):
             t = k * cfg.dt
+            pre = None
             if k % self.control_every == 0 or k == n_steps:
-                chain = v.chain(s.q)
+                chain = fast_chain(v, s.q)
                 contact, R = self._contacts(s, chain)
+                support = self._support(s, chain, contact, R)
+                pre = (chain, contact, R, support)
             if k % self.control_every == 0:
                 noise = cfg.inclinometer_noise
+                loads = None
+                if sense:
+                    loads = self._sensed_loads(chain, contact, R, support[1], support[2])
                 reading = SensorReading(
                     pitch=s.pitch + (rng.normal(0.0, noise, B) if noise else 0.0),
                     roll=s.roll + (rng.normal(0.0, noise, B) if noise else 0.0),
                     q=s.q,
                     normals=contact.normal,
                     time=t,
+                    wheel_forces=loads,
                 )
                 v_cmd = v_t
                 if heading_gain > 0:
@@ -432,11 +497,11 @@ class KinematicSimulator:
                 qdot_cmd, steer_cmd = cmd.qdot, cmd.steering
             if k == n_steps:
                 if k % self.log_every == 0:
-                    delta, in_contact, pred = self._support(s, chain, contact, R)
+                    delta, in_contact, pred = support
                     self._record(rec, t, s, contact, in_contact, pred, qdot_cmd, cmd)
                 break
             s_new, contact, in_contact, pred, qdot, delta = self._step(
-                s, qdot_cmd, steer_cmd, cfg.dt
+                s, qdot_cmd, steer_cmd, cfg.dt, pre
             )
             if k % self.log_every == 0:
                 # log the supported pose (gaps closed), with its own contacts
@@ -447,7 +512,7 @@ class KinematicSimulator:
                     pitch=s.pitch + delta[:, 1],
                     roll=s.roll + delta[:, 2],
                 )
-                c_log, _ = self._contacts(s_log, v.chain(s.q))
+                c_log, _ = self._contacts(s_log, fast_chain(v, s.q))
                 self._record(rec, t, s_log, c_log, in_contact, pred, qdot, cmd)
             s = s_new
             if not np.all(np.isfinite(s.pos)):
@@ -480,6 +545,11 @@ class KinematicSimulator:
         rec["speed_saturated"].append(np.asarray(cmd.speed_saturated).copy())
         rec["joint_limited"].append(cmd.joint_limited.copy())
         rec["steering_limited"].append(cmd.steering_limited.copy())
+        B_ = s.q.shape[0]
+        tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B_, s.q.shape[1]))
+        li = cmd.load_imbalance if cmd.load_imbalance is not None else np.zeros(B_)
+        rec["twist_rate"].append(np.broadcast_to(tw, (B_, s.q.shape[1])).copy())
+        rec["load_imbalance"].append(np.broadcast_to(li, (B_,)).copy())
 
     def _finish(self, rec, B: int, meta: dict, wall0: float) -> list[SimLog]:
         v = self.vehicle
@@ -515,6 +585,7 @@ class KinematicSimulator:
             "rho": (legs,),
             "theta": (axis_names(v),),
             "steering_limited": (legs,),
+            "twist_rate": (legs,),
         }
         base_meta = {
             "engine": ENGINE_NAME,
@@ -527,6 +598,8 @@ class KinematicSimulator:
             "target": getattr(self.controller.target, "name", type(self.controller.target)),
             "gains": self.controller.K.tolist(),
             "normals": self.controller.normals,
+            "twist_gain": float(getattr(self.controller, "twist_gain", 0.0)),
+            "load_sensing": self._senses_loads(),
             "leg_names": list(legs),
             "joint_names": list(joints),
             "axis_names": list(axis_names(v)),
@@ -568,6 +641,8 @@ _RECORDED = (
     "speed_saturated",
     "joint_limited",
     "steering_limited",
+    "twist_rate",
+    "load_imbalance",
 )
 
 

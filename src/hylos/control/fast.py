@@ -1,0 +1,733 @@
+"""The controller's per-tick computations with fewer, fused NumPy calls (same equations).
+
+:func:`hylos.control.inverse_velocity.posture_inverse_velocity` and
+:func:`hylos.control.controller.average_plane_normal` are the readable, general reference; this
+module computes the same quantities (equal to rounding, checked in the tests to 1e-9) for the
+controller's hot path:
+
+- per-vehicle constants (masks, slots, signs, wheel radii) are computed once
+  (:class:`FastPostureSolver`);
+- Hylos' closed-form chain is evaluated with one trigonometric pass and one einsum, since every
+  point of the leg (hips, knees, centres, link centres of mass) is linear in
+  (1, cos a, sin a, cos(a+b), sin(a+b)) (Eq. B-1) (:func:`hylos_chain`);
+- in the steering fixed point of Eq. (19)/(23) only the wheel axis sigma_i changes with the
+  steering angle (Eq. B-5), so the chain is not recomputed for Hylos (other vehicles: it is);
+- the wheel-centre columns, D (Eq. A-3) and the trajectory part of Eq. (27) are computed once
+  per tick, not once per fixed-point pass;
+- cross products are written out on the (n, k, 3) arrays (``np.cross`` is slow on tiny ones).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hylos.control.inverse_velocity import (
+    STEERING_HOLD_SPEED,
+    InverseVelocity,
+    generic_steering_angle,
+)
+from hylos.errors import SingularConfigurationError
+from hylos.geometry.rotations import euler_rate_matrix
+from hylos.kinetostatics.contact import ContactGeometry
+from hylos.model.hylos_closed_form import (
+    SIGN_X,
+    SIGN_Y,
+    WHEEL_BODY_SHARE,
+    HylosClosedForm,
+)
+from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
+
+_I1 = np.array([1, 2, 0])
+_I2 = np.array([2, 0, 1])
+
+
+def fcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (standard cross product) in four array operations."""
+    return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
+
+
+# --- Hylos closed form (Eq. B-1, B-5) ---------------------------------------------------------
+class _HylosConstants:
+    """Per-parameter constants of :func:`hylos_chain`."""
+
+    def __init__(self, vehicle: HylosClosedForm) -> None:
+        p = vehicle.params
+        sx, sy = SIGN_X, SIGN_Y
+        m1, m2, mw = p.m_link_1, p.m_link_2, p.m_wheel
+        leg_mass = m1 + m2 + mw
+        # basis (1, cos a, sin a, cos ab, sin ab); points (n, 7 points, 3, 5)
+        K = np.zeros((4, 7, 3, 5))
+        for i in range(4):
+            hip = np.zeros((3, 5))
+            hip[0, 0], hip[1, 0] = sx[i] * p.l_x, sy[i] * p.l_y
+            d1 = np.zeros((3, 5))
+            d1[0, 1], d1[2, 2] = sx[i], 1.0
+            d2 = np.zeros((3, 5))
+            d2[0, 3], d2[2, 4] = sx[i], 1.0
+            knee = hip + p.l_1 * d1
+            center = knee + p.l_2 * d2
+            c1 = hip + 0.5 * p.l_1 * d1
+            c2 = knee + 0.5 * p.l_2 * d2
+            com_hip = (m1 * c1 + m2 * c2 + mw * center) / leg_mass
+            com_knee = (m2 * c2 + mw * center) / (m2 + mw)
+            K[i] = np.stack([hip, knee, center, com_hip, com_knee, -d2, np.zeros((3, 5))])
+        self.K = K
+        self.total = p.m_platform + 4 * leg_mass
+        self.leg_mass = leg_mass
+        self.hinge = np.stack([np.zeros(4), -sx, np.zeros(4)], axis=-1)  # (4, 3)
+        self.slide = np.zeros((4, 4), dtype=bool)
+        self.subtree_mass = np.tile([leg_mass, m2 + mw, mw, WHEEL_BODY_SHARE * mw], (4, 1))
+        self.sx = sx
+
+
+def _hylos_constants(vehicle: HylosClosedForm) -> _HylosConstants:
+    key = "_hylos_fast_constants"
+    c = vehicle.__dict__.get(key)
+    if c is None or c[0] is not vehicle.params:
+        c = (vehicle.params, _HylosConstants(vehicle))
+        vehicle.__dict__[key] = c
+    return c[1]
+
+
+def hylos_sigma(sab: np.ndarray, cab: np.ndarray, gamma: np.ndarray, sx=SIGN_X) -> np.ndarray:
+    """Wheel axis of Eq. (B-5) (our signs): ``sigma = cos g y - sin g e1``,
+    ``e1 = (-sin(a+b), 0, s_x cos(a+b))``; (..., n, 3)."""
+    cg, sg = np.cos(gamma), np.sin(gamma)
+    out = np.empty(gamma.shape + (3,))
+    out[..., 0] = sg * sab
+    out[..., 1] = cg
+    out[..., 2] = -(sg * sx * cab)
+    return out
+
+
+def hylos_chain(vehicle: HylosClosedForm, q: np.ndarray) -> ChainGeometry:
+    """:meth:`HylosClosedForm.chain` (Eq. B-1, B-5, joint screws) in few array operations.
+
+    ``q`` must already be checked (finite, shape (..., 4, 4)). Equal to the closed form to
+    rounding (tested).
+    """
+    k = _hylos_constants(vehicle)
+    ang = q.copy()
+    ang[..., 1] += q[..., 0]  # (alpha, alpha + beta, gamma, omega)
+    c, s = np.cos(ang), np.sin(ang)
+    basis = np.empty(q.shape[:-1] + (5,))
+    basis[..., 0] = 1.0
+    basis[..., 1] = c[..., 0]
+    basis[..., 2] = s[..., 0]
+    basis[..., 3] = c[..., 1]
+    basis[..., 4] = s[..., 1]
+    pts = np.einsum("npjm,...nm->...npj", k.K, basis)  # (..., 4, 7, 3)
+    center = pts[..., 2, :]
+    com_hip, com_knee, mu = pts[..., 3, :], pts[..., 4, :], pts[..., 5, :]
+    cg, sg, co, so = c[..., 2, None], s[..., 2, None], c[..., 3, None], s[..., 3, None]
+    # e1 = y x mu = (mu_z, 0, -mu_x); sigma = cg y - sg e1; forward = cg e1 + sg y
+    e1 = np.zeros(mu.shape)
+    e1[..., 0] = mu[..., 2]
+    e1[..., 2] = -mu[..., 0]
+    sigma = -sg * e1
+    sigma[..., 1] += cg[..., 0]
+    forward = cg * e1
+    forward[..., 1] += sg[..., 0]
+    w1 = co * forward - so * mu
+    w3 = so * forward + co * mu
+    wheel_rot = np.stack([w1, sigma, w3], axis=-1)
+    batch = q.shape[:-2]
+    joint_axis = np.empty(batch + (4, 4, 3))
+    joint_axis[..., 0, :] = k.hinge
+    joint_axis[..., 1, :] = k.hinge
+    joint_axis[..., 2, :] = mu
+    joint_axis[..., 3, :] = sigma
+    joint_anchor = np.empty(batch + (4, 4, 3))
+    joint_anchor[..., :3, :] = pts[..., :3, :]
+    joint_anchor[..., 3, :] = center
+    subtree_com = np.empty(batch + (4, 4, 3))
+    subtree_com[..., 0, :] = com_hip
+    subtree_com[..., 1, :] = com_knee
+    subtree_com[..., 2, :] = center
+    subtree_com[..., 3, :] = center
+    com = (k.leg_mass * com_hip).sum(axis=-2) / k.total
+    return ChainGeometry(
+        wheel_center=center,
+        wheel_axis=sigma,
+        wheel_rotation=wheel_rot,
+        joint_axis=joint_axis,
+        joint_anchor=joint_anchor,
+        joint_is_slide=k.slide,
+        subtree_com=subtree_com,
+        subtree_mass=k.subtree_mass,
+        com=com,
+        mass=k.total,
+    )
+
+
+def fast_chain(vehicle: Vehicle, q: np.ndarray) -> ChainGeometry:
+    """The vehicle's chain: :func:`hylos_chain` for the closed form, else ``vehicle.chain``."""
+    if type(vehicle) is HylosClosedForm:
+        return hylos_chain(vehicle, q)
+    return vehicle.chain(q)
+
+
+# --- contacts ---------------------------------------------------------------------------------
+def contact_points(center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, n: np.ndarray):
+    """Disk contacts r_i = C_i - r_w u_i (slip 7) from unit normals n (platform frame)."""
+    u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
+    un = np.sqrt(np.sum(u * u, axis=-1, keepdims=True))
+    if np.any(un < 1e-9):
+        raise SingularConfigurationError(
+            "a wheel axis is parallel to the contact normal: no contact point is defined"
+        )
+    return center - rw * (u / un)
+
+
+def average_plane_normal_fast(
+    center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, iterations: int = 2
+) -> np.ndarray:
+    """:func:`hylos.control.controller.average_plane_normal` on the chain arrays (rw (n, 1))."""
+    batch = center.shape[:-2]
+    n = np.zeros(batch + (3,))
+    n[..., 2] = 1.0
+    for _ in range(max(iterations, 1)):
+        r = contact_points(center, sigma, rw, n[..., None, :])
+        centred = r - r.mean(axis=-2, keepdims=True)
+        n = np.linalg.svd(centred, full_matrices=False)[2][..., -1, :]
+        n = n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
+    return n
+
+
+def platform_contact_geometry(
+    center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, normals: np.ndarray
+) -> ContactGeometry:
+    """:func:`hylos.control.inverse_velocity.platform_contacts` for unit normals (n, 3)."""
+    r = contact_points(center, sigma, rw, normals)
+    t = fcross(sigma, normals)
+    tn = np.sqrt(np.sum(t * t, axis=-1, keepdims=True))
+    if np.any(tn < 1e-9):
+        raise SingularConfigurationError(
+            "a wheel axis is parallel to the terrain normal (wheel lying flat): the contact frame "
+            "t = sigma x n is undefined; keep each wheel plane within 90 deg of the normal"
+        )
+    t = t / tn
+    frame = np.stack([t, fcross(normals, t), normals], axis=-2)
+    return ContactGeometry(
+        point_world=r, frame_world=frame, r=r, frame=frame, gap=np.zeros(r.shape[:-1])
+    )
+
+
+# --- the inverse velocity model of the controller ---------------------------------------------
+class FastPostureSolver:
+    """:func:`~hylos.control.inverse_velocity.posture_inverse_velocity` with cached constants.
+
+    Same algorithm and results (the module docstring lists what is saved); the inputs are
+    trusted (the controller checks them).
+    """
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.vehicle = vehicle
+        self.is_hylos = type(vehicle) is HylosClosedForm
+        self.posture = vehicle.role_mask(POSTURE)
+        self.steer_mask = vehicle.role_mask(STEERING)
+        self.active = self.posture | vehicle.role_mask(WHEEL)
+        self.has = self.steer_mask.any(axis=-1)
+        self.slot = np.argmax(self.steer_mask, axis=-1)
+        self.legs = np.arange(vehicle.n_legs)
+        self.rw = np.asarray(vehicle.wheel_radius, dtype=float)[:, None]
+        n_active = self.active.sum(axis=-1)
+        self.rank = np.minimum(3, n_active)
+        self.keep = np.arange(3) < self.rank[:, None]  # (n, 3)
+        self.last = np.maximum(self.rank - 1, 0)
+        self.active_rows = self.active[:, None, :].astype(float)
+        self.posture_f = self.posture.astype(float)
+        self.hs = self.legs[self.has]
+        self.ss = self.slot[self.has]
+        self.uniform_rank = bool(np.all(self.rank == self.rank[0]))
+        self.keep_f = self.keep.astype(float)
+        self.inv_n = 1.0 / vehicle.n_legs
+        self.L_template = np.zeros((vehicle.n_legs, 3, 7))
+        self.L_template[:, 2, 6] = 1.0
+
+    def solve(
+        self,
+        q: np.ndarray,
+        chain: ChainGeometry,
+        normals: np.ndarray,
+        pdot: np.ndarray,
+        v_t: np.ndarray,
+        pitch: np.ndarray,
+        roll: np.ndarray,
+        *,
+        normal_rate: np.ndarray | None = None,
+        zg_model: str = "exact",
+        singular: str = "damped",
+        steering: str = "auto",
+        contact_drift: bool = True,
+        cond_max: float = 1e8,
+        damping: float = 1e-3,
+        iterations: int = 4,
+        tol: float = 1e-12,
+    ) -> InverseVelocity:
+        """Eq. (27), (22), (23) for a checked q (..., n, k) whose chain is ``chain``."""
+        v = self.vehicle
+        single = q.ndim == 2 or (q.ndim == 3 and q.shape[0] == 1)
+        if self.is_hylos and single and steering in ("auto", "closed-form"):
+            one = q.ndim == 3  # a batch of one run: solve it alone, then restore the axis
+            out = hylos_solve_single(
+                v,
+                q[0] if one else q,
+                normals.reshape(q.shape[-2], 3),
+                np.ravel(pdot),
+                np.ravel(np.broadcast_to(v_t, q.shape[:-2] + (3,))),
+                float(np.ravel(pitch)[0]),
+                float(np.ravel(roll)[0]),
+                normal_rate=None if normal_rate is None else np.ravel(normal_rate),
+                zg_model=zg_model,
+                contact_drift=contact_drift,
+                cond_max=cond_max,
+                iterations=iterations,
+                tol=tol,
+            )
+            if out is not None:
+                return _with_batch_axis(out) if one else out
+        q = q.copy()
+        nrm = normals / np.sqrt(np.sum(normals * normals, axis=-1, keepdims=True))
+        has, slot, legs = self.has, self.slot, self.legs
+        closed = steering == "closed-form" or (
+            steering == "auto" and isinstance(v, HylosClosedForm)
+        )
+        # per tick: Eq. (27) without the v_z entry (D of Eq. A-3 times C_p pdot + C_t v_t)
+        E = euler_rate_matrix(pitch, roll)
+        rates = np.stack(np.broadcast_arrays(pdot[..., 0], pdot[..., 1], v_t[..., 2]), axis=-1)
+        omega = np.einsum("...ij,...j->...i", E, rates)
+        v_p0 = np.empty(omega.shape[:-1] + (6,))
+        v_p0[..., 0] = v_t[..., 0]
+        v_p0[..., 1] = v_t[..., 1]
+        v_p0[..., 2] = -pdot[..., 2]
+        v_p0[..., 3:] = omega
+        xdot = pdot[..., 3:]
+        batch = q.shape[:-2]
+        n_legs = v.n_legs
+        center = chain.wheel_center
+        axis, anchor = chain.joint_axis, chain.joint_anchor
+        slide = chain.joint_is_slide
+        any_slide = bool(np.any(slide))
+        if self.is_hylos:
+            ab = q[..., 0] + q[..., 1]
+            sab, cab = np.sin(ab), np.cos(ab)
+        ccols = None
+        f_prev = g_prev = None
+        for it in range(max(iterations, 1)):
+            if it > 0:
+                if self.is_hylos:
+                    sigma = hylos_sigma(sab, cab, q[..., 2])
+                    axis = axis.copy()
+                    axis[..., 3, :] = sigma
+                else:
+                    chain = v.chain(q)
+                    center, axis, anchor = chain.wheel_center, chain.joint_axis, chain.joint_anchor
+                    ccols = None
+            sigma = axis[..., 3, :] if self.is_hylos else chain.wheel_axis
+            r = contact_points(center, sigma, self.rw, nrm)
+            t_ = fcross(sigma, nrm)
+            tn = np.sqrt(np.sum(t_ * t_, axis=-1, keepdims=True))
+            if np.any(tn < 1e-9):
+                platform_contact_geometry(center, sigma, self.rw, nrm)  # raises, names it
+            t_ = t_ / tn
+            F2 = np.stack([t_, nrm], axis=-2)  # (..., n, 2, 3) rows t and n of R_i
+            cols = fcross(axis, r[..., None, :] - anchor)
+            if ccols is None:
+                ccols = fcross(axis, center[..., None, :] - anchor)
+                if any_slide:
+                    ccols = np.where(slide[..., None], axis, ccols)
+                ccx = ccols[..., 0] * self.active
+            if any_slide:
+                cols = np.where(slide[..., None], axis, cols)
+            # J*_i (Eq. 21): rows t.c, n.c, centre x; active slots only
+            J_star = np.empty(batch + (n_legs, 3, cols.shape[-2]))
+            J_star[..., :2, :] = np.einsum("...nij,...nkj->...nik", F2, cols) * self.active_rows
+            J_star[..., 2, :] = ccx
+            # L*_i (Eq. 21): rows [-t, t x r], [-n, n x r], [0, 0, 0, 0, -d_z, d_y, 1]
+            L_star = np.broadcast_to(self.L_template, batch + self.L_template.shape).copy()
+            L_star[..., :2, :3] = -F2
+            L_star[..., :2, 3:6] = fcross(F2, r[..., None, :])
+            d = center - r
+            if contact_drift:
+                L_star[..., 2, 4] = -d[..., 2]
+                L_star[..., 2, 5] = d[..., 1]
+            M, cond, damped, pinv = self._pinv(J_star, L_star, singular, cond_max, damping)
+            N = pinv[..., 1]
+            extra = None if normal_rate is None else N * normal_rate[..., None]
+            # Eq. (26) v_z, then the exact z_g model
+            v_p = v_p0.copy()
+            mx = r[..., 0].sum(axis=-1) * self.inv_n
+            my = r[..., 1].sum(axis=-1) * self.inv_n
+            v_p[..., 2] = -pdot[..., 2] + v_p[..., 4] * mx - v_p[..., 3] * my
+            arg = np.empty(batch + (n_legs, 7))
+            arg[..., :6] = v_p[..., None, :]
+            arg[..., 6] = xdot
+            if zg_model != "paper":
+                jz = ccols[..., 2]
+                G = np.einsum("...nk,...nkj->...nj", jz, M)
+                w = v_p[..., None, 3:]
+                drift = (w[..., 0] * d[..., 1] - w[..., 1] * d[..., 0]) if contact_drift else 0.0
+                arg[..., 2] = 0.0
+                rest = np.sum(G * arg, axis=-1) + drift
+                if extra is not None:
+                    rest = rest + np.sum(jz * extra, axis=-1)
+                rest = rest.sum(axis=-1) * self.inv_n
+                a = G[..., 2].sum(axis=-1) * self.inv_n
+                ok = np.abs(a) > 1e-6
+                vz = np.where(ok, (pdot[..., 2] - rest) / np.where(ok, a, 1.0), v_p[..., 2])
+                v_p[..., 2] = vz
+                arg[..., 2] = vz[..., None]
+            qdot = np.einsum("...nkj,...nj->...nk", M, arg)
+            if extra is not None:
+                qdot = qdot + extra
+            v_prime = (
+                v_p[..., None, :3]
+                + fcross(v_p[..., None, 3:], r)
+                + np.einsum("...nk,...nkj->...nj", qdot * self.posture_f, cols)
+            )
+            f = np.sum(sigma * v_prime, axis=-1)
+            residual = np.abs(f)
+            if it == iterations - 1 or np.all(residual[..., has] < tol):
+                break
+            current = q[..., legs, slot]
+            if closed:
+                gamma = _hylos_gamma(q[..., 0] + q[..., 1], v_prime, current)
+            else:
+                mu = axis[..., legs, slot, :]
+                gamma = generic_steering_angle(sigma, mu, v_prime, current)
+            gamma = np.where(has, gamma, current)
+            if f_prev is not None and g_prev is not None:
+                df = f - f_prev
+                dg = current - g_prev
+                ok = (np.abs(df) > 1e-14) & (np.abs(dg) > 1e-14)
+                sec = current - f * np.where(ok, dg / np.where(ok, df, 1.0), 0.0)
+                near = np.abs(sec - current) < 0.5
+                gamma = np.where(ok & near, sec, gamma)
+            f_prev, g_prev = f, current
+            q[..., self.hs, self.ss] = gamma[..., has]
+        steer = self.steer_mask
+        contact = platform_contact_geometry(center, sigma, self.rw, nrm)
+        return InverseVelocity(
+            qdot=np.where(steer, 0.0, qdot),
+            steering=q[..., legs, slot],
+            q=q,
+            v_p=v_p,
+            xdot=xdot,
+            contact=contact,
+            condition=cond,
+            damped=damped,
+            eq19_residual=residual,
+            J_star=J_star,
+            L_star=L_star,
+            M=np.where(steer[..., None], 0.0, M),
+            normal_rate=np.zeros(damped.shape) if normal_rate is None else normal_rate,
+            N=np.where(steer, 0.0, N),
+        )
+
+    def _pinv(self, J_star, L_star, singular, cond_max, damping):
+        """As :func:`hylos.control.inverse_velocity._solve_legs` (SVD, cond, damped)."""
+        U, s, Vt = np.linalg.svd(J_star, full_matrices=False)
+        smax = s[..., 0]
+        if self.uniform_rank:
+            smin = s[..., int(self.last[0])]
+        else:
+            smin = np.take_along_axis(
+                s, np.broadcast_to(self.last[:, None], s.shape[:-1] + (1,)), -1
+            )[..., 0]
+        pos = smin > 0
+        cond = np.where(pos, smax / np.where(pos, smin, 1.0), np.inf)
+        bad = ~(cond <= cond_max)
+        keep = self.keep
+        if np.any(bad):
+            if singular == "raise":
+                from hylos.control.inverse_velocity import _solve_legs
+
+                _solve_legs(self.vehicle, J_star, L_star, "raise", cond_max, damping)
+            lam = damping * smax[..., None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                inv_plain = np.where(keep & (s > 0), 1.0 / np.where(s > 0, s, 1.0), 0.0)
+            inv_damped = np.where(keep, s / (s * s + lam * lam), 0.0)
+            inv = np.where(bad[..., None], inv_damped, inv_plain)
+        else:
+            sp = s > 0
+            inv = self.keep_f * sp / np.where(sp, s, 1.0)
+        pinv = np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
+        return pinv @ L_star, cond, bad, pinv
+
+
+def _hylos_gamma(ab: np.ndarray, v: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """:func:`hylos.control.inverse_velocity.hylos_steering_angle` (Eq. 23, our signs)."""
+    num = v[..., 1]
+    den = -v[..., 0] * np.sin(ab) + SIGN_X * v[..., 2] * np.cos(ab)
+    gamma = np.arctan2(num * np.where(den < 0, -1.0, 1.0), np.abs(den))
+    # the branch gamma + k pi (k in -1, 0, 1) closest to the current angle (_closest_branch)
+    gamma = gamma + np.pi * np.clip(np.round((current - gamma) / np.pi), -1.0, 1.0)
+    still = np.hypot(num, den) < STEERING_HOLD_SPEED
+    return np.where(still, current, gamma)
+
+
+# --- plain-float kernel: one Hylos run (no batch axes) ----------------------------------------
+def hylos_solve_single(
+    vehicle: HylosClosedForm,
+    q: np.ndarray,
+    normals: np.ndarray,
+    pdot: np.ndarray,
+    v_t: np.ndarray,
+    pitch: float,
+    roll: float,
+    *,
+    normal_rate: np.ndarray | None = None,
+    zg_model: str = "exact",
+    contact_drift: bool = True,
+    cond_max: float = 1e8,
+    iterations: int = 4,
+    tol: float = 1e-12,
+) -> InverseVelocity | None:
+    """Eq. (27), (22), (23) for one Hylos configuration, in plain float arithmetic.
+
+    The arrays are (4, 4) and smaller: per-leg float math beats NumPy calls there. Same
+    algorithm as :func:`hylos.control.inverse_velocity.posture_inverse_velocity` with the
+    closed-form steering; J*_i is the 3 x 3 matrix of the active joints (hip, knee, wheel) and
+    is inverted by its adjugate. Returns None (the caller then uses the array path) where a
+    J*_i may be near singular: the Frobenius condition estimate ``|J| |J^-1|`` (>= the 2-norm
+    condition number) exceeds ``cond_max / 3``.
+    """
+    p = vehicle.params
+    lx, ly, l1, l2 = p.l_x, p.l_y, p.l_1, p.l_2
+    rws = [float(x) for x in vehicle.wheel_radius]
+    qq = q.tolist()
+    nl = normals.tolist()
+    pd = [float(x) for x in pdot]
+    vx, vy, yaw_rate = (float(x) for x in v_t)
+    s_rate = [0.0] * 4 if normal_rate is None else [float(x) for x in normal_rate]
+    # Eq. (27) and (A-2): omega = E(pitch, roll) (roll_dot, pitch_dot, yaw_rate)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    sr, cr = math.sin(roll), math.cos(roll)
+    rd, pdt = pd[0], pd[1]
+    wx = rd - sp * yaw_rate
+    wy = cr * pdt + cp * sr * yaw_rate
+    wz = -sr * pdt + cp * cr * yaw_rate
+    zdot = pd[2]
+    xdot = pd[3:]
+    legs = []
+    for i in range(4):
+        a, b, g = qq[i][0], qq[i][1], qq[i][2]
+        sx, sy = float(SIGN_X[i]), float(SIGN_Y[i])
+        ca, sa = math.cos(a), math.sin(a)
+        cab, sab = math.cos(a + b), math.sin(a + b)
+        hip = (sx * lx, sy * ly, 0.0)
+        knee = (hip[0] + l1 * sx * ca, hip[1], l1 * sa)
+        C = (knee[0] + l2 * sx * cab, hip[1], knee[2] + l2 * sab)
+        n = nl[i]
+        nn = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        n = (n[0] / nn, n[1] / nn, n[2] / nn)
+        hy = -sx  # hinge axes (0, -s_x, 0): a x v = (hy v_z, 0, -hy v_x)
+        legs.append([sx, cab, sab, hip, knee, C, n, hy, g, a + b])
+    f_prev = g_prev = None
+    for it in range(max(iterations, 1)):
+        per = []
+        mx = my = 0.0
+        for i in range(4):
+            sx, cab, sab, hip, knee, C, n, hy, g, ab = legs[i]
+            cg, sg = math.cos(g), math.sin(g)
+            sig = (sg * sab, cg, -(sg * sx * cab))  # Eq. (B-5), our signs
+            ns = n[0] * sig[0] + n[1] * sig[1] + n[2] * sig[2]
+            u0, u1, u2 = n[0] - ns * sig[0], n[1] - ns * sig[1], n[2] - ns * sig[2]
+            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            if un < 1e-9:
+                return None
+            rw = rws[i]
+            r = (C[0] - rw * (u0 / un), C[1] - rw * (u1 / un), C[2] - rw * (u2 / un))
+            t0 = sig[1] * n[2] - sig[2] * n[1]
+            t1 = sig[2] * n[0] - sig[0] * n[2]
+            t2 = sig[0] * n[1] - sig[1] * n[0]
+            tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+            if tn < 1e-9:
+                return None
+            t = (t0 / tn, t1 / tn, t2 / tn)
+            # contact-point columns: hip, knee (hinges), wheel (sigma x (r - C))
+            ch = (hy * (r[2] - hip[2]), 0.0, -hy * (r[0] - hip[0]))
+            ck = (hy * (r[2] - knee[2]), 0.0, -hy * (r[0] - knee[0]))
+            dr = (r[0] - C[0], r[1] - C[1], r[2] - C[2])
+            cw = (
+                sig[1] * dr[2] - sig[2] * dr[1],
+                sig[2] * dr[0] - sig[0] * dr[2],
+                sig[0] * dr[1] - sig[1] * dr[0],
+            )
+            # J*_i over (hip, knee, wheel): rows t.c, n.c, centre x (Eq. 21)
+            cxh, cxk = hy * (C[2] - hip[2]), hy * (C[2] - knee[2])
+            czh, czk = -hy * (C[0] - hip[0]), -hy * (C[0] - knee[0])
+            J = (
+                (t[0] * ch[0] + t[2] * ch[2], t[0] * ck[0] + t[2] * ck[2],
+                 t[0] * cw[0] + t[1] * cw[1] + t[2] * cw[2]),
+                (n[0] * ch[0] + n[2] * ch[2], n[0] * ck[0] + n[2] * ck[2],
+                 n[0] * cw[0] + n[1] * cw[1] + n[2] * cw[2]),
+                (cxh, cxk, 0.0),
+            )  # fmt: skip
+            inv = _inv3(J, cond_max)
+            if inv is None:
+                return None
+            d = (C[0] - r[0], C[1] - r[1], C[2] - r[2])
+            # L*_i rows (7 columns): [-t, t x r, 0], [-n, n x r, 0], [0, 0, 0, 0, -d_z, d_y, 1]
+            L0 = (-t[0], -t[1], -t[2], t[1] * r[2] - t[2] * r[1], t[2] * r[0] - t[0] * r[2],
+                  t[0] * r[1] - t[1] * r[0], 0.0)  # fmt: skip
+            L1 = (-n[0], -n[1], -n[2], n[1] * r[2] - n[2] * r[1], n[2] * r[0] - n[0] * r[2],
+                  n[0] * r[1] - n[1] * r[0], 0.0)  # fmt: skip
+            L2 = (0.0, 0.0, 0.0, 0.0, -d[2], d[1], 1.0) if contact_drift else (
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # fmt: skip
+            # L*_i (v, omega, xdot_i) without v_z (added below, column 2 of L*: (-t_z, -n_z, 0))
+            xi = xdot[i]
+            b0 = -t[0] * vx - t[1] * vy + L0[3] * wx + L0[4] * wy + L0[5] * wz
+            b1 = -n[0] * vx - n[1] * vy + L1[3] * wx + L1[4] * wy + L1[5] * wz
+            b2 = L2[4] * wy + L2[5] * wz + xi
+            per.append((sig, r, t, n, ch, ck, J, inv, L0, L1, L2, (b0, b1, b2), d, czh, czk))
+            mx += r[0]
+            my += r[1]
+        mx *= 0.25
+        my *= 0.25
+        vz = -zdot + wy * mx - wx * my  # Eq. (26)
+        if zg_model != "paper":
+            rest = 0.0
+            a_sum = 0.0
+            for i in range(4):
+                sig, r, t, n, ch, ck, J, inv, L0, L1, L2, b, d, czh, czk = per[i]
+                # G_i = jz_i M_i with jz_i = (czh, czk, 0) over the active joints
+                y0 = czh * inv[0][0] + czk * inv[1][0]
+                y1 = czh * inv[0][1] + czk * inv[1][1]
+                y2 = czh * inv[0][2] + czk * inv[1][2]
+                val = y0 * b[0] + y1 * b[1] + y2 * b[2]
+                if contact_drift:
+                    val += wx * d[1] - wy * d[0]
+                val += y1 * s_rate[i]
+                rest += val
+                a_sum += -(y0 * t[2] + y1 * n[2])
+            rest *= 0.25
+            a_mean = a_sum * 0.25
+            if abs(a_mean) > 1e-6:
+                vz = (zdot - rest) / a_mean
+        qd_all = []
+        fs = []
+        vps = []
+        for i in range(4):
+            sig, r, t, n, ch, ck, J, inv, L0, L1, L2, b, d, czh, czk = per[i]
+            c0 = b[0] - t[2] * vz
+            c1 = b[1] - n[2] * vz + s_rate[i]
+            c2 = b[2]
+            qd = [row[0] * c0 + row[1] * c1 + row[2] * c2 for row in inv]
+            qd_all.append(qd)
+            vp = (
+                vx + (wy * r[2] - wz * r[1]) + qd[0] * ch[0] + qd[1] * ck[0],
+                vy + (wz * r[0] - wx * r[2]),
+                vz + (wx * r[1] - wy * r[0]) + qd[0] * ch[2] + qd[1] * ck[2],
+            )
+            vps.append(vp)
+            fs.append(sig[0] * vp[0] + sig[1] * vp[1] + sig[2] * vp[2])
+        if it == iterations - 1 or all(abs(f) < tol for f in fs):
+            break
+        currents = []
+        for i in range(4):
+            leg = legs[i]
+            current = leg[8]
+            currents.append(current)
+            vp = vps[i]
+            num = vp[1]
+            den = -vp[0] * math.sin(leg[9]) + leg[0] * vp[2] * math.cos(leg[9])
+            if math.hypot(num, den) < STEERING_HOLD_SPEED:
+                gnew = current
+            else:
+                g0 = math.atan2(-num if den < 0 else num, abs(den))
+                gnew = g0 - math.pi
+                best = abs(gnew - current)
+                for cand in (g0, g0 + math.pi):
+                    if abs(cand - current) < best:
+                        gnew, best = cand, abs(cand - current)
+            if f_prev is not None:
+                df = fs[i] - f_prev[i]
+                dg = current - g_prev[i]
+                if abs(df) > 1e-14 and abs(dg) > 1e-14:
+                    sec = current - fs[i] * (dg / df)
+                    if abs(sec - current) < 0.5:
+                        gnew = sec
+            leg[8] = gnew
+        f_prev, g_prev = fs, currents
+    return _pack_single(vehicle, q, legs, per, qd_all, fs, (vx, vy, vz, wx, wy, wz), xdot, s_rate)
+
+
+def _inv3(J, cond_max: float):
+    """Inverse of a 3 x 3 (tuple rows) by its adjugate; None if the Frobenius condition
+    estimate exceeds cond_max (or the matrix is singular)."""
+    (a, b, c), (d, e, f), (g, h, k) = J
+    A, B, Cc = e * k - f * h, f * g - d * k, d * h - e * g
+    det = a * A + b * B + c * Cc
+    if det == 0.0 or not math.isfinite(det):
+        return None
+    s = 1.0 / det
+    inv = (
+        (A * s, (c * h - b * k) * s, (b * f - c * e) * s),
+        (B * s, (a * k - c * g) * s, (c * d - a * f) * s),
+        (Cc * s, (b * g - a * h) * s, (a * e - b * d) * s),
+    )
+    nj = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + k * k
+    ni = sum(x * x for row in inv for x in row)
+    if not math.sqrt(nj * ni) <= cond_max:
+        return None
+    return inv
+
+
+def _pack_single(vehicle, q, legs, per, qd_all, fs, v_p, xdot, s_rate) -> InverseVelocity:
+    """The arrays of :class:`InverseVelocity` from the float kernel's per-leg results."""
+    gam = [leg[8] for leg in legs]
+    qn = q.copy()
+    qn[:, 2] = gam
+    qdot = np.array([[qd[0], qd[1], 0.0, qd[2]] for qd in qd_all])
+    J_star = np.array([[[row[0], row[1], 0.0, row[2]] for row in pr[6]] for pr in per])
+    L_star = np.array([[pr[8], pr[9], pr[10]] for pr in per])
+    inv = np.array([pr[7] for pr in per])  # (4, 3, 3) over (hip, knee, wheel)
+    Ma = inv @ L_star  # Eq. (22)
+    M = np.zeros((4, 4, 7))
+    M[:, [0, 1, 3]] = Ma
+    N = np.zeros((4, 4))
+    N[:, [0, 1, 3]] = inv[:, :, 1]
+    r = np.array([pr[1] for pr in per])
+    t = np.array([pr[2] for pr in per])
+    n = np.array([pr[3] for pr in per])
+    frame = np.stack([t, fcross(n, t), n], axis=-2)
+    contact = ContactGeometry(point_world=r, frame_world=frame, r=r, frame=frame, gap=np.zeros(4))
+    s = np.linalg.svd(J_star[:, :, [0, 1, 3]], compute_uv=False)
+    return InverseVelocity(
+        qdot=qdot,
+        steering=np.array(gam),
+        q=qn,
+        v_p=np.array(v_p),
+        xdot=np.array(xdot, dtype=float),
+        contact=contact,
+        condition=s[:, 0] / s[:, 2],
+        damped=np.zeros(4, dtype=bool),
+        eq19_residual=np.abs(np.array(fs)),
+        J_star=J_star,
+        L_star=L_star,
+        M=M,
+        normal_rate=np.array(s_rate, dtype=float),
+        N=N,
+    )
+
+
+def _with_batch_axis(inv: InverseVelocity) -> InverseVelocity:
+    """The same result with a leading batch axis of length one."""
+    c = inv.contact
+    contact = ContactGeometry(
+        point_world=c.point_world[None],
+        frame_world=c.frame_world[None],
+        r=c.r[None],
+        frame=c.frame[None],
+        gap=c.gap[None],
+    )
+    fields = {
+        k: getattr(inv, k)[None]
+        for k in inv.__dataclass_fields__
+        if k != "contact" and getattr(inv, k) is not None
+    }
+    return InverseVelocity(contact=contact, **fields)

@@ -1,0 +1,99 @@
+"""Load balancing on the twist mode: an extension of ours beyond the paper (Section 4.3).
+
+Why. The posture vector p = (roll, pitch, z_g, x_1..n) of Eq. (15) moves the contact heights
+only through the three rigid modes of a plane (z_g, roll, pitch). With four or more wheels the
+leg-height space has further modes that no platform motion produces; for four legs one, the
+*twist* (for Hylos about ``(+1, -1, -1, +1)`` in FL, FR, RL, RR order). The paper's
+average-plane normal estimator averages the twist away, so on twisted ground a stiff
+four-legged robot rests on a diagonal with one wheel lifted, and Eq. (24) never sees it.
+
+What. With sensed normal wheel loads f (``SensorReading.wheel_forces``, e.g. contact sensors),
+the load imbalance is the part of f in the support's null space,
+``f_N = P f``, ``P = I - A (A^t A)^-1 A^t``, ``A = [1, x_i, y_i]`` (n x 3, the contacts in the
+platform frame): the loads a rigid plane motion cannot change. Each wheel is then asked to
+move along its contact normal, relative to the ground, at::
+
+    s_i = k_w n (P f)_i / sum_j f_j        [m/s]   (s_i < 0: push into the ground = extend)
+
+For four wheels P = w w^t / |w|^2 with w the twist mode, so with w scaled to |w|^2 = 4 this is
+``s = k_w delta w``, ``delta = (w . f) / sum f`` the diagonal load difference over the total
+(+1: all the load on the FL-RR diagonal). The legs of the overloaded diagonal retract and
+those of the unloaded one extend until the diagonal loads are equal; the twist mode does not
+move the platform (sum_i s_i = 0 and it carries no roll or pitch), so it does not disturb
+Eq. (24). With three wheels (or fewer) the null space is empty and s = 0; without force
+readings (sum f ~ 0, or none) s = 0.
+
+Loop gain. With a contact stiffness k_c per wheel [N/m], a twist displacement e per wheel
+changes delta by about ``4 k_c e / sum f``: the loop rate is ``k_w 4 k_c / sum f`` [1/s] and
+with a control period T it is stable for ``k_w 4 k_c T / sum f < 2`` (deadbeat at 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+#: default twist gain k_w [m/s]: the per-leg normal rate at a fully unbalanced diagonal.
+DEFAULT_TWIST_GAIN = 0.01
+#: total sensed load [N] below which the loads carry no information (airborne): s = 0.
+MIN_TOTAL_LOAD = 1e-6
+
+
+def support_null_projector(r: npt.ArrayLike) -> np.ndarray:
+    """P = I - A (A^t A)^-1 A^t, A = [1, x_i, y_i]: (..., n, n) projector on the leg-height
+    combinations no rigid plane motion (z, roll, pitch) produces (the twist for n = 4).
+
+    Parameters
+    ----------
+    r : (..., n, 3) or (..., n, 2) contact points in the platform frame [m] (x, y used).
+    """
+    r = np.asarray(r, dtype=float)
+    n = r.shape[-2]
+    A = np.concatenate([np.ones(r.shape[:-1] + (1,)), r[..., :2]], axis=-1)
+    if n <= 3:
+        return np.zeros(r.shape[:-2] + (n, n))
+    At = np.swapaxes(A, -1, -2)
+    return np.eye(n) - A @ np.linalg.solve(At @ A, At)
+
+
+def twist_mode(r: npt.ArrayLike) -> np.ndarray:
+    """The four-wheel twist mode w (..., 4) with |w|^2 = 4 and w_0 > 0 (Hylos: ~(1, -1, -1, 1)).
+
+    The null vector of A^t (A = [1, x_i, y_i]): w_i = (-1)^i det(A without row i).
+    """
+    r = np.asarray(r, dtype=float)
+    A = np.concatenate([np.ones(r.shape[:-1] + (1,)), r[..., :2]], axis=-1)
+    minors = np.stack([np.delete(A, i, axis=-2) for i in range(4)], axis=-3)
+    w = np.linalg.det(minors) * np.array([1.0, -1.0, 1.0, -1.0])
+    w = w * np.where(w[..., :1] < 0, -1.0, 1.0)
+    return 2.0 * w / np.linalg.norm(w, axis=-1, keepdims=True)
+
+
+def twist_rates(
+    r: npt.ArrayLike, wheel_forces: npt.ArrayLike, gain: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Normal rates s (..., n) [m/s] and the load imbalance (...) of the module docstring.
+
+    Parameters
+    ----------
+    r : (..., n, 3) contact points, platform frame [m].
+    wheel_forces : (..., n) sensed normal loads [N] (negative values are read as 0).
+    gain : k_w [m/s].
+
+    Returns
+    -------
+    s : (..., n) ``k_w n (P f)_i / sum f`` (0 where sum f is ~0 or n <= 3).
+    imbalance : (...) ``sqrt(n) |P f| / sum f`` signed by the first wheel's component; for four
+        wheels the diagonal load difference ``delta = (w . f) / sum f`` in [-1, 1].
+    """
+    f = np.maximum(np.asarray(wheel_forces, dtype=float), 0.0)
+    n = f.shape[-1]
+    P = support_null_projector(r)
+    fN = np.einsum("...ij,...j->...i", P, f)
+    total = f.sum(axis=-1)
+    ok = total > MIN_TOTAL_LOAD
+    inv_total = np.where(ok, 1.0 / np.where(ok, total, 1.0), 0.0)
+    s = gain * n * fN * inv_total[..., None]
+    sign = np.where(fN[..., 0] < 0, -1.0, 1.0)
+    imbalance = sign * np.sqrt(n) * np.linalg.norm(fN, axis=-1) * inv_total
+    return s, imbalance
