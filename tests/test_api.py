@@ -10,6 +10,7 @@ PACKAGES = [
     "hylos.criteria",
     "hylos.posture",
     "hylos.control",
+    "hylos.sim",
 ]
 
 
