@@ -11,6 +11,8 @@ PACKAGES = [
     "hylos.posture",
     "hylos.control",
     "hylos.sim",
+    "hylos.model",
+    "hylos.report",
 ]
 
 

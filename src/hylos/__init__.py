@@ -21,6 +21,7 @@ from hylos.errors import (
 )
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.params import HylosParams, load_params
+from hylos.model.registry import builtin_robot_names, get_vehicle
 from hylos.model.vehicle import ChainGeometry, Vehicle
 from hylos.posture import Pose, place_on_terrain, suboptimal_posture
 from hylos.terrain import PlaneTerrain, Terrain
@@ -49,6 +50,8 @@ __all__ = [
     "WheelsOffGroundError",
     "__version__",
     "analyze",
+    "builtin_robot_names",
+    "get_vehicle",
     "evaluate",
     "load_params",
     "nominal_on_slope",
