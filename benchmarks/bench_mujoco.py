@@ -5,7 +5,9 @@ library's PostureController, "suboptimal-simple" = the engine's compact stand-in
 ``mj_step`` on the same compiled model (same terrain, actuators and contacts, constant commands,
 no sensors, controller or logging) for the same number of steps. ``rtf`` = simulated time / wall
 time; ``ratio`` = raw wall time / closed-loop wall time (goal >= 0.85); goal rtf >= 30. Last row:
-time per rendered video frame (320x240, EGL).
+time per rendered video frame (320x240, EGL). The "scenario" rows run the built-in
+``paper-sim-irregular`` through the scenario engine (sensors incl. the period-averaged wheel
+loads, load balancing); a run that tips over stops early, so its sim time is shorter.
 """
 
 from __future__ import annotations
@@ -58,6 +60,35 @@ def loop_row(name: str, controller) -> dict:
     }
 
 
+def scenario_row(controller: str) -> dict:
+    """``paper-sim-irregular`` as ``hylos simulate`` runs it (scenario adapter, wheel-load
+    filter, load balancing), against raw ``mj_step`` on its compiled model."""
+    from hylos.sim.mujoco_engine import build_mujoco_simulation
+    from hylos.sim.scenario import load_scenario
+
+    sc = load_scenario("paper-sim-irregular").with_overrides(controller=controller)
+    sim, adapter, _ = build_mujoco_simulation(sc)
+    res = sim.run()
+    sim.reset()
+    rigid = make_controller("none", sim.vehicle)
+    sim._apply_command(rigid.command(sim.measure(0, sc.speed, False)), False)
+    n = res.physics_steps
+    t0 = time.perf_counter()
+    mujoco.mj_step(sim.model, sim.data, nstep=n)
+    raw = time.perf_counter() - t0
+    return {
+        "case": f"scenario {controller}",
+        "sim_s": res.sim_time,
+        "steps": n,
+        "wall_s": res.wall_time,
+        "rtf": res.real_time_factor,
+        "raw_steps_per_s": n / raw,
+        "raw_rtf": n * sim.model.opt.timestep / raw,
+        "ratio": raw / res.wall_time,
+        "tipped": res.tipped_over,
+    }
+
+
 def video_row() -> dict:
     sim = MujocoSimulation(
         HylosClosedForm(),
@@ -82,6 +113,8 @@ def main() -> None:
         loop_row(
             "suboptimal-simple", make_controller("suboptimal", vehicle, implementation="simple")
         ),
+        scenario_row("none"),
+        scenario_row("suboptimal"),
     ]
     print(
         table(

@@ -15,7 +15,13 @@ from hylos.errors import InvalidParameterError, SimulationError
 from hylos.geometry.rotations import platform_to_world
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.mjcf_hylos import hylos_mjcf
-from hylos.sim.mujoco_settings import ActuatorSettings, ContactSettings
+from hylos.sim.mujoco_settings import (
+    ActuatorSettings,
+    ContactSettings,
+    TyreSettings,
+    stable_twist_gain,
+    twist_stiffness,
+)
 from hylos.sim.mujoco_sim import (
     FaultConfig,
     MujocoSimulation,
@@ -260,3 +266,110 @@ def _ffmpeg_frames(path):
 
     with iio2.get_reader(str(path), format="FFMPEG") as reader:
         return [f for f in reader]
+
+
+def _twist_experiment(tyre: TyreSettings | None, e: float = 5e-4):
+    """Settle on flat ground, then move the wheel set-points by e (+1, -1, -1, +1) along the
+    platform z (hip by -e w / l_1, knee by the opposite angle: the lower link stays vertical,
+    the wheel moves straight down); returns (loads before, loads after, sink before) [N, m]."""
+    sim = hylos_simulation(PlaneTerrain(0.0), SimConfig(duration=0.1, tyre=tyre))
+    sim.reset()
+    m, d = sim.model, sim.data
+    import mujoco
+
+    mujoco.mj_step(m, d, nstep=1000)
+
+    def loads() -> np.ndarray:
+        acc = np.zeros(4)
+        for _ in range(200):
+            mujoco.mj_step(m, d)
+            acc += sim.measure(0.0, 0.0, False).wheel_load
+        return acc / 200
+
+    f0 = loads()
+    sink = VEHICLE.wheel_radius - d.xpos[sim.map.wheel_bodies][:, 2]
+    w = np.array([1.0, -1.0, -1.0, 1.0])
+    dalpha = -e * w / 0.2  # d z / d alpha = l_1 = 0.2 m at the nominal posture
+    for i in range(4):
+        d.act[m.actuator_actadr[sim.map.actuator[i, 0]]] += dalpha[i]
+        d.act[m.actuator_actadr[sim.map.actuator[i, 1]]] -= dalpha[i]
+    mujoco.mj_step(m, d, nstep=1000)
+    return f0, loads(), sink
+
+
+@pytest.mark.parametrize("k_tyre", [5000.0, 10000.0])
+def test_tyre_sink_and_twist_stiffness_match_the_model(k_tyre):
+    """A tyre of k N/m sinks load / k under the resting robot (MuJoCo's direct solref mapped
+    by TyreSettings), and the twist loop's stiffness (diagonal load change per twist
+    displacement, (w . df) / (4 e)) is the legs' servos in series with the tyres
+    (twist_stiffness), within 10 %."""
+    tyre = TyreSettings(stiffness=k_tyre)
+    e = 5e-4
+    f0, f1, sink = _twist_experiment(tyre, e)
+    np.testing.assert_allclose(f0, WEIGHT / 4, rtol=1e-3)
+    np.testing.assert_allclose(sink, f0 / k_tyre, rtol=0.01)
+    w = np.array([1.0, -1.0, -1.0, 1.0])
+    measured = (w @ (f1 - f0)) / (4 * e)
+    k_series = 1.0 / (1.0 / (2000.0 / 0.2**2) + 1.0 / k_tyre)  # hip servo kp / l_1^2, tyre
+    assert twist_stiffness(VEHICLE, tyre_stiffness=k_tyre) == pytest.approx(k_series, rel=1e-6)
+    assert measured == pytest.approx(k_series, rel=0.10)
+
+
+def test_stable_twist_gain_follows_the_rule():
+    # g = k_w n k_c T / sum f  ->  k_w = 0.5 * 117.72 / (4 * 5e4 * 0.1)
+    assert stable_twist_gain(5e4, 117.72, 0.1) == pytest.approx(0.0029430)
+    with pytest.raises(InvalidParameterError, match=r"\(0, 2\)"):
+        stable_twist_gain(5e4, 117.72, 0.1, loop_gain=2.0)
+    with pytest.raises(InvalidParameterError, match="stiffness"):
+        stable_twist_gain(0.0, 117.72, 0.1)
+
+
+def test_braked_hylos_with_tyres_holds_on_34deg_without_creep():
+    """The tyre's friction rows keep the stiff reference: still < 0.2 mm/s of creep facing
+    downhill on 34 deg. (Sideways, 34 deg is 1.1 deg below the rigid tip-over angle, and the
+    compliant downhill tyres tip the robot over: tyres lower the tip-over angle.)"""
+    q, pose, terrain = nominal_on_slope(VEHICLE, math.radians(34), 0.0)
+    sim = hylos_simulation(terrain, SimConfig(duration=3.0, yaw=0.0, tyre=TyreSettings()))
+    res = sim.run()
+    sel = res.t >= 1.0
+    drift = np.linalg.norm(res.position[sel][-1] - res.position[sel][0])
+    assert drift / (res.t[sel][-1] - res.t[sel][0]) < 2e-4
+    assert not res.tipped_over
+
+
+def test_wheel_load_filter_is_the_mean_over_the_control_period():
+    """The controller's wheel loads with "mean" are the average of the per-step contact
+    sensors since the previous tick (recomputed here by stepping a twin simulation)."""
+    import mujoco
+
+    seen = []
+
+    class Recorder:
+        name = "recorder"
+
+        def __init__(self) -> None:
+            self.inner = make_controller("none", VEHICLE)
+
+        def command(self, m):
+            seen.append(m.wheel_load.copy())
+            return self.inner.command(m)
+
+    terrain = HeightfieldTerrain.from_terrain(PlaneTerrain(0.0), ((-1.0, 2.0), (-0.6, 0.6)), 0.04)
+    cfg = SimConfig(duration=0.2, speed=0.3, settle_time=0.0, log_rate=10.0)
+    MujocoSimulation(VEHICLE, hylos_mjcf(), terrain, cfg, Recorder()).run()
+    twin = MujocoSimulation(VEHICLE, hylos_mjcf(), terrain, cfg, Recorder())
+    twin.reset()
+    seen_twin = list(seen)
+    seen.clear()
+    m, d = twin.model, twin.data
+    twin._apply_command(twin.controller.command(twin.measure(0.0, 0.0, False)), False)
+    acc = np.zeros(4)
+    for _ in range(50):  # one control period, 0.1 s at 2 ms
+        mujoco.mj_step(m, d)
+        zp = d.xmat[twin.map.platform_body].reshape(3, 3)[:, 2]
+        acc += -(d.sensordata[twin._force_idx].reshape(-1, 3) @ zp)
+    # the run's second tick saw the mean of the first period (platform z read at the tick:
+    # it tilts by < 1e-3 rad here, hence the tolerance)
+    np.testing.assert_allclose(seen_twin[1], acc / 50, rtol=2e-3, atol=0.05)
+    with pytest.raises(InvalidParameterError, match="mean, instant"):
+        SensorConfig(wheel_load_filter="median")

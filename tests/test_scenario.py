@@ -132,3 +132,59 @@ def test_cli_writes_log_figure_and_summary(tmp_path, monkeypatch):
     )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["controller"] == "none" and summary["simulated_time_s"] == pytest.approx(0.5)
+
+
+def test_controller_twist_gain_reaches_the_posture_controller():
+    from hylos.sim.scenario import build_controller
+
+    sc = scenario_from_dict({**MINIMAL, "controller": {"twist_gain": 0.02}})
+    assert sc.twist_gain == 0.02
+    assert build_controller(sc, sc.build_vehicle()).twist_gain == 0.02
+    default = scenario_from_dict(MINIMAL)
+    assert default.twist_gain is None
+    from hylos.control.load_balance import DEFAULT_TWIST_GAIN
+
+    assert build_controller(default, default.build_vehicle()).twist_gain == DEFAULT_TWIST_GAIN
+    with pytest.raises(ScenarioError, match="controller.twist_gain"):
+        scenario_from_dict({**MINIMAL, "controller": {"twist_gain": -1.0}})
+
+
+def test_filtered_minimum_normal_force_ignores_a_one_sample_dip():
+    """Constant 30 N on four wheels at 50 Hz, one sample of one wheel at 0 N: the raw minimum
+    over the mean is 0; over the 0.2 s window (10 samples) the dip weighs 1/10, so the
+    filtered minimum is 27 N over the mean (30 - 30 / (4 * 100) N)."""
+    import numpy as np
+
+    from hylos.sim.log import SimLog
+    from hylos.sim.summary import moving_average, summarize
+
+    k = 100
+    t = np.arange(k) * 0.02
+    force = np.zeros((k, 4, 3))
+    force[..., 2] = 30.0
+    force[40, 1, 2] = 0.0
+    mean = 30.0 - 30.0 / (4 * k)
+    zeros = np.zeros(k)
+    log = SimLog(
+        channels={
+            "time": t,
+            "pitch": zeros,
+            "roll": zeros,
+            "p_target": np.zeros((k, 7)),
+            "force": force,
+            "margin": np.full(k, 0.5),
+            "in_contact": force[..., 2] > 0.5,
+            "position": np.zeros((k, 3)),
+            "ground_pitch": zeros,
+            "ground_roll": zeros,
+            "speed_saturated": np.zeros(k, dtype=bool),
+            "joint_limited": np.zeros((k, 4, 4), dtype=bool),
+        },
+        labels={},
+        meta={},
+    )
+    s = summarize(log, wall_time=1.0)
+    assert s["min_normal_over_mean"] == 0.0
+    assert s["min_normal_over_mean_filtered"] == pytest.approx(27.0 / mean)
+    assert s["normal_filter_window_s"] == 0.2
+    assert moving_average(force[..., 2], t).shape == (k - 9, 4)

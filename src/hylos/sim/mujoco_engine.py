@@ -26,9 +26,23 @@ Importing this module registers (see :mod:`hylos.sim.scenario`; it is one of its
     wheel_collision = "sphere" # or "cylinder"
     implementation = "library" # "library": hylos.control.PostureController; "simple": the
                                # engine's SimpleSuboptimalController stand-in
-    twist_gain = 0.3          # load-balancing gain: PostureController's ``twist_gain`` (when
-                              # that version has it) or the stand-in's ``k_twist``; omitted:
-                              # each controller's default
+    twist_gain = 0.003        # [m/s] load-balancing gain: PostureController's ``twist_gain``
+                              # or the stand-in's ``k_twist``; overrides ``[controller]
+                              # twist_gain``; both omitted: with tyres the library controller
+                              # gets the gain of the stability rule, g = k_w n k_c T / sum f
+                              # = twist_loop_gain with k_c the measured servo + tyre stiffness
+                              # (hylos.sim.mujoco_settings.stable_twist_gain); without tyres
+                              # and for the stand-in each controller's own default
+    twist_loop_gain = 0.5     # g of that rule, in (0, 2)
+    wheel_load_filter = "mean" # contact-force sensors averaged over the control period
+                              # ("mean") or sampled at the tick ("instant")
+    tyre_stiffness = 0.0      # [N/m] compliant tyres (hylos.sim.mujoco_settings.TyreSettings;
+                              # e.g. 5000-10000 for a small rover's rubber/foam tyre, 3-6 mm
+                              # under a quarter of Hylos); 0 (default) = MuJoCo's stiff
+                              # contacts (~1.6e6 N/m). The paper scenarios use 5000 with
+                              # settle_time = 1.0 (the tyre mode settles in ~0.5 s)
+    tyre_damping_ratio = 1.0  # of the tyre on a quarter of the vehicle's mass
+    tyre_impedance = 0.9      # MuJoCo impedance d of the tyre rows, in (0, 1)
     terrain_cell = 0.04       # [m] grid of sampled analytic terrains
     terrain_margin = 2.0      # [m] around the planned path of sampled terrains
     encoder_resolution = 0.0  # [rad]
@@ -243,6 +257,11 @@ _TOP = {
     "wheel_collision": "sphere",
     "implementation": "library",
     "twist_gain": None,
+    "twist_loop_gain": 0.5,
+    "wheel_load_filter": "mean",
+    "tyre_stiffness": 0.0,
+    "tyre_damping_ratio": 1.0,
+    "tyre_impedance": 0.9,
     "terrain_cell": 0.04,
     "terrain_margin": 2.0,
     "encoder_resolution": 0.0,
@@ -339,6 +358,26 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
         )
     if out["twist_gain"] is not None:
         out["twist_gain"] = _num(source, "twist_gain", out["twist_gain"], lo=0.0)
+    out["tyre_stiffness"] = _num(source, "tyre_stiffness", out["tyre_stiffness"], lo=0.0)
+    out["tyre_damping_ratio"] = _num(
+        source, "tyre_damping_ratio", out["tyre_damping_ratio"], lo=0.0
+    )
+    d_imp = _num(source, "tyre_impedance", out["tyre_impedance"], lo=0.0, strict=True)
+    if d_imp >= 1:
+        raise _err(source, "tyre_impedance", f"{d_imp} must be in (0, 1)")
+    out["tyre_impedance"] = d_imp
+    g = _num(source, "twist_loop_gain", out["twist_loop_gain"], lo=0.0, strict=True)
+    if g >= 2:
+        raise _err(source, "twist_loop_gain", f"{g} must be < 2 (the twist loop's stability)")
+    out["twist_loop_gain"] = g
+    from hylos.sim.mujoco_sim import WHEEL_LOAD_FILTERS
+
+    if out["wheel_load_filter"] not in WHEEL_LOAD_FILTERS:
+        raise _err(
+            source,
+            "wheel_load_filter",
+            f"{out['wheel_load_filter']!r}; choose one of {', '.join(WHEEL_LOAD_FILTERS)}",
+        )
     # faults
     f = out["faults"]
     f["inclinometer_noise_deg"] = _num(
@@ -533,9 +572,41 @@ class ScenarioControllerAdapter:
         )
 
 
+def twist_gain_for(sc, vehicle, options: dict[str, Any]) -> tuple[float | None, str]:
+    """The load-balancing gain k_w [m/s] of a MuJoCo run and where it comes from.
+
+    ``[mujoco] twist_gain``, else ``[controller] twist_gain``, else (None, "stand-in default")
+    for ``implementation = "simple"``, else without tyres (``tyre_stiffness = 0``) None (the
+    library's default, 0.01 m/s), else the stability rule
+    (:func:`~hylos.sim.mujoco_settings.stable_twist_gain`): ``k_w = g sum f / (n k_c T)``
+    with g = ``twist_loop_gain``, sum f the weight, T the control period and k_c
+    (:func:`~hylos.sim.mujoco_settings.twist_stiffness`) the legs' servo stiffness in series
+    with the tyres'.
+    """
+    from hylos.kinetostatics.statics import GRAVITY
+    from hylos.sim.mujoco_settings import ActuatorSettings, stable_twist_gain, twist_stiffness
+
+    if options.get("twist_gain") is not None:
+        return float(options["twist_gain"]), "[mujoco] twist_gain"
+    if getattr(sc, "twist_gain", None) is not None:
+        return float(sc.twist_gain), "[controller] twist_gain"
+    if options["implementation"] == "simple":
+        return None, "stand-in default"
+    if not options.get("tyre_stiffness"):
+        # stiff contacts: the rule would give ~0.003 m/s, too slow to follow the terrain's
+        # twist once a wheel has lifted (measured: paper-exp-irregular roll error 25 deg
+        # against 1.5 deg with the library's 0.01 m/s, loop gain 1.6 < 2)
+        return None, "library default (stiff contacts)"
+    k_c = twist_stiffness(vehicle, ActuatorSettings(), options["tyre_stiffness"])
+    g = options["twist_loop_gain"]
+    k_w = stable_twist_gain(k_c, vehicle.total_mass * GRAVITY, 1.0 / sc.rate_hz, vehicle.n_legs, g)
+    return k_w, f"stability rule: loop gain {g:g}, k_c = {k_c:.3g} N/m"
+
+
 def build_scenario_controller(sc, vehicle, options: dict[str, Any]) -> ScenarioControllerAdapter:
-    """The adapter running the scenario's controller (``[mujoco] implementation``)."""
-    twist = options.get("twist_gain")
+    """The adapter running the scenario's controller (``[mujoco] implementation``); the
+    load-balancing gain from :func:`twist_gain_for`."""
+    twist, twist_source = twist_gain_for(sc, vehicle, options)
     if options["implementation"] == "simple":
         if sc.controller not in ("none", "suboptimal"):
             raise ScenarioError(
@@ -560,7 +631,7 @@ def build_scenario_controller(sc, vehicle, options: dict[str, Any]) -> ScenarioC
                 f"{sc.source}: mujoco.twist_gain: this PostureController has no load-balancing "
                 "term (no 'twist_gain' option); remove the key or use implementation = 'simple'"
             )
-    return ScenarioControllerAdapter(
+    adapter = ScenarioControllerAdapter(
         inner,
         speed=sc.speed,
         lateral=sc.lateral,
@@ -568,6 +639,9 @@ def build_scenario_controller(sc, vehicle, options: dict[str, Any]) -> ScenarioC
         heading=sc.heading,
         heading_gain=sc.heading_gain,
     )
+    adapter.twist_gain = getattr(inner, "twist_gain", None)
+    adapter.twist_gain_source = twist_source
+    return adapter
 
 
 # --- building the simulation ------------------------------------------------------------------
@@ -601,7 +675,7 @@ def mujoco_terrain(sc, terrain: Terrain, options: dict[str, Any]) -> Terrain:
 
 def sim_config(sc, options: dict[str, Any]):
     """The :class:`~hylos.sim.mujoco_sim.SimConfig` of a scenario."""
-    from hylos.sim.mujoco_settings import ContactSettings
+    from hylos.sim.mujoco_settings import ContactSettings, TyreSettings
     from hylos.sim.mujoco_sim import FaultConfig, SafetyLimits, SensorConfig, SimConfig
 
     f, s = options["faults"], options["safety"]
@@ -630,6 +704,7 @@ def sim_config(sc, options: dict[str, Any]):
             sensors=SensorConfig(
                 inclinometer_noise=sc.inclinometer_noise,
                 encoder_resolution=options["encoder_resolution"],
+                wheel_load_filter=options["wheel_load_filter"],
             ),
             faults=faults,
             safety=SafetyLimits(
@@ -640,6 +715,13 @@ def sim_config(sc, options: dict[str, Any]):
             ),
             contact=ContactSettings(timestep=dt, solref=(max(0.004, 2 * dt), 1.0)),
             wheel_collision=options["wheel_collision"],
+            tyre=TyreSettings(
+                stiffness=options["tyre_stiffness"],
+                damping_ratio=options["tyre_damping_ratio"],
+                impedance=options["tyre_impedance"],
+            )
+            if options["tyre_stiffness"] > 0
+            else None,
         )
     except InvalidParameterError as exc:
         raise ScenarioError(f"{sc.source}: [mujoco] {exc}") from None
@@ -839,6 +921,9 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "timestep_s": res.timestep,
         "video_frames": res.video_frames,
         "controller_implementation": "library" if adapter._library else "simple",
+        "twist_gain_m_per_s": getattr(adapter, "twist_gain", None),
+        "twist_gain_source": getattr(adapter, "twist_gain_source", None),
+        "wheel_load_filter": sim.config.sensors.wheel_load_filter,
     }
     meta = {
         "engine": ENGINE_NAME,
@@ -965,6 +1050,7 @@ __all__ = [
     "TickRecord",
     "build_mujoco_simulation",
     "build_scenario_controller",
+    "twist_gain_for",
     "display_available",
     "mujoco_options",
     "mujoco_terrain",

@@ -38,6 +38,7 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 
 import mujoco
+import numpy as np
 
 from hylos.errors import InvalidParameterError
 
@@ -91,6 +92,73 @@ class ActuatorSettings:
     wheel_kp: float = 100.0
     steer_kp: float = 20.0
     dampratio: float = 1.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TyreSettings:
+    """A compliant tyre (radial spring-damper) between each wheel and the ground.
+
+    MuJoCo's contacts with :class:`ContactSettings` are nearly rigid (about 1.6e6 N/m per
+    Hylos wheel, 18 um of sink under 29 N); real Hylos has rubber tyres and the paper's
+    simulator [7] modelled the wheel-ground interaction. A tyre is an explicit contact pair
+    (wheel geom, terrain) whose normal row uses MuJoCo's *direct* reference
+    ``solref = (-s, -b)`` with a constant impedance ``solimp = (d, d, ...)``. In MuJoCo's
+    soft-constraint model the static force of such a row is ``f = (s r + b v) / R`` with
+    ``R = (1 - d) / d * A_hat`` and ``K = s / d^2``, ``B = b / d`` (``A_hat`` the row's
+    approximate inverse mass, ``body_invweight0`` of the wheel body), so::
+
+        s = k (1 - d) A_hat,   b = c (1 - d) A_hat
+
+    gives a tyre of stiffness ``k`` [N/m] and damping ``c`` [N s/m] in quasi-statics
+    (checked by ``tests/test_mujoco_sim.py``: sink = load / k). The friction rows keep the
+    stiff ``solreffriction = ContactSettings.solref`` and the regulariser of impedance d, so
+    the braked robot still holds on 34 deg. Dynamically, MuJoCo adds ``d / (1 - d)`` times the
+    contact's effective mass to the tyre mode (``d = 0.9``: a tyre mode near 3 Hz instead of
+    the ~9 Hz of a real 1e4 N/m tyre under a quarter of Hylos; a lower d would be closer but
+    softens friction as 1/(1 - d)).
+
+    Known limitation: MuJoCo makes one contact per heightfield prism the wheel overlaps, and
+    each gets the full stiffness; a soft tyre sinks enough (3-6 mm) to touch one to three
+    prisms, so on a *heightfield* the wheel load rings while rolling (measured: +-7 N per
+    wheel at 0.3 m/s on a flat 4 cm grid, against 0.6 N with stiff contacts; on a MuJoCo
+    plane 0.01 N). Hence off by default.
+
+    stiffness : k [N/m] per wheel (default 1.0e4: a small rover's rubber/foam tyre, 3 mm of
+        deflection under a quarter of Hylos' 118 N).
+    damping_ratio : zeta of MuJoCo's tyre mode: ``c = 2 zeta sqrt(k m_q / (1 - d))`` with
+        m_q the vehicle's mass over the wheel count (:meth:`mode_mass`; without the
+        ``1 / (1 - d)`` the mode is under-damped, zeta / sqrt(10) at d = 0.9, and the rolling
+        robot's wheel loads ring by +-15 N on flat ground).
+    impedance : d in (0, 1).
+    """
+
+    stiffness: float = 1.0e4
+    damping_ratio: float = 1.0
+    impedance: float = 0.9
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
+            raise InvalidParameterError(f"tyre stiffness = {self.stiffness!r} N/m: must be > 0")
+        if not (math.isfinite(self.damping_ratio) and self.damping_ratio >= 0):
+            raise InvalidParameterError(f"tyre damping_ratio = {self.damping_ratio!r}: >= 0")
+        if not 0 < self.impedance < 1:
+            raise InvalidParameterError(f"tyre impedance = {self.impedance!r}: must be in (0, 1)")
+
+    def solref(self, inv_weight: float, quarter_mass: float) -> tuple[float, float]:
+        """MuJoCo's direct ``(-s, -b)`` for a wheel of ``inv_weight`` A_hat [1/kg]."""
+        c = 2.0 * self.damping_ratio * math.sqrt(self.stiffness * self.mode_mass(quarter_mass))
+        scale = (1.0 - self.impedance) * inv_weight
+        return (-self.stiffness * scale, -c * scale)
+
+    def mode_mass(self, quarter_mass: float) -> float:
+        """The mass [kg] of MuJoCo's tyre mode: ``m_q (1 + d / (1 - d)) = m_q / (1 - d)``."""
+        return quarter_mass / (1.0 - self.impedance)
+
+    def solimp(self) -> tuple[float, float, float, float, float]:
+        return (self.impedance, self.impedance, 0.001, 0.5, 2.0)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -198,3 +266,83 @@ def apply_actuator_settings(
                 act.ctrlrange = [-v, v]
         out[name] = act.name
     return out
+
+
+# --- the load-balancing (twist) loop on these settings ----------------------------------------
+#: loop gain g = k_w n k_c T / sum f aimed at by :func:`stable_twist_gain` (stable for g < 2,
+#: see :mod:`hylos.control.load_balance`; with the period-averaged load sensor the closed loop
+#: is z^2 + (g/2 - 1) z + g/2 = 0: g = 0.5 gives poles of modulus 0.5, well damped).
+DEFAULT_TWIST_LOOP_GAIN = 0.5
+
+
+def leg_normal_stiffness(
+    vehicle, actuators: ActuatorSettings | None = None, q: np.ndarray | None = None
+) -> np.ndarray:
+    """(n_legs,) stiffness [N/m] of each leg's position servos seen at its wheel along the
+    platform z axis (the contact normal on flat ground), at configuration q (default nominal).
+
+    Each posture joint j is a servo of stiffness ``leg_kp`` [N m/rad] (or [N/m] for a slide);
+    with ``J_ij = d z_i / d q_ij`` (the wheel centre's height in the platform frame, central
+    differences on ``vehicle.chain``) the compliance is ``c_i = sum_j J_ij^2 / kp``. For Hylos
+    at the nominal posture only the hip moves the wheel vertically (lever l_1 = 0.2 m):
+    ``2000 / 0.2^2 = 5.0e4 N/m``.
+    """
+    a = actuators if actuators is not None else ActuatorSettings()
+    from hylos.model.vehicle import POSTURE
+
+    q0 = np.array(vehicle.q_nominal if q is None else q, dtype=float)
+    posture = vehicle.role_mask(POSTURE)
+    h = 1e-6
+    comp = np.zeros(vehicle.n_legs)
+    for j in range(vehicle.n_joints):
+        if not np.any(posture[:, j]):
+            continue
+        qp, qm = q0.copy(), q0.copy()
+        qp[:, j] += h
+        qm[:, j] -= h
+        dz = (vehicle.chain(qp).wheel_center[:, 2] - vehicle.chain(qm).wheel_center[:, 2]) / (2 * h)
+        comp += np.where(posture[:, j], dz**2 / a.leg_kp, 0.0)
+    with np.errstate(divide="ignore"):
+        return np.where(comp > 0, 1.0 / np.maximum(comp, 1e-300), np.inf)
+
+
+def twist_stiffness(
+    vehicle, actuators: ActuatorSettings | None = None, tyre_stiffness: float | None = None
+) -> float:
+    """Effective contact stiffness k_c [N/m] per wheel of the twist loop: each leg's servo
+    stiffness (:func:`leg_normal_stiffness`) in series with the tyre's (``tyre_stiffness``;
+    None: MuJoCo's rigid-like contact, about 1.6e6 N/m for Hylos with :class:`ContactSettings`,
+    neglected), averaged over the legs. Measured in MuJoCo by
+    ``tests/test_mujoco_sim.py::test_twist_stiffness_matches_the_measured_one``.
+    """
+    k_leg = leg_normal_stiffness(vehicle, actuators)
+    comp = 1.0 / k_leg
+    if tyre_stiffness is not None:
+        comp = comp + 1.0 / tyre_stiffness
+    return float(np.mean(1.0 / comp))
+
+
+def stable_twist_gain(
+    stiffness: float,
+    total_load: float,
+    period: float,
+    n_wheels: int = 4,
+    loop_gain: float = DEFAULT_TWIST_LOOP_GAIN,
+) -> float:
+    """The twist gain k_w [m/s] giving the loop gain ``g = k_w n k_c T / sum f`` (stability
+    rule of :mod:`hylos.control.load_balance`, stable for g < 2).
+
+    Parameters
+    ----------
+    stiffness : k_c [N/m] per wheel (:func:`twist_stiffness`).
+    total_load : sum of the normal loads [N] (the weight m g on flat ground).
+    period : control period T [s].
+    n_wheels : n.
+    loop_gain : g, in (0, 2).
+    """
+    for label, value in (("stiffness", stiffness), ("total_load", total_load), ("period", period)):
+        if not (math.isfinite(value) and value > 0):
+            raise InvalidParameterError(f"{label} = {value!r}: must be a finite number > 0")
+    if not 0 < loop_gain < 2:
+        raise InvalidParameterError(f"loop_gain = {loop_gain!r}: must be in (0, 2) (stability)")
+    return loop_gain * total_load / (n_wheels * stiffness * period)

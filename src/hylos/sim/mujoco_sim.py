@@ -22,7 +22,10 @@ white noise and a bias; seeded), joint encoders (optionally quantised), and per-
 forces (the contact sensors, read as one array: no Python loop over contacts).
 
 Loop (:class:`MujocoSimulation`): physics at ``timestep`` (2 ms), log samples at ``log_rate``,
-the controller at its rate (10 Hz) on the simulated sensors. Stepping between events uses
+the controller at its rate (10 Hz) on the simulated sensors. Between events Python only steps
+and, with the default wheel-load filter (``SensorConfig.wheel_load_filter = "mean"``), adds
+the contact sensors into a running sum (the controller gets their mean over the control
+period: about 1 us a step, within the timing noise of ``mj_step``); with ``"instant"`` it uses
 ``mj_step(..., nstep=k)``, so Python runs only at log/control/frame instants.
 
 Safety: a run ends cleanly, with the reason, when the true stability margin m_s (Eq. 10, from
@@ -58,6 +61,7 @@ from hylos.posture.placement import Pose, place_on_terrain  # noqa: E402
 from hylos.sim.mujoco_settings import (  # noqa: E402
     ActuatorSettings,
     ContactSettings,
+    TyreSettings,
     apply_actuator_settings,
     apply_contact_settings,
 )
@@ -67,6 +71,8 @@ from hylos.terrain.heightfield import HeightfieldTerrain, with_hole  # noqa: E40
 
 CONTROLLER_MODES = ("none", "suboptimal", "optimal")
 WHEEL_COLLISIONS = ("sphere", "cylinder")
+#: how the contact-force sensors are read at a control tick (:class:`SensorConfig`).
+WHEEL_LOAD_FILTERS = ("mean", "instant")
 _DIVERGENCE = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -83,11 +89,24 @@ class SensorConfig:
     inclinometer_noise : standard deviation of white noise on roll and pitch [rad].
     inclinometer_bias : (roll, pitch) constant offsets [rad].
     encoder_resolution : quantisation step of the joint encoders [rad]; 0 = exact.
+    wheel_load_filter : how the contact-force sensors are read at a control tick:
+        ``"mean"`` (default) the average of the sensor over the control period, accumulated
+        at every physics step (a load cell behind an anti-aliasing filter / integrating ADC:
+        impacts and the contact solver's step-to-step chatter, up to 250 Hz at 2 ms, are
+        averaged instead of aliased into the 10 Hz loop); ``"instant"`` one sample at the tick.
     """
 
     inclinometer_noise: float = math.radians(0.1)
     inclinometer_bias: tuple[float, float] = (0.0, 0.0)
     encoder_resolution: float = 0.0
+    wheel_load_filter: str = "mean"
+
+    def __post_init__(self) -> None:
+        if self.wheel_load_filter not in WHEEL_LOAD_FILTERS:
+            raise InvalidParameterError(
+                f"wheel_load_filter {self.wheel_load_filter!r}; choose one of "
+                f"{', '.join(WHEEL_LOAD_FILTERS)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -151,6 +170,8 @@ class SimConfig:
 
     duration [s]; speed: forward speed command [m/s]; control_rate, log_rate [Hz];
     start_xy [m], yaw [rad]: initial placement (z, pitch, roll solved on the terrain);
+    tyre: compliant tyres (:class:`~hylos.sim.mujoco_settings.TyreSettings`), None: MuJoCo's
+    stiff contacts of ``contact``;
     settle_time [s]: braked rest before t = 0 (not logged); speed_ramp [s]: time to reach the
     speed; seed: sensor noise.
     """
@@ -170,6 +191,7 @@ class SimConfig:
     contact: ContactSettings = field(default_factory=ContactSettings)
     actuators: ActuatorSettings = field(default_factory=ActuatorSettings)
     wheel_collision: str = "sphere"
+    tyre: TyreSettings | None = None
 
     def __post_init__(self) -> None:
         for label in ("duration", "control_rate", "log_rate"):
@@ -503,6 +525,7 @@ def build_simulation_model(
     actuators: ActuatorSettings | None = None,
     wheel_collision: str = "sphere",
     faults: FaultConfig | None = None,
+    tyre: TyreSettings | None = None,
 ) -> tuple[mujoco.MjModel, ModelMap, mujoco.MjSpec]:
     """Compile the vehicle on the terrain with Hylos-like actuators, sensors and settings.
 
@@ -579,6 +602,26 @@ def build_simulation_model(
             explicitinertial=True,
         )
     apply_contact_settings(spec, contact)
+    if tyre is not None:
+        # explicit wheel-terrain pairs carry the tyre (TyreSettings); the wheel geoms leave
+        # the dynamic collisions so that each wheel has exactly one contact model
+        cs = contact if contact is not None else ContactSettings()
+        wheel_set = set(wheel_geom_names)
+        for g in spec.geoms:
+            if g.name in wheel_set:
+                g.contype = 0
+                g.conaffinity = 0
+        for gname in wheel_geom_names:
+            spec.add_pair(
+                name=f"{gname}_tyre",
+                geomname1=gname,
+                geomname2="terrain",
+                condim=cs.condim,
+                friction=[friction, friction, 0.005, 0.0001, 0.0001],
+                solref=[-1.0, -1.0],  # set from the compiled inverse weights below
+                solimp=list(tyre.solimp()),
+                solreffriction=list(cs.solref),
+            )
     try:
         model = spec.compile()
     except ValueError as exc:
@@ -620,6 +663,11 @@ def build_simulation_model(
         ]
     )
     tg = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain")
+    if tyre is not None:
+        quarter = float(np.sum(model.body_mass)) / vehicle.n_legs
+        for i, gname in enumerate(wheel_geom_names):
+            pid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PAIR, f"{gname}_tyre")
+            model.pair_solref[pid] = tyre.solref(float(model.body_invweight0[wb[i], 0]), quarter)
     mapping = ModelMap(
         platform_body=pb,
         root_body=root,
@@ -810,6 +858,7 @@ class MujocoSimulation:
             actuators=cfg.actuators,
             wheel_collision=cfg.wheel_collision,
             faults=faults,
+            tyre=cfg.tyre,
         )
         self.data = mujoco.MjData(self.model)
         self.controller: Controller = (
@@ -881,8 +930,20 @@ class MujocoSimulation:
             q = np.round(q / res) * res
         return q
 
-    def measure(self, t: float, speed: float, faults_on: bool) -> Measurement:
-        """Simulated sensors: inclinometer (noise, bias, faults) and encoders."""
+    def measure(
+        self,
+        t: float,
+        speed: float,
+        faults_on: bool,
+        contact_force: np.ndarray | None = None,
+    ) -> Measurement:
+        """Simulated sensors: inclinometer (noise, bias, faults), encoders and wheel loads.
+
+        ``contact_force`` : (3 n,) the contact sensors' world-frame forces to read (e.g. their
+        average over the control period, :class:`SensorConfig` ``wheel_load_filter``); None:
+        the instantaneous values. The load is the force of the ground on each wheel along the
+        platform's current z axis [N].
+        """
         s, f = self.config.sensors, self.config.faults
         roll, pitch = attitude_from_up(self._up_platform())
         noise = s.inclinometer_noise + (f.inclinometer_noise if faults_on else 0.0)
@@ -890,7 +951,8 @@ class MujocoSimulation:
         e = self.rng.standard_normal(2) * noise if noise > 0 else np.zeros(2)
         d = self.data
         zp = d.xmat[self.map.platform_body].reshape(3, 3)[:, 2]
-        load = -(d.sensordata[self._force_idx].reshape(-1, 3) @ zp)
+        raw = d.sensordata[self._force_idx] if contact_force is None else contact_force
+        load = -(np.asarray(raw).reshape(-1, 3) @ zp)
         return Measurement(
             t=t,
             roll=float(roll + bias[0] + e[0]),
@@ -1051,6 +1113,12 @@ class MujocoSimulation:
         cmd = np.zeros((nl, nj))
         meas = (0.0, 0.0)
         below_since: float | None = None
+        # wheel-load filter: the contact sensors summed over every physics step since the last
+        # control tick (SensorConfig.wheel_load_filter = "mean")
+        averaging = cfg.sensors.wheel_load_filter == "mean"
+        fidx = self._force_idx
+        force_sum = np.zeros(len(fidx))
+        force_n = 0
         tipped, reason = False, "completed"
         k = 0
         step = 0
@@ -1098,7 +1166,10 @@ class MujocoSimulation:
                     set_gravity(t)
                     faults_on = t >= faults.start_time
                     ramp = 1.0 if cfg.speed_ramp <= 0 else min(1.0, t / cfg.speed_ramp)
-                    mm = self.measure(t, cfg.speed * ramp, faults_on)
+                    mean_force = force_sum / force_n if averaging and force_n else None
+                    mm = self.measure(t, cfg.speed * ramp, faults_on, mean_force)
+                    force_sum[:] = 0.0
+                    force_n = 0
                     meas = (mm.roll, mm.pitch)
                     cmd = np.asarray(self.controller.command(mm), dtype=float)
                     self._apply_command(cmd, faults_on)
@@ -1123,7 +1194,14 @@ class MujocoSimulation:
                     nxt = min(nxt, frame_steps[fi])
                 nstep = nxt - step
                 if nstep > 0:
-                    mujoco.mj_step(m, d, nstep=nstep)
+                    if averaging:
+                        sd = d.sensordata
+                        for _ in range(nstep):
+                            mujoco.mj_step(m, d)
+                            force_sum += sd[fidx]
+                        force_n += nstep
+                    else:
+                        mujoco.mj_step(m, d, nstep=nstep)
                     step = nxt
                     self._check_warnings()
                     if not np.isfinite(d.qacc).all():
@@ -1273,6 +1351,7 @@ __all__ = [
     "SimResult",
     "SimpleSuboptimalController",
     "VideoConfig",
+    "WHEEL_LOAD_FILTERS",
     "attitude_from_up",
     "build_simulation_model",
     "hylos_simulation",

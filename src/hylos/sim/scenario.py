@@ -11,7 +11,10 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
     [controller]  type = "suboptimal" | "none" | "fixed" | "optimal"; rate_hz [10];
                   gain [2.0] or gains [3 + n numbers]; normals ["average-plane" | "known"];
                   zg_model ["exact" | "paper"]; z_g [m], pitch_deg [0] (suboptimal);
-                  posture [3 + n numbers: roll, pitch (rad), z_g, x_i (m)] (fixed)
+                  posture [3 + n numbers: roll, pitch (rad), z_g, x_i (m)] (fixed);
+                  twist_gain [m/s] (load balancing k_w of hylos.control.load_balance, both
+                  engines; omitted: the library default on the kinematic engine, the
+                  stability-rule gain on MuJoCo, see hylos.sim.mujoco_engine)
     [sim]         engine ["kinematic"], dt [0.01 s], log_hz [20], contact_tolerance [0.001 m]
     [sensors]     inclinometer_noise_deg [0]
     [outputs]     formats [["csv"]] (csv, parquet), figure [true]
@@ -197,6 +200,7 @@ class Scenario:
     figure: bool
     source: str = "<dict>"
     extra: dict[str, Any] = field(default_factory=dict)
+    twist_gain: float | None = None
 
     def build_terrain(self) -> Terrain:
         """The terrain, from :data:`TERRAIN_TYPES`."""
@@ -257,6 +261,7 @@ _SECTIONS: dict[str, dict[str, Any]] = {
         "z_g": None,
         "pitch_deg": 0.0,
         "posture": None,
+        "twist_gain": None,
     },
     "sim": {"engine": "kinematic", "dt": 0.01, "log_hz": 20.0, "contact_tolerance": 1e-3},
     "sensors": {"inclinometer_noise_deg": 0.0},
@@ -377,7 +382,11 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     if not isinstance(figure, bool):
         raise _bad(source, "outputs.figure", f"{figure!r} must be true or false")
     z_g = ctl["z_g"]
+    twist = ctl["twist_gain"]
     sc = Scenario(
+        twist_gain=None
+        if twist is None
+        else _number(source, "controller.twist_gain", twist, nonneg=True),
         name=name,
         description=str(data.get("description", "")),
         duration=duration,
@@ -521,6 +530,7 @@ def build_controller(sc: Scenario, vehicle):
             "controller.gains",
             f"needs {3 + vehicle.n_legs} numbers (roll, pitch, z_g, x_i) for {vehicle.name!r}",
         )
+    kw = {} if sc.twist_gain is None else {"twist_gain": sc.twist_gain}
     return PostureController(
         vehicle,
         target=target,
@@ -529,6 +539,7 @@ def build_controller(sc: Scenario, vehicle):
         mode="none" if sc.controller == "none" else "posture",
         normals=sc.normals,
         zg_model=sc.zg_model,
+        **kw,
     )
 
 

@@ -15,6 +15,24 @@ def _num(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
+#: [s] window of the moving average of ``min_normal_over_mean_filtered``.
+FILTER_WINDOW = 0.2
+
+
+def moving_average(x: np.ndarray, t: np.ndarray, window: float = FILTER_WINDOW) -> np.ndarray:
+    """(k - w + 1, ...) means of ``x`` (k, ...) over ``w = round(window / dt)`` consecutive
+    samples (dt = the median log step [s]); empty when k < w."""
+    x = np.asarray(x, dtype=float)
+    if len(t) < 2:
+        return x[:0]
+    dt = float(np.median(np.diff(t)))
+    w = max(1, int(round(window / dt)))
+    if len(x) < w:
+        return x[:0]
+    c = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), x]), axis=0)
+    return (c[w:] - c[:-w]) / w
+
+
 def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     """Key figures of a run (the targets of Figs. 9-16).
 
@@ -23,6 +41,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``ground_pitch_max_deg`` / ``ground_roll_max_deg`` (the equivalent slope angles of Fig. 14),
     ``margin_mean_rad`` / ``margin_min_rad`` (m_s, Eq. 10), ``min_normal_over_mean`` (the
     smallest normal force over the mean normal force, all wheels and samples),
+    ``min_normal_over_mean_filtered`` (the same with each wheel's normal force first averaged
+    over a sliding window of :data:`FILTER_WINDOW` = 0.2 s of log samples: the impacts and
+    the contact solver's step-to-step chatter removed, a wheel that really left the ground
+    still counts; None when the run is shorter than the window),
     ``normal_std_max_N`` / ``normal_std_mean_N`` (std of the four normal forces at each sample),
     ``tipped_over`` (m_s < 0 at some sample), ``wheel_lift_fraction`` (share of samples with a
     wheel in the air), ``speed_saturated_fraction``, ``joint_limited_fraction``,
@@ -40,6 +62,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         wall_time = float(log.meta.get("wall_time_per_run_s", float("nan")))
     mean_fn = float(np.mean(fn))
     pos = np.asarray(log["position"])
+    fn_filtered = moving_average(fn, t)
     return {
         "scenario": log.meta.get("scenario"),
         "engine": log.meta.get("engine"),
@@ -55,6 +78,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "margin_mean_rad": float(np.mean(margin)),
         "margin_min_rad": float(np.min(margin)),
         "min_normal_over_mean": _num(np.min(fn) / mean_fn) if mean_fn > 0 else None,
+        "min_normal_over_mean_filtered": _num(np.min(fn_filtered) / mean_fn)
+        if mean_fn > 0 and fn_filtered.size
+        else None,
+        "normal_filter_window_s": FILTER_WINDOW,
         "normal_std_max_N": float(np.max(np.std(fn, axis=-1))),
         "normal_std_mean_N": float(np.mean(np.std(fn, axis=-1))),
         "tipped_over": bool(np.any(margin < 0)),
