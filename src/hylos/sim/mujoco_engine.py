@@ -10,7 +10,9 @@ Importing this module registers (see :mod:`hylos.sim.scenario`; it is one of its
   forces, COM), and the outcome (tip-over and its reason, active faults, warnings) in
   ``log.meta["summary_extra"]``;
 * the terrain types ``asymmetric-irregular`` (:func:`~hylos.terrain.heightfield.
-  asymmetric_irregular`, optionally with seeded roughness on top), ``random-rough``
+  asymmetric_irregular`, optionally with seeded roughness on top), ``asymmetric-undulations``
+  (:func:`~hylos.terrain.heightfield.asymmetric_undulations`, ``paper-sim-irregular``),
+  ``random-rough``
   (:func:`~hylos.terrain.heightfield.random_rough`) and ``heightmap`` (a 16-bit PNG, NPY or CSV
   file, :func:`~hylos.terrain.heightmap_io.load_heightmap`; its path is relative to the scenario
   file). They work on both engines. Analytic terrains other than planes (``two-slopes``,
@@ -145,6 +147,13 @@ _DESCRIBE_KEYS = (
 )
 
 
+def _undulations(length: float, width: float, cell: float, half_gauge: float, start: float):
+    from hylos.terrain.heightfield import asymmetric_undulations
+
+    base = asymmetric_undulations(length, width, cell, half_gauge, start)
+    return _clamped(base, base.heights, base.describe())
+
+
 def _random_rough(
     seed: int, extent: list, cell: float, rms: float, correlation_length: float, hurst: float
 ) -> Terrain:
@@ -219,6 +228,13 @@ TERRAINS: dict[str, TerrainType] = {
         "asymmetric irregular terrain (Figs 9, 15): different bump profiles under the left "
         "and right wheels, x scale; optional seeded roughness of roughness_rms [m]",
         _prepare_seed,
+    ),
+    "asymmetric-undulations": TerrainType(
+        _undulations,
+        {"length": 8.2, "width": 1.2, "cell": 0.04, "half_gauge": 0.15, "start": -0.8},
+        "the fixed terrain of paper-sim-irregular (Fig. 9): a broad left ridge and right "
+        "hollow holding a left-right difference beyond the rigid posture's tip angle, with "
+        "smaller bumps, within the legs' stroke and speed at 0.30 m/s",
     ),
     "random-rough": TerrainType(
         _random_rough,

@@ -3,9 +3,13 @@
 from hylos.terrain.base import Terrain, normal_from_gradient
 from hylos.terrain.heightfield import (
     ASYMMETRIC_BUMPS,
+    UNDULATIONS,
+    UNDULATIONS_BUDGET,
     HeightfieldTerrain,
     asymmetric_irregular,
+    asymmetric_undulations,
     random_rough,
+    undulation_profiles,
     with_hole,
 )
 from hylos.terrain.heightmap_io import load_heightmap, save_heightmap
@@ -14,16 +18,20 @@ from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slope
 
 __all__ = [
     "ASYMMETRIC_BUMPS",
+    "UNDULATIONS",
+    "UNDULATIONS_BUDGET",
     "TWO_SLOPES_DEFAULTS",
     "HeightfieldTerrain",
     "PlaneTerrain",
     "ProfileTerrain",
     "Terrain",
     "asymmetric_irregular",
+    "asymmetric_undulations",
     "load_heightmap",
     "normal_from_gradient",
     "random_rough",
     "save_heightmap",
     "two_slopes",
+    "undulation_profiles",
     "with_hole",
 ]

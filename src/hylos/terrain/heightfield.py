@@ -464,3 +464,147 @@ def with_hole(
     out._description = dict(terrain._description)
     out._description.update({"hole": {"center_m": [cx, cy], "radius_m": radius, "depth_m": depth}})
     return out
+
+
+# --- asymmetric undulations (the terrain of paper-sim-irregular) --------------------------------
+def _plateau(x: np.ndarray, centre: float, top: float, ramp: float) -> np.ndarray:
+    """A unit plateau: 1 on ``|x - centre| <= top/2``, 0 beyond ``top/2 + ramp``, smoothstep
+    ramps of length ``ramp`` [m] in between (C1; largest slope 1.5/ramp [1/m])."""
+    return _smoothstep((top / 2 + ramp - np.abs(x - centre)) / ramp)
+
+
+#: The fixed profiles of :func:`asymmetric_undulations`: per side, smooth plateaus
+#: (centre x [m], top length [m], ramp length [m], height [m]); ``top = 0`` is a smooth bump of
+#: base ``2 ramp``. A broad ridge under the left track and a broad hollow under the right one
+#: hold a left-right height difference of 0.22 m (ground roll 36.3 deg, beyond the rigid
+#: nominal posture's side tip angle of 35.1 deg); the bumps at x = 1.6 and 5.7 m are the same on
+#: both sides (pitch only, no twist), those at 0.95 (left) and 5.1 m (right) one-sided. The
+#: design budget is in :func:`asymmetric_undulations`; :data:`UNDULATIONS_BUDGET` its bounds.
+UNDULATIONS: dict[str, tuple[tuple[float, float, float, float], ...]] = {
+    "left": (
+        (0.95, 0.0, 0.45, 0.020),
+        (1.60, 0.0, 0.40, 0.040),
+        (3.50, 0.90, 2.60, 0.125),
+        (5.70, 0.0, 0.45, -0.040),
+    ),
+    "right": (
+        (1.60, 0.0, 0.40, 0.040),
+        (3.55, 0.80, 2.65, -0.095),
+        (5.10, 0.0, 0.45, 0.020),
+        (5.70, 0.0, 0.45, -0.040),
+    ),
+}
+
+
+#: The design bounds of :func:`asymmetric_undulations` (checked on the grid in
+#: ``tests/test_sim_terrain.py``), for Hylos at v = 0.30 m/s:
+#: ``rigid_tip_difference_m``: left-right difference d at the rigid side tip angle (35.1 deg
+#: over the 0.30 m gauge); ``difference_min_peak_m`` / ``tip_length_min_m``: the wheels' d must
+#: reach this [m] and stay >= the tip difference over this length [m]; ``difference_slope_max``
+#: (|dd/dx|), ``leg_slope_max`` (|de_i/dx|, 0.06 m/s = half the hip's 0.12 m/s) and
+#: ``twist_slope_per_leg_max`` (|dtau/dx| / 4 <= k_w / v = 0.01 / 0.30) [m/m];
+#: ``leg_extension_min_m`` / ``leg_retraction_max_m``: range of e_i [m] (stroke -0.118/+0.166).
+UNDULATIONS_BUDGET: dict[str, float] = {
+    "rigid_tip_difference_m": 0.211,
+    "difference_min_peak_m": 0.215,
+    "tip_length_min_m": 1.2,
+    "difference_slope_max": 0.20,
+    "leg_slope_max": 0.20,
+    "twist_slope_per_leg_max": 0.01 / 0.30,
+    "leg_extension_min_m": -0.112,
+    "leg_retraction_max_m": 0.15,
+}
+
+
+def undulation_profiles(x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The left and right track profiles ``(h_L(x), h_R(x))`` [m] of
+    :func:`asymmetric_undulations` (sums of the plateaus of :data:`UNDULATIONS`)."""
+    xs = np.asarray(x, dtype=float)
+    out = []
+    for side in ("left", "right"):
+        h = np.zeros_like(xs)
+        for c, top, ramp, a in UNDULATIONS[side]:
+            h = h + a * _plateau(xs, c, top, ramp)
+        out.append(h)
+    return out[0], out[1]
+
+
+def asymmetric_undulations(
+    length: float = 8.2,
+    width: float = 1.2,
+    cell: float = 0.04,
+    half_gauge: float = 0.15,
+    start: float = -0.8,
+    name: str | None = None,
+) -> HeightfieldTerrain:
+    """The fixed terrain of ``paper-sim-irregular`` (our stand-in for Fig. 9, Section 5.2).
+
+    The vehicle drives along world +x from x = 0 (heading 0). The left wheels (y = +half_gauge)
+    see ``h_L(x)``, the right wheels ``h_R(x)`` (:func:`undulation_profiles`, the table
+    :data:`UNDULATIONS`); across the track the two are blended by a smoothstep exactly as in
+    :func:`asymmetric_irregular` (each track sees its own profile, flat beyond the tracks).
+
+    Design (fixed; Hylos defaults of ``model/data/hylos.toml``, speed v = 0.30 m/s; the
+    numbers are those of the profiles, checked on the grid in ``tests/test_sim_terrain.py``):
+
+    * *The rigid nominal posture tips over*: its side tip angle is 35.1 deg (force-angle
+      margin m_s = 0 on a plane across the heading), a left-right difference
+      ``d = h_L - h_R`` of 0.30 tan(35.1 deg) = 0.211 m over the 2 l_y = 0.30 m gauge. Here
+      d = 0.22 m (36.3 deg) on x in [3.15, 3.95] and d >= 0.211 m on 1.49 m, longer than the
+      0.60 m wheelbase: both axles stand on it for about 0.9 m (3 s). On the 0.04 m grid the
+      tracks (y = +-0.15, between grid rows) see 98.6 % of it: 0.217 m (36.0 deg), on 1.37 m.
+    * *Leg stroke*: with pitch 0, constant z_g and the nominal wheelbase (Eq. 28), a wheel
+      centre (x = l_1 from its hip, |alpha| <= 50 deg, |beta + 90| <= 50 deg) reaches from
+      0.118 m below to 0.166 m above its nominal height. Zero pitch and roll at constant z_g
+      ask leg i for ``e_i = h_i - mean_j h_j`` (wheels at x +- 0.30 m): here e in
+      [-0.110, +0.111] m, 7 % from the lower stop on the plateau.
+    * *Leg speed*: the hip at 0.6 rad/s moves a wheel vertically at l_1 0.6 = 0.12 m/s at the
+      nominal posture (0.048 m/s at full extension, where the knee limits). The largest demand
+      ``v |de_i/dx|`` is 0.30 x 0.184 = 0.055 m/s (on the common bumps, where the legs are near
+      nominal), under half of 0.12 m/s.
+    * *Twist* (the leg-height mode ``(+1, -1, -1, +1)`` no posture change produces): only the
+      load balancing of :mod:`hylos.control.load_balance` follows it, at most k_w = 0.01 m/s
+      per leg (its default). The ramps of d are 2.6 m long so that the twist
+      ``tau = h_FL - h_FR - h_RL + h_RR`` asks at most ``v |dtau/dx| / 4`` = 0.0096 m/s per leg
+      (|tau| <= 0.086 m); faster twists leave a wheel in the air (measured with 1.5 m ramps).
+    * *Roll lag*: the P loop of Eq. (24) with gain K lags a ground roll rate w by about w/K
+      (+ the 10 Hz hold); |dd/dx| <= 0.18 is w <= 0.18 rad/s, a roll error of a few degrees at
+      K = 2 /s. The paper's < 1 deg would need w < 2 deg/s, i.e. ramps of d over 5 m each.
+
+    The features lie in x in [0.45, 6.60] m (the vehicle starts on flat ground at x = 0 with
+    its wheels at x = +-0.30 m); the default grid covers [-0.8, 7.4] m.
+
+    Parameters
+    ----------
+    length : grid length along x [m], starting at ``start``.
+    width : grid width along y [m], centred on y = 0.
+    cell : grid spacing [m].
+    half_gauge : lateral position of the wheel tracks [m] (Hylos: l_y = 0.15).
+    """
+    if not (math.isfinite(half_gauge) and 0 < half_gauge < width / 2):
+        raise InvalidParameterError(
+            f"half_gauge = {half_gauge!r} m must be in (0, width/2 = {width / 2})"
+        )
+    for label, value in (("length", length), ("cell", cell)):
+        if not (math.isfinite(value) and value > 0):
+            raise InvalidParameterError(f"{label} = {value!r}: need a finite number > 0 m")
+    nx = int(round(length / cell)) + 1
+    ny = int(round(width / cell)) + 1
+    check_grid_size(ny, nx, "asymmetric_undulations")
+    x = start + cell * np.arange(nx)
+    y = -width / 2 + cell * np.arange(ny)
+    hl, hr = undulation_profiles(x)
+    hm, hd = 0.5 * (hl + hr), 0.5 * (hl - hr)
+    side = 2 * _smoothstep((y + half_gauge) / (2 * half_gauge)) - 1
+    h = hm[None, :] + side[:, None] * hd[None, :]
+    return HeightfieldTerrain(
+        h,
+        cell,
+        (x[0], y[0]),
+        name=name or "asymmetric undulations",
+        description={
+            "generator": "asymmetric_undulations",
+            "half_gauge_m": half_gauge,
+            "undulations": {k: [list(b) for b in v] for k, v in UNDULATIONS.items()},
+        },
+    )
