@@ -53,6 +53,13 @@ SIM_CASES = (
         9.0,
     ),
     SimCase(
+        "sim_irregular_kinematic",
+        "paper-sim-irregular",
+        "kinematic",
+        "Irregular asymmetric terrain, 0.30 m/s (Figs. 9-12), kinematic engine",
+        9.0,
+    ),
+    SimCase(
         "exp_slopes",
         "paper-exp-slopes",
         "mujoco",
@@ -173,6 +180,7 @@ def run_summary(log, summary: dict) -> dict[str, Any]:
         "margin_mean_rad",
         "margin_min_rad",
         "min_normal_over_mean",
+        "min_normal_over_mean_filtered",
         "normal_std_max_N",
         "normal_std_mean_N",
         "tipped_over",
@@ -181,7 +189,7 @@ def run_summary(log, summary: dict) -> dict[str, Any]:
         "distance_m",
     )
     out = {k: summary[k] for k in keep if k in summary}
-    for k in ("tip_reason", "tipover_reason", "faults"):
+    for k in ("tipped_over_reason", "faults_active"):
         if k in summary:
             out[k] = summary[k]
     out["max_abs_pitch_deg"] = float(np.nanmax(np.abs(pitch)))
@@ -364,66 +372,9 @@ def comparison_rows(results: dict[str, Any]) -> list[Comparison]:
             "our assumed leg dimensions",
         ),
     ]
-    sim = results.get("sim_irregular", {})
-    if "none" in sim:
-        rows += [
-            Comparison(
-                "Irregular terrain: tips over without posture control",
-                "yes",
-                ("sim_irregular.none.tipped_over",),
-            ),
-            Comparison(
-                "Irregular terrain: share of time a wheel is off the ground, rigid",
-                "wheels leave the ground",
-                ("sim_irregular.none.wheel_lift_fraction",),
-                ".2f",
-            ),
-        ]
-    for ctrl, label in (("suboptimal", "sub-optimal"), ("optimal", "optimal")):
-        if ctrl not in sim:
-            continue
-        p = f"sim_irregular.{ctrl}"
-        rows += [
-            Comparison(
-                f"Irregular terrain, {label} control: tips over", "no", (f"{p}.tipped_over",)
-            ),
-            Comparison(
-                f"Irregular terrain, {label}: max roll error [deg]",
-                "< 1 (sub-optimal)" if ctrl == "suboptimal" else "not run",
-                (f"{p}.roll_error_max_deg",),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain, {label} / rigid: normal-force std max [N]",
-                "16 / 42" if ctrl == "suboptimal" else "not run",
-                (f"{p}.normal_std_max_N", "sim_irregular.none.normal_std_max_N"),
-                ".1f",
-            ),
-            Comparison(
-                f"Irregular terrain, {label}: min normal force / mean",
-                "> 0.5" if ctrl == "suboptimal" else "not run",
-                (f"{p}.min_normal_over_mean",),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain, {label} / rigid: m_s mean [rad]",
-                "0.6 / 0.15" if ctrl == "suboptimal" else "not run",
-                (f"{p}.margin_mean_rad", "sim_irregular.none.margin_mean_rad"),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain, {label} / rigid: m_s min [rad]",
-                "0.5 / 0 (tip-over)" if ctrl == "suboptimal" else "not run",
-                (f"{p}.margin_min_rad", "sim_irregular.none.margin_min_rad"),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain, {label}: ratio of normal-force std max to rigid",
-                "0.38 (16/42)" if ctrl == "suboptimal" else "not run",
-                (f"sim_irregular.ratios.{ctrl}.normal_std_max_N",),
-                ".2f",
-            ),
-        ]
+    for key, engine in (("sim_irregular", "MuJoCo"), ("sim_irregular_kinematic", "kinematic")):
+        sim = results.get(key, {})
+        rows += _irregular_rows(sim, key, engine)
     for key, engine in (("exp_slopes", "MuJoCo"), ("exp_slopes_kinematic", "kinematic")):
         case = results.get(key, {})
         if "none" not in case:
@@ -472,6 +423,81 @@ def comparison_rows(results: dict[str, Any]) -> list[Comparison]:
                         ".1f",
                     )
                 )
+    return rows
+
+
+def _irregular_rows(sim: dict[str, Any], key: str, engine: str) -> list[Comparison]:
+    """Rows of the simulation on irregular terrain (Figs. 9-12) for one engine."""
+    rows = []
+    if "none" in sim:
+        rows += [
+            Comparison(
+                f"Irregular terrain ({engine}): tips over without posture control",
+                "yes",
+                (f"{key}.none.tipped_over",),
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}): share of time a wheel is off the ground, rigid",
+                "wheels leave the ground",
+                (f"{key}.none.wheel_lift_fraction",),
+                ".2f",
+            ),
+        ]
+    for ctrl, label in (("suboptimal", "sub-optimal"), ("optimal", "optimal")):
+        if ctrl not in sim:
+            continue
+        p = f"{key}.{ctrl}"
+        sub = ctrl == "suboptimal"
+        rows += [
+            Comparison(
+                f"Irregular terrain ({engine}), {label} control: tips over",
+                "no",
+                (f"{p}.tipped_over",),
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label}: max roll error [deg]",
+                "< 1" if sub else "not run",
+                (f"{p}.roll_error_max_deg",),
+                ".2f",
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label} / rigid: normal-force std max [N]",
+                "16 / 42" if sub else "not run",
+                (f"{p}.normal_std_max_N", f"{key}.none.normal_std_max_N"),
+                ".1f",
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label}: min normal force / mean, raw / "
+                "0.2 s average",
+                "> 0.5" if sub else "not run",
+                (f"{p}.min_normal_over_mean", f"{p}.min_normal_over_mean_filtered"),
+                ".2f",
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label}: share of time a wheel is off the ground",
+                "0 (all wheels kept in contact)" if sub else "not run",
+                (f"{p}.wheel_lift_fraction",),
+                ".2f",
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label} / rigid: m_s mean [rad]",
+                "0.6 / 0.15" if sub else "not run",
+                (f"{p}.margin_mean_rad", f"{key}.none.margin_mean_rad"),
+                ".2f",
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label} / rigid: m_s min [rad]",
+                "0.5 / 0 (tip-over)" if sub else "not run",
+                (f"{p}.margin_min_rad", f"{key}.none.margin_min_rad"),
+                ".2f",
+            ),
+            Comparison(
+                f"Irregular terrain ({engine}), {label}: normal-force std max over rigid",
+                "0.38 (16/42)" if sub else "not run",
+                (f"{key}.ratios.{ctrl}.normal_std_max_N",),
+                ".2f",
+            ),
+        ]
     return rows
 
 
