@@ -94,12 +94,12 @@ def test_on_a_plane_with_known_normals_all_wheels_roll_and_forces_balance():
     log = run("posture", 3.0, normals="known", terrain=PlaneTerrain(math.radians(10.0)))
     assert np.all(log["in_contact"])
     fn = log["force"][..., 2]
-    # the normal forces carry the weight: sum of f_n n_z equals m g (no other vertical force)
-    # checked at the last sample, levelled on the 10 deg plane: n_z = cos(10 deg)
+    # on a plane every contact has the same normal n, so the normal forces balance the weight's
+    # component along n: sum f_n = m g cos(10 deg) exactly (the tangential forces take the rest)
     mg = 12.0 * 9.81
     total = log["force"][-1]
     assert np.all(fn > 0)
-    assert abs(np.sum(total[:, 2]) * math.cos(math.radians(10)) - mg) < 0.2 * mg
+    np.testing.assert_allclose(np.sum(total[:, 2]), mg * math.cos(math.radians(10)), rtol=1e-6)
     # distance travelled ~ 0.15 m/s x 3 s along the platform x
     dist = np.sum(np.linalg.norm(np.diff(log["position"], axis=0), axis=-1))
     assert dist == pytest.approx(0.45, rel=0.05)
@@ -173,3 +173,31 @@ def test_sensed_loads_equal_the_quasi_static_forces_when_all_wheels_touch():
     assert l2[0, 1] == 0.0
     k = VEHICLE.total_mass * 9.81 / (4 * sim.config.contact_tolerance)
     assert l2[1, 2] == pytest.approx(max(loads[1, 2] - k * 5e-4, 0.0))
+
+
+def test_two_wheel_support_counts_as_tipping_with_the_geometric_angle():
+    """Only the front wheels touch: the vehicle rotates backwards about the front axle, by
+    atan(x_front / h) (x_front = l_x + l_1 = 0.3 m, h the COM height above the ground)."""
+    from hylos.analysis import nominal_on_slope
+    from hylos.sim.kinematic import quasi_static_criteria
+
+    q, pose, terrain = nominal_on_slope(VEHICLE, 0.0, 0.0)
+    h = 0.25 + 4 * (0.3 * -0.1 + 0.4 * -0.2) / 12  # l_2 + r_w + COM z (hand-derived)
+    out = quasi_static_criteria(
+        VEHICLE,
+        q[None],
+        pose.position[None],
+        pose.rotation[None],
+        terrain,
+        np.array([[True, True, False, False]]),
+    )
+    assert out["margin"][0] == pytest.approx(-math.atan(0.3 / h), abs=1e-9)
+    one = quasi_static_criteria(
+        VEHICLE,
+        q[None],
+        pose.position[None],
+        pose.rotation[None],
+        terrain,
+        np.array([[True, False, False, False]]),
+    )
+    assert one["margin"][0] == pytest.approx(-math.pi / 2)

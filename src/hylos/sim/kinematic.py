@@ -663,7 +663,9 @@ def quasi_static_criteria(
     10-12); samples resting on a subset use the same equations on the supporting wheels: the
     lifted wheel carries no force (rho = inf, so Phi = inf), the tip-over axes join the
     supporting wheels in the support-cycle order (theta of a missing axis: NaN; the margin is
-    the minimum over the support polygon's axes).
+    the minimum over the support polygon's axes). Fewer than three supporting wheels cannot hold
+    the vehicle: the margin is then <= 0 (two wheels: the angle about their line, taken both
+    ways; one or none: -pi/2), so such samples count as tipping.
     """
     S, n = in_contact.shape
     cyc = vehicle.support_cycle
@@ -695,11 +697,26 @@ def quasi_static_criteria(
     for pattern in patterns:
         sel = np.all(in_contact == np.array(pattern), axis=-1)
         legs = np.flatnonzero(pattern)
-        if len(legs) < 3:
-            continue
         chain = vehicle.chain(q[sel])
         R = R_world_platform[sel]
         p = position[sel]
+        if len(legs) < 3:
+            # a line or point support cannot hold the vehicle: it is tipping. Two contacts give
+            # one axis, taken both ways: the smaller angle is <= 0 unless the COM is exactly
+            # above the line. One contact or none: margin -pi/2 (falling).
+            margin = np.full(len(p), -np.pi / 2)
+            if len(legs) == 2:
+                contact = contact_geometry(
+                    p, R, chain, vehicle.wheel_radius, terrain, contact_model
+                )
+                w = applied_wrench(R, chain.com, chain.mass)
+                com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
+                f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+                pair = (int(legs[0]), int(legs[1]))
+                th = tipover_angles(contact.point_world, com_w, f_w, pair, None, stability_method)
+                margin = np.minimum(np.min(th, axis=-1), 0.0)
+            out["margin"][sel] = margin
+            continue
         contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
         L = locomotion_matrices(contact)[:, legs]
         w = applied_wrench(R, chain.com, chain.mass)
