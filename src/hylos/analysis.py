@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hylos._arrays import freeze_array_fields
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
@@ -55,6 +56,9 @@ class Evaluation:
     mass: float
     residual: np.ndarray
     torques: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_array_fields(self)
 
 
 def evaluate(
@@ -142,6 +146,9 @@ class PostureAnalysis:
     friction: float
     stability_method: str
     contact_model: str
+
+    def __post_init__(self) -> None:
+        freeze_array_fields(self)
 
     @property
     def stable(self) -> bool:
@@ -291,6 +298,6 @@ def nominal_on_slope(
     """
     check_slope(slope, heading)
     terrain = slope_terrain(slope)
-    q = vehicle.q_nominal
+    q = vehicle.q_nominal.copy()
     pose = place_on_terrain(vehicle, q, terrain, (0.0, 0.0), heading, contact_model)
     return q, pose, terrain

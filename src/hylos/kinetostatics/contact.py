@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hylos._arrays import freeze_array_fields
 from hylos.errors import InvalidParameterError, SingularConfigurationError
 from hylos.geometry.rotations import cross
 from hylos.model.vehicle import ChainGeometry
@@ -48,6 +49,9 @@ class ContactGeometry:
     r: np.ndarray
     frame: np.ndarray
     gap: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_array_fields(self)
 
 
 def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:

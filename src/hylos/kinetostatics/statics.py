@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hylos._arrays import freeze_array_fields
 from hylos.errors import SingularConfigurationError
 from hylos.geometry.rotations import cross
 from hylos.model.vehicle import ChainGeometry
@@ -41,6 +42,9 @@ class StaticSolution:
     forces: np.ndarray
     wrench: np.ndarray
     residual: np.ndarray
+
+    def __post_init__(self) -> None:
+        freeze_array_fields(self)
 
 
 def applied_wrench(

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hylos._arrays import freeze_array_fields, readonly
 from hylos.errors import InvalidParameterError, UnreachablePostureError
 
 #: Joint roles, one per joint slot of a leg.
@@ -55,6 +56,15 @@ class ChainGeometry:
     com: np.ndarray
     mass: float
 
+    def __post_init__(self) -> None:
+        freeze_array_fields(self)
+
+
+#: Vehicle attributes stored as read-only arrays (so no caller can change a joint limit).
+_READONLY_ATTRIBUTES = frozenset(
+    {"joint_roles", "wheel_radius", "q_nominal", "q_lower", "q_upper", "qdot_max"}
+)
+
 
 class Vehicle(ABC):
     """A wheel-legged vehicle: names, limits, masses and a forward-kinematics backend.
@@ -88,6 +98,11 @@ class Vehicle(ABC):
     support_cycle: tuple[int, ...]
     friction: float
     backend: str = "abstract"
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if name in _READONLY_ATTRIBUTES and isinstance(value, np.ndarray):
+            value = readonly(np.array(value))
+        super().__setattr__(name, value)
 
     @property
     def n_legs(self) -> int:

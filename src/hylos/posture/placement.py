@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hylos._arrays import freeze_array_fields
 from hylos.errors import WheelsOffGroundError
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
@@ -31,6 +32,11 @@ class Pose:
     yaw: np.ndarray
     pitch: np.ndarray
     roll: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("position", "yaw", "pitch", "roll"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        freeze_array_fields(self)
 
     @property
     def rotation(self) -> np.ndarray:
