@@ -356,3 +356,100 @@ def test_a_lifted_wheel_comes_back_down_and_the_diagonal_loads_balance():
     assert np.all(fn[t > 3.0] > 0.5 * fn[t > 3.0].mean())
     assert np.all(np.abs(on["qdot"]) <= VEHICLE.qdot_max + 1e-9)
     assert np.all(on["q"] <= VEHICLE.q_upper + 1e-9) and np.all(on["q"] >= VEHICLE.q_lower - 1e-9)
+
+
+# --- the two-regime and integral load-balancing laws (options, off by default) ----------------
+W_TWIST = np.array([1.0, -1.0, -1.0, 1.0])
+
+
+def test_two_regime_law_closes_a_lifted_wheel_at_the_fast_rate():
+    """FR at zero load: the loop has no stiffness, so every leg moves at the lifted rate along
+    sign(delta) w, whatever the size of delta (loads (50, 0, 10, 60): w . f = 100 > 0)."""
+    for loads in ([60.0, 0.0, 0.0, 60.0], [50.0, 0.0, 10.0, 60.0]):
+        c = PostureController(
+            VEHICLE, twist_law="two-regime", twist_gain=0.004, twist_lifted_gain=0.025
+        )
+        cmd = c.step(loads_reading(loads), [0.0, 0.0, 0.0])
+        np.testing.assert_allclose(cmd.twist_rate, 0.025 * W_TWIST, atol=1e-12)
+        # the proportional law (default) would ask only k_w delta w
+        p = PostureController(VEHICLE, twist_gain=0.004).step(loads_reading(loads), [0, 0, 0])
+        delta = (W_TWIST @ np.asarray(loads)) / sum(loads)
+        np.testing.assert_allclose(p.twist_rate, 0.004 * delta * W_TWIST, atol=1e-12)
+    # never slower than the proportional law at |delta| = 1
+    c = PostureController(VEHICLE, twist_law="two-regime", twist_gain=0.05, twist_lifted_gain=0.01)
+    cmd = c.step(loads_reading([60.0, 0.0, 0.0, 60.0]), [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(cmd.twist_rate, 0.05 * W_TWIST, atol=1e-12)
+
+
+@pytest.mark.parametrize("g", [0.5, 1.0, 1.5, 2.5])
+def test_two_regime_in_contact_follows_the_stability_rule(g):
+    """Every wheel loaded: the proportional law with k_w. On the linear model of the loop (each
+    wheel a spring k_c: one period changes f_i by -k_c T s_i) with k_w = g sum f / (4 k_c T) the
+    imbalance is multiplied by (1 - g) per tick: deadbeat at g = 1, decaying below 2, growing
+    above."""
+    k_c, T, f = 6e4, 0.1, np.array([40.0, 20.0, 20.0, 40.0])
+    k_w = g * f.sum() / (4 * k_c * T)
+    c = PostureController(VEHICLE, twist_law="two-regime", twist_gain=k_w, rate_hz=1 / T)
+    delta0 = W_TWIST @ f / f.sum()
+    s = c.step(loads_reading(f), [0.0, 0.0, 0.0]).twist_rate
+    f1 = f - k_c * T * s
+    assert f1.sum() == pytest.approx(f.sum())  # the twist does not change the total load
+    assert W_TWIST @ f1 / f1.sum() == pytest.approx((1 - g) * delta0, abs=1e-12)
+
+
+def test_integral_term_builds_up_to_its_clamp_and_resets():
+    """A constant imbalance delta = 1/3 (loads 40, 20, 20, 40): after k ticks the integral
+    term adds k_w / T_i * k T delta w, until it reaches the anti-windup limit per leg."""
+    k_w, Ti, lim = 0.005, 0.3, 0.003
+    c = PostureController(VEHICLE, twist_gain=k_w, twist_integral_time=Ti, twist_integral_limit=lim)
+    r = loads_reading([40.0, 20.0, 20.0, 40.0])
+    for k in range(1, 8):
+        s = c.step(r, [0.0, 0.0, 0.0]).twist_rate
+        integral = min(k_w / Ti * k * c.period / 3, lim)
+        np.testing.assert_allclose(s, (k_w / 3 + integral) * W_TWIST, atol=1e-12)
+    assert integral == lim  # the clamp was reached
+    c.reset()
+    s = c.step(r, [0.0, 0.0, 0.0]).twist_rate
+    np.testing.assert_allclose(s, (k_w / 3 + k_w / Ti * c.period / 3) * W_TWIST, atol=1e-12)
+
+
+def test_new_twist_laws_respect_the_limits():
+    q = VEHICLE.q_nominal.copy()
+    q[[1, 2], 1] = VEHICLE.q_upper[[1, 2], 1] - 0.005  # unloaded legs near a stop
+    c = PostureController(
+        VEHICLE,
+        twist_law="two-regime",
+        twist_gain=0.005,
+        twist_lifted_gain=5.0,
+        twist_integral_time=0.1,
+        twist_integral_limit=5.0,
+    )
+    for _ in range(3):
+        cmd = c.step(loads_reading([60.0, 0.0, 0.0, 60.0], q), [0.15, 0.0, 0.0])
+        assert bool(cmd.speed_saturated)
+        assert np.all(np.abs(cmd.qdot) <= VEHICLE.qdot_max + 1e-12)
+        nxt = q + cmd.qdot * c.period
+        assert np.all(nxt <= VEHICLE.q_upper + 1e-12) and np.all(nxt >= VEHICLE.q_lower - 1e-12)
+
+
+def test_new_twist_laws_nan_handling_and_bad_options():
+    kw = {"twist_law": "two-regime", "twist_integral_time": 0.3}
+    with pytest.raises(SensorError, match="wheel forces"):
+        PostureController(VEHICLE, **kw).step(loads_reading([30.0, np.nan, 0.0, 30.0]), [0, 0, 0])
+    h = PostureController(VEHICLE, on_bad_sensor="hold", **kw)
+    held = h.step(loads_reading([30.0, np.inf, 0.0, 30.0]), [0.1, 0, 0])
+    assert bool(held.held) and np.all(held.qdot == 0.0) and np.all(held.twist_rate == 0.0)
+    # a held reading does not feed the integral: the next good tick equals a fresh one
+    good = loads_reading([40.0, 20.0, 20.0, 40.0])
+    a = h.step(good, [0.0, 0, 0]).twist_rate
+    b = PostureController(VEHICLE, on_bad_sensor="hold", **kw).step(good, [0.0, 0, 0]).twist_rate
+    np.testing.assert_allclose(a, b, atol=1e-15)
+    for bad, name in (
+        ({"twist_law": "bang-bang"}, "twist law"),
+        ({"twist_lifted_gain": -0.1}, "twist_lifted_gain"),
+        ({"twist_lift_fraction": 1.5}, "twist_lift_fraction"),
+        ({"twist_integral_time": np.nan}, "twist_integral_time"),
+        ({"twist_integral_limit": -1.0}, "twist_integral_limit"),
+    ):
+        with pytest.raises(InvalidParameterError, match=name):
+            PostureController(VEHICLE, **bad)

@@ -31,7 +31,9 @@ move along its contact normal at ``s_i = k_w n (P f)_i / sum f`` (the loads in t
 null space: for four legs the diagonal load difference on the twist mode (+1, -1, -1, +1)), so
 that the unloaded diagonal extends until it carries its share. The paper's sensors
 (inclinometer and encoders, no ``wheel_forces``) give exactly the paper's controller; a
-simulator that senses the loads gets the balancing. ``twist_gain=0`` turns it off.
+simulator that senses the loads gets the balancing. ``twist_gain=0`` turns it off. Options,
+off by default: ``twist_law="two-regime"`` (a fixed fast rate while a wheel is lifted) and an
+integral term (``twist_integral_time`` > 0, clamped to ``twist_integral_limit``).
 
 ``mode="none"`` is the rigid nominal posture (no posture control): posture joint rates are zero,
 only steering and wheel rates follow the trajectory.
@@ -61,7 +63,17 @@ from hylos.control.inverse_velocity import (
     platform_contacts,
     posture_inverse_velocity,
 )
-from hylos.control.load_balance import DEFAULT_TWIST_GAIN, twist_rates
+from hylos.control.load_balance import (
+    DEFAULT_INTEGRAL_LIMIT,
+    DEFAULT_LIFT_FRACTION,
+    DEFAULT_LIFTED_GAIN,
+    DEFAULT_TWIST_GAIN,
+    DEFAULT_TWIST_LAW,
+    TWIST_LAWS,
+    n_pf_over_total,
+    twist_rates,
+    two_regime_twist_rates,
+)
 from hylos.errors import InvalidParameterError, SensorError
 from hylos.kinetostatics.contact import ContactGeometry
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
@@ -363,7 +375,15 @@ class PostureController:
     steering : "auto" (closed form for Hylos), "closed-form" or "generic" (Eq. 19 solved from
         the steering joint screw).
     twist_gain : k_w [m/s] of the load balancing (module docstring, extension beyond the
-        paper); acts only on readings with ``wheel_forces``; 0 turns it off.
+        paper); acts only on readings with ``wheel_forces``; 0 turns it off. In the
+        two-regime law, the gain while every wheel is loaded.
+    twist_law : "proportional" (``s = k_w n P f / sum f`` always) or "two-regime" (a fixed
+        rate ``max(twist_lifted_gain, twist_gain)`` per leg while a wheel is lifted).
+    twist_lifted_gain : per-leg normal rate [m/s] of the lifted regime (two-regime law).
+    twist_lift_fraction : a wheel whose load is below this fraction of the mean is lifted.
+    twist_integral_time : T_i [s] of the optional integral term (0: none; see
+        :mod:`hylos.control.load_balance`); stateful, cleared by :meth:`reset`.
+    twist_integral_limit : the integral term's largest per-leg rate [m/s] (anti-windup).
     fast : use the fused per-tick computations of :mod:`hylos.control.fast` (default); False
         runs the general reference functions (same results to rounding; slower).
     """
@@ -380,6 +400,11 @@ class PostureController:
     iterations: int = 4
     steering: str = "auto"
     twist_gain: float = DEFAULT_TWIST_GAIN
+    twist_law: str = DEFAULT_TWIST_LAW
+    twist_lifted_gain: float = DEFAULT_LIFTED_GAIN
+    twist_lift_fraction: float = DEFAULT_LIFT_FRACTION
+    twist_integral_time: float = 0.0
+    twist_integral_limit: float = DEFAULT_INTEGRAL_LIMIT
     fast: bool = True
     K: np.ndarray = field(init=False, repr=False)
 
@@ -391,6 +416,7 @@ class PostureController:
             (self.on_bad_sensor, SENSOR_POLICIES, "bad-sensor policy"),
             (self.singular, ("raise", "damped"), "singular policy"),
             (self.steering, STEERING_METHODS, "steering method"),
+            (self.twist_law, TWIST_LAWS, "twist law"),
         ):
             if value not in choices:
                 raise InvalidParameterError(
@@ -417,6 +443,19 @@ class PostureController:
                 f"twist_gain = {tg!r}: need a finite number >= 0 [m/s] (0 turns the load "
                 "balancing off)"
             )
+        for name, lo, hi in (
+            ("twist_lifted_gain", 0.0, math.inf),
+            ("twist_lift_fraction", 0.0, 1.0),
+            ("twist_integral_time", 0.0, math.inf),
+            ("twist_integral_limit", 0.0, math.inf),
+        ):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and lo <= x <= hi):
+                raise InvalidParameterError(
+                    f"{name} = {x!r}: need a finite number in [{lo:g}, {hi:g}] (see "
+                    "hylos.control.load_balance)"
+                )
+        self._twist_int: np.ndarray | None = None
         if self.target is None:
             self.target = SuboptimalTarget.for_vehicle(self.vehicle)
         if not callable(self.target):
@@ -444,6 +483,7 @@ class PostureController:
     def reset(self) -> None:
         """Forget the steering memory (and the target's warm start, if it has ``reset``)."""
         self._last_steering = None
+        self._twist_int = None
         reset = getattr(self.target, "reset", None)
         if callable(reset):
             reset()
@@ -490,6 +530,32 @@ class PostureController:
             bad = bad | ~np.all(np.isfinite(forces), axis=-1)
         bad = bad | (np.abs(pitch) >= np.pi / 2) | (np.abs(roll) >= np.pi)
         return np.broadcast_to(bad, batch)
+
+    def _twist(
+        self, r: np.ndarray, forces: np.ndarray, bad: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Load-balancing normal rates (..., n) [m/s] and imbalance (...) of the chosen law,
+        plus the optional integral term (not integrated on a bad reading; the term clamped to
+        ``twist_integral_limit`` per leg)."""
+        k_w = self.twist_gain
+        if self.twist_law == "two-regime":
+            s, imbalance, _ = two_regime_twist_rates(
+                r, forces, k_w, self.twist_lifted_gain, self.twist_lift_fraction
+            )
+        else:
+            s, imbalance = twist_rates(r, forces, k_w)
+        Ti = self.twist_integral_time
+        if Ti > 0:
+            u = n_pf_over_total(r, forces)  # n P f / sum f, the proportional law's s / k_w
+            acc = self._twist_int
+            if acc is None or acc.shape != s.shape:
+                acc = np.zeros(s.shape)
+            # anti-windup: clamped so that the term never asks more than the limit per leg
+            lim = self.twist_integral_limit * Ti / k_w
+            acc = np.clip(acc + np.where(bad[..., None], 0.0, u * self.period), -lim, lim)
+            self._twist_int = acc
+            s = s + k_w / Ti * acc
+        return s, imbalance
 
     def step(self, reading: SensorReading, v_t: npt.ArrayLike) -> ControlCommand:
         """One control tick: the joint rate and steering commands for ``reading``.
@@ -552,7 +618,7 @@ class PostureController:
         error = p_star - p
         pdot = self.K * error if self.mode == "posture" else np.zeros_like(error)
         if forces is not None:
-            s_twist, imbalance = twist_rates(contact.r, forces, self.twist_gain)
+            s_twist, imbalance = self._twist(contact.r, forces, bad)
         else:
             s_twist, imbalance = None, np.zeros(batch)
         if fast:

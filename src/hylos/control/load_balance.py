@@ -26,6 +26,18 @@ readings (sum f ~ 0, or none) s = 0.
 Loop gain. With a contact stiffness k_c per wheel [N/m], a twist displacement e per wheel
 changes delta by about ``4 k_c e / sum f``: the loop rate is ``k_w 4 k_c / sum f`` [1/s] and
 with a control period T it is stable for ``k_w 4 k_c T / sum f < 2`` (deadbeat at 1).
+
+Two regimes (``law="two-regime"``, optional). While a wheel is off the ground (its load below
+``lift_fraction`` times the mean load) the loop has no stiffness at all: the gain can be large
+without any stability concern, and a gain chosen by the rule above (small with stiff contacts)
+closes the gap slowly. That regime asks each leg for a fixed normal rate ``k_lift`` along the
+null-space direction, ``s = k_lift sqrt(n) P f / |P f|`` (four wheels: ``k_lift sign(delta) w``,
+every leg at k_lift), with ``k_lift = max(lifted_gain, k_w)``; with every wheel loaded the
+proportional law above applies with k_w (choose it by the stability rule). Optionally
+(``integral_time`` T_i > 0, both laws) an integral term ``k_w / T_i int(n P f / sum f) dt``: the
+terrain's twist changing at a steady rate (a ramp) needs a steady leg rate that a proportional
+law gives only with a steady imbalance (none at all beyond k_w); the integral supplies it
+(anti-windup: the term is clamped to ``integral_limit`` per leg).
 """
 
 from __future__ import annotations
@@ -35,6 +47,16 @@ import numpy.typing as npt
 
 #: default twist gain k_w [m/s]: the per-leg normal rate at a fully unbalanced diagonal.
 DEFAULT_TWIST_GAIN = 0.01
+#: load-balancing laws: the proportional law above, or two regimes (lifted / in contact).
+TWIST_LAWS = ("proportional", "two-regime")
+#: default law (the proportional one).
+DEFAULT_TWIST_LAW = "proportional"
+#: default per-leg normal rate [m/s] of the lifted regime of the two-regime law.
+DEFAULT_LIFTED_GAIN = 0.03
+#: a wheel whose load is below this fraction of the mean load counts as lifted.
+DEFAULT_LIFT_FRACTION = 0.05
+#: default largest per-leg rate [m/s] of the optional integral term (anti-windup clamp).
+DEFAULT_INTEGRAL_LIMIT = 0.02
 #: total sensed load [N] below which the loads carry no information (airborne): s = 0.
 MIN_TOTAL_LOAD = 1e-6
 
@@ -97,3 +119,43 @@ def twist_rates(
     sign = np.where(fN[..., 0] < 0, -1.0, 1.0)
     imbalance = sign * np.sqrt(n) * np.linalg.norm(fN, axis=-1) * inv_total
     return s, imbalance
+
+
+def lifted_wheels(wheel_forces: npt.ArrayLike, lift_fraction: float) -> np.ndarray:
+    """(...) True where some wheel's load is below ``lift_fraction`` times the mean load (a
+    wheel off the ground: the twist loop has no stiffness), False when the total is ~0."""
+    f = np.maximum(np.asarray(wheel_forces, dtype=float), 0.0)
+    total = f.sum(axis=-1)
+    mean = total / f.shape[-1]
+    return (total > MIN_TOTAL_LOAD) & np.any(f < lift_fraction * mean[..., None], axis=-1)
+
+
+def two_regime_twist_rates(
+    r: npt.ArrayLike,
+    wheel_forces: npt.ArrayLike,
+    gain: float,
+    lifted_gain: float = DEFAULT_LIFTED_GAIN,
+    lift_fraction: float = DEFAULT_LIFT_FRACTION,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two-regime law of the module docstring: (s (..., n) [m/s], imbalance (...),
+    lifted (...)).
+
+    Lifted (:func:`lifted_wheels`): ``s = max(lifted_gain, gain) sqrt(n) P f / |P f|``;
+    otherwise the proportional law :func:`twist_rates` with ``gain``.
+    """
+    s, imbalance = twist_rates(r, wheel_forces, gain)
+    lifted = lifted_wheels(wheel_forces, lift_fraction)
+    f = np.maximum(np.asarray(wheel_forces, dtype=float), 0.0)
+    n = f.shape[-1]
+    fN = np.einsum("...ij,...j->...i", support_null_projector(r), f)
+    norm = np.linalg.norm(fN, axis=-1)
+    has = lifted & (norm > MIN_TOTAL_LOAD)
+    unit = fN / np.where(has, norm, 1.0)[..., None]
+    s_lift = max(lifted_gain, gain) * np.sqrt(n) * unit
+    return np.where(has[..., None], s_lift, s), imbalance, lifted
+
+
+def n_pf_over_total(r: npt.ArrayLike, wheel_forces: npt.ArrayLike) -> np.ndarray:
+    """(..., n) ``n P f / sum f`` (0 where sum f is ~0): the proportional law's s / k_w."""
+    s, _ = twist_rates(r, wheel_forces, 1.0)
+    return s
