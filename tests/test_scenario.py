@@ -188,3 +188,16 @@ def test_filtered_minimum_normal_force_ignores_a_one_sample_dip():
     assert s["min_normal_over_mean_filtered"] == pytest.approx(27.0 / mean)
     assert s["normal_filter_window_s"] == 0.2
     assert moving_average(force[..., 2], t).shape == (k - 9, 4)
+
+
+def test_load_balancing_keys_reach_the_controller_and_are_validated():
+    from hylos.errors import ScenarioError
+    from hylos.model.hylos_closed_form import HylosClosedForm
+    from hylos.sim.scenario import build_controller, load_scenario, scenario_from_dict
+
+    sc = load_scenario("paper-exp-irregular")
+    c = build_controller(sc, HylosClosedForm())
+    assert (c.twist_gain, c.twist_integral_time, c.twist_integral_limit) == (0.005, 0.3, 0.02)
+    bad = {"terrain": {"type": "plane"}, "controller": {"twist_integral_time": -1.0}}
+    with pytest.raises(ScenarioError, match="controller.twist_integral_time"):
+        scenario_from_dict(bad)

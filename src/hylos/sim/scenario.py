@@ -14,7 +14,9 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
                   posture [3 + n numbers: roll, pitch (rad), z_g, x_i (m)] (fixed);
                   twist_gain [m/s] (load balancing k_w of hylos.control.load_balance, both
                   engines; omitted: the library default on the kinematic engine, the
-                  stability-rule gain on MuJoCo, see hylos.sim.mujoco_engine)
+                  stability-rule gain on MuJoCo, see hylos.sim.mujoco_engine);
+                  twist_integral_time [s] (integral action of the load balancing, 0: off),
+                  twist_integral_limit [m/s] (its clamp)
     [sim]         engine ["kinematic"], dt [0.01 s], log_hz [20], contact_tolerance [0.001 m]
     [sensors]     inclinometer_noise_deg [0]
     [outputs]     formats [["csv"]] (csv, parquet), figure [true]
@@ -201,6 +203,8 @@ class Scenario:
     source: str = "<dict>"
     extra: dict[str, Any] = field(default_factory=dict)
     twist_gain: float | None = None
+    twist_integral_time: float | None = None
+    twist_integral_limit: float | None = None
 
     def build_terrain(self) -> Terrain:
         """The terrain, from :data:`TERRAIN_TYPES`."""
@@ -262,6 +266,8 @@ _SECTIONS: dict[str, dict[str, Any]] = {
         "pitch_deg": 0.0,
         "posture": None,
         "twist_gain": None,
+        "twist_integral_time": None,
+        "twist_integral_limit": None,
     },
     "sim": {"engine": "kinematic", "dt": 0.01, "log_hz": 20.0, "contact_tolerance": 1e-3},
     "sensors": {"inclinometer_noise_deg": 0.0},
@@ -383,10 +389,17 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         raise _bad(source, "outputs.figure", f"{figure!r} must be true or false")
     z_g = ctl["z_g"]
     twist = ctl["twist_gain"]
+    t_i, t_lim = ctl["twist_integral_time"], ctl["twist_integral_limit"]
     sc = Scenario(
         twist_gain=None
         if twist is None
         else _number(source, "controller.twist_gain", twist, nonneg=True),
+        twist_integral_time=None
+        if t_i is None
+        else _number(source, "controller.twist_integral_time", t_i, nonneg=True),
+        twist_integral_limit=None
+        if t_lim is None
+        else _number(source, "controller.twist_integral_limit", t_lim, nonneg=True),
         name=name,
         description=str(data.get("description", "")),
         duration=duration,
@@ -530,7 +543,15 @@ def build_controller(sc: Scenario, vehicle):
             "controller.gains",
             f"needs {3 + vehicle.n_legs} numbers (roll, pitch, z_g, x_i) for {vehicle.name!r}",
         )
-    kw = {} if sc.twist_gain is None else {"twist_gain": sc.twist_gain}
+    kw = {
+        key: value
+        for key, value in (
+            ("twist_gain", sc.twist_gain),
+            ("twist_integral_time", sc.twist_integral_time),
+            ("twist_integral_limit", sc.twist_integral_limit),
+        )
+        if value is not None
+    }
     return PostureController(
         vehicle,
         target=target,
