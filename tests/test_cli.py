@@ -134,3 +134,14 @@ def test_console_script_version_and_no_traceback():
     assert r.returncode == 0 and r.stdout.startswith("hylos ")
     r = subprocess.run(exe + ["analyze", "--robot", "x"], capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_optimize_on_an_impossible_slope_exits_non_zero(capsys):
+    code, out, err = run(capsys, "optimize", "--slope", "89", "--heading", "0")
+    assert code == 3
+    assert "status: infeasible" in out and "no posture within the leg workspace" in err
+
+
+def test_slope_map_errors_speak_degrees(capsys, tmp_path):
+    code, _, err = run(capsys, "slope-map", "--resolution", "100", "--out", str(tmp_path))
+    assert code == 2 and "resolution = 100 deg" in err

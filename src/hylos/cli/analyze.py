@@ -23,7 +23,7 @@ def add_analyze_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Place a vehicle on a planar slope and print its contact forces, traction "
         "ratios rho_i (Eq. 11), tip-over angles theta_i and margin m_s (Eq. 10) and Phi (Eq. 12).",
     )
-    p.add_argument("--slope", type=slope_degrees, default=0.0, help="slope eta_s [deg], 0..90")
+    p.add_argument("--slope", type=slope_degrees, default=0.0, help="slope eta_s [deg], in [0, 90)")
     p.add_argument(
         "--heading",
         type=angle_degrees,

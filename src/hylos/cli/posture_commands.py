@@ -63,7 +63,9 @@ def add_optimize_parser(subparsers: argparse._SubParsersAction) -> None:
         "Phi (Eq. 12, forces by Eq. 13) on a planar slope, within the leg workspace, and print "
         "it with the criteria at the optimum.",
     )
-    p.add_argument("--slope", type=slope_degrees, required=True, help="slope eta_s [deg], 0..90")
+    p.add_argument(
+        "--slope", type=slope_degrees, required=True, help="slope eta_s [deg], in [0, 90)"
+    )
     p.add_argument(
         "--heading",
         type=angle_degrees,
@@ -91,6 +93,13 @@ def run_optimize(args: argparse.Namespace) -> int:
         sys.stdout.write("\n")
     else:
         sys.stdout.write(format_optimum(data, vehicle.leg_names))
+    if data["status"] == "infeasible":
+        print(
+            "hylos: error: no posture within the leg workspace satisfies the constraints on this "
+            "slope (the best one found is shown); exit status 3",
+            file=sys.stderr,
+        )
+        return 3
     return 0
 
 
@@ -110,7 +119,7 @@ def format_optimum(d: dict, legs: tuple[str, ...]) -> str:
         lines.append(f"  {key:>8s} = {shown:+.4f} {unit}")
     lines.append(
         f"stability margin m_s = {d['stability_margin_deg']:.2f} deg, rho_max = "
-        f"{d['rho_max'] if d['rho_max'] is None else round(d['rho_max'], 4)} (f_s = "
+        f"{'inf (a wheel is unloaded)' if d['rho_max'] is None else round(d['rho_max'], 4)} (f_s = "
         f"{d['friction']:g}); stable: {d['stable']}, controllable: {d['controllable']}"
     )
     normals = ", ".join(f"{leg} {f:.1f}" for leg, f in zip(legs, d["normal_forces_N"], strict=True))

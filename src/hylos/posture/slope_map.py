@@ -378,8 +378,9 @@ def slope_map(
         ("heading resolution", heading_resolution, math.radians(90)),
     ):
         if not (isinstance(val, (int, float)) and math.isfinite(val) and 0 < val <= hi):
+            shown = f"{math.degrees(val):.4g} deg" if isinstance(val, (int, float)) else repr(val)
             raise InvalidParameterError(
-                f"{label} = {val!r} rad: need a step in (0, {math.degrees(hi):.0f}] deg"
+                f"{label} = {shown}: need a step in (0, {math.degrees(hi):.0f}] deg"
             )
     if not (isinstance(max_slope, (int, float)) and 0 < max_slope < math.radians(89.0)):
         raise InvalidParameterError(
