@@ -184,7 +184,6 @@ def test_coupling_and_selection_matrices():
 def test_posture_rates_give_the_asked_zg_rate(zg_model):
     """'exact' makes the mean contact height move at z_g_dot; 'paper' (Eq. 26) is off by the
     rolling of the contacts when the ground is not parallel to the platform."""
-    rng = np.random.default_rng(9)
     q = VEHICLE.q_nominal.copy()
     n = np.tile([np.sin(0.3), 0.0, np.cos(0.3)], (4, 1))  # ground pitched 0.3 rad
     pdot = np.array([0.02, -0.03, 0.01, 0.0, 0.0, 0.0, 0.0])
@@ -195,13 +194,13 @@ def test_posture_rates_give_the_asked_zg_rate(zg_model):
     zc = lambda qq: VEHICLE.chain(qq).wheel_center[:, 2].mean()  # noqa: E731
     d = VEHICLE.chain(res.q).wheel_center - res.contact.r
     zg_rate = (zc(res.q + h * res.qdot) - zc(res.q - h * res.qdot)) / (2 * h)
-    zg_rate -= np.cross(res.v_p[3:], d)[:, 2].mean() * 0  # the drift term is ~0 here
     err = abs(zg_rate + np.cross(res.v_p[3:], d)[:, 2].mean() - pdot[2])
     if zg_model == "exact":
         assert err < 1e-9
     else:
-        assert err > 1e-3  # v_x tan(0.3) ~ 0.046 m/s of unmodelled contact motion
-    assert rng is not None
+        # Eq. 26 ignores the rolling of the contacts over ground pitched against the platform:
+        # about v_x tan(0.3) = 0.046 m/s of unmodelled contact motion
+        assert err == pytest.approx(0.15 * np.tan(0.3), rel=0.1)
 
 
 @pytest.mark.parametrize("zg_model", ["exact", "paper"])

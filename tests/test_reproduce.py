@@ -59,7 +59,7 @@ def test_every_number_in_the_table_was_computed_by_the_run(first_run):
     assert len(diff) == 1 and "max roll error" in diff[0]
 
 
-def test_the_paper_numbers_are_quoted_and_ours_are_not_the_papers(first_run):
+def test_the_paper_numbers_are_quoted_and_every_case_was_run(first_run):
     md = (first_run / "report.md").read_text()
     assert "| 16 / 42 |" in md and "| 0.6 / 0.15 |" in md and "| 10 / 30 |" in md
     results = json.loads((first_run / "results.json").read_text())
