@@ -201,3 +201,15 @@ def test_load_balancing_keys_reach_the_controller_and_are_validated():
     bad = {"terrain": {"type": "plane"}, "controller": {"twist_integral_time": -1.0}}
     with pytest.raises(ScenarioError, match="controller.twist_integral_time"):
         scenario_from_dict(bad)
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [{"z_g": 5.0}, {"type": "fixed", "posture": [0.0, 0.0, 0.1, 0.3, 0.3, -0.3, -0.3]}],
+)
+def test_a_ground_clearance_above_the_platform_is_refused(controller):
+    from hylos.errors import ScenarioError
+    from hylos.sim.scenario import scenario_from_dict
+
+    with pytest.raises(ScenarioError, match="must be < 0"):
+        scenario_from_dict({"terrain": {"type": "plane"}, "controller": controller})

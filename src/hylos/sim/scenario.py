@@ -379,6 +379,12 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         if not isinstance(posture, list):
             raise _bad(source, "controller.posture", "must be a list (roll, pitch, z_g, x_i...)")
         posture = tuple(_number(source, "controller.posture", x) for x in posture)
+        if len(posture) >= 3 and posture[2] >= 0:
+            raise _bad(
+                source,
+                "controller.posture",
+                f"z_g = {posture[2]!r} m must be < 0 (the contacts are below the platform origin)",
+            )
     formats = out["formats"]
     if isinstance(formats, str):
         formats = [formats]
@@ -388,6 +394,13 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     if not isinstance(figure, bool):
         raise _bad(source, "outputs.figure", f"{figure!r} must be true or false")
     z_g = ctl["z_g"]
+    if z_g is not None and _number(source, "controller.z_g", z_g) >= 0:
+        raise _bad(
+            source,
+            "controller.z_g",
+            f"{z_g!r} m must be < 0: z_g is the mean contact height below the platform origin "
+            "(Hylos' nominal: -0.25 m)",
+        )
     twist = ctl["twist_gain"]
     t_i, t_lim = ctl["twist_integral_time"], ctl["twist_integral_limit"]
     sc = Scenario(
