@@ -33,10 +33,15 @@ def test_tilted_force_reduces_the_margin_by_the_tilt():
 
 
 def test_moment_about_the_axis_acts_like_a_force_shift():
-    # a pure moment about +x (tipping towards -y? moment x>0 rotates y into z: lifts the left)
+    """Right axis RR -> FR (a = +x), COM at (0, 0, 1), unit weight, moment 0.3 about +x (it
+    rolls the vehicle towards its right side). By hand: l = (0, -1, -1), the equivalent force
+    f* = f + (l/|l| x (n.a)a)/|l| = (0, -0.15, -0.85), theta = angle(f*, l)."""
     th0 = tipover_angles(SQUARE, [0, 0, 1.0], G, CYCLE, net_moment=[0, 0, 0])
     th = tipover_angles(SQUARE, [0, 0, 1.0], G, CYCLE, net_moment=[0.3, 0, 0])
-    assert th[2] < th0[2] and th[0] > th0[0]
+    np.testing.assert_allclose(th0, math.atan(1.0))
+    expected = math.acos(1.0 / (math.hypot(0.15, 0.85) * math.sqrt(2.0)))
+    assert th[2] == pytest.approx(expected, abs=1e-12)
+    assert th[0] > th0[0]  # and the left axis gains margin
 
 
 def test_axis_centre_variant_matches_force_angle_when_centred_and_differs_otherwise():
@@ -46,7 +51,9 @@ def test_axis_centre_variant_matches_force_angle_when_centred_and_differs_otherw
     off = [0.5, 0.0, 2.0]  # shifted forward: the axis centres are no longer the feet of l_i
     a = tipover_angles(SQUARE, off, G, CYCLE)
     b = tipover_angles(SQUARE, off, G, CYCLE, method="axis-centre")
-    assert abs(a[0] - b[0]) > 1e-3
+    # left axis FL -> RL: perpendicular (0, 1, -2) vs line to the axis centre (-0.5, 1, -2)
+    assert a[0] == pytest.approx(math.atan(1 / 2), abs=1e-12)
+    assert b[0] == pytest.approx(math.acos(2 / math.sqrt(0.25 + 1 + 4)), abs=1e-12)
     with pytest.raises(InvalidParameterError, match="force-angle"):
         tipover_angles(SQUARE, off, G, CYCLE, method="bogus")
 
