@@ -8,6 +8,16 @@ time; ``ratio`` = raw wall time / closed-loop wall time (goal >= 0.85); goal rtf
 time per rendered video frame (320x240, EGL). The "scenario" rows run the built-in
 ``paper-sim-irregular`` through the scenario engine (sensors incl. the period-averaged wheel
 loads, load balancing); a run that tips over stops early, so its sim time is shorter.
+
+The constant-command raw run does not follow the closed loop's trajectory (the rigid robot
+lifts wheels, tips or keeps all four in contact differently), and MuJoCo's cost per step
+depends on the contacts, so ``raw/loop`` mixes physics differences into the overhead. The
+``replay`` columns measure the loop's own physics instead: the actuator commands the loop applied
+(recorded at every control tick) are replayed on the same model from the same start with
+``mj_step(..., nstep=k)`` between ticks, which reproduces the run's final state exactly
+(``replay_dq`` = max |qpos difference|, 0 expected for the "instant" wheel-load filter and
+the "mean" one alike); ``replay/loop`` = replay wall time / loop wall time = the fraction of
+the loop's wall time that is physics.
 """
 
 from __future__ import annotations
@@ -28,6 +38,46 @@ DURATION = 20.0
 SPEED = 0.30
 
 
+def _record_commands(sim) -> list[tuple[float, object]]:
+    """Record (time, ctrl) after every command the loop applies (settling hold included)."""
+    events: list[tuple[float, object]] = []
+    apply = sim._apply_command
+
+    def recording(cmd, faults_on):
+        apply(cmd, faults_on)
+        events.append((sim.data.time, sim.data.ctrl.copy()))
+
+    sim._apply_command = recording
+    return events
+
+
+def _replay(sim, events, total_steps: int) -> tuple[float, float]:
+    """Replay the recorded commands with nstep chunks; (wall [s], max |qpos - run's qpos|)."""
+    final = sim.data.qpos.copy()
+    sim.reset()
+    d, m = sim.data, sim.model
+    dt = m.opt.timestep
+    t_first = events[0][0]
+    steps = [int(round((t - t_first) / dt)) for t, _ in events] + [total_steps]
+    t0 = time.perf_counter()
+    for (_, ctrl), a, b in zip(events, steps[:-1], steps[1:], strict=True):
+        d.ctrl[:] = ctrl
+        if b > a:
+            mujoco.mj_step(m, d, nstep=b - a)
+    wall = time.perf_counter() - t0
+    return wall, float(abs(d.qpos - final).max())
+
+
+def _with_replay(row: dict, sim, events, res) -> dict:
+    wall, dq = _replay(sim, events, res.physics_steps)
+    row.update(
+        replay_rtf=res.physics_steps * sim.model.opt.timestep / wall,
+        replay_ratio=wall / res.wall_time,
+        replay_dq=dq,
+    )
+    return row
+
+
 def loop_row(name: str, controller) -> dict:
     vehicle = HylosClosedForm()
     sim = MujocoSimulation(
@@ -37,7 +87,9 @@ def loop_row(name: str, controller) -> dict:
         SimConfig(duration=DURATION, speed=SPEED),
         controller,
     )
+    events = _record_commands(sim)
     res = sim.run()
+    replay = _with_replay({}, sim, events, res)
     # raw stepping on the same model, from the same start, same number of steps
     sim.reset()
     sim._apply_command(
@@ -56,6 +108,7 @@ def loop_row(name: str, controller) -> dict:
         "raw_steps_per_s": n / raw,
         "raw_rtf": n * sim.model.opt.timestep / raw,
         "ratio": raw / res.wall_time,
+        **replay,
         "tipped": res.tipped_over,
     }
 
@@ -68,7 +121,9 @@ def scenario_row(controller: str) -> dict:
 
     sc = load_scenario("paper-sim-irregular").with_overrides(controller=controller)
     sim, adapter, _ = build_mujoco_simulation(sc)
+    events = _record_commands(sim)
     res = sim.run()
+    replay = _with_replay({}, sim, events, res)
     sim.reset()
     rigid = make_controller("none", sim.vehicle)
     sim._apply_command(rigid.command(sim.measure(0, sc.speed, False)), False)
@@ -85,6 +140,7 @@ def scenario_row(controller: str) -> dict:
         "raw_steps_per_s": n / raw,
         "raw_rtf": n * sim.model.opt.timestep / raw,
         "ratio": raw / res.wall_time,
+        **replay,
         "tipped": res.tipped_over,
     }
 
@@ -127,6 +183,9 @@ def main() -> None:
                 ("raw_rtf", "raw RTF", ".1f"),
                 ("raw_steps_per_s", "raw steps/s", ".0f"),
                 ("ratio", "raw/loop", ".2f"),
+                ("replay_rtf", "replay RTF", ".1f"),
+                ("replay_ratio", "replay/loop", ".2f"),
+                ("replay_dq", "replay dq", ".1e"),
             ],
         )
     )

@@ -264,3 +264,24 @@ def test_paper_sim_irregular_rigid_tips_over_and_controlled_holds():
     assert not extra["tipped_over"], extra["tipped_over_reason"]
     assert held.time[-1] == pytest.approx(sc.duration)
     assert float(np.min(held["margin"])) > 0.3
+
+
+def test_scenario_run_logs_the_same_as_the_reference_loop():
+    """paper-sim-irregular (shortened) through the scenario adapter: the optimised loop
+    (nstep chunks between log/control events) gives the log of the one-step-per-call loop."""
+    from hylos.sim.mujoco_engine import build_mujoco_simulation, result_to_log
+
+    sc = _short("paper-sim-irregular", 1.2)
+    logs = []
+    for reference in (True, False):
+        sim, adapter, _ = build_mujoco_simulation(sc)
+        sim._reference_loop = reference
+        logs.append(result_to_log(sim.run(), sim, adapter, sc))
+    ref, new = logs
+    assert len(ref.time) == len(new.time) > 50
+    for name in STANDARD_CHANNELS:
+        a, b = np.asarray(ref[name]), np.asarray(new[name])
+        if a.dtype.kind in "fc":
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-9, equal_nan=True, err_msg=name)
+        else:
+            np.testing.assert_array_equal(b, a, err_msg=name)

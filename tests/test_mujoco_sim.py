@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import imageio.v3 as iio
+import mujoco
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -373,3 +374,67 @@ def test_wheel_load_filter_is_the_mean_over_the_control_period():
     np.testing.assert_allclose(seen_twin[1], acc / 50, rtol=2e-3, atol=0.05)
     with pytest.raises(InvalidParameterError, match="mean, instant"):
         SensorConfig(wheel_load_filter="median")
+
+
+def test_mj_step_nstep_is_bitwise_the_same_as_single_steps():
+    """The loop steps ``mj_step(m, d, nstep=k)`` between events: MuJoCo's nstep must give the
+    very same state as k single steps (checked here on the rolling robot, a command change
+    between chunks, heightfield contacts)."""
+    from hylos.terrain.heightfield import asymmetric_irregular
+
+    sim = hylos_simulation(asymmetric_irregular(), SimConfig(duration=0.1, speed=0.3))
+    m = sim.model
+    sim.reset()
+    a = sim.data
+    b = mujoco.MjData(m)
+    mujoco.mj_copyData(b, m, a)
+    rng = np.random.default_rng(3)
+    for k in (1, 7, 25, 50):
+        ctrl = a.ctrl + 0.2 * rng.standard_normal(m.nu)
+        a.ctrl[:] = ctrl
+        b.ctrl[:] = ctrl
+        mujoco.mj_step(m, a, nstep=k)
+        for _ in range(k):
+            mujoco.mj_step(m, b)
+    assert a.time == b.time and a.time > 0.05
+    for name in ("qpos", "qvel", "act", "qacc_warmstart", "sensordata", "xpos", "subtree_com"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def _result_arrays(res) -> dict:
+    import dataclasses
+
+    return {
+        f.name: getattr(res, f.name)
+        for f in dataclasses.fields(res)
+        if isinstance(getattr(res, f.name), np.ndarray)
+    }
+
+
+@pytest.mark.parametrize("load_filter", ["mean", "instant"])
+def test_optimised_loop_log_equals_the_reference_loop(load_filter):
+    """The loop with nstep chunks and the contiguous sensor view logs exactly what the old loop
+    (one mj_step per call, wheel loads summed by fancy indexing) logs: same seed, irregular
+    terrain, the engine's sub-optimal controller whose load balancing reads the (averaged)
+    wheel loads, noisy inclinometer."""
+    from hylos.terrain.heightfield import asymmetric_irregular
+
+    cfg = SimConfig(
+        duration=1.5,
+        speed=0.3,
+        seed=5,
+        sensors=SensorConfig(inclinometer_noise=math.radians(0.3), wheel_load_filter=load_filter),
+    )
+    runs = []
+    for reference in (True, False):
+        controller = make_controller("suboptimal", VEHICLE, implementation="simple", k_twist=3.0)
+        sim = hylos_simulation(asymmetric_irregular(), cfg, controller)
+        sim._reference_loop = reference
+        runs.append(sim.run())
+    ref, new = runs
+    assert new.physics_steps == ref.physics_steps and len(new.t) == len(ref.t) == 76
+    for name, arr in _result_arrays(ref).items():
+        np.testing.assert_allclose(_result_arrays(new)[name], arr, rtol=0, atol=1e-9, err_msg=name)
+    # the controller saw (and acted on) changing commands: the comparison is not vacuous
+    assert np.ptp(ref.command[:, :, 0]) > 0 and np.ptp(ref.normal_force) > 1.0
+    assert new.reason == ref.reason

@@ -890,6 +890,9 @@ class MujocoSimulation:
         self.pose0: Pose | None = None
         #: initial clearance of the wheels along the platform z axis [m] (0: touching)
         self._lift = 0.0
+        #: tests only: step one physics step per call and sum the wheel-load sensors by fancy
+        #: indexing (the loop before the nstep / contiguous-view optimisation), as a reference
+        self._reference_loop = False
 
     # --- state --------------------------------------------------------------------------------
     def reset(self, q0: np.ndarray | None = None) -> Pose:
@@ -1119,6 +1122,15 @@ class MujocoSimulation:
         fidx = self._force_idx
         force_sum = np.zeros(len(fidx))
         force_n = 0
+        # the sum runs on one contiguous view of sensordata covering the force sensors (no
+        # per-step fancy indexing or allocation); elementwise the same additions, so the same
+        # floating-point result as summing sensordata[fidx] at each step
+        f_lo, f_hi = int(fidx.min()), int(fidx.max()) + 1
+        sens_block = d.sensordata[f_lo:f_hi]
+        block_sum = np.zeros(f_hi - f_lo)
+        block_idx = fidx - f_lo
+        reference = self._reference_loop
+        mj_step = mujoco.mj_step
         tipped, reason = False, "completed"
         k = 0
         step = 0
@@ -1166,6 +1178,9 @@ class MujocoSimulation:
                     set_gravity(t)
                     faults_on = t >= faults.start_time
                     ramp = 1.0 if cfg.speed_ramp <= 0 else min(1.0, t / cfg.speed_ramp)
+                    if averaging and not reference:
+                        force_sum[:] = block_sum[block_idx]
+                        block_sum[:] = 0.0
                     mean_force = force_sum / force_n if averaging and force_n else None
                     mm = self.measure(t, cfg.speed * ramp, faults_on, mean_force)
                     force_sum[:] = 0.0
@@ -1194,14 +1209,22 @@ class MujocoSimulation:
                     nxt = min(nxt, frame_steps[fi])
                 nstep = nxt - step
                 if nstep > 0:
-                    if averaging:
+                    if averaging and reference:
                         sd = d.sensordata
                         for _ in range(nstep):
-                            mujoco.mj_step(m, d)
+                            mj_step(m, d)
                             force_sum += sd[fidx]
                         force_n += nstep
+                    elif averaging:
+                        for _ in range(nstep):
+                            mj_step(m, d)
+                            block_sum += sens_block
+                        force_n += nstep
+                    elif reference:
+                        for _ in range(nstep):
+                            mj_step(m, d)
                     else:
-                        mujoco.mj_step(m, d, nstep=nstep)
+                        mj_step(m, d, nstep=nstep)
                     step = nxt
                     self._check_warnings()
                     if not np.isfinite(d.qacc).all():
