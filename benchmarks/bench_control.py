@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     args = ap.parse_args(argv)
     duration = 10.0 if args.quick else 36.0
-    batches = [1, 64] if args.quick else [1, 16, 64, 256]
+    batches = [1, 64] if args.quick else [1, 16, 64, 256, 1024]
     rows = controller_rows(50 if args.quick else 200) + sim_rows(duration, batches)
     print(f"{'benchmark':78s} {'result':>22s}")
     for r in rows:

@@ -201,3 +201,89 @@ def test_two_wheel_support_counts_as_tipping_with_the_geometric_angle():
         np.array([[True, False, False, False]]),
     )
     assert one["margin"][0] == pytest.approx(-math.pi / 2)
+
+
+# --- the fast kernels (closed-form 3 x 3 solves, plane normal) equal the reference ---------
+def test_batched_run_with_fast_controller_equals_the_reference_controller():
+    # the controller's fused path (adjugate inverse of J*_i, closed-form plane normal) against
+    # the general reference functions (SVD pseudo-inverse, SVD plane), seeded noisy run, B = 3
+    xy = np.array([[0.0, 0.0], [1.1, 0.3], [2.3, -0.4]])
+    yaw = HEADING + np.array([0.0, 0.1, -0.15])
+    logs = {}
+    for fast in (True, False):
+        c = PostureController(VEHICLE, fast=fast)
+        cfg = KinematicConfig(inclinometer_noise=0.002, seed=7)
+        sim = KinematicSimulator(VEHICLE, two_slopes(), c, cfg)
+        logs[fast] = sim.run_batch(3.0, [0.15, 0.0, 0.0], xy, yaw, heading_gain=1.0)
+    for a, b in zip(logs[True], logs[False]):
+        for ch in ("position", "yaw", "pitch", "roll", "q", "p", "gap", "steering_cmd", "force"):
+            np.testing.assert_allclose(a[ch], b[ch], rtol=0, atol=1e-9, err_msg=ch)
+        np.testing.assert_array_equal(a["in_contact"], b["in_contact"])
+
+
+def test_sim_step_equals_an_independent_least_squares_step():
+    # one step of _step against: the rolling twist by lstsq on the stacked rows
+    # [I, -[r_i]x] v_p = -u_i of the supporting wheels (Eq. 7), the attitude rates by
+    # solving E(pitch, roll) (Eq. A-2) with LU (the support's 3 x 3 solve: test below)
+    from hylos.control.fast import fast_chain
+    from hylos.geometry.rotations import euler_rate_matrix, skew
+
+    rng = np.random.default_rng(11)
+    c = PostureController(VEHICLE)
+    sim = KinematicSimulator(VEHICLE, two_slopes(), c)
+    B = 6
+    xy = np.column_stack([rng.uniform(0.0, 8.0, B), rng.uniform(-1.0, 1.0, B)])
+    s = sim.initial_state(xy, rng.uniform(-1.0, 1.0, B))
+    s.pitch = s.pitch + rng.normal(0.0, 0.01, B)  # open gaps: the support has work to do
+    s.roll = s.roll + rng.normal(0.0, 0.01, B)
+    qdot = rng.normal(0.0, 0.3, s.q.shape)
+    steer = s.q[:, :, 2] + rng.normal(0.0, 0.05, (B, 4))
+    new, contact, in_contact, pred, qd, delta, chain = sim._step(s, qdot, steer, 0.01)
+    chain = fast_chain(VEHICLE, s.q)
+    assert not np.all(in_contact) or np.max(np.abs(delta)) > 1e-4  # a real correction
+    for b in range(B):
+        sel = np.flatnonzero(in_contact[b])
+        # rolling twist
+        r = contact.r[b, sel]
+        lever = r[:, None, :] - chain.joint_anchor[b, sel]
+        cols = np.cross(chain.joint_axis[b, sel], lever)
+        u = np.einsum("nk,nkj->nj", qd[b, sel], cols)
+        M = np.concatenate([np.tile(np.eye(3), (len(sel), 1, 1)), -skew(r)], axis=-1)
+        twist = np.linalg.lstsq(M.reshape(-1, 6), -u.reshape(-1), rcond=None)[0]
+        Rb = platform_to_world(s.yaw[b], s.pitch[b], s.roll[b])
+        rates = np.linalg.solve(euler_rate_matrix(s.pitch[b], s.roll[b]), twist[3:])
+        pos = s.pos[b] + 0.01 * Rb @ twist[:3] + np.array([0.0, 0.0, delta[b, 0]])
+        np.testing.assert_allclose(new.pos[b], pos, atol=1e-12)
+        np.testing.assert_allclose(new.yaw[b], s.yaw[b] + 0.01 * rates[2], atol=1e-12)
+        np.testing.assert_allclose(
+            new.pitch[b], s.pitch[b] + delta[b, 1] + 0.01 * rates[1], atol=1e-12
+        )
+        np.testing.assert_allclose(
+            new.roll[b], s.roll[b] + delta[b, 2] + 0.01 * rates[0], atol=1e-12
+        )
+
+
+def test_plane_normal_and_symmetric_solve_equal_the_lapack_reference():
+    from hylos.control.fast import plane_normal
+    from hylos.sim.kinematic import _solve_sym3
+
+    rng = np.random.default_rng(5)
+    base = np.array([[0.4, 0.3, 0.0], [0.4, -0.3, 0.0], [-0.4, 0.3, 0.0], [-0.4, -0.3, 0.0]])
+    R = platform_to_world(rng.uniform(-3, 3, 500), rng.uniform(-1, 1, 500), rng.uniform(-1, 1, 500))
+    pts = np.einsum("bij,nj->bni", R, base) + rng.normal(0.0, 0.01, (500, 4, 3))
+    c = pts - pts.mean(axis=-2, keepdims=True)
+    ref = np.linalg.svd(c, full_matrices=False)[2][..., -1, :]
+    ref = ref * np.where(ref[..., 2:3] < 0, -1.0, 1.0)
+    np.testing.assert_allclose(plane_normal(pts), ref, atol=1e-12)
+    # a repeated eigenvalue (points on a regular tetrahedron: C = c I): falls back, finite
+    tet = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]])
+    assert np.all(np.isfinite(plane_normal(tet[None])))
+    A = rng.normal(size=(200, 3, 3))
+    A = A @ np.swapaxes(A, -1, -2) + 0.1 * np.eye(3)
+    rhs = rng.normal(size=(200, 3))
+    np.testing.assert_allclose(
+        _solve_sym3(A, rhs), np.linalg.solve(A, rhs[..., None])[..., 0], rtol=1e-9, atol=1e-9
+    )
+    A[3] = np.diag([1.0, 1.0, 0.0])  # singular: the LU fallback decides (it raises)
+    with pytest.raises(np.linalg.LinAlgError):
+        _solve_sym3(A, rhs)

@@ -15,6 +15,12 @@ controller's hot path:
 - the wheel-centre columns, D (Eq. A-3) and the trajectory part of Eq. (27) are computed once
   per tick, not once per fixed-point pass;
 - cross products are written out on the (n, k, 3) arrays (``np.cross`` is slow on tiny ones).
+- with three active joints per leg (Hylos), J*_i's active 3 x 3 block is inverted by its
+  adjugate when its Frobenius condition estimate is <= cond_max (then no leg is damped and
+  the inverse is the SVD pseudo-inverse to rounding), else the SVD path; the least-squares
+  plane normal is the closed-form smallest eigenvector of the 3 x 3 scatter matrix
+  (:func:`plane_normal`), not a batched SVD (LAPACK calls on tiny matrices dominate at large
+  batches).
 """
 
 from __future__ import annotations
@@ -190,10 +196,49 @@ def average_plane_normal_fast(
     n[..., 2] = 1.0
     for _ in range(max(iterations, 1)):
         r = contact_points(center, sigma, rw, n[..., None, :])
-        centred = r - r.mean(axis=-2, keepdims=True)
-        n = np.linalg.svd(centred, full_matrices=False)[2][..., -1, :]
-        n = n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
+        n = plane_normal(r)
     return n
+
+
+def plane_normal(points: np.ndarray) -> np.ndarray:
+    """Upward unit normal (..., 3) of the least-squares plane of (..., n, 3) points.
+
+    The last right singular vector of the centred points (the SVD reference) is the eigenvector
+    of the smallest eigenvalue of their 3 x 3 scatter matrix C: that eigenvalue in closed form
+    (trigonometric formula for symmetric 3 x 3), then the largest cross product of two rows of
+    C - lambda I (both orthogonal to the eigenvector). Equal to the SVD normal to rounding
+    (the direction error is ~eps times the ratio of the two largest spreads); the SVD is used
+    where C has a repeated eigenvalue (no unique plane direction by this formula).
+    """
+    c = points - points.mean(axis=-2, keepdims=True)
+    x, y, z = c[..., 0], c[..., 1], c[..., 2]
+    xx, yy, zz = np.sum(x * x, axis=-1), np.sum(y * y, axis=-1), np.sum(z * z, axis=-1)
+    xy, xz, yz = np.sum(x * y, axis=-1), np.sum(x * z, axis=-1), np.sum(y * z, axis=-1)
+    q = (xx + yy + zz) / 3.0
+    a, b, d = xx - q, yy - q, zz - q
+    p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
+    pp = np.sqrt(p2 / 6.0)
+    ok = pp > 1e-300
+    ip = 1.0 / np.where(ok, pp, 1.0)
+    det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
+    phi = np.arccos(np.clip(0.5 * det, -1.0, 1.0)) / 3.0
+    lam = q + 2.0 * pp * np.cos(phi + 2.0 * np.pi / 3.0)  # smallest eigenvalue
+    r0 = np.stack([xx - lam, xy, xz], axis=-1)
+    r1 = np.stack([xy, yy - lam, yz], axis=-1)
+    r2 = np.stack([xz, yz, zz - lam], axis=-1)
+    cands = np.stack([fcross(r0, r1), fcross(r0, r2), fcross(r1, r2)], axis=-2)
+    norms = np.sum(cands * cands, axis=-1)
+    best = np.argmax(norms, axis=-1)
+    n = np.take_along_axis(cands, best[..., None, None], axis=-2)[..., 0, :]
+    nn = np.sqrt(np.take_along_axis(norms, best[..., None], axis=-1))
+    # a repeated eigenvalue: the rows of C - lambda I do not fix the direction; use the SVD
+    weak = ~ok | (nn[..., 0] <= 1e-12 * np.maximum(p2, 1e-300))
+    if np.any(weak):
+        vt = np.linalg.svd(c, full_matrices=False)[2][..., -1, :]
+        n = np.where(weak[..., None], vt, n / np.where(weak, 1.0, nn[..., 0])[..., None])
+    else:
+        n = n / nn
+    return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
 
 
 def platform_contact_geometry(
@@ -246,6 +291,12 @@ class FastPostureSolver:
         self.inv_n = 1.0 / vehicle.n_legs
         self.L_template = np.zeros((vehicle.n_legs, 3, 7))
         self.L_template[:, 2, 6] = 1.0
+        # square case (three active joints per leg, the same slots on every leg, e.g. Hylos):
+        # J*_i restricted to its active columns is 3 x 3 and is inverted by its adjugate
+        cols = np.flatnonzero(self.active[0])
+        self.square_cols = (
+            cols if len(cols) == 3 and bool(np.all(self.active == self.active[0])) else None
+        )
 
     def solve(
         self,
@@ -355,6 +406,7 @@ class FastPostureSolver:
                 L_star[..., 2, 4] = -d[..., 2]
                 L_star[..., 2, 5] = d[..., 1]
             M, cond, damped, pinv = self._pinv(J_star, L_star, singular, cond_max, damping)
+            J_last = J_star
             N = pinv[..., 1]
             extra = None if normal_rate is None else N * normal_rate[..., None]
             # Eq. (26) v_z, then the exact z_g model
@@ -409,6 +461,9 @@ class FastPostureSolver:
             f_prev, g_prev = f, current
             q[..., self.hs, self.ss] = gamma[..., has]
         steer = self.steer_mask
+        if cond is None:  # adjugate path: the 2-norm condition of the final J*_i only
+            sv = np.linalg.svd(J_last[..., self.square_cols], compute_uv=False)
+            cond = sv[..., 0] / sv[..., -1]
         contact = platform_contact_geometry(center, sigma, self.rw, nrm)
         return InverseVelocity(
             qdot=np.where(steer, 0.0, qdot),
@@ -428,7 +483,18 @@ class FastPostureSolver:
         )
 
     def _pinv(self, J_star, L_star, singular, cond_max, damping):
-        """As :func:`hylos.control.inverse_velocity._solve_legs` (SVD, cond, damped)."""
+        """As :func:`hylos.control.inverse_velocity._solve_legs` (SVD, cond, damped).
+
+        Square case (``square_cols``): the 3 x 3 active block is inverted by its adjugate
+        when every leg's Frobenius condition estimate ``|J|_F |J^-1|_F`` (>= the 2-norm
+        condition number) is <= cond_max, so no leg is damped and the pseudo-inverse is the
+        inverse (equal to the SVD one to rounding); cond is then None (computed once by the
+        caller). Otherwise the SVD path below.
+        """
+        if self.square_cols is not None:
+            out = self._inv_square(J_star, L_star, cond_max)
+            if out is not None:
+                return out
         U, s, Vt = np.linalg.svd(J_star, full_matrices=False)
         smax = s[..., 0]
         if self.uniform_rank:
@@ -456,6 +522,38 @@ class FastPostureSolver:
             inv = self.keep_f * sp / np.where(sp, s, 1.0)
         pinv = np.swapaxes(Vt, -1, -2) @ (inv[..., :, None] * np.swapaxes(U, -1, -2))
         return pinv @ L_star, cond, bad, pinv
+
+    def _inv_square(self, J_star, L_star, cond_max):
+        """(M, None, damped = False, pinv) by the adjugate of the active 3 x 3 blocks, or None
+        when a block may be ill-conditioned (then the SVD path decides)."""
+        A = J_star[..., self.square_cols]  # (..., n, 3, 3)
+        a, b, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
+        d, e, f = A[..., 1, 0], A[..., 1, 1], A[..., 1, 2]
+        g, h, k = A[..., 2, 0], A[..., 2, 1], A[..., 2, 2]
+        adj = np.empty(A.shape)
+        adj[..., 0, 0] = e * k - f * h
+        adj[..., 1, 0] = f * g - d * k
+        adj[..., 2, 0] = d * h - e * g
+        det = a * adj[..., 0, 0] + b * adj[..., 1, 0] + c * adj[..., 2, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_det = 1.0 / det
+        if not np.all(np.isfinite(inv_det)):
+            return None
+        adj[..., 0, 1] = c * h - b * k
+        adj[..., 0, 2] = b * f - c * e
+        adj[..., 1, 1] = a * k - c * g
+        adj[..., 1, 2] = c * d - a * f
+        adj[..., 2, 1] = b * g - a * h
+        adj[..., 2, 2] = a * e - b * d
+        inv = adj * inv_det[..., None, None]
+        nj = np.einsum("...ij,...ij->...", A, A)
+        ni = np.einsum("...ij,...ij->...", inv, inv)
+        if not np.all(nj * ni <= cond_max * cond_max):
+            return None
+        pinv = np.zeros(J_star.shape[:-2] + (J_star.shape[-1], 3))
+        pinv[..., self.square_cols, :] = inv
+        damped = np.zeros(J_star.shape[:-2], dtype=bool)
+        return pinv @ L_star, None, damped, pinv
 
 
 def _hylos_gamma(ab: np.ndarray, v: np.ndarray, current: np.ndarray) -> np.ndarray:

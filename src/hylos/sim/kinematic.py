@@ -47,12 +47,12 @@ import numpy.typing as npt
 
 from hylos.analysis import axis_names, evaluate
 from hylos.control.controller import ControlCommand, PostureController, SensorReading
-from hylos.control.fast import fast_chain, fcross
+from hylos.control.fast import fast_chain, fcross, plane_normal
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError, SimulationError
-from hylos.geometry.rotations import euler_rate_matrix, platform_to_world, skew
+from hylos.geometry.rotations import platform_to_world, skew
 from hylos.kinetostatics.contact import contact_frames, contact_geometry
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices
@@ -131,6 +131,33 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return fcross(a, b)
 
 
+def _solve_sym3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for symmetric (..., 3, 3) A, b (..., 3), by the adjugate (Cramer's rule);
+    ``np.linalg.solve`` (LU) where a determinant is not safely away from 0 relative to |A|^3."""
+    a00, a01, a02 = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
+    a11, a12, a22 = A[..., 1, 1], A[..., 1, 2], A[..., 2, 2]
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    scale = (a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) ** 1.5
+    if not np.all(np.abs(det) > 1e-10 * scale):
+        return np.linalg.solve(A, b[..., None])[..., 0]
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    inv = 1.0 / det
+    return np.stack(
+        [
+            (c00 * b0 + c01 * b1 + c02 * b2) * inv,
+            (c01 * b0 + c11 * b1 + c12 * b2) * inv,
+            (c02 * b0 + c12 * b1 + c22 * b2) * inv,
+        ],
+        axis=-1,
+    )
+
+
 def _barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Barycentric coordinates (..., 3) of 2-D points p (..., 2) in triangles (..., 3, 2)."""
     a, b, c = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
@@ -147,10 +174,7 @@ def _barycentric(tri: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 def _plane_normal(points: np.ndarray) -> np.ndarray:
     """Upward unit normal of the least-squares plane of (..., n, 3) points."""
-    c = points - points.mean(axis=-2, keepdims=True)
-    _, _, vt = np.linalg.svd(c, full_matrices=False)
-    n = vt[..., -1, :]
-    return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
+    return plane_normal(points)  # closed form of the SVD's last right singular vector
 
 
 class KinematicSimulator:
@@ -240,7 +264,7 @@ class KinematicSimulator:
         )  # (B, n, 3)
         n = g.shape[-1]
         Jt = np.swapaxes(Jg, -1, -2)
-        delta = -np.linalg.solve(Jt @ Jg, Jt @ g[..., None])[..., 0]
+        delta = -_solve_sym3(Jt @ Jg, (Jt @ g[..., None])[..., 0])
         pred = g + (Jg @ delta[..., None])[..., 0]
         in_contact = np.ones(g.shape, dtype=bool)
         need = np.max(np.abs(pred), axis=-1) > self.config.contact_tolerance
@@ -249,7 +273,7 @@ class KinematicSimulator:
             Jk = np.stack([Jg[:, keep[k]] for k in range(n)], axis=1)  # (B, n, n-1, 3)
             gk = np.stack([g[:, keep[k]] for k in range(n)], axis=1)
             Jkt = np.swapaxes(Jk, -1, -2)
-            dk = -np.linalg.solve(Jkt @ Jk, Jkt @ gk[..., None])[..., 0]  # (B, k, 3)
+            dk = -_solve_sym3(Jkt @ Jk, (Jkt @ gk[..., None])[..., 0])  # (B, k, 3)
             pred_k = g[:, None, :] + (Jg[:, None] @ dk[..., None])[..., 0]  # (B, k, n)
             dropped = pred_k[:, np.arange(n), np.arange(n)]
             com = s.pos + (R @ chain.com[..., None])[..., 0]  # (B, 3) world
@@ -297,13 +321,20 @@ class KinematicSimulator:
         sr = (w * r).sum(axis=-2)  # (B, 3)
         rr = (w[..., None] * r[..., :, None] * r[..., None, :]).sum(axis=-3)  # (B, 3, 3)
         r2 = (w[..., 0] * np.sum(r * r, axis=-1)).sum(axis=-1)
-        N = np.zeros((len(W), 6, 6))
-        N[:, :3, :3] = W[:, None, None] * np.eye(3)
-        N[:, :3, 3:] = -skew(sr)
-        N[:, 3:, :3] = skew(sr)
-        N[:, 3:, 3:] = r2[:, None, None] * np.eye(3) - rr
-        rhs = np.concatenate([-(w * u).sum(axis=-2), -(w * _cross(r, u)).sum(axis=-2)], axis=-1)
-        return np.linalg.solve(N, rhs[..., None])[..., 0]
+        b1 = -(w * u).sum(axis=-2)
+        b2 = -(w * _cross(r, u)).sum(axis=-2)
+        # N [v; om] = [b1; b2], N = [[W I, -[sr]x], [[sr]x, r2 I - rr]]: eliminate
+        # v = (b1 + sr x om) / W; then K om = b2 - sr x b1 / W with the symmetric
+        # K = r2 I - rr + [sr]x [sr]x / W = (r2 - |sr|^2 / W) I - rr + sr sr^t / W
+        iW = 1.0 / W
+        K = (sr[:, :, None] * sr[:, None, :]) * iW[:, None, None] - rr
+        diag = r2 - np.sum(sr * sr, axis=-1) * iW
+        K[:, 0, 0] += diag
+        K[:, 1, 1] += diag
+        K[:, 2, 2] += diag
+        om = _solve_sym3(K, b2 - _cross(sr, b1) * iW[:, None])
+        vel = (b1 + _cross(sr, om)) * iW[:, None]
+        return np.concatenate([vel, om], axis=-1)
 
     def _sensed_loads(
         self,
@@ -372,8 +403,12 @@ class KinematicSimulator:
         twist = self._twist(contact, chain, qdot, in_contact)
         # pose: correction of the support, then the rolling motion
         vel_w = (R @ twist[:, :3, None])[..., 0]
-        E = euler_rate_matrix(s.pitch, s.roll)
-        rates = np.linalg.solve(E, twist[:, 3:, None])[..., 0]  # (roll, pitch, yaw) rates
+        # (roll, pitch, yaw) rates: E^-1 omega, E of Eq. (A-2) inverted in closed form
+        wx, wy, wz = twist[:, 3], twist[:, 4], twist[:, 5]
+        sp, cp = np.sin(s.pitch), np.cos(s.pitch)
+        sr, cr = np.sin(s.roll), np.cos(s.roll)
+        yaw_rate = (sr * wy + cr * wz) / cp
+        rates = np.stack([wx + sp * yaw_rate, cr * wy - sr * wz, yaw_rate], axis=-1)
         pos = s.pos + vel_w * dt
         pos[:, 2] += delta[:, 0]
         new = _State(
@@ -383,7 +418,7 @@ class KinematicSimulator:
             pitch=s.pitch + delta[:, 1] + rates[:, 1] * dt,
             roll=s.roll + delta[:, 2] + rates[:, 0] * dt,
         )
-        return new, contact, in_contact, pred, qdot, delta
+        return new, contact, in_contact, pred, qdot, delta, chain
 
     # --- runs -------------------------------------------------------------------------------
     def initial_state(
@@ -500,7 +535,7 @@ class KinematicSimulator:
                     delta, in_contact, pred = support
                     self._record(rec, t, s, contact, in_contact, pred, qdot_cmd, cmd)
                 break
-            s_new, contact, in_contact, pred, qdot, delta = self._step(
+            s_new, contact, in_contact, pred, qdot, delta, chain = self._step(
                 s, qdot_cmd, steer_cmd, cfg.dt, pre
             )
             if k % self.log_every == 0:
@@ -512,7 +547,7 @@ class KinematicSimulator:
                     pitch=s.pitch + delta[:, 1],
                     roll=s.roll + delta[:, 2],
                 )
-                c_log, _ = self._contacts(s_log, fast_chain(v, s.q))
+                c_log, _ = self._contacts(s_log, chain)  # the chain of s.q
                 self._record(rec, t, s_log, c_log, in_contact, pred, qdot, cmd)
             s = s_new
             if not np.all(np.isfinite(s.pos)):
