@@ -59,7 +59,7 @@ from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
-from hylos.sim.log import SimLog
+from hylos.sim.log import SimLog, standard_labels
 from hylos.terrain.base import Terrain
 
 ENGINE_NAME = "kinematic"
@@ -606,22 +606,7 @@ class KinematicSimulator:
         wall = _time.perf_counter() - wall0
         legs = tuple(v.leg_names)
         joints = tuple(name for leg in v.joint_names for name in leg)
-        labels = {
-            "position": (("x", "y", "z"),),
-            "q": (joints,),
-            "qdot": (joints,),
-            "joint_limited": (joints,),
-            "steering_cmd": (legs,),
-            "p": (posture_names(legs),),
-            "p_target": (posture_names(legs),),
-            "in_contact": (legs,),
-            "gap": (legs,),
-            "force": (legs, ("t", "l", "n")),
-            "rho": (legs,),
-            "theta": (axis_names(v),),
-            "steering_limited": (legs,),
-            "twist_rate": (legs,),
-        }
+        labels = {**standard_labels(v), "twist_rate": (legs,)}
         base_meta = {
             "engine": ENGINE_NAME,
             "vehicle": v.name,

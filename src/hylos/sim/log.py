@@ -54,6 +54,31 @@ STANDARD_CHANNELS: dict[str, tuple[str, str]] = {
 }
 
 
+def standard_labels(vehicle) -> dict[str, tuple[tuple[str, ...], ...]]:
+    """Column labels of the standard channels for ``vehicle`` (legs, joints, posture names,
+    tip-over axes), shared by every engine."""
+    from hylos.analysis import axis_names
+    from hylos.posture.vector import posture_names
+
+    legs = tuple(vehicle.leg_names)
+    joints = tuple(name for leg in vehicle.joint_names for name in leg)
+    return {
+        "position": (("x", "y", "z"),),
+        "q": (joints,),
+        "qdot": (joints,),
+        "joint_limited": (joints,),
+        "steering_cmd": (legs,),
+        "p": (posture_names(legs),),
+        "p_target": (posture_names(legs),),
+        "in_contact": (legs,),
+        "gap": (legs,),
+        "force": (legs, ("t", "l", "n")),
+        "rho": (legs,),
+        "theta": (axis_names(vehicle),),
+        "steering_limited": (legs,),
+    }
+
+
 def _suffixes(labels: Sequence[Sequence[str]]) -> list[str]:
     out = [""]
     for axis in labels:

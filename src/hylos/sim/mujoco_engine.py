@@ -83,7 +83,7 @@ from typing import Any
 import numpy as np
 
 from hylos.errors import HylosError, InvalidParameterError, ScenarioError
-from hylos.sim.log import SimLog
+from hylos.sim.log import SimLog, standard_labels
 from hylos.sim.scenario import (
     TerrainType,
     build_controller,
@@ -908,19 +908,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "com": res.com,
     }
     labels = {
-        "position": (("x", "y", "z"),),
-        "q": (joints,),
-        "qdot": (joints,),
-        "joint_limited": (joints,),
-        "steering_cmd": (legs,),
-        "p": (posture_names(legs),),
-        "p_target": (posture_names(legs),),
-        "in_contact": (legs,),
-        "gap": (legs,),
-        "force": (legs, ("t", "l", "n")),
-        "rho": (legs,),
-        "theta": (axis_names(v),),
-        "steering_limited": (legs,),
+        **standard_labels(v),
         "force_world": (legs, ("x", "y", "z")),
         "contact_point": (legs, ("x", "y", "z")),
         "com": (("x", "y", "z"),),
