@@ -102,24 +102,27 @@ class Progress:
         if self.stream is None:
             return
         now = time.perf_counter()
-        if not force and now - self._last < 0.25:
-            return
+        interactive = getattr(self.stream, "isatty", lambda: False)()
+        if not force and (not interactive or now - self._last < 0.25):
+            return  # a log file gets one line per step, a terminal a redrawn bar
         self._last = now
         width = 24
         overall = (self.done + min(max(fraction, 0.0), 1.0)) / self.total
         bar = "#" * int(width * overall)
         self.stream.write(
-            f"\r[{bar:<{width}}] {100 * overall:5.1f}%  step {self.done + 1}/{self.total}: "
+            ("\r" if interactive else "")
+            + f"[{bar:<{width}}] {100 * overall:5.1f}%  step {self.done + 1}/{self.total}: "
             f"{self._label[:48]:<48} {time.perf_counter() - self.t0:6.1f} s"
+            + ("" if interactive else "\n")
         )
         self.stream.flush()
 
     def finish_step(self) -> None:
         self.done += 1
-        if self.done < self.total:
-            self.update(0.0, force=True)
-        else:
+        if self.done >= self.total:
             self._end()
+        elif getattr(self.stream, "isatty", lambda: False)():
+            self.update(0.0, force=True)
 
     def _end(self) -> None:
         if self.stream is not None:
