@@ -321,6 +321,24 @@ ASYMMETRIC_BUMPS: dict[str, tuple[tuple[float, float, float], ...]] = {
 }
 
 
+def _track_grid(
+    length: float, width: float, cell: float, start: float, generator: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Grid coordinates x (along the drive, from ``start``) and y (centred) [m]."""
+    nx = int(round(length / cell)) + 1
+    ny = int(round(width / cell)) + 1
+    check_grid_size(ny, nx, generator)
+    return start + cell * np.arange(nx), -width / 2 + cell * np.arange(ny)
+
+
+def _blend_tracks(hl: np.ndarray, hr: np.ndarray, y: np.ndarray, half_gauge: float) -> np.ndarray:
+    """Heights (ny, nx) with profile hl under y = +half_gauge and hr under y = -half_gauge,
+    blended across by a smoothstep: h = h_m + h_d (2 S((y + g)/(2 g)) - 1)."""
+    hm, hd = 0.5 * (hl + hr), 0.5 * (hl - hr)
+    side = 2 * _smoothstep((y + half_gauge) / (2 * half_gauge)) - 1
+    return hm[None, :] + side[:, None] * hd[None, :]
+
+
 def asymmetric_irregular(
     scale: float = 1.0,
     length: float = 7.0,
@@ -359,16 +377,10 @@ def asymmetric_irregular(
         raise InvalidParameterError(
             f"half_gauge = {half_gauge!r} m must be in (0, width/2 = {width / 2})"
         )
-    nx = int(round(length / cell)) + 1
-    ny = int(round(width / cell)) + 1
-    check_grid_size(ny, nx, "asymmetric_irregular")
-    x = start + cell * np.arange(nx)
-    y = -width / 2 + cell * np.arange(ny)
+    x, y = _track_grid(length, width, cell, start, "asymmetric_irregular")
     hl = sum(a * _cosine_bump(x, c, w) for c, w, a in ASYMMETRIC_BUMPS["left"]) * scale
     hr = sum(a * _cosine_bump(x, c, w) for c, w, a in ASYMMETRIC_BUMPS["right"]) * scale
-    hm, hd = 0.5 * (hl + hr), 0.5 * (hl - hr)
-    side = 2 * _smoothstep((y + half_gauge) / (2 * half_gauge)) - 1
-    h = hm[None, :] + side[:, None] * hd[None, :]
+    h = _blend_tracks(hl, hr, y, half_gauge)
     return HeightfieldTerrain(
         h,
         cell,
@@ -588,15 +600,9 @@ def asymmetric_undulations(
     for label, value in (("length", length), ("cell", cell)):
         if not (math.isfinite(value) and value > 0):
             raise InvalidParameterError(f"{label} = {value!r}: need a finite number > 0 m")
-    nx = int(round(length / cell)) + 1
-    ny = int(round(width / cell)) + 1
-    check_grid_size(ny, nx, "asymmetric_undulations")
-    x = start + cell * np.arange(nx)
-    y = -width / 2 + cell * np.arange(ny)
+    x, y = _track_grid(length, width, cell, start, "asymmetric_undulations")
     hl, hr = undulation_profiles(x)
-    hm, hd = 0.5 * (hl + hr), 0.5 * (hl - hr)
-    side = 2 * _smoothstep((y + half_gauge) / (2 * half_gauge)) - 1
-    h = hm[None, :] + side[:, None] * hd[None, :]
+    h = _blend_tracks(hl, hr, y, half_gauge)
     return HeightfieldTerrain(
         h,
         cell,
