@@ -453,3 +453,41 @@ def test_new_twist_laws_nan_handling_and_bad_options():
     ):
         with pytest.raises(InvalidParameterError, match=name):
             PostureController(VEHICLE, **bad)
+
+
+def test_single_run_float_paths_equal_the_array_paths():
+    """The plain-float paths taken for one run (no batch axis) give the array paths' values:
+    plane normal, average-plane estimate, platform contacts and the twist law (seeded random
+    postures, normals and loads, incl. negative loads read as 0)."""
+    from hylos.control.fast import (
+        average_plane_normal_fast,
+        fast_chain,
+        plane_normal,
+        platform_contact_geometry,
+    )
+    from hylos.control.load_balance import twist_rates
+
+    rng = np.random.default_rng(21)
+    rw = VEHICLE.wheel_radius[:, None]
+    for _ in range(200):
+        pts = rng.normal(size=(4, 3)) * [0.3, 0.15, 0.05]
+        np.testing.assert_allclose(plane_normal(pts), plane_normal(pts[None])[0], atol=1e-12)
+        q = VEHICLE.q_nominal + rng.uniform(-0.6, 0.6, (4, 4))
+        one, many = fast_chain(VEHICLE, q), fast_chain(VEHICLE, q[None])
+        a = average_plane_normal_fast(one.wheel_center, one.wheel_axis, rw)
+        b = average_plane_normal_fast(many.wheel_center, many.wheel_axis, rw)[0]
+        np.testing.assert_allclose(a, b, atol=1e-12)
+        n = rng.normal([0.0, 0.0, 1.0], 0.2, (4, 3))
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        ca = platform_contact_geometry(one.wheel_center, one.wheel_axis, rw, n)
+        cb = platform_contact_geometry(many.wheel_center, many.wheel_axis, rw, n[None])
+        np.testing.assert_allclose(ca.r, cb.r[0], atol=1e-14)
+        np.testing.assert_allclose(ca.frame, cb.frame[0], atol=1e-14)
+        f = rng.uniform(-5.0, 60.0, 4)
+        s1, i1 = twist_rates(ca.r, f, 0.01)
+        s2, i2 = twist_rates(ca.r[None], f[None], 0.01)
+        np.testing.assert_allclose(s1, s2[0], atol=1e-14)
+        assert float(i1) == pytest.approx(float(i2[0]), abs=1e-12)
+    # no loads at all: no twist, no imbalance (both paths)
+    s0, i0 = twist_rates(ca.r, np.zeros(4), 0.01)
+    assert np.all(s0 == 0.0) and float(i0) == 0.0

@@ -44,7 +44,7 @@ All arrays may carry leading batch axes (several runs in lockstep).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -651,11 +651,17 @@ class PostureController:
                 iterations=self.iterations,
                 normal_rate=s_twist,
             )
-        cmd = self._limit(reading.time, q_check, inv, p, p_star, pdot, v_t, normals, bad)
-        return (
-            replace(cmd, load_imbalance=np.where(bad, 0.0, imbalance))
-            if forces is not None
-            else cmd
+        return self._limit(
+            reading.time,
+            q_check,
+            inv,
+            p,
+            p_star,
+            pdot,
+            v_t,
+            normals,
+            bad,
+            imbalance if forces is not None else None,
         )
 
     def _speed_scale(self, qdot: np.ndarray) -> np.ndarray:
@@ -739,6 +745,7 @@ class PostureController:
         v_t: np.ndarray,
         normals: np.ndarray,
         bad: np.ndarray,
+        imbalance: np.ndarray | None = None,
     ) -> ControlCommand:
         v = self.vehicle
         qdot = inv.qdot.copy()
@@ -798,5 +805,7 @@ class PostureController:
             singular=inv.damped,
             held=held,
             twist_rate=np.where(held[..., None], 0.0, inv.normal_rate * scale[..., None]),
-            load_imbalance=np.zeros(held.shape),
+            load_imbalance=(
+                np.zeros(held.shape) if imbalance is None else np.where(held, 0.0, imbalance)
+            ),
         )

@@ -191,6 +191,10 @@ def average_plane_normal_fast(
     center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, iterations: int = 2
 ) -> np.ndarray:
     """:func:`hylos.control.controller.average_plane_normal` on the chain arrays (rw (n, 1))."""
+    if center.ndim == 2:  # one run: plain floats (NumPy calls dominate on (4, 3) arrays)
+        single = _average_plane_normal_single(center, sigma, rw, iterations)
+        if single is not None:
+            return single
     batch = center.shape[:-2]
     n = np.zeros(batch + (3,))
     n[..., 2] = 1.0
@@ -210,6 +214,10 @@ def plane_normal(points: np.ndarray) -> np.ndarray:
     (the direction error is ~eps times the ratio of the two largest spreads); the SVD is used
     where C has a repeated eigenvalue (no unique plane direction by this formula).
     """
+    if points.ndim == 2:  # one point set: plain floats
+        single = _plane_normal_single(points.tolist())
+        if single is not None:
+            return np.array(single)
     c = points - points.mean(axis=-2, keepdims=True)
     x, y, z = c[..., 0], c[..., 1], c[..., 2]
     xx, yy, zz = np.sum(x * x, axis=-1), np.sum(y * y, axis=-1), np.sum(z * z, axis=-1)
@@ -241,10 +249,117 @@ def plane_normal(points: np.ndarray) -> np.ndarray:
     return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
 
 
+def _plane_normal_single(points: list) -> tuple[float, float, float] | None:
+    """:func:`plane_normal` of one point set (list of (x, y, z)) in plain float arithmetic,
+    the same closed form; None where the array path's SVD fallback applies (repeated
+    eigenvalue), so the caller uses it."""
+    k = len(points)
+    mx = sum(p[0] for p in points) / k
+    my = sum(p[1] for p in points) / k
+    mz = sum(p[2] for p in points) / k
+    xx = yy = zz = xy = xz = yz = 0.0
+    for p in points:
+        x, y, z = p[0] - mx, p[1] - my, p[2] - mz
+        xx += x * x
+        yy += y * y
+        zz += z * z
+        xy += x * y
+        xz += x * z
+        yz += y * z
+    q = (xx + yy + zz) / 3.0
+    a, b, d = xx - q, yy - q, zz - q
+    p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
+    pp = math.sqrt(p2 / 6.0)
+    if not pp > 1e-300:
+        return None
+    ip = 1.0 / pp
+    det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
+    phi = math.acos(min(max(0.5 * det, -1.0), 1.0)) / 3.0
+    lam = q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)  # smallest eigenvalue
+    r0 = (xx - lam, xy, xz)
+    r1 = (xy, yy - lam, yz)
+    r2 = (xz, yz, zz - lam)
+    best, best_n2 = (0.0, 0.0, 0.0), -1.0
+    for u, w in ((r0, r1), (r0, r2), (r1, r2)):
+        c = (u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0])
+        c2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+        if c2 > best_n2:
+            best, best_n2 = c, c2
+    nn = math.sqrt(best_n2)
+    if nn <= 1e-12 * max(p2, 1e-300):
+        return None
+    s = -1.0 / nn if best[2] < 0 else 1.0 / nn
+    return (best[0] * s, best[1] * s, best[2] * s)
+
+
+def _average_plane_normal_single(
+    center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, iterations: int
+) -> np.ndarray | None:
+    """:func:`average_plane_normal_fast` for one run ((n, 3) arrays) in plain floats; None
+    where the array path must decide (degenerate contact or plane)."""
+    cs, ss, rws = center.tolist(), sigma.tolist(), rw.reshape(-1).tolist()
+    n = (0.0, 0.0, 1.0)
+    for _ in range(max(iterations, 1)):
+        pts = []
+        for c, s, r in zip(cs, ss, rws, strict=True):
+            ns = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
+            u0, u1, u2 = n[0] - ns * s[0], n[1] - ns * s[1], n[2] - ns * s[2]
+            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            if un < 1e-9:
+                return None  # the array path raises its named error
+            k = r / un
+            pts.append((c[0] - k * u0, c[1] - k * u1, c[2] - k * u2))
+        n = _plane_normal_single(pts)
+        if n is None:
+            return None
+    return np.array(n)
+
+
+def _platform_contacts_single(
+    center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, normals: np.ndarray
+) -> ContactGeometry | None:
+    """:func:`platform_contact_geometry` of one run in plain floats: r_i = C_i - r_w u_i,
+    frame rows (t, n x t, n) with t = sigma x n / |sigma x n|; None where a wheel axis is
+    (nearly) parallel to its normal (the array path raises the named error)."""
+    cs, ss, ns = center.tolist(), sigma.tolist(), normals.tolist()
+    rws = rw.reshape(-1).tolist()
+    rows = []
+    for c, s, n, rad in zip(cs, ss, ns, rws, strict=True):
+        d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
+        u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
+        un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        t0 = s[1] * n[2] - s[2] * n[1]
+        t1 = s[2] * n[0] - s[0] * n[2]
+        t2 = s[0] * n[1] - s[1] * n[0]
+        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        if un < 1e-9 or tn < 1e-9:
+            return None
+        k = rad / un
+        t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+        rows.append(
+            (
+                c[0] - k * u0, c[1] - k * u1, c[2] - k * u2,
+                t0, t1, t2,
+                n[1] * t2 - n[2] * t1, n[2] * t0 - n[0] * t2, n[0] * t1 - n[1] * t0,
+                n[0], n[1], n[2],
+            )
+        )  # fmt: skip
+    flat = np.array(rows)
+    r = flat[:, :3]
+    frame = flat[:, 3:].reshape(-1, 3, 3)
+    return ContactGeometry(
+        point_world=r, frame_world=frame, r=r, frame=frame, gap=np.zeros(r.shape[0])
+    )
+
+
 def platform_contact_geometry(
     center: np.ndarray, sigma: np.ndarray, rw: np.ndarray, normals: np.ndarray
 ) -> ContactGeometry:
     """:func:`hylos.control.inverse_velocity.platform_contacts` for unit normals (n, 3)."""
+    if center.ndim == 2:  # one run: plain floats
+        single = _platform_contacts_single(center, sigma, rw, normals)
+        if single is not None:
+            return single
     r = contact_points(center, sigma, rw, normals)
     t = fcross(sigma, normals)
     tn = np.sqrt(np.sum(t * t, axis=-1, keepdims=True))
@@ -769,7 +884,8 @@ def _inv3(J, cond_max: float):
         (Cc * s, (b * g - a * h) * s, (a * e - b * d) * s),
     )
     nj = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + k * k
-    ni = sum(x * x for row in inv for x in row)
+    (i0, i1, i2), (i3, i4, i5), (i6, i7, i8) = inv
+    ni = i0 * i0 + i1 * i1 + i2 * i2 + i3 * i3 + i4 * i4 + i5 * i5 + i6 * i6 + i7 * i7 + i8 * i8
     if not math.sqrt(nj * ni) <= cond_max:
         return None
     return inv
@@ -781,20 +897,30 @@ def _pack_single(vehicle, q, legs, per, qd_all, fs, v_p, xdot, s_rate) -> Invers
     qn = q.copy()
     qn[:, 2] = gam
     qdot = np.array([[qd[0], qd[1], 0.0, qd[2]] for qd in qd_all])
-    J_star = np.array([[[row[0], row[1], 0.0, row[2]] for row in pr[6]] for pr in per])
-    L_star = np.array([[pr[8], pr[9], pr[10]] for pr in per])
-    inv = np.array([pr[7] for pr in per])  # (4, 3, 3) over (hip, knee, wheel)
-    Ma = inv @ L_star  # Eq. (22)
+    # one array of the per-leg J*_i (3 x 3 active), inverses, L*_i rows, r, t, n: (4, 48)
+    flat = np.array(
+        [
+            [*pr[6][0], *pr[6][1], *pr[6][2], *pr[7][0], *pr[7][1], *pr[7][2], *pr[8], *pr[9],
+             *pr[10], *pr[1], *pr[2], *pr[3]]
+            for pr in per
+        ]
+    )  # fmt: skip
+    Ja = flat[:, 0:9].reshape(4, 3, 3)  # over (hip, knee, wheel)
+    inv = flat[:, 9:18].reshape(4, 3, 3)
+    L_star = flat[:, 18:39].reshape(4, 3, 7)
+    r, t, n = flat[:, 39:42], flat[:, 42:45], flat[:, 45:48]
+    J_star = np.zeros((4, 3, 4))
+    J_star[:, :, _ACTIVE] = Ja
     M = np.zeros((4, 4, 7))
-    M[:, [0, 1, 3]] = Ma
+    M[:, _ACTIVE] = inv @ L_star  # Eq. (22)
     N = np.zeros((4, 4))
-    N[:, [0, 1, 3]] = inv[:, :, 1]
-    r = np.array([pr[1] for pr in per])
-    t = np.array([pr[2] for pr in per])
-    n = np.array([pr[3] for pr in per])
-    frame = np.stack([t, fcross(n, t), n], axis=-2)
+    N[:, _ACTIVE] = inv[:, :, 1]
+    frame = np.empty((4, 3, 3))
+    frame[:, 0] = t
+    frame[:, 1] = fcross(n, t)
+    frame[:, 2] = n
     contact = ContactGeometry(point_world=r, frame_world=frame, r=r, frame=frame, gap=np.zeros(4))
-    s = np.linalg.svd(J_star[:, :, [0, 1, 3]], compute_uv=False)
+    s = np.linalg.svd(Ja, compute_uv=False)
     return InverseVelocity(
         qdot=qdot,
         steering=np.array(gam),
@@ -811,6 +937,10 @@ def _pack_single(vehicle, q, legs, per, qd_all, fs, v_p, xdot, s_rate) -> Invers
         normal_rate=np.array(s_rate, dtype=float),
         N=N,
     )
+
+
+#: the active (hip, knee, wheel) joint slots of Hylos in the float kernel's 3 x 3 blocks.
+_ACTIVE = [0, 1, 3]
 
 
 def _with_batch_axis(inv: InverseVelocity) -> InverseVelocity:

@@ -42,6 +42,8 @@ law gives only with a steady imbalance (none at all beyond k_w); the integral su
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -110,6 +112,11 @@ def twist_rates(
     """
     f = np.maximum(np.asarray(wheel_forces, dtype=float), 0.0)
     n = f.shape[-1]
+    r = np.asarray(r, dtype=float)
+    if f.shape == (4,) and r.shape[0] == 4 and r.ndim == 2:
+        single = _twist_rates_single(r[:, :2].tolist(), f.tolist(), gain)
+        if single is not None:
+            return single
     P = support_null_projector(r)
     fN = np.einsum("...ij,...j->...i", P, f)
     total = f.sum(axis=-1)
@@ -119,6 +126,29 @@ def twist_rates(
     sign = np.where(fN[..., 0] < 0, -1.0, 1.0)
     imbalance = sign * np.sqrt(n) * np.linalg.norm(fN, axis=-1) * inv_total
     return s, imbalance
+
+
+def _twist_rates_single(xy: list, f: list, gain: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`twist_rates` for one four-wheel support in plain floats: for n = 4 the projector
+    is ``P = w w^t / |w|^2`` with w the twist mode (:func:`twist_mode`, unnormalised:
+    w_i = (-1)^i det(A without row i)); None if the contacts are (nearly) collinear."""
+    w = []
+    for i in range(4):
+        (x0, y0), (x1, y1), (x2, y2) = (xy[j] for j in range(4) if j != i)
+        det = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)  # det [1 x y] of three rows
+        w.append(det if i % 2 == 0 else -det)
+    ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3]
+    scale = sum(abs(x) + abs(y) for x, y in xy)
+    if not ww > 1e-18 * scale**4:
+        return None
+    k = (w[0] * f[0] + w[1] * f[1] + w[2] * f[2] + w[3] * f[3]) / ww
+    fN = [k * wi for wi in w]
+    total = f[0] + f[1] + f[2] + f[3]
+    inv_total = 1.0 / total if total > MIN_TOTAL_LOAD else 0.0
+    s = np.array([gain * 4 * x * inv_total for x in fN])
+    norm = math.sqrt(fN[0] ** 2 + fN[1] ** 2 + fN[2] ** 2 + fN[3] ** 2)
+    imbalance = (-2.0 if fN[0] < 0 else 2.0) * norm * inv_total
+    return s, np.array(imbalance)
 
 
 def lifted_wheels(wheel_forces: npt.ArrayLike, lift_fraction: float) -> np.ndarray:
