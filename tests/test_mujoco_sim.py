@@ -438,3 +438,27 @@ def test_optimised_loop_log_equals_the_reference_loop(load_filter):
     # the controller saw (and acted on) changing commands: the comparison is not vacuous
     assert np.ptp(ref.command[:, :, 0]) > 0 and np.ptp(ref.normal_force) > 1.0
     assert new.reason == ref.reason
+
+
+def test_library_adapter_passes_wheel_loads_only_with_load_balancing():
+    """The adapter hands the sensed loads to the controller when its twist gain is > 0 (the
+    loads (40, 20, 20, 40) N give the diagonal imbalance 1/3 by hand); by default (stiff
+    contacts, see make_controller) load balancing is off and the loads are not used."""
+    from hylos.sim.mujoco_sim import Measurement
+
+    m = Measurement(
+        t=0.0,
+        roll=0.0,
+        pitch=0.0,
+        q=VEHICLE.q_nominal.copy(),
+        speed=0.0,
+        wheel_load=np.array([40.0, 20.0, 20.0, 40.0]),
+    )
+    balancing = make_controller("suboptimal", VEHICLE, twist_gain=0.03)
+    balancing.command(m)
+    assert float(balancing.last.load_imbalance) == pytest.approx(1 / 3)
+    np.testing.assert_allclose(balancing.last.twist_rate, 0.01 * np.array([1, -1, -1, 1]))
+    default = make_controller("suboptimal", VEHICLE)
+    default.command(m)
+    assert float(default.last.load_imbalance) == 0.0
+    np.testing.assert_allclose(default.last.twist_rate, 0.0)

@@ -421,7 +421,9 @@ class PostureControllerAdapter:
     """Runs :class:`hylos.control.controller.PostureController` (Eq. 24, 22, 23) on the
     simulated sensors: inclinometer and encoders in, joint rates and steering angles out.
 
-    The trajectory input is ``v_t = (speed, 0, 0)`` (straight ahead). ``last`` keeps the last
+    The trajectory input is ``v_t = (speed, 0, 0)`` (straight ahead). The sensed wheel loads
+    (``Measurement.wheel_load``, negative values read as 0) are passed on when the controller's
+    load balancing uses them (``twist_gain > 0``). ``last`` keeps the last
     :class:`~hylos.control.controller.ControlCommand` (posture error, saturation flags).
     """
 
@@ -442,7 +444,16 @@ class PostureControllerAdapter:
         controller.reset()
 
     def command(self, m: Measurement) -> np.ndarray:
-        reading = self._reading(pitch=np.asarray(m.pitch), roll=np.asarray(m.roll), q=m.q, time=m.t)
+        forces = None
+        if m.wheel_load is not None and float(getattr(self.inner, "twist_gain", 0.0)) > 0:
+            forces = np.maximum(np.asarray(m.wheel_load, dtype=float), 0.0)
+        reading = self._reading(
+            pitch=np.asarray(m.pitch),
+            roll=np.asarray(m.roll),
+            q=m.q,
+            time=m.t,
+            wheel_forces=forces,
+        )
         cmd = self.inner.step(reading, np.array([m.speed, 0.0, 0.0]))
         self.last = cmd
         out = np.array(cmd.qdot, dtype=float)
@@ -457,6 +468,12 @@ def make_controller(mode: str, vehicle: Vehicle, *, rate_hz: float = 10.0, **kwa
     target (Eq. 28) when that module is importable, else :class:`SimpleSuboptimalController`;
     ``implementation="simple"`` forces the latter. "optimal" uses ``hylos.control``'s on-line
     optimal target (``OptimalTarget``) when it exists.
+
+    The library controller's load balancing is off here (``twist_gain = 0``) unless
+    ``twist_gain`` is given: on MuJoCo's stiff contacts (about 1.6e6 N/m per wheel) the
+    library's default k_w = 0.01 m/s makes the twist loop unstable (loop gain
+    ``k_w n k_c T / sum f`` about 50, stable below 2, :mod:`hylos.control.load_balance`), so a
+    robot standing on flat ground rocks on its diagonals; scenarios choose it explicitly.
     """
     if mode not in CONTROLLER_MODES:
         raise InvalidParameterError(
@@ -465,6 +482,8 @@ def make_controller(mode: str, vehicle: Vehicle, *, rate_hz: float = 10.0, **kwa
     if mode == "none":
         return RigidController(vehicle)
     implementation = kwargs.pop("implementation", "library")
+    if implementation != "simple":
+        kwargs.setdefault("twist_gain", 0.0)
     try:
         from hylos.control import controller as control
     except ImportError:  # pragma: no cover - the library ships hylos.control
