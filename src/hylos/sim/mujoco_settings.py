@@ -12,6 +12,10 @@ downhill and sideways, settles and then must not creep. The numbers:
   the time step (MuJoCo's recommended minimum for stability), critically damped;
   ``solimp = (0.95, 0.99, 0.001, 0.5, 2)`` — stiffer than the default (0.9, 0.95), so the
   wheels sink about 1 mm under load instead of several;
+* **constraint Jacobian**: ``sparse`` (MuJoCo picks dense below 60 DOFs; Hylos has 22 in four
+  independent leg branches): the same solution to rounding (same solver iterations and contacts
+  on paper-sim-irregular) and about 25 % faster physics there (real-time factor of the
+  physics replay 22-24 dense against 27-37 sparse, repeated alternately on a shared machine);
 * **joints**: armature 0.01 kg m^2 on every actuated hinge (gearbox rotor inertia; it also keeps
   the light wheel and steering bodies well conditioned);
 * **actuators** (as on Hylos): hip and knee are *velocity-commanded servos with position
@@ -62,6 +66,7 @@ class ContactSettings:
     armature: float = 0.01
     iterations: int = 100
     tolerance: float = 1e-8
+    jacobian: str = "sparse"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.timestep) and self.timestep > 0):
@@ -77,6 +82,10 @@ class ContactSettings:
             )
         if self.cone not in _CONES:
             raise InvalidParameterError(f"cone {self.cone!r}; choose one of {', '.join(_CONES)}")
+        if self.jacobian not in _JACOBIANS:
+            raise InvalidParameterError(
+                f"jacobian {self.jacobian!r}; choose one of {', '.join(_JACOBIANS)}"
+            )
         if self.condim not in (1, 3, 4, 6):
             raise InvalidParameterError(f"condim = {self.condim}: must be 1, 3, 4 or 6")
 
@@ -171,6 +180,11 @@ _INTEGRATORS = {
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+_JACOBIANS = {
+    "dense": mujoco.mjtJacobian.mjJAC_DENSE,
+    "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
+    "auto": mujoco.mjtJacobian.mjJAC_AUTO,
+}
 
 #: creep speed [m/s] of the braked Hylos on a 34 deg slope with the defaults above (heading
 #: 0 = facing downhill, 90 = side slope), cylinder wheels; the sphere wheels of the engine's
@@ -197,6 +211,7 @@ def apply_contact_settings(spec: mujoco.MjSpec, settings: ContactSettings | None
     spec.option.impratio = s.impratio
     spec.option.iterations = s.iterations
     spec.option.tolerance = s.tolerance
+    spec.option.jacobian = _JACOBIANS[s.jacobian]
     for g in spec.geoms:
         if g.contype or g.conaffinity:
             g.condim = s.condim
