@@ -1,7 +1,7 @@
 """Benchmark: posture controller step time and kinematic simulation speed.
 
-Run ``python benchmarks/bench_control.py [--out DIR] [--quick]``. Prints a table and writes
-``bench_control.json`` under DIR (default out/bench).
+Run ``python benchmarks/bench_control.py [--out DIR] [--quick] [--batches B1,B2,...]``. Prints a
+table and writes ``bench_control.json`` under DIR (default out/bench).
 
 Measured:
 - controller step (10 Hz tick: normal estimate, Eq. 24, Eq. 27, Eq. 22/23, limits) for Hylos
@@ -12,7 +12,8 @@ Measured:
 - the kinematic simulator at a 100 Hz step on the two-slope terrain of paper-exp-slopes
   (0.15 m/s, heading 38 deg, controller at 10 Hz, criteria logged at 20 Hz), as a multiple of
   real time: one run, and B runs in lockstep (aggregate simulated seconds per wall second),
-  with the posture controller's load balancing (default) and without it (``twist_gain=0``).
+  with the posture controller's load balancing (default) and without it (``twist_gain=0``);
+  ``--batches 1,256`` chooses the batch sizes.
 """
 
 from __future__ import annotations
@@ -107,9 +108,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--quick", action="store_true", help="shorter runs")
+    ap.add_argument(
+        "--batches",
+        type=lambda text: [int(b) for b in text.split(",")],
+        default=None,
+        help="comma-separated batch sizes of the sim rows (default 1,16,64,256,1024; "
+        "--quick: 1,64,256)",
+    )
     args = ap.parse_args(argv)
     duration = 10.0 if args.quick else 36.0
-    batches = [1, 64] if args.quick else [1, 16, 64, 256, 1024]
+    batches = args.batches or ([1, 64, 256] if args.quick else [1, 16, 64, 256, 1024])
+    if any(b < 1 for b in batches):
+        ap.error(f"--batches: batch sizes must be >= 1, got {batches}")
     rows = controller_rows(50 if args.quick else 200) + sim_rows(duration, batches)
     print(f"{'benchmark':78s} {'result':>22s}")
     for r in rows:

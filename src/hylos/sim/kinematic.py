@@ -45,9 +45,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from hylos.analysis import axis_names, evaluate
+from hylos.analysis import axis_names
 from hylos.control.controller import ControlCommand, PostureController, SensorReading
-from hylos.control.fast import fast_chain, fcross, plane_normal
+from hylos.control.fast import _hylos_constants, fast_chain, fcross, plane_normal
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
@@ -56,6 +56,7 @@ from hylos.geometry.rotations import platform_to_world, skew
 from hylos.kinetostatics.contact import contact_frames, contact_geometry
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices
+from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
@@ -124,6 +125,64 @@ class _State:
     yaw: np.ndarray  # (B,)
     pitch: np.ndarray
     roll: np.ndarray
+
+
+class _StepChain:
+    """The chain quantities a sim step uses (wheel centres and axes, joint screws, COM)."""
+
+    __slots__ = ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "joint_is_slide")
+    __slots__ += ("com", "mass", "has_slide")
+
+    def __init__(self, center, sigma, axis, anchor, slide, com, mass) -> None:
+        self.wheel_center, self.wheel_axis = center, sigma
+        self.joint_axis, self.joint_anchor, self.joint_is_slide = axis, anchor, slide
+        self.com, self.mass = com, mass
+        self.has_slide = bool(np.any(slide))
+
+
+class _HylosStepChain:
+    """:func:`hylos.control.fast.hylos_chain` (Eq. B-1, B-5) reduced to what a step uses, the
+    linear map from (1, cos a, sin a, cos(a+b), sin(a+b)) to the leg points as one matmul."""
+
+    def __init__(self, vehicle: HylosClosedForm) -> None:
+        k = _hylos_constants(vehicle)
+        # (n, 5, 4 points * 3): hip, knee, centre, hip-subtree COM; and mu (the column 5 of K)
+        pts = k.K[:, [0, 1, 2, 3, 5]]  # (n, 5 points, 3, 5)
+        self.M = np.ascontiguousarray(pts.transpose(0, 3, 1, 2).reshape(4, 5, 15))
+        self.hinge = k.hinge
+        self.slide = k.slide
+        self.leg_mass, self.total = k.leg_mass, k.total
+
+    def __call__(self, q: np.ndarray) -> _StepChain:
+        q0 = q[..., 0]
+        ab = q0 + q[..., 1]
+        basis = np.stack(
+            [np.ones_like(q0), np.cos(q0), np.sin(q0), np.cos(ab), np.sin(ab)], axis=-1
+        )
+        pts = (basis[..., None, :] @ self.M)[..., 0, :].reshape(q.shape[:-1] + (5, 3))
+        center, mu = pts[..., 2, :], pts[..., 4, :]
+        cg, sg = np.cos(q[..., 2]), np.sin(q[..., 2])
+        # sigma = cos g y - sin g e1, e1 = y x mu = (mu_z, 0, -mu_x) (Eq. B-5)
+        sigma = np.empty(center.shape)
+        sigma[..., 0] = -sg * mu[..., 2]
+        sigma[..., 1] = cg
+        sigma[..., 2] = -sg * -mu[..., 0]
+        axis = np.empty(q.shape + (3,))
+        axis[..., :2, :] = self.hinge[:, None, :]
+        axis[..., 2, :] = mu
+        axis[..., 3, :] = sigma
+        anchor = np.empty(q.shape + (3,))
+        anchor[..., :3, :] = pts[..., :3, :]
+        anchor[..., 3, :] = center
+        com = (self.leg_mass * pts[..., 3, :]).sum(axis=-2) / self.total
+        return _StepChain(center, sigma, axis, anchor, self.slide, com, self.total)
+
+
+class _Radii:
+    """Stand-in for ContactGeometry in :func:`posture_from_contacts` (only ``r`` is used)."""
+
+    def __init__(self, r: np.ndarray) -> None:
+        self.r = r
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -212,15 +271,41 @@ class KinematicSimulator:
         self.log_every = max(1, int(round(1.0 / (self.config.log_hz * self.config.dt))))
         self._steer = vehicle.role_mask(STEERING)
         self._rw = vehicle.wheel_radius
+        legs = np.arange(vehicle.n_legs)
+        slot = np.argmax(self._steer, axis=-1)
+        has = self._steer.any(axis=-1)
+        # steering joints: (legs, slots) of the legs that have one, and their rate limits
+        self._steer_idx = (legs[has], slot[has])
+        self._steer_rate = vehicle.qdot_max[legs, slot][has]
+        self._steer_slot = slot
+        if type(vehicle) is HylosClosedForm:
+            self._chain = _HylosStepChain(vehicle)
+        else:
+            self._chain = self._generic_chain
         self._last_normal: np.ndarray | None = None
+
+    def _generic_chain(self, q: np.ndarray) -> _StepChain:
+        c = fast_chain(self.vehicle, q)
+        return _StepChain(
+            c.wheel_center,
+            c.wheel_axis,
+            c.joint_axis,
+            c.joint_anchor,
+            c.joint_is_slide,
+            c.com,
+            c.mass,
+        )
 
     # --- contacts and support ---------------------------------------------------------------
     def _contacts(self, s: _State, chain) -> tuple[_Contacts, np.ndarray]:
         """Disk contacts on the true terrain, as :func:`contact_geometry` (two normal passes)."""
         R = platform_to_world(s.yaw, s.pitch, s.roll)
-        Rt = np.swapaxes(R, -1, -2)[:, None]  # (B, 1, 3, 3) row-vector form
-        center = s.pos[:, None, :] + (chain.wheel_center[..., None, :] @ Rt)[..., 0, :]
-        sigma = (chain.wheel_axis[..., None, :] @ Rt)[..., 0, :]
+        n_w = chain.wheel_center.shape[-2]
+        # wheel centres and axes to world in one batched product (rows: v^t R^t = (R v)^t)
+        Rt = np.swapaxes(R, -1, -2)
+        cs = np.concatenate([chain.wheel_center, chain.wheel_axis], axis=-2) @ Rt
+        center = s.pos[:, None, :] + cs[:, :n_w]
+        sigma = cs[:, n_w:]
         rw = self._rw[:, None]
         if self.config.contact_model == "paper":
             down = np.broadcast_to(R[:, None, :, 2], center.shape)
@@ -233,13 +318,14 @@ class KinematicSimulator:
                 n = self.terrain.normal(center)
             for _ in range(2):
                 u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
-                point = center - rw * u / np.linalg.norm(u, axis=-1, keepdims=True)
+                point = center - rw * u / np.sqrt(np.sum(u * u, axis=-1, keepdims=True))
                 if _ == 0:
                     n = self.terrain.normal(point)
             self._last_normal = n
         gap = n[..., 2] * (point[..., 2] - self.terrain.height(point))
-        r = ((point - s.pos[:, None, :])[..., None, :] @ R[:, None])[..., 0, :]
-        n_p = (n[..., None, :] @ R[:, None])[..., 0, :]
+        # r_i and the normals in platform coordinates, v^t R = (R^t v)^t, one product
+        rn = np.concatenate([point - s.pos[:, None, :], n], axis=-2) @ R
+        r, n_p = rn[:, :n_w], rn[:, n_w:]
         return _Contacts(point_world=point, normal_world=n, r=r, normal=n_p, gap=gap), R
 
     def _support(
@@ -251,17 +337,14 @@ class KinematicSimulator:
         rho = contact.point_world - s.pos[:, None, :]
         cy, sy = np.cos(s.yaw), np.sin(s.yaw)
         cp, sp = np.cos(s.pitch), np.sin(s.pitch)
-        zero = np.zeros_like(cy)
-        a_p = np.stack([-sy, cy, zero], axis=-1)[:, None, :]  # d/dpitch rotation axis
-        a_r = np.stack([cy * cp, sy * cp, -sp], axis=-1)[:, None, :]  # d/droll axis
-        Jg = np.stack(
-            [
-                nrm[..., 2],
-                np.sum(_cross(a_p, rho) * nrm, axis=-1),
-                np.sum(_cross(a_r, rho) * nrm, axis=-1),
-            ],
-            axis=-1,
-        )  # (B, n, 3)
+        # columns: the rotation axes of d/dpitch (-sin y, cos y, 0) and d/droll
+        # (cos y cos p, sin y cos p, -sin p); a gap's rate (a x rho) . n = (rho x n) . a
+        ax = np.empty(cy.shape + (3, 2))
+        ax[:, 0, 0], ax[:, 1, 0], ax[:, 2, 0] = -sy, cy, 0.0
+        ax[:, 0, 1], ax[:, 1, 1], ax[:, 2, 1] = cy * cp, sy * cp, -sp
+        Jg = np.empty(g.shape + (3,))  # (B, n, 3)
+        Jg[..., 0] = nrm[..., 2]
+        Jg[..., 1:] = _cross(rho, nrm) @ ax
         n = g.shape[-1]
         Jt = np.swapaxes(Jg, -1, -2)
         delta = -_solve_sym3(Jt @ Jg, (Jt @ g[..., None])[..., 0])
@@ -286,6 +369,7 @@ class KinematicSimulator:
                 score = np.where(valid, bary.min(axis=-1), -np.inf)
                 best = np.argmax(score, axis=-1)
             else:  # lowest centre of mass
+                a_p, a_r = ax[:, None, :, 0], ax[:, None, :, 1]
                 c_rel = (com - s.pos)[:, None, :]
                 Jc = np.stack(
                     [np.ones_like(cy), _cross(a_p, c_rel)[:, 0, 2], _cross(a_r, c_rel)[:, 0, 2]],
@@ -312,17 +396,19 @@ class KinematicSimulator:
         """
         lever = contact.r[..., None, :] - chain.joint_anchor
         cols = _cross(chain.joint_axis, lever)
-        cols = np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
-        u = np.sum(qdot[..., None] * cols, axis=-2)  # (B, n, 3)
-        w = in_contact.astype(float)[..., None]
+        if getattr(chain, "has_slide", True):
+            cols = np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
+        u = np.einsum("...j,...jk->...k", qdot, cols)  # (B, n, 3)
+        w = in_contact.astype(float)  # 0 or 1, so w r_i x u_i = (w r_i) x u_i exactly
         r = contact.r
+        wr = w[..., None] * r
         # normal equations of A_i = [I, -[r_i]x]: sum_i w_i A_i^t A_i and -sum_i w_i A_i^t u_i
-        W = w.sum(axis=-2)[..., 0]  # (B,)
-        sr = (w * r).sum(axis=-2)  # (B, 3)
-        rr = (w[..., None] * r[..., :, None] * r[..., None, :]).sum(axis=-3)  # (B, 3, 3)
-        r2 = (w[..., 0] * np.sum(r * r, axis=-1)).sum(axis=-1)
-        b1 = -(w * u).sum(axis=-2)
-        b2 = -(w * _cross(r, u)).sum(axis=-2)
+        W = w.sum(axis=-1)  # (B,)
+        sr = wr.sum(axis=-2)  # (B, 3)
+        rr = np.swapaxes(wr, -1, -2) @ r  # (B, 3, 3) sum_i w_i r_i r_i^t
+        r2 = rr[:, 0, 0] + rr[:, 1, 1] + rr[:, 2, 2]
+        b1 = -(w[..., None] * u).sum(axis=-2)
+        b2 = -_cross(wr, u).sum(axis=-2)
         # N [v; om] = [b1; b2], N = [[W I, -[sr]x], [[sr]x, r2 I - rr]]: eliminate
         # v = (b1 + sr x om) / W; then K om = b2 - sr x b1 / W with the symmetric
         # K = r2 I - rr + [sr]x [sr]x / W = (r2 - |sr|^2 / W) I - rr + sr sr^t / W
@@ -385,21 +471,19 @@ class KinematicSimulator:
     ):
         v = self.vehicle
         if pre is None:
-            chain = fast_chain(v, s.q)
+            chain = self._chain(s.q)
             contact, R = self._contacts(s, chain)
             delta, in_contact, pred = self._support(s, chain, contact, R)
         else:  # computed at this state already (control tick)
             chain, contact, R, (delta, in_contact, pred) = pre
         # applied joint rates: commands, steering towards its command at its speed limit
-        legs = np.arange(v.n_legs)
-        slot = np.argmax(self._steer, axis=-1)
-        has = self._steer.any(axis=-1)
         qdot = qdot_cmd.copy()
-        if np.any(has):
-            cur = s.q[:, legs, slot]
-            rate = v.qdot_max[legs, slot]
-            step = np.clip(steer_cmd - cur, -rate * dt, rate * dt) / dt
-            qdot[:, legs[has], slot[has]] = step[:, has]
+        legs, slots = self._steer_idx
+        if len(legs):
+            cur = s.q[:, legs, slots]
+            rate = self._steer_rate
+            step = np.clip(steer_cmd[:, legs] - cur, -rate * dt, rate * dt) / dt
+            qdot[:, legs, slots] = step
         twist = self._twist(contact, chain, qdot, in_contact)
         # pose: correction of the support, then the rolling motion
         vel_w = (R @ twist[:, :3, None])[..., 0]
@@ -498,15 +582,15 @@ class KinematicSimulator:
         n_steps = int(round(duration / cfg.dt))
         self.controller.reset()
         cmd: ControlCommand | None = None
-        rec: dict[str, list[np.ndarray]] = {k: [] for k in _RECORDED}
+        rec: dict[str, list[np.ndarray]] = {k: [] for k in _RECORDED + ("_r", "_point")}
         qdot_cmd = np.zeros_like(s.q)
-        steer_cmd = s.q[:, np.arange(v.n_legs), np.argmax(self._steer, axis=-1)]
+        steer_cmd = s.q[:, np.arange(v.n_legs), self._steer_slot]
         sense = self._senses_loads()
         for k in range(n_steps + 1):
             t = k * cfg.dt
             pre = None
             if k % self.control_every == 0 or k == n_steps:
-                chain = fast_chain(v, s.q)
+                chain = self._chain(s.q)
                 contact, R = self._contacts(s, chain)
                 support = self._support(s, chain, contact, R)
                 pre = (chain, contact, R, support)
@@ -569,11 +653,9 @@ class KinematicSimulator:
         rec["qdot"].append(qdot.copy())
         rec["in_contact"].append(in_contact.copy())
         rec["gap"].append(np.where(in_contact, contact.gap, np.maximum(contact.gap, pred)))
-        rec["p"].append(posture_from_contacts(s.roll, s.pitch, contact))
-        n_g = _plane_normal(contact.point_world)
-        gp, gr = attitude_on_normal(n_g, s.yaw)
-        rec["ground_pitch"].append(gp)
-        rec["ground_roll"].append(gr)
+        # p and the ground attitude are computed for all samples at once in _finish
+        rec["_r"].append(contact.r)
+        rec["_point"].append(contact.point_world)
         rec["steering_cmd"].append(cmd.steering.copy())
         rec["p_target"].append(cmd.p_target.copy())
         rec["speed_scale"].append(np.asarray(cmd.scale, dtype=float).copy())
@@ -588,8 +670,17 @@ class KinematicSimulator:
 
     def _finish(self, rec, B: int, meta: dict, wall0: float) -> list[SimLog]:
         v = self.vehicle
-        data = {k: np.stack(x, axis=1) for k, x in rec.items()}  # (B, T, ...)
+        data = {k: np.stack(x, axis=1) for k, x in rec.items() if x}  # (B, T, ...)
         T = data["time"].shape[1]
+        # posture vector (Eq. 15) and the attitude on the contacts' least-squares plane
+        r, point = data.pop("_r"), data.pop("_point")
+        data["p"] = posture_from_contacts(data["roll"], data["pitch"], _Radii(r))
+        n_g = _plane_normal(point.reshape((B * T,) + point.shape[2:]))
+        gp, gr = attitude_on_normal(n_g.reshape(B, T, 3), data["yaw"])
+        data["ground_pitch"], data["ground_roll"] = gp, gr
+        data = {k: data[k] for k in _RECORDED if k in data} | {
+            k: a for k, a in data.items() if k not in _RECORDED
+        }
         R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
         crit = quasi_static_criteria(
             v,
@@ -679,17 +770,20 @@ def quasi_static_criteria(
 ) -> dict[str, np.ndarray]:
     """Forces (S, n, 3), rho (S, n), theta (S, n_axes), margin (S,), phi (S,) for S samples.
 
-    Samples with every wheel on the ground use :func:`hylos.analysis.evaluate` (Eq. 8-13,
-    10-12); samples resting on a subset use the same equations on the supporting wheels: the
-    lifted wheel carries no force (rho = inf, so Phi = inf), the tip-over axes join the
-    supporting wheels in the support-cycle order (theta of a missing axis: NaN; the margin is
-    the minimum over the support polygon's axes). Fewer than three supporting wheels cannot hold
-    the vehicle: the margin is then <= 0 (two wheels: the angle about their line, taken both
-    ways; one or none: -pi/2), so such samples count as tipping.
+    Samples with every wheel on the ground get the quantities of
+    :func:`hylos.analysis.evaluate` (contacts, Eq. 4-7; statics, Eq. 8, 13; criteria,
+    Eq. 10-12; the same functions, without the joint torques the log does not keep); samples
+    resting on a subset use the same equations on the supporting wheels: the lifted wheel
+    carries no force (rho = inf, so Phi = inf), the tip-over axes join the supporting wheels in
+    the support-cycle order (theta of a missing axis: NaN; the margin is the minimum over the
+    support polygon's axes). Fewer than three supporting wheels cannot hold the vehicle: the
+    margin is then <= 0 (two wheels: the angle about their line, taken both ways; one or none:
+    -pi/2), so such samples count as tipping. Samples are processed by contact pattern, in
+    chunks of ``_CRITERIA_CHUNK`` (all operations are per sample, so chunking changes nothing
+    but the memory traffic).
     """
     S, n = in_contact.shape
-    cyc = vehicle.support_cycle
-    n_axes = len(cyc)
+    n_axes = len(vehicle.support_cycle)
     out = {
         "force": np.zeros((S, n, 3)),
         "rho": np.full((S, n), np.inf),
@@ -697,68 +791,98 @@ def quasi_static_criteria(
         "margin": np.zeros(S),
         "phi": np.full(S, np.inf),
     }
-    full = np.all(in_contact, axis=-1)
-    if np.any(full):
-        ev = evaluate(
-            vehicle,
-            q[full],
-            position[full],
-            R_world_platform[full],
-            terrain,
-            contact_model=contact_model,
-            stability_method=stability_method,
-        )
-        out["force"][full] = ev.forces
-        out["rho"][full] = ev.rho
-        out["theta"][full] = ev.theta
-        out["margin"][full] = ev.margin
-        out["phi"][full] = ev.phi
-    patterns = {tuple(row) for row in in_contact[~full]}
-    for pattern in patterns:
-        sel = np.all(in_contact == np.array(pattern), axis=-1)
-        legs = np.flatnonzero(pattern)
-        chain = vehicle.chain(q[sel])
-        R = R_world_platform[sel]
-        p = position[sel]
-        if len(legs) < 3:
-            # a line or point support cannot hold the vehicle: it is tipping. Two contacts give
-            # one axis, taken both ways: the smaller angle is <= 0 unless the COM is exactly
-            # above the line. One contact or none: margin -pi/2 (falling).
-            margin = np.full(len(p), -np.pi / 2)
-            if len(legs) == 2:
-                contact = contact_geometry(
-                    p, R, chain, vehicle.wheel_radius, terrain, contact_model
-                )
-                w = applied_wrench(R, chain.com, chain.mass)
-                com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
-                f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
-                pair = (int(legs[0]), int(legs[1]))
-                th = tipover_angles(contact.point_world, com_w, f_w, pair, None, stability_method)
-                margin = np.minimum(np.min(th, axis=-1), 0.0)
-            out["margin"][sel] = margin
-            continue
-        contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
-        L = locomotion_matrices(contact)[:, legs]
-        w = applied_wrench(R, chain.com, chain.mass)
-        st = solve_contact_forces(L.reshape(L.shape[0], -1, 6), w)
-        forces = np.zeros((len(p), n, 3))
-        forces[:, legs] = st.forces
-        rho = np.full((len(p), n), np.inf)
-        rho[:, legs] = traction_ratios(st.forces)
-        sub = tuple(i for i in cyc if i in set(legs.tolist()))
-        com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
-        f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
-        th = tipover_angles(contact.point_world, com_w, f_w, sub, None, stability_method)
-        theta = np.full((len(p), n_axes), np.nan)
-        for j, a in enumerate(sub):
-            ia = cyc.index(a)
-            theta[:, ia] = th[:, j]  # the support axis starting at leg a
-        out["force"][sel] = forces
-        out["rho"][sel] = rho
-        out["theta"][sel] = theta
-        out["margin"][sel] = stability_margin(th)
-        out["phi"][sel] = objective(th, rho)
+    in_contact = np.asarray(in_contact, dtype=bool)
+    code = in_contact.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64))
+    full_code = (1 << n) - 1
+    if np.any(code == full_code):
+        vehicle.check_q(q[code == full_code])  # as evaluate() does
+    for c in np.unique(code).tolist():
+        idx = np.flatnonzero(code == c)
+        legs = np.flatnonzero([(c >> i) & 1 for i in range(n)])
+        for lo in range(0, len(idx), _CRITERIA_CHUNK):
+            sel = idx[lo : lo + _CRITERIA_CHUNK]
+            part = _support_criteria(
+                vehicle,
+                q[sel],
+                position[sel],
+                R_world_platform[sel],
+                terrain,
+                legs,
+                contact_model,
+                stability_method,
+            )
+            for key, arr in part.items():
+                out[key][sel] = arr
     return out
+
+
+#: samples per chunk of :func:`quasi_static_criteria` (keeps the work arrays in cache).
+_CRITERIA_CHUNK = 4096
+
+
+def _support_criteria(
+    vehicle: Vehicle,
+    q: np.ndarray,
+    p: np.ndarray,
+    R: np.ndarray,
+    terrain: Terrain,
+    legs: np.ndarray,
+    contact_model: str,
+    stability_method: str,
+) -> dict[str, np.ndarray]:
+    """:func:`quasi_static_criteria` of samples that all rest on the wheels ``legs``."""
+    n = vehicle.n_legs
+    cyc = vehicle.support_cycle
+    n_axes = len(cyc)
+    chain = fast_chain(vehicle, q)
+    if len(legs) < 3:
+        # a line or point support cannot hold the vehicle: it is tipping. Two contacts give
+        # one axis, taken both ways: the smaller angle is <= 0 unless the COM is exactly
+        # above the line. One contact or none: margin -pi/2 (falling).
+        margin = np.full(len(p), -np.pi / 2)
+        if len(legs) == 2:
+            contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
+            w = applied_wrench(R, chain.com, chain.mass)
+            com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
+            f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+            pair = (int(legs[0]), int(legs[1]))
+            th = tipover_angles(contact.point_world, com_w, f_w, pair, None, stability_method)
+            margin = np.minimum(np.min(th, axis=-1), 0.0)
+        return {"margin": margin}
+    contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
+    L = locomotion_matrices(contact)
+    if len(legs) < n:
+        L = L[:, legs]
+    w = applied_wrench(R, chain.com, chain.mass)
+    st = solve_contact_forces(L.reshape(L.shape[0], -1, 6), w)
+    com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
+    f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+    if len(legs) == n:  # all wheels down: evaluate()'s statics and criteria (Eq. 10-13)
+        rho = traction_ratios(st.forces)
+        theta = tipover_angles(contact.point_world, com_w, f_w, cyc, None, stability_method)
+        return {
+            "force": st.forces,
+            "rho": rho,
+            "theta": theta,
+            "margin": stability_margin(theta),
+            "phi": objective(theta, rho),
+        }
+    forces = np.zeros((len(p), n, 3))
+    forces[:, legs] = st.forces
+    rho = np.full((len(p), n), np.inf)
+    rho[:, legs] = traction_ratios(st.forces)
+    sub = tuple(i for i in cyc if i in set(legs.tolist()))
+    th = tipover_angles(contact.point_world, com_w, f_w, sub, None, stability_method)
+    theta = np.full((len(p), n_axes), np.nan)
+    for j, a in enumerate(sub):
+        theta[:, cyc.index(a)] = th[:, j]  # the support axis starting at leg a
+    return {
+        "force": forces,
+        "rho": rho,
+        "theta": theta,
+        "margin": stability_margin(th),
+        "phi": objective(th, rho),
+    }
 
 
 def replace_config(config: KinematicConfig, **kwargs: Any) -> KinematicConfig:

@@ -1,0 +1,113 @@
+"""The kinematic simulator's fused paths equal the straightforward reference functions.
+
+- the per-step chain (:class:`hylos.sim.kinematic._HylosStepChain`, one matmul) against the
+  closed form :meth:`HylosClosedForm.chain` (Eq. B-1, B-5);
+- the chunked, per-contact-pattern criteria pass (:func:`quasi_static_criteria`) against
+  :func:`hylos.analysis.evaluate` sample by sample (all wheels down) and against the support
+  equations written out on the three supporting wheels (one lifted).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import hylos.sim.kinematic as kin
+from hylos.analysis import evaluate
+from hylos.control.controller import PostureController
+from hylos.criteria.stability import tipover_angles
+from hylos.geometry.rotations import platform_to_world
+from hylos.kinetostatics.contact import contact_geometry
+from hylos.kinetostatics.statics import applied_wrench
+from hylos.kinetostatics.velocity import locomotion_matrices
+from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.sim.kinematic import KinematicSimulator, quasi_static_criteria
+from hylos.terrain.profile import two_slopes
+
+VEHICLE = HylosClosedForm()
+
+
+def _random_samples(rng: np.random.Generator, S: int):
+    q = np.broadcast_to(VEHICLE.q_nominal, (S, 4, 4)).copy()
+    q[..., 0] += rng.uniform(-0.3, 0.3, (S, 4))
+    q[..., 1] += rng.uniform(-0.3, 0.3, (S, 4))
+    q[..., 2] += rng.uniform(-0.5, 0.5, (S, 4))
+    q[..., 3] += rng.uniform(-3.0, 3.0, (S, 4))
+    pos = np.column_stack([rng.uniform(0.0, 4.0, S), rng.uniform(-1, 1, S), np.full(S, 0.3)])
+    R = platform_to_world(
+        rng.uniform(-math.pi, math.pi, S), rng.uniform(-0.3, 0.3, S), rng.uniform(-0.3, 0.3, S)
+    )
+    return q, pos, R
+
+
+def test_step_chain_equals_the_closed_form_chain():
+    rng = np.random.default_rng(11)
+    q, _, _ = _random_samples(rng, 7)
+    ref = VEHICLE.chain(q)
+    got = kin._HylosStepChain(VEHICLE)(q)
+    for name in ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com"):
+        np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(got.joint_is_slide, ref.joint_is_slide)
+    assert got.mass == ref.mass and not got.has_slide
+    # the wheel axis is a unit vector orthogonal to the steering axis (independent check)
+    np.testing.assert_allclose(np.linalg.norm(got.wheel_axis, axis=-1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.sum(got.wheel_axis * got.joint_axis[..., 2, :], axis=-1), 0.0, atol=1e-12
+    )
+
+
+def test_simulator_uses_the_step_chain_for_hylos():
+    sim = KinematicSimulator(VEHICLE, two_slopes(), PostureController(VEHICLE))
+    assert isinstance(sim._chain, kin._HylosStepChain)
+
+
+def test_criteria_pass_equals_evaluate_with_all_wheels_down(monkeypatch):
+    # more samples than a chunk, so the chunk boundaries are crossed
+    monkeypatch.setattr(kin, "_CRITERIA_CHUNK", 5)
+    rng = np.random.default_rng(12)
+    S = 13
+    q, pos, R = _random_samples(rng, S)
+    ter = two_slopes()
+    out = quasi_static_criteria(VEHICLE, q, pos, R, ter, np.ones((S, 4), dtype=bool))
+    for i in range(S):
+        ev = evaluate(VEHICLE, q[i], pos[i], R[i], ter)
+        np.testing.assert_allclose(out["force"][i], ev.forces, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out["theta"][i], ev.theta, rtol=0, atol=1e-12)
+        assert out["margin"][i] == ev.margin or abs(out["margin"][i] - ev.margin) < 1e-12
+        fin = np.isfinite(ev.rho)
+        np.testing.assert_array_equal(np.isfinite(out["rho"][i]), fin)
+        np.testing.assert_allclose(out["rho"][i][fin], ev.rho[fin], rtol=1e-9)
+        assert np.isfinite(out["phi"][i]) == np.isfinite(ev.phi)
+        if np.isfinite(ev.phi):
+            assert abs(out["phi"][i] - ev.phi) <= 1e-9 * max(1.0, abs(ev.phi))
+
+
+def test_criteria_pass_with_mixed_contact_patterns_equals_the_written_out_support():
+    rng = np.random.default_rng(13)
+    S = 9
+    q, pos, R = _random_samples(rng, S)
+    ter = two_slopes()
+    ic = np.ones((S, 4), dtype=bool)
+    ic[1::3, 2] = False  # lifted RL on every third sample, the others on four wheels
+    out = quasi_static_criteria(VEHICLE, q, pos, R, ter, ic)
+    legs = [0, 1, 3]
+    for i in range(S):
+        if ic[i].all():
+            ev = evaluate(VEHICLE, q[i], pos[i], R[i], ter)
+            np.testing.assert_allclose(out["force"][i], ev.forces, rtol=1e-9, atol=1e-9)
+            continue
+        # Eq. (13) on the three supporting wheels by lstsq (minimum norm), independently
+        chain = VEHICLE.chain(q[i])
+        c = contact_geometry(pos[i], R[i], chain, VEHICLE.wheel_radius, ter)
+        L = locomotion_matrices(c)[legs].reshape(9, 6)
+        w = applied_wrench(R[i], chain.com, chain.mass)
+        f = np.linalg.lstsq(L.T, w, rcond=None)[0].reshape(3, 3)
+        np.testing.assert_allclose(out["force"][i, legs], f, rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(out["force"][i, 2], 0.0)
+        assert out["rho"][i, 2] == math.inf and out["phi"][i] == math.inf
+        com_w = pos[i] + R[i] @ chain.com
+        sub = tuple(k for k in VEHICLE.support_cycle if k in legs)
+        th = tipover_angles(c.point_world, com_w, R[i] @ w[:3], sub)
+        assert out["margin"][i] == min(th) or abs(out["margin"][i] - min(th)) < 1e-12
+        assert np.sum(np.isnan(out["theta"][i])) == 1  # the axes through the lifted wheel
