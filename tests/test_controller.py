@@ -491,3 +491,67 @@ def test_single_run_float_paths_equal_the_array_paths():
     # no loads at all: no twist, no imbalance (both paths)
     s0, i0 = twist_rates(ca.r, np.zeros(4), 0.01)
     assert np.all(s0 == 0.0) and float(i0) == 0.0
+
+
+@pytest.mark.parametrize("batch", [(), (5,)])
+def test_compiled_tick_gives_the_fused_path_command(batch):
+    """The compiled tick (hylos.control.jit) is used for usual readings and gives the fused
+    NumPy path's command (its reference, itself tested against the general functions) to
+    1e-12, over several ticks with the integral twist term (state carried between ticks),
+    both estimators, both z_g models and both modes; near the joint limits it hands over to
+    the general path (same command)."""
+    from hylos.control.jit import compiled_tick
+
+    if compiled_tick() is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    rng = np.random.default_rng(31 + len(batch))
+    used = handed_over = 0
+    for trial in range(24):
+        kw = {
+            "normals": ("average-plane", "known")[trial % 2],
+            "zg_model": ("exact", "paper")[(trial // 2) % 2],
+            "mode": ("posture", "posture", "none")[trial % 3],
+            "gains": rng.uniform(0.0, 4.0, 7),
+            "twist_gain": (0.0, 0.01)[(trial // 4) % 2],
+            "twist_integral_time": 0.3,
+        }
+        if trial % 3 == 1:  # a far target, the knees near their limit: the re-solve path
+            kw["target"] = FixedTarget(np.r_[0.0, 0.0, -0.3, 0.4, 0.4, -0.4, -0.4])
+        compiled = PostureController(VEHICLE, **kw)
+        assert compiled._jit is not None
+        numpy_path = PostureController(VEHICLE, **kw)
+        numpy_path._jit = None
+        for tick in range(3):
+            r = random_reading(rng, batch, near_limits=trial % 3 == 1)
+            v_t = rng.uniform(-0.3, 0.3, 3)
+            ran = compiled._compiled_step(r, v_t) is not None
+            compiled._last_steering, compiled._twist_int = (
+                numpy_path._last_steering,
+                numpy_path._twist_int,
+            )  # undo the probe's state change
+            used += ran
+            handed_over += not ran
+            a, b = compiled.step(r, v_t), numpy_path.step(r, v_t)
+            for name in ("qdot", "steering", "p", "p_target", "pdot", "scale", "normals"):
+                np.testing.assert_allclose(
+                    getattr(a, name), getattr(b, name), rtol=0, atol=1e-12, err_msg=name
+                )
+            np.testing.assert_allclose(a.twist_rate, b.twist_rate, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(a.load_imbalance, b.load_imbalance, rtol=0, atol=1e-12)
+            for name in ("joint_limited", "steering_limited", "speed_saturated", "held"):
+                assert np.array_equal(getattr(a, name), getattr(b, name)), name
+            assert np.shape(a.scale) == np.shape(b.scale) == batch
+    assert used > 40 and handed_over > 0
+
+
+def test_compiled_tick_hands_bad_readings_to_the_general_path():
+    """NaN sensors: the compiled tick declines, so the controller raises or holds as before."""
+    from hylos.control.jit import compiled_tick
+
+    if compiled_tick() is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    bad = SensorReading(np.asarray(np.nan), np.asarray(0.0), VEHICLE.q_nominal)
+    with pytest.raises(SensorError):
+        PostureController(VEHICLE).step(bad, [0.1, 0.0, 0.0])
+    held = PostureController(VEHICLE, on_bad_sensor="hold").step(bad, [0.1, 0.0, 0.0])
+    assert bool(held.held) and np.all(held.qdot == 0.0)

@@ -385,7 +385,11 @@ class PostureController:
         :mod:`hylos.control.load_balance`); stateful, cleared by :meth:`reset`.
     twist_integral_limit : the integral term's largest per-leg rate [m/s] (anti-windup).
     fast : use the fused per-tick computations of :mod:`hylos.control.fast` (default); False
-        runs the general reference functions (same results to rounding; slower).
+        runs the general reference functions (same results to rounding; slower). With
+        ``fast`` and Hylos' closed form, a constant target (sub-optimal or fixed) and the
+        proportional twist law, the usual tick runs compiled (:mod:`hylos.control.jit`;
+        ``HYLOS_JIT=0`` turns it off); anything unusual (a joint reaching a limit, a singular
+        leg, a bad sensor value) takes the general path.
     """
 
     vehicle: Vehicle
@@ -474,6 +478,59 @@ class PostureController:
         self._has = self._steer.any(axis=-1)
         self._lo_s = v.q_lower[self._legs, self._slot]
         self._hi_s = v.q_upper[self._legs, self._slot]
+        self._jit = self._jit_constants()
+
+    def _jit_constants(self) -> dict | None:
+        """The compiled tick's constant inputs when it applies to this controller, else None."""
+        from hylos.model.hylos_closed_form import SIGN_X, SIGN_Y, HylosClosedForm
+
+        target = self.target
+        constant = type(target) is FixedTarget or (
+            type(target) is SuboptimalTarget and not target.use_measured_pitch
+        )
+        v = self.vehicle
+        if not (
+            self.fast
+            and constant
+            and type(v) is HylosClosedForm
+            and self.steering in ("auto", "closed-form")
+            and self.twist_law == "proportional"
+        ):
+            return None
+        from hylos.control.jit import compiled_tick
+
+        kernel = compiled_tick()
+        if kernel is None:
+            return None
+        p = v.params
+        consts = {
+            "kernel": kernel,
+            "geom": np.array([p.l_x, p.l_y, p.l_1, p.l_2], dtype=float),
+            "rw": np.ascontiguousarray(v.wheel_radius, dtype=float),
+            "sign_x": np.ascontiguousarray(SIGN_X, dtype=float),
+            "sign_y": np.ascontiguousarray(SIGN_Y, dtype=float),
+            "q_lower": np.ascontiguousarray(v.q_lower, dtype=float),
+            "q_upper": np.ascontiguousarray(v.q_upper, dtype=float),
+            "inv_qmax": np.ascontiguousarray(self._inv_qmax, dtype=float),
+            "qdot_max": np.ascontiguousarray(v.qdot_max, dtype=float),
+            "lo_s": np.ascontiguousarray(self._lo_s, dtype=float),
+            "hi_s": np.ascontiguousarray(self._hi_s, dtype=float),
+            "no_normals": np.zeros((1, 4, 3)),
+            "no_forces": np.zeros((1, 4)),
+        }
+        self._jit = consts
+        try:  # load (or compile) the kernel now, not at the first tick of a timed loop
+            up = np.tile([0.0, 0.0, 1.0], (v.n_legs, 1))
+            nominal = SensorReading(np.asarray(0.0), np.asarray(0.0), v.q_nominal, normals=up)
+            if self._compiled_step(nominal, np.zeros(3)) is None:
+                return None
+        except Exception:  # noqa: BLE001 - any numba failure: the general path stays
+            return None
+        finally:
+            self._jit = None
+            self._last_steering = None
+            self._twist_int = None
+        return consts
 
     @property
     def period(self) -> float:
@@ -566,6 +623,10 @@ class PostureController:
         v_t : (..., 3) trajectory inputs (v_x, v_y [m/s, platform frame], yaw_rate [rad/s]).
         """
         v = self.vehicle
+        if self._jit is not None:
+            cmd = self._compiled_step(reading, v_t)
+            if cmd is not None:
+                return cmd
         q, pitch, roll, known = self._check_reading(reading)
         batch = q.shape[:-2]
         v_t = np.broadcast_to(np.asarray(v_t, dtype=float), batch + (3,))
@@ -662,6 +723,108 @@ class PostureController:
             normals,
             bad,
             imbalance if forces is not None else None,
+        )
+
+    def _compiled_step(self, reading: SensorReading, v_t) -> ControlCommand | None:
+        """The usual tick by the compiled kernel (:mod:`hylos.control.jit`), or None when the
+        general path must decide: unexpected shapes, any NaN, inf or out-of-range value (the
+        general path raises or holds), a joint reaching a limit, a singular leg. Nothing of
+        the controller's state is changed then."""
+        k = self._jit
+        q = np.asarray(reading.q, dtype=float)
+        one = q.shape == (4, 4)
+        if not (one or (q.ndim == 3 and q.shape[1:] == (4, 4))):
+            return None
+        B = 1 if one else q.shape[0]
+        batch = () if one else (B,)
+
+        def rows(x, shape):  # (B, ...) C-contiguous, cheap for one run
+            a = np.asarray(x, dtype=float)
+            if a.shape != shape:
+                a = np.broadcast_to(a, shape)
+            return np.ascontiguousarray(a)
+
+        try:
+            qb = np.ascontiguousarray(q.reshape(B, 4, 4))
+            pb = rows(reading.pitch if not one else np.ravel(reading.pitch), (B,))
+            rb = rows(reading.roll if not one else np.ravel(reading.roll), (B,))
+            vt = np.asarray(v_t, dtype=float)
+            vb = rows(vt.reshape(1, 3) if vt.shape == (3,) else vt, (B, 3))
+            use_known = self.normals == "known"
+            kn = k["no_normals"]
+            if use_known:
+                if reading.normals is None:
+                    return None
+                kn = np.ascontiguousarray(np.asarray(reading.normals, float).reshape(B, 4, 3))
+            f = getattr(reading, "wheel_forces", None)
+            use_forces = f is not None and self.twist_gain > 0 and self.mode == "posture"
+            fb = k["no_forces"]
+            if use_forces:
+                f = np.asarray(f, dtype=float)
+                if f.shape[-1:] != (4,):
+                    return None
+                fb = rows(f.reshape(1, 4) if f.shape == (4,) else f, (B, 4))
+        except ValueError:  # shapes that do not broadcast: the general path names them
+            return None
+        p_star = self.target(
+            TargetInput(reading.time, np.zeros(batch + (7,)), pb, rb, q, None, None, None)
+        )
+        p_star = np.asarray(p_star, dtype=float)
+        if p_star.shape != batch + (7,):
+            return None  # the general path raises the named error
+        acc = self._twist_int
+        acc_in = np.zeros((B, 4)) if acc is None or acc.size != 4 * B else acc.reshape(B, 4)
+        out_qdot = np.empty((B, 4, 4))
+        out_steer = np.empty((B, 4))
+        out_p = np.empty((B, 7))
+        out_n = np.empty((B, 4, 3))
+        out_pdot = np.empty((B, 7))
+        out_scale = np.empty(B)
+        out_twist = np.empty((B, 4))
+        out_imb = np.empty(B)
+        out_slim = np.empty((B, 4), dtype=np.bool_)
+        out_jlim = np.empty((B, 4, 4), dtype=np.bool_)
+        out_acc = np.empty((B, 4))
+        status = k["kernel"](
+            qb, pb, rb, vb, kn, use_known, fb, use_forces,
+            np.ascontiguousarray(p_star.reshape(B, 7)), self.K, self.mode == "posture",
+            k["geom"], k["rw"], k["sign_x"], k["sign_y"], k["q_lower"], k["q_upper"],
+            k["inv_qmax"], k["qdot_max"], k["lo_s"], k["hi_s"], self.period,
+            self.zg_model != "paper", int(self.iterations), 1e-12, 1e8,
+            float(self.twist_gain), float(self.twist_integral_time),
+            float(self.twist_integral_limit), np.ascontiguousarray(acc_in, dtype=float),
+            out_qdot, out_steer, out_p, out_n, out_pdot, out_scale, out_twist, out_imb,
+            out_slim, out_jlim, out_acc,
+        )  # fmt: skip
+        if status != 0:
+            return None
+        if use_forces and self.twist_integral_time > 0:
+            self._twist_int = out_acc[0] if one else out_acc
+        if one:
+            out_qdot, out_steer, out_p, out_n, out_pdot = (
+                out_qdot[0], out_steer[0], out_p[0], out_n[0], out_pdot[0]
+            )  # fmt: skip
+            out_twist, out_slim, out_jlim = out_twist[0], out_slim[0], out_jlim[0]
+            out_scale, out_imb = out_scale.reshape(()), out_imb.reshape(())
+        self._last_steering = out_steer.copy()
+        return ControlCommand(
+            time=float(reading.time),
+            qdot=out_qdot,
+            steering=out_steer,
+            p=out_p,
+            p_target=p_star,
+            p_error=p_star - out_p,
+            pdot=out_pdot,
+            v_t=vb[0] if one else vb,
+            normals=out_n,
+            scale=out_scale,
+            speed_saturated=out_scale < 1.0,
+            joint_limited=out_jlim,
+            steering_limited=out_slim,
+            singular=np.zeros(batch + (4,), dtype=bool),
+            held=np.zeros(batch, dtype=bool),
+            twist_rate=out_twist,
+            load_imbalance=out_imb if use_forces else np.zeros(batch),
         )
 
     def _speed_scale(self, qdot: np.ndarray) -> np.ndarray:

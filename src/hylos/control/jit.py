@@ -1,0 +1,547 @@
+"""The controller tick of Hylos compiled with numba: the same equations, no interpreter overhead.
+
+A control tick of :class:`hylos.control.controller.PostureController` is some sixty small NumPy
+operations on (4, 4) arrays; the interpreter, not the arithmetic, sets its cost (about 0.5 ms,
+0.9 ms inside a MuJoCo loop whose physics takes ~3 ms per 0.1 s control period). This module
+writes the usual case of the tick as one loop-level function, compiled by numba
+(``njit(cache=True)``: compiled once, then loaded from ``__pycache__``):
+
+1. the leg chain of Hylos (Eq. B-1, B-5: hip, knee, wheel centre, wheel axis);
+2. the contact normals: known (normalised) or the paper's average plane of the contact points
+   (Section 4.3, two passes, closed-form smallest eigenvector as
+   :func:`hylos.control.fast.plane_normal`);
+3. the disk contacts r_i = C_i - r_w u_i (DESIGN slip 7) and the posture vector p (Eq. 15);
+4. Eq. (24) ``pdot = K (p* - p)`` and the load-balancing normal rates (proportional law with
+   the optional integral term, :mod:`hylos.control.load_balance`, four wheels);
+5. the inverse velocity model Eq. (27), (22), (23) with the steering fixed point (the same
+   algorithm as :func:`hylos.control.fast.hylos_solve_single`, operation for operation);
+6. the speed scaling, the per-period joint-limit safety clip and the steering range and rate.
+
+Anything outside that usual case makes the kernel return a non-zero status, and the caller
+runs the general path (which gives the same command; tested): a posture joint that would pass
+a limit within the period (the re-solve of ``PostureController._joint_limits``), a leg whose
+J*_i is ill conditioned (the damped fallback), a degenerate contact or plane. The kernel
+never writes the caller's state (the integral term comes back in ``acc_out``).
+
+Set the environment variable ``HYLOS_JIT=0`` to run without it (no numba import).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
+
+#: kernel status: the command is complete.
+OK = 0
+#: kernel status: the general path must decide (see the module docstring).
+FALLBACK = 1
+
+
+def _inv3(J, out) -> bool:
+    """``out`` = J^-1 for a 3 x 3 J by its adjugate; False if singular (det 0 or non-finite).
+
+    The order of operations is that of :func:`hylos.control.fast._inv3`.
+    """
+    a, b, c = J[0, 0], J[0, 1], J[0, 2]
+    d, e, f = J[1, 0], J[1, 1], J[1, 2]
+    g, h, k = J[2, 0], J[2, 1], J[2, 2]
+    A, B, Cc = e * k - f * h, f * g - d * k, d * h - e * g
+    det = a * A + b * B + c * Cc
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    s = 1.0 / det
+    out[0, 0], out[0, 1], out[0, 2] = A * s, (c * h - b * k) * s, (b * f - c * e) * s
+    out[1, 0], out[1, 1], out[1, 2] = B * s, (a * k - c * g) * s, (c * d - a * f) * s
+    out[2, 0], out[2, 1], out[2, 2] = Cc * s, (b * g - a * h) * s, (a * e - b * d) * s
+    return True
+
+
+def _plane_normal(pts, out) -> bool:
+    """Upward unit normal of the least-squares plane of (k, 3) points into ``out`` (3,); False
+    where the closed form does not fix the direction (repeated eigenvalue). The closed form of
+    :func:`hylos.control.fast._plane_normal_single`."""
+    k = pts.shape[0]
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    for i in range(k):
+        mx += pts[i, 0]
+        my += pts[i, 1]
+        mz += pts[i, 2]
+    mx /= k
+    my /= k
+    mz /= k
+    xx = yy = zz = xy = xz = yz = 0.0
+    for i in range(k):
+        x, y, z = pts[i, 0] - mx, pts[i, 1] - my, pts[i, 2] - mz
+        xx += x * x
+        yy += y * y
+        zz += z * z
+        xy += x * y
+        xz += x * z
+        yz += y * z
+    q = (xx + yy + zz) / 3.0
+    a, b, d = xx - q, yy - q, zz - q
+    p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
+    pp = math.sqrt(p2 / 6.0)
+    if not pp > 1e-300:
+        return False
+    ip = 1.0 / pp
+    det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
+    phi = math.acos(min(max(0.5 * det, -1.0), 1.0)) / 3.0
+    lam = q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)  # smallest eigenvalue
+    r00, r01, r02 = xx - lam, xy, xz
+    r10, r11, r12 = xy, yy - lam, yz
+    r20, r21, r22 = xz, yz, zz - lam
+    best0 = best1 = best2 = 0.0
+    best_n2 = -1.0
+    for pair in range(3):
+        if pair == 0:
+            u0, u1, u2, w0, w1, w2 = r00, r01, r02, r10, r11, r12
+        elif pair == 1:
+            u0, u1, u2, w0, w1, w2 = r00, r01, r02, r20, r21, r22
+        else:
+            u0, u1, u2, w0, w1, w2 = r10, r11, r12, r20, r21, r22
+        c0 = u1 * w2 - u2 * w1
+        c1 = u2 * w0 - u0 * w2
+        c2 = u0 * w1 - u1 * w0
+        c2n = c0 * c0 + c1 * c1 + c2 * c2
+        if c2n > best_n2:
+            best0, best1, best2, best_n2 = c0, c1, c2, c2n
+    nn = math.sqrt(best_n2)
+    if nn <= 1e-12 * max(p2, 1e-300):
+        return False
+    s = -1.0 / nn if best2 < 0 else 1.0 / nn
+    out[0] = best0 * s
+    out[1] = best1 * s
+    out[2] = best2 * s
+    return True
+
+
+def _disk_point(c, s, n, rw, out) -> bool:
+    """r = C - r_w u/|u|, u = n - (n.sigma) sigma (DESIGN slip 7); False if |u| < 1e-9."""
+    d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
+    u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
+    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    if un < 1e-9:
+        return False
+    out[0] = c[0] - rw * (u0 / un)
+    out[1] = c[1] - rw * (u1 / un)
+    out[2] = c[2] - rw * (u2 / un)
+    return True
+
+
+def tick_kernel(
+    q,
+    pitch,
+    roll,
+    v_t,
+    known,
+    use_known,
+    forces,
+    use_forces,
+    p_star,
+    K,
+    posture_mode,
+    geom,
+    rw,
+    sign_x,
+    sign_y,
+    q_lower,
+    q_upper,
+    inv_qmax,
+    qdot_max,
+    lo_s,
+    hi_s,
+    period,
+    zg_exact,
+    iterations,
+    tol,
+    cond_max,
+    twist_gain,
+    twist_ti,
+    twist_limit,
+    acc_in,
+    qdot_out,
+    steer_out,
+    p_out,
+    normals_out,
+    pdot_out,
+    scale_out,
+    twist_out,
+    imb_out,
+    steer_lim_out,
+    joint_lim_out,
+    acc_out,
+) -> int:
+    """One control tick for B Hylos runs (q (B, 4, 4), pitch/roll (B,), v_t (B, 3), ...);
+    fills the ``*_out`` arrays and returns :data:`OK`, or :data:`FALLBACK` (module docstring).
+
+    Units: rad, m, s, N; platform frame. ``geom`` = (l_x, l_y, l_1, l_2) [m].
+    """
+    lx, ly, l1, l2 = geom[0], geom[1], geom[2], geom[3]
+    hold = STEERING_HOLD_SPEED
+    B = q.shape[0]
+    hip = np.empty((4, 3))
+    knee = np.empty((4, 3))
+    C = np.empty((4, 3))
+    sig = np.empty((4, 3))
+    nrm = np.empty((4, 3))
+    r = np.empty((4, 3))
+    t = np.empty((4, 3))
+    ch = np.empty((4, 3))
+    ck = np.empty((4, 3))
+    J = np.empty((3, 3))
+    inv = np.empty((4, 3, 3))
+    L0 = np.empty((4, 7))
+    L1 = np.empty((4, 7))
+    L2 = np.empty((4, 7))
+    bb = np.empty((4, 3))
+    dd = np.empty((4, 3))
+    czh = np.empty(4)
+    czk = np.empty(4)
+    qd = np.empty((4, 3))
+    vp = np.empty((4, 3))
+    fs = np.empty(4)
+    f_prev = np.empty(4)
+    g_prev = np.empty(4)
+    gam = np.empty(4)
+    ab = np.empty(4)
+    sab = np.empty(4)
+    cab = np.empty(4)
+    pts = np.empty((4, 3))
+    n_est = np.empty(3)
+    n_up = np.empty(3)
+    s_rate = np.empty(4)
+    w = np.empty(4)
+    qdot = np.empty((4, 4))
+    for bi in range(B):
+        # --- 0) inputs the general path must judge (it raises or holds): -----------------
+        # NaN/inf, |pitch| >= 90 deg, |roll| >= 180 deg, joints beyond their limits
+        if not (abs(pitch[bi]) < math.pi / 2 and abs(roll[bi]) < math.pi):
+            return FALLBACK
+        for j in range(3):
+            if not math.isfinite(v_t[bi, j]):
+                return FALLBACK
+        for i in range(4):
+            if use_forces and not math.isfinite(forces[bi, i]):
+                return FALLBACK
+            for j in range(4):
+                x = q[bi, i, j]
+                if not (math.isfinite(x) and q_lower[i, j] - 1e-9 <= x <= q_upper[i, j] + 1e-9):
+                    return FALLBACK
+            if use_known:
+                for j in range(3):
+                    if not math.isfinite(known[bi, i, j]):
+                        return FALLBACK
+        for j in range(7):
+            if not math.isfinite(p_star[bi, j]):
+                return FALLBACK
+        # --- 1) chain (Eq. B-1, B-5, our signs) -------------------------------------------
+        for i in range(4):
+            sx, sy = sign_x[i], sign_y[i]
+            a, be, g = q[bi, i, 0], q[bi, i, 1], q[bi, i, 2]
+            ca, sa = math.cos(a), math.sin(a)
+            ab[i] = a + be
+            cab[i], sab[i] = math.cos(a + be), math.sin(a + be)
+            hip[i, 0], hip[i, 1], hip[i, 2] = sx * lx, sy * ly, 0.0
+            knee[i, 0], knee[i, 1], knee[i, 2] = hip[i, 0] + l1 * sx * ca, hip[i, 1], l1 * sa
+            C[i, 0] = knee[i, 0] + l2 * sx * cab[i]
+            C[i, 1] = hip[i, 1]
+            C[i, 2] = knee[i, 2] + l2 * sab[i]
+            gam[i] = g
+            cg, sg = math.cos(g), math.sin(g)
+            sig[i, 0], sig[i, 1], sig[i, 2] = sg * sab[i], cg, -(sg * sx * cab[i])
+        # --- 2) contact normals -----------------------------------------------------------
+        if use_known:
+            for i in range(4):
+                nn = math.sqrt(known[bi, i, 0] ** 2 + known[bi, i, 1] ** 2 + known[bi, i, 2] ** 2)
+                for j in range(3):
+                    nrm[i, j] = known[bi, i, j] / nn
+        else:  # the average plane of the contact points, two passes from n = z
+            n_est[0], n_est[1], n_est[2] = 0.0, 0.0, 1.0
+            for _ in range(2):
+                for i in range(4):
+                    if not _disk_point(C[i], sig[i], n_est, rw[i], pts[i]):
+                        return FALLBACK
+                if not _plane_normal(pts, n_up):
+                    return FALLBACK
+                n_est[0], n_est[1], n_est[2] = n_up[0], n_up[1], n_up[2]
+            for i in range(4):
+                for j in range(3):
+                    nrm[i, j] = n_est[j]
+        for i in range(4):
+            for j in range(3):
+                normals_out[bi, i, j] = nrm[i, j]
+        # --- 3) contacts at the measured steering, posture vector (Eq. 15) ----------------
+        zsum = 0.0
+        for i in range(4):
+            if not _disk_point(C[i], sig[i], nrm[i], rw[i], r[i]):
+                return FALLBACK
+            t0 = sig[i, 1] * nrm[i, 2] - sig[i, 2] * nrm[i, 1]
+            t1 = sig[i, 2] * nrm[i, 0] - sig[i, 0] * nrm[i, 2]
+            t2 = sig[i, 0] * nrm[i, 1] - sig[i, 1] * nrm[i, 0]
+            if math.sqrt(t0 * t0 + t1 * t1 + t2 * t2) < 1e-9:
+                return FALLBACK
+            zsum += r[i, 2]
+        p_out[bi, 0] = roll[bi]
+        p_out[bi, 1] = pitch[bi]
+        p_out[bi, 2] = zsum / 4.0
+        for i in range(4):
+            p_out[bi, 3 + i] = r[i, 0]
+        # --- 4) Eq. (24) and the load balancing -------------------------------------------
+        for j in range(7):
+            pdot_out[bi, j] = K[j] * (p_star[bi, j] - p_out[bi, j]) if posture_mode else 0.0
+        for i in range(4):
+            s_rate[i] = 0.0
+            acc_out[bi, i] = acc_in[bi, i]
+        imb_out[bi] = 0.0
+        if use_forces:
+            # P = w w^t / |w|^2 for four wheels, w_i = (-1)^i det [1 x y] without row i
+            scale4 = 0.0
+            for i in range(4):
+                scale4 += abs(r[i, 0]) + abs(r[i, 1])
+            for i in range(4):
+                rows = np.empty((3, 2))
+                m = 0
+                for j in range(4):
+                    if j != i:
+                        rows[m, 0], rows[m, 1] = r[j, 0], r[j, 1]
+                        m += 1
+                det = (rows[1, 0] - rows[0, 0]) * (rows[2, 1] - rows[0, 1]) - (
+                    rows[2, 0] - rows[0, 0]
+                ) * (rows[1, 1] - rows[0, 1])
+                w[i] = det if i % 2 == 0 else -det
+            ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3]
+            if not ww > 1e-18 * scale4**4:
+                return FALLBACK
+            f0 = max(forces[bi, 0], 0.0)
+            f1 = max(forces[bi, 1], 0.0)
+            f2 = max(forces[bi, 2], 0.0)
+            f3 = max(forces[bi, 3], 0.0)
+            kk = (w[0] * f0 + w[1] * f1 + w[2] * f2 + w[3] * f3) / ww
+            total = f0 + f1 + f2 + f3
+            inv_total = 1.0 / total if total > 1e-6 else 0.0
+            norm = 0.0
+            for i in range(4):
+                fn_i = kk * w[i]
+                norm += fn_i * fn_i
+                s_rate[i] = twist_gain * 4 * fn_i * inv_total
+            norm = math.sqrt(norm)
+            imb_out[bi] = (-2.0 if kk * w[0] < 0 else 2.0) * norm * inv_total
+            if twist_ti > 0:
+                lim = twist_limit * twist_ti / twist_gain
+                for i in range(4):
+                    u = 1.0 * 4 * (kk * w[i]) * inv_total
+                    a_new = min(max(acc_in[bi, i] + u * period, -lim), lim)
+                    acc_out[bi, i] = a_new
+                    s_rate[i] = s_rate[i] + twist_gain / twist_ti * a_new
+        # --- 5) inverse velocity model, Eq. (27), (22), (23) ------------------------------
+        sp, cp = math.sin(pitch[bi]), math.cos(pitch[bi])
+        sr, cr = math.sin(roll[bi]), math.cos(roll[bi])
+        rd, pdt, yaw_rate = pdot_out[bi, 0], pdot_out[bi, 1], v_t[bi, 2]
+        vx, vy = v_t[bi, 0], v_t[bi, 1]
+        wx = rd - sp * yaw_rate
+        wy = cr * pdt + cp * sr * yaw_rate
+        wz = -sr * pdt + cp * cr * yaw_rate
+        zdot = pdot_out[bi, 2]
+        vz = 0.0
+        n_it = max(iterations, 1)
+        for it in range(n_it):
+            mx = 0.0
+            my = 0.0
+            for i in range(4):
+                sx = sign_x[i]
+                hy = -sx  # hinge axes (0, -s_x, 0)
+                g = gam[i]
+                cg, sg = math.cos(g), math.sin(g)
+                s0, s1, s2 = sg * sab[i], cg, -(sg * sx * cab[i])
+                sig[i, 0], sig[i, 1], sig[i, 2] = s0, s1, s2
+                n0, n1, n2 = nrm[i, 0], nrm[i, 1], nrm[i, 2]
+                if not _disk_point(C[i], sig[i], nrm[i], rw[i], r[i]):
+                    return FALLBACK
+                t0 = s1 * n2 - s2 * n1
+                t1 = s2 * n0 - s0 * n2
+                t2 = s0 * n1 - s1 * n0
+                tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+                if tn < 1e-9:
+                    return FALLBACK
+                t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+                t[i, 0], t[i, 1], t[i, 2] = t0, t1, t2
+                r0, r1, r2 = r[i, 0], r[i, 1], r[i, 2]
+                ch0, ch2 = hy * (r2 - hip[i, 2]), -hy * (r0 - hip[i, 0])
+                ck0, ck2 = hy * (r2 - knee[i, 2]), -hy * (r0 - knee[i, 0])
+                ch[i, 0], ch[i, 1], ch[i, 2] = ch0, 0.0, ch2
+                ck[i, 0], ck[i, 1], ck[i, 2] = ck0, 0.0, ck2
+                dr0, dr1, dr2 = r0 - C[i, 0], r1 - C[i, 1], r2 - C[i, 2]
+                cw0 = s1 * dr2 - s2 * dr1
+                cw1 = s2 * dr0 - s0 * dr2
+                cw2 = s0 * dr1 - s1 * dr0
+                cxh, cxk = hy * (C[i, 2] - hip[i, 2]), hy * (C[i, 2] - knee[i, 2])
+                czh[i], czk[i] = -hy * (C[i, 0] - hip[i, 0]), -hy * (C[i, 0] - knee[i, 0])
+                # J*_i over (hip, knee, wheel): rows t.c, n.c, centre x (Eq. 21)
+                J[0, 0] = t0 * ch0 + t2 * ch2
+                J[0, 1] = t0 * ck0 + t2 * ck2
+                J[0, 2] = t0 * cw0 + t1 * cw1 + t2 * cw2
+                J[1, 0] = n0 * ch0 + n2 * ch2
+                J[1, 1] = n0 * ck0 + n2 * ck2
+                J[1, 2] = n0 * cw0 + n1 * cw1 + n2 * cw2
+                J[2, 0], J[2, 1], J[2, 2] = cxh, cxk, 0.0
+                Ji = inv[i]
+                if not _inv3(J, Ji):
+                    return FALLBACK
+                nj = 0.0
+                ni = 0.0
+                for a_ in range(3):
+                    for b_ in range(3):
+                        nj += J[a_, b_] * J[a_, b_]
+                        ni += Ji[a_, b_] * Ji[a_, b_]
+                if not math.sqrt(nj * ni) <= cond_max:
+                    return FALLBACK  # near singular: the damped fallback decides
+                d0, d1, d2 = C[i, 0] - r0, C[i, 1] - r1, C[i, 2] - r2
+                dd[i, 0], dd[i, 1], dd[i, 2] = d0, d1, d2
+                # L*_i rows (7 columns): [-t, t x r, 0], [-n, n x r, 0], [0,0,0,0,-d_z,d_y,1]
+                L0[i, 3] = t1 * r2 - t2 * r1
+                L0[i, 4] = t2 * r0 - t0 * r2
+                L0[i, 5] = t0 * r1 - t1 * r0
+                L1[i, 3] = n1 * r2 - n2 * r1
+                L1[i, 4] = n2 * r0 - n0 * r2
+                L1[i, 5] = n0 * r1 - n1 * r0
+                L2[i, 4], L2[i, 5] = -d2, d1
+                xi = pdot_out[bi, 3 + i]
+                bb[i, 0] = -t0 * vx - t1 * vy + L0[i, 3] * wx + L0[i, 4] * wy + L0[i, 5] * wz
+                bb[i, 1] = -n0 * vx - n1 * vy + L1[i, 3] * wx + L1[i, 4] * wy + L1[i, 5] * wz
+                bb[i, 2] = L2[i, 4] * wy + L2[i, 5] * wz + xi
+                mx += r0
+                my += r1
+            mx *= 0.25
+            my *= 0.25
+            vz = -zdot + wy * mx - wx * my  # Eq. (26)
+            if zg_exact:
+                rest = 0.0
+                a_sum = 0.0
+                for i in range(4):
+                    Ji = inv[i]
+                    # G_i = jz_i M_i with jz_i = (czh, czk, 0) over the active joints
+                    y0 = czh[i] * Ji[0, 0] + czk[i] * Ji[1, 0]
+                    y1 = czh[i] * Ji[0, 1] + czk[i] * Ji[1, 1]
+                    y2 = czh[i] * Ji[0, 2] + czk[i] * Ji[1, 2]
+                    val = y0 * bb[i, 0] + y1 * bb[i, 1] + y2 * bb[i, 2]
+                    val += wx * dd[i, 1] - wy * dd[i, 0]
+                    val += y1 * s_rate[i]
+                    rest += val
+                    a_sum += -(y0 * t[i, 2] + y1 * nrm[i, 2])
+                rest *= 0.25
+                a_mean = a_sum * 0.25
+                if abs(a_mean) > 1e-6:
+                    vz = (zdot - rest) / a_mean
+            converged = True
+            for i in range(4):
+                Ji = inv[i]
+                c0 = bb[i, 0] - t[i, 2] * vz
+                c1 = bb[i, 1] - nrm[i, 2] * vz + s_rate[i]
+                c2 = bb[i, 2]
+                for a_ in range(3):
+                    qd[i, a_] = Ji[a_, 0] * c0 + Ji[a_, 1] * c1 + Ji[a_, 2] * c2
+                r0, r1, r2 = r[i, 0], r[i, 1], r[i, 2]
+                vp[i, 0] = vx + (wy * r2 - wz * r1) + qd[i, 0] * ch[i, 0] + qd[i, 1] * ck[i, 0]
+                vp[i, 1] = vy + (wz * r0 - wx * r2)
+                vp[i, 2] = vz + (wx * r1 - wy * r0) + qd[i, 0] * ch[i, 2] + qd[i, 1] * ck[i, 2]
+                fs[i] = sig[i, 0] * vp[i, 0] + sig[i, 1] * vp[i, 1] + sig[i, 2] * vp[i, 2]
+                if not abs(fs[i]) < tol:
+                    converged = False
+            if it == n_it - 1 or converged:
+                break
+            for i in range(4):
+                current = gam[i]
+                num = vp[i, 1]
+                den = -vp[i, 0] * math.sin(ab[i]) + sign_x[i] * vp[i, 2] * math.cos(ab[i])
+                if math.hypot(num, den) < hold:
+                    gnew = current
+                else:
+                    g0 = math.atan2(-num if den < 0 else num, abs(den))
+                    gnew = g0 - math.pi
+                    best = abs(gnew - current)
+                    if abs(g0 - current) < best:
+                        gnew, best = g0, abs(g0 - current)
+                    if abs(g0 + math.pi - current) < best:
+                        gnew, best = g0 + math.pi, abs(g0 + math.pi - current)
+                if it > 0:
+                    df = fs[i] - f_prev[i]
+                    dg = current - g_prev[i]
+                    if abs(df) > 1e-14 and abs(dg) > 1e-14:
+                        sec = current - fs[i] * (dg / df)
+                        if abs(sec - current) < 0.5:
+                            gnew = sec
+                f_prev[i] = fs[i]
+                g_prev[i] = current
+                gam[i] = gnew
+        # --- 6) limits: speed scale, joint-limit check and clip, steering -----------------
+        mxr = 0.0
+        for i in range(4):
+            qdot[i, 0] = qd[i, 0] if posture_mode else 0.0
+            qdot[i, 1] = qd[i, 1] if posture_mode else 0.0
+            qdot[i, 2] = 0.0
+            qdot[i, 3] = qd[i, 2]
+            for j in range(4):
+                x = abs(qdot[i, j]) * inv_qmax[i, j]
+                if x > mxr or x != x:
+                    mxr = x
+        scale = 1.0 / max(mxr, 1.0)
+        scale_out[bi] = scale
+        for i in range(4):
+            for j in range(4):
+                x = qdot[i, j] * scale
+                limited = False
+                if j < 2:  # posture joints (hip, knee)
+                    hi = (q_upper[i, j] - q[bi, i, j]) / period
+                    lo = (q_lower[i, j] - q[bi, i, j]) / period
+                    if posture_mode and (x > hi + 1e-12 or x < lo - 1e-12):
+                        return FALLBACK  # the joint-limit re-solve decides
+                    clipped = min(max(x, min(lo, 0.0)), max(hi, 0.0))
+                    limited = clipped != x
+                    x = clipped
+                if not math.isfinite(x):
+                    return FALLBACK  # the general path refuses to send it
+                qdot_out[bi, i, j] = x
+                joint_lim_out[bi, i, j] = limited
+            twist_out[bi, i] = s_rate[i] * scale
+            current = q[bi, i, 2]
+            rate = qdot_max[i, 2] * period
+            cmd = min(max(gam[i], lo_s[i]), hi_s[i])
+            cmd = min(max(cmd, current - rate), current + rate)
+            if not math.isfinite(cmd):
+                return FALLBACK
+            steer_lim_out[bi, i] = abs(cmd - gam[i]) > 1e-12
+            steer_out[bi, i] = cmd
+    return OK
+
+
+def _compile():
+    """The numba-compiled :func:`tick_kernel` (and helpers), or None without numba or with
+    ``HYLOS_JIT=0``."""
+    if os.environ.get("HYLOS_JIT", "1").strip() == "0":
+        return None
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
+        return None
+    g = globals()
+    opts = {"cache": True, "nogil": True, "error_model": "numpy"}
+    for name in ("_inv3", "_plane_normal", "_disk_point"):
+        g[name] = numba.njit(**opts)(g[name])
+    return numba.njit(**opts)(tick_kernel)
+
+
+_COMPILED: list = []
+
+
+def compiled_tick():
+    """The compiled kernel (compiled or loaded from the cache on first use), or None."""
+    if not _COMPILED:
+        _COMPILED.append(_compile())
+    return _COMPILED[0]
