@@ -532,7 +532,7 @@ class ScenarioControllerAdapter:
         sim = self.sim
         d = sim.data
         R = d.xmat[sim.map.platform_body].reshape(3, 3)
-        n = sim.terrain.normal(d.xpos[sim.map.wheel_bodies][:, :2])
+        n = sim.wheel_terrain_normals()
         return n @ R  # rows: R^T n, platform frame
 
     def command(self, m) -> np.ndarray:

@@ -918,6 +918,7 @@ class MujocoSimulation:
         """Place the vehicle (joint values q0, default nominal) on the terrain at rest."""
         v, cfg, m, d = self.vehicle, self.config, self.model, self.data
         q0 = v.q_nominal if q0 is None else v.check_q(q0)
+        self._resets = getattr(self, "_resets", 0) + 1
         pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
         mujoco.mj_resetData(m, d)
         fq = self.map.free_qpos
@@ -937,7 +938,18 @@ class MujocoSimulation:
         d.ctrl[act[steer]] = q0[steer]
         mujoco.mj_forward(m, d)
         self.pose0 = pose
+        self._normals_key = None
         return pose
+
+    def wheel_terrain_normals(self) -> np.ndarray:
+        """(n, 3) world terrain normals below the wheel centres at the current state (cached
+        per physics step: the adapter's known normals and the safety check share them)."""
+        d = self.data
+        key = (self._resets, d.time)
+        if getattr(self, "_normals_key", None) != key:
+            self._normals = self.terrain.normal(d.xpos[self.map.wheel_bodies][:, :2])
+            self._normals_key = key
+        return self._normals
 
     def _up_platform(self) -> np.ndarray:
         R = self.data.xmat[self.map.platform_body].reshape(3, 3)
@@ -1006,25 +1018,41 @@ class MujocoSimulation:
     def true_margin(self) -> float:
         """m_s (Eq. 10, force-angle) from MuJoCo's state: true contact points, COM, gravity.
 
-        A lean version of :func:`hylos.criteria.stability.tipover_angles` for one state (the
-        online safety check runs it at the control rate); the log's margin uses the library
-        function itself.
+        A lean version of :func:`hylos.criteria.stability.tipover_angles` for one state in
+        plain floats (the online safety check runs it at the control rate); the log's margin
+        uses the library function itself (tested equal).
         """
         d = self.data
         wb = self.map.wheel_bodies
-        pts, _ = self._contact_points(d.xpos[wb], d.xmat[wb])
-        c = d.subtree_com[self.map.root_body]
-        f = self.model.opt.gravity
-        p0 = pts[self._cycle]
-        a = pts[self._cycle_next] - p0
-        a /= np.sqrt(np.einsum("ij,ij->i", a, a))[:, None]
-        rel = p0 - c
-        lvec = rel - np.einsum("ij,ij->i", rel, a)[:, None] * a
-        fs = f - (a @ f)[:, None] * a
-        cr = _cross(lvec, fs)
-        ang = np.arctan2(np.sqrt(np.einsum("ij,ij->i", cr, cr)), np.einsum("ij,ij->i", lvec, fs))
-        sign = np.where(np.einsum("ij,ij->i", cr, a) > 0, 1.0, -1.0)
-        return float(np.min(sign * ang))
+        n_w = self.wheel_terrain_normals().tolist()
+        sig = self._wheel_axes_world(d.xmat[wb]).tolist()
+        ctr = d.xpos[wb].tolist()
+        rws = self.vehicle.wheel_radius.tolist()
+        pts = []
+        for c, sg, n, rw in zip(ctr, sig, n_w, rws, strict=True):
+            k = n[0] * sg[0] + n[1] * sg[1] + n[2] * sg[2]
+            u0, u1, u2 = n[0] - k * sg[0], n[1] - k * sg[1], n[2] - k * sg[2]
+            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            pts.append((c[0] - rw * u0 / un, c[1] - rw * u1 / un, c[2] - rw * u2 / un))
+        cx, cy, cz = d.subtree_com[self.map.root_body].tolist()
+        fx, fy, fz = self.model.opt.gravity.tolist()
+        margin = math.inf
+        for i, j in zip(self._cycle.tolist(), self._cycle_next.tolist(), strict=True):
+            p0, p1 = pts[i], pts[j]
+            a0, a1, a2 = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+            an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            a0, a1, a2 = a0 / an, a1 / an, a2 / an
+            r0, r1, r2 = p0[0] - cx, p0[1] - cy, p0[2] - cz
+            k = r0 * a0 + r1 * a1 + r2 * a2
+            l0, l1, l2 = r0 - k * a0, r1 - k * a1, r2 - k * a2  # COM -> axis, normal to it
+            k = fx * a0 + fy * a1 + fz * a2
+            g0, g1, g2 = fx - k * a0, fy - k * a1, fz - k * a2  # force normal to the axis
+            c0, c1, c2 = l1 * g2 - l2 * g1, l2 * g0 - l0 * g2, l0 * g1 - l1 * g0
+            ang = math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), l0 * g0 + l1 * g1 + l2 * g2)
+            if c0 * a0 + c1 * a1 + c2 * a2 <= 0:
+                ang = -ang
+            margin = min(margin, ang)
+        return float(margin)
 
     def _wheel_axes_world(self, xmat: np.ndarray) -> np.ndarray:
         """(..., n, 3) wheel spin axes in world from the wheel bodies' orientations."""
@@ -1172,8 +1200,13 @@ class MujocoSimulation:
                     log_cmd[k] = cmd
                     k += 1
                     next_log += n_log
-                    up = -(d.xmat[pb].reshape(3, 3).T @ m.opt.gravity)
-                    roll, pitch = attitude_from_up(up)
+                    r_ = d.xmat[pb].tolist()
+                    g_ = m.opt.gravity.tolist()
+                    u0 = -(r_[0] * g_[0] + r_[3] * g_[1] + r_[6] * g_[2])  # up = -R^T g
+                    u1 = -(r_[1] * g_[0] + r_[4] * g_[1] + r_[7] * g_[2])
+                    u2 = -(r_[2] * g_[0] + r_[5] * g_[1] + r_[8] * g_[2])
+                    roll = math.atan2(u1, u2)  # attitude_from_up in plain floats
+                    pitch = math.atan2(-u0, math.hypot(u1, u2))
                     sl = cfg.safety
                     if abs(roll) > sl.max_roll or abs(pitch) > sl.max_pitch:
                         tipped = True
