@@ -78,6 +78,7 @@ _DIVERGENCE = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
+_DIVERGENCE_IDX = np.array([int(k) for k in _DIVERGENCE])
 _CAPACITY = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
 
 
@@ -1080,6 +1081,9 @@ class MujocoSimulation:
         return centre - self.vehicle.wheel_radius[:, None] * u, n
 
     def _check_warnings(self) -> None:
+        counts = self.data.warning.number  # a live view of mjData's warning counters
+        if not counts[_DIVERGENCE_IDX].any():
+            return
         w = self.data.warning
         for kind in _DIVERGENCE:
             if w[kind].number > 0:
