@@ -5,7 +5,8 @@ library's PostureController, "suboptimal-simple" = the engine's compact stand-in
 ``mj_step`` on the same compiled model (same terrain, actuators and contacts, constant commands,
 no sensors, controller or logging) for the same number of steps. ``rtf`` = simulated time / wall
 time; ``ratio`` = raw wall time / closed-loop wall time (goal >= 0.85); goal rtf >= 30. Last row:
-time per rendered video frame (320x240, EGL). The "scenario" rows run the built-in
+time per rendered video frame (320x240, EGL). Every timed run is the fastest of ``ROUNDS`` (3)
+identical runs. The "scenario" rows run the built-in
 ``paper-sim-irregular`` through the scenario engine (sensors incl. the period-averaged wheel
 loads, load balancing); a run that tips over stops early, so its sim time is shorter.
 
@@ -22,6 +23,7 @@ the loop's wall time that is physics.
 
 from __future__ import annotations
 
+import math
 import tempfile
 import time
 from pathlib import Path
@@ -68,8 +70,27 @@ def _replay(sim, events, total_steps: int) -> tuple[float, float]:
     return wall, float(abs(d.qpos - final).max())
 
 
+#: each timed run is repeated ROUNDS times and the fastest kept (a shared machine's noise is
+#: one-sided: other jobs only ever slow a run down); runs are deterministic, so every round
+#: simulates exactly the same thing.
+ROUNDS = 3
+
+
+def _best_run(sim, events):
+    """(result of the fastest of ROUNDS identical runs, its commands)."""
+    best = None
+    for _ in range(ROUNDS):
+        events.clear()
+        res = sim.run()
+        if best is None or res.wall_time < best[0].wall_time:
+            best = (res, list(events))
+    return best
+
+
 def _with_replay(row: dict, sim, events, res) -> dict:
-    wall, dq = _replay(sim, events, res.physics_steps)
+    walls = [_replay(sim, events, res.physics_steps) for _ in range(ROUNDS)]
+    wall = min(w for w, _ in walls)
+    dq = max(d for _, d in walls)
     row.update(
         replay_rtf=res.physics_steps * sim.model.opt.timestep / wall,
         replay_ratio=wall / res.wall_time,
@@ -88,7 +109,7 @@ def loop_row(name: str, controller) -> dict:
         controller,
     )
     events = _record_commands(sim)
-    res = sim.run()
+    res, events = _best_run(sim, events)
     replay = _with_replay({}, sim, events, res)
     # raw stepping on the same model, from the same start, same number of steps
     sim.reset()
@@ -96,9 +117,14 @@ def loop_row(name: str, controller) -> dict:
         make_controller("none", vehicle).command(sim.measure(0, SPEED, False)), False
     )
     n = res.physics_steps
-    t0 = time.perf_counter()
-    mujoco.mj_step(sim.model, sim.data, nstep=n)
-    raw = time.perf_counter() - t0
+    raw = math.inf
+    start = mujoco.MjData(sim.model)
+    mujoco.mj_copyData(start, sim.model, sim.data)
+    for _ in range(ROUNDS):
+        mujoco.mj_copyData(sim.data, sim.model, start)
+        t0 = time.perf_counter()
+        mujoco.mj_step(sim.model, sim.data, nstep=n)
+        raw = min(raw, time.perf_counter() - t0)
     return {
         "case": name,
         "sim_s": res.sim_time,
@@ -122,15 +148,20 @@ def scenario_row(controller: str) -> dict:
     sc = load_scenario("paper-sim-irregular").with_overrides(controller=controller)
     sim, adapter, _ = build_mujoco_simulation(sc)
     events = _record_commands(sim)
-    res = sim.run()
+    res, events = _best_run(sim, events)
     replay = _with_replay({}, sim, events, res)
     sim.reset()
     rigid = make_controller("none", sim.vehicle)
     sim._apply_command(rigid.command(sim.measure(0, sc.speed, False)), False)
     n = res.physics_steps
-    t0 = time.perf_counter()
-    mujoco.mj_step(sim.model, sim.data, nstep=n)
-    raw = time.perf_counter() - t0
+    raw = math.inf
+    start = mujoco.MjData(sim.model)
+    mujoco.mj_copyData(start, sim.model, sim.data)
+    for _ in range(ROUNDS):
+        mujoco.mj_copyData(sim.data, sim.model, start)
+        t0 = time.perf_counter()
+        mujoco.mj_step(sim.model, sim.data, nstep=n)
+        raw = min(raw, time.perf_counter() - t0)
     return {
         "case": f"scenario {controller}",
         "sim_s": res.sim_time,

@@ -462,3 +462,18 @@ def test_library_adapter_passes_wheel_loads_only_with_load_balancing():
     default.command(m)
     assert float(default.last.load_imbalance) == 0.0
     np.testing.assert_allclose(default.last.twist_rate, 0.0)
+
+
+def test_repeated_runs_of_one_simulation_are_identical():
+    """A second run() of the same simulation starts like the first: the inclinometer noise is
+    drawn again from the seed and the controller's state (steering memory, set-points) is
+    cleared; before, the noise stream went on and the second run differed."""
+    cfg = SimConfig(
+        duration=0.6, speed=0.2, sensors=SensorConfig(inclinometer_noise=math.radians(0.5))
+    )
+    for mode in ("suboptimal", "none"):
+        sim = hylos_simulation(PlaneTerrain(math.radians(5)), cfg, mode)
+        a, b = sim.run(), sim.run()
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.roll_measured, b.roll_measured)
+        np.testing.assert_array_equal(a.command, b.command)

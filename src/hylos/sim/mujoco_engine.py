@@ -516,6 +516,14 @@ class ScenarioControllerAdapter:
         self.sim = None  # set by attach()
         self.last = None
 
+    def reset(self) -> None:
+        """Start a new run: clear the tick records and the controller's state."""
+        self.ticks = []
+        self.last = None
+        reset = getattr(self.inner, "reset", None)
+        if callable(reset):
+            reset()
+
     def attach(self, sim) -> None:
         """Give the adapter the simulation it runs in (odometry yaw, known normals)."""
         self.sim = sim

@@ -78,7 +78,7 @@ _DIVERGENCE = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
-_DIVERGENCE_IDX = np.array([int(k) for k in _DIVERGENCE])
+_DIV0, _DIV1, _DIV2 = (int(k) for k in _DIVERGENCE)
 _CAPACITY = (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)
 
 
@@ -248,6 +248,8 @@ class Controller(Protocol):
     """A posture controller: ``command(measurement)`` -> (n_legs, n_joints) joint commands.
 
     Posture and wheel slots are rates [rad/s], steering slots angles [rad], inert slots ignored.
+    A controller with a ``reset()`` method has it called at the start of every run (so that
+    repeated runs of one simulation are identical).
     """
 
     name: str
@@ -289,6 +291,10 @@ class RigidController:
         self.vehicle = vehicle
         self._signs = wheel_rate_signs(vehicle)
         self._steer0: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the held set-points (taken again at the next run's first call)."""
+        self._steer0 = None
 
     def command(self, m: Measurement) -> np.ndarray:
         v = self.vehicle
@@ -370,6 +376,10 @@ class SimpleSuboptimalController:
         w = np.sign(c[:, 0] * c[:, 1])
         return w / 2 if np.all(w != 0) and w.sum() == 0 else None
 
+    def reset(self) -> None:
+        """Forget the held steering set-points (taken again at the next run's first call)."""
+        self._steer0 = None
+
     def _contacts(self, q: np.ndarray) -> np.ndarray:
         c = self.vehicle.chain(q).wheel_center.copy()
         c[..., 2] -= self._rw
@@ -443,6 +453,11 @@ class PostureControllerAdapter:
         self.pitch_target = float(getattr(target, "pitch", 0.0))
         self.last = None
         controller.reset()
+
+    def reset(self) -> None:
+        """Reset the library controller (steering memory, integral term, warm start)."""
+        self.inner.reset()
+        self.last = None
 
     def command(self, m: Measurement) -> np.ndarray:
         forces = None
@@ -899,6 +914,7 @@ class MujocoSimulation:
         self._cycle_next = np.roll(self._cycle, -1)
         self._faulty_actuators = bool(faults.stuck_joints or faults.slowed_joints)
         self._valid = self.map.joint_qpos >= 0
+        self._warn_counts = None
         act = self.map.actuator
         self._rate = vehicle.role_mask(POSTURE) | vehicle.role_mask(WHEEL)
         self._rate_lim = np.where(self._rate, vehicle.qdot_max, np.inf)
@@ -959,7 +975,7 @@ class MujocoSimulation:
 
     def _encoders(self) -> np.ndarray:
         q = np.zeros(self.vehicle.joint_roles.shape)
-        q[self._valid] = self.data.qpos[self.map.joint_qpos[self._valid]]
+        q[self._valid] = self.data.qpos[self._qpos_valid]
         res = self.config.sensors.encoder_resolution
         if res > 0:
             q = np.round(q / res) * res
@@ -980,18 +996,30 @@ class MujocoSimulation:
         platform's current z axis [N].
         """
         s, f = self.config.sensors, self.config.faults
-        roll, pitch = attitude_from_up(self._up_platform())
-        noise = s.inclinometer_noise + (f.inclinometer_noise if faults_on else 0.0)
-        bias = np.array(s.inclinometer_bias) + (np.array(f.inclinometer_bias) if faults_on else 0.0)
-        e = self.rng.standard_normal(2) * noise if noise > 0 else np.zeros(2)
         d = self.data
-        zp = d.xmat[self.map.platform_body].reshape(3, 3)[:, 2]
+        R = d.xmat[self.map.platform_body]
+        r_ = R.tolist()
+        g_ = self.model.opt.gravity.tolist()
+        gn = math.sqrt(g_[0] * g_[0] + g_[1] * g_[1] + g_[2] * g_[2])
+        u0 = -(r_[0] * g_[0] + r_[3] * g_[1] + r_[6] * g_[2]) / gn  # up = -R^T g / |g|
+        u1 = -(r_[1] * g_[0] + r_[4] * g_[1] + r_[7] * g_[2]) / gn
+        u2 = -(r_[2] * g_[0] + r_[5] * g_[1] + r_[8] * g_[2]) / gn
+        roll = math.atan2(u1, u2)  # attitude_from_up in plain floats
+        pitch = math.atan2(-u0, math.hypot(u1, u2))
+        noise = s.inclinometer_noise + (f.inclinometer_noise if faults_on else 0.0)
+        b0, b1 = s.inclinometer_bias
+        if faults_on:
+            b0, b1 = b0 + f.inclinometer_bias[0], b1 + f.inclinometer_bias[1]
+        e0 = e1 = 0.0
+        if noise > 0:
+            e0, e1 = (self.rng.standard_normal(2) * noise).tolist()
+        zp = R[2::3]  # platform z axis in world: the third column of R
         raw = d.sensordata[self._force_idx] if contact_force is None else contact_force
         load = -(np.asarray(raw).reshape(-1, 3) @ zp)
         return Measurement(
             t=t,
-            roll=float(roll + bias[0] + e[0]),
-            pitch=float(pitch + bias[1] + e[1]),
+            roll=float(roll + b0 + e0),
+            pitch=float(pitch + b1 + e1),
             q=self._encoders(),
             speed=speed,
             wheel_load=load,
@@ -1081,8 +1109,10 @@ class MujocoSimulation:
         return centre - self.vehicle.wheel_radius[:, None] * u, n
 
     def _check_warnings(self) -> None:
-        counts = self.data.warning.number  # a live view of mjData's warning counters
-        if not counts[_DIVERGENCE_IDX].any():
+        counts = self._warn_counts  # a live view of mjData's warning counters
+        if counts is None:
+            counts = self._warn_counts = self.data.warning.number
+        if not (counts[_DIV0] or counts[_DIV1] or counts[_DIV2]):
             return
         w = self.data.warning
         for kind in _DIVERGENCE:
@@ -1115,6 +1145,11 @@ class MujocoSimulation:
         """
         cfg, m, d, v = self.config, self.model, self.data, self.vehicle
         self.reset(q0)
+        # every run starts alike: sensor noise from the seed, controller state cleared
+        self.rng = np.random.default_rng(cfg.seed)
+        reset_controller = getattr(self.controller, "reset", None)
+        if callable(reset_controller):
+            reset_controller()
         dt = m.opt.timestep
         g0 = float(np.linalg.norm(m.opt.gravity)) or GRAVITY
 
