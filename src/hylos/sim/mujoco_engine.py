@@ -38,11 +38,11 @@ Importing this module registers (see :mod:`hylos.sim.scenario`; it is one of its
     twist_loop_gain = 0.5     # g of that rule, in (0, 2)
     wheel_load_filter = "mean" # contact-force sensors averaged over the control period
                               # ("mean") or sampled at the tick ("instant")
-    tyre_stiffness = 0.0      # [N/m] compliant tyres (hylos.sim.mujoco_settings.TyreSettings;
-                              # e.g. 5000-10000 for a small rover's rubber/foam tyre, 3-6 mm
-                              # under a quarter of Hylos); 0 (default) = MuJoCo's stiff
-                              # contacts (~1.6e6 N/m). The paper scenarios use 5000 with
-                              # settle_time = 1.0 (the tyre mode settles in ~0.5 s)
+    tyre_stiffness = 0.0      # [N/m] compliant tyres (hylos.sim.mujoco_settings.TyreSettings);
+                              # 0 (default) = MuJoCo's stiff contacts (~1.6e6 N/m). The paper
+                              # scenarios use 1e5 (stiff rubber, 0.3-0.6 mm of sink) with
+                              # settle_time = 1.0 (the tyre mode settles in ~0.5 s); 1e4 and
+                              # softer tip the braked robot sideways on a 34 deg slope
     tyre_damping_ratio = 1.0  # of the tyre on a quarter of the vehicle's mass
     tyre_impedance = 0.9      # MuJoCo impedance d of the tyre rows, in (0, 1)
     terrain_cell = 0.04       # [m] grid of sampled analytic terrains
