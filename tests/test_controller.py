@@ -514,6 +514,7 @@ def test_compiled_tick_gives_the_fused_path_command(batch):
             "gains": rng.uniform(0.0, 4.0, 7),
             "twist_gain": (0.0, 0.01)[(trial // 4) % 2],
             "twist_integral_time": 0.3,
+            "iterations": (4, 8)[(trial // 2) % 2],  # 8: runs of a batch converge apart
         }
         if trial % 3 == 1:  # a far target, the knees near their limit: the re-solve path
             kw["target"] = FixedTarget(np.r_[0.0, 0.0, -0.3, 0.4, 0.4, -0.4, -0.4])
@@ -555,3 +556,38 @@ def test_compiled_tick_hands_bad_readings_to_the_general_path():
         PostureController(VEHICLE).step(bad, [0.1, 0.0, 0.0])
     held = PostureController(VEHICLE, on_bad_sensor="hold").step(bad, [0.1, 0.0, 0.0])
     assert bool(held.held) and np.all(held.qdot == 0.0)
+
+
+def test_compiled_tick_edge_cases_follow_the_general_path():
+    """Review findings: transposed normals are refused (not reinterpreted), the integral term
+    restarts when the batch shape changes, options changed after construction are honoured,
+    absurd loads do not crash, and iterations < 1 is refused."""
+    from hylos.control.jit import compiled_tick
+
+    if compiled_tick() is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    rng = np.random.default_rng(41)
+    r = random_reading(rng)
+    c = PostureController(VEHICLE, normals="known")
+    bad_shape = SensorReading(r.pitch, r.roll, r.q, normals=np.asarray(r.normals).T.copy())
+    assert c._compiled_step(bad_shape, np.zeros(3)) is None
+    # integral term: one run, then a batch of one; both paths restart it alike
+    kw = {"twist_gain": 0.01, "twist_integral_time": 0.3}
+    a, b = PostureController(VEHICLE, **kw), PostureController(VEHICLE, **kw)
+    b._jit = None
+    for reading in (r, random_reading(rng, (1,)), random_reading(rng, (1,))):
+        ca, cb = a.step(reading, [0.1, 0.0, 0.0]), b.step(reading, [0.1, 0.0, 0.0])
+        np.testing.assert_allclose(ca.qdot, cb.qdot, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ca.twist_rate, cb.twist_rate, rtol=0, atol=1e-14)
+    # a law changed after construction is the one used
+    a.twist_law = b.twist_law = "two-regime"
+    ra = random_reading(rng)
+    np.testing.assert_allclose(
+        a.step(ra, [0.1, 0.0, 0.0]).qdot, b.step(ra, [0.1, 0.0, 0.0]).qdot, rtol=0, atol=1e-12
+    )
+    # absurd loads: finite commands, no exception, on both paths
+    huge = SensorReading(r.pitch, r.roll, r.q, wheel_forces=np.array([1e300, 0.0, 0.0, 1e300]))
+    for ctl in (PostureController(VEHICLE, twist_gain=0.01), b):
+        assert np.all(np.isfinite(ctl.step(huge, [0.1, 0.0, 0.0]).qdot))
+    with pytest.raises(InvalidParameterError, match="iterations"):
+        PostureController(VEHICLE, iterations=0)

@@ -51,6 +51,8 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.control.fast import (
+    COND_MAX,
+    STEERING_TOL,
     FastPostureSolver,
     average_plane_normal_fast,
     fast_chain,
@@ -459,6 +461,11 @@ class PostureController:
                     f"{name} = {x!r}: need a finite number in [{lo:g}, {hi:g}] (see "
                     "hylos.control.load_balance)"
                 )
+        if not (isinstance(self.iterations, int) and self.iterations >= 1):
+            raise InvalidParameterError(
+                f"iterations = {self.iterations!r}: the steering fixed point needs an integer "
+                ">= 1 (passes of Eq. 19/23 per tick; 4 by default)"
+            )
         self._twist_int: np.ndarray | None = None
         if self.target is None:
             self.target = SuboptimalTarget.for_vehicle(self.vehicle)
@@ -480,10 +487,23 @@ class PostureController:
         self._hi_s = v.q_upper[self._legs, self._slot]
         self._jit = self._jit_constants()
 
+    def _jit_key(self) -> tuple:
+        """What decides whether the compiled tick applies (checked every tick: the controller
+        is a mutable dataclass)."""
+        return (
+            type(self.target),
+            getattr(self.target, "use_measured_pitch", False),
+            self.twist_law,
+            self.steering,
+            self.fast,
+            type(self.vehicle),
+        )
+
     def _jit_constants(self) -> dict | None:
         """The compiled tick's constant inputs when it applies to this controller, else None."""
         from hylos.model.hylos_closed_form import SIGN_X, SIGN_Y, HylosClosedForm
 
+        self._jit_for = self._jit_key()
         target = self.target
         constant = type(target) is FixedTarget or (
             type(target) is SuboptimalTarget and not target.use_measured_pitch
@@ -522,9 +542,16 @@ class PostureController:
         try:  # load (or compile) the kernel now, not at the first tick of a timed loop
             up = np.tile([0.0, 0.0, 1.0], (v.n_legs, 1))
             nominal = SensorReading(np.asarray(0.0), np.asarray(0.0), v.q_nominal, normals=up)
-            if self._compiled_step(nominal, np.zeros(3)) is None:
-                return None
-        except Exception:  # noqa: BLE001 - any numba failure: the general path stays
+            self._compiled_step(nominal, np.zeros(3))  # None (declined) is fine here
+        except Exception as exc:  # noqa: BLE001 - a numba failure: the general path stays
+            import warnings
+
+            warnings.warn(
+                f"the compiled controller tick failed ({type(exc).__name__}: {exc}); using the "
+                "NumPy path (same commands, slower). Set HYLOS_JIT=0 to silence this.",
+                RuntimeWarning,
+                stacklevel=3,
+            )
             return None
         finally:
             self._jit = None
@@ -623,6 +650,8 @@ class PostureController:
         v_t : (..., 3) trajectory inputs (v_x, v_y [m/s, platform frame], yaw_rate [rad/s]).
         """
         v = self.vehicle
+        if self._jit is not None and self._jit_for != self._jit_key():
+            self._jit = self._jit_constants()  # target, law or options changed since
         if self._jit is not None:
             cmd = self._compiled_step(reading, v_t)
             if cmd is not None:
@@ -738,42 +767,45 @@ class PostureController:
         B = 1 if one else q.shape[0]
         batch = () if one else (B,)
 
-        def rows(x, shape):  # (B, ...) C-contiguous, cheap for one run
+        def rows(x, per_run):
+            """(B, *per_run) C-contiguous from an array of shape per_run (shared by every run)
+            or batch + per_run; None for any other shape (the general path decides)."""
             a = np.asarray(x, dtype=float)
-            if a.shape != shape:
-                a = np.broadcast_to(a, shape)
-            return np.ascontiguousarray(a)
-
-        try:
-            qb = np.ascontiguousarray(q.reshape(B, 4, 4))
-            pb = rows(reading.pitch if not one else np.ravel(reading.pitch), (B,))
-            rb = rows(reading.roll if not one else np.ravel(reading.roll), (B,))
-            vt = np.asarray(v_t, dtype=float)
-            vb = rows(vt.reshape(1, 3) if vt.shape == (3,) else vt, (B, 3))
-            use_known = self.normals == "known"
-            kn = k["no_normals"]
-            if use_known:
-                if reading.normals is None:
-                    return None
-                kn = np.ascontiguousarray(np.asarray(reading.normals, float).reshape(B, 4, 3))
-            f = getattr(reading, "wheel_forces", None)
-            use_forces = f is not None and self.twist_gain > 0 and self.mode == "posture"
-            fb = k["no_forces"]
-            if use_forces:
-                f = np.asarray(f, dtype=float)
-                if f.shape[-1:] != (4,):
-                    return None
-                fb = rows(f.reshape(1, 4) if f.shape == (4,) else f, (B, 4))
-        except ValueError:  # shapes that do not broadcast: the general path names them
+            if a.shape == batch + per_run:
+                return np.ascontiguousarray(a.reshape((B,) + per_run))
+            if a.shape == per_run:
+                return np.ascontiguousarray(np.broadcast_to(a, (B,) + per_run))
             return None
+
+        qb = np.ascontiguousarray(q.reshape(B, 4, 4))
+        pb, rb, vb = rows(reading.pitch, ()), rows(reading.roll, ()), rows(v_t, (3,))
+        if pb is None or rb is None or vb is None:
+            return None
+        use_known = self.normals == "known"
+        kn = k["no_normals"]
+        if use_known:
+            if reading.normals is None:
+                return None
+            kn = np.asarray(reading.normals, dtype=float)
+            if kn.shape != batch + (4, 3):
+                return None
+            kn = np.ascontiguousarray(kn.reshape(B, 4, 3))
+        f = getattr(reading, "wheel_forces", None)
+        use_forces = f is not None and self.twist_gain > 0 and self.mode == "posture"
+        fb = k["no_forces"]
+        if use_forces:
+            f = np.asarray(f, dtype=float)
+            if f.shape != batch + (4,):
+                return None
+            fb = np.ascontiguousarray(f.reshape(B, 4))
         p_star = self.target(
             TargetInput(reading.time, np.zeros(batch + (7,)), pb, rb, q, None, None, None)
         )
         p_star = np.asarray(p_star, dtype=float)
         if p_star.shape != batch + (7,):
             return None  # the general path raises the named error
-        acc = self._twist_int
-        acc_in = np.zeros((B, 4)) if acc is None or acc.size != 4 * B else acc.reshape(B, 4)
+        acc = self._twist_int  # the general path restarts it when the batch shape changes
+        acc_in = np.zeros((B, 4)) if acc is None or acc.shape != batch + (4,) else acc.reshape(B, 4)
         out_qdot = np.empty((B, 4, 4))
         out_steer = np.empty((B, 4))
         out_p = np.empty((B, 7))
@@ -790,7 +822,7 @@ class PostureController:
             np.ascontiguousarray(p_star.reshape(B, 7)), self.K, self.mode == "posture",
             k["geom"], k["rw"], k["sign_x"], k["sign_y"], k["q_lower"], k["q_upper"],
             k["inv_qmax"], k["qdot_max"], k["lo_s"], k["hi_s"], self.period,
-            self.zg_model != "paper", int(self.iterations), 1e-12, 1e8,
+            self.zg_model != "paper", int(self.iterations), STEERING_TOL, COND_MAX,
             float(self.twist_gain), float(self.twist_integral_time),
             float(self.twist_integral_limit), np.ascontiguousarray(acc_in, dtype=float),
             out_qdot, out_steer, out_p, out_n, out_pdot, out_scale, out_twist, out_imb,
@@ -805,7 +837,7 @@ class PostureController:
                 out_qdot[0], out_steer[0], out_p[0], out_n[0], out_pdot[0]
             )  # fmt: skip
             out_twist, out_slim, out_jlim = out_twist[0], out_slim[0], out_jlim[0]
-            out_scale, out_imb = out_scale.reshape(()), out_imb.reshape(())
+            out_scale, out_imb = out_scale[0], out_imb.reshape(())  # as the general path
         self._last_steering = out_steer.copy()
         return ControlCommand(
             time=float(reading.time),

@@ -45,6 +45,11 @@ from hylos.model.hylos_closed_form import (
 )
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
 
+#: Eq. (19) residual [m/s] below which the steering fixed point stops.
+STEERING_TOL = 1e-12
+#: largest condition estimate of J*_i inverted by its adjugate (else the damped/SVD path).
+COND_MAX = 1e8
+
 _I1 = np.array([1, 2, 0])
 _I2 = np.array([2, 0, 1])
 
@@ -428,10 +433,10 @@ class FastPostureSolver:
         singular: str = "damped",
         steering: str = "auto",
         contact_drift: bool = True,
-        cond_max: float = 1e8,
+        cond_max: float = COND_MAX,
         damping: float = 1e-3,
         iterations: int = 4,
-        tol: float = 1e-12,
+        tol: float = STEERING_TOL,
     ) -> InverseVelocity:
         """Eq. (27), (22), (23) for a checked q (..., n, k) whose chain is ``chain``."""
         v = self.vehicle
@@ -573,6 +578,10 @@ class FastPostureSolver:
                 sec = current - f * np.where(ok, dg / np.where(ok, df, 1.0), 0.0)
                 near = np.abs(sec - current) < 0.5
                 gamma = np.where(ok & near, sec, gamma)
+            # a run whose legs all meet Eq. (19) keeps its steering: each run's answer is the
+            # one it gets alone, whatever else is in the batch
+            done = np.all(np.where(has, residual, 0.0) < tol, axis=-1, keepdims=True)
+            gamma = np.where(done, current, gamma)
             f_prev, g_prev = f, current
             q[..., self.hs, self.ss] = gamma[..., has]
         steer = self.steer_mask
@@ -695,9 +704,9 @@ def hylos_solve_single(
     normal_rate: np.ndarray | None = None,
     zg_model: str = "exact",
     contact_drift: bool = True,
-    cond_max: float = 1e8,
+    cond_max: float = COND_MAX,
     iterations: int = 4,
-    tol: float = 1e-12,
+    tol: float = STEERING_TOL,
 ) -> InverseVelocity | None:
     """Eq. (27), (22), (23) for one Hylos configuration, in plain float arithmetic.
 
@@ -706,7 +715,7 @@ def hylos_solve_single(
     closed-form steering; J*_i is the 3 x 3 matrix of the active joints (hip, knee, wheel) and
     is inverted by its adjugate. Returns None (the caller then uses the array path) where a
     J*_i may be near singular: the Frobenius condition estimate ``|J| |J^-1|`` (>= the 2-norm
-    condition number) exceeds ``cond_max / 3``.
+    condition number) exceeds ``cond_max``.
     """
     p = vehicle.params
     lx, ly, l1, l2 = p.l_x, p.l_y, p.l_1, p.l_2

@@ -14,7 +14,8 @@ writes the usual case of the tick as one loop-level function, compiled by numba
 4. Eq. (24) ``pdot = K (p* - p)`` and the load-balancing normal rates (proportional law with
    the optional integral term, :mod:`hylos.control.load_balance`, four wheels);
 5. the inverse velocity model Eq. (27), (22), (23) with the steering fixed point (the same
-   algorithm as :func:`hylos.control.fast.hylos_solve_single`, operation for operation);
+   algorithm as :func:`hylos.control.fast.hylos_solve_single`; each run of a batch stops when
+   its own Eq. (19) residual is below ``tol``, as the batched NumPy path does);
 6. the speed scaling, the per-period joint-limit safety clip and the steering range and rate.
 
 Anything outside that usual case makes the kernel return a non-zero status, and the caller
@@ -178,10 +179,21 @@ def tick_kernel(
     joint_lim_out,
     acc_out,
 ) -> int:
-    """One control tick for B Hylos runs (q (B, 4, 4), pitch/roll (B,), v_t (B, 3), ...);
-    fills the ``*_out`` arrays and returns :data:`OK`, or :data:`FALLBACK` (module docstring).
+    """One control tick for B Hylos runs; fills the ``*_out`` arrays and returns :data:`OK`,
+    or :data:`FALLBACK` (module docstring). Units: rad, m, s, N; platform frame.
 
-    Units: rad, m, s, N; platform frame. ``geom`` = (l_x, l_y, l_1, l_2) [m].
+    Inputs (float64, C-contiguous): q (B, 4, 4) joints (hip, knee, steer, wheel); pitch, roll
+    (B,) inclinometer; v_t (B, 3) (v_x, v_y, yaw rate); known (B, 4, 3) contact normals, read
+    if ``use_known``; forces (B, 4) sensed normal loads [N], read if ``use_forces``; p_star
+    (B, 7) target posture; K (7,) gains of Eq. (24); ``posture_mode`` (False: "none", posture
+    joints held); geom (l_x, l_y, l_1, l_2) [m]; rw (4,) wheel radii; sign_x, sign_y (4,) leg
+    signs; q_lower, q_upper, inv_qmax, qdot_max (4, 4) joint limits, inverse speed limits and
+    speed limits; lo_s, hi_s (4,) steering range; period [s] control period; ``zg_exact``
+    (Eq. 25 exact, else Eq. 26); iterations, tol, cond_max of the steering fixed point and the
+    J*_i inversion; twist_gain [m/s], twist_ti [s], twist_limit [m/s] of the load balancing;
+    acc_in (B, 4) its integral state. Outputs: qdot_out (B, 4, 4), steer_out (B, 4), p_out,
+    pdot_out (B, 7), normals_out (B, 4, 3), scale_out, imb_out (B,), twist_out (B, 4),
+    steer_lim_out (B, 4) and joint_lim_out (B, 4, 4) booleans, acc_out (B, 4).
     """
     lx, ly, l1, l2 = geom[0], geom[1], geom[2], geom[3]
     hold = STEERING_HOLD_SPEED
@@ -218,6 +230,7 @@ def tick_kernel(
     n_up = np.empty(3)
     s_rate = np.empty(4)
     w = np.empty(4)
+    rows = np.empty((3, 2))
     qdot = np.empty((4, 4))
     for bi in range(B):
         # --- 0) inputs the general path must judge (it raises or holds): -----------------
@@ -306,7 +319,6 @@ def tick_kernel(
             for i in range(4):
                 scale4 += abs(r[i, 0]) + abs(r[i, 1])
             for i in range(4):
-                rows = np.empty((3, 2))
                 m = 0
                 for j in range(4):
                     if j != i:
@@ -333,6 +345,8 @@ def tick_kernel(
                 s_rate[i] = twist_gain * 4 * fn_i * inv_total
             norm = math.sqrt(norm)
             imb_out[bi] = (-2.0 if kk * w[0] < 0 else 2.0) * norm * inv_total
+            if not math.isfinite(imb_out[bi]):
+                return FALLBACK  # absurd loads (overflow): the general path decides
             if twist_ti > 0:
                 lim = twist_limit * twist_ti / twist_gain
                 for i in range(4):
@@ -404,7 +418,9 @@ def tick_kernel(
                     return FALLBACK  # near singular: the damped fallback decides
                 d0, d1, d2 = C[i, 0] - r0, C[i, 1] - r1, C[i, 2] - r2
                 dd[i, 0], dd[i, 1], dd[i, 2] = d0, d1, d2
-                # L*_i rows (7 columns): [-t, t x r, 0], [-n, n x r, 0], [0,0,0,0,-d_z,d_y,1]
+                # L*_i rows over (v, omega, xdot_i): [-t, t x r, 0], [-n, n x r, 0],
+                # [0, 0, 0, 0, -d_z, d_y, 1] (Eq. 20-21); only the omega columns 3-5 are
+                # stored, the v and xdot columns enter bb directly
                 L0[i, 3] = t1 * r2 - t2 * r1
                 L0[i, 4] = t2 * r0 - t0 * r2
                 L0[i, 5] = t0 * r1 - t1 * r0
@@ -420,8 +436,8 @@ def tick_kernel(
                 my += r1
             mx *= 0.25
             my *= 0.25
-            vz = -zdot + wy * mx - wx * my  # Eq. (26)
-            if zg_exact:
+            vz = -zdot + wy * mx - wx * my  # Eq. (26), the paper's z_g model
+            if zg_exact:  # Eq. (25): v_z such that the mean contact height moves at zdot
                 rest = 0.0
                 a_sum = 0.0
                 for i in range(4):
@@ -451,11 +467,14 @@ def tick_kernel(
                 vp[i, 0] = vx + (wy * r2 - wz * r1) + qd[i, 0] * ch[i, 0] + qd[i, 1] * ck[i, 0]
                 vp[i, 1] = vy + (wz * r0 - wx * r2)
                 vp[i, 2] = vz + (wx * r1 - wy * r0) + qd[i, 0] * ch[i, 2] + qd[i, 1] * ck[i, 2]
+                # Eq. (19) residual: the contact velocity along the wheel axis (no side slip)
                 fs[i] = sig[i, 0] * vp[i, 0] + sig[i, 1] * vp[i, 1] + sig[i, 2] * vp[i, 2]
                 if not abs(fs[i]) < tol:
                     converged = False
             if it == n_it - 1 or converged:
                 break
+            # steering update: Eq. (23) (the closed-form angle for this v', branch nearest the
+            # current angle), then a secant step on the Eq. (19) residual from the 2nd pass
             for i in range(4):
                 current = gam[i]
                 num = vp[i, 1]
@@ -489,7 +508,7 @@ def tick_kernel(
             qdot[i, 3] = qd[i, 2]
             for j in range(4):
                 x = abs(qdot[i, j]) * inv_qmax[i, j]
-                if x > mxr or x != x:
+                if x > mxr or x != x:  # x != x: NaN, kept (as np.max) so the tick declines
                     mxr = x
         scale = 1.0 / max(mxr, 1.0)
         scale_out[bi] = scale

@@ -146,7 +146,7 @@ def _twist_rates_single(xy: list, f: list, gain: float) -> tuple[np.ndarray, np.
     total = f[0] + f[1] + f[2] + f[3]
     inv_total = 1.0 / total if total > MIN_TOTAL_LOAD else 0.0
     s = np.array([gain * 4 * x * inv_total for x in fN])
-    norm = math.sqrt(fN[0] ** 2 + fN[1] ** 2 + fN[2] ** 2 + fN[3] ** 2)
+    norm = math.sqrt(fN[0] * fN[0] + fN[1] * fN[1] + fN[2] * fN[2] + fN[3] * fN[3])
     imbalance = (-2.0 if fN[0] < 0 else 2.0) * norm * inv_total
     return s, np.array(imbalance)
 
