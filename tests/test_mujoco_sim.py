@@ -26,6 +26,7 @@ from hylos.sim.mujoco_settings import (
 from hylos.sim.mujoco_sim import (
     FaultConfig,
     MujocoSimulation,
+    SafetyLimits,
     SensorConfig,
     SimConfig,
     VideoConfig,
@@ -477,3 +478,55 @@ def test_repeated_runs_of_one_simulation_are_identical():
         np.testing.assert_array_equal(a.position, b.position)
         np.testing.assert_array_equal(a.roll_measured, b.roll_measured)
         np.testing.assert_array_equal(a.command, b.command)
+
+
+def test_lean_online_margin_equals_the_library_criterion_while_tipping():
+    """The plain-float safety margin against the library criterion along a rigid tip-over on
+    a 40 deg side slope (negative margins included), every control tick."""
+    q, pose, terrain = nominal_on_slope(VEHICLE, math.radians(40), math.pi / 2)
+    cfg = SimConfig(
+        duration=1.0, yaw=math.pi / 2, safety=SafetyLimits(stop_on_tipover=False, max_roll=3.0)
+    )
+    sim = hylos_simulation(terrain, cfg, "none")
+    seen = []
+    inner = sim.controller.command
+
+    def command(m):
+        d, mp = sim.data, sim.map
+        pts, _ = sim._contact_points(d.xpos[mp.wheel_bodies], d.xmat[mp.wheel_bodies])
+        f = sim.model.opt.gravity
+        theta = tipover_angles(pts, d.subtree_com[mp.root_body], f, VEHICLE.support_cycle)
+        seen.append((sim.true_margin(), float(stability_margin(theta))))
+        return inner(m)
+
+    sim.controller.command = command
+    sim.run()
+    got, want = np.array(seen).T
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert want.min() < 0.0  # the run did tip
+
+
+def test_divergence_on_a_second_run_is_caught_with_its_time_span():
+    """The divergence check reads MuJoCo's live warning counters; they stay valid across
+    resets: a bad-acceleration warning injected in a second run raises, naming the chunk."""
+    sim = hylos_simulation(PlaneTerrain(0.0), SimConfig(duration=0.6))
+    sim.run()
+    inner = sim.controller.command
+
+    def command(m):
+        if m.t > 0.25:
+            sim.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1
+        return inner(m)
+
+    sim.controller.command = command
+    with pytest.raises(SimulationError, match=r"MuJoCo diverged between t = 0\.3"):
+        sim.run()
+    sim.controller.command = inner
+    assert sim.run().sim_time == pytest.approx(0.6)  # reset clears the counters
+
+
+def test_contact_settings_jacobian_reaches_the_model():
+    sim = hylos_simulation(PlaneTerrain(0.0), SimConfig(duration=0.1))
+    assert sim.model.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
+    with pytest.raises(InvalidParameterError, match="jacobian"):
+        ContactSettings(jacobian="fast")

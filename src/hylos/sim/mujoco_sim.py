@@ -434,7 +434,10 @@ class PostureControllerAdapter:
 
     The trajectory input is ``v_t = (speed, 0, 0)`` (straight ahead). The sensed wheel loads
     (``Measurement.wheel_load``, negative values read as 0) are passed on when the controller's
-    load balancing uses them (``twist_gain > 0``). ``last`` keeps the last
+    load balancing uses them (``twist_gain > 0``; mind that the library's default k_w =
+    0.01 m/s is unstable on MuJoCo's stiff contacts: :func:`make_controller` sets 0 unless told,
+    and with tyres choose k_w by ``hylos.sim.mujoco_settings.stable_twist_gain``). ``last``
+    keeps the last
     :class:`~hylos.control.controller.ControlCommand` (posture error, saturation flags).
     """
 
@@ -498,12 +501,12 @@ def make_controller(mode: str, vehicle: Vehicle, *, rate_hz: float = 10.0, **kwa
     if mode == "none":
         return RigidController(vehicle)
     implementation = kwargs.pop("implementation", "library")
-    if implementation != "simple":
-        kwargs.setdefault("twist_gain", 0.0)
     try:
         from hylos.control import controller as control
     except ImportError:  # pragma: no cover - the library ships hylos.control
         control = None
+    if implementation != "simple" and control is not None:
+        kwargs.setdefault("twist_gain", 0.0)
     if mode == "suboptimal":
         if implementation == "simple" or control is None:
             return SimpleSuboptimalController(vehicle, **kwargs)
@@ -915,6 +918,8 @@ class MujocoSimulation:
         self._faulty_actuators = bool(faults.stuck_joints or faults.slowed_joints)
         self._valid = self.map.joint_qpos >= 0
         self._warn_counts = None
+        self._resets = 0
+        self._normals_key: tuple | None = None
         act = self.map.actuator
         self._rate = vehicle.role_mask(POSTURE) | vehicle.role_mask(WHEEL)
         self._rate_lim = np.where(self._rate, vehicle.qdot_max, np.inf)
@@ -935,7 +940,7 @@ class MujocoSimulation:
         """Place the vehicle (joint values q0, default nominal) on the terrain at rest."""
         v, cfg, m, d = self.vehicle, self.config, self.model, self.data
         q0 = v.q_nominal if q0 is None else v.check_q(q0)
-        self._resets = getattr(self, "_resets", 0) + 1
+        self._resets += 1
         pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
         mujoco.mj_resetData(m, d)
         fq = self.map.free_qpos
@@ -959,13 +964,15 @@ class MujocoSimulation:
         return pose
 
     def wheel_terrain_normals(self) -> np.ndarray:
-        """(n, 3) world terrain normals below the wheel centres at the current state (cached
-        per physics step: the adapter's known normals and the safety check share them)."""
-        d = self.data
-        key = (self._resets, d.time)
-        if getattr(self, "_normals_key", None) != key:
-            self._normals = self.terrain.normal(d.xpos[self.map.wheel_bodies][:, :2])
-            self._normals_key = key
+        """(n, 3) world terrain normals below the wheel centres at the current state, read-only
+        (cached on the wheel positions: the adapter's known normals and the safety check share
+        them within a tick)."""
+        xy = self.data.xpos[self.map.wheel_bodies][:, :2]
+        key = (self._resets, xy.tobytes())
+        if self._normals_key != key:
+            n = np.array(self.terrain.normal(xy), dtype=float)
+            n.setflags(write=False)
+            self._normals, self._normals_key = n, key
         return self._normals
 
     def _up_platform(self) -> np.ndarray:
@@ -1062,6 +1069,8 @@ class MujocoSimulation:
             k = n[0] * sg[0] + n[1] * sg[1] + n[2] * sg[2]
             u0, u1, u2 = n[0] - k * sg[0], n[1] - k * sg[1], n[2] - k * sg[2]
             un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            if un < 1e-12:  # wheel lying flat on the ground: its centre's foot point
+                u0, u1, u2, un = n[0], n[1], n[2], 1.0
             pts.append((c[0] - rw * u0 / un, c[1] - rw * u1 / un, c[2] - rw * u2 / un))
         cx, cy, cz = d.subtree_com[self.map.root_body].tolist()
         fx, fy, fz = self.model.opt.gravity.tolist()
@@ -1070,6 +1079,8 @@ class MujocoSimulation:
             p0, p1 = pts[i], pts[j]
             a0, a1, a2 = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
             an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            if an < 1e-12:  # two contacts in one point: no axis between them
+                continue
             a0, a1, a2 = a0 / an, a1 / an, a2 / an
             r0, r1, r2 = p0[0] - cx, p0[1] - cy, p0[2] - cz
             k = r0 * a0 + r1 * a1 + r2 * a2
@@ -1081,7 +1092,7 @@ class MujocoSimulation:
             if c0 * a0 + c1 * a1 + c2 * a2 <= 0:
                 ang = -ang
             margin = min(margin, ang)
-        return float(margin)
+        return float(margin) if math.isfinite(margin) else -math.inf  # no axis: no support
 
     def _wheel_axes_world(self, xmat: np.ndarray) -> np.ndarray:
         """(..., n, 3) wheel spin axes in world from the wheel bodies' orientations."""
@@ -1108,7 +1119,12 @@ class MujocoSimulation:
         u /= np.linalg.norm(u, axis=-1, keepdims=True)
         return centre - self.vehicle.wheel_radius[:, None] * u, n
 
-    def _check_warnings(self) -> None:
+    def _check_warnings(self, span: tuple[float, float] | None = None) -> None:
+        """Raise :class:`SimulationError` if MuJoCo reported a divergence in the last chunk.
+
+        ``span`` = (start, end) [s] of that chunk on the run's clock (MuJoCo resets the state,
+        time included, when it diverges, so ``data.time`` no longer says when it happened).
+        """
         counts = self._warn_counts  # a live view of mjData's warning counters
         if counts is None:
             counts = self._warn_counts = self.data.warning.number
@@ -1117,8 +1133,13 @@ class MujocoSimulation:
         w = self.data.warning
         for kind in _DIVERGENCE:
             if w[kind].number > 0:
+                when = (
+                    f"between t = {span[0]:.4f} and {span[1]:.4f} s"
+                    if span is not None
+                    else f"at t = {self.data.time:.4f} s"
+                )
                 raise SimulationError(
-                    f"MuJoCo diverged at t = {self.data.time:.4f} s "
+                    f"MuJoCo diverged {when} "
                     f"({mujoco.mjtWarning(kind).name} at DOF {w[kind].lastinfo}); "
                     "reduce the time step or the contact stiffness, or check the model"
                 )
@@ -1169,7 +1190,7 @@ class MujocoSimulation:
         if n_settle:
             self._apply_command(hold.command(self.measure(0.0, 0.0, False)), False)
             mujoco.mj_step(m, d, nstep=n_settle)
-            self._check_warnings()
+            self._check_warnings((-cfg.settle_time, 0.0))
         t_start = d.time
         n_total = int(round(cfg.duration / dt))
         n_ctrl = max(1, int(round(1.0 / (cfg.control_rate * dt))))
@@ -1316,8 +1337,8 @@ class MujocoSimulation:
                             mj_step(m, d)
                     else:
                         mj_step(m, d, nstep=nstep)
+                    self._check_warnings((step * dt, nxt * dt))
                     step = nxt
-                    self._check_warnings()
                     if not np.isfinite(d.qacc).all():
                         raise SimulationError(f"MuJoCo state is not finite at t = {d.time:.4f} s")
         finally:
