@@ -498,14 +498,14 @@ def test_compiled_tick_gives_the_fused_path_command(batch):
     """The compiled tick (hylos.control.jit) is used for usual readings and gives the fused
     NumPy path's command (its reference, itself tested against the general functions) to
     1e-12, over several ticks with the integral twist term (state carried between ticks),
-    both estimators, both z_g models and both modes; near the joint limits it hands over to
-    the general path (same command)."""
+    both estimators, both z_g models and both modes, and near the joint limits (the re-solve of
+    PostureController._joint_limits, compiled too)."""
     from hylos.control.jit import compiled_tick
 
     if compiled_tick() is None:
         pytest.skip("numba not installed or HYLOS_JIT=0")
     rng = np.random.default_rng(31 + len(batch))
-    used = handed_over = 0
+    used = handed_over = limited_seen = 0
     for trial in range(24):
         kw = {
             "normals": ("average-plane", "known")[trial % 2],
@@ -542,7 +542,8 @@ def test_compiled_tick_gives_the_fused_path_command(batch):
             for name in ("joint_limited", "steering_limited", "speed_saturated", "held"):
                 assert np.array_equal(getattr(a, name), getattr(b, name)), name
             assert np.shape(a.scale) == np.shape(b.scale) == batch
-    assert used > 40 and handed_over > 0
+            limited_seen += bool(np.any(b.joint_limited))
+    assert used > 40 and handed_over == 0 and limited_seen > 0  # limits: in the kernel
 
 
 def test_compiled_tick_hands_bad_readings_to_the_general_path():

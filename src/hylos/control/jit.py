@@ -18,10 +18,11 @@ writes the usual case of the tick as one loop-level function, compiled by numba
    its own Eq. (19) residual is below ``tol``, as the batched NumPy path does);
 6. the speed scaling, the per-period joint-limit safety clip and the steering range and rate.
 
-Anything outside that usual case makes the kernel return a non-zero status, and the caller
-runs the general path (which gives the same command; tested): a posture joint that would pass
-a limit within the period (the re-solve of ``PostureController._joint_limits``), a leg whose
-J*_i is ill conditioned (the damped fallback), a degenerate contact or plane. The kernel
+The joint-limit re-solve of ``PostureController._joint_limits`` (a posture joint that would pass
+a limit within the period) is part of the kernel. Anything outside the usual case makes the
+kernel return a non-zero status, and the caller runs the general path (which gives the same
+command; tested): a leg whose J*_i is ill conditioned (the damped fallback), a degenerate
+contact or plane, a bad sensor value. The kernel
 never writes the caller's state (the integral term comes back in ``acc_out``).
 
 Set the environment variable ``HYLOS_JIT=0`` to run without it (no numba import).
@@ -232,6 +233,20 @@ def tick_kernel(
     w = np.empty(4)
     rows = np.empty((3, 2))
     qdot = np.empty((4, 4))
+    Jst = np.empty((4, 2, 4))
+    Lf = np.empty((4, 3, 7))
+    Mf = np.zeros((4, 4, 7))
+    Nf = np.zeros((4, 4))
+    hi_r = np.empty((4, 4))
+    lo_r = np.empty((4, 4))
+    fixed = np.zeros((4, 4), dtype=np.bool_)
+    fixed_rate = np.zeros((4, 4))
+    vps = np.empty(6)
+    arg = np.empty(7)
+    A = np.zeros((4, 3))
+    rr = np.zeros(4)
+    Jf = np.zeros((2, 4))
+    rhs = np.zeros(2)
     for bi in range(B):
         # --- 0) inputs the general path must judge (it raises or holds): -----------------
         # NaN/inf, |pitch| >= 90 deg, |roll| >= 180 deg, joints beyond their limits
@@ -405,6 +420,9 @@ def tick_kernel(
                 J[1, 1] = n0 * ck0 + n2 * ck2
                 J[1, 2] = n0 * cw0 + n1 * cw1 + n2 * cw2
                 J[2, 0], J[2, 1], J[2, 2] = cxh, cxk, 0.0
+                for a_ in range(2):  # t and n rows of J*_i over (hip, knee, steer, wheel)
+                    Jst[i, a_, 0], Jst[i, a_, 1] = J[a_, 0], J[a_, 1]
+                    Jst[i, a_, 2], Jst[i, a_, 3] = 0.0, J[a_, 2]
                 Ji = inv[i]
                 if not _inv3(J, Ji):
                     return FALLBACK
@@ -511,18 +529,151 @@ def tick_kernel(
                 if x > mxr or x != x:  # x != x: NaN, kept (as np.max) so the tick declines
                     mxr = x
         scale = 1.0 / max(mxr, 1.0)
+        any_over = False
+        for i in range(4):
+            for j in range(4):
+                qdot[i, j] *= scale
+                hi_r[i, j] = (q_upper[i, j] - q[bi, i, j]) / period
+                lo_r[i, j] = (q_lower[i, j] - q[bi, i, j]) / period
+                fixed[i, j] = False
+                fixed_rate[i, j] = 0.0
+                if j < 2 and (qdot[i, j] > hi_r[i, j] + 1e-12 or qdot[i, j] < lo_r[i, j] - 1e-12):
+                    any_over = True
+        if posture_mode and any_over:
+            # PostureController._joint_limits: stop the joints at their limits and re-solve
+            # the leg's other active joints from the t and n rows of Eq. (18); a leg with both
+            # posture joints stopped moves the platform's (v_z, w_x, w_y) as little as
+            # possible (lengths weighted by 0.3 m) so that its contact row holds
+            length = 0.3
+            vps[0], vps[1], vps[2] = vx * scale, vy * scale, vz * scale
+            vps[3], vps[4], vps[5] = wx * scale, wy * scale, wz * scale
+            for i in range(4):
+                t0, t1, t2 = t[i, 0], t[i, 1], t[i, 2]
+                n0, n1, n2 = nrm[i, 0], nrm[i, 1], nrm[i, 2]
+                for k_ in range(7):
+                    Lf[i, 2, k_] = 0.0
+                Lf[i, 0, 0], Lf[i, 0, 1], Lf[i, 0, 2] = -t0, -t1, -t2
+                Lf[i, 0, 3], Lf[i, 0, 4], Lf[i, 0, 5], Lf[i, 0, 6] = (
+                    L0[i, 3],
+                    L0[i, 4],
+                    L0[i, 5],
+                    0.0,
+                )
+                Lf[i, 1, 0], Lf[i, 1, 1], Lf[i, 1, 2] = -n0, -n1, -n2
+                Lf[i, 1, 3], Lf[i, 1, 4], Lf[i, 1, 5], Lf[i, 1, 6] = (
+                    L1[i, 3],
+                    L1[i, 4],
+                    L1[i, 5],
+                    0.0,
+                )
+                Lf[i, 2, 4], Lf[i, 2, 5], Lf[i, 2, 6] = L2[i, 4], L2[i, 5], 1.0
+                for a_ in range(3):  # M_i = J*_i^-1 L*_i (Eq. 22) on (hip, knee, wheel)
+                    jj = a_ if a_ < 2 else 3
+                    for k_ in range(7):
+                        Mf[i, jj, k_] = (
+                            inv[i, a_, 0] * Lf[i, 0, k_]
+                            + inv[i, a_, 1] * Lf[i, 1, k_]
+                            + inv[i, a_, 2] * Lf[i, 2, k_]
+                        )
+                    Nf[i, jj] = inv[i, a_, 1]
+            for _ in range(5):  # at most n_legs + 1 passes
+                over_any = False
+                for i in range(4):
+                    for j in range(2):
+                        x = qdot[i, j]
+                        if not fixed[i, j] and (x > hi_r[i, j] + 1e-12 or x < lo_r[i, j] - 1e-12):
+                            fixed[i, j] = True
+                            fixed_rate[i, j] = min(max(x, lo_r[i, j]), hi_r[i, j])
+                            over_any = True
+                if not over_any:
+                    break
+                locked_any = False
+                for i in range(4):
+                    locked = fixed[i, 0] and fixed[i, 1]
+                    locked_any = locked_any or locked
+                    sn = s_rate[i] * scale
+                    if locked:
+                        A[i, 0] = Lf[i, 1, 2]
+                        A[i, 1] = Lf[i, 1, 3] * (1 / length)
+                        A[i, 2] = Lf[i, 1, 4] * (1 / length)
+                        acc_r = 0.0
+                        for k_ in range(4):
+                            acc_r += Jst[i, 1, k_] * fixed_rate[i, k_]
+                        acc_r -= sn
+                        lv = 0.0
+                        for k_ in range(6):
+                            lv += Lf[i, 1, k_] * vps[k_]
+                        rr[i] = acc_r - lv
+                    else:
+                        A[i, 0], A[i, 1], A[i, 2], rr[i] = 0.0, 0.0, 0.0, 0.0
+                if locked_any:
+                    Ap = np.linalg.pinv(A)
+                    u0 = Ap[0, 0] * rr[0] + Ap[0, 1] * rr[1] + Ap[0, 2] * rr[2] + Ap[0, 3] * rr[3]
+                    u1 = Ap[1, 0] * rr[0] + Ap[1, 1] * rr[1] + Ap[1, 2] * rr[2] + Ap[1, 3] * rr[3]
+                    u2 = Ap[2, 0] * rr[0] + Ap[2, 1] * rr[1] + Ap[2, 2] * rr[2] + Ap[2, 3] * rr[3]
+                    vps[2] += u0 * 1.0
+                    vps[3] += u1 * (1 / length)
+                    vps[4] += u2 * (1 / length)
+                    for i in range(4):
+                        for k_ in range(6):
+                            arg[k_] = vps[k_]
+                        arg[6] = pdot_out[bi, 3 + i] * scale
+                        for j in range(4):
+                            acc_m = 0.0
+                            for k_ in range(7):
+                                acc_m += Mf[i, j, k_] * arg[k_]
+                            qdot[i, j] = acc_m + Nf[i, j] * (s_rate[i] * scale)
+                for i in range(4):  # leg re-solve on the free active joints (t and n rows)
+                    touched = fixed[i, 0] or fixed[i, 1] or fixed[i, 2] or fixed[i, 3]
+                    for k_ in range(6):
+                        arg[k_] = vps[k_]
+                    arg[6] = pdot_out[bi, 3 + i] * scale
+                    for a_ in range(2):
+                        acc_h = 0.0
+                        for k_ in range(7):
+                            acc_h += Lf[i, a_, k_] * arg[k_]
+                        if a_ == 1:
+                            acc_h += s_rate[i] * scale
+                        for k_ in range(4):
+                            if fixed[i, k_]:
+                                acc_h -= Jst[i, a_, k_] * fixed_rate[i, k_]
+                        rhs[a_] = acc_h
+                        for k_ in range(4):
+                            free_k = (k_ != 2) and not fixed[i, k_]  # active: hip, knee, wheel
+                            Jf[a_, k_] = Jst[i, a_, k_] if free_k else 0.0
+                    if touched:
+                        Jp = np.linalg.pinv(Jf)
+                        for k_ in range(4):
+                            if fixed[i, k_]:
+                                qdot[i, k_] = fixed_rate[i, k_]
+                            elif k_ != 2:
+                                qdot[i, k_] = Jp[k_, 0] * rhs[0] + Jp[k_, 1] * rhs[1]
+                            else:
+                                qdot[i, k_] = 0.0
+            limited_any = False
+            for i in range(4):
+                for j in range(2):
+                    limited_any = limited_any or fixed[i, j]
+            if limited_any:  # the speed limits again, one factor for the whole command
+                mxr = 0.0
+                for i in range(4):
+                    for j in range(4):
+                        x = abs(qdot[i, j]) * inv_qmax[i, j]
+                        if x > mxr or x != x:
+                            mxr = x
+                extra = 1.0 / max(mxr, 1.0)
+                for i in range(4):
+                    for j in range(4):
+                        qdot[i, j] *= extra
+                scale = scale * extra
         scale_out[bi] = scale
         for i in range(4):
             for j in range(4):
-                x = qdot[i, j] * scale
-                limited = False
-                if j < 2:  # posture joints (hip, knee)
-                    hi = (q_upper[i, j] - q[bi, i, j]) / period
-                    lo = (q_lower[i, j] - q[bi, i, j]) / period
-                    if posture_mode and (x > hi + 1e-12 or x < lo - 1e-12):
-                        return FALLBACK  # the joint-limit re-solve decides
-                    clipped = min(max(x, min(lo, 0.0)), max(hi, 0.0))
-                    limited = clipped != x
+                x = qdot[i, j]
+                limited = fixed[i, j]
+                if j < 2:  # posture joints: never past a limit within one period
+                    clipped = min(max(x, min(lo_r[i, j], 0.0)), max(hi_r[i, j], 0.0))
+                    limited = limited or clipped != x
                     x = clipped
                 if not math.isfinite(x):
                     return FALLBACK  # the general path refuses to send it
