@@ -111,3 +111,45 @@ def test_criteria_pass_with_mixed_contact_patterns_equals_the_written_out_suppor
         th = tipover_angles(c.point_world, com_w, R[i] @ w[:3], sub)
         assert out["margin"][i] == min(th) or abs(out["margin"][i] - min(th)) < 1e-12
         assert np.sum(np.isnan(out["theta"][i])) == 1  # the axes through the lifted wheel
+
+
+def test_compiled_plain_steps_equal_the_numpy_steps():
+    """hylos.sim.kinematic_jit.advance (the plain steps between events, compiled) against the
+    NumPy step methods: every log channel to 1e-9 (q, forces) on the two slopes with posture
+    control, the rigid posture resting on tripods there, the paper's contact model and a plane
+    with inclinometer noise."""
+    from hylos.sim.kinematic import KinematicConfig
+    from hylos.sim.kinematic_jit import compiled_advance
+    from hylos.terrain.plane import PlaneTerrain
+
+    if compiled_advance() is None:
+        import pytest
+
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    cases = [
+        (two_slopes(), None, {}, (0.0, 2.4)),  # starts on the 18 deg slope, posture control
+        (two_slopes(), None, {"mode": "none"}, (2.0, 0.0)),  # rigid on the 34 deg slope
+        (two_slopes(), KinematicConfig(contact_model="paper"), {}, (0.0, 2.4)),
+        (PlaneTerrain(math.radians(20), 0.5), KinematicConfig(inclinometer_noise=0.002), {}, None),
+    ]
+    lifted = 0
+    for terrain, cfg, kw, start in cases:
+        logs = []
+        for compiled in (True, False):
+            sim = KinematicSimulator(VEHICLE, terrain, PostureController(VEHICLE, **kw), cfg)
+            assert sim._compiled is not None
+            if not compiled:
+                sim._compiled = None
+            xy = np.array([[0.0, 0.0], [0.3, 0.1]]) + (0.0 if start is None else start[0])
+            logs.append(sim.run_batch(4.0, [0.15, 0.0, 0.0], xy, [0.66, 0.7], heading_gain=1.0))
+        for a, b in zip(*logs, strict=True):
+            assert a.channels.keys() == b.channels.keys()
+            for key in a.channels:
+                x = np.asarray(a.channels[key], dtype=float)
+                y = np.asarray(b.channels[key], dtype=float)
+                assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
+                ok = np.isfinite(x)
+                scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
+                np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9)
+            lifted += int(np.sum(~np.asarray(b.channels["in_contact"])))
+    assert lifted > 0  # the three-wheel support was exercised

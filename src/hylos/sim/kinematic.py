@@ -283,6 +283,55 @@ class KinematicSimulator:
         else:
             self._chain = self._generic_chain
         self._last_normal: np.ndarray | None = None
+        self._compiled = self._compiled_steps()
+
+    def _compiled_steps(self) -> tuple | None:
+        """(compiled advance, its constant inputs) when the plain steps between events can run
+        compiled (Hylos' closed form on a plane or profile terrain; hylos.sim.kinematic_jit)."""
+        from hylos.sim.kinematic_jit import compiled_advance, terrain_spec
+
+        if type(self.vehicle) is not HylosClosedForm or len(self._steer_idx[0]) != 4:
+            return None
+        spec = terrain_spec(self.terrain)
+        if spec is None:
+            return None
+        adv = compiled_advance()
+        if adv is None:
+            return None
+        ch = self._chain
+        v = self.vehicle
+        consts = (
+            np.ascontiguousarray(ch.M),
+            np.ascontiguousarray(ch.hinge, dtype=float),
+            float(ch.leg_mass),
+            float(ch.total),
+            np.ascontiguousarray(self._rw, dtype=float),
+            np.ascontiguousarray(self._steer_rate, dtype=float),
+            np.ascontiguousarray(v.q_lower, dtype=float),
+            np.ascontiguousarray(v.q_upper, dtype=float),
+            float(self.config.contact_tolerance),
+            self.config.contact_model == "paper",
+        )
+        return adv, consts, spec
+
+    def _advance(self, s: _State, qdot_cmd, steer_cmd, dt: float, nsteps: int, t: float) -> None:
+        """``nsteps`` plain steps in place by the compiled kernel (same as ``_step``)."""
+        adv, consts, (kind, tp, tk, tb, tdm) = self._compiled
+        if self._last_normal is None:  # the paper's contact model keeps no warm start
+            self._last_normal = np.zeros(s.q.shape[:-2] + (4, 3))
+        elif not self._last_normal.flags.c_contiguous:
+            self._last_normal = np.ascontiguousarray(self._last_normal, dtype=float)
+        done = adv(
+            s.q, s.pos, s.yaw, s.pitch, s.roll, self._last_normal,
+            np.ascontiguousarray(qdot_cmd, dtype=float),
+            np.ascontiguousarray(steer_cmd, dtype=float),
+            dt, nsteps, *consts, kind, tp, tk, tb, tdm,
+        )  # fmt: skip
+        if done < nsteps:
+            raise SimulationError(
+                f"the kinematic simulation diverged at t = {t + done * dt:.3f} s (non-finite "
+                "pose); check the terrain and the commands"
+            )
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
         c = fast_chain(self.vehicle, q)
@@ -586,8 +635,29 @@ class KinematicSimulator:
         qdot_cmd = np.zeros_like(s.q)
         steer_cmd = s.q[:, np.arange(v.n_legs), self._steer_slot]
         sense = self._senses_loads()
-        for k in range(n_steps + 1):
+        k = -1
+        while k < n_steps:
+            k += 1
             t = k * cfg.dt
+            if (
+                self._compiled is not None
+                and (self._last_normal is not None or self.config.contact_model == "paper")
+                and k % self.control_every
+                and k % self.log_every
+                and k < n_steps
+            ):  # plain steps up to the next event, compiled
+                nxt = min(
+                    n_steps,
+                    (k // self.control_every + 1) * self.control_every,
+                    (k // self.log_every + 1) * self.log_every,
+                )
+                for name in ("q", "pos", "yaw", "pitch", "roll"):
+                    a = getattr(s, name)
+                    if not (a.flags.c_contiguous and a.flags.writeable and a.dtype == float):
+                        setattr(s, name, np.array(a, dtype=float))
+                self._advance(s, qdot_cmd, steer_cmd, cfg.dt, nxt - k, t)
+                k = nxt - 1
+                continue
             pre = None
             if k % self.control_every == 0 or k == n_steps:
                 chain = self._chain(s.q)

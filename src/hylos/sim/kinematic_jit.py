@@ -1,0 +1,431 @@
+"""Plain steps of the kinematic simulator for Hylos, compiled with numba (same equations).
+
+:class:`hylos.sim.kinematic.KinematicSimulator` steps a batch of runs with NumPy calls on
+(B, 4, 3) arrays; for one run those calls, not the arithmetic, set the cost (~0.5 ms per
+100 Hz step). Between its events (control ticks, logged samples) a step is always the same:
+the leg chain (Eq. B-1, B-5), the disk contacts on the true terrain (DESIGN slip 7, two normal
+passes warm-started from the previous step), the least-squares support correction of
+(z, pitch, roll) with the three-wheel fallback, the rolling twist of Eq. (7) by least squares,
+and the pose integration with the Euler-rate map inverted (Eq. A-2). :func:`advance` runs
+``nsteps`` such steps for every run in one compiled call, operation for operation as the
+NumPy methods ``_chain``, ``_contacts``, ``_support``, ``_twist`` and ``_step`` (tested equal to
+1e-12 on runs of the two-slope and planar terrains).
+
+Terrains: :class:`~hylos.terrain.plane.PlaneTerrain` and
+:class:`~hylos.terrain.profile.ProfileTerrain` (``two_slopes``), described by
+:func:`terrain_spec`; other terrains (heightfields, ...) keep the NumPy path. ``HYLOS_JIT=0``
+turns the compiled path off.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+#: terrain kinds of :func:`terrain_spec`.
+PLANE, PROFILE = 0, 1
+
+
+def terrain_spec(terrain) -> tuple | None:
+    """(kind, params, breakpoints, blend, dm) of a supported terrain, else None.
+
+    Plane: params = (z0, dh/dx, dh/dy, n_x, n_y, n_z). Profile: params = (h0, m0, d_x, d_y) with
+    h(s) = h0 + m0 s + sum_k ramp_k(s) dm_k, s = (x, y) . d (:class:`ProfileTerrain`).
+    """
+    from hylos.terrain.plane import PlaneTerrain
+    from hylos.terrain.profile import ProfileTerrain
+
+    empty = np.zeros(0)
+    if type(terrain) is PlaneTerrain:
+        g, n = terrain._gradient, terrain._normal
+        params = np.array([terrain.z0, g[0], g[1], n[0], n[1], n[2]], dtype=float)
+        return PLANE, params, empty, empty, empty
+    if type(terrain) is ProfileTerrain:
+        params = np.array(
+            [terrain.h0, terrain.slopes[0], terrain._d[0], terrain._d[1]], dtype=float
+        )
+        return (
+            PROFILE,
+            params,
+            np.ascontiguousarray(terrain.breakpoints, dtype=float),
+            np.ascontiguousarray(terrain.blend, dtype=float),
+            np.ascontiguousarray(terrain._dm, dtype=float),
+        )
+    return None
+
+
+def _height(kind, tp, tk, tb, tdm, x, y):
+    """Terrain height [m] at (x, y) (PlaneTerrain.height / ProfileTerrain.profile_height)."""
+    if kind == PLANE:
+        return tp[0] + (x * tp[1] + y * tp[2])
+    s = x * tp[2] + y * tp[3]
+    acc = 0.0
+    for k in range(tk.shape[0]):
+        b = tb[k]
+        u = s - tk[k] + b
+        if u <= 0:
+            ramp = 0.0
+        elif s >= tk[k] + b:
+            ramp = s - tk[k]
+        else:
+            ramp = u * u / (4 * b) if b > 0 else 0.0
+        acc += ramp * tdm[k]
+    return tp[0] + tp[1] * s + acc
+
+
+def _normal(kind, tp, tk, tb, tdm, x, y, out):
+    """Unit upward terrain normal at (x, y) into ``out`` (3,)."""
+    if kind == PLANE:
+        out[0], out[1], out[2] = tp[3], tp[4], tp[5]
+        return
+    s = x * tp[2] + y * tp[3]
+    g = tp[1]
+    acc = 0.0
+    for k in range(tk.shape[0]):
+        b = tb[k]
+        if b > 0:
+            frac = min(max((s - tk[k] + b) / (2 * b), 0.0), 1.0)
+        else:
+            frac = 1.0 if s >= tk[k] else 0.0
+        acc += frac * tdm[k]
+    g = g + acc
+    inv = 1.0 / math.sqrt(1.0 + g * g)
+    out[0], out[1], out[2] = -g * tp[2] * inv, -g * tp[3] * inv, inv
+
+
+def _solve_sym3(A, b, out):
+    """x with A x = b for a symmetric 3 x 3 A by the adjugate (``_solve_sym3``), LU where the
+    determinant is not safely away from 0."""
+    a00, a01, a02 = A[0, 0], A[0, 1], A[0, 2]
+    a11, a12, a22 = A[1, 1], A[1, 2], A[2, 2]
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    scale = (a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) ** 1.5
+    if not abs(det) > 1e-10 * scale:
+        x = np.linalg.solve(A, b)
+        out[0], out[1], out[2] = x[0], x[1], x[2]
+        return
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    inv = 1.0 / det
+    out[0] = (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv
+    out[1] = (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv
+    out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv
+
+
+def advance(
+    q,
+    pos,
+    yaw,
+    pitch,
+    roll,
+    last_n,
+    qdot_cmd,
+    steer_cmd,
+    dt,
+    nsteps,
+    M,
+    hinge,
+    leg_mass,
+    total,
+    rw,
+    steer_rate,
+    q_lower,
+    q_upper,
+    tol,
+    paper_model,
+    kind,
+    tp,
+    tk,
+    tb,
+    tdm,
+) -> int:
+    """``nsteps`` plain steps of B runs, in place: q (B, 4, 4), pos (B, 3), yaw, pitch, roll
+    (B,), last_n (B, 4, 3) warm-start normals (world), under the held commands qdot_cmd (B, 4, 4)
+    [rad/s] and steer_cmd (B, 4) [rad]. Returns the number of steps done (< nsteps: a pose
+    became non-finite; the caller raises). Units: m, rad, s."""
+    B = q.shape[0]
+    center = np.empty((4, 3))
+    sigma = np.empty((4, 3))
+    axis = np.empty((4, 4, 3))
+    anchor = np.empty((4, 4, 3))
+    com = np.empty(3)
+    R = np.empty((3, 3))
+    cw = np.empty((4, 3))
+    sw = np.empty((4, 3))
+    n = np.empty((4, 3))
+    nn = np.empty(3)
+    point = np.empty((4, 3))
+    gap = np.empty(4)
+    Jg = np.empty((4, 3))
+    JtJ = np.empty((3, 3))
+    Jtg = np.empty(3)
+    delta = np.empty(3)
+    pred = np.empty(4)
+    dk = np.empty((4, 3))
+    pred_k = np.empty((4, 4))
+    in_c = np.empty(4)
+    r = np.empty((4, 3))
+    qdot = np.empty((4, 4))
+    u = np.empty((4, 3))
+    K = np.empty((3, 3))
+    rhs = np.empty(3)
+    om = np.empty(3)
+    for bi in range(B):
+        for step in range(nsteps):
+            # --- chain (_HylosStepChain: points linear in 1, cos a, sin a, cos ab, sin ab) ---
+            com[0] = com[1] = com[2] = 0.0
+            for i in range(4):
+                q0 = q[bi, i, 0]
+                ab = q0 + q[bi, i, 1]
+                basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
+                pts = np.zeros(15)
+                for m in range(5):
+                    for c in range(15):
+                        pts[c] += basis[m] * M[i, m, c]
+                cg, sg = math.cos(q[bi, i, 2]), math.sin(q[bi, i, 2])
+                for c in range(3):
+                    center[i, c] = pts[6 + c]
+                    axis[i, 0, c] = hinge[i, c]
+                    axis[i, 1, c] = hinge[i, c]
+                    axis[i, 2, c] = pts[12 + c]
+                    anchor[i, 0, c] = pts[c]
+                    anchor[i, 1, c] = pts[3 + c]
+                    anchor[i, 2, c] = pts[6 + c]
+                    anchor[i, 3, c] = pts[6 + c]
+                    com[c] += leg_mass * pts[9 + c]
+                sigma[i, 0] = -sg * pts[14]
+                sigma[i, 1] = cg
+                sigma[i, 2] = -sg * -pts[12]
+                for c in range(3):
+                    axis[i, 3, c] = sigma[i, c]
+            for c in range(3):
+                com[c] /= total
+            # --- contacts (KinematicSimulator._contacts) -------------------------------------
+            ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
+            cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
+            cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
+            R[0, 0], R[0, 1], R[0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
+            R[1, 0], R[1, 1], R[1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
+            R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+            for i in range(4):
+                for a in range(3):
+                    cw[i, a] = pos[bi, a] + (
+                        center[i, 0] * R[a, 0] + center[i, 1] * R[a, 1] + center[i, 2] * R[a, 2]
+                    )
+                    sw[i, a] = sigma[i, 0] * R[a, 0] + sigma[i, 1] * R[a, 1] + sigma[i, 2] * R[a, 2]
+                if paper_model:
+                    for a in range(3):
+                        point[i, a] = cw[i, a] - rw[i] * R[a, 2]
+                    _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
+                    n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
+                else:
+                    n[i, 0], n[i, 1], n[i, 2] = last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2]
+                    for p_ in range(2):
+                        d = n[i, 0] * sw[i, 0] + n[i, 1] * sw[i, 1] + n[i, 2] * sw[i, 2]
+                        u0 = n[i, 0] - d * sw[i, 0]
+                        u1 = n[i, 1] - d * sw[i, 1]
+                        u2 = n[i, 2] - d * sw[i, 2]
+                        un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+                        point[i, 0] = cw[i, 0] - rw[i] * u0 / un
+                        point[i, 1] = cw[i, 1] - rw[i] * u1 / un
+                        point[i, 2] = cw[i, 2] - rw[i] * u2 / un
+                        if p_ == 0:
+                            _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
+                            n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
+                    last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = n[i, 0], n[i, 1], n[i, 2]
+                h = _height(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1])
+                gap[i] = n[i, 2] * (point[i, 2] - h)
+                d0, d1, d2 = (
+                    point[i, 0] - pos[bi, 0],
+                    point[i, 1] - pos[bi, 1],
+                    point[i, 2] - pos[bi, 2],
+                )
+                for c in range(3):
+                    r[i, c] = d0 * R[0, c] + d1 * R[1, c] + d2 * R[2, c]
+            # --- support (KinematicSimulator._support) ---------------------------------------
+            cy, sy = ct, st
+            ap0, ap1, ap2 = -sy, cy, 0.0
+            ar0, ar1, ar2 = cy * cp, sy * cp, -sp
+            for i in range(4):
+                r0 = point[i, 0] - pos[bi, 0]
+                r1 = point[i, 1] - pos[bi, 1]
+                r2 = point[i, 2] - pos[bi, 2]
+                x0 = r1 * n[i, 2] - r2 * n[i, 1]  # rho x n
+                x1 = r2 * n[i, 0] - r0 * n[i, 2]
+                x2 = r0 * n[i, 1] - r1 * n[i, 0]
+                Jg[i, 0] = n[i, 2]
+                Jg[i, 1] = x0 * ap0 + x1 * ap1 + x2 * ap2
+                Jg[i, 2] = x0 * ar0 + x1 * ar1 + x2 * ar2
+            for a in range(3):
+                Jtg[a] = 0.0
+                for b_ in range(3):
+                    JtJ[a, b_] = 0.0
+                for i in range(4):
+                    Jtg[a] += Jg[i, a] * gap[i]
+                    for b_ in range(3):
+                        JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
+            _solve_sym3(JtJ, Jtg, delta)
+            worst = 0.0
+            for a in range(3):
+                delta[a] = -delta[a]
+            for i in range(4):
+                pred[i] = gap[i] + (Jg[i, 0] * delta[0] + Jg[i, 1] * delta[1] + Jg[i, 2] * delta[2])
+                in_c[i] = 1.0
+                worst = max(worst, abs(pred[i]))
+            if worst > tol:
+                # tripod k drops wheel k; keep the valid one whose COM vertical is most inside
+                cx = pos[bi, 0] + (com[0] * R[0, 0] + com[1] * R[0, 1] + com[2] * R[0, 2])
+                cyw = pos[bi, 1] + (com[0] * R[1, 0] + com[1] * R[1, 1] + com[2] * R[1, 2])
+                best = -1
+                best_score = -np.inf
+                for k in range(4):
+                    for a in range(3):
+                        Jtg[a] = 0.0
+                        for b_ in range(3):
+                            JtJ[a, b_] = 0.0
+                        for i in range(4):
+                            if i != k:
+                                Jtg[a] += Jg[i, a] * gap[i]
+                                for b_ in range(3):
+                                    JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
+                    _solve_sym3(JtJ, Jtg, om)
+                    for a in range(3):
+                        dk[k, a] = -om[a]
+                    for i in range(4):
+                        pred_k[k, i] = gap[i] + (
+                            Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
+                        )
+                    valid = pred_k[k, k] >= -1e-7
+                    # barycentric coordinates of the COM in the tripod (kept wheels in order)
+                    idx = [j for j in range(4) if j != k]
+                    ax_, ay_ = point[idx[0], 0], point[idx[0], 1]
+                    bx_, by_ = point[idx[1], 0], point[idx[1], 1]
+                    cx_, cy_ = point[idx[2], 0], point[idx[2], 1]
+                    area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
+                    if not abs(area) > 1e-12:
+                        area = 1e-12
+                    la = ((bx_ - cx) * (cy_ - cyw) - (by_ - cyw) * (cx_ - cx)) / area
+                    lb = ((cx_ - cx) * (ay_ - cyw) - (cy_ - cyw) * (ax_ - cx)) / area
+                    lc = 1.0 - la - lb
+                    score = min(la, min(lb, lc)) if valid else -np.inf
+                    if score > best_score or best < 0:
+                        if best < 0 or score > best_score:
+                            best, best_score = k, score
+                any_valid = False
+                for k in range(4):
+                    any_valid = any_valid or pred_k[k, k] >= -1e-7
+                if any_valid:
+                    for a in range(3):
+                        delta[a] = dk[best, a]
+                    for i in range(4):
+                        pred[i] = pred_k[best, i]
+                        in_c[i] = 0.0 if i == best else 1.0
+            # --- applied joint rates, rolling twist (Eq. 7), integration ---------------------
+            for i in range(4):
+                for j in range(4):
+                    qdot[i, j] = qdot_cmd[bi, i, j]
+                cur = q[bi, i, 2]
+                lim = steer_rate[i] * dt
+                qdot[i, 2] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
+            for i in range(4):
+                for c in range(3):
+                    u[i, c] = 0.0
+                for j in range(4):
+                    l0 = r[i, 0] - anchor[i, j, 0]
+                    l1 = r[i, 1] - anchor[i, j, 1]
+                    l2 = r[i, 2] - anchor[i, j, 2]
+                    a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
+                    u[i, 0] += qdot[i, j] * (a1 * l2 - a2 * l1)
+                    u[i, 1] += qdot[i, j] * (a2 * l0 - a0 * l2)
+                    u[i, 2] += qdot[i, j] * (a0 * l1 - a1 * l0)
+            W = 0.0
+            s0 = s1 = s2 = 0.0
+            b10 = b11 = b12 = 0.0
+            b20 = b21 = b22 = 0.0
+            for a in range(3):
+                for b_ in range(3):
+                    K[a, b_] = 0.0
+            for i in range(4):
+                w = in_c[i]
+                W += w
+                w0, w1, w2 = w * r[i, 0], w * r[i, 1], w * r[i, 2]
+                s0 += w0
+                s1 += w1
+                s2 += w2
+                for a in range(3):
+                    wa = w * r[i, a]
+                    for b_ in range(3):
+                        K[a, b_] -= wa * r[i, b_]  # -rr
+                b10 -= w * u[i, 0]
+                b11 -= w * u[i, 1]
+                b12 -= w * u[i, 2]
+                b20 -= w1 * u[i, 2] - w2 * u[i, 1]
+                b21 -= w2 * u[i, 0] - w0 * u[i, 2]
+                b22 -= w0 * u[i, 1] - w1 * u[i, 0]
+            iW = 1.0 / W
+            r2 = -(K[0, 0] + K[1, 1] + K[2, 2])
+            sv = (s0, s1, s2)
+            for a in range(3):
+                for b_ in range(3):
+                    K[a, b_] = sv[a] * sv[b_] * iW + K[a, b_]
+            diag = r2 - (s0 * s0 + s1 * s1 + s2 * s2) * iW
+            for a in range(3):
+                K[a, a] += diag
+            rhs[0] = b20 - (s1 * b12 - s2 * b11) * iW
+            rhs[1] = b21 - (s2 * b10 - s0 * b12) * iW
+            rhs[2] = b22 - (s0 * b11 - s1 * b10) * iW
+            _solve_sym3(K, rhs, om)
+            v0 = (b10 + (s1 * om[2] - s2 * om[1])) * iW
+            v1 = (b11 + (s2 * om[0] - s0 * om[2])) * iW
+            v2 = (b12 + (s0 * om[1] - s1 * om[0])) * iW
+            wx, wy, wz = om[0], om[1], om[2]
+            yaw_rate = (sr * wy + cr * wz) / cp
+            roll_rate = wx + sp * yaw_rate
+            pitch_rate = cr * wy - sr * wz
+            for a in range(3):
+                pos[bi, a] += (R[a, 0] * v0 + R[a, 1] * v1 + R[a, 2] * v2) * dt
+            pos[bi, 2] += delta[0]
+            for i in range(4):
+                for j in range(4):
+                    x = q[bi, i, j] + qdot[i, j] * dt
+                    q[bi, i, j] = min(max(x, q_lower[i, j]), q_upper[i, j])
+            yaw[bi] = yaw[bi] + yaw_rate * dt
+            pitch[bi] = pitch[bi] + delta[1] + pitch_rate * dt
+            roll[bi] = roll[bi] + delta[2] + roll_rate * dt
+            if not (
+                math.isfinite(pos[bi, 0])
+                and math.isfinite(pos[bi, 1])
+                and math.isfinite(pos[bi, 2])
+            ):
+                return step
+    return nsteps
+
+
+def _compile():
+    if os.environ.get("HYLOS_JIT", "1").strip() == "0":
+        return None
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
+        return None
+    g = globals()
+    opts = {"cache": True, "nogil": True, "error_model": "numpy"}
+    for name in ("_height", "_normal", "_solve_sym3"):
+        g[name] = numba.njit(**opts)(g[name])
+    return numba.njit(**opts)(advance)
+
+
+_COMPILED: list = []
+
+
+def compiled_advance():
+    """The compiled :func:`advance` (compiled or loaded from the cache on first use), or None."""
+    if not _COMPILED:
+        _COMPILED.append(_compile())
+    return _COMPILED[0]
