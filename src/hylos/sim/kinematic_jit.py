@@ -176,6 +176,8 @@ def advance(
     K = np.empty((3, 3))
     rhs = np.empty(3)
     om = np.empty(3)
+    pts = np.empty(15)
+    kept = np.empty(3, dtype=np.int64)
     for bi in range(B):
         for step in range(nsteps):
             # --- chain (_HylosStepChain: points linear in 1, cos a, sin a, cos ab, sin ab) ---
@@ -184,7 +186,7 @@ def advance(
                 q0 = q[bi, i, 0]
                 ab = q0 + q[bi, i, 1]
                 basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
-                pts = np.zeros(15)
+                pts[:] = 0.0
                 for m in range(5):
                     for c in range(15):
                         pts[c] += basis[m] * M[i, m, c]
@@ -303,10 +305,14 @@ def advance(
                         )
                     valid = pred_k[k, k] >= -1e-7
                     # barycentric coordinates of the COM in the tripod (kept wheels in order)
-                    idx = [j for j in range(4) if j != k]
-                    ax_, ay_ = point[idx[0], 0], point[idx[0], 1]
-                    bx_, by_ = point[idx[1], 0], point[idx[1], 1]
-                    cx_, cy_ = point[idx[2], 0], point[idx[2], 1]
+                    m = 0
+                    for j in range(4):
+                        if j != k:
+                            kept[m] = j
+                            m += 1
+                    ax_, ay_ = point[kept[0], 0], point[kept[0], 1]
+                    bx_, by_ = point[kept[1], 0], point[kept[1], 1]
+                    cx_, cy_ = point[kept[2], 0], point[kept[2], 1]
                     area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
                     if not abs(area) > 1e-12:
                         area = 1e-12
@@ -314,9 +320,8 @@ def advance(
                     lb = ((cx_ - cx) * (ay_ - cyw) - (cy_ - cyw) * (ax_ - cx)) / area
                     lc = 1.0 - la - lb
                     score = min(la, min(lb, lc)) if valid else -np.inf
-                    if score > best_score or best < 0:
-                        if best < 0 or score > best_score:
-                            best, best_score = k, score
+                    if best < 0 or score > best_score:  # np.argmax: the first maximum
+                        best, best_score = k, score
                 any_valid = False
                 for k in range(4):
                     any_valid = any_valid or pred_k[k, k] >= -1e-7
