@@ -58,8 +58,15 @@ def test_step_chain_equals_the_closed_form_chain():
 
 
 def test_simulator_uses_the_step_chain_for_hylos():
+    """Hylos gets the step chain (NumPy), and the compiled chain when numba is there; the
+    two give the same arrays."""
     sim = KinematicSimulator(VEHICLE, two_slopes(), PostureController(VEHICLE))
-    assert isinstance(sim._chain, kin._HylosStepChain)
+    assert isinstance(sim._chain_numpy, kin._HylosStepChain)
+    rng = np.random.default_rng(9)
+    q = np.broadcast_to(VEHICLE.q_nominal, (6, 4, 4)) + rng.uniform(-0.4, 0.4, (6, 4, 4))
+    a, b = sim._chain(q), sim._chain_numpy(q)
+    for name in ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-15)
 
 
 def test_criteria_pass_equals_evaluate_with_all_wheels_down(monkeypatch):

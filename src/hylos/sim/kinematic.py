@@ -279,11 +279,26 @@ class KinematicSimulator:
         self._steer_rate = vehicle.qdot_max[legs, slot][has]
         self._steer_slot = slot
         if type(vehicle) is HylosClosedForm:
-            self._chain = _HylosStepChain(vehicle)
+            self._chain_numpy = _HylosStepChain(vehicle)
+            self._chain = self._hylos_chain
         else:
             self._chain = self._generic_chain
         self._last_normal: np.ndarray | None = None
         self._compiled = self._compiled_steps()
+
+    def _hylos_chain(self, q: np.ndarray) -> _StepChain:
+        """Hylos' step chain: compiled when available (``hylos.sim.kinematic_jit``), else the
+        NumPy :class:`_HylosStepChain`."""
+        if self._compiled is None:
+            return self._chain_numpy(q)
+        k, (M, hinge, leg_mass, total) = self._compiled[3], self._compiled[1][:4]
+        q = np.ascontiguousarray(q, dtype=float)
+        B = q.shape[0]
+        center, sigma = np.empty((B, 4, 3)), np.empty((B, 4, 3))
+        axis, anchor, com = np.empty((B, 4, 4, 3)), np.empty((B, 4, 4, 3)), np.empty((B, 3))
+        k["chain_batch"](q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com)
+        ch = self._chain_numpy
+        return _StepChain(center, sigma, axis, anchor, ch.slide, com, ch.total)
 
     def _compiled_steps(self) -> tuple | None:
         """(compiled advance, its constant inputs) when the plain steps between events can run
@@ -298,7 +313,9 @@ class KinematicSimulator:
         adv = compiled_advance()
         if adv is None:
             return None
-        ch = self._chain
+        from hylos.sim.kinematic_jit import compiled_kernels
+
+        ch = self._chain_numpy
         v = self.vehicle
         consts = (
             np.ascontiguousarray(ch.M),
@@ -312,11 +329,11 @@ class KinematicSimulator:
             float(self.config.contact_tolerance),
             self.config.contact_model == "paper",
         )
-        return adv, consts, spec
+        return adv, consts, spec, compiled_kernels()
 
     def _advance(self, s: _State, qdot_cmd, steer_cmd, dt: float, nsteps: int, t: float) -> None:
         """``nsteps`` plain steps in place by the compiled kernel (same as ``_step``)."""
-        adv, consts, (kind, tp, tk, tb, tdm) = self._compiled
+        adv, consts, (kind, tp, tk, tb, tdm), _ = self._compiled
         if self._last_normal is None:  # the paper's contact model keeps no warm start
             self._last_normal = np.zeros(s.q.shape[:-2] + (4, 3))
         elif not self._last_normal.flags.c_contiguous:
@@ -348,6 +365,12 @@ class KinematicSimulator:
     # --- contacts and support ---------------------------------------------------------------
     def _contacts(self, s: _State, chain) -> tuple[_Contacts, np.ndarray]:
         """Disk contacts on the true terrain, as :func:`contact_geometry` (two normal passes)."""
+        paper = self.config.contact_model == "paper"
+        B = s.pos.shape[0]
+        if self._compiled is not None and (
+            paper or (self._last_normal is not None and self._last_normal.shape == (B, 4, 3))
+        ):
+            return self._contacts_compiled(s, chain, paper)
         R = platform_to_world(s.yaw, s.pitch, s.roll)
         n_w = chain.wheel_center.shape[-2]
         # wheel centres and axes to world in one batched product (rows: v^t R^t = (R v)^t)
@@ -377,10 +400,37 @@ class KinematicSimulator:
         r, n_p = rn[:, :n_w], rn[:, n_w:]
         return _Contacts(point_world=point, normal_world=n, r=r, normal=n_p, gap=gap), R
 
+    def _contacts_compiled(self, s: _State, chain, paper: bool) -> tuple[_Contacts, np.ndarray]:
+        """:meth:`_contacts` by ``kinematic_jit.contacts_batch`` (the same operations)."""
+        _, consts, (kind, tp, tk, tb, tdm), k = self._compiled
+        B = s.pos.shape[0]
+        if self._last_normal is None:  # the paper's contact model keeps no warm start
+            self._last_normal = np.zeros((B, 4, 3))
+        last = self._last_normal = np.ascontiguousarray(self._last_normal, dtype=float)
+        R = np.empty((B, 3, 3))
+        point, n, r, n_p = (np.empty((B, 4, 3)) for _ in range(4))
+        gap = np.empty((B, 4))
+        k["contacts_batch"](
+            *(np.ascontiguousarray(a, dtype=float) for a in (s.pos, s.yaw, s.pitch, s.roll)),
+            np.ascontiguousarray(chain.wheel_center), np.ascontiguousarray(chain.wheel_axis),
+            last, consts[4], paper, kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p,
+        )  # fmt: skip
+        return _Contacts(point_world=point, normal_world=n, r=r, normal=n_p, gap=gap), R
+
     def _support(
         self, s: _State, chain, contact: _Contacts, R: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(delta (B, 3) for (z, pitch, roll), in_contact (B, n), predicted gaps (B, n))."""
+        if self._compiled is not None:
+            k, tol = self._compiled[3], self._compiled[1][8]
+            B = s.pos.shape[0]
+            delta, pred, w = np.empty((B, 3)), np.empty((B, 4)), np.empty((B, 4))
+            k["support_batch"](
+                *(np.ascontiguousarray(a, dtype=float) for a in (s.pos, s.yaw, s.pitch)),
+                contact.point_world, contact.normal_world, contact.gap,
+                np.ascontiguousarray(chain.com, dtype=float), R, tol, delta, pred, w,
+            )  # fmt: skip
+            return delta, w > 0.5, pred
         g = contact.gap
         nrm = contact.normal_world
         rho = contact.point_world - s.pos[:, None, :]
@@ -525,6 +575,31 @@ class KinematicSimulator:
             delta, in_contact, pred = self._support(s, chain, contact, R)
         else:  # computed at this state already (control tick)
             chain, contact, R, (delta, in_contact, pred) = pre
+        if self._compiled is not None:  # kinematic_jit.step_batch: the same operations
+            consts, k = self._compiled[1], self._compiled[3]
+            new = _State(*(np.array(a, dtype=float) for a in (s.q, s.pos, s.yaw, s.pitch, s.roll)))
+            qdot = np.empty(new.q.shape)
+            k["step_batch"](
+                new.q,
+                new.pos,
+                new.yaw,
+                new.pitch,
+                new.roll,
+                np.ascontiguousarray(qdot_cmd, dtype=float),
+                np.ascontiguousarray(steer_cmd, dtype=float),
+                dt,
+                np.ascontiguousarray(contact.r),
+                np.ascontiguousarray(chain.joint_axis),
+                np.ascontiguousarray(chain.joint_anchor),
+                in_contact.astype(float),
+                np.ascontiguousarray(delta),
+                np.ascontiguousarray(R),
+                consts[5],
+                consts[6],
+                consts[7],
+                qdot,
+            )  # fmt: skip  (a non-finite pose is caught by the caller)
+            return new, contact, in_contact, pred, qdot, delta, chain
         # applied joint rates: commands, steering towards its command at its speed limit
         qdot = qdot_cmd.copy()
         legs, slots = self._steer_idx

@@ -118,6 +118,320 @@ def _solve_sym3(A, b, out):
     out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv
 
 
+def _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com):
+    """The leg chain of run bi (``_HylosStepChain``: Eq. B-1, B-5; points linear in
+    1, cos a, sin a, cos(a+b), sin(a+b))."""
+    com[0] = com[1] = com[2] = 0.0
+    for i in range(4):
+        q0 = q[bi, i, 0]
+        ab = q0 + q[bi, i, 1]
+        basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
+        pts[:] = 0.0
+        for m in range(5):
+            for c in range(15):
+                pts[c] += basis[m] * M[i, m, c]
+        cg, sg = math.cos(q[bi, i, 2]), math.sin(q[bi, i, 2])
+        for c in range(3):
+            center[i, c] = pts[6 + c]
+            axis[i, 0, c] = hinge[i, c]
+            axis[i, 1, c] = hinge[i, c]
+            axis[i, 2, c] = pts[12 + c]
+            anchor[i, 0, c] = pts[c]
+            anchor[i, 1, c] = pts[3 + c]
+            anchor[i, 2, c] = pts[6 + c]
+            anchor[i, 3, c] = pts[6 + c]
+            com[c] += leg_mass * pts[9 + c]
+        sigma[i, 0] = -sg * pts[14]
+        sigma[i, 1] = cg
+        sigma[i, 2] = -sg * -pts[12]
+        for c in range(3):
+            axis[i, 3, c] = sigma[i, c]
+    for c in range(3):
+        com[c] /= total
+
+
+def _contacts_run(
+    pos,
+    yaw,
+    pitch,
+    roll,
+    bi,
+    center,
+    sigma,
+    last_n,
+    rw,
+    paper_model,
+    kind,
+    tp,
+    tk,
+    tb,
+    tdm,
+    R,
+    cw,
+    sw,
+    n,
+    nn,
+    point,
+    gap,
+    r,
+):
+    """Disk contacts of run bi on the terrain (``KinematicSimulator._contacts``, DESIGN slip 7);
+    R, point, n (world), gap and r (platform) out; last_n updated (exact model)."""
+    ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
+    cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
+    cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
+    R[0, 0], R[0, 1], R[0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
+    R[1, 0], R[1, 1], R[1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
+    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+    for i in range(4):
+        for a in range(3):
+            cw[i, a] = pos[bi, a] + (
+                center[i, 0] * R[a, 0] + center[i, 1] * R[a, 1] + center[i, 2] * R[a, 2]
+            )
+            sw[i, a] = sigma[i, 0] * R[a, 0] + sigma[i, 1] * R[a, 1] + sigma[i, 2] * R[a, 2]
+        if paper_model:
+            for a in range(3):
+                point[i, a] = cw[i, a] - rw[i] * R[a, 2]
+            _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
+            n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
+        else:
+            n[i, 0], n[i, 1], n[i, 2] = last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2]
+            for p_ in range(2):
+                d = n[i, 0] * sw[i, 0] + n[i, 1] * sw[i, 1] + n[i, 2] * sw[i, 2]
+                u0 = n[i, 0] - d * sw[i, 0]
+                u1 = n[i, 1] - d * sw[i, 1]
+                u2 = n[i, 2] - d * sw[i, 2]
+                un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+                point[i, 0] = cw[i, 0] - rw[i] * u0 / un
+                point[i, 1] = cw[i, 1] - rw[i] * u1 / un
+                point[i, 2] = cw[i, 2] - rw[i] * u2 / un
+                if p_ == 0:
+                    _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
+                    n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
+            last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = n[i, 0], n[i, 1], n[i, 2]
+        h = _height(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1])
+        gap[i] = n[i, 2] * (point[i, 2] - h)
+        d0, d1, d2 = (
+            point[i, 0] - pos[bi, 0],
+            point[i, 1] - pos[bi, 1],
+            point[i, 2] - pos[bi, 2],
+        )
+        for c in range(3):
+            r[i, c] = d0 * R[0, c] + d1 * R[1, c] + d2 * R[2, c]
+
+
+def _support_run(
+    pos,
+    yaw,
+    pitch,
+    bi,
+    point,
+    n,
+    gap,
+    com,
+    R,
+    tol,
+    Jg,
+    JtJ,
+    Jtg,
+    delta,
+    pred,
+    dk,
+    pred_k,
+    in_c,
+    om,
+    kept,
+):
+    """Support correction of run bi (``KinematicSimulator._support``); delta, pred, in_c out."""
+    ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
+    cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
+    cy, sy = ct, st
+    ap0, ap1, ap2 = -sy, cy, 0.0
+    ar0, ar1, ar2 = cy * cp, sy * cp, -sp
+    for i in range(4):
+        r0 = point[i, 0] - pos[bi, 0]
+        r1 = point[i, 1] - pos[bi, 1]
+        r2 = point[i, 2] - pos[bi, 2]
+        x0 = r1 * n[i, 2] - r2 * n[i, 1]  # rho x n
+        x1 = r2 * n[i, 0] - r0 * n[i, 2]
+        x2 = r0 * n[i, 1] - r1 * n[i, 0]
+        Jg[i, 0] = n[i, 2]
+        Jg[i, 1] = x0 * ap0 + x1 * ap1 + x2 * ap2
+        Jg[i, 2] = x0 * ar0 + x1 * ar1 + x2 * ar2
+    for a in range(3):
+        Jtg[a] = 0.0
+        for b_ in range(3):
+            JtJ[a, b_] = 0.0
+        for i in range(4):
+            Jtg[a] += Jg[i, a] * gap[i]
+            for b_ in range(3):
+                JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
+    _solve_sym3(JtJ, Jtg, delta)
+    worst = 0.0
+    for a in range(3):
+        delta[a] = -delta[a]
+    for i in range(4):
+        pred[i] = gap[i] + (Jg[i, 0] * delta[0] + Jg[i, 1] * delta[1] + Jg[i, 2] * delta[2])
+        in_c[i] = 1.0
+        worst = max(worst, abs(pred[i]))
+    if worst > tol:
+        # tripod k drops wheel k; keep the valid one whose COM vertical is most inside
+        cx = pos[bi, 0] + (com[0] * R[0, 0] + com[1] * R[0, 1] + com[2] * R[0, 2])
+        cyw = pos[bi, 1] + (com[0] * R[1, 0] + com[1] * R[1, 1] + com[2] * R[1, 2])
+        best = -1
+        best_score = -np.inf
+        for k in range(4):
+            for a in range(3):
+                Jtg[a] = 0.0
+                for b_ in range(3):
+                    JtJ[a, b_] = 0.0
+                for i in range(4):
+                    if i != k:
+                        Jtg[a] += Jg[i, a] * gap[i]
+                        for b_ in range(3):
+                            JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
+            _solve_sym3(JtJ, Jtg, om)
+            for a in range(3):
+                dk[k, a] = -om[a]
+            for i in range(4):
+                pred_k[k, i] = gap[i] + (
+                    Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
+                )
+            valid = pred_k[k, k] >= -1e-7
+            # barycentric coordinates of the COM in the tripod (kept wheels in order)
+            m = 0
+            for j in range(4):
+                if j != k:
+                    kept[m] = j
+                    m += 1
+            ax_, ay_ = point[kept[0], 0], point[kept[0], 1]
+            bx_, by_ = point[kept[1], 0], point[kept[1], 1]
+            cx_, cy_ = point[kept[2], 0], point[kept[2], 1]
+            area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
+            if not abs(area) > 1e-12:
+                area = 1e-12
+            la = ((bx_ - cx) * (cy_ - cyw) - (by_ - cyw) * (cx_ - cx)) / area
+            lb = ((cx_ - cx) * (ay_ - cyw) - (cy_ - cyw) * (ax_ - cx)) / area
+            lc = 1.0 - la - lb
+            score = min(la, min(lb, lc)) if valid else -np.inf
+            if best < 0 or score > best_score:  # np.argmax: the first maximum
+                best, best_score = k, score
+        any_valid = False
+        for k in range(4):
+            any_valid = any_valid or pred_k[k, k] >= -1e-7
+        if any_valid:
+            for a in range(3):
+                delta[a] = dk[best, a]
+            for i in range(4):
+                pred[i] = pred_k[best, i]
+                in_c[i] = 0.0 if i == best else 1.0
+
+
+def _step_run(
+    q,
+    pos,
+    yaw,
+    pitch,
+    roll,
+    bi,
+    qdot_cmd,
+    steer_cmd,
+    dt,
+    r,
+    axis,
+    anchor,
+    in_c,
+    delta,
+    R,
+    steer_rate,
+    q_lower,
+    q_upper,
+    qdot,
+    u,
+    K,
+    rhs,
+    om,
+):
+    """Applied joint rates, rolling twist (Eq. 7) and pose integration (Eq. A-2 inverted) of run
+    bi (``KinematicSimulator._step``); False if the pose became non-finite."""
+    cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
+    cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
+    for i in range(4):
+        for j in range(4):
+            qdot[i, j] = qdot_cmd[bi, i, j]
+        cur = q[bi, i, 2]
+        lim = steer_rate[i] * dt
+        qdot[i, 2] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
+    for i in range(4):
+        for c in range(3):
+            u[i, c] = 0.0
+        for j in range(4):
+            l0 = r[i, 0] - anchor[i, j, 0]
+            l1 = r[i, 1] - anchor[i, j, 1]
+            l2 = r[i, 2] - anchor[i, j, 2]
+            a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
+            u[i, 0] += qdot[i, j] * (a1 * l2 - a2 * l1)
+            u[i, 1] += qdot[i, j] * (a2 * l0 - a0 * l2)
+            u[i, 2] += qdot[i, j] * (a0 * l1 - a1 * l0)
+    W = 0.0
+    s0 = s1 = s2 = 0.0
+    b10 = b11 = b12 = 0.0
+    b20 = b21 = b22 = 0.0
+    for a in range(3):
+        for b_ in range(3):
+            K[a, b_] = 0.0
+    for i in range(4):
+        w = in_c[i]
+        W += w
+        w0, w1, w2 = w * r[i, 0], w * r[i, 1], w * r[i, 2]
+        s0 += w0
+        s1 += w1
+        s2 += w2
+        for a in range(3):
+            wa = w * r[i, a]
+            for b_ in range(3):
+                K[a, b_] -= wa * r[i, b_]  # -rr
+        b10 -= w * u[i, 0]
+        b11 -= w * u[i, 1]
+        b12 -= w * u[i, 2]
+        b20 -= w1 * u[i, 2] - w2 * u[i, 1]
+        b21 -= w2 * u[i, 0] - w0 * u[i, 2]
+        b22 -= w0 * u[i, 1] - w1 * u[i, 0]
+    iW = 1.0 / W
+    r2 = -(K[0, 0] + K[1, 1] + K[2, 2])
+    sv = (s0, s1, s2)
+    for a in range(3):
+        for b_ in range(3):
+            K[a, b_] = sv[a] * sv[b_] * iW + K[a, b_]
+    diag = r2 - (s0 * s0 + s1 * s1 + s2 * s2) * iW
+    for a in range(3):
+        K[a, a] += diag
+    rhs[0] = b20 - (s1 * b12 - s2 * b11) * iW
+    rhs[1] = b21 - (s2 * b10 - s0 * b12) * iW
+    rhs[2] = b22 - (s0 * b11 - s1 * b10) * iW
+    _solve_sym3(K, rhs, om)
+    v0 = (b10 + (s1 * om[2] - s2 * om[1])) * iW
+    v1 = (b11 + (s2 * om[0] - s0 * om[2])) * iW
+    v2 = (b12 + (s0 * om[1] - s1 * om[0])) * iW
+    wx, wy, wz = om[0], om[1], om[2]
+    yaw_rate = (sr * wy + cr * wz) / cp
+    roll_rate = wx + sp * yaw_rate
+    pitch_rate = cr * wy - sr * wz
+    for a in range(3):
+        pos[bi, a] += (R[a, 0] * v0 + R[a, 1] * v1 + R[a, 2] * v2) * dt
+    pos[bi, 2] += delta[0]
+    for i in range(4):
+        for j in range(4):
+            x = q[bi, i, j] + qdot[i, j] * dt
+            q[bi, i, j] = min(max(x, q_lower[i, j]), q_upper[i, j])
+    yaw[bi] = yaw[bi] + yaw_rate * dt
+    pitch[bi] = pitch[bi] + delta[1] + pitch_rate * dt
+    roll[bi] = roll[bi] + delta[2] + roll_rate * dt
+    if not (math.isfinite(pos[bi, 0]) and math.isfinite(pos[bi, 1]) and math.isfinite(pos[bi, 2])):
+        return False
+    return True
+
+
 def advance(
     q,
     pos,
@@ -180,239 +494,27 @@ def advance(
     kept = np.empty(3, dtype=np.int64)
     for bi in range(B):
         for step in range(nsteps):
-            # --- chain (_HylosStepChain: points linear in 1, cos a, sin a, cos ab, sin ab) ---
-            com[0] = com[1] = com[2] = 0.0
-            for i in range(4):
-                q0 = q[bi, i, 0]
-                ab = q0 + q[bi, i, 1]
-                basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
-                pts[:] = 0.0
-                for m in range(5):
-                    for c in range(15):
-                        pts[c] += basis[m] * M[i, m, c]
-                cg, sg = math.cos(q[bi, i, 2]), math.sin(q[bi, i, 2])
-                for c in range(3):
-                    center[i, c] = pts[6 + c]
-                    axis[i, 0, c] = hinge[i, c]
-                    axis[i, 1, c] = hinge[i, c]
-                    axis[i, 2, c] = pts[12 + c]
-                    anchor[i, 0, c] = pts[c]
-                    anchor[i, 1, c] = pts[3 + c]
-                    anchor[i, 2, c] = pts[6 + c]
-                    anchor[i, 3, c] = pts[6 + c]
-                    com[c] += leg_mass * pts[9 + c]
-                sigma[i, 0] = -sg * pts[14]
-                sigma[i, 1] = cg
-                sigma[i, 2] = -sg * -pts[12]
-                for c in range(3):
-                    axis[i, 3, c] = sigma[i, c]
-            for c in range(3):
-                com[c] /= total
-            # --- contacts (KinematicSimulator._contacts) -------------------------------------
-            ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
-            cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
-            cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
-            R[0, 0], R[0, 1], R[0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
-            R[1, 0], R[1, 1], R[1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
-            R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
-            for i in range(4):
-                for a in range(3):
-                    cw[i, a] = pos[bi, a] + (
-                        center[i, 0] * R[a, 0] + center[i, 1] * R[a, 1] + center[i, 2] * R[a, 2]
-                    )
-                    sw[i, a] = sigma[i, 0] * R[a, 0] + sigma[i, 1] * R[a, 1] + sigma[i, 2] * R[a, 2]
-                if paper_model:
-                    for a in range(3):
-                        point[i, a] = cw[i, a] - rw[i] * R[a, 2]
-                    _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
-                    n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
-                else:
-                    n[i, 0], n[i, 1], n[i, 2] = last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2]
-                    for p_ in range(2):
-                        d = n[i, 0] * sw[i, 0] + n[i, 1] * sw[i, 1] + n[i, 2] * sw[i, 2]
-                        u0 = n[i, 0] - d * sw[i, 0]
-                        u1 = n[i, 1] - d * sw[i, 1]
-                        u2 = n[i, 2] - d * sw[i, 2]
-                        un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-                        point[i, 0] = cw[i, 0] - rw[i] * u0 / un
-                        point[i, 1] = cw[i, 1] - rw[i] * u1 / un
-                        point[i, 2] = cw[i, 2] - rw[i] * u2 / un
-                        if p_ == 0:
-                            _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
-                            n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
-                    last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = n[i, 0], n[i, 1], n[i, 2]
-                h = _height(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1])
-                gap[i] = n[i, 2] * (point[i, 2] - h)
-                d0, d1, d2 = (
-                    point[i, 0] - pos[bi, 0],
-                    point[i, 1] - pos[bi, 1],
-                    point[i, 2] - pos[bi, 2],
-                )
-                for c in range(3):
-                    r[i, c] = d0 * R[0, c] + d1 * R[1, c] + d2 * R[2, c]
-            # --- support (KinematicSimulator._support) ---------------------------------------
-            cy, sy = ct, st
-            ap0, ap1, ap2 = -sy, cy, 0.0
-            ar0, ar1, ar2 = cy * cp, sy * cp, -sp
-            for i in range(4):
-                r0 = point[i, 0] - pos[bi, 0]
-                r1 = point[i, 1] - pos[bi, 1]
-                r2 = point[i, 2] - pos[bi, 2]
-                x0 = r1 * n[i, 2] - r2 * n[i, 1]  # rho x n
-                x1 = r2 * n[i, 0] - r0 * n[i, 2]
-                x2 = r0 * n[i, 1] - r1 * n[i, 0]
-                Jg[i, 0] = n[i, 2]
-                Jg[i, 1] = x0 * ap0 + x1 * ap1 + x2 * ap2
-                Jg[i, 2] = x0 * ar0 + x1 * ar1 + x2 * ar2
-            for a in range(3):
-                Jtg[a] = 0.0
-                for b_ in range(3):
-                    JtJ[a, b_] = 0.0
-                for i in range(4):
-                    Jtg[a] += Jg[i, a] * gap[i]
-                    for b_ in range(3):
-                        JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
-            _solve_sym3(JtJ, Jtg, delta)
-            worst = 0.0
-            for a in range(3):
-                delta[a] = -delta[a]
-            for i in range(4):
-                pred[i] = gap[i] + (Jg[i, 0] * delta[0] + Jg[i, 1] * delta[1] + Jg[i, 2] * delta[2])
-                in_c[i] = 1.0
-                worst = max(worst, abs(pred[i]))
-            if worst > tol:
-                # tripod k drops wheel k; keep the valid one whose COM vertical is most inside
-                cx = pos[bi, 0] + (com[0] * R[0, 0] + com[1] * R[0, 1] + com[2] * R[0, 2])
-                cyw = pos[bi, 1] + (com[0] * R[1, 0] + com[1] * R[1, 1] + com[2] * R[1, 2])
-                best = -1
-                best_score = -np.inf
-                for k in range(4):
-                    for a in range(3):
-                        Jtg[a] = 0.0
-                        for b_ in range(3):
-                            JtJ[a, b_] = 0.0
-                        for i in range(4):
-                            if i != k:
-                                Jtg[a] += Jg[i, a] * gap[i]
-                                for b_ in range(3):
-                                    JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
-                    _solve_sym3(JtJ, Jtg, om)
-                    for a in range(3):
-                        dk[k, a] = -om[a]
-                    for i in range(4):
-                        pred_k[k, i] = gap[i] + (
-                            Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
-                        )
-                    valid = pred_k[k, k] >= -1e-7
-                    # barycentric coordinates of the COM in the tripod (kept wheels in order)
-                    m = 0
-                    for j in range(4):
-                        if j != k:
-                            kept[m] = j
-                            m += 1
-                    ax_, ay_ = point[kept[0], 0], point[kept[0], 1]
-                    bx_, by_ = point[kept[1], 0], point[kept[1], 1]
-                    cx_, cy_ = point[kept[2], 0], point[kept[2], 1]
-                    area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
-                    if not abs(area) > 1e-12:
-                        area = 1e-12
-                    la = ((bx_ - cx) * (cy_ - cyw) - (by_ - cyw) * (cx_ - cx)) / area
-                    lb = ((cx_ - cx) * (ay_ - cyw) - (cy_ - cyw) * (ax_ - cx)) / area
-                    lc = 1.0 - la - lb
-                    score = min(la, min(lb, lc)) if valid else -np.inf
-                    if best < 0 or score > best_score:  # np.argmax: the first maximum
-                        best, best_score = k, score
-                any_valid = False
-                for k in range(4):
-                    any_valid = any_valid or pred_k[k, k] >= -1e-7
-                if any_valid:
-                    for a in range(3):
-                        delta[a] = dk[best, a]
-                    for i in range(4):
-                        pred[i] = pred_k[best, i]
-                        in_c[i] = 0.0 if i == best else 1.0
-            # --- applied joint rates, rolling twist (Eq. 7), integration ---------------------
-            for i in range(4):
-                for j in range(4):
-                    qdot[i, j] = qdot_cmd[bi, i, j]
-                cur = q[bi, i, 2]
-                lim = steer_rate[i] * dt
-                qdot[i, 2] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
-            for i in range(4):
-                for c in range(3):
-                    u[i, c] = 0.0
-                for j in range(4):
-                    l0 = r[i, 0] - anchor[i, j, 0]
-                    l1 = r[i, 1] - anchor[i, j, 1]
-                    l2 = r[i, 2] - anchor[i, j, 2]
-                    a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
-                    u[i, 0] += qdot[i, j] * (a1 * l2 - a2 * l1)
-                    u[i, 1] += qdot[i, j] * (a2 * l0 - a0 * l2)
-                    u[i, 2] += qdot[i, j] * (a0 * l1 - a1 * l0)
-            W = 0.0
-            s0 = s1 = s2 = 0.0
-            b10 = b11 = b12 = 0.0
-            b20 = b21 = b22 = 0.0
-            for a in range(3):
-                for b_ in range(3):
-                    K[a, b_] = 0.0
-            for i in range(4):
-                w = in_c[i]
-                W += w
-                w0, w1, w2 = w * r[i, 0], w * r[i, 1], w * r[i, 2]
-                s0 += w0
-                s1 += w1
-                s2 += w2
-                for a in range(3):
-                    wa = w * r[i, a]
-                    for b_ in range(3):
-                        K[a, b_] -= wa * r[i, b_]  # -rr
-                b10 -= w * u[i, 0]
-                b11 -= w * u[i, 1]
-                b12 -= w * u[i, 2]
-                b20 -= w1 * u[i, 2] - w2 * u[i, 1]
-                b21 -= w2 * u[i, 0] - w0 * u[i, 2]
-                b22 -= w0 * u[i, 1] - w1 * u[i, 0]
-            iW = 1.0 / W
-            r2 = -(K[0, 0] + K[1, 1] + K[2, 2])
-            sv = (s0, s1, s2)
-            for a in range(3):
-                for b_ in range(3):
-                    K[a, b_] = sv[a] * sv[b_] * iW + K[a, b_]
-            diag = r2 - (s0 * s0 + s1 * s1 + s2 * s2) * iW
-            for a in range(3):
-                K[a, a] += diag
-            rhs[0] = b20 - (s1 * b12 - s2 * b11) * iW
-            rhs[1] = b21 - (s2 * b10 - s0 * b12) * iW
-            rhs[2] = b22 - (s0 * b11 - s1 * b10) * iW
-            _solve_sym3(K, rhs, om)
-            v0 = (b10 + (s1 * om[2] - s2 * om[1])) * iW
-            v1 = (b11 + (s2 * om[0] - s0 * om[2])) * iW
-            v2 = (b12 + (s0 * om[1] - s1 * om[0])) * iW
-            wx, wy, wz = om[0], om[1], om[2]
-            yaw_rate = (sr * wy + cr * wz) / cp
-            roll_rate = wx + sp * yaw_rate
-            pitch_rate = cr * wy - sr * wz
-            for a in range(3):
-                pos[bi, a] += (R[a, 0] * v0 + R[a, 1] * v1 + R[a, 2] * v2) * dt
-            pos[bi, 2] += delta[0]
-            for i in range(4):
-                for j in range(4):
-                    x = q[bi, i, j] + qdot[i, j] * dt
-                    q[bi, i, j] = min(max(x, q_lower[i, j]), q_upper[i, j])
-            yaw[bi] = yaw[bi] + yaw_rate * dt
-            pitch[bi] = pitch[bi] + delta[1] + pitch_rate * dt
-            roll[bi] = roll[bi] + delta[2] + roll_rate * dt
-            if not (
-                math.isfinite(pos[bi, 0])
-                and math.isfinite(pos[bi, 1])
-                and math.isfinite(pos[bi, 2])
-            ):
+            _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
+            _contacts_run(
+                pos, yaw, pitch, roll, bi, center, sigma, last_n, rw, paper_model,
+                kind, tp, tk, tb, tdm, R, cw, sw, n, nn, point, gap, r,
+            )  # fmt: skip
+            _support_run(
+                pos, yaw, pitch, bi, point, n, gap, com, R, tol,
+                Jg, JtJ, Jtg, delta, pred, dk, pred_k, in_c, om, kept,
+            )  # fmt: skip
+            ok = _step_run(
+                q, pos, yaw, pitch, roll, bi, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c,
+                delta, R, steer_rate, q_lower, q_upper, qdot, u, K, rhs, om,
+            )  # fmt: skip
+            if not ok:
                 return step
     return nsteps
 
 
 def _compile():
+    """{name: compiled function} of this module's entry points, or None (no numba, or
+    HYLOS_JIT=0)."""
     if os.environ.get("HYLOS_JIT", "1").strip() == "0":
         return None
     try:
@@ -421,16 +523,123 @@ def _compile():
         return None
     g = globals()
     opts = {"cache": True, "nogil": True, "error_model": "numpy"}
-    for name in ("_height", "_normal", "_solve_sym3"):
+    for name in (
+        "_height",
+        "_normal",
+        "_solve_sym3",
+        "_chain_run",
+        "_contacts_run",
+        "_support_run",
+        "_step_run",
+    ):
         g[name] = numba.njit(**opts)(g[name])
-    return numba.njit(**opts)(advance)
+    names = ("advance", "chain_batch", "contacts_batch", "support_batch", "step_batch")
+    return {name: numba.njit(**opts)(g[name]) for name in names}
 
 
 _COMPILED: list = []
 
 
-def compiled_advance():
-    """The compiled :func:`advance` (compiled or loaded from the cache on first use), or None."""
+def compiled_kernels() -> dict | None:
+    """The compiled entry points (compiled or loaded from the cache on first use), or None."""
     if not _COMPILED:
         _COMPILED.append(_compile())
     return _COMPILED[0]
+
+
+def compiled_advance():
+    """The compiled :func:`advance`, or None."""
+    k = compiled_kernels()
+    return None if k is None else k["advance"]
+
+
+# --- batch entry points for the simulator's event steps (the same per-run functions) ---------
+def chain_batch(q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com):
+    """The chain of B runs into center, sigma (B, 4, 3), axis, anchor (B, 4, 4, 3), com (B, 3)."""
+    pts = np.empty(15)
+    for bi in range(q.shape[0]):
+        _chain_run(
+            q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi], anchor[bi],
+            com[bi],
+        )  # fmt: skip
+
+
+def contacts_batch(
+    pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+    R, point, n, gap, r, n_p,
+):  # fmt: skip
+    """Contacts of B runs: R (B, 3, 3); point, n (world), r, n_p (platform) (B, 4, 3); gap."""
+    cw = np.empty((4, 3))
+    sw = np.empty((4, 3))
+    nn = np.empty(3)
+    for bi in range(pos.shape[0]):
+        _contacts_run(
+            pos, yaw, pitch, roll, bi, center[bi], sigma[bi], last_n, rw, paper_model,
+            kind, tp, tk, tb, tdm, R[bi], cw, sw, n[bi], nn, point[bi], gap[bi], r[bi],
+        )  # fmt: skip
+        for i in range(4):
+            for c in range(3):
+                n_p[bi, i, c] = (
+                    n[bi, i, 0] * R[bi, 0, c]
+                    + n[bi, i, 1] * R[bi, 1, c]
+                    + (n[bi, i, 2] * R[bi, 2, c])
+                )
+
+
+def support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c):
+    """Support of B runs: delta (B, 3) for (z, pitch, roll), pred (B, 4), in_c (B, 4) 0/1."""
+    Jg = np.empty((4, 3))
+    JtJ = np.empty((3, 3))
+    Jtg = np.empty(3)
+    dk = np.empty((4, 3))
+    pred_k = np.empty((4, 4))
+    om = np.empty(3)
+    kept = np.empty(3, dtype=np.int64)
+    for bi in range(pos.shape[0]):
+        _support_run(
+            pos, yaw, pitch, bi, point[bi], n[bi], gap[bi], com[bi], R[bi], tol,
+            Jg, JtJ, Jtg, delta[bi], pred[bi], dk, pred_k, in_c[bi], om, kept,
+        )  # fmt: skip
+
+
+def step_batch(
+    q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+    steer_rate, q_lower, q_upper, qdot,
+) -> bool:  # fmt: skip
+    """One step of B runs from given contacts and support, in place on q, pos, yaw, pitch,
+    roll; the applied joint rates into qdot (B, 4, 4). False if a pose became non-finite."""
+    u = np.empty((4, 3))
+    K = np.empty((3, 3))
+    rhs = np.empty(3)
+    om = np.empty(3)
+    ok = True
+    for bi in range(q.shape[0]):
+        ok = (
+            _step_run(
+                q,
+                pos,
+                yaw,
+                pitch,
+                roll,
+                bi,
+                qdot_cmd,
+                steer_cmd,
+                dt,
+                r[bi],
+                axis[bi],
+                anchor[bi],
+                in_c[bi],
+                delta[bi],
+                R[bi],
+                steer_rate,
+                q_lower,
+                q_upper,
+                qdot[bi],
+                u,
+                K,
+                rhs,
+                om,
+            )  # fmt: skip
+            and ok
+        )
+    return ok
