@@ -537,6 +537,20 @@ class KinematicSimulator:
         """
         v = self.vehicle
         n = v.n_legs
+        k = self.config.tyre_stiffness
+        if k is None:
+            k = chain.mass * GRAVITY / (n * self.config.contact_tolerance)
+        if self._compiled is not None:  # kinematic_jit.loads_batch: the same equations
+            B = contact.r.shape[0]
+            out = np.empty((B, n))
+            self._compiled[3]["loads_batch"](
+                np.ascontiguousarray(chain.wheel_axis, dtype=float),
+                np.ascontiguousarray(contact.normal), np.ascontiguousarray(contact.r),
+                np.ascontiguousarray(R), np.ascontiguousarray(chain.com, dtype=float),
+                float(chain.mass), GRAVITY, in_contact.astype(float),
+                np.ascontiguousarray(pred, dtype=float), float(k), out,
+            )  # fmt: skip
+            return out
         frame = contact_frames(chain.wheel_axis, contact.normal)  # (B, n, 3, 3) platform
         L = np.concatenate([-frame, frame @ skew(contact.r)], axis=-1)  # Eq. (4), (B, n, 3, 6)
         w_t = applied_wrench(R, chain.com, chain.mass)
@@ -545,9 +559,6 @@ class KinematicSimulator:
         LtWL = np.swapaxes(WL, -1, -2) @ WL
         x = np.linalg.solve(LtWL, w_t[..., None])  # (B, 6, 1)
         fn = (WL @ x)[..., 0].reshape(-1, n, 3)[..., 2]
-        k = self.config.tyre_stiffness
-        if k is None:
-            k = chain.mass * GRAVITY / (n * self.config.contact_tolerance)
         fn = fn - k * np.where(in_contact, pred, 0.0)
         return np.maximum(np.where(in_contact, fn, 0.0), 0.0)
 

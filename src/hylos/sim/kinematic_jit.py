@@ -533,7 +533,14 @@ def _compile():
         "_step_run",
     ):
         g[name] = numba.njit(**opts)(g[name])
-    names = ("advance", "chain_batch", "contacts_batch", "support_batch", "step_batch")
+    names = (
+        "advance",
+        "chain_batch",
+        "contacts_batch",
+        "support_batch",
+        "step_batch",
+        "loads_batch",
+    )
     return {name: numba.njit(**opts)(g[name]) for name in names}
 
 
@@ -643,3 +650,58 @@ def step_batch(
             and ok
         )
     return ok
+
+
+def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out):
+    """Sensed normal wheel loads (B, 4) [N] (``KinematicSimulator._sensed_loads``): Eq. (13) on
+    the supporting wheels, ``f = W L (L^t W L)^-1 w_t`` with the rows of L_i = [-F_i, F_i x r_i]
+    (Eq. 4; F_i rows t, l, n of the contact frame, platform coordinates) weighted 1 in contact and
+    0 lifted, w_t the weight at the COM (Eq. 8), then the tyre term ``- k_tyre * residual gap``
+    on the wheels in contact, clipped at 0."""
+    WL = np.empty((12, 6))
+    LtWL = np.empty((6, 6))
+    w = np.empty(6)
+    for bi in range(r.shape[0]):
+        for i in range(4):
+            s0, s1, s2 = sigma[bi, i, 0], sigma[bi, i, 1], sigma[bi, i, 2]
+            n0, n1, n2 = normal[bi, i, 0], normal[bi, i, 1], normal[bi, i, 2]
+            t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
+            tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+            t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+            l0, l1, l2 = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
+            rx, ry, rz = r[bi, i, 0], r[bi, i, 1], r[bi, i, 2]
+            for a in range(3):
+                if a == 0:
+                    f0, f1, f2 = t0, t1, t2
+                elif a == 1:
+                    f0, f1, f2 = l0, l1, l2
+                else:
+                    f0, f1, f2 = n0, n1, n2
+                row = 3 * i + a
+                wgt = in_c[bi, i]
+                WL[row, 0], WL[row, 1], WL[row, 2] = -f0 * wgt, -f1 * wgt, -f2 * wgt
+                WL[row, 3] = (f1 * rz - f2 * ry) * wgt  # F skew(r) = F x r
+                WL[row, 4] = (f2 * rx - f0 * rz) * wgt
+                WL[row, 5] = (f0 * ry - f1 * rx) * wgt
+        g0, g1, g2 = R[bi, 2, 0] * -gravity, R[bi, 2, 1] * -gravity, R[bi, 2, 2] * -gravity
+        fx, fy, fz = mass * g0, mass * g1, mass * g2
+        cx, cy, cz = com[bi, 0], com[bi, 1], com[bi, 2]
+        w[0], w[1], w[2] = fx, fy, fz
+        w[3], w[4], w[5] = cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx
+        for a in range(6):
+            for b_ in range(6):
+                acc = 0.0
+                for row in range(12):
+                    acc += WL[row, a] * WL[row, b_]
+                LtWL[a, b_] = acc
+        x = np.linalg.solve(LtWL, w)
+        for i in range(4):
+            row = 3 * i + 2
+            fn = 0.0
+            for c in range(6):
+                fn += WL[row, c] * x[c]
+            if in_c[bi, i] > 0.5:
+                fn = fn - k_tyre * pred[bi, i]
+                out[bi, i] = max(fn, 0.0)
+            else:
+                out[bi, i] = 0.0
