@@ -160,3 +160,31 @@ def test_compiled_plain_steps_equal_the_numpy_steps():
                 np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9)
             lifted += int(np.sum(~np.asarray(b.channels["in_contact"])))
     assert lifted > 0  # the three-wheel support was exercised
+
+
+def test_compiled_steps_follow_a_replaced_terrain():
+    """The compiled path reads the terrain at each run (review finding: it kept the terrain
+    of construction), and the paper's contact model keeps no warm-start state."""
+    from hylos.sim.kinematic import KinematicConfig
+    from hylos.sim.kinematic_jit import compiled_advance
+    from hylos.terrain.plane import PlaneTerrain
+
+    if compiled_advance() is None:
+        import pytest
+
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    logs = []
+    for compiled in (True, False):
+        sim = KinematicSimulator(
+            VEHICLE,
+            two_slopes(),
+            PostureController(VEHICLE),
+            KinematicConfig(contact_model="paper"),
+        )
+        sim.terrain = PlaneTerrain(math.radians(15), 1.0)
+        if not compiled:
+            sim._compiled = None
+        logs.append(sim.run(2.0, [0.15, 0.0, 0.0], yaw=0.3))
+        assert sim._last_normal is None
+    np.testing.assert_allclose(logs[0]["position"], logs[1]["position"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(logs[0]["roll"], logs[1]["roll"], rtol=0, atol=1e-9)

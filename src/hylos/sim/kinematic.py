@@ -8,8 +8,11 @@ Each simulation step (``dt``, 100 Hz by default), for every run of a batch in lo
    (one Gauss-Newton step per sim step, warm-started, so the gaps stay at the level of the
    step's second-order motion). If the best four-wheel fit leaves a wheel more than
    ``contact_tolerance`` (1 mm, tyre compliance) from the ground, the vehicle rests on the best
-   three: among the tripods whose dropped wheel is above the ground, the one with the lowest
-   centre of mass (the rest a rigid frame settles into); the lifted wheel is recorded;
+   three: among the tripods whose dropped wheel is above the ground, for four wheels the one
+   whose centre-of-mass vertical falls furthest inside it (largest smallest barycentric
+   coordinate), otherwise the one with the lowest centre of mass; the lifted wheel is recorded.
+   (With the COM exactly above a diagonal two tripods tie and rounding decides.) For Hylos on
+   plane and profile terrains these steps run compiled (:mod:`hylos.sim.kinematic_jit`);
 3. the platform twist consistent with rolling: ``v_p`` minimising sum_i |L_i v_p - J_i qdot_i|^2
    over the wheels on the ground (Eq. 7, least squares), with qdot the applied joint rates
    (posture, steering and wheel). It moves G (x, y, z) and the attitude (yaw, pitch, roll via
@@ -334,21 +337,31 @@ class KinematicSimulator:
     def _advance(self, s: _State, qdot_cmd, steer_cmd, dt: float, nsteps: int, t: float) -> None:
         """``nsteps`` plain steps in place by the compiled kernel (same as ``_step``)."""
         adv, consts, (kind, tp, tk, tb, tdm), _ = self._compiled
-        if self._last_normal is None:  # the paper's contact model keeps no warm start
-            self._last_normal = np.zeros(s.q.shape[:-2] + (4, 3))
-        elif not self._last_normal.flags.c_contiguous:
-            self._last_normal = np.ascontiguousarray(self._last_normal, dtype=float)
-        done = adv(
-            s.q, s.pos, s.yaw, s.pitch, s.roll, self._last_normal,
-            np.ascontiguousarray(qdot_cmd, dtype=float),
-            np.ascontiguousarray(steer_cmd, dtype=float),
-            dt, nsteps, *consts, kind, tp, tk, tb, tdm,
-        )  # fmt: skip
+        last = self._last_normal
+        if last is None:  # the paper's contact model keeps no warm start: a scratch array
+            last = np.zeros(s.q.shape[:-2] + (4, 3))
+        elif not last.flags.c_contiguous:
+            last = self._last_normal = np.ascontiguousarray(last, dtype=float)
+        try:
+            done = self._advance_call(adv, s, last, qdot_cmd, steer_cmd, dt, nsteps, consts,
+                                      kind, tp, tk, tb, tdm)  # fmt: skip
+        except np.linalg.LinAlgError:
+            done = -1
         if done < nsteps:
+            at = t if done < 0 else t + done * dt
             raise SimulationError(
-                f"the kinematic simulation diverged at t = {t + done * dt:.3f} s (non-finite "
+                f"the kinematic simulation diverged by t = {at:.3f} s (non-finite or singular "
                 "pose); check the terrain and the commands"
             )
+
+    @staticmethod
+    def _advance_call(adv, s, last, qdot_cmd, steer_cmd, dt, nsteps, consts, *spec) -> int:
+        return adv(
+            s.q, s.pos, s.yaw, s.pitch, s.roll, last,
+            np.ascontiguousarray(qdot_cmd, dtype=float),
+            np.ascontiguousarray(steer_cmd, dtype=float),
+            dt, nsteps, *consts, *spec,
+        )  # fmt: skip
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
         c = fast_chain(self.vehicle, q)
@@ -404,9 +417,10 @@ class KinematicSimulator:
         """:meth:`_contacts` by ``kinematic_jit.contacts_batch`` (the same operations)."""
         _, consts, (kind, tp, tk, tb, tdm), k = self._compiled
         B = s.pos.shape[0]
-        if self._last_normal is None:  # the paper's contact model keeps no warm start
-            self._last_normal = np.zeros((B, 4, 3))
-        last = self._last_normal = np.ascontiguousarray(self._last_normal, dtype=float)
+        if paper:  # the paper's contact model keeps no warm start: a scratch array
+            last = np.zeros((B, 4, 3))
+        else:
+            last = self._last_normal = np.ascontiguousarray(self._last_normal, dtype=float)
         R = np.empty((B, 3, 3))
         point, n, r, n_p = (np.empty((B, 4, 3)) for _ in range(4))
         gap = np.empty((B, 4))
@@ -706,6 +720,8 @@ class KinematicSimulator:
         if not (math.isfinite(duration) and duration > 0):
             raise InvalidParameterError(f"duration = {duration!r} s: must be > 0")
         wall0 = _time.perf_counter()
+        if self._compiled is not None:  # the terrain or settings may have been replaced
+            self._compiled = self._compiled_steps()
         v, cfg = self.vehicle, self.config
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         B = xy.shape[0]

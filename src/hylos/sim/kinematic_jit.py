@@ -8,8 +8,11 @@ passes warm-started from the previous step), the least-squares support correctio
 (z, pitch, roll) with the three-wheel fallback, the rolling twist of Eq. (7) by least squares,
 and the pose integration with the Euler-rate map inverted (Eq. A-2). :func:`advance` runs
 ``nsteps`` such steps for every run in one compiled call, operation for operation as the
-NumPy methods ``_chain``, ``_contacts``, ``_support``, ``_twist`` and ``_step`` (tested equal to
-1e-12 on runs of the two-slope and planar terrains).
+NumPy methods ``_chain``, ``_contacts``, ``_support``, ``_twist`` and ``_step``: one step
+agrees to ~3e-15, whole logs to ~1e-12 (rounding amplified by the closed loop; the tests
+check 1e-9). The batch entry points (``chain_batch``, ``contacts_batch``, ``support_batch``,
+``step_batch``, ``loads_batch``) serve the simulator's event steps with the same per-run
+functions.
 
 Terrains: :class:`~hylos.terrain.plane.PlaneTerrain` and
 :class:`~hylos.terrain.profile.ProfileTerrain` (``two_slopes``), described by
@@ -46,12 +49,12 @@ def terrain_spec(terrain) -> tuple | None:
         params = np.array(
             [terrain.h0, terrain.slopes[0], terrain._d[0], terrain._d[1]], dtype=float
         )
-        return (
+        return (  # writable copies: read-only arrays would compile a second signature
             PROFILE,
             params,
-            np.ascontiguousarray(terrain.breakpoints, dtype=float),
-            np.ascontiguousarray(terrain.blend, dtype=float),
-            np.ascontiguousarray(terrain._dm, dtype=float),
+            np.array(terrain.breakpoints, dtype=float),
+            np.array(terrain.blend, dtype=float),
+            np.array(terrain._dm, dtype=float),
         )
     return None
 
@@ -105,6 +108,9 @@ def _solve_sym3(A, b, out):
     c02 = a01 * a12 - a02 * a11
     det = a00 * c00 + a01 * c01 + a02 * c02
     scale = (a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) ** 1.5
+    if not (math.isfinite(det) and math.isfinite(scale)):
+        out[0] = out[1] = out[2] = np.nan  # a non-finite pose: the caller raises
+        return
     if not abs(det) > 1e-10 * scale:
         x = np.linalg.solve(A, b)
         out[0], out[1], out[2] = x[0], x[1], x[2]
@@ -461,8 +467,9 @@ def advance(
 ) -> int:
     """``nsteps`` plain steps of B runs, in place: q (B, 4, 4), pos (B, 3), yaw, pitch, roll
     (B,), last_n (B, 4, 3) warm-start normals (world), under the held commands qdot_cmd (B, 4, 4)
-    [rad/s] and steer_cmd (B, 4) [rad]. Returns the number of steps done (< nsteps: a pose
-    became non-finite; the caller raises). Units: m, rad, s."""
+    [rad/s] and steer_cmd (B, 4) [rad]. Returns ``nsteps``, or the index of the step at which
+    the first diverging run (in run order) got a non-finite pose (the caller raises; later runs
+    are then not advanced). Units: m, rad, s."""
     B = q.shape[0]
     center = np.empty((4, 3))
     sigma = np.empty((4, 3))
