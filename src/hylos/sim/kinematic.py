@@ -737,6 +737,9 @@ class KinematicSimulator:
         qdot_cmd = np.zeros_like(s.q)
         steer_cmd = s.q[:, np.arange(v.n_legs), self._steer_slot]
         sense = self._senses_loads()
+        if self._compiled is not None:  # the whole loop by control periods, compiled
+            rec = self._run_periods(s, v_t, heading, heading_gain, rng, n_steps, sense)
+            return self._finish(rec, B, dict(meta or {}, heading_gain=heading_gain), wall0)
         k = -1
         while k < n_steps:
             k += 1
@@ -813,6 +816,123 @@ class KinematicSimulator:
                 )
         logs = self._finish(rec, B, dict(meta or {}, heading_gain=heading_gain), wall0)
         return logs
+
+    def _run_periods(self, s, v_t, heading, heading_gain, rng, n_steps, sense) -> dict:
+        """The loop of :meth:`run_batch` with each control period's steps and logged samples in
+        one compiled call (``kinematic_jit.period_begin`` / ``period_run``); the controller
+        tick stays :meth:`PostureController.step`. Same operations, same order; returns the
+        recorded channels for :meth:`_finish`."""
+        cfg = self.config
+        _, consts, (kind, tp, tk, tb, tdm), kj = self._compiled
+        M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper = consts
+        dt, ce, le = cfg.dt, self.control_every, self.log_every
+        B = s.pos.shape[0]
+        q, pos, yaw, pitch, roll = (
+            np.array(a, dtype=float) for a in (s.q, s.pos, s.yaw, s.pitch, s.roll)
+        )
+        last = np.zeros((B, 4, 3)) if paper else np.array(self._last_normal, dtype=float)
+        pre = {
+            "center": (B, 4, 3), "sigma": (B, 4, 3), "axis": (B, 4, 4, 3),
+            "anchor": (B, 4, 4, 3), "com": (B, 3), "R": (B, 3, 3), "point": (B, 4, 3),
+            "n": (B, 4, 3), "gap": (B, 4), "r": (B, 4, 3), "n_p": (B, 4, 3), "delta": (B, 3),
+            "pred": (B, 4), "in_c": (B, 4), "loads": (B, 4),
+        }  # fmt: skip
+        P = {key: np.empty(shape) for key, shape in pre.items()}
+        T = n_steps // le + 1
+        shapes = {
+            "time": (), "position": (3,), "yaw": (), "pitch": (), "roll": (), "q": (4, 4),
+            "qdot": (4, 4), "in_contact": (4,), "gap": (4,), "_r": (4, 3), "_point": (4, 3),
+            "steering_cmd": (4,), "p_target": (7,), "speed_scale": (), "speed_saturated": (),
+            "joint_limited": (4, 4), "steering_limited": (4,), "twist_rate": (4,),
+            "load_imbalance": (),
+        }  # fmt: skip
+        boolean = {"in_contact", "speed_saturated", "joint_limited", "steering_limited"}
+        L = {
+            key: np.zeros((T, B) + shape, dtype=bool if key in boolean else float)
+            for key, shape in shapes.items()
+        }
+        k_tyre = cfg.tyre_stiffness
+        if k_tyre is None:
+            k_tyre = float(total) * GRAVITY / (4 * cfg.contact_tolerance)
+        qdot_cmd = np.zeros((B, 4, 4))
+        steer_cmd = np.ascontiguousarray(q[:, np.arange(4), self._steer_slot])
+        c = {}
+        j, k = 0, 0
+        while True:
+            t = k * dt
+            kj["period_begin"](
+                q, pos, yaw, pitch, roll, last, M, hinge, leg_mass, total, rw, paper,
+                kind, tp, tk, tb, tdm, tol, sense, float(total), GRAVITY, float(k_tyre),
+                *(P[key] for key in pre),
+            )  # fmt: skip
+            if k % ce == 0:
+                noise = cfg.inclinometer_noise
+                reading = SensorReading(
+                    pitch=pitch + (rng.normal(0.0, noise, B) if noise else 0.0),
+                    roll=roll + (rng.normal(0.0, noise, B) if noise else 0.0),
+                    q=q.copy(),
+                    normals=P["n_p"].copy(),
+                    time=t,
+                    wheel_forces=P["loads"].copy() if sense else None,
+                )
+                v_cmd = v_t
+                if heading_gain > 0:
+                    v_cmd = v_t.copy()
+                    err = (heading - yaw + np.pi) % (2 * np.pi) - np.pi
+                    v_cmd[:, 2] += heading_gain * err
+                cmd = self.controller.step(reading, v_cmd)
+                qdot_cmd = np.array(cmd.qdot, dtype=float)
+                steer_cmd = np.array(cmd.steering, dtype=float)
+                tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B, 4))
+                li = cmd.load_imbalance if cmd.load_imbalance is not None else np.zeros(B)
+                c = {
+                    "steering_cmd": steer_cmd.copy(),
+                    "p_target": np.array(cmd.p_target, dtype=float),
+                    "speed_scale": np.broadcast_to(np.asarray(cmd.scale, float), (B,)).copy(),
+                    "speed_saturated": np.broadcast_to(cmd.speed_saturated, (B,)).copy(),
+                    "joint_limited": np.array(cmd.joint_limited, dtype=bool),
+                    "steering_limited": np.array(cmd.steering_limited, dtype=bool),
+                    "twist_rate": np.broadcast_to(tw, (B, 4)).astype(float),
+                    "load_imbalance": np.broadcast_to(li, (B,)).astype(float),
+                }
+            if k == n_steps:
+                if k % le == 0:  # the final sample: this state and its own contacts
+                    inside = P["in_c"] > 0.5
+                    row = {
+                        "time": np.full(B, t), "position": pos, "yaw": yaw, "pitch": pitch,
+                        "roll": roll, "q": q, "qdot": qdot_cmd, "in_contact": inside,
+                        "gap": np.where(inside, P["gap"], np.maximum(P["gap"], P["pred"])),
+                        "_r": P["r"], "_point": P["point"], **c,
+                    }  # fmt: skip
+                    for key in shapes:
+                        L[key][j] = row[key]
+                    j += 1
+                break
+            k_end = min(n_steps, (k // ce + 1) * ce)
+            j, k_done = kj["period_run"](
+                k, k_end, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd, steer_cmd,
+                *(P[key] for key in list(pre)[:-1]),
+                M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper,
+                kind, tp, tk, tb, tdm,
+                *(c[key] for key in ("steering_cmd", "p_target", "speed_scale",
+                                     "speed_saturated", "joint_limited", "steering_limited",
+                                     "twist_rate", "load_imbalance")),
+                *(L[key] for key in ("time", "position", "yaw", "pitch", "roll", "q", "qdot",
+                                     "in_contact", "gap", "_r", "_point", "steering_cmd",
+                                     "p_target", "speed_scale", "speed_saturated",
+                                     "joint_limited", "steering_limited", "twist_rate",
+                                     "load_imbalance")),
+                j,
+            )  # fmt: skip
+            if k_done < k_end:
+                raise SimulationError(
+                    f"the kinematic simulation diverged at t = {k_done * dt:.3f} s (non-finite "
+                    "pose); check the terrain and the commands"
+                )
+            k = k_end
+        if not paper:
+            self._last_normal = last
+        return {key: list(L[key][:j]) for key in shapes}
 
     def _record(self, rec, t, s, contact, in_contact, pred, qdot, cmd) -> None:
         B = s.q.shape[0]

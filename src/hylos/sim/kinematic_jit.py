@@ -540,15 +540,11 @@ def _compile():
         "_step_run",
     ):
         g[name] = numba.njit(**opts)(g[name])
-    names = (
-        "advance",
-        "chain_batch",
-        "contacts_batch",
-        "support_batch",
-        "step_batch",
-        "loads_batch",
-    )
-    return {name: numba.njit(**opts)(g[name]) for name in names}
+    names = ("chain_batch", "contacts_batch", "support_batch", "step_batch", "loads_batch")
+    names += ("advance", "period_begin", "period_run")
+    for name in names:  # in order: the period functions call the batch ones
+        g[name] = numba.njit(**opts)(g[name])
+    return {name: g[name] for name in names}
 
 
 _COMPILED: list = []
@@ -712,3 +708,107 @@ def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out
                 out[bi, i] = max(fn, 0.0)
             else:
                 out[bi, i] = 0.0
+
+
+# --- a whole control period in one call (the run loop of KinematicSimulator.run_batch) -------
+def period_begin(
+    q, pos, yaw, pitch, roll, last_n, M, hinge, leg_mass, total, rw, paper_model,
+    kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+):  # fmt: skip
+    """The chain, contacts, support (and the sensed loads if ``sense``) at the current state:
+    what ``run_batch`` computes at a control tick (``pre``)."""
+    chain_batch(q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com)
+    contacts_batch(
+        pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+        R, point, n, gap, r, n_p,
+    )  # fmt: skip
+    support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c)
+    if sense:
+        loads_batch(sigma, n_p, r, R, com, mass, gravity, in_c, pred, k_tyre, loads)
+
+
+def period_run(
+    k0, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
+    M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper_model,
+    kind, tp, tk, tb, tdm,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j0,
+):  # fmt: skip
+    """Steps k0 .. k_end - 1 of ``run_batch`` (k0 a control tick whose ``pre`` arrays are given),
+    with the logged samples written at row j of the ``L_*`` arrays (the held command of the
+    tick: ``c_*``). Returns (next log row, last step done + 1); the second is < k_end when a
+    pose became non-finite."""
+    B = q.shape[0]
+    qdot = np.empty((B, 4, 4))
+    q_old = np.empty((B, 4, 4))
+    pos_l = np.empty((B, 3))
+    yaw_l = np.empty(B)
+    pitch_l = np.empty(B)
+    roll_l = np.empty(B)
+    Rl = np.empty((B, 3, 3))
+    point_l = np.empty((B, 4, 3))
+    n_l = np.empty((B, 4, 3))
+    gap_l = np.empty((B, 4))
+    r_l = np.empty((B, 4, 3))
+    np_l = np.empty((B, 4, 3))
+    j = j0
+    for k in range(k0, k_end):
+        if k > k0:
+            chain_batch(q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com)
+            contacts_batch(
+                pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model,
+                kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p,
+            )  # fmt: skip
+            support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c)
+        log = k % log_every == 0
+        if log:  # the supported pose (gaps closed) of this step's start, logged after it
+            for bi in range(B):
+                q_old[bi] = q[bi]
+                pos_l[bi, 0], pos_l[bi, 1] = pos[bi, 0], pos[bi, 1]
+                pos_l[bi, 2] = pos[bi, 2] + delta[bi, 0]
+                yaw_l[bi] = yaw[bi]
+                pitch_l[bi] = pitch[bi] + delta[bi, 1]
+                roll_l[bi] = roll[bi] + delta[bi, 2]
+        ok = step_batch(
+            q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+            steer_rate, q_lower, q_upper, qdot,
+        )  # fmt: skip
+        if log:
+            contacts_batch(
+                pos_l, yaw_l, pitch_l, roll_l, center, sigma, last_n, rw, paper_model,
+                kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l,
+            )  # fmt: skip
+            for bi in range(B):
+                L_time[j, bi] = k * dt
+                L_pos[j, bi] = pos_l[bi]
+                L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw_l[bi], pitch_l[bi], roll_l[bi]
+                L_q[j, bi] = q_old[bi]
+                L_qdot[j, bi] = qdot[bi]
+                for i in range(4):
+                    inside = in_c[bi, i] > 0.5
+                    L_inc[j, bi, i] = inside
+                    L_gap[j, bi, i] = gap_l[bi, i] if inside else max(gap_l[bi, i], pred[bi, i])
+                L_r[j, bi] = r_l[bi]
+                L_point[j, bi] = point_l[bi]
+                L_steer[j, bi] = c_steer[bi]
+                L_pt[j, bi] = c_pt[bi]
+                L_scale[j, bi] = c_scale[bi]
+                L_sat[j, bi] = c_sat[bi]
+                L_jlim[j, bi] = c_jlim[bi]
+                L_slim[j, bi] = c_slim[bi]
+                L_tw[j, bi] = c_tw[bi]
+                L_imb[j, bi] = c_imb[bi]
+            j += 1
+        if not ok:
+            return j, k
+        for bi in range(B):
+            if not (
+                math.isfinite(pos[bi, 0])
+                and math.isfinite(pos[bi, 1])
+                and math.isfinite(pos[bi, 2])
+            ):
+                return j, k
+    return j, k_end
