@@ -84,6 +84,8 @@ def sim_rows(duration: float, batches: list[int]) -> list[dict]:
             sim = KinematicSimulator(v, ter, c)
             xy = np.zeros((B, 2))
             xy[:, 1] = np.arange(B) * 0.05
+            # warm-up: the first run in a process loads the compiled kernels (~0.1-0.3 s, once)
+            sim.run_batch(0.2, [0.15, 0.0, 0.0], xy, np.full(B, math.radians(38.0)))
             t0 = time.perf_counter()
             sim.run_batch(
                 duration, [0.15, 0.0, 0.0], xy, np.full(B, math.radians(38.0)), heading_gain=1.0

@@ -188,3 +188,36 @@ def test_compiled_steps_follow_a_replaced_terrain():
         assert sim._last_normal is None
     np.testing.assert_allclose(logs[0]["position"], logs[1]["position"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(logs[0]["roll"], logs[1]["roll"], rtol=0, atol=1e-9)
+
+
+def test_compiled_loop_hands_declined_ticks_to_the_controller():
+    """A tick the compiled controller declines (here: an inclinometer reading past 90 deg, from
+    a huge noise, which the controller holds) is done by the general path and the compiled
+    loop resumes: the log equals the NumPy loop's; the integral term and steering memory carry
+    over."""
+    from hylos.sim.kinematic import KinematicConfig
+    from hylos.sim.kinematic_jit import compiled_kernels
+
+    kernels = compiled_kernels()
+    if kernels is None or "run_full" not in kernels:
+        import pytest
+
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    cfg = KinematicConfig(inclinometer_noise=1.0, seed=4)
+    kw = {"on_bad_sensor": "hold", "twist_integral_time": 0.3}
+    logs, held = [], []
+    for compiled in (True, False):
+        ctl = PostureController(VEHICLE, **kw)
+        sim = KinematicSimulator(VEHICLE, two_slopes(), ctl, cfg)
+        if not compiled:
+            sim._compiled = None
+        logs.append(sim.run_batch(3.0, [0.15, 0.0, 0.0], [[0.0, 0.0]], [0.66], heading_gain=1.0))
+        held.append(ctl._twist_int.copy())
+    a, b = logs[0][0], logs[1][0]
+    for key in a.channels:
+        x, y = np.asarray(a.channels[key], float), np.asarray(b.channels[key], float)
+        ok = np.isfinite(y)
+        assert np.array_equal(np.isfinite(x), ok), key
+        np.testing.assert_allclose(x[ok], y[ok], rtol=0, atol=1e-9, err_msg=key)
+    np.testing.assert_allclose(held[0], held[1], rtol=0, atol=1e-12)
+    assert np.any(np.all(a.channels["qdot"][:, :, :2] == 0.0, axis=(1, 2)))  # some ticks held

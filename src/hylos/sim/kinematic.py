@@ -856,20 +856,55 @@ class KinematicSimulator:
             k_tyre = float(total) * GRAVITY / (4 * cfg.contact_tolerance)
         qdot_cmd = np.zeros((B, 4, 4))
         steer_cmd = np.ascontiguousarray(q[:, np.arange(4), self._steer_slot])
-        c = {}
+        cmd_keys = (
+            "steering_cmd", "p_target", "speed_scale", "speed_saturated", "joint_limited",
+            "steering_limited", "twist_rate", "load_imbalance",
+        )  # fmt: skip
+        c = {key: L[key][0].copy() for key in cmd_keys}  # held-command buffers (B, ...)
+        # the inclinometer noise of every tick, drawn in the Python loop's order
+        noise = cfg.inclinometer_noise
+        n_ticks = n_steps // ce + 1
+        draws = np.zeros((n_ticks, 2, B))
+        if noise:
+            for i in range(n_ticks):
+                draws[i, 0] = rng.normal(0.0, noise, B)
+                draws[i, 1] = rng.normal(0.0, noise, B)
+        full = self._full_loop_inputs(B, sense, v_t, heading, heading_gain)
         j, k = 0, 0
+        in_full = full is not None
         while True:
             t = k * dt
-            kj["period_begin"](
-                q, pos, yaw, pitch, roll, last, M, hinge, leg_mass, total, rw, paper,
-                kind, tp, tk, tb, tdm, tol, sense, float(total), GRAVITY, float(k_tyre),
-                *(P[key] for key in pre),
-            )  # fmt: skip
+            if in_full and k % ce == 0:  # ticks and periods compiled until a tick declines
+                status, k, j = kj["run_full"](
+                    k, n_steps, ce, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd,
+                    steer_cmd, full["heading"], full["v_t"], float(heading_gain), draws,
+                    *(P[key] for key in pre),
+                    M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper,
+                    kind, tp, tk, tb, tdm, sense, float(total), GRAVITY, float(k_tyre),
+                    *full["controller"], full["acc"],
+                    *(c[key] for key in cmd_keys),
+                    *(L[key] for key in shapes), j,
+                )  # fmt: skip
+                t = k * dt
+                if status == 0:
+                    break
+                if status == 2:
+                    raise SimulationError(
+                        f"the kinematic simulation diverged at t = {t:.3f} s (non-finite "
+                        "pose); check the terrain and the commands"
+                    )
+                self._sync_controller(full, k, steer_cmd)  # status 1: the general path
+            else:
+                kj["period_begin"](
+                    q, pos, yaw, pitch, roll, last, M, hinge, leg_mass, total, rw, paper,
+                    kind, tp, tk, tb, tdm, tol, sense, float(total), GRAVITY, float(k_tyre),
+                    *(P[key] for key in pre),
+                )  # fmt: skip
             if k % ce == 0:
-                noise = cfg.inclinometer_noise
+                it = k // ce
                 reading = SensorReading(
-                    pitch=pitch + (rng.normal(0.0, noise, B) if noise else 0.0),
-                    roll=roll + (rng.normal(0.0, noise, B) if noise else 0.0),
+                    pitch=pitch + (draws[it, 0] if noise else 0.0),
+                    roll=roll + (draws[it, 1] if noise else 0.0),
                     q=q.copy(),
                     normals=P["n_p"].copy(),
                     time=t,
@@ -885,16 +920,16 @@ class KinematicSimulator:
                 steer_cmd = np.array(cmd.steering, dtype=float)
                 tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B, 4))
                 li = cmd.load_imbalance if cmd.load_imbalance is not None else np.zeros(B)
-                c = {
-                    "steering_cmd": steer_cmd.copy(),
-                    "p_target": np.array(cmd.p_target, dtype=float),
-                    "speed_scale": np.broadcast_to(np.asarray(cmd.scale, float), (B,)).copy(),
-                    "speed_saturated": np.broadcast_to(cmd.speed_saturated, (B,)).copy(),
-                    "joint_limited": np.array(cmd.joint_limited, dtype=bool),
-                    "steering_limited": np.array(cmd.steering_limited, dtype=bool),
-                    "twist_rate": np.broadcast_to(tw, (B, 4)).astype(float),
-                    "load_imbalance": np.broadcast_to(li, (B,)).astype(float),
-                }
+                c["steering_cmd"][:] = steer_cmd
+                c["p_target"][:] = cmd.p_target
+                c["speed_scale"][:] = np.asarray(cmd.scale, float)
+                c["speed_saturated"][:] = cmd.speed_saturated
+                c["joint_limited"][:] = cmd.joint_limited
+                c["steering_limited"][:] = cmd.steering_limited
+                c["twist_rate"][:] = tw
+                c["load_imbalance"][:] = li
+                if full is not None and getattr(self.controller, "_twist_int", None) is not None:
+                    full["acc"][:] = np.reshape(self.controller._twist_int, (B, 4))
             if k == n_steps:
                 if k % le == 0:  # the final sample: this state and its own contacts
                     inside = P["in_c"] > 0.5
@@ -932,7 +967,53 @@ class KinematicSimulator:
             k = k_end
         if not paper:
             self._last_normal = last
-        return {key: list(L[key][:j]) for key in shapes}
+        if full is not None:
+            self._sync_controller(full, n_steps, steer_cmd)
+        return {key: L[key][:j] for key in shapes}
+
+    def _full_loop_inputs(self, B, sense, v_t, heading, heading_gain) -> dict | None:
+        """The controller's compiled-tick inputs for ``kinematic_jit.run_full`` when its tick
+        applies (``PostureController._jit``; a constant target), else None."""
+        ctl = self.controller
+        k = getattr(ctl, "_jit", None)
+        if k is None or "run_full" not in self._compiled[3] or ctl._jit_for != ctl._jit_key():
+            return None
+        from hylos.control.controller import TargetInput
+        from hylos.control.fast import COND_MAX, STEERING_TOL
+
+        p_star = np.asarray(
+            ctl.target(TargetInput(0.0, np.zeros((B, 7)), None, None, None, None, None, None)),
+            dtype=float,
+        )
+        if p_star.shape != (B, 7) or not np.all(np.isfinite(p_star)):
+            return None
+        use_forces = bool(sense and ctl.twist_gain > 0 and ctl.mode == "posture")
+        acc = ctl._twist_int
+        acc = np.zeros((B, 4)) if acc is None or acc.shape != (B, 4) else np.array(acc)
+        controller = (
+            np.ascontiguousarray(p_star), ctl.K, ctl.mode == "posture",
+            ctl.normals == "known", use_forces, k["geom"], k["sign_x"], k["sign_y"],
+            k["inv_qmax"], k["qdot_max"], k["lo_s"], k["hi_s"], float(ctl.period),
+            ctl.zg_model != "paper", int(ctl.iterations), STEERING_TOL, COND_MAX,
+            float(ctl.twist_gain), float(ctl.twist_integral_time),
+            float(ctl.twist_integral_limit),
+        )  # fmt: skip
+        return {
+            "controller": controller,
+            "acc": acc,
+            "use_forces": use_forces,
+            "heading": np.ascontiguousarray(heading, dtype=float),
+            "v_t": np.ascontiguousarray(v_t, dtype=float),
+        }
+
+    def _sync_controller(self, full: dict, k: int, steering=None) -> None:
+        """Hand the compiled loop's controller state (integral term, last steering) back to
+        the controller, as its own ticks would have left it."""
+        ctl = self.controller
+        if full["use_forces"] and ctl.twist_integral_time > 0 and k > 0:
+            ctl._twist_int = full["acc"].copy()
+        if steering is not None and k > 0:
+            ctl._last_steering = np.array(steering, dtype=float)
 
     def _record(self, rec, t, s, contact, in_contact, pred, qdot, cmd) -> None:
         B = s.q.shape[0]
@@ -962,7 +1043,11 @@ class KinematicSimulator:
 
     def _finish(self, rec, B: int, meta: dict, wall0: float) -> list[SimLog]:
         v = self.vehicle
-        data = {k: np.stack(x, axis=1) for k, x in rec.items() if x}  # (B, T, ...)
+        data = {  # (B, T, ...); a compiled run hands over (T, B, ...) arrays
+            k: np.swapaxes(x, 0, 1) if isinstance(x, np.ndarray) else np.stack(x, axis=1)
+            for k, x in rec.items()
+            if len(x)
+        }
         T = data["time"].shape[1]
         # posture vector (Eq. 15) and the attitude on the contacts' least-squares plane
         r, point = data.pop("_r"), data.pop("_point")

@@ -29,6 +29,8 @@ import numpy as np
 
 #: terrain kinds of :func:`terrain_spec`.
 PLANE, PROFILE = 0, 1
+#: the controller's compiled tick (hylos.control.jit.tick_kernel), bound by _compile.
+_tick = None
 
 
 def terrain_spec(terrain) -> tuple | None:
@@ -544,7 +546,41 @@ def _compile():
     names += ("advance", "period_begin", "period_run")
     for name in names:  # in order: the period functions call the batch ones
         g[name] = numba.njit(**opts)(g[name])
-    return {name: g[name] for name in names}
+    out = {name: g[name] for name in names}
+    from hylos.control.jit import compiled_tick
+
+    tick = compiled_tick()
+    if tick is not None:
+        g["_tick"] = tick
+        # run_full embeds the controller's kernel, which lives in another file: numba's cache
+        # only checks this file, so drop run_full's cache when jit.py changed
+        fresh = _drop_stale_run_full_cache()
+        g["run_full"] = numba.njit(**dict(opts, cache=fresh))(g["run_full"])
+        out["run_full"] = g["run_full"]
+    return out
+
+
+def _drop_stale_run_full_cache() -> bool:
+    """Delete run_full's numba cache files if hylos/control/jit.py changed since they were
+    written (a stamp file holds its hash); True if caching is safe."""
+    import hashlib
+    from pathlib import Path
+
+    import hylos.control.jit as jit_module
+
+    digest = hashlib.sha256(Path(jit_module.__file__).read_bytes()).hexdigest()
+    cache_dir = Path(__file__).parent / "__pycache__"
+    stamp = cache_dir / "kinematic_jit.run_full.jit-sha256"
+    try:
+        if stamp.is_file() and stamp.read_text() == digest:
+            return True
+        cache_dir.mkdir(exist_ok=True)
+        for f in cache_dir.glob("kinematic_jit.run_full-*.nb*"):
+            f.unlink()
+        stamp.write_text(digest)
+        return True
+    except OSError:  # a read-only installation: compile it in each process instead
+        return False
 
 
 _COMPILED: list = []
@@ -812,3 +848,120 @@ def period_run(
             ):
                 return j, k
     return j, k_end
+
+
+def run_full(
+    k0, n_steps, control_every, log_every, dt, q, pos, yaw, pitch, roll, last_n,
+    qdot_cmd, steer_cmd, heading, v_t, heading_gain, noise,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+    M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper_model,
+    kind, tp, tk, tb, tdm, sense, mass, gravity, k_tyre,
+    p_star, K, posture_mode, use_known, use_forces, geom, sign_x, sign_y, inv_qmax,
+    qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
+    twist_limit, acc,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j0,
+):  # fmt: skip
+    """The loop of ``run_batch`` from control tick k0 to the end, the controller's compiled
+    tick (:func:`hylos.control.jit.tick_kernel`) included. Returns (status, k, j): status 0
+    done (k = n_steps), 1 the tick at k needs the general controller path (the state, the
+    ``pre`` arrays of step k and the warm start are then as the Python loop has them before
+    its ``controller.step``), 2 a pose became non-finite at step k; j the next log row."""
+    B = q.shape[0]
+    pm = np.empty(B)
+    rm = np.empty(B)
+    v_cmd = np.empty((B, 3))
+    o_qdot = np.empty((B, 4, 4))
+    o_steer = np.empty((B, 4))
+    o_p = np.empty((B, 7))
+    o_n = np.empty((B, 4, 3))
+    o_pdot = np.empty((B, 7))
+    o_scale = np.empty(B)
+    o_tw = np.empty((B, 4))
+    o_imb = np.empty(B)
+    o_slim = np.empty((B, 4), dtype=np.bool_)
+    o_jlim = np.empty((B, 4, 4), dtype=np.bool_)
+    o_acc = np.empty((B, 4))
+    j = j0
+    k = k0
+    while True:
+        tick = k % control_every == 0
+        period_begin(
+            q, pos, yaw, pitch, roll, last_n, M, hinge, leg_mass, total, rw, paper_model,
+            kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
+            center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+        )  # fmt: skip
+        if tick:
+            it = k // control_every
+            for bi in range(B):
+                pm[bi] = pitch[bi] + noise[it, 0, bi]
+                rm[bi] = roll[bi] + noise[it, 1, bi]
+                for c in range(3):
+                    v_cmd[bi, c] = v_t[bi, c]
+                if heading_gain > 0:
+                    err = (heading[bi] - yaw[bi] + np.pi) % (2 * np.pi) - np.pi
+                    v_cmd[bi, 2] += heading_gain * err
+            status = _tick(
+                q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K, posture_mode,
+                geom, rw, sign_x, sign_y, q_lower, q_upper, inv_qmax, qdot_max, lo_s, hi_s,
+                period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
+                twist_limit, acc, o_qdot, o_steer, o_p, o_n, o_pdot, o_scale, o_tw, o_imb,
+                o_slim, o_jlim, o_acc,
+            )  # fmt: skip
+            if status != 0:  # pre computed (warm start updated), as the Python loop has it
+                return 1, k, j
+            if use_forces and twist_ti > 0:
+                acc[:] = o_acc
+            qdot_cmd[:] = o_qdot
+            steer_cmd[:] = o_steer
+            c_steer[:] = o_steer
+            for bi in range(B):
+                c_pt[bi] = p_star[bi]
+            c_scale[:] = o_scale
+            for bi in range(B):
+                c_sat[bi] = o_scale[bi] < 1.0
+            c_jlim[:] = o_jlim
+            c_slim[:] = o_slim
+            c_tw[:] = o_tw
+            if use_forces:
+                c_imb[:] = o_imb
+            else:
+                c_imb[:] = 0.0
+        if k == n_steps:
+            if k % log_every == 0:  # the final sample: this state and its own contacts
+                for bi in range(B):
+                    L_time[j, bi] = k * dt
+                    L_pos[j, bi] = pos[bi]
+                    L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw[bi], pitch[bi], roll[bi]
+                    L_q[j, bi] = q[bi]
+                    L_qdot[j, bi] = qdot_cmd[bi]
+                    for i in range(4):
+                        inside = in_c[bi, i] > 0.5
+                        L_inc[j, bi, i] = inside
+                        L_gap[j, bi, i] = gap[bi, i] if inside else max(gap[bi, i], pred[bi, i])
+                    L_r[j, bi] = r[bi]
+                    L_point[j, bi] = point[bi]
+                    L_steer[j, bi] = c_steer[bi]
+                    L_pt[j, bi] = c_pt[bi]
+                    L_scale[j, bi] = c_scale[bi]
+                    L_sat[j, bi] = c_sat[bi]
+                    L_jlim[j, bi] = c_jlim[bi]
+                    L_slim[j, bi] = c_slim[bi]
+                    L_tw[j, bi] = c_tw[bi]
+                    L_imb[j, bi] = c_imb[bi]
+                j += 1
+            return 0, k, j
+        k_end = min(n_steps, (k // control_every + 1) * control_every)
+        j, k_done = period_run(
+            k, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
+            center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
+            M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper_model,
+            kind, tp, tk, tb, tdm,
+            c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+            L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+            L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j,
+        )  # fmt: skip
+        if k_done < k_end:
+            return 2, k_done, j
+        k = k_end
