@@ -99,23 +99,15 @@ def _with_replay(row: dict, sim, events, res) -> dict:
     return row
 
 
-def loop_row(name: str, controller) -> dict:
-    vehicle = HylosClosedForm()
-    sim = MujocoSimulation(
-        vehicle,
-        hylos_mjcf(),
-        asymmetric_irregular(),
-        SimConfig(duration=DURATION, speed=SPEED),
-        controller,
-    )
+def _measure(case: str, sim, speed: float) -> dict:
+    """The closed loop (fastest of ROUNDS), its replay, and raw ``mj_step`` for the same number
+    of steps from the same start under constant rigid commands, as one table row."""
     events = _record_commands(sim)
     res, events = _best_run(sim, events)
     replay = _with_replay({}, sim, events, res)
-    # raw stepping on the same model, from the same start, same number of steps
     sim.reset()
-    sim._apply_command(
-        make_controller("none", vehicle).command(sim.measure(0, SPEED, False)), False
-    )
+    rigid = make_controller("none", sim.vehicle)
+    sim._apply_command(rigid.command(sim.measure(0, speed, False)), False)
     n = res.physics_steps
     raw = math.inf
     start = mujoco.MjData(sim.model)
@@ -126,7 +118,7 @@ def loop_row(name: str, controller) -> dict:
         mujoco.mj_step(sim.model, sim.data, nstep=n)
         raw = min(raw, time.perf_counter() - t0)
     return {
-        "case": name,
+        "case": case,
         "sim_s": res.sim_time,
         "steps": n,
         "wall_s": res.wall_time,
@@ -137,6 +129,18 @@ def loop_row(name: str, controller) -> dict:
         **replay,
         "tipped": res.tipped_over,
     }
+
+
+def loop_row(name: str, controller) -> dict:
+    vehicle = HylosClosedForm()
+    sim = MujocoSimulation(
+        vehicle,
+        hylos_mjcf(),
+        asymmetric_irregular(),
+        SimConfig(duration=DURATION, speed=SPEED),
+        controller,
+    )
+    return _measure(name, sim, SPEED)
 
 
 def scenario_row(controller: str) -> dict:
@@ -147,33 +151,7 @@ def scenario_row(controller: str) -> dict:
 
     sc = load_scenario("paper-sim-irregular").with_overrides(controller=controller)
     sim, adapter, _ = build_mujoco_simulation(sc)
-    events = _record_commands(sim)
-    res, events = _best_run(sim, events)
-    replay = _with_replay({}, sim, events, res)
-    sim.reset()
-    rigid = make_controller("none", sim.vehicle)
-    sim._apply_command(rigid.command(sim.measure(0, sc.speed, False)), False)
-    n = res.physics_steps
-    raw = math.inf
-    start = mujoco.MjData(sim.model)
-    mujoco.mj_copyData(start, sim.model, sim.data)
-    for _ in range(ROUNDS):
-        mujoco.mj_copyData(sim.data, sim.model, start)
-        t0 = time.perf_counter()
-        mujoco.mj_step(sim.model, sim.data, nstep=n)
-        raw = min(raw, time.perf_counter() - t0)
-    return {
-        "case": f"scenario {controller}",
-        "sim_s": res.sim_time,
-        "steps": n,
-        "wall_s": res.wall_time,
-        "rtf": res.real_time_factor,
-        "raw_steps_per_s": n / raw,
-        "raw_rtf": n * sim.model.opt.timestep / raw,
-        "ratio": raw / res.wall_time,
-        **replay,
-        "tipped": res.tipped_over,
-    }
+    return _measure(f"scenario {controller}", sim, sc.speed)
 
 
 def video_row() -> dict:

@@ -64,9 +64,15 @@ def test_simulator_uses_the_step_chain_for_hylos():
     assert isinstance(sim._chain_numpy, kin._HylosStepChain)
     rng = np.random.default_rng(9)
     q = np.broadcast_to(VEHICLE.q_nominal, (6, 4, 4)) + rng.uniform(-0.4, 0.4, (6, 4, 4))
-    a, b = sim._chain(q), sim._chain_numpy(q)
-    for name in ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com"):
-        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-15)
+    b = sim._chain_numpy(q)
+    if sim._compiled is not None:  # kinematic_jit.chain_batch (used inside the compiled loop)
+        (M, hinge, leg_mass, total), kernels = sim._compiled[0][:4], sim._compiled[2]
+        out = [np.empty((6, 4, 3)), np.empty((6, 4, 3))]
+        out += [np.empty((6, 4, 4, 3)), np.empty((6, 4, 4, 3)), np.empty((6, 3))]
+        kernels["chain_batch"](np.ascontiguousarray(q), M, hinge, leg_mass, total, *out)
+        names = ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com")
+        for name, got in zip(names, out, strict=True):
+            np.testing.assert_allclose(got, getattr(b, name), rtol=0, atol=1e-15)
 
 
 def test_criteria_pass_equals_evaluate_with_all_wheels_down(monkeypatch):
@@ -121,15 +127,14 @@ def test_criteria_pass_with_mixed_contact_patterns_equals_the_written_out_suppor
 
 
 def test_compiled_plain_steps_equal_the_numpy_steps():
-    """hylos.sim.kinematic_jit.advance (the plain steps between events, compiled) against the
-    NumPy step methods: every log channel to 1e-9 (q, forces) on the two slopes with posture
-    control, the rigid posture resting on tripods there, the paper's contact model and a plane
-    with inclinometer noise."""
+    """hylos.sim.kinematic_jit (the compiled run loop) against the NumPy step methods: every
+    log channel to 1e-9 (q, forces) on the two slopes with posture control, the rigid posture
+    resting on tripods there, the paper's contact model and a plane with inclinometer noise."""
     from hylos.sim.kinematic import KinematicConfig
-    from hylos.sim.kinematic_jit import compiled_advance
+    from hylos.sim.kinematic_jit import compiled_kernels
     from hylos.terrain.plane import PlaneTerrain
 
-    if compiled_advance() is None:
+    if compiled_kernels() is None:
         import pytest
 
         pytest.skip("numba not installed or HYLOS_JIT=0")
@@ -166,10 +171,10 @@ def test_compiled_steps_follow_a_replaced_terrain():
     """The compiled path reads the terrain at each run (review finding: it kept the terrain
     of construction), and the paper's contact model keeps no warm-start state."""
     from hylos.sim.kinematic import KinematicConfig
-    from hylos.sim.kinematic_jit import compiled_advance
+    from hylos.sim.kinematic_jit import compiled_kernels
     from hylos.terrain.plane import PlaneTerrain
 
-    if compiled_advance() is None:
+    if compiled_kernels() is None:
         import pytest
 
         pytest.skip("numba not installed or HYLOS_JIT=0")

@@ -283,41 +283,25 @@ class KinematicSimulator:
         self._steer_slot = slot
         if type(vehicle) is HylosClosedForm:
             self._chain_numpy = _HylosStepChain(vehicle)
-            self._chain = self._hylos_chain
+            self._chain = self._chain_numpy
         else:
             self._chain = self._generic_chain
         self._last_normal: np.ndarray | None = None
         self._compiled = self._compiled_steps()
 
-    def _hylos_chain(self, q: np.ndarray) -> _StepChain:
-        """Hylos' step chain: compiled when available (``hylos.sim.kinematic_jit``), else the
-        NumPy :class:`_HylosStepChain`."""
-        if self._compiled is None:
-            return self._chain_numpy(q)
-        k, (M, hinge, leg_mass, total) = self._compiled[3], self._compiled[1][:4]
-        q = np.ascontiguousarray(q, dtype=float)
-        B = q.shape[0]
-        center, sigma = np.empty((B, 4, 3)), np.empty((B, 4, 3))
-        axis, anchor, com = np.empty((B, 4, 4, 3)), np.empty((B, 4, 4, 3)), np.empty((B, 3))
-        k["chain_batch"](q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com)
-        ch = self._chain_numpy
-        return _StepChain(center, sigma, axis, anchor, ch.slide, com, ch.total)
-
     def _compiled_steps(self) -> tuple | None:
-        """(compiled advance, its constant inputs) when the plain steps between events can run
-        compiled (Hylos' closed form on a plane or profile terrain; hylos.sim.kinematic_jit)."""
-        from hylos.sim.kinematic_jit import compiled_advance, terrain_spec
+        """(constant inputs, terrain spec, compiled kernels) when the run can go compiled
+        (Hylos' closed form on a plane or profile terrain; hylos.sim.kinematic_jit), else None."""
+        from hylos.sim.kinematic_jit import compiled_kernels, terrain_spec
 
         if type(self.vehicle) is not HylosClosedForm or len(self._steer_idx[0]) != 4:
             return None
         spec = terrain_spec(self.terrain)
         if spec is None:
             return None
-        adv = compiled_advance()
-        if adv is None:
+        kernels = compiled_kernels()
+        if kernels is None:
             return None
-        from hylos.sim.kinematic_jit import compiled_kernels
-
         ch = self._chain_numpy
         v = self.vehicle
         consts = (
@@ -332,36 +316,7 @@ class KinematicSimulator:
             float(self.config.contact_tolerance),
             self.config.contact_model == "paper",
         )
-        return adv, consts, spec, compiled_kernels()
-
-    def _advance(self, s: _State, qdot_cmd, steer_cmd, dt: float, nsteps: int, t: float) -> None:
-        """``nsteps`` plain steps in place by the compiled kernel (same as ``_step``)."""
-        adv, consts, (kind, tp, tk, tb, tdm), _ = self._compiled
-        last = self._last_normal
-        if last is None:  # the paper's contact model keeps no warm start: a scratch array
-            last = np.zeros(s.q.shape[:-2] + (4, 3))
-        elif not last.flags.c_contiguous:
-            last = self._last_normal = np.ascontiguousarray(last, dtype=float)
-        try:
-            done = self._advance_call(adv, s, last, qdot_cmd, steer_cmd, dt, nsteps, consts,
-                                      kind, tp, tk, tb, tdm)  # fmt: skip
-        except np.linalg.LinAlgError:
-            done = -1
-        if done < nsteps:
-            at = t if done < 0 else t + done * dt
-            raise SimulationError(
-                f"the kinematic simulation diverged by t = {at:.3f} s (non-finite or singular "
-                "pose); check the terrain and the commands"
-            )
-
-    @staticmethod
-    def _advance_call(adv, s, last, qdot_cmd, steer_cmd, dt, nsteps, consts, *spec) -> int:
-        return adv(
-            s.q, s.pos, s.yaw, s.pitch, s.roll, last,
-            np.ascontiguousarray(qdot_cmd, dtype=float),
-            np.ascontiguousarray(steer_cmd, dtype=float),
-            dt, nsteps, *consts, *spec,
-        )  # fmt: skip
+        return consts, spec, kernels
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
         c = fast_chain(self.vehicle, q)
@@ -415,7 +370,7 @@ class KinematicSimulator:
 
     def _contacts_compiled(self, s: _State, chain, paper: bool) -> tuple[_Contacts, np.ndarray]:
         """:meth:`_contacts` by ``kinematic_jit.contacts_batch`` (the same operations)."""
-        _, consts, (kind, tp, tk, tb, tdm), k = self._compiled
+        consts, (kind, tp, tk, tb, tdm), k = self._compiled
         B = s.pos.shape[0]
         if paper:  # the paper's contact model keeps no warm start: a scratch array
             last = np.zeros((B, 4, 3))
@@ -436,7 +391,7 @@ class KinematicSimulator:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(delta (B, 3) for (z, pitch, roll), in_contact (B, n), predicted gaps (B, n))."""
         if self._compiled is not None:
-            k, tol = self._compiled[3], self._compiled[1][8]
+            k, tol = self._compiled[2], self._compiled[0][8]
             B = s.pos.shape[0]
             delta, pred, w = np.empty((B, 3)), np.empty((B, 4)), np.empty((B, 4))
             k["support_batch"](
@@ -554,17 +509,6 @@ class KinematicSimulator:
         k = self.config.tyre_stiffness
         if k is None:
             k = chain.mass * GRAVITY / (n * self.config.contact_tolerance)
-        if self._compiled is not None:  # kinematic_jit.loads_batch: the same equations
-            B = contact.r.shape[0]
-            out = np.empty((B, n))
-            self._compiled[3]["loads_batch"](
-                np.ascontiguousarray(chain.wheel_axis, dtype=float),
-                np.ascontiguousarray(contact.normal), np.ascontiguousarray(contact.r),
-                np.ascontiguousarray(R), np.ascontiguousarray(chain.com, dtype=float),
-                float(chain.mass), GRAVITY, in_contact.astype(float),
-                np.ascontiguousarray(pred, dtype=float), float(k), out,
-            )  # fmt: skip
-            return out
         frame = contact_frames(chain.wheel_axis, contact.normal)  # (B, n, 3, 3) platform
         L = np.concatenate([-frame, frame @ skew(contact.r)], axis=-1)  # Eq. (4), (B, n, 3, 6)
         w_t = applied_wrench(R, chain.com, chain.mass)
@@ -600,31 +544,6 @@ class KinematicSimulator:
             delta, in_contact, pred = self._support(s, chain, contact, R)
         else:  # computed at this state already (control tick)
             chain, contact, R, (delta, in_contact, pred) = pre
-        if self._compiled is not None:  # kinematic_jit.step_batch: the same operations
-            consts, k = self._compiled[1], self._compiled[3]
-            new = _State(*(np.array(a, dtype=float) for a in (s.q, s.pos, s.yaw, s.pitch, s.roll)))
-            qdot = np.empty(new.q.shape)
-            k["step_batch"](
-                new.q,
-                new.pos,
-                new.yaw,
-                new.pitch,
-                new.roll,
-                np.ascontiguousarray(qdot_cmd, dtype=float),
-                np.ascontiguousarray(steer_cmd, dtype=float),
-                dt,
-                np.ascontiguousarray(contact.r),
-                np.ascontiguousarray(chain.joint_axis),
-                np.ascontiguousarray(chain.joint_anchor),
-                in_contact.astype(float),
-                np.ascontiguousarray(delta),
-                np.ascontiguousarray(R),
-                consts[5],
-                consts[6],
-                consts[7],
-                qdot,
-            )  # fmt: skip  (a non-finite pose is caught by the caller)
-            return new, contact, in_contact, pred, qdot, delta, chain
         # applied joint rates: commands, steering towards its command at its speed limit
         qdot = qdot_cmd.copy()
         legs, slots = self._steer_idx
@@ -740,29 +659,8 @@ class KinematicSimulator:
         if self._compiled is not None:  # the whole loop by control periods, compiled
             rec = self._run_periods(s, v_t, heading, heading_gain, rng, n_steps, sense)
             return self._finish(rec, B, dict(meta or {}, heading_gain=heading_gain), wall0)
-        k = -1
-        while k < n_steps:
-            k += 1
+        for k in range(n_steps + 1):
             t = k * cfg.dt
-            if (
-                self._compiled is not None
-                and (self._last_normal is not None or self.config.contact_model == "paper")
-                and k % self.control_every
-                and k % self.log_every
-                and k < n_steps
-            ):  # plain steps up to the next event, compiled
-                nxt = min(
-                    n_steps,
-                    (k // self.control_every + 1) * self.control_every,
-                    (k // self.log_every + 1) * self.log_every,
-                )
-                for name in ("q", "pos", "yaw", "pitch", "roll"):
-                    a = getattr(s, name)
-                    if not (a.flags.c_contiguous and a.flags.writeable and a.dtype == float):
-                        setattr(s, name, np.array(a, dtype=float))
-                self._advance(s, qdot_cmd, steer_cmd, cfg.dt, nxt - k, t)
-                k = nxt - 1
-                continue
             pre = None
             if k % self.control_every == 0 or k == n_steps:
                 chain = self._chain(s.q)
@@ -823,7 +721,7 @@ class KinematicSimulator:
         tick stays :meth:`PostureController.step`. Same operations, same order; returns the
         recorded channels for :meth:`_finish`."""
         cfg = self.config
-        _, consts, (kind, tp, tk, tb, tdm), kj = self._compiled
+        consts, (kind, tp, tk, tb, tdm), kj = self._compiled
         M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper = consts
         dt, ce, le = cfg.dt, self.control_every, self.log_every
         B = s.pos.shape[0]
@@ -932,15 +830,11 @@ class KinematicSimulator:
                     full["acc"][:] = np.reshape(self.controller._twist_int, (B, 4))
             if k == n_steps:
                 if k % le == 0:  # the final sample: this state and its own contacts
-                    inside = P["in_c"] > 0.5
-                    row = {
-                        "time": np.full(B, t), "position": pos, "yaw": yaw, "pitch": pitch,
-                        "roll": roll, "q": q, "qdot": qdot_cmd, "in_contact": inside,
-                        "gap": np.where(inside, P["gap"], np.maximum(P["gap"], P["pred"])),
-                        "_r": P["r"], "_point": P["point"], **c,
-                    }  # fmt: skip
-                    for key in shapes:
-                        L[key][j] = row[key]
+                    kj["log_row"](
+                        j, t, pos, yaw, pitch, roll, q, qdot_cmd, P["in_c"], P["gap"],
+                        P["pred"], P["r"], P["point"], *(c[key] for key in cmd_keys),
+                        *(L[key] for key in shapes),
+                    )  # fmt: skip
                     j += 1
                 break
             k_end = min(n_steps, (k // ce + 1) * ce)
@@ -949,14 +843,8 @@ class KinematicSimulator:
                 *(P[key] for key in list(pre)[:-1]),
                 M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper,
                 kind, tp, tk, tb, tdm,
-                *(c[key] for key in ("steering_cmd", "p_target", "speed_scale",
-                                     "speed_saturated", "joint_limited", "steering_limited",
-                                     "twist_rate", "load_imbalance")),
-                *(L[key] for key in ("time", "position", "yaw", "pitch", "roll", "q", "qdot",
-                                     "in_contact", "gap", "_r", "_point", "steering_cmd",
-                                     "p_target", "speed_scale", "speed_saturated",
-                                     "joint_limited", "steering_limited", "twist_rate",
-                                     "load_imbalance")),
+                *(c[key] for key in cmd_keys),
+                *(L[key] for key in shapes),
                 j,
             )  # fmt: skip
             if k_done < k_end:
@@ -976,7 +864,7 @@ class KinematicSimulator:
         applies (``PostureController._jit``; a constant target), else None."""
         ctl = self.controller
         k = getattr(ctl, "_jit", None)
-        if k is None or "run_full" not in self._compiled[3] or ctl._jit_for != ctl._jit_key():
+        if k is None or "run_full" not in self._compiled[2] or ctl._jit_for != ctl._jit_key():
             return None
         from hylos.control.controller import TargetInput
         from hylos.control.fast import COND_MAX, STEERING_TOL

@@ -1,18 +1,18 @@
-"""Plain steps of the kinematic simulator for Hylos, compiled with numba (same equations).
+"""The kinematic simulator's run loop for Hylos, compiled with numba (same equations).
 
 :class:`hylos.sim.kinematic.KinematicSimulator` steps a batch of runs with NumPy calls on
 (B, 4, 3) arrays; for one run those calls, not the arithmetic, set the cost (~0.5 ms per
-100 Hz step). Between its events (control ticks, logged samples) a step is always the same:
-the leg chain (Eq. B-1, B-5), the disk contacts on the true terrain (DESIGN slip 7, two normal
-passes warm-started from the previous step), the least-squares support correction of
-(z, pitch, roll) with the three-wheel fallback, the rolling twist of Eq. (7) by least squares,
-and the pose integration with the Euler-rate map inverted (Eq. A-2). :func:`advance` runs
-``nsteps`` such steps for every run in one compiled call, operation for operation as the
-NumPy methods ``_chain``, ``_contacts``, ``_support``, ``_twist`` and ``_step``: one step
-agrees to ~3e-15, whole logs to ~1e-12 (rounding amplified by the closed loop; the tests
-check 1e-9). The batch entry points (``chain_batch``, ``contacts_batch``, ``support_batch``,
-``step_batch``, ``loads_batch``) serve the simulator's event steps with the same per-run
-functions.
+100 Hz step). Here the same step is written per run: the leg chain (Eq. B-1, B-5), the disk
+contacts on the true terrain (DESIGN slip 7, two normal passes warm-started from the previous
+step), the least-squares support correction of (z, pitch, roll) with the three-wheel
+fallback, the rolling twist of Eq. (7) by least squares, the pose integration with the
+Euler-rate map inverted (Eq. A-2) and the sensed loads of Eq. (13), following operation for
+operation the NumPy methods ``_chain``, ``_contacts``, ``_support``, ``_twist``, ``_step`` and
+``_sensed_loads``: one step agrees to ~3e-15, whole logs to ~1e-12 (rounding amplified by the
+closed loop; the tests check 1e-9). :func:`run_full` runs the whole loop of ``run_batch``
+with the controller's compiled tick inside; :func:`period_begin` / :func:`period_run` serve
+ticks that the compiled controller declines; ``contacts_batch`` and ``support_batch`` also
+serve the initial placement.
 
 Terrains: :class:`~hylos.terrain.plane.PlaneTerrain` and
 :class:`~hylos.terrain.profile.ProfileTerrain` (``two_slopes``), described by
@@ -440,87 +440,6 @@ def _step_run(
     return True
 
 
-def advance(
-    q,
-    pos,
-    yaw,
-    pitch,
-    roll,
-    last_n,
-    qdot_cmd,
-    steer_cmd,
-    dt,
-    nsteps,
-    M,
-    hinge,
-    leg_mass,
-    total,
-    rw,
-    steer_rate,
-    q_lower,
-    q_upper,
-    tol,
-    paper_model,
-    kind,
-    tp,
-    tk,
-    tb,
-    tdm,
-) -> int:
-    """``nsteps`` plain steps of B runs, in place: q (B, 4, 4), pos (B, 3), yaw, pitch, roll
-    (B,), last_n (B, 4, 3) warm-start normals (world), under the held commands qdot_cmd (B, 4, 4)
-    [rad/s] and steer_cmd (B, 4) [rad]. Returns ``nsteps``, or the index of the step at which
-    the first diverging run (in run order) got a non-finite pose (the caller raises; later runs
-    are then not advanced). Units: m, rad, s."""
-    B = q.shape[0]
-    center = np.empty((4, 3))
-    sigma = np.empty((4, 3))
-    axis = np.empty((4, 4, 3))
-    anchor = np.empty((4, 4, 3))
-    com = np.empty(3)
-    R = np.empty((3, 3))
-    cw = np.empty((4, 3))
-    sw = np.empty((4, 3))
-    n = np.empty((4, 3))
-    nn = np.empty(3)
-    point = np.empty((4, 3))
-    gap = np.empty(4)
-    Jg = np.empty((4, 3))
-    JtJ = np.empty((3, 3))
-    Jtg = np.empty(3)
-    delta = np.empty(3)
-    pred = np.empty(4)
-    dk = np.empty((4, 3))
-    pred_k = np.empty((4, 4))
-    in_c = np.empty(4)
-    r = np.empty((4, 3))
-    qdot = np.empty((4, 4))
-    u = np.empty((4, 3))
-    K = np.empty((3, 3))
-    rhs = np.empty(3)
-    om = np.empty(3)
-    pts = np.empty(15)
-    kept = np.empty(3, dtype=np.int64)
-    for bi in range(B):
-        for step in range(nsteps):
-            _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
-            _contacts_run(
-                pos, yaw, pitch, roll, bi, center, sigma, last_n, rw, paper_model,
-                kind, tp, tk, tb, tdm, R, cw, sw, n, nn, point, gap, r,
-            )  # fmt: skip
-            _support_run(
-                pos, yaw, pitch, bi, point, n, gap, com, R, tol,
-                Jg, JtJ, Jtg, delta, pred, dk, pred_k, in_c, om, kept,
-            )  # fmt: skip
-            ok = _step_run(
-                q, pos, yaw, pitch, roll, bi, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c,
-                delta, R, steer_rate, q_lower, q_upper, qdot, u, K, rhs, om,
-            )  # fmt: skip
-            if not ok:
-                return step
-    return nsteps
-
-
 def _compile():
     """{name: compiled function} of this module's entry points, or None (no numba, or
     HYLOS_JIT=0)."""
@@ -543,7 +462,7 @@ def _compile():
     ):
         g[name] = numba.njit(**opts)(g[name])
     names = ("chain_batch", "contacts_batch", "support_batch", "step_batch", "loads_batch")
-    names += ("advance", "period_begin", "period_run")
+    names += ("log_row", "period_begin", "period_run")
     for name in names:  # in order: the period functions call the batch ones
         g[name] = numba.njit(**opts)(g[name])
     out = {name: g[name] for name in names}
@@ -591,12 +510,6 @@ def compiled_kernels() -> dict | None:
     if not _COMPILED:
         _COMPILED.append(_compile())
     return _COMPILED[0]
-
-
-def compiled_advance():
-    """The compiled :func:`advance`, or None."""
-    k = compiled_kernels()
-    return None if k is None else k["advance"]
 
 
 # --- batch entry points for the simulator's event steps (the same per-run functions) ---------
@@ -746,6 +659,37 @@ def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out
                 out[bi, i] = 0.0
 
 
+def log_row(
+    j, t, pos, yaw, pitch, roll, q, qdot, in_c, gap, pred, r, point,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+):  # fmt: skip
+    """Write log row j (``KinematicSimulator._record``): pose, joints, applied rates, contacts
+    (a lifted wheel's gap is the larger of its own and the support's prediction) and the held
+    command ``c_*`` of every run."""
+    for bi in range(pos.shape[0]):
+        L_time[j, bi] = t
+        L_pos[j, bi] = pos[bi]
+        L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw[bi], pitch[bi], roll[bi]
+        L_q[j, bi] = q[bi]
+        L_qdot[j, bi] = qdot[bi]
+        for i in range(4):
+            inside = in_c[bi, i] > 0.5
+            L_inc[j, bi, i] = inside
+            L_gap[j, bi, i] = gap[bi, i] if inside else max(gap[bi, i], pred[bi, i])
+        L_r[j, bi] = r[bi]
+        L_point[j, bi] = point[bi]
+        L_steer[j, bi] = c_steer[bi]
+        L_pt[j, bi] = c_pt[bi]
+        L_scale[j, bi] = c_scale[bi]
+        L_sat[j, bi] = c_sat[bi]
+        L_jlim[j, bi] = c_jlim[bi]
+        L_slim[j, bi] = c_slim[bi]
+        L_tw[j, bi] = c_tw[bi]
+        L_imb[j, bi] = c_imb[bi]
+
+
 # --- a whole control period in one call (the run loop of KinematicSimulator.run_batch) -------
 def period_begin(
     q, pos, yaw, pitch, roll, last_n, M, hinge, leg_mass, total, rw, paper_model,
@@ -817,36 +761,15 @@ def period_run(
                 pos_l, yaw_l, pitch_l, roll_l, center, sigma, last_n, rw, paper_model,
                 kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l,
             )  # fmt: skip
-            for bi in range(B):
-                L_time[j, bi] = k * dt
-                L_pos[j, bi] = pos_l[bi]
-                L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw_l[bi], pitch_l[bi], roll_l[bi]
-                L_q[j, bi] = q_old[bi]
-                L_qdot[j, bi] = qdot[bi]
-                for i in range(4):
-                    inside = in_c[bi, i] > 0.5
-                    L_inc[j, bi, i] = inside
-                    L_gap[j, bi, i] = gap_l[bi, i] if inside else max(gap_l[bi, i], pred[bi, i])
-                L_r[j, bi] = r_l[bi]
-                L_point[j, bi] = point_l[bi]
-                L_steer[j, bi] = c_steer[bi]
-                L_pt[j, bi] = c_pt[bi]
-                L_scale[j, bi] = c_scale[bi]
-                L_sat[j, bi] = c_sat[bi]
-                L_jlim[j, bi] = c_jlim[bi]
-                L_slim[j, bi] = c_slim[bi]
-                L_tw[j, bi] = c_tw[bi]
-                L_imb[j, bi] = c_imb[bi]
+            log_row(
+                j, k * dt, pos_l, yaw_l, pitch_l, roll_l, q_old, qdot, in_c, gap_l, pred, r_l,
+                point_l, c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+                L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+                L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+            )  # fmt: skip
             j += 1
         if not ok:
             return j, k
-        for bi in range(B):
-            if not (
-                math.isfinite(pos[bi, 0])
-                and math.isfinite(pos[bi, 1])
-                and math.isfinite(pos[bi, 2])
-            ):
-                return j, k
     return j, k_end
 
 
@@ -930,26 +853,12 @@ def run_full(
                 c_imb[:] = 0.0
         if k == n_steps:
             if k % log_every == 0:  # the final sample: this state and its own contacts
-                for bi in range(B):
-                    L_time[j, bi] = k * dt
-                    L_pos[j, bi] = pos[bi]
-                    L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw[bi], pitch[bi], roll[bi]
-                    L_q[j, bi] = q[bi]
-                    L_qdot[j, bi] = qdot_cmd[bi]
-                    for i in range(4):
-                        inside = in_c[bi, i] > 0.5
-                        L_inc[j, bi, i] = inside
-                        L_gap[j, bi, i] = gap[bi, i] if inside else max(gap[bi, i], pred[bi, i])
-                    L_r[j, bi] = r[bi]
-                    L_point[j, bi] = point[bi]
-                    L_steer[j, bi] = c_steer[bi]
-                    L_pt[j, bi] = c_pt[bi]
-                    L_scale[j, bi] = c_scale[bi]
-                    L_sat[j, bi] = c_sat[bi]
-                    L_jlim[j, bi] = c_jlim[bi]
-                    L_slim[j, bi] = c_slim[bi]
-                    L_tw[j, bi] = c_tw[bi]
-                    L_imb[j, bi] = c_imb[bi]
+                log_row(
+                    j, k * dt, pos, yaw, pitch, roll, q, qdot_cmd, in_c, gap, pred, r, point,
+                    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+                    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r,
+                    L_point, L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+                )  # fmt: skip
                 j += 1
             return 0, k, j
         k_end = min(n_steps, (k // control_every + 1) * control_every)
