@@ -211,3 +211,41 @@ def test_mujoco_tilted_plane_matches_plane_terrain():
     xy = np.random.default_rng(0).uniform(-2, 2, (200, 2))
     _, z = _mujoco_heights(plane, xy)
     np.testing.assert_allclose(z, plane.height(xy), atol=1e-9)
+
+
+@pytest.mark.parametrize("interpolation", ["bilinear", "triangles"])
+@pytest.mark.parametrize("outside", ["raise", "clamp"])
+def test_few_point_normals_equal_the_array_path(interpolation, outside):
+    """A control tick asks for one normal per wheel: up to 8 points take a plain-float path,
+    which must give the array path's numbers bitwise (random points, grid nodes, cell edges
+    and the far corner), and leave points outside the grid to the array path's policy."""
+    from hylos.terrain.base import normal_from_gradient
+
+    rng = np.random.default_rng(3)
+    hf = HeightfieldTerrain(
+        rng.normal(size=(7, 9)) * 0.3,
+        (0.04, 0.05),
+        (-0.1, 0.2),
+        interpolation=interpolation,
+        outside=outside,
+    )
+    (xa, xb), (ya, yb) = hf.extent
+    for n in range(1, 9):
+        for _ in range(40):
+            pts = np.column_stack([rng.uniform(xa, xb, n), rng.uniform(ya, yb, n)])
+            pts[0] = [xa + 0.04 * rng.integers(0, 9), ya + 0.05 * rng.integers(0, 7)]  # a node
+            if n > 1:
+                pts[1] = [xb, yb]
+            _, gx, gy = hf._height_and_gradient(pts)
+            np.testing.assert_array_equal(hf.normal(pts), normal_from_gradient(gx, gy))
+            pts3 = np.column_stack([pts, rng.normal(size=n)])  # (n, 3) queries too
+            np.testing.assert_array_equal(hf.normal(pts3), normal_from_gradient(gx, gy))
+    off = np.array([[xa + 0.01, ya + 0.01], [xb + 0.5, ya + 0.01]])
+    if outside == "raise":
+        with pytest.raises(InvalidParameterError, match="outside the heightfield"):
+            hf.normal(off)
+    else:
+        _, gx, gy = hf._height_and_gradient(off)
+        np.testing.assert_array_equal(hf.normal(off), normal_from_gradient(gx, gy))
+    with pytest.raises(InvalidParameterError, match="NaN"):
+        hf.normal(np.array([[np.nan, ya]]))

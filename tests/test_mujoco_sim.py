@@ -530,3 +530,78 @@ def test_contact_settings_jacobian_reaches_the_model():
     assert sim.model.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
     with pytest.raises(InvalidParameterError, match="jacobian"):
         ContactSettings(jacobian="fast")
+
+
+def test_log_sensors_copy_the_frames_and_com_of_their_instant():
+    """The log reads the wheel and platform frames and the COM from sensordata rows: after
+    steps they equal mjData's xpos, xmat (axes = its columns) and subtree_com bitwise."""
+    from hylos.terrain.heightfield import asymmetric_irregular
+
+    sim = hylos_simulation(asymmetric_irregular(), SimConfig(duration=0.2, speed=0.3))
+    sim.reset()
+    m, d, mp = sim.model, sim.data, sim.map
+    sim._apply_command(make_controller("none", VEHICLE).command(sim.measure(0, 0.3, False)), False)
+    mujoco.mj_step(m, d, nstep=37)
+    s = d.sensordata
+    for w, b in enumerate(mp.wheel_bodies):
+        a = mp.wheel_pos_adr[w]
+        np.testing.assert_array_equal(s[a : a + 3], d.xpos[b])
+        a = mp.wheel_axes_adr[w]
+        np.testing.assert_array_equal(s[a : a + 9].reshape(3, 3).T.ravel(), d.xmat[b])
+    a = mp.platform_axes_adr
+    np.testing.assert_array_equal(s[a : a + 9].reshape(3, 3).T.ravel(), d.xmat[mp.platform_body])
+    np.testing.assert_array_equal(s[mp.com_adr : mp.com_adr + 3], d.subtree_com[mp.root_body])
+    assert abs(d.xmat[mp.wheel_bodies]).min() < 0.99  # a real rotation, not the identity
+
+
+def test_tipping_run_ends_at_the_same_sample_with_and_without_rollout_stretches():
+    """A rigid tip-over on a 40 deg side slope, stopped by the roll limit at a log sample
+    inside a control period: the stretched loop (mujoco.rollout between ticks, samples from
+    its rows) ends at the same sample, with the same log and reason, as the step-by-step
+    reference loop."""
+    q, pose, terrain = nominal_on_slope(VEHICLE, math.radians(40), math.pi / 2)
+    cfg = SimConfig(duration=3.0, yaw=math.pi / 2, safety=SafetyLimits(max_roll=math.radians(60)))
+    runs = []
+    for reference in (True, False):
+        sim = hylos_simulation(terrain, cfg, "none")
+        sim._reference_loop = reference
+        runs.append(sim.run())
+    ref, new = runs
+    assert ref.tipped_over and new.tipped_over and new.reason == ref.reason
+    assert "roll" in ref.reason
+    t_tip = float(ref.reason.split("t = ")[1].split(" s")[0])
+    assert round(t_tip / 0.1, 6) % 1 != 0  # between two ticks (the case this test is about)
+    assert len(new.t) == len(ref.t)
+    for name, arr in _result_arrays(ref).items():
+        np.testing.assert_array_equal(_result_arrays(new)[name], arr, err_msg=name)
+
+
+def test_a_capacity_warning_inside_a_stretch_replays_it_step_by_step():
+    """When MuJoCo warns inside a rollout stretch (the rollout stops at any warning), the
+    stretch is undone and stepped again one call at a time: the log equals the reference
+    loop's. The undone stretch's counts are dropped (a real capacity warning recurs in the
+    replay and is counted there; this injected one does not, so none is left)."""
+    from hylos.terrain.heightfield import asymmetric_irregular
+
+    cfg = SimConfig(duration=0.8, speed=0.3)
+    ref_sim = hylos_simulation(asymmetric_irregular(), cfg, "suboptimal")
+    ref_sim._reference_loop = True
+    ref = ref_sim.run()
+    sim = hylos_simulation(asymmetric_irregular(), cfg, "suboptimal")
+    sim._prepare_rollout(50)
+    roller = sim._roller
+    calls = []
+
+    class Flaky:
+        def rollout(self, *args, **kwargs):
+            roller.rollout(*args, **kwargs)
+            calls.append(sim.data.time)
+            if len(calls) == 3:  # the third stretch "warns"
+                sim.data.warning[mujoco.mjtWarning.mjWARN_CONTACTFULL].number += 1
+
+    sim._roller = Flaky()
+    new = sim.run()
+    assert len(calls) == 3  # stretches after the warning are stepped, not rolled out
+    assert new.warnings == ref.warnings == ()
+    for name, arr in _result_arrays(ref).items():
+        np.testing.assert_array_equal(_result_arrays(new)[name], arr, err_msg=name)

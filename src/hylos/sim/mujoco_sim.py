@@ -52,6 +52,7 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
+import mujoco.rollout  # noqa: E402
 
 from hylos.criteria.stability import stability_margin, tipover_angles  # noqa: E402
 from hylos.errors import InvalidParameterError, SimulationError  # noqa: E402
@@ -546,6 +547,49 @@ class ModelMap:
     wheel_geoms: np.ndarray
     force_sensor_adr: np.ndarray
     terrain_geom: int
+    #: sensordata addresses of the log's kinematics (``LOG_SENSORS``): per wheel body its
+    #: origin (3) and frame axes (9, x then y then z axis = the columns of ``xmat``); the
+    #: platform's frame axes (9); the whole vehicle's centre of mass (3), all in world
+    wheel_pos_adr: np.ndarray
+    wheel_axes_adr: np.ndarray
+    platform_axes_adr: int
+    com_adr: int
+
+
+_AXIS_SENSORS = (
+    ("xaxis", mujoco.mjtSensor.mjSENS_FRAMEXAXIS),
+    ("yaxis", mujoco.mjtSensor.mjSENS_FRAMEYAXIS),
+    ("zaxis", mujoco.mjtSensor.mjSENS_FRAMEZAXIS),
+)
+
+
+def _add_frame_sensors(spec: mujoco.MjSpec, prefix: str, body: str, *, position: bool) -> None:
+    """Sensors copying a body frame's origin (``xpos``, if ``position``) and axes (the columns
+    of ``xmat``) into sensordata, in world: MuJoCo computes them in the same forward pass as
+    the contact-force sensors, so a logged sensordata row carries the kinematics of its own
+    instant (the run loop logs whole rows, see :meth:`MujocoSimulation.run`)."""
+    xbody = mujoco.mjtObj.mjOBJ_XBODY  # the body frame (mjOBJ_BODY would be the inertial frame)
+    if position:
+        spec.add_sensor(
+            name=f"{prefix}_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=xbody, objname=body
+        )
+    for suffix, kind in _AXIS_SENSORS:
+        spec.add_sensor(name=f"{prefix}_{suffix}", type=kind, objtype=xbody, objname=body)
+
+
+def _add_log_sensors(spec: mujoco.MjSpec, vehicle: Vehicle, wheel_bodies: list[str]) -> None:
+    for leg, body in zip(vehicle.leg_names, wheel_bodies, strict=True):
+        _add_frame_sensors(spec, f"{leg}_wheel_log", body, position=True)
+
+
+def _root_body_name(spec: mujoco.MjSpec, body: str) -> str:
+    """The name of the top body (child of the world) above ``body``."""
+    b = spec.body(body)
+    while b.parent is not None and b.parent.name != "world":
+        b = b.parent
+    if not b.name:
+        b.name = "vehicle_root"
+    return b.name
 
 
 def _collision_wheel_geoms(spec: mujoco.MjSpec, body_name: str) -> list:
@@ -631,6 +675,17 @@ def build_simulation_model(
             objname=gname,
             intprm=[3, 3, 1],  # data found|force, reduce netforce, num 1
         )
+    if spec.body(platform_body) is None:
+        raise InvalidParameterError(f"platform body {platform_body!r} is not in the model")
+    _add_log_sensors(spec, vehicle, [body_of[wheel_joint[i]] for i in range(vehicle.n_legs)])
+    _add_frame_sensors(spec, "platform_log", platform_body, position=False)
+    root_name = _root_body_name(spec, platform_body)
+    spec.add_sensor(
+        name="vehicle_com_log",
+        type=mujoco.mjtSensor.mjSENS_SUBTREECOM,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+        objname=root_name,
+    )
     if faults.payload_mass > 0:
         spec.body(platform_body).add_body(
             name="payload",
@@ -701,6 +756,17 @@ def build_simulation_model(
         ]
     )
     tg = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "terrain")
+
+    def sadr_of(name: str) -> int:
+        return int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)])
+
+    wheel_pos_adr = np.array([sadr_of(f"{leg}_wheel_log_pos") for leg in vehicle.leg_names])
+    wheel_axes_adr = np.array([sadr_of(f"{leg}_wheel_log_xaxis") for leg in vehicle.leg_names])
+    platform_axes_adr = sadr_of("platform_log_xaxis")
+    for leg in list(vehicle.leg_names) + [None]:
+        base = "platform_log" if leg is None else f"{leg}_wheel_log"
+        a = sadr_of(f"{base}_xaxis")
+        assert sadr_of(f"{base}_yaxis") == a + 3 and sadr_of(f"{base}_zaxis") == a + 6
     if tyre is not None:
         quarter = float(np.sum(model.body_mass)) / vehicle.n_legs
         for i, gname in enumerate(wheel_geom_names):
@@ -718,6 +784,10 @@ def build_simulation_model(
         wheel_geoms=wg,
         force_sensor_adr=sadr,
         terrain_geom=tg,
+        wheel_pos_adr=wheel_pos_adr,
+        wheel_axes_adr=wheel_axes_adr,
+        platform_axes_adr=platform_axes_adr,
+        com_adr=sadr_of("vehicle_com_log"),
     )
     return model, mapping, spec
 
@@ -918,6 +988,13 @@ class MujocoSimulation:
         self._faulty_actuators = bool(faults.stuck_joints or faults.slowed_joints)
         self._valid = self.map.joint_qpos >= 0
         self._warn_counts = None
+        self._roller = None  # mujoco.rollout.Rollout, made on first use
+        self._rollout_buffers: dict = {}
+        #: where qpos sits in an mjSTATE_FULLPHYSICS state vector (after the time)
+        self._state_qpos = slice(
+            mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME),
+            mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME) + self.model.nq,
+        )
         self._resets = 0
         self._normals_key: tuple | None = None
         act = self.map.actuator
@@ -1119,15 +1196,92 @@ class MujocoSimulation:
         u /= np.linalg.norm(u, axis=-1, keepdims=True)
         return centre - self.vehicle.wheel_radius[:, None] * u, n
 
+    def _prepare_rollout(self, max_steps: int) -> None:
+        """Buffers for :meth:`_rollout` stretches of up to ``max_steps`` physics steps."""
+        m = self.model
+        full = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        ns = mujoco.mj_stateSize(m, full)
+        b = self._rollout_buffers
+        if b.get("max_steps", 0) < max_steps or b.get("nstate") != ns:
+            b.update(
+                max_steps=max_steps,
+                nstate=ns,
+                state0=np.empty((1, ns)),
+                warmstart0=np.empty((1, m.nv)),
+                control=np.empty((1, max_steps, m.nu)),
+                state=np.empty((1, max_steps, ns)),
+                sensordata=np.empty((1, max_steps, m.nsensordata)),
+                # the wheel-load sums (run loop): the contiguous block of the force sensors
+                acc=np.empty((max_steps + 1, int(np.ptp(self._force_idx)) + 1)),
+            )
+        if self._roller is None:
+            self._roller = mujoco.rollout.Rollout(nthread=0)  # on this thread, no pool
+
+    def _rollout(
+        self, nstep: int, span: tuple[float, float]
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Advance ``nstep`` physics steps under the current ``ctrl`` with one
+        ``mujoco.rollout`` call, on this simulation's own mjData (so it ends exactly where
+        ``mj_step(..., nstep)`` would: same state and warm start, bitwise).
+
+        Returns (states (nstep, nstate) as mjSTATE_FULLPHYSICS after each step, sensordata
+        (nstep, nsensordata) of each step), views valid until the next call; ``None`` if MuJoCo
+        raised a capacity warning (the rollout stops at any warning): the state is then put back
+        and the caller steps the stretch itself. A divergence raises :class:`SimulationError`.
+        """
+        m, d, b = self.model, self.data, self._rollout_buffers
+        full = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        state0, warm0 = b["state0"], b["warmstart0"]
+        mujoco.mj_getState(m, d, state0[0], full)
+        warm0[0] = d.qacc_warmstart
+        control = b["control"][:, :nstep]
+        control[0] = d.ctrl
+        states = b["state"][:, :nstep]
+        sens = b["sensordata"][:, :nstep]
+        counts = self._warnings_view()
+        saved = counts.copy()
+        if saved.any():
+            self._check_warnings(span)  # flagged since the last stretch
+        self._roller.rollout(
+            [m],
+            [d],
+            state0,
+            control,
+            control_spec=int(mujoco.mjtState.mjSTATE_CTRL),
+            skip_checks=True,
+            nstep=nstep,
+            initial_warmstart=warm0,
+            state=states,
+            sensordata=sens,
+        )
+        # the rollout clears mjData's warning counters before it starts: add the run's back
+        fresh = counts.copy()
+        counts[:] = saved + fresh
+        if fresh.any():
+            self._check_warnings(span)  # a divergence raises
+            mujoco.mj_setState(m, d, state0[0], full)  # a capacity warning: undo the stretch
+            d.qacc_warmstart[:] = warm0[0]
+            counts[:] = saved
+            return None
+        if not np.isfinite(states).all():
+            raise SimulationError(
+                f"MuJoCo state is not finite between t = {span[0]:.4f} and {span[1]:.4f} s"
+            )
+        return states[0], sens[0]
+
+    def _warnings_view(self) -> np.ndarray:
+        """mjData's warning counters (a live view)."""
+        if self._warn_counts is None:
+            self._warn_counts = self.data.warning.number
+        return self._warn_counts
+
     def _check_warnings(self, span: tuple[float, float] | None = None) -> None:
         """Raise :class:`SimulationError` if MuJoCo reported a divergence in the last chunk.
 
         ``span`` = (start, end) [s] of that chunk on the run's clock (MuJoCo resets the state,
         time included, when it diverges, so ``data.time`` no longer says when it happened).
         """
-        counts = self._warn_counts  # a live view of mjData's warning counters
-        if counts is None:
-            counts = self._warn_counts = self.data.warning.number
+        counts = self._warnings_view()
         if not (counts[_DIV0] or counts[_DIV1] or counts[_DIV2]):
             return
         w = self.data.warning
@@ -1191,7 +1345,6 @@ class MujocoSimulation:
             self._apply_command(hold.command(self.measure(0.0, 0.0, False)), False)
             mujoco.mj_step(m, d, nstep=n_settle)
             self._check_warnings((-cfg.settle_time, 0.0))
-        t_start = d.time
         n_total = int(round(cfg.duration / dt))
         n_ctrl = max(1, int(round(1.0 / (cfg.control_rate * dt))))
         n_log = max(1, int(round(1.0 / (cfg.log_rate * dt))))
@@ -1200,11 +1353,9 @@ class MujocoSimulation:
         nb = len(self.map.wheel_bodies)
         log_t = np.empty(k_log)
         log_qpos = np.empty((k_log, m.nq))
+        # whole sensordata rows: the contact forces and the log's kinematics (LOG sensors of
+        # build_simulation_model: wheel and platform frames, COM), all of one instant
         log_sens = np.empty((k_log, m.nsensordata))
-        log_xpos = np.empty((k_log, nb, 3))
-        log_xmat = np.empty((k_log, nb, 9))
-        log_pmat = np.empty((k_log, 9))
-        log_com = np.empty((k_log, 3))
         log_grav = np.empty((k_log, 3))
         log_meas = np.empty((k_log, 2))
         log_cmd = np.zeros((k_log, nl, nj))
@@ -1216,9 +1367,8 @@ class MujocoSimulation:
             frame_steps = list(np.round(frame_times / dt).astype(int))
         else:
             frame_steps = []
-        wb = self.map.wheel_bodies
         pb = self.map.platform_body
-        rb = self.map.root_body
+        pa = self.map.platform_axes_adr
         qa = self.map.joint_qpos
         cmd = np.zeros((nl, nj))
         meas = (0.0, 0.0)
@@ -1229,21 +1379,37 @@ class MujocoSimulation:
         fidx = self._force_idx
         force_sum = np.zeros(len(fidx))
         force_n = 0
-        # the sum runs on one contiguous view of sensordata covering the force sensors (no
-        # per-step fancy indexing or allocation); elementwise the same additions, so the same
-        # floating-point result as summing sensordata[fidx] at each step
+        # the sum runs on one contiguous block of sensordata covering the force sensors (no
+        # per-step fancy indexing or allocation); elementwise the same additions in the same
+        # order, so the same floating-point result as summing sensordata[fidx] step by step
         f_lo, f_hi = int(fidx.min()), int(fidx.max()) + 1
         sens_block = d.sensordata[f_lo:f_hi]
         block_sum = np.zeros(f_hi - f_lo)
         block_idx = fidx - f_lo
         reference = self._reference_loop
+        # the physics between two events (control tick, video frame, end) runs as one
+        # mujoco.rollout call that records every step's state and sensordata in C; the log
+        # samples inside it are read from those rows (the reference loop, tests only, steps
+        # one mj_step per call and logs from mjData)
+        chunked = not reference
+        if chunked:
+            self._prepare_rollout(n_ctrl)
         mj_step = mujoco.mj_step
+        sl = cfg.safety
         tipped, reason = False, "completed"
         k = 0
         step = 0
         next_ctrl, next_log = 0, 0
         fi = 0
         faults = self.config.faults
+
+        def tip_reason(t: float, roll: float, pitch: float) -> str:
+            return (
+                f"tipped over at t = {t:.2f} s: roll {math.degrees(roll):.1f} deg, "
+                f"pitch {math.degrees(pitch):.1f} deg past the limits "
+                f"({math.degrees(sl.max_roll):.0f}, {math.degrees(sl.max_pitch):.0f} deg)"
+            )
+
         try:
             while True:
                 t = step * dt
@@ -1251,10 +1417,6 @@ class MujocoSimulation:
                     log_t[k] = t
                     log_qpos[k] = d.qpos
                     log_sens[k] = d.sensordata
-                    log_xpos[k] = d.xpos[wb]
-                    log_xmat[k] = d.xmat[wb]
-                    log_pmat[k] = d.xmat[pb]
-                    log_com[k] = d.subtree_com[rb]
                     log_grav[k] = m.opt.gravity
                     log_meas[k] = meas
                     log_cmd[k] = cmd
@@ -1267,15 +1429,9 @@ class MujocoSimulation:
                     u2 = -(r_[2] * g_[0] + r_[5] * g_[1] + r_[8] * g_[2])
                     roll = math.atan2(u1, u2)  # attitude_from_up in plain floats
                     pitch = math.atan2(-u0, math.hypot(u1, u2))
-                    sl = cfg.safety
                     if abs(roll) > sl.max_roll or abs(pitch) > sl.max_pitch:
-                        tipped = True
-                        reason = (
-                            f"tipped over at t = {t:.2f} s: roll {math.degrees(roll):.1f} deg, "
-                            f"pitch {math.degrees(pitch):.1f} deg past the limits "
-                            f"({math.degrees(sl.max_roll):.0f}, "
-                            f"{math.degrees(sl.max_pitch):.0f} deg)"
-                        )
+                        if not tipped:
+                            tipped, reason = True, tip_reason(t, roll, pitch)
                         if sl.stop_on_tipover:
                             break
                 if fi < len(frame_steps) and step == frame_steps[fi]:
@@ -1316,9 +1472,57 @@ class MujocoSimulation:
                         below_since = None
                     if progress is not None:
                         progress(t, cfg.duration)
-                nxt = min(next_ctrl, next_log, n_total)
+                nxt = min(next_ctrl, n_total)
                 if fi < len(frame_steps):
                     nxt = min(nxt, frame_steps[fi])
+                nstep = nxt - step
+                rows = self._rollout(nstep, (step * dt, nxt * dt)) if chunked and nstep else None
+                if rows is not None:
+                    st, sd = rows
+                    if next_log < nxt:
+                        # the log samples strictly inside the stretch (one at its end is
+                        # logged from mjData at the top of the loop, like the first)
+                        r = slice(next_log - step - 1, nstep - 1, n_log)  # their rows
+                        c = len(range(r.start, r.stop, n_log))
+                        g = m.opt.gravity
+                        axes = sd[r, pa : pa + 9].reshape(c, 3, 3)  # rows: the axes of R
+                        up = -(axes @ g)  # -R^T g, as above
+                        roll_s = np.arctan2(up[:, 1], up[:, 2])
+                        pitch_s = np.arctan2(-up[:, 0], np.hypot(up[:, 1], up[:, 2]))
+                        bad = (np.abs(roll_s) > sl.max_roll) | (np.abs(pitch_s) > sl.max_pitch)
+                        stop = False
+                        if bad.any():
+                            i = int(np.argmax(bad))
+                            if not tipped:
+                                t_i = (next_log + i * n_log) * dt
+                                tipped, reason = True, tip_reason(t_i, roll_s[i], pitch_s[i])
+                            if sl.stop_on_tipover:
+                                c, stop = i + 1, True
+                                r = slice(r.start, r.start + i * n_log + 1, n_log)
+                        sel = slice(k, k + c)
+                        log_t[sel] = np.arange(next_log, next_log + c * n_log, n_log) * dt
+                        log_qpos[sel] = st[r, self._state_qpos]
+                        log_sens[sel] = sd[r]
+                        log_grav[sel] = g
+                        log_meas[sel] = meas
+                        log_cmd[sel] = cmd
+                        k += c
+                        next_log += c * n_log
+                        if stop:
+                            step = nxt
+                            break
+                    if averaging:
+                        acc = self._rollout_buffers["acc"][: nstep + 1]
+                        acc[0] = block_sum
+                        acc[1:] = sd[:, f_lo:f_hi]
+                        np.cumsum(acc, axis=0, out=acc)  # sequential, as step by step
+                        block_sum[:] = acc[nstep]
+                        force_n += nstep
+                    step = nxt
+                    continue
+                if rows is None and chunked and nstep:
+                    chunked = False  # _rollout declined (capacity warning): step from here
+                nxt = min(nxt, next_log)
                 nstep = nxt - step
                 if nstep > 0:
                     if averaging and reference:
@@ -1345,25 +1549,32 @@ class MujocoSimulation:
             if renderer is not None:
                 writer.close()
                 renderer.close()
-        wall = time.perf_counter() - wall0
-        del t_start
-        # --- post-processing, vectorised over the log -------------------------------------------
+        # the log's kinematics from its sensordata rows (wall time counts this work: it used to
+        # be done during the run)
         s = slice(0, k)
+        sens = log_sens[s]
+        mp = self.map
+        xpos = sens[:, mp.wheel_pos_adr[:, None] + np.arange(3)]  # (k, n, 3)
+        axes = sens[:, mp.wheel_axes_adr[:, None] + np.arange(9)].reshape(k, nb, 3, 3)
+        xmat = axes.swapaxes(-1, -2).reshape(k, nb, 9)  # the axes are the columns of xmat
+        pmat = sens[:, pa : pa + 9].reshape(k, 3, 3).swapaxes(-1, -2)
+        com = sens[:, mp.com_adr : mp.com_adr + 3]
+        wall = time.perf_counter() - wall0
+        # --- post-processing, vectorised over the log -------------------------------------------
         fq = self.map.free_qpos
         qpos = log_qpos[s]
         q = np.zeros((k, nl, nj))
         q[:, self._valid] = qpos[:, qa[self._valid]]
-        pmat = log_pmat[s].reshape(k, 3, 3)
         grav = log_grav[s]
         up = -np.einsum("kji,kj->ki", pmat, grav) / np.linalg.norm(grav, axis=-1, keepdims=True)
         roll, pitch = attitude_from_up(up)
         yaw = np.arctan2(pmat[:, 1, 0], pmat[:, 0, 0])
-        pts, normals = self._contact_points(log_xpos[s], log_xmat[s])
+        pts, normals = self._contact_points(xpos, xmat)
         # the contact sensor reports the force of the wheel on the ground: negate
         adr = self.map.force_sensor_adr
-        force = -np.stack([log_sens[s][:, a + 1 : a + 4] for a in adr], axis=1)
+        force = -np.stack([sens[:, a + 1 : a + 4] for a in adr], axis=1)
         fn = np.sum(force * normals, axis=-1)
-        theta = tipover_angles(pts, log_com[s], self._mass * grav, v.support_cycle)
+        theta = tipover_angles(pts, com, self._mass * grav, v.support_cycle)
         warnings = []
         for kind in _CAPACITY:
             if d.warning[kind].number > 0:
@@ -1385,7 +1596,7 @@ class MujocoSimulation:
             wheel_force=force,
             normal_force=fn,
             contact_points=pts,
-            com=log_com[s].copy(),
+            com=com.copy(),
             margin=stability_margin(theta),
             tipped_over=tipped,
             reason=reason,

@@ -43,6 +43,8 @@ INTERPOLATIONS = ("bilinear", "triangles")
 OUTSIDE_POLICIES = ("raise", "clamp")
 #: largest grid accepted (nodes per side); beyond this a heightmap is almost surely a mistake.
 MAX_GRID_SIDE = 4096
+#: up to this many points, :meth:`HeightfieldTerrain.normal` runs in plain floats.
+_FEW_POINTS = 8
 
 
 def _pair(value: float | Sequence[float], label: str) -> tuple[float, float]:
@@ -101,6 +103,7 @@ class HeightfieldTerrain(Terrain):
             )
         h.setflags(write=False)
         self._h = h
+        self._rows: list | None = None  # the grid as nested lists (_normals_few), on demand
         self.cell = (dx, dy)
         self.origin = (x0, y0)
         self.interpolation = interpolation
@@ -210,8 +213,47 @@ class HeightfieldTerrain(Terrain):
 
     def normal(self, xy: npt.ArrayLike) -> np.ndarray:
         """Unit upward normal of the interpolant, (..., 3)."""
-        _, gx, gy = self._height_and_gradient(xy)
+        p = np.asarray(xy, dtype=float)
+        if p.ndim == 2 and 0 < p.shape[0] <= _FEW_POINTS and p.shape[1] in (2, 3):
+            n = self._normals_few(p)
+            if n is not None:
+                return n
+        _, gx, gy = self._height_and_gradient(p)
         return normal_from_gradient(gx, gy)
+
+    def _normals_few(self, p: np.ndarray) -> np.ndarray | None:
+        """:meth:`normal` of a few points (n, 2 or 3) in plain floats: the same operations in
+        the same order as the array path (equal to it, tested), without NumPy's cost per
+        call, which dominates for the one normal per wheel of a control tick. ``None`` for a
+        point outside the grid or not finite (the array path then raises or clamps)."""
+        rows = self._rows
+        if rows is None:
+            rows = self._rows = self._h.tolist()
+        ny, nx = self._h.shape
+        (x0, y0), (dx, dy) = self.origin, self.cell
+        bilinear = self.interpolation == "bilinear"
+        out = []
+        for x, y, *_ in p.tolist():
+            u = (x - x0) / dx
+            v = (y - y0) / dy
+            if not (0.0 <= u <= nx - 1 and 0.0 <= v <= ny - 1):  # NaN fails too
+                return None
+            i = min(math.floor(u), nx - 2)
+            j = min(math.floor(v), ny - 2)
+            s = u - i
+            t = v - j
+            r0, r1 = rows[j], rows[j + 1]
+            h00, h10, h01, h11 = r0[i], r0[i + 1], r1[i], r1[i + 1]
+            if bilinear:
+                gx = ((1 - t) * (h10 - h00) + t * (h11 - h01)) / dx
+                gy = ((1 - s) * (h01 - h00) + s * (h11 - h10)) / dy
+            elif s >= t:  # the triangle below the diagonal (0,0)-(1,1): vertices 00, 10, 11
+                gx, gy = (h10 - h00) / dx, (h11 - h10) / dy
+            else:
+                gx, gy = (h11 - h01) / dx, (h01 - h00) / dy
+            norm = math.sqrt(gx * gx + gy * gy + 1.0)
+            out.append((-gx / norm, -gy / norm, 1.0 / norm))
+        return np.array(out)
 
     def describe(self) -> dict:
         (xa, xb), (ya, yb) = self.extent
