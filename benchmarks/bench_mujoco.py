@@ -5,7 +5,7 @@ library's PostureController, "suboptimal-simple" = the engine's compact stand-in
 ``mj_step`` on the same compiled model (same terrain, actuators and contacts, constant commands,
 no sensors, controller or logging) for the same number of steps. ``rtf`` = simulated time / wall
 time; ``ratio`` = raw wall time / closed-loop wall time (goal >= 0.85); goal rtf >= 30. Last row:
-time per rendered video frame (320x240, EGL). Every timed run is the fastest of ``ROUNDS`` (3)
+time per rendered video frame (320x240, EGL). Every timed run is the fastest of ``ROUNDS`` (5)
 identical runs. The "scenario" rows run the built-in
 ``paper-sim-irregular`` through the scenario engine (sensors incl. the period-averaged wheel
 loads, load balancing); a run that tips over stops early, so its sim time is shorter.
@@ -72,39 +72,35 @@ def _replay(sim, events, total_steps: int) -> tuple[float, float]:
 
 #: each timed run is repeated ROUNDS times and the fastest kept (a shared machine's noise is
 #: one-sided: other jobs only ever slow a run down); runs are deterministic, so every round
-#: simulates exactly the same thing.
-ROUNDS = 3
+#: simulates exactly the same thing. A loop run and its replay alternate, so that both see the
+#: same conditions of the machine (it drifts by +-10 % over a minute).
+ROUNDS = 5
 
 
-def _best_run(sim, events):
-    """(result of the fastest of ROUNDS identical runs, its commands)."""
-    best = None
+def _runs_and_replays(sim, events) -> tuple:
+    """ROUNDS times: a run, then the replay of its commands; (the fastest run's result,
+    the fastest replay's wall time [s], the largest replay |dq|)."""
+    best, replay, dq = None, math.inf, 0.0
     for _ in range(ROUNDS):
         events.clear()
         res = sim.run()
-        if best is None or res.wall_time < best[0].wall_time:
-            best = (res, list(events))
-    return best
-
-
-def _with_replay(row: dict, sim, events, res) -> dict:
-    walls = [_replay(sim, events, res.physics_steps) for _ in range(ROUNDS)]
-    wall = min(w for w, _ in walls)
-    dq = max(d for _, d in walls)
-    row.update(
-        replay_rtf=res.physics_steps * sim.model.opt.timestep / wall,
-        replay_ratio=wall / res.wall_time,
-        replay_dq=dq,
-    )
-    return row
+        if best is None or res.wall_time < best.wall_time:
+            best = res
+        wall, err = _replay(sim, list(events), res.physics_steps)
+        replay, dq = min(replay, wall), max(dq, err)
+    return best, replay, dq
 
 
 def _measure(case: str, sim, speed: float) -> dict:
     """The closed loop (fastest of ROUNDS), its replay, and raw ``mj_step`` for the same number
     of steps from the same start under constant rigid commands, as one table row."""
     events = _record_commands(sim)
-    res, events = _best_run(sim, events)
-    replay = _with_replay({}, sim, events, res)
+    res, wall, dq = _runs_and_replays(sim, events)
+    replay = {
+        "replay_rtf": res.physics_steps * sim.model.opt.timestep / wall,
+        "replay_ratio": wall / res.wall_time,
+        "replay_dq": dq,
+    }
     sim.reset()
     rigid = make_controller("none", sim.vehicle)
     sim._apply_command(rigid.command(sim.measure(0, speed, False)), False)

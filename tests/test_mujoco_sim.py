@@ -496,13 +496,15 @@ def test_lean_online_margin_equals_the_library_criterion_while_tipping():
         pts, _ = sim._contact_points(d.xpos[mp.wheel_bodies], d.xmat[mp.wheel_bodies])
         f = sim.model.opt.gravity
         theta = tipover_angles(pts, d.subtree_com[mp.root_body], f, VEHICLE.support_cycle)
-        seen.append((sim.true_margin(), float(stability_margin(theta))))
+        seen.append((sim.true_margin(), sim._true_margin_floats(), float(stability_margin(theta))))
         return inner(m)
 
     sim.controller.command = command
     sim.run()
-    got, want = np.array(seen).T
+    got, floats, want = np.array(seen).T
+    assert sim._margin_kernel is not None  # the compiled kernel is what ran (numba installed)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(floats, want, rtol=0, atol=1e-12)
     assert want.min() < 0.0  # the run did tip
 
 

@@ -59,6 +59,7 @@ from hylos.errors import InvalidParameterError, SimulationError  # noqa: E402
 from hylos.kinetostatics.statics import GRAVITY  # noqa: E402
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle  # noqa: E402
 from hylos.posture.placement import Pose, place_on_terrain  # noqa: E402
+from hylos.sim.margin_jit import compiled_margin  # noqa: E402
 from hylos.sim.mujoco_settings import (  # noqa: E402
     ActuatorSettings,
     ContactSettings,
@@ -985,6 +986,8 @@ class MujocoSimulation:
         self._cycle = np.array(vehicle.support_cycle, dtype=int)
         self._force_idx = (self.map.force_sensor_adr[:, None] + np.arange(1, 4)).ravel()
         self._cycle_next = np.roll(self._cycle, -1)
+        self._wheel_radius = np.ascontiguousarray(vehicle.wheel_radius, dtype=float)
+        self._margin_kernel = compiled_margin()  # compiled or loaded now, not inside a run
         self._faulty_actuators = bool(faults.stuck_joints or faults.slowed_joints)
         self._valid = self.map.joint_qpos >= 0
         self._warn_counts = None
@@ -1131,10 +1134,32 @@ class MujocoSimulation:
     def true_margin(self) -> float:
         """m_s (Eq. 10, force-angle) from MuJoCo's state: true contact points, COM, gravity.
 
-        A lean version of :func:`hylos.criteria.stability.tipover_angles` for one state in
-        plain floats (the online safety check runs it at the control rate); the log's margin
-        uses the library function itself (tested equal).
+        A lean version of :func:`hylos.criteria.stability.tipover_angles` for one state (the
+        online safety check runs it at the control rate): the compiled
+        :func:`hylos.sim.margin_jit.margin_kernel`, or :meth:`_true_margin_floats` without it;
+        the log's margin uses the library function itself (tested equal).
         """
+        kernel = self._margin_kernel
+        if kernel is None:
+            return self._true_margin_floats()
+        d = self.data
+        return float(
+            kernel(
+                d.xpos,
+                d.xmat,
+                self.map.wheel_bodies,
+                self._wheel_axis_local,
+                self.wheel_terrain_normals(),
+                self._wheel_radius,
+                d.subtree_com[self.map.root_body],
+                self.model.opt.gravity,
+                self._cycle,
+                self._cycle_next,
+            )
+        )
+
+    def _true_margin_floats(self) -> float:
+        """:meth:`true_margin` in plain floats (the kernel's reference)."""
         d = self.data
         wb = self.map.wheel_bodies
         n_w = self.wheel_terrain_normals().tolist()
