@@ -412,18 +412,24 @@ def _result_arrays(res) -> dict:
     }
 
 
-@pytest.mark.parametrize("load_filter", ["mean", "instant"])
-def test_optimised_loop_log_equals_the_reference_loop(load_filter):
-    """The loop with nstep chunks and the contiguous sensor view logs exactly what the old loop
-    (one mj_step per call, wheel loads summed by fancy indexing) logs: same seed, irregular
-    terrain, the engine's sub-optimal controller whose load balancing reads the (averaged)
-    wheel loads, noisy inclinometer."""
+@pytest.mark.parametrize(
+    ("load_filter", "control_rate", "log_rate"),
+    [("mean", 10.0, 50.0), ("instant", 10.0, 50.0), ("mean", 7.0, 30.0)],
+)
+def test_optimised_loop_log_equals_the_reference_loop(load_filter, control_rate, log_rate):
+    """The loop with rollout stretches between ticks (log samples from the recorded rows) and
+    the contiguous sensor sums logs exactly what the old loop (one mj_step per call, wheel
+    loads summed by fancy indexing) logs: same seed, irregular terrain, the engine's
+    sub-optimal controller whose load balancing reads the (averaged) wheel loads, noisy
+    inclinometer; also with log samples that do not fall on control ticks (7 Hz, 30 Hz)."""
     from hylos.terrain.heightfield import asymmetric_irregular
 
     cfg = SimConfig(
         duration=1.5,
         speed=0.3,
         seed=5,
+        control_rate=control_rate,
+        log_rate=log_rate,
         sensors=SensorConfig(inclinometer_noise=math.radians(0.3), wheel_load_filter=load_filter),
     )
     runs = []
@@ -433,7 +439,8 @@ def test_optimised_loop_log_equals_the_reference_loop(load_filter):
         sim._reference_loop = reference
         runs.append(sim.run())
     ref, new = runs
-    assert new.physics_steps == ref.physics_steps and len(new.t) == len(ref.t) == 76
+    n_samples = 750 // int(round(1 / (log_rate * 0.002))) + 1  # every n_log of 750 steps
+    assert new.physics_steps == ref.physics_steps and len(new.t) == len(ref.t) == n_samples
     for name, arr in _result_arrays(ref).items():
         np.testing.assert_allclose(_result_arrays(new)[name], arr, rtol=0, atol=1e-9, err_msg=name)
     # the controller saw (and acted on) changing commands: the comparison is not vacuous

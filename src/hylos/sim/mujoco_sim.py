@@ -19,14 +19,18 @@ wheels take a rate (``intvelocity`` rate servo, so a zero command brakes).
 
 Sensors: a two-axis inclinometer (roll and pitch of the platform relative to gravity, with
 white noise and a bias; seeded), joint encoders (optionally quantised), and per-wheel contact
-forces (the contact sensors, read as one array: no Python loop over contacts).
+forces (the contact sensors, read as one array: no Python loop over contacts). For the log,
+frame sensors copy the wheel and platform frames and the vehicle's centre of mass into the
+same sensordata row, in the same forward pass.
 
 Loop (:class:`MujocoSimulation`): physics at ``timestep`` (2 ms), log samples at ``log_rate``,
-the controller at its rate (10 Hz) on the simulated sensors. Between events Python only steps
-and, with the default wheel-load filter (``SensorConfig.wheel_load_filter = "mean"``), adds
-the contact sensors into a running sum (the controller gets their mean over the control
-period: about 1 us a step, within the timing noise of ``mj_step``); with ``"instant"`` it uses
-``mj_step(..., nstep=k)``, so Python runs only at log/control/frame instants.
+the controller at its rate (10 Hz) on the simulated sensors. The physics between two events
+(control tick, video frame, end) is one ``mujoco.rollout`` call on the simulation's own
+mjData, which records every step's state and sensordata in C and leaves mjData exactly where
+``mj_step(..., nstep=k)`` would (bitwise, warm start included); the log samples inside the
+stretch, their roll/pitch limit check and the wheel-load sums of the default filter
+(``SensorConfig.wheel_load_filter = "mean"``: the controller gets the contact sensors' mean
+over the control period) are then read from those rows. Python runs once per control period.
 
 Safety: a run ends cleanly, with the reason, when the true stability margin m_s (Eq. 10, from
 the true contact points and centre of mass) stays below 0 for ``tipover_hold`` seconds, or when
@@ -1011,8 +1015,9 @@ class MujocoSimulation:
         self.pose0: Pose | None = None
         #: initial clearance of the wheels along the platform z axis [m] (0: touching)
         self._lift = 0.0
-        #: tests only: step one physics step per call and sum the wheel-load sensors by fancy
-        #: indexing (the loop before the nstep / contiguous-view optimisation), as a reference
+        #: tests only: step one physics step per call, log from mjData at each sample and sum
+        #: the wheel-load sensors by fancy indexing (the loop before the rollout stretches and
+        #: the contiguous-view sums), as a reference
         self._reference_loop = False
 
     # --- state --------------------------------------------------------------------------------
