@@ -1,24 +1,30 @@
-"""Benchmark: the MuJoCo engine on a paper-sim-irregular-like run (0.30 m/s, 2 ms, 10 Hz loop).
+"""Benchmark: the MuJoCo engine on paper-sim-irregular (0.30 m/s, 2 ms, 10 Hz loop) and more.
 
 Rows: the closed loop with each controller ("none" = rigid nominal, "suboptimal" = the
-library's PostureController, "suboptimal-simple" = the engine's compact stand-in), against raw
-``mj_step`` on the same compiled model (same terrain, actuators and contacts, constant commands,
-no sensors, controller or logging) for the same number of steps. ``rtf`` = simulated time / wall
-time; ``ratio`` = raw wall time / closed-loop wall time (goal >= 0.85); goal rtf >= 30. Last row:
-time per rendered video frame (320x240, EGL). Every timed run is the fastest of ``ROUNDS`` (5)
-identical runs. The "scenario" rows run the built-in
-``paper-sim-irregular`` through the scenario engine (sensors incl. the period-averaged wheel
-loads, load balancing); a run that tips over stops early, so its sim time is shorter.
+library's PostureController, "suboptimal-simple" = the engine's compact stand-in) on the
+``asymmetric_irregular`` heightfield; then the built-in scenarios as ``hylos simulate`` runs them
+(scenario adapter, sensors incl. the wheel-load filter, load balancing): "scenario" rows are
+``paper-sim-irregular`` (the benchmark of the goals), the last two the experiments' scenarios
+(``"mean"`` wheel-load filter). A run that tips over stops early, so its sim time is shorter.
+``rtf`` = simulated time / wall time (goal >= 30 for paper-sim-irregular with sub-optimal
+control). Every timed run is the fastest of ``ROUNDS`` (5) identical runs. Last line: time per
+rendered video frame (320x240, EGL).
 
-The constant-command raw run does not follow the closed loop's trajectory (the rigid robot
-lifts wheels, tips or keeps all four in contact differently), and MuJoCo's cost per step
-depends on the contacts, so ``raw/loop`` mixes physics differences into the overhead. The
-``replay`` columns measure the loop's own physics instead: the actuator commands the loop applied
-(recorded at every control tick) are replayed on the same model from the same start with
-``mj_step(..., nstep=k)`` between ticks, which reproduces the run's final state exactly
-(``replay_dq`` = max |qpos difference|, 0 expected for the "instant" wheel-load filter and
-the "mean" one alike); ``replay/loop`` = replay wall time / loop wall time = the fraction of
-the loop's wall time that is physics.
+Physics baselines, in the same process on the same compiled model (same terrain, actuators,
+contacts and sensors):
+
+``replay`` (the goal's "raw mj_step on the same model without the controller"): the actuator
+commands the loop applied (recorded at every control tick) are replayed from the same start
+with nothing but ``mj_step(..., nstep=k)`` between ticks, which reproduces the run's final state
+exactly (``replay_dq`` = max |qpos difference|, 0 expected): the physics of that very run.
+``replay/loop`` = replay wall time / loop wall time = the fraction of the loop's wall time that
+is physics (goal >= 0.85). Each loop run alternates with its replay, so that both see the same
+state of the shared machine.
+
+``raw``: constant rigid commands from the same start for the same number of steps. It does not
+follow the closed loop's trajectory (the rigid robot lifts wheels, tips over and lies still), and
+MuJoCo's cost per step depends on the contacts, so ``raw/loop`` mixes physics differences into
+the overhead; it is printed for reference only.
 """
 
 from __future__ import annotations
@@ -139,15 +145,16 @@ def loop_row(name: str, controller) -> dict:
     return _measure(name, sim, SPEED)
 
 
-def scenario_row(controller: str) -> dict:
-    """``paper-sim-irregular`` as ``hylos simulate`` runs it (scenario adapter, wheel-load
-    filter, load balancing), against raw ``mj_step`` on its compiled model."""
+def scenario_row(controller: str, name: str = "paper-sim-irregular") -> dict:
+    """A built-in scenario as ``hylos simulate`` runs it (scenario adapter, wheel-load filter,
+    load balancing), against raw ``mj_step`` on its compiled model."""
     from hylos.sim.mujoco_engine import build_mujoco_simulation
     from hylos.sim.scenario import load_scenario
 
-    sc = load_scenario("paper-sim-irregular").with_overrides(controller=controller)
+    sc = load_scenario(name).with_overrides(controller=controller)
     sim, adapter, _ = build_mujoco_simulation(sc)
-    return _measure(f"scenario {controller}", sim, sc.speed)
+    label = "scenario" if name == "paper-sim-irregular" else name
+    return _measure(f"{label} {controller}", sim, sc.speed)
 
 
 def video_row() -> dict:
@@ -176,6 +183,9 @@ def main() -> None:
         ),
         scenario_row("none"),
         scenario_row("suboptimal"),
+        # the two experiments' scenarios: the "mean" wheel-load filter, 0.08-0.1 m/s
+        scenario_row("suboptimal", "paper-exp-slopes"),
+        scenario_row("suboptimal", "paper-exp-irregular"),
     ]
     print(
         table(
