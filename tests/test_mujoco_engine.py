@@ -85,6 +85,8 @@ BASE = '[terrain]\ntype = "plane"\n[sim]\nengine = "mujoco"\n'
         ("[mujoco]\ntimestep = -1.0\n", "mujoco.timestep", "> 0"),
         ("[mujoco]\nwheelcollision = 'sphere'\n", "mujoco.wheelcollision", "wheel_collision"),
         ("[mujoco]\nimplementation = 'fast'\n", "mujoco.implementation", "library, simple"),
+        ("[mujoco]\ntyre_onset = 0.5\n", "mujoco.tyre_onset", "[0, 0.01]"),
+        ("[mujoco]\ntyre_onset = -1e-4\n", "mujoco.tyre_onset", ">= 0"),
         ("[mujoco.faults]\nhole = [1.0, 2.0]\n", "mujoco.faults.hole", "list of 4"),
         ("[mujoco.faults]\nslowed_joints = {FL_hip = 2.0}\n", "slowed_joints.FL_hip", "(0, 1)"),
         ("[mujoco.faults]\nbias = 1.0\n", "mujoco.faults.bias", "inclinometer_bias_deg"),
@@ -285,3 +287,38 @@ def test_scenario_run_logs_the_same_as_the_reference_loop():
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-9, equal_nan=True, err_msg=name)
         else:
             np.testing.assert_array_equal(b, a, err_msg=name)
+
+
+def test_tyre_impedance_ramp_removes_single_step_wheel_lifts():
+    """paper-sim-irregular on MuJoCo, every 2 ms step: with a constant tyre impedance
+    (``tyre_onset = 0``) MuJoCo carries most of a wheel's load at any penetration, and where a
+    wheel meets several heightfield triangles it is kicked off the ground for single steps
+    (measured: ~3 % of the steps); with the default 0.1 mm ramp the force grows from zero and
+    no step has a wheel at <= 0.5 N."""
+    from hylos.sim.mujoco_engine import build_mujoco_simulation
+
+    lifted = {}
+    for onset in (0.0, 1e-4):
+        sc = load_scenario("paper-sim-irregular")
+        opts = {**sc.extra["mujoco"], "tyre_onset": onset}  # the scenario's tyres, this ramp
+        sc = sc.with_overrides(duration=16.0, extra={**sc.extra, "mujoco": opts})
+        sim, _, _ = build_mujoco_simulation(sc)
+        assert sim.model.pair_solimp[0, 2] == (0.001 if onset == 0 else onset)
+        rows = []
+        roll_out = sim._rollout
+
+        def recording(nstep, span, roll_out=roll_out, rows=rows):
+            out = roll_out(nstep, span)
+            if out is not None and span[0] >= 1.0:  # after settling and the speed ramp
+                rows.append(out[1][:, sim._force_idx].copy())
+            return out
+
+        sim._rollout = recording
+        res = sim.run()
+        assert not res.tipped_over
+        steps = np.concatenate(rows).reshape(-1, 4, 3)
+        fz = -steps[..., 2]  # vertical load of each wheel [N] (the terrain is near level)
+        lifted[onset] = int(np.sum(np.any(fz <= 0.5, axis=1)))
+        assert len(steps) > 7000
+    assert lifted[0.0] > 100  # the constant impedance: single-step lifts
+    assert lifted[1e-4] == 0

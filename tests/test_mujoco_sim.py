@@ -317,6 +317,17 @@ def test_tyre_sink_and_twist_stiffness_match_the_model(k_tyre):
     assert measured == pytest.approx(k_series, rel=0.10)
 
 
+@pytest.mark.parametrize("onset", [0.0, 1e-4])
+def test_stiff_tyre_sinks_load_over_k_with_or_without_the_impedance_ramp(onset):
+    """The paper scenarios' 1e5 N/m tyre sinks load / k = 0.29 mm under the resting robot: the
+    0.1 mm impedance ramp (TyreSettings.onset) changes the force law only below its width."""
+    tyre = TyreSettings(stiffness=1.0e5, onset=onset)
+    f0, _, sink = _twist_experiment(tyre, 5e-4)
+    np.testing.assert_allclose(f0, WEIGHT / 4, rtol=1e-3)
+    np.testing.assert_allclose(sink, f0 / 1.0e5, rtol=0.01)
+    assert np.all(sink > 2 * tyre.onset)  # the resting wheels are past the ramp
+
+
 def test_stable_twist_gain_follows_the_rule():
     # g = k_w n k_c T / sum f  ->  k_w = 0.5 * 117.72 / (4 * 5e4 * 0.1)
     assert stable_twist_gain(5e4, 117.72, 0.1) == pytest.approx(0.0029430)

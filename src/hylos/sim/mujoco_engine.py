@@ -45,6 +45,9 @@ Importing this module registers (see :mod:`hylos.sim.scenario`; it is one of its
                               # softer tip the braked robot sideways on a 34 deg slope
     tyre_damping_ratio = 1.0  # of the tyre on a quarter of the vehicle's mass
     tyre_impedance = 0.9      # MuJoCo impedance d of the tyre rows, in (0, 1)
+    tyre_onset = 1e-4         # [m] penetration over which that impedance ramps up from 0.01
+                              # (the force grows from 0 at first touch; 0 = constant d, which
+                              # lifted a wheel for single 2 ms steps on heightfield creases)
     terrain_cell = 0.04       # [m] grid of sampled analytic terrains
     terrain_margin = 2.0      # [m] around the planned path of sampled terrains
     encoder_resolution = 0.0  # [rad]
@@ -278,6 +281,7 @@ _TOP = {
     "tyre_stiffness": 0.0,
     "tyre_damping_ratio": 1.0,
     "tyre_impedance": 0.9,
+    "tyre_onset": 1.0e-4,
     "terrain_cell": 0.04,
     "terrain_margin": 2.0,
     "encoder_resolution": 0.0,
@@ -382,6 +386,10 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
     if d_imp >= 1:
         raise _err(source, "tyre_impedance", f"{d_imp} must be in (0, 1)")
     out["tyre_impedance"] = d_imp
+    onset = _num(source, "tyre_onset", out["tyre_onset"], lo=0.0)
+    if onset > 0.01:
+        raise _err(source, "tyre_onset", f"{onset} m must be in [0, 0.01] (default 1e-4)")
+    out["tyre_onset"] = onset
     g = _num(source, "twist_loop_gain", out["twist_loop_gain"], lo=0.0, strict=True)
     if g >= 2:
         raise _err(source, "twist_loop_gain", f"{g} must be < 2 (the twist loop's stability)")
@@ -743,6 +751,7 @@ def sim_config(sc, options: dict[str, Any]):
                 stiffness=options["tyre_stiffness"],
                 damping_ratio=options["tyre_damping_ratio"],
                 impedance=options["tyre_impedance"],
+                onset=options["tyre_onset"],
             )
             if options["tyre_stiffness"] > 0
             else None,

@@ -114,15 +114,22 @@ class TyreSettings:
     Hylos wheel, 18 um of sink under 29 N); real Hylos has rubber tyres and the paper's
     simulator [7] modelled the wheel-ground interaction. A tyre is an explicit contact pair
     (wheel geom, terrain) whose normal row uses MuJoCo's *direct* reference
-    ``solref = (-s, -b)`` with a constant impedance ``solimp = (d, d, ...)``. In MuJoCo's
-    soft-constraint model the static force of such a row is ``f = (s r + b v) / R`` with
-    ``R = (1 - d) / d * A_hat`` and ``K = s / d^2``, ``B = b / d`` (``A_hat`` the row's
-    approximate inverse mass, ``body_invweight0`` of the wheel body), so::
+    ``solref = (-s, -b)`` with the impedance ``d`` beyond a penetration of ``onset``
+    (``solimp = (0.01, d, onset, 0.5, 2)``). In MuJoCo's soft-constraint model the static force
+    of such a row is ``f = (s r + b v) / R`` with ``R = (1 - d) / d * A_hat`` and ``K = s / d^2``,
+    ``B = b / d`` (``A_hat`` the row's approximate inverse mass, ``body_invweight0`` of the
+    wheel body), so::
 
         s = k (1 - d) A_hat,   b = c (1 - d) A_hat
 
-    gives a tyre of stiffness ``k`` [N/m] and damping ``c`` [N s/m] in quasi-statics
-    (checked by ``tests/test_mujoco_sim.py``: sink = load / k). The friction rows keep the
+    gives a tyre of stiffness ``k`` [N/m] and damping ``c`` [N s/m] in quasi-statics beyond
+    ``onset`` (checked by ``tests/test_mujoco_sim.py``: sink = load / k). Below ``onset`` the
+    impedance ramps up from 0.01, so the force grows from zero at first touch. With a constant
+    impedance (``onset = 0``, the former law) MuJoCo carries most of the load at any
+    penetration (measured: 23 N at 0-5 um, 31 N at 0.2-0.3 mm), so a wheel crossing zero
+    penetration drops its whole load for a step: on paper-sim-irregular 3.2 % of the 2 ms steps
+    had a wheel at 0 N (single steps, triggered where the wheel meets several heightfield
+    triangles, see below), none with the 0.1 mm ramp. The friction rows keep the
     stiff ``solreffriction = ContactSettings.solref`` and the regulariser of impedance d, so
     the braked robot still holds on 34 deg. Dynamically, MuJoCo adds ``d / (1 - d)`` times the
     contact's effective mass to the tyre mode (``d = 0.9``: a tyre mode near 3 Hz instead of
@@ -133,7 +140,10 @@ class TyreSettings:
     each gets the full stiffness; a soft tyre sinks enough (3-6 mm) to touch one to three
     prisms, so on a *heightfield* the wheel load rings while rolling (measured: +-7 N per
     wheel at 0.3 m/s on a flat 4 cm grid, against 0.6 N with stiff contacts; on a MuJoCo
-    plane 0.01 N). Hence off by default.
+    plane 0.01 N). Where the contact count changes (a wheel on a crease between triangles) the
+    wheel's stiffness jumps with it (measured 1e5 to 6e5 N/m, sink 0.21 to 0.04 mm); with the
+    ``onset`` ramp this no longer lifts the wheel, but the load dips (on paper-sim-irregular to
+    0.3 of the mean for 20-50 ms). Hence off by default.
 
     stiffness : k [N/m] per wheel (default 1.0e4: a small rover's rubber/foam tyre, 3 mm of
         deflection under a quarter of Hylos' 118 N).
@@ -142,11 +152,16 @@ class TyreSettings:
         ``1 / (1 - d)`` the mode is under-damped, zeta / sqrt(10) at d = 0.9, and the rolling
         robot's wheel loads ring by +-15 N on flat ground).
     impedance : d in (0, 1).
+    onset : the penetration [m] over which the impedance ramps from 0.01 up to d (0: constant
+        d). Default 0.1 mm, for 1e4-1e5 N/m tyres (under 1/10 of the sink under load); a wider
+        ramp softens the lightly loaded wheels: at 0.3 mm the braked robot with 1e5 N/m tyres
+        tips sideways on 34 deg (measured).
     """
 
     stiffness: float = 1.0e4
     damping_ratio: float = 1.0
     impedance: float = 0.9
+    onset: float = 1.0e-4
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.stiffness) and self.stiffness > 0):
@@ -155,6 +170,11 @@ class TyreSettings:
             raise InvalidParameterError(f"tyre damping_ratio = {self.damping_ratio!r}: >= 0")
         if not 0 < self.impedance < 1:
             raise InvalidParameterError(f"tyre impedance = {self.impedance!r}: must be in (0, 1)")
+        if not (math.isfinite(self.onset) and 0 <= self.onset <= 0.01):
+            raise InvalidParameterError(
+                f"tyre onset = {self.onset!r} m: the impedance ramp's width, in [0, 0.01] m "
+                "(default 1e-4)"
+            )
 
     def solref(self, inv_weight: float, quarter_mass: float) -> tuple[float, float]:
         """MuJoCo's direct ``(-s, -b)`` for a wheel of ``inv_weight`` A_hat [1/kg]."""
@@ -167,7 +187,12 @@ class TyreSettings:
         return quarter_mass / (1.0 - self.impedance)
 
     def solimp(self) -> tuple[float, float, float, float, float]:
-        return (self.impedance, self.impedance, 0.001, 0.5, 2.0)
+        """MuJoCo's ``solimp`` of the tyre rows: impedance from 0.01 (or d, if smaller) at
+        zero penetration up to d at ``onset`` (constant d if ``onset`` is 0)."""
+        d = self.impedance
+        if self.onset == 0:
+            return (d, d, 0.001, 0.5, 2.0)
+        return (min(0.01, d), d, self.onset, 0.5, 2.0)
 
     def to_dict(self) -> dict:
         return asdict(self)
