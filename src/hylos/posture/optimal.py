@@ -327,9 +327,11 @@ class _Problem:
         stability_method: str,
         lump_mass: bool,
         clearance: float,
+        joint_margin: float = 0.0,
     ) -> None:
         self.vehicle = vehicle
         self.clearance = clearance
+        self.joint_margin = joint_margin
         #: the first joint anchor of each leg is fixed on the platform (platform coordinates)
         self.hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, :]
         self.terrain = terrain
@@ -343,7 +345,9 @@ class _Problem:
         self.normal = terrain.normal(xy)
         self.height = terrain.height(xy)
         free = vehicle.role_mask(POSTURE)
-        lo, hi = vehicle.q_lower[free], vehicle.q_upper[free]
+        # the optimiser's workspace: the posture-joint limits moved inwards by joint_margin
+        lo = vehicle.q_lower[free] + joint_margin
+        hi = vehicle.q_upper[free] - joint_margin
         self.free = free
         self.lo_mask, self.hi_mask = np.isfinite(lo), np.isfinite(hi)
         self.q_lo_all, self.q_hi_all = lo, hi
@@ -391,9 +395,11 @@ class _Problem:
             c = extra  # cos of the knee angle, (..., 4)
             prm = self.vehicle.params
             knee_neg = self.vehicle.q_nominal[0, 1] < 0
-            s_lo, s_hi = abs(math.sin(prm.beta_min)) or 1.0, abs(math.sin(prm.beta_max)) or 1.0
-            d_lo = (c - math.cos(prm.beta_min)) / s_lo
-            d_hi = (math.cos(prm.beta_max) - c) / s_hi
+            b_lo = prm.beta_min + self.joint_margin
+            b_hi = prm.beta_max - self.joint_margin
+            s_lo, s_hi = abs(math.sin(b_lo)) or 1.0, abs(math.sin(b_hi)) or 1.0
+            d_lo = (c - math.cos(b_lo)) / s_lo
+            d_hi = (math.cos(b_hi) - c) / s_hi
             lo_m[..., 1::2] = d_lo if knee_neg else -d_lo
             hi_m[..., 1::2] = d_hi if knee_neg else -d_hi
         return np.concatenate([lo_m[..., self.lo_mask], hi_m[..., self.hi_mask]], axis=-1)
@@ -457,6 +463,25 @@ class _Problem:
         }
 
 
+def _check_joint_margin(vehicle: Vehicle, joint_margin: float) -> None:
+    """joint_margin must be a finite angle in [0, half the narrowest finite posture range)."""
+    if isinstance(joint_margin, bool) or not (
+        isinstance(joint_margin, (int, float)) and math.isfinite(joint_margin) and joint_margin >= 0
+    ):
+        raise InvalidParameterError(
+            f"joint_margin = {joint_margin!r}: need a finite angle >= 0 [rad]"
+        )
+    free = vehicle.role_mask(POSTURE)
+    span = (vehicle.q_upper - vehicle.q_lower)[free]
+    span = span[np.isfinite(span)]
+    if span.size and joint_margin >= 0.5 * float(span.min()):
+        raise InvalidParameterError(
+            f"joint_margin = {joint_margin!r} rad ({math.degrees(joint_margin):.1f} deg) leaves "
+            f"no workspace: need less than half the narrowest posture-joint range "
+            f"({math.degrees(0.5 * float(span.min())):.1f} deg)"
+        )
+
+
 def _violation(g: np.ndarray, n_bounds: int) -> float:
     return float(max(0.0, -float(np.min(g)))) if g.size else 0.0
 
@@ -481,6 +506,7 @@ def optimal_posture(
     stability_method: str = "force-angle",
     lump_mass: bool = False,
     clearance: float | None = None,
+    joint_margin: float = 0.0,
     output: TextIO | None = None,
 ) -> OptimalPosture:
     """p* = argmin Phi(p) (Eq. 12, forces by Eq. 13) within the leg workspace.
@@ -503,12 +529,16 @@ def optimal_posture(
         above the terrain, measured vertically; default :func:`default_clearance`. Without it
         Phi is lowest with the body dragged on the ground (a lower centre of mass always widens
         the tip-over angles), which the paper leaves to the supervisor (Section 4.4).
+    joint_margin : [rad] >= 0; every finite posture-joint limit is moved inwards by this much
+        for the optimiser (p* keeps its joints at least ``joint_margin`` inside the vehicle's
+        limits, so a controller tracking p* keeps some leg travel); 0: the vehicle's limits.
+        Must be less than half of every finite joint range. ``active`` names the moved limits.
     output : a stream to print one line per iteration to (None: silent).
 
     Raises
     ------
     InvalidParameterError
-        Bad weights, friction, method, bounds or x0 (checked before any work).
+        Bad weights, friction, method, bounds, x0 or joint_margin (checked before any work).
     """
     t_start = time.perf_counter()
     if method not in METHODS:
@@ -552,9 +582,10 @@ def optimal_posture(
     h_min = default_clearance(vehicle) if clearance is None else clearance
     if not (isinstance(h_min, (int, float)) and math.isfinite(h_min)):
         raise InvalidParameterError(f"clearance = {clearance!r}: need a finite height [m]")
+    _check_joint_margin(vehicle, joint_margin)
     prob = _Problem(
         vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
-        stability_method, lump_mass, float(h_min),
+        stability_method, lump_mass, float(h_min), float(joint_margin),
     )  # fmt: skip
 
     # --- starting point -----------------------------------------------------------------------
