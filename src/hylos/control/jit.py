@@ -691,20 +691,32 @@ def tick_kernel(
     return OK
 
 
-def _compile():
-    """The numba-compiled :func:`tick_kernel` (and helpers), or None without numba or with
-    ``HYLOS_JIT=0``."""
+#: how every compiled kernel of hylos is built (compiled once, then loaded from __pycache__)
+NJIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+
+def numba_or_none():
+    """The numba module, or None with ``HYLOS_JIT=0`` or without numba: the one switch of all
+    compiled paths (this tick, the kinematic run loop, the MuJoCo safety margin)."""
     if os.environ.get("HYLOS_JIT", "1").strip() == "0":
         return None
     try:
         import numba
     except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
         return None
+    return numba
+
+
+def _compile():
+    """The numba-compiled :func:`tick_kernel` (and helpers), or None without numba or with
+    ``HYLOS_JIT=0``."""
+    numba = numba_or_none()
+    if numba is None:
+        return None
     g = globals()
-    opts = {"cache": True, "nogil": True, "error_model": "numpy"}
     for name in ("_inv3", "_plane_normal", "_disk_point"):
-        g[name] = numba.njit(**opts)(g[name])
-    return numba.njit(**opts)(tick_kernel)
+        g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
+    return numba.njit(**NJIT_OPTIONS)(tick_kernel)
 
 
 _COMPILED: list = []

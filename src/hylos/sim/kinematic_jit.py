@@ -23,7 +23,6 @@ turns the compiled path off.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
@@ -443,14 +442,13 @@ def _step_run(
 def _compile():
     """{name: compiled function} of this module's entry points, or None (no numba, or
     HYLOS_JIT=0)."""
-    if os.environ.get("HYLOS_JIT", "1").strip() == "0":
-        return None
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
+    from hylos.control.jit import NJIT_OPTIONS as opts
+    from hylos.control.jit import numba_or_none
+
+    numba = numba_or_none()
+    if numba is None:
         return None
     g = globals()
-    opts = {"cache": True, "nogil": True, "error_model": "numpy"}
     for name in (
         "_height",
         "_normal",

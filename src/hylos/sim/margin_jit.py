@@ -6,17 +6,18 @@ tip-over angles of Eq. 9 for the gravity force at the COM), from MuJoCo's own st
 disk contact points below the wheel centres (DESIGN slip 7), the whole vehicle's COM and
 gravity. Written in plain floats it is ~200 interpreted operations, and inside the run loop,
 right after 50 physics steps have taken the caches, it costs several times its
-micro-benchmark. This kernel is the same arithmetic in the same order, compiled
-(``njit(cache=True)``); the plain-float method stays as the reference and the
-``HYLOS_JIT=0`` path (tested equal to 1e-12).
+micro-benchmark. This kernel is that arithmetic compiled (``njit(cache=True)``); interpreted,
+the same function is the ``HYLOS_JIT=0`` path and the compiled one's reference (both tested
+against the library criterion to 1e-12).
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
+
+from hylos.control.jit import NJIT_OPTIONS, numba_or_none
 
 
 def margin_kernel(xpos, xmat, wheel_bodies, axis_local, normals, rw, com, gravity, cycle, nxt):
@@ -72,13 +73,8 @@ def margin_kernel(xpos, xmat, wheel_bodies, axis_local, normals, rw, com, gravit
 
 
 def _compile():
-    if os.environ.get("HYLOS_JIT", "1").strip() == "0":
-        return None
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
-        return None
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(margin_kernel)
+    numba = numba_or_none()
+    return None if numba is None else numba.njit(**NJIT_OPTIONS)(margin_kernel)
 
 
 _COMPILED: list = []

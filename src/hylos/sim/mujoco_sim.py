@@ -63,7 +63,7 @@ from hylos.errors import InvalidParameterError, SimulationError  # noqa: E402
 from hylos.kinetostatics.statics import GRAVITY  # noqa: E402
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle  # noqa: E402
 from hylos.posture.placement import Pose, place_on_terrain  # noqa: E402
-from hylos.sim.margin_jit import compiled_margin  # noqa: E402
+from hylos.sim.margin_jit import compiled_margin, margin_kernel  # noqa: E402
 from hylos.sim.mujoco_settings import (  # noqa: E402
     ActuatorSettings,
     ContactSettings,
@@ -728,9 +728,7 @@ def build_simulation_model(
     def jid(name: str) -> int:
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
 
-    pb = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, platform_body)
-    if pb < 0:
-        raise InvalidParameterError(f"platform body {platform_body!r} is not in the model")
+    pb = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, platform_body)  # checked above
     root = int(model.body_rootid[pb])
     free = [j for j in range(model.njnt) if model.jnt_bodyid[j] == root]
     if not free or model.jnt_type[free[0]] != mujoco.mjtJoint.mjJNT_FREE:
@@ -1141,65 +1139,31 @@ class MujocoSimulation:
 
         A lean version of :func:`hylos.criteria.stability.tipover_angles` for one state (the
         online safety check runs it at the control rate): the compiled
-        :func:`hylos.sim.margin_jit.margin_kernel`, or :meth:`_true_margin_floats` without it;
+        :func:`hylos.sim.margin_jit.margin_kernel` (interpreted without numba);
         the log's margin uses the library function itself (tested equal).
         """
-        kernel = self._margin_kernel
-        if kernel is None:
-            return self._true_margin_floats()
-        d = self.data
-        return float(
-            kernel(
-                d.xpos,
-                d.xmat,
-                self.map.wheel_bodies,
-                self._wheel_axis_local,
-                self.wheel_terrain_normals(),
-                self._wheel_radius,
-                d.subtree_com[self.map.root_body],
-                self.model.opt.gravity,
-                self._cycle,
-                self._cycle_next,
-            )
-        )
+        kernel = self._margin_kernel if self._margin_kernel is not None else margin_kernel
+        return float(kernel(*self._margin_inputs()))
 
     def _true_margin_floats(self) -> float:
-        """:meth:`true_margin` in plain floats (the kernel's reference)."""
+        """:meth:`true_margin` interpreted (the compiled kernel's reference)."""
+        return float(margin_kernel(*self._margin_inputs()))
+
+    def _margin_inputs(self) -> tuple:
+        """:func:`~hylos.sim.margin_jit.margin_kernel`'s arguments at the current state."""
         d = self.data
-        wb = self.map.wheel_bodies
-        n_w = self.wheel_terrain_normals().tolist()
-        sig = self._wheel_axes_world(d.xmat[wb]).tolist()
-        ctr = d.xpos[wb].tolist()
-        rws = self.vehicle.wheel_radius.tolist()
-        pts = []
-        for c, sg, n, rw in zip(ctr, sig, n_w, rws, strict=True):
-            k = n[0] * sg[0] + n[1] * sg[1] + n[2] * sg[2]
-            u0, u1, u2 = n[0] - k * sg[0], n[1] - k * sg[1], n[2] - k * sg[2]
-            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-            if un < 1e-12:  # wheel lying flat on the ground: its centre's foot point
-                u0, u1, u2, un = n[0], n[1], n[2], 1.0
-            pts.append((c[0] - rw * u0 / un, c[1] - rw * u1 / un, c[2] - rw * u2 / un))
-        cx, cy, cz = d.subtree_com[self.map.root_body].tolist()
-        fx, fy, fz = self.model.opt.gravity.tolist()
-        margin = math.inf
-        for i, j in zip(self._cycle.tolist(), self._cycle_next.tolist(), strict=True):
-            p0, p1 = pts[i], pts[j]
-            a0, a1, a2 = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
-            an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            if an < 1e-12:  # two contacts in one point: no axis between them
-                continue
-            a0, a1, a2 = a0 / an, a1 / an, a2 / an
-            r0, r1, r2 = p0[0] - cx, p0[1] - cy, p0[2] - cz
-            k = r0 * a0 + r1 * a1 + r2 * a2
-            l0, l1, l2 = r0 - k * a0, r1 - k * a1, r2 - k * a2  # COM -> axis, normal to it
-            k = fx * a0 + fy * a1 + fz * a2
-            g0, g1, g2 = fx - k * a0, fy - k * a1, fz - k * a2  # force normal to the axis
-            c0, c1, c2 = l1 * g2 - l2 * g1, l2 * g0 - l0 * g2, l0 * g1 - l1 * g0
-            ang = math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), l0 * g0 + l1 * g1 + l2 * g2)
-            if c0 * a0 + c1 * a1 + c2 * a2 <= 0:
-                ang = -ang
-            margin = min(margin, ang)
-        return float(margin) if math.isfinite(margin) else -math.inf  # no axis: no support
+        return (
+            d.xpos,
+            d.xmat,
+            self.map.wheel_bodies,
+            self._wheel_axis_local,
+            self.wheel_terrain_normals(),
+            self._wheel_radius,
+            d.subtree_com[self.map.root_body],
+            self.model.opt.gravity,
+            self._cycle,
+            self._cycle_next,
+        )
 
     def _wheel_axes_world(self, xmat: np.ndarray) -> np.ndarray:
         """(..., n, 3) wheel spin axes in world from the wheel bodies' orientations."""
