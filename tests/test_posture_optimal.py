@@ -220,3 +220,52 @@ def test_floor_extension_is_exact_above_and_smooth_at_the_floor():
 def test_bad_input_is_named(kwargs, match):
     with pytest.raises(InvalidParameterError, match=match):
         optimal_posture(V, slope_terrain(0.1), 0.0, **kwargs)
+
+
+def test_near_flat_ground_reaches_the_level_family():
+    # SciPy 1.17's SLSQP stopped at Phi 4.22 (KKT residual 4.3) from the best single seed here,
+    # and reported success; the level body gives 3.04 on this almost flat ground
+    eta, th = 0.0014802305914912448, 3.402132231646454
+    terrain = slope_terrain(eta)
+    res = optimal_posture(V, terrain, th)
+    assert res.converged and res.admissible and res.kkt_residual < 1e-3
+    level = optimal_posture(V, slope_terrain(0.0), 0.0)
+    assert res.phi <= level.phi * (1 + 1e-3)
+
+
+def test_a_false_convergence_claim_is_caught(monkeypatch):
+    import hylos.posture.optimal as opt
+
+    def lazy_solver(at, start, lo, hi, max_iterations, tolerance, on_iteration):
+        return start.copy(), OptimizationStatus.CONVERGED, "pretends", 0
+
+    monkeypatch.setattr(opt, "_slsqp", lazy_solver)
+    terrain = slope_terrain(math.radians(20))
+    start = optimal_posture(V, terrain, 0.5, max_iterations=1, multistart=False).p
+    res = optimal_posture(V, terrain, 0.5, x0=start, multistart=False)
+    assert res.status is OptimizationStatus.STALLED and not res.converged
+    assert res.kkt_residual > 1e-3 and "not stationary" in res.message
+    assert res.admissible  # still an admissible posture, said to be not optimal
+
+
+def test_cold_start_runs_from_every_seed_and_keeps_the_best():
+    terrain = slope_terrain(math.radians(25))
+    res = optimal_posture(V, terrain, math.radians(70))
+    from hylos.posture.optimal import default_posture_bounds
+    from hylos.posture.seeds import posture_seeds
+
+    lo, hi = default_posture_bounds(V)
+    seeds = posture_seeds(V, terrain, np.zeros(2), math.radians(70), "exact", lo, hi)
+    assert [s for s, _ in seeds] == ["level", "suboptimal", "nominal"]
+    assert len(res.starts) >= 2 and set(res.starts) <= {s for s, _ in seeds}
+    for name, p in seeds:
+        single = optimal_posture(V, terrain, math.radians(70), x0=p, multistart=False)
+        if single.admissible:
+            assert res.phi <= single.phi * (1 + 1e-9), name
+
+
+def test_infeasible_result_names_the_failed_constraint():
+    res = optimal_posture(V, slope_terrain(0.1), 0.0, clearance=2.0)
+    assert not res.admissible
+    assert "hip clearance >= 2.000 m" in res.failed_constraint
+    assert res.to_dict()["failed_constraint"] == res.failed_constraint

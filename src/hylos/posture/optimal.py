@@ -53,7 +53,7 @@ from scipy.optimize import minimize
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
-from hylos.errors import InvalidParameterError, UnreachablePostureError, WheelsOffGroundError
+from hylos.errors import InvalidParameterError
 from hylos.kinetostatics.contact import CONTACT_MODELS, contact_geometry
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench
 from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
@@ -65,8 +65,10 @@ from hylos.posture.inverse import (
     hylos_plane_ik,
     newton_inverse,
 )
-from hylos.posture.placement import Pose, place_on_terrain
-from hylos.posture.vector import PITCH, ROLL, Z_G, posture_from_contacts, posture_names
+from hylos.posture.placement import Pose
+from hylos.posture.seeds import nominal_posture_vector, posture_seeds
+from hylos.posture.stationarity import STATIONARITY_TOLERANCE, is_stationary, kkt_residual
+from hylos.posture.vector import PITCH, ROLL, Z_G, posture_names
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
 
@@ -123,6 +125,12 @@ class OptimalPosture:
     max_violation : largest violation of a constraint at p* [rad or N].
     solve_time : wall-clock time of the solve [s].
     history : per-iteration records (empty unless requested).
+    kkt_residual : relative first-order optimality residual at p* (0 at a KKT point; see
+        :mod:`hylos.posture.stationarity`); CONVERGED requires it below
+        :data:`~hylos.posture.stationarity.STATIONARITY_TOLERANCE`.
+    failed_constraint : "" when p* is admissible, else the most violated constraint's name.
+    starts : the starting postures the solver ran from (seed names, "x0", restarts).
+    admissible : property, Phi finite and no constraint failed.
     """
 
     status: OptimizationStatus
@@ -145,6 +153,9 @@ class OptimalPosture:
     solve_time: float
     posture_names: tuple[str, ...]
     history: tuple[IterationRecord, ...] = field(default=())
+    kkt_residual: float = float("nan")
+    failed_constraint: str = ""
+    starts: tuple[str, ...] = field(default=())
 
     def __post_init__(self) -> None:
         for name in ("p", "q", "theta", "rho", "normal_forces"):
@@ -155,6 +166,11 @@ class OptimalPosture:
     @property
     def converged(self) -> bool:
         return self.status is OptimizationStatus.CONVERGED
+
+    @property
+    def admissible(self) -> bool:
+        """Phi finite and every constraint met (see ``failed_constraint`` when not)."""
+        return bool(math.isfinite(self.phi) and not self.failed_constraint)
 
     @property
     def stable(self) -> bool:
@@ -196,6 +212,10 @@ class OptimalPosture:
             "controllable": self.controllable,
             "active_bounds": list(self.active),
             "max_violation": self.max_violation,
+            "admissible": self.admissible,
+            "failed_constraint": self.failed_constraint or None,
+            "kkt_residual": num(self.kkt_residual),
+            "starts": list(self.starts),
         }
 
 
@@ -205,18 +225,6 @@ def _floor_inverse_square(x: np.ndarray, floor: float) -> np.ndarray:
     taylor = 1 / floor**2 - 2 * d / floor**3 + 3 * d**2 / floor**4
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(x >= floor, 1.0 / np.maximum(x, floor) ** 2, taylor)
-
-
-def nominal_posture_vector(vehicle: Vehicle, contact_model: str = "exact") -> np.ndarray:
-    """p of the nominal configuration on flat ground (roll = pitch = 0): x_n and z_g."""
-    flat = PlaneTerrain(0.0)
-    q = vehicle.q_nominal
-    pose = place_on_terrain(vehicle, q, flat, (0.0, 0.0), 0.0, contact_model)
-    chain = vehicle.chain(q)
-    contact = contact_geometry(
-        pose.position, pose.rotation, chain, vehicle.wheel_radius, flat, contact_model
-    )
-    return posture_from_contacts(0.0, 0.0, contact)
 
 
 def default_posture_bounds(vehicle: Vehicle, samples: int = 9) -> tuple[np.ndarray, np.ndarray]:
@@ -366,6 +374,16 @@ class _Problem:
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
 
+    def constraint_names(self) -> tuple[str, ...]:
+        """Names of the entries of g (the order of :meth:`terms`)."""
+        n_axes, legs = len(self.vehicle.support_cycle), self.vehicle.leg_names
+        return (
+            self.bound_names
+            + tuple(f"{leg} hip clearance >= {self.clearance:.3f} m" for leg in legs)
+            + tuple(f"tip-over angle theta_{k + 1} > 0" for k in range(n_axes))
+            + tuple(f"{leg} normal force f_n > 0" for leg in legs)
+        )
+
     def configurations(self, P: np.ndarray):
         """Inverse model for a batch (B, m) -> q, position, R, ok (B,)."""
         if self.closed:
@@ -508,6 +526,7 @@ def optimal_posture(
     clearance: float | None = None,
     joint_margin: float = 0.0,
     output: TextIO | None = None,
+    multistart: bool | None = None,
 ) -> OptimalPosture:
     """p* = argmin Phi(p) (Eq. 12, forces by Eq. 13) within the leg workspace.
 
@@ -519,8 +538,9 @@ def optimal_posture(
     friction : f_s for the ``controllable`` verdict (default: the vehicle's); not in Phi.
     k_s, k_rho : weights of Eq. (12), >= 0, not both zero.
     method : "slsqp" (constrained, default) or "cg" (the paper's conjugate gradient, penalised).
-    x0 : (3 + n,) warm start p; default (cold): the better of the sub-optimal posture (roll 0,
-        pitch 0, nominal wheelbases and clearance, Eq. 28) and the rigid nominal posture.
+    x0 : (3 + n,) warm start p; default (cold): every admissible seed of
+        :func:`hylos.posture.seeds.posture_seeds` (level body, sub-optimal Eq. 28, rigid
+        nominal), the best optimum kept.
     bounds : (lower, upper) box on p; default :func:`default_posture_bounds`.
     max_iterations, tolerance : solver budget and its stopping tolerance on Phi.
     callback : called with an :class:`IterationRecord` after every iteration.
@@ -534,6 +554,11 @@ def optimal_posture(
         limits, so a controller tracking p* keeps some leg travel); 0: the vehicle's limits.
         Must be less than half of every finite joint range. ``active`` names the moved limits.
     output : a stream to print one line per iteration to (None: silent).
+    multistart : None (default): cold solves run from every seed; a warm solve (x0) runs from
+        the seeds too only when its own answer is not a converged, admissible, stationary
+        posture. True: x0 and every seed; False: x0 (or the first admissible seed) only.
+        Whatever the starts, an answer that is not stationary (KKT residual) is restarted
+        from itself up to :data:`RESTARTS` times and never reported CONVERGED.
 
     Raises
     ------
@@ -588,7 +613,7 @@ def optimal_posture(
         stability_method, lump_mass, float(h_min), float(joint_margin),
     )  # fmt: skip
 
-    # --- starting point -----------------------------------------------------------------------
+    # --- starting points ----------------------------------------------------------------------
     if x0 is not None:
         start = check_posture_vector(vehicle, x0).astype(float)
         if start.shape != (m,):
@@ -599,8 +624,8 @@ def optimal_posture(
             raise InvalidParameterError(
                 f"x0 {names[k]} = {start[k]:.4g} is outside the bounds [{lo[k]:.4g}, {hi[k]:.4g}]"
             )
-    else:
-        start = _cold_start(vehicle, prob, lo, hi)
+    if multistart is not None and not isinstance(multistart, bool):
+        raise InvalidParameterError(f"multistart = {multistart!r}: need None, True or False")
 
     feas_tol = FEASIBILITY if method == "slsqp" else CG_FEASIBILITY
     best: dict = {"p": None, "phi": np.inf, "viol": np.inf}
@@ -643,40 +668,74 @@ def optimal_posture(
         if callback is not None:
             callback(rec)
 
-    at(start)
-    if method == "slsqp":
-        res = minimize(
-            lambda x: at(x)["log_phi"],
-            start,
-            jac=lambda x: at(x)["log_grad"],
-            method="SLSQP",
-            bounds=list(zip(lo, hi, strict=True)),
-            constraints=[
-                {"type": "ineq", "fun": lambda x: at(x)["g"], "jac": lambda x: at(x)["gjac"]}
-            ],
-            callback=on_iteration,
-            options={"maxiter": max_iterations, "ftol": tolerance},
-        )
-        raw_status = int(res.status)
-        status = (
-            OptimizationStatus.CONVERGED
-            if raw_status == 0
-            else OptimizationStatus.MAX_ITERATIONS
-            if raw_status == 9
-            else OptimizationStatus.STALLED
-        )
-        x_final, message, iterations = np.asarray(res.x, dtype=float), str(res.message), res.nit
-    else:
-        x_final, status, message, iterations = _penalised_cg(
-            at, start, lo, hi, max_iterations, tolerance, on_iteration
+    def solve_from(label: str, x_start: np.ndarray, budget: int) -> _Run:
+        at(x_start)
+        if method == "slsqp":
+            x, status, message, iters = _slsqp(at, x_start, lo, hi, budget, tolerance, on_iteration)
+        else:
+            x, status, message, iters = _penalised_cg(
+                at, x_start, lo, hi, budget, tolerance, on_iteration
+            )
+        if not np.all(np.isfinite(x)):
+            x, status = x_start, OptimizationStatus.STALLED
+            message = f"solver returned a non-finite posture ({message}); kept the start"
+        return _Run(label, np.clip(x, lo, hi), status, message, int(iters))
+
+    def admissible(x: np.ndarray) -> bool:
+        r = at(x)
+        return bool(np.isfinite(r["phi"]) and _violation(r["g"], prob.n_bounds) <= feas_tol)
+
+    def stationarity(x: np.ndarray) -> float:
+        r = at(x)
+        return kkt_residual(r["log_grad"], r["g"], r["gjac"], x, lo, hi)
+
+    def good(run: _Run) -> bool:
+        return (
+            run.status is OptimizationStatus.CONVERGED
+            and admissible(run.x)
+            and is_stationary(stationarity(run.x))
         )
 
+    runs: list[_Run] = []
+    if x0 is not None:
+        runs.append(solve_from("x0", start, max_iterations))
+    if x0 is None or multistart is True or (multistart is None and not good(runs[0])):
+        seeds = posture_seeds(vehicle, terrain, xy_arr, float(yaw), contact_model, lo, hi)
+        ok_seeds = [(s, p) for s, p in seeds if _strict(prob, p)]
+        if not ok_seeds and x0 is None:
+            least = min(seeds, key=lambda s: _violation(prob.terms(s[1][None])["g"][0], 0))
+            ok_seeds = [("feasibility phase", _feasibility_phase(prob, least[1], lo, hi))]
+        if multistart is False and len(ok_seeds) > 1:  # the seed of lowest Phi only
+            phis = [prob.terms(p[None])["phi_ext"][0] for _, p in ok_seeds]
+            ok_seeds = [ok_seeds[int(np.argmin(phis))]]
+        for label, p in ok_seeds:
+            runs.append(solve_from(label, p, max_iterations))
+
+    def score(run: _Run) -> tuple:
+        r = at(run.x)
+        return (not admissible(run.x), r["phi"] if admissible(run.x) else _violation(r["g"], 0))
+
+    chosen = min(runs, key=score)
+    # a solver that claims convergence at a non-stationary point (or stalls) gets a fresh start
+    # from its own answer: a new quasi-Newton model, the same point
+    for _ in range(RESTARTS):
+        if good(chosen) or chosen.status is OptimizationStatus.MAX_ITERATIONS:
+            break
+        if not admissible(chosen.x):
+            break
+        again = solve_from(f"{chosen.seed} (restarted)", chosen.x, max_iterations)
+        runs.append(again)
+        if score(again) <= score(chosen) or good(again):
+            chosen = again if at(again.x)["phi"] <= at(chosen.x)["phi"] * (1 + 1e-9) else chosen
+        if not good(again):
+            break
+    x_final, status, message = chosen.x, chosen.status, chosen.message
+    iterations = sum(run.iterations for run in runs)
+    if len(runs) > 1:
+        tried = ", ".join(r.seed for r in runs)
+        message = f"{message} (best of {len(runs)} starts: {tried}; kept {chosen.seed})"
+
     # --- verify, fall back if needed ------------------------------------------------------------
-    if not np.all(np.isfinite(x_final)):
-        x_final = start
-        status = OptimizationStatus.STALLED
-        message = f"solver returned a non-finite posture ({message}); kept the start"
-    x_final = np.clip(x_final, lo, hi)
     r = at(x_final)
     viol = _violation(r["g"], prob.n_bounds)
     if not (np.isfinite(r["phi"]) and viol <= feas_tol):
@@ -702,12 +761,22 @@ def optimal_posture(
         r = at(x_final)
         viol = _violation(r["g"], prob.n_bounds)
         message = f"{message}; returned the best admissible posture evaluated (lower Phi)"
+    residual = stationarity(x_final)
+    if status is OptimizationStatus.CONVERGED and not is_stationary(residual):
+        status = OptimizationStatus.STALLED
+        message = (
+            f"{message}; the solver reported convergence but the posture is not stationary "
+            f"(KKT residual {residual:.2g} > {STATIONARITY_TOLERANCE:g})"
+        )
     g = r["g"]
     limit_names = prob.bound_names + tuple(
         f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
     )
     n_limits = len(limit_names)
     active = tuple(name for name, val in zip(limit_names, g[:n_limits], strict=True) if val < 1e-6)
+    failed = prob.constraint_names()[int(np.argmin(g))] if viol > feas_tol else ""
+    if not np.isfinite(r["phi"]) and not failed:
+        failed = "Phi finite (a wheel unloaded or a tip-over angle <= 0)"
     ev = r["ev"]
     rho = ev.rho[0]
     solve_time = time.perf_counter() - t_start
@@ -738,32 +807,53 @@ def optimal_posture(
         solve_time=solve_time,
         posture_names=names,
         history=tuple(history),
+        kkt_residual=residual,
+        failed_constraint=failed,
+        starts=tuple(run.seed for run in runs),
     )
 
 
-def _cold_start(vehicle: Vehicle, prob: _Problem, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The better (admissible, lower Phi) of the sub-optimal and the rigid nominal postures."""
-    candidates = [np.clip(nominal_posture_vector(vehicle, prob.contact_model), lo, hi)]
-    try:
-        pose = place_on_terrain(
-            vehicle, vehicle.q_nominal, prob.terrain, prob.xy, prob.yaw, prob.contact_model
-        )
-        chain = vehicle.chain(vehicle.q_nominal)
-        contact = contact_geometry(
-            pose.position, pose.rotation, chain, vehicle.wheel_radius, prob.terrain,
-            prob.contact_model,
-        )  # fmt: skip
-        candidates.append(np.clip(posture_from_contacts(pose.roll, pose.pitch, contact), lo, hi))
-    except (WheelsOffGroundError, UnreachablePostureError):
-        pass
-    P = np.stack(candidates)
-    t = prob.terms(P)
-    viol = np.maximum(0.0, -np.min(t["g"], axis=-1))
-    score = np.where(viol <= FEASIBILITY, t["phi_ext"], 1e15 + viol)
-    best = int(np.argmin(score))
-    if viol[best] <= FEASIBILITY:
-        return P[best].copy()
-    return _feasibility_phase(prob, P[int(np.argmin(viol))], lo, hi)
+RESTARTS = 2  #: fresh restarts of the solver from a non-stationary answer
+
+
+@dataclass(frozen=True)
+class _Run:
+    """One solver run: the seed's name, its answer, status, message and iterations."""
+
+    seed: str
+    x: np.ndarray
+    status: OptimizationStatus
+    message: str
+    iterations: int
+
+
+def _strict(prob: _Problem, p: np.ndarray) -> bool:
+    """p is admissible (every constraint within FEASIBILITY, Phi finite)."""
+    t = prob.terms(p[None])
+    return bool(np.isfinite(t["phi"][0]) and _violation(t["g"][0], 0) <= FEASIBILITY)
+
+
+def _slsqp(at, start, lo, hi, max_iterations, tolerance, on_iteration):
+    """scipy SLSQP on log(Phi_ext) with the constraints g >= 0 and the box."""
+    res = minimize(
+        lambda x: at(x)["log_phi"],
+        start,
+        jac=lambda x: at(x)["log_grad"],
+        method="SLSQP",
+        bounds=list(zip(lo, hi, strict=True)),
+        constraints=[{"type": "ineq", "fun": lambda x: at(x)["g"], "jac": lambda x: at(x)["gjac"]}],
+        callback=on_iteration,
+        options={"maxiter": max_iterations, "ftol": tolerance},
+    )
+    raw_status = int(res.status)
+    status = (
+        OptimizationStatus.CONVERGED
+        if raw_status == 0
+        else OptimizationStatus.MAX_ITERATIONS
+        if raw_status == 9
+        else OptimizationStatus.STALLED
+    )
+    return np.asarray(res.x, dtype=float), status, str(res.message), int(res.nit)
 
 
 def _feasibility_phase(prob: _Problem, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
