@@ -26,6 +26,9 @@ from hylos.sim.kinematic import KinematicSimulator, quasi_static_criteria
 from hylos.terrain.profile import two_slopes
 
 VEHICLE = HylosClosedForm()
+#: the samples below are random configurations, not placed on the terrain: the equality of the
+#: two computations is what is tested, so evaluate is asked to skip its contact and limit checks
+ANY_CONFIGURATION = {"allow_off_ground": True, "allow_outside_limits": True}
 
 
 def _random_samples(rng: np.random.Generator, S: int):
@@ -84,7 +87,7 @@ def test_criteria_pass_equals_evaluate_with_all_wheels_down(monkeypatch):
     ter = two_slopes()
     out = quasi_static_criteria(VEHICLE, q, pos, R, ter, np.ones((S, 4), dtype=bool))
     for i in range(S):
-        ev = evaluate(VEHICLE, q[i], pos[i], R[i], ter)
+        ev = evaluate(VEHICLE, q[i], pos[i], R[i], ter, **ANY_CONFIGURATION)
         np.testing.assert_allclose(out["force"][i], ev.forces, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out["theta"][i], ev.theta, rtol=0, atol=1e-12)
         assert out["margin"][i] == ev.margin or abs(out["margin"][i] - ev.margin) < 1e-12
@@ -107,7 +110,7 @@ def test_criteria_pass_with_mixed_contact_patterns_equals_the_written_out_suppor
     legs = [0, 1, 3]
     for i in range(S):
         if ic[i].all():
-            ev = evaluate(VEHICLE, q[i], pos[i], R[i], ter)
+            ev = evaluate(VEHICLE, q[i], pos[i], R[i], ter, **ANY_CONFIGURATION)
             np.testing.assert_allclose(out["force"][i], ev.forces, rtol=1e-9, atol=1e-9)
             continue
         # Eq. (13) on the three supporting wheels by lstsq (minimum norm), independently

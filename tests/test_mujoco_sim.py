@@ -625,3 +625,108 @@ def test_a_capacity_warning_inside_a_stretch_replays_it_step_by_step():
     assert new.warnings == ref.warnings == ()
     for name, arr in _result_arrays(ref).items():
         np.testing.assert_array_equal(_result_arrays(new)[name], arr, err_msg=name)
+
+
+def test_payload_mass_sits_at_its_offset_and_loads_the_wheels_as_the_statics_predict():
+    # the payload is a point mass at payload_offset in the platform frame: MuJoCo's vehicle COM
+    # must be the mass-weighted mean of the bare vehicle's COM and that point (a regression: the
+    # mass used to sit at twice the offset), and the wheel loads at rest those of Eq. 13 with
+    # the payload's weight as an extra applied force
+    offset = np.array([0.05, 0.12, 0.05])
+    mass = 3.0
+    terrain = PlaneTerrain(0.0)
+    bare = hylos_simulation(terrain, SimConfig(duration=0.5))
+    loaded = hylos_simulation(
+        terrain,
+        SimConfig(duration=0.5, faults=FaultConfig(payload_mass=mass, payload_offset=offset)),
+    )
+    for sim in (bare, loaded):
+        sim.reset()
+    root = bare.map.root_body
+    com_bare = bare.data.subtree_com[root].copy()
+    M = float(np.sum(bare.model.body_mass[root:]))
+    R = loaded.pose0.rotation
+    point = loaded.pose0.position + R @ offset
+    expected = (M * com_bare + mass * point) / (M + mass)
+    np.testing.assert_allclose(loaded.data.subtree_com[root], expected, atol=1e-9)
+
+    res = loaded.run()
+    q, pose = VEHICLE.q_nominal, loaded.pose0
+    weight_p = R.T @ np.array([0.0, 0.0, -mass * 9.81])  # platform coordinates
+    ev = evaluate(
+        VEHICLE,
+        q,
+        pose.position,
+        pose.rotation,
+        terrain,
+        external_force=weight_p,
+        external_moment=np.cross(offset, weight_p),
+    )
+    tail = res.normal_force[len(res.normal_force) // 2 :].mean(axis=0)
+    assert tail.sum() == pytest.approx((VEHICLE.total_mass + mass) * 9.81, rel=0.01)
+    # left wheels (FL, RL) carry more than the right ones, as the statics say
+    left_share = (tail[0] + tail[2]) / tail.sum()
+    left_pred = (ev.forces[0, 2] + ev.forces[2, 2]) / ev.forces[:, 2].sum()
+    assert left_share == pytest.approx(left_pred, abs=0.02)
+
+
+@pytest.mark.parametrize("stiffness", [1e-3, 100.0, 1.5e6, 1e7, 1e9])
+def test_tyre_stiffness_outside_what_the_vehicle_and_step_honour_is_refused(stiffness):
+    # too soft: the static sink exceeds 20 % of r_w (the body reaches the ground, 100 N/m sank
+    # as far as 1e-3); too stiff for 2 ms: the tyre mode is not resolved (3e6 and up throw the
+    # robot into the air, 1e9 to 40 m). Both used to run and report "held".
+    with pytest.raises(InvalidParameterError, match="tyre stiffness"):
+        hylos_simulation(PlaneTerrain(0.0), SimConfig(tyre=TyreSettings(stiffness=stiffness)))
+
+
+def test_tyre_range_follows_the_time_step_and_its_ends_hold_the_robot():
+    t = TyreSettings(stiffness=1e5)
+    m_q = VEHICLE.total_mass / 4
+    lo, hi2 = t.honoured_range(m_q, VEHICLE.params.r_w, 0.002)
+    _, hi1 = t.honoured_range(m_q, VEHICLE.params.r_w, 0.001)
+    assert lo == pytest.approx(m_q * 9.81 / (0.2 * VEHICLE.params.r_w))
+    assert hi1 == pytest.approx(4 * hi2)  # omega dt bound: k_max ~ 1 / dt^2
+    # the stiffest accepted tyre at 2 ms rests evenly on four wheels
+    cfg = SimConfig(duration=1.5, tyre=TyreSettings(stiffness=0.999 * hi2))
+    res = hylos_simulation(PlaneTerrain(0.0), cfg).run()
+    tail = res.normal_force[-10:]
+    np.testing.assert_allclose(tail, WEIGHT / 4, rtol=0.05)
+    assert not res.ground_contact_lost
+
+
+def test_vehicle_without_ground_contact_is_stopped_as_invalid():
+    # started 50 m above the ground (as a vehicle thrown by unstable contacts): the run used
+    # to complete "held" with every wheel load 0
+    sim = hylos_simulation(PlaneTerrain(0.0), SimConfig(duration=3.0, settle_time=0.0))
+    sim._lift = 50.0  # initial clearance of the wheels [m]
+    res = sim.run()
+    assert res.ground_contact_lost and not res.tipped_over
+    assert "not valid" in res.reason and "0 of 4 wheels" in res.reason
+    assert res.t[-1] < 1.0  # stopped after ground_contact_hold = 0.5 s, not at 3 s
+    assert res.summary()["ground_contact_lost"] is True
+
+
+def test_safety_and_fault_settings_are_range_checked():
+    with pytest.raises(InvalidParameterError, match="min_wheels_on_ground"):
+        SafetyLimits(min_wheels_on_ground=0)
+    with pytest.raises(InvalidParameterError, match="ground_contact_hold"):
+        SafetyLimits(ground_contact_hold=math.nan)
+    with pytest.raises(InvalidParameterError, match="payload_offset"):
+        FaultConfig(payload_mass=1.0, payload_offset=(0.0, 1e300, 0.0))
+    with pytest.raises(InvalidParameterError, match="payload_mass"):
+        FaultConfig(payload_mass=math.inf)
+    with pytest.raises(InvalidParameterError, match="timestep"):
+        ContactSettings(timestep=1.0)
+    with pytest.raises(InvalidParameterError, match="leg_kp"):
+        ActuatorSettings(leg_kp=-1.0)
+
+
+def test_wheel_gaps_are_zero_at_rest_and_the_lift_when_raised():
+    sim = hylos_simulation(PlaneTerrain(math.radians(10)), SimConfig(duration=0.1, yaw=0.7))
+    sim.reset()
+    np.testing.assert_allclose(sim.wheel_gaps(), 0.0, atol=1e-9)
+    sim._lift = 0.03
+    sim.reset()
+    # raised along the platform z axis by 3 cm: the gap along the normal is 3 cm (plane normal
+    # and platform z coincide for the placed nominal posture on a plane)
+    np.testing.assert_allclose(sim.wheel_gaps(), 0.03, rtol=1e-6)

@@ -31,7 +31,17 @@ CLEARANCE = default_clearance(V)
 def phi_of(p, terrain, yaw, k_s=1.0, k_rho=1.0):
     """Phi at posture p, the independent way: inverse model + the full analysis.evaluate."""
     sol = posture_to_configuration(V, p, terrain, (0, 0), yaw, check_limits=False)
-    ev = evaluate(V, sol.q, sol.pose.position, sol.pose.rotation, terrain, k_s=k_s, k_rho=k_rho)
+    # finite differences step across the workspace bounds: limits are g(p), not evaluate's
+    ev = evaluate(
+        V,
+        sol.q,
+        sol.pose.position,
+        sol.pose.rotation,
+        terrain,
+        k_s=k_s,
+        k_rho=k_rho,
+        allow_outside_limits=True,
+    )
     return float(ev.phi)
 
 
@@ -184,7 +194,10 @@ def test_criteria_kernel_agrees_with_evaluate():
         q, pose, terrain = nominal_on_slope(V, eta, th)
         q = q + np.c_[rng.uniform(-0.2, 0.2, (4, 2)), np.zeros((4, 2))]
         for lump in (False, True):
-            a = evaluate(V, q, pose.position, pose.rotation, terrain, lump_mass=lump)
+            # perturbed legs lift wheels off the plane: both paths compute the same algebra
+            a = evaluate(
+                V, q, pose.position, pose.rotation, terrain, lump_mass=lump, allow_off_ground=True
+            )
             b = criteria_terms(V, q, pose.position, pose.rotation, terrain, lump_mass=lump)
             assert np.allclose(a.forces, b.forces, atol=1e-10)
             assert np.allclose(a.theta, b.theta, atol=1e-12)

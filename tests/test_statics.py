@@ -31,7 +31,10 @@ def test_residual_of_the_pseudo_inverse_solution():
     rng = np.random.default_rng(11)
     q = random_q(v, rng, 500)
     pos, R = random_pose(rng, 500)
-    ev = evaluate(v, q, pos, R, PlaneTerrain(0.2, 1.0))
+    # random configurations, not placed on the terrain: the statics' algebra is what is tested
+    ev = evaluate(
+        v, q, pos, R, PlaneTerrain(0.2, 1.0), allow_off_ground=True, allow_outside_limits=True
+    )
     assert np.all(ev.residual <= 1e-9 * v.total_mass * GRAVITY)
     # second, independent check: the contact forces in world balance the weight directly
     F_world = np.einsum("bnji,bnj->bi", ev.contact.frame_world, ev.forces)

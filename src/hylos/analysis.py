@@ -18,7 +18,7 @@ from hylos._arrays import freeze_array_fields
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
-from hylos.errors import InvalidParameterError
+from hylos.errors import InvalidParameterError, WheelsOffGroundError
 from hylos.geometry.rotations import cross
 from hylos.kinetostatics.contact import ContactGeometry, contact_geometry
 from hylos.kinetostatics.statics import (
@@ -33,6 +33,10 @@ from hylos.model.vehicle import Vehicle
 from hylos.posture.placement import Pose, place_on_terrain
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
+
+#: [m] default largest |gap| between a wheel and the terrain that :func:`evaluate` accepts as
+#: touching (the kinematic engine's default ``contact_tolerance``, a tyre's compliance)
+CONTACT_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -76,8 +80,18 @@ def evaluate(
     k_s: float = 1.0,
     k_rho: float = 1.0,
     gravity: float = GRAVITY,
+    contact_tolerance: float = CONTACT_TOLERANCE,
+    allow_off_ground: bool = False,
+    allow_outside_limits: bool = False,
 ) -> Evaluation:
     """Contacts, L and J (Eq. 4-7), statics (Eq. 8, 9, 13) and criteria (Eq. 10-12).
+
+    The statics assume every wheel on the ground: a configuration with a wheel farther than
+    ``contact_tolerance`` [m] from the terrain (either way) raises
+    :class:`~hylos.errors.WheelsOffGroundError`, and one with a joint outside the vehicle's
+    limits :class:`~hylos.errors.UnreachablePostureError`, unless the caller asks for it
+    (``allow_off_ground``, ``allow_outside_limits``: e.g. the paper's model beyond the leg
+    workspace in a slope map).
 
     Parameters
     ----------
@@ -85,13 +99,30 @@ def evaluate(
     position : (..., 3) platform origin G in world [m].
     R_world_platform : (..., 3, 3)
     lump_mass : put all the mass at G, as the paper does, instead of the true COM.
-    external_force, external_moment : extra applied wrench, platform coordinates, about G.
+    external_force, external_moment : (..., 3) extra applied wrench, platform coordinates,
+        about G [N, N m].
     """
     q = vehicle.check_q(q)
+    if not allow_outside_limits:
+        vehicle.check_limits(q)
+    R = _finite_array("R_world_platform", R_world_platform, q.shape[:-2] + (3, 3))
+    p = _finite_array("position", position, q.shape[:-2] + (3,))
+    for label, value in (("k_s", k_s), ("k_rho", k_rho), ("gravity", gravity)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InvalidParameterError(f"{label} = {value!r}: need a finite number >= 0")
+        if not (math.isfinite(value) and value >= 0):
+            raise InvalidParameterError(f"{label} = {value!r}: need a finite number >= 0")
+    if not (isinstance(contact_tolerance, (int, float)) and contact_tolerance > 0):
+        raise InvalidParameterError(
+            f"contact_tolerance = {contact_tolerance!r} m: need a number > 0 (default 1e-3)"
+        )
+    for label, value in (("external_force", external_force), ("external_moment", external_moment)):
+        if value is not None:
+            _finite_array(label, value, None, last=3)
     chain = vehicle.chain(q)
-    R = np.asarray(R_world_platform, dtype=float)
-    p = np.asarray(position, dtype=float)
     contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
+    if not allow_off_ground:
+        _check_on_ground(vehicle, contact.gap, contact_tolerance)
     L_legs = locomotion_matrices(contact)
     J_legs = leg_jacobians(contact, chain)
     com_p = np.zeros_like(chain.com) if lump_mass else chain.com
@@ -127,6 +158,47 @@ def evaluate(
         residual=statics.residual,
         torques=torques,
     )
+
+
+def _finite_array(
+    label: str, value: npt.ArrayLike, shape: tuple | None, last: int | None = None
+) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (or any shape ending in ``last``), all finite."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{label}: need an array of numbers, got {value!r}") from None
+    if shape is not None and a.shape != shape:
+        raise InvalidParameterError(
+            f"{label} has shape {a.shape}; expected {shape} (the batch shape of q, then the "
+            "vector's own)"
+        )
+    if last is not None and (a.ndim == 0 or a.shape[-1] != last):
+        raise InvalidParameterError(f"{label} has shape {a.shape}; expected (..., {last})")
+    if not np.all(np.isfinite(a)):
+        raise InvalidParameterError(f"{label} contains NaN or inf")
+    return a
+
+
+def _check_on_ground(vehicle: Vehicle, gap: np.ndarray, tolerance: float) -> None:
+    """Raise :class:`WheelsOffGroundError` if a wheel is off (or into) the terrain."""
+    worst = np.abs(gap)
+    if not np.all(np.isfinite(worst)):
+        raise WheelsOffGroundError(
+            "the wheel-terrain distance is not finite (is the platform far outside the terrain?)"
+        )
+    if np.any(worst > tolerance):
+        flat = gap.reshape(-1, vehicle.n_legs)
+        row = int(np.argmax(np.max(np.abs(flat), axis=-1)))
+        leg = int(np.argmax(np.abs(flat[row])))
+        where = f" (batch element {row})" if gap.ndim > 1 else ""
+        side = "above" if flat[row, leg] > 0 else "into"
+        raise WheelsOffGroundError(
+            f"wheel {vehicle.leg_names[leg]} is {1000 * abs(flat[row, leg]):.3g} mm {side} the "
+            f"terrain{where}, beyond the contact tolerance {1000 * tolerance:.3g} mm: the statics "
+            "(Eq. 13) hold for wheels on the ground. Place the vehicle with place_on_terrain "
+            "(or nominal_on_slope), or pass allow_off_ground=True to evaluate it anyway"
+        )
 
 
 @dataclass(frozen=True)

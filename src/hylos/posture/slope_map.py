@@ -336,6 +336,7 @@ def _batch_criteria(vehicle, q, pos, R, slopes, contact_model, stability_method)
     ev = evaluate(
         vehicle, q, pos, R, PlaneStack(slopes),
         contact_model=contact_model, stability_method=stability_method,
+        allow_outside_limits=True,  # reachability is a criterion of its own here
     )  # fmt: skip
     return ev.margin, np.max(ev.rho, axis=-1)
 
@@ -466,9 +467,14 @@ def slope_map(
                 )  # fmt: skip
                 exists = res < 1e-9
                 lumped = np.zeros_like(exists)
-            m_s, r = _batch_criteria(vehicle, q, pos, R, eta, contact_model, stability_method)
-            m_s = np.where(exists, m_s, -np.inf)
-            r = np.where(exists, r, np.inf)
+            # the criteria of the postures that exist (wheels on the ground), -inf / inf elsewhere
+            m_s = np.full(eta.shape, -np.inf)
+            r = np.full(eta.shape, np.inf)
+            if np.any(exists):
+                m_s[exists], r[exists] = _batch_criteria(
+                    vehicle, q[exists], pos[exists], R[exists], eta[exists], contact_model,
+                    stability_method,
+                )  # fmt: skip
             if np.any(lumped):
                 m_s = np.where(lumped, lumped_margin, m_s)
                 r = np.where(lumped, lumped_rho, r)

@@ -64,6 +64,8 @@ Importing this module registers (see :mod:`hylos.sim.scenario`; it is one of its
     max_roll_deg = 60.0       max_pitch_deg = 60.0
     tipover_hold = 0.2        # [s] true m_s < 0 that long = tipped over
     stop_on_tipover = true
+    ground_contact_hold = 0.5 # [s] fewer than min_wheels_on_ground wheels loaded that long
+    min_wheels_on_ground = 3  # (while not tipped over): the run stops and is marked invalid
     [mujoco.video]
     width = 320  height = 240  fps = 25.0  distance = 1.8  azimuth = 135.0  elevation = -25.0
 
@@ -301,6 +303,8 @@ _SAFETY = {
     "max_pitch_deg": 60.0,
     "tipover_hold": 0.2,
     "stop_on_tipover": True,
+    "ground_contact_hold": 0.5,
+    "min_wheels_on_ground": 3,
 }
 _VIDEO = {
     "width": 320,
@@ -317,11 +321,22 @@ def _err(source: str, key: str, msg: str) -> ScenarioError:
     return ScenarioError(f"{source}: mujoco.{key}: {msg}")
 
 
-def _num(source: str, key: str, v: Any, *, lo: float | None = None, strict: bool = False) -> float:
+def _num(
+    source: str,
+    key: str,
+    v: Any,
+    *,
+    lo: float | None = None,
+    strict: bool = False,
+    hi: float | None = None,
+) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise _err(source, key, f"{v!r} must be a finite number")
     if lo is not None and (v < lo or (strict and v == lo)):
         raise _err(source, key, f"{v!r} must be {'>' if strict else '>='} {lo:g}")
+    if hi is not None and v > hi:
+        low = f"{'>' if strict else '>='} {lo:g} and " if lo is not None else ""
+        raise _err(source, key, f"{v!r} must be {low}<= {hi:g}")
     return float(v)
 
 
@@ -360,10 +375,18 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
     dt = _num(source, "timestep", out["timestep"], lo=0.0, strict=True)
     if dt > 0.01:
         raise _err(source, "timestep", f"{dt} s is too coarse for wheel contacts; use <= 0.01 s")
-    for key in ("settle_time", "speed_ramp", "encoder_resolution"):
-        out[key] = _num(source, key, out[key], lo=0.0)
-    for key in ("terrain_cell", "terrain_margin"):
-        out[key] = _num(source, key, out[key], lo=0.0, strict=True)
+    if dt < 1e-5:
+        raise _err(source, "timestep", f"{dt} s: use >= 1e-5 s (a finer step never ends a run)")
+    out["timestep"] = dt
+    out["settle_time"] = _num(source, "settle_time", out["settle_time"], lo=0.0, hi=60.0)
+    out["speed_ramp"] = _num(source, "speed_ramp", out["speed_ramp"], lo=0.0, hi=1e4)
+    out["encoder_resolution"] = _num(
+        source, "encoder_resolution", out["encoder_resolution"], lo=0.0, hi=0.1
+    )
+    out["terrain_cell"] = _num(source, "terrain_cell", out["terrain_cell"], lo=1e-3, hi=1.0)
+    out["terrain_margin"] = _num(
+        source, "terrain_margin", out["terrain_margin"], lo=0.0, strict=True, hi=100.0
+    )
     from hylos.sim.mujoco_settings import ContactSettings  # noqa: F401  (import check only)
 
     if out["wheel_collision"] not in ("sphere", "cylinder"):
@@ -378,13 +401,22 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
         )
     if out["twist_gain"] is not None:
         out["twist_gain"] = _num(source, "twist_gain", out["twist_gain"], lo=0.0)
-    out["tyre_stiffness"] = _num(source, "tyre_stiffness", out["tyre_stiffness"], lo=0.0)
+    from hylos.sim.mujoco_settings import TYRE_STIFFNESS_RANGE
+
+    k_tyre = _num(source, "tyre_stiffness", out["tyre_stiffness"], lo=0.0)
+    k_lo, k_hi = TYRE_STIFFNESS_RANGE
+    if k_tyre != 0 and not k_lo <= k_tyre <= k_hi:
+        raise _err(
+            source,
+            "tyre_stiffness",
+            f"{k_tyre:g} N/m: 0 (MuJoCo's stiff contacts) or in [{k_lo:g}, {k_hi:g}] N/m; the "
+            "vehicle and time step narrow it further (checked when the model is built)",
+        )
+    out["tyre_stiffness"] = k_tyre
     out["tyre_damping_ratio"] = _num(
-        source, "tyre_damping_ratio", out["tyre_damping_ratio"], lo=0.0
+        source, "tyre_damping_ratio", out["tyre_damping_ratio"], lo=0.0, hi=10.0
     )
-    d_imp = _num(source, "tyre_impedance", out["tyre_impedance"], lo=0.0, strict=True)
-    if d_imp >= 1:
-        raise _err(source, "tyre_impedance", f"{d_imp} must be in (0, 1)")
+    d_imp = _num(source, "tyre_impedance", out["tyre_impedance"], lo=0.01, hi=0.99)
     out["tyre_impedance"] = d_imp
     onset = _num(source, "tyre_onset", out["tyre_onset"], lo=0.0)
     if onset > 0.01:
@@ -405,7 +437,7 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
     # faults
     f = out["faults"]
     f["inclinometer_noise_deg"] = _num(
-        source, "faults.inclinometer_noise_deg", f["inclinometer_noise_deg"], lo=0.0
+        source, "faults.inclinometer_noise_deg", f["inclinometer_noise_deg"], lo=0.0, hi=90.0
     )
     f["inclinometer_bias_deg"] = _vec(
         source, "faults.inclinometer_bias_deg", f["inclinometer_bias_deg"], 2
@@ -427,8 +459,19 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
         if hole[2] <= 0 or hole[3] <= 0:
             raise _err(source, "faults.hole", "[x, y, radius, depth]: radius and depth > 0 m")
         f["hole"] = hole
-    f["payload_mass"] = _num(source, "faults.payload_mass", f["payload_mass"], lo=0.0)
+    from hylos.sim.mujoco_sim import MAX_FAULT_DISTANCE, MAX_PAYLOAD_MASS
+
+    f["payload_mass"] = _num(
+        source, "faults.payload_mass", f["payload_mass"], lo=0.0, hi=MAX_PAYLOAD_MASS
+    )
     f["payload_offset"] = _vec(source, "faults.payload_offset", f["payload_offset"], 3)
+    if max(abs(x) for x in f["payload_offset"]) > MAX_FAULT_DISTANCE:
+        raise _err(
+            source,
+            "faults.payload_offset",
+            f"{f['payload_offset']!r} m: each coordinate within +-{MAX_FAULT_DISTANCE:g} m of "
+            "the platform origin",
+        )
     f["start_time"] = _num(source, "faults.start_time", f["start_time"], lo=0.0)
     # safety
     s = out["safety"]
@@ -437,7 +480,15 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
         if v > 180:
             raise _err(source, f"safety.{key}", f"{v} deg must be <= 180")
         s[key] = v
-    s["tipover_hold"] = _num(source, "safety.tipover_hold", s["tipover_hold"], lo=0.0)
+    s["tipover_hold"] = _num(source, "safety.tipover_hold", s["tipover_hold"], lo=0.0, hi=60.0)
+    s["ground_contact_hold"] = _num(
+        source, "safety.ground_contact_hold", s["ground_contact_hold"], lo=0.0, hi=60.0
+    )
+    n_min = s["min_wheels_on_ground"]
+    if isinstance(n_min, bool) or not isinstance(n_min, int) or not 1 <= n_min <= 64:
+        raise _err(
+            source, "safety.min_wheels_on_ground", f"{n_min!r} must be an integer in [1, 64]"
+        )
     if not isinstance(s["stop_on_tipover"], bool):
         raise _err(source, "safety.stop_on_tipover", f"{s['stop_on_tipover']!r}: true or false")
     # video
@@ -445,8 +496,8 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
     for key in ("width", "height"):
         if isinstance(v[key], bool) or not isinstance(v[key], int) or not 16 <= v[key] <= 4096:
             raise _err(source, f"video.{key}", f"{v[key]!r} must be an integer in [16, 4096] px")
-    v["fps"] = _num(source, "video.fps", v["fps"], lo=0.0, strict=True)
-    v["distance"] = _num(source, "video.distance", v["distance"], lo=0.0, strict=True)
+    v["fps"] = _num(source, "video.fps", v["fps"], lo=0.0, strict=True, hi=240.0)
+    v["distance"] = _num(source, "video.distance", v["distance"], lo=0.0, strict=True, hi=1e3)
     v["azimuth"] = _num(source, "video.azimuth", v["azimuth"])
     v["elevation"] = _num(source, "video.elevation", v["elevation"])
     return out
@@ -744,6 +795,8 @@ def sim_config(sc, options: dict[str, Any]):
                 max_pitch=math.radians(s["max_pitch_deg"]),
                 tipover_hold=s["tipover_hold"],
                 stop_on_tipover=s["stop_on_tipover"],
+                ground_contact_hold=s["ground_contact_hold"],
+                min_wheels_on_ground=s["min_wheels_on_ground"],
             ),
             contact=ContactSettings(timestep=dt, solref=(max(0.004, 2 * dt), 1.0)),
             wheel_collision=options["wheel_collision"],
@@ -934,6 +987,8 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
     summary_extra = {
         "tipped_over": bool(res.tipped_over),
         "tipped_over_reason": res.reason,
+        "ground_contact_lost": bool(res.ground_contact_lost),
+        "valid": not res.ground_contact_lost,
         "faults_active": list(res.faults),
         "warnings": list(res.warnings),
         "loop_wall_time_s": res.wall_time,

@@ -52,6 +52,31 @@ ROLE_ACTUATORS = {"posture": "intvelocity", "wheel": "intvelocity", "steering": 
 UNLIMITED_ACTRANGE = 1.0e6
 
 
+#: absolute bounds of a tyre's stiffness [N/m] (a soft toy to a stiff truck tyre); the bounds
+#: one vehicle and time step can honour are narrower (TyreSettings.honoured_range)
+TYRE_STIFFNESS_RANGE = (1.0e2, 1.0e8)
+#: the largest static tyre sink under a wheel's share of the weight, as a fraction of r_w
+TYRE_MAX_SINK = 0.2
+#: the largest tyre-mode frequency times the time step accepted (measured on Hylos: 0.37 holds,
+#: 0.40 rocks on the diagonals at 2 ms; 0.35 keeps a margin for other vehicles)
+TYRE_MAX_OMEGA_DT = 0.35
+GRAVITY_ACCEL = 9.81
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_range(label: str, value, bounds: tuple[float, float], unit: str) -> None:
+    """Refuse a value that is not a finite number inside ``bounds`` (inclusive)."""
+    lo, hi = bounds
+    if not (_is_number(value) and lo <= value <= hi):
+        u = f" {unit}" if unit else ""
+        raise InvalidParameterError(
+            f"{label} = {value!r}{u}: must be a finite number in [{lo:g}, {hi:g}]{u}"
+        )
+
+
 @dataclass(frozen=True)
 class ContactSettings:
     """Solver and contact parameters (see the module docstring for the study)."""
@@ -69,12 +94,33 @@ class ContactSettings:
     jacobian: str = "sparse"
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.timestep) and self.timestep > 0):
-            raise InvalidParameterError(f"timestep = {self.timestep!r} s: must be > 0")
-        if self.solref[0] < 2 * self.timestep:
+        _check_range("timestep", self.timestep, (1e-5, 0.02), "s")
+        if len(self.solref) != 2:
+            raise InvalidParameterError(
+                f"solref = {self.solref!r}: need [time constant [s], damping ratio]"
+            )
+        if not _is_number(self.solref[0]) or self.solref[0] < 2 * self.timestep:
             raise InvalidParameterError(
                 f"solref time constant {self.solref[0]} s is below twice the time step "
                 f"({2 * self.timestep} s); MuJoCo's soft contacts need >= 2 dt to be stable"
+            )
+        _check_range("solref time constant", self.solref[0], (2 * self.timestep, 1.0), "s")
+        _check_range("solref damping ratio", self.solref[1], (0.01, 10.0), "")
+        if len(self.solimp) != 5:
+            raise InvalidParameterError(
+                f"solimp = {self.solimp!r}: need [d0, dwidth, width [m], midpoint, power]"
+            )
+        _check_range("solimp d0", self.solimp[0], (1e-4, 0.9999), "")
+        _check_range("solimp dwidth", self.solimp[1], (1e-4, 0.9999), "")
+        _check_range("solimp width", self.solimp[2], (0.0, 0.1), "m")
+        _check_range("solimp midpoint", self.solimp[3], (0.0, 1.0), "")
+        _check_range("solimp power", self.solimp[4], (1.0, 10.0), "")
+        _check_range("impratio", self.impratio, (1.0, 1000.0), "")
+        _check_range("armature", self.armature, (0.0, 10.0), "kg m^2")
+        _check_range("tolerance", self.tolerance, (0.0, 1e-2), "")
+        if not (isinstance(self.iterations, int) and 1 <= self.iterations <= 10_000):
+            raise InvalidParameterError(
+                f"iterations = {self.iterations!r}: must be an integer in [1, 10000]"
             )
         if self.integrator not in _INTEGRATORS:
             raise InvalidParameterError(
@@ -101,6 +147,11 @@ class ActuatorSettings:
     wheel_kp: float = 100.0
     steer_kp: float = 20.0
     dampratio: float = 1.0
+
+    def __post_init__(self) -> None:
+        for label in ("leg_kp", "wheel_kp", "steer_kp"):
+            _check_range(label, getattr(self, label), (1e-3, 1e9), "N m/rad (N/m for slides)")
+        _check_range("dampratio", self.dampratio, (0.0, 10.0), "")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -164,16 +215,46 @@ class TyreSettings:
     onset: float = 1.0e-4
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
-            raise InvalidParameterError(f"tyre stiffness = {self.stiffness!r} N/m: must be > 0")
-        if not (math.isfinite(self.damping_ratio) and self.damping_ratio >= 0):
-            raise InvalidParameterError(f"tyre damping_ratio = {self.damping_ratio!r}: >= 0")
-        if not 0 < self.impedance < 1:
-            raise InvalidParameterError(f"tyre impedance = {self.impedance!r}: must be in (0, 1)")
+        _check_range("tyre stiffness", self.stiffness, TYRE_STIFFNESS_RANGE, "N/m")
+        _check_range("tyre damping_ratio", self.damping_ratio, (0.0, 10.0), "")
+        if not (_is_number(self.impedance) and 0.01 <= self.impedance <= 0.99):
+            raise InvalidParameterError(
+                f"tyre impedance = {self.impedance!r}: must be in [0.01, 0.99] (default 0.9)"
+            )
         if not (math.isfinite(self.onset) and 0 <= self.onset <= 0.01):
             raise InvalidParameterError(
                 f"tyre onset = {self.onset!r} m: the impedance ramp's width, in [0, 0.01] m "
                 "(default 1e-4)"
+            )
+
+    def honoured_range(
+        self, quarter_mass: float, wheel_radius: float, timestep: float
+    ) -> tuple[float, float]:
+        """The stiffnesses [N/m] that MuJoCo can honour for this vehicle and time step.
+
+        Low end: the static sink under a wheel's share of the weight, ``m_q g / k``, at most
+        :data:`TYRE_MAX_SINK` of the wheel radius (softer, the legs or body reach the ground
+        and the tyre no longer carries the load: measured on Hylos, 100 N/m sank as far as
+        1e-3 N/m). High end: the tyre mode ``omega = sqrt(k / m_mode)`` (:meth:`mode_mass`)
+        resolved by the time step, ``omega dt <= TYRE_MAX_OMEGA_DT`` (measured on Hylos at rest
+        on flat ground, 2 ms: 1e6 N/m, omega dt = 0.37, holds; 1.2e6 (0.40) rocks on the
+        diagonals, 2.9 / 56 N; 3e6 (0.63) and stiffer throw the robot into the air; at 1 ms,
+        4.8e6 (0.40) holds).
+        """
+        k_min = quarter_mass * GRAVITY_ACCEL / (TYRE_MAX_SINK * wheel_radius)
+        k_max = self.mode_mass(quarter_mass) * (TYRE_MAX_OMEGA_DT / timestep) ** 2
+        return k_min, k_max
+
+    def check_honoured(self, quarter_mass: float, wheel_radius: float, timestep: float) -> None:
+        """Refuse a stiffness outside :meth:`honoured_range`, naming the range."""
+        k_min, k_max = self.honoured_range(quarter_mass, wheel_radius, timestep)
+        if not k_min <= self.stiffness <= k_max:
+            raise InvalidParameterError(
+                f"tyre stiffness = {self.stiffness:g} N/m: this vehicle and time step honour "
+                f"[{k_min:.3g}, {k_max:.3g}] N/m (softer: the static sink m g / (n k) would "
+                f"exceed {TYRE_MAX_SINK:.0%} of the wheel radius {wheel_radius:g} m; stiffer: "
+                f"the tyre mode is not resolved by the {timestep * 1e3:g} ms time step, "
+                f"omega dt > {TYRE_MAX_OMEGA_DT:g}; reduce the timestep to allow stiffer tyres)"
             )
 
     def solref(self, inv_weight: float, quarter_mass: float) -> tuple[float, float]:

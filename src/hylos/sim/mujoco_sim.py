@@ -116,6 +116,12 @@ class SensorConfig:
             )
 
 
+#: bounds of the fault settings: a payload heavier than this [kg] or farther from the platform
+#: origin than this [m] is not a fault of a rover but a typing error
+MAX_PAYLOAD_MASS = 1000.0
+MAX_FAULT_DISTANCE = 10.0
+
+
 @dataclass(frozen=True)
 class FaultConfig:
     """Faults injected in one run (all off by default).
@@ -137,6 +143,40 @@ class FaultConfig:
     payload_mass: float = 0.0
     payload_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     start_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        def finite(label: str, values, low: float | None = None, high: float | None = None):
+            for v in values:
+                ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                if not ok or (low is not None and v < low) or (high is not None and v > high):
+                    rng = f"in [{low:g}, {high:g}]" if high is not None else f">= {low:g}"
+                    raise InvalidParameterError(
+                        f"fault {label} = {v!r}: must be a finite number "
+                        + (rng if low is not None else "")
+                    )
+
+        finite("inclinometer_noise [rad]", [self.inclinometer_noise], 0.0, math.pi / 2)
+        if len(self.inclinometer_bias) != 2:
+            raise InvalidParameterError(
+                f"fault inclinometer_bias = {self.inclinometer_bias!r}: need [roll, pitch] [rad]"
+            )
+        finite("inclinometer_bias [rad]", self.inclinometer_bias, -math.pi / 2, math.pi / 2)
+        finite("start_time [s]", [self.start_time], 0.0)
+        finite("payload_mass [kg]", [self.payload_mass], 0.0, MAX_PAYLOAD_MASS)
+        if len(self.payload_offset) != 3:
+            raise InvalidParameterError(
+                f"fault payload_offset = {self.payload_offset!r}: need [x, y, z] [m] (platform)"
+            )
+        finite("payload_offset [m]", self.payload_offset, -MAX_FAULT_DISTANCE, MAX_FAULT_DISTANCE)
+        if self.hole is not None:
+            if len(self.hole) != 4:
+                raise InvalidParameterError(
+                    f"fault hole = {self.hole!r}: need [x, y, radius, depth] [m]"
+                )
+            x, y, r, d = self.hole
+            finite("hole position [m]", [x, y], -1e6, 1e6)
+            finite("hole radius [m]", [r], 1e-4, MAX_FAULT_DISTANCE)
+            finite("hole depth [m]", [d], 0.0, MAX_FAULT_DISTANCE)
 
     def active(self) -> list[str]:
         """Human-readable list of the active faults (empty when healthy)."""
@@ -163,12 +203,43 @@ class FaultConfig:
 @dataclass(frozen=True)
 class SafetyLimits:
     """When a run is stopped as a tip-over: m_s < 0 held for ``tipover_hold`` [s], or an
-    attitude angle past its limit [rad]."""
+    attitude angle past its limit [rad]; and when it is stopped as *invalid*: fewer than
+    ``min_wheels_on_ground`` wheels (capped at the wheel count) touching the ground for
+    ``ground_contact_hold`` [s] while not tipped over (a vehicle in the air, thrown by an
+    unstable contact, or resting on its body: its numbers are not those of a vehicle on wheels).
+    A wheel touches when it carries a load above :data:`GROUND_CONTACT_FRACTION` of the weight's
+    share per wheel or its contact point is within :data:`GROUND_CONTACT_GAP` wheel radii of the
+    terrain (an unloaded wheel of a vehicle balancing on the edge of a tip-over still touches).
+    That stop is always made."""
 
     max_roll: float = math.radians(60.0)
     max_pitch: float = math.radians(60.0)
     tipover_hold: float = 0.2
     stop_on_tipover: bool = True
+    ground_contact_hold: float = 0.5
+    min_wheels_on_ground: int = 3
+
+    def __post_init__(self) -> None:
+        for label in ("max_roll", "max_pitch"):
+            v = getattr(self, label)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= math.pi):
+                raise InvalidParameterError(f"safety {label} = {v!r} rad: must be in (0, pi]")
+        for label in ("tipover_hold", "ground_contact_hold"):
+            v = getattr(self, label)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= 60):
+                raise InvalidParameterError(f"safety {label} = {v!r} s: must be in [0, 60] s")
+        n = self.min_wheels_on_ground
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 64:
+            raise InvalidParameterError(
+                f"safety min_wheels_on_ground = {n!r}: must be an integer in [1, 64] (default 3)"
+            )
+
+
+#: a wheel counts as on the ground for the safety monitor when its sensed load exceeds this
+#: fraction of the weight's share per wheel (m g / n)
+GROUND_CONTACT_FRACTION = 0.01
+#: ... or when its contact point is closer to the terrain than this fraction of its radius
+GROUND_CONTACT_GAP = 0.1
 
 
 @dataclass(frozen=True)
@@ -692,9 +763,14 @@ def build_simulation_model(
         objname=root_name,
     )
     if faults.payload_mass > 0:
+        # the inertial frame is given explicitly at the body origin: MjSpec's ipos defaults to
+        # "undefined" (NaN), which the compiler replaces by the body's pos, i.e. the mass would
+        # sit at twice the offset from the platform origin
         spec.body(platform_body).add_body(
             name="payload",
             pos=list(faults.payload_offset),
+            ipos=[0.0, 0.0, 0.0],
+            iquat=[1.0, 0.0, 0.0, 0.0],
             mass=float(faults.payload_mass),
             inertia=[1e-5, 1e-5, 1e-5],
             explicitinertial=True,
@@ -772,6 +848,7 @@ def build_simulation_model(
         assert sadr_of(f"{base}_yaxis") == a + 3 and sadr_of(f"{base}_zaxis") == a + 6
     if tyre is not None:
         quarter = float(np.sum(model.body_mass)) / vehicle.n_legs
+        tyre.check_honoured(quarter, float(np.min(vehicle.wheel_radius)), model.opt.timestep)
         for i, gname in enumerate(wheel_geom_names):
             pid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PAIR, f"{gname}_tyre")
             model.pair_solref[pid] = tyre.solref(float(model.body_invweight0[wb[i], 0]), quarter)
@@ -837,6 +914,9 @@ class SimResult:
     roll_target: float = 0.0
     pitch_target: float = 0.0
     video_frames: int = 0
+    #: the safety monitor stopped the run: too few wheels on the ground (see SafetyLimits);
+    #: the run is not valid as a vehicle on wheels, ``reason`` says why
+    ground_contact_lost: bool = False
 
     @property
     def real_time_factor(self) -> float:
@@ -879,10 +959,13 @@ class SimResult:
             "max_pitch_error_deg": math.degrees(mx(np.abs(self.pitch[after] - self.pitch_target))),
             "normal_force_std_max_N": mx(std),
             "normal_force_std_mean_N": float(std.mean()) if std.size else math.nan,
-            "normal_force_min_over_mean": float(fn.min() / mean_load) if fn.size else math.nan,
+            "normal_force_min_over_mean": float(fn.min() / mean_load)
+            if fn.size and mean_load > 0
+            else math.nan,
             "margin_mean_rad": float(np.mean(self.margin)) if self.margin.size else math.nan,
             "margin_min_rad": float(np.min(self.margin)) if self.margin.size else math.nan,
             "tipped_over": self.tipped_over,
+            "ground_contact_lost": self.ground_contact_lost,
             "reason": self.reason,
             "faults": list(self.faults),
             "sim_time_s": self.sim_time,
@@ -1057,6 +1140,14 @@ class MujocoSimulation:
             n.setflags(write=False)
             self._normals, self._normals_key = n, key
         return self._normals
+
+    def wheel_gaps(self) -> np.ndarray:
+        """(n,) distance [m] of each wheel's contact point (disk-terrain, as the log's) from the
+        terrain along its normal at the current state (negative: into the ground)."""
+        wb = self.map.wheel_bodies
+        pts, n = self._contact_points(self.data.xpos[wb], self.data.xmat[wb])
+        h = np.asarray(self.terrain.height(pts[:, :2]), dtype=float)
+        return n[:, 2] * (pts[:, 2] - h)
 
     def _up_platform(self) -> np.ndarray:
         R = self.data.xmat[self.map.platform_body].reshape(3, 3)
@@ -1391,6 +1482,12 @@ class MujocoSimulation:
         mj_step = mujoco.mj_step
         sl = cfg.safety
         tipped, reason = False, "completed"
+        # the ground-contact monitor (SafetyLimits): wheels carrying a load at each tick
+        n_wheels = len(self.map.wheel_bodies)
+        need_on_ground = min(sl.min_wheels_on_ground, n_wheels)
+        load_floor = GROUND_CONTACT_FRACTION * self._mass * g0 / n_wheels
+        off_since: float | None = None
+        lost_contact = False
         k = 0
         step = 0
         next_ctrl, next_log = 0, 0
@@ -1451,6 +1548,28 @@ class MujocoSimulation:
                     cmd = np.asarray(self.controller.command(mm), dtype=float)
                     self._apply_command(cmd, faults_on)
                     next_ctrl += n_ctrl
+                    on_ground = int(np.count_nonzero(mm.wheel_load > load_floor))
+                    if on_ground < need_on_ground and not tipped:
+                        touching = (mm.wheel_load > load_floor) | (
+                            self.wheel_gaps() < GROUND_CONTACT_GAP * self._wheel_radius
+                        )
+                        on_ground = int(np.count_nonzero(touching))
+                    if on_ground < need_on_ground and not tipped:
+                        off_since = t if off_since is None else off_since
+                        if t - off_since >= sl.ground_contact_hold - 1e-9:
+                            lost_contact = True
+                            reason = (
+                                f"stopped at t = {t:.2f} s, the run is not valid: only "
+                                f"{on_ground} of {n_wheels} wheels on the ground (load > "
+                                f"{load_floor:.2g} N or within {GROUND_CONTACT_GAP:g} r_w) "
+                                f"since t = {off_since:.2f} s, fewer than "
+                                f"{need_on_ground} for {sl.ground_contact_hold:g} s (vehicle in "
+                                "the air, thrown by the contacts, or resting on its body; check "
+                                "the tyre and contact settings and the start placement)"
+                            )
+                            break
+                    else:
+                        off_since = None
                     ms = self.true_margin()
                     if ms < 0:
                         below_since = t if below_since is None else below_since
@@ -1594,6 +1713,7 @@ class MujocoSimulation:
             margin=stability_margin(theta),
             tipped_over=tipped,
             reason=reason,
+            ground_contact_lost=lost_contact,
             faults=tuple(faults.active()),
             sim_time=float(log_t[k - 1]) if k else 0.0,
             wall_time=wall,
