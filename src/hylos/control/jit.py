@@ -4,7 +4,8 @@ A control tick of :class:`hylos.control.controller.PostureController` is some si
 operations on (4, 4) arrays; the interpreter, not the arithmetic, sets its cost (about 0.5 ms,
 0.9 ms inside a MuJoCo loop whose physics takes ~3 ms per 0.1 s control period). This module
 writes the usual case of the tick as one loop-level function, compiled by numba
-(``njit(cache=True)``: compiled once, then loaded from ``__pycache__``):
+(``njit(cache=True)``: compiled once, then loaded from the user's cache folder, see
+:mod:`hylos._compile_cache`):
 
 1. the leg chain of Hylos (Eq. B-1, B-5: hip, knee, wheel centre, wheel axis);
 2. the contact normals: known (normalised) or the paper's average plane of the contact points
@@ -691,7 +692,8 @@ def tick_kernel(
     return OK
 
 
-#: how every compiled kernel of hylos is built (compiled once, then loaded from __pycache__)
+#: how every compiled kernel of hylos is built (compiled once, then loaded from the user's cache
+#: folder, see hylos._compile_cache; "cache" is switched off when that folder is not writable)
 NJIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
@@ -700,6 +702,9 @@ def numba_or_none():
     compiled paths (this tick, the kinematic run loop, the MuJoCo safety margin)."""
     if os.environ.get("HYLOS_JIT", "1").strip() == "0":
         return None
+    from hylos._compile_cache import configure_numba_cache
+
+    NJIT_OPTIONS["cache"] = configure_numba_cache()  # before numba reads NUMBA_CACHE_DIR
     try:
         import numba
     except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time

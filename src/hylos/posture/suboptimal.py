@@ -42,11 +42,25 @@ def suboptimal_posture(x_nominal: npt.ArrayLike, z_g: float, pitch: float = 0.0)
     pitch : platform pitch psi [rad], |psi| < 90 deg.
     """
     for label, value in (("z_g", z_g), ("pitch", pitch)):
-        if not math.isfinite(float(value)):
-            raise InvalidParameterError(f"sub-optimal posture: {label} = {value!r} is not finite")
+        try:
+            finite = math.isfinite(float(value))
+        except (TypeError, ValueError):
+            finite = False
+        if not finite:
+            raise InvalidParameterError(
+                f"sub-optimal posture: {label} = {value!r}: need a finite number"
+            )
     if abs(pitch) >= math.pi / 2:
         raise InvalidParameterError(f"pitch = {math.degrees(pitch):.3g} deg: must be within +-90")
-    xn = np.asarray(x_nominal, dtype=float)
+    try:
+        xn = np.asarray(x_nominal, dtype=float)
+    except (TypeError, ValueError):
+        xn = np.full(0, np.nan)
+    if xn.ndim != 1 or xn.size == 0 or not np.all(np.isfinite(xn)):
+        raise InvalidParameterError(
+            f"sub-optimal posture: x_nominal = {x_nominal!r}: need a 1-D array of finite "
+            "wheelbases [m], one per leg (e.g. [0.3, 0.3, -0.3, -0.3])"
+        )
     p = np.zeros(X_FIRST + xn.shape[-1])
     p[ROLL] = 0.0
     p[PITCH] = pitch

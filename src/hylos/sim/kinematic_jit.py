@@ -484,14 +484,17 @@ def _drop_stale_run_full_cache() -> bool:
     from pathlib import Path
 
     import hylos.control.jit as jit_module
+    from hylos._compile_cache import cache_folder_of
 
     digest = hashlib.sha256(Path(jit_module.__file__).read_bytes()).hexdigest()
-    cache_dir = Path(__file__).parent / "__pycache__"
+    cache_dir = cache_folder_of(__file__)
+    if cache_dir is None:  # caching is off (no writable cache folder)
+        return False
     stamp = cache_dir / "kinematic_jit.run_full.jit-sha256"
     try:
         if stamp.is_file() and stamp.read_text() == digest:
             return True
-        cache_dir.mkdir(exist_ok=True)
+        cache_dir.mkdir(parents=True, exist_ok=True)
         for f in cache_dir.glob("kinematic_jit.run_full-*.nb*"):
             f.unlink()
         stamp.write_text(digest)
