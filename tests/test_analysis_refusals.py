@@ -90,3 +90,16 @@ def test_bad_parameters_are_named(kwargs, match):
 def test_bad_pose_arrays_are_named(position, rotation, match):
     with pytest.raises(InvalidParameterError, match=match):
         evaluate(HYLOS, HYLOS.q_nominal, position, rotation, nominal_on_slope(HYLOS, 0, 0)[2])
+
+
+@pytest.mark.parametrize("heading", [1e300, -1e10, 100.0])
+def test_absurd_headings_are_refused(heading):
+    # heading 1e300 rad used to be "converged" by the optimiser; a float that large has no angle
+    with pytest.raises(InvalidParameterError, match="heading"):
+        nominal_on_slope(HYLOS, 0.2, heading)
+
+
+def test_headings_within_ten_turns_agree_modulo_a_turn():
+    a = nominal_on_slope(HYLOS, 0.3, 0.4)[1]
+    b = nominal_on_slope(HYLOS, 0.3, 0.4 + 6 * math.pi)[1]
+    np.testing.assert_allclose(a.rotation, b.rotation, atol=1e-12)

@@ -342,8 +342,13 @@ def analyze(
     )
 
 
+#: [rad] the largest |heading| accepted (ten turns; beyond, a float heading carries little of
+#: its angle and results would depend on rounding)
+MAX_HEADING = 20 * math.pi
+
+
 def check_slope(slope: float, heading: float) -> None:
-    """Validate a slope [rad] in [0, pi/2) and a finite heading [rad]."""
+    """Validate a slope [rad] in [0, pi/2) and a finite heading [rad] within +-MAX_HEADING."""
     if not (isinstance(slope, (int, float)) and math.isfinite(slope)):
         raise InvalidParameterError(
             f"slope = {slope!r}: need a finite number of degrees in [0, 90)"
@@ -354,6 +359,12 @@ def check_slope(slope: float, heading: float) -> None:
         )
     if not (isinstance(heading, (int, float)) and math.isfinite(heading)):
         raise InvalidParameterError(f"heading = {heading!r}: need a finite number of degrees")
+    if abs(heading) > MAX_HEADING:
+        raise InvalidParameterError(
+            f"heading = {math.degrees(heading):.4g} deg: must be within +-"
+            f"{math.degrees(MAX_HEADING):.0f} deg (an angle that large has lost its precision; "
+            "give it modulo 360)"
+        )
 
 
 def slope_terrain(slope: float) -> PlaneTerrain:
