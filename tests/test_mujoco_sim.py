@@ -701,7 +701,7 @@ def test_vehicle_without_ground_contact_is_stopped_as_invalid():
     sim._lift = 50.0  # initial clearance of the wheels [m]
     res = sim.run()
     assert res.ground_contact_lost and not res.tipped_over
-    assert "not valid" in res.reason and "0 of 4 wheels" in res.reason
+    assert "not valid" in res.reason and "in the air" in res.reason
     assert res.t[-1] < 1.0  # stopped after ground_contact_hold = 0.5 s, not at 3 s
     assert res.summary()["ground_contact_lost"] is True
 

@@ -63,6 +63,7 @@ from hylos.errors import InvalidParameterError, SimulationError  # noqa: E402
 from hylos.kinetostatics.statics import GRAVITY  # noqa: E402
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle  # noqa: E402
 from hylos.posture.placement import Pose, place_on_terrain  # noqa: E402
+from hylos.sim.ground_contact import INVALID, GroundContactMonitor  # noqa: E402
 from hylos.sim.margin_jit import compiled_margin, margin_kernel  # noqa: E402
 from hylos.sim.mujoco_settings import (  # noqa: E402
     ActuatorSettings,
@@ -203,14 +204,11 @@ class FaultConfig:
 @dataclass(frozen=True)
 class SafetyLimits:
     """When a run is stopped as a tip-over: m_s < 0 held for ``tipover_hold`` [s], or an
-    attitude angle past its limit [rad]; and when it is stopped as *invalid*: fewer than
-    ``min_wheels_on_ground`` wheels (capped at the wheel count) touching the ground for
-    ``ground_contact_hold`` [s] while not tipped over (a vehicle in the air, thrown by an
-    unstable contact, or resting on its body: its numbers are not those of a vehicle on wheels).
-    A wheel touches when it carries a load above :data:`GROUND_CONTACT_FRACTION` of the weight's
-    share per wheel or its contact point is within :data:`GROUND_CONTACT_GAP` wheel radii of the
-    terrain (an unloaded wheel of a vehicle balancing on the edge of a tip-over still touches).
-    That stop is always made."""
+    attitude angle past its limit [rad], or fewer than ``min_wheels_on_ground`` wheels touching
+    the ground for ``ground_contact_hold`` [s]; and when it is stopped as *invalid*: the wheels
+    carrying less than half the weight for ``ground_contact_hold`` (in the air, or resting on
+    the body: its numbers are not those of a vehicle on wheels; that stop is always made). See
+    :class:`~hylos.sim.ground_contact.GroundContactMonitor`."""
 
     max_roll: float = math.radians(60.0)
     max_pitch: float = math.radians(60.0)
@@ -233,13 +231,6 @@ class SafetyLimits:
             raise InvalidParameterError(
                 f"safety min_wheels_on_ground = {n!r}: must be an integer in [1, 64] (default 3)"
             )
-
-
-#: a wheel counts as on the ground for the safety monitor when its sensed load exceeds this
-#: fraction of the weight's share per wheel (m g / n)
-GROUND_CONTACT_FRACTION = 0.01
-#: ... or when its contact point is closer to the terrain than this fraction of its radius
-GROUND_CONTACT_GAP = 0.1
 
 
 @dataclass(frozen=True)
@@ -1482,11 +1473,13 @@ class MujocoSimulation:
         mj_step = mujoco.mj_step
         sl = cfg.safety
         tipped, reason = False, "completed"
-        # the ground-contact monitor (SafetyLimits): wheels carrying a load at each tick
-        n_wheels = len(self.map.wheel_bodies)
-        need_on_ground = min(sl.min_wheels_on_ground, n_wheels)
-        load_floor = GROUND_CONTACT_FRACTION * self._mass * g0 / n_wheels
-        off_since: float | None = None
+        monitor = GroundContactMonitor(
+            weight=self._mass * g0,
+            n_wheels=len(self.map.wheel_bodies),
+            min_wheels=sl.min_wheels_on_ground,
+            hold=sl.ground_contact_hold,
+            wheel_radius=self._wheel_radius,
+        )
         lost_contact = False
         k = 0
         step = 0
@@ -1548,28 +1541,16 @@ class MujocoSimulation:
                     cmd = np.asarray(self.controller.command(mm), dtype=float)
                     self._apply_command(cmd, faults_on)
                     next_ctrl += n_ctrl
-                    on_ground = int(np.count_nonzero(mm.wheel_load > load_floor))
-                    if on_ground < need_on_ground and not tipped:
-                        touching = (mm.wheel_load > load_floor) | (
-                            self.wheel_gaps() < GROUND_CONTACT_GAP * self._wheel_radius
-                        )
-                        on_ground = int(np.count_nonzero(touching))
-                    if on_ground < need_on_ground and not tipped:
-                        off_since = t if off_since is None else off_since
-                        if t - off_since >= sl.ground_contact_hold - 1e-9:
+                    raw = d.sensordata[fidx] if mean_force is None else mean_force
+                    event = monitor.update(t, raw.reshape(-1, 3), self.wheel_gaps)
+                    if event is not None and not tipped:
+                        kind, reason = event
+                        if kind == INVALID:
                             lost_contact = True
-                            reason = (
-                                f"stopped at t = {t:.2f} s, the run is not valid: only "
-                                f"{on_ground} of {n_wheels} wheels on the ground (load > "
-                                f"{load_floor:.2g} N or within {GROUND_CONTACT_GAP:g} r_w) "
-                                f"since t = {off_since:.2f} s, fewer than "
-                                f"{need_on_ground} for {sl.ground_contact_hold:g} s (vehicle in "
-                                "the air, thrown by the contacts, or resting on its body; check "
-                                "the tyre and contact settings and the start placement)"
-                            )
                             break
-                    else:
-                        off_since = None
+                        tipped = True
+                        if sl.stop_on_tipover:
+                            break
                     ms = self.true_margin()
                     if ms < 0:
                         below_since = t if below_since is None else below_since
