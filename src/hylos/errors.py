@@ -49,3 +49,8 @@ class ScenarioError(HylosError):
 
 class SimulationError(HylosError):
     """A simulation diverged or could not continue."""
+
+
+class ResourceLimitError(InvalidParameterError):
+    """A request (grid, log, step count) would exceed a documented resource limit
+    (:mod:`hylos.limits`); the message gives the estimate, the limit and what would fit."""

@@ -65,6 +65,14 @@ class HylosParams:
                 raise InvalidParameterError(f"{lo} must be below {hi}")
         if self.steering_min >= self.steering_max:
             raise InvalidParameterError("steering_min must be below steering_max")
+        for joint, key, nominal in NOMINAL_JOINTS:
+            lo, hi = getattr(self, f"{key}_min"), getattr(self, f"{key}_max")
+            if not lo <= nominal <= hi:
+                raise InvalidParameterError(
+                    f"limits.{key} = [{math.degrees(lo):g}, {math.degrees(hi):g}] deg excludes "
+                    f"the nominal {joint} angle {key} = {math.degrees(nominal):g} deg (the rigid "
+                    "posture, Section 5); widen the range to include it"
+                )
 
     @property
     def mass(self) -> float:
@@ -87,6 +95,19 @@ class HylosParams:
     def to_dict(self) -> dict:
         return asdict(self)
 
+
+#: the joints of the nominal posture (alpha = 0, beta = -pi/2, steering 0) that the limits must
+#: contain: (joint, limits key, nominal angle [rad]).
+NOMINAL_JOINTS = (
+    ("hip", "alpha", 0.0),
+    ("knee", "beta", -math.pi / 2),
+    ("steering", "steering", 0.0),
+)
+#: plausibility bounds per TOML section (inclusive upper bound; lower bounds are checked by
+#: HylosParams): lengths [m], masses [kg], speeds [rad/s], friction.
+_UPPER = {"geometry": 100.0, "mass": 1.0e5, "limits": 1.0e4, "ground": 10.0}
+#: [deg] joint limits within +-this.
+_MAX_LIMIT_DEG = 360.0
 
 _SECTIONS = {
     "geometry": {
@@ -118,11 +139,17 @@ _RANGES = {
 }
 
 
+def _finite(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def params_from_dict(data: dict, source: str = "<dict>") -> HylosParams:
     """Build :class:`HylosParams` from the TOML layout (sections geometry, mass, limits, ground)."""
     kwargs: dict = {}
     if "name" in data:
-        kwargs["name"] = str(data["name"])
+        if not isinstance(data["name"], str):
+            raise ModelFileError(f"{source}: name = {data['name']!r} must be a string")
+        kwargs["name"] = data["name"]
     known_sections = set(_SECTIONS) | {"name"}
     for section in data:
         if section not in known_sections:
@@ -142,16 +169,30 @@ def params_from_dict(data: dict, source: str = "<dict>") -> HylosParams:
                     f"{', '.join(sorted(allowed))}"
                 )
             if key in _RANGES:
-                if not (isinstance(value, list) and len(value) == 2):
-                    raise ModelFileError(f"{source}: limits.{key} must be [min_deg, max_deg]")
+                if not (
+                    isinstance(value, list)
+                    and len(value) == 2
+                    and all(_finite(v) and abs(v) <= _MAX_LIMIT_DEG for v in value)
+                ):
+                    raise ModelFileError(
+                        f"{source}: limits.{key} = {value!r} must be [min_deg, max_deg], two "
+                        f"finite numbers within +-{_MAX_LIMIT_DEG:g} deg"
+                    )
                 lo, hi = _RANGES[key]
                 kwargs[lo], kwargs[hi] = (
                     math.radians(float(value[0])),
                     math.radians(float(value[1])),
                 )
                 continue
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise ModelFileError(f"{source}: {section}.{key} = {value!r} must be a number")
+            if not _finite(value):
+                raise ModelFileError(
+                    f"{source}: {section}.{key} = {value!r} must be a number (finite, SI units)"
+                )
+            if value > _UPPER[section]:
+                raise ModelFileError(
+                    f"{source}: {section}.{key} = {value!r} is beyond the plausible "
+                    f"{_UPPER[section]:g} (SI units: m, kg, rad/s)"
+                )
             kwargs[mapping[key]] = float(value)
     try:
         return HylosParams(**kwargs)
@@ -162,13 +203,15 @@ def params_from_dict(data: dict, source: str = "<dict>") -> HylosParams:
 def load_params(path: str | Path | None = None) -> HylosParams:
     """Load Hylos parameters from a TOML file; ``None`` gives the built-in defaults."""
     if path is None:
-        text = resources.files("hylos.model.data").joinpath("hylos.toml").read_text()
+        text = resources.files("hylos.model.data").joinpath("hylos.toml").read_text("utf-8")
         source = "built-in hylos.toml"
     else:
         p = Path(path)
         if not p.is_file():
             raise ModelFileError(f"parameter file {str(p)!r} does not exist")
-        text = p.read_text()
+        from hylos._textfiles import read_toml_text
+
+        text = read_toml_text(p, ModelFileError)
         source = str(p)
     try:
         data = tomllib.loads(text)

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from hylos import limits
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError
@@ -341,6 +342,58 @@ def _batch_criteria(vehicle, q, pos, R, slopes, contact_model, stability_method)
     return ev.margin, np.max(ev.rho, axis=-1)
 
 
+def check_grid(
+    vehicle: Vehicle,
+    postures: Sequence[str],
+    resolution: float,
+    heading_resolution: float,
+    max_slope: float,
+    mirror: bool,
+) -> None:
+    """Refuse a slope-map grid beyond the resource limits of :mod:`hylos.limits`, before any
+    allocation: the batched postures' memory (cells x legs x
+    :data:`~hylos.limits.SLOPE_MAP_CELL_BYTES_PER_LEG`) within the memory budget, and at most
+    :data:`~hylos.limits.MAX_OPTIMISATIONS` optimisations for the optimal posture. Steps [rad].
+    """
+    n_eta = math.floor(max_slope / resolution + 1e-9) + 1  # floats: no huge allocation yet
+    n_th = 2 * math.pi / heading_resolution
+    per_heading = 0.5 if mirror else 1.0  # mirrored: headings in [0, pi] only
+    cells = (n_th * per_heading + 1) * n_eta
+    legs = max(int(vehicle.n_legs), 1)
+    res_deg, head_deg = math.degrees(resolution), math.degrees(heading_resolution)
+    grid = (
+        f"slope map of {n_th:.4g} headings x {n_eta:.4g} slopes (slope step {res_deg:.4g} deg, "
+        f"heading step {head_deg:.4g} deg)"
+    )
+
+    def hint(max_cells: float) -> str:
+        """The steps that fit in ``max_cells``, each with the other step kept."""
+        out = []
+        head_min = 360.0 * n_eta * per_heading / max(max_cells - n_eta, 1e-300)
+        if max_cells > n_eta and head_min <= 90:
+            out.append(f"a heading step >= {head_min:.3g} deg with this slope step")
+        rows = max_cells / (n_th * per_heading + 1) - 1
+        res_min = math.degrees(max_slope) / rows if rows > 0 else math.inf
+        if res_min <= 30:
+            out.append(f"a slope step >= {res_min:.3g} deg with this heading step")
+        return "use " + (" or ".join(out) if out else "coarser slope and heading steps")
+
+    batched = any(p in ("nominal", "suboptimal") for p in postures)
+    fits = [limits.memory_budget() / (legs * limits.SLOPE_MAP_CELL_BYTES_PER_LEG)] * batched
+    fits += [limits.MAX_OPTIMISATIONS] * ("optimal" in postures)
+    if batched:
+        limits.check_memory(
+            grid, cells * legs * limits.SLOPE_MAP_CELL_BYTES_PER_LEG, hint(min(fits))
+        )
+    if "optimal" in postures:
+        limits.check_count(
+            f"{grid}: posture optimisations for the optimal posture",
+            cells,
+            limits.MAX_OPTIMISATIONS,
+            hint(min(fits)) + ", or leave out the optimal posture",
+        )
+
+
 def slope_map(
     vehicle: Vehicle,
     *,
@@ -364,6 +417,8 @@ def slope_map(
     resolution : slope step [rad]; the grid is 0, resolution, ..., max_slope.
     heading_resolution : heading step [rad]; headings 0 .. 2 pi (exclusive).
     max_slope : largest slope [rad], < 90 deg.
+    Grids beyond the resource limits (:func:`check_grid`) raise
+    :class:`~hylos.errors.ResourceLimitError` before any allocation.
     mirror : use the left/right symmetry of the vehicle (limits at -theta equal those at theta;
         only headings in [0, pi] are computed). Default: True for the Hylos closed-form model.
     progress : called as progress(posture, done, total) while the optimal map is computed.
@@ -397,6 +452,9 @@ def slope_map(
             f"postures {', '.join(postures) or '(none)'}: choose distinct names among "
             f"{', '.join(POSTURES)}"
         )
+    if mirror is None:
+        mirror = isinstance(vehicle, HylosClosedForm)
+    check_grid(vehicle, postures, resolution, heading_resolution, max_slope, bool(mirror))
     n_eta = int(math.floor(max_slope / resolution + 1e-9)) + 1
     slopes = np.arange(n_eta) * resolution
     n_th = int(round(2 * math.pi / heading_resolution))
@@ -405,8 +463,6 @@ def slope_map(
             f"heading resolution {math.degrees(heading_resolution):.4g} deg must divide 360 deg"
         )
     headings = np.arange(n_th) * heading_resolution
-    if mirror is None:
-        mirror = isinstance(vehicle, HylosClosedForm)
     # headings actually computed, and the index each output heading copies
     if mirror:
         folded = np.minimum(np.arange(n_th), (n_th - np.arange(n_th)) % n_th)

@@ -59,6 +59,7 @@ from hylos.geometry.rotations import platform_to_world, skew
 from hylos.kinetostatics.contact import contact_frames, contact_geometry
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices
+from hylos.limits import check_run_size
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
@@ -638,6 +639,8 @@ class KinematicSimulator:
             raise InvalidParameterError(f"heading_gain = {heading_gain!r}: must be >= 0 [1/s]")
         if not (math.isfinite(duration) and duration > 0):
             raise InvalidParameterError(f"duration = {duration!r} s: must be > 0")
+        runs = np.atleast_2d(np.asarray(xy, dtype=float)).shape[0]
+        check_run_size(duration, self.config.dt, self.config.log_hz, runs=runs)  # hylos.limits
         wall0 = _time.perf_counter()
         if self._compiled is not None:  # the terrain or settings may have been replaced
             self._compiled = self._compiled_steps()

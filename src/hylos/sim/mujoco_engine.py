@@ -96,6 +96,7 @@ from hylos.sim.scenario import (
     register_section,
     register_terrain,
 )
+from hylos.sim.summary import fired_faults
 from hylos.terrain.base import Terrain
 
 ENGINE_NAME = "mujoco"
@@ -989,7 +990,9 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "tipped_over_reason": res.reason,
         "ground_contact_lost": bool(res.ground_contact_lost),
         "valid": not res.ground_contact_lost,
-        "faults_active": list(res.faults),
+        # faults that acted before the run ended (a tip-over before start_time: none of the timed)
+        "faults_active": fired_faults(sim.config.faults, res.sim_time)[0],
+        "faults_never_acted": fired_faults(sim.config.faults, res.sim_time)[1],
         "warnings": list(res.warnings),
         "loop_wall_time_s": res.wall_time,
         "loop_real_time_factor": res.real_time_factor,

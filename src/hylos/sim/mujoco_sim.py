@@ -61,6 +61,7 @@ import mujoco.rollout  # noqa: E402
 from hylos.criteria.stability import stability_margin, tipover_angles  # noqa: E402
 from hylos.errors import InvalidParameterError, SimulationError  # noqa: E402
 from hylos.kinetostatics.statics import GRAVITY  # noqa: E402
+from hylos.limits import check_run_size
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle  # noqa: E402
 from hylos.posture.placement import Pose, place_on_terrain  # noqa: E402
 from hylos.sim.ground_contact import INVALID, GroundContactMonitor  # noqa: E402
@@ -273,6 +274,9 @@ class SimConfig:
                 raise InvalidParameterError(f"{label} = {v!r}: must be a finite number >= 0")
         if not math.isfinite(self.speed):
             raise InvalidParameterError(f"speed = {self.speed!r}: must be finite [m/s]")
+        check_run_size(
+            self.duration, self.contact.timestep, self.log_rate, settle_time=self.settle_time
+        )  # hylos.limits: steps and log rows bounded before anything is allocated
         if self.wheel_collision not in WHEEL_COLLISIONS:
             raise InvalidParameterError(
                 f"wheel_collision {self.wheel_collision!r}; choose one of "

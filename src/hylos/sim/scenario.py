@@ -35,7 +35,8 @@ Built-in scenarios (:data:`BUILTIN_SCENARIOS`) are the TOML files of ``hylos/sim
 ``paper-exp-irregular`` (Figs. 15-16).
 
 Every problem raises :class:`~hylos.errors.ScenarioError` naming the file, the key and the
-valid choices.
+valid choices. Types, ranges and resource limits (steps, log size, fixed postures in the
+workspace, faults that can act): :mod:`hylos.sim.scenario_checks`, :mod:`hylos.limits`.
 """
 
 from __future__ import annotations
@@ -48,9 +49,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from hylos import limits
 from hylos.errors import HylosError, ScenarioError
+from hylos.sim import scenario_checks as checks
+from hylos.sim.scenario_checks import bad as _bad
+from hylos.sim.scenario_checks import coordinate as _coordinate
+from hylos.sim.scenario_checks import number as _number
+from hylos.sim.scenario_checks import text as _text
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
 from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slopes
@@ -213,6 +218,11 @@ class Scenario:
             return spec.factory(**self.terrain_params)
         except HylosError as exc:
             raise ScenarioError(f"{self.source}: [terrain] {exc}") from None
+        except (TypeError, ValueError, OverflowError) as exc:  # a value of the wrong kind
+            raise ScenarioError(
+                f"{self.source}: [terrain] type {self.terrain_type!r}: bad value ({exc}); see "
+                "docs/scenarios.md for its keys"
+            ) from None
 
     def build_vehicle(self):
         """The vehicle (``hylos.model.registry.get_vehicle`` when available)."""
@@ -275,20 +285,6 @@ _SECTIONS: dict[str, dict[str, Any]] = {
 }
 
 
-def _bad(source: str, key: str, msg: str) -> ScenarioError:
-    return ScenarioError(f"{source}: {key}: {msg}")
-
-
-def _number(source: str, key: str, value: Any, *, positive=False, nonneg=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _bad(source, key, f"{value!r} must be a finite number")
-    if positive and value <= 0:
-        raise _bad(source, key, f"{value!r} must be > 0")
-    if nonneg and value < 0:
-        raise _bad(source, key, f"{value!r} must be >= 0")
-    return float(value)
-
-
 def _table(source: str, data: dict, section: str) -> dict:
     table = data.get(section, {})
     if not isinstance(table, dict):
@@ -315,12 +311,16 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
             continue
         valid = sorted(_TOP | set(_SECTIONS) | EXTRA_SECTIONS)
         raise _bad(source, key, f"unknown key or section; valid ones are {', '.join(valid)}")
-    name = str(data.get("name", Path(source).stem if source != "<dict>" else "scenario"))
+    name = _text(
+        source, "name", data.get("name", Path(source).stem if source != "<dict>" else "scenario")
+    )
     duration = _number(source, "duration", data.get("duration", 30.0), positive=True)
     seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise _bad(source, "seed", f"{seed!r} must be an integer")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _bad(source, "seed", f"{seed!r} must be an integer >= 0")
     veh = _table(source, data, "vehicle")
+    for key in ("name", "backend"):
+        _text(source, f"vehicle.{key}", veh[key])
     ter = data.get("terrain")
     if not isinstance(ter, dict) or "type" not in ter:
         raise _bad(
@@ -347,7 +347,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
                 f"unknown key for type {ttype!r}; valid keys are "
                 + ", ".join(sorted(spec.defaults)),
             )
-        params[key] = value
+        params[key] = _terrain_value(source, key, value, spec.defaults[key])
     for key, default in spec.defaults.items():
         if key not in params:
             if default is None:
@@ -363,6 +363,22 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     start = mot["start"]
     if not (isinstance(start, list) and len(start) == 2):
         raise _bad(source, "motion.start", f"{start!r} must be [x, y] in metres")
+    start = (
+        _coordinate(source, "motion.start", start[0]),
+        _coordinate(source, "motion.start", start[1]),
+    )
+    v_max, heading_max = limits.MAX_SPEED, limits.MAX_HEADING_DEG
+    speed = {
+        key: _number(source, f"motion.{key}", mot[key], lo=-v_max, hi=v_max, unit="m/s")
+        for key in ("speed", "lateral")
+    }
+    heading_deg = _number(
+        source, "motion.heading_deg", mot["heading_deg"], lo=-heading_max, hi=heading_max,
+        unit="deg (an angle within one turn)",
+    )  # fmt: skip
+    yaw_rate_deg = _number(
+        source, "motion.yaw_rate_deg", mot["yaw_rate_deg"], lo=-3600, hi=3600, unit="deg/s"
+    )
     if ctl["gain"] is not None and ctl["gains"] is not None:
         raise _bad(source, "controller.gains", "give either gain (one number) or gains, not both")
     if ctl["gains"] is not None:
@@ -378,7 +394,11 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     if posture is not None:
         if not isinstance(posture, list):
             raise _bad(source, "controller.posture", "must be a list (roll, pitch, z_g, x_i...)")
-        posture = tuple(_number(source, "controller.posture", x) for x in posture)
+        posture = tuple(
+            _number(source, "controller.posture", x, lo=-limits.MAX_COORDINATE,
+                    hi=limits.MAX_COORDINATE)
+            for x in posture
+        )  # fmt: skip
         if len(posture) >= 3 and posture[2] >= 0:
             raise _bad(
                 source,
@@ -421,33 +441,44 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         backend=str(veh["backend"]),
         terrain_type=ttype,
         terrain_params=params,
-        speed=_number(source, "motion.speed", mot["speed"]),
-        lateral=_number(source, "motion.lateral", mot["lateral"]),
-        heading=math.radians(_number(source, "motion.heading_deg", mot["heading_deg"])),
-        yaw_rate=math.radians(_number(source, "motion.yaw_rate_deg", mot["yaw_rate_deg"])),
-        start=(
-            _number(source, "motion.start", start[0]),
-            _number(source, "motion.start", start[1]),
+        speed=speed["speed"],
+        lateral=speed["lateral"],
+        heading=math.radians(heading_deg),
+        yaw_rate=math.radians(yaw_rate_deg),
+        start=start,
+        heading_gain=_number(
+            source, "motion.heading_gain", mot["heading_gain"], lo=0, hi=100, unit="1/s"
         ),
-        heading_gain=_number(source, "motion.heading_gain", mot["heading_gain"], nonneg=True),
-        controller=str(ctl["type"]),
+        controller=_text(source, "controller.type", ctl["type"]),
         rate_hz=_number(source, "controller.rate_hz", ctl["rate_hz"], positive=True),
         gains=gains,
         normals=str(ctl["normals"]),
         zg_model=str(ctl["zg_model"]),
-        z_g=None if z_g is None else _number(source, "controller.z_g", z_g),
-        pitch=math.radians(_number(source, "controller.pitch_deg", ctl["pitch_deg"])),
+        z_g=None if z_g is None else _coordinate(source, "controller.z_g", z_g),
+        pitch=math.radians(
+            _number(source, "controller.pitch_deg", ctl["pitch_deg"], lo=-89.9, hi=89.9, unit="deg")
+        ),
         posture=posture,
-        engine=str(sim["engine"]),
+        engine=_text(source, "sim.engine", sim["engine"]),
         dt=_number(source, "sim.dt", sim["dt"], positive=True),
         log_hz=_number(source, "sim.log_hz", sim["log_hz"], positive=True),
         contact_tolerance=_number(
-            source, "sim.contact_tolerance", sim["contact_tolerance"], positive=True
-        ),
+            source,
+            "sim.contact_tolerance",
+            sim["contact_tolerance"],
+            positive=True,
+            hi=0.1,
+            unit="m",
+        ),  # fmt: skip
         inclinometer_noise=math.radians(
             _number(
-                source, "sensors.inclinometer_noise_deg", sen["inclinometer_noise_deg"], nonneg=True
-            )
+                source,
+                "sensors.inclinometer_noise_deg",
+                sen["inclinometer_noise_deg"],
+                lo=0,
+                hi=90,
+                unit="deg",
+            )  # fmt: skip
         ),
         formats=tuple(str(f) for f in formats),
         figure=figure,
@@ -455,7 +486,22 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         extra={k: _extra_section(data, k, source) for k in EXTRA_SECTIONS if k in data},
     )
     _validate(sc)
+    sc.build_terrain()  # the terrain's own checks, at load time
     return sc
+
+
+def _terrain_value(source: str, key: str, value: Any, default: Any) -> Any:
+    """A ``[terrain]`` value of the kind of its default (number, list, string, bool)."""
+    dotted = f"terrain.{key}"
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise _bad(source, dotted, f"{value!r} must be true or false")
+    elif isinstance(default, (int, float)):
+        number = _number(source, dotted, value)
+        return value if isinstance(default, int) and isinstance(value, int) else number
+    elif isinstance(default, list) and not isinstance(value, list):
+        raise _bad(source, dotted, f"{value!r} must be a list like {default!r}")
+    return value
 
 
 def _base_dir(source: str) -> Path:
@@ -507,6 +553,9 @@ def _validate(sc: Scenario) -> None:
         )
     if not math.isfinite(sc.duration) or sc.duration <= 0:
         raise _bad(src, "duration", f"{sc.duration!r} must be > 0 s")
+    checks.check_run(sc)
+    if sc.controller == "fixed":
+        checks.check_fixed_posture(sc, sc.build_vehicle())
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -514,7 +563,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     load_plugins()
     text_name = str(name_or_path)
     if text_name in BUILTIN_SCENARIOS and not isinstance(name_or_path, Path):
-        text = resources.files("hylos.sim").joinpath("data", f"{text_name}.toml").read_text()
+        text = resources.files("hylos.sim").joinpath("data", f"{text_name}.toml").read_text("utf-8")
         source = f"built-in scenario {text_name}"
     else:
         path = Path(name_or_path)
@@ -523,7 +572,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"scenario {text_name!r} is neither a built-in scenario "
                 f"({', '.join(BUILTIN_SCENARIOS)}) nor an existing TOML file"
             )
-        text = path.read_text()
+        text = checks.read_toml_text(path, ScenarioError)
         source = str(path)
     try:
         data = tomllib.loads(text)
@@ -532,88 +581,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scenario_from_dict(data, source)
 
 
-# --- building the controller and running ----------------------------------------------------
-def build_controller(sc: Scenario, vehicle):
-    """The :class:`~hylos.control.controller.PostureController` the scenario asks for."""
-    from hylos.control.controller import FixedTarget, PostureController, SuboptimalTarget
-
-    if sc.controller in ("none", "suboptimal"):
-        target = SuboptimalTarget.for_vehicle(vehicle, z_g=sc.z_g, pitch=sc.pitch)
-    elif sc.controller == "fixed":
-        if len(sc.posture) != 3 + vehicle.n_legs:
-            raise _bad(
-                sc.source,
-                "controller.posture",
-                f"needs {3 + vehicle.n_legs} numbers for {vehicle.name!r}",
-            )
-        target = FixedTarget(np.asarray(sc.posture, dtype=float))
-    else:
-        target = optimal_target(vehicle)
-    gains = sc.gains
-    if isinstance(gains, tuple) and len(gains) != 3 + vehicle.n_legs:
-        raise _bad(
-            sc.source,
-            "controller.gains",
-            f"needs {3 + vehicle.n_legs} numbers (roll, pitch, z_g, x_i) for {vehicle.name!r}",
-        )
-    kw = {
-        key: value
-        for key, value in (
-            ("twist_gain", sc.twist_gain),
-            ("twist_integral_time", sc.twist_integral_time),
-            ("twist_integral_limit", sc.twist_integral_limit),
-        )
-        if value is not None
-    }
-    return PostureController(
-        vehicle,
-        target=target,
-        gains=gains,
-        rate_hz=sc.rate_hz,
-        mode="none" if sc.controller == "none" else "posture",
-        normals=sc.normals,
-        zg_model=sc.zg_model,
-        **kw,
-    )
-
-
-def optimal_target(vehicle):
-    """The on-line optimal posture target (needs ``hylos.posture.optimal``)."""
-    try:
-        import hylos.posture.optimal  # noqa: F401
-    except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise ScenarioError(
-            "controller type 'optimal' needs hylos.posture.optimal (the posture optimiser), "
-            f"which is not available in this installation ({exc}); use 'suboptimal'"
-        ) from None
-    from hylos.control.controller import OptimalTarget
-
-    return OptimalTarget.for_vehicle(vehicle)
-
-
-def run_kinematic(sc: Scenario):
-    """Run a scenario on the kinematic engine; returns its :class:`~hylos.sim.log.SimLog`."""
-    from hylos.sim.kinematic import KinematicConfig, KinematicSimulator
-
-    vehicle = sc.build_vehicle()
-    terrain = sc.build_terrain()
-    controller = build_controller(sc, vehicle)
-    config = KinematicConfig(
-        dt=sc.dt,
-        log_hz=sc.log_hz,
-        contact_tolerance=sc.contact_tolerance,
-        inclinometer_noise=sc.inclinometer_noise,
-        seed=sc.seed,
-    )
-    sim = KinematicSimulator(vehicle, terrain, controller, config)
-    return sim.run(
-        sc.duration,
-        [sc.speed, sc.lateral, sc.yaw_rate],
-        xy=sc.start,
-        yaw=sc.heading,
-        meta={"scenario": sc.name, "scenario_source": sc.source, "seed": sc.seed},
-        heading_gain=sc.heading_gain,
-    )
-
+# --- building the controller and running (hylos.sim.scenario_run) ---------------------------
+from hylos.sim.scenario_run import (  # noqa: E402, F401  (re-exported)
+    build_controller,
+    optimal_target,
+    run_kinematic,
+)
 
 register_engine("kinematic", run_kinematic)

@@ -19,6 +19,23 @@ def _num(x: float) -> float | None:
 FILTER_WINDOW = 0.2
 
 
+def fired_faults(faults, sim_time: float) -> tuple[list[str], list[str]]:
+    """(acted, never acted): the descriptions (``FaultConfig.active()``) of a run's faults split
+    by whether they acted before the run ended at ``sim_time`` [s]. Inclinometer noise and bias
+    and stuck or slowed actuators act from ``faults.start_time`` on; the hole and the payload
+    from t = 0."""
+    import dataclasses
+
+    listed = list(faults.active())
+    if sim_time >= faults.start_time:
+        return listed, []
+    untimed = dataclasses.replace(
+        faults, inclinometer_noise=0.0, inclinometer_bias=(0.0, 0.0), stuck_joints=(),
+        slowed_joints=(),
+    ).active()  # fmt: skip
+    return untimed, [f for f in listed if f not in untimed]
+
+
 def moving_average(x: np.ndarray, t: np.ndarray, window: float = FILTER_WINDOW) -> np.ndarray:
     """(k - w + 1, ...) means of ``x`` (k, ...) over ``w = round(window / dt)`` consecutive
     samples (dt = the median log step [s]); empty when k < w."""

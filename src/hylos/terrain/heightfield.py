@@ -43,15 +43,20 @@ INTERPOLATIONS = ("bilinear", "triangles")
 OUTSIDE_POLICIES = ("raise", "clamp")
 #: largest grid accepted (nodes per side); beyond this a heightmap is almost surely a mistake.
 MAX_GRID_SIDE = 4096
+#: [m] largest |coordinate| of a grid's origin, extent or cell (hylos.limits.MAX_COORDINATE).
+MAX_COORDINATE = 1.0e5
 #: up to this many points, :meth:`HeightfieldTerrain.normal` runs in plain floats.
 _FEW_POINTS = 8
 
 
 def _pair(value: float | Sequence[float], label: str) -> tuple[float, float]:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        arr = np.full(3, np.nan)
     if arr.shape == (1,):
         arr = np.repeat(arr, 2)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (2,) or not np.all(np.abs(arr) <= MAX_COORDINATE):
         raise InvalidParameterError(
             f"heightfield {label} = {value!r}: need one finite number or a pair (x, y)"
         )
@@ -289,8 +294,9 @@ class HeightfieldTerrain(Terrain):
         dx, dy = _pair(cell, "cell size")
         if dx <= 0 or dy <= 0:
             raise InvalidParameterError(f"cell size ({dx}, {dy}) m: both must be > 0")
-        nx = int(math.ceil((xb - xa) / dx - 1e-9)) + 1
-        ny = int(math.ceil((yb - ya) / dy - 1e-9)) + 1
+        what = f"sampling of {getattr(terrain, 'name', 'terrain')!r}"
+        nx = grid_nodes(xb - xa, dx, what, ceil=True)
+        ny = grid_nodes(yb - ya, dy, what, ceil=True)
         check_grid_size(ny, nx, f"sampling of {getattr(terrain, 'name', 'terrain')!r}")
         xs = xa + dx * np.arange(nx)
         ys = ya + dy * np.arange(ny)
@@ -303,14 +309,35 @@ class HeightfieldTerrain(Terrain):
 
 
 def _extent(extent: Sequence[Sequence[float]]) -> tuple[tuple[float, float], tuple[float, float]]:
-    arr = np.asarray(extent, dtype=float)
-    if arr.shape != (2, 2) or not np.all(np.isfinite(arr)):
+    try:
+        arr = np.asarray(extent, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.full(1, np.nan)
+    if arr.shape != (2, 2) or not np.all(np.abs(arr) <= MAX_COORDINATE):
         raise InvalidParameterError(
             f"extent = {extent!r}: need ((x_min, x_max), (y_min, y_max)) in metres"
         )
     if not (arr[0, 1] > arr[0, 0] and arr[1, 1] > arr[1, 0]):
         raise InvalidParameterError(f"extent = {extent!r}: each max must exceed its min")
     return (float(arr[0, 0]), float(arr[0, 1])), (float(arr[1, 0]), float(arr[1, 1]))
+
+
+def grid_nodes(span: float, cell: float, what: str, *, ceil: bool = False) -> int:
+    """Nodes along one side, ``round(span / cell) + 1`` (``ceil`` with ``ceil=True``), checked
+    against :data:`MAX_GRID_SIDE` *before* anything is allocated; span and cell [m]."""
+    for label, value in (("length", span), ("cell size", cell)):
+        ok = isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
+        if not (ok and math.isfinite(value) and value > 0):
+            raise InvalidParameterError(
+                f"{what}: {label} = {value!r} m must be a finite number > 0"
+            )
+    ratio = span / cell
+    if not ratio <= MAX_GRID_SIDE:  # also inf
+        raise InvalidParameterError(
+            f"{what}: {span:g} m at a cell of {cell:g} m is {ratio:.4g} nodes per side, beyond "
+            f"the limit of {MAX_GRID_SIDE}; use a cell size >= {span / (MAX_GRID_SIDE - 1):.3g} m"
+        )
+    return (int(math.ceil(ratio - 1e-9)) if ceil else int(round(ratio))) + 1
 
 
 def check_grid_size(ny: int, nx: int, what: str) -> None:
@@ -367,8 +394,12 @@ def _track_grid(
     length: float, width: float, cell: float, start: float, generator: str
 ) -> tuple[np.ndarray, np.ndarray]:
     """Grid coordinates x (along the drive, from ``start``) and y (centred) [m]."""
-    nx = int(round(length / cell)) + 1
-    ny = int(round(width / cell)) + 1
+    nx = grid_nodes(length, cell, generator)
+    ny = grid_nodes(width, cell, generator)
+    if not (math.isfinite(start) and abs(start) <= MAX_COORDINATE):
+        raise InvalidParameterError(
+            f"{generator}: start = {start!r} m must be within +-{MAX_COORDINATE:g}"
+        )
     check_grid_size(ny, nx, generator)
     return start + cell * np.arange(nx), -width / 2 + cell * np.arange(ny)
 
@@ -461,8 +492,8 @@ def random_rough(
     if not 0 < hurst <= 1:
         raise InvalidParameterError(f"hurst = {hurst!r}: must be in (0, 1]")
     (xa, xb), (ya, yb) = _extent(extent)
-    nx = int(round((xb - xa) / cell)) + 1
-    ny = int(round((yb - ya) / cell)) + 1
+    nx = grid_nodes(xb - xa, cell, "random_rough")
+    ny = grid_nodes(yb - ya, cell, "random_rough")
     check_grid_size(ny, nx, "random_rough")
     rng = np.random.default_rng(seed)
     noise = rng.standard_normal((ny, nx))

@@ -25,14 +25,38 @@ from pathlib import Path
 import numpy as np
 
 from hylos.errors import InvalidParameterError, ScenarioError
-from hylos.terrain.heightfield import MAX_GRID_SIDE, HeightfieldTerrain
+from hylos.terrain.heightfield import MAX_COORDINATE, MAX_GRID_SIDE, HeightfieldTerrain
 
 HEIGHTMAP_FORMATS = (".png", ".npy", ".csv")
+
+
+def _check_side(path: Path, rows: int, cols: int) -> None:
+    """Refuse a grid beyond MAX_GRID_SIDE per side from its header, before decoding it."""
+    if rows > MAX_GRID_SIDE or cols > MAX_GRID_SIDE:
+        raise ScenarioError(
+            f"heightmap {str(path)!r}: grid of {rows}x{cols} exceeds {MAX_GRID_SIDE} nodes per "
+            "side; downsample or crop it"
+        )
+
+
+#: [bytes] largest CSV heightmap read (MAX_GRID_SIDE^2 values of up to 32 characters).
+MAX_CSV_BYTES = 32 * MAX_GRID_SIDE**2
 
 
 def _read_png(path: Path) -> np.ndarray:
     import imageio.v3 as iio
 
+    try:
+        from PIL import Image
+
+        with Image.open(path) as header:  # reads the header only: the size before decoding
+            cols, rows = header.size
+    except ImportError:  # pragma: no cover - pillow is imageio's PNG plugin
+        pass
+    except Exception as exc:
+        raise ScenarioError(f"heightmap {str(path)!r}: cannot read it as PNG ({exc})") from None
+    else:
+        _check_side(path, rows, cols)
     try:
         img = iio.imread(path, plugin="pillow")
     except Exception as exc:  # imageio raises many types for a corrupt file
@@ -55,7 +79,12 @@ def _read_png(path: Path) -> np.ndarray:
 
 def _read_npy(path: Path) -> np.ndarray:
     try:
-        arr = np.load(path, allow_pickle=False)
+        arr = np.load(path, allow_pickle=False, mmap_mode="r")  # the header first
+        if arr.ndim == 2:
+            _check_side(path, *arr.shape)
+        arr = np.array(arr)
+    except ScenarioError:
+        raise
     except Exception as exc:
         raise ScenarioError(f"heightmap {str(path)!r}: not a valid .npy array ({exc})") from None
     if not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.complexfloating):
@@ -66,6 +95,13 @@ def _read_npy(path: Path) -> np.ndarray:
 
 
 def _read_csv(path: Path) -> np.ndarray:
+    size = path.stat().st_size
+    if size > MAX_CSV_BYTES:
+        raise ScenarioError(
+            f"heightmap {str(path)!r}: {size / 2**20:.0f} MiB is more than a CSV of "
+            f"{MAX_GRID_SIDE}x{MAX_GRID_SIDE} values can hold ({MAX_CSV_BYTES / 2**20:.0f} MiB); "
+            "downsample it or save it as .npy"
+        )
     try:
         arr = np.loadtxt(path, delimiter=",", dtype=float, ndmin=2)
     except ValueError as exc:
@@ -117,6 +153,15 @@ def load_heightmap(
     if height_scale <= 0:
         raise InvalidParameterError(
             f"heightmap {str(p)!r}: height scale {height_scale} must be > 0 [m per unit]"
+        )
+    if not (
+        isinstance(z_offset, (int, float))
+        and not isinstance(z_offset, bool)
+        and abs(z_offset) <= MAX_COORDINATE
+    ):
+        raise InvalidParameterError(
+            f"heightmap {str(p)!r}: z_offset {z_offset!r} m must be a finite number within "
+            f"+-{MAX_COORDINATE:g} m"
         )
     if not p.is_file():
         raise ScenarioError(f"heightmap {str(p)!r} does not exist")

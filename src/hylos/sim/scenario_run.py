@@ -1,0 +1,100 @@
+"""Building a scenario's controller and running it on the kinematic engine.
+
+Re-exported by :mod:`hylos.sim.scenario` (``build_controller``, ``optimal_target``,
+``run_kinematic``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hylos.errors import ScenarioError
+from hylos.sim.scenario_checks import bad as _bad
+
+if TYPE_CHECKING:
+    from hylos.sim.scenario import Scenario
+
+
+def build_controller(sc: Scenario, vehicle):
+    """The :class:`~hylos.control.controller.PostureController` the scenario asks for."""
+    from hylos.control.controller import FixedTarget, PostureController, SuboptimalTarget
+
+    if sc.controller in ("none", "suboptimal"):
+        target = SuboptimalTarget.for_vehicle(vehicle, z_g=sc.z_g, pitch=sc.pitch)
+    elif sc.controller == "fixed":
+        if len(sc.posture) != 3 + vehicle.n_legs:
+            raise _bad(
+                sc.source,
+                "controller.posture",
+                f"needs {3 + vehicle.n_legs} numbers for {vehicle.name!r}",
+            )
+        target = FixedTarget(np.asarray(sc.posture, dtype=float))
+    else:
+        target = optimal_target(vehicle)
+    gains = sc.gains
+    if isinstance(gains, tuple) and len(gains) != 3 + vehicle.n_legs:
+        raise _bad(
+            sc.source,
+            "controller.gains",
+            f"needs {3 + vehicle.n_legs} numbers (roll, pitch, z_g, x_i) for {vehicle.name!r}",
+        )
+    kw = {
+        key: value
+        for key, value in (
+            ("twist_gain", sc.twist_gain),
+            ("twist_integral_time", sc.twist_integral_time),
+            ("twist_integral_limit", sc.twist_integral_limit),
+        )
+        if value is not None
+    }
+    return PostureController(
+        vehicle,
+        target=target,
+        gains=gains,
+        rate_hz=sc.rate_hz,
+        mode="none" if sc.controller == "none" else "posture",
+        normals=sc.normals,
+        zg_model=sc.zg_model,
+        **kw,
+    )
+
+
+def optimal_target(vehicle):
+    """The on-line optimal posture target (needs ``hylos.posture.optimal``)."""
+    try:
+        import hylos.posture.optimal  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ScenarioError(
+            "controller type 'optimal' needs hylos.posture.optimal (the posture optimiser), "
+            f"which is not available in this installation ({exc}); use 'suboptimal'"
+        ) from None
+    from hylos.control.controller import OptimalTarget
+
+    return OptimalTarget.for_vehicle(vehicle)
+
+
+def run_kinematic(sc: Scenario):
+    """Run a scenario on the kinematic engine; returns its :class:`~hylos.sim.log.SimLog`."""
+    from hylos.sim.kinematic import KinematicConfig, KinematicSimulator
+
+    vehicle = sc.build_vehicle()
+    terrain = sc.build_terrain()
+    controller = build_controller(sc, vehicle)
+    config = KinematicConfig(
+        dt=sc.dt,
+        log_hz=sc.log_hz,
+        contact_tolerance=sc.contact_tolerance,
+        inclinometer_noise=sc.inclinometer_noise,
+        seed=sc.seed,
+    )
+    sim = KinematicSimulator(vehicle, terrain, controller, config)
+    return sim.run(
+        sc.duration,
+        [sc.speed, sc.lateral, sc.yaw_rate],
+        xy=sc.start,
+        yaw=sc.heading,
+        meta={"scenario": sc.name, "scenario_source": sc.source, "seed": sc.seed},
+        heading_gain=sc.heading_gain,
+    )
