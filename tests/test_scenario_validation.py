@@ -87,6 +87,8 @@ def test_bad_values_name_the_key(tmp_path, extra, key):
 def test_terrain_value_types_are_checked(tmp_path):
     _refused(tmp_path, BASE + 'slope_deg = "steep"\n', "terrain.slope_deg")
     _refused(tmp_path, BASE + "z0 = inf\n", "terrain.z0")
+    _refused(tmp_path, BASE + "z0 = 1e300\n", "[terrain]", "z0")
+    _refused(tmp_path, BASE + "downhill_azimuth_deg = 1e300\n", "[terrain]", "azimuth")
     text = 'duration = 1.0\n[terrain]\ntype = "profile"\nbreakpoints = ["a"]\nslopes_deg = [1, 2]\n'
     _refused(tmp_path, text, "[terrain]")
     text = 'duration = 1.0\n[terrain]\ntype = "asymmetric-irregular"\nstart = 1e300\n'
@@ -196,3 +198,20 @@ def test_cli_non_utf8_scenario_is_one_line(tmp_path):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hylos: error:") and "UTF-8" in lines[0]
+
+
+def test_terrain_api_refuses_absurd_placements():
+    from hylos.errors import InvalidParameterError
+    from hylos.terrain.plane import PlaneTerrain
+    from hylos.terrain.profile import ProfileTerrain
+
+    for make in (
+        lambda: PlaneTerrain(0.1, 0.0, 1e300),
+        lambda: PlaneTerrain(0.1, 1e300, 0.0),
+        lambda: ProfileTerrain([1e300], [0.0, 0.1]),
+        lambda: ProfileTerrain(["a"], [0.0, 0.1]),
+        lambda: ProfileTerrain([1.0], [0.0, 0.1], h0=1e300),
+        lambda: ProfileTerrain([1.0], [0.0, 0.1], blend=[0.1, 0.1, 0.1]),
+    ):
+        with pytest.raises(InvalidParameterError):
+            make()

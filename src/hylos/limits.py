@@ -42,8 +42,8 @@ MAX_OPTIMISATIONS = 50_000
 MAX_COORDINATE = 1.0e5
 #: [m/s] largest |speed| of a motion command.
 MAX_SPEED = 100.0
-#: [deg] largest |heading| (a heading is an angle: give it within one turn either way).
-MAX_HEADING_DEG = 360.0
+#: [deg] largest |heading| (ten turns, as hylos.analysis: beyond it a heading is a mistake).
+MAX_HEADING_DEG = 3600.0
 #: [s] longest braked settling before a MuJoCo run.
 MAX_SETTLE_TIME = 60.0
 
@@ -86,7 +86,7 @@ def check_memory(what: str, n_bytes: float, hint: str) -> None:
 def check_count(what: str, count: float, limit: float, hint: str) -> None:
     """Refuse ``what`` when ``count`` exceeds ``limit``."""
     if not (count <= limit):
-        raise ResourceLimitError(f"{what}: {count:.4g} exceeds the limit of {limit:.4g}; {hint}")
+        raise ResourceLimitError(f"{what}: more than the limit of {limit:.4g}; {hint}")
 
 
 def check_run_size(

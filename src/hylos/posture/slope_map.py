@@ -387,7 +387,7 @@ def check_grid(
         )
     if "optimal" in postures:
         limits.check_count(
-            f"{grid}: posture optimisations for the optimal posture",
+            f"{grid}: {cells:.4g} posture optimisations for the optimal posture",
             cells,
             limits.MAX_OPTIMISATIONS,
             hint(min(fits)) + ", or leave out the optimal posture",

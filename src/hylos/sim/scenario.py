@@ -374,7 +374,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     }
     heading_deg = _number(
         source, "motion.heading_deg", mot["heading_deg"], lo=-heading_max, hi=heading_max,
-        unit="deg (an angle within one turn)",
+        unit="deg (ten turns)",
     )  # fmt: skip
     yaw_rate_deg = _number(
         source, "motion.yaw_rate_deg", mot["yaw_rate_deg"], lo=-3600, hi=3600, unit="deg/s"

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
 import numpy.typing as npt
+
+#: [m] largest |coordinate| of a terrain's placement (heights, origins, breakpoints), as
+#: hylos.limits.MAX_COORDINATE: beyond it a value is a mistake, not a place.
+MAX_COORDINATE = 1.0e5
+#: [rad] largest |azimuth| accepted (ten turns, as the analysis headings).
+MAX_AZIMUTH = 20 * math.pi
 
 
 class Terrain(ABC):

@@ -37,14 +37,12 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import InvalidParameterError
-from hylos.terrain.base import Terrain, normal_from_gradient
+from hylos.terrain.base import MAX_COORDINATE, Terrain, normal_from_gradient
 
 INTERPOLATIONS = ("bilinear", "triangles")
 OUTSIDE_POLICIES = ("raise", "clamp")
 #: largest grid accepted (nodes per side); beyond this a heightmap is almost surely a mistake.
 MAX_GRID_SIDE = 4096
-#: [m] largest |coordinate| of a grid's origin, extent or cell (hylos.limits.MAX_COORDINATE).
-MAX_COORDINATE = 1.0e5
 #: up to this many points, :meth:`HeightfieldTerrain.normal` runs in plain floats.
 _FEW_POINTS = 8
 

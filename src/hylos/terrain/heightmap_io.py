@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from hylos.errors import InvalidParameterError, ScenarioError
-from hylos.terrain.heightfield import MAX_COORDINATE, MAX_GRID_SIDE, HeightfieldTerrain
+from hylos.terrain.base import MAX_COORDINATE
+from hylos.terrain.heightfield import MAX_GRID_SIDE, HeightfieldTerrain
 
 HEIGHTMAP_FORMATS = (".png", ".npy", ".csv")
 

@@ -8,7 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import InvalidParameterError
-from hylos.terrain.base import Terrain
+from hylos.terrain.base import MAX_AZIMUTH, MAX_COORDINATE, Terrain
 
 
 class PlaneTerrain(Terrain):
@@ -27,6 +27,11 @@ class PlaneTerrain(Terrain):
         for label, value in (("slope", slope), ("downhill_azimuth", downhill_azimuth), ("z0", z0)):
             if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
                 raise InvalidParameterError(f"plane {label} = {value!r}: need a finite number")
+        if abs(z0) > MAX_COORDINATE or abs(downhill_azimuth) > MAX_AZIMUTH:
+            raise InvalidParameterError(
+                f"plane z0 = {z0!r} m, downhill_azimuth = {downhill_azimuth!r} rad: need |z0| <= "
+                f"{MAX_COORDINATE:g} m and |azimuth| <= 20 pi (ten turns)"
+            )
         if not 0.0 <= slope < math.pi / 2:
             raise InvalidParameterError(
                 f"slope = {math.degrees(slope):.3g} deg: a terrain slope must be in [0, 90) deg"

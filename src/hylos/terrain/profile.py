@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import InvalidParameterError
-from hylos.terrain.base import Terrain
+from hylos.terrain.base import MAX_AZIMUTH, MAX_COORDINATE, Terrain
 
 #: The fixed geometry of :func:`two_slopes` (keep these fixed so results stay comparable).
 TWO_SLOPES_DEFAULTS = {
@@ -62,19 +62,40 @@ class ProfileTerrain(Terrain):
         h0: float = 0.0,
         name: str = "profile",
     ) -> None:
-        s = np.atleast_1d(np.asarray(breakpoints, dtype=float))
-        m = np.atleast_1d(np.asarray(slopes, dtype=float))
+        try:
+            s = np.atleast_1d(np.asarray(breakpoints, dtype=float))
+            m = np.atleast_1d(np.asarray(slopes, dtype=float))
+            b = np.asarray(blend, dtype=float)
+            azimuth, h0 = float(azimuth), float(h0)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(
+                f"profile terrain: breakpoints {breakpoints!r}, slopes {slopes!r}, blend "
+                f"{blend!r}, azimuth {azimuth!r}, h0 {h0!r}: need numbers (lists of numbers "
+                "for breakpoints and slopes)"
+            ) from None
         if s.ndim != 1 or m.ndim != 1 or m.size != s.size + 1:
             raise InvalidParameterError(
                 f"profile terrain: {s.size} breakpoints need {s.size + 1} slopes, got {m.size}"
             )
-        b = np.broadcast_to(np.asarray(blend, dtype=float), s.shape).copy()
+        if b.ndim > 1 or b.size not in (1, s.size):
+            raise InvalidParameterError(
+                f"profile terrain: blend needs one number or one per breakpoint ({s.size})"
+            )
+        b = np.broadcast_to(b, s.shape).copy()
         for label, arr in (("breakpoints", s), ("slopes", m), ("blend", b)):
             if not np.all(np.isfinite(arr)):
                 raise InvalidParameterError(f"profile terrain {label} must be finite numbers")
-        for label, value in (("azimuth", azimuth), ("h0", h0)):
-            if not math.isfinite(float(value)):
-                raise InvalidParameterError(f"profile terrain {label} = {value!r} is not finite")
+        for label, arr in (("breakpoints", s), ("blend", b), ("h0", h0)):
+            if np.any(np.abs(arr) > MAX_COORDINATE):
+                raise InvalidParameterError(
+                    f"profile terrain {label} must be within +-{MAX_COORDINATE:g} m"
+                )
+        if not (math.isfinite(azimuth) and abs(azimuth) <= MAX_AZIMUTH):
+            raise InvalidParameterError(
+                f"profile terrain azimuth = {azimuth!r} rad: need a finite angle within +-20 pi"
+            )
+        if not math.isfinite(h0):
+            raise InvalidParameterError(f"profile terrain h0 = {h0!r} is not finite")
         if np.any(np.diff(s) <= 0):
             raise InvalidParameterError("profile terrain breakpoints must be strictly increasing")
         if np.any(b < 0):
