@@ -202,6 +202,7 @@ def test_cli_non_utf8_scenario_is_one_line(tmp_path):
 
 def test_terrain_api_refuses_absurd_placements():
     from hylos.errors import InvalidParameterError
+    from hylos.terrain.heightfield import random_rough
     from hylos.terrain.plane import PlaneTerrain
     from hylos.terrain.profile import ProfileTerrain
 
@@ -212,6 +213,26 @@ def test_terrain_api_refuses_absurd_placements():
         lambda: ProfileTerrain(["a"], [0.0, 0.1]),
         lambda: ProfileTerrain([1.0], [0.0, 0.1], h0=1e300),
         lambda: ProfileTerrain([1.0], [0.0, 0.1], blend=[0.1, 0.1, 0.1]),
+        lambda: random_rough(0, correlation_length=1e300),  # was inf heights, "fill the holes"
+        lambda: random_rough(0, rms=1e300),
     ):
         with pytest.raises(InvalidParameterError):
             make()
+
+
+def test_terrain_type_of_the_wrong_kind_is_named(tmp_path):
+    _refused(tmp_path, "duration = 1.0\n[terrain]\ntype = []\n", "terrain.type", "choose one of")
+
+
+@pytest.mark.parametrize("points", [0.0, [0.0, 0.0, 0.0, 0.0], "ab", [[1.0, 2.0], [3.0]]])
+def test_terrain_queries_of_the_wrong_shape_raise_a_hylos_error(points):
+    import numpy as np
+
+    from hylos.errors import InvalidParameterError
+    from hylos.terrain.heightfield import random_rough
+    from hylos.terrain.plane import PlaneTerrain
+    from hylos.terrain.profile import two_slopes
+
+    for terrain in (PlaneTerrain(0.1), two_slopes(), random_rough(0)):
+        with pytest.raises(InvalidParameterError, match="query points"):
+            terrain.height(np.asarray(points, dtype=object) if isinstance(points, list) else points)

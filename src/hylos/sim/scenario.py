@@ -329,7 +329,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
             f"missing; choose one of {', '.join(sorted(TERRAIN_TYPES))}",
         )
     ttype = ter["type"]
-    if ttype not in TERRAIN_TYPES:
+    if not isinstance(ttype, str) or ttype not in TERRAIN_TYPES:
         raise _bad(
             source,
             "terrain.type",

@@ -8,6 +8,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 import numpy.typing as npt
 
+from hylos.errors import InvalidParameterError
+
 #: [m] largest |coordinate| of a terrain's placement (heights, origins, breakpoints), as
 #: hylos.limits.MAX_COORDINATE: beyond it a value is a mistake, not a place.
 MAX_COORDINATE = 1.0e5
@@ -40,10 +42,17 @@ class Terrain(ABC):
 
     @staticmethod
     def _xy(xy: npt.ArrayLike) -> np.ndarray:
-        a = np.asarray(xy, dtype=float)
-        if a.shape[-1] not in (2, 3):
-            raise ValueError(
-                f"terrain query points have shape {a.shape}; expected (..., 2) or (..., 3)"
+        """The (..., 2) x, y of query points (..., 2|3) [m]; a NaN point gives a NaN result
+        (batches may carry masked entries), a wrong shape or type raises
+        :class:`~hylos.errors.InvalidParameterError` (a ValueError)."""
+        try:
+            a = np.asarray(xy, dtype=float)
+        except (TypeError, ValueError):
+            a = np.empty(0)
+        if a.ndim == 0 or a.shape[-1] not in (2, 3):
+            raise InvalidParameterError(
+                f"terrain query points have shape {a.shape}; expected (..., 2) or (..., 3) "
+                "numbers [m]"
             )
         return a[..., :2]
 

@@ -484,10 +484,11 @@ def random_rough(
     """
     if not (isinstance(seed, (int, np.integer)) and seed >= 0):
         raise InvalidParameterError(f"seed = {seed!r}: need an integer >= 0")
-    for label, value in (("rms", rms), ("correlation_length", correlation_length)):
-        if not (math.isfinite(value) and value > 0):
-            raise InvalidParameterError(f"{label} = {value!r}: need a finite number > 0")
-    if not 0 < hurst <= 1:
+    for label, value, hi in (("rms", rms, 100.0), ("correlation_length", correlation_length, 1e3)):
+        ok = isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
+        if not (ok and math.isfinite(value) and 0 < value <= hi):
+            raise InvalidParameterError(f"{label} = {value!r}: need a number in (0, {hi:g}] m")
+    if not (isinstance(hurst, (int, float, np.floating)) and 0 < hurst <= 1):
         raise InvalidParameterError(f"hurst = {hurst!r}: must be in (0, 1]")
     (xa, xb), (ya, yb) = _extent(extent)
     nx = grid_nodes(xb - xa, cell, "random_rough")
@@ -501,7 +502,14 @@ def random_rough(
     amplitude = (1 + (k * correlation_length) ** 2) ** (-(1 + hurst) / 2)
     h = np.fft.irfft2(np.fft.rfft2(noise) * amplitude, s=(ny, nx))
     h -= h.mean()
-    h *= rms / h.std()
+    spread = h.std()
+    if not (np.isfinite(spread) and spread > 1e-12 * rms):
+        raise InvalidParameterError(
+            f"random_rough: the filtered noise is flat on this grid (correlation length "
+            f"{correlation_length:g} m against a {cell:g} m cell); use a shorter correlation "
+            "length or a larger extent"
+        )
+    h *= rms / spread
     return HeightfieldTerrain(
         h,
         cell,
