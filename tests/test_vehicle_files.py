@@ -186,7 +186,9 @@ def test_naming_rules_and_inert_padding(tmp_path: Path) -> None:
     assert np.allclose(geo.joint_anchor[0, 2], geo.wheel_center[0])
     assert vehicle.q_lower[0, 2] == vehicle.q_upper[0, 2] == 0.0
     assert np.isinf(vehicle.qdot_max).all()
-    assert vehicle.name == "small" and vehicle.friction == pytest.approx(1.0)
+    # no friction in the file: the documented default 0.8, not MuJoCo's built-in 1.0 (issue 11)
+    assert vehicle.name == "small" and vehicle.friction == pytest.approx(0.8)
+    assert vehicle.friction_source == "default"
 
 
 def test_sidecar_overrides(tmp_path: Path) -> None:
@@ -288,12 +290,15 @@ def test_leg_without_wheel_joint(tmp_path: Path) -> None:
         load_vehicle_file(path)
 
 
-def test_leg_without_posture_joint(tmp_path: Path) -> None:
+def test_leg_without_posture_joint_is_accepted(tmp_path: Path) -> None:
+    # issue 11: a wheel straight on the platform (skid-steer, rigid rover) is a valid leg
     legs = dict(FOUR_LEGS)
     legs["FR"] = ["FR_wheel"]
     path = write(tmp_path / "noposture.xml", small_mjcf(legs))
-    with pytest.raises(ModelFileError, match="leg FR: has no posture joint"):
-        load_vehicle_file(path)
+    vehicle = load_vehicle_file(path)
+    fr = vehicle.leg_names.index("FR")
+    assert vehicle.joint_roles[fr, 0] == WHEEL and set(vehicle.joint_roles[fr, 1:]) == {INERT}
+    assert int(np.sum(vehicle.joint_roles[fr] == POSTURE)) == 0
 
 
 def test_joint_breaking_the_naming_rule(tmp_path: Path) -> None:
@@ -357,3 +362,157 @@ def test_quadruped_file_is_packaged() -> None:
     with resources.as_file(QUADRUPED) as path:
         assert path.suffix == ".xml" and load_vehicle_file(path).n_legs == 4
     assert math.isclose(get_vehicle("quadruped").q_nominal[0, 1], 0.6)
+
+
+# --- conventions (issue 11) and file reliability (issue 12) -----------------------------------
+def ros_urdf(joint_names: dict[str, tuple[str, str]], footprint: bool = True) -> str:
+    """A 4-wheel URDF: base_footprint -> base_link, per leg (hip name, wheel name)."""
+    inertia = '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/>'
+    links = [
+        '<link name="base_link"><inertial><mass value="5"/>'
+        '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    ]
+    joints = []
+    if footprint:
+        links.append('<link name="base_footprint"/>')
+        joints.append(
+            '<joint name="base_footprint_joint" type="fixed"><parent link="base_footprint"/>'
+            '<child link="base_link"/><origin xyz="0 0 0.3"/></joint>'
+        )
+    for k, (leg, (hip, wheel)) in enumerate(joint_names.items()):
+        x, y = (0.2 if k < 2 else -0.2), (0.15 if k % 2 == 0 else -0.15)
+        links.append(
+            f'<link name="{leg}_leg"><inertial><mass value="0.3"/>{inertia}</inertial></link>'
+        )
+        links.append(
+            f'<link name="{leg}_tyre"><inertial><mass value="0.2"/>{inertia}</inertial>'
+            '<collision><origin rpy="1.5707963267948966 0 0"/><geometry>'
+            '<cylinder radius="0.07" length="0.04"/></geometry></collision></link>'
+        )
+        joints.append(
+            f'<joint name="{hip}" type="revolute"><parent link="base_link"/>'
+            f'<child link="{leg}_leg"/><origin xyz="{x} {y} 0"/><axis xyz="0 1 0"/>'
+            '<limit lower="-0.8" upper="0.8" effort="20" velocity="1.5"/></joint>'
+            f'<joint name="{wheel}" type="continuous"><parent link="{leg}_leg"/>'
+            f'<child link="{leg}_tyre"/><origin xyz="0 0 -0.2"/><axis xyz="0 1 0"/></joint>'
+        )
+    return f'<robot name="ros">{"".join(links + joints)}</robot>'
+
+
+ROS_NAMES = {
+    "a": ("front_left_hip_joint", "front_left_wheel_joint"),
+    "b": ("right_front_hip_joint", "right_front_wheel_joint"),
+    "c": ("rl_hip_joint", "rl_wheel_joint"),
+    "d": ("rear_right_hip", "rear_right_wheel"),
+}
+
+
+def test_ros_names_and_rep105_frames_without_sidecar(tmp_path: Path) -> None:
+    v = load_vehicle_file(write(tmp_path / "ros.urdf", ros_urdf(ROS_NAMES)))
+    assert v.leg_names == ("FL", "FR", "RL", "RR")
+    assert v.platform_body_name == "base_link"  # REP-105, not the top-level base_footprint
+    assert [list(r[:2]) for r in v.joint_roles] == [[POSTURE, WHEEL]] * 4
+    assert v.total_mass == pytest.approx(5 + 4 * 0.5)
+    assert (v.friction, v.friction_source) == (0.8, "default")  # URDF has none: not MuJoCo's 1.0
+    assert not v.has_actuators
+
+
+def test_naming_error_names_the_sidecar_with_an_example(tmp_path: Path) -> None:
+    names = dict(ROS_NAMES)
+    names["a"] = ("hip_one", "spin_one")
+    path = write(tmp_path / "odd.urdf", ros_urdf(names))
+    with pytest.raises(ModelFileError) as err:
+        load_vehicle_file(path)
+    msg = str(err.value)
+    assert "odd.hylos.toml" in msg and "[[legs]]" in msg and "roles" in msg and "\n" not in msg
+
+
+def test_mass_outside_the_platform_is_refused(tmp_path: Path) -> None:
+    text = ros_urdf(ROS_NAMES).replace(
+        '<link name="base_footprint"/>',
+        '<link name="base_footprint"><inertial><mass value="2"/>'
+        '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>',
+    )
+    with pytest.raises(ModelFileError, match="base_footprint .*outside the platform"):
+        load_vehicle_file(write(tmp_path / "heavy.urdf", text))
+
+
+def test_friction_sources(tmp_path: Path) -> None:
+    base = small_mjcf(FOUR_LEGS)
+    assert load_vehicle_file(write(tmp_path / "a.xml", base)).friction_source == "default"
+    given = base.replace('<compiler angle="radian"/>', '<compiler angle="radian"/><default>'
+                         '<geom friction="0.6 0.005 0.0001"/></default>')  # fmt: skip
+    v = load_vehicle_file(write(tmp_path / "b.xml", given))
+    assert (v.friction, v.friction_source) == (pytest.approx(0.6), "model file")
+    write(tmp_path / "b.hylos.toml", "friction = 0.5\n")
+    v = load_vehicle_file(tmp_path / "b.xml")
+    assert (v.friction, v.friction_source) == (0.5, "sidecar")
+
+
+@pytest.mark.parametrize(
+    "old,new,element",
+    [
+        ('<body name="FL_base" pos="0.2 0.15 0">', '<body name="FL_base" pos="nan 0.15 0">',
+         "<body name='FL_base'> has pos='nan 0.15 0'"),
+        ('size="0.2 0.15 0.05" mass="5"', 'size="0.2 0.15 0.05" mass="nan"',
+         "<geom> of <body name='platform'> has mass='nan'"),
+        ('<joint name="FL_hip" axis="0 1 0" range="-1 1"/>',
+         '<joint name="FL_hip" axis="0 1 0" range="-1 inf"/>',
+         "<joint name='FL_hip'> has range='-1 inf'"),
+    ],
+)  # fmt: skip
+def test_non_finite_numbers_in_mjcf_are_one_line_errors(tmp_path, old, new, element) -> None:
+    text = small_mjcf(FOUR_LEGS)
+    assert old in text
+    path = write(tmp_path / "nan.xml", text.replace(old, new, 1))
+    with pytest.raises(ModelFileError) as err:
+        load_vehicle_file(path)
+    msg = str(err.value)
+    assert "nan.xml" in msg and "\n" not in msg
+    assert element in msg
+
+
+@pytest.mark.parametrize("attr", ['xyz="nan 0.15 0"', 'xyz="0.2 inf 0"'])
+def test_non_finite_urdf_origin(tmp_path: Path, attr: str) -> None:
+    text = ros_urdf(ROS_NAMES).replace('xyz="0.2 0.15 0"', attr, 1)
+    with pytest.raises(ModelFileError) as err:
+        load_vehicle_file(write(tmp_path / "nan.urdf", text))
+    assert "nan.urdf" in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("value", ["nan", "-1", "fast"])
+def test_bad_urdf_velocity_limit(tmp_path: Path, value: str) -> None:
+    text = ros_urdf(ROS_NAMES).replace('velocity="1.5"', f'velocity="{value}"', 1)
+    pattern = f"front_left_hip_joint'>?( has <limit|>? has) velocity='{value}'"
+    with pytest.raises(ModelFileError, match=pattern):
+        load_vehicle_file(write(tmp_path / "v.urdf", text))
+
+
+def test_non_utf8_files(tmp_path: Path) -> None:
+    good = small_mjcf(FOUR_LEGS)
+    bad = tmp_path / "latin.xml"
+    bad.write_bytes(good.replace('model="small"', 'model="sm\xe4ll"').encode("latin-1"))
+    with pytest.raises(ModelFileError, match="latin.xml: not UTF-8"):
+        load_vehicle_file(bad)
+    model = write(tmp_path / "ok.xml", good)
+    (tmp_path / "ok.hylos.toml").write_bytes(b'name = "r\xe4d"\n')
+    with pytest.raises(ModelFileError, match="ok.hylos.toml: not UTF-8"):
+        load_vehicle_file(model)
+
+
+def test_equality_constraints_are_refused(tmp_path: Path) -> None:
+    text = small_mjcf(FOUR_LEGS).replace(
+        "</worldbody>", '</worldbody><equality><joint joint1="FL_hip" joint2="FR_hip"/></equality>'
+    )
+    with pytest.raises(ModelFileError, match="equality constraint.*'FL_hip' and 'FR_hip'"):
+        load_vehicle_file(write(tmp_path / "loop.xml", text))
+
+
+def test_shared_joints_must_be_passive(tmp_path: Path) -> None:
+    path = write(tmp_path / "s.xml", small_mjcf(FOUR_LEGS))
+    legs = "".join(
+        f'[[legs]]\nname = "{leg}"\njoints = ["FL_hip", "{leg}_wheel"]\n' for leg in ("FL", "FR")
+    )
+    write(tmp_path / "s.hylos.toml", legs)
+    with pytest.raises(ModelFileError, match="only passive joints"):
+        load_vehicle_file(path)

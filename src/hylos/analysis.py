@@ -26,7 +26,9 @@ from hylos.kinetostatics.statics import (
     applied_wrench,
     generalized_gravity,
     joint_torques,
+    passive_constraints,
     solve_contact_forces,
+    solve_contact_forces_passive,
 )
 from hylos.kinetostatics.velocity import leg_jacobians, locomotion_matrices, stack_locomotion
 from hylos.model.vehicle import Vehicle
@@ -127,8 +129,15 @@ def evaluate(
     J_legs = leg_jacobians(contact, chain)
     com_p = np.zeros_like(chain.com) if lump_mass else chain.com
     w = applied_wrench(R, com_p, chain.mass, external_force, external_moment, gravity)
-    statics = solve_contact_forces(stack_locomotion(L_legs), w)
-    torques = joint_torques(J_legs, statics.forces, generalized_gravity(chain, R, gravity))
+    q_g = generalized_gravity(chain, R, gravity)
+    if vehicle.passive_groups:  # tau = 0 at passive joints too (statics module docstring)
+        P, rhs = passive_constraints(
+            J_legs, 0.0 * q_g if lump_mass else q_g, vehicle.passive_groups
+        )
+        statics = solve_contact_forces_passive(stack_locomotion(L_legs), w, P, rhs)
+    else:
+        statics = solve_contact_forces(stack_locomotion(L_legs), w)
+    torques = joint_torques(J_legs, statics.forces, q_g, vehicle.shared_slots)
     rho = traction_ratios(statics.forces)
     com_w = p + np.einsum("...ij,...j->...i", R, com_p)
     # net applied force and moment about the COM, world frame
@@ -218,6 +227,7 @@ class PostureAnalysis:
     friction: float
     stability_method: str
     contact_model: str
+    friction_source: str = "--friction"
 
     def __post_init__(self) -> None:
         freeze_array_fields(self)
@@ -269,6 +279,7 @@ class PostureAnalysis:
             "stability_method": self.stability_method,
             "contact_model": self.contact_model,
             "friction": self.friction,
+            "friction_source": self.friction_source,
             "pose": {
                 "position_m": self.pose.position.tolist(),
                 "yaw_rad": float(self.pose.yaw),
@@ -339,6 +350,7 @@ def analyze(
         friction=mu,
         stability_method=stability_method,
         contact_model=contact_model,
+        friction_source=vehicle.friction_source if friction is None else "--friction",
     )
 
 

@@ -27,6 +27,10 @@ class ModelFileError(HylosError):
     """A robot model file (TOML, MJCF, URDF, sidecar) is missing, malformed or non-conforming."""
 
 
+class NoPostureJointsError(InvalidParameterError):
+    """The vehicle has no posture joint (skid-steer, rigid rover): nothing to optimise/control."""
+
+
 class UnreachablePostureError(HylosError):
     """A posture lies outside the leg workspace; the message names the leg and the limit."""
 

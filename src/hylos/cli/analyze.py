@@ -58,7 +58,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         q,
         pose,
         terrain,
-        friction=friction,
+        friction=args.friction,  # None: the vehicle's, with its source
         contact_model=args.contact,
         stability_method=args.stability,
         lump_mass=args.lump_mass,
@@ -84,7 +84,8 @@ def format_table(d: dict) -> str:
     """Readable table of an analysis dict (see PostureAnalysis.to_dict)."""
     lines = [
         f"{d['vehicle']} on a {d['slope_deg']:g} deg slope, heading {d['heading_deg']:g} deg, "
-        f"{d['posture']} posture (friction {d['friction']:g}, stability: {d['stability_method']})",
+        f"{d['posture']} posture (friction {d['friction']:g} ({d['friction_source']}), "
+        f"stability: {d['stability_method']})",
         "",
         f"{'wheel':<6}{'f_t [N]':>10}{'f_l [N]':>10}{'f_n [N]':>10}{'|f_tl| [N]':>12}"
         f"{'rho':>8}  slipping",

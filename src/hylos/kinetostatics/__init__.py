@@ -12,7 +12,9 @@ from hylos.kinetostatics.statics import (
     applied_wrench,
     generalized_gravity,
     joint_torques,
+    passive_constraints,
     solve_contact_forces,
+    solve_contact_forces_passive,
 )
 from hylos.kinetostatics.velocity import (
     leg_jacobians,
@@ -33,7 +35,9 @@ __all__ = [
     "joint_torques",
     "leg_jacobians",
     "locomotion_matrices",
+    "passive_constraints",
     "solve_contact_forces",
+    "solve_contact_forces_passive",
     "stack_jacobian",
     "stack_locomotion",
 ]

@@ -21,19 +21,25 @@ which joints form each wheel-leg, with their roles. Two ways (``docs/vehicle-fil
        speed_limits = [0.6, 0.6, 30]  # optional [rad/s or m/s]: URDF, actuators, else inf
 
 2. **Naming rules** when there is no sidecar (or it has no ``[[legs]]``): the platform is the
-   body named ``platform``, else the only top-level body; every hinge or slide below the
-   platform is a leg joint named ``<LEG>_<something>`` (legs in the order their first joint
-   appears in the model); in a leg, the joint whose name ends in ``_wheel`` is the wheel joint,
-   one ending in ``_steer`` a steering joint, every other one a posture joint.
+   body named ``platform``, else ``base_link`` (ROS REP-105: ``base_footprint`` -> ``base_link``),
+   else the only top-level body; every hinge or slide below the platform is a leg joint whose
+   name gives its leg and role (:mod:`hylos.model.naming`: ``FL_hip``, ``fl_wheel_joint``,
+   ``front_left_steer_joint``, ``left_rear_lift_joint`` ...; legs in the order their first
+   joint appears in the model; ``*wheel*`` wheel, ``*steer*`` steering, else posture).
 
 If the platform's top-level body has no joint, a free joint named ``root`` is added to it (a
 URDF never has one), so the model can also be simulated. URDF files are compiled with
 ``fusestatic`` off (bodies joined by fixed joints are kept, so their names stay usable) and the
 ``<limit velocity>`` of URDF joints become speed limits unless the sidecar gives them.
 
-Any problem (missing file, malformed XML/URDF/TOML, unknown body or joint, a leg without a wheel
-or posture joint, a non-positive wheel radius, a nominal posture outside the limits ...) raises
-:class:`~hylos.errors.ModelFileError` with a message saying what was wrong.
+Friction: the sidecar's ``friction``, else the wheel geoms' (MJCF files that set it), else the
+documented default 0.8 (every URDF: MuJoCo reads no friction from URDF); the vehicle says which
+(``friction_source``: "sidecar", "model file", "default").
+
+Any problem (missing file, text that is not UTF-8, malformed XML/URDF/TOML, NaN or inf in the
+model, equality constraints (closed loops), unknown body or joint, a leg without a wheel joint, a
+non-positive wheel radius, a nominal posture outside the limits ...) raises
+:class:`~hylos.errors.ModelFileError`, one line saying what was wrong and where.
 """
 
 from __future__ import annotations
@@ -45,30 +51,44 @@ from pathlib import Path
 import mujoco
 
 from hylos.errors import ModelFileError
-from hylos.model.mujoco_vehicle import LegSpec, MujocoVehicle, VehicleSpec, is_ancestor
-from hylos.model.vehicle import POSTURE, STEERING, WHEEL
+from hylos.model.file_checks import (
+    check_finite,
+    check_no_closed_loops,
+    check_text_numbers,
+    read_utf8,
+    urdf_speed_limits,
+)
+from hylos.model.mujoco_vehicle import (
+    LegSpec,
+    MujocoVehicle,
+    VehicleSpec,
+    check_mass_outside_platform,
+    is_ancestor,
+)
+from hylos.model.naming import leg_and_role, role_from_name, sidecar_example
+from hylos.model.vehicle import PASSIVE, STEERING, WHEEL
 
 MJCF_SUFFIXES = (".xml", ".mjcf")
 URDF_SUFFIXES = (".urdf",)
 SIDECAR_SUFFIX = ".hylos.toml"
 _TOP_KEYS = {"name", "platform", "friction", "support_cycle", "legs"}
 _LEG_KEYS = {"name", "joints", "roles", "wheel_body", "wheel_radius", "nominal", "speed_limits"}
-_ROLE_ALIASES = {"posture": POSTURE, "steering": STEERING, "steer": STEERING, "wheel": WHEEL}
+_ROLE_ALIASES = {
+    "posture": "posture",
+    "steering": STEERING,
+    "steer": STEERING,
+    "wheel": WHEEL,
+    "passive": PASSIVE,
+}
+#: REP-105: the robot's body frame (``base_footprint`` is its projection on the ground).
+REP105_PLATFORM = "base_link"
+__all__ = ["load_vehicle_file", "role_from_name", "sidecar_path"]
 
 
 def sidecar_path(model_path: str | Path) -> Path:
     """The default sidecar of a model file: ``<stem>.hylos.toml`` in the same folder."""
     p = Path(model_path)
     return p.with_name(p.stem + SIDECAR_SUFFIX)
-
-
-def role_from_name(joint: str) -> str:
-    """Role given by the naming rule: ``*_wheel`` wheel, ``*_steer`` steering, else posture."""
-    if joint.endswith("_wheel"):
-        return WHEEL
-    if joint.endswith("_steer"):
-        return STEERING
-    return POSTURE
 
 
 def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str]:
@@ -87,10 +107,12 @@ def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str]:
             f"model file {str(path)!r}: unknown extension {path.suffix!r}; expected .xml (MJCF) "
             "or .urdf (URDF)"
         )
+    text = read_utf8(path, "model file")
     try:
-        ET.parse(path)
+        root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ModelFileError(f"{path}: malformed XML ({exc})") from None
+    check_text_numbers(root, path)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError (or RuntimeError)
@@ -100,31 +122,11 @@ def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str]:
     return spec, kind
 
 
-def _urdf_speed_limits(path: Path) -> dict[str, float]:
-    """Joint name -> ``<limit velocity>`` [rad/s or m/s] from a URDF (positive values only)."""
-    out: dict[str, float] = {}
-    root = ET.parse(path).getroot()
-    for joint in root.iter("joint"):
-        limit = joint.find("limit")
-        name = joint.get("name")
-        if limit is None or name is None or limit.get("velocity") is None:
-            continue
-        try:
-            value = float(limit.get("velocity", "0"))
-        except ValueError:
-            raise ModelFileError(
-                f"{path}: joint {name!r} has a non-numeric velocity limit {limit.get('velocity')!r}"
-            ) from None
-        if value > 0:
-            out[name] = value
-    return out
-
-
 def _read_sidecar(path: Path) -> dict:
     if not path.is_file():
         raise ModelFileError(f"sidecar file {str(path)!r} does not exist")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(read_utf8(path, "sidecar"))
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"sidecar {path}: not valid TOML ({exc})") from None
     unknown = set(data) - _TOP_KEYS
@@ -141,7 +143,7 @@ def _spec_body_names(spec: mujoco.MjSpec) -> list[str]:
 
 
 def _platform_name(spec: mujoco.MjSpec, given: str | None, source: str) -> str:
-    """The platform body: as given, else "platform", else the only top-level body."""
+    """The platform body: as given, else "platform", else "base_link", else the only top body."""
     names = _spec_body_names(spec)
     if given is not None:
         if not isinstance(given, str) or spec.body(given) is None:
@@ -151,13 +153,16 @@ def _platform_name(spec: mujoco.MjSpec, given: str | None, source: str) -> str:
         return given
     if spec.body("platform") is not None:
         return "platform"
+    if spec.body(REP105_PLATFORM) is not None:
+        return REP105_PLATFORM
     top = [b for b in spec.worldbody.bodies]
     if len(top) == 1 and top[0].name:
         return top[0].name
     raise ModelFileError(
         f"{source}: cannot tell which body is the platform: there is no body named 'platform' "
-        f"and {len(top)} top-level bodies ({', '.join(b.name or '?' for b in top)}); name it "
-        "'platform' or give platform = \"<body>\" in a sidecar"
+        f"nor 'base_link', and {len(top)} top-level bodies "
+        f"({', '.join(b.name or '?' for b in top)}); name it 'platform' or 'base_link', or give "
+        'platform = "<body>" in a sidecar'
     )
 
 
@@ -174,9 +179,18 @@ def _ensure_free_joint(spec: mujoco.MjSpec, platform: str) -> bool:
     return True
 
 
-def _legs_by_naming_rules(model: mujoco.MjModel, platform: int, source: str) -> list[LegSpec]:
+def _legs_by_naming_rules(
+    model: mujoco.MjModel, platform: int, source: str, sidecar: str
+) -> list[LegSpec]:
+    """Legs and roles from the joint names (:mod:`hylos.model.naming`)."""
     hinge_or_slide = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-    groups: dict[str, list[str]] = {}
+    groups: dict[str, list[tuple[str, str]]] = {}
+    all_joints = [
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+        for j in range(model.njnt)
+        if is_ancestor(model, platform, int(model.jnt_bodyid[j]))
+        and int(model.jnt_bodyid[j]) != platform
+    ]
     for j in range(model.njnt):
         body = int(model.jnt_bodyid[j])
         if body == platform or not is_ancestor(model, platform, body):
@@ -187,25 +201,28 @@ def _legs_by_naming_rules(model: mujoco.MjModel, platform: int, source: str) -> 
                 f"{source}: joint {name or f'#{j}'!r} below the platform is a ball or free "
                 "joint; leg joints must be hinges or slides"
             )
-        prefix, sep, rest = name.partition("_")
-        if not (prefix and sep and rest):
+        parsed = leg_and_role(name) if name else None
+        if parsed is None:
             bname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)
             raise ModelFileError(
                 f"{source}: joint {name or f'#{j} (unnamed)'!r} on body {bname!r} does not follow "
-                "the naming rule '<LEG>_<name>' (e.g. 'FL_hip', 'FL_wheel'); rename it or describe "
-                "the legs in a sidecar"
+                "the naming rules ('<LEG>_<name>' as 'FL_hip', or ROS words as "
+                "'front_left_wheel_joint'); rename it or " + sidecar_example(sidecar, all_joints)
             )
-        groups.setdefault(prefix, []).append(name)
+        groups.setdefault(parsed[0], []).append((name, parsed[1]))
     if not groups:
         pname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, platform)
         raise ModelFileError(f"{source}: no hinge or slide joints below the platform {pname!r}")
     legs = []
-    for leg, joints in groups.items():
-        roles = [role_from_name(j) for j in joints]
-        if WHEEL not in roles:
+    for leg, pairs in groups.items():
+        joints = [j for j, _ in pairs]
+        roles = [r for _, r in pairs]
+        if roles.count(WHEEL) != 1:
+            found = "no wheel joint" if WHEEL not in roles else f"{roles.count(WHEEL)} wheel joints"
             raise ModelFileError(
-                f"{source}: leg {leg} has no wheel joint (a joint named '{leg}_..._wheel' or "
-                f"'{leg}_wheel'); its joints are: {', '.join(joints)}"
+                f"{source}: leg {leg} has {found} by the naming rules (exactly one joint named "
+                f"'{leg}_..._wheel' or '..._wheel_joint'); its joints are: {', '.join(joints)}; "
+                "rename them or " + sidecar_example(sidecar, joints)
             )
         legs.append(LegSpec(name=leg, joints=tuple(joints), roles=tuple(roles)))
     return legs
@@ -254,7 +271,7 @@ def _legs_from_sidecar(tables: object, source: str) -> list[LegSpec]:
             for r in raw:
                 if str(r).lower() not in _ROLE_ALIASES:
                     raise ModelFileError(
-                        f"{where}: unknown role {r!r}; roles are posture, steering, wheel"
+                        f"{where}: unknown role {r!r}; roles are posture, steering, wheel, passive"
                     )
                 roles.append(_ROLE_ALIASES[str(r).lower()])
         else:
@@ -314,22 +331,29 @@ def load_vehicle_file(
     if sidecar is not None or side_path.is_file():
         data = _read_sidecar(side_path)
     source = f"{path}" + (f" (sidecar {side_path.name})" if data else "")
+    text = read_utf8(path, "model file")
 
     platform = _platform_name(spec, data.get("platform"), source)
     modified = _ensure_free_joint(spec, platform)
     try:
         model = spec.compile()
     except Exception as exc:  # MuJoCo compiler errors are ValueError
-        raise ModelFileError(f"{path}: MuJoCo cannot compile the model: {exc}") from None
-    xml = spec.to_xml() if (modified or kind == "urdf") else path.read_text()
+        raise ModelFileError(f"{path}: MuJoCo cannot compile the model: {exc}".strip()) from None
+    check_finite(model, source)
+    check_no_closed_loops(model, source)
+    xml = spec.to_xml() if (modified or kind == "urdf") else text
 
     platform_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, platform)
+    try:
+        check_mass_outside_platform(model, platform_id)
+    except ModelFileError as exc:
+        raise ModelFileError(f"{source}: {exc}") from None
     if "legs" in data:
         legs = _legs_from_sidecar(data["legs"], source)
     else:
-        legs = _legs_by_naming_rules(model, platform_id, source)
+        legs = _legs_by_naming_rules(model, platform_id, source, side_path.name)
     if kind == "urdf":
-        limits = _urdf_speed_limits(path)
+        limits = urdf_speed_limits(ET.fromstring(text), path)
         legs = [
             LegSpec(
                 name=leg.name,
@@ -373,6 +397,8 @@ def load_vehicle_file(
         name=str(vname),
         support_cycle=cycle_idx,
         friction=None if friction is None else float(friction),
+        friction_source="sidecar",
+        geom_friction_explicit=kind == "mjcf" and "friction" in text,
     )
     try:
         return MujocoVehicle(model, vspec, xml=xml)

@@ -272,6 +272,7 @@ def hylos_vehicle_spec(params: HylosParams | None = None) -> VehicleSpec:
         name=p.name,
         support_cycle=SUPPORT_CYCLE,
         friction=p.friction,
+        friction_source="parameters",
     )
 
 

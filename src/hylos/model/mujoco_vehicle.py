@@ -36,13 +36,32 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import InvalidParameterError, ModelFileError
-from hylos.model.vehicle import INERT, POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
+from hylos.model.mujoco_tree import (  # noqa: F401  (re-exported: the backend's public helpers)
+    body_id,
+    check_mass_outside_platform,
+    is_ancestor,
+    joint_id,
+    root_body,
+    support_cycle_from_points,
+    wheel_geom,
+)
+from hylos.model.vehicle import (
+    INERT,
+    PASSIVE,
+    POSTURE,
+    STEERING,
+    WHEEL,
+    ChainGeometry,
+    Vehicle,
+)
 
 #: friction used when neither the spec nor a wheel geom gives one.
 DEFAULT_FRICTION = 0.8
+#: MuJoCo's built-in sliding friction: a wheel geom showing it was given no friction.
+MUJOCO_DEFAULT_FRICTION = 1.0
 #: how far [m] the wheel body's origin may lie from the wheel joint axis.
 AXIS_TOLERANCE = 1e-6
-_ROLES = (POSTURE, STEERING, WHEEL)
+_ROLES = (POSTURE, STEERING, WHEEL, PASSIVE)
 _JOINT_TYPE_NAMES = {
     int(mujoco.mjtJoint.mjJNT_FREE): "free",
     int(mujoco.mjtJoint.mjJNT_BALL): "ball",
@@ -63,9 +82,10 @@ class LegSpec:
     name : str
         Leg name (e.g. "FL"), used in messages and outputs.
     joints : tuple of str
-        Joint names, root (platform side) to tip (wheel).
+        Joint names, root (platform side) to tip (wheel). A passive joint may appear in
+        several legs (a rocker carrying two wheels); no other joint may.
     roles : tuple of str
-        One of "posture", "steering", "wheel" per joint.
+        One of "posture", "steering", "wheel", "passive" per joint.
     wheel_body : str, optional
         Body moved by the wheel joint; default: that body (checked if given).
     wheel_radius : float, optional
@@ -104,7 +124,12 @@ class VehicleSpec:
         centres at the nominal posture (legs on hull edges included).
     friction : float, optional
         Wheel-ground friction coefficient; default: the smallest sliding friction of the wheel
-        geoms, else :data:`DEFAULT_FRICTION`.
+        geoms if the model gives one (a value other than MuJoCo's built-in 1.0, or
+        ``geom_friction_explicit``), else :data:`DEFAULT_FRICTION`.
+    friction_source : str
+        What ``friction`` is called in outputs when given ("sidecar" from the loader).
+    geom_friction_explicit : bool
+        The model file sets geom friction itself (so a wheel friction of 1.0 is meant).
     """
 
     platform: str
@@ -112,154 +137,8 @@ class VehicleSpec:
     name: str = "vehicle"
     support_cycle: tuple[int, ...] | None = None
     friction: float | None = None
-
-
-def _names(model: mujoco.MjModel, objtype: mujoco.mjtObj, count: int) -> list[str]:
-    out = []
-    for i in range(count):
-        name = mujoco.mj_id2name(model, objtype, i)
-        if name:
-            out.append(name)
-    return out
-
-
-def _list(names: list[str], limit: int = 40) -> str:
-    if not names:
-        return "(none)"
-    shown = ", ".join(names[:limit])
-    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
-
-
-def body_id(model: mujoco.MjModel, name: str, what: str = "body") -> int:
-    """Id of the body ``name`` or :class:`ModelFileError` listing the bodies that exist."""
-    bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-    if bid < 0:
-        bodies = _names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody)
-        raise ModelFileError(f"{what} {name!r} not found; bodies are: {_list(bodies)}")
-    return int(bid)
-
-
-def joint_id(model: mujoco.MjModel, name: str, leg: str | None = None) -> int:
-    """Id of the joint ``name`` or :class:`ModelFileError` listing the joints that exist."""
-    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-    if jid < 0:
-        joints = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
-        where = f" (leg {leg})" if leg else ""
-        raise ModelFileError(f"joint {name!r}{where} not found; joints are: {_list(joints)}")
-    return int(jid)
-
-
-def is_ancestor(model: mujoco.MjModel, ancestor: int, body: int) -> bool:
-    """True if ``ancestor`` is ``body`` or one of its ancestors in the kinematic tree."""
-    b = body
-    while True:
-        if b == ancestor:
-            return True
-        if b == 0:
-            return False
-        b = int(model.body_parentid[b])
-
-
-def root_body(model: mujoco.MjModel, body: int) -> int:
-    """The top-level body (child of the world) whose subtree contains ``body``."""
-    b = body
-    while b != 0 and int(model.body_parentid[b]) != 0:
-        b = int(model.body_parentid[b])
-    return b
-
-
-def wheel_geom(model: mujoco.MjModel, body: int, axis: np.ndarray | None = None) -> int | None:
-    """The geom giving the wheel radius: largest cylinder or sphere of ``body``, or ``None``.
-
-    Colliding geoms (``contype`` or ``conaffinity`` non-zero) are preferred. If ``axis`` (unit
-    vector in the body frame) is given, a cylinder whose axis is not along it raises
-    :class:`ModelFileError`.
-    """
-    kinds = (int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_SPHERE))
-    candidates = [
-        g
-        for g in range(model.ngeom)
-        if int(model.geom_bodyid[g]) == body and int(model.geom_type[g]) in kinds
-    ]
-    if not candidates:
-        return None
-    colliding = [g for g in candidates if model.geom_contype[g] or model.geom_conaffinity[g]]
-    pool = colliding or candidates
-    g = max(pool, key=lambda k: float(model.geom_size[k, 0]))
-    if axis is not None and int(model.geom_type[g]) == kinds[0]:
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
-        geom_axis = rot.reshape(3, 3)[:, 2]
-        if abs(float(np.dot(geom_axis, axis))) < 0.999:
-            gname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"#{g}"
-            bname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)
-            raise ModelFileError(
-                f"wheel body {bname!r}: cylinder geom {gname!r} has its axis along "
-                f"{np.round(geom_axis, 3).tolist()} in the body frame, not along the wheel joint "
-                f"axis {np.round(axis, 3).tolist()}; rotate the geom (e.g. zaxis) or give "
-                "wheel_radius explicitly"
-            )
-    return g
-
-
-def support_cycle_from_points(xy: npt.ArrayLike, tol: float = 1e-9) -> tuple[int, ...]:
-    """Counter-clockwise support cycle (indices) of points seen from above.
-
-    The convex hull of the points ``xy`` (n, 2) [m], with points lying on a hull edge (within
-    ``tol``) inserted in order along that edge; points strictly inside are left out. The cycle
-    starts at the smallest index on it.
-
-    Raises
-    ------
-    ModelFileError
-        Fewer than 3 points, or all points collinear (no support polygon).
-    """
-    pts = np.asarray(xy, dtype=float)
-    n = len(pts)
-    if n < 3:
-        raise ModelFileError(f"a support polygon needs at least 3 wheels; the vehicle has {n}")
-    order = sorted(range(n), key=lambda i: (pts[i, 0], pts[i, 1]))
-
-    def cross(o: int, a: int, b: int) -> float:
-        return float(
-            (pts[a, 0] - pts[o, 0]) * (pts[b, 1] - pts[o, 1])
-            - (pts[a, 1] - pts[o, 1]) * (pts[b, 0] - pts[o, 0])
-        )
-
-    lower: list[int] = []
-    for i in order:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], i) <= tol:
-            lower.pop()
-        lower.append(i)
-    upper: list[int] = []
-    for i in reversed(order):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], i) <= tol:
-            upper.pop()
-        upper.append(i)
-    hull = lower[:-1] + upper[:-1]
-    if len(hull) < 3:
-        raise ModelFileError(
-            "the wheel centres at the nominal posture are collinear seen from above, so there "
-            "is no support polygon; give support_cycle explicitly or change the nominal posture"
-        )
-    cycle: list[int] = []
-    for k, a in enumerate(hull):
-        b = hull[(k + 1) % len(hull)]
-        cycle.append(a)
-        edge = pts[b] - pts[a]
-        length2 = float(edge @ edge)
-        on_edge = []
-        for i in range(n):
-            if i in hull:
-                continue
-            rel = pts[i] - pts[a]
-            t = float(rel @ edge) / length2
-            dist = abs(float(edge[0] * rel[1] - edge[1] * rel[0])) / np.sqrt(length2)
-            if 0.0 < t < 1.0 and dist <= max(tol, 1e-9):
-                on_edge.append((t, i))
-        cycle.extend(i for _, i in sorted(on_edge))
-    start = cycle.index(min(cycle))
-    return tuple(cycle[start:] + cycle[:start])
+    friction_source: str = "spec"
+    geom_friction_explicit: bool = False
 
 
 class MujocoVehicle(Vehicle):
@@ -304,21 +183,26 @@ class MujocoVehicle(Vehicle):
         self.platform_body = body_id(model, spec.platform, "platform body")
         if self.platform_body == 0:
             raise ModelFileError("the platform cannot be the world body; name a moving body")
+        self.platform_body_name = spec.platform
         leg_names = [leg.name for leg in spec.legs]
         if len(set(leg_names)) != len(leg_names):
             raise ModelFileError(f"leg names must be unique; got {', '.join(leg_names)}")
         self.leg_names = tuple(leg_names)
 
         n_legs = len(spec.legs)
-        n_joints = max(len(leg.joints) for leg in spec.legs)
+        # at least 3 slots: the per-leg velocity model (Eq. 21) is a 3-row solve per leg
+        n_joints = max(3, max(len(leg.joints) for leg in spec.legs))
         self.joint_ids = np.full((n_legs, n_joints), -1, dtype=int)
         roles = np.full((n_legs, n_joints), INERT, dtype=object)
         names: list[tuple[str, ...]] = []
-        seen: dict[int, str] = {}
+        seen: dict[int, tuple[str, str]] = {}
+        slots_of: dict[int, list[tuple[int, int]]] = {}
         wheel_bodies: list[int] = []
         wheel_slots: list[int] = []
         for i, leg in enumerate(spec.legs):
             ids = self._check_leg(leg, seen)
+            for k, jid in enumerate(ids):
+                slots_of.setdefault(jid, []).append((i, k))
             self.joint_ids[i, : len(ids)] = ids
             roles[i, : len(ids)] = leg.roles
             pad = [f"{leg.name}_inert{k}" for k in range(n_joints - len(ids))]
@@ -328,6 +212,7 @@ class MujocoVehicle(Vehicle):
             wheel_bodies.append(int(model.jnt_bodyid[ids[w]]))
         self.joint_names = tuple(names)
         self.joint_roles = roles.astype(str)
+        self.shared_slots = tuple(tuple(g) for g in slots_of.values() if len(g) > 1)
         self.wheel_bodies = np.array(wheel_bodies, dtype=int)
         self._wheel_slots = np.array(wheel_slots, dtype=int)
         self._valid = self.joint_ids >= 0
@@ -350,8 +235,15 @@ class MujocoVehicle(Vehicle):
         )
         self.q_nominal = self._nominal()
         self._check_nominal()
-        self.friction = self._friction()
+        self.friction, self.friction_source = self._friction()
         self.support_cycle = self._support_cycle()
+        self.actuated_joints = frozenset(
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[a, 0]))
+            or ""
+            for a in range(model.nu)
+            if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+        )
+        self.has_actuators = model.nu > 0
 
     # --- construction helpers --------------------------------------------------------------
     def _check_leg(self, leg: LegSpec, seen: dict[int, str]) -> list[int]:
@@ -374,11 +266,6 @@ class MujocoVehicle(Vehicle):
                 f"{where}: needs exactly one wheel joint, found {leg.roles.count(WHEEL)} "
                 f"(joints: {', '.join(leg.joints)})"
             )
-        if POSTURE not in leg.roles:
-            raise ModelFileError(
-                f"{where}: has no posture joint (joints: {', '.join(leg.joints)}); a wheel-leg "
-                "needs at least one posture joint between the platform and the wheel"
-            )
         if leg.roles[-1] != WHEEL:
             raise ModelFileError(
                 f"{where}: the wheel joint must be the last joint of the chain; got roles "
@@ -386,10 +273,17 @@ class MujocoVehicle(Vehicle):
             )
         ids = [joint_id(model, name, leg.name) for name in leg.joints]
         previous = self.platform_body
-        for name, jid in zip(leg.joints, ids, strict=True):
+        for name, role, jid in zip(leg.joints, leg.roles, ids, strict=True):
             if jid in seen:
-                raise ModelFileError(f"{where}: joint {name!r} already belongs to leg {seen[jid]}")
-            seen[jid] = leg.name
+                other, other_role = seen[jid]
+                if other == leg.name:
+                    raise ModelFileError(f"{where}: joint {name!r} is listed twice")
+                if role != PASSIVE or other_role != PASSIVE:
+                    raise ModelFileError(
+                        f"{where}: joint {name!r} already belongs to leg {other}; only passive "
+                        "joints (role 'passive', e.g. a rocker) may be shared by several legs"
+                    )
+            seen[jid] = (leg.name, role)
             jtype = int(model.jnt_type[jid])
             if jtype not in (_HINGE, _SLIDE):
                 raise ModelFileError(
@@ -554,18 +448,23 @@ class MujocoVehicle(Vehicle):
                 "(sidecar 'nominal' or a keyframe named 'nominal') inside the limits"
             )
 
-    def _friction(self) -> float:
+    def _friction(self) -> tuple[float, str]:
+        """(f_s, source): the spec's, else the wheel geoms' if the model sets one, else 0.8."""
         if self.spec.friction is not None:
             f = float(self.spec.friction)
             if not (np.isfinite(f) and f >= 0):
                 raise ModelFileError(f"friction = {f}; must be a finite number >= 0")
-            return f
+            return f, self.spec.friction_source
         values = []
         for body in self.wheel_bodies:
             g = wheel_geom(self.model, int(body))
             if g is not None:
                 values.append(float(self.model.geom_friction[g, 0]))
-        return min(values) if values else DEFAULT_FRICTION
+        if values and (self.spec.geom_friction_explicit or min(values) != MUJOCO_DEFAULT_FRICTION):
+            if not (np.isfinite(min(values)) and min(values) >= 0):
+                raise ModelFileError(f"wheel geom friction {min(values)}; must be finite >= 0")
+            return min(values), "model file"
+        return DEFAULT_FRICTION, "default"
 
     def _support_cycle(self) -> tuple[int, ...]:
         n = self.n_legs

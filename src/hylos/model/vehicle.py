@@ -18,10 +18,16 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos._arrays import freeze_array_fields, readonly
-from hylos.errors import InvalidParameterError, UnreachablePostureError
+from hylos.errors import InvalidParameterError, NoPostureJointsError, UnreachablePostureError
 
-#: Joint roles, one per joint slot of a leg.
+#: Joint roles, one per joint slot of a leg. A *passive* joint has no actuator (rocker, bogie,
+#: differential, oscillating axle): the statics hold it at zero torque; it may be shared by
+#: several legs (the same joint in one slot of each leg it carries).
 POSTURE, STEERING, WHEEL, INERT = "posture", "steering", "wheel", "inert"
+PASSIVE = "passive"
+#: Joint types of the slots (:attr:`Vehicle.joint_types`) and the unit of their values.
+HINGE, SLIDE = "hinge", "slide"
+JOINT_UNITS = {HINGE: "rad", SLIDE: "m", INERT: "-"}
 
 
 @dataclass(frozen=True)
@@ -84,6 +90,13 @@ class Vehicle(ABC):
     support_cycle : tuple of leg indices, counter-clockwise seen from above; consecutive pairs
         (cyclically) are the tip-over axes.
     friction : float, wheel-ground friction coefficient f_s used by default.
+    friction_source : str, where ``friction`` comes from ("sidecar", "model file", "default"
+        (0.8, nothing given), "parameters" (Hylos TOML)); printed as "friction 0.8 (default)".
+    platform_body_name : str or None, the model body that is the platform (file vehicles).
+    has_actuators : bool, the model file defines actuators of its own.
+    actuated_joints : frozenset of joint names driven by the file's actuators.
+    shared_slots : tuple of groups, one per joint that several legs share (passive joints only):
+        each group the (leg, slot) pairs where that joint appears, first one first.
     """
 
     name: str
@@ -97,6 +110,11 @@ class Vehicle(ABC):
     qdot_max: np.ndarray
     support_cycle: tuple[int, ...]
     friction: float
+    friction_source: str = "parameters"
+    platform_body_name: str | None = None
+    has_actuators: bool = False
+    actuated_joints: frozenset[str] = frozenset()
+    shared_slots: tuple[tuple[tuple[int, int], ...], ...] = ()
     backend: str = "abstract"
 
     def __setattr__(self, name: str, value: object) -> None:
@@ -120,6 +138,54 @@ class Vehicle(ABC):
         """(n_legs, n_joints) bool mask of the joint slots with the given role."""
         return self.joint_roles == role
 
+    @property
+    def has_posture_joints(self) -> bool:
+        """True if some joint shapes the posture (role "posture")."""
+        return bool(np.any(self.joint_roles == POSTURE))
+
+    def require_posture_joints(self, task: str, hint: str = "") -> None:
+        """Raise :class:`NoPostureJointsError` (naming ``task``) if there is no posture joint."""
+        if not self.has_posture_joints:
+            roles = ", ".join(sorted(set(self.joint_roles.ravel().tolist()) - {INERT}))
+            raise NoPostureJointsError(
+                f"{self.name!r} has no posture joints (roles: {roles}), so {task} is "
+                "meaningless (its posture is fixed); "
+                + (hint or "analyze its stability and traction in the nominal posture instead")
+            )
+
+    @property
+    def joint_types(self) -> np.ndarray:
+        """(n_legs, n_joints) "hinge", "slide" or "inert" (padding) per joint slot."""
+        cached = self.__dict__.get("_joint_types")
+        if cached is None:
+            slide = np.asarray(self.chain(self.q_nominal).joint_is_slide, dtype=bool)
+            types = np.where(slide, SLIDE, HINGE).astype(object)
+            types[self.joint_roles == INERT] = INERT
+            cached = readonly(types.astype(str))
+            self.__dict__["_joint_types"] = cached
+        return cached
+
+    @property
+    def joint_units(self) -> np.ndarray:
+        """(n_legs, n_joints) unit of each slot's value: "rad" (hinge), "m" (slide), "-"."""
+        return np.vectorize(JOINT_UNITS.get, otypes=[str])(self.joint_types)
+
+    def format_joint_value(self, leg: int, slot: int, value: float) -> str:
+        """A joint value with its unit: "0.080 m" for a slide, "-4.58 deg" for a hinge."""
+        if self.joint_types[leg, slot] == SLIDE:
+            return f"{value:.3f} m"
+        return f"{np.degrees(value):.2f} deg"
+
+    @property
+    def passive_groups(self) -> tuple[tuple[tuple[int, int], ...], ...]:
+        """One group of (leg, slot) pairs per physical passive joint (shared ones once)."""
+        shared = {pair for group in self.shared_slots for pair in group}
+        groups = [g for g in self.shared_slots if self.joint_roles[g[0]] == PASSIVE]
+        for leg, slot in zip(*np.nonzero(self.joint_roles == PASSIVE), strict=True):
+            if (int(leg), int(slot)) not in shared:
+                groups.append(((int(leg), int(slot)),))
+        return tuple(groups)
+
     @abstractmethod
     def chain(self, q: npt.ArrayLike) -> ChainGeometry:
         """Forward kinematics of every leg at ``q`` (..., n_legs, n_joints)."""
@@ -135,6 +201,15 @@ class Vehicle(ABC):
             )
         if not np.all(np.isfinite(q)):
             raise InvalidParameterError(f"joint array for {self.name!r} contains NaN or inf")
+        for group in self.shared_slots:
+            first = q[(..., *group[0])]
+            for leg, slot in group[1:]:
+                if np.any(np.abs(q[..., leg, slot] - first) > 1e-12):
+                    raise InvalidParameterError(
+                        f"joint {self.joint_names[leg][slot]!r} is shared by legs "
+                        f"{', '.join(self.leg_names[g[0]] for g in group)}: its value must be "
+                        "the same in each of their slots"
+                    )
         return q
 
     def check_limits(self, q: npt.ArrayLike, tol: float = 1e-9) -> None:
@@ -147,11 +222,15 @@ class Vehicle(ABC):
             idx = np.argwhere(bad)[0]
             leg, j = int(idx[-2]), int(idx[-1])
             value = float(q[tuple(idx)])
+            if self.joint_types[leg, j] == SLIDE:
+                where = f"{value:.4f} m is outside its workspace [{self.q_lower[leg, j]:.4f}, "
+                where += f"{self.q_upper[leg, j]:.4f}] m"
+            else:
+                where = f"{np.degrees(value):.2f} deg is outside its workspace "
+                where += f"[{np.degrees(self.q_lower[leg, j]):.1f}, "
+                where += f"{np.degrees(self.q_upper[leg, j]):.1f}] deg"
             raise UnreachablePostureError(
-                f"leg {self.leg_names[leg]}: joint {self.joint_names[leg][j]!r} = "
-                f"{np.degrees(value):.2f} deg is outside its workspace "
-                f"[{np.degrees(self.q_lower[leg, j]):.1f}, {np.degrees(self.q_upper[leg, j]):.1f}]"
-                " deg"
+                f"leg {self.leg_names[leg]}: joint {self.joint_names[leg][j]!r} = {where}"
             )
 
     def describe(self) -> dict:
@@ -166,4 +245,8 @@ class Vehicle(ABC):
             "posture_joints": int(np.sum(roles == POSTURE)),
             "steering_joints": int(np.sum(roles == STEERING)),
             "wheel_joints": int(np.sum(roles == WHEEL)),
+            "passive_joints": len(self.passive_groups),
+            "slide_joints": int(np.sum(self.joint_types == SLIDE)),
+            "friction": float(self.friction),
+            "friction_source": self.friction_source,
         }

@@ -566,6 +566,7 @@ def optimal_posture(
         Bad weights, friction, method, bounds, x0 or joint_margin (checked before any work).
     """
     t_start = time.perf_counter()
+    vehicle.require_posture_joints("posture optimisation")
     if method not in METHODS:
         raise InvalidParameterError(
             f"method {method!r} unknown; choose one of {', '.join(METHODS)}"

@@ -308,7 +308,7 @@ def _limit_margin(vehicle: Vehicle, q: np.ndarray) -> np.ndarray:
     m = np.minimum(
         np.where(np.isfinite(lo), qf - lo, np.inf), np.where(np.isfinite(hi), hi - qf, np.inf)
     )
-    return np.min(m, axis=-1)
+    return np.min(m, axis=-1, initial=np.inf)  # inf: no posture joint, no workspace limit
 
 
 def _lumped_criteria(vehicle, centers, pos, R, slopes, contact_model, stability_method):
@@ -451,6 +451,11 @@ def slope_map(
         raise InvalidParameterError(
             f"postures {', '.join(postures) or '(none)'}: choose distinct names among "
             f"{', '.join(POSTURES)}"
+        )
+    if set(postures) - {"nominal"}:
+        vehicle.require_posture_joints(
+            "a sub-optimal or optimal posture map",
+            "map the nominal posture only (--postures nominal)",
         )
     if mirror is None:
         mirror = isinstance(vehicle, HylosClosedForm)

@@ -437,7 +437,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         description=str(data.get("description", "")),
         duration=duration,
         seed=int(seed),
-        vehicle=str(veh["name"]),
+        vehicle=_vehicle_path(str(veh["name"]), source),
         backend=str(veh["backend"]),
         terrain_type=ttype,
         terrain_params=params,
@@ -502,6 +502,15 @@ def _terrain_value(source: str, key: str, value: Any, default: Any) -> Any:
     elif isinstance(default, list) and not isinstance(value, list):
         raise _bad(source, dotted, f"{value!r} must be a list like {default!r}")
     return value
+
+
+def _vehicle_path(name: str, source: str) -> str:
+    """A vehicle file named relative to the scenario file, else the name as given."""
+    if Path(name).suffix.lower() in (".xml", ".mjcf", ".urdf", ".toml"):
+        candidate = _base_dir(source) / name
+        if not Path(name).is_absolute() and candidate.is_file():
+            return str(candidate)
+    return name
 
 
 def _base_dir(source: str) -> Path:

@@ -21,6 +21,13 @@ def build_controller(sc: Scenario, vehicle):
     """The :class:`~hylos.control.controller.PostureController` the scenario asks for."""
     from hylos.control.controller import FixedTarget, PostureController, SuboptimalTarget
 
+    if sc.controller != "none" and not vehicle.has_posture_joints:
+        raise _bad(
+            sc.source,
+            "controller.type",
+            f"{sc.controller!r}: {vehicle.name!r} has no posture joints, so there is no posture "
+            'to control; use type = "none" (rigid)',
+        )
     if sc.controller in ("none", "suboptimal"):
         target = SuboptimalTarget.for_vehicle(vehicle, z_g=sc.z_g, pitch=sc.pitch)
     elif sc.controller == "fixed":

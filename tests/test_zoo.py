@@ -1,0 +1,257 @@
+"""The vehicle zoo (examples/vehicles/): loading, statics on slopes, passive joints, rigid runs."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hylos.analysis import evaluate, nominal_on_slope
+from hylos.errors import NoPostureJointsError, SingularConfigurationError
+from hylos.kinetostatics.statics import GRAVITY
+from hylos.model.registry import get_vehicle
+from hylos.model.vehicle import PASSIVE, POSTURE, SLIDE, STEERING, WHEEL
+
+ZOO = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
+FILES = ("rover6.urdf", "quad_steer.xml", "slider4.xml", "rocker6.xml", "skid4.urdf")
+
+#: what each file says (read from the files by hand, not from the loader):
+#: legs, posture/steering/passive/slide joint counts, mass [kg], platform, friction (value, source),
+#: actuators in the file.
+EXPECTED = {
+    "rover6.urdf": (("FL", "FR", "ML", "MR", "RL", "RR"), 12, 4, 0, 6, 35.0, "base_link",
+                    (0.8, "default"), False),
+    "quad_steer.xml": (("FL", "FR", "RL", "RR"), 12, 4, 0, 0, 20.6, "platform",
+                       (0.9, "model file"), True),
+    "slider4.xml": (("FL", "FR", "RL", "RR"), 8, 0, 0, 8, 18.4, "chassis",
+                    (0.7, "sidecar"), False),
+    "rocker6.xml": (("FL", "ML", "RL", "FR", "MR", "RR"), 0, 4, 4, 0, 24.6, "body",
+                    (0.7, "model file"), False),
+    "skid4.urdf": (("FL", "FR", "RL", "RR"), 0, 0, 0, 0, 12.4, "base_link",
+                   (0.8, "default"), False),
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module", params=FILES)
+def zoo_vehicle(request):
+    return request.param, get_vehicle(ZOO / request.param)
+
+
+def test_every_zoo_file_has_a_scenario_and_an_index_entry() -> None:
+    index = (ZOO / "README.md").read_text()
+    for name in FILES:
+        assert (ZOO / name).is_file() and name in index
+        assert (ZOO / (Path(name).stem + ".toml")).is_file()
+
+
+def test_loader_finds_legs_roles_and_sources(zoo_vehicle) -> None:
+    name, v = zoo_vehicle
+    legs, n_posture, n_steer, n_passive, n_slide, mass, platform, friction, acts = EXPECTED[name]
+    assert v.leg_names == legs
+    assert int(np.sum(v.joint_roles == POSTURE)) == n_posture
+    assert int(np.sum(v.joint_roles == STEERING)) == n_steer
+    assert len(v.passive_groups) == n_passive
+    assert int(np.sum(v.joint_types == SLIDE)) == n_slide
+    assert np.all(np.sum(v.joint_roles == WHEEL, axis=1) == 1)
+    assert v.total_mass == pytest.approx(mass)
+    assert v.platform_body_name == platform
+    assert v.friction == pytest.approx(friction[0]) and v.friction_source == friction[1]
+    assert v.has_actuators is acts
+    units = v.joint_units
+    assert np.all((units == "m") == (v.joint_types == SLIDE))
+
+
+def _world_forces(ev) -> np.ndarray:
+    """Contact forces in world coordinates (frame rows t, l, n) [N], (..., n, 3)."""
+    return np.einsum("...nij,...ni->...nj", ev.contact.frame_world, ev.forces)
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 10.0, 20.0])
+@pytest.mark.parametrize("heading_deg", [0.0, 45.0, 90.0, 150.0])
+def test_analyze_balances_the_weight(zoo_vehicle, slope_deg, heading_deg) -> None:
+    _, v = zoo_vehicle
+    q, pose, terrain = nominal_on_slope(v, math.radians(slope_deg), math.radians(heading_deg))
+    ev = evaluate(v, q, pose.position, pose.rotation, terrain)
+    weight = ev.mass * GRAVITY
+    forces = _world_forces(ev)
+    # force balance in world: the ground carries the weight, nothing else
+    assert np.allclose(forces.sum(axis=0), [0.0, 0.0, weight], atol=1e-6 * weight)
+    # moment balance about the centre of mass
+    arms = ev.contact.point_world - ev.com_world
+    moment = np.cross(arms, forces).sum(axis=0)
+    assert np.allclose(moment, 0.0, atol=1e-6 * weight)
+    assert np.all(np.isfinite(ev.torques))
+
+
+def _contact_point_velocity_fd(v, q, pose, ev, group, eps=1e-6) -> np.ndarray:
+    """d(contact material point)/dq of one (possibly shared) joint, contact frames, by finite
+    differences of the chain (platform held); (n, 3)."""
+    R = pose.rotation
+    c_plat = (ev.contact.point_world - pose.position) @ R  # platform coordinates
+    geo = v.chain(q)
+    material = np.einsum("nji,nj->ni", geo.wheel_rotation, c_plat - geo.wheel_center)
+    moved = []
+    for sign in (1.0, -1.0):
+        qq = q.copy()
+        for leg, slot in group:
+            qq[leg, slot] += sign * eps
+        g = v.chain(qq)
+        moved.append(g.wheel_center + np.einsum("nij,nj->ni", g.wheel_rotation, material))
+    dp_world = ((moved[0] - moved[1]) / (2 * eps)) @ R.T
+    return np.einsum("nij,nj->ni", ev.contact.frame_world, dp_world)
+
+
+def _com_velocity_fd(v, q, group, eps=1e-6) -> np.ndarray:
+    out = []
+    for sign in (1.0, -1.0):
+        qq = q.copy()
+        for leg, slot in group:
+            qq[leg, slot] += sign * eps
+        out.append(v.chain(qq).com)
+    return (out[0] - out[1]) / (2 * eps)
+
+
+@pytest.mark.parametrize("slope_deg,heading_deg", [(0, 0), (12, 30), (20, 90), (15, 200)])
+def test_passive_joints_have_zero_torque_by_virtual_work(slope_deg, heading_deg) -> None:
+    """rocker6: the work of the contact forces and gravity over a virtual motion of each passive
+    joint (finite differences of the chain, not the Jacobians) is zero, and the forces are the
+    minimum-norm ones under those constraints (an independent least-squares solve)."""
+    v = get_vehicle(ZOO / "rocker6.xml")
+    q, pose, terrain = nominal_on_slope(v, math.radians(slope_deg), math.radians(heading_deg))
+    ev = evaluate(v, q, pose.position, pose.rotation, terrain)
+    n = v.n_legs
+    g_world = np.array([0.0, 0.0, -GRAVITY])
+    rows, rhs = [], []
+    for group in v.passive_groups:
+        dp = _contact_point_velocity_fd(v, q, pose, ev, group)  # (n, 3)
+        work_contact = float(np.sum(dp * ev.forces))
+        q_gravity = float(ev.mass * g_world @ (pose.rotation @ _com_velocity_fd(v, q, group)))
+        assert abs(work_contact + q_gravity) < 1e-6 * ev.mass * GRAVITY  # tau_passive = 0
+        for leg, slot in group:  # the reported torque, in every slot of the shared joint
+            assert abs(ev.torques[leg, slot]) < 1e-8 * ev.mass * GRAVITY
+        rows.append(dp.reshape(3 * n))
+        rhs.append(-q_gravity)
+    # independent solve: min |f| subject to the world force/moment balance and the FD rows
+    F = ev.contact.frame_world  # (n, 3, 3), rows t, l, n
+    arms = ev.contact.point_world - ev.com_world
+    balance = np.zeros((6, 3 * n))
+    for i in range(n):
+        balance[:3, 3 * i : 3 * i + 3] = F[i].T
+        balance[3:, 3 * i : 3 * i + 3] = np.cross(arms[i], F[i]).T  # moment of F_i^t f_i
+    A = np.vstack([balance, np.array(rows)])
+    b = np.concatenate([[0.0, 0.0, ev.mass * GRAVITY, 0.0, 0.0, 0.0], rhs])
+    f_indep = np.linalg.lstsq(A, b, rcond=1e-9)[0]
+    assert np.allclose(f_indep.reshape(n, 3), ev.forces, atol=1e-4 * ev.mass * GRAVITY)
+
+
+def test_passive_statics_differ_from_the_unconstrained_ones() -> None:
+    """Without the zero-torque rows the bogie's two wheels would not share its load by its
+    geometry: the constraint changes the answer (so the test above can fail)."""
+    from hylos.kinetostatics.statics import solve_contact_forces
+    from hylos.kinetostatics.velocity import stack_locomotion
+
+    v = get_vehicle(ZOO / "rocker6.xml")
+    q, pose, terrain = nominal_on_slope(v, math.radians(15), math.radians(30))
+    ev = evaluate(v, q, pose.position, pose.rotation, terrain)
+    free = solve_contact_forces(stack_locomotion(ev.L), _wrench(v, pose, ev))
+    assert np.max(np.abs(free.forces - ev.forces)) > 1.0  # [N]
+
+
+def _wrench(v, pose, ev) -> np.ndarray:
+    from hylos.kinetostatics.statics import applied_wrench
+
+    return applied_wrench(pose.rotation, v.chain(v.q_nominal).com, ev.mass)
+
+
+def test_a_passive_mechanism_out_of_equilibrium_is_refused(tmp_path: Path) -> None:
+    """Move rocker6's body mass off the rocker axle: the body would swing, no static forces."""
+    text = (
+        (ZOO / "rocker6.xml")
+        .read_text()
+        .replace('<inertial pos="0 0 0" mass="15"', '<inertial pos="0.1 0 0" mass="15"')
+    )
+    (tmp_path / "offset.xml").write_text(text)
+    side = (ZOO / "rocker6.hylos.toml").read_text()
+    (tmp_path / "offset.hylos.toml").write_text(side)
+    v = get_vehicle(tmp_path / "offset.xml")
+    q, pose, terrain = nominal_on_slope(v, math.radians(10), 0.0)
+    with pytest.raises(SingularConfigurationError, match="not in static equilibrium"):
+        evaluate(v, q, pose.position, pose.rotation, terrain)
+
+
+@pytest.mark.parametrize("name", ["rocker6.xml", "skid4.urdf"])
+def test_no_posture_joints_refuse_optimisation(name) -> None:
+    from hylos.posture.optimal import optimal_posture
+    from hylos.terrain.plane import PlaneTerrain
+
+    v = get_vehicle(ZOO / name)
+    assert not v.has_posture_joints
+    with pytest.raises(NoPostureJointsError, match="no posture joints"):
+        optimal_posture(v, PlaneTerrain(math.radians(10)))
+
+
+def test_skid_steer_nominal_slope_map() -> None:
+    from hylos.posture.slope_map import slope_map
+
+    v = get_vehicle(ZOO / "skid4.urdf")
+    res = slope_map(
+        v,
+        postures=("nominal",),
+        resolution=math.radians(10),
+        heading_resolution=math.radians(90),
+        max_slope=math.radians(40),
+    )
+    assert res is not None
+    with pytest.raises(NoPostureJointsError, match="--postures nominal"):
+        slope_map(v, resolution=math.radians(10), heading_resolution=math.radians(90))
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_rigid_kinematic_run(name) -> None:
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    sc = load_scenario(ZOO / (Path(name).stem + ".toml"))
+    log = run_kinematic(sc.with_overrides(controller="none", duration=1.0))
+    t = log.channels["time"]
+    assert t[-1] == pytest.approx(1.0)
+    assert np.all(np.isfinite(log.channels["position"]))
+    assert np.all(log.channels["margin"] > 0)
+    if name == "quad_steer.xml":
+        return  # see test_quad_steer_rigid_run_drives_forward
+    moved = log.channels["position"][-1] - log.channels["position"][0]
+    assert 0.05 < float(np.hypot(moved[0], moved[1])) < 0.15  # 0.1 m/s for 1 s
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known controller issue (issue 11): with three posture joints and steering the "
+    "kinematic engine's generic steering law drives the steering to its +-1 rad limits",
+)
+def test_quad_steer_rigid_run_drives_forward() -> None:
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    sc = load_scenario(ZOO / "quad_steer.toml")
+    log = run_kinematic(sc.with_overrides(controller="none", duration=1.0))
+    moved = log.channels["position"][-1] - log.channels["position"][0]
+    assert 0.05 < float(np.hypot(moved[0], moved[1])) < 0.15
+    assert np.all(np.abs(log.channels["steering_cmd"]) < 0.5)
+
+
+def test_units_of_slides_in_limit_messages() -> None:
+    from hylos.errors import UnreachablePostureError
+
+    v = get_vehicle(ZOO / "slider4.xml")
+    q = v.q_nominal.copy()
+    q[0, 1] = 0.2  # the lift slide, limit 0.06 m
+    with pytest.raises(UnreachablePostureError, match=r"0\.2000 m .*\[-0\.0600, 0\.0600\] m"):
+        v.check_limits(q)
+    assert v.format_joint_value(0, 1, 0.08) == "0.080 m"
+    assert v.format_joint_value(0, 2, math.radians(10)) == "10.00 deg"
+
+
+def test_roles_include_passive() -> None:
+    v = get_vehicle(ZOO / "rocker6.xml")
+    assert v.joint_roles[0, 0] == PASSIVE
+    assert ((0, 0), (1, 0), (2, 0)) in v.shared_slots
