@@ -255,3 +255,13 @@ def test_roles_include_passive() -> None:
     v = get_vehicle(ZOO / "rocker6.xml")
     assert v.joint_roles[0, 0] == PASSIVE
     assert ((0, 0), (1, 0), (2, 0)) in v.shared_slots
+
+
+def test_mobility_counts_a_shared_rocker_once() -> None:
+    from hylos.model.mobility import kutzbach_gruebler, mobility_index
+
+    v = get_vehicle(ZOO / "rocker6.xml")
+    # by hand: joints = 2 rockers + 2 bogies + 4 steering + 6 wheels = 14, contacts = 6
+    m = mobility_index(v)
+    assert (m.b, m.j, m.sum_f) == (1 + 14 + 1, 14 + 6, 14 + 3 * 6)
+    assert m.m == kutzbach_gruebler(32, 20, 16)

@@ -4,7 +4,8 @@
 
 Counting, for a vehicle standing on the ground with every wheel in contact:
 
-* bodies ``b`` = the platform + one body per non-inert joint (each joint of a chain moves its own
+* bodies ``b`` = the platform + one body per non-inert joint (a passive joint shared by several
+  legs counted once) (each joint of a chain moves its own
   body; two joints on one MuJoCo body count as a massless body between them) + the ground;
 * joints ``j`` = the non-inert joints + one wheel-ground contact per leg;
 * freedoms ``sum f`` = 1 per hinge or slide + 3 per contact (rolling without slipping on a
@@ -68,7 +69,8 @@ def mobility_index(vehicle: Vehicle) -> MobilityIndex:
     MobilityIndex
         ``(m, b, j, sum_f)``; Hylos gives ``(10, 18, 20, 28)``.
     """
-    n_joints = int(np.sum(vehicle.joint_roles != INERT))
+    shared = sum(len(group) - 1 for group in vehicle.shared_slots)  # a rocker counts once
+    n_joints = int(np.sum(vehicle.joint_roles != INERT)) - shared
     n_contacts = vehicle.n_legs
     b = 1 + n_joints + 1
     j = n_joints + n_contacts
