@@ -227,7 +227,9 @@ def test_rigid_kinematic_run(name) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="known controller issue (issue 11): with three posture joints and steering the "
-    "kinematic engine's generic steering law drives the steering to its +-1 rad limits",
+    "kinematic engine's generic steering law drives the steering to its +-1 rad limits; the "
+    "same legs without abduction (a square J*_i) drive straight, so the min-norm posture rates "
+    "of the under-determined leg solve (used in v' of Eq. 19 even in rigid mode) are suspect",
 )
 def test_quad_steer_rigid_run_drives_forward() -> None:
     from hylos.sim.scenario import load_scenario, run_kinematic
@@ -265,3 +267,47 @@ def test_mobility_counts_a_shared_rocker_once() -> None:
     m = mobility_index(v)
     assert (m.b, m.j, m.sum_f) == (1 + 14 + 1, 14 + 6, 14 + 3 * 6)
     assert m.m == kutzbach_gruebler(32, 20, 16)
+
+
+def test_slide_nominal_out_of_range_says_metres(tmp_path: Path) -> None:
+    from hylos.errors import ModelFileError
+
+    text = (ZOO / "slider4.xml").read_text()
+    (tmp_path / "s.xml").write_text(text)
+    side = (
+        (ZOO / "slider4.hylos.toml")
+        .read_text()
+        .replace(
+            'joints = ["sl_a_x", "sl_a_z", "spin_a"]',
+            'joints = ["sl_a_x", "sl_a_z", "spin_a"]\nnominal = [0.0, 0.1, 0.0]',
+        )
+    )
+    (tmp_path / "s.hylos.toml").write_text(side)
+    with pytest.raises(ModelFileError, match=r"0\.1 m of joint 'sl_a_z'.*\[-0\.06, 0\.06\] m"):
+        get_vehicle(tmp_path / "s.xml")
+
+
+@pytest.mark.parametrize(
+    "name,source", [("rover6.urdf", "0.8 (default)"), ("slider4.xml", "0.7 (sidecar)")]
+)
+def test_analyze_states_the_friction_source(name, source, capsys) -> None:
+    from hylos.cli.main import main
+
+    assert main(["analyze", "--robot", str(ZOO / name), "--slope", "10", "--heading", "90"]) == 0
+    assert f"(friction {source}," in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["optimize", "--slope", "10", "--heading", "0"],
+        ["slope-map", "--out", "OUT", "--resolution", "10"],
+    ],
+)
+def test_cli_refuses_posture_tasks_without_posture_joints(command, tmp_path, capsys) -> None:
+    from hylos.cli.main import main
+
+    argv = [c.replace("OUT", str(tmp_path / "map")) for c in command]
+    assert main(argv[:1] + ["--robot", str(ZOO / "skid4.urdf")] + argv[1:]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hylos: error:") and "no posture joints" in err[0]

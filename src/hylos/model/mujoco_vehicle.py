@@ -441,11 +441,12 @@ class MujocoVehicle(Vehicle):
             i, k = (int(v) for v in np.argwhere(bad)[0])
             leg = self.spec.legs[i]
             source = "the spec" if leg.nominal is not None else self._nominal_source
+            unit = "m" if self._is_slide[i, k] else "rad"
             raise ModelFileError(
-                f"leg {leg.name}: nominal value {self.q_nominal[i, k]:.6g} of joint "
+                f"leg {leg.name}: nominal value {self.q_nominal[i, k]:.6g} {unit} of joint "
                 f"{self.joint_names[i][k]!r} (from {source}) is outside its range "
-                f"[{self.q_lower[i, k]:.6g}, {self.q_upper[i, k]:.6g}]; give a nominal posture "
-                "(sidecar 'nominal' or a keyframe named 'nominal') inside the limits"
+                f"[{self.q_lower[i, k]:.6g}, {self.q_upper[i, k]:.6g}] {unit}; give a nominal "
+                "posture (sidecar 'nominal' or a keyframe named 'nominal') inside the limits"
             )
 
     def _friction(self) -> tuple[float, str]:
