@@ -145,3 +145,69 @@ def test_optimize_on_an_impossible_slope_exits_non_zero(capsys):
 def test_slope_map_errors_speak_degrees(capsys, tmp_path):
     code, _, err = run(capsys, "slope-map", "--resolution", "100", "--out", str(tmp_path))
     assert code == 2 and "resolution = 100 deg" in err
+
+
+def test_export_mjcf_never_overwrites_without_force(capsys, tmp_path):
+    path = tmp_path / "mine.xml"
+    path.write_text("the user's own file")
+    code, _, err = run(capsys, "model", "export-mjcf", str(path))
+    assert code == 2 and "--force" in err and err.count("\n") == 1
+    assert path.read_text() == "the user's own file"
+    code, _, _ = run(capsys, "model", "export-mjcf", str(path), "--force")
+    assert code == 0 and mujoco.MjModel.from_xml_path(str(path)).nu == 16
+    assert [p.name for p in tmp_path.iterdir()] == ["mine.xml"]  # no temporary left
+
+
+@pytest.mark.parametrize("target", ["{tmp}", "/proc/hylos.xml", ""])
+def test_export_mjcf_to_a_folder_or_pseudo_file_is_one_line(capsys, tmp_path, target):
+    code, _, err = run(capsys, "model", "export-mjcf", target.format(tmp=tmp_path))
+    assert code == 2 and err.startswith("hylos: error: ") and err.count("\n") == 1
+
+
+def _failing_command(monkeypatch, exc):
+    import hylos.cli.robots as robots
+
+    def fail(args):
+        raise exc
+
+    monkeypatch.setattr(robots, "run_robots", fail)
+
+
+@pytest.mark.parametrize(
+    "exc,fragments",
+    [
+        (PermissionError(13, "Permission denied", "/data/x.csv"), ["'/data/x.csv'", "denied"]),
+        (OSError(28, "No space left on device", "out/log.csv"), ["'out/log.csv'", "space"]),
+        (FileNotFoundError(2, "No such file", "a", None, "b"), ["'a' -> 'b'"]),
+        (MemoryError(), ["out of memory"]),
+        (UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"), ["not UTF-8"]),
+    ],
+)
+def test_os_memory_and_decoding_errors_are_one_line(capsys, monkeypatch, exc, fragments):
+    _failing_command(monkeypatch, exc)
+    code, _, err = run(capsys, "robots")
+    assert code == 2 and err.startswith("hylos: error: ") and err.count("\n") == 1
+    for fragment in fragments:
+        assert fragment in err
+
+
+def test_a_bug_shows_its_traceback_and_exit_1(capsys, monkeypatch):
+    _failing_command(monkeypatch, ZeroDivisionError("division by zero"))
+    code, _, err = run(capsys, "robots")
+    assert code == 1
+    assert "Traceback" in err and "hylos: internal error: ZeroDivisionError" in err
+    assert "please report" in err.strip().splitlines()[-1]
+
+
+def test_ctrl_c_exits_130(capsys, monkeypatch):
+    _failing_command(monkeypatch, KeyboardInterrupt())
+    code, _, err = run(capsys, "robots")
+    assert code == 130 and err == "hylos: interrupted\n"
+
+
+def test_usage_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hylos: error: hylos simulate: ") and err.count("\n") == 1

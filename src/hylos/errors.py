@@ -58,3 +58,7 @@ class SimulationError(HylosError):
 class ResourceLimitError(InvalidParameterError):
     """A request (grid, log, step count) would exceed a documented resource limit
     (:mod:`hylos.limits`); the message gives the estimate, the limit and what would fit."""
+
+
+class OutputError(HylosError):
+    """An output file or folder cannot be written (bad path, in use, exists without --force)."""

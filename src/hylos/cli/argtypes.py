@@ -49,3 +49,12 @@ def friction_coefficient(text: str) -> float:
     if value < 0:
         raise argparse.ArgumentTypeError(f"friction must be >= 0, got {text}")
     return value
+
+
+def output_folder(text: str) -> str:
+    """An output folder name: not empty (an empty name would mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "output folder is empty: give a folder name, e.g. --out out/run1"
+        )
+    return text

@@ -1,13 +1,38 @@
-"""The ``hylos`` command line: ``main(argv=None)`` is the console-script entry point."""
+"""The ``hylos`` command line: ``main(argv=None)`` is the console-script entry point.
+
+The error boundary (README, "Errors and exit status"): a user error is one line
+``hylos: error: ...`` on stderr and exit status 2 — bad flags (argparse), every
+:class:`~hylos.errors.HylosError`, an OS error (the message names the path), running out of
+memory, a file that is not UTF-8 or not valid TOML. Ctrl-C exits 130 (outputs already written
+stay, marked incomplete: see :mod:`hylos.outputs`). Any other exception is a bug in hylos: its
+traceback is printed, then one line ``hylos: internal error: ...`` asking for a report, exit 1.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
+import traceback
 from collections.abc import Sequence
 
 from hylos import __version__
 from hylos.errors import HylosError
+
+#: Exit statuses.
+EXIT_USER_ERROR = 2
+EXIT_INTERNAL_ERROR = 1
+EXIT_INTERRUPTED = 130
+
+
+class HylosArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``hylos: error: <prog>: <message> (see ... --help)``."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(
+            EXIT_USER_ERROR,
+            f"hylos: error: {self.prog}: {message} (see '{self.prog} --help')\n",
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -17,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     from hylos.cli.robots import add_model_parser, add_robots_parser
     from hylos.cli.simulate import add_simulate_parser
 
-    parser = argparse.ArgumentParser(
+    parser = HylosArgumentParser(
         prog="hylos",
         description="Stability and traction of wheel-legged vehicles (Grand et al., Hylos).",
     )
@@ -33,17 +58,48 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def os_error_message(exc: OSError) -> str:
+    """``'PATH': reason`` (and the second path of a rename) for an OSError."""
+    reason = exc.strerror or _one_line(str(exc)) or type(exc).__name__
+    paths = [p for p in (exc.filename, getattr(exc, "filename2", None)) if p is not None]
+    if not paths:
+        return f"{reason} (OS error)"
+    shown = " -> ".join(repr(p if isinstance(p, str) else str(p)) for p in paths)
+    return f"{shown}: {reason}"
+
+
+def user_error_message(exc: BaseException) -> str | None:
+    """The one-line message of an exception that is the user's (or the machine's), else None."""
+    if isinstance(exc, HylosError):
+        return _one_line(str(exc)) or type(exc).__name__
+    if isinstance(exc, OSError):
+        return os_error_message(exc)
+    if isinstance(exc, MemoryError):
+        return (
+            "out of memory: the request needs more memory than this machine has; use a coarser "
+            "resolution or a shorter duration"
+        )
+    if isinstance(exc, UnicodeDecodeError):
+        return f"a file is not UTF-8 text ({exc.reason} at byte {exc.start}); save it as UTF-8"
+    if isinstance(exc, tomllib.TOMLDecodeError):
+        return f"invalid TOML: {_one_line(str(exc))}"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(raw)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_USER_ERROR
+    args.argv = ["hylos", *raw]  # recorded in the outputs' manifest (run.json)
     try:
         return int(args.func(args) or 0)
-    except HylosError as exc:
-        print(f"hylos: error: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # e.g. `hylos analyze --json | head`: the reader left
         import os
 
@@ -51,7 +107,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         print("hylos: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # the CLI boundary: see the module docstring
+        message = user_error_message(exc)
+        if message is not None:
+            print(f"hylos: error: {message}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        traceback.print_exc()
+        print(
+            f"hylos: internal error: {type(exc).__name__}: {_one_line(str(exc))} -- this is a "
+            "bug in hylos; please report it with the command and the traceback above",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

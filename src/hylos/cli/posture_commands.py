@@ -17,9 +17,16 @@ from typing import TextIO
 import numpy as np
 
 from hylos.analysis import check_slope, nominal_on_slope, slope_terrain
-from hylos.cli.argtypes import angle_degrees, friction_coefficient, positive_float, slope_degrees
+from hylos.cli.argtypes import (
+    angle_degrees,
+    friction_coefficient,
+    output_folder,
+    positive_float,
+    slope_degrees,
+)
 from hylos.errors import InvalidParameterError
 from hylos.model.vehicle import Vehicle
+from hylos.outputs import RunFolder, check_output_dir
 from hylos.posture.optimal import METHODS, optimal_posture
 from hylos.posture.slope_map import POSTURES, slope_map, suboptimal_on_slope
 
@@ -150,7 +157,7 @@ def add_slope_map_parser(subparsers: argparse._SubParsersAction) -> None:
         "--heading-resolution", type=positive_float, default=5.0, help="heading step [deg]"
     )
     p.add_argument("--max-slope", type=positive_float, default=60.0, help="largest slope [deg]")
-    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--out", required=True, type=output_folder, help="output directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_slope_map)
 
@@ -194,30 +201,40 @@ def run_slope_map(args: argparse.Namespace) -> int:
     vehicle = _vehicle(args.robot)
     if not args.max_slope < 89.0:
         raise InvalidParameterError(f"--max-slope {args.max_slope:g}: must be below 89 deg")
-    result = slope_map(
-        vehicle,
-        friction=args.friction,
-        postures=args.postures,
-        resolution=math.radians(args.resolution),
-        heading_resolution=math.radians(args.heading_resolution),
-        max_slope=math.radians(args.max_slope),
-        progress=None if args.no_progress else ProgressBar(),
-    )
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    lim, grid = result.write_csv(out)
-    js = result.write_json(out / "slope_map.json")
-    from hylos.report.slope_map_figure import slope_map_figure
-
-    fig_path = out / "slope_map.png"
-    fig = slope_map_figure(result, fig_path)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+    check_output_dir(args.out)
+    with RunFolder(args.out, getattr(args, "argv", ()), SLOPE_MAP_FILES) as run:
+        result = slope_map(
+            vehicle,
+            friction=args.friction,
+            postures=args.postures,
+            resolution=math.radians(args.resolution),
+            heading_resolution=math.radians(args.heading_resolution),
+            max_slope=math.radians(args.max_slope),
+            progress=None if args.no_progress else ProgressBar(),
+        )
+        paths = write_slope_map(result, run.path)
+        run.complete()
     sys.stdout.write(format_limits(result))
-    for path in (lim, grid, js, fig_path):
+    for path in paths:
         sys.stdout.write(f"wrote {path}\n")
     return 0
+
+
+#: The files of ``hylos slope-map`` in its --out folder.
+SLOPE_MAP_FILES = ("slope_limits.csv", "slope_grid.csv", "slope_map.json", "slope_map.png")
+
+
+def write_slope_map(result, out: Path) -> tuple[Path, ...]:
+    """Write :data:`SLOPE_MAP_FILES` into ``out`` (each atomically); returns their paths."""
+    import matplotlib.pyplot as plt
+
+    from hylos.report.slope_map_figure import slope_map_figure
+
+    lim, grid = result.write_csv(out)
+    js = result.write_json(out / "slope_map.json")
+    fig_path = out / "slope_map.png"
+    plt.close(slope_map_figure(result, fig_path))
+    return lim, grid, js, fig_path
 
 
 def format_limits(result) -> str:

@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hylos.cli.argtypes import output_folder
+from hylos.outputs import RunFolder, check_output_dir
+
 
 def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -14,7 +17,9 @@ def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> None:
         "and without posture control, and with on-line optimal posture control), then write "
         "report.md and a self-contained report.html under --out.",
     )
-    p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
+    p.add_argument(
+        "--out", default="out/reproduce", type=output_folder, help="output folder [out/reproduce]"
+    )
     p.add_argument(
         "--quick", action="store_true", help="coarse maps and short simulations (about a minute)"
     )
@@ -23,10 +28,13 @@ def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
-    from hylos.report.reproduce import main_message, reproduce
+    from hylos.report.reproduce import main_message, output_names, reproduce
 
-    results = reproduce(
-        args.out, quick=args.quick, progress_stream=None if args.no_progress else sys.stderr
-    )
+    check_output_dir(args.out)
+    with RunFolder(args.out, getattr(args, "argv", ()), output_names()) as run:
+        results = reproduce(
+            run.path, quick=args.quick, progress_stream=None if args.no_progress else sys.stderr
+        )
+        run.complete()
     print(main_message(results))
     return 0

@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
-from hylos.errors import ModelFileError
 from hylos.model.mobility import mobility_index
 from hylos.model.registry import builtin_robot_names, get_vehicle, vehicle_mjcf
+from hylos.outputs import check_output_file, write_text
 
 
 def add_robots_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -30,6 +29,7 @@ def add_model_parser(subparsers: argparse._SubParsersAction) -> None:
         help="write the model as the MuJoCo engine simulates it: ground plane, contact settings, "
         "Hylos-like actuators and wheel force sensors",
     )
+    e.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     e.set_defaults(func=run_export_mjcf)
 
 
@@ -57,6 +57,8 @@ def run_robots(args: argparse.Namespace) -> int:
 
 
 def run_export_mjcf(args: argparse.Namespace) -> int:
+    """Write the MJCF of ``--robot`` to FILE atomically; an existing FILE needs ``--force``."""
+    out = check_output_file(args.file, force=getattr(args, "force", False))
     text = vehicle_mjcf(args.robot)
     if args.simulation:
         from hylos.sim.mujoco_sim import build_simulation_model
@@ -65,11 +67,6 @@ def run_export_mjcf(args: argparse.Namespace) -> int:
         vehicle = get_vehicle(args.robot, backend="mujoco")
         _, _, spec = build_simulation_model(vehicle, text, PlaneTerrain())
         text = spec.to_xml()
-    out = Path(args.file)
-    if out.parent and not out.parent.exists():
-        raise ModelFileError(
-            f"cannot write {str(out)!r}: folder {str(out.parent)!r} does not exist"
-        )
-    out.write_text(text)
+    write_text(out, text)
     print(f"wrote {out}")
     return 0

@@ -10,12 +10,14 @@ Outputs under ``--out``: ``log.csv`` / ``log.parquet``; ``summary.json`` (the ke
 engine, and MuJoCo's loop timing); figures ``pitch_roll.png`` (pitch and roll against the
 ground's equivalent angles, Figs. 14 and 16), ``attitude.png`` (Fig. 10), ``normal_forces.png``
 (Fig. 11), ``stability_margin.png`` (Fig. 12) and ``forces_margin.png`` (both); ``video.mp4``.
+Every file is written atomically and the folder is locked and marked by a manifest
+``run.json`` (:mod:`hylos.outputs`); the scenario, vehicle and terrain are checked before
+``--out`` is created.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -23,12 +25,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
-from hylos.cli.argtypes import positive_float
+from hylos.cli.argtypes import output_folder, positive_float
 from hylos.errors import HylosError, ScenarioError
+from hylos.outputs import RunFolder, atomic_path, check_output_dir, write_json
 from hylos.sim.scenario import (
     BUILTIN_SCENARIOS,
     CONTROLLER_TYPES,
     ENGINES,
+    build_controller,
     load_plugins,
     load_scenario,
 )
@@ -63,7 +67,12 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
         help="posture controller (default: the scenario's); 'none' is the rigid nominal posture",
     )
     p.add_argument("--duration", type=positive_float, default=None, help="simulated time [s]")
-    p.add_argument("--out", default="out/simulate", help="output directory (default: %(default)s)")
+    p.add_argument(
+        "--out",
+        default="out/simulate",
+        type=output_folder,
+        help="output directory (default: %(default)s)",
+    )
     p.add_argument(
         "--format",
         action="append",
@@ -181,13 +190,68 @@ def run_simulate(args: argparse.Namespace) -> int:
                 "--viewer needs a display, and none is available (DISPLAY and WAYLAND_DISPLAY "
                 "are unset); run without --viewer, or use --video to render an MP4 headless"
             )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if "parquet" in sc.formats:
+        _require_pyarrow()
+    check_output_dir(args.out)
+    prepared = _prepare(sc)  # vehicle, terrain, controller: refused before --out is created
+    figures = FIGURES if sc.figure and not args.no_figure else ()
+    # every name a run may write, so a previous run's files never pass for this one's
+    names = [f"log.{fmt}" for fmt in ("csv", "parquet")] + [name for _, name in FIGURES]
+    names += ["video.mp4", "summary.json"]
+    with RunFolder(args.out, getattr(args, "argv", ()), names) as run:
+        summary = _run_and_write(sc, run.path, prepared, video, viewer, figures, args)
+        run.complete()
+    tipped = f"tipped over ({summary['tipped_over_reason']})" if summary["tipped_over"] else "held"
+    print(
+        f"{sc.name} [{sc.engine}, controller {sc.controller}]: {summary['simulated_time_s']:.1f} s "
+        f"simulated in {summary['wall_time_s']:.2f} s; max pitch/roll error "
+        f"{summary['pitch_error_max_deg']:.2f} / {summary['roll_error_max_deg']:.2f} deg; m_s "
+        f"mean {summary['margin_mean_rad']:.3f} min {summary['margin_min_rad']:.3f} rad; "
+        f"{tipped}; outputs in {run.path}"
+    )
+    return 0
+
+
+#: (figure function name in hylos.report.timeseries_figures, file name).
+FIGURES = (
+    ("plot_pitch_roll", "pitch_roll.png"),
+    ("plot_attitude", "attitude.png"),
+    ("plot_normal_forces", "normal_forces.png"),
+    ("plot_margin", "stability_margin.png"),
+    ("plot_forces_margin", "forces_margin.png"),
+)
+
+
+def _require_pyarrow() -> None:
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise HylosError(
+            "the Parquet log format needs pyarrow: pip install 'hylos[parquet]' (or pyarrow), "
+            "or use --format csv"
+        ) from None
+
+
+def _prepare(sc):
+    """Build what the run needs before any output exists: MuJoCo's model (vehicle, terrain,
+    controller) or, for other engines, the vehicle and terrain (checked, then rebuilt)."""
+    if sc.engine == "mujoco":
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        from hylos.sim.mujoco_engine import build_mujoco_simulation
+
+        return build_mujoco_simulation(sc)
+    build_controller(sc, sc.build_vehicle())
+    sc.build_terrain()
+    return None
+
+
+def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, args) -> dict:
+    """Run the scenario and write its outputs into ``out`` (each file atomically)."""
     bar = None if getattr(args, "no_progress", False) else ProgressBar(sc.name)
     t0 = time.perf_counter()
     try:
         if sc.engine == "mujoco":
-            log = _run_mujoco(sc, out, video, viewer, bar)
+            log = _run_mujoco(sc, out, video, viewer, bar, prepared)
         else:
             log = ENGINES[sc.engine](sc)
         if bar is not None:
@@ -205,40 +269,16 @@ def run_simulate(args: argparse.Namespace) -> int:
     summary["outputs"] = [str(p) for p in paths]
     if video:
         summary["outputs"].append(str(out / "video.mp4"))
-    if sc.figure and not args.no_figure:
-        from hylos.report.timeseries_figures import (
-            plot_attitude,
-            plot_forces_margin,
-            plot_margin,
-            plot_normal_forces,
-            plot_pitch_roll,
-        )
+    if figures:
+        from hylos.report import timeseries_figures
 
         title = f"{sc.name}: {sc.engine}, controller {sc.controller}"
-        for fn, name in (
-            (plot_pitch_roll, "pitch_roll.png"),
-            (plot_attitude, "attitude.png"),
-            (plot_normal_forces, "normal_forces.png"),
-            (plot_margin, "stability_margin.png"),
-            (plot_forces_margin, "forces_margin.png"),
-        ):
-            summary["outputs"].append(str(fn(log, out / name, title=title)))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json) + "\n")
-    tipped = f"tipped over ({summary['tipped_over_reason']})" if summary["tipped_over"] else "held"
-    print(
-        f"{sc.name} [{sc.engine}, controller {sc.controller}]: {summary['simulated_time_s']:.1f} s "
-        f"simulated in {wall:.2f} s; max pitch/roll error {summary['pitch_error_max_deg']:.2f} / "
-        f"{summary['roll_error_max_deg']:.2f} deg; m_s mean {summary['margin_mean_rad']:.3f} "
-        f"min {summary['margin_min_rad']:.3f} rad; {tipped}; outputs in {out}"
-    )
-    return 0
-
-
-def _json(x):
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        return str(x)
+        for fn, name in figures:
+            plot = getattr(timeseries_figures, fn)
+            summary["outputs"].append(str(plot(log, out / name, title=title)))
+    summary["outputs"].append(str(out / "summary.json"))
+    write_json(out / "summary.json", summary)  # strict JSON: non-finite numbers as null
+    return summary
 
 
 def run_outcome(log) -> dict:
@@ -265,18 +305,21 @@ def run_outcome(log) -> dict:
     return extra
 
 
-def _run_mujoco(sc, out: Path, video: bool, viewer: bool, bar):
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from hylos.sim.mujoco_engine import (
-        build_mujoco_simulation,
-        open_viewer,
-        run_mujoco,
-        video_config,
-    )
+def _run_mujoco(sc, out: Path, video: bool, viewer: bool, bar, prepared):
+    from hylos.sim.mujoco_engine import video_config
 
-    prepared = build_mujoco_simulation(sc)
-    sim, _, options = prepared
-    vcfg = video_config(sc, out / "video.mp4", options) if video else None
+    options = prepared[2]
+    if not video:
+        return _run_mujoco_with(sc, None, viewer, bar, prepared)
+    # the MP4 is written while the run goes: under a temporary name, renamed at the end
+    with atomic_path(out / "video.mp4") as tmp:
+        return _run_mujoco_with(sc, video_config(sc, tmp, options), viewer, bar, prepared)
+
+
+def _run_mujoco_with(sc, vcfg, viewer: bool, bar, prepared):
+    from hylos.sim.mujoco_engine import open_viewer, run_mujoco
+
+    sim = prepared[0]
     if not viewer:
         return run_mujoco(sc, video=vcfg, progress=bar, prepared=prepared)
     handle = open_viewer(sim)

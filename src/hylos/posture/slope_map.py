@@ -32,7 +32,6 @@ The nominal and sub-optimal postures are evaluated for the whole grid in one bat
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -52,6 +51,7 @@ from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.params import HylosParams
 from hylos.model.vehicle import POSTURE, ChainGeometry, Vehicle
+from hylos.outputs import atomic_open, write_json
 from hylos.posture.inverse import (
     PostureSolution,
     hylos_plane_ik,
@@ -192,7 +192,7 @@ class SlopeMap:
     def write_json(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=2))
+        write_json(path, self.to_dict())  # atomic, strict JSON (non-finite as null)
         return path
 
     def write_csv(self, directory: str | Path) -> tuple[Path, Path]:
@@ -201,7 +201,7 @@ class SlopeMap:
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         lim_path, grid_path = d / "slope_limits.csv", d / "slope_grid.csv"
-        with lim_path.open("w", newline="") as fh:
+        with atomic_open(lim_path, "w", newline="") as fh:
             w = csv.writer(fh)
             head = ["posture", "heading_deg"]
             for c in CRITERIA:
@@ -216,7 +216,7 @@ class SlopeMap:
                             int(self.bounded[c][k, j]),
                         ]
                     w.writerow(row)
-        with grid_path.open("w", newline="") as fh:
+        with atomic_open(grid_path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(
                 ["posture", "heading_deg", "slope_deg", "margin_rad", "rho_max", "workspace_rad"]

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hylos.outputs import save_figure
 from hylos.sim.log import SimLog
 
 LABELS = {
@@ -65,7 +66,7 @@ def plot_attitude_runs(
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 
@@ -93,7 +94,7 @@ def plot_normal_forces_runs(
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 
@@ -113,6 +114,6 @@ def plot_margin_runs(runs: Mapping[str, SimLog], path: str | Path, title: str) -
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path

@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hylos.outputs import write_text
+
 
 @dataclass(frozen=True)
 class Comparison:
@@ -40,6 +42,8 @@ def lookup(results: dict, key: str) -> object:
 
 
 def _format(value: object, fmt: str) -> str:
+    if value is None:  # JSON null: a number that is not defined (e.g. a ratio over zero)
+        return "n/a"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, (int, float)):
@@ -140,10 +144,11 @@ class Report:
         return "\n".join(parts)
 
     def write(self, folder: Path) -> tuple[Path, Path]:
-        """Write report.md and report.html into ``folder``; returns both paths."""
+        """Write report.md and report.html into ``folder``; returns both paths.
+
+        Each is written under a temporary name and renamed when complete (hylos.outputs).
+        """
         folder.mkdir(parents=True, exist_ok=True)
-        md = folder / "report.md"
-        page = folder / "report.html"
-        md.write_text(self.to_markdown(folder))
-        page.write_text(self.to_html())
+        md = write_text(folder / "report.md", self.to_markdown(folder))
+        page = write_text(folder / "report.html", self.to_html())
         return md, page

@@ -16,7 +16,6 @@ computed (``results.json``), never typed in; the paper's values are quoted as te
 
 from __future__ import annotations
 
-import json
 import math
 import platform
 import sys
@@ -28,6 +27,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from hylos.errors import HylosError
+from hylos.outputs import write_json
 from hylos.report.document import Comparison, Report
 
 CONTROLLERS = ("none", "suboptimal", "optimal")
@@ -245,8 +245,23 @@ def _simulate(case: SimCase, controller: str, quick: bool, out: Path):
     folder = out / case.key / controller
     log.save(folder, ("csv",))
     summary = summarize(log, wall_time=wall)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    write_json(folder / "summary.json", summary)
     return log, summary, wall
+
+
+def output_names(
+    cases: tuple[SimCase, ...] = SIM_CASES, controllers: tuple[str, ...] = CONTROLLERS
+) -> list[str]:
+    """Every file :func:`reproduce` writes, relative to its folder (for hylos.outputs)."""
+    names = [f"fig8/{n}" for n in ("slope_map.json", "slope_limits.csv", "slope_grid.csv")]
+    names.append("figures/fig8_slope_map.png")
+    for case in cases:
+        for ctrl in controllers:
+            names += [f"{case.key}/{ctrl}/log.csv", f"{case.key}/{ctrl}/summary.json"]
+        names += [
+            f"figures/{case.key}_{fig}.png" for fig in ("attitude", "normal_forces", "margin")
+        ]
+    return names + ["results.json", "timings.json", "report.md", "report.html"]
 
 
 def reproduce(
@@ -322,8 +337,8 @@ def reproduce(
         "quick": quick,
         "python": platform.python_version(),
     }
-    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    (out / "timings.json").write_text(json.dumps(timings, indent=2) + "\n")
+    write_json(out / "results.json", results)  # strict JSON: non-finite numbers as null
+    write_json(out / "timings.json", timings)
     report = build_report(results, figures, quick)
     missing = report.check_provenance()
     if missing:  # a programming error: the table names numbers the run did not produce

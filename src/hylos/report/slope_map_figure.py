@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hylos.outputs import save_figure
 from hylos.posture.slope_map import CRITERIA, SlopeMap
 
 _STYLE = {
@@ -68,5 +69,5 @@ def slope_map_figure(result: SlopeMap, path: str | Path | None = None, dpi: int 
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=dpi)
+        save_figure(fig, path, dpi=dpi)
     return fig

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hylos.outputs import save_figure
 from hylos.sim.log import SimLog
 
 
@@ -57,7 +58,7 @@ def plot_pitch_roll(
     fig.suptitle(title or str(log.meta.get("scenario", "")))
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -82,7 +83,7 @@ def plot_forces_margin(log: SimLog, path: str | Path, title: str | None = None) 
     fig.suptitle(title or str(log.meta.get("scenario", "")))
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 
@@ -92,7 +93,7 @@ def _finish(fig, path: str | Path, title: str | None, log: SimLog) -> Path:
     fig.suptitle(title or str(log.meta.get("scenario", "")))
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path
 

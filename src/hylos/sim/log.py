@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from hylos.errors import HylosError, InvalidParameterError
+from hylos.outputs import atomic_path
 
 #: The channels every engine writes: name -> (unit, description).
 STANDARD_CHANNELS: dict[str, tuple[str, str]] = {
@@ -154,16 +155,23 @@ class SimLog:
         return out
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write every column to a CSV file (header row, one row per sample)."""
+        """Write every column to a CSV file (header row, one row per sample).
+
+        Written under a temporary name and renamed when complete (:mod:`hylos.outputs`).
+        """
         path = Path(path)
         cols = self.columns()
         names = list(cols)
         data = np.column_stack([cols[n].astype(float) for n in names])
-        np.savetxt(path, data, fmt="%.10g", delimiter=",", header=",".join(names), comments="")
+        with atomic_path(path) as tmp:
+            np.savetxt(tmp, data, fmt="%.10g", delimiter=",", header=",".join(names), comments="")
         return path
 
     def to_parquet(self, path: str | Path) -> Path:
-        """Write every column to a Parquet file (needs pyarrow); metadata in the schema."""
+        """Write every column to a Parquet file (needs pyarrow); metadata in the schema.
+
+        Written under a temporary name and renamed when complete (:mod:`hylos.outputs`).
+        """
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq
@@ -177,7 +185,8 @@ class SimLog:
         table = pa.table(cols)
         meta = {b"hylos": json.dumps(dict(self.meta), default=str).encode()}
         table = table.replace_schema_metadata(meta)
-        pq.write_table(table, path)
+        with atomic_path(path) as tmp:
+            pq.write_table(table, tmp)
         return path
 
     def save(self, directory: str | Path, formats: Sequence[str] = ("csv",), stem: str = "log"):
