@@ -730,3 +730,27 @@ def test_wheel_gaps_are_zero_at_rest_and_the_lift_when_raised():
     # raised along the platform z axis by 3 cm: the gap along the normal is 3 cm (plane normal
     # and platform z coincide for the placed nominal posture on a plane)
     np.testing.assert_allclose(sim.wheel_gaps(), 0.03, rtol=1e-6)
+
+
+def test_cli_exits_3_and_marks_the_outputs_when_the_run_is_not_valid(tmp_path, monkeypatch, capsys):
+    # a run the ground-contact monitor stops as not valid must not exit 0 "held": here the
+    # wheels are asked to carry 200 % of the weight, which they never do
+    import json
+
+    import hylos.sim.ground_contact as gc
+    from hylos.cli.main import main
+
+    monkeypatch.setattr(gc, "MIN_SUPPORT", 2.0)
+    scenario = tmp_path / "flat.toml"
+    scenario.write_text(
+        'name = "flat"\nduration = 2.0\n[terrain]\ntype = "plane"\n[motion]\nspeed = 0.1\n'
+        '[sim]\nengine = "mujoco"\n[outputs]\nfigure = false\n'
+    )
+    out = tmp_path / "out"
+    code = main(["simulate", str(scenario), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3
+    assert err[-1].startswith("hylos: error: flat: the run is not valid")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["valid"] is False and summary["ground_contact_lost"] is True
+    assert json.loads((out / "run.json").read_text())["status"] == "invalid"

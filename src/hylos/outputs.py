@@ -410,9 +410,12 @@ class RunFolder:
             f"See {MANIFEST_NAME}. This file is removed when a run completes.\n"
         )
 
-    def complete(self) -> None:
-        """Mark the run complete: manifest status ``complete``, the INCOMPLETE marker removed."""
-        self._write_manifest("complete")
+    def complete(self, status: str = "complete", reason: str | None = None) -> None:
+        """Mark the run finished: manifest status ``complete`` (or ``invalid``: it ran to its
+        end but its result is not valid, ``reason`` says why), the INCOMPLETE marker removed."""
+        if status not in ("complete", "invalid"):
+            raise ValueError(f"status {status!r}: complete or invalid")
+        self._write_manifest(status, reason)
         with contextlib.suppress(FileNotFoundError):
             (self.path / MARKER_NAME).unlink()
         self.completed = True

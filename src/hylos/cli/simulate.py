@@ -200,7 +200,16 @@ def run_simulate(args: argparse.Namespace) -> int:
     names += ["video.mp4", "summary.json"]
     with RunFolder(args.out, getattr(args, "argv", ()), names) as run:
         summary = _run_and_write(sc, run.path, prepared, video, viewer, figures, args)
-        run.complete()
+        valid = summary.get("valid", True)
+        run.complete("complete" if valid else "invalid", None if valid else summary_reason(summary))
+    if not valid:
+        # the run went to its end but what it shows is not a vehicle on its wheels
+        print(
+            f"hylos: error: {sc.name}: the run is not valid ({summary_reason(summary)}); its "
+            f"outputs in {run.path} are marked invalid (run.json, summary.json valid = false)",
+            file=sys.stderr,
+        )
+        return 3
     tipped = f"tipped over ({summary['tipped_over_reason']})" if summary["tipped_over"] else "held"
     print(
         f"{sc.name} [{sc.engine}, controller {sc.controller}]: {summary['simulated_time_s']:.1f} s "
@@ -281,6 +290,11 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
     return summary
 
 
+def summary_reason(summary: dict) -> str:
+    """Why the run ended (the tip-over or safety monitor's reason)."""
+    return str(summary.get("tipped_over_reason", "completed"))
+
+
 def run_outcome(log) -> dict:
     """Engine-independent outcome keys: ``tipped_over``, ``tipped_over_reason``,
     ``faults_active`` (MuJoCo's ``summary_extra`` when present; for the kinematic engine,
@@ -302,6 +316,7 @@ def run_outcome(log) -> dict:
             extra["tipped_over"] = False
             extra["tipped_over_reason"] = "completed"
     extra.setdefault("faults_active", [])
+    extra.setdefault("valid", True)
     return extra
 
 
