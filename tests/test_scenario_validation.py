@@ -236,3 +236,12 @@ def test_terrain_queries_of_the_wrong_shape_raise_a_hylos_error(points):
     for terrain in (PlaneTerrain(0.1), two_slopes(), random_rough(0)):
         with pytest.raises(InvalidParameterError, match="query points"):
             terrain.height(np.asarray(points, dtype=object) if isinstance(points, list) else points)
+
+
+def test_log_rate_bound_follows_the_engine_step(tmp_path):
+    """MuJoCo steps at [mujoco] timestep (2 ms): a 200 Hz log is fine there, 1 kHz is not."""
+    mj = BASE + '[sim]\nengine = "mujoco"\nlog_hz = 200.0\n'
+    assert load_scenario(_write(tmp_path, mj)).log_hz == 200.0
+    _refused(tmp_path, mj.replace("200.0", "1000.0"), "sim.log_hz", "mujoco.timestep")
+    kin = mj.replace('engine = "mujoco"', 'engine = "kinematic"')
+    _refused(tmp_path, kin, "sim.log_hz", "(sim.dt)")

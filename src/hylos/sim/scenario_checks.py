@@ -70,12 +70,18 @@ def check_run(sc) -> None:
             f"{sc.duration:g} s is shorter than one step (sim.dt = {sc.dt:g} s): nothing would "
             "be simulated",
         )
-    if sc.log_hz > 1.0 / sc.dt + 1e-9:
+    dt, settle, step_key = sc.dt, 0.0, "sim.dt"
+    if sc.engine == "mujoco":  # MuJoCo steps at its own timestep
+        options = sc.extra.get("mujoco") or {}
+        dt = float(options.get("timestep", 0.002))
+        settle = float(options.get("settle_time", 0.3))
+        step_key = "mujoco.timestep"
+    if sc.log_hz > 1.0 / dt + 1e-9:
         raise bad(
             src,
             "sim.log_hz",
-            f"{sc.log_hz:g} Hz is above the simulation rate {1 / sc.dt:g} Hz (sim.dt); use "
-            f"<= {1 / sc.dt:g} Hz",
+            f"{sc.log_hz:g} Hz is above the simulation rate {1 / dt:g} Hz ({step_key}); use "
+            f"<= {1 / dt:g} Hz",
         )
     if sc.duration * sc.log_hz < 1.0 - 1e-9:
         raise bad(
@@ -84,11 +90,6 @@ def check_run(sc) -> None:
             f"{sc.duration:g} s is shorter than one log period (sim.log_hz = {sc.log_hz:g} Hz): "
             "the log would hold only t = 0",
         )
-    dt, settle = sc.dt, 0.0
-    if sc.engine == "mujoco":
-        options = sc.extra.get("mujoco") or {}
-        dt = float(options.get("timestep", 0.002))
-        settle = float(options.get("settle_time", 0.3))
     try:
         limits.check_run_size(sc.duration, dt, sc.log_hz, settle_time=settle)
     except HylosError as exc:
