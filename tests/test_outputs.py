@@ -4,6 +4,7 @@ hylos.outputs on its own, then `hylos simulate` / `slope-map` end to end on shor
 runs: bad --out refused before anything is created, Ctrl-C mid-save, a folder in use.
 """
 
+import importlib
 import json
 import os
 import subprocess
@@ -268,21 +269,61 @@ def test_a_bad_scenario_creates_no_out_folder(tmp_path, capsys):
 def test_ctrl_c_while_saving_the_log_leaves_no_truncated_log(tmp_path, scenario, monkeypatch):
     out = tmp_path / "out"
     assert simulate(scenario, out, "--no-figure") == 0
-    old_log = (out / "log.csv").read_text()
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
     real_savetxt = np.savetxt
 
     def savetxt_then_ctrl_c(fname, *args, **kwargs):
         real_savetxt(fname, *args, **kwargs)
         with open(fname, "r+") as fh:  # truncated as if the process died mid-write
-            fh.truncate(len(old_log) // 2)
+            fh.truncate(len(before["log.csv"]) // 2)
         raise KeyboardInterrupt
 
     monkeypatch.setattr(np, "savetxt", savetxt_then_ctrl_c)
     assert simulate(scenario, out, "--no-figure") == 130
-    # the previous run's files were removed before the run: nothing passes for this one's
-    assert not (out / "log.csv").exists() and not (out / "summary.json").exists()
-    assert leftovers(out) == [] and not (out / LOCK_NAME).exists()
-    assert not (out / MANIFEST_NAME).exists()  # nothing written: nothing left
+    # nothing written: the folder is as it was (the previous run's files, its manifest)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert json.loads(before[MANIFEST_NAME])["status"] == "complete"
+
+
+def test_a_refused_run_never_loses_the_previous_outputs(tmp_path, capsys):
+    out = tmp_path / "map"
+    argv = ["slope-map", "--out", str(out), "--no-progress", "--postures", "nominal"]
+    argv += ["--heading-resolution", "45", "--max-slope", "40"]
+    assert main([*argv, "--resolution", "10"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    assert main([*argv, "--resolution", "1e-9"]) == 2  # refused by the grid's bounds
+    one_error_line(capsys.readouterr().err)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_killed_runs_leftovers_are_cleared(tmp_path):
+    out = tmp_path / "run"
+    backup = out / ".hylos-previous-999999999"
+    backup.mkdir(parents=True)
+    (backup / "a.txt").write_text("from a run killed with SIGKILL")
+    (out / ".a.partial-999999999-0.txt").write_text("half")
+    with RunFolder(out, ["x"], ["a.txt"]) as run:
+        (out / "a.txt").write_text("new")
+        run.complete()
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", MANIFEST_NAME]
+
+
+def test_sigterm_marks_the_outputs_and_exits_143(tmp_path, scenario, monkeypatch, capsys):
+    import signal
+
+    import hylos.report.timeseries_figures as figs
+
+    def terminated(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(figs, "plot_attitude", terminated)
+    out = tmp_path / "out"
+    assert simulate(scenario, out) == 143
+    assert "terminated" in capsys.readouterr().err
+    assert json.loads((out / MANIFEST_NAME).read_text())["status"] == "interrupted"
+    assert (out / MARKER_NAME).is_file() and (out / "log.csv").is_file()
+    assert signal.getsignal(signal.SIGTERM) is not None  # restored (default or pytest's)
 
 
 def test_ctrl_c_after_the_log_marks_the_run_interrupted(tmp_path, scenario, monkeypatch, capsys):
@@ -291,8 +332,9 @@ def test_ctrl_c_after_the_log_marks_the_run_interrupted(tmp_path, scenario, monk
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(figs, "plot_attitude", interrupted)
     out = tmp_path / "out"
+    assert simulate(scenario, out, "--format", "parquet", "--no-figure") == 0  # a previous run
+    monkeypatch.setattr(figs, "plot_attitude", interrupted)
     assert simulate(scenario, out) == 130
     assert "interrupted" in capsys.readouterr().err
     manifest = json.loads((out / MANIFEST_NAME).read_text())
@@ -300,6 +342,8 @@ def test_ctrl_c_after_the_log_marks_the_run_interrupted(tmp_path, scenario, monk
     assert "log.csv" in manifest["outputs"] and "summary.json" not in manifest["outputs"]
     assert (out / "log.csv").is_file() and (out / MARKER_NAME).is_file()
     assert not (out / "summary.json").exists() and leftovers(out) == []
+    # the previous run's files are gone (not mixed with this run's), and so is their backup
+    assert not (out / "log.parquet").exists() and not list(out.glob(".hylos-previous-*"))
 
 
 def test_a_complete_run_has_a_manifest(tmp_path, scenario):
@@ -341,3 +385,19 @@ def test_slope_map_writes_atomically_and_marks_complete(tmp_path, monkeypatch, c
     assert manifest["status"] == "complete"
     assert sorted(manifest["outputs"]) == sorted(pc.SLOPE_MAP_FILES)
     assert leftovers(out) == []
+
+
+def test_reproduce_interrupted_midway_is_marked(tmp_path, monkeypatch, capsys):
+    rep = importlib.import_module("hylos.report.reproduce")  # the package exports a function
+
+    def half_a_reproduce(out, **kwargs):
+        (out / "fig8").mkdir()
+        write_json(out / "fig8" / "slope_map.json", {"partial": True})
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rep, "reproduce", half_a_reproduce)
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 130
+    manifest = json.loads((out / MANIFEST_NAME).read_text())
+    assert manifest["status"] == "interrupted" and manifest["outputs"] == ["fig8/slope_map.json"]
+    assert (out / MARKER_NAME).is_file()

@@ -14,10 +14,11 @@ Conventions (documented in README.md, "Output files"):
   ``interrupted``, with the command, start and end times (UTC, ISO 8601), the pid, the hylos
   version and the files written; while the run is not complete an ``OUT/INCOMPLETE`` marker
   file says so in words. Before a run starts, the files a previous run left there (those listed
-  in its manifest and every name this run may write) are removed, so nothing in the folder can
-  pass for this run's output. A run that fails or is interrupted before writing any output
-  leaves nothing behind (the folders it created are removed); one that wrote some leaves them
-  marked incomplete.
+  in its manifest, every name this run may write, its manifest) are moved aside into
+  ``OUT/.hylos-previous-PID/``, so nothing in the folder can pass for this run's output. A run
+  that fails or is interrupted before writing any output puts them back and leaves the folder
+  as it was (folders it created are removed); one that wrote some deletes them and leaves its
+  own outputs marked incomplete; a complete run deletes them.
 
 Nothing here knows about simulations: callers say which file names they may write.
 """
@@ -31,6 +32,7 @@ import itertools
 import json
 import math
 import os
+import shutil
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +42,7 @@ from hylos.errors import OutputError
 LOCK_NAME = ".hylos.lock"
 MANIFEST_NAME = "run.json"
 MARKER_NAME = "INCOMPLETE"
+BACKUP_PREFIX = ".hylos-previous-"
 PARTIAL_TAG = ".partial-"
 #: Kernel pseudo-filesystems: never a place for outputs.
 PSEUDO_ROOTS = ("/proc", "/sys", "/dev")
@@ -282,6 +285,8 @@ class RunFolder:
         self._fd: int | None = None
         self._created: list[Path] = []  # folders this run created, parents first
         self._existing_subdirs: set[Path] = set()
+        self._set_aside: list[tuple[Path, Path]] = []  # (final name, where it waits)
+        self._backup = self.path / f"{BACKUP_PREFIX}{os.getpid()}"
 
     # -- setup ------------------------------------------------------------------------------
     def __enter__(self) -> RunFolder:
@@ -289,11 +294,12 @@ class RunFolder:
         self._existing_subdirs = {d for d in self._output_subdirs() if d.is_dir()}
         try:
             self._lock()
-            self._clear_previous()
+            self._set_previous_aside()
             self.started = _now()
             self._write_manifest("running")
             write_text(self.path / MARKER_NAME, self._marker_text("running"))
         except BaseException:
+            self._restore_previous()
             self._release(remove_lock=self._fd is not None)
             self._remove_created_dirs()
             raise
@@ -364,22 +370,42 @@ class RunFolder:
         names = data.get("outputs", []) if isinstance(data, dict) else []
         return [n for n in names if isinstance(n, str)]
 
-    def _clear_previous(self) -> None:
-        names = list(self.outputs) + self._previous_outputs() + [MARKER_NAME]
+    def _set_previous_aside(self) -> None:
+        """Move the files a previous run left (its manifest's outputs, every name this run may
+        write, its run.json and marker) into a hidden folder: restored if this run writes
+        nothing, deleted otherwise. Also drop what killed runs left (temporaries, backups)."""
+        for stale in self.path.glob(f"{BACKUP_PREFIX}*"):  # we hold the lock: nobody's
+            shutil.rmtree(stale, ignore_errors=True)
+        names = list(self.outputs) + self._previous_outputs() + [MANIFEST_NAME, MARKER_NAME]
         folders = {self.path}
         for name in dict.fromkeys(names):
             rel = Path(name)
-            if rel.is_absolute() or ".." in rel.parts:
-                continue  # a manifest we did not write: never delete outside the folder
+            if rel.is_absolute() or ".." in rel.parts or not rel.parts:
+                continue  # a manifest we did not write: never touch outside the folder
             target = self.path / rel
             folders.add(target.parent)
             if target.is_file() or target.is_symlink():
-                target.unlink()
-        for folder in folders:  # stale temporary files of runs that were killed
+                waiting = self._backup / rel
+                waiting.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(target, waiting)
+                self._set_aside.append((target, waiting))
+        for folder in folders:  # temporary files of runs that were killed
             if folder.is_dir():
                 for stale in folder.glob(f".*{PARTIAL_TAG}*"):
                     with contextlib.suppress(OSError):
                         stale.unlink()
+
+    def _restore_previous(self) -> None:
+        """Put the previous run's files back (this run wrote nothing)."""
+        for target, waiting in reversed(self._set_aside):
+            with contextlib.suppress(OSError):
+                os.replace(waiting, target)
+        self._set_aside = []
+        shutil.rmtree(self._backup, ignore_errors=True)
+
+    def _drop_previous(self) -> None:
+        self._set_aside = []
+        shutil.rmtree(self._backup, ignore_errors=True)
 
     # -- manifest ---------------------------------------------------------------------------
     def written(self) -> list[str]:
@@ -404,6 +430,7 @@ class RunFolder:
 
     def _marker_text(self, status: str) -> str:
         cmd = " ".join(self.command) or "a hylos run"
+        cmd = cmd.encode("utf-8", "backslashreplace").decode("utf-8")  # non-UTF-8 arguments
         return (
             f"The outputs in this folder are INCOMPLETE (status: {status}).\n"
             f"Command: {cmd}\nStarted (UTC): {self.started}; pid {os.getpid()}.\n"
@@ -419,6 +446,7 @@ class RunFolder:
         with contextlib.suppress(FileNotFoundError):
             (self.path / MARKER_NAME).unlink()
         self.completed = True
+        self._drop_previous()
 
     # -- teardown ---------------------------------------------------------------------------
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -433,11 +461,13 @@ class RunFolder:
     def _fail(self, exc_type, exc) -> None:
         interrupted = exc_type is not None and issubclass(exc_type, KeyboardInterrupt)
         status = "interrupted" if interrupted else "failed"
-        if not self.written():  # nothing to mark: leave nothing
+        if not self.written():  # nothing to mark: leave the folder as it was
             for name in (MANIFEST_NAME, MARKER_NAME):
                 with contextlib.suppress(OSError):
                     (self.path / name).unlink()
+            self._restore_previous()
             return
+        self._drop_previous()
         error = None if exc is None else f"{type(exc).__name__}: {exc}"
         with contextlib.suppress(OSError):
             self._write_manifest(status, error)

@@ -3,15 +3,19 @@
 The error boundary (README, "Errors and exit status"): a user error is one line
 ``hylos: error: ...`` on stderr and exit status 2 — bad flags (argparse), every
 :class:`~hylos.errors.HylosError`, an OS error (the message names the path), running out of
-memory, a file that is not UTF-8 or not valid TOML. Ctrl-C exits 130 (outputs already written
-stay, marked incomplete: see :mod:`hylos.outputs`). Any other exception is a bug in hylos: its
-traceback is printed, then one line ``hylos: internal error: ...`` asking for a report, exit 1.
+memory, a file that is not UTF-8 or not valid TOML. Ctrl-C exits 130 and SIGTERM 143 (outputs
+already written stay, marked interrupted: see :mod:`hylos.outputs`). Any other exception is a
+bug in hylos: its traceback is printed, then one line ``hylos: internal error: ...`` asking for
+a report, exit 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 import tomllib
 import traceback
 from collections.abc import Sequence
@@ -23,6 +27,28 @@ from hylos.errors import HylosError
 EXIT_USER_ERROR = 2
 EXIT_INTERNAL_ERROR = 1
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a command: handled like Ctrl-C, so that outputs are left marked."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """While a command runs (main thread only), SIGTERM raises :class:`Terminated`."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class HylosArgumentParser(argparse.ArgumentParser):
@@ -99,13 +125,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USER_ERROR
     args.argv = ["hylos", *raw]  # recorded in the outputs' manifest (run.json)
     try:
-        return int(args.func(args) or 0)
+        with _sigterm_as_interrupt():
+            return int(args.func(args) or 0)
     except BrokenPipeError:  # e.g. `hylos analyze --json | head`: the reader left
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
+        if isinstance(exc, Terminated):
+            print("hylos: terminated", file=sys.stderr)
+            return EXIT_TERMINATED
         print("hylos: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as exc:  # the CLI boundary: see the module docstring
