@@ -30,154 +30,20 @@ import math
 import numpy as np
 
 from hylos.control.inverse_velocity import (
+    COND_MAX,
     STEERING_HOLD_SPEED,
+    STEERING_TOL,
     InverseVelocity,
     generic_steering_angle,
 )
 from hylos.errors import SingularConfigurationError
+from hylos.geometry.plane_fit import _plane_normal_single, fcross, plane_normal
 from hylos.geometry.rotations import euler_rate_matrix
 from hylos.kinetostatics.contact import ContactGeometry
-from hylos.model.hylos_closed_form import (
-    SIGN_X,
-    SIGN_Y,
-    WHEEL_BODY_SHARE,
-    HylosClosedForm,
-)
+from hylos.model.hylos_closed_form import SIGN_X, SIGN_Y, HylosClosedForm
+from hylos.model.hylos_linear_chain import hylos_chain, hylos_sigma  # noqa: F401 - re-export
+from hylos.model.hylos_linear_chain import vehicle_chain as fast_chain  # noqa: F401 - re-export
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
-
-#: Eq. (19) residual [m/s] below which the steering fixed point stops.
-STEERING_TOL = 1e-12
-#: largest condition estimate of J*_i inverted by its adjugate (else the damped/SVD path).
-COND_MAX = 1e8
-
-_I1 = np.array([1, 2, 0])
-_I2 = np.array([2, 0, 1])
-
-
-def fcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (standard cross product) in four array operations."""
-    return a[..., _I1] * b[..., _I2] - a[..., _I2] * b[..., _I1]
-
-
-# --- Hylos closed form (Eq. B-1, B-5) ---------------------------------------------------------
-class _HylosConstants:
-    """Per-parameter constants of :func:`hylos_chain`."""
-
-    def __init__(self, vehicle: HylosClosedForm) -> None:
-        p = vehicle.params
-        sx, sy = SIGN_X, SIGN_Y
-        m1, m2, mw = p.m_link_1, p.m_link_2, p.m_wheel
-        leg_mass = m1 + m2 + mw
-        # basis (1, cos a, sin a, cos ab, sin ab); points (n, 7 points, 3, 5)
-        K = np.zeros((4, 7, 3, 5))
-        for i in range(4):
-            hip = np.zeros((3, 5))
-            hip[0, 0], hip[1, 0] = sx[i] * p.l_x, sy[i] * p.l_y
-            d1 = np.zeros((3, 5))
-            d1[0, 1], d1[2, 2] = sx[i], 1.0
-            d2 = np.zeros((3, 5))
-            d2[0, 3], d2[2, 4] = sx[i], 1.0
-            knee = hip + p.l_1 * d1
-            center = knee + p.l_2 * d2
-            c1 = hip + 0.5 * p.l_1 * d1
-            c2 = knee + 0.5 * p.l_2 * d2
-            com_hip = (m1 * c1 + m2 * c2 + mw * center) / leg_mass
-            com_knee = (m2 * c2 + mw * center) / (m2 + mw)
-            K[i] = np.stack([hip, knee, center, com_hip, com_knee, -d2, np.zeros((3, 5))])
-        self.K = K
-        self.total = p.m_platform + 4 * leg_mass
-        self.leg_mass = leg_mass
-        self.hinge = np.stack([np.zeros(4), -sx, np.zeros(4)], axis=-1)  # (4, 3)
-        self.slide = np.zeros((4, 4), dtype=bool)
-        self.subtree_mass = np.tile([leg_mass, m2 + mw, mw, WHEEL_BODY_SHARE * mw], (4, 1))
-        self.sx = sx
-
-
-def _hylos_constants(vehicle: HylosClosedForm) -> _HylosConstants:
-    key = "_hylos_fast_constants"
-    c = vehicle.__dict__.get(key)
-    if c is None or c[0] is not vehicle.params:
-        c = (vehicle.params, _HylosConstants(vehicle))
-        vehicle.__dict__[key] = c
-    return c[1]
-
-
-def hylos_sigma(sab: np.ndarray, cab: np.ndarray, gamma: np.ndarray, sx=SIGN_X) -> np.ndarray:
-    """Wheel axis of Eq. (B-5) (our signs): ``sigma = cos g y - sin g e1``,
-    ``e1 = (-sin(a+b), 0, s_x cos(a+b))``; (..., n, 3)."""
-    cg, sg = np.cos(gamma), np.sin(gamma)
-    out = np.empty(gamma.shape + (3,))
-    out[..., 0] = sg * sab
-    out[..., 1] = cg
-    out[..., 2] = -(sg * sx * cab)
-    return out
-
-
-def hylos_chain(vehicle: HylosClosedForm, q: np.ndarray) -> ChainGeometry:
-    """:meth:`HylosClosedForm.chain` (Eq. B-1, B-5, joint screws) in few array operations.
-
-    ``q`` must already be checked (finite, shape (..., 4, 4)). Equal to the closed form to
-    rounding (tested).
-    """
-    k = _hylos_constants(vehicle)
-    ang = q.copy()
-    ang[..., 1] += q[..., 0]  # (alpha, alpha + beta, gamma, omega)
-    c, s = np.cos(ang), np.sin(ang)
-    basis = np.empty(q.shape[:-1] + (5,))
-    basis[..., 0] = 1.0
-    basis[..., 1] = c[..., 0]
-    basis[..., 2] = s[..., 0]
-    basis[..., 3] = c[..., 1]
-    basis[..., 4] = s[..., 1]
-    pts = np.einsum("npjm,...nm->...npj", k.K, basis)  # (..., 4, 7, 3)
-    center = pts[..., 2, :]
-    com_hip, com_knee, mu = pts[..., 3, :], pts[..., 4, :], pts[..., 5, :]
-    cg, sg, co, so = c[..., 2, None], s[..., 2, None], c[..., 3, None], s[..., 3, None]
-    # e1 = y x mu = (mu_z, 0, -mu_x); sigma = cg y - sg e1; forward = cg e1 + sg y
-    e1 = np.zeros(mu.shape)
-    e1[..., 0] = mu[..., 2]
-    e1[..., 2] = -mu[..., 0]
-    sigma = -sg * e1
-    sigma[..., 1] += cg[..., 0]
-    forward = cg * e1
-    forward[..., 1] += sg[..., 0]
-    w1 = co * forward - so * mu
-    w3 = so * forward + co * mu
-    wheel_rot = np.stack([w1, sigma, w3], axis=-1)
-    batch = q.shape[:-2]
-    joint_axis = np.empty(batch + (4, 4, 3))
-    joint_axis[..., 0, :] = k.hinge
-    joint_axis[..., 1, :] = k.hinge
-    joint_axis[..., 2, :] = mu
-    joint_axis[..., 3, :] = sigma
-    joint_anchor = np.empty(batch + (4, 4, 3))
-    joint_anchor[..., :3, :] = pts[..., :3, :]
-    joint_anchor[..., 3, :] = center
-    subtree_com = np.empty(batch + (4, 4, 3))
-    subtree_com[..., 0, :] = com_hip
-    subtree_com[..., 1, :] = com_knee
-    subtree_com[..., 2, :] = center
-    subtree_com[..., 3, :] = center
-    com = (k.leg_mass * com_hip).sum(axis=-2) / k.total
-    return ChainGeometry(
-        wheel_center=center,
-        wheel_axis=sigma,
-        wheel_rotation=wheel_rot,
-        joint_axis=joint_axis,
-        joint_anchor=joint_anchor,
-        joint_is_slide=k.slide,
-        subtree_com=subtree_com,
-        subtree_mass=k.subtree_mass,
-        com=com,
-        mass=k.total,
-    )
-
-
-def fast_chain(vehicle: Vehicle, q: np.ndarray) -> ChainGeometry:
-    """The vehicle's chain: :func:`hylos_chain` for the closed form, else ``vehicle.chain``."""
-    if type(vehicle) is HylosClosedForm:
-        return hylos_chain(vehicle, q)
-    return vehicle.chain(q)
 
 
 # --- contacts ---------------------------------------------------------------------------------
@@ -207,94 +73,6 @@ def average_plane_normal_fast(
         r = contact_points(center, sigma, rw, n[..., None, :])
         n = plane_normal(r)
     return n
-
-
-def plane_normal(points: np.ndarray) -> np.ndarray:
-    """Upward unit normal (..., 3) of the least-squares plane of (..., n, 3) points.
-
-    The last right singular vector of the centred points (the SVD reference) is the eigenvector
-    of the smallest eigenvalue of their 3 x 3 scatter matrix C: that eigenvalue in closed form
-    (trigonometric formula for symmetric 3 x 3), then the largest cross product of two rows of
-    C - lambda I (both orthogonal to the eigenvector). Equal to the SVD normal to rounding
-    (the direction error is ~eps times the ratio of the two largest spreads); the SVD is used
-    where C has a repeated eigenvalue (no unique plane direction by this formula).
-    """
-    if points.ndim == 2:  # one point set: plain floats
-        single = _plane_normal_single(points.tolist())
-        if single is not None:
-            return np.array(single)
-    c = points - points.mean(axis=-2, keepdims=True)
-    x, y, z = c[..., 0], c[..., 1], c[..., 2]
-    xx, yy, zz = np.sum(x * x, axis=-1), np.sum(y * y, axis=-1), np.sum(z * z, axis=-1)
-    xy, xz, yz = np.sum(x * y, axis=-1), np.sum(x * z, axis=-1), np.sum(y * z, axis=-1)
-    q = (xx + yy + zz) / 3.0
-    a, b, d = xx - q, yy - q, zz - q
-    p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
-    pp = np.sqrt(p2 / 6.0)
-    ok = pp > 1e-300
-    ip = 1.0 / np.where(ok, pp, 1.0)
-    det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
-    phi = np.arccos(np.clip(0.5 * det, -1.0, 1.0)) / 3.0
-    lam = q + 2.0 * pp * np.cos(phi + 2.0 * np.pi / 3.0)  # smallest eigenvalue
-    r0 = np.stack([xx - lam, xy, xz], axis=-1)
-    r1 = np.stack([xy, yy - lam, yz], axis=-1)
-    r2 = np.stack([xz, yz, zz - lam], axis=-1)
-    cands = np.stack([fcross(r0, r1), fcross(r0, r2), fcross(r1, r2)], axis=-2)
-    norms = np.sum(cands * cands, axis=-1)
-    best = np.argmax(norms, axis=-1)
-    n = np.take_along_axis(cands, best[..., None, None], axis=-2)[..., 0, :]
-    nn = np.sqrt(np.take_along_axis(norms, best[..., None], axis=-1))
-    # a repeated eigenvalue: the rows of C - lambda I do not fix the direction; use the SVD
-    weak = ~ok | (nn[..., 0] <= 1e-12 * np.maximum(p2, 1e-300))
-    if np.any(weak):
-        vt = np.linalg.svd(c, full_matrices=False)[2][..., -1, :]
-        n = np.where(weak[..., None], vt, n / np.where(weak, 1.0, nn[..., 0])[..., None])
-    else:
-        n = n / nn
-    return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
-
-
-def _plane_normal_single(points: list) -> tuple[float, float, float] | None:
-    """:func:`plane_normal` of one point set (list of (x, y, z)) in plain float arithmetic,
-    the same closed form; None where the array path's SVD fallback applies (repeated
-    eigenvalue), so the caller uses it."""
-    k = len(points)
-    mx = sum(p[0] for p in points) / k
-    my = sum(p[1] for p in points) / k
-    mz = sum(p[2] for p in points) / k
-    xx = yy = zz = xy = xz = yz = 0.0
-    for p in points:
-        x, y, z = p[0] - mx, p[1] - my, p[2] - mz
-        xx += x * x
-        yy += y * y
-        zz += z * z
-        xy += x * y
-        xz += x * z
-        yz += y * z
-    q = (xx + yy + zz) / 3.0
-    a, b, d = xx - q, yy - q, zz - q
-    p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
-    pp = math.sqrt(p2 / 6.0)
-    if not pp > 1e-300:
-        return None
-    ip = 1.0 / pp
-    det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
-    phi = math.acos(min(max(0.5 * det, -1.0), 1.0)) / 3.0
-    lam = q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)  # smallest eigenvalue
-    r0 = (xx - lam, xy, xz)
-    r1 = (xy, yy - lam, yz)
-    r2 = (xz, yz, zz - lam)
-    best, best_n2 = (0.0, 0.0, 0.0), -1.0
-    for u, w in ((r0, r1), (r0, r2), (r1, r2)):
-        c = (u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0])
-        c2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-        if c2 > best_n2:
-            best, best_n2 = c, c2
-    nn = math.sqrt(best_n2)
-    if nn <= 1e-12 * max(p2, 1e-300):
-        return None
-    s = -1.0 / nn if best[2] < 0 else 1.0 / nn
-    return (best[0] * s, best[1] * s, best[2] * s)
 
 
 def _average_plane_normal_single(

@@ -83,6 +83,10 @@ SINGULAR_POLICIES = ("raise", "damped")
 STEERING_METHODS = ("auto", "closed-form", "generic")
 #: |v'| below which the steering angle is held (no motion defines no direction) [m/s].
 STEERING_HOLD_SPEED = 1e-9
+#: Eq. (19) residual [m/s] below which the steering fixed point stops.
+STEERING_TOL = 1e-12
+#: largest condition number of J*_i solved as it is (above: raise or the damped fallback).
+COND_MAX = 1e8
 
 
 @dataclass(frozen=True)
@@ -469,10 +473,10 @@ def inverse_velocity(
     singular: str = "raise",
     steering: str = "auto",
     contact_drift: bool = True,
-    cond_max: float = 1e8,
+    cond_max: float = COND_MAX,
     damping: float = 1e-3,
     iterations: int = 30,
-    tol: float = 1e-12,
+    tol: float = STEERING_TOL,
 ) -> InverseVelocity:
     """Eq. (22) and the compatible steering (Eq. 23) for a given platform twist.
 
@@ -551,10 +555,10 @@ def posture_inverse_velocity(
     singular: str = "raise",
     steering: str = "auto",
     contact_drift: bool = True,
-    cond_max: float = 1e8,
+    cond_max: float = COND_MAX,
     damping: float = 1e-3,
     iterations: int = 30,
-    tol: float = 1e-12,
+    tol: float = STEERING_TOL,
     normal_rate: npt.ArrayLike | None = None,
 ) -> InverseVelocity:
     """Joint rates for a posture rate and trajectory inputs: Eq. (27) then Eq. (22) and (23).

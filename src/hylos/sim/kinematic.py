@@ -50,17 +50,18 @@ import numpy.typing as npt
 
 from hylos.analysis import axis_names
 from hylos.control.controller import ControlCommand, PostureController, SensorReading
-from hylos.control.fast import _hylos_constants, fast_chain, fcross, plane_normal
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError, SimulationError
+from hylos.geometry.plane_fit import fcross, plane_normal
 from hylos.geometry.rotations import platform_to_world, skew
 from hylos.kinetostatics.contact import contact_frames, contact_geometry
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.limits import check_run_size
 from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.model.hylos_linear_chain import hylos_chain_constants, vehicle_chain
 from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
@@ -145,11 +146,12 @@ class _StepChain:
 
 
 class _HylosStepChain:
-    """:func:`hylos.control.fast.hylos_chain` (Eq. B-1, B-5) reduced to what a step uses, the
-    linear map from (1, cos a, sin a, cos(a+b), sin(a+b)) to the leg points as one matmul."""
+    """:func:`hylos.model.hylos_linear_chain.hylos_chain` (Eq. B-1, B-5) reduced to what a step
+    uses, the linear map from (1, cos a, sin a, cos(a+b), sin(a+b)) to the leg points as one
+    matmul."""
 
     def __init__(self, vehicle: HylosClosedForm) -> None:
-        k = _hylos_constants(vehicle)
+        k = hylos_chain_constants(vehicle)
         # (n, 5, 4 points * 3): hip, knee, centre, hip-subtree COM; and mu (the column 5 of K)
         pts = k.K[:, [0, 1, 2, 3, 5]]  # (n, 5 points, 3, 5)
         self.M = np.ascontiguousarray(pts.transpose(0, 3, 1, 2).reshape(4, 5, 15))
@@ -320,7 +322,7 @@ class KinematicSimulator:
         return consts, spec, kernels
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
-        c = fast_chain(self.vehicle, q)
+        c = vehicle_chain(self.vehicle, q)
         return _StepChain(
             c.wheel_center,
             c.wheel_axis,
@@ -870,7 +872,7 @@ class KinematicSimulator:
         if k is None or "run_full" not in self._compiled[2] or ctl._jit_for != ctl._jit_key():
             return None
         from hylos.control.controller import TargetInput
-        from hylos.control.fast import COND_MAX, STEERING_TOL
+        from hylos.control.inverse_velocity import COND_MAX, STEERING_TOL
 
         p_star = np.asarray(
             ctl.target(TargetInput(0.0, np.zeros((B, 7)), None, None, None, None, None, None)),
@@ -1102,7 +1104,7 @@ def _support_criteria(
     n = vehicle.n_legs
     cyc = vehicle.support_cycle
     n_axes = len(cyc)
-    chain = fast_chain(vehicle, q)
+    chain = vehicle_chain(vehicle, q)
     if len(legs) < 3:
         # a line or point support cannot hold the vehicle: it is tipping. Two contacts give
         # one axis, taken both ways: the smaller angle is <= 0 unless the COM is exactly
