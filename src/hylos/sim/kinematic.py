@@ -12,7 +12,8 @@ Each simulation step (``dt``, 100 Hz by default), for every run of a batch in lo
    whose centre-of-mass vertical falls furthest inside it (largest smallest barycentric
    coordinate), otherwise the one with the lowest centre of mass; the lifted wheel is recorded.
    (With the COM exactly above a diagonal two tripods tie and rounding decides.) For Hylos on
-   plane and profile terrains these steps run compiled (:mod:`hylos.sim.kinematic_jit`);
+   plane, profile and heightfield terrains these steps run compiled
+   (:mod:`hylos.sim.kinematic_jit`);
 3. the platform twist consistent with rolling: ``v_p`` minimising sum_i |L_i v_p - J_i qdot_i|^2
    over the wheels on the ground (Eq. 7, least squares), with qdot the applied joint rates
    (posture, steering and wheel). It moves G (x, y, z) and the attitude (yaw, pitch, roll via
@@ -67,6 +68,7 @@ from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.sim.log import SimLog, standard_labels
 from hylos.terrain.base import Terrain
+from hylos.terrain.jit import raise_if_off
 
 ENGINE_NAME = "kinematic"
 
@@ -294,7 +296,8 @@ class KinematicSimulator:
 
     def _compiled_steps(self) -> tuple | None:
         """(constant inputs, terrain spec, compiled kernels) when the run can go compiled
-        (Hylos' closed form on a plane or profile terrain; hylos.sim.kinematic_jit), else None."""
+        (Hylos' closed form on a plane, profile or heightfield terrain; hylos.sim.kinematic_jit),
+        else None."""
         from hylos.sim.kinematic_jit import compiled_kernels, terrain_spec
 
         if type(self.vehicle) is not HylosClosedForm or len(self._steer_idx[0]) != 4:
@@ -387,6 +390,7 @@ class KinematicSimulator:
             np.ascontiguousarray(chain.wheel_center), np.ascontiguousarray(chain.wheel_axis),
             last, consts[4], paper, kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p,
         )  # fmt: skip
+        raise_if_off(self.terrain, self._compiled[1])
         return _Contacts(point_world=point, normal_world=n, r=r, normal=n_p, gap=gap), R
 
     def _support(
@@ -789,6 +793,7 @@ class KinematicSimulator:
                     *(L[key] for key in shapes), j,
                 )  # fmt: skip
                 t = k * dt
+                raise_if_off(self.terrain, self._compiled[1])
                 if status == 0:
                     break
                 if status == 2:
@@ -803,6 +808,7 @@ class KinematicSimulator:
                     kind, tp, tk, tb, tdm, tol, sense, float(total), GRAVITY, float(k_tyre),
                     *(P[key] for key in pre),
                 )  # fmt: skip
+                raise_if_off(self.terrain, self._compiled[1])
             if k % ce == 0:
                 it = k // ce
                 reading = SensorReading(
@@ -852,6 +858,7 @@ class KinematicSimulator:
                 *(L[key] for key in shapes),
                 j,
             )  # fmt: skip
+            raise_if_off(self.terrain, self._compiled[1])
             if k_done < k_end:
                 raise SimulationError(
                     f"the kinematic simulation diverged at t = {k_done * dt:.3f} s (non-finite "

@@ -14,10 +14,11 @@ with the controller's compiled tick inside; :func:`period_begin` / :func:`period
 ticks that the compiled controller declines; ``contacts_batch`` and ``support_batch`` also
 serve the initial placement.
 
-Terrains: :class:`~hylos.terrain.plane.PlaneTerrain` and
-:class:`~hylos.terrain.profile.ProfileTerrain` (``two_slopes``), described by
-:func:`terrain_spec`; other terrains (heightfields, ...) keep the NumPy path. ``HYLOS_JIT=0``
-turns the compiled path off.
+Terrains: planes, profiles (``two_slopes``) and heightfields (both interpolations, both
+outside policies), by the compiled queries of :mod:`hylos.terrain.jit` (:func:`terrain_spec`);
+the caller checks :func:`hylos.terrain.jit.raise_if_off` after each call (a step off a
+heightfield whose policy is "raise" stops the period; the terrain's error is then raised).
+Other terrains keep the NumPy path. ``HYLOS_JIT=0`` turns the compiled path off.
 """
 
 from __future__ import annotations
@@ -26,77 +27,20 @@ import math
 
 import numpy as np
 
-#: terrain kinds of :func:`terrain_spec`.
-PLANE, PROFILE = 0, 1
+from hylos.terrain.jit import (  # noqa: F401 - PLANE, PROFILE, terrain_spec: re-exported
+    HEIGHTFIELD,
+    PLANE,
+    PROFILE,
+    terrain_height,
+    terrain_normal,
+    terrain_spec,
+)
+
 #: the controller's compiled tick (hylos.control.jit.tick_kernel), bound by _compile.
 _tick = None
-
-
-def terrain_spec(terrain) -> tuple | None:
-    """(kind, params, breakpoints, blend, dm) of a supported terrain, else None.
-
-    Plane: params = (z0, dh/dx, dh/dy, n_x, n_y, n_z). Profile: params = (h0, m0, d_x, d_y) with
-    h(s) = h0 + m0 s + sum_k ramp_k(s) dm_k, s = (x, y) . d (:class:`ProfileTerrain`).
-    """
-    from hylos.terrain.plane import PlaneTerrain
-    from hylos.terrain.profile import ProfileTerrain
-
-    empty = np.zeros(0)
-    if type(terrain) is PlaneTerrain:
-        g, n = terrain._gradient, terrain._normal
-        params = np.array([terrain.z0, g[0], g[1], n[0], n[1], n[2]], dtype=float)
-        return PLANE, params, empty, empty, empty
-    if type(terrain) is ProfileTerrain:
-        params = np.array(
-            [terrain.h0, terrain.slopes[0], terrain._d[0], terrain._d[1]], dtype=float
-        )
-        return (  # writable copies: read-only arrays would compile a second signature
-            PROFILE,
-            params,
-            np.array(terrain.breakpoints, dtype=float),
-            np.array(terrain.blend, dtype=float),
-            np.array(terrain._dm, dtype=float),
-        )
-    return None
-
-
-def _height(kind, tp, tk, tb, tdm, x, y):
-    """Terrain height [m] at (x, y) (PlaneTerrain.height / ProfileTerrain.profile_height)."""
-    if kind == PLANE:
-        return tp[0] + (x * tp[1] + y * tp[2])
-    s = x * tp[2] + y * tp[3]
-    acc = 0.0
-    for k in range(tk.shape[0]):
-        b = tb[k]
-        u = s - tk[k] + b
-        if u <= 0:
-            ramp = 0.0
-        elif s >= tk[k] + b:
-            ramp = s - tk[k]
-        else:
-            ramp = u * u / (4 * b) if b > 0 else 0.0
-        acc += ramp * tdm[k]
-    return tp[0] + tp[1] * s + acc
-
-
-def _normal(kind, tp, tk, tb, tdm, x, y, out):
-    """Unit upward terrain normal at (x, y) into ``out`` (3,)."""
-    if kind == PLANE:
-        out[0], out[1], out[2] = tp[3], tp[4], tp[5]
-        return
-    s = x * tp[2] + y * tp[3]
-    g = tp[1]
-    acc = 0.0
-    for k in range(tk.shape[0]):
-        b = tb[k]
-        if b > 0:
-            frac = min(max((s - tk[k] + b) / (2 * b), 0.0), 1.0)
-        else:
-            frac = 1.0 if s >= tk[k] else 0.0
-        acc += frac * tdm[k]
-    g = g + acc
-    inv = 1.0 / math.sqrt(1.0 + g * g)
-    out[0], out[1], out[2] = -g * tp[2] * inv, -g * tp[3] * inv, inv
+#: the terrain queries (hylos.terrain.jit), rebound to their compiled versions by _compile.
+_height = terrain_height
+_normal = terrain_normal
 
 
 def _solve_sym3(A, b, out):
@@ -448,10 +392,16 @@ def _compile():
     numba = numba_or_none()
     if numba is None:
         return None
+    from hylos.terrain.jit import compiled_queries
+
+    queries = compiled_queries()
     g = globals()
+    g["_height"], g["_normal"] = queries["terrain_height"], queries["terrain_normal"]
+    # every entry point embeds the terrain queries (another file: numba's cache only checks
+    # this one), run_full also the controller's tick: drop the caches when those files changed
+    fresh = _drop_stale_run_full_cache()
+    opts = dict(opts, cache=fresh)
     for name in (
-        "_height",
-        "_normal",
         "_solve_sym3",
         "_chain_run",
         "_contacts_run",
@@ -469,24 +419,26 @@ def _compile():
     tick = compiled_tick()
     if tick is not None:
         g["_tick"] = tick
-        # run_full embeds the controller's kernel, which lives in another file: numba's cache
-        # only checks this file, so drop run_full's cache when jit.py changed
-        fresh = _drop_stale_run_full_cache()
-        g["run_full"] = numba.njit(**dict(opts, cache=fresh))(g["run_full"])
+        g["run_full"] = numba.njit(**opts)(g["run_full"])
         out["run_full"] = g["run_full"]
     return out
 
 
 def _drop_stale_run_full_cache() -> bool:
-    """Delete run_full's numba cache files if hylos/control/jit.py changed since they were
-    written (a stamp file holds its hash); True if caching is safe."""
+    """Delete this module's numba cache files if a file its kernels embed changed since they
+    were written (hylos/control/jit.py, hylos/terrain/jit.py; a stamp file holds their hash);
+    True if caching is safe."""
     import hashlib
     from pathlib import Path
 
     import hylos.control.jit as jit_module
+    import hylos.terrain.jit as terrain_module
     from hylos._compile_cache import cache_folder_of
 
-    digest = hashlib.sha256(Path(jit_module.__file__).read_bytes()).hexdigest()
+    digest = hashlib.sha256()
+    for module in (jit_module, terrain_module):
+        digest.update(Path(module.__file__).read_bytes())
+    digest = digest.hexdigest()
     cache_dir = cache_folder_of(__file__)
     if cache_dir is None:  # caching is off (no writable cache folder)
         return False
@@ -495,7 +447,7 @@ def _drop_stale_run_full_cache() -> bool:
         if stamp.is_file() and stamp.read_text() == digest:
             return True
         cache_dir.mkdir(parents=True, exist_ok=True)
-        for f in cache_dir.glob("kinematic_jit.run_full-*.nb*"):
+        for f in cache_dir.glob("kinematic_jit.*-*.nb*"):
             f.unlink()
         stamp.write_text(digest)
         return True
@@ -721,7 +673,7 @@ def period_run(
     """Steps k0 .. k_end - 1 of ``run_batch`` (k0 a control tick whose ``pre`` arrays are given),
     with the logged samples written at row j of the ``L_*`` arrays (the held command of the
     tick: ``c_*``). Returns (next log row, last step done + 1); the second is < k_end when a
-    pose became non-finite."""
+    pose became non-finite or a query went off a heightfield ("raise" policy)."""
     B = q.shape[0]
     qdot = np.empty((B, 4, 4))
     q_old = np.empty((B, 4, 4))
@@ -769,7 +721,7 @@ def period_run(
                 L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
             )  # fmt: skip
             j += 1
-        if not ok:
+        if not ok or (kind == HEIGHTFIELD and tp[8] != 0.0):  # diverged, or off the map
             return j, k
     return j, k_end
 
