@@ -69,10 +69,11 @@ def test_simulator_uses_the_step_chain_for_hylos():
     q = np.broadcast_to(VEHICLE.q_nominal, (6, 4, 4)) + rng.uniform(-0.4, 0.4, (6, 4, 4))
     b = sim._chain_numpy(q)
     if sim._compiled is not None:  # kinematic_jit.chain_batch (used inside the compiled loop)
-        (M, hinge, leg_mass, total), kernels = sim._compiled[0][:4], sim._compiled[2]
+        chain, kernels = sim._compiled[0]["chain"], sim._compiled[2]
+        assert chain[0] == 0  # Hylos' closed form, not the generic tree
         out = [np.empty((6, 4, 3)), np.empty((6, 4, 3))]
         out += [np.empty((6, 4, 4, 3)), np.empty((6, 4, 4, 3)), np.empty((6, 3))]
-        kernels["chain_batch"](np.ascontiguousarray(q), M, hinge, leg_mass, total, *out)
+        kernels["chain_batch"](np.ascontiguousarray(q), chain, *out)
         names = ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com")
         for name, got in zip(names, out, strict=True):
             np.testing.assert_allclose(got, getattr(b, name), rtol=0, atol=1e-15)

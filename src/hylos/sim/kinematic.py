@@ -295,33 +295,50 @@ class KinematicSimulator:
         self._compiled = self._compiled_steps()
 
     def _compiled_steps(self) -> tuple | None:
-        """(constant inputs, terrain spec, compiled kernels) when the run can go compiled
-        (Hylos' closed form on a plane, profile or heightfield terrain; hylos.sim.kinematic_jit),
+        """(constant inputs, terrain spec, compiled kernels) when the run can go compiled (a
+        plane, profile or heightfield terrain; Hylos' closed form or any vehicle whose legs are
+        a tree of hinges and slides, :mod:`hylos.model.kinematic_tree`; hylos.sim.kinematic_jit),
         else None."""
+        from hylos.model.kinematic_tree import kinematic_tree
         from hylos.sim.kinematic_jit import compiled_kernels, terrain_spec
 
-        if type(self.vehicle) is not HylosClosedForm or len(self._steer_idx[0]) != 4:
-            return None
+        v = self.vehicle
+        n = v.n_legs
         spec = terrain_spec(self.terrain)
         if spec is None:
             return None
+        no_int, no_float = np.zeros((0, 3), dtype=np.int64), np.zeros((0, 7))
+        if type(v) is HylosClosedForm:
+            ch = self._chain_numpy
+            chain = (0, np.ascontiguousarray(ch.M), np.ascontiguousarray(ch.hinge, dtype=float))
+            chain += (float(ch.leg_mass), float(ch.total), no_int, np.zeros((0, 17)), no_int)
+            chain += (no_float, np.zeros((0, 2), dtype=np.int64))
+            total = float(ch.total)
+        else:
+            tree = kinematic_tree(v)
+            if tree is None:
+                return None
+            chain = (1, np.zeros((n, 5, 15)), np.zeros((n, 3)), 0.0, 0.0, *tree)
+            total = float(tree[1][0, 16])
         kernels = compiled_kernels()
         if kernels is None:
             return None
-        ch = self._chain_numpy
-        v = self.vehicle
-        consts = (
-            np.ascontiguousarray(ch.M),
-            np.ascontiguousarray(ch.hinge, dtype=float),
-            float(ch.leg_mass),
-            float(ch.total),
-            np.ascontiguousarray(self._rw, dtype=float),
-            np.ascontiguousarray(self._steer_rate, dtype=float),
-            np.ascontiguousarray(v.q_lower, dtype=float),
-            np.ascontiguousarray(v.q_upper, dtype=float),
-            float(self.config.contact_tolerance),
-            self.config.contact_model == "paper",
-        )
+        legs = np.arange(n)
+        has = self._steer.any(axis=-1)
+        slot = np.where(has, self._steer_slot, -1).astype(np.int64)
+        rate = np.where(has, v.qdot_max[legs, self._steer_slot], 0.0)
+        consts = {
+            "chain": chain,
+            "rw": np.ascontiguousarray(self._rw, dtype=float),
+            "steer_rate": np.ascontiguousarray(rate, dtype=float),
+            "steer_slot": slot,
+            "slide": np.ascontiguousarray(v.chain(v.q_nominal).joint_is_slide, dtype=np.bool_),
+            "q_lower": np.ascontiguousarray(v.q_lower, dtype=float),
+            "q_upper": np.ascontiguousarray(v.q_upper, dtype=float),
+            "tol": float(self.config.contact_tolerance),
+            "paper": self.config.contact_model == "paper",
+            "total": total,
+        }
         return consts, spec, kernels
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
@@ -341,12 +358,12 @@ class KinematicSimulator:
         """Disk contacts on the true terrain, as :func:`contact_geometry` (two normal passes)."""
         paper = self.config.contact_model == "paper"
         B = s.pos.shape[0]
+        n_w = chain.wheel_center.shape[-2]
         if self._compiled is not None and (
-            paper or (self._last_normal is not None and self._last_normal.shape == (B, 4, 3))
+            paper or (self._last_normal is not None and self._last_normal.shape[:2] == (B, n_w))
         ):
             return self._contacts_compiled(s, chain, paper)
         R = platform_to_world(s.yaw, s.pitch, s.roll)
-        n_w = chain.wheel_center.shape[-2]
         # wheel centres and axes to world in one batched product (rows: v^t R^t = (R v)^t)
         Rt = np.swapaxes(R, -1, -2)
         cs = np.concatenate([chain.wheel_center, chain.wheel_axis], axis=-2) @ Rt
@@ -377,18 +394,18 @@ class KinematicSimulator:
     def _contacts_compiled(self, s: _State, chain, paper: bool) -> tuple[_Contacts, np.ndarray]:
         """:meth:`_contacts` by ``kinematic_jit.contacts_batch`` (the same operations)."""
         consts, (kind, tp, tk, tb, tdm), k = self._compiled
-        B = s.pos.shape[0]
+        B, n_w = s.pos.shape[0], self.vehicle.n_legs
         if paper:  # the paper's contact model keeps no warm start: a scratch array
-            last = np.zeros((B, 4, 3))
+            last = np.zeros((B, n_w, 3))
         else:
             last = self._last_normal = np.ascontiguousarray(self._last_normal, dtype=float)
         R = np.empty((B, 3, 3))
-        point, n, r, n_p = (np.empty((B, 4, 3)) for _ in range(4))
-        gap = np.empty((B, 4))
+        point, n, r, n_p = (np.empty((B, n_w, 3)) for _ in range(4))
+        gap = np.empty((B, n_w))
         k["contacts_batch"](
             *(np.ascontiguousarray(a, dtype=float) for a in (s.pos, s.yaw, s.pitch, s.roll)),
             np.ascontiguousarray(chain.wheel_center), np.ascontiguousarray(chain.wheel_axis),
-            last, consts[4], paper, kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p,
+            last, consts["rw"], paper, kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p,
         )  # fmt: skip
         raise_if_off(self.terrain, self._compiled[1])
         return _Contacts(point_world=point, normal_world=n, r=r, normal=n_p, gap=gap), R
@@ -398,9 +415,9 @@ class KinematicSimulator:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(delta (B, 3) for (z, pitch, roll), in_contact (B, n), predicted gaps (B, n))."""
         if self._compiled is not None:
-            k, tol = self._compiled[2], self._compiled[0][8]
-            B = s.pos.shape[0]
-            delta, pred, w = np.empty((B, 3)), np.empty((B, 4)), np.empty((B, 4))
+            k, tol = self._compiled[2], self._compiled[0]["tol"]
+            B, n_w = contact.gap.shape
+            delta, pred, w = np.empty((B, 3)), np.empty((B, n_w)), np.empty((B, n_w))
             k["support_batch"](
                 *(np.ascontiguousarray(a, dtype=float) for a in (s.pos, s.yaw, s.pitch)),
                 contact.point_world, contact.normal_world, contact.gap,
@@ -450,7 +467,7 @@ class KinematicSimulator:
                     [np.ones_like(cy), _cross(a_p, c_rel)[:, 0, 2], _cross(a_r, c_rel)[:, 0, 2]],
                     axis=-1,
                 )
-                score = np.where(valid, (dk @ Jc[:, None, :, None])[..., 0, 0], np.inf)
+                score = np.where(valid, (dk @ Jc[:, :, None])[..., 0], np.inf)  # (B, k)
                 best = np.argmin(score, axis=-1)
             use = need & np.any(valid, axis=-1)
             rows = np.arange(len(best))
@@ -731,27 +748,33 @@ class KinematicSimulator:
         recorded channels for :meth:`_finish`."""
         cfg = self.config
         consts, (kind, tp, tk, tb, tdm), kj = self._compiled
-        M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper = consts
+        chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper, total = (
+            consts[key]
+            for key in (
+                "chain", "rw", "steer_rate", "steer_slot", "slide", "q_lower", "q_upper", "tol",
+                "paper", "total",
+            )
+        )  # fmt: skip
         dt, ce, le = cfg.dt, self.control_every, self.log_every
-        B = s.pos.shape[0]
+        B, nw, nj = s.q.shape
         q, pos, yaw, pitch, roll = (
             np.array(a, dtype=float) for a in (s.q, s.pos, s.yaw, s.pitch, s.roll)
         )
-        last = np.zeros((B, 4, 3)) if paper else np.array(self._last_normal, dtype=float)
+        last = np.zeros((B, nw, 3)) if paper else np.array(self._last_normal, dtype=float)
         pre = {
-            "center": (B, 4, 3), "sigma": (B, 4, 3), "axis": (B, 4, 4, 3),
-            "anchor": (B, 4, 4, 3), "com": (B, 3), "R": (B, 3, 3), "point": (B, 4, 3),
-            "n": (B, 4, 3), "gap": (B, 4), "r": (B, 4, 3), "n_p": (B, 4, 3), "delta": (B, 3),
-            "pred": (B, 4), "in_c": (B, 4), "loads": (B, 4),
+            "center": (B, nw, 3), "sigma": (B, nw, 3), "axis": (B, nw, nj, 3),
+            "anchor": (B, nw, nj, 3), "com": (B, 3), "R": (B, 3, 3), "point": (B, nw, 3),
+            "n": (B, nw, 3), "gap": (B, nw), "r": (B, nw, 3), "n_p": (B, nw, 3), "delta": (B, 3),
+            "pred": (B, nw), "in_c": (B, nw), "loads": (B, nw),
         }  # fmt: skip
         P = {key: np.empty(shape) for key, shape in pre.items()}
         T = n_steps // le + 1
         shapes = {
-            "time": (), "position": (3,), "yaw": (), "pitch": (), "roll": (), "q": (4, 4),
-            "qdot": (4, 4), "in_contact": (4,), "gap": (4,), "_r": (4, 3), "_point": (4, 3),
-            "steering_cmd": (4,), "p_target": (7,), "speed_scale": (), "speed_saturated": (),
-            "joint_limited": (4, 4), "steering_limited": (4,), "twist_rate": (4,),
-            "load_imbalance": (),
+            "time": (), "position": (3,), "yaw": (), "pitch": (), "roll": (), "q": (nw, nj),
+            "qdot": (nw, nj), "in_contact": (nw,), "gap": (nw,), "_r": (nw, 3),
+            "_point": (nw, 3), "steering_cmd": (nw,), "p_target": (3 + nw,), "speed_scale": (),
+            "speed_saturated": (), "joint_limited": (nw, nj), "steering_limited": (nw,),
+            "twist_rate": (nw,), "load_imbalance": (),
         }  # fmt: skip
         boolean = {"in_contact", "speed_saturated", "joint_limited", "steering_limited"}
         L = {
@@ -760,9 +783,9 @@ class KinematicSimulator:
         }
         k_tyre = cfg.tyre_stiffness
         if k_tyre is None:
-            k_tyre = float(total) * GRAVITY / (4 * cfg.contact_tolerance)
-        qdot_cmd = np.zeros((B, 4, 4))
-        steer_cmd = np.ascontiguousarray(q[:, np.arange(4), self._steer_slot])
+            k_tyre = float(total) * GRAVITY / (nw * cfg.contact_tolerance)
+        qdot_cmd = np.zeros((B, nw, nj))
+        steer_cmd = np.ascontiguousarray(q[:, np.arange(nw), self._steer_slot])
         cmd_keys = (
             "steering_cmd", "p_target", "speed_scale", "speed_saturated", "joint_limited",
             "steering_limited", "twist_rate", "load_imbalance",
@@ -786,7 +809,7 @@ class KinematicSimulator:
                     k, n_steps, ce, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd,
                     steer_cmd, full["heading"], full["v_t"], float(heading_gain), draws,
                     *(P[key] for key in pre),
-                    M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper,
+                    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper,
                     kind, tp, tk, tb, tdm, sense, float(total), GRAVITY, float(k_tyre),
                     *full["controller"], full["acc"],
                     *(c[key] for key in cmd_keys),
@@ -804,7 +827,7 @@ class KinematicSimulator:
                 self._sync_controller(full, k, steer_cmd)  # status 1: the general path
             else:
                 kj["period_begin"](
-                    q, pos, yaw, pitch, roll, last, M, hinge, leg_mass, total, rw, paper,
+                    q, pos, yaw, pitch, roll, last, chain, rw, paper,
                     kind, tp, tk, tb, tdm, tol, sense, float(total), GRAVITY, float(k_tyre),
                     *(P[key] for key in pre),
                 )  # fmt: skip
@@ -827,7 +850,7 @@ class KinematicSimulator:
                 cmd = self.controller.step(reading, v_cmd)
                 qdot_cmd = np.array(cmd.qdot, dtype=float)
                 steer_cmd = np.array(cmd.steering, dtype=float)
-                tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B, 4))
+                tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B, nw))
                 li = cmd.load_imbalance if cmd.load_imbalance is not None else np.zeros(B)
                 c["steering_cmd"][:] = steer_cmd
                 c["p_target"][:] = cmd.p_target
@@ -852,7 +875,7 @@ class KinematicSimulator:
             j, k_done = kj["period_run"](
                 k, k_end, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd, steer_cmd,
                 *(P[key] for key in list(pre)[:-1]),
-                M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper,
+                chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper,
                 kind, tp, tk, tb, tdm,
                 *(c[key] for key in cmd_keys),
                 *(L[key] for key in shapes),

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from hylos.model.kinematic_tree import tree_chain_run
 from hylos.terrain.jit import (  # noqa: F401 - PLANE, PROFILE, terrain_spec: re-exported
     HEIGHTFIELD,
     PLANE,
@@ -41,6 +42,8 @@ _tick = None
 #: the terrain queries (hylos.terrain.jit), rebound to their compiled versions by _compile.
 _height = terrain_height
 _normal = terrain_normal
+#: any vehicle's chain (hylos.model.kinematic_tree), rebound to its compiled version by _compile.
+_tree_chain_run = tree_chain_run
 
 
 def _solve_sym3(A, b, out):
@@ -134,7 +137,7 @@ def _contacts_run(
     R[0, 0], R[0, 1], R[0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
     R[1, 0], R[1, 1], R[1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
     R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
-    for i in range(4):
+    for i in range(center.shape[0]):
         for a in range(3):
             cw[i, a] = pos[bi, a] + (
                 center[i, 0] * R[a, 0] + center[i, 1] * R[a, 1] + center[i, 2] * R[a, 2]
@@ -199,7 +202,8 @@ def _support_run(
     cy, sy = ct, st
     ap0, ap1, ap2 = -sy, cy, 0.0
     ar0, ar1, ar2 = cy * cp, sy * cp, -sp
-    for i in range(4):
+    nw = point.shape[0]
+    for i in range(nw):
         r0 = point[i, 0] - pos[bi, 0]
         r1 = point[i, 1] - pos[bi, 1]
         r2 = point[i, 2] - pos[bi, 2]
@@ -213,7 +217,7 @@ def _support_run(
         Jtg[a] = 0.0
         for b_ in range(3):
             JtJ[a, b_] = 0.0
-        for i in range(4):
+        for i in range(nw):
             Jtg[a] += Jg[i, a] * gap[i]
             for b_ in range(3):
                 JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
@@ -221,22 +225,26 @@ def _support_run(
     worst = 0.0
     for a in range(3):
         delta[a] = -delta[a]
-    for i in range(4):
+    for i in range(nw):
         pred[i] = gap[i] + (Jg[i, 0] * delta[0] + Jg[i, 1] * delta[1] + Jg[i, 2] * delta[2])
         in_c[i] = 1.0
         worst = max(worst, abs(pred[i]))
-    if worst > tol:
-        # tripod k drops wheel k; keep the valid one whose COM vertical is most inside
+    if worst > tol and nw >= 4:
+        # support k drops wheel k; four wheels: keep the valid tripod whose COM vertical is
+        # most inside, more wheels: the valid support with the lowest centre of mass
         cx = pos[bi, 0] + (com[0] * R[0, 0] + com[1] * R[0, 1] + com[2] * R[0, 2])
         cyw = pos[bi, 1] + (com[0] * R[1, 0] + com[1] * R[1, 1] + com[2] * R[1, 2])
+        c0, c1 = cx - pos[bi, 0], cyw - pos[bi, 1]
+        jc1 = ap0 * c1 - ap1 * c0  # (a_pitch x c)_z, (a_roll x c)_z: the COM height's rates
+        jc2 = ar0 * c1 - ar1 * c0
         best = -1
-        best_score = -np.inf
-        for k in range(4):
+        best_score = -np.inf if nw == 4 else np.inf
+        for k in range(nw):
             for a in range(3):
                 Jtg[a] = 0.0
                 for b_ in range(3):
                     JtJ[a, b_] = 0.0
-                for i in range(4):
+                for i in range(nw):
                     if i != k:
                         Jtg[a] += Jg[i, a] * gap[i]
                         for b_ in range(3):
@@ -244,11 +252,16 @@ def _support_run(
             _solve_sym3(JtJ, Jtg, om)
             for a in range(3):
                 dk[k, a] = -om[a]
-            for i in range(4):
+            for i in range(nw):
                 pred_k[k, i] = gap[i] + (
                     Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
                 )
             valid = pred_k[k, k] >= -1e-7
+            if nw != 4:  # lowest COM: np.argmin, the first minimum
+                score = dk[k, 0] + dk[k, 1] * jc1 + dk[k, 2] * jc2 if valid else np.inf
+                if best < 0 or score < best_score:
+                    best, best_score = k, score
+                continue
             # barycentric coordinates of the COM in the tripod (kept wheels in order)
             m = 0
             for j in range(4):
@@ -268,12 +281,12 @@ def _support_run(
             if best < 0 or score > best_score:  # np.argmax: the first maximum
                 best, best_score = k, score
         any_valid = False
-        for k in range(4):
+        for k in range(nw):
             any_valid = any_valid or pred_k[k, k] >= -1e-7
         if any_valid:
             for a in range(3):
                 delta[a] = dk[best, a]
-            for i in range(4):
+            for i in range(nw):
                 pred[i] = pred_k[best, i]
                 in_c[i] = 0.0 if i == best else 1.0
 
@@ -295,6 +308,8 @@ def _step_run(
     delta,
     R,
     steer_rate,
+    steer_slot,
+    slide,
     q_lower,
     q_upper,
     qdot,
@@ -307,20 +322,28 @@ def _step_run(
     bi (``KinematicSimulator._step``); False if the pose became non-finite."""
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
     cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
-    for i in range(4):
-        for j in range(4):
+    n, nj = q.shape[1], q.shape[2]
+    for i in range(n):
+        for j in range(nj):
             qdot[i, j] = qdot_cmd[bi, i, j]
-        cur = q[bi, i, 2]
-        lim = steer_rate[i] * dt
-        qdot[i, 2] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
-    for i in range(4):
+        js = steer_slot[i]
+        if js >= 0:  # the steering moves towards its command at its speed limit
+            cur = q[bi, i, js]
+            lim = steer_rate[i] * dt
+            qdot[i, js] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
+    for i in range(n):
         for c in range(3):
             u[i, c] = 0.0
-        for j in range(4):
+        for j in range(nj):
+            a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
+            if slide[i, j]:  # a slide moves the contact along its axis
+                u[i, 0] += qdot[i, j] * a0
+                u[i, 1] += qdot[i, j] * a1
+                u[i, 2] += qdot[i, j] * a2
+                continue
             l0 = r[i, 0] - anchor[i, j, 0]
             l1 = r[i, 1] - anchor[i, j, 1]
             l2 = r[i, 2] - anchor[i, j, 2]
-            a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
             u[i, 0] += qdot[i, j] * (a1 * l2 - a2 * l1)
             u[i, 1] += qdot[i, j] * (a2 * l0 - a0 * l2)
             u[i, 2] += qdot[i, j] * (a0 * l1 - a1 * l0)
@@ -331,7 +354,7 @@ def _step_run(
     for a in range(3):
         for b_ in range(3):
             K[a, b_] = 0.0
-    for i in range(4):
+    for i in range(n):
         w = in_c[i]
         W += w
         w0, w1, w2 = w * r[i, 0], w * r[i, 1], w * r[i, 2]
@@ -371,8 +394,8 @@ def _step_run(
     for a in range(3):
         pos[bi, a] += (R[a, 0] * v0 + R[a, 1] * v1 + R[a, 2] * v2) * dt
     pos[bi, 2] += delta[0]
-    for i in range(4):
-        for j in range(4):
+    for i in range(n):
+        for j in range(nj):
             x = q[bi, i, j] + qdot[i, j] * dt
             q[bi, i, j] = min(max(x, q_lower[i, j]), q_upper[i, j])
     yaw[bi] = yaw[bi] + yaw_rate * dt
@@ -401,6 +424,7 @@ def _compile():
     # this one), run_full also the controller's tick: drop the caches when those files changed
     fresh = _drop_stale_run_full_cache()
     opts = dict(opts, cache=fresh)
+    g["_tree_chain_run"] = numba.njit(**opts)(tree_chain_run)
     for name in (
         "_solve_sym3",
         "_chain_run",
@@ -426,17 +450,19 @@ def _compile():
 
 def _drop_stale_run_full_cache() -> bool:
     """Delete this module's numba cache files if a file its kernels embed changed since they
-    were written (hylos/control/jit.py, hylos/terrain/jit.py; a stamp file holds their hash);
+    were written (hylos/control/jit.py, hylos/terrain/jit.py, hylos/model/kinematic_tree.py;
+    a stamp file holds their hash);
     True if caching is safe."""
     import hashlib
     from pathlib import Path
 
     import hylos.control.jit as jit_module
+    import hylos.model.kinematic_tree as tree_module
     import hylos.terrain.jit as terrain_module
     from hylos._compile_cache import cache_folder_of
 
     digest = hashlib.sha256()
-    for module in (jit_module, terrain_module):
+    for module in (jit_module, terrain_module, tree_module):
         digest.update(Path(module.__file__).read_bytes())
     digest = digest.hexdigest()
     cache_dir = cache_folder_of(__file__)
@@ -466,13 +492,29 @@ def compiled_kernels() -> dict | None:
 
 
 # --- batch entry points for the simulator's event steps (the same per-run functions) ---------
-def chain_batch(q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com):
-    """The chain of B runs into center, sigma (B, 4, 3), axis, anchor (B, 4, 4, 3), com (B, 3)."""
-    pts = np.empty(15)
+def chain_batch(q, chain, center, sigma, axis, anchor, com):
+    """The chain of B runs into center, sigma (B, n, 3), axis, anchor (B, n, k, 3), com (B, 3).
+
+    ``chain`` = (kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel): kind 0 is
+    Hylos' closed form (``_HylosStepChain``: M, hinge, leg_mass, total), kind 1 the kinematic
+    tree of any vehicle (:mod:`hylos.model.kinematic_tree`: t_i, t_f, j_i, j_f, wheel)."""
+    kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    if kind == 0:
+        pts = np.empty(15)
+        for bi in range(q.shape[0]):
+            _chain_run(
+                q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi],
+                anchor[bi], com[bi],
+            )  # fmt: skip
+        return
+    nb = t_i.shape[0]
+    X = np.empty((nb, 3))
+    Rw = np.empty((nb, 3, 3))
+    acc = np.empty((nb, 3))
     for bi in range(q.shape[0]):
-        _chain_run(
-            q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi], anchor[bi],
-            com[bi],
+        _tree_chain_run(
+            q[bi], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center[bi], sigma[bi], axis[bi],
+            anchor[bi], com[bi],
         )  # fmt: skip
 
 
@@ -480,16 +522,16 @@ def contacts_batch(
     pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
     R, point, n, gap, r, n_p,
 ):  # fmt: skip
-    """Contacts of B runs: R (B, 3, 3); point, n (world), r, n_p (platform) (B, 4, 3); gap."""
-    cw = np.empty((4, 3))
-    sw = np.empty((4, 3))
+    """Contacts of B runs: R (B, 3, 3); point, n (world), r, n_p (platform) (B, n, 3); gap."""
+    cw = np.empty((center.shape[1], 3))
+    sw = np.empty((center.shape[1], 3))
     nn = np.empty(3)
     for bi in range(pos.shape[0]):
         _contacts_run(
             pos, yaw, pitch, roll, bi, center[bi], sigma[bi], last_n, rw, paper_model,
             kind, tp, tk, tb, tdm, R[bi], cw, sw, n[bi], nn, point[bi], gap[bi], r[bi],
         )  # fmt: skip
-        for i in range(4):
+        for i in range(center.shape[1]):
             for c in range(3):
                 n_p[bi, i, c] = (
                     n[bi, i, 0] * R[bi, 0, c]
@@ -499,12 +541,13 @@ def contacts_batch(
 
 
 def support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c):
-    """Support of B runs: delta (B, 3) for (z, pitch, roll), pred (B, 4), in_c (B, 4) 0/1."""
-    Jg = np.empty((4, 3))
+    """Support of B runs: delta (B, 3) for (z, pitch, roll), pred (B, n), in_c (B, n) 0/1."""
+    nw = point.shape[1]
+    Jg = np.empty((nw, 3))
     JtJ = np.empty((3, 3))
     Jtg = np.empty(3)
-    dk = np.empty((4, 3))
-    pred_k = np.empty((4, 4))
+    dk = np.empty((nw, 3))
+    pred_k = np.empty((nw, nw))
     om = np.empty(3)
     kept = np.empty(3, dtype=np.int64)
     for bi in range(pos.shape[0]):
@@ -516,11 +559,11 @@ def support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c
 
 def step_batch(
     q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
-    steer_rate, q_lower, q_upper, qdot,
+    steer_rate, steer_slot, slide, q_lower, q_upper, qdot,
 ) -> bool:  # fmt: skip
     """One step of B runs from given contacts and support, in place on q, pos, yaw, pitch,
-    roll; the applied joint rates into qdot (B, 4, 4). False if a pose became non-finite."""
-    u = np.empty((4, 3))
+    roll; the applied joint rates into qdot (B, n, k). False if a pose became non-finite."""
+    u = np.empty((q.shape[1], 3))
     K = np.empty((3, 3))
     rhs = np.empty(3)
     om = np.empty(3)
@@ -544,6 +587,8 @@ def step_batch(
                 delta[bi],
                 R[bi],
                 steer_rate,
+                steer_slot,
+                slide,
                 q_lower,
                 q_upper,
                 qdot[bi],
@@ -558,16 +603,17 @@ def step_batch(
 
 
 def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out):
-    """Sensed normal wheel loads (B, 4) [N] (``KinematicSimulator._sensed_loads``): Eq. (13) on
+    """Sensed normal wheel loads (B, n) [N] (``KinematicSimulator._sensed_loads``): Eq. (13) on
     the supporting wheels, ``f = W L (L^t W L)^-1 w_t`` with the rows of L_i = [-F_i, F_i x r_i]
     (Eq. 4; F_i rows t, l, n of the contact frame, platform coordinates) weighted 1 in contact and
     0 lifted, w_t the weight at the COM (Eq. 8), then the tyre term ``- k_tyre * residual gap``
     on the wheels in contact, clipped at 0."""
-    WL = np.empty((12, 6))
+    nw = r.shape[1]
+    WL = np.empty((3 * nw, 6))
     LtWL = np.empty((6, 6))
     w = np.empty(6)
     for bi in range(r.shape[0]):
-        for i in range(4):
+        for i in range(nw):
             s0, s1, s2 = sigma[bi, i, 0], sigma[bi, i, 1], sigma[bi, i, 2]
             n0, n1, n2 = normal[bi, i, 0], normal[bi, i, 1], normal[bi, i, 2]
             t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
@@ -596,11 +642,11 @@ def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out
         for a in range(6):
             for b_ in range(6):
                 acc = 0.0
-                for row in range(12):
+                for row in range(3 * nw):
                     acc += WL[row, a] * WL[row, b_]
                 LtWL[a, b_] = acc
         x = np.linalg.solve(LtWL, w)
-        for i in range(4):
+        for i in range(nw):
             row = 3 * i + 2
             fn = 0.0
             for c in range(6):
@@ -627,7 +673,7 @@ def log_row(
         L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw[bi], pitch[bi], roll[bi]
         L_q[j, bi] = q[bi]
         L_qdot[j, bi] = qdot[bi]
-        for i in range(4):
+        for i in range(in_c.shape[1]):
             inside = in_c[bi, i] > 0.5
             L_inc[j, bi, i] = inside
             L_gap[j, bi, i] = gap[bi, i] if inside else max(gap[bi, i], pred[bi, i])
@@ -645,13 +691,13 @@ def log_row(
 
 # --- a whole control period in one call (the run loop of KinematicSimulator.run_batch) -------
 def period_begin(
-    q, pos, yaw, pitch, roll, last_n, M, hinge, leg_mass, total, rw, paper_model,
+    q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
     kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
     center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
 ):  # fmt: skip
     """The chain, contacts, support (and the sensed loads if ``sense``) at the current state:
     what ``run_batch`` computes at a control tick (``pre``)."""
-    chain_batch(q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com)
+    chain_batch(q, chain, center, sigma, axis, anchor, com)
     contacts_batch(
         pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
         R, point, n, gap, r, n_p,
@@ -664,7 +710,7 @@ def period_begin(
 def period_run(
     k0, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
     center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
-    M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper_model,
+    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
     kind, tp, tk, tb, tdm,
     c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
     L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
@@ -674,23 +720,23 @@ def period_run(
     with the logged samples written at row j of the ``L_*`` arrays (the held command of the
     tick: ``c_*``). Returns (next log row, last step done + 1); the second is < k_end when a
     pose became non-finite or a query went off a heightfield ("raise" policy)."""
-    B = q.shape[0]
-    qdot = np.empty((B, 4, 4))
-    q_old = np.empty((B, 4, 4))
+    B, nw, nj = q.shape[0], q.shape[1], q.shape[2]
+    qdot = np.empty((B, nw, nj))
+    q_old = np.empty((B, nw, nj))
     pos_l = np.empty((B, 3))
     yaw_l = np.empty(B)
     pitch_l = np.empty(B)
     roll_l = np.empty(B)
     Rl = np.empty((B, 3, 3))
-    point_l = np.empty((B, 4, 3))
-    n_l = np.empty((B, 4, 3))
-    gap_l = np.empty((B, 4))
-    r_l = np.empty((B, 4, 3))
-    np_l = np.empty((B, 4, 3))
+    point_l = np.empty((B, nw, 3))
+    n_l = np.empty((B, nw, 3))
+    gap_l = np.empty((B, nw))
+    r_l = np.empty((B, nw, 3))
+    np_l = np.empty((B, nw, 3))
     j = j0
     for k in range(k0, k_end):
         if k > k0:
-            chain_batch(q, M, hinge, leg_mass, total, center, sigma, axis, anchor, com)
+            chain_batch(q, chain, center, sigma, axis, anchor, com)
             contacts_batch(
                 pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model,
                 kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p,
@@ -707,7 +753,7 @@ def period_run(
                 roll_l[bi] = roll[bi] + delta[bi, 2]
         ok = step_batch(
             q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
-            steer_rate, q_lower, q_upper, qdot,
+            steer_rate, steer_slot, slide, q_lower, q_upper, qdot,
         )  # fmt: skip
         if log:
             contacts_batch(
@@ -730,7 +776,7 @@ def run_full(
     k0, n_steps, control_every, log_every, dt, q, pos, yaw, pitch, roll, last_n,
     qdot_cmd, steer_cmd, heading, v_t, heading_gain, noise,
     center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
-    M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper_model,
+    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
     kind, tp, tk, tb, tdm, sense, mass, gravity, k_tyre,
     p_star, K, posture_mode, use_known, use_forces, geom, sign_x, sign_y, inv_qmax,
     qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
@@ -748,23 +794,24 @@ def run_full(
     pm = np.empty(B)
     rm = np.empty(B)
     v_cmd = np.empty((B, 3))
-    o_qdot = np.empty((B, 4, 4))
-    o_steer = np.empty((B, 4))
-    o_p = np.empty((B, 7))
-    o_n = np.empty((B, 4, 3))
-    o_pdot = np.empty((B, 7))
+    nw, nj = q.shape[1], q.shape[2]
+    o_qdot = np.empty((B, nw, nj))
+    o_steer = np.empty((B, nw))
+    o_p = np.empty((B, 3 + nw))
+    o_n = np.empty((B, nw, 3))
+    o_pdot = np.empty((B, 3 + nw))
     o_scale = np.empty(B)
-    o_tw = np.empty((B, 4))
+    o_tw = np.empty((B, nw))
     o_imb = np.empty(B)
-    o_slim = np.empty((B, 4), dtype=np.bool_)
-    o_jlim = np.empty((B, 4, 4), dtype=np.bool_)
-    o_acc = np.empty((B, 4))
+    o_slim = np.empty((B, nw), dtype=np.bool_)
+    o_jlim = np.empty((B, nw, nj), dtype=np.bool_)
+    o_acc = np.empty((B, nw))
     j = j0
     k = k0
     while True:
         tick = k % control_every == 0
         period_begin(
-            q, pos, yaw, pitch, roll, last_n, M, hinge, leg_mass, total, rw, paper_model,
+            q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
             kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
             center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
         )  # fmt: skip
@@ -818,7 +865,7 @@ def run_full(
         j, k_done = period_run(
             k, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
             center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
-            M, hinge, leg_mass, total, rw, steer_rate, q_lower, q_upper, tol, paper_model,
+            chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
             kind, tp, tk, tb, tdm,
             c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
             L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,

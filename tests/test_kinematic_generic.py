@@ -1,0 +1,140 @@
+"""The compiled kinematic loop for any vehicle: the kinematic tree's chain equals MuJoCo's, and
+whole logs equal the NumPy loop (the quadruped, Hylos on the MuJoCo backend, a six-wheel rover
+with slides and steering), on a plane and a heightfield."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hylos.control.controller import PostureController
+from hylos.model.kinematic_tree import kinematic_tree, tree_chain_run
+from hylos.model.loader import load_vehicle_file
+from hylos.model.registry import get_vehicle
+from hylos.sim.kinematic import KinematicSimulator
+from hylos.sim.kinematic_jit import compiled_kernels
+from hylos.terrain.heightfield import random_rough
+from hylos.terrain.plane import PlaneTerrain
+
+
+def six_wheel_rover() -> str:
+    """Six legs (front, middle, rear; left, right): a lift slide along -z, a hip hinge about
+    y, a steering hinge about z on the front and rear legs, a wheel about y."""
+    legs = [("FL", 0.35, 0.25, True), ("FR", 0.35, -0.25, True), ("ML", 0.0, 0.25, False)]
+    legs += [("MR", 0.0, -0.25, False), ("RL", -0.35, 0.25, True), ("RR", -0.35, -0.25, True)]
+    out = []
+    for name, x, y, steer in legs:
+        body = (
+            f'<body name="{name}_top" pos="{x} {y} -0.05">'
+            f'<joint name="{name}_lift" type="slide" axis="0 0 -1" range="-0.05 0.08"/>'
+            '<geom type="capsule" size="0.02" fromto="0 0 0 0 0 -0.1" mass="0.4"/>'
+            f'<body name="{name}_leg" pos="0 0 -0.1">'
+            f'<joint name="{name}_hip" axis="0 1 0" range="-0.6 0.6"/>'
+            '<geom type="capsule" size="0.02" fromto="0 0 0 0 0 -0.1" mass="0.3"/>'
+        )
+        close = "</body></body>"
+        if steer:
+            body += (
+                f'<body name="{name}_fork" pos="0 0 -0.1">'
+                f'<joint name="{name}_steer" axis="0 0 1" range="-1.2 1.2"/>'
+                '<geom type="sphere" size="0.02" mass="0.1"/>'
+            )
+            close += "</body>"
+            wheel_pos = "0 0 -0.02"
+        else:
+            wheel_pos = "0 0 -0.12"
+        body += (
+            f'<body name="{name}_wheelbody" pos="{wheel_pos}">'
+            f'<joint name="{name}_wheel" axis="0 1 0"/>'
+            '<geom type="cylinder" size="0.08 0.03" zaxis="0 1 0" mass="0.8"/></body>'
+        )
+        out.append(body + close)
+    return (
+        '<mujoco model="rover6"><compiler angle="radian"/><worldbody>'
+        '<body name="platform"><freejoint/><geom type="box" size="0.4 0.2 0.05" mass="12"/>'
+        + "".join(out)
+        + "</body></worldbody></mujoco>"
+    )
+
+
+@pytest.fixture(scope="module")
+def rover(tmp_path_factory) -> object:
+    path = Path(tmp_path_factory.mktemp("rover")) / "rover6.xml"
+    path.write_text(six_wheel_rover())
+    return load_vehicle_file(path)
+
+
+def _vehicles(rover):
+    return {
+        "quadruped": get_vehicle("quadruped"),
+        "hylos-mujoco": get_vehicle("hylos", backend="mujoco"),
+        "rover6": rover,
+    }
+
+
+@pytest.mark.parametrize("name", ["quadruped", "hylos-mujoco", "rover6"])
+def test_tree_chain_equals_mujocos_chain(name, rover):
+    v = _vehicles(rover)[name]
+    tree = kinematic_tree(v)
+    assert tree is not None
+    rng = np.random.default_rng(1)
+    lo = np.where(np.isfinite(v.q_lower), v.q_lower, -3.0)
+    hi = np.where(np.isfinite(v.q_upper), v.q_upper, 3.0)
+    q = rng.uniform(lo, hi, (6,) + v.q_nominal.shape)
+    ref = v.chain(q)
+    n, k = v.q_nominal.shape
+    nb = tree[0].shape[0]
+    for s in range(len(q)):
+        out = [np.empty((n, 3)), np.empty((n, 3)), np.empty((n, k, 3)), np.empty((n, k, 3))]
+        out.append(np.empty(3))
+        scratch = (np.empty((nb, 3)), np.empty((nb, 3, 3)), np.empty((nb, 3)))
+        tree_chain_run(q[s], *tree, *scratch, *out)
+        names = ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com")
+        for key, got in zip(names, out, strict=True):
+            np.testing.assert_allclose(got, getattr(ref, key)[s], rtol=0, atol=1e-12, err_msg=key)
+    if name == "rover6":  # slides, steering and six wheels were exercised
+        assert np.any(ref.joint_is_slide) and v.n_legs == 6 and np.any(v.joint_roles == "steering")
+
+
+def _logs(v, terrain, compiled, kw, duration=2.0):
+    sim = KinematicSimulator(v, terrain, PostureController(v, **kw))
+    if compiled:
+        assert sim._compiled is not None and sim._compiled[0]["chain"][0] == 1
+    else:
+        sim._compiled = None
+    xy = np.array([[0.3, 0.0], [0.6, 0.2]])
+    return sim.run_batch(duration, [0.15, 0.0, 0.05], xy, [0.2, -0.3], heading_gain=1.0)
+
+
+@pytest.mark.parametrize(
+    "name, terrain, kw",
+    [
+        ("quadruped", "plane", {}),
+        ("hylos-mujoco", "heightfield", {}),
+        ("rover6", "plane", {"mode": "none"}),
+        ("rover6", "heightfield", {}),
+    ],
+)
+def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, rover):
+    if compiled_kernels() is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    v = _vehicles(rover)[name]
+    ter = (
+        PlaneTerrain(math.radians(12), 0.6)
+        if terrain == "plane"
+        else random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015)
+    )
+    a_logs, b_logs = _logs(v, ter, True, kw), _logs(v, ter, False, kw)
+    for a, b in zip(a_logs, b_logs, strict=True):
+        assert a.channels.keys() == b.channels.keys()
+        for key in a.channels:
+            x = np.asarray(a.channels[key], dtype=float)
+            y = np.asarray(b.channels[key], dtype=float)
+            assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
+            ok = np.isfinite(x)
+            scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
+            np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9, err_msg=key)
+        assert np.ptp(b.channels["position"][:, 0]) > 0.1  # it drove
