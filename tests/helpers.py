@@ -52,3 +52,18 @@ def expm_batch(A):
     if A.ndim == 2:
         return expm(A)
     return np.stack([expm(a) for a in A.reshape(-1, 3, 3)]).reshape(A.shape)
+
+
+def assert_logs_equal(logs_a, logs_b, atol=1e-9):
+    """Two lists of SimLog agree channel by channel to ``atol`` (rho relative to max(1, |rho|));
+    the same channels, NaN/inf at the same places."""
+    assert len(logs_a) == len(logs_b)
+    for a, b in zip(logs_a, logs_b, strict=True):
+        assert a.channels.keys() == b.channels.keys()
+        for key in a.channels:
+            x = np.asarray(a.channels[key], dtype=float)
+            y = np.asarray(b.channels[key], dtype=float)
+            assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
+            ok = np.isfinite(x)
+            scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
+            np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=atol, err_msg=key)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import assert_logs_equal
 from hylos.control.controller import PostureController
 from hylos.model.kinematic_tree import kinematic_tree, tree_chain_run
 from hylos.model.loader import load_vehicle_file
@@ -128,13 +129,5 @@ def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, r
         else random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015)
     )
     a_logs, b_logs = _logs(v, ter, True, kw), _logs(v, ter, False, kw)
-    for a, b in zip(a_logs, b_logs, strict=True):
-        assert a.channels.keys() == b.channels.keys()
-        for key in a.channels:
-            x = np.asarray(a.channels[key], dtype=float)
-            y = np.asarray(b.channels[key], dtype=float)
-            assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
-            ok = np.isfinite(x)
-            scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
-            np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9, err_msg=key)
-        assert np.ptp(b.channels["position"][:, 0]) > 0.1  # it drove
+    assert_logs_equal(a_logs, b_logs, atol=1e-9)
+    assert all(np.ptp(b.channels["position"][:, 0]) > 0.1 for b in b_logs)  # they drove

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from helpers import assert_logs_equal
 from hylos.control.controller import PostureController
 from hylos.errors import InvalidParameterError
 from hylos.model.hylos_closed_form import HylosClosedForm
@@ -117,15 +118,8 @@ def test_compiled_loop_on_a_heightfield_equals_the_numpy_loop(interpolation, kw)
         )
     a_logs, b_logs = _logs(ter, kw, True), _logs(ter, kw, False)
     moved = 0.0
-    for a, b in zip(a_logs, b_logs, strict=True):
-        assert a.channels.keys() == b.channels.keys()
-        for key in a.channels:
-            x = np.asarray(a.channels[key], dtype=float)
-            y = np.asarray(b.channels[key], dtype=float)
-            assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
-            ok = np.isfinite(x)
-            scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
-            np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9, err_msg=key)
+    assert_logs_equal(a_logs, b_logs, atol=1e-9)
+    for b in b_logs:
         moved = max(moved, float(np.ptp(b.channels["position"][:, 2])))
     assert moved > 0.005  # the rough ground moved the platform up and down
 

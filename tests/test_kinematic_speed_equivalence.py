@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 import hylos.sim.kinematic as kin
+from helpers import assert_logs_equal
 from hylos.analysis import evaluate
 from hylos.control.controller import PostureController
 from hylos.criteria.stability import tipover_angles
@@ -158,16 +159,8 @@ def test_compiled_plain_steps_equal_the_numpy_steps():
                 sim._compiled = None
             xy = np.array([[0.0, 0.0], [0.3, 0.1]]) + (0.0 if start is None else start[0])
             logs.append(sim.run_batch(4.0, [0.15, 0.0, 0.0], xy, [0.66, 0.7], heading_gain=1.0))
-        for a, b in zip(*logs, strict=True):
-            assert a.channels.keys() == b.channels.keys()
-            for key in a.channels:
-                x = np.asarray(a.channels[key], dtype=float)
-                y = np.asarray(b.channels[key], dtype=float)
-                assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
-                ok = np.isfinite(x)
-                scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
-                np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9)
-            lifted += int(np.sum(~np.asarray(b.channels["in_contact"])))
+        assert_logs_equal(*logs, atol=1e-9)
+        lifted += sum(int(np.sum(~np.asarray(b.channels["in_contact"]))) for b in logs[1])
     assert lifted > 0  # the three-wheel support was exercised
 
 
