@@ -3,9 +3,10 @@
 Run ``python benchmarks/bench_kinematic.py [--out DIR] [--quick]``. Prints a table and writes
 ``bench_kinematic.json`` under DIR (default out/bench).
 
-Rows: vehicle (Hylos' closed form, the built-in quadruped, Hylos on the MuJoCo backend, and the
-first vehicle file of examples/vehicles/ that loads, when there is one) x terrain type (a 10 deg
-plane, the two-slope profile of paper-exp-slopes, a rough heightmap of 201 x 101 nodes at 5 cm)
+Rows: vehicle (Hylos' closed form, the built-in quadruped, Hylos on the MuJoCo backend, and a
+zoo vehicle: examples/vehicles/rover6.urdf, else the first file there that loads) x terrain
+type (a 10 deg plane, the two-slope profile of paper-exp-slopes, a rough heightmap of 201 x 101
+nodes at 5 cm, 2 cm RMS: rougher grids pitch the small quadruped over in the kinematic engine)
 x controller (rigid posture; sub-optimal posture control with load balancing). One run of
 each, 0.01 s step, controller at 10 Hz, criteria logged at 20 Hz (included), warm (compiled
 kernels loaded before timing): real-time factor (simulated s per wall s) and cost per
@@ -40,7 +41,9 @@ def vehicles() -> list[tuple[str, object]]:
     out = [("hylos", HylosClosedForm()), ("quadruped", get_vehicle("quadruped"))]
     out.append(("hylos (MuJoCo backend)", get_vehicle("hylos", backend="mujoco")))
     zoo = Path(__file__).resolve().parent.parent / "examples" / "vehicles"
-    for path in sorted(zoo.glob("*")) if zoo.is_dir() else []:
+    files = sorted(zoo.glob("*")) if zoo.is_dir() else []
+    files.sort(key=lambda p: p.name != "rover6.urdf")  # the zoo's ROS rover first
+    for path in files:
         if path.suffix not in (".xml", ".urdf"):
             continue
         try:
@@ -52,7 +55,7 @@ def vehicles() -> list[tuple[str, object]]:
 
 
 def terrains() -> list[tuple[str, object]]:
-    rough = random_rough(7, extent=((-1.0, 9.0), (-2.5, 2.5)), cell=0.05, rms=0.06)
+    rough = random_rough(7, extent=((-1.0, 9.0), (-2.5, 2.5)), cell=0.05, rms=0.02)
     return [
         ("plane 10 deg", PlaneTerrain(math.radians(10.0), 0.3)),
         ("profile two slopes", two_slopes()),
@@ -108,7 +111,12 @@ def main(argv=None) -> int:
     for label, v in vehicles():
         for t_label, ter in terrains():
             for mode in ("none", "posture"):
-                r = row(label, t_label, mode, v, ter, duration, ref_duration)
+                try:
+                    r = row(label, t_label, mode, v, ter, duration, ref_duration)
+                except Exception as exc:  # noqa: BLE001 - a run that fails is a row that says so
+                    print(f"{label:24s} {t_label:26s} {mode:12s} failed: {exc}", flush=True)
+                    rows.append({"vehicle": label, "terrain": t_label, "failed": str(exc)})
+                    continue
                 rows.append(r)
                 print(
                     f"{label:24s} {t_label:26s} {r['controller'][:12]:12s}"

@@ -68,12 +68,19 @@ def rover(tmp_path_factory) -> object:
     return load_vehicle_file(path)
 
 
+ZOO = Path(__file__).resolve().parent.parent / "examples" / "vehicles"
+
+
 def _vehicles(rover):
-    return {
+    out = {
         "quadruped": get_vehicle("quadruped"),
         "hylos-mujoco": get_vehicle("hylos", backend="mujoco"),
         "rover6": rover,
     }
+    for name in ("rover6.urdf", "slider4.xml"):  # the zoo's URDF rover and its slide vehicle
+        if (ZOO / name).is_file():
+            out[f"zoo {name}"] = get_vehicle(str(ZOO / name))
+    return out
 
 
 @pytest.mark.parametrize("name", ["quadruped", "hylos-mujoco", "rover6"])
@@ -117,12 +124,17 @@ def _logs(v, terrain, compiled, kw, duration=2.0):
         ("hylos-mujoco", "heightfield", {}),
         ("rover6", "plane", {"mode": "none"}),
         ("rover6", "heightfield", {}),
+        ("zoo rover6.urdf", "heightfield", {}),
+        ("zoo slider4.xml", "plane", {}),
     ],
 )
 def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, rover):
     if compiled_kernels() is None:
         pytest.skip("numba not installed or HYLOS_JIT=0")
-    v = _vehicles(rover)[name]
+    vehicles = _vehicles(rover)
+    if name not in vehicles:
+        pytest.skip(f"{name} is not in examples/vehicles")
+    v = vehicles[name]
     ter = (
         PlaneTerrain(math.radians(12), 0.6)
         if terrain == "plane"
@@ -131,3 +143,22 @@ def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, r
     a_logs, b_logs = _logs(v, ter, True, kw), _logs(v, ter, False, kw)
     assert_logs_equal(a_logs, b_logs, atol=1e-9)
     assert all(np.ptp(b.channels["position"][:, 0]) > 0.1 for b in b_logs)  # they drove
+
+
+def test_a_vehicle_with_its_own_chain_keeps_the_numpy_loop():
+    """The tree copies what MujocoVehicle.chain computes: a subclass with another chain() (or
+    another backend) must not get the compiled steps."""
+    from hylos.model.mujoco_vehicle import MujocoVehicle
+
+    class Shifted(MujocoVehicle):
+        def chain(self, q):
+            return super().chain(q)
+
+    quad = get_vehicle("quadruped")
+    shifted = Shifted(quad.model, quad.spec, quad.xml)
+    assert kinematic_tree(quad) is not None and kinematic_tree(shifted) is None
+    sim = KinematicSimulator(shifted, PlaneTerrain(0.0, 0.0), PostureController(shifted))
+    assert sim._compiled is None
+    if (ZOO / "rocker6.xml").is_file():  # a passive joint shared by several legs: not a tree
+        rocker = get_vehicle(str(ZOO / "rocker6.xml"))
+        assert rocker.shared_slots and kinematic_tree(rocker) is None

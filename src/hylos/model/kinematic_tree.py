@@ -13,7 +13,9 @@ subtree centres of mass summed leaf to root). It is plain Python, compiled by
 
 Joints of the platform's subtree that are in no leg stay at ``qpos0`` (as in
 :meth:`MujocoVehicle.chain`) and are left out; a ball or free joint there, or a leg joint that is
-neither hinge nor slide, makes :func:`kinematic_tree` return None (the caller keeps MuJoCo).
+neither hinge nor slide, makes :func:`kinematic_tree` return None (the caller keeps MuJoCo); so
+does any vehicle that is not a :class:`~hylos.model.mujoco_vehicle.MujocoVehicle` or overrides
+its ``chain``, or shares a joint between legs (a rocker's passive joint).
 """
 
 from __future__ import annotations
@@ -50,9 +52,11 @@ def kinematic_tree(vehicle) -> tuple | None:
     each leg's wheel body (tree index) and wheel joint slot. Body 0 is the platform; parents
     come first.
     """
-    model = getattr(vehicle, "model", None)
-    if model is None or not hasattr(vehicle, "platform_body"):
-        return None
+    from hylos.model.mujoco_vehicle import MujocoVehicle
+
+    if not isinstance(vehicle, MujocoVehicle) or type(vehicle).chain is not MujocoVehicle.chain:
+        return None  # another backend, or a chain() of its own: the tree would not be it
+    model = vehicle.model
     pb = int(vehicle.platform_body)
     bodies = [pb]
     for b in range(pb + 1, model.nbody):
@@ -64,6 +68,8 @@ def kinematic_tree(vehicle) -> tuple | None:
         for slot in range(vehicle.joint_ids.shape[1]):
             jid = int(vehicle.joint_ids[leg, slot])
             if jid >= 0:
+                if jid in slot_of:
+                    return None  # a joint shared by several legs (a rocker): not done here
                 slot_of[jid] = (leg, slot)
     t_i = np.zeros((len(bodies), 3), dtype=np.int64)
     t_f = np.zeros((len(bodies), 17))
