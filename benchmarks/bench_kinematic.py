@@ -18,13 +18,11 @@ The NumPy runs are shorter (their cost per step is what is compared).
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import platform
 import time
 from pathlib import Path
 
-import numpy as np
+from _common import write
 
 from hylos.control.controller import PostureController
 from hylos.model.hylos_closed_form import HylosClosedForm
@@ -127,17 +125,8 @@ def main(argv=None) -> int:
                 )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    info = {
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-        "numpy": np.__version__,
-        "step_s": STEP,
-        "duration_s": duration,
-        "numpy_duration_s": ref_duration,
-    }
-    path = out / "bench_kinematic.json"
-    path.write_text(json.dumps({"info": info, "rows": rows}, indent=2))
-    print(f"written {path}")
+    setup = {"step_s": STEP, "duration_s": duration, "numpy_duration_s": ref_duration}
+    print(f"written {write(out, 'bench_kinematic', rows, {'setup': setup})}")
     return 0
 
 

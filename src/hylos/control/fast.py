@@ -66,6 +66,10 @@ def average_plane_normal_fast(
         single = _average_plane_normal_single(center, sigma, rw, iterations)
         if single is not None:
             return single
+    elif center.ndim == 3 and center.shape[0] == 1:  # a batch of one run: the same
+        single = _average_plane_normal_single(center[0], sigma[0], rw, iterations)
+        if single is not None:
+            return single[None]
     batch = center.shape[:-2]
     n = np.zeros(batch + (3,))
     n[..., 2] = 1.0
@@ -143,6 +147,10 @@ def platform_contact_geometry(
         single = _platform_contacts_single(center, sigma, rw, normals)
         if single is not None:
             return single
+    elif center.ndim == 3 and center.shape[0] == 1 and normals.shape == center.shape:
+        single = _platform_contacts_single(center[0], sigma[0], rw, normals[0])
+        if single is not None:  # a batch of one run: the same, with its batch axis
+            return _contact_with_batch_axis(single)
     r = contact_points(center, sigma, rw, normals)
     t = fcross(sigma, normals)
     tn = np.sqrt(np.sum(t * t, axis=-1, keepdims=True))
@@ -730,16 +738,20 @@ def _pack_single(vehicle, q, legs, per, qd_all, fs, v_p, xdot, s_rate) -> Invers
 _ACTIVE = [0, 1, 3]
 
 
-def _with_batch_axis(inv: InverseVelocity) -> InverseVelocity:
-    """The same result with a leading batch axis of length one."""
-    c = inv.contact
-    contact = ContactGeometry(
+def _contact_with_batch_axis(c: ContactGeometry) -> ContactGeometry:
+    """The same contacts with a leading batch axis of length one."""
+    return ContactGeometry(
         point_world=c.point_world[None],
         frame_world=c.frame_world[None],
         r=c.r[None],
         frame=c.frame[None],
         gap=c.gap[None],
     )
+
+
+def _with_batch_axis(inv: InverseVelocity) -> InverseVelocity:
+    """The same result with a leading batch axis of length one."""
+    contact = _contact_with_batch_axis(inv.contact)
     fields = {
         k: getattr(inv, k)[None]
         for k in inv.__dataclass_fields__
