@@ -516,3 +516,26 @@ def test_shared_joints_must_be_passive(tmp_path: Path) -> None:
     write(tmp_path / "s.hylos.toml", legs)
     with pytest.raises(ModelFileError, match="only passive joints"):
         load_vehicle_file(path)
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ("speed_limits = []", "speed_limits has 0 entries for 2 joints"),
+        ("nominal = [0.1]", "nominal has 1 entries for 2 joints"),
+        ('roles = ["posture", "wheel", "wheel"]', "roles has 3 entries for 2 joints"),
+    ],
+)
+def test_sidecar_lists_of_the_wrong_length_are_named(tmp_path: Path, extra, match) -> None:
+    # speed_limits = [] used to raise a bare IndexError (found by the fuzz suite)
+    model = write(tmp_path / "v.xml", small_mjcf(FOUR_LEGS))
+    legs = "".join(
+        f'[[legs]]\nname = "{leg}"\njoints = ["{leg}_hip", "{leg}_wheel"]\n{extra}\n'
+        for leg in ("FL", "FR", "RL", "RR")
+    )
+    side = write(tmp_path / "side.toml", legs)
+    with pytest.raises(ModelFileError, match=match):
+        load_vehicle_file(model, sidecar=side)
+    write(side, '[[legs]]\nname = "FL"\njoints = []\n')
+    with pytest.raises(ModelFileError, match="joints is empty"):
+        load_vehicle_file(model, sidecar=side)

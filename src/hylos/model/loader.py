@@ -263,6 +263,15 @@ def _legs_from_sidecar(tables: object, source: str) -> list[LegSpec]:
         joints = table["joints"]
         if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
             raise ModelFileError(f"{where}: joints must be a list of joint names")
+        if not joints:
+            raise ModelFileError(f"{where}: joints is empty; list the leg's joints in order")
+        for key in ("roles", "nominal", "speed_limits"):
+            value = table.get(key)
+            if isinstance(value, list) and len(value) != len(joints):
+                raise ModelFileError(
+                    f"{where}: {key} has {len(value)} entries for {len(joints)} joints "
+                    f"({', '.join(joints)}); give one per joint, in the same order"
+                )
         if "roles" in table:
             raw = table["roles"]
             if not isinstance(raw, list):
