@@ -39,7 +39,7 @@ from _common import parse_out, table, write
 
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.mjcf_hylos import hylos_mjcf
-from hylos.sim.mujoco_sim import MujocoSimulation, SimConfig, VideoConfig, make_controller
+from hylos.sim.mujoco import MujocoSimulation, SimConfig, VideoConfig, make_controller
 from hylos.terrain.heightfield import asymmetric_irregular
 
 DURATION = 20.0
@@ -148,7 +148,7 @@ def loop_row(name: str, controller) -> dict:
 def scenario_row(controller: str, name: str = "paper-sim-irregular") -> dict:
     """A built-in scenario as ``hylos simulate`` runs it (scenario adapter, wheel-load filter,
     load balancing), against raw ``mj_step`` on its compiled model."""
-    from hylos.sim.mujoco_engine import build_mujoco_simulation
+    from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation
     from hylos.sim.scenario import load_scenario
 
     sc = load_scenario(name).with_overrides(controller=controller)

@@ -90,7 +90,7 @@ def test_kinematic_api_refuses_a_log_beyond_the_budget(monkeypatch):
 
 
 def test_mujoco_config_refuses_huge_runs():
-    from hylos.sim.mujoco_sim import SimConfig
+    from hylos.sim.mujoco import SimConfig
 
     for kwargs in ({"duration": 1e12}, {"duration": 1e5, "log_rate": 500.0}, {"settle_time": 1e6}):
         with pytest.raises(ResourceLimitError):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hylos.errors import InvalidParameterError
-from hylos.sim.mujoco_terrain import add_terrain, mujoco_ground_height
+from hylos.sim.mujoco.terrain import add_terrain, mujoco_ground_height
 from hylos.terrain.heightfield import (
     ASYMMETRIC_BUMPS,
     MAX_GRID_SIDE,

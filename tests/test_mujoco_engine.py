@@ -11,7 +11,7 @@ import pytest
 from hylos.cli.main import main
 from hylos.errors import ScenarioError
 from hylos.sim.log import STANDARD_CHANNELS
-from hylos.sim.mujoco_engine import run_mujoco
+from hylos.sim.mujoco.scenario_engine import run_mujoco
 from hylos.sim.scenario import (
     BUILTIN_SCENARIOS,
     ENGINES,
@@ -271,7 +271,7 @@ def test_paper_sim_irregular_rigid_tips_over_and_controlled_holds():
 def test_scenario_run_logs_the_same_as_the_reference_loop():
     """paper-sim-irregular (shortened) through the scenario adapter: the optimised loop
     (nstep chunks between log/control events) gives the log of the one-step-per-call loop."""
-    from hylos.sim.mujoco_engine import build_mujoco_simulation, result_to_log
+    from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation, result_to_log
 
     sc = _short("paper-sim-irregular", 1.2)
     logs = []
@@ -295,7 +295,7 @@ def test_tyre_impedance_ramp_removes_single_step_wheel_lifts():
     wheel meets several heightfield triangles it is kicked off the ground for single steps
     (measured: ~3 % of the steps); with the default 0.1 mm ramp the force grows from zero and
     no step has a wheel at <= 0.5 N."""
-    from hylos.sim.mujoco_engine import build_mujoco_simulation
+    from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation
 
     lifted = {}
     for onset in (0.0, 1e-4):

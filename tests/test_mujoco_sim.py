@@ -16,14 +16,7 @@ from hylos.errors import InvalidParameterError, SimulationError
 from hylos.geometry.rotations import platform_to_world
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.mjcf_hylos import hylos_mjcf
-from hylos.sim.mujoco_settings import (
-    ActuatorSettings,
-    ContactSettings,
-    TyreSettings,
-    stable_twist_gain,
-    twist_stiffness,
-)
-from hylos.sim.mujoco_sim import (
+from hylos.sim.mujoco import (
     FaultConfig,
     MujocoSimulation,
     SafetyLimits,
@@ -33,6 +26,13 @@ from hylos.sim.mujoco_sim import (
     attitude_from_up,
     hylos_simulation,
     make_controller,
+)
+from hylos.sim.mujoco.settings import (
+    ActuatorSettings,
+    ContactSettings,
+    TyreSettings,
+    stable_twist_gain,
+    twist_stiffness,
 )
 from hylos.terrain.heightfield import HeightfieldTerrain
 from hylos.terrain.plane import PlaneTerrain
@@ -103,7 +103,7 @@ def test_planar_slope_dynamic_and_quasi_static_forces_agree():
 
 @pytest.mark.parametrize("heading_deg", [0.0, 90.0])
 def test_braked_hylos_holds_on_34deg_without_creep(heading_deg):
-    """Contact settings of hylos.sim.mujoco_settings: creep below 0.2 mm/s on 34 deg."""
+    """Contact settings of hylos.sim.mujoco.settings: creep below 0.2 mm/s on 34 deg."""
     res, _ = _at_rest(math.radians(34), math.radians(heading_deg), duration=3.0)
     sel = res.t >= 1.0
     drift = np.linalg.norm(res.position[sel][-1] - res.position[sel][0])
@@ -463,7 +463,7 @@ def test_library_adapter_passes_wheel_loads_only_with_load_balancing():
     """The adapter hands the sensed loads to the controller when its twist gain is > 0 (the
     loads (40, 20, 20, 40) N give the diagonal imbalance 1/3 by hand); by default (stiff
     contacts, see make_controller) load balancing is off and the loads are not used."""
-    from hylos.sim.mujoco_sim import Measurement
+    from hylos.sim.mujoco import Measurement
 
     m = Measurement(
         t=0.0,

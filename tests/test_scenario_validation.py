@@ -150,7 +150,7 @@ def test_faults_that_can_never_act_are_refused(tmp_path):
 
 
 def test_summary_lists_only_the_faults_that_acted():
-    from hylos.sim.mujoco_sim import FaultConfig
+    from hylos.sim.mujoco import FaultConfig
     from hylos.sim.summary import fired_faults
 
     f = FaultConfig(stuck_joints=("FL_hip",), payload_mass=1.0, start_time=5.0)

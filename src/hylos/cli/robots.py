@@ -61,7 +61,7 @@ def run_export_mjcf(args: argparse.Namespace) -> int:
     out = check_output_file(args.file, force=getattr(args, "force", False))
     text = vehicle_mjcf(args.robot)
     if args.simulation:
-        from hylos.sim.mujoco_sim import build_simulation_model
+        from hylos.sim.mujoco.model_build import build_simulation_model
         from hylos.terrain.plane import PlaneTerrain
 
         vehicle = get_vehicle(args.robot, backend="mujoco")

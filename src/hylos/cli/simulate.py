@@ -1,7 +1,7 @@
 """``hylos simulate SCENARIO``: run a scenario, write its log, figures and summary JSON.
 
 Engines come from :data:`hylos.sim.scenario.ENGINES` (``kinematic``, and ``mujoco`` registered
-by :mod:`hylos.sim.mujoco_engine`, a plugin the scenario module imports), so ``--engine``
+by :mod:`hylos.sim.mujoco.scenario_engine`, a plugin the scenario module imports), so ``--engine``
 accepts whatever is registered when the parser is built. ``--video`` (MP4 rendered headless)
 and ``--viewer`` (interactive MuJoCo window) need the MuJoCo engine.
 
@@ -183,7 +183,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             "--engine mujoco"
         )
     if viewer:
-        from hylos.sim.mujoco_engine import display_available
+        from hylos.sim.mujoco.viewer import display_available
 
         if not display_available():
             raise HylosError(
@@ -246,7 +246,7 @@ def _prepare(sc):
     controller) or, for other engines, the vehicle and terrain (checked, then rebuilt)."""
     if sc.engine == "mujoco":
         os.environ.setdefault("MUJOCO_GL", "egl")
-        from hylos.sim.mujoco_engine import build_mujoco_simulation
+        from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation
 
         return build_mujoco_simulation(sc)
     build_controller(sc, sc.build_vehicle())
@@ -321,7 +321,7 @@ def run_outcome(log) -> dict:
 
 
 def _run_mujoco(sc, out: Path, video: bool, viewer: bool, bar, prepared):
-    from hylos.sim.mujoco_engine import video_config
+    from hylos.sim.mujoco.scenario_engine import video_config
 
     options = prepared[2]
     if not video:
@@ -332,7 +332,8 @@ def _run_mujoco(sc, out: Path, video: bool, viewer: bool, bar, prepared):
 
 
 def _run_mujoco_with(sc, vcfg, viewer: bool, bar, prepared):
-    from hylos.sim.mujoco_engine import open_viewer, run_mujoco
+    from hylos.sim.mujoco.scenario_engine import run_mujoco
+    from hylos.sim.mujoco.viewer import open_viewer
 
     sim = prepared[0]
     if not viewer:

@@ -2,13 +2,7 @@
 
 from hylos.sim.kinematic import KinematicConfig, KinematicSimulator, quasi_static_criteria
 from hylos.sim.log import STANDARD_CHANNELS, LogBuilder, SimLog, read_csv_log
-from hylos.sim.mujoco_settings import (
-    ActuatorSettings,
-    ContactSettings,
-    apply_actuator_settings,
-    apply_contact_settings,
-)
-from hylos.sim.mujoco_sim import (
+from hylos.sim.mujoco import (
     FaultConfig,
     MujocoSimulation,
     SafetyLimits,
@@ -19,7 +13,13 @@ from hylos.sim.mujoco_sim import (
     hylos_simulation,
     make_controller,
 )
-from hylos.sim.mujoco_terrain import add_terrain
+from hylos.sim.mujoco.settings import (
+    ActuatorSettings,
+    ContactSettings,
+    apply_actuator_settings,
+    apply_contact_settings,
+)
+from hylos.sim.mujoco.terrain import add_terrain
 from hylos.sim.scenario import (
     BUILTIN_SCENARIOS,
     ENGINES,

@@ -1,6 +1,6 @@
 """The MuJoCo engine's on-line safety margin, compiled with numba.
 
-:meth:`hylos.sim.mujoco_sim.MujocoSimulation.true_margin` checks the tip-over criterion at
+:meth:`hylos.sim.mujoco.engine.MujocoSimulation.true_margin` checks the tip-over criterion at
 every control tick: m_s = min over the support axes of the force-angle (Eq. 10, with the
 tip-over angles of Eq. 9 for the gravity force at the COM), from MuJoCo's own state: the true
 disk contact points below the wheel centres (DESIGN slip 7), the whole vehicle's COM and

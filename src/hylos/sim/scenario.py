@@ -14,7 +14,7 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
                   posture [3 + n numbers: roll, pitch (rad), z_g, x_i (m)] (fixed);
                   twist_gain [m/s] (load balancing k_w of hylos.control.load_balance, both
                   engines; omitted: the library default on the kinematic engine, the
-                  stability-rule gain on MuJoCo, see hylos.sim.mujoco_engine);
+                  stability-rule gain on MuJoCo, see hylos.sim.mujoco.scenario_controller);
                   twist_integral_time [s] (integral action of the load balancing, 0: off),
                   twist_integral_limit [m/s] (its clamp)
     [sim]         engine ["kinematic"], dt [0.01 s], log_hz [20], contact_tolerance [0.001 m]
@@ -27,7 +27,8 @@ heightmap path relative to the scenario file); add one with :func:`register_terr
 live in :data:`ENGINES` (name -> runner ``(scenario) -> SimLog``). Engine-specific sections
 (e.g. ``[mujoco]``) are declared with :func:`register_section` (with a validator) and kept,
 validated, in :attr:`Scenario.extra`. The modules of :data:`PLUGINS`
-(:mod:`hylos.sim.mujoco_engine`: engine ``mujoco``, heightfield terrain types, ``[mujoco]``)
+(:mod:`hylos.sim.mujoco.scenario_engine`: engine ``mujoco``, heightfield terrain types,
+``[mujoco]``)
 are imported before the first scenario is parsed (:func:`load_plugins`).
 
 Built-in scenarios (:data:`BUILTIN_SCENARIOS`) are the TOML files of ``hylos/sim/data``:
@@ -130,7 +131,7 @@ EXTRA_SECTIONS: set[str] = set()
 SECTION_VALIDATORS: dict[str, Callable[[dict[str, Any], str], dict[str, Any]]] = {}
 #: modules imported (if importable) before a scenario is parsed: they register engines,
 #: terrain types and sections.
-PLUGINS = ("hylos.sim.mujoco_engine",)
+PLUGINS = ("hylos.sim.mujoco.scenario_engine",)
 _plugins_loaded = False
 
 

@@ -1,0 +1,188 @@
+"""A MuJoCo run as a scenario log: :class:`~hylos.sim.mujoco.result.SimResult` turned into the
+standard channels of :data:`~hylos.sim.log.STANDARD_CHANNELS` (:func:`result_to_log`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hylos.sim.log import SimLog, standard_labels
+from hylos.sim.mujoco.scenario_controller import ScenarioControllerAdapter
+from hylos.sim.mujoco.scenario_options import ENGINE_NAME
+from hylos.sim.summary import fired_faults
+
+#: a wheel whose sensed normal force is below this [N] counts as off the ground in the log.
+CONTACT_FORCE_THRESHOLD = 0.5
+
+
+def _plane_normal(points: np.ndarray) -> np.ndarray:
+    c = points - points.mean(axis=-2, keepdims=True)
+    _, _, vt = np.linalg.svd(c, full_matrices=False)
+    n = vt[..., -1, :]
+    return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
+
+
+def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimLog:
+    """The standard channels of a MuJoCo run (see :data:`~hylos.sim.log.STANDARD_CHANNELS`).
+
+    From the run's samples: contact forces of the ground on each wheel in the contact frames
+    (t_i = sigma_i x n_i / |sigma_i x n_i|, l_i = n_i x t_i, n_i the terrain normal below the
+    wheel, sigma_i the wheel axis from the joints and the platform attitude); traction ratios
+    (Eq. 11), tip-over angles (Eq. 10, true contact points and COM, gravity) and Phi (Eq. 12);
+    the posture vector (Eq. 15) from the true contacts; the ground's equivalent attitude (the
+    average plane of the contacts, Fig. 14); controller outputs held from their tick.
+    """
+    from hylos.analysis import axis_names
+    from hylos.criteria.objective import objective
+    from hylos.criteria.stability import tipover_angles
+    from hylos.criteria.traction import traction_ratios
+    from hylos.geometry.rotations import platform_to_world
+    from hylos.kinetostatics.statics import GRAVITY
+    from hylos.model.vehicle import POSTURE, STEERING, WHEEL
+    from hylos.posture.placement import attitude_on_normal
+    from hylos.posture.vector import posture_from_contacts, posture_names
+
+    v = sim.vehicle
+    k = len(res.t)
+    R = platform_to_world(res.yaw, res.pitch, res.roll)  # (k, 3, 3), gravity is vertical
+    chain = v.chain(res.q)
+    sigma = np.einsum("kij,knj->kni", R, chain.wheel_axis)
+    pts = res.contact_points
+    normals = sim.terrain.normal(pts[..., :2])
+    t_dir = np.cross(sigma, normals)
+    t_dir /= np.linalg.norm(t_dir, axis=-1, keepdims=True)
+    l_dir = np.cross(normals, t_dir)
+    F = res.wheel_force
+    force = np.stack(
+        [np.sum(F * t_dir, -1), np.sum(F * l_dir, -1), np.sum(F * normals, -1)], axis=-1
+    )
+    rho = traction_ratios(force)
+    mass = float(sim._mass)
+    g = np.array([0.0, 0.0, -GRAVITY * mass])
+    theta = tipover_angles(pts, res.com, np.broadcast_to(g, (k, 3)), v.support_cycle)
+    phi = objective(theta, rho)
+    r = np.einsum("kji,knj->kni", R, pts - res.position[:, None, :])
+    p = posture_from_contacts(res.roll, res.pitch, _R(r))
+    gp, gr = attitude_on_normal(_plane_normal(pts), res.yaw)
+    gap = normals[..., 2] * (pts[..., 2] - sim.terrain.height(pts[..., :2]))
+    in_contact = force[..., 2] > CONTACT_FORCE_THRESHOLD
+    steer = v.role_mask(STEERING)
+    rate = v.role_mask(POSTURE) | v.role_mask(WHEEL)
+    qdot = np.where(rate, res.command, 0.0)
+    if k > 1:
+        qdot = np.where(steer, np.gradient(res.q, res.t, axis=0), qdot)
+    steering_cmd = np.stack(
+        [res.command[:, i, int(np.argmax(steer[i]))] for i in range(v.n_legs)], axis=-1
+    )
+    # controller outputs, held from the last tick at or before each sample
+    ticks = adapter.ticks
+    m = 3 + v.n_legs
+    if ticks:
+        tt = np.array([tk.t for tk in ticks])
+        idx = np.clip(np.searchsorted(tt, res.t, side="right") - 1, 0, len(ticks) - 1)
+        # a sample logged at a tick's instant precedes that tick's command
+        p_target = np.stack([ticks[i].p_target for i in idx])
+        scale = np.array([ticks[i].scale for i in idx])
+        sat = np.array([ticks[i].speed_saturated for i in idx])
+        jl = np.stack([ticks[i].joint_limited for i in idx])
+        sl = np.stack([ticks[i].steering_limited for i in idx])
+    else:
+        p_target = np.zeros((k, m))
+        scale, sat = np.ones(k), np.zeros(k, dtype=bool)
+        jl = np.zeros((k,) + v.joint_roles.shape, dtype=bool)
+        sl = np.zeros((k, v.n_legs), dtype=bool)
+    legs = tuple(v.leg_names)
+    joints = tuple(name for leg in v.joint_names for name in leg)
+    channels = {
+        "time": res.t,
+        "position": res.position,
+        "yaw": res.yaw,
+        "pitch": res.pitch,
+        "roll": res.roll,
+        "ground_pitch": gp,
+        "ground_roll": gr,
+        "q": res.q,
+        "qdot": qdot,
+        "steering_cmd": steering_cmd,
+        "p": p,
+        "p_target": p_target,
+        "in_contact": in_contact,
+        "gap": gap,
+        "force": force,
+        "rho": rho,
+        "theta": theta,
+        "margin": res.margin,
+        "phi": phi,
+        "speed_scale": scale,
+        "speed_saturated": sat,
+        "joint_limited": jl,
+        "steering_limited": sl,
+        # MuJoCo's own
+        "roll_measured": res.roll_measured,
+        "pitch_measured": res.pitch_measured,
+        "force_world": res.wheel_force,
+        "contact_point": pts,
+        "com": res.com,
+    }
+    labels = {
+        **standard_labels(v),
+        "force_world": (legs, ("x", "y", "z")),
+        "contact_point": (legs, ("x", "y", "z")),
+        "com": (("x", "y", "z"),),
+    }
+    inner = adapter.inner
+    summary_extra = {
+        "tipped_over": bool(res.tipped_over),
+        "tipped_over_reason": res.reason,
+        "ground_contact_lost": bool(res.ground_contact_lost),
+        "valid": not res.ground_contact_lost,
+        # faults that acted before the run ended (a tip-over before start_time: none of the timed)
+        "faults_active": fired_faults(sim.config.faults, res.sim_time)[0],
+        "faults_never_acted": fired_faults(sim.config.faults, res.sim_time)[1],
+        "warnings": list(res.warnings),
+        "loop_wall_time_s": res.wall_time,
+        "loop_real_time_factor": res.real_time_factor,
+        "physics_steps": res.physics_steps,
+        "timestep_s": res.timestep,
+        "video_frames": res.video_frames,
+        "controller_implementation": "library" if adapter._library else "simple",
+        "twist_gain_m_per_s": getattr(adapter, "twist_gain", None),
+        "twist_gain_source": getattr(adapter, "twist_gain_source", None),
+        "wheel_load_filter": sim.config.sensors.wheel_load_filter,
+    }
+    meta = {
+        "engine": ENGINE_NAME,
+        "vehicle": v.name,
+        "backend": v.backend,
+        "terrain": sim.terrain.describe(),
+        "dt": res.timestep,
+        "control_rate_hz": sim.config.control_rate,
+        "controller_mode": getattr(inner, "mode", "posture")
+        if adapter._library
+        else res.controller,
+        "target": adapter.name,
+        "leg_names": list(legs),
+        "joint_names": list(joints),
+        "axis_names": list(axis_names(v)),
+        "posture_names": list(posture_names(legs)),
+        "stability_method": "force-angle",
+        "contact_model": f"MuJoCo {sim.config.wheel_collision} wheels",
+        "wall_time_s": res.wall_time,
+        "wall_time_per_run_s": res.wall_time,
+        "summary_extra": summary_extra,
+    }
+    if adapter._library:
+        meta["controller_mode"] = inner.mode
+        meta["gains"] = inner.K.tolist()
+        meta["normals"] = inner.normals
+    else:
+        meta["controller_mode"] = "posture" if res.controller != "none" else "none"
+    if sc is not None:
+        meta.update(scenario=sc.name, scenario_source=sc.source, seed=sc.seed)
+    return SimLog(channels=channels, labels=labels, meta=meta)
+
+
+class _R:
+    """Minimal stand-in for ContactGeometry in :func:`posture_from_contacts` (only ``r``)."""
+
+    def __init__(self, r: np.ndarray) -> None:
+        self.r = r

@@ -1,0 +1,80 @@
+"""Pictures of a MuJoCo scenario: a still frame rendered headless (:func:`render_still`) and the
+interactive viewer (:func:`open_viewer`), refused with one line when there is no display."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hylos.errors import HylosError
+
+
+def render_still(
+    sc,
+    path: str | Path,
+    *,
+    at_time: float | None = None,
+    width: int = 480,
+    height: int = 320,
+    distance: float = 2.0,
+    azimuth: float = 150.0,
+    elevation: float = -22.0,
+) -> Path:
+    """Run ``sc`` for ``at_time`` seconds (default its duration) and save one rendered frame
+    (PNG, headless) of the robot at that instant."""
+    import imageio.v3 as iio
+    import mujoco
+
+    from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation
+    from hylos.sim.mujoco.video import ensure_headless_gl
+
+    if at_time is not None:
+        sc = sc.with_overrides(duration=float(at_time))
+    sim, adapter, options = build_mujoco_simulation(sc)
+    sim.run()
+    ensure_headless_gl()
+    m = sim.model
+    m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
+    m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+    renderer = mujoco.Renderer(m, height, width)
+    try:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
+        cam.lookat[:] = sim.data.xpos[sim.map.platform_body]
+        renderer.update_scene(sim.data, camera=cam)
+        img = renderer.render()
+    finally:
+        renderer.close()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    iio.imwrite(path, img, optimize=True)
+    return path
+
+
+def display_available() -> bool:
+    """True when an interactive window can be opened (X11/Wayland display, macOS, Windows)."""
+    import os
+    import sys
+
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def open_viewer(sim):
+    """An interactive passive ``mujoco.viewer`` on the simulation; a clear HylosError when no
+    display is available (never a traceback)."""
+    if not display_available():
+        raise HylosError(
+            "--viewer needs a display, and none is available (DISPLAY and WAYLAND_DISPLAY are "
+            "unset); run without --viewer, or use --video to render an MP4 headless"
+        )
+    try:
+        import mujoco.viewer
+
+        return mujoco.viewer.launch_passive(sim.model, sim.data)
+    except Exception as exc:  # GLFW/display failures come in many types
+        raise HylosError(
+            f"--viewer could not open a window ({type(exc).__name__}: {exc}); use --video "
+            "to render an MP4 headless"
+        ) from None
