@@ -218,6 +218,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         f"mean {summary['margin_mean_rad']:.3f} min {summary['margin_min_rad']:.3f} rad; "
         f"{tipped}; outputs in {run.path}"
     )
+    for note in summary.get("notes", ()):  # what the engine chose: friction, actuators
+        print(f"  {note}")
     return 0
 
 

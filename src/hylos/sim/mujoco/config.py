@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from hylos.errors import InvalidParameterError
 from hylos.limits import check_run_size
+from hylos.sim.mujoco.actuators import ACTUATOR_SOURCES
 from hylos.sim.mujoco.settings import ActuatorSettings, ContactSettings, TyreSettings
 
 WHEEL_COLLISIONS = ("sphere", "cylinder")
@@ -171,7 +172,8 @@ class SimConfig:
     tyre: compliant tyres (:class:`~hylos.sim.mujoco.settings.TyreSettings`), None: MuJoCo's
     stiff contacts of ``contact``;
     settle_time [s]: braked rest before t = 0 (not logged); speed_ramp [s]: time to reach the
-    speed; seed: sensor noise.
+    speed; seed: sensor noise; actuators: gains of the tuned servos; actuator_source: "auto",
+    "model" or "tuned", which actuators drive the joints (:mod:`hylos.sim.mujoco.actuators`).
     """
 
     duration: float = 5.0
@@ -190,6 +192,7 @@ class SimConfig:
     actuators: ActuatorSettings = field(default_factory=ActuatorSettings)
     wheel_collision: str = "sphere"
     tyre: TyreSettings | None = None
+    actuator_source: str = "auto"
 
     def __post_init__(self) -> None:
         for label in ("duration", "control_rate", "log_rate"):
@@ -205,6 +208,11 @@ class SimConfig:
         check_run_size(
             self.duration, self.contact.timestep, self.log_rate, settle_time=self.settle_time
         )  # hylos.limits: steps and log rows bounded before anything is allocated
+        if self.actuator_source not in ACTUATOR_SOURCES:
+            raise InvalidParameterError(
+                f"actuator_source {self.actuator_source!r}; choose one of "
+                f"{', '.join(ACTUATOR_SOURCES)}"
+            )
         if self.wheel_collision not in WHEEL_COLLISIONS:
             raise InvalidParameterError(
                 f"wheel_collision {self.wheel_collision!r}; choose one of "

@@ -50,7 +50,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from hylos.errors import InvalidParameterError, SimulationError
+from hylos.errors import InvalidParameterError, SimulationError, UnreachablePostureError
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle
 from hylos.posture.placement import Pose, place_on_terrain
 from hylos.sim.margin_jit import compiled_margin, margin_kernel
@@ -87,7 +87,12 @@ class MujocoSimulation:
     terrain : a HeightfieldTerrain or PlaneTerrain (the same object serves the analysis).
     config : run settings.
     controller : a :class:`Controller`, or a mode name ("none", "suboptimal", "optimal").
-    platform_body : name of the platform body in the MJCF.
+    platform_body : name of the platform body in the MJCF; default: the vehicle's
+        (:func:`~hylos.sim.mujoco.model_build.platform_body_name`, e.g. a URDF's ``base_link``).
+
+    The vehicle's nominal posture, and the initial joint values of every run, must lie within
+    the joint limits (the vehicle's and the MJCF's): MuJoCo would push a joint outside them back
+    to the limit in the first steps; :class:`~hylos.errors.UnreachablePostureError` instead.
     """
 
     def __init__(
@@ -98,7 +103,7 @@ class MujocoSimulation:
         config: SimConfig | None = None,
         controller: Controller | str = "none",
         *,
-        platform_body: str = "platform",
+        platform_body: str | None = None,
     ) -> None:
         self.config = cfg = config if config is not None else SimConfig()
         self.vehicle = vehicle
@@ -132,6 +137,7 @@ class MujocoSimulation:
             wheel_collision=cfg.wheel_collision,
             faults=faults,
             tyre=cfg.tyre,
+            actuator_source=cfg.actuator_source,
         )
         self.data = mujoco.MjData(self.model)
         self.controller: Controller = (
@@ -173,6 +179,7 @@ class MujocoSimulation:
         self._qpos_valid = self.map.joint_qpos[self._valid]
         self._mass = float(np.sum(self.model.body_mass[self.map.root_body :]))
         self.pose0: Pose | None = None
+        self.check_within_limits(vehicle.q_nominal, "nominal posture")
         #: initial clearance of the wheels along the platform z axis [m] (0: touching)
         self._lift = 0.0
         #: tests only: step one physics step per call, log from mjData at each sample and sum
@@ -185,21 +192,23 @@ class MujocoSimulation:
         """Place the vehicle (joint values q0, default nominal) on the terrain at rest."""
         v, cfg, m, d = self.vehicle, self.config, self.model, self.data
         q0 = v.q_nominal if q0 is None else v.check_q(q0)
+        self.check_within_limits(q0, "initial configuration")
         self._resets += 1
         pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
         mujoco.mj_resetData(m, d)
         fq = self.map.free_qpos
         R = pose.rotation
-        # the platform body frame is the platform frame (origin G), wheels touching the ground
-        d.qpos[fq : fq + 3] = pose.position + self._lift * pose.rotation[..., :, 2]
-        d.qpos[fq + 3 : fq + 7] = _quat_from_matrix(R)
         qa = self.map.joint_qpos
         d.qpos[qa[self._valid]] = q0[self._valid]
+        # the platform body frame is the platform frame (origin G), wheels touching the ground;
+        # the free joint moves the root body, which may sit elsewhere (REP-105: base_footprint)
+        p_root, R_root = self._root_pose(pose.position, R)
+        d.qpos[fq : fq + 3] = p_root + self._lift * R[..., :, 2]
+        d.qpos[fq + 3 : fq + 7] = _quat_from_matrix(R_root)
         for a in range(m.nu):
             adr = m.actuator_actadr[a]
-            jq = m.jnt_qposadr[m.actuator_trnid[a, 0]]
-            if adr >= 0:
-                d.act[adr] = d.qpos[jq]
+            if adr >= 0 and m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+                d.act[adr] = d.qpos[m.jnt_qposadr[m.actuator_trnid[a, 0]]]
         act = self.map.actuator
         steer = v.role_mask(STEERING) & (act >= 0)
         d.ctrl[act[steer]] = q0[steer]
@@ -207,6 +216,44 @@ class MujocoSimulation:
         self.pose0 = pose
         self._normals_key = None
         return pose
+
+    def _root_pose(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) of the root body that put the platform body at (p, R) [m],
+        world, at the joint values in ``data.qpos`` (the root itself when it is the platform)."""
+        mp, m, d = self.map, self.model, self.data
+        if mp.platform_body == mp.root_body:
+            return p, R
+        fq = mp.free_qpos
+        d.qpos[fq : fq + 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+        mujoco.mj_kinematics(m, d)
+        R_rp = d.xmat[mp.platform_body].reshape(3, 3)  # the platform in the root frame
+        p_rp = d.xpos[mp.platform_body].copy()
+        R_root = R @ R_rp.T
+        return p - R_root @ p_rp, R_root
+
+    def check_within_limits(self, q: np.ndarray, what: str) -> None:
+        """Raise :class:`~hylos.errors.UnreachablePostureError` if a joint of ``q`` (n_legs,
+        n_joints) is outside its limits: the vehicle's and the compiled model's (the tighter)."""
+        v, m = self.vehicle, self.model
+        for i, j in np.argwhere(self._valid):
+            k = int(m.dof_jntid[self.map.joint_dof[i, j]])
+            lo, hi = float(v.q_lower[i, j]), float(v.q_upper[i, j])
+            if m.jnt_limited[k]:
+                lo, hi = max(lo, float(m.jnt_range[k, 0])), min(hi, float(m.jnt_range[k, 1]))
+            value = float(q[i, j])
+            if lo - 1e-9 <= value <= hi + 1e-9:
+                continue
+            if m.jnt_type[k] == mujoco.mjtJoint.mjJNT_SLIDE:
+                text = f"{value:.4f} m outside its limits [{lo:.4f}, {hi:.4f}] m"
+            else:
+                text = (
+                    f"{value:.4f} rad ({math.degrees(value):.2f} deg) outside its limits "
+                    f"[{lo:.4f}, {hi:.4f}] rad"
+                )
+            raise UnreachablePostureError(
+                f"{what} of {v.name!r}: leg {v.leg_names[i]} joint {v.joint_names[i][j]!r} = "
+                f"{text}; MuJoCo would push it to the limit. Give joint values within the limits"
+            )
 
     def wheel_terrain_normals(self) -> np.ndarray:
         """(n, 3) world terrain normals below the wheel centres at the current state, read-only

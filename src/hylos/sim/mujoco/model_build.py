@@ -10,7 +10,8 @@ import mujoco
 import numpy as np
 
 from hylos.errors import InvalidParameterError, SimulationError
-from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle
+from hylos.model.vehicle import INERT, POSTURE, STEERING, WHEEL, Vehicle
+from hylos.sim.mujoco.actuators import ActuatorChoice, choose_actuators
 from hylos.sim.mujoco.config import FaultConfig
 from hylos.sim.mujoco.settings import (
     ActuatorSettings,
@@ -21,6 +22,39 @@ from hylos.sim.mujoco.settings import (
 )
 from hylos.sim.mujoco.terrain import add_terrain
 from hylos.terrain.base import Terrain
+
+#: the roles of the joints the engine drives (every other non-inert joint is passive: free)
+DRIVEN = (POSTURE, STEERING, WHEEL)
+#: the platform body of vehicles that do not name one (the MJCF of hylos.model.mjcf_hylos)
+DEFAULT_PLATFORM_BODY = "platform"
+
+
+def platform_body_name(vehicle: Vehicle) -> str:
+    """The MJCF body whose frame is the vehicle's platform frame: the one the loader found
+    (``MujocoVehicle.spec.platform``, e.g. a URDF's ``base_link``, REP-105), else
+    :data:`DEFAULT_PLATFORM_BODY` (the body of :func:`hylos.model.mjcf_hylos.hylos_mjcf`)."""
+    for attr in ("platform_body_name", "platform_name"):
+        name = getattr(vehicle, attr, None)
+        if isinstance(name, str) and name:
+            return name
+    name = getattr(getattr(vehicle, "spec", None), "platform", None)
+    return name if isinstance(name, str) and name else DEFAULT_PLATFORM_BODY
+
+
+def friction_statement(vehicle: Vehicle) -> tuple[float, str]:
+    """(friction coefficient, where it comes from) of the wheels on the ground, as the engines
+    use it (``vehicle.friction``); the source from the vehicle's ``friction_source`` when it
+    says, else from how it was built."""
+    mu = float(vehicle.friction)
+    said = getattr(vehicle, "friction_source", None)
+    if isinstance(said, str) and said:
+        return mu, said
+    spec = getattr(vehicle, "spec", None)
+    if spec is None:
+        return mu, "vehicle parameters"
+    if getattr(spec, "friction", None) is not None:
+        return mu, "sidecar"
+    return mu, "the model file's wheel geoms (MuJoCo's default 1 where the file gives none)"
 
 
 @dataclass(frozen=True)
@@ -45,6 +79,12 @@ class ModelMap:
     wheel_axes_adr: np.ndarray
     platform_axes_adr: int
     com_adr: int
+    #: sensordata address of the platform body's origin (world) [m]
+    platform_pos_adr: int = -1
+    #: name of the platform body (:func:`platform_body_name`)
+    platform_name: str = DEFAULT_PLATFORM_BODY
+    #: which actuator drives each joint (:mod:`hylos.sim.mujoco.actuators`)
+    actuators: ActuatorChoice | None = None
 
 
 _AXIS_SENSORS = (
@@ -83,6 +123,20 @@ def _root_body_name(spec: mujoco.MjSpec, body: str) -> str:
     return b.name
 
 
+def _ground_only_collisions(spec: mujoco.MjSpec, root: str) -> None:
+    """The vehicle's colliding geoms touch the ground but not each other (``contype = 1,
+    conaffinity = 0``; the terrain has both 1), as in the kinetostatic model: a URDF's geoms
+    all collide with each other in MuJoCo, and a wheel then pushes on its own leg."""
+    for g in spec.geoms:
+        if not (g.contype or g.conaffinity):
+            continue
+        b = g.parent
+        while b is not None and b.name != root and b.name != "world":
+            b = b.parent
+        if b is not None and b.name == root:
+            g.contype, g.conaffinity = 1, 0
+
+
 def _collision_wheel_geoms(spec: mujoco.MjSpec, body_name: str) -> list:
     body = spec.body(body_name)
     return [g for g in body.geoms if g.contype or g.conaffinity]
@@ -93,37 +147,56 @@ def build_simulation_model(
     xml: str,
     terrain: Terrain,
     *,
-    platform_body: str = "platform",
+    platform_body: str | None = None,
     contact: ContactSettings | None = None,
     actuators: ActuatorSettings | None = None,
     wheel_collision: str = "sphere",
     faults: FaultConfig | None = None,
     tyre: TyreSettings | None = None,
+    actuator_source: str = "auto",
 ) -> tuple[mujoco.MjModel, ModelMap, mujoco.MjSpec]:
-    """Compile the vehicle on the terrain with Hylos-like actuators, sensors and settings.
+    """Compile the vehicle on the terrain with its actuators, sensors and settings.
 
     ``vehicle`` gives the joint names and roles, wheel radii and speed limits; ``xml`` is its
-    MJCF (joint names as in ``vehicle.joint_names``). Returns (model, map, spec).
+    MJCF (joint names as in ``vehicle.joint_names``); ``platform_body`` defaults to the
+    vehicle's (:func:`platform_body_name`); ``actuator_source`` chooses the model's own
+    actuators or the tuned servos (:mod:`hylos.sim.mujoco.actuators`). Returns (model, map,
+    spec).
     """
     faults = faults if faults is not None else FaultConfig()
+    if platform_body is None:
+        platform_body = platform_body_name(vehicle)
     spec = mujoco.MjSpec.from_string(xml)
+    if spec.body(platform_body) is None:
+        bodies = sorted(b.name for b in spec.bodies if b.name and b.name != "world")
+        raise InvalidParameterError(
+            f"platform body {platform_body!r} is not in the model of {vehicle.name!r}; its "
+            f"bodies are: {', '.join(bodies[:40])}"
+        )
+    _ground_only_collisions(spec, _root_body_name(spec, platform_body))
     friction = float(vehicle.friction)
     add_terrain(spec, terrain, friction=friction)
     names = vehicle.joint_names
     roles = vehicle.joint_roles
     joints = {j.name for j in spec.joints}
-    pairs, limits = [], {}
+    pairs, limits, passive = [], {}, []
     for i in range(vehicle.n_legs):
         for j in range(vehicle.n_joints):
-            if roles[i, j] in (POSTURE, STEERING, WHEEL):
-                if names[i][j] not in joints:
-                    raise InvalidParameterError(
-                        f"joint {names[i][j]!r} of {vehicle.name!r} is not in the MJCF; its "
-                        f"joints are: {', '.join(sorted(joints))}"
-                    )
+            if roles[i, j] == INERT:
+                continue
+            if names[i][j] not in joints:
+                raise InvalidParameterError(
+                    f"joint {names[i][j]!r} of {vehicle.name!r} is not in the MJCF; its "
+                    f"joints are: {', '.join(sorted(joints))}"
+                )
+            if roles[i, j] in DRIVEN:
                 pairs.append((names[i][j], str(roles[i, j])))
                 limits[names[i][j]] = float(vehicle.qdot_max[i, j])
-    apply_actuator_settings(spec, pairs, limits, actuators)
+            elif names[i][j] not in passive:  # a passive joint may be shared by legs
+                passive.append(names[i][j])
+    choice = choose_actuators(spec, pairs, passive, xml, actuator_source)
+    tuned = set(choice.tuned)
+    apply_actuator_settings(spec, [p for p in pairs if p[0] in tuned], limits, actuators)
     # wheels: collision geom and contact sensor
     wheel_joint = {i: names[i][int(np.argmax(roles[i] == WHEEL))] for i in range(vehicle.n_legs)}
     body_of = {}
@@ -166,10 +239,8 @@ def build_simulation_model(
             objname=gname,
             intprm=[3, 3, 1],  # data found|force, reduce netforce, num 1
         )
-    if spec.body(platform_body) is None:
-        raise InvalidParameterError(f"platform body {platform_body!r} is not in the model")
     _add_log_sensors(spec, vehicle, [body_of[wheel_joint[i]] for i in range(vehicle.n_legs)])
-    _add_frame_sensors(spec, "platform_log", platform_body, position=False)
+    _add_frame_sensors(spec, "platform_log", platform_body, position=True)
     root_name = _root_body_name(spec, platform_body)
     spec.add_sensor(
         name="vehicle_com_log",
@@ -231,14 +302,18 @@ def build_simulation_model(
     qadr = np.full(shape, -1)
     dadr = np.full(shape, -1)
     act = np.full(shape, -1)
-    act_of_joint = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)}
+    act_of_joint = {
+        int(model.actuator_trnid[a, 0]): a
+        for a in range(model.nu)
+        if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+    }
     for i in range(shape[0]):
         for j in range(shape[1]):
-            if roles[i, j] in (POSTURE, STEERING, WHEEL):
+            if roles[i, j] != INERT:  # driven and passive joints (these have no actuator)
                 k = jid(names[i][j])
                 qadr[i, j] = model.jnt_qposadr[k]
                 dadr[i, j] = model.jnt_dofadr[k]
-                act[i, j] = act_of_joint.get(k, -1)
+                act[i, j] = act_of_joint.get(k, -1) if roles[i, j] in DRIVEN else -1
     wb = np.array([model.jnt_bodyid[jid(wheel_joint[i])] for i in range(vehicle.n_legs)], dtype=int)
     wg = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in wheel_geom_names])
     sadr = np.array(
@@ -283,5 +358,8 @@ def build_simulation_model(
         wheel_axes_adr=wheel_axes_adr,
         platform_axes_adr=platform_axes_adr,
         com_adr=sadr_of("vehicle_com_log"),
+        platform_pos_adr=sadr_of("platform_log_pos"),
+        platform_name=platform_body,
+        actuators=choice,
     )
     return model, mapping, spec

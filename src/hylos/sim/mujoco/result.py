@@ -4,7 +4,7 @@ attitude convention its roll and pitch use (:func:`attitude_from_up`)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -53,6 +53,12 @@ class SimResult:
     #: the safety monitor stopped the run: too few wheels on the ground (see SafetyLimits);
     #: the run is not valid as a vehicle on wheels, ``reason`` says why
     ground_contact_lost: bool = False
+    #: wheel-ground friction coefficient of the run and where it comes from
+    friction: float = math.nan
+    friction_source: str = ""
+    #: which actuators drove the joints (:meth:`~hylos.sim.mujoco.actuators.ActuatorChoice.
+    #: to_dict`: source, model, tuned, passive, removed)
+    actuators: dict = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:
@@ -111,6 +117,9 @@ class SimResult:
             "timestep_s": self.timestep,
             "warnings": list(self.warnings),
             "video_frames": self.video_frames,
+            "friction": self.friction,
+            "friction_source": self.friction_source,
+            "actuators": self.actuators,
         }
 
 

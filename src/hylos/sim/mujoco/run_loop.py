@@ -19,6 +19,7 @@ from hylos.kinetostatics.statics import GRAVITY
 from hylos.sim.ground_contact import INVALID, GroundContactMonitor
 from hylos.sim.mujoco.controllers import RigidController
 from hylos.sim.mujoco.engine import _CAPACITY
+from hylos.sim.mujoco.model_build import friction_statement
 from hylos.sim.mujoco.result import SimResult, attitude_from_up
 from hylos.sim.mujoco.video import VideoConfig, open_video
 
@@ -294,9 +295,9 @@ def run_simulation(
     xmat = axes.swapaxes(-1, -2).reshape(k, nb, 9)  # the axes are the columns of xmat
     pmat = sens[:, pa : pa + 9].reshape(k, 3, 3).swapaxes(-1, -2)
     com = sens[:, mp.com_adr : mp.com_adr + 3]
+    position = sens[:, mp.platform_pos_adr : mp.platform_pos_adr + 3]  # the platform body's
     wall = time.perf_counter() - wall0
     # --- post-processing, vectorised over the log -------------------------------------------
-    fq = sim.map.free_qpos
     qpos = log_qpos[s]
     q = np.zeros((k, nl, nj))
     q[:, sim._valid] = qpos[:, qa[sim._valid]]
@@ -314,13 +315,14 @@ def run_simulation(
     for kind in _CAPACITY:
         if d.warning[kind].number > 0:
             warnings.append(f"{mujoco.mjtWarning(kind).name} x{d.warning[kind].number}")
+    friction, friction_source = friction_statement(v)
     target_pitch = float(getattr(sim.controller, "pitch_target", 0.0))
     return SimResult(
         vehicle=v.name,
         leg_names=tuple(v.leg_names),
         controller=sim.controller.name,
         t=log_t[s].copy(),
-        position=qpos[:, fq : fq + 3].copy(),
+        position=position.copy(),
         roll=roll,
         pitch=pitch,
         yaw=yaw,
@@ -345,4 +347,7 @@ def run_simulation(
         roll_target=0.0,
         pitch_target=target_pitch if sim.controller.name != "none" else 0.0,
         video_frames=frames_written,
+        friction=friction,
+        friction_source=friction_source,
+        actuators=mp.actuators.to_dict() if mp.actuators is not None else {},
     )

@@ -36,7 +36,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hylos.errors import InvalidParameterError, ScenarioError
+from hylos.errors import InvalidParameterError, ScenarioError, UnreachablePostureError
+from hylos.model.vehicle import POSTURE
 from hylos.sim.log import SimLog
 from hylos.sim.mujoco.scenario_controller import (
     ScenarioControllerAdapter,
@@ -128,6 +129,7 @@ def sim_config(sc, options: dict[str, Any]):
             ),
             contact=ContactSettings(timestep=dt, solref=(max(0.004, 2 * dt), 1.0)),
             wheel_collision=options["wheel_collision"],
+            actuator_source=options["actuators"],
             tyre=TyreSettings(
                 stiffness=options["tyre_stiffness"],
                 damping_ratio=options["tyre_damping_ratio"],
@@ -148,13 +150,21 @@ def build_mujoco_simulation(sc):
 
     options = mujoco_options(sc)
     vehicle = sc.build_vehicle()
+    if sc.controller != "none" and not vehicle.role_mask(POSTURE).any():
+        raise ScenarioError(
+            f"{sc.source}: controller {sc.controller!r}: {vehicle.name!r} has no posture joints, "
+            'so there is no posture to control; use [controller] type = "none" (rigid)'
+        )
     terrain = mujoco_terrain(sc, sc.build_terrain(), options)
     adapter = build_scenario_controller(sc, vehicle, options)
     config = sim_config(sc, options)
+    xml = getattr(vehicle, "xml", None) or vehicle_mjcf(sc.vehicle)
     try:
-        sim = MujocoSimulation(vehicle, vehicle_mjcf(sc.vehicle), terrain, config, adapter)
+        sim = MujocoSimulation(vehicle, xml, terrain, config, adapter)
     except InvalidParameterError as exc:
         raise ScenarioError(f"{sc.source}: [mujoco] {exc}") from None
+    except UnreachablePostureError as exc:
+        raise UnreachablePostureError(f"{sc.source}: {exc}") from None
     adapter.attach(sim)
     return sim, adapter, options
 

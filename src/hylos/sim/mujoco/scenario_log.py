@@ -21,6 +21,16 @@ def _plane_normal(points: np.ndarray) -> np.ndarray:
     return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
 
 
+def run_notes(res, sim) -> list[str]:
+    """What the run used that the user did not necessarily choose: the friction and its
+    source, which actuators drove the joints (one line each)."""
+    notes = [f"friction {res.friction:g} ({res.friction_source})"]
+    choice = sim.map.actuators
+    if choice is not None:
+        notes.append(choice.describe())
+    return notes
+
+
 def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimLog:
     """The standard channels of a MuJoCo run (see :data:`~hylos.sim.log.STANDARD_CHANNELS`).
 
@@ -148,6 +158,11 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "twist_gain_m_per_s": getattr(adapter, "twist_gain", None),
         "twist_gain_source": getattr(adapter, "twist_gain_source", None),
         "wheel_load_filter": sim.config.sensors.wheel_load_filter,
+        "friction": res.friction,
+        "friction_source": res.friction_source,
+        "actuators": res.actuators,
+        # lines the CLI prints after the run's summary line
+        "notes": run_notes(res, sim),
     }
     meta = {
         "engine": ENGINE_NAME,

@@ -8,6 +8,12 @@ All keys are optional (defaults in brackets)::
     settle_time = 0.3         # [s] braked rest before t = 0 (not logged)
     speed_ramp = 0.5          # [s] time to reach the commanded speed
     wheel_collision = "sphere" # or "cylinder"
+    actuators = "auto"        # "model": the file's own actuators where it has them (rate
+                              # commands on posture and wheel joints: <velocity> or
+                              # <intvelocity>; angles on steering: <position>), the tuned
+                              # servos elsewhere; "tuned": the tuned servos everywhere; "auto":
+                              # "tuned" for the built-in vehicles, "model" for a file
+                              # (hylos.sim.mujoco.actuators)
     implementation = "library" # "library": hylos.control.PostureController; "simple": the
                                # engine's SimpleSuboptimalController stand-in
     twist_gain = 0.003        # [m/s] load-balancing gain: PostureController's ``twist_gain``
@@ -68,6 +74,7 @@ _TOP = {
     "settle_time": 0.3,
     "speed_ramp": 0.5,
     "wheel_collision": "sphere",
+    "actuators": "auto",
     "implementation": "library",
     "twist_gain": None,
     "twist_loop_gain": 0.5,
@@ -184,6 +191,15 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
     if out["wheel_collision"] not in ("sphere", "cylinder"):
         raise _err(
             source, "wheel_collision", f"{out['wheel_collision']!r}; choose one of sphere, cylinder"
+        )
+    from hylos.sim.mujoco.actuators import ACTUATOR_SOURCES
+
+    if out["actuators"] not in ACTUATOR_SOURCES:
+        raise _err(
+            source,
+            "actuators",
+            f"{out['actuators']!r}; choose one of {', '.join(ACTUATOR_SOURCES)} (auto: the "
+            "file's own where it has them, the tuned servos elsewhere and for built-in vehicles)",
         )
     if out["implementation"] not in IMPLEMENTATIONS:
         raise _err(

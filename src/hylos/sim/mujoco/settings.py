@@ -147,10 +147,14 @@ class ActuatorSettings:
     wheel_kp: float = 100.0
     steer_kp: float = 20.0
     dampratio: float = 1.0
+    #: [N/m] servo stiffness of posture slides (leg_kp, in N m/rad, on a slide sagged 1.7 cm
+    #: under 30 N): 1.5 mm under 30 N, of the order of a hinge leg's sag at its wheel
+    slide_kp: float = 2.0e4
 
     def __post_init__(self) -> None:
         for label in ("leg_kp", "wheel_kp", "steer_kp"):
-            _check_range(label, getattr(self, label), (1e-3, 1e9), "N m/rad (N/m for slides)")
+            _check_range(label, getattr(self, label), (1e-3, 1e9), "N m/rad")
+        _check_range("slide_kp", self.slide_kp, (1e-3, 1e11), "N/m")
         _check_range("dampratio", self.dampratio, (0.0, 10.0), "")
 
     def to_dict(self) -> dict:
@@ -377,7 +381,8 @@ def apply_actuator_settings(
                 act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
                 act.ctrlrange = [lo, hi]
         else:
-            kp = a.leg_kp if role == "posture" else a.wheel_kp
+            slide = j.type == mujoco.mjtJoint.mjJNT_SLIDE
+            kp = (a.slide_kp if slide else a.leg_kp) if role == "posture" else a.wheel_kp
             act.set_to_intvelocity(kp=kp, dampratio=a.dampratio)
             act.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.actrange = [lo, hi] if has_range else [-UNLIMITED_ACTRANGE, UNLIMITED_ACTRANGE]
@@ -402,7 +407,8 @@ def leg_normal_stiffness(
     """(n_legs,) stiffness [N/m] of each leg's position servos seen at its wheel along the
     platform z axis (the contact normal on flat ground), at configuration q (default nominal).
 
-    Each posture joint j is a servo of stiffness ``leg_kp`` [N m/rad] (or [N/m] for a slide);
+    Each posture joint j is a servo of stiffness ``leg_kp`` [N m/rad] (``slide_kp`` [N/m] for a
+    slide);
     with ``J_ij = d z_i / d q_ij`` (the wheel centre's height in the platform frame, central
     differences on ``vehicle.chain``) the compliance is ``c_i = sum_j J_ij^2 / kp``. For Hylos
     at the nominal posture only the hip moves the wheel vertically (lever l_1 = 0.2 m):
@@ -422,7 +428,8 @@ def leg_normal_stiffness(
         qp[:, j] += h
         qm[:, j] -= h
         dz = (vehicle.chain(qp).wheel_center[:, 2] - vehicle.chain(qm).wheel_center[:, 2]) / (2 * h)
-        comp += np.where(posture[:, j], dz**2 / a.leg_kp, 0.0)
+        kp = np.where(np.asarray(vehicle.chain(q0).joint_is_slide)[:, j], a.slide_kp, a.leg_kp)
+        comp += np.where(posture[:, j], dz**2 / kp, 0.0)
     with np.errstate(divide="ignore"):
         return np.where(comp > 0, 1.0 / np.maximum(comp, 1e-300), np.inf)
 
