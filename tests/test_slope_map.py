@@ -184,3 +184,116 @@ def test_wider_platform_moves_the_nominal_limit():
     a = slope_map(V, **kw).limits["stability"][0, 1]
     b = slope_map(wide, **kw).limits["stability"][0, 1]
     assert b > a + math.radians(5)
+
+
+# --- mirror symmetry of any vehicle, early stop, partial maps (issue 11 item 5) ---------------
+def _zoo(name):
+    from pathlib import Path
+
+    from hylos.model.registry import get_vehicle
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "vehicles" / name
+    return get_vehicle(path if path.suffix else name)
+
+
+@pytest.mark.parametrize("name", ["quadruped", "rover6.urdf"])
+def test_mirror_found_for_symmetric_vehicles_and_gives_the_full_map(name):
+    from hylos.model.symmetry import mirror_pairs
+
+    v = _zoo(name)
+    sigma = mirror_pairs(v)
+    assert sigma is not None and all(sigma[sigma[i]] == i != sigma[i] for i in range(v.n_legs))
+    kw = dict(postures=("nominal", "suboptimal"), resolution=math.radians(3.0),
+              heading_resolution=math.radians(30.0), max_slope=math.radians(45.0))  # fmt: skip
+    folded = slope_map(v, **kw)  # default: mirror found
+    full = slope_map(v, mirror=False, **kw)
+    for crit in CRITERIA:
+        assert np.allclose(folded.limits[crit], full.limits[crit], atol=1e-9), crit
+        assert np.array_equal(folded.bounded[crit], full.bounded[crit]), crit
+
+
+def test_mirror_refused_for_a_lopsided_vehicle():
+    import dataclasses
+
+    from hylos.model.symmetry import is_mirror_symmetric, mirror_pairs
+
+    class Lopsided(HylosClosedForm):  # a payload 2 cm to the left
+        def chain(self, q):
+            ch = super().chain(q)
+            return dataclasses.replace(ch, com=np.asarray(ch.com) + [0.0, 0.02, 0.0])
+
+    assert mirror_pairs(V) == (1, 0, 3, 2)
+    assert not is_mirror_symmetric(Lopsided())
+    assert not is_mirror_symmetric(_zoo("rocker6.xml"))  # shared passive joints: not followed
+
+
+def test_interrupted_cli_run_keeps_the_finished_postures(tmp_path, monkeypatch, capsys):
+    import hylos.posture.slope_map as sm
+    from hylos.cli.main import main
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sm, "optimal_posture", interrupted)
+    out = tmp_path / "map"
+    argv = ["slope-map", "--resolution", "5", "--heading-resolution", "45", "--no-progress"]
+    assert main([*argv, "--out", str(out)]) == 130
+    data = json.loads((out / "slope_map.json").read_text())
+    assert list(data["limits_deg"]) == ["nominal", "suboptimal"]
+    assert data["postures_pending"] == ["optimal"]
+    assert (out / "slope_limits.csv").is_file() and (out / "slope_map.png").is_file()
+    manifest = json.loads((out / "run.json").read_text())
+    assert manifest["status"] == "interrupted" and "slope_map.json" in manifest["outputs"]
+    assert (out / "INCOMPLETE").is_file()
+
+
+def test_optimal_chain_stops_once_every_limit_is_known():
+    from hylos.posture.slope_map import _all_crossed
+
+    assert not _all_crossed(np.array([1.0, 0.5]), np.array([1.0, -0.1]), np.array([1.0, 1.0]))
+    assert _all_crossed(np.array([1.0, -0.5]), np.array([1.0, -0.1]), np.array([1.0, np.nan]))
+    m = slope_map(
+        V, postures=("optimal",), friction=0.3, resolution=math.radians(4.0),
+        heading_resolution=math.radians(90.0), max_slope=math.radians(60.0),
+    )  # fmt: skip
+    # the optimal posture stays stable beyond 60 deg on Hylos: every slope is computed
+    assert m.computed.all() and not np.isnan(m.margin).any()
+
+
+def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
+    """A stand-in optimiser whose margin 0.6 - eta fails at 0.6 rad: the chain of each heading
+    stops at the first grid slope beyond it, and the limits are those of the whole grid."""
+    from types import SimpleNamespace
+
+    import hylos.analysis
+    import hylos.posture.slope_map as sm
+
+    calls = []
+
+    def fake(vehicle, eta, heading, **kwargs):
+        calls.append(eta)
+        m_s = 0.6 - eta
+        return SimpleNamespace(
+            p=np.zeros(7), margin=m_s, rho_max=1.2 * math.tan(eta), q=V.q_nominal, phi=1.0,
+            max_violation=0.0 if m_s > 0 else 1.0,
+        )  # fmt: skip
+
+    monkeypatch.setattr(hylos.analysis, "slope_terrain", lambda eta: eta)
+    monkeypatch.setattr(sm, "optimal_posture", fake)
+    res = math.radians(4.0)
+    m = slope_map(
+        V, postures=("optimal",), resolution=res, heading_resolution=math.radians(90.0),
+        max_slope=math.radians(60.0),
+    )  # fmt: skip
+    slopes = m.slopes
+    stop = int(np.argmax(0.6 - slopes <= 0))  # first failing grid slope: 36 deg
+    assert slopes[stop] == pytest.approx(math.radians(36.0))
+    assert len(calls) == (stop + 1) + 2 * stop  # 3 headings computed (mirror), slope 0 reused
+    assert m.computed[0, :, : stop + 1].all() and not m.computed[0, :, stop + 1 :].any()
+    assert np.isnan(m.margin[0, :, stop + 1 :]).all()
+    full_margin = np.where(0.6 - slopes > 0, 0.6 - slopes, -np.inf)
+    full_rho = np.where(0.6 - slopes > 0, 1.2 * np.tan(slopes), np.inf)
+    for crit, vals in (("stability", full_margin), ("controllability", V.friction - full_rho)):
+        lim, bnd = first_crossing(slopes, vals)
+        assert np.allclose(m.limits[crit][0], lim) and m.bounded[crit][0].all(), crit
+    assert m.to_dict()["grid_points_not_computed"]["optimal"] == 4 * (len(slopes) - stop - 1)

@@ -203,6 +203,14 @@ def run_slope_map(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"--max-slope {args.max_slope:g}: must be below 89 deg")
     check_output_dir(args.out)
     with RunFolder(args.out, getattr(args, "argv", ()), SLOPE_MAP_FILES) as run:
+
+        def write_partial(name: str, partial) -> None:
+            # each finished posture's map is on disk before the next one starts: an
+            # interrupted run keeps them (slope_map.json lists the postures still pending,
+            # run.json says the run is not complete)
+            if partial.pending:
+                write_slope_map(partial, run.path)
+
         result = slope_map(
             vehicle,
             friction=args.friction,
@@ -211,6 +219,7 @@ def run_slope_map(args: argparse.Namespace) -> int:
             heading_resolution=math.radians(args.heading_resolution),
             max_slope=math.radians(args.max_slope),
             progress=None if args.no_progress else ProgressBar(),
+            on_posture_done=write_partial,
         )
         paths = write_slope_map(result, run.path)
         run.complete()

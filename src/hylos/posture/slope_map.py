@@ -50,6 +50,7 @@ from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.params import HylosParams
+from hylos.model.symmetry import is_mirror_symmetric
 from hylos.model.vehicle import POSTURE, ChainGeometry, Vehicle
 from hylos.outputs import atomic_open, write_json
 from hylos.posture.inverse import (
@@ -122,6 +123,12 @@ class SlopeMap:
         workspace.
     bounded : {criterion: (n_post, n_theta) bool} False where nothing failed on the grid.
     compute_time : {posture: seconds}.
+    computed : (n_post, n_theta, n_eta) bool, False where a grid point was left out because
+        every criterion had already failed at a smaller slope of that heading (the limits are
+        first crossings: larger slopes cannot change them); margin, rho_max and
+        workspace_margin are NaN there ("nan" in slope_grid.csv).
+    pending : postures asked for but not computed yet (a partial map given to
+        ``on_posture_done``; empty for a finished map).
     """
 
     vehicle: str
@@ -138,9 +145,15 @@ class SlopeMap:
     compute_time: dict
     stability_method: str = "force-angle"
     contact_model: str = "exact"
+    computed: np.ndarray | None = None
+    pending: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("slopes", "headings", "margin", "rho_max", "workspace_margin", "beyond_reach"):
+        if self.computed is None:
+            object.__setattr__(self, "computed", np.ones(np.shape(self.margin), dtype=bool))
+        object.__setattr__(self, "pending", tuple(self.pending))
+        names = ("slopes", "headings", "margin", "rho_max", "workspace_margin", "beyond_reach")
+        for name in (*names, "computed"):
             arr = np.array(getattr(self, name))
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -177,6 +190,11 @@ class SlopeMap:
             "slopes_deg": np.degrees(self.slopes).tolist(),
             "headings_deg": np.degrees(self.headings).tolist(),
             "compute_time_s": self.compute_time,
+            "postures_pending": list(self.pending),
+            "grid_points_not_computed": {
+                name: int(np.count_nonzero(~self.computed[k]))
+                for k, name in enumerate(self.postures)
+            },
             "limits_deg": {},
         }
         for k, name in enumerate(self.postures):
@@ -258,6 +276,12 @@ def first_crossing(slopes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, 
     limit = np.where(k == 0, slopes[0], s0 + frac * (s1 - s0))
     limit = np.where(bounded, limit, slopes[-1])
     return limit, bounded
+
+
+def _all_crossed(*values: np.ndarray) -> bool:
+    """True when each criterion's margin (n_eta_so_far,) has dropped to <= 0 (or NaN) once:
+    its first crossing, hence its limit (:func:`first_crossing`), is then known."""
+    return all(bool(np.any(~(np.asarray(v) > 0))) for v in values)
 
 
 def _suboptimal_vector(vehicle: Vehicle, pitch: float = 0.0, z_g: float | None = None):
@@ -407,6 +431,7 @@ def slope_map(
     mirror: bool | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     optimizer_options: dict | None = None,
+    on_posture_done: Callable[[str, SlopeMap], None] | None = None,
 ) -> SlopeMap:
     """Compute the Fig. 8 limits on a (slope, heading) grid.
 
@@ -420,9 +445,19 @@ def slope_map(
     Grids beyond the resource limits (:func:`check_grid`) raise
     :class:`~hylos.errors.ResourceLimitError` before any allocation.
     mirror : use the left/right symmetry of the vehicle (limits at -theta equal those at theta;
-        only headings in [0, pi] are computed). Default: True for the Hylos closed-form model.
+        only headings in [0, pi] are computed). Default: True when
+        :func:`hylos.model.symmetry.is_mirror_symmetric` finds the legs pair up left/right
+        (any vehicle: geometry, limits and masses checked).
     progress : called as progress(posture, done, total) while the optimal map is computed.
     optimizer_options : extra keyword arguments for :func:`optimal_posture`.
+    on_posture_done : called as on_posture_done(posture, partial_map) as soon as a posture is
+        finished, with the map of the postures finished so far (``partial_map.pending`` names
+        the others), so a caller can write them before the slow optimal posture is done.
+
+    The optimal posture of a heading is solved slope after slope (warm-started from the
+    previous slope; a failing warm start also runs from every seed). Once all three criteria
+    have failed at some slope of that heading, the larger slopes are not solved (their limits
+    cannot change; ``computed`` is False there).
     """
     from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
 
@@ -458,7 +493,7 @@ def slope_map(
             "map the nominal posture only (--postures nominal)",
         )
     if mirror is None:
-        mirror = isinstance(vehicle, HylosClosedForm)
+        mirror = is_mirror_symmetric(vehicle)
     check_grid(vehicle, postures, resolution, heading_resolution, max_slope, bool(mirror))
     n_eta = int(math.floor(max_slope / resolution + 1e-9)) + 1
     slopes = np.arange(n_eta) * resolution
@@ -483,7 +518,40 @@ def slope_map(
     rho = np.full(shape, np.inf)
     work = np.full(shape, -np.inf)
     beyond = np.zeros(shape, dtype=bool)
+    computed = np.ones(shape, dtype=bool)  # False: left out, cannot change the limits
     times: dict = {}
+    pos_of = np.searchsorted(comp, folded)  # the computed heading each output heading copies
+
+    def assemble(n_done: int) -> SlopeMap:
+        """The map of the first ``n_done`` postures; limits per computed heading, unfolded."""
+        sl = slice(0, n_done)
+        limits, bounded = {}, {}
+        for crit, vals in (
+            ("stability", margin[sl]),
+            ("controllability", mu - rho[sl]),
+            ("workspace", work[sl] + WORKSPACE_TOLERANCE),
+        ):
+            lim, bnd = first_crossing(slopes, vals)
+            limits[crit], bounded[crit] = lim[:, pos_of], bnd[:, pos_of]
+        return SlopeMap(
+            vehicle=vehicle.name,
+            friction=float(mu),
+            postures=postures[:n_done],
+            slopes=slopes,
+            headings=headings,
+            margin=margin[sl][:, pos_of],
+            rho_max=rho[sl][:, pos_of],
+            workspace_margin=work[sl][:, pos_of],
+            beyond_reach=beyond[sl][:, pos_of],
+            limits=limits,
+            bounded=bounded,
+            compute_time=dict(times),
+            stability_method=stability_method,
+            contact_model=contact_model,
+            computed=computed[sl][:, pos_of],
+            pending=postures[n_done:],
+        )
+
     for k, name in enumerate(postures):
         t0 = time.perf_counter()
         if name == "nominal":
@@ -548,8 +616,14 @@ def slope_map(
             opts.setdefault("bounds", default_posture_bounds(vehicle))
             opts.setdefault("clearance", default_clearance(vehicle))
             opts.setdefault("tolerance", MAP_TOLERANCE)
-            total = n_c * n_eta
-            done = 0
+            computed[k] = False
+            done = [0]
+
+            def counted(n: int = 1, done: list = done, name: str = name) -> None:
+                done[0] += n
+                if progress is not None:
+                    progress(name, done[0], n_c * n_eta)
+
             first: OptimalPosture | None = None
             for j in range(n_c):
                 prev = None
@@ -557,22 +631,13 @@ def slope_map(
                     if i == 0 and first is not None:
                         res = first  # flat ground: the heading does not matter
                     else:
+                        # a warm start that fails runs from every seed too (multistart=None)
                         res = optimal_posture(
                             vehicle, slope_terrain(float(slopes[i])), float(TH[j, i]),
                             friction=mu, x0=None if prev is None else prev.p,
                             contact_model=contact_model, stability_method=stability_method,
                             **opts,
                         )  # fmt: skip
-                        if prev is not None and not _admissible(res):
-                            res = optimal_posture(
-                                vehicle,
-                                slope_terrain(float(slopes[i])),
-                                float(TH[j, i]),
-                                friction=mu,
-                                contact_model=contact_model,
-                                stability_method=stability_method,
-                                **opts,
-                            )  # fmt: skip  (the warm start failed: retry cold)
                         if i == 0:
                             first = res
                     prev = res
@@ -580,37 +645,18 @@ def slope_map(
                     margin[k, j, i] = res.margin if ok else -np.inf
                     rho[k, j, i] = res.rho_max if ok else np.inf
                     work[k, j, i] = _limit_margin(vehicle, res.q) if ok else -np.inf
-                    done += 1
-                    if progress is not None:
-                        progress(name, done, total)
+                    computed[k, j, i] = True
+                    counted()
+                    if _all_crossed(margin[k, j, : i + 1], mu - rho[k, j, : i + 1],
+                                    work[k, j, : i + 1] + WORKSPACE_TOLERANCE):  # fmt: skip
+                        # the larger slopes cannot change the limits: not computed (NaN)
+                        margin[k, j, i + 1 :] = rho[k, j, i + 1 :] = np.nan
+                        work[k, j, i + 1 :] = np.nan
+                        counted(n_eta - 1 - i)
+                        break
         times[name] = time.perf_counter() - t0
         if progress is not None and name != "optimal":
             progress(name, 1, 1)
-
-    # limits per computed heading, then unfold to all headings
-    limits, bounded = {}, {}
-    for crit, vals in (
-        ("stability", margin),
-        ("controllability", mu - rho),
-        ("workspace", work + WORKSPACE_TOLERANCE),
-    ):
-        lim, bnd = first_crossing(slopes, vals)
-        pos_of = np.searchsorted(comp, folded)
-        limits[crit], bounded[crit] = lim[:, pos_of], bnd[:, pos_of]
-    pos_of = np.searchsorted(comp, folded)
-    return SlopeMap(
-        vehicle=vehicle.name,
-        friction=float(mu),
-        postures=postures,
-        slopes=slopes,
-        headings=headings,
-        margin=margin[:, pos_of],
-        rho_max=rho[:, pos_of],
-        workspace_margin=work[:, pos_of],
-        beyond_reach=beyond[:, pos_of],
-        limits=limits,
-        bounded=bounded,
-        compute_time=times,
-        stability_method=stability_method,
-        contact_model=contact_model,
-    )
+        if on_posture_done is not None:
+            on_posture_done(name, assemble(k + 1))
+    return assemble(len(postures))
