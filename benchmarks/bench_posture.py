@@ -9,6 +9,8 @@ Run: ``python benchmarks/bench_posture.py [--out out/bench] [--n 200] [--quick]`
   tolerance (1e-10, relative on Phi) and for the on-line setting 1e-6.
 - Slope map: nominal, sub-optimal and optimal postures over 0-60 deg x 0-360 deg at
   1 x 5 deg (and coarser grids, to show how the time grows with resolution).
+- ``--vehicles quadruped examples/vehicles/rover6.urdf``: each vehicle's map (grid
+  ``--vehicle-grid``, default 4 x 20 deg) against the earlier map settings, same process.
 
 One core: set OMP/OPENBLAS/MKL threads to 1 before numpy is imported.
 """
@@ -107,11 +109,59 @@ def bench_slope_map(grids: list[tuple[float, float]]) -> list[dict]:
     return out
 
 
+def _timed_map(vehicle, **kwargs) -> tuple[dict, object]:
+    t0, c0 = time.perf_counter(), time.process_time()
+    m = slope_map(vehicle, **kwargs)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"wall_s": wall, "cpu_s": cpu, "per_posture_s": m.compute_time}, m
+
+
+def bench_vehicle_maps(names: list[str], res_deg: float, head_deg: float) -> list[dict]:
+    """The slope map of each vehicle at (res_deg x head_deg) with the map settings (mirror
+    found geometrically, warm starts kept when admissible, chains stopped once every limit is
+    known) and with the earlier ones (every heading, seeds after every stalled warm start,
+    every slope), in the same process; the limits of both compared."""
+    from hylos.model.registry import get_vehicle
+
+    grid = {"resolution": math.radians(res_deg), "heading_resolution": math.radians(head_deg)}
+    out = []
+    for name in names:
+        v = get_vehicle(name)
+        new, m_new = _timed_map(v, **grid)
+        old, m_old = _timed_map(
+            v, mirror=False, stop_early=False, optimizer_options={"multistart": None}, **grid
+        )
+        diff = {
+            crit: float(np.degrees(np.max(np.abs(m_new.limits[crit] - m_old.limits[crit]))))
+            for crit in m_new.limits
+        }
+        out.append(
+            {
+                "vehicle": v.name,
+                "grid_deg": [res_deg, head_deg],
+                "map": new,
+                "baseline": old,
+                "speedup_wall": old["wall_s"] / new["wall_s"],
+                "max_limit_change_deg": diff,
+            }
+        )
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("out/bench"))
     ap.add_argument("--n", type=int, default=200, help="random slopes for the solver timing")
     ap.add_argument("--quick", action="store_true", help="n = 20 and coarse maps only")
+    ap.add_argument(
+        "--vehicles",
+        nargs="*",
+        default=[],
+        help="also time these vehicles' maps (names or model files) against the earlier settings",
+    )
+    ap.add_argument(
+        "--vehicle-grid", type=float, nargs=2, default=(4.0, 20.0), metavar=("SLOPE", "HEADING")
+    )
     args = ap.parse_args(argv)
     n = 20 if args.quick else args.n
     grids = [(4.0, 20.0), (2.0, 10.0)] + ([] if args.quick else [(1.0, 5.0)])
@@ -145,6 +195,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{grid:<12s} {r['grid_points']:7d} {r['total_s']:9.2f} {t['nominal']:9.3f} "
             f"{t['suboptimal']:9.3f} {t['optimal']:9.2f}"
         )
+    vehicle_maps = bench_vehicle_maps(args.vehicles, *args.vehicle_grid)
+    for r in vehicle_maps:
+        print(
+            f"{r['vehicle']} map {r['grid_deg'][0]:g} x {r['grid_deg'][1]:g} deg: "
+            f"{r['map']['wall_s']:.1f} s wall ({r['map']['cpu_s']:.1f} s CPU), earlier settings "
+            f"{r['baseline']['wall_s']:.1f} s: x{r['speedup_wall']:.2f}; largest limit change "
+            + ", ".join(f"{c} {d:.3g} deg" for c, d in r["max_limit_change_deg"].items())
+        )
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "bench_posture.json"
     path.write_text(
@@ -154,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
                 "python": platform.python_version(),
                 "optimizer": opt,
                 "slope_map": maps,
+                "vehicle_maps": vehicle_maps,
                 "goals": {"warm_ms": 5.0, "slope_map_1x5_s": 30.0},
             },
             indent=2,

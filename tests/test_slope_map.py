@@ -228,13 +228,13 @@ def test_mirror_refused_for_a_lopsided_vehicle():
 
 
 def test_interrupted_cli_run_keeps_the_finished_postures(tmp_path, monkeypatch, capsys):
-    import hylos.posture.slope_map as sm
+    import hylos.posture.optimal_map as om
     from hylos.cli.main import main
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sm, "optimal_posture", interrupted)
+    monkeypatch.setattr(om, "optimal_posture", interrupted)
     out = tmp_path / "map"
     argv = ["slope-map", "--resolution", "5", "--heading-resolution", "45", "--no-progress"]
     assert main([*argv, "--out", str(out)]) == 130
@@ -248,10 +248,10 @@ def test_interrupted_cli_run_keeps_the_finished_postures(tmp_path, monkeypatch, 
 
 
 def test_optimal_chain_stops_once_every_limit_is_known():
-    from hylos.posture.slope_map import _all_crossed
+    from hylos.posture.optimal_map import all_crossed
 
-    assert not _all_crossed(np.array([1.0, 0.5]), np.array([1.0, -0.1]), np.array([1.0, 1.0]))
-    assert _all_crossed(np.array([1.0, -0.5]), np.array([1.0, -0.1]), np.array([1.0, np.nan]))
+    assert not all_crossed(np.array([1.0, 0.5]), np.array([1.0, -0.1]), np.array([1.0, 1.0]))
+    assert all_crossed(np.array([1.0, -0.5]), np.array([1.0, -0.1]), np.array([1.0, np.nan]))
     m = slope_map(
         V, postures=("optimal",), friction=0.3, resolution=math.radians(4.0),
         heading_resolution=math.radians(90.0), max_slope=math.radians(60.0),
@@ -261,39 +261,52 @@ def test_optimal_chain_stops_once_every_limit_is_known():
 
 
 def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
-    """A stand-in optimiser whose margin 0.6 - eta fails at 0.6 rad: the chain of each heading
-    stops at the first grid slope beyond it, and the limits are those of the whole grid."""
+    """A stand-in optimiser whose margin 0.6 - eta fails at 0.6 rad (36 deg on a 4-deg grid)
+    and whose rho_max = k tan(eta) fails at atan(0.8 / k): the chain of each heading stops at
+    36 deg, probes admissibility (one iteration) beyond the controllability limit, and the
+    limits are those of the whole grid solved in full."""
     from types import SimpleNamespace
 
     import hylos.analysis
-    import hylos.posture.slope_map as sm
+    import hylos.posture.optimal_map as om
 
     calls = []
+    k_rho = [1.2]
 
     def fake(vehicle, eta, heading, **kwargs):
-        calls.append(eta)
+        calls.append((eta, kwargs.get("max_iterations", 100)))
         m_s = 0.6 - eta
         return SimpleNamespace(
-            p=np.zeros(7), margin=m_s, rho_max=1.2 * math.tan(eta), q=V.q_nominal, phi=1.0,
-            max_violation=0.0 if m_s > 0 else 1.0,
+            p=np.zeros(7), margin=m_s, rho_max=k_rho[0] * math.tan(eta), q=V.q_nominal,
+            phi=1.0, max_violation=0.0 if m_s > 0 else 1.0,
         )  # fmt: skip
 
     monkeypatch.setattr(hylos.analysis, "slope_terrain", lambda eta: eta)
-    monkeypatch.setattr(sm, "optimal_posture", fake)
-    res = math.radians(4.0)
-    m = slope_map(
-        V, postures=("optimal",), resolution=res, heading_resolution=math.radians(90.0),
-        max_slope=math.radians(60.0),
+    monkeypatch.setattr(om, "optimal_posture", fake)
+    kw = dict(
+        postures=("optimal",), resolution=math.radians(4.0),
+        heading_resolution=math.radians(90.0), max_slope=math.radians(60.0),
     )  # fmt: skip
-    slopes = m.slopes
-    stop = int(np.argmax(0.6 - slopes <= 0))  # first failing grid slope: 36 deg
-    assert slopes[stop] == pytest.approx(math.radians(36.0))
-    assert len(calls) == (stop + 1) + 2 * stop  # 3 headings computed (mirror), slope 0 reused
-    assert m.computed[0, :, : stop + 1].all() and not m.computed[0, :, stop + 1 :].any()
-    assert np.isnan(m.margin[0, :, stop + 1 :]).all()
-    full_margin = np.where(0.6 - slopes > 0, 0.6 - slopes, -np.inf)
-    full_rho = np.where(0.6 - slopes > 0, 1.2 * np.tan(slopes), np.inf)
-    for crit, vals in (("stability", full_margin), ("controllability", V.friction - full_rho)):
-        lim, bnd = first_crossing(slopes, vals)
-        assert np.allclose(m.limits[crit][0], lim) and m.bounded[crit][0].all(), crit
-    assert m.to_dict()["grid_points_not_computed"]["optimal"] == 4 * (len(slopes) - stop - 1)
+    # controllability fails at 36 / 24 deg: 0 / 2 slopes (28, 32) pass the probe per heading
+    for k_rho[0], probed in ((1.2, 0), (2.0, 2)):
+        calls.clear()
+        m = slope_map(V, **kw)
+        n_probe = sum(1 for _, it in calls if it == 1)
+        n_calls = len(calls)
+        full = slope_map(V, stop_early=False, **kw)
+        slopes = m.slopes
+        stop = int(np.argmax(0.6 - slopes <= 0))
+        assert slopes[stop] == pytest.approx(math.radians(36.0))
+        # 3 headings computed (mirror), slope 0 solved once, the failing slope warm + cold
+        # (after a failed probe when probing)
+        assert n_probe == 3 * (probed + (probed > 0))
+        assert n_calls == 3 * stop + 4 - 3 * probed + n_probe
+        assert not m.computed[0, :, stop + 1 :].any()
+        assert np.isnan(m.margin[0, :, stop + 1 :]).all()
+        assert m.computed[0, :, : stop - probed].all() and full.computed.all()
+        for crit in CRITERIA:
+            assert np.array_equal(m.limits[crit], full.limits[crit]), crit
+            assert np.array_equal(m.bounded[crit], full.bounded[crit]), crit
+        assert m.to_dict()["grid_points_not_computed"]["optimal"] == 4 * (
+            len(slopes) - stop - 1 + probed
+        )

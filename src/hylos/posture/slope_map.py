@@ -51,7 +51,7 @@ from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.params import HylosParams
 from hylos.model.symmetry import is_mirror_symmetric
-from hylos.model.vehicle import POSTURE, ChainGeometry, Vehicle
+from hylos.model.vehicle import ChainGeometry, Vehicle
 from hylos.outputs import atomic_open, write_json
 from hylos.posture.inverse import (
     PostureSolution,
@@ -64,7 +64,12 @@ from hylos.posture.optimal import (
     default_clearance,
     default_posture_bounds,
     nominal_posture_vector,
-    optimal_posture,
+)
+from hylos.posture.optimal_map import (
+    MAP_WARM_MULTISTART,
+    WORKSPACE_TOLERANCE,
+    heading_chain,
+    limit_margin,
 )
 from hylos.posture.placement import place_on_terrain
 from hylos.posture.suboptimal import suboptimal_posture
@@ -74,7 +79,6 @@ POSTURES = ("nominal", "suboptimal", "optimal")
 CRITERIA = ("stability", "controllability", "workspace")
 #: SLSQP tolerance on Phi for the optimal map (the limits agree with 1e-10 to 1e-3 deg, 3x faster)
 MAP_TOLERANCE = 1e-6
-WORKSPACE_TOLERANCE = 1e-6  #: [rad] a joint this close to its limit counts as within it
 
 
 class PlaneStack(Terrain):
@@ -123,10 +127,12 @@ class SlopeMap:
         workspace.
     bounded : {criterion: (n_post, n_theta) bool} False where nothing failed on the grid.
     compute_time : {posture: seconds}.
-    computed : (n_post, n_theta, n_eta) bool, False where a grid point was left out because
-        every criterion had already failed at a smaller slope of that heading (the limits are
-        first crossings: larger slopes cannot change them); margin, rho_max and
-        workspace_margin are NaN there ("nan" in slope_grid.csv).
+    computed : (n_post, n_theta, n_eta) bool, False where the optimal posture was not solved
+        (:mod:`hylos.posture.optimal_map`; the limits are unchanged): NaN values where every
+        criterion had already failed at a smaller slope of that heading ("nan" in
+        slope_grid.csv), or the values of an admissible posture (the previous slope's optimum)
+        beyond the controllability limit, where stability and the workspace only ask whether
+        one exists.
     pending : postures asked for but not computed yet (a partial map given to
         ``on_posture_done``; empty for a finished map).
     """
@@ -278,12 +284,6 @@ def first_crossing(slopes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, 
     return limit, bounded
 
 
-def _all_crossed(*values: np.ndarray) -> bool:
-    """True when each criterion's margin (n_eta_so_far,) has dropped to <= 0 (or NaN) once:
-    its first crossing, hence its limit (:func:`first_crossing`), is then known."""
-    return all(bool(np.any(~(np.asarray(v) > 0))) for v in values)
-
-
 def _suboptimal_vector(vehicle: Vehicle, pitch: float = 0.0, z_g: float | None = None):
     """Section 5's sub-optimal posture vector (roll 0, Eq. 28 wheelbases)."""
     if isinstance(vehicle, HylosClosedForm):
@@ -317,22 +317,6 @@ def suboptimal_on_slope(
         check_limits=check_limits,
     )  # fmt: skip
     return sol, terrain
-
-
-def _admissible(res: OptimalPosture) -> bool:
-    return res.max_violation <= 1e-6 and math.isfinite(res.phi)
-
-
-def _limit_margin(vehicle: Vehicle, q: np.ndarray) -> np.ndarray:
-    """Smallest distance of a posture joint to its limits [rad], (...)."""
-    free = vehicle.role_mask(POSTURE)
-    qf = q[..., free]
-    lo = vehicle.q_lower[free]
-    hi = vehicle.q_upper[free]
-    m = np.minimum(
-        np.where(np.isfinite(lo), qf - lo, np.inf), np.where(np.isfinite(hi), hi - qf, np.inf)
-    )
-    return np.min(m, axis=-1, initial=np.inf)  # inf: no posture joint, no workspace limit
 
 
 def _lumped_criteria(vehicle, centers, pos, R, slopes, contact_model, stability_method):
@@ -432,6 +416,7 @@ def slope_map(
     progress: Callable[[str, int, int], None] | None = None,
     optimizer_options: dict | None = None,
     on_posture_done: Callable[[str, SlopeMap], None] | None = None,
+    stop_early: bool = True,
 ) -> SlopeMap:
     """Compute the Fig. 8 limits on a (slope, heading) grid.
 
@@ -454,12 +439,13 @@ def slope_map(
         finished, with the map of the postures finished so far (``partial_map.pending`` names
         the others), so a caller can write them before the slow optimal posture is done.
 
-    The optimal posture of a heading is solved slope after slope (warm-started from the
-    previous slope; a failing warm start also runs from every seed). Once all three criteria
-    have failed at some slope of that heading, the larger slopes are not solved (their limits
-    cannot change; ``computed`` is False there).
+    The optimal posture of a heading is solved slope after slope by
+    :func:`hylos.posture.optimal_map.heading_chain`: warm-started from the previous slope
+    (a warm answer that is not admissible is solved again from every seed), an admissibility
+    probe instead of a solve beyond the controllability limit, and no solve once every
+    criterion has failed (the limits are unchanged by both shortcuts; ``computed`` is False
+    where the optimum was not solved). ``stop_early=False`` solves every grid point.
     """
-    from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
 
     mu = vehicle.friction if friction is None else friction
     if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
@@ -567,7 +553,7 @@ def slope_map(
             )  # fmt: skip
             margin[k] = m_s.reshape(TH.shape)
             rho[k] = r.reshape(TH.shape)
-            work[k] = _limit_margin(vehicle, q)
+            work[k] = limit_margin(vehicle, q)
         elif name == "suboptimal":
             p = np.broadcast_to(_suboptimal_vector(vehicle), TH.shape + (3 + vehicle.n_legs,))
             P = p.reshape(-1, p.shape[-1])
@@ -610,13 +596,14 @@ def slope_map(
             margin[k] = m_s.reshape(TH.shape)
             rho[k] = r.reshape(TH.shape)
             beyond[k] = lumped.reshape(TH.shape)
-            work[k] = np.where(exists, _limit_margin(vehicle, q), -np.inf).reshape(TH.shape)
+            work[k] = np.where(exists, limit_margin(vehicle, q), -np.inf).reshape(TH.shape)
         else:
             opts = dict(optimizer_options or {})
             opts.setdefault("bounds", default_posture_bounds(vehicle))
             opts.setdefault("clearance", default_clearance(vehicle))
             opts.setdefault("tolerance", MAP_TOLERANCE)
-            computed[k] = False
+            opts.update(contact_model=contact_model, stability_method=stability_method)
+            warm_multistart = opts.pop("multistart", MAP_WARM_MULTISTART)
             done = [0]
 
             def counted(n: int = 1, done: list = done, name: str = name) -> None:
@@ -624,36 +611,15 @@ def slope_map(
                 if progress is not None:
                     progress(name, done[0], n_c * n_eta)
 
-            first: OptimalPosture | None = None
+            flat: OptimalPosture | None = None
             for j in range(n_c):
-                prev = None
-                for i in range(n_eta):
-                    if i == 0 and first is not None:
-                        res = first  # flat ground: the heading does not matter
-                    else:
-                        # a warm start that fails runs from every seed too (multistart=None)
-                        res = optimal_posture(
-                            vehicle, slope_terrain(float(slopes[i])), float(TH[j, i]),
-                            friction=mu, x0=None if prev is None else prev.p,
-                            contact_model=contact_model, stability_method=stability_method,
-                            **opts,
-                        )  # fmt: skip
-                        if i == 0:
-                            first = res
-                    prev = res
-                    ok = _admissible(res)
-                    margin[k, j, i] = res.margin if ok else -np.inf
-                    rho[k, j, i] = res.rho_max if ok else np.inf
-                    work[k, j, i] = _limit_margin(vehicle, res.q) if ok else -np.inf
-                    computed[k, j, i] = True
-                    counted()
-                    if _all_crossed(margin[k, j, : i + 1], mu - rho[k, j, : i + 1],
-                                    work[k, j, : i + 1] + WORKSPACE_TOLERANCE):  # fmt: skip
-                        # the larger slopes cannot change the limits: not computed (NaN)
-                        margin[k, j, i + 1 :] = rho[k, j, i + 1 :] = np.nan
-                        work[k, j, i + 1 :] = np.nan
-                        counted(n_eta - 1 - i)
-                        break
+                chain = heading_chain(
+                    vehicle, slopes, float(headings[comp[j]]), float(mu), opts, flat=flat,
+                    warm_multistart=warm_multistart, stop_early=stop_early, on_point=counted,
+                )  # fmt: skip
+                flat = chain.flat
+                margin[k, j], rho[k, j], work[k, j] = chain.margin, chain.rho_max, chain.workspace
+                computed[k, j] = chain.solved
         times[name] = time.perf_counter() - t0
         if progress is not None and name != "optimal":
             progress(name, 1, 1)

@@ -1,0 +1,138 @@
+"""The optimal posture along the slopes of one heading, for a slope map (Section 5.1, Fig. 8).
+
+:func:`heading_chain` solves :func:`hylos.posture.optimal.optimal_posture` (Eq. 12) slope after
+slope on the plane of Fig. 7, warm-started from the previous slope, and gives the three
+criteria of :mod:`hylos.posture.slope_map` at each slope: m_s (Eq. 10), rho_max (Eq. 11) and
+the smallest joint-limit margin. The limits are first crossings, so two shortcuts leave the
+limits exactly as the full chain gives them:
+
+- **Stop.** Once every criterion has failed at some slope, the larger slopes are not solved
+  (NaN, ``solved`` False).
+- **Admissibility probe.** An admissible posture has every tip-over angle above the
+  optimiser's floor and its joints within the limits, so beyond the controllability limit the
+  stability and workspace criteria of the optimum only ask whether an admissible posture
+  exists. There the previous slope's optimum is checked first (one solver iteration from it);
+  when it is admissible with m_s > 0 and its joints within the limits, the slope passes both
+  criteria (the optimiser started from it could only return an admissible posture) and the
+  probe's values are stored (``solved`` False: not the optimum's). Otherwise the slope is
+  solved in full.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from hylos.model.vehicle import POSTURE, Vehicle
+from hylos.posture.optimal import OptimalPosture, optimal_posture
+
+WORKSPACE_TOLERANCE = 1e-6  #: [rad, m] a joint this close to its limit counts as within it
+#: ``multistart`` of a warm-started map solve: False keeps an admissible answer of the warm start
+#: even when SLSQP stalled short of stationarity (the seeds are run only when it is not
+#: admissible); None ran the seeds after every stall: 5-10x the time on the quadruped, whose
+#: finite-difference gradients often stall SLSQP a little away from the optimum
+MAP_WARM_MULTISTART: bool | None = False
+
+
+@dataclass
+class ChainResult:
+    """Criteria along the slopes of one heading, (n_eta,) each: margin m_s [rad] (-inf where
+    no admissible posture was found, NaN where left out), rho_max (inf / NaN), workspace
+    joint-limit margin [rad or m] (-inf / NaN), solved (the optimum was computed there), and
+    the flat-ground optimum (shared by every heading)."""
+
+    margin: np.ndarray
+    rho_max: np.ndarray
+    workspace: np.ndarray
+    solved: np.ndarray
+    flat: OptimalPosture | None
+
+
+def admissible(res: OptimalPosture) -> bool:
+    """A posture the optimiser accepts: constraints met to 1e-6, Phi finite."""
+    return res.max_violation <= 1e-6 and math.isfinite(res.phi)
+
+
+def limit_margin(vehicle: Vehicle, q: np.ndarray) -> np.ndarray:
+    """Smallest distance of a posture joint to its limits [rad or m], (...)."""
+    free = vehicle.role_mask(POSTURE)
+    qf = q[..., free]
+    lo = vehicle.q_lower[free]
+    hi = vehicle.q_upper[free]
+    m = np.minimum(
+        np.where(np.isfinite(lo), qf - lo, np.inf), np.where(np.isfinite(hi), hi - qf, np.inf)
+    )
+    return np.min(m, axis=-1, initial=np.inf)  # inf: no posture joint, no workspace limit
+
+
+def all_crossed(*values: np.ndarray) -> bool:
+    """True when each criterion's margin (n_eta_so_far,) has dropped to <= 0 (or NaN) once:
+    its first crossing, hence its limit, is then known."""
+    return all(bool(np.any(~(np.asarray(v) > 0))) for v in values)
+
+
+def heading_chain(
+    vehicle: Vehicle,
+    slopes: np.ndarray,
+    heading: float,
+    friction: float,
+    solve_options: dict,
+    *,
+    flat: OptimalPosture | None = None,
+    warm_multistart: bool | None = MAP_WARM_MULTISTART,
+    stop_early: bool = True,
+    on_point: Callable[[int], None] | None = None,
+) -> ChainResult:
+    """The optimal posture's criteria at each slope [rad] of ``slopes`` for ``heading`` [rad]
+    (the module docstring); ``flat``: the optimum at slope 0 when already known;
+    ``on_point(n)`` is called as n more grid points are done."""
+    from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
+
+    n = slopes.size
+    margin, rho = np.full(n, np.nan), np.full(n, np.nan)
+    work, solved = np.full(n, np.nan), np.zeros(n, dtype=bool)
+    common = dict(friction=friction, **solve_options)
+    prev: OptimalPosture | None = None
+    for i in range(n):
+        terrain = slope_terrain(float(slopes[i]))
+        res = None
+        ctrl_known = stop_early and not bool(np.all(friction - rho[:i] > 0))
+        if ctrl_known and prev is not None and admissible(prev):
+            probe = optimal_posture(
+                vehicle, terrain, heading, x0=prev.p, multistart=False, max_iterations=1,
+                **common,
+            )  # fmt: skip
+            probe_work = limit_margin(vehicle, probe.q) + WORKSPACE_TOLERANCE
+            if admissible(probe) and probe.margin > 0 and probe_work > 0:
+                res = probe
+        if res is None:
+            solved[i] = True
+            if i == 0 and flat is not None:
+                res = flat  # flat ground: the heading does not matter
+            else:
+                if prev is not None:  # warm start from the previous slope alone
+                    res = optimal_posture(
+                        vehicle, terrain, heading, x0=prev.p, multistart=warm_multistart,
+                        **common,
+                    )  # fmt: skip
+                if res is None or not admissible(res):  # cold: every seed
+                    res = optimal_posture(vehicle, terrain, heading, **common)
+            if i == 0:
+                flat = res
+        prev = res
+        ok = admissible(res)
+        margin[i] = res.margin if ok else -np.inf
+        rho[i] = res.rho_max if ok else np.inf
+        work[i] = limit_margin(vehicle, res.q) if ok else -np.inf
+        if on_point is not None:
+            on_point(1)
+        if stop_early and all_crossed(
+            margin[: i + 1], friction - rho[: i + 1], work[: i + 1] + WORKSPACE_TOLERANCE
+        ):
+            if on_point is not None and i + 1 < n:
+                on_point(n - 1 - i)  # the larger slopes cannot change the limits: left out
+            break
+    return ChainResult(margin, rho, work, solved, flat)
