@@ -263,8 +263,7 @@ def test_optimal_chain_stops_once_every_limit_is_known():
 def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
     """A stand-in optimiser whose margin 0.6 - eta fails at 0.6 rad (36 deg on a 4-deg grid)
     and whose rho_max = k tan(eta) fails at atan(0.8 / k): the chain of each heading stops at
-    36 deg, probes admissibility (one iteration) beyond the controllability limit, and the
-    limits are those of the whole grid solved in full."""
+    36 deg, and the limits are those of the whole grid solved in full."""
     from types import SimpleNamespace
 
     import hylos.analysis
@@ -274,7 +273,7 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
     k_rho = [1.2]
 
     def fake(vehicle, eta, heading, **kwargs):
-        calls.append((eta, kwargs.get("max_iterations", 100)))
+        calls.append(eta)
         m_s = 0.6 - eta
         return SimpleNamespace(
             p=np.zeros(7), margin=m_s, rho_max=k_rho[0] * math.tan(eta), q=V.q_nominal,
@@ -287,26 +286,22 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
         postures=("optimal",), resolution=math.radians(4.0),
         heading_resolution=math.radians(90.0), max_slope=math.radians(60.0),
     )  # fmt: skip
-    # controllability fails at 36 / 24 deg: 0 / 2 slopes (28, 32) pass the probe per heading
-    for k_rho[0], probed in ((1.2, 0), (2.0, 2)):
+    for k_rho[0] in (1.2, 2.0):  # controllability fails at 36 / 24 deg
         calls.clear()
         m = slope_map(V, **kw)
-        n_probe = sum(1 for _, it in calls if it == 1)
         n_calls = len(calls)
         full = slope_map(V, stop_early=False, **kw)
         slopes = m.slopes
         stop = int(np.argmax(0.6 - slopes <= 0))
         assert slopes[stop] == pytest.approx(math.radians(36.0))
         # 3 headings computed (mirror), slope 0 solved once, the failing slope warm + cold
-        # (after a failed probe when probing)
-        assert n_probe == 3 * (probed + (probed > 0))
-        assert n_calls == 3 * stop + 4 - 3 * probed + n_probe
+        assert n_calls == 3 * stop + 4
+        assert len(calls) > n_calls + 3 * (len(slopes) - stop - 1)  # the full grid solved all
+        assert m.computed[0, :, : stop + 1].all() and full.computed.all()
         assert not m.computed[0, :, stop + 1 :].any()
         assert np.isnan(m.margin[0, :, stop + 1 :]).all()
-        assert m.computed[0, :, : stop - probed].all() and full.computed.all()
         for crit in CRITERIA:
             assert np.array_equal(m.limits[crit], full.limits[crit]), crit
             assert np.array_equal(m.bounded[crit], full.bounded[crit]), crit
-        assert m.to_dict()["grid_points_not_computed"]["optimal"] == 4 * (
-            len(slopes) - stop - 1 + probed
-        )
+        not_computed = m.to_dict()["grid_points_not_computed"]["optimal"]
+        assert not_computed == 4 * (len(slopes) - stop - 1)

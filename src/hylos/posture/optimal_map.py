@@ -3,19 +3,15 @@
 :func:`heading_chain` solves :func:`hylos.posture.optimal.optimal_posture` (Eq. 12) slope after
 slope on the plane of Fig. 7, warm-started from the previous slope, and gives the three
 criteria of :mod:`hylos.posture.slope_map` at each slope: m_s (Eq. 10), rho_max (Eq. 11) and
-the smallest joint-limit margin. The limits are first crossings, so two shortcuts leave the
-limits exactly as the full chain gives them:
+the smallest joint-limit margin. The limits are first crossings, so one shortcut leaves the
+limits exactly as the full chain gives them: once every criterion has failed at some slope,
+the larger slopes are not solved (NaN, ``solved`` False).
 
-- **Stop.** Once every criterion has failed at some slope, the larger slopes are not solved
-  (NaN, ``solved`` False).
-- **Admissibility probe.** An admissible posture has every tip-over angle above the
-  optimiser's floor and its joints within the limits, so beyond the controllability limit the
-  stability and workspace criteria of the optimum only ask whether an admissible posture
-  exists. There the previous slope's optimum is checked first (one solver iteration from it);
-  when it is admissible with m_s > 0 and its joints within the limits, the slope passes both
-  criteria (the optimiser started from it could only return an admissible posture) and the
-  probe's values are stored (``solved`` False: not the optimum's). Otherwise the slope is
-  solved in full.
+Measured and left out: an admissibility probe beyond the controllability limit (one solver
+iteration from the previous optimum instead of a solve; stability and the workspace only ask
+there whether an admissible posture exists) gave the same limits but cost 26 % more CPU on
+Hylos' default map (the probe often fails and the slope is solved anyway) and nothing on the
+quadruped at heading 90 deg (its stability limit there is its controllability limit).
 """
 
 from __future__ import annotations
@@ -98,30 +94,19 @@ def heading_chain(
     prev: OptimalPosture | None = None
     for i in range(n):
         terrain = slope_terrain(float(slopes[i]))
-        res = None
-        ctrl_known = stop_early and not bool(np.all(friction - rho[:i] > 0))
-        if ctrl_known and prev is not None and admissible(prev):
-            probe = optimal_posture(
-                vehicle, terrain, heading, x0=prev.p, multistart=False, max_iterations=1,
-                **common,
-            )  # fmt: skip
-            probe_work = limit_margin(vehicle, probe.q) + WORKSPACE_TOLERANCE
-            if admissible(probe) and probe.margin > 0 and probe_work > 0:
-                res = probe
-        if res is None:
-            solved[i] = True
-            if i == 0 and flat is not None:
-                res = flat  # flat ground: the heading does not matter
-            else:
-                if prev is not None:  # warm start from the previous slope alone
-                    res = optimal_posture(
-                        vehicle, terrain, heading, x0=prev.p, multistart=warm_multistart,
-                        **common,
-                    )  # fmt: skip
-                if res is None or not admissible(res):  # cold: every seed
-                    res = optimal_posture(vehicle, terrain, heading, **common)
-            if i == 0:
-                flat = res
+        solved[i] = True
+        if i == 0 and flat is not None:
+            res = flat  # flat ground: the heading does not matter
+        else:
+            res = None
+            if prev is not None:  # warm start from the previous slope alone
+                res = optimal_posture(
+                    vehicle, terrain, heading, x0=prev.p, multistart=warm_multistart, **common
+                )
+            if res is None or not admissible(res):  # cold: every seed
+                res = optimal_posture(vehicle, terrain, heading, **common)
+        if i == 0:
+            flat = res
         prev = res
         ok = admissible(res)
         margin[i] = res.margin if ok else -np.inf

@@ -128,11 +128,9 @@ class SlopeMap:
     bounded : {criterion: (n_post, n_theta) bool} False where nothing failed on the grid.
     compute_time : {posture: seconds}.
     computed : (n_post, n_theta, n_eta) bool, False where the optimal posture was not solved
-        (:mod:`hylos.posture.optimal_map`; the limits are unchanged): NaN values where every
-        criterion had already failed at a smaller slope of that heading ("nan" in
-        slope_grid.csv), or the values of an admissible posture (the previous slope's optimum)
-        beyond the controllability limit, where stability and the workspace only ask whether
-        one exists.
+        because every criterion had already failed at a smaller slope of that heading (the
+        limits are first crossings: larger slopes cannot change them); margin, rho_max and
+        workspace_margin are NaN there ("nan" in slope_grid.csv).
     pending : postures asked for but not computed yet (a partial map given to
         ``on_posture_done``; empty for a finished map).
     """
@@ -441,10 +439,9 @@ def slope_map(
 
     The optimal posture of a heading is solved slope after slope by
     :func:`hylos.posture.optimal_map.heading_chain`: warm-started from the previous slope
-    (a warm answer that is not admissible is solved again from every seed), an admissibility
-    probe instead of a solve beyond the controllability limit, and no solve once every
-    criterion has failed (the limits are unchanged by both shortcuts; ``computed`` is False
-    where the optimum was not solved). ``stop_early=False`` solves every grid point.
+    (a warm answer that is not admissible is solved again from every seed), and no solve once
+    every criterion has failed (the limits are unchanged; ``computed`` is False there).
+    ``stop_early=False`` solves every grid point.
     """
 
     mu = vehicle.friction if friction is None else friction
