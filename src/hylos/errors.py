@@ -35,6 +35,10 @@ class UnreachablePostureError(HylosError):
     """A posture lies outside the leg workspace; the message names the leg and the limit."""
 
 
+class NoAdmissiblePostureError(UnreachablePostureError):
+    """The optimiser found no posture meeting every constraint (the CLI exits with status 3)."""
+
+
 class WheelsOffGroundError(HylosError):
     """The wheels cannot all touch the terrain in the requested configuration."""
 

@@ -10,8 +10,10 @@ import sys
 from hylos.analysis import analyze, nominal_on_slope
 from hylos.cli.argtypes import angle_degrees, friction_coefficient, slope_degrees
 from hylos.criteria.stability import STABILITY_METHODS
+from hylos.errors import NoAdmissiblePostureError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.registry import get_vehicle
+from hylos.posture.units import joint_is_slide
 
 POSTURES = ("nominal", "suboptimal", "optimal")
 
@@ -45,14 +47,21 @@ def _posture(args: argparse.Namespace, vehicle, slope: float, heading: float, fr
         return nominal_on_slope(vehicle, slope, heading, args.contact)
     from hylos.cli.posture_commands import posture_for  # issue 3's module
 
-    return posture_for(args.posture, vehicle, slope, heading, friction)
+    return posture_for(
+        args.posture, vehicle, slope, heading, friction, contact_model=args.contact,
+        stability_method=args.stability, lump_mass=args.lump_mass,
+    )  # fmt: skip
 
 
 def run_analyze(args: argparse.Namespace) -> int:
     vehicle = get_vehicle(args.robot)
     slope, heading = math.radians(args.slope), math.radians(args.heading)
     friction = vehicle.friction if args.friction is None else args.friction
-    q, pose, terrain = _posture(args, vehicle, slope, heading, friction)
+    try:
+        q, pose, terrain = _posture(args, vehicle, slope, heading, friction)
+    except NoAdmissiblePostureError as exc:
+        print(f"hylos: error: {exc}; exit status 3", file=sys.stderr)
+        return 3
     result = analyze(
         vehicle,
         q,
@@ -64,6 +73,14 @@ def run_analyze(args: argparse.Namespace) -> int:
         lump_mass=args.lump_mass,
     )
     data = result.to_dict()
+    slide = joint_is_slide(vehicle)
+    data["joints"] = {  # the unit in each key: slides in m, hinges in rad
+        leg: {
+            f"{name}_{'m' if s else 'rad'}": float(v)
+            for name, s, v in zip(vehicle.joint_names[i], slide[i], q[i], strict=True)
+        }
+        for i, leg in enumerate(vehicle.leg_names)
+    }
     data["posture"] = args.posture
     data["slope_deg"] = args.slope
     data["heading_deg"] = args.heading

@@ -24,7 +24,9 @@ from hylos.cli.argtypes import (
     positive_float,
     slope_degrees,
 )
-from hylos.errors import InvalidParameterError
+from hylos.criteria.stability import STABILITY_METHODS
+from hylos.errors import InvalidParameterError, NoAdmissiblePostureError
+from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
 from hylos.outputs import RunFolder, check_output_dir
 from hylos.posture.optimal import METHODS, optimal_posture
@@ -32,13 +34,24 @@ from hylos.posture.slope_map import POSTURES, slope_map, suboptimal_on_slope
 
 
 def posture_for(
-    name: str, vehicle: Vehicle, slope: float, heading: float, friction: float | None = None
+    name: str,
+    vehicle: Vehicle,
+    slope: float,
+    heading: float,
+    friction: float | None = None,
+    *,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    lump_mass: bool = False,
 ):
     """(q, pose, terrain) of posture ``name`` on the slope of Fig. 7 (slope, heading in rad).
 
     ``"nominal"``: the rigid nominal posture; ``"suboptimal"``: Section 4.4/5 (raises
     :class:`~hylos.errors.UnreachablePostureError` outside the leg workspace); ``"optimal"``:
-    :func:`~hylos.posture.optimal.optimal_posture` (SLSQP).
+    :func:`~hylos.posture.optimal.optimal_posture` (SLSQP), which refuses with
+    :class:`~hylos.errors.NoAdmissiblePostureError` when it finds no admissible posture. The
+    posture is built with the given contact model, stability method and mass model (the ones
+    the analysis then reports).
     """
     if name not in POSTURES:
         raise InvalidParameterError(
@@ -46,13 +59,26 @@ def posture_for(
         )
     check_slope(slope, heading)
     if name == "nominal":
-        return nominal_on_slope(vehicle, slope, heading)
+        return nominal_on_slope(vehicle, slope, heading, contact_model)
     if name == "suboptimal":
-        sol, terrain = suboptimal_on_slope(vehicle, slope, heading)
+        sol, terrain = suboptimal_on_slope(vehicle, slope, heading, contact_model=contact_model)
         return sol.q, sol.pose, terrain
     terrain = slope_terrain(slope)
-    res = optimal_posture(vehicle, terrain, heading, friction=friction)
+    res = optimal_posture(
+        vehicle, terrain, heading, friction=friction, contact_model=contact_model,
+        stability_method=stability_method, lump_mass=lump_mass,
+    )  # fmt: skip
+    if not res.admissible:
+        raise NoAdmissiblePostureError(_not_admissible_text(res))
     return res.q, res.pose, terrain
+
+
+def _not_admissible_text(res) -> str:
+    return (
+        "no posture within the leg workspace satisfies the constraints on this slope: "
+        f"{res.failed_constraint} fails "
+        f"(largest violation {res.max_violation:.3g}; status {res.status.value})"
+    )
 
 
 def _vehicle(name: str) -> Vehicle:
@@ -82,6 +108,9 @@ def add_optimize_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default="hylos", help="built-in name or MJCF/URDF/TOML file")
     p.add_argument("--friction", type=friction_coefficient, help="friction f_s (default: robot's)")
     p.add_argument("--method", choices=METHODS, default="slsqp", help="slsqp (default) or cg")
+    p.add_argument("--stability", choices=STABILITY_METHODS, default="force-angle")
+    p.add_argument("--contact", choices=CONTACT_MODELS, default="exact")
+    p.add_argument("--lump-mass", action="store_true", help="all mass at G, as the paper does")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run_optimize)
 
@@ -91,8 +120,9 @@ def run_optimize(args: argparse.Namespace) -> int:
     slope, heading = math.radians(args.slope), math.radians(args.heading)
     check_slope(slope, heading)
     res = optimal_posture(
-        vehicle, slope_terrain(slope), heading, friction=args.friction, method=args.method
-    )
+        vehicle, slope_terrain(slope), heading, friction=args.friction, method=args.method,
+        contact_model=args.contact, stability_method=args.stability, lump_mass=args.lump_mass,
+    )  # fmt: skip
     data = res.to_dict()
     data.update(vehicle=vehicle.name, slope_deg=args.slope, heading_deg=args.heading)
     if args.json:
@@ -100,10 +130,10 @@ def run_optimize(args: argparse.Namespace) -> int:
         sys.stdout.write("\n")
     else:
         sys.stdout.write(format_optimum(data, vehicle.leg_names))
-    if data["status"] == "infeasible":
+    if not res.admissible:
         print(
-            "hylos: error: no posture within the leg workspace satisfies the constraints on this "
-            "slope (the best one found is shown); exit status 3",
+            f"hylos: error: {_not_admissible_text(res)}; the best posture found is shown, it is "
+            "not admissible; exit status 3",
             file=sys.stderr,
         )
         return 3
@@ -118,12 +148,13 @@ def format_optimum(d: dict, legs: tuple[str, ...]) -> str:
         f"method: {d['method']}, {d['iterations']} iterations, {d['evaluations']} batched "
         f"evaluations, {1000 * d['solve_time_s']:.1f} ms",
         f"Phi = {d['phi']}" if d["phi"] is not None else "Phi = inf (not admissible)",
+        *([f"NOT ADMISSIBLE: {d['failed_constraint']} fails"] if not d["admissible"] else []),
         "posture p*:",
     ]
     for key, val in d["posture"].items():
-        unit = "deg" if key in ("roll", "pitch") else "m"
-        shown = math.degrees(val) if unit == "deg" else val
-        lines.append(f"  {key:>8s} = {shown:+.4f} {unit}")
+        name, unit = key.rsplit("_", 1)
+        shown, unit = (math.degrees(val), "deg") if unit == "rad" else (val, unit)
+        lines.append(f"  {name:>8s} = {shown:+.4f} {unit}")
     lines.append(
         f"stability margin m_s = {d['stability_margin_deg']:.2f} deg, rho_max = "
         f"{'inf (a wheel is unloaded)' if d['rho_max'] is None else round(d['rho_max'], 4)} (f_s = "

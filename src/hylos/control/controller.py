@@ -224,6 +224,8 @@ PLANE_MODELS = ("contact-fit", "mean-normal")
 DEFAULT_MAX_RATE = (0.2, 0.2, 0.06, 0.06)
 #: default largest |roll|, |pitch| of the optimal target [rad] (15 deg; see OptimalTarget)
 DEFAULT_MAX_TILT = math.radians(15.0)
+#: [m] default joint margin of OptimalTarget for slides (10 deg for hinges)
+DEFAULT_SLIDE_MARGIN = 0.01
 
 
 def _fit_plane_normal(points: np.ndarray) -> np.ndarray:
@@ -309,9 +311,12 @@ class OptimalTarget:
         e.g. a left-right step that leaves every normal vertical.
         ``"mean-normal"``: the plane normal to the mean of the controller's contact normals
         (the first version; blind to height differences).
-    joint_margin : [rad] >= 0, the posture-joint limits moved inwards for the optimiser
+    joint_margin : the posture-joint limits moved inwards for the optimiser
         (``optimal_posture(joint_margin=...)``): p* then never asks for a joint closer than
-        this to its limit, so that the controller keeps leg travel to follow the terrain.
+        this to its limit, so that the controller keeps leg travel to follow the terrain. A
+        :class:`~hylos.posture.units.JointMargin` (hinge [rad], slide [m]), a (hinge, slide)
+        pair or one number (hinges [rad], slides :data:`DEFAULT_SLIDE_MARGIN`). Default
+        10 deg for hinges, :data:`DEFAULT_SLIDE_MARGIN` for slides.
     level_restart : also solve from the level seed every tick (see above; twice the cost).
     switch_hysteresis : relative Phi gain [-], in [0, 1), the level-seeded answer needs to
         replace the warm-started one.
@@ -327,7 +332,7 @@ class OptimalTarget:
     method: str = "slsqp"
     options: dict = field(default_factory=dict)
     plane: str = "contact-fit"
-    joint_margin: float = math.radians(10.0)
+    joint_margin: object = (math.radians(10.0), DEFAULT_SLIDE_MARGIN)
     level_restart: bool = False
     switch_hysteresis: float = 0.02
     max_rate: tuple[float, float, float, float] | None = DEFAULT_MAX_RATE
@@ -351,11 +356,13 @@ class OptimalTarget:
             raise InvalidParameterError(
                 f"max_iterations = {self.max_iterations!r}: need an integer >= 1"
             )
+        from hylos.posture.units import JointMargin
+
         m = self.joint_margin
-        if isinstance(m, bool) or not (isinstance(m, (int, float)) and math.isfinite(m) and m >= 0):
-            raise InvalidParameterError(
-                f"joint_margin = {m!r}: need a finite angle >= 0 [rad] (e.g. math.radians(10))"
-            )
+        if isinstance(m, (int, float)) and not isinstance(m, bool):
+            m = (m, DEFAULT_SLIDE_MARGIN)
+        m = JointMargin.of(m)
+        self._margin = m
         if not isinstance(self.level_restart, bool):
             raise InvalidParameterError(
                 f"level_restart = {self.level_restart!r}: need True or False"
@@ -394,7 +401,7 @@ class OptimalTarget:
         # checks joint_margin against the vehicle's joint ranges (InvalidParameterError)
         from hylos.posture.optimal import _check_joint_margin
 
-        _check_joint_margin(self.vehicle, float(m))
+        _check_joint_margin(self.vehicle, m)
         self._level = np.array(nominal_posture_vector(self.vehicle), dtype=float)
         self._bounds = None
         if self.max_tilt is not None:
@@ -437,7 +444,7 @@ class OptimalTarget:
         kw = dict(
             max_iterations=self.max_iterations,
             method=self.method,
-            joint_margin=float(self.joint_margin),
+            joint_margin=self._margin,
             **self.options,
         )
         if self._bounds is not None:
@@ -701,6 +708,38 @@ class PostureController:
         self._lo_s = v.q_lower[self._legs, self._slot]
         self._hi_s = v.q_upper[self._legs, self._slot]
         self._jit = self._jit_constants()
+        # legs that move their wheel sideways (e.g. hip abduction): p does not fix the wheels'
+        # lateral positions, so the platform is kept centred over its nominal track
+        from hylos.posture.inverse import _lateral_freedom
+
+        lateral = _lateral_freedom(v, self._posture)
+        self._lateral = lateral if lateral.any() else None
+        self._y_ref = v.chain(v.q_nominal).wheel_center[:, 1]
+
+    def _hold_track(self, inv, chain: ChainGeometry):
+        """Joint rates in the null space of J*_i (Eq. 21) that bring each wheel centre back to
+        its nominal lateral position y_i in the platform frame, at the wheelbase gain:
+        ``dq_i = N_i c_i (c_i^T N_i c_i)^-1 (-K_x (y_i - y_i,nominal))``, ``N_i = I - J*^+ J*``,
+        ``c_i = d y_i / d q_i``. Eq. (22) leaves that freedom (rolling t, normal n and
+        wheelbase x rows only) to the minimum-norm solution, which lets a leg with hip
+        abduction drift sideways to its limit; the correction does not change the t, n, x
+        rates (to first order)."""
+        a, anchor = chain.joint_axis, chain.joint_anchor
+        lever = chain.wheel_center[..., :, None, :] - anchor
+        cy = np.where(chain.joint_is_slide, a[..., 1], np.cross(a, lever)[..., 1])
+        cy = np.where(self._posture, cy, 0.0)  # (..., n, k)
+        J = inv.J_star  # (..., n, 3, k)
+        proj = np.eye(J.shape[-1]) - np.linalg.pinv(J) @ J
+        nc = np.einsum("...ij,...j->...i", proj, cy)
+        gain = float(np.mean(self.K[X_FIRST:]))
+        err = chain.wheel_center[..., 1] - self._y_ref
+        den = np.sum(cy * nc, axis=-1)
+        ok = self._lateral & (den > 1e-9)
+        rate = np.where(ok, -gain * err / np.where(ok, den, 1.0), 0.0)
+        dq = np.where(self._posture | self._wheel, nc * rate[..., None], 0.0)
+        from dataclasses import replace
+
+        return replace(inv, qdot=inv.qdot + dq)
 
     def _jit_key(self) -> tuple:
         """What decides whether the compiled tick applies (checked every tick: the controller
@@ -956,6 +995,8 @@ class PostureController:
                 iterations=self.iterations,
                 normal_rate=s_twist,
             )
+        if self._lateral is not None and self.mode == "posture":
+            inv = self._hold_track(inv, chain)
         return self._limit(
             reading.time,
             q_check,

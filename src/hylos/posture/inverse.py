@@ -275,6 +275,21 @@ def _newton_jacobian(vehicle: Vehicle, chain, contact, R, free: np.ndarray, cont
     return Jac
 
 
+#: weight of the redundancy tasks (lateral wheel positions [m], joint offsets [rad or m])
+#: against the posture equations in the first stage of :func:`newton_inverse`
+LATERAL_WEIGHT = 1.0
+JOINT_WEIGHT = 1e-3
+
+
+def _lateral_freedom(vehicle: Vehicle, free: np.ndarray) -> np.ndarray:
+    """(n,) bool: legs whose posture joints move the wheel centre sideways (platform y)."""
+    chain = vehicle.chain(vehicle.q_nominal)
+    a = chain.joint_axis
+    lever = chain.wheel_center[:, None, :] - chain.joint_anchor
+    dC = np.where(chain.joint_is_slide[..., None], a, np.cross(a, lever))
+    return np.any(free & (np.abs(dC[..., 1]) > 1e-9), axis=-1)
+
+
 def newton_inverse(
     vehicle: Vehicle,
     p: np.ndarray,
@@ -289,7 +304,17 @@ def newton_inverse(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """Damped least squares on the inverse posture equations; batched, never raises.
 
-    Returns (q, position, R, residual (...) max |F|, iterations).
+    Legs with more posture joints than p fixes (p sets each wheel's x_i and, with the others,
+    its height: 2 numbers per leg) leave a redundancy; it is resolved, not left to the start:
+    each wheel centre keeps its nominal lateral position y_i in the platform frame (the
+    vehicle's nominal track, where the legs can move it sideways, e.g. by hip abduction) and,
+    if freedom remains, the posture joints stay closest to the nominal. Stage 1 solves the
+    posture equations and these tasks together (weights :data:`LATERAL_WEIGHT`,
+    :data:`JOINT_WEIGHT`); stage 2 solves the posture equations alone from there (minimum-norm
+    steps), so they hold to ``tolerance`` even where a task conflicts with them. The answer
+    then depends on p, not on the start ``q0`` (which only speeds it up).
+
+    Returns (q, position, R, residual (...) max |F| of the posture equations, iterations).
     """
     p = np.asarray(p, dtype=float)
     batch = p.shape[:-1]
@@ -306,36 +331,76 @@ def newton_inverse(
     else:
         gz = np.broadcast_to(np.asarray(z0, dtype=float), batch).copy()
     position = np.concatenate([xy, gz[..., None]], axis=-1)
-    F, chain, contact = _residual(vehicle, q, position, R, terrain, p, contact_model)
-    cost = np.sum(F**2, axis=-1)
-    lam = np.full(batch, 1e-6)
+    n = vehicle.n_legs
+    lateral = _lateral_freedom(vehicle, free)
+    n_unknowns = int(free.sum()) + 1
+    redundant = n_unknowns > 2 * n + 1 + int(lateral.sum())
+    tasks = bool(lateral.any() or redundant)
+    y_ref = vehicle.chain(vehicle.q_nominal).wheel_center[:, 1]
+    q_ref = vehicle.q_nominal[free]
+
+    def residual(q, position, with_tasks):
+        F, chain, contact = _residual(vehicle, q, position, R, terrain, p, contact_model)
+        if not with_tasks:
+            return F, F, chain, contact
+        extra = [LATERAL_WEIGHT * (chain.wheel_center[..., lateral, 1] - y_ref[lateral])]
+        if redundant:
+            extra.append(JOINT_WEIGHT * (q[..., free] - q_ref))
+        return F, np.concatenate([F, *extra], axis=-1), chain, contact
+
+    def jacobian(chain, contact, with_tasks):
+        J = _newton_jacobian(vehicle, chain, contact, R, free, contact_model)
+        if not with_tasks:
+            return J
+        rows = [J]
+        a = chain.joint_axis
+        lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
+        dCy = np.where(chain.joint_is_slide, a[..., 1], np.cross(a, lever)[..., 1])
+        cols = [(i, j) for i, j in zip(*np.nonzero(free), strict=True)]
+        Jy = np.zeros(J.shape[:-2] + (n, J.shape[-1]))
+        for c, (i, j) in enumerate(cols):
+            Jy[..., i, c] = dCy[..., i, j]
+        rows.append(LATERAL_WEIGHT * Jy[..., lateral, :])
+        if redundant:
+            Jq = np.zeros(J.shape[:-2] + (len(cols), J.shape[-1]))
+            Jq[..., np.arange(len(cols)), np.arange(len(cols))] = JOINT_WEIGHT
+            rows.append(Jq)
+        return np.concatenate(rows, axis=-2)
+
     it = 0
-    for it in range(1, max_iterations + 1):  # noqa: B007
-        if np.all(np.max(np.abs(F), axis=-1) < tolerance):
-            it -= 1
-            break
-        Jac = _newton_jacobian(vehicle, chain, contact, R, free, contact_model)
-        JT = np.swapaxes(Jac, -1, -2)
-        A = JT @ Jac + lam[..., None, None] * np.eye(Jac.shape[-1])
-        step = -np.linalg.solve(A, (JT @ F[..., None]))[..., 0]
-        q_new = q.copy()
-        q_new[..., free] = q[..., free] + step[..., :-1]
-        pos_new = position.copy()
-        pos_new[..., 2] += step[..., -1]
-        F_new, chain_new, contact_new = _residual(
-            vehicle, q_new, pos_new, R, terrain, p, contact_model
-        )
-        cost_new = np.sum(F_new**2, axis=-1)
-        better = cost_new < cost
-        lam = np.where(better, np.maximum(lam * 0.1, 1e-14), lam * 10.0)
-        if np.all(better):
-            q, position, F, cost = q_new, pos_new, F_new, cost_new
-            chain, contact = chain_new, contact_new
-        else:
-            q = np.where(better[..., None, None], q_new, q)
-            position = np.where(better[..., None], pos_new, position)
-            F, chain, contact = _residual(vehicle, q, position, R, terrain, p, contact_model)
-            cost = np.sum(F**2, axis=-1)
+    for with_tasks in (True, False) if tasks else (False,):
+        F, Fa, chain, contact = residual(q, position, with_tasks)
+        cost = np.sum(Fa**2, axis=-1)
+        lam = np.full(batch, 1e-6)
+        for _ in range(max_iterations):
+            J = jacobian(chain, contact, with_tasks)
+            JT = np.swapaxes(J, -1, -2)
+            grad = (JT @ Fa[..., None])[..., 0]
+            if np.all(np.max(np.abs(Fa), axis=-1) < tolerance) or (
+                with_tasks and np.all(np.max(np.abs(grad), axis=-1) < tolerance**2)
+            ):
+                break
+            it += 1
+            A = JT @ J + lam[..., None, None] * np.eye(J.shape[-1])
+            step = -np.linalg.solve(A, grad[..., None])[..., 0]
+            q_new = q.copy()
+            q_new[..., free] = q[..., free] + step[..., :-1]
+            pos_new = position.copy()
+            pos_new[..., 2] += step[..., -1]
+            F_new, Fa_new, chain_new, contact_new = residual(q_new, pos_new, with_tasks)
+            cost_new = np.sum(Fa_new**2, axis=-1)
+            better = cost_new < cost
+            lam = np.where(better, np.maximum(lam * 0.1, 1e-14), lam * 10.0)
+            if np.all(better):
+                q, position, F, Fa, cost = q_new, pos_new, F_new, Fa_new, cost_new
+                chain, contact = chain_new, contact_new
+            else:
+                q = np.where(better[..., None, None], q_new, q)
+                position = np.where(better[..., None], pos_new, position)
+                F, Fa, chain, contact = residual(q, position, with_tasks)
+                cost = np.sum(Fa**2, axis=-1)
+            if with_tasks and np.all(~better & (lam > 1e8)):
+                break  # stage 1 can do no better: stage 2 finishes the posture equations
     return q, position, R, np.max(np.abs(F), axis=-1), it
 
 

@@ -68,6 +68,7 @@ from hylos.posture.inverse import (
 from hylos.posture.placement import Pose
 from hylos.posture.seeds import nominal_posture_vector, posture_seeds
 from hylos.posture.stationarity import STATIONARITY_TOLERANCE, is_stationary, kkt_residual
+from hylos.posture.units import JointMargin, joint_is_slide, joint_value_text
 from hylos.posture.vector import PITCH, ROLL, Z_G, posture_names
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
@@ -130,6 +131,7 @@ class OptimalPosture:
         :data:`~hylos.posture.stationarity.STATIONARITY_TOLERANCE`.
     failed_constraint : "" when p* is admissible, else the most violated constraint's name.
     starts : the starting postures the solver ran from (seed names, "x0", restarts).
+    leg_names, joint_names, joint_is_slide : the vehicle's, for the units of ``q``.
     admissible : property, Phi finite and no constraint failed.
     """
 
@@ -156,6 +158,9 @@ class OptimalPosture:
     kkt_residual: float = float("nan")
     failed_constraint: str = ""
     starts: tuple[str, ...] = field(default=())
+    leg_names: tuple[str, ...] = field(default=())
+    joint_names: tuple[tuple[str, ...], ...] = field(default=())
+    joint_is_slide: tuple[tuple[bool, ...], ...] = field(default=())
 
     def __post_init__(self) -> None:
         for name in ("p", "q", "theta", "rho", "normal_forces"):
@@ -180,6 +185,18 @@ class OptimalPosture:
     def controllable(self) -> bool:
         return bool(self.rho_max < self.friction)
 
+    def joints_with_units(self) -> dict:
+        """{leg: {"<joint>_rad" or "<joint>_m": value}} (slides in m, hinges in rad)."""
+        return {
+            leg: {
+                f"{name}_{'m' if slide else 'rad'}": float(v)
+                for name, slide, v in zip(names, slides, q_leg, strict=True)
+            }
+            for leg, names, slides, q_leg in zip(
+                self.leg_names, self.joint_names, self.joint_is_slide, self.q, strict=True
+            )
+        }
+
     def to_dict(self) -> dict:
         """JSON-friendly content (angles also in degrees)."""
 
@@ -195,10 +212,13 @@ class OptimalPosture:
             "evaluations": self.evaluations,
             "solve_time_s": self.solve_time,
             "phi": num(self.phi),
-            "posture": dict(zip(self.posture_names, self.p.tolist(), strict=True)),
+            "posture": {
+                f"{name}_{'rad' if k in (ROLL, PITCH) else 'm'}": float(v)
+                for k, (name, v) in enumerate(zip(self.posture_names, self.p, strict=True))
+            },
             "roll_deg": math.degrees(self.p[ROLL]),
             "pitch_deg": math.degrees(self.p[PITCH]),
-            "joints_rad": self.q.tolist(),
+            "joints": self.joints_with_units(),
             "position_m": self.pose.position.tolist(),
             "yaw_rad": float(self.pose.yaw),
             "theta_rad": self.theta.tolist(),
@@ -335,11 +355,12 @@ class _Problem:
         stability_method: str,
         lump_mass: bool,
         clearance: float,
-        joint_margin: float = 0.0,
+        joint_margin: JointMargin | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.clearance = clearance
-        self.joint_margin = joint_margin
+        margin = JointMargin() if joint_margin is None else joint_margin
+        self.joint_margin = margin.hinge  # the Hylos knees (hinges) in the closed form
         #: the first joint anchor of each leg is fixed on the platform (platform coordinates)
         self.hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, :]
         self.terrain = terrain
@@ -354,16 +375,22 @@ class _Problem:
         self.height = terrain.height(xy)
         free = vehicle.role_mask(POSTURE)
         # the optimiser's workspace: the posture-joint limits moved inwards by joint_margin
-        lo = vehicle.q_lower[free] + joint_margin
-        hi = vehicle.q_upper[free] - joint_margin
+        inward = margin.per_joint(vehicle)[free]
+        lo = vehicle.q_lower[free] + inward
+        hi = vehicle.q_upper[free] - inward
         self.free = free
         self.lo_mask, self.hi_mask = np.isfinite(lo), np.isfinite(hi)
         self.q_lo_all, self.q_hi_all = lo, hi
         legs = np.nonzero(free)[0]
         slots = np.nonzero(free)[1]
         names = [vehicle.joint_names[i][j] for i, j in zip(legs, slots, strict=True)]
-        lo_names = [f"{n} >= {math.degrees(v):.1f} deg" for n, v in zip(names, lo, strict=True)]
-        hi_names = [f"{n} <= {math.degrees(v):.1f} deg" for n, v in zip(names, hi, strict=True)]
+        slide = joint_is_slide(vehicle)[free]
+        lo_names = [
+            f"{n} >= {joint_value_text(v, s)}" for n, v, s in zip(names, lo, slide, strict=True)
+        ]
+        hi_names = [
+            f"{n} <= {joint_value_text(v, s)}" for n, v, s in zip(names, hi, slide, strict=True)
+        ]
         self.bound_names = tuple(
             [n for n, m in zip(lo_names, self.lo_mask, strict=True) if m]
             + [n for n, m in zip(hi_names, self.hi_mask, strict=True) if m]
@@ -376,11 +403,12 @@ class _Problem:
 
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the entries of g (the order of :meth:`terms`)."""
-        n_axes, legs = len(self.vehicle.support_cycle), self.vehicle.leg_names
+        legs, cycle = self.vehicle.leg_names, self.vehicle.support_cycle
+        axes = [f"{legs[a]}-{legs[b]}" for a, b in zip(cycle, cycle[1:] + cycle[:1], strict=True)]
         return (
             self.bound_names
             + tuple(f"{leg} hip clearance >= {self.clearance:.3f} m" for leg in legs)
-            + tuple(f"tip-over angle theta_{k + 1} > 0" for k in range(n_axes))
+            + tuple(f"tip-over angle about {axis} > 0" for axis in axes)
             + tuple(f"{leg} normal force f_n > 0" for leg in legs)
         )
 
@@ -481,23 +509,12 @@ class _Problem:
         }
 
 
-def _check_joint_margin(vehicle: Vehicle, joint_margin: float) -> None:
-    """joint_margin must be a finite angle in [0, half the narrowest finite posture range)."""
-    if isinstance(joint_margin, bool) or not (
-        isinstance(joint_margin, (int, float)) and math.isfinite(joint_margin) and joint_margin >= 0
-    ):
-        raise InvalidParameterError(
-            f"joint_margin = {joint_margin!r}: need a finite angle >= 0 [rad]"
-        )
-    free = vehicle.role_mask(POSTURE)
-    span = (vehicle.q_upper - vehicle.q_lower)[free]
-    span = span[np.isfinite(span)]
-    if span.size and joint_margin >= 0.5 * float(span.min()):
-        raise InvalidParameterError(
-            f"joint_margin = {joint_margin!r} rad ({math.degrees(joint_margin):.1f} deg) leaves "
-            f"no workspace: need less than half the narrowest posture-joint range "
-            f"({math.degrees(0.5 * float(span.min())):.1f} deg)"
-        )
+def _check_joint_margin(vehicle: Vehicle, joint_margin: object) -> JointMargin:
+    """joint_margin as a :class:`JointMargin`, each value below half the narrowest finite range
+    of its joint type (InvalidParameterError otherwise)."""
+    margin = JointMargin.of(joint_margin)
+    margin.check(vehicle)
+    return margin
 
 
 def _violation(g: np.ndarray, n_bounds: int) -> float:
@@ -524,7 +541,7 @@ def optimal_posture(
     stability_method: str = "force-angle",
     lump_mass: bool = False,
     clearance: float | None = None,
-    joint_margin: float = 0.0,
+    joint_margin: float | tuple[float, float] | JointMargin = 0.0,
     output: TextIO | None = None,
     multistart: bool | None = None,
 ) -> OptimalPosture:
@@ -549,10 +566,12 @@ def optimal_posture(
         above the terrain, measured vertically; default :func:`default_clearance`. Without it
         Phi is lowest with the body dragged on the ground (a lower centre of mass always widens
         the tip-over angles), which the paper leaves to the supervisor (Section 4.4).
-    joint_margin : [rad] >= 0; every finite posture-joint limit is moved inwards by this much
-        for the optimiser (p* keeps its joints at least ``joint_margin`` inside the vehicle's
-        limits, so a controller tracking p* keeps some leg travel); 0: the vehicle's limits.
-        Must be less than half of every finite joint range. ``active`` names the moved limits.
+    joint_margin : every finite posture-joint limit is moved inwards by this much for the
+        optimiser (p* keeps its joints that far inside the vehicle's limits, so a controller
+        tracking p* keeps some leg travel); 0: the vehicle's limits. A
+        :class:`~hylos.posture.units.JointMargin` (hinge [rad], slide [m]), a (hinge, slide)
+        pair, or one number for the hinges [rad] (slides then 0). Each must be less than half
+        of every finite range of its joint type. ``active`` names the moved limits.
     output : a stream to print one line per iteration to (None: silent).
     multistart : None (default): cold solves run from every seed; a warm solve (x0) runs from
         the seeds too only when its own answer is not a converged, admissible, stationary
@@ -608,10 +627,10 @@ def optimal_posture(
     h_min = default_clearance(vehicle) if clearance is None else clearance
     if not (isinstance(h_min, (int, float)) and math.isfinite(h_min)):
         raise InvalidParameterError(f"clearance = {clearance!r}: need a finite height [m]")
-    _check_joint_margin(vehicle, joint_margin)
+    margin = _check_joint_margin(vehicle, joint_margin)
     prob = _Problem(
         vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
-        stability_method, lump_mass, float(h_min), float(joint_margin),
+        stability_method, lump_mass, float(h_min), margin,
     )  # fmt: skip
 
     # --- starting points ----------------------------------------------------------------------
@@ -811,6 +830,9 @@ def optimal_posture(
         kkt_residual=residual,
         failed_constraint=failed,
         starts=tuple(run.seed for run in runs),
+        leg_names=tuple(vehicle.leg_names),
+        joint_names=tuple(tuple(n) for n in vehicle.joint_names),
+        joint_is_slide=tuple(tuple(bool(b) for b in row) for row in joint_is_slide(vehicle)),
     )
 
 
