@@ -1007,6 +1007,8 @@ class KinematicSimulator:
             "control_rate_hz": self.controller.rate_hz,
             "controller_mode": self.controller.mode,
             "target": getattr(self.controller.target, "name", type(self.controller.target)),
+            "guarded_ticks": getattr(self.controller.target, "guarded_ticks", None),
+            "guard_reason": getattr(self.controller.target, "last_reason", None) or None,
             "gains": self.controller.K.tolist(),
             "normals": self.controller.normals,
             "twist_gain": float(getattr(self.controller, "twist_gain", 0.0)),

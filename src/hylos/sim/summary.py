@@ -65,7 +65,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``normal_std_max_N`` / ``normal_std_mean_N`` (std of the four normal forces at each sample),
     ``tipped_over`` (m_s < 0 at some sample), ``wheel_lift_fraction`` (share of samples with a
     wheel in the air), ``speed_saturated_fraction``, ``joint_limited_fraction``,
-    ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``.
+    ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``,
+    ``guarded_ticks`` / ``guard_reason`` (the controller's guard, None without one).
     """
     pitch = np.asarray(log["pitch"])
     roll = np.asarray(log["roll"])
@@ -112,4 +113,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "wall_time_s": _num(wall_time),
         "real_time_factor": _num(sim_time / wall_time) if wall_time and wall_time > 0 else None,
         "stability_method": log.meta.get("stability_method"),
+        # control ticks where the target was worse than the rigid posture and was replaced
+        # by it (hylos.control.controller.GuardedTarget; None: no guard)
+        "guarded_ticks": log.meta.get("guarded_ticks"),
+        "guard_reason": log.meta.get("guard_reason"),
     }
