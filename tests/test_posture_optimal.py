@@ -282,3 +282,20 @@ def test_infeasible_result_names_the_failed_constraint():
     assert not res.admissible
     assert "hip clearance >= 2.000 m" in res.failed_constraint
     assert res.to_dict()["failed_constraint"] == res.failed_constraint
+
+
+def test_an_admissible_start_is_kept_when_every_run_ends_outside(monkeypatch):
+    import hylos.posture.optimal as opt
+
+    def wandering_solver(at, start, lo, hi, max_iterations, tolerance, on_iteration):
+        x = start.copy()
+        x[2] = hi[2]  # the platform pushed up to the box: hips far above reach
+        return x, OptimizationStatus.STALLED, "wandered off", 3
+
+    monkeypatch.setattr(opt, "_slsqp", wandering_solver)
+    monkeypatch.setattr(opt, "_strict", lambda prob, p: True if p[2] < -0.2 else False)
+    res = optimal_posture(V, slope_terrain(math.radians(10)), 0.3)
+    assert res.admissible and res.max_violation <= 1e-6
+    assert res.status is OptimizationStatus.STALLED and "kept the best admissible start" in (
+        res.message
+    )

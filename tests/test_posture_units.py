@@ -120,3 +120,26 @@ def test_optimal_target_accepts_a_vehicle_with_slides(rover):
     assert target._margin.hinge == pytest.approx(math.radians(10))
     with pytest.raises(InvalidParameterError, match="slide"):
         OptimalTarget(rover, joint_margin=(0.1, 0.09))
+
+
+def test_scenario_sets_the_optimal_targets_joint_margin_per_type(rover):
+    from hylos.errors import ScenarioError
+    from hylos.sim.scenario import build_controller, scenario_from_dict
+
+    def scenario(**ctl):
+        return scenario_from_dict(
+            {
+                "vehicle": {"name": str(SLIDE_ROVER)},
+                "terrain": {"type": "plane"},
+                "controller": {"type": "optimal", **ctl},
+            }
+        )
+
+    ctl = build_controller(scenario(joint_margin_deg=5.0, joint_margin_m=0.02), rover)
+    target = ctl.target.target if hasattr(ctl.target, "target") else ctl.target
+    assert target._margin == JointMargin(hinge=math.radians(5.0), slide=0.02)
+    with pytest.raises(ScenarioError, match="joint_margin_m"):
+        build_controller(scenario(joint_margin_m=0.09), rover)  # > half the 0.16 m slide range
+    for bad in ({"joint_margin_deg": -1.0}, {"joint_margin_m": "a"}, {"joint_margin_deg": 90}):
+        with pytest.raises(ScenarioError, match="joint_margin"):
+            scenario(**bad)

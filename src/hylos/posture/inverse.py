@@ -45,7 +45,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from hylos.errors import InvalidParameterError, UnreachablePostureError, WheelsOffGroundError
+from hylos.errors import (
+    InvalidParameterError,
+    SingularConfigurationError,
+    UnreachablePostureError,
+    WheelsOffGroundError,
+)
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import CONTACT_MODELS, contact_geometry
 from hylos.model.hylos_closed_form import SIGN_X, SIGN_Y, HylosClosedForm
@@ -279,6 +284,8 @@ def _newton_jacobian(vehicle: Vehicle, chain, contact, R, free: np.ndarray, cont
 #: against the posture equations in the first stage of :func:`newton_inverse`
 LATERAL_WEIGHT = 1.0
 JOINT_WEIGHT = 1e-3
+#: [rad or m] largest change of a posture joint (or of the platform height) in one iteration
+MAX_STEP = 0.3
 
 
 def _lateral_freedom(vehicle: Vehicle, free: np.ndarray) -> np.ndarray:
@@ -383,11 +390,17 @@ def newton_inverse(
             it += 1
             A = JT @ J + lam[..., None, None] * np.eye(J.shape[-1])
             step = -np.linalg.solve(A, grad[..., None])[..., 0]
+            big = np.max(np.abs(step), axis=-1, keepdims=True)  # a trust region of MAX_STEP
+            step = step * np.minimum(1.0, MAX_STEP / np.maximum(big, 1e-300))
             q_new = q.copy()
             q_new[..., free] = q[..., free] + step[..., :-1]
             pos_new = position.copy()
             pos_new[..., 2] += step[..., -1]
-            F_new, Fa_new, chain_new, contact_new = residual(q_new, pos_new, with_tasks)
+            try:
+                F_new, Fa_new, chain_new, contact_new = residual(q_new, pos_new, with_tasks)
+            except SingularConfigurationError:  # a trial step turned a wheel axis vertical
+                lam = lam * 10.0
+                continue
             cost_new = np.sum(Fa_new**2, axis=-1)
             better = cost_new < cost
             lam = np.where(better, np.maximum(lam * 0.1, 1e-14), lam * 10.0)

@@ -717,6 +717,9 @@ def optimal_posture(
         )
 
     runs: list[_Run] = []
+    kept_starts: list[tuple[str, np.ndarray]] = []  # admissible starts, the last resort
+    if x0 is not None and _strict(prob, start):
+        kept_starts.append(("x0", start))
     if x0 is not None:
         runs.append(solve_from("x0", start, max_iterations))
     if x0 is None or multistart is True or (multistart is None and not good(runs[0])):
@@ -728,6 +731,7 @@ def optimal_posture(
         if multistart is False and len(ok_seeds) > 1:  # the seed of lowest Phi only
             phis = [prob.terms(p[None])["phi_ext"][0] for _, p in ok_seeds]
             ok_seeds = [ok_seeds[int(np.argmin(phis))]]
+        kept_starts += [(s, p) for s, p in ok_seeds if _strict(prob, p)]
         for label, p in ok_seeds:
             runs.append(solve_from(label, p, max_iterations))
 
@@ -749,6 +753,13 @@ def optimal_posture(
             chosen = again if at(again.x)["phi"] <= at(chosen.x)["phi"] * (1 + 1e-9) else chosen
         if not good(again):
             break
+    if not admissible(chosen.x) and kept_starts:
+        label, p = min(kept_starts, key=lambda s: at(s[1])["phi"])
+        chosen = _Run(
+            f"{label} (start kept)", p, OptimizationStatus.STALLED,
+            f"no solver run ended admissible ({chosen.message}); kept the best admissible start",
+            0,
+        )  # fmt: skip
     x_final, status, message = chosen.x, chosen.status, chosen.message
     iterations = sum(run.iterations for run in runs)
     if len(runs) > 1:

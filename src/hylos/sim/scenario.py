@@ -16,7 +16,9 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
                   engines; omitted: the library default on the kinematic engine, the
                   stability-rule gain on MuJoCo, see hylos.sim.mujoco.scenario_controller);
                   twist_integral_time [s] (integral action of the load balancing, 0: off),
-                  twist_integral_limit [m/s] (its clamp)
+                  twist_integral_limit [m/s] (its clamp);
+                  joint_margin_deg [10 deg] (hinges), joint_margin_m [0.01 m] (slides): the
+                  optimal target's distance from the posture-joint limits (type "optimal")
     [sim]         engine ["kinematic"], dt [0.01 s], log_hz [20], contact_tolerance [0.001 m]
     [sensors]     inclinometer_noise_deg [0]
     [outputs]     formats [["csv"]] (csv, parquet), figure [true]
@@ -211,6 +213,7 @@ class Scenario:
     twist_gain: float | None = None
     twist_integral_time: float | None = None
     twist_integral_limit: float | None = None
+    joint_margin: tuple[float | None, float | None] = (None, None)  #: hinge [rad], slide [m]
 
     def build_terrain(self) -> Terrain:
         """The terrain, from :data:`TERRAIN_TYPES`."""
@@ -279,6 +282,8 @@ _SECTIONS: dict[str, dict[str, Any]] = {
         "twist_gain": None,
         "twist_integral_time": None,
         "twist_integral_limit": None,
+        "joint_margin_deg": None,
+        "joint_margin_m": None,
     },
     "sim": {"engine": "kinematic", "dt": 0.01, "log_hz": 20.0, "contact_tolerance": 1e-3},
     "sensors": {"inclinometer_noise_deg": 0.0},
@@ -424,7 +429,18 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         )
     twist = ctl["twist_gain"]
     t_i, t_lim = ctl["twist_integral_time"], ctl["twist_integral_limit"]
+    jm_deg, jm_m = ctl["joint_margin_deg"], ctl["joint_margin_m"]
     sc = Scenario(
+        joint_margin=(
+            None
+            if jm_deg is None
+            else math.radians(
+                _number(source, "controller.joint_margin_deg", jm_deg, lo=0, hi=45, unit="deg")
+            ),
+            None
+            if jm_m is None
+            else _number(source, "controller.joint_margin_m", jm_m, lo=0, hi=1, unit="m"),
+        ),
         twist_gain=None
         if twist is None
         else _number(source, "controller.twist_gain", twist, nonneg=True),

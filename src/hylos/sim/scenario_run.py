@@ -39,7 +39,7 @@ def build_controller(sc: Scenario, vehicle):
             )
         target = FixedTarget(np.asarray(sc.posture, dtype=float))
     else:
-        target = optimal_target(vehicle)
+        target = optimal_target(vehicle, sc)
     gains = sc.gains
     if isinstance(gains, tuple) and len(gains) != 3 + vehicle.n_legs:
         raise _bad(
@@ -68,8 +68,9 @@ def build_controller(sc: Scenario, vehicle):
     )
 
 
-def optimal_target(vehicle):
-    """The on-line optimal posture target (needs ``hylos.posture.optimal``)."""
+def optimal_target(vehicle, sc: Scenario | None = None):
+    """The on-line optimal posture target (needs ``hylos.posture.optimal``), with the
+    scenario's ``[controller] joint_margin_deg`` / ``joint_margin_m`` when given."""
     try:
         import hylos.posture.optimal  # noqa: F401
     except ImportError as exc:  # pragma: no cover - depends on the installation
@@ -77,9 +78,22 @@ def optimal_target(vehicle):
             "controller type 'optimal' needs hylos.posture.optimal (the posture optimiser), "
             f"which is not available in this installation ({exc}); use 'suboptimal'"
         ) from None
-    from hylos.control.controller import OptimalTarget
+    from hylos.control.controller import DEFAULT_SLIDE_MARGIN, OptimalTarget
+    from hylos.errors import InvalidParameterError
 
-    return OptimalTarget.for_vehicle(vehicle)
+    if sc is None or sc.joint_margin == (None, None):
+        return OptimalTarget.for_vehicle(vehicle)
+    hinge, slide = sc.joint_margin
+    default = OptimalTarget.__dataclass_fields__["joint_margin"].default
+    margin = (
+        default[0] if hinge is None else hinge,
+        DEFAULT_SLIDE_MARGIN if slide is None else slide,
+    )
+    try:
+        return OptimalTarget.for_vehicle(vehicle, joint_margin=margin)
+    except InvalidParameterError as exc:
+        key = "joint_margin_m" if "slide" in str(exc) else "joint_margin_deg"
+        raise _bad(sc.source, f"controller.{key}", str(exc)) from None
 
 
 def run_kinematic(sc: Scenario):
