@@ -1,8 +1,8 @@
 """Joint types and units for the posture tools: hinges in rad (shown in deg), slides in m.
 
 :class:`JointMargin` is the distance kept from the posture-joint limits, one value per joint
-type. The joint types come from the vehicle (``Vehicle.joint_is_slide`` when the model
-exposes it, else the kinematic chain's ``joint_is_slide`` at the nominal configuration).
+type. The joint types come from the vehicle (``Vehicle.joint_types``, else the kinematic
+chain's ``joint_is_slide`` at the nominal configuration).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from hylos.model.vehicle import POSTURE, Vehicle
 
 def joint_is_slide(vehicle: Vehicle) -> np.ndarray:
     """(n_legs, n_joints) bool: True for prismatic (slide) joints, False for hinges."""
-    known = getattr(vehicle, "joint_is_slide", None)
-    if known is not None and not callable(known):
-        return np.asarray(known, dtype=bool)
+    types = getattr(vehicle, "joint_types", None)  # the model's own joint types, if exposed
+    if types is not None and not callable(types):
+        return np.asarray(types) == "slide"
     return np.asarray(vehicle.chain(vehicle.q_nominal).joint_is_slide, dtype=bool)
 
 
