@@ -68,6 +68,29 @@ def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:
     return np.stack([t, lat, normal], axis=-2)
 
 
+def check_pose_shapes(
+    position: np.ndarray, R_world_platform: np.ndarray, legs_shape: tuple[int, ...]
+) -> None:
+    """Raise :class:`InvalidParameterError` unless position is (..., 3), R is (..., 3, 3) and
+    both batch shapes broadcast with the legs' batch (``legs_shape`` = (..., n_legs))."""
+    if position.ndim < 1 or position.shape[-1] != 3:
+        raise InvalidParameterError(
+            f"platform position has shape {position.shape}; expected (..., 3) [m]"
+        )
+    if R_world_platform.ndim < 2 or R_world_platform.shape[-2:] != (3, 3):
+        raise InvalidParameterError(
+            f"R_world_platform has shape {R_world_platform.shape}; expected (..., 3, 3)"
+        )
+    try:
+        np.broadcast_shapes(position.shape[:-1], R_world_platform.shape[:-2], legs_shape[:-1])
+    except ValueError:
+        raise InvalidParameterError(
+            f"batch shapes do not match: position {position.shape}, R_world_platform "
+            f"{R_world_platform.shape}, joints {legs_shape} + (n_joints,); the leading axes must "
+            "broadcast"
+        ) from None
+
+
 def contact_geometry(
     position: npt.ArrayLike,
     R_world_platform: npt.ArrayLike,
@@ -95,6 +118,7 @@ def contact_geometry(
     p = np.asarray(position, dtype=float)
     R = np.asarray(R_world_platform, dtype=float)
     rw = np.asarray(wheel_radius, dtype=float)[..., None]
+    check_pose_shapes(p, R, chain.wheel_center.shape[:-1])
     center_w = p[..., None, :] + np.einsum("...ij,...nj->...ni", R, chain.wheel_center)
     sigma_w = np.einsum("...ij,...nj->...ni", R, chain.wheel_axis)
     z_platform_w = np.broadcast_to(R[..., None, :, 2], center_w.shape)

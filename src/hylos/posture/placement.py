@@ -15,13 +15,15 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos._arrays import freeze_array_fields
-from hylos.errors import WheelsOffGroundError
+from hylos.errors import InvalidParameterError, WheelsOffGroundError
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
 from hylos.model.vehicle import Vehicle
 from hylos.terrain.base import Terrain
 
 GAP_TOLERANCE = 1e-7  #: [m] largest wheel gap accepted as "on the ground"
+#: [m] largest |x|, |y| of a placement: beyond it doubles cannot resolve GAP_TOLERANCE
+MAX_COORDINATE = 1e6
 
 
 @dataclass(frozen=True)
@@ -88,9 +90,8 @@ def place_on_terrain(
     """
     q = vehicle.check_q(q)
     batch = q.shape[:-2]
+    xy, yaw = _check_placement_inputs(terrain, xy, yaw, batch)
     chain = vehicle.chain(q)
-    xy = np.broadcast_to(np.asarray(xy, dtype=float), batch + (2,))
-    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), batch)
     pitch, roll = attitude_on_normal(terrain.normal(xy), yaw)
     R = platform_to_world(yaw, pitch, roll)
     # initial height: contacts straight below at the mean depth of the wheels
@@ -113,17 +114,28 @@ def place_on_terrain(
             dx = np.zeros(3)
             dx[k] = eps
             Jac[..., k] = (gaps(x + dx) - gaps(x - dx)) / (2 * eps)
-        step = (
-            np.linalg.lstsq(Jac, -g[..., None], rcond=None)[0][..., 0]
-            if not batch
-            else (_batched_lstsq(Jac, g))
-        )
+        if not (np.all(np.isfinite(g)) and np.all(np.isfinite(Jac))):
+            break  # the terrain gave no finite height/normal here: reported below
+        try:
+            step = (
+                np.linalg.lstsq(Jac, -g[..., None], rcond=None)[0][..., 0]
+                if not batch
+                else (_batched_lstsq(Jac, g))
+            )
+        except np.linalg.LinAlgError:
+            break  # a singular fit: the gaps below say which wheels stay off the ground
         x = x + step
         if np.max(np.abs(step)) < 1e-14:
             break
     g = gaps(x)
     worst = np.max(np.abs(g))
-    if not np.isfinite(worst) or worst > tolerance:
+    if not np.isfinite(worst):
+        raise WheelsOffGroundError(
+            f"cannot place {vehicle.name!r} on {getattr(terrain, 'name', 'the terrain')!r} here: "
+            "the terrain's height or normal under the wheels is not finite (position too far "
+            "from the origin, or outside the terrain?)"
+        )
+    if worst > tolerance:
         flat = g.reshape(-1, g.shape[-1])
         row = int(np.argmax(np.max(np.abs(flat), axis=-1)))
         detail = ", ".join(
@@ -138,6 +150,42 @@ def place_on_terrain(
         )
     pos = np.concatenate([xy, x[..., :1]], axis=-1)
     return Pose(position=pos, yaw=np.asarray(yaw, float), pitch=x[..., 1], roll=x[..., 2])
+
+
+def _check_placement_inputs(
+    terrain: Terrain, xy: npt.ArrayLike, yaw: npt.ArrayLike, batch: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """xy (batch + (2,)) and yaw (batch) as float arrays, or :class:`InvalidParameterError`."""
+    if not isinstance(terrain, Terrain):
+        raise InvalidParameterError(
+            f"terrain must be a hylos Terrain, not {type(terrain).__name__}"
+        )
+    try:
+        xy_arr = np.asarray(xy, dtype=float)
+        yaw_arr = np.asarray(yaw, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"xy = {xy!r}, yaw = {yaw!r}: need numbers (xy [m] of shape (..., 2), yaw [rad])"
+        ) from None
+    if xy_arr.ndim < 1 or xy_arr.shape[-1] != 2:
+        raise InvalidParameterError(f"xy has shape {xy_arr.shape}; expected (..., 2) [m]")
+    try:
+        xy_arr = np.broadcast_to(xy_arr, batch + (2,))
+        yaw_arr = np.broadcast_to(yaw_arr, batch)
+    except ValueError:
+        raise InvalidParameterError(
+            f"xy {xy_arr.shape} and yaw {yaw_arr.shape} do not match the joints' batch shape "
+            f"{batch}"
+        ) from None
+    if not (np.all(np.isfinite(xy_arr)) and np.all(np.isfinite(yaw_arr))):
+        raise InvalidParameterError("xy and yaw must be finite numbers (m, rad)")
+    if np.any(np.abs(xy_arr) > MAX_COORDINATE):
+        raise InvalidParameterError(
+            f"xy = {np.max(np.abs(xy_arr)):.3g} m from the origin: placements are solved within "
+            f"{MAX_COORDINATE:.0e} m of it (farther, doubles cannot resolve the "
+            f"{GAP_TOLERANCE:.0e} m contact tolerance); move the terrain's origin closer"
+        )
+    return xy_arr, yaw_arr
 
 
 def _batched_lstsq(A: np.ndarray, g: np.ndarray) -> np.ndarray:
