@@ -268,11 +268,9 @@ PENDING: dict[str, str] = {
     "params-limit-strings": 'limits.alpha = ["", 50] gives ValueError (bounds: model/params.py)',
     "params-absurd-geometry": "l_x = 1.8e8 m accepted (bounds: model/params.py ranges)",
     "sidecar-empty-list": "sidecar speed_limits = [] gives IndexError (vehicles: model/loader.py)",
-    "suboptimal-shape": "suboptimal_posture(0-d x_nominal) IndexError (posture/suboptimal.py)",
-    "evaluate-inputs": "evaluate: shapes/finiteness of force, position, R, gravity (lead: "
-    "analysis.py; vehicles: kinetostatics/statics.py)",
+    "evaluate-rotation-force": "evaluate analyses R = 2 I, returns inf forces for a 1e308 N "
+    "force (lead: analysis.py)",
     "terrain-query": "Terrain.height/normal: IndexError/ValueError/NaN (bounds: terrain/base.py)",
-    "objective-weights": "k_s = nan gives Phi = NaN (bounds: criteria/objective.py)",
     "export-mjcf-paths": "model export-mjcf to a folder or /proc: traceback (outputs: "
     "cli/robots.py)",
     "argparse-format": "argparse usage errors are 'usage:' + 'hylos CMD: error:' (outputs: cli)",

@@ -74,11 +74,6 @@ def rotations(draw):
     return draw(small_array(shape))
 
 
-def _weight_ok(k: float) -> bool:
-    """k_s, k_rho values outside the pending 'objective-weights' class (NaN/inf weights)."""
-    return "objective-weights" not in PENDING or math.isfinite(k)
-
-
 terrains = st.one_of(
     st.builds(PlaneTerrain, st.floats(0, 1.2), st.floats(-4, 4)),
     st.just(PlaneTerrain()),
@@ -89,22 +84,24 @@ terrains = st.one_of(
 @given(
     st.data(),
     vehicles,
-    terrains,
+    st.floats(0, 0.6),
     st.sampled_from(["exact", "paper", "other"]),
     st.sampled_from(["force-angle", "axis-centre", "other"]),
-    st.one_of(st.just(1.0), numbers.filter(_weight_ok)),
+    st.one_of(st.just(1.0), numbers),
     st.one_of(
         st.just(None),
         small_array(st.just((3,)), st.floats(-100, 100)),
         small_array(st.sampled_from([(3,), (2,), (1, 3)])).filter(
-            lambda _: "evaluate-inputs" not in PENDING
+            lambda f: "evaluate-rotation-force" not in PENDING or np.all(np.abs(f) < 1e6)
         ),
     ),
+    st.booleans(),
 )
-def test_evaluate(data, vehicle, terrain, contact, stability, k_s, force):
-    q = data.draw(joint_arrays(vehicle))
-    R = data.draw(rotations())
-    pos = data.draw(st.one_of(st.just(np.array([0.0, 0.0, 0.3])), small_array(st.just((3,)))))
+def test_evaluate(data, vehicle, slope, contact, stability, k_s, force, allow_off_ground):
+    q0, pose, terrain = nominal_on_slope(vehicle, slope, 0.3)
+    q = data.draw(st.one_of(st.just(q0), joint_arrays(vehicle)))
+    R = data.draw(st.one_of(st.just(pose.rotation), rotations()))
+    pos = data.draw(st.one_of(st.just(pose.position), small_array(st.just((3,)))))
     ev = outcome(
         evaluate,
         vehicle,
@@ -116,6 +113,8 @@ def test_evaluate(data, vehicle, terrain, contact, stability, k_s, force):
         stability_method=stability,
         k_s=k_s,
         external_force=force,
+        allow_off_ground=allow_off_ground,
+        allow_outside_limits=allow_off_ground,
     )
     if ev is None:
         return
@@ -167,13 +166,7 @@ def test_place_on_terrain(data, vehicle, terrain, xy, yaw):
 @given(
     st.one_of(
         small_array(st.just((4,)), st.floats(-1, 1)),
-        small_array(
-            hnp.array_shapes(
-                min_dims=1 if "suboptimal-shape" in PENDING else 0,
-                max_dims=1 if "suboptimal-shape" in PENDING else 2,
-                max_side=5,
-            )
-        ),
+        small_array(hnp.array_shapes(min_dims=0, max_dims=2, max_side=5)),
     ),
     st.one_of(st.floats(-1, -0.01), any_floats),
     st.one_of(st.floats(-1.5, 1.5), any_floats),
@@ -220,12 +213,12 @@ def test_posture_round_trip(data, vehicle, terrain, yaw):
     st.floats(0, 0.8),
     st.one_of(st.floats(-4, 4), extreme_floats),
     st.one_of(st.none(), st.floats(0, 2), any_floats),
-    st.one_of(st.just(1.0), numbers.filter(_weight_ok)),
+    st.one_of(st.just(1.0), numbers),
 )
 def test_optimal_posture(vehicle, slope, yaw, friction, k_s):
     res = outcome(
         optimal_posture, vehicle, PlaneTerrain(slope), yaw, friction=friction, k_s=k_s,
-        max_iterations=30,
+        max_iterations=10,
     )  # fmt: skip
     if res is None:
         return

@@ -146,35 +146,47 @@ def test_sidecar_empty_speed_limits(tmp_path: Path):
         get_vehicle(str(tmp_path / "c.urdf"))
 
 
-@pending("suboptimal-shape")
 def test_suboptimal_posture_scalar_wheelbase():
     with pytest.raises(InvalidParameterError):
         suboptimal_posture(np.array(0.0), -0.25)
 
 
-@pending("evaluate-inputs")
+_BAD_EVALUATE_INPUTS = {
+    "force-shape": {"external_force": np.zeros(2)},
+    "force-nan": {"external_force": np.array([math.nan, 0.0, 0.0])},
+    "position-nan": {"position": np.array([math.nan, 0.0, 0.3])},
+    "R-nan": {"R": np.full((3, 3), math.nan)},
+    "g-nan": {"gravity": math.nan},
+    "R-scaled": {"R": 2.0 * np.eye(3)},
+    "force-huge": {"external_force": np.array([1e308, 0.0, 0.0])},
+}
+
+
+def _evaluate_placed(**kw):
+    """evaluate() of Hylos' nominal posture placed on flat ground, with ``kw`` changed."""
+    vehicle = hylos.HylosClosedForm()
+    q, pose, terrain = hylos.nominal_on_slope(vehicle, 0.0, 0.0)
+    position = kw.pop("position", pose.position)
+    R = kw.pop("R", pose.rotation)
+    return evaluate(vehicle, q, position, R, terrain, **kw)
+
+
 @pytest.mark.parametrize(
-    "kw",
+    "case",
     [
-        {"external_force": np.zeros(2)},
-        {"external_force": np.array([math.nan, 0.0, 0.0])},
-        {"external_force": np.array([1e308, 0.0, 0.0])},
-        {"position": np.array([math.nan, 0.0, 0.3])},
-        {"R": np.full((3, 3), math.nan)},
-        {"R": 2.0 * np.eye(3)},
-        {"gravity": math.nan},
+        *["force-shape", "force-nan", "position-nan", "R-nan", "g-nan"],
+        *[
+            pytest.param(c, marks=pending("evaluate-rotation-force"))
+            for c in ("R-scaled", "force-huge")
+        ],
     ],
-    ids=["force-shape", "force-nan", "force-huge", "position-nan", "R-nan", "R-scaled", "g-nan"],
 )
-def test_evaluate_refuses_bad_inputs(kw):
+def test_evaluate_refuses_bad_inputs(case):
     """Was: a broadcasting ValueError, 'fewer than three non-collinear contacts?' for NaN
     inputs, inf forces returned for a huge force, a scaled 'rotation' analysed silently."""
-    vehicle = hylos.HylosClosedForm()
-    kw = dict(kw)
-    position = kw.pop("position", np.array([0.0, 0.0, 0.3]))
-    R = kw.pop("R", np.eye(3))
+    _evaluate_placed()  # the unchanged call is fine
     with pytest.raises(InvalidParameterError):
-        evaluate(vehicle, vehicle.q_nominal, position, R, PlaneTerrain(), **kw)
+        _evaluate_placed(**_BAD_EVALUATE_INPUTS[case])
 
 
 @pending("terrain-query")
@@ -185,7 +197,6 @@ def test_terrain_query_refuses_bad_points(xy):
         PlaneTerrain().height(xy)
 
 
-@pending("objective-weights")
 def test_phi_never_nan_for_nan_weights():
     vehicle = hylos.HylosClosedForm()
     try:
