@@ -24,7 +24,6 @@ from fuzz_helpers import (
     examples,
     flag_values,
     number_text,
-    pending,
     run_cli,
     strict_json,
 )
@@ -77,21 +76,11 @@ def test_optimize_flags(slope, heading, argv):
     check_cli_run(run_cli(argv), ok_codes=(0, 2, 3), json_out="--json" in argv)
 
 
-def _cheap_step(text: str) -> bool:
-    """A slope-map step that is not a tiny positive number (those are the resource-bound test's:
-    in-process they could allocate without bound before the library refuses)."""
-    try:
-        value = float(text)
-    except ValueError:
-        return True
-    return not (0 < value < 5)
-
-
 SLOPE_MAP_FLAGS = {
     "--friction": number_text(0, 2),
     "--max-slope": number_text(1, 88),
-    "--resolution": number_text(5, 30).filter(_cheap_step),
-    "--heading-resolution": number_text(5, 90).filter(_cheap_step),
+    "--resolution": number_text(5, 30),
+    "--heading-resolution": number_text(5, 90),
     "--postures": st.sampled_from(["nominal", "nominal,suboptimal", "x", "", "nominal,nominal"]),
 }
 
@@ -190,7 +179,6 @@ def _capped_cli(argv: list[str]) -> subprocess.CompletedProcess:
 TINY_STEPS = ["1e-6", "1e-4", "0.001", "1e-300", "5e-324"]
 
 
-@pending("resource-bounds")
 @pytest.mark.parametrize(
     "argv",
     [

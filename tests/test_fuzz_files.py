@@ -22,10 +22,13 @@ import hylos
 from fuzz_helpers import (
     PENDING,
     assert_finite,
+    check_cli_run,
     dumps_toml,
     examples,
     mutated_table,
     outcome,
+    run_cli,
+    strict_json,
     toml_values,
 )
 from hylos.model.registry import get_vehicle
@@ -46,8 +49,8 @@ QUADRUPED_XML = resources.files("hylos.model.data").joinpath("quadruped.xml").re
 
 #: byte-level damage done to a file's text
 damage = st.sampled_from(["none", "none", "none", "truncate", "non-utf8", "nul", "bom"])
-#: the same for TOML files, without non-UTF-8 bytes while that fix is pending
-toml_damage = damage.filter(lambda how: how != "non-utf8" or "non-utf8-toml" not in PENDING)
+#: the same for sidecar files, without non-UTF-8 bytes while that fix is pending
+sidecar_damage = damage.filter(lambda how: how != "non-utf8" or "non-utf8-sidecar" not in PENDING)
 
 
 def _damaged(text: str, how: str, where: float) -> bytes:
@@ -76,7 +79,7 @@ def _write(folder: str, name: str, data: bytes) -> Path:
     st.sampled_from(SCENARIO_NAMES).flatmap(
         lambda n: mutated_table(SCENARIOS[n], extra_keys=SCENARIO_KEYS)
     ),
-    toml_damage,
+    damage,
     st.floats(0, 1),
 )
 def test_scenario_loader_mutated(data, how, where):
@@ -103,7 +106,7 @@ def test_scenario_loader_mutated(data, how, where):
         toml_values,
         max_size=5,
     ),
-    toml_damage,
+    damage,
     st.floats(0, 1),
 )
 def test_scenario_loader_random(data, how, where):
@@ -116,7 +119,7 @@ def test_scenario_loader_random(data, how, where):
 @settings(max_examples=examples(30))
 @given(
     mutated_table(HYLOS_TOML, extra_keys=["l_x", "mass", "alpha", "friction"]),
-    toml_damage,
+    damage,
     st.floats(0, 1),
 )
 def test_hylos_params_mutated(data, how, where):
@@ -259,7 +262,7 @@ def mutated_sidecar(draw):
 
 
 @settings(max_examples=examples(30))
-@given(mutated_sidecar(), toml_damage, st.floats(0, 1))
+@given(mutated_sidecar(), sidecar_damage, st.floats(0, 1))
 def test_sidecar_mutated(data, how, where):
     with tempfile.TemporaryDirectory() as tmp:
         model = _write(tmp, "cart.urdf", URDF_CART.encode())
@@ -267,3 +270,29 @@ def test_sidecar_mutated(data, how, where):
         vehicle = outcome(get_vehicle, str(model))
         if vehicle is not None:
             _nominal_analysis(vehicle)
+
+
+# --- a mutated scenario, simulated ------------------------------------------------------------
+KINEMATIC_BASE = {k: v for k, v in SCENARIOS["paper-exp-slopes"].items() if k != "mujoco"}
+
+
+@settings(max_examples=examples(8))
+@given(mutated_table(KINEMATIC_BASE, extra_keys=SCENARIO_KEYS))
+def test_simulate_mutated_scenario(data):
+    """``hylos simulate`` of a mutated kinematic scenario (0.3 s): exit 0 with a strict-JSON
+    summary and its log, or exit 2 with one error line and no log or summary left behind."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = _write(tmp, "s.toml", dumps_toml(data).encode())
+        out = Path(tmp, "run")
+        run = run_cli(
+            ["simulate", str(path), "--duration", "0.3", "--engine", "kinematic",
+             "--no-figure", "--no-progress", "--out", str(out)]
+        )  # fmt: skip
+        check_cli_run(run, ok_codes=(0, 2))
+        if run.code == 0:
+            summary = strict_json((out / "summary.json").read_text())
+            assert summary["simulated_time_s"] > 0
+            assert (out / "log.csv").is_file()
+        else:
+            left = sorted(p.name for p in out.glob("*")) if out.exists() else []
+            assert "summary.json" not in left and "log.csv" not in left, left

@@ -87,8 +87,9 @@ def test_evaluate_refuses_pose_shapes(position, R):
 
 
 # --- pending in other branches (see /work/notes/fuzz_findings.md) ------------------------------
-@pending("non-utf8-toml")
-@pytest.mark.parametrize("kind", ["scenario", "params", "sidecar"])
+@pytest.mark.parametrize(
+    "kind", ["scenario", "params", pytest.param("sidecar", marks=pending("non-utf8-sidecar"))]
+)
 def test_non_utf8_toml_is_a_named_error(kind, tmp_path: Path):
     bad = b'\xff\xfename = "x"\n'
     if kind == "scenario":
@@ -116,7 +117,6 @@ def test_scenario_terrain_type_of_wrong_type(tmp_path: Path):
         load_scenario(str(path))
 
 
-@pending("params-limit-strings")
 def test_params_limits_of_wrong_type(tmp_path: Path):
     path = tmp_path / "h.toml"
     path.write_text('[limits]\nalpha = ["", 50.0]\n')
@@ -124,7 +124,6 @@ def test_params_limits_of_wrong_type(tmp_path: Path):
         get_vehicle(str(path))
 
 
-@pending("params-absurd-geometry")
 def test_params_absurd_geometry(tmp_path: Path):
     """l_x = 1.8e8 m loaded, and analyze balanced the weight only to 1.7e-6 N."""
     path = tmp_path / "h.toml"
