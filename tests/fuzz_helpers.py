@@ -266,7 +266,7 @@ PENDING: dict[str, str] = {
     "scenario-terrain-type-list": "terrain.type = [] gives TypeError (bounds: sim/scenario.py)",
     "sidecar-empty-list": "sidecar speed_limits = [] gives IndexError (vehicles: model/loader.py)",
     "evaluate-rotation-force": "evaluate analyses R = 2 I, returns inf forces for a 1e308 N "
-    "force (lead: analysis.py)",
+    "force, a (1, 3) force with axis-centre is a bare ValueError (lead: analysis.py)",
     "terrain-query": "Terrain.height/normal: IndexError/ValueError/NaN (bounds: terrain/base.py)",
     "export-mjcf-paths": "model export-mjcf to a folder or /proc: traceback (outputs: "
     "cli/robots.py)",

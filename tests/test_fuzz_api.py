@@ -92,7 +92,10 @@ terrains = st.one_of(
         st.just(None),
         small_array(st.just((3,)), st.floats(-100, 100)),
         small_array(st.sampled_from([(3,), (2,), (1, 3)])).filter(
-            lambda f: "evaluate-rotation-force" not in PENDING or np.all(np.abs(f) < 1e6)
+            lambda f: (
+                "evaluate-rotation-force" not in PENDING
+                or (f.shape == (3,) and np.all(np.abs(f) < 1e6))
+            )
         ),
     ),
     st.booleans(),

@@ -158,6 +158,7 @@ _BAD_EVALUATE_INPUTS = {
     "g-nan": {"gravity": math.nan},
     "R-scaled": {"R": 2.0 * np.eye(3)},
     "force-huge": {"external_force": np.array([1e308, 0.0, 0.0])},
+    "force-batch": {"external_force": np.zeros((1, 3)), "stability_method": "axis-centre"},
 }
 
 
