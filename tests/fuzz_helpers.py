@@ -262,12 +262,9 @@ def check_cli_run(run: CliRun, ok_codes: Sequence[int] = (0, 2, 3), json_out: bo
 #: keep off these inputs and tests/test_fuzz_regressions.py holds a strict-xfail reproducer of
 #: each. Remove an entry when its fix lands (its reproducer then XPASSes, which strict fails).
 PENDING: dict[str, str] = {
-    "non-utf8-sidecar": "non-UTF-8 sidecar TOML: UnicodeDecodeError (vehicles: model/loader.py)",
-    "scenario-terrain-type-list": "terrain.type = [] gives TypeError (bounds: sim/scenario.py)",
     "sidecar-empty-list": "sidecar speed_limits = [] gives IndexError (vehicles: model/loader.py)",
     "evaluate-rotation-force": "evaluate analyses R = 2 I, returns inf forces for a 1e308 N "
     "force, a (1, 3) force with axis-centre is a bare ValueError (lead: analysis.py)",
-    "terrain-query": "Terrain.height/normal: IndexError/ValueError/NaN (bounds: terrain/base.py)",
     "export-mjcf-paths": "model export-mjcf to a folder or /proc: traceback (outputs: "
     "cli/robots.py)",
     "argparse-format": "argparse usage errors are 'usage:' + 'hylos CMD: error:' (outputs: cli)",

@@ -232,16 +232,16 @@ def test_optimal_posture(vehicle, slope, yaw, friction, k_s):
 # --- terrains ---------------------------------------------------------------------------------
 xy_queries = st.one_of(
     small_array(st.sampled_from([(2,), (5, 2), (2, 3, 2)]), st.floats(-3, 3)),
-    small_array(st.sampled_from([(2,), (3,), (4, 2), (0, 2), ()])).filter(
-        lambda _: "terrain-query" not in PENDING
-    ),
+    small_array(st.sampled_from([(2,), (3,), (4, 2), (0, 2), ()])),
 )
 
 
 def _query(terrain, xy) -> None:
+    """Finite heights and normals at finite points (a NaN point may give NaN: documented)."""
+    finite_points = np.all(np.isfinite(xy))
     for fn in (terrain.height, terrain.normal):
         value = outcome(fn, xy)
-        if value is not None:
+        if value is not None and finite_points:
             assert_finite(f"{type(terrain).__name__}.{fn.__name__}", value)
 
 

@@ -20,7 +20,6 @@ from hypothesis import strategies as st
 
 import hylos
 from fuzz_helpers import (
-    PENDING,
     assert_finite,
     check_cli_run,
     dumps_toml,
@@ -49,8 +48,6 @@ QUADRUPED_XML = resources.files("hylos.model.data").joinpath("quadruped.xml").re
 
 #: byte-level damage done to a file's text
 damage = st.sampled_from(["none", "none", "none", "truncate", "non-utf8", "nul", "bom"])
-#: the same for sidecar files, without non-UTF-8 bytes while that fix is pending
-sidecar_damage = damage.filter(lambda how: how != "non-utf8" or "non-utf8-sidecar" not in PENDING)
 
 
 def _damaged(text: str, how: str, where: float) -> bytes:
@@ -262,7 +259,7 @@ def mutated_sidecar(draw):
 
 
 @settings(max_examples=examples(30))
-@given(mutated_sidecar(), sidecar_damage, st.floats(0, 1))
+@given(mutated_sidecar(), damage, st.floats(0, 1))
 def test_sidecar_mutated(data, how, where):
     with tempfile.TemporaryDirectory() as tmp:
         model = _write(tmp, "cart.urdf", URDF_CART.encode())

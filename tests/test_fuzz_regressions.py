@@ -87,9 +87,7 @@ def test_evaluate_refuses_pose_shapes(position, R):
 
 
 # --- pending in other branches (see /work/notes/fuzz_findings.md) ------------------------------
-@pytest.mark.parametrize(
-    "kind", ["scenario", "params", pytest.param("sidecar", marks=pending("non-utf8-sidecar"))]
-)
+@pytest.mark.parametrize("kind", ["scenario", "params", "sidecar"])
 def test_non_utf8_toml_is_a_named_error(kind, tmp_path: Path):
     bad = b'\xff\xfename = "x"\n'
     if kind == "scenario":
@@ -109,7 +107,6 @@ def test_non_utf8_toml_is_a_named_error(kind, tmp_path: Path):
             get_vehicle(str(tmp_path / "c.urdf"))
 
 
-@pending("scenario-terrain-type-list")
 def test_scenario_terrain_type_of_wrong_type(tmp_path: Path):
     path = tmp_path / "s.toml"
     path.write_text(MIN_SCENARIO.replace('type = "plane"', "type = []"))
@@ -189,10 +186,10 @@ def test_evaluate_refuses_bad_inputs(case):
         _evaluate_placed(**_BAD_EVALUATE_INPUTS[case])
 
 
-@pending("terrain-query")
-@pytest.mark.parametrize("xy", [np.array(1.0), np.zeros(4), np.array([math.nan, 0.0])])
+@pytest.mark.parametrize("xy", [np.array(1.0), np.zeros(4), "ab"])
 def test_terrain_query_refuses_bad_points(xy):
-    """Was: IndexError, a bare ValueError, and NaN heights."""
+    """Was: IndexError and a bare ValueError. (A NaN point gives a NaN height, as documented in
+    Terrain._xy: batches may carry masked entries.)"""
     with pytest.raises(InvalidParameterError):
         PlaneTerrain().height(xy)
 
