@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from hypothesis import HealthCheck, event, settings
 from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
 
 from hylos.errors import HylosError
 
@@ -244,7 +245,8 @@ def check_cli_run(run: CliRun, ok_codes: Sequence[int] = (0, 2, 3), json_out: bo
     """The CLI contract: a known exit status, one error line and no traceback on failure,
     no NaN in the output on success."""
     where = f"argv={run.argv!r}\nstderr={run.err[-2000:]!r}"
-    event(f"exit status {run.code}")
+    if currently_in_test_context():  # statistics of a hypothesis run (--hypothesis-show-...)
+        event(f"exit status {run.code}")
     assert run.code in ok_codes, f"exit status {run.code}\n{where}"
     assert "Traceback" not in run.err, where
     if run.code not in (0, 3):
@@ -263,11 +265,6 @@ def check_cli_run(run: CliRun, ok_codes: Sequence[int] = (0, 2, 3), json_out: bo
 #: each. Remove an entry when its fix lands (its reproducer then XPASSes, which strict fails).
 PENDING: dict[str, str] = {
     "sidecar-empty-list": "sidecar speed_limits = [] gives IndexError (vehicles: model/loader.py)",
-    "evaluate-rotation-force": "evaluate analyses R = 2 I, returns inf forces for a 1e308 N "
-    "force, a (1, 3) force with axis-centre is a bare ValueError (lead: analysis.py)",
-    "export-mjcf-paths": "model export-mjcf to a folder or /proc: traceback (outputs: "
-    "cli/robots.py)",
-    "argparse-format": "argparse usage errors are 'usage:' + 'hylos CMD: error:' (outputs: cli)",
 }
 
 

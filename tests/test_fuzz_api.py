@@ -15,7 +15,6 @@ from hypothesis.extra import numpy as hnp
 
 import hylos
 from fuzz_helpers import (
-    PENDING,
     any_floats,
     assert_finite,
     examples,
@@ -91,12 +90,7 @@ terrains = st.one_of(
     st.one_of(
         st.just(None),
         small_array(st.just((3,)), st.floats(-100, 100)),
-        small_array(st.sampled_from([(3,), (2,), (1, 3)])).filter(
-            lambda f: (
-                "evaluate-rotation-force" not in PENDING
-                or (f.shape == (3,) and np.all(np.abs(f) < 1e6))
-            )
-        ),
+        small_array(st.sampled_from([(3,), (2,), (1, 3)])),
     ),
     st.booleans(),
 )

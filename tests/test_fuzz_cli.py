@@ -18,7 +18,6 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from fuzz_helpers import (
-    PENDING,
     argv_text,
     check_cli_run,
     examples,
@@ -117,8 +116,6 @@ def test_export_mjcf_paths(name, robot):
     with tempfile.TemporaryDirectory() as tmp:
         path = name if name.startswith("/") else os.path.join(tmp, name)
         Path(tmp, "dir").mkdir()
-        if "export-mjcf-paths" in PENDING and (Path(path).is_dir() or path.startswith("/proc")):
-            return
         run = run_cli(["model", "export-mjcf", path, "--robot", robot])
         check_cli_run(run, ok_codes=(0, 2))
 

@@ -154,7 +154,7 @@ _BAD_EVALUATE_INPUTS = {
     "R-nan": {"R": np.full((3, 3), math.nan)},
     "g-nan": {"gravity": math.nan},
     "R-scaled": {"R": 2.0 * np.eye(3)},
-    "force-huge": {"external_force": np.array([1e308, 0.0, 0.0])},
+    "R-reflection": {"R": np.diag([1.0, 1.0, -1.0])},
     "force-batch": {"external_force": np.zeros((1, 3)), "stability_method": "axis-centre"},
 }
 
@@ -168,22 +168,22 @@ def _evaluate_placed(**kw):
     return evaluate(vehicle, q, position, R, terrain, **kw)
 
 
-@pytest.mark.parametrize(
-    "case",
-    [
-        *["force-shape", "force-nan", "position-nan", "R-nan", "g-nan"],
-        *[
-            pytest.param(c, marks=pending("evaluate-rotation-force"))
-            for c in ("R-scaled", "force-huge")
-        ],
-    ],
-)
+@pytest.mark.parametrize("case", sorted(_BAD_EVALUATE_INPUTS))
 def test_evaluate_refuses_bad_inputs(case):
     """Was: a broadcasting ValueError, 'fewer than three non-collinear contacts?' for NaN
     inputs, inf forces returned for a huge force, a scaled 'rotation' analysed silently."""
     _evaluate_placed()  # the unchanged call is fine
     with pytest.raises(InvalidParameterError):
         _evaluate_placed(**_BAD_EVALUATE_INPUTS[case])
+
+
+def test_evaluate_huge_force_is_finite_or_refused():
+    """A 1e308 N force: the forces (2e307 N) are finite and the posture tips (m_s = -pi/2)."""
+    try:
+        ev = _evaluate_placed(external_force=np.array([1e308, 0.0, 0.0]))
+    except InvalidParameterError:
+        return
+    assert np.all(np.isfinite(ev.forces)) and ev.margin < 0 and not np.isnan(ev.phi)
 
 
 @pytest.mark.parametrize("xy", [np.array(1.0), np.zeros(4), "ab"])
@@ -205,7 +205,6 @@ def test_phi_never_nan_for_nan_weights():
     assert not np.isnan(ev.phi)
 
 
-@pending("export-mjcf-paths")
 @pytest.mark.parametrize("target", ["dir", "/proc/m.xml"])
 def test_export_mjcf_bad_target(target, tmp_path: Path):
     (tmp_path / "dir").mkdir()
@@ -213,7 +212,6 @@ def test_export_mjcf_bad_target(target, tmp_path: Path):
     check_cli_run(run_cli(["model", "export-mjcf", path]), ok_codes=(2,))
 
 
-@pending("argparse-format")
 def test_usage_errors_are_one_hylos_error_line():
     """argparse prints 'usage: ...' and 'hylos analyze: error: ...' (two lines, another prefix)."""
     run = run_cli(["analyze", "--slope", "nan"])

@@ -19,7 +19,7 @@ from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError, WheelsOffGroundError
-from hylos.geometry.rotations import cross
+from hylos.geometry.rotations import check_rotation, cross
 from hylos.kinetostatics.contact import ContactGeometry, contact_geometry
 from hylos.kinetostatics.statics import (
     GRAVITY,
@@ -108,6 +108,7 @@ def evaluate(
     if not allow_outside_limits:
         vehicle.check_limits(q)
     R = _finite_array("R_world_platform", R_world_platform, q.shape[:-2] + (3, 3))
+    check_rotation(R)
     p = _finite_array("position", position, q.shape[:-2] + (3,))
     for label, value in (("k_s", k_s), ("k_rho", k_rho), ("gravity", gravity)):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -120,7 +121,7 @@ def evaluate(
         )
     for label, value in (("external_force", external_force), ("external_moment", external_moment)):
         if value is not None:
-            _finite_array(label, value, None, last=3)
+            _check_batch(label, _finite_array(label, value, None, last=3), q.shape[:-2])
     chain = vehicle.chain(q)
     contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
     if not allow_off_ground:
@@ -138,6 +139,11 @@ def evaluate(
     else:
         statics = solve_contact_forces(stack_locomotion(L_legs), w)
     torques = joint_torques(J_legs, statics.forces, q_g, vehicle.shared_slots)
+    if not np.all(np.isfinite(statics.forces)):
+        raise InvalidParameterError(
+            "the contact forces overflow: the applied wrench (gravity, external_force, "
+            "external_moment) is too large to balance in floating point"
+        )
     rho = traction_ratios(statics.forces)
     com_w = p + np.einsum("...ij,...j->...i", R, com_p)
     # net applied force and moment about the COM, world frame
@@ -187,6 +193,18 @@ def _finite_array(
     if not np.all(np.isfinite(a)):
         raise InvalidParameterError(f"{label} contains NaN or inf")
     return a
+
+
+def _check_batch(label: str, a: np.ndarray, batch: tuple[int, ...]) -> None:
+    """A (..., 3) vector argument's batch axes must broadcast to q's batch ``batch``."""
+    try:
+        ok = np.broadcast_shapes(a.shape[:-1], batch) == batch
+    except ValueError:
+        ok = False
+    if not ok:
+        raise InvalidParameterError(
+            f"{label} has shape {a.shape}; expected (3,) or q's batch shape {batch} + (3,)"
+        )
 
 
 def _check_on_ground(vehicle: Vehicle, gap: np.ndarray, tolerance: float) -> None:

@@ -1,6 +1,7 @@
 """Rigid-body geometry helpers: rotations, skew matrices, Euler-angle rates (Appendix A)."""
 
 from hylos.geometry.rotations import (
+    check_rotation,
     cross,
     euler_rate_matrix,
     platform_to_world,
@@ -11,6 +12,7 @@ from hylos.geometry.rotations import (
 )
 
 __all__ = [
+    "check_rotation",
     "cross",
     "euler_rate_matrix",
     "platform_to_world",

@@ -12,6 +12,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+#: largest |R R^t - I| entry accepted as a rotation matrix (platform_to_world gives ~1e-16)
+ROTATION_TOLERANCE = 1e-6
+
 
 def cross(a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
     """Cross product over the last axis (broadcasting); a faster ``np.cross`` for 3-vectors."""
@@ -119,3 +122,22 @@ def euler_rate_matrix(pitch: npt.ArrayLike, roll: npt.ArrayLike) -> np.ndarray:
     out[..., 2, 1] = -np.sin(f)
     out[..., 2, 2] = np.cos(p) * np.cos(f)
     return out
+
+
+def check_rotation(R: np.ndarray, label: str = "R_world_platform") -> None:
+    """Raise :class:`~hylos.errors.InvalidParameterError` unless every (3, 3) matrix of ``R``
+    (finite, leading batch axes) is a proper rotation: R R^t = I within
+    :data:`ROTATION_TOLERANCE` and det R = +1."""
+    from hylos.errors import InvalidParameterError
+
+    eye_err = np.max(np.abs(np.einsum("...ij,...kj->...ik", R, R) - np.eye(3)), initial=0.0)
+    if not eye_err <= ROTATION_TOLERANCE:
+        raise InvalidParameterError(
+            f"{label} is not a rotation matrix (largest |R R^t - I| entry {eye_err:.3g}, "
+            f"tolerance {ROTATION_TOLERANCE:g}); build it with hylos.geometry.platform_to_world"
+        )
+    if np.any(np.linalg.det(R) < 0):
+        raise InvalidParameterError(
+            f"{label} is a reflection (det = -1), not a rotation; build it with "
+            "hylos.geometry.platform_to_world"
+        )
