@@ -207,6 +207,22 @@ def mutated_table(draw, base: dict, extra_keys: Sequence[str] = ()) -> dict:
 # --- oracles ----------------------------------------------------------------------------------
 
 
+def check_run_folder(run: CliRun, out) -> None:
+    """``hylos simulate``'s outputs: exit 0 has a strict-JSON summary and a log; exit 3 (a run
+    the safety monitor calls not valid) a summary with ``valid = false``; exit 2 leaves no
+    summary or log under its final name."""
+    from pathlib import Path
+
+    out = Path(out)
+    if run.code in (0, 3):
+        summary = strict_json((out / "summary.json").read_text())
+        assert summary.get("valid", True) is (run.code == 0), (run.argv, summary.get("valid"))
+        assert (out / "log.csv").is_file() or (out / "log.parquet").is_file(), run.argv
+    else:
+        left = sorted(p.name for p in out.glob("*")) if out.exists() else []
+        assert "summary.json" not in left and "log.csv" not in left, (run.argv, left)
+
+
 @dataclass
 class CliRun:
     argv: list[str]

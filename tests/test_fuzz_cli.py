@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from fuzz_helpers import (
     argv_text,
     check_cli_run,
+    check_run_folder,
     examples,
     flag_values,
     number_text,
@@ -146,9 +147,8 @@ def test_simulate_flags(scenario, argv):
         run = run_cli(
             ["simulate", scenario, "--out", str(out), "--no-figure", "--no-progress"] + argv
         )
-        check_cli_run(run, ok_codes=(0, 2))
-        if run.code == 0:
-            strict_json(Path(out, "summary.json").read_text())
+        check_cli_run(run, ok_codes=(0, 2, 3))
+        check_run_folder(run, out)
 
 
 # --- resource bounds: a subprocess with a capped address space ----------------------------------

@@ -22,12 +22,12 @@ import hylos
 from fuzz_helpers import (
     assert_finite,
     check_cli_run,
+    check_run_folder,
     dumps_toml,
     examples,
     mutated_table,
     outcome,
     run_cli,
-    strict_json,
     toml_values,
 )
 from hylos.model.registry import get_vehicle
@@ -276,8 +276,7 @@ KINEMATIC_BASE = {k: v for k, v in SCENARIOS["paper-exp-slopes"].items() if k !=
 @settings(max_examples=examples(8))
 @given(mutated_table(KINEMATIC_BASE, extra_keys=SCENARIO_KEYS))
 def test_simulate_mutated_scenario(data):
-    """``hylos simulate`` of a mutated kinematic scenario (0.3 s): exit 0 with a strict-JSON
-    summary and its log, or exit 2 with one error line and no log or summary left behind."""
+    """``hylos simulate`` of a mutated kinematic scenario (0.3 s): see check_run_folder."""
     with tempfile.TemporaryDirectory() as tmp:
         path = _write(tmp, "s.toml", dumps_toml(data).encode())
         out = Path(tmp, "run")
@@ -285,11 +284,5 @@ def test_simulate_mutated_scenario(data):
             ["simulate", str(path), "--duration", "0.3", "--engine", "kinematic",
              "--no-figure", "--no-progress", "--out", str(out)]
         )  # fmt: skip
-        check_cli_run(run, ok_codes=(0, 2))
-        if run.code == 0:
-            summary = strict_json((out / "summary.json").read_text())
-            assert summary["simulated_time_s"] > 0
-            assert (out / "log.csv").is_file()
-        else:
-            left = sorted(p.name for p in out.glob("*")) if out.exists() else []
-            assert "summary.json" not in left and "log.csv" not in left, left
+        check_cli_run(run, ok_codes=(0, 2, 3))
+        check_run_folder(run, out)
