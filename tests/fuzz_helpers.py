@@ -279,9 +279,7 @@ def check_cli_run(run: CliRun, ok_codes: Sequence[int] = (0, 2, 3), json_out: bo
 #: failure classes found by the fuzz suite whose fix is pending in another branch: the generators
 #: keep off these inputs and tests/test_fuzz_regressions.py holds a strict-xfail reproducer of
 #: each. Remove an entry when its fix lands (its reproducer then XPASSes, which strict fails).
-PENDING: dict[str, str] = {
-    "sidecar-empty-list": "sidecar speed_limits = [] gives IndexError (vehicles: model/loader.py)",
-}
+PENDING: dict[str, str] = {}
 
 
 def pending(key: str):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import hylos
-from fuzz_helpers import check_cli_run, pending, run_cli
+from fuzz_helpers import check_cli_run, run_cli
 from hylos.analysis import evaluate
 from hylos.errors import InvalidParameterError, ModelFileError, ScenarioError
 from hylos.model.registry import get_vehicle
@@ -129,7 +129,6 @@ def test_params_absurd_geometry(tmp_path: Path):
         get_vehicle(str(path))
 
 
-@pending("sidecar-empty-list")
 def test_sidecar_empty_speed_limits(tmp_path: Path):
     (tmp_path / "c.urdf").write_text(CART_URDF)
     legs = "".join(
