@@ -15,8 +15,14 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos._arrays import freeze_array_fields
+from hylos.criteria.margins import axis_margins
 from hylos.criteria.objective import objective
-from hylos.criteria.stability import stability_margin, tipover_angles
+from hylos.criteria.stability import (
+    ANGLE_METHODS,
+    margin_unit,
+    stability_margin,
+    tipover_angles,
+)
 from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError, WheelsOffGroundError
 from hylos.geometry.rotations import check_rotation, cross
@@ -30,6 +36,7 @@ from hylos.kinetostatics.statics import (
     solve_contact_forces,
     solve_contact_forces_passive,
 )
+from hylos.kinetostatics.traction_optimal import FORCE_METHODS, traction_optimal_forces
 from hylos.kinetostatics.velocity import leg_jacobians, locomotion_matrices, stack_locomotion
 from hylos.model.vehicle import Vehicle
 from hylos.posture.placement import Pose, place_on_terrain
@@ -48,6 +55,11 @@ class Evaluation:
     forces (..., n, 3) [N] in contact frames; rho (..., n); theta (..., n_axes) [rad];
     margin (...) [rad]; phi (...); com_world (..., 3) [m]; residual (...) |L^t f - w_t|;
     torques (..., n, k) [N m]; L (..., n, 3, 6); J (..., n, 3, k).
+    theta, margin and phi are always the angles of Eq. (10) (the force-angle ones when
+    ``stability_method`` is not an angle); axis_margin (..., n_axes) and method_margin (...) are
+    the chosen method's values in ``margin_unit`` ("rad", "m" or "J"). forces_method says which
+    distribution the forces are ("min-norm", Eq. 13, or "traction-optimal"); rho_min_norm
+    (..., n) are the minimum-norm rho_i beside them.
     """
 
     contact: ContactGeometry
@@ -62,6 +74,12 @@ class Evaluation:
     mass: float
     residual: np.ndarray
     torques: np.ndarray
+    stability_method: str = "force-angle"
+    axis_margin: np.ndarray | None = None
+    method_margin: np.ndarray | None = None
+    margin_unit: str = "rad"
+    forces_method: str = "min-norm"
+    rho_min_norm: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         freeze_array_fields(self)
@@ -85,6 +103,7 @@ def evaluate(
     contact_tolerance: float = CONTACT_TOLERANCE,
     allow_off_ground: bool = False,
     allow_outside_limits: bool = False,
+    forces: str = "min-norm",
 ) -> Evaluation:
     """Contacts, L and J (Eq. 4-7), statics (Eq. 8, 9, 13) and criteria (Eq. 10-12).
 
@@ -103,7 +122,27 @@ def evaluate(
     lump_mass : put all the mass at G, as the paper does, instead of the true COM.
     external_force, external_moment : (..., 3) extra applied wrench, platform coordinates,
         about G [N, N m].
+    stability_method : one of :data:`~hylos.criteria.stability.STABILITY_METHODS`; the static
+        and energy margins (:mod:`hylos.criteria.margins`) are defined for gravity alone and
+        refuse an external wrench.
+    forces : "min-norm" (Eq. 13, default) or "traction-optimal"
+        (:mod:`hylos.kinetostatics.traction_optimal`: min max_i rho_i, one Clarabel solve
+        sequence per batch element; where no distribution with f_n >= 0 exists the forces are
+        the minimum-norm ones and every rho_i is +inf).
     """
+    unit = margin_unit(stability_method)  # refuses an unknown method
+    if forces not in FORCE_METHODS:
+        raise InvalidParameterError(
+            f"forces {forces!r} unknown; choose one of {', '.join(FORCE_METHODS)}"
+        )
+    angle_method = stability_method if stability_method in ANGLE_METHODS else "force-angle"
+    if angle_method != stability_method and (
+        external_force is not None or external_moment is not None
+    ):
+        raise InvalidParameterError(
+            f"the {stability_method} margin is defined for gravity alone; with an external "
+            "wrench use stability_method='force-angle' (Papadopoulos & Rey)"
+        )
     q = vehicle.check_q(q)
     if not allow_outside_limits:
         vehicle.check_limits(q)
@@ -131,20 +170,27 @@ def evaluate(
     com_p = np.zeros_like(chain.com) if lump_mass else chain.com
     w = applied_wrench(R, com_p, chain.mass, external_force, external_moment, gravity)
     q_g = generalized_gravity(chain, R, gravity)
+    L_stacked = stack_locomotion(L_legs)
+    P = rhs = None
     if vehicle.passive_groups:  # tau = 0 at passive joints too (statics module docstring)
         P, rhs = passive_constraints(
             J_legs, 0.0 * q_g if lump_mass else q_g, vehicle.passive_groups
         )
-        statics = solve_contact_forces_passive(stack_locomotion(L_legs), w, P, rhs)
+        statics = solve_contact_forces_passive(L_stacked, w, P, rhs)
     else:
-        statics = solve_contact_forces(stack_locomotion(L_legs), w)
-    torques = joint_torques(J_legs, statics.forces, q_g, vehicle.shared_slots)
+        statics = solve_contact_forces(L_stacked, w)
     if not np.all(np.isfinite(statics.forces)):
         raise InvalidParameterError(
             "the contact forces overflow: the applied wrench (gravity, external_force, "
             "external_moment) is too large to balance in floating point"
         )
-    rho = traction_ratios(statics.forces)
+    rho_min_norm = traction_ratios(statics.forces)
+    f, rho, residual = statics.forces, rho_min_norm, statics.residual
+    if forces == "traction-optimal":
+        opt = traction_optimal_forces(L_stacked, w, statics.forces, P, rhs)
+        f, residual = opt.forces, opt.residual
+        rho = np.where(opt.feasible[..., None], traction_ratios(f), np.inf)
+    torques = joint_torques(J_legs, f, q_g, vehicle.shared_slots)
     com_w = p + np.einsum("...ij,...j->...i", R, com_p)
     # net applied force and moment about the COM, world frame
     f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
@@ -157,21 +203,32 @@ def evaluate(
         f_w,
         vehicle.support_cycle,
         m_w if has_moment else None,
-        stability_method,
+        angle_method,
     )
+    per_axis = theta
+    if angle_method != stability_method:
+        per_axis = axis_margins(
+            stability_method, contact.point_world, com_w, f_w, vehicle.support_cycle
+        )
     return Evaluation(
         contact=contact,
         L=L_legs,
         J=J_legs,
-        forces=statics.forces,
+        forces=f,
         rho=rho,
         theta=theta,
         margin=stability_margin(theta),
         phi=objective(theta, rho, k_s, k_rho),
         com_world=com_w,
         mass=chain.mass,
-        residual=statics.residual,
+        residual=residual,
         torques=torques,
+        stability_method=stability_method,
+        axis_margin=per_axis,
+        method_margin=np.min(per_axis, axis=-1),
+        margin_unit=unit,
+        forces_method=forces,
+        rho_min_norm=rho_min_norm,
     )
 
 
@@ -228,6 +285,14 @@ def _check_on_ground(vehicle: Vehicle, gap: np.ndarray, tolerance: float) -> Non
         )
 
 
+#: JSON key of each non-angle margin (with its unit); per axis ``margin_<unit>``
+MARGIN_KEYS = {
+    "static": "stability_margin_m",
+    "energy": "stability_margin_J",
+    "energy-normalised": "stability_margin_normalised_m",
+}
+
+
 @dataclass(frozen=True)
 class PostureAnalysis:
     """The analysis of one posture, as printed by ``hylos analyze``.
@@ -278,6 +343,7 @@ class PostureAnalysis:
                     "normal_N": float(f[2]),
                     "tangential_N": float(np.hypot(f[0], f[1])),
                     "rho": num(e.rho[i]),
+                    "rho_min_norm": num(e.rho_min_norm[i]),
                     "slipping": bool(e.rho[i] >= self.friction),
                     "contact_point_world_m": c.point_world[i].tolist(),
                     "contact_frame_world": {
@@ -292,6 +358,10 @@ class PostureAnalysis:
             {"axis": name, "theta_rad": float(t), "theta_deg": math.degrees(float(t))}
             for name, t in zip(self.axis_names, e.theta, strict=True)
         ]
+        margin_key = MARGIN_KEYS.get(e.stability_method)
+        if margin_key is not None:  # the static / energy margins, beside the angles
+            for axis, value in zip(axes, e.axis_margin, strict=True):
+                axis[margin_key.replace("stability_margin", "margin")] = float(value)
         return {
             "vehicle": self.vehicle,
             "stability_method": self.stability_method,
@@ -311,7 +381,10 @@ class PostureAnalysis:
             "tipover_axes": axes,
             "stability_margin_rad": float(e.margin),
             "stability_margin_deg": math.degrees(float(e.margin)),
+            **({margin_key: float(e.method_margin)} if margin_key else {}),
+            "forces_method": e.forces_method,
             "rho_max": num(np.max(e.rho)),
+            "rho_max_min_norm": num(np.max(e.rho_min_norm)),
             "phi": num(e.phi),
             "com_world_m": e.com_world.tolist(),
             "total_mass_kg": float(e.mass),

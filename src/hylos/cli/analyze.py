@@ -12,6 +12,7 @@ from hylos.cli.argtypes import angle_degrees, friction_coefficient, slope_degree
 from hylos.criteria.stability import STABILITY_METHODS
 from hylos.errors import NoAdmissiblePostureError
 from hylos.kinetostatics.contact import CONTACT_MODELS
+from hylos.kinetostatics.traction_optimal import FORCE_METHODS
 from hylos.model.registry import get_vehicle
 from hylos.posture.units import joint_is_slide
 
@@ -35,7 +36,19 @@ def add_analyze_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default="hylos", help="built-in name or MJCF/URDF/TOML file")
     p.add_argument("--friction", type=friction_coefficient, help="friction f_s (default: robot's)")
     p.add_argument("--posture", choices=POSTURES, default="nominal", help="posture to analyse")
-    p.add_argument("--stability", choices=STABILITY_METHODS, default="force-angle")
+    p.add_argument(
+        "--stability",
+        choices=STABILITY_METHODS,
+        default="force-angle",
+        help="tip-over margin to report: the angles force-angle (default) or axis-centre, or "
+        "static [m], energy [J], energy-normalised [m] (docs/margins.md)",
+    )
+    p.add_argument(
+        "--forces",
+        choices=FORCE_METHODS,
+        default="min-norm",
+        help="contact forces: min-norm (Eq. 13, default) or traction-optimal (min max rho_i)",
+    )
     p.add_argument("--contact", choices=CONTACT_MODELS, default="exact")
     p.add_argument("--lump-mass", action="store_true", help="all mass at G, as the paper does")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -71,6 +84,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         contact_model=args.contact,
         stability_method=args.stability,
         lump_mass=args.lump_mass,
+        forces=args.forces,
     )
     data = result.to_dict()
     slide = joint_is_slide(vehicle)
@@ -114,9 +128,7 @@ def format_table(d: dict) -> str:
             f"{w['leg']:<6}{_r(ft):>10.2f}{_r(fl):>10.2f}{_r(fn):>10.2f}"
             f"{w['tangential_N']:>12.2f}{rho:>8}  {'YES' if w['slipping'] else 'no'}"
         )
-    lines += ["", f"{'tip-over axis':<14}{'theta [deg]':>12}"]
-    for a in d["tipover_axes"]:
-        lines.append(f"{a['axis']:<14}{a['theta_deg']:>12.2f}")
+    lines += _margin_lines(d)
     phi = "inf (not admissible)" if d["phi"] is None else f"{d['phi']:.4g}"
     rho_max = "inf" if d["rho_max"] is None else f"{d['rho_max']:.3f}"
     pose = d["pose"]
@@ -124,7 +136,7 @@ def format_table(d: dict) -> str:
         "",
         f"stability margin m_s = {d['stability_margin_deg']:.2f} deg "
         f"({d['stability_margin_rad']:.4f} rad)",
-        f"max traction ratio   = {rho_max} (limit f_s = {d['friction']:g})",
+        f"max traction ratio   = {rho_max} (limit f_s = {d['friction']:g})" + _min_norm_note(d),
         f"Phi (Eq. 12)         = {phi}",
         f"roll = {pose['roll_deg']:.2f} deg, pitch = {pose['pitch_deg']:.2f} deg, "
         f"mass = {d['total_mass_kg']:.2f} kg",
@@ -133,3 +145,35 @@ def format_table(d: dict) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+#: label and unit of each non-angle margin's JSON key (see hylos.analysis.MARGIN_KEYS)
+_MARGIN_COLUMNS = {
+    "stability_margin_m": ("static margin", "m"),
+    "stability_margin_J": ("energy margin", "J"),
+    "stability_margin_normalised_m": ("normalised energy margin", "m"),
+}
+
+
+def _margin_lines(d: dict) -> list[str]:
+    """The tip-over axis table: theta [deg], and the chosen static/energy margin per axis."""
+    key = next((k for k in _MARGIN_COLUMNS if k in d), None)
+    if key is None:
+        lines = ["", f"{'tip-over axis':<14}{'theta [deg]':>12}"]
+        return lines + [f"{a['axis']:<14}{a['theta_deg']:>12.2f}" for a in d["tipover_axes"]]
+    label, unit = _MARGIN_COLUMNS[key]
+    per_axis = key.replace("stability_margin", "margin")
+    lines = ["", f"{'tip-over axis':<14}{'theta [deg]':>12}{f'margin [{unit}]':>14}"]
+    for a in d["tipover_axes"]:
+        lines.append(f"{a['axis']:<14}{a['theta_deg']:>12.2f}{a[per_axis]:>14.4f}")
+    lines.append(f"{label} = {d[key]:.4f} {unit} (lowest axis)")
+    return lines
+
+
+def _min_norm_note(d: dict) -> str:
+    """', min-norm forces (Eq. 13): X' after the traction-optimal max rho."""
+    if d.get("forces_method") != "traction-optimal":
+        return ""
+    mn = d["rho_max_min_norm"]
+    shown = "inf" if mn is None else f"{mn:.3f}"
+    return f"; traction-optimal forces, min-norm (Eq. 13) would ask {shown}"

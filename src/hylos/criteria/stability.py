@@ -11,6 +11,10 @@ f_r the net applied force and n_r the net applied moment about c::
 ``method="axis-centre"`` follows the paper's wording (Section 3.1): h_i joins c to the *centre*
 of each axis and theta_i is the angle between h_i and f_r, signed the same way (DESIGN.md
 slip 5). The margin is m_s = min_i theta_i (Eq. 10); m_s < 0 means tip-over.
+
+:data:`STABILITY_METHODS` is the registry of every margin hylos computes: the two angles above
+(:data:`ANGLE_METHODS`, the ones Phi of Eq. 12 can use) and the static and energy margins of
+:mod:`hylos.criteria.margins` (metres, joules); :func:`margin_unit` names each one's unit.
 """
 
 from __future__ import annotations
@@ -18,10 +22,25 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from hylos.criteria.margins import MARGIN_UNITS
 from hylos.errors import InvalidParameterError
 from hylos.geometry.rotations import cross
 
-STABILITY_METHODS = ("force-angle", "axis-centre")
+#: the angle margins (theta_i [rad]); Phi (Eq. 12) takes one of these
+ANGLE_METHODS = ("force-angle", "axis-centre")
+#: every stability margin: the angles, then the static [m], energy [J] and normalised energy [m]
+STABILITY_METHODS = ANGLE_METHODS + tuple(MARGIN_UNITS)
+
+
+def margin_unit(method: str) -> str:
+    """Unit of the margin ``method`` reports: "rad", "m" or "J"."""
+    if method in ANGLE_METHODS:
+        return "rad"
+    if method in MARGIN_UNITS:
+        return MARGIN_UNITS[method]
+    raise InvalidParameterError(
+        f"stability method {method!r} unknown; choose one of {', '.join(STABILITY_METHODS)}"
+    )
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -55,9 +74,15 @@ def tipover_angles(
     net_moment : (..., 3) applied moment about the COM, or None.
     method : "force-angle" (Papadopoulos & Rey, default) or "axis-centre" (paper's wording).
     """
-    if method not in STABILITY_METHODS:
+    if method not in ANGLE_METHODS:
+        hint = (
+            " (the static and energy margins are not angles: hylos.criteria.margins)"
+            if method in MARGIN_UNITS
+            else ""
+        )
         raise InvalidParameterError(
-            f"stability method {method!r} unknown; choose one of {', '.join(STABILITY_METHODS)}"
+            f"stability method {method!r} is not a tip-over angle; choose one of "
+            f"{', '.join(ANGLE_METHODS)}{hint}"
         )
     P = np.asarray(contact_points, dtype=float)
     c = np.asarray(com, dtype=float)[..., None, :]

@@ -16,6 +16,11 @@ from hylos.kinetostatics.statics import (
     solve_contact_forces,
     solve_contact_forces_passive,
 )
+from hylos.kinetostatics.traction_optimal import (
+    FORCE_METHODS,
+    TractionOptimalSolution,
+    traction_optimal_forces,
+)
 from hylos.kinetostatics.velocity import (
     leg_jacobians,
     locomotion_matrices,
@@ -25,9 +30,11 @@ from hylos.kinetostatics.velocity import (
 
 __all__ = [
     "CONTACT_MODELS",
+    "FORCE_METHODS",
     "GRAVITY",
     "ContactGeometry",
     "StaticSolution",
+    "TractionOptimalSolution",
     "applied_wrench",
     "contact_frames",
     "contact_geometry",
@@ -40,4 +47,5 @@ __all__ = [
     "solve_contact_forces_passive",
     "stack_jacobian",
     "stack_locomotion",
+    "traction_optimal_forces",
 ]
