@@ -219,3 +219,27 @@ def test_cli_analyze_forces_flag(capsys):
     with pytest.raises(SystemExit) as exc:  # argparse's own refusal
         _cli(capsys, "analyze", "--forces", "best")
     assert exc.value.code == 2 and "traction-optimal" in capsys.readouterr().err
+
+
+def test_passive_joints_keep_zero_torque_with_traction_optimal_forces():
+    """The six-wheeled rocker-bogie of examples/vehicles: its passive joints add the rows
+    P f = rhs (zero torque, Eq. 9) to the balance; the traction-optimal forces keep them
+    (to 1e-9) and still reach tan(slope) on a plane (sum |f_tl| >= tan(eta) sum f_n)."""
+    from pathlib import Path
+
+    from hylos.kinetostatics.statics import generalized_gravity, passive_constraints
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "vehicles" / "rocker6.xml"
+    vehicle = get_vehicle(str(path))
+    assert vehicle.passive_groups
+    for slope_deg, heading_deg in ((10.0, 0.0), (20.0, 90.0), (15.0, 45.0)):
+        q, pose, terrain = nominal_on_slope(
+            vehicle, math.radians(slope_deg), math.radians(heading_deg)
+        )
+        ev = evaluate(vehicle, q, pose.position, pose.rotation, terrain, forces="traction-optimal")
+        P, rhs = passive_constraints(
+            ev.J, generalized_gravity(vehicle.chain(q), pose.rotation), vehicle.passive_groups
+        )
+        assert np.max(np.abs(P @ ev.forces.ravel() - rhs)) < 1e-9
+        assert np.max(ev.rho) == pytest.approx(math.tan(math.radians(slope_deg)), abs=1e-4)
+        assert np.max(ev.rho) < np.max(ev.rho_min_norm)
