@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import hylos.sim.kinematic as kin
 from helpers import assert_logs_equal
@@ -128,7 +129,16 @@ def test_criteria_pass_with_mixed_contact_patterns_equals_the_written_out_suppor
         sub = tuple(k for k in VEHICLE.support_cycle if k in legs)
         th = tipover_angles(c.point_world, com_w, R[i] @ w[:3], sub)
         assert out["margin"][i] == min(th) or abs(out["margin"][i] - min(th)) < 1e-12
-        assert np.sum(np.isnan(out["theta"][i])) == 1  # the axes through the lifted wheel
+        # both axes through the lifted RL (FL-RL, RL-RR) are NaN, the others hold their own
+        # axis (the bridging FL-RR axis used to be written into the FL-RL column)
+        cyc = VEHICLE.support_cycle
+        names = [f"{cyc[k]}-{cyc[(k + 1) % 4]}" for k in range(4)]
+        nan_axes = {names[k] for k in range(4) if np.isnan(out["theta"][i, k])}
+        assert nan_axes == {f"{a}-{b}" for a, b in zip(cyc, cyc[1:] + cyc[:1]) if 2 in (a, b)}
+        for k in range(4):
+            a, b = cyc[k], cyc[(k + 1) % 4]
+            if 2 not in (a, b):
+                assert out["theta"][i, k] == pytest.approx(th[sub.index(a)], abs=1e-12)
 
 
 def test_compiled_plain_steps_equal_the_numpy_steps():

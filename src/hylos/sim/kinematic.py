@@ -1177,7 +1177,12 @@ def _support_criteria(
     th = tipover_angles(contact.point_world, com_w, f_w, sub, None, stability_method)
     theta = np.full((len(p), n_axes), np.nan)
     for j, a in enumerate(sub):
-        theta[:, cyc.index(a)] = th[:, j]  # the support axis starting at leg a
+        # column "a-b" of the full cycle holds the support axis a-b only when b, the next wheel
+        # of the cycle, also supports; an axis through a lifted wheel is NaN (the axis that
+        # bridges it, a to the next supporting wheel, counts in the margin but has no column)
+        b = sub[(j + 1) % len(sub)]
+        if cyc[(cyc.index(a) + 1) % n_axes] == b:
+            theta[:, cyc.index(a)] = th[:, j]
     return {
         "force": forces,
         "rho": rho,

@@ -45,7 +45,12 @@ STANDARD_CHANNELS: dict[str, tuple[str, str]] = {
     "gap": ("m", "wheel-ground distance along the normal (> 0 in the air)"),
     "force": ("N", "contact force (f_t, f_l, f_n) of the ground on each wheel, contact frame"),
     "rho": ("1", "traction ratio |f_tangential| / f_n (Eq. 11; inf when f_n <= 0)"),
-    "theta": ("rad", "tip-over stability angle of each axis (Eq. 10)"),
+    "theta": (
+        "rad",
+        "tip-over stability angle of each axis of the support cycle (Eq. 10); NaN for an axis "
+        "through a wheel that is off the ground (the margin then includes the axis joining its "
+        "neighbours)",
+    ),
     "margin": ("rad", "stability margin m_s = min theta_i (Eq. 10)"),
     "phi": ("1", "posture objective Phi (Eq. 12; inf when not admissible)"),
     "speed_scale": ("1", "speed-limit scale factor of the command (1: not saturated)"),
