@@ -265,12 +265,13 @@ def check_cli_run(run: CliRun, ok_codes: Sequence[int] = (0, 2, 3), json_out: bo
         event(f"exit status {run.code}")
     assert run.code in ok_codes, f"exit status {run.code}\n{where}"
     assert "Traceback" not in run.err, where
-    if run.code not in (0, 3):
+    if run.code != 0:  # 2: refused; 3: ran, but the result is not admissible / not valid
         error_lines = [line for line in run.err.splitlines() if "error:" in line]
         assert len(error_lines) == 1, f"want exactly one error line\n{where}"
         assert error_lines[0].startswith("hylos: error:") or _argparse_error(error_lines[0]), where
         assert not _NAN_WORD.search(run.out), f"NaN on stdout of a failed run\n{where}"
-        return
+        if run.code == 2:
+            return
     if json_out and run.code == 0:
         strict_json(run.out)
     assert not _NAN_WORD.search(run.out), f"NaN in the output\n{where}\nstdout={run.out[-2000:]!r}"

@@ -52,8 +52,8 @@ ANALYZE_FLAGS = {
 @example(["--slope", "89.999", "--json"])
 @example(["--friction", "1e308", "--json", "--posture", "suboptimal"])
 def test_analyze_flags(argv):
-    argv = ["analyze", *argv]
-    check_cli_run(run_cli(argv), ok_codes=(0, 2), json_out="--json" in argv)
+    argv = ["analyze", *argv]  # 3: --posture optimal found no admissible posture (said so)
+    check_cli_run(run_cli(argv), ok_codes=(0, 2, 3), json_out="--json" in argv)
 
 
 OPTIMIZE_FLAGS = {
