@@ -1,4 +1,5 @@
-"""Reading the user's text files (TOML scenarios and parameter files) with one-line errors."""
+"""Reading the user's text files (scenarios, parameter files, vehicle files, sidecars) as UTF-8,
+with one-line errors that name the file."""
 
 from __future__ import annotations
 
@@ -7,17 +8,22 @@ from pathlib import Path
 from hylos.errors import HylosError
 
 
-def read_toml_text(path: Path, error: type[HylosError]) -> str:
-    """The text of a TOML file, refusing a file that is not UTF-8 (TOML's encoding) or cannot
-    be read, with ``error`` naming the file."""
+def read_utf8_text(path: Path, error: type[HylosError], what: str = "file") -> str:
+    """The text of ``path``; ``error`` (naming ``what`` and the file) if it cannot be read or is
+    not UTF-8 (the encoding of TOML, and of the XML files we read)."""
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise error(f"{str(path)!r}: cannot read it ({exc.strerror or exc})") from None
+        raise error(f"{what} {str(path)!r}: cannot read it ({exc.strerror or exc})") from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise error(
-            f"{str(path)!r}: not UTF-8 text (byte {exc.start} is 0x{data[exc.start]:02x}); a "
-            "TOML file must be UTF-8 encoded"
+            f"{what} {path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+            f"{exc.start}); save it as UTF-8"
         ) from None
+
+
+def read_toml_text(path: Path, error: type[HylosError]) -> str:
+    """The text of a TOML file (TOML is UTF-8 by definition); see :func:`read_utf8_text`."""
+    return read_utf8_text(path, error, "TOML file")

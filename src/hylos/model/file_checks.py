@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from hylos._textfiles import read_utf8_text
 from hylos.errors import ModelFileError
 
 #: (compiled-model array, object type, what the value is) checked for finiteness.
@@ -50,17 +51,7 @@ _KINDS = {
 
 def read_utf8(path: Path, what: str) -> str:
     """The text of ``path``, or :class:`ModelFileError` if it is not UTF-8 (or unreadable)."""
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ModelFileError(f"{what} {str(path)!r}: cannot read it ({exc.strerror})") from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ModelFileError(
-            f"{what} {path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
-            "save it as UTF-8"
-        ) from None
+    return read_utf8_text(path, ModelFileError, what)
 
 
 #: attributes that hold names, not numbers (a joint may be called "inf").

@@ -30,19 +30,27 @@ def number(
     lo: float | None = None,
     hi: float | None = None,
     unit: str = "",
+    lo_open: bool = False,
 ) -> float:
     """``value`` as a float: a finite number (not a bool), optionally > 0, >= 0, or within
-    ``[lo, hi]`` (absolute plausibility bounds, named in the message)."""
+    ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``; absolute plausibility bounds, named in the
+    message)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise bad(source, key, f"{value!r} must be a finite number{unit and ' [' + unit + ']'}")
     if positive and value <= 0:
         raise bad(source, key, f"{value!r} must be > 0")
     if nonneg and value < 0:
         raise bad(source, key, f"{value!r} must be >= 0")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
+    below = lo is not None and (value < lo or (lo_open and value == lo))
+    if below and hi is None:
+        raise bad(source, key, f"{value!r} must be {'>' if lo_open else '>='} {lo:g}")
+    if below or (hi is not None and value > hi):
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
-        raise bad(source, key, f"{value!r} is outside [{lo_s}, {hi_s}]{unit and ' ' + unit}")
+        bracket = "(" if lo_open else "["
+        raise bad(
+            source, key, f"{value!r} is outside {bracket}{lo_s}, {hi_s}]{unit and ' ' + unit}"
+        )
     return float(value)
 
 

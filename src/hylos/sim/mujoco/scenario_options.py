@@ -60,10 +60,10 @@ All keys are optional (defaults in brackets)::
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from hylos.errors import ScenarioError
+from hylos.sim import scenario_checks as checks
 
 ENGINE_NAME = "mujoco"
 IMPLEMENTATIONS = ("library", "simple")
@@ -129,14 +129,8 @@ def _num(
     strict: bool = False,
     hi: float | None = None,
 ) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise _err(source, key, f"{v!r} must be a finite number")
-    if lo is not None and (v < lo or (strict and v == lo)):
-        raise _err(source, key, f"{v!r} must be {'>' if strict else '>='} {lo:g}")
-    if hi is not None and v > hi:
-        low = f"{'>' if strict else '>='} {lo:g} and " if lo is not None else ""
-        raise _err(source, key, f"{v!r} must be {low}<= {hi:g}")
-    return float(v)
+    """``mujoco.<key>`` as a finite float within ``[lo, hi]`` (``(lo, hi]`` if ``strict``)."""
+    return checks.number(source, f"mujoco.{key}", v, lo=lo, hi=hi, lo_open=strict)
 
 
 def _vec(source: str, key: str, v: Any, n: int) -> list[float]:
