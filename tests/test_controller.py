@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from hylos.control.controller import (
+from hylos.control import (
     FixedTarget,
     PostureController,
     SensorReading,

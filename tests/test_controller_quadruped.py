@@ -38,7 +38,7 @@ def test_lateral_drift_is_corrected_in_the_null_space():
 
 
 def _bad_target_step(guard):
-    from hylos.control.controller import FixedTarget
+    from hylos.control import FixedTarget
 
     quad = get_vehicle("quadruped")
     x = 0.05  # wheels drawn in under the body: a short wheelbase on a 15 deg climb

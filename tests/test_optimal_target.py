@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hylos.control.controller import OptimalTarget, TargetInput
+from hylos.control import OptimalTarget, TargetInput
 from hylos.errors import InvalidParameterError
 from hylos.geometry.rotations import platform_to_world
 from hylos.model.hylos_closed_form import HylosClosedForm

@@ -110,7 +110,7 @@ def test_optimize_exits_3_naming_the_failed_constraint(capsys):
 
 
 def test_optimal_target_accepts_a_vehicle_with_slides(rover):
-    from hylos.control.controller import DEFAULT_SLIDE_MARGIN, OptimalTarget
+    from hylos.control import DEFAULT_SLIDE_MARGIN, OptimalTarget
 
     target = OptimalTarget(rover)  # was refused: 0.1745 "rad" against a 0.16 m slide range
     plane = slope_terrain(math.radians(20))

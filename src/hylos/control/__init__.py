@@ -1,17 +1,15 @@
-"""Posture control (Sections 4.2-4.3): the inverse velocity model and the posture controller."""
+"""Posture control (Sections 4.2-4.3): the inverse velocity model and the posture controller.
 
-from hylos.control.controller import (
-    ControlCommand,
-    FixedTarget,
-    OptimalTarget,
-    PostureController,
-    PostureTarget,
-    SensorReading,
-    SuboptimalTarget,
-    TargetInput,
-    average_plane_normal,
-    nominal_posture,
-)
+Modules: ``controller`` (the tick, Eq. 24), ``tick_io`` (readings, target input, commands),
+``targets`` (sub-optimal Eq. 28 and fixed), ``optimal_target`` (on-line Eq. 12), ``guard``
+(never worse than the rigid posture), ``ground_plane`` (average contact plane), ``actuator_limits``
+(speed scale, joint stops), ``compiled_step`` (the compiled Hylos tick), ``inverse_velocity``
+(Eq. 18-23), ``load_balance`` (twist extension), ``fast`` / ``jit`` (fused and compiled math).
+"""
+
+from hylos.control.controller import NORMAL_ESTIMATORS, PostureController
+from hylos.control.ground_plane import average_plane_normal
+from hylos.control.guard import GuardedTarget
 from hylos.control.inverse_velocity import (
     ZG_MODELS,
     InverseVelocity,
@@ -30,9 +28,15 @@ from hylos.control.load_balance import (
     twist_mode,
     twist_rates,
 )
+from hylos.control.optimal_target import DEFAULT_SLIDE_MARGIN, OptimalTarget
+from hylos.control.targets import FixedTarget, SuboptimalTarget, nominal_posture
+from hylos.control.tick_io import ControlCommand, PostureTarget, SensorReading, TargetInput
 
 __all__ = [
+    "DEFAULT_SLIDE_MARGIN",
     "DEFAULT_TWIST_GAIN",
+    "GuardedTarget",
+    "NORMAL_ESTIMATORS",
     "support_null_projector",
     "twist_mode",
     "twist_rates",

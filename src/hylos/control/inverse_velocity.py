@@ -487,7 +487,7 @@ def inverse_velocity(
     v_p : (..., 6) platform twist (v, omega), platform frame [m/s, rad/s].
     xdot : (..., n) wheelbase rates [m/s].
     normals : (..., n, 3) contact normals in platform coordinates (known, or estimated, e.g.
-        :func:`hylos.control.controller.average_plane_normal`).
+        :func:`hylos.control.ground_plane.average_plane_normal`).
     singular : "raise" (:class:`SingularConfigurationError`) or "damped" (see module doc).
     steering : "auto" (closed form for Hylos, generic otherwise), "closed-form", "generic".
     contact_drift : include the contact drift term in the wheelbase row (module doc).

@@ -550,7 +550,7 @@ def _extra_section(data: dict, name: str, source: str) -> Any:
 
 def _validate(sc: Scenario) -> None:
     src = sc.source
-    from hylos.control.controller import NORMAL_ESTIMATORS
+    from hylos.control import NORMAL_ESTIMATORS
     from hylos.control.inverse_velocity import ZG_MODELS
 
     choices = {

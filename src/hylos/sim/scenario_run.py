@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 def build_controller(sc: Scenario, vehicle):
     """The :class:`~hylos.control.controller.PostureController` the scenario asks for."""
-    from hylos.control.controller import FixedTarget, PostureController, SuboptimalTarget
+    from hylos.control import FixedTarget, PostureController, SuboptimalTarget
 
     if sc.controller != "none" and not vehicle.has_posture_joints:
         raise _bad(
@@ -78,7 +78,7 @@ def optimal_target(vehicle, sc: Scenario | None = None):
             "controller type 'optimal' needs hylos.posture.optimal (the posture optimiser), "
             f"which is not available in this installation ({exc}); use 'suboptimal'"
         ) from None
-    from hylos.control.controller import DEFAULT_SLIDE_MARGIN, OptimalTarget
+    from hylos.control import DEFAULT_SLIDE_MARGIN, OptimalTarget
     from hylos.errors import InvalidParameterError
 
     if sc is None or sc.joint_margin == (None, None):

@@ -114,7 +114,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "real_time_factor": _num(sim_time / wall_time) if wall_time and wall_time > 0 else None,
         "stability_method": log.meta.get("stability_method"),
         # control ticks where the target was worse than the rigid posture and was replaced
-        # by it (hylos.control.controller.GuardedTarget; None: no guard)
+        # by it (hylos.control.guard.GuardedTarget; None: no guard)
         "guarded_ticks": log.meta.get("guarded_ticks"),
         "guard_reason": log.meta.get("guard_reason"),
     }

@@ -293,7 +293,7 @@ def make_controller(mode: str, vehicle: Vehicle, *, rate_hz: float = 10.0, **kwa
         return RigidController(vehicle)
     implementation = kwargs.pop("implementation", "library")
     try:
-        from hylos.control import controller as control
+        import hylos.control as control
     except ImportError:  # pragma: no cover - the library ships hylos.control
         control = None
     if implementation != "simple" and control is not None:
@@ -308,7 +308,7 @@ def make_controller(mode: str, vehicle: Vehicle, *, rate_hz: float = 10.0, **kwa
     if target_cls is None:
         raise InvalidParameterError(
             "controller 'optimal' needs an on-line optimal posture target "
-            "(hylos.control.controller.OptimalTarget), which this installation lacks; use "
+            "(hylos.control.OptimalTarget), which this installation lacks; use "
             "'suboptimal' or 'none'"
         )
     target = (
