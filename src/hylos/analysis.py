@@ -311,9 +311,26 @@ class PostureAnalysis:
     stability_method: str
     contact_model: str
     friction_source: str = "--friction"
+    #: per leg, per slot: the joint names and the unit of their values ("rad", "m", "-")
+    joint_names: tuple[tuple[str, ...], ...] = ()
+    joint_units: tuple[tuple[str, ...], ...] = ()
 
     def __post_init__(self) -> None:
         freeze_array_fields(self)
+
+    def joints_by_unit(self) -> dict[str, dict[str, float]]:
+        """Per leg, ``{<joint>_<unit>: value}`` in the joint's SI unit (``FL_hip_rad``,
+        ``FL_lift_m``); padding slots left out. Empty when the names are not known."""
+        out: dict[str, dict[str, float]] = {}
+        for i, leg in enumerate(self.leg_names[: len(self.joint_names)]):
+            out[leg] = {
+                f"{name}_{unit}": float(self.q[i, j])
+                for j, (name, unit) in enumerate(
+                    zip(self.joint_names[i], self.joint_units[i], strict=True)
+                )
+                if unit != "-"
+            }
+        return out
 
     @property
     def stable(self) -> bool:
@@ -376,6 +393,8 @@ class PostureAnalysis:
                 "pitch_deg": math.degrees(float(self.pose.pitch)),
                 "roll_deg": math.degrees(float(self.pose.roll)),
             },
+            "joints": self.joints_by_unit(),
+            # kept for compatibility: each joint's SI value, so metres for slides (use "joints")
             "joints_rad": {leg: self.q[i].tolist() for i, leg in enumerate(self.leg_names)},
             "wheels": wheels,
             "tipover_axes": axes,
@@ -442,6 +461,8 @@ def analyze(
         stability_method=stability_method,
         contact_model=contact_model,
         friction_source=vehicle.friction_source if friction is None else "--friction",
+        joint_names=tuple(tuple(leg) for leg in vehicle.joint_names),
+        joint_units=tuple(tuple(str(u) for u in leg) for leg in vehicle.joint_units),
     )
 
 

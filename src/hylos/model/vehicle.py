@@ -233,6 +233,24 @@ class Vehicle(ABC):
                 f"leg {self.leg_names[leg]}: joint {self.joint_names[leg][j]!r} = {where}"
             )
 
+    def __repr__(self) -> str:
+        """One line: name, class, legs, joints by role, mass and friction (no arrays)."""
+        roles = self.joint_roles
+        try:
+            mass = f", {self.total_mass:.2f} kg"
+        except Exception:  # a repr never raises, even on a half-built vehicle
+            mass = ""
+        counts = [
+            f"{int(np.sum(roles == role))} {role}"
+            for role in (POSTURE, STEERING, WHEEL, PASSIVE)
+            if np.any(roles == role)
+        ]
+        return (
+            f"<{type(self).__name__} {self.name!r}: {self.n_legs} legs "
+            f"({' '.join(self.leg_names)}), joints: {', '.join(counts)}{mass}, friction "
+            f"{self.friction:g} ({self.friction_source})>"
+        )
+
     def describe(self) -> dict:
         """A JSON-friendly summary (names, joint counts)."""
         roles = self.joint_roles

@@ -142,12 +142,46 @@ class SimLog:
     def time(self) -> np.ndarray:
         return self.channels["time"]
 
+    def __repr__(self) -> str:
+        """Engine, vehicle, scenario, samples, time span and channel shapes (no values)."""
+        who = ", ".join(
+            f"{key}={self.meta[key]!r}"
+            for key in ("engine", "vehicle", "scenario")
+            if key in self.meta
+        )
+        t = self.channels["time"]
+        span = f"t = {t[0]:.3f}..{t[-1]:.3f} s" if len(t) else "empty"
+        shapes = ", ".join(
+            name + ("" if arr.ndim == 1 else str(arr.shape[1:]).replace(",)", ")"))
+            for name, arr in self.channels.items()
+        )
+        return f"SimLog({who}{', ' if who else ''}{len(t)} samples, {span}; channels: {shapes})"
+
+    def to_pandas(self):
+        """A :class:`pandas.DataFrame`: one column per entry, named as in the CSV
+        (``<channel>_<label>``, e.g. ``force_FL_n``), indexed by ``time`` [s]; booleans stay
+        booleans; :attr:`meta` in ``DataFrame.attrs``. Needs pandas (``pip install
+        'hylos[pandas]'``)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise HylosError(
+                "SimLog.to_pandas() needs pandas: pip install 'hylos[pandas]' (or pandas); "
+                "SimLog.columns() gives the same columns as NumPy arrays"
+            ) from None
+        frame = pd.DataFrame(self._columns(bool_as_int=False)).set_index("time")
+        frame.attrs.update(json.loads(json.dumps(dict(self.meta), default=str)))
+        return frame
+
     def columns(self) -> dict[str, np.ndarray]:
         """Flattened 1-D columns ``<channel>_<label>`` (booleans as 0/1 ints)."""
+        return self._columns(bool_as_int=True)
+
+    def _columns(self, bool_as_int: bool) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
         for name, arr in self.channels.items():
             flat = arr.reshape(len(arr), -1)
-            if arr.dtype == bool:
+            if arr.dtype == bool and bool_as_int:
                 flat = flat.astype(np.int8)
             if arr.ndim == 1:
                 out[name] = flat[:, 0]

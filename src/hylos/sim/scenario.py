@@ -250,6 +250,14 @@ class Scenario:
         _validate(out)
         return out
 
+    def __repr__(self) -> str:
+        """One line: what runs on which engine, for how long (the fields: :meth:`to_dict`)."""
+        return (
+            f"Scenario({self.name!r}: {self.vehicle} on {self.terrain_type}, engine "
+            f"{self.engine}, controller {self.controller}, {self.duration:g} s at "
+            f"{self.speed:g} m/s; from {self.source})"
+        )
+
     def to_dict(self) -> dict[str, Any]:
         d = dict(self.__dict__)
         d["heading_deg"] = math.degrees(self.heading)
