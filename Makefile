@@ -1,5 +1,7 @@
 # make demo  : create .venv if missing, install hylos, run the main job (hylos reproduce)
-# make test  : same set-up, then lint (ruff) and the whole test suite
+# make test  : same set-up, then lint (ruff), the docs site (--strict) and the test suite
+#              (tests marked slow left out: pytest -m slow runs them)
+# make docs  : the documentation site into site/ (mkdocs --strict, tutorials executed)
 # make bench : benchmarks (not part of the tests)
 PYTHON ?= python3
 VENV := .venv
@@ -11,14 +13,14 @@ export MPLBACKEND := Agg
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test lint format bench clean venv
+.PHONY: demo test lint format bench clean venv docs docs-check
 
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e ".[test,docs]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -32,11 +34,19 @@ format: $(STAMP)
 	$(BIN)/ruff format src tests benchmarks examples
 	$(BIN)/ruff check --fix src tests benchmarks examples
 
-test: lint
+test: lint docs-check
 	$(BIN)/python -m pytest -q -m "not slow"
+
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
+
+# the site with warnings as errors, tutorials not executed again (the tests ran them)
+docs-check: $(STAMP)
+	HYLOS_DOCS_EXECUTE=false NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet \
+	  --site-dir $(OUT)/site-check
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py --out $(OUT)/bench
 
 clean:
-	rm -rf $(VENV) $(OUT) build src/*.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(OUT) build site .cache src/*.egg-info .pytest_cache .ruff_cache

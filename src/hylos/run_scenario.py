@@ -46,6 +46,8 @@ def simulate(
         the file, in the scenario's units (SI, angles in rad): e.g. ``engine="mujoco"``,
         ``controller="none"``, ``duration=5.0``, ``speed=0.1``.
 
+    Notes
+    -----
     A run that the engine marks not valid gives an :class:`InvalidRunWarning` (the log is
     returned all the same, its ``meta["summary_extra"]["valid"]`` False); a tip-over is a
     result, reported in the log's metadata and its ``margin`` channel.

@@ -1,0 +1,5 @@
+window.MathJax = {
+  tex: { inlineMath: [["\\(", "\\)"]], displayMath: [["\\[", "\\]"]], processEscapes: true,
+         processEnvironments: true, tags: "none" },
+  options: { ignoreHtmlClass: ".*|", processHtmlClass: "arithmatex" },
+};
