@@ -211,3 +211,26 @@ def test_usage_errors_are_one_line(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("hylos: error: hylos simulate: ") and err.count("\n") == 1
+
+
+def test_hylos_warnings_are_one_line_and_others_keep_their_format(capsys, monkeypatch):
+    """A warning raised in hylos's own code reaches a CLI user as ``hylos: warning: ...`` (no
+    source path and line); another package's warning keeps Python's format."""
+    import warnings
+
+    import hylos.analysis
+    import hylos.cli.analyze as cli_analyze
+
+    real = cli_analyze.run_analyze
+
+    def warning_run(args):
+        warnings.warn_explicit("target not realisable", RuntimeWarning, hylos.analysis.__file__, 7)
+        warnings.warn_explicit("odd thing", UserWarning, "/elsewhere/pkg.py", 3)
+        return real(args)
+
+    monkeypatch.setattr(cli_analyze, "run_analyze", warning_run)
+    assert main(["analyze", "--slope", "10"]) == 0
+    err = capsys.readouterr().err
+    assert "hylos: warning: target not realisable\n" in err
+    assert hylos.analysis.__file__ not in err and "RuntimeWarning" not in err
+    assert "/elsewhere/pkg.py:3: UserWarning: odd thing" in err

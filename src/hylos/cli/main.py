@@ -18,7 +18,9 @@ import sys
 import threading
 import tomllib
 import traceback
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 from hylos import __version__
 from hylos.errors import HylosError
@@ -116,7 +118,34 @@ def user_error_message(exc: BaseException) -> str | None:
     return None
 
 
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """hylos's own warnings as one line ``hylos: warning: ...`` on stderr (no source line: they
+    are addressed to the user); other packages' warnings in Python's default format."""
+    stream = sys.stderr if file is None else file
+    try:
+        ours = Path(filename).resolve().is_relative_to(_PACKAGE_DIR)
+    except (OSError, ValueError):
+        ours = False
+    if ours:
+        text = f"hylos: warning: {_one_line(str(message))}\n"
+    else:
+        text = warnings.formatwarning(message, category, filename, lineno, line)
+    try:
+        stream.write(text)
+    except OSError:  # stderr gone: nothing to tell
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(raw)
