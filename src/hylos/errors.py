@@ -66,3 +66,7 @@ class ResourceLimitError(InvalidParameterError):
 
 class OutputError(HylosError):
     """An output file or folder cannot be written (bad path, in use, exists without --force)."""
+
+
+class CampaignError(HylosError):
+    """A campaign file (``hylos sweep``) is malformed, or one of its variants is not valid."""

@@ -69,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     from hylos.cli.reproduce import add_reproduce_parser
     from hylos.cli.robots import add_model_parser, add_robots_parser
     from hylos.cli.simulate import add_simulate_parser
+    from hylos.cli.sweep import add_sweep_parser
 
     parser = HylosArgumentParser(
         prog="hylos",
@@ -80,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_optimize_parser(sub)
     add_slope_map_parser(sub)
     add_simulate_parser(sub)
+    add_sweep_parser(sub)
     add_reproduce_parser(sub)
     add_robots_parser(sub)
     add_model_parser(sub)

@@ -55,6 +55,16 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML path")
     p.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        dest="settings",
+        metavar="KEY=VALUE",
+        help="override a scenario key by its dotted path, checked like the file "
+        "(repeatable): motion.heading_deg=90, controller.type=none, terrain.slope_deg=20, "
+        "vehicle.l_1=0.25 (Hylos dimensions); the flags below apply after it",
+    )
+    p.add_argument(
         "--engine",
         default=None,
         help="simulation engine (default: the scenario's); available: "
@@ -158,7 +168,9 @@ def _viewer_progress(viewer, sim, inner: Callable[[float, float], None] | None):
 
 def run_simulate(args: argparse.Namespace) -> int:
     """Handler of ``hylos simulate``; user errors raise HylosError subclasses."""
-    sc = load_scenario(args.scenario)
+    from hylos.sim.scenario_overrides import settings_from_args
+
+    sc = load_scenario(args.scenario, settings_from_args(getattr(args, "settings", None) or ()))
     overrides = {}
     if args.engine is not None:
         if args.engine not in ENGINES:

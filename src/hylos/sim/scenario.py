@@ -4,7 +4,8 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
 
     name = "my-run"            description = "..."
     duration = 30.0            # [s]                      seed = 0
-    [vehicle]     name = "hylos" (built-in name or model file), backend = "closed-form"
+    [vehicle]     name = "hylos" (built-in name or model file), backend = "closed-form";
+                  Hylos dimensions l_1 = 0.25 etc. (hylos.sim.scenario_overrides)
     [terrain]     type = "two-slopes" | "plane" | "profile" | any registered type, + its keys
     [motion]      speed [0.15 m/s], lateral [0 m/s], heading_deg [0], yaw_rate_deg [0 deg/s],
                   start [[0, 0] m], heading_gain [0 1/s]
@@ -40,6 +41,10 @@ Built-in scenarios (:data:`BUILTIN_SCENARIOS`) are the TOML files of ``hylos/sim
 Every problem raises :class:`~hylos.errors.ScenarioError` naming the file, the key and the
 valid choices. Types, ranges and resource limits (steps, log size, fixed postures in the
 workspace, faults that can act): :mod:`hylos.sim.scenario_checks`, :mod:`hylos.limits`.
+
+Overrides by dotted key (``hylos simulate --set motion.heading_deg=90``, campaign variants):
+``load_scenario(name, settings={...})``, applied to the TOML table before it is validated
+(:mod:`hylos.sim.scenario_overrides`).
 """
 
 from __future__ import annotations
@@ -59,6 +64,7 @@ from hylos.sim.scenario_checks import bad as _bad
 from hylos.sim.scenario_checks import coordinate as _coordinate
 from hylos.sim.scenario_checks import number as _number
 from hylos.sim.scenario_checks import text as _text
+from hylos.sim.scenario_overrides import VEHICLE_PARAM_KEYS, apply_settings, vehicle_params
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
 from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slopes
@@ -214,6 +220,9 @@ class Scenario:
     twist_integral_time: float | None = None
     twist_integral_limit: float | None = None
     joint_margin: tuple[float | None, float | None] = (None, None)  #: hinge [rad], slide [m]
+    #: Hylos dimensions of ``[vehicle]`` (parameter-TOML units), applied to the vehicle's
+    #: parameter file (:func:`hylos.sim.scenario_overrides.vehicle_params`)
+    vehicle_params: dict[str, Any] = field(default_factory=dict)
 
     def build_terrain(self) -> Terrain:
         """The terrain, from :data:`TERRAIN_TYPES`."""
@@ -228,8 +237,37 @@ class Scenario:
                 "docs/scenarios.md for its keys"
             ) from None
 
+    def hylos_params(self):
+        """The Hylos parameters with ``[vehicle]`` dimensions applied (None without any)."""
+        if not self.vehicle_params:
+            return None
+        return vehicle_params(self.vehicle, self.vehicle_params, self.source)
+
+    def vehicle_mjcf(self) -> str:
+        """The MJCF text of the scenario's vehicle (its ``[vehicle]`` dimensions applied)."""
+        params = self.hylos_params()
+        if params is not None:
+            from hylos.model.mjcf_hylos import hylos_mjcf
+
+            return hylos_mjcf(params)
+        from hylos.model.registry import vehicle_mjcf
+
+        return vehicle_mjcf(self.vehicle)
+
     def build_vehicle(self):
         """The vehicle (``hylos.model.registry.get_vehicle`` when available)."""
+        params = self.hylos_params()
+        if params is not None:
+            from hylos.model.registry import _check_backend
+
+            _check_backend(self.backend)
+            if self.backend == "mujoco":
+                from hylos.model.mjcf_hylos import hylos_mujoco_vehicle
+
+                return hylos_mujoco_vehicle(params)
+            from hylos.model.hylos_closed_form import HylosClosedForm
+
+            return HylosClosedForm(params)
         try:
             from hylos.model.registry import get_vehicle
         except ImportError:  # pragma: no cover - registry not there yet
@@ -267,7 +305,7 @@ class Scenario:
 # --- parsing --------------------------------------------------------------------------------
 _TOP = {"name", "description", "duration", "seed"}
 _SECTIONS: dict[str, dict[str, Any]] = {
-    "vehicle": {"name": "hylos", "backend": "closed-form"},
+    "vehicle": {"name": "hylos", "backend": "closed-form", **dict.fromkeys(VEHICLE_PARAM_KEYS)},
     "terrain": {},  # per type
     "motion": {
         "speed": 0.15,
@@ -335,6 +373,10 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     veh = _table(source, data, "vehicle")
     for key in ("name", "backend"):
         _text(source, f"vehicle.{key}", veh[key])
+    dims = {k: veh[k] for k in VEHICLE_PARAM_KEYS if veh.get(k) is not None}
+    vehicle_name = _vehicle_path(str(veh["name"]), source)
+    if dims:
+        vehicle_params(vehicle_name, dims, source)  # checked as the parameter file would be
     ter = data.get("terrain")
     if not isinstance(ter, dict) or "type" not in ter:
         raise _bad(
@@ -462,7 +504,8 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         description=str(data.get("description", "")),
         duration=duration,
         seed=int(seed),
-        vehicle=_vehicle_path(str(veh["name"]), source),
+        vehicle=vehicle_name,
+        vehicle_params=dims,
         backend=str(veh["backend"]),
         terrain_type=ttype,
         terrain_params=params,
@@ -592,8 +635,24 @@ def _validate(sc: Scenario) -> None:
         checks.check_fixed_posture(sc, sc.build_vehicle())
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name (:data:`BUILTIN_SCENARIOS`) or a TOML file path."""
+def load_scenario(name_or_path: str | Path, settings: dict[str, Any] | None = None) -> Scenario:
+    """A built-in scenario by name (:data:`BUILTIN_SCENARIOS`) or a TOML file path, with the
+    dotted-key ``settings`` (``{"motion.heading_deg": 90}``) applied to its table before it is
+    validated (:mod:`hylos.sim.scenario_overrides`)."""
+    data, source = load_scenario_table(name_or_path)
+    if not settings:
+        return scenario_from_dict(data, source)
+    try:
+        return scenario_from_dict(apply_settings(data, settings), source)
+    except ScenarioError as exc:
+        text = str(exc)
+        named = [k for k in settings if k in text or k.split(".")[-1] in text]
+        shown = ", ".join(f"{k}={settings[k]!r}" for k in (named or settings))
+        raise ScenarioError(f"{text} (set by {shown})") from None
+
+
+def load_scenario_table(name_or_path: str | Path) -> tuple[dict, str]:
+    """(the parsed TOML table, its source name) of a built-in scenario or a TOML file."""
     load_plugins()
     text_name = str(name_or_path)
     if text_name in BUILTIN_SCENARIOS and not isinstance(name_or_path, Path):
@@ -612,7 +671,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
-    return scenario_from_dict(data, source)
+    return data, source
 
 
 # --- building the controller and running (hylos.sim.scenario_run) ---------------------------

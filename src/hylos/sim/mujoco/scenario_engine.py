@@ -145,7 +145,6 @@ def sim_config(sc, options: dict[str, Any]):
 
 def build_mujoco_simulation(sc):
     """(simulation, adapter, options) for a scenario, ready to ``run``."""
-    from hylos.model.registry import vehicle_mjcf
     from hylos.sim.mujoco.engine import MujocoSimulation
 
     options = mujoco_options(sc)
@@ -158,7 +157,7 @@ def build_mujoco_simulation(sc):
     terrain = mujoco_terrain(sc, sc.build_terrain(), options)
     adapter = build_scenario_controller(sc, vehicle, options)
     config = sim_config(sc, options)
-    xml = getattr(vehicle, "xml", None) or vehicle_mjcf(sc.vehicle)
+    xml = getattr(vehicle, "xml", None) or sc.vehicle_mjcf()
     try:
         sim = MujocoSimulation(vehicle, xml, terrain, config, adapter)
     except InvalidParameterError as exc:
