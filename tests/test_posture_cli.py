@@ -13,7 +13,7 @@ import pytest
 
 from hylos.analysis import slope_terrain
 from hylos.cli.posture_commands import (
-    ProgressBar,
+    SlopeMapProgress,
     add_optimize_parser,
     add_slope_map_parser,
     posture_for,
@@ -85,7 +85,7 @@ def test_slope_map_writes_its_files(tmp_path, capsys):
     for name in ("slope_limits.csv", "slope_grid.csv", "slope_map.json", "slope_map.png"):
         assert (tmp_path / name).is_file()
         assert name in cap.out
-    assert "100.0%" in cap.err  # the progress bar
+    assert "100%" in cap.err  # the progress bar (hylos.progress)
     rows = list(csv.DictReader((tmp_path / "slope_limits.csv").open()))
     assert len(rows) == 2 * 12
     sub = [r for r in rows if r["posture"] == "suboptimal"]
@@ -95,10 +95,13 @@ def test_slope_map_writes_its_files(tmp_path, capsys):
 
 def test_progress_bar_format():
     s = io.StringIO()
-    bar = ProgressBar(s, width=10)
+    bar = SlopeMapProgress(s)
     bar("optimal", 5, 10)
     bar("optimal", 10, 10)
-    assert "[##########] 100.0%" in s.getvalue() and s.getvalue().endswith("\n")
+    bar.close()
+    last = s.getvalue().splitlines()[-1]
+    assert last.startswith("optimal") and "100%" in last and "10/10" in last
+    assert s.getvalue().endswith("\n")
 
 
 @pytest.mark.parametrize("name", ["nominal", "suboptimal", "optimal"])

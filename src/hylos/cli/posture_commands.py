@@ -10,7 +10,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from pathlib import Path
 from typing import TextIO
 
@@ -31,6 +30,7 @@ from hylos.model.vehicle import Vehicle
 from hylos.outputs import RunFolder, check_output_dir
 from hylos.posture.optimal import METHODS, optimal_posture
 from hylos.posture.slope_map import POSTURES, slope_map, suboptimal_on_slope
+from hylos.progress import Progress
 
 
 def posture_for(
@@ -204,28 +204,24 @@ def posture_list(text: str) -> tuple[str, ...]:
     return names
 
 
-class ProgressBar:
-    """A tiny stderr progress bar: ``bar(label, done, total)``."""
+class SlopeMapProgress:
+    """The slope map's ``progress(posture, done, total)`` callback, drawn by
+    :class:`hylos.progress.Progress` on stderr: one bar per posture (off a terminal, a line per
+    10 % and per posture)."""
 
-    def __init__(self, stream: TextIO | None = None, width: int = 30) -> None:
-        self.stream = sys.stderr if stream is None else stream
-        self.width = width
-        self._t0 = time.perf_counter()
-        self._last = 0.0
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.stream = stream
+        self.bar: Progress | None = None
 
     def __call__(self, label: str, done: int, total: int) -> None:
-        now = time.perf_counter()
-        if done < total and now - self._last < 0.25:
-            return
-        self._last = now
-        frac = done / max(total, 1)
-        fill = int(round(self.width * frac))
-        bar = "#" * fill + "-" * (self.width - fill)
-        self.stream.write(
-            f"\r{label:>10s} [{bar}] {100 * frac:5.1f}% {now - self._t0:6.1f} s"
-            + ("\n" if done >= total else "")
-        )
-        self.stream.flush()
+        if self.bar is None or label != self.bar.label:
+            self.close()
+            self.bar = Progress(total, label, stream=self.stream)
+        self.bar.set(done, total)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run_slope_map(args: argparse.Namespace) -> int:
@@ -242,16 +238,21 @@ def run_slope_map(args: argparse.Namespace) -> int:
             if partial.pending:
                 write_slope_map(partial, run.path)
 
-        result = slope_map(
-            vehicle,
-            friction=args.friction,
-            postures=args.postures,
-            resolution=math.radians(args.resolution),
-            heading_resolution=math.radians(args.heading_resolution),
-            max_slope=math.radians(args.max_slope),
-            progress=None if args.no_progress else ProgressBar(),
-            on_posture_done=write_partial,
-        )
+        bar = None if args.no_progress else SlopeMapProgress()
+        try:
+            result = slope_map(
+                vehicle,
+                friction=args.friction,
+                postures=args.postures,
+                resolution=math.radians(args.resolution),
+                heading_resolution=math.radians(args.heading_resolution),
+                max_slope=math.radians(args.max_slope),
+                progress=bar,
+                on_posture_done=write_partial,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
         paths = write_slope_map(result, run.path)
         run.complete()
     sys.stdout.write(format_limits(result))

@@ -23,11 +23,11 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TextIO
 
 from hylos.cli.argtypes import output_folder, positive_float
 from hylos.errors import HylosError, ScenarioError
 from hylos.outputs import RunFolder, atomic_path, check_output_dir, write_json
+from hylos.progress import Progress
 from hylos.sim.scenario import (
     BUILTIN_SCENARIOS,
     CONTROLLER_TYPES,
@@ -104,49 +104,6 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_simulate)
-
-
-class ProgressBar:
-    """A one-line progress bar ``[#####-----] 12.3/20.0 s`` on a stream (stderr).
-
-    On a terminal it redraws in place (at most every 0.1 s of wall time); elsewhere (a log
-    file, CI) it prints a line at every 10 % so logs stay short.
-    """
-
-    def __init__(self, label: str, stream: TextIO | None = None, width: int = 30) -> None:
-        self.label = label
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = width
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._last_wall = 0.0
-        self._last_decile = -1
-        self._drawn = False
-
-    def __call__(self, t: float, total: float) -> None:
-        frac = 0.0 if total <= 0 else min(max(t / total, 0.0), 1.0)
-        if self.tty:
-            now = time.perf_counter()
-            if now - self._last_wall < 0.1 and frac < 1.0:
-                return
-            self._last_wall = now
-            n = int(round(frac * self.width))
-            bar = "#" * n + "-" * (self.width - n)
-            self.stream.write(f"\r{self.label} [{bar}] {t:6.1f}/{total:.1f} s")
-            self.stream.flush()
-            self._drawn = True
-        else:
-            decile = int(frac * 10 + 1e-9)
-            if decile > self._last_decile:
-                self._last_decile = decile
-                self.stream.write(
-                    f"{self.label}: {100 * decile // 10:3d}% ({t:.1f}/{total:.1f} s)\n"
-                )
-                self.stream.flush()
-
-    def close(self) -> None:
-        if self.tty and self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def _viewer_progress(viewer, sim, inner: Callable[[float, float], None] | None):
@@ -270,7 +227,7 @@ def _prepare(sc):
 
 def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, args) -> dict:
     """Run the scenario and write its outputs into ``out`` (each file atomically)."""
-    bar = None if getattr(args, "no_progress", False) else ProgressBar(sc.name)
+    bar = None if getattr(args, "no_progress", False) else Progress(sc.duration, sc.name, "s")
     t0 = time.perf_counter()
     try:
         if sc.engine == "mujoco":

@@ -28,6 +28,7 @@ import numpy as np
 
 from hylos.errors import HylosError
 from hylos.outputs import write_json
+from hylos.progress import Progress
 from hylos.report.document import Comparison, Report
 
 CONTROLLERS = ("none", "suboptimal", "optimal")
@@ -83,55 +84,30 @@ SIM_CASES = (
 )
 
 
-class Progress:
-    """One progress line on a stream across all steps: ``[k/N] step ... fraction``."""
+class StepProgress:
+    """One bar across all steps on :class:`hylos.progress.Progress`: ``start(label)``,
+    ``update(fraction of the step)``, ``finish_step()``; the label names the step (off a
+    terminal: a line per step and per 10 % overall). No stream: nothing drawn."""
 
     def __init__(self, total: int, stream: TextIO | None = None) -> None:
         self.total = total
         self.done = 0
-        self.stream = stream
-        self.t0 = time.perf_counter()
-        self._label = ""
-        self._last = -1.0
+        self.bar = Progress(
+            total, "hylos reproduce", unit="step", stream=stream, enabled=stream is not None
+        )
 
     def start(self, label: str) -> None:
-        self._label = label
-        self.update(0.0, force=True)
+        self.bar.set_label(f"step {self.done + 1}/{self.total}: {label[:48]}")
+        self.bar.set(self.done)
 
-    def update(self, fraction: float, force: bool = False) -> None:
-        if self.stream is None:
-            return
-        now = time.perf_counter()
-        interactive = getattr(self.stream, "isatty", lambda: False)()
-        if not force and (not interactive or now - self._last < 0.25):
-            return  # a log file gets one line per step, a terminal a redrawn bar
-        self._last = now
-        width = 24
-        overall = (self.done + min(max(fraction, 0.0), 1.0)) / self.total
-        bar = "#" * int(width * overall)
-        self.stream.write(
-            ("\r" if interactive else "")
-            + f"[{bar:<{width}}] {100 * overall:5.1f}%  step {self.done + 1}/{self.total}: "
-            f"{self._label[:48]:<48} {time.perf_counter() - self.t0:6.1f} s"
-            + ("" if interactive else "\n")
-        )
-        self.stream.flush()
+    def update(self, fraction: float) -> None:
+        self.bar.set(self.done + min(max(fraction, 0.0), 1.0))
 
     def finish_step(self) -> None:
         self.done += 1
+        self.bar.set(self.done)
         if self.done >= self.total:
-            self._end()
-        elif getattr(self.stream, "isatty", lambda: False)():
-            self.update(0.0, force=True)
-
-    def _end(self) -> None:
-        if self.stream is not None:
-            self.stream.write(
-                f"\rdone: {self.total} steps in {time.perf_counter() - self.t0:.1f} s"
-                + " " * 60
-                + "\n"
-            )
-            self.stream.flush()
+            self.bar.close()
 
 
 def _deg(x: float) -> float:
@@ -285,7 +261,7 @@ def reproduce(
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     steps = 1 + len(cases) * len(controllers)
-    progress = Progress(steps, progress_stream)
+    progress = StepProgress(steps, progress_stream)
     timings: dict[str, float] = {}
     figures: dict[str, Path] = {}
 
