@@ -213,3 +213,26 @@ def test_a_ground_clearance_above_the_platform_is_refused(controller):
 
     with pytest.raises(ScenarioError, match="must be < 0"):
         scenario_from_dict({"terrain": {"type": "plane"}, "controller": controller})
+
+
+def test_kinematic_engine_says_it_ignores_mujoco_faults(tmp_path, capsys):
+    """[mujoco.faults] act on the MuJoCo engine only: a kinematic run names the ignored keys
+    in its summary and prints one warning line; without faults there is no such line."""
+    body = (
+        'name = "faulty"\nduration = 0.3\n[terrain]\ntype = "plane"\nslope_deg = 5.0\n'
+        "[motion]\nspeed = 0.1\n"
+    )
+    faulty = tmp_path / "faulty.toml"
+    faulty.write_text(body + "[mujoco.faults]\npayload_mass = 1.5\ninclinometer_noise_deg = 0.5\n")
+    clean = tmp_path / "clean.toml"
+    clean.write_text(body)
+    for scen, expect in ((faulty, ["inclinometer_noise_deg", "payload_mass"]), (clean, None)):
+        out = tmp_path / scen.stem
+        assert run_cli(["simulate", str(scen), "--out", str(out), "--no-figure"]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        lines = [ln for ln in capsys.readouterr().out.splitlines() if "ignores" in ln]
+        if expect is None:
+            assert "faults_ignored" not in summary and lines == []
+        else:
+            assert sorted(summary["faults_ignored"]) == expect
+            assert len(lines) == 1 and "[mujoco.faults]" in lines[0]

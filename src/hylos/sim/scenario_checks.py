@@ -117,6 +117,18 @@ def timed_faults(faults: dict) -> list[str]:
     return out
 
 
+def set_faults(sc) -> list[str]:
+    """The keys of the scenario's ``[mujoco.faults]`` table that would act on the MuJoCo
+    engine (timed faults, a hole, a payload); [] without that table."""
+    faults = (sc.extra.get("mujoco") or {}).get("faults") or {}
+    out = timed_faults(faults)
+    if faults.get("hole") is not None:
+        out.append("hole")
+    if faults.get("payload_mass", 0.0):
+        out.append("payload_mass")
+    return out
+
+
 def _check_fault_times(sc) -> None:
     faults = (sc.extra.get("mujoco") or {}).get("faults") or {}
     start = faults.get("start_time", 0.0)

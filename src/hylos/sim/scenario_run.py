@@ -12,6 +12,7 @@ import numpy as np
 
 from hylos.errors import ScenarioError
 from hylos.sim.scenario_checks import bad as _bad
+from hylos.sim.scenario_checks import set_faults
 
 if TYPE_CHECKING:
     from hylos.sim.scenario import Scenario
@@ -111,11 +112,21 @@ def run_kinematic(sc: Scenario):
         seed=sc.seed,
     )
     sim = KinematicSimulator(vehicle, terrain, controller, config)
+    meta = {"scenario": sc.name, "scenario_source": sc.source, "seed": sc.seed}
+    ignored = set_faults(sc)
+    if ignored:  # said once, in the summary and in the CLI's output (its "notes")
+        meta["summary_extra"] = {
+            "faults_ignored": ignored,
+            "notes": [
+                f"warning: the kinematic engine ignores [mujoco.faults] ({', '.join(ignored)}); "
+                "run with --engine mujoco to simulate them"
+            ],
+        }
     return sim.run(
         sc.duration,
         [sc.speed, sc.lateral, sc.yaw_rate],
         xy=sc.start,
         yaw=sc.heading,
-        meta={"scenario": sc.name, "scenario_source": sc.source, "seed": sc.seed},
+        meta=meta,
         heading_gain=sc.heading_gain,
     )
