@@ -5,10 +5,14 @@ table and writes ``bench_control.json`` under DIR (default out/bench).
 
 Measured:
 - controller step (10 Hz tick: normal estimate, Eq. 24, Eq. 27, Eq. 22/23, limits) for Hylos
-  with the closed-form kinematics, with the generic steering solver, and on the MuJoCo backend
-  (the generic Jacobian path) when available; each with the fused per-tick path (default,
-  ``hylos.control.fast``) and the general reference functions (``fast=False``); the goal is
-  <= 0.3 ms (15 % of the ~2.2 ms of MuJoCo physics per 0.1 s control period);
+  with the closed-form kinematics (the compiled tick, hylos.control.jit), with the generic
+  steering solver, on the MuJoCo backend, for the built-in quadruped and a zoo vehicle
+  (examples/vehicles/rover6.urdf; the compiled inverse velocity of hylos.control.jit_tree),
+  rigid (``mode="none"``) and with posture control (the default target; for vehicles other
+  than Hylos' closed form that includes the guard, which places the rigid posture on the
+  ground every tick); each against the reference functions (``fast=False``) in the same
+  process (``ratio``: reference time / compiled time); the goal is <= 0.3 ms (15 % of the
+  ~2.2 ms of MuJoCo physics per 0.1 s control period);
 - the kinematic simulator at a 100 Hz step on the two-slope terrain of paper-exp-slopes
   (0.15 m/s, heading 38 deg, controller at 10 Hz, criteria logged at 20 Hz), as a multiple of
   real time: one run, and B runs in lockstep (aggregate simulated seconds per wall second),
@@ -45,31 +49,48 @@ def time_call(fn, repeat: int, rounds: int = 5) -> float:
     return best
 
 
-def controller_rows(repeat: int) -> list[dict]:
-    rows = []
+def controller_vehicles() -> list[tuple[str, object]]:
     vehicles = [("hylos closed-form", HylosClosedForm())]
     try:
         from hylos.model.registry import get_vehicle
 
-        vehicles.append(("hylos mujoco (generic)", get_vehicle("hylos", backend="mujoco")))
-    except Exception as exc:  # noqa: BLE001 - optional backend
-        print(f"(mujoco backend not benchmarked: {exc})")
+        vehicles.append(("hylos mujoco", get_vehicle("hylos", backend="mujoco")))
+        vehicles.append(("quadruped", get_vehicle("quadruped")))
+        zoo = Path(__file__).resolve().parent.parent / "examples" / "vehicles" / "rover6.urdf"
+        vehicles.append(("zoo rover6.urdf", get_vehicle(str(zoo))))
+    except Exception as exc:  # noqa: BLE001 - optional backend or file
+        print(f"(MuJoCo-backed vehicles not benchmarked: {exc})")
+    return vehicles
+
+
+def controller_rows(repeat: int) -> list[dict]:
+    rows = []
     rng = np.random.default_rng(0)
-    for label, v in vehicles:
+    for label, v in controller_vehicles():
         q = v.q_nominal.copy()
-        q[:, 1] += rng.uniform(-0.2, 0.2, v.n_legs) * (v.joint_roles[:, 1] == "posture")
+        posture = v.joint_roles == "posture"
+        q = np.clip(q + rng.uniform(-0.05, 0.05, q.shape) * posture, v.q_lower, v.q_upper)
         reading = SensorReading(np.array(0.1), np.array(-0.05), q)
         loads = SensorReading(
-            np.array(0.1), np.array(-0.05), q, wheel_forces=np.array([40.0, 20.0, 18.0, 38.0])
+            np.array(0.1), np.array(-0.05), q, wheel_forces=rng.uniform(18.0, 40.0, v.n_legs)
         )
-        cases = [("auto", True, reading, ""), ("auto", False, reading, ", reference (fast=False)")]
-        cases.append(("auto", True, loads, ", with wheel loads (twist term)"))
+        cases = [("auto", "none", reading, ", rigid"), ("auto", "posture", reading, "")]
+        cases.append(("auto", "posture", loads, ", with wheel loads (twist term)"))
         if v.backend == "closed-form":  # other backends always use the generic steering
-            cases.append(("generic", True, reading, ", generic steering"))
-        for steering, fast, r, suffix in cases:
-            c = PostureController(v, steering=steering, fast=fast)
-            dt = time_call(lambda c=c, r=r: c.step(r, [0.15, 0.0, 0.0]), repeat)
-            rows.append({"what": f"controller step, {label}{suffix}", "ms": 1e3 * dt})
+            cases.append(("generic", "posture", reading, ", generic steering"))
+        for steering, mode, r, suffix in cases:
+            times = []
+            for fast in (True, False):
+                c = PostureController(v, steering=steering, mode=mode, fast=fast)
+                times.append(time_call(lambda c=c, r=r: c.step(r, [0.15, 0.0, 0.0]), repeat))
+            rows.append(
+                {
+                    "what": f"controller step, {label}{suffix}",
+                    "ms": 1e3 * times[0],
+                    "reference_ms": 1e3 * times[1],
+                    "ratio": times[1] / times[0],
+                }
+            )
     return rows
 
 
@@ -123,12 +144,15 @@ def main(argv=None) -> int:
     if any(b < 1 for b in batches):
         ap.error(f"--batches: batch sizes must be >= 1, got {batches}")
     rows = controller_rows(50 if args.quick else 200) + sim_rows(duration, batches)
-    print(f"{'benchmark':78s} {'result':>22s}")
+    print(f"{'benchmark':64s} {'result':>22s} {'reference':>12s} {'ratio':>6s}")
     for r in rows:
         if "ms" in r:
-            print(f"{r['what']:78s} {r['ms']:14.3f} ms/step")
+            print(
+                f"{r['what']:64s} {r['ms']:14.3f} ms/step {r['reference_ms']:9.3f} ms"
+                f" {r['ratio']:6.1f}"
+            )
         else:
-            print(f"{r['what']:78s} {r['x_real_time']:10.1f} x real time")
+            print(f"{r['what']:64s} {r['x_real_time']:10.1f} x real time")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     info = {

@@ -197,24 +197,24 @@ def random_reading(rng, batch=(), near_limits=False):
     )
 
 
-def test_hylos_fast_chain_equals_the_closed_form():
-    from hylos.control.fast import hylos_chain
+def test_hylos_linear_chain_equals_the_closed_form():
+    """The linear map of the kinematic engine's per-step chain (hylos_linear_chain's
+    constants) gives the closed form's points, axes and centre of mass."""
+    from hylos.sim.kinematic import _HylosStepChain
 
     rng = np.random.default_rng(3)
     q = np.broadcast_to(VEHICLE.q_nominal, (50, 4, 4)) + rng.uniform(-0.6, 0.6, (50, 4, 4))
-    a, b = VEHICLE.chain(q), hylos_chain(VEHICLE, q)
-    for name in ("wheel_center", "wheel_axis", "wheel_rotation", "joint_axis", "joint_anchor"):
+    a, b = VEHICLE.chain(q), _HylosStepChain(VEHICLE)(q)
+    for name in ("wheel_center", "wheel_axis", "joint_axis", "joint_anchor", "com"):
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), atol=1e-14, err_msg=name)
-    np.testing.assert_allclose(b.subtree_com, a.subtree_com, atol=1e-14)
-    np.testing.assert_allclose(b.com, a.com, atol=1e-14)
-    assert b.mass == a.mass and np.array_equal(b.subtree_mass, a.subtree_mass)
+    assert b.mass == a.mass
 
 
 @pytest.mark.parametrize("batch", [(), (1,), (3,)])
 def test_fast_step_gives_the_reference_command(batch):
     """Seeded random readings (both estimators, both z_g models, random gains, wheel loads,
-    joints near their limits): the fused path (plain-float kernel for one Hylos run, fused
-    arrays otherwise) gives the general functions' command to 1e-9."""
+    joints near their limits): the compiled paths (``fast=True``) give the reference
+    functions' command (``fast=False``) to 1e-9."""
     rng = np.random.default_rng(11 + len(batch))
     limited = 0
     for trial in range(60):
@@ -457,49 +457,34 @@ def test_new_twist_laws_nan_handling_and_bad_options():
 
 def test_single_run_float_paths_equal_the_array_paths():
     """The plain-float paths taken for one run (no batch axis) give the array paths' values:
-    plane normal, average-plane estimate, platform contacts and the twist law (seeded random
-    postures, normals and loads, incl. negative loads read as 0)."""
-    from hylos.control.fast import (
-        average_plane_normal_fast,
-        fast_chain,
-        plane_normal,
-        platform_contact_geometry,
-    )
+    plane normal and the twist law (seeded random point sets and loads, incl. negative loads
+    read as 0)."""
     from hylos.control.load_balance import twist_rates
+    from hylos.geometry.plane_fit import plane_normal
 
     rng = np.random.default_rng(21)
-    rw = VEHICLE.wheel_radius[:, None]
     for _ in range(200):
         pts = rng.normal(size=(4, 3)) * [0.3, 0.15, 0.05]
         np.testing.assert_allclose(plane_normal(pts), plane_normal(pts[None])[0], atol=1e-12)
-        q = VEHICLE.q_nominal + rng.uniform(-0.6, 0.6, (4, 4))
-        one, many = fast_chain(VEHICLE, q), fast_chain(VEHICLE, q[None])
-        a = average_plane_normal_fast(one.wheel_center, one.wheel_axis, rw)
-        b = average_plane_normal_fast(many.wheel_center, many.wheel_axis, rw)[0]
-        np.testing.assert_allclose(a, b, atol=1e-12)
-        n = rng.normal([0.0, 0.0, 1.0], 0.2, (4, 3))
-        n /= np.linalg.norm(n, axis=-1, keepdims=True)
-        ca = platform_contact_geometry(one.wheel_center, one.wheel_axis, rw, n)
-        cb = platform_contact_geometry(many.wheel_center, many.wheel_axis, rw, n[None])
-        np.testing.assert_allclose(ca.r, cb.r[0], atol=1e-14)
-        np.testing.assert_allclose(ca.frame, cb.frame[0], atol=1e-14)
+        r = pts + VEHICLE.chain(VEHICLE.q_nominal).wheel_center
         f = rng.uniform(-5.0, 60.0, 4)
-        s1, i1 = twist_rates(ca.r, f, 0.01)
-        s2, i2 = twist_rates(ca.r[None], f[None], 0.01)
+        s1, i1 = twist_rates(r, f, 0.01)
+        s2, i2 = twist_rates(r[None], f[None], 0.01)
         np.testing.assert_allclose(s1, s2[0], atol=1e-14)
         assert float(i1) == pytest.approx(float(i2[0]), abs=1e-12)
     # no loads at all: no twist, no imbalance (both paths)
-    s0, i0 = twist_rates(ca.r, np.zeros(4), 0.01)
+    s0, i0 = twist_rates(r, np.zeros(4), 0.01)
     assert np.all(s0 == 0.0) and float(i0) == 0.0
 
 
 @pytest.mark.parametrize("batch", [(), (5,)])
-def test_compiled_tick_gives_the_fused_path_command(batch):
-    """The compiled tick (hylos.control.jit) is used for usual readings and gives the fused
-    NumPy path's command (its reference, itself tested against the general functions) to
-    1e-12, over several ticks with the integral twist term (state carried between ticks),
-    both estimators, both z_g models and both modes, and near the joint limits (the re-solve of
-    PostureController._joint_limits, compiled too)."""
+def test_compiled_tick_gives_the_general_path_command(batch):
+    """The compiled tick (hylos.control.jit) is used for usual readings and gives the general
+    path's command (the reference functions; 1e-9: the fused NumPy copy of the kernel's
+    float operations, compared to 1e-12 before, is gone), over several ticks with the integral
+    twist term (state carried between ticks), both estimators, both z_g models and both modes,
+    and near the joint limits (the re-solve of PostureController._joint_limits, compiled
+    too)."""
     from hylos.control.jit import compiled_tick
 
     if compiled_tick() is None:
@@ -535,10 +520,10 @@ def test_compiled_tick_gives_the_fused_path_command(batch):
             a, b = compiled.step(r, v_t), numpy_path.step(r, v_t)
             for name in ("qdot", "steering", "p", "p_target", "pdot", "scale", "normals"):
                 np.testing.assert_allclose(
-                    getattr(a, name), getattr(b, name), rtol=0, atol=1e-12, err_msg=name
+                    getattr(a, name), getattr(b, name), rtol=0, atol=1e-9, err_msg=name
                 )
-            np.testing.assert_allclose(a.twist_rate, b.twist_rate, rtol=0, atol=1e-14)
-            np.testing.assert_allclose(a.load_imbalance, b.load_imbalance, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.twist_rate, b.twist_rate, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.load_imbalance, b.load_imbalance, rtol=0, atol=1e-9)
             for name in ("joint_limited", "steering_limited", "speed_saturated", "held"):
                 assert np.array_equal(getattr(a, name), getattr(b, name)), name
             assert np.shape(a.scale) == np.shape(b.scale) == batch

@@ -247,29 +247,3 @@ def test_bad_normal_rate_is_named():
             VEHICLE, VEHICLE.q_nominal, np.zeros(7), [0.1, 0, 0], 0, 0, n,
             normal_rate=[0.0, np.nan, 0.0, 0.0],
         )  # fmt: skip
-
-
-def test_a_batch_of_one_run_takes_the_float_path_and_equals_the_array_path():
-    """The controller's plane estimate and contacts for a (1, n, 3) batch (what the kinematic
-    engine passes for one run) equal the batched array computation (six wheels, to 1e-12),
-    and keep their batch axis."""
-    from hylos.control import fast
-
-    rng = np.random.default_rng(8)
-    center = rng.uniform(-0.4, 0.4, (1, 6, 3))
-    center[..., 2] -= 0.3
-    sigma = np.tile([0.0, 1.0, 0.0], (1, 6, 1)) + rng.uniform(-0.1, 0.1, (1, 6, 3))
-    sigma /= np.linalg.norm(sigma, axis=-1, keepdims=True)
-    rw = np.full((6, 1), 0.1)
-    one = fast.average_plane_normal_fast(center, sigma, rw)
-    two = fast.average_plane_normal_fast(np.repeat(center, 2, 0), np.repeat(sigma, 2, 0), rw)
-    assert one.shape == (1, 3)
-    np.testing.assert_allclose(one[0], two[0], rtol=0, atol=1e-12)
-    normals = np.broadcast_to(one[:, None, :], center.shape).copy()
-    c1 = fast.platform_contact_geometry(center, sigma, rw, normals)
-    c2 = fast.platform_contact_geometry(
-        np.repeat(center, 2, 0), np.repeat(sigma, 2, 0), rw, np.repeat(normals, 2, 0)
-    )
-    assert c1.r.shape == (1, 6, 3) and c1.frame.shape == (1, 6, 3, 3) and c1.gap.shape == (1, 6)
-    np.testing.assert_allclose(c1.r[0], c2.r[0], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(c1.frame[0], c2.frame[0], rtol=0, atol=1e-12)

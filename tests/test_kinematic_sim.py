@@ -225,7 +225,6 @@ def test_sim_step_equals_an_independent_least_squares_step():
     # one step of _step against: the rolling twist by lstsq on the stacked rows
     # [I, -[r_i]x] v_p = -u_i of the supporting wheels (Eq. 7), the attitude rates by
     # solving E(pitch, roll) (Eq. A-2) with LU (the support's 3 x 3 solve: test below)
-    from hylos.control.fast import fast_chain
     from hylos.geometry.rotations import euler_rate_matrix, skew
 
     rng = np.random.default_rng(11)
@@ -239,7 +238,7 @@ def test_sim_step_equals_an_independent_least_squares_step():
     qdot = rng.normal(0.0, 0.3, s.q.shape)
     steer = s.q[:, :, 2] + rng.normal(0.0, 0.05, (B, 4))
     new, contact, in_contact, pred, qd, delta, chain = sim._step(s, qdot, steer, 0.01)
-    chain = fast_chain(VEHICLE, s.q)
+    chain = VEHICLE.chain(s.q)
     assert not np.all(in_contact) or np.max(np.abs(delta)) > 1e-4  # a real correction
     for b in range(B):
         sel = np.flatnonzero(in_contact[b])
@@ -264,7 +263,7 @@ def test_sim_step_equals_an_independent_least_squares_step():
 
 
 def test_plane_normal_and_symmetric_solve_equal_the_lapack_reference():
-    from hylos.control.fast import plane_normal
+    from hylos.geometry.plane_fit import plane_normal
     from hylos.sim.kinematic import _solve_sym3
 
     rng = np.random.default_rng(5)

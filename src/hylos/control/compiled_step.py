@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hylos.control.fast import COND_MAX, STEERING_TOL
+from hylos.control.inverse_velocity import COND_MAX, STEERING_TOL
 from hylos.control.targets import FixedTarget, SuboptimalTarget
 from hylos.control.tick_io import ControlCommand, SensorReading, TargetInput
 

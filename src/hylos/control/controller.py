@@ -51,16 +51,12 @@ import numpy.typing as npt
 
 from hylos.control.actuator_limits import speed_scale, stop_at_joint_limits
 from hylos.control.compiled_step import compiled_constants, compiled_key, compiled_step
-from hylos.control.fast import (
-    FastPostureSolver,
-    average_plane_normal_fast,
-    fast_chain,
-    platform_contact_geometry,
-)
 from hylos.control.ground_plane import average_plane_normal
 from hylos.control.guard import GuardedTarget
 from hylos.control.inverse_velocity import (
+    COND_MAX,
     STEERING_METHODS,
+    STEERING_TOL,
     ZG_MODELS,
     InverseVelocity,
     platform_contacts,
@@ -128,12 +124,14 @@ class PostureController:
     twist_integral_time : T_i [s] of the optional integral term (0: none; see
         :mod:`hylos.control.load_balance`); stateful, cleared by :meth:`reset`.
     twist_integral_limit : the integral term's largest per-leg rate [m/s] (anti-windup).
-    fast : use the fused per-tick computations of :mod:`hylos.control.fast` (default); False
-        runs the general reference functions (same results to rounding; slower). With
-        ``fast`` and Hylos' closed form, a constant target (sub-optimal or fixed) and the
-        proportional twist law, the usual tick runs compiled (:mod:`hylos.control.jit`;
-        ``HYLOS_JIT=0`` turns it off); anything unusual (a joint reaching a limit, a singular
-        leg, a bad sensor value) takes the general path.
+    fast : use the compiled kernels where they apply (default); False runs the readable
+        reference functions only (same results to rounding; slower). With ``fast`` and Hylos'
+        closed form, a constant target (sub-optimal or fixed) and the proportional twist law,
+        the usual tick runs compiled (:mod:`hylos.control.jit`); anything unusual (a joint
+        reaching a limit, a singular leg, a bad sensor value) takes the general path. For any
+        vehicle whose legs are a tree of hinges and slides, the inverse velocity model of the
+        general path runs compiled (:mod:`hylos.control.jit_tree`, generic steering).
+        ``HYLOS_JIT=0`` turns every compiled path off.
     guard : wrap the target in a :class:`GuardedTarget` (never a target worse than the rigid
         posture on the current ground; counted in ``target.guarded_ticks``). None (default):
         on for every vehicle but Hylos' closed form, whose paper target runs on the compiled
@@ -231,7 +229,10 @@ class PostureController:
         self._steer = v.role_mask(STEERING)
         self._wheel = v.role_mask(WHEEL)
         self._last_steering: np.ndarray | None = None
-        self._solver = FastPostureSolver(v)
+        from hylos.control.jit_tree import TreeInverseVelocity
+
+        # any vehicle whose legs are a tree of hinges and slides: the compiled inverse velocity
+        self._tree = TreeInverseVelocity.for_vehicle(v)
         self._rw = np.asarray(v.wheel_radius, dtype=float)[:, None]
         with np.errstate(divide="ignore"):
             self._inv_qmax = np.where(v.qdot_max > 0, 1.0 / v.qdot_max, np.inf)
@@ -403,22 +404,13 @@ class PostureController:
             if forces is not None:
                 forces = np.where(bad[..., None], 0.0, forces)
         q_check = v.check_q(q)
-        fast = self.fast
-        chain = fast_chain(v, q_check) if fast else v.chain(q_check)
+        chain = v.chain(q_check)
         if known is None:
-            if fast:
-                n_est = average_plane_normal_fast(chain.wheel_center, chain.wheel_axis, self._rw)
-            else:
-                n_est = average_plane_normal(chain, v.wheel_radius)
+            n_est = average_plane_normal(chain, v.wheel_radius)
             normals = np.broadcast_to(n_est[..., None, :], chain.wheel_center.shape).copy()
         else:
             normals = known / np.linalg.norm(known, axis=-1, keepdims=True)
-        if fast:
-            contact = platform_contact_geometry(
-                chain.wheel_center, chain.wheel_axis, self._rw, normals
-            )
-        else:
-            contact = platform_contacts(chain, v.wheel_radius, normals)
+        contact = platform_contacts(chain, v.wheel_radius, normals)
         p = posture_from_contacts(roll, pitch, contact)
         inp = TargetInput(reading.time, p, pitch, roll, q_check, normals, contact, chain)
         p_star = np.asarray(self.target(inp), dtype=float)
@@ -434,22 +426,15 @@ class PostureController:
             s_twist, imbalance = self._twist(contact.r, forces, bad)
         else:
             s_twist, imbalance = None, np.zeros(batch)
-        if fast:
-            inv = self._solver.solve(
-                q_check,
-                chain,
-                normals,
-                pdot,
-                v_t,
-                pitch,
-                roll,
-                normal_rate=s_twist,
-                zg_model=self.zg_model,
-                singular=self.singular,
-                steering=self.steering,
-                iterations=self.iterations,
-            )
-        else:
+        inv = None
+        if self.fast and self._tree is not None and self.steering in ("auto", "generic"):
+            # the compiled inverse velocity (hylos.control.jit_tree); None: the reference decides
+            inv = self._tree.solve(
+                q_check, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
+                zg_model=self.zg_model, singular=self.singular, cond_max=COND_MAX,
+                iterations=self.iterations, tol=STEERING_TOL,
+            )  # fmt: skip
+        if inv is None:
             inv = posture_inverse_velocity(
                 v,
                 q_check,

@@ -10,13 +10,14 @@ writes the usual case of the tick as one loop-level function, compiled by numba
 1. the leg chain of Hylos (Eq. B-1, B-5: hip, knee, wheel centre, wheel axis);
 2. the contact normals: known (normalised) or the paper's average plane of the contact points
    (Section 4.3, two passes, closed-form smallest eigenvector as
-   :func:`hylos.control.fast.plane_normal`);
+   :func:`hylos.geometry.plane_fit.plane_normal_into`, compiled);
 3. the disk contacts r_i = C_i - r_w u_i (DESIGN slip 7) and the posture vector p (Eq. 15);
 4. Eq. (24) ``pdot = K (p* - p)`` and the load-balancing normal rates (proportional law with
    the optional integral term, :mod:`hylos.control.load_balance`, four wheels);
-5. the inverse velocity model Eq. (27), (22), (23) with the steering fixed point (the same
-   algorithm as :func:`hylos.control.fast.hylos_solve_single`; each run of a batch stops when
-   its own Eq. (19) residual is below ``tol``, as the batched NumPy path does);
+5. the inverse velocity model Eq. (27), (22), (23) with the steering fixed point (the
+   algorithm of the reference :func:`hylos.control.inverse_velocity.posture_inverse_velocity`
+   with the closed-form steering; each run of a batch stops when its own Eq. (19) residual is
+   below ``tol``; the reference decides for the whole batch);
 6. the speed scaling, the per-period joint-limit safety clip and the steering range and rate.
 
 The joint-limit re-solve of ``PostureController._joint_limits`` (a posture joint that would pass
@@ -37,6 +38,10 @@ import os
 import numpy as np
 
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
+from hylos.geometry.plane_fit import plane_normal_into
+
+#: the least-squares plane normal, rebound to its compiled version by _compile.
+_plane_normal = plane_normal_into
 
 #: kernel status: the command is complete.
 OK = 0
@@ -47,7 +52,7 @@ FALLBACK = 1
 def _inv3(J, out) -> bool:
     """``out`` = J^-1 for a 3 x 3 J by its adjugate; False if singular (det 0 or non-finite).
 
-    The order of operations is that of :func:`hylos.control.fast._inv3`.
+    The adjugate formula, written out (no LAPACK call on a 3 x 3).
     """
     a, b, c = J[0, 0], J[0, 1], J[0, 2]
     d, e, f = J[1, 0], J[1, 1], J[1, 2]
@@ -60,68 +65,6 @@ def _inv3(J, out) -> bool:
     out[0, 0], out[0, 1], out[0, 2] = A * s, (c * h - b * k) * s, (b * f - c * e) * s
     out[1, 0], out[1, 1], out[1, 2] = B * s, (a * k - c * g) * s, (c * d - a * f) * s
     out[2, 0], out[2, 1], out[2, 2] = Cc * s, (b * g - a * h) * s, (a * e - b * d) * s
-    return True
-
-
-def _plane_normal(pts, out) -> bool:
-    """Upward unit normal of the least-squares plane of (k, 3) points into ``out`` (3,); False
-    where the closed form does not fix the direction (repeated eigenvalue). The closed form of
-    :func:`hylos.control.fast._plane_normal_single`."""
-    k = pts.shape[0]
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for i in range(k):
-        mx += pts[i, 0]
-        my += pts[i, 1]
-        mz += pts[i, 2]
-    mx /= k
-    my /= k
-    mz /= k
-    xx = yy = zz = xy = xz = yz = 0.0
-    for i in range(k):
-        x, y, z = pts[i, 0] - mx, pts[i, 1] - my, pts[i, 2] - mz
-        xx += x * x
-        yy += y * y
-        zz += z * z
-        xy += x * y
-        xz += x * z
-        yz += y * z
-    q = (xx + yy + zz) / 3.0
-    a, b, d = xx - q, yy - q, zz - q
-    p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
-    pp = math.sqrt(p2 / 6.0)
-    if not pp > 1e-300:
-        return False
-    ip = 1.0 / pp
-    det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
-    phi = math.acos(min(max(0.5 * det, -1.0), 1.0)) / 3.0
-    lam = q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)  # smallest eigenvalue
-    r00, r01, r02 = xx - lam, xy, xz
-    r10, r11, r12 = xy, yy - lam, yz
-    r20, r21, r22 = xz, yz, zz - lam
-    best0 = best1 = best2 = 0.0
-    best_n2 = -1.0
-    for pair in range(3):
-        if pair == 0:
-            u0, u1, u2, w0, w1, w2 = r00, r01, r02, r10, r11, r12
-        elif pair == 1:
-            u0, u1, u2, w0, w1, w2 = r00, r01, r02, r20, r21, r22
-        else:
-            u0, u1, u2, w0, w1, w2 = r10, r11, r12, r20, r21, r22
-        c0 = u1 * w2 - u2 * w1
-        c1 = u2 * w0 - u0 * w2
-        c2 = u0 * w1 - u1 * w0
-        c2n = c0 * c0 + c1 * c1 + c2 * c2
-        if c2n > best_n2:
-            best0, best1, best2, best_n2 = c0, c1, c2, c2n
-    nn = math.sqrt(best_n2)
-    if nn <= 1e-12 * max(p2, 1e-300):
-        return False
-    s = -1.0 / nn if best2 < 0 else 1.0 / nn
-    out[0] = best0 * s
-    out[1] = best1 * s
-    out[2] = best2 * s
     return True
 
 
@@ -719,7 +662,8 @@ def _compile():
     if numba is None:
         return None
     g = globals()
-    for name in ("_inv3", "_plane_normal", "_disk_point"):
+    g["_plane_normal"] = numba.njit(**NJIT_OPTIONS)(plane_normal_into)
+    for name in ("_inv3", "_disk_point"):
         g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
     return numba.njit(**NJIT_OPTIONS)(tick_kernel)
 

@@ -32,8 +32,8 @@ def plane_normal(points: np.ndarray) -> np.ndarray:
     where C has a repeated eigenvalue (no unique plane direction by this formula).
     """
     if points.ndim == 2:  # one point set: plain floats
-        single = _plane_normal_single(points.tolist())
-        if single is not None:
+        single = [0.0, 0.0, 0.0]
+        if plane_normal_into(points.tolist(), single):
             return np.array(single)
     c = points - points.mean(axis=-2, keepdims=True)
     x, y, z = c[..., 0], c[..., 1], c[..., 2]
@@ -66,17 +66,26 @@ def plane_normal(points: np.ndarray) -> np.ndarray:
     return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
 
 
-def _plane_normal_single(points: list) -> tuple[float, float, float] | None:
-    """:func:`plane_normal` of one point set (list of (x, y, z)) in plain float arithmetic,
-    the same closed form; None where the array path's SVD fallback applies (repeated
-    eigenvalue), so the caller uses it."""
-    k = len(points)
-    mx = sum(p[0] for p in points) / k
-    my = sum(p[1] for p in points) / k
-    mz = sum(p[2] for p in points) / k
+def plane_normal_into(pts, out) -> bool:
+    """:func:`plane_normal` of one point set, (k, 3) (a list of rows or an array), into
+    ``out`` (3,), in plain float arithmetic: the same closed form, written so that numba
+    compiles it as it stands (the controller's compiled tick, :mod:`hylos.control.jit`).
+    False (``out`` unchanged) where the array path's SVD fallback applies (repeated
+    eigenvalue)."""
+    k = len(pts)
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    for i in range(k):
+        mx += pts[i][0]
+        my += pts[i][1]
+        mz += pts[i][2]
+    mx /= k
+    my /= k
+    mz /= k
     xx = yy = zz = xy = xz = yz = 0.0
-    for p in points:
-        x, y, z = p[0] - mx, p[1] - my, p[2] - mz
+    for i in range(k):
+        x, y, z = pts[i][0] - mx, pts[i][1] - my, pts[i][2] - mz
         xx += x * x
         yy += y * y
         zz += z * z
@@ -88,22 +97,35 @@ def _plane_normal_single(points: list) -> tuple[float, float, float] | None:
     p2 = a * a + b * b + d * d + 2.0 * (xy * xy + xz * xz + yz * yz)
     pp = math.sqrt(p2 / 6.0)
     if not pp > 1e-300:
-        return None
+        return False
     ip = 1.0 / pp
     det = (a * (b * d - yz * yz) - xy * (xy * d - yz * xz) + xz * (xy * yz - b * xz)) * ip**3
     phi = math.acos(min(max(0.5 * det, -1.0), 1.0)) / 3.0
     lam = q + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)  # smallest eigenvalue
-    r0 = (xx - lam, xy, xz)
-    r1 = (xy, yy - lam, yz)
-    r2 = (xz, yz, zz - lam)
-    best, best_n2 = (0.0, 0.0, 0.0), -1.0
-    for u, w in ((r0, r1), (r0, r2), (r1, r2)):
-        c = (u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0])
-        c2 = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-        if c2 > best_n2:
-            best, best_n2 = c, c2
+    # rows of C - lambda I; the largest cross product of two of them is the eigenvector
+    r00, r01, r02 = xx - lam, xy, xz
+    r10, r11, r12 = xy, yy - lam, yz
+    r20, r21, r22 = xz, yz, zz - lam
+    best0 = best1 = best2 = 0.0
+    best_n2 = -1.0
+    for pair in range(3):
+        if pair == 0:
+            u0, u1, u2, w0, w1, w2 = r00, r01, r02, r10, r11, r12
+        elif pair == 1:
+            u0, u1, u2, w0, w1, w2 = r00, r01, r02, r20, r21, r22
+        else:
+            u0, u1, u2, w0, w1, w2 = r10, r11, r12, r20, r21, r22
+        c0 = u1 * w2 - u2 * w1
+        c1 = u2 * w0 - u0 * w2
+        c2 = u0 * w1 - u1 * w0
+        c2n = c0 * c0 + c1 * c1 + c2 * c2
+        if c2n > best_n2:
+            best0, best1, best2, best_n2 = c0, c1, c2, c2n
     nn = math.sqrt(best_n2)
     if nn <= 1e-12 * max(p2, 1e-300):
-        return None
-    s = -1.0 / nn if best[2] < 0 else 1.0 / nn
-    return (best[0] * s, best[1] * s, best[2] * s)
+        return False
+    s = -1.0 / nn if best2 < 0 else 1.0 / nn
+    out[0] = best0 * s
+    out[1] = best1 * s
+    out[2] = best2 * s
+    return True

@@ -62,7 +62,7 @@ from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_f
 from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.limits import check_run_size
 from hylos.model.hylos_closed_form import HylosClosedForm
-from hylos.model.hylos_linear_chain import hylos_chain_constants, vehicle_chain
+from hylos.model.hylos_linear_chain import hylos_chain_constants
 from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
@@ -148,7 +148,7 @@ class _StepChain:
 
 
 class _HylosStepChain:
-    """:func:`hylos.model.hylos_linear_chain.hylos_chain` (Eq. B-1, B-5) reduced to what a step
+    """:meth:`HylosClosedForm.chain` (Eq. B-1, B-5) reduced to what a step
     uses, the linear map from (1, cos a, sin a, cos(a+b), sin(a+b)) to the leg points as one
     matmul."""
 
@@ -342,7 +342,7 @@ class KinematicSimulator:
         return consts, spec, kernels
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
-        c = vehicle_chain(self.vehicle, q)
+        c = self.vehicle.chain(q)
         return _StepChain(
             c.wheel_center,
             c.wheel_axis,
@@ -1136,7 +1136,7 @@ def _support_criteria(
     n = vehicle.n_legs
     cyc = vehicle.support_cycle
     n_axes = len(cyc)
-    chain = vehicle_chain(vehicle, q)
+    chain = vehicle.chain(q)
     if len(legs) < 3:
         # a line or point support cannot hold the vehicle: it is tipping. Two contacts give
         # one axis, taken both ways: the smaller angle is <= 0 unless the COM is exactly

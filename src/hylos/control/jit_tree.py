@@ -1,0 +1,477 @@
+"""The inverse velocity model for any vehicle whose legs are a tree of hinges and slides, compiled.
+
+:func:`hylos.control.inverse_velocity.posture_inverse_velocity` is the readable reference; this
+module computes the same quantities for one configuration per run in loops that numba compiles
+(:func:`tree_inverse_run`), on the plain arrays of :mod:`hylos.model.kinematic_tree` (the chain
+is evaluated by :func:`~hylos.model.kinematic_tree.tree_chain_run`, not by MuJoCo). Per run and
+per pass of the steering fixed point, exactly as the reference:
+
+1. the chain at q; the disk contacts r_i = C_i - r_w u_i on the given normals (DESIGN slip 7),
+   frames (t, l, n) with t = sigma x n / |sigma x n|;
+2. J*_i and L*_i of Eq. (21) over the active slots (posture joints and wheel), M_i = (J*_i)^+
+   L*_i (Eq. 22) by the SVD, the minimum-norm pseudo-inverse, or damped least squares where the
+   condition number exceeds ``cond_max`` (flagged);
+3. Eq. (27) with v_z from Eq. (26) or the exact z_g model (Eq. 25), the load-balancing normal
+   rates s_i (qdot_i gains N_i s_i);
+4. the Eq. (19) residual sigma_i . v'_i and the generic steering update (Rodrigues rotation of
+   sigma about the steering axis, the root nearest the current angle), then secant steps.
+
+Each run stops its fixed point when its own residuals are below ``tol`` (the reference decides
+for the whole batch; with one run they are the same). The kernel returns :data:`FALLBACK` where
+the reference raises (a wheel axis along its normal, a singular leg with ``singular="raise"``,
+a non-finite result): the caller then runs the reference, which raises the named error.
+Tested equal to the reference to 1e-9 (tests/test_jit_tree.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
+from hylos.model.kinematic_tree import tree_chain_run
+
+#: kernel status: the results are complete.
+OK = 0
+#: kernel status: the reference must decide (module docstring).
+FALLBACK = 1
+
+#: any vehicle's chain, rebound to its compiled version by _compile.
+_chain = tree_chain_run
+
+
+def _wrap(x: float) -> float:
+    """x in [-pi, pi) (the reference's ``(x + pi) % (2 pi) - pi``)."""
+    return (x + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _closest_branch(gamma: float, current: float) -> float:
+    """Of gamma - pi, gamma, gamma + pi the first nearest to ``current`` (``_closest_branch``)."""
+    best = gamma - math.pi
+    dist = abs(best - current)
+    for c in (gamma, gamma + math.pi):
+        if abs(c - current) < dist:
+            best, dist = c, abs(c - current)
+    return best
+
+
+def tree_inverse_run(
+    q, pdot, v_t, pitch, roll, normals, s_rate, t_i, t_f, j_i, j_f, wheel,
+    active, posture, steer_slot, has_steer, slide, rw,
+    zg_exact, contact_drift, singular_raise, iterations, tol, cond_max, damping,
+    qdot_out, q_out, v_p_out, xdot_out, r_out, frame_out, cond_out, damped_out, resid_out,
+    J_out, L_out, M_out, N_out,
+) -> int:  # fmt: skip
+    """Eq. (27), (22), (19)/(23) for one run (module docstring); returns :data:`OK` or
+    :data:`FALLBACK`. Units: rad, m, s; platform frame.
+
+    Inputs: q (n, k) joints; pdot (3 + n,) posture rate; v_t (3,) (v_x, v_y, yaw rate); pitch,
+    roll [rad]; normals (n, 3) contact normals (any length > 0); s_rate (n,) normal rates
+    [m/s]; the tree arrays of :func:`~hylos.model.kinematic_tree.kinematic_tree`; active,
+    posture (n, k) bool; steer_slot (n,) the steering slot (the reference's argmax: 0 on a leg
+    without steering), has_steer (n,) bool; slide (n, k) bool; rw (n,) wheel radii [m].
+    Outputs: the fields of :class:`~hylos.control.inverse_velocity.InverseVelocity` for one
+    run: qdot_out, q_out (n, k), v_p_out (6,), xdot_out (n,), r_out (n, 3), frame_out
+    (n, 3, 3), cond_out (n,), damped_out (n,) bool, resid_out (n,), J_out (n, 3, k), L_out
+    (n, 3, 7), M_out (n, k, 7), N_out (n, k).
+    """
+    n, k = q.shape[0], q.shape[1]
+    nb = t_i.shape[0]
+    X = np.empty((nb, 3))
+    Rw = np.empty((nb, 3, 3))
+    acc = np.empty((nb, 3))
+    center = np.empty((n, 3))
+    sigma = np.empty((n, 3))
+    axis = np.empty((n, k, 3))
+    anchor = np.empty((n, k, 3))
+    com = np.empty(3)
+    nrm = np.empty((n, 3))
+    cols = np.empty((n, k, 3))
+    ccols = np.empty((n, k, 3))
+    pinv_row = np.empty(3)
+    f = np.empty(n)
+    f_prev = np.empty(n)
+    g_prev = np.empty(n)
+    gam = np.empty(n)
+    vprime = np.empty((n, 3))
+    Cc = np.empty(n)
+    n_active = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        for j in range(k):
+            q_out[i, j] = q[i, j]
+            if active[i, j]:
+                n_active[i] += 1
+        nn = math.sqrt(normals[i, 0] ** 2 + normals[i, 1] ** 2 + normals[i, 2] ** 2)
+        for a in range(3):
+            nrm[i, a] = normals[i, a] / nn
+    # Eq. (27) and (A-2): omega = E(pitch, roll) (roll_dot, pitch_dot, yaw_rate)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    sr, cr = math.sin(roll), math.cos(roll)
+    wx = pdot[0] - sp * v_t[2]
+    wy = cr * pdot[1] + cp * sr * v_t[2]
+    wz = -sr * pdot[1] + cp * cr * v_t[2]
+    n_it = max(iterations, 1)
+    for it in range(n_it):
+        _chain(q_out, t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center, sigma, axis, anchor, com)
+        mx = 0.0
+        my = 0.0
+        for i in range(n):
+            s0, s1, s2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
+            n0, n1, n2 = nrm[i, 0], nrm[i, 1], nrm[i, 2]
+            d = n0 * s0 + n1 * s1 + n2 * s2
+            u0, u1, u2 = n0 - d * s0, n1 - d * s1, n2 - d * s2
+            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            if un < 1e-9:
+                return FALLBACK  # the reference raises SingularConfigurationError
+            r0 = center[i, 0] - rw[i] * u0 / un
+            r1 = center[i, 1] - rw[i] * u1 / un
+            r2 = center[i, 2] - rw[i] * u2 / un
+            r_out[i, 0], r_out[i, 1], r_out[i, 2] = r0, r1, r2
+            mx += r0
+            my += r1
+            t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
+            tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+            if tn < 1e-9:
+                return FALLBACK
+            t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+            frame_out[i, 0, 0], frame_out[i, 0, 1], frame_out[i, 0, 2] = t0, t1, t2
+            frame_out[i, 1, 0] = n1 * t2 - n2 * t1
+            frame_out[i, 1, 1] = n2 * t0 - n0 * t2
+            frame_out[i, 1, 2] = n0 * t1 - n1 * t0
+            frame_out[i, 2, 0], frame_out[i, 2, 1], frame_out[i, 2, 2] = n0, n1, n2
+            # columns c_ij = a_j x (r_i - anchor_j) (hinge) or a_j (slide), and at the centre
+            for j in range(k):
+                a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
+                if slide[i, j]:
+                    cols[i, j, 0], cols[i, j, 1], cols[i, j, 2] = a0, a1, a2
+                    ccols[i, j, 0], ccols[i, j, 1], ccols[i, j, 2] = a0, a1, a2
+                else:
+                    l0, l1, l2 = r0 - anchor[i, j, 0], r1 - anchor[i, j, 1], r2 - anchor[i, j, 2]
+                    cols[i, j, 0] = a1 * l2 - a2 * l1
+                    cols[i, j, 1] = a2 * l0 - a0 * l2
+                    cols[i, j, 2] = a0 * l1 - a1 * l0
+                    l0 = center[i, 0] - anchor[i, j, 0]
+                    l1 = center[i, 1] - anchor[i, j, 1]
+                    l2 = center[i, 2] - anchor[i, j, 2]
+                    ccols[i, j, 0] = a1 * l2 - a2 * l1
+                    ccols[i, j, 1] = a2 * l0 - a0 * l2
+                    ccols[i, j, 2] = a0 * l1 - a1 * l0
+            # J*_i (Eq. 21): rows t . c, n . c (Eq. 4, B = rows t and n), centre x; active only
+            for j in range(k):
+                if active[i, j]:
+                    J_out[i, 0, j] = t0 * cols[i, j, 0] + t1 * cols[i, j, 1] + t2 * cols[i, j, 2]
+                    J_out[i, 1, j] = n0 * cols[i, j, 0] + n1 * cols[i, j, 1] + n2 * cols[i, j, 2]
+                    J_out[i, 2, j] = ccols[i, j, 0]
+                else:
+                    J_out[i, 0, j] = J_out[i, 1, j] = J_out[i, 2, j] = 0.0
+            # L*_i (Eq. 21): rows [-t, t x r, 0], [-n, n x r, 0], [0, 0, 0, 0, -d_z, d_y, 1]
+            for b_ in range(7):
+                L_out[i, 2, b_] = 0.0
+            L_out[i, 0, 0], L_out[i, 0, 1], L_out[i, 0, 2] = -t0, -t1, -t2
+            L_out[i, 0, 3] = t1 * r2 - t2 * r1
+            L_out[i, 0, 4] = t2 * r0 - t0 * r2
+            L_out[i, 0, 5] = t0 * r1 - t1 * r0
+            L_out[i, 0, 6] = 0.0
+            L_out[i, 1, 0], L_out[i, 1, 1], L_out[i, 1, 2] = -n0, -n1, -n2
+            L_out[i, 1, 3] = n1 * r2 - n2 * r1
+            L_out[i, 1, 4] = n2 * r0 - n0 * r2
+            L_out[i, 1, 5] = n0 * r1 - n1 * r0
+            L_out[i, 1, 6] = 0.0
+            L_out[i, 2, 6] = 1.0
+            if contact_drift:
+                L_out[i, 2, 4] = -(center[i, 2] - r2)
+                L_out[i, 2, 5] = center[i, 1] - r1
+            # M_i = (J*_i)^+ L*_i (Eq. 22) by the SVD; condition over the leg's rank
+            U, s, Vt = np.linalg.svd(J_out[i], full_matrices=False)
+            m = s.shape[0]
+            rank = min(3, n_active[i])
+            smax = s[0]
+            smin = s[max(rank - 1, 0)]
+            cond = smax / smin if smin > 0 else math.inf
+            bad = not (cond <= cond_max)
+            if bad and singular_raise:
+                return FALLBACK  # the reference raises, naming the leg
+            cond_out[i] = cond
+            damped_out[i] = bad
+            lam = damping * smax
+            for j in range(k):
+                for c in range(3):
+                    acc_p = 0.0
+                    for e in range(m):
+                        if e < rank:
+                            if bad:
+                                inv = s[e] / (s[e] * s[e] + lam * lam)
+                            else:
+                                inv = 1.0 / s[e] if s[e] > 0 else 0.0
+                            acc_p += Vt[e, j] * inv * U[c, e]
+                    pinv_row[c] = acc_p  # (J*_i)^+ [j, c] = sum_e V[j, e] inv_e U[c, e]
+                N_out[i, j] = pinv_row[1]  # N_i: the n column
+                for b_ in range(7):
+                    M_out[i, j, b_] = (
+                        pinv_row[0] * L_out[i, 0, b_]
+                        + pinv_row[1] * L_out[i, 1, b_]
+                        + pinv_row[2] * L_out[i, 2, b_]
+                    )
+        mx /= n
+        my /= n
+        # Eq. (27) without v_z, then Eq. (26) (contacts fixed in the ground)
+        v_p_out[0], v_p_out[1] = v_t[0], v_t[1]
+        v_p_out[3], v_p_out[4], v_p_out[5] = wx, wy, wz
+        v_p_out[2] = -pdot[2] + wy * mx - wx * my
+        for i in range(n):
+            xdot_out[i] = pdot[3 + i]
+        if zg_exact:
+            # mean_i (jz_i M_i (v_p, xdot_i) + (omega x d_i)_z + jz_i N_i s_i) = z_g_dot,
+            # linear in v_z (Eq. 25 with the rolling contact)
+            rest = 0.0
+            a_sum = 0.0
+            for i in range(n):
+                g2 = 0.0
+                val = 0.0
+                for j in range(k):
+                    jz = ccols[i, j, 2]
+                    gj = 0.0
+                    for b_ in range(6):
+                        if b_ != 2:
+                            gj += M_out[i, j, b_] * v_p_out[b_]
+                    gj += M_out[i, j, 6] * xdot_out[i]
+                    val += jz * gj
+                    g2 += jz * M_out[i, j, 2]
+                    val += jz * (N_out[i, j] * s_rate[i])
+                if contact_drift:
+                    val += wx * (center[i, 1] - r_out[i, 1]) - wy * (center[i, 0] - r_out[i, 0])
+                rest += val
+                a_sum += g2
+            rest /= n
+            a_mean = a_sum / n
+            if abs(a_mean) > 1e-6:
+                v_p_out[2] = (pdot[2] - rest) / a_mean
+        # qdot_i = M_i (v_p, xdot_i) + N_i s_i; v'_i and the Eq. (19) residual
+        converged = True
+        for i in range(n):
+            v0 = v_p_out[0] + (wy * r_out[i, 2] - wz * r_out[i, 1])
+            v1 = v_p_out[1] + (wz * r_out[i, 0] - wx * r_out[i, 2])
+            v2 = v_p_out[2] + (wx * r_out[i, 1] - wy * r_out[i, 0])
+            for j in range(k):
+                x = M_out[i, j, 6] * xdot_out[i]
+                for b_ in range(6):
+                    x += M_out[i, j, b_] * v_p_out[b_]
+                x += N_out[i, j] * s_rate[i]
+                qdot_out[i, j] = x
+                if posture[i, j]:
+                    v0 += x * cols[i, j, 0]
+                    v1 += x * cols[i, j, 1]
+                    v2 += x * cols[i, j, 2]
+            vprime[i, 0], vprime[i, 1], vprime[i, 2] = v0, v1, v2
+            f[i] = sigma[i, 0] * v0 + sigma[i, 1] * v1 + sigma[i, 2] * v2
+            resid_out[i] = abs(f[i])
+            if has_steer[i] and not resid_out[i] < tol:
+                converged = False
+        if it == n_it - 1 or converged:
+            break
+        # generic steering (Eq. 19 by the Rodrigues rotation of sigma about mu), then secant
+        all_orthogonal = True
+        for i in range(n):
+            sl = steer_slot[i]
+            m0, m1, m2 = axis[i, sl, 0], axis[i, sl, 1], axis[i, sl, 2]
+            ms = m0 * sigma[i, 0] + m1 * sigma[i, 1] + m2 * sigma[i, 2]
+            Cc[i] = ms * (m0 * vprime[i, 0] + m1 * vprime[i, 1] + m2 * vprime[i, 2])
+            if not abs(Cc[i]) < 1e-15:
+                all_orthogonal = False
+        for i in range(n):
+            sl = steer_slot[i]
+            current = q_out[i, sl]
+            m0, m1, m2 = axis[i, sl, 0], axis[i, sl, 1], axis[i, sl, 2]
+            s0, s1, s2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
+            v0, v1, v2 = vprime[i, 0], vprime[i, 1], vprime[i, 2]
+            ms = m0 * s0 + m1 * s1 + m2 * s2
+            A = (s0 - m0 * ms) * v0 + (s1 - m1 * ms) * v1 + (s2 - m2 * ms) * v2
+            B = (m1 * s2 - m2 * s1) * v0 + (m2 * s0 - m0 * s2) * v1 + (m0 * s1 - m1 * s0) * v2
+            R = math.hypot(A, B)
+            phi = math.atan2(B, A)
+            ratio = min(max(-Cc[i] / R, -1.0), 1.0) if R > 0 else 0.0
+            spread = math.acos(ratio)
+            c0 = _wrap(phi + spread)
+            c1 = _wrap(phi - spread)
+            if all_orthogonal:  # mu orthogonal to sigma: the roots are pi apart
+                dd = (c0 + math.pi / 2) % math.pi - math.pi / 2
+                g = _closest_branch(current + dd, current)
+            else:
+                g = current + (c1 if abs(c1) < abs(c0) else c0)
+            if math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) < STEERING_HOLD_SPEED:
+                g = current
+            if it > 0:
+                df = f[i] - f_prev[i]
+                dg = current - g_prev[i]
+                if abs(df) > 1e-14 and abs(dg) > 1e-14:
+                    sec = current - f[i] * (dg / df)
+                    if abs(sec - current) < 0.5:
+                        g = sec
+            f_prev[i] = f[i]
+            g_prev[i] = current
+            gam[i] = g
+        for i in range(n):
+            if has_steer[i]:
+                q_out[i, steer_slot[i]] = gam[i]
+    for i in range(n):  # the steering is commanded as an angle: no rate, no map
+        if has_steer[i]:
+            sl = steer_slot[i]
+            qdot_out[i, sl] = 0.0
+            N_out[i, sl] = 0.0
+            for b_ in range(7):
+                M_out[i, sl, b_] = 0.0
+        for j in range(k):
+            if not math.isfinite(qdot_out[i, j]):
+                return FALLBACK
+    return OK
+
+
+def tree_inverse_batch(
+    q, pdot, v_t, pitch, roll, normals, s_rate, t_i, t_f, j_i, j_f, wheel,
+    active, posture, steer_slot, has_steer, slide, rw,
+    zg_exact, contact_drift, singular_raise, iterations, tol, cond_max, damping,
+    qdot_out, q_out, v_p_out, xdot_out, r_out, frame_out, cond_out, damped_out, resid_out,
+    J_out, L_out, M_out, N_out,
+) -> int:  # fmt: skip
+    """:func:`tree_inverse_run` for each of B runs (inputs and outputs with a leading B axis);
+    :data:`FALLBACK` as soon as one run needs the reference."""
+    for b in range(q.shape[0]):
+        status = tree_inverse_run(
+            q[b], pdot[b], v_t[b], pitch[b], roll[b], normals[b], s_rate[b], t_i, t_f, j_i,
+            j_f, wheel, active, posture, steer_slot, has_steer, slide, rw, zg_exact,
+            contact_drift, singular_raise, iterations, tol, cond_max, damping, qdot_out[b],
+            q_out[b], v_p_out[b], xdot_out[b], r_out[b], frame_out[b], cond_out[b],
+            damped_out[b], resid_out[b], J_out[b], L_out[b], M_out[b], N_out[b],
+        )  # fmt: skip
+        if status != OK:
+            return status
+    return OK
+
+
+def _compile():
+    """The compiled :func:`tree_inverse_batch`, or None (no numba, ``HYLOS_JIT=0``)."""
+    from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+
+    numba = numba_or_none()
+    if numba is None:
+        return None
+    g = globals()
+    g["_chain"] = numba.njit(**NJIT_OPTIONS)(tree_chain_run)
+    for name in ("_wrap", "_closest_branch", "tree_inverse_run"):
+        g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
+    return numba.njit(**NJIT_OPTIONS)(tree_inverse_batch)
+
+
+_COMPILED: list = []
+
+
+def compiled_tree_inverse():
+    """The compiled batch kernel (compiled or loaded from the cache on first use), or None."""
+    if not _COMPILED:
+        _COMPILED.append(_compile())
+    return _COMPILED[0]
+
+
+class TreeInverseVelocity:
+    """:func:`~hylos.control.inverse_velocity.posture_inverse_velocity` for one vehicle on the
+    compiled kernel; :meth:`solve` returns None where the reference must decide.
+
+    Build it with :meth:`for_vehicle` (None when the vehicle is not a tree of hinges and
+    slides, :func:`~hylos.model.kinematic_tree.kinematic_tree`, or nothing is compiled). The
+    inputs are trusted (the controller checks them).
+    """
+
+    def __init__(self, vehicle, tree: tuple, kernel) -> None:
+        from hylos.model.vehicle import POSTURE, STEERING, WHEEL
+
+        self.vehicle = vehicle
+        self.tree = tuple(np.ascontiguousarray(a) for a in tree)
+        self.kernel = kernel
+        posture = vehicle.role_mask(POSTURE)
+        steer = vehicle.role_mask(STEERING)
+        self.posture = np.ascontiguousarray(posture, dtype=np.bool_)
+        self.active = np.ascontiguousarray(posture | vehicle.role_mask(WHEEL), dtype=np.bool_)
+        self.steer_slot = np.ascontiguousarray(np.argmax(steer, axis=-1), dtype=np.int64)
+        self.has_steer = np.ascontiguousarray(steer.any(axis=-1), dtype=np.bool_)
+        slide = vehicle.chain(vehicle.q_nominal).joint_is_slide
+        self.slide = np.ascontiguousarray(slide, dtype=np.bool_)
+        self.rw = np.ascontiguousarray(vehicle.wheel_radius, dtype=float)
+
+    @classmethod
+    def for_vehicle(cls, vehicle) -> TreeInverseVelocity | None:
+        from hylos.model.kinematic_tree import kinematic_tree
+
+        tree = kinematic_tree(vehicle)
+        if tree is None:
+            return None
+        kernel = compiled_tree_inverse()
+        return None if kernel is None else cls(vehicle, tree, kernel)
+
+    def solve(
+        self, q, pdot, v_t, pitch, roll, normals, *, normal_rate=None, zg_model="exact",
+        singular="damped", contact_drift=True, cond_max, damping=1e-3, iterations=4, tol,
+    ):  # fmt: skip
+        """The reference's :class:`InverseVelocity` (same shapes: q (..., n, k) with at most
+        one batch axis), or None (module docstring)."""
+        from hylos.control.inverse_velocity import InverseVelocity
+        from hylos.kinetostatics.contact import ContactGeometry
+
+        v = self.vehicle
+        n, k = v.n_legs, v.n_joints
+        q = np.asarray(q, dtype=float)
+        if q.ndim not in (2, 3):
+            return None
+        batch = q.shape[:-2]
+        B = 1 if not batch else batch[0]
+
+        def rows(x, per_run):
+            a = np.asarray(x, dtype=float)
+            return np.ascontiguousarray(np.broadcast_to(a, batch + per_run).reshape((B,) + per_run))
+
+        try:
+            args = (
+                rows(q, (n, k)), rows(pdot, (3 + n,)), rows(v_t, (3,)), rows(pitch, ()),
+                rows(roll, ()), rows(normals, (n, 3)),
+                rows(np.zeros(n) if normal_rate is None else normal_rate, (n,)),
+            )  # fmt: skip
+        except ValueError:
+            return None  # shapes the reference judges
+        out = (
+            np.empty((B, n, k)), np.empty((B, n, k)), np.empty((B, 6)), np.empty((B, n)),
+            np.empty((B, n, 3)), np.empty((B, n, 3, 3)), np.empty(B * n).reshape(B, n),
+            np.empty((B, n), dtype=np.bool_), np.empty((B, n)), np.empty((B, n, 3, k)),
+            np.empty((B, n, 3, 7)), np.empty((B, n, k, 7)), np.empty((B, n, k)),
+        )  # fmt: skip
+        status = self.kernel(
+            *args, *self.tree, self.active, self.posture, self.steer_slot, self.has_steer,
+            self.slide, self.rw, zg_model != "paper", bool(contact_drift), singular == "raise",
+            int(iterations), float(tol), float(cond_max), float(damping), *out,
+        )  # fmt: skip
+        if status != OK:
+            return None
+        qdot, qn, v_p, xdot, r, frame, cond, damped, resid, J, L, M, N = (
+            o.reshape(batch + o.shape[1:]) for o in out
+        )
+        legs = np.arange(n)
+        contact = ContactGeometry(
+            point_world=r, frame_world=frame, r=r, frame=frame, gap=np.zeros(r.shape[:-1])
+        )
+        return InverseVelocity(
+            qdot=qdot,
+            steering=qn[..., legs, self.steer_slot],
+            q=qn,
+            v_p=v_p,
+            xdot=xdot,
+            contact=contact,
+            condition=cond,
+            damped=damped,
+            eq19_residual=resid,
+            J_star=J,
+            L_star=L,
+            M=M,
+            normal_rate=np.zeros(batch + (n,))
+            if normal_rate is None
+            else np.broadcast_to(np.asarray(normal_rate, dtype=float), batch + (n,)).copy(),
+            N=N,
+        )
