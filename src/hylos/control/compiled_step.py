@@ -30,6 +30,7 @@ def compiled_key(ctl: PostureController) -> tuple:
         ctl.steering,
         ctl.fast,
         type(ctl.vehicle),
+        ctl.normals,
     )
 
 
@@ -46,6 +47,7 @@ def compiled_constants(ctl: PostureController) -> dict | None:
     if not (
         ctl.fast
         and constant
+        and ctl.normals != "estimated"
         and type(v) is HylosClosedForm
         and ctl.steering in ("auto", "closed-form")
         and ctl.twist_law == "proportional"

@@ -84,7 +84,7 @@ from hylos.errors import InvalidParameterError, SensorError
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
 from hylos.posture.vector import X_FIRST, posture_from_contacts
 
-NORMAL_ESTIMATORS = ("average-plane", "known")
+NORMAL_ESTIMATORS = ("average-plane", "known", "estimated")
 MODES = ("posture", "none")
 SENSOR_POLICIES = ("raise", "hold")
 #: default diagonal gain of Eq. (24) for every posture component [1/s] (our assumption).
@@ -106,7 +106,9 @@ class PostureController:
     gains : diagonal of K_p, (3 + n,) or one number [1/s] (default 2.0 for every component).
     rate_hz : control rate (10 Hz as in the paper); the joint-limit look-ahead is 1/rate_hz.
     mode : "posture" (control) or "none" (rigid nominal posture: legs locked).
-    normals : "average-plane" (paper's estimator, default) or "known" (reading.normals).
+    normals : "average-plane" (paper's estimator, default), "known" (reading.normals) or
+        "estimated" (the average plane corrected by each wheel's rolling kinematics,
+        :mod:`hylos.control.normal_estimation`; one vehicle per controller, no batch).
     zg_model : v_z from z_g_dot, "exact" (default) or "paper" (Eq. 26).
     singular : "damped" (default here: a singular leg is solved by damped least squares and
         reported) or "raise".
@@ -212,6 +214,7 @@ class PostureController:
                 ">= 1 (passes of Eq. 19/23 per tick; 4 by default)"
             )
         self._twist_int: np.ndarray | None = None
+        self._estimator = None  # the rolling normal estimator (normals="estimated")
         if self.target is None:
             self.target = SuboptimalTarget.for_vehicle(self.vehicle)
         if not callable(self.target):
@@ -292,6 +295,7 @@ class PostureController:
         """Forget the steering memory (and the target's warm start, if it has ``reset``)."""
         self._last_steering = None
         self._twist_int = None
+        self._estimator = None
         reset = getattr(self.target, "reset", None)
         if callable(reset):
             reset()
@@ -315,6 +319,30 @@ class PostureController:
                 )
             normals = np.asarray(reading.normals, dtype=float)
         return q, pitch, roll, normals
+
+    def _estimated_normals(self, reading, pitch, roll, q, prior) -> np.ndarray:
+        """``normals="estimated"``: the rolling estimator's normals (platform frame) from the
+        average plane ``prior`` (..., n, 3); a single vehicle only (the estimator keeps the
+        previous tick)."""
+        from hylos.control.normal_estimation import RollingNormalEstimator
+
+        if q.ndim != 2 and not (q.ndim == 3 and q.shape[0] == 1):
+            raise InvalidParameterError(
+                f"normals='estimated' follows one vehicle over time; got a batch of shape "
+                f"{q.shape[:-2]} (use one controller per vehicle)"
+            )
+        if self._estimator is None:
+            self._estimator = RollingNormalEstimator.for_vehicle(self.vehicle)
+        q1 = q.reshape(q.shape[-2:])
+        est = self._estimator.update(
+            float(reading.time),
+            float(np.ravel(pitch)[0]),
+            float(np.ravel(roll)[0]),
+            q1,
+            self.vehicle.chain(q1),
+            prior.reshape(prior.shape[-2:]),
+        )
+        return est.reshape(prior.shape)
 
     def _check_forces(self, reading: SensorReading) -> np.ndarray | None:
         """The wheel loads (..., n) [N] when the load balancing uses them, else None."""
@@ -408,6 +436,8 @@ class PostureController:
         if known is None:
             n_est = average_plane_normal(chain, v.wheel_radius)
             normals = np.broadcast_to(n_est[..., None, :], chain.wheel_center.shape).copy()
+            if self.normals == "estimated":
+                normals = self._estimated_normals(reading, pitch, roll, q_check, normals)
         else:
             normals = known / np.linalg.norm(known, axis=-1, keepdims=True)
         contact = platform_contacts(chain, v.wheel_radius, normals)

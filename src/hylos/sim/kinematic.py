@@ -67,6 +67,7 @@ from hylos.model.vehicle import STEERING, Vehicle
 from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.sim.log import SimLog, standard_labels
+from hylos.sim.normal_error import BatchNormalErrors
 from hylos.terrain.base import Terrain
 from hylos.terrain.jit import raise_if_off
 
@@ -677,6 +678,7 @@ class KinematicSimulator:
         rng = np.random.default_rng(cfg.seed)
         n_steps = int(round(duration / cfg.dt))
         self.controller.reset()
+        self._normal_errors = BatchNormalErrors(B)  # controller normals vs the terrain's
         cmd: ControlCommand | None = None
         rec: dict[str, list[np.ndarray]] = {k: [] for k in _RECORDED + ("_r", "_point")}
         qdot_cmd = np.zeros_like(s.q)
@@ -712,6 +714,7 @@ class KinematicSimulator:
                     err = (heading - s.yaw + np.pi) % (2 * np.pi) - np.pi
                     v_cmd[:, 2] += heading_gain * err
                 cmd = self.controller.step(reading, v_cmd)
+                self._normal_errors.add(cmd.normals, contact.normal, support[1])
                 qdot_cmd, steer_cmd = cmd.qdot, cmd.steering
             if k == n_steps:
                 if k % self.log_every == 0:
@@ -848,6 +851,7 @@ class KinematicSimulator:
                     err = (heading - yaw + np.pi) % (2 * np.pi) - np.pi
                     v_cmd[:, 2] += heading_gain * err
                 cmd = self.controller.step(reading, v_cmd)
+                self._normal_errors.add(cmd.normals, P["n_p"], P["in_c"] > 0)
                 qdot_cmd = np.array(cmd.qdot, dtype=float)
                 steer_cmd = np.array(cmd.steering, dtype=float)
                 tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B, nw))
@@ -974,6 +978,7 @@ class KinematicSimulator:
         T = data["time"].shape[1]
         # posture vector (Eq. 15) and the attitude on the contacts' least-squares plane
         r, point = data.pop("_r"), data.pop("_point")
+        errors = self._normal_error_results(data, point, B)
         data["p"] = posture_from_contacts(data["roll"], data["pitch"], _Radii(r))
         n_g = _plane_normal(point.reshape((B * T,) + point.shape[2:]))
         gp, gr = attitude_on_normal(n_g.reshape(B, T, 3), data["yaw"])
@@ -1028,10 +1033,34 @@ class KinematicSimulator:
             SimLog(
                 channels={k: a[b] for k, a in data.items()},
                 labels=labels,
-                meta=dict(base_meta, run_index=b),
+                meta=dict(base_meta, run_index=b, **errors[b]),
             )
             for b in range(B)
         ]
+
+    def _normal_error_results(self, data: dict, point: np.ndarray, B: int) -> list[dict]:
+        """Per run, the controller's normals against the terrain's (hylos.sim.normal_error):
+        metered at every Python tick; a run compiled whole (Hylos, average plane or known
+        normals) is measured afterwards at its logged samples, with the same estimator."""
+        meters = getattr(self, "_normal_errors", None) or BatchNormalErrors(B)
+        if meters.empty:
+            from hylos.control.ground_plane import average_plane_normal
+
+            v = self.vehicle
+            q = data["q"]
+            T = q.shape[1]
+            R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
+            truth = self.terrain.normal(point[..., :2].reshape(-1, 2)).reshape(point.shape)
+            truth = np.einsum("btij,btni->btnj", R, truth)  # R^t n: platform frame
+            if self.controller.normals == "known":
+                used = truth
+            else:
+                chain = v.chain(q.reshape((B * T,) + q.shape[2:]))
+                used = average_plane_normal(chain, v.wheel_radius).reshape(B, T, 1, 3)
+            on = np.asarray(data["in_contact"], dtype=bool)
+            for t in range(T):
+                meters.add(np.broadcast_to(used[:, t], truth[:, t].shape), truth[:, t], on[:, t])
+        return [m.result() for m in meters.meters]
 
 
 #: channels recorded during the run (the criteria are added afterwards).

@@ -10,7 +10,8 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
     [motion]      speed [0.15 m/s], lateral [0 m/s], heading_deg [0], yaw_rate_deg [0 deg/s],
                   start [[0, 0] m], heading_gain [0 1/s]
     [controller]  type = "suboptimal" | "none" | "fixed" | "optimal"; rate_hz [10];
-                  gain [2.0] or gains [3 + n numbers]; normals ["average-plane" | "known"];
+                  gain [2.0] or gains [3 + n numbers];
+                  normals ["average-plane" | "known" | "estimated"];
                   zg_model ["exact" | "paper"]; z_g [m], pitch_deg [0] (suboptimal);
                   posture [3 + n numbers: roll, pitch (rad), z_g, x_i (m)] (fixed);
                   twist_gain [m/s] (load balancing k_w of hylos.control.load_balance, both

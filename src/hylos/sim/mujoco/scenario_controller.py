@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from hylos.errors import ScenarioError
+from hylos.sim.normal_error import NormalErrorMeter
 from hylos.sim.scenario import build_controller
 
 
@@ -79,11 +80,13 @@ class ScenarioControllerAdapter:
         self.ticks: list[TickRecord] = []
         self.sim = None  # set by attach()
         self.last = None
+        self.normal_errors = NormalErrorMeter()
 
     def reset(self) -> None:
         """Start a new run: clear the tick records and the controller's state."""
         self.ticks = []
         self.last = None
+        self.normal_errors = NormalErrorMeter()
         reset = getattr(self.inner, "reset", None)
         if callable(reset):
             reset()
@@ -128,6 +131,9 @@ class ScenarioControllerAdapter:
         )
         cmd = self.inner.step(reading, v_t)
         self.last = cmd
+        if self.sim is not None:  # the controller's normals against the terrain's
+            on = None if m.wheel_load is None else np.asarray(m.wheel_load, dtype=float) > 0
+            self.normal_errors.add(cmd.normals, self._known_normals(), on)
         self.ticks.append(
             TickRecord(
                 t=m.t,

@@ -189,6 +189,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         meta["controller_mode"] = inner.mode
         meta["gains"] = inner.K.tolist()
         meta["normals"] = inner.normals
+        meta.update(adapter.normal_errors.result())  # hylos.sim.normal_error
     else:
         meta["controller_mode"] = "posture" if res.controller != "none" else "none"
     if sc is not None:
