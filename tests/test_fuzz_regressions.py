@@ -86,7 +86,7 @@ def test_evaluate_refuses_pose_shapes(position, R):
         evaluate(vehicle, vehicle.q_nominal, position, R, PlaneTerrain())
 
 
-# --- pending in other branches (see /work/notes/fuzz_findings.md) ------------------------------
+# --- pending in other branches ------------------------------
 @pytest.mark.parametrize("kind", ["scenario", "params", "sidecar"])
 def test_non_utf8_toml_is_a_named_error(kind, tmp_path: Path):
     bad = b'\xff\xfename = "x"\n'

@@ -16,7 +16,7 @@ rng = np.random.default_rng(1)
 def test_skew_is_the_cross_product_and_the_paper_S_is_its_negative():
     u, v = rng.normal(size=(2, 50, 3))
     np.testing.assert_allclose(skew(u) @ v[..., None], np.cross(u, v)[..., None], atol=1e-14)
-    # DESIGN.md slip 1: the printed S(u) gives S(u) v = v x u
+    # paper slip 1: the printed S(u) gives S(u) v = v x u
     np.testing.assert_allclose(skew_paper(u) @ v[..., None], np.cross(v, u)[..., None], atol=1e-14)
 
 

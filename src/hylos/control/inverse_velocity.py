@@ -2,7 +2,7 @@
 
 Frames and signs. Everything is in platform coordinates R = (G, x, y, z) (REP-103). The
 platform twist is ``v_p = (v, omega)`` (velocity of G, angular velocity), [m/s, rad/s]. The
-cross product is the standard one (``skew(u) v = u x v``, DESIGN.md slip 1).
+cross product is the standard one (``skew(u) v = u x v``, paper slip 1).
 
 Per leg i, pure rolling (Eq. 2-3, 16) reads ``-(v + omega x r_i) = sum_j qdot_j c_ij`` with
 ``c_ij = a_j x (r_i - anchor_j)`` the velocity of the wheel's material point at P_i per unit
@@ -165,7 +165,7 @@ def platform_contacts(
 ) -> ContactGeometry:
     """Disk-plane contacts from terrain normals given in *platform* coordinates.
 
-    ``P_i = C_i - r_w u_i``, ``u_i`` the normal projected into the wheel plane (DESIGN.md slip 7);
+    ``P_i = C_i - r_w u_i``, ``u_i`` the normal projected into the wheel plane (paper slip 7);
     the frame rows (t, l, n) as in Section 2. ``point_world`` and ``frame_world`` hold the same
     platform-frame values (the controller does not know the world pose); ``gap`` is 0.
     """

@@ -11,7 +11,7 @@ writes the usual case of the tick as one loop-level function, compiled by numba
 2. the contact normals: known (normalised) or the paper's average plane of the contact points
    (Section 4.3, two passes, closed-form smallest eigenvector as
    :func:`hylos.geometry.plane_fit.plane_normal_into`, compiled);
-3. the disk contacts r_i = C_i - r_w u_i (DESIGN slip 7) and the posture vector p (Eq. 15);
+3. the disk contacts r_i = C_i - r_w u_i (paper slip 7) and the posture vector p (Eq. 15);
 4. Eq. (24) ``pdot = K (p* - p)`` and the load-balancing normal rates (proportional law with
    the optional integral term, :mod:`hylos.control.load_balance`, four wheels);
 5. the inverse velocity model Eq. (27), (22), (23) with the steering fixed point (the
@@ -69,7 +69,7 @@ def _inv3(J, out) -> bool:
 
 
 def _disk_point(c, s, n, rw, out) -> bool:
-    """r = C - r_w u/|u|, u = n - (n.sigma) sigma (DESIGN slip 7); False if |u| < 1e-9."""
+    """r = C - r_w u/|u|, u = n - (n.sigma) sigma (paper slip 7); False if |u| < 1e-9."""
     d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
     u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
     un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)

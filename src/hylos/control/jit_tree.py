@@ -6,7 +6,7 @@ module computes the same quantities for one configuration per run in loops that 
 is evaluated by :func:`~hylos.model.kinematic_tree.tree_chain_run`, not by MuJoCo). Per run and
 per pass of the steering fixed point, exactly as the reference:
 
-1. the chain at q; the disk contacts r_i = C_i - r_w u_i on the given normals (DESIGN slip 7),
+1. the chain at q; the disk contacts r_i = C_i - r_w u_i on the given normals (paper slip 7),
    frames (t, l, n) with t = sigma x n / |sigma x n|;
 2. J*_i and L*_i of Eq. (21) over the active slots (posture joints and wheel), M_i = (J*_i)^+
    L*_i (Eq. 22) by the SVD, the minimum-norm pseudo-inverse, or damped least squares where the

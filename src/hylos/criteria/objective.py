@@ -30,7 +30,7 @@ def objective(
 
     The sums run over the tip-over axes (theta) and the contacts (rho) separately, which is
     Eq. (12) when both number n. A posture with some theta_i <= 0 (tipping) or some f_n <= 0
-    (rho = inf) is not admissible: Phi is +inf there (DESIGN.md slip 6), never NaN or a large
+    (rho = inf) is not admissible: Phi is +inf there (paper slip 6), never NaN or a large
     finite number. ``k_s`` and ``k_rho`` must be finite and >= 0
     (:class:`~hylos.errors.InvalidParameterError` otherwise).
     """

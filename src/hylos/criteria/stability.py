@@ -9,7 +9,7 @@ f_r the net applied force and n_r the net applied moment about c::
     theta_i = s_i * angle(f_i*, l_i),  s_i = +1 if (l_i x f_i*).a_i > 0 (restoring) else -1
 
 ``method="axis-centre"`` follows the paper's wording (Section 3.1): h_i joins c to the *centre*
-of each axis and theta_i is the angle between h_i and f_r, signed the same way (DESIGN.md
+of each axis and theta_i is the angle between h_i and f_r, signed the same way (paper
 slip 5). The margin is m_s = min_i theta_i (Eq. 10); m_s < 0 means tip-over.
 
 :data:`STABILITY_METHODS` is the registry of every margin hylos computes: the two angles above

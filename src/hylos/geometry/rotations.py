@@ -32,7 +32,7 @@ def cross(a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
 def skew(u: npt.ArrayLike) -> np.ndarray:
     """Standard cross-product matrix: ``skew(u) @ v == np.cross(u, v)``.
 
-    The paper prints S(u) with the opposite sign (``S(u) v = v x u``, DESIGN.md slip 1); hylos
+    The paper prints S(u) with the opposite sign (``S(u) v = v x u``, paper slip 1); hylos
     uses this standard definition everywhere and writes Eq. (4) accordingly.
 
     Parameters

@@ -3,7 +3,7 @@
 Frames: world (z up) and platform R = (G, x, y, z). A pose is the platform origin G in world
 coordinates and ``R_world_platform`` (see :mod:`hylos.geometry.rotations`).
 
-Contact model (DESIGN.md slip 7): the wheel is a disk of radius r_w with axis sigma_i. Its point
+Contact model (paper slip 7): the wheel is a disk of radius r_w with axis sigma_i. Its point
 closest to a (locally planar) terrain of normal n_i is ``P_i = C_i - r_w u_i`` with ``u_i`` the
 normal projected into the wheel plane, ``u_i = (n - (n.sigma) sigma)/|n - (n.sigma) sigma|``
 (``"exact"``, default). The paper's Appendix B-1 puts the contact straight below the centre

@@ -1,6 +1,6 @@
 """Closed-form kinematics of Hylos (Appendix B), with the angle conventions fixed.
 
-Appendix B-1 as printed does not give the paper's own nominal posture (DESIGN.md slip 2). Here
+Appendix B-1 as printed does not give the paper's own nominal posture (paper slip 2). Here
 every leg is mirrored so that the front legs reach forward and the rear legs backward. With
 ``s_x = +1`` (front) or ``-1`` (rear) and ``s_y = +1`` (left) or ``-1`` (right), the wheel centre
 of leg i in the platform frame is (Eq. B-1, corrected)::

@@ -3,7 +3,7 @@
 :class:`hylos.sim.kinematic.KinematicSimulator` steps a batch of runs with NumPy calls on
 (B, 4, 3) arrays; for one run those calls, not the arithmetic, set the cost (~0.5 ms per
 100 Hz step). Here the same step is written per run: the leg chain (Eq. B-1, B-5), the disk
-contacts on the true terrain (DESIGN slip 7, two normal passes warm-started from the previous
+contacts on the true terrain (paper slip 7, two normal passes warm-started from the previous
 step), the least-squares support correction of (z, pitch, roll) with the three-wheel
 fallback, the rolling twist of Eq. (7) by least squares, the pose integration with the
 Euler-rate map inverted (Eq. A-2) and the sensed loads of Eq. (13), following operation for
@@ -129,7 +129,7 @@ def _contacts_run(
     gap,
     r,
 ):
-    """Disk contacts of run bi on the terrain (``KinematicSimulator._contacts``, DESIGN slip 7);
+    """Disk contacts of run bi on the terrain (``KinematicSimulator._contacts``, paper slip 7);
     R, point, n (world), gap and r (platform) out; last_n updated (exact model)."""
     ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])

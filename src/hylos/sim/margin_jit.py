@@ -3,7 +3,7 @@
 :meth:`hylos.sim.mujoco.engine.MujocoSimulation.true_margin` checks the tip-over criterion at
 every control tick: m_s = min over the support axes of the force-angle (Eq. 10, with the
 tip-over angles of Eq. 9 for the gravity force at the COM), from MuJoCo's own state: the true
-disk contact points below the wheel centres (DESIGN slip 7), the whole vehicle's COM and
+disk contact points below the wheel centres (paper slip 7), the whole vehicle's COM and
 gravity. Written in plain floats it is ~200 interpreted operations, and inside the run loop,
 right after 50 physics steps have taken the caches, it costs several times its
 micro-benchmark. This kernel is that arithmetic compiled (``njit(cache=True)``); interpreted,

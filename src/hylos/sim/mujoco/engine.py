@@ -400,7 +400,7 @@ class MujocoSimulation:
         return self._axis_local
 
     def _contact_points(self, centre: np.ndarray, xmat: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Disk-terrain contact (DESIGN slip 7) below each wheel: (points, normals)."""
+        """Disk-terrain contact (paper slip 7) below each wheel: (points, normals)."""
         n = self.terrain.normal(centre[..., :2])
         sigma = self._wheel_axes_world(xmat)
         u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
