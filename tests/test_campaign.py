@@ -202,6 +202,27 @@ def test_figures_heat_map_and_line(tmp_path):
     assert (tmp_path / "line" / "margin_min_rad.png").stat().st_size > 1000
 
 
+def test_figure_points_leave_out_failed_rows_and_cases_of_other_keys():
+    from hylos.campaign.figures import plot_points, plot_spec
+
+    data = {
+        "study": "slope-map",
+        "grid": {"vehicle.l_y": [0.1, 0.2], "vehicle.l_1": [0.2]},
+        "case": [{"vehicle.l_x": 0.05}],
+        "plot": {"metrics": ["m"]},
+    }
+    c = campaign_from_dict(data)
+    spec = plot_spec(c)
+    assert (spec["x"], spec["y"]) == ("vehicle.l_y", "vehicle.l_1")
+    rows = [
+        {"status": "ok", "vehicle.l_y": 0.1, "vehicle.l_1": 0.2, "m": 1.0},
+        {"status": "failed", "vehicle.l_y": 0.2, "vehicle.l_1": 0.2, "m": None},
+        {"status": "ok", "vehicle.l_y": 0.2, "vehicle.l_1": 0.2, "m": float("nan")},
+        {"status": "ok", "vehicle.l_x": 0.05, "m": 5.0},  # the case: not on the l_y x l_1 map
+    ]
+    assert [v for _, v in plot_points(rows, spec, "m")] == [1.0]
+
+
 def test_parquet_has_the_rows_of_the_csv(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
     c = campaign_from_dict(six_variants())

@@ -23,6 +23,10 @@ from typing import TextIO
 
 from tqdm import tqdm
 
+# no tqdm monitor thread: our bars are fed by their callers, and a campaign forks its pool
+# workers from this process (a thread at fork time is unsafe)
+tqdm.monitor_interval = 0
+
 #: [s] minimum wall time between two redraws on a terminal.
 TERMINAL_INTERVAL = 0.1
 #: steps of the line-per-step output off a terminal (10: a line per 10 %).
@@ -166,7 +170,7 @@ class Progress:
             shown,
             total,
             self._clock() - self._start,
-            ncols=80,
+            ncols=None,
             prefix=self.label,
             unit=self.unit or "it",
             postfix=self.postfix or None,

@@ -9,9 +9,9 @@
     by = "controller.type"         # optional, line plots only: one line per value
     reduce = "min"                 # over the other swept keys: min, max or mean (default)
 
-Each metric gives ``DIR/<metric>.png``, drawn from the ``ok`` rows only (failed variants have no
-numbers). A figure is left out, with a note, when the metric is not in the table or has no
-finite value.
+Each metric gives ``DIR/<metric>.png``, drawn from the ``ok`` rows that set the axis keys
+(failed variants have no numbers; a ``[[case]]`` of another key is not on the axes). A figure
+is left out, with a note, when the metric is not in the table or has no finite value.
 """
 
 from __future__ import annotations
@@ -106,11 +106,9 @@ def draw(campaign, rows: list[dict], out: Path, extra_metrics=None) -> tuple[lis
     spec = plot_spec(campaign, extra_metrics)
     if not spec["metrics"]:
         return [], []
-    ok = [r for r in rows if r.get("status") == "ok"]
     files, notes = [], []
     for metric in spec["metrics"]:
-        points = [(r, _number(r.get(metric))) for r in ok]
-        points = [(r, v) for r, v in points if v is not None]
+        points = plot_points(rows, spec, metric)
         if not points:
             notes.append(f"figure {metric}: no finite value of {metric!r} in the ok rows; left out")
             continue
@@ -121,6 +119,20 @@ def draw(campaign, rows: list[dict], out: Path, extra_metrics=None) -> tuple[lis
             _lines(points, spec, metric, path, campaign.name)
         files.append(path)
     return files, notes
+
+
+def plot_points(rows: list[dict], spec: dict[str, Any], metric: str) -> list[tuple[dict, float]]:
+    """(row, value) of the ``ok`` rows with a finite ``metric`` that set every axis key (a
+    ``[[case]]`` of another key is not on the figure)."""
+    axes = [k for k in (spec["x"], spec["y"]) if k is not None]
+    points = []
+    for row in rows:
+        value = _number(row.get(metric))
+        if row.get("status") != "ok" or value is None:
+            continue
+        if all(row.get(k) is not None for k in axes):
+            points.append((row, value))
+    return points
 
 
 def _lines(points, spec, metric: str, path: Path, title: str) -> None:

@@ -12,7 +12,7 @@ no longer planned leave the table (their folders stay). Ctrl-C: the finished row
 ``row.json`` is written as soon as its variant ends); the table of the rows so far is written
 and the folder marked interrupted.
 
-Distribution: a local process pool (:func:`run_pool`, ``workers`` processes, spawned) or Ray
+Distribution: a local process pool (:func:`run_pool`, ``workers`` processes) or Ray
 (:mod:`hylos.campaign.ray_runner`). Results never depend on it: a variant's seed and id come
 from its settings only.
 """
@@ -281,9 +281,27 @@ def _write_shipped(folder: Path, event: dict[str, Any]) -> None:
         summary["outputs"] = [str(p).replace(remote, str(folder)) for p in summary["outputs"]]
 
 
+def _worker_signals() -> None:
+    """In a pool process: Ctrl-C is the driver's (it ends the workers), SIGTERM kills."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def pool_context():
+    """Forked workers on Linux (they start with the modules the driver loaded while planning,
+    no import and no second start-up: measured in benchmarks/bench_campaign.py), spawned
+    elsewhere."""
+    import multiprocessing
+    import sys
+
+    return multiprocessing.get_context("fork" if sys.platform == "linux" else "spawn")
+
+
 def run_pool(tasks: list[dict], workers: int) -> Iterator[dict]:
-    """Run ``tasks`` on a pool of ``workers`` spawned processes (one: in this process);
-    yields each answer as it comes and ``{"event": "running", "running": k}`` updates."""
+    """Run ``tasks`` on a pool of ``workers`` processes (one: in this process); yields each
+    answer as it comes and ``{"event": "running", "running": k}`` updates."""
     from hylos.campaign.worker import execute
 
     if not tasks:
@@ -294,10 +312,10 @@ def run_pool(tasks: list[dict], workers: int) -> Iterator[dict]:
             yield execute(task)
         return
     import concurrent.futures as cf
-    import multiprocessing
 
-    ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx)
+    pool = cf.ProcessPoolExecutor(
+        max_workers=min(workers, len(tasks)), mp_context=pool_context(), initializer=_worker_signals
+    )
     try:
         pending = {pool.submit(execute, task) for task in tasks}
         while pending:
