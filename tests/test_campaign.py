@@ -270,7 +270,7 @@ def test_slope_map_study_limits_grow_with_the_half_gauge(tmp_path):
         "set": {
             "slope_map.resolution_deg": 1.0,
             "slope_map.heading_resolution_deg": 90.0,
-            "slope_map.postures": ["nominal"],
+            "slope_map.postures": ["nominal", "suboptimal"],
         },
         "grid": {"vehicle.l_y": [0.12, 0.15, 0.2]},
     }
@@ -279,6 +279,13 @@ def test_slope_map_study_limits_grow_with_the_half_gauge(tmp_path):
     rows = read_csv(tmp_path / "map" / "results.csv")
     limits = [float(r["nominal.stability_at_90_deg"]) for r in rows]
     assert limits[0] < limits[1] < limits[2]
+    for r in rows:  # usable: where the posture exists, holds and is controllable
+        for p in ("nominal", "suboptimal"):
+            worst = [float(r[f"{p}.{c}_worst_deg"]) for c in ("stability", "controllability")]
+            worst.append(float(r[f"{p}.workspace_worst_deg"]))
+            assert float(r[f"{p}.usable_worst_deg"]) <= min(worst) + 1e-9
+        # the sub-optimal posture leaves its workspace before it tips (Fig. 8)
+        assert float(r["suboptimal.usable_worst_deg"]) < float(r["suboptimal.stability_worst_deg"])
     # the default Hylos at heading 90: the flat-ground tip angle atan(l_y / h) (README: 35.11)
     import hylos
     from hylos.model.registry import get_vehicle

@@ -11,8 +11,10 @@ criterion C (stability: m_s > 0, Eq. 10; controllability: rho_max < f_s, Eq. 11;
 * ``P.C_at_0_deg`` / ``P.C_at_90_deg``: the limit at headings 0 and 90 deg;
 * ``P.C_bounded``: False when the criterion never failed up to ``max_slope_deg`` (the limit
   is then the grid's end, a lower bound);
-* ``P.usable_worst_deg``: the smallest over the headings of min(stability, controllability),
-  the steepest slope the posture holds and controls in every heading.
+* ``P.usable_worst_deg``: the smallest over the headings of min(stability, controllability,
+  workspace), the steepest slope on which the posture exists in the leg workspace, holds and
+  is controllable in every heading (the sub-optimal posture's theoretical limits of Fig. 8
+  lie beyond its workspace limit).
 
 Nominal wheelbase: ``x_n = l_x + l_1`` (Section 5), so sweep ``vehicle.l_x`` (and ``l_1``) to
 move it; ``slope_map.json`` of the map is written beside the summary.
@@ -122,7 +124,9 @@ def summarize_map(smap) -> dict[str, Any]:
             entry[f"{crit}_at_0_deg"] = math.degrees(smap.limit(posture, crit, 0.0))
             entry[f"{crit}_at_90_deg"] = math.degrees(smap.limit(posture, crit, math.pi / 2))
             entry[f"{crit}_bounded"] = bool(np.all(smap.bounded[crit][k]))
-        usable = np.minimum(smap.limits["stability"][k], smap.limits["controllability"][k])
+        usable = np.minimum.reduce(
+            [smap.limits[c][k] for c in ("stability", "controllability", "workspace")]
+        )
         entry["usable_worst_deg"] = float(np.degrees(np.min(usable)))
         out[posture] = entry
     out["compute_time_s"] = float(sum(smap.compute_time.values()))
