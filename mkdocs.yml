@@ -71,6 +71,7 @@ nav:
       - Conventions and the paper's slips: conventions.md
   - Vehicles: vehicle-files.md
   - Scenarios: scenarios.md
+  - Campaigns: campaigns.md
   - Command line: cli.md
   - Output files and errors: outputs.md
   - Reproducing the paper: reproduction.md

@@ -39,7 +39,11 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("campaign", metavar="CAMPAIGN", help="campaign TOML file")
     p.add_argument(
-        "--out", required=True, type=output_folder, help="campaign folder (resumed if it exists)"
+        "--out",
+        required=True,
+        type=output_folder,
+        metavar="DIR",
+        help="campaign folder (resumed if it exists)",
     )
     p.add_argument(
         "--workers",
