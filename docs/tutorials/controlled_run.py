@@ -11,7 +11,7 @@
 # %% [markdown]
 # # A controlled run and its plots
 #
-# The paper's first experiment (Figs. 13–14) drives Hylos over two slopes, 15° then 34°, once
+# The paper's first experiment (Figs. 13–14) drives Hylos over two slopes, 18° then 34°, once
 # with a rigid posture and once with the posture controller of Sections 4.2–4.3 levelling the
 # body. `hylos.simulate` runs the built-in scenario `paper-exp-slopes` on the kinematic
 # (quasi-static) engine and returns its log; `engine="mujoco"` runs the same scenario in MuJoCo.

@@ -5,7 +5,7 @@ reconfigurable vehicles - application to the hybrid wheel-legged robot Hylos*: t
 model (Section 2), the locomotion criteria (Section 3.1), posture optimisation and control
 (Sections 3.2-4) and simulation (Section 5). Conventions: docs/conventions.md.
 
-The shortest paths::
+The shortest paths:
 
     hylos.analyze(vehicle, q, pose, terrain)       # criteria of one posture (Eqs. 8-13)
     hylos.optimize(vehicle, terrain, yaw)          # p* = argmin Phi (Eq. 12), optimal_posture
