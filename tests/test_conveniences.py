@@ -85,6 +85,21 @@ def test_simulate_runs_the_scenario_engine_with_overrides():
     assert calls and calls[-1] == (0.5, 0.5)
 
 
+def test_simulate_applies_dotted_settings_like_the_cli():
+    settings = {"motion.speed": 0.1, "terrain.first_deg": 10.0}
+    log = hylos.simulate("paper-exp-slopes", settings=settings, duration=1.0)
+    reference = run_kinematic(
+        load_scenario("paper-exp-slopes", settings).with_overrides(duration=1.0)
+    )
+    np.testing.assert_array_equal(log["position"], reference["position"])
+    default = hylos.simulate("paper-exp-slopes", duration=1.0)
+    assert not np.array_equal(log["position"], default["position"])  # the settings acted
+    with pytest.raises(ScenarioError, match="settings= .*need a scenario name"):
+        hylos.simulate(load_scenario("paper-exp-slopes"), settings={"motion.speed": 0.1})
+    with pytest.raises(ScenarioError, match="speeed"):
+        hylos.simulate("paper-exp-slopes", settings={"motion.speeed": 0.1})
+
+
 def test_simulate_refuses_what_it_cannot_run():
     with pytest.raises(ScenarioError, match="unknown scenario field.*speeed"):
         hylos.simulate("paper-exp-slopes", speeed=0.1)

@@ -5,6 +5,7 @@ registered by plug-ins (MuJoCo) are loaded on the first call, so no set-up is ne
 
     import hylos
     log = hylos.simulate("paper-sim-irregular", engine="kinematic", duration=5.0)
+    log = hylos.simulate("paper-exp-slopes", settings={"terrain.second_deg": 30})
     log["margin"].min()          # stability margin m_s [rad], Eq. 10
     log.to_pandas()              # one column per channel entry (needs pandas)
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ class InvalidRunWarning(UserWarning):
 def simulate(
     scenario: Scenario | str | Path,
     *,
+    settings: Mapping[str, Any] | None = None,
     progress: Callable[[float, float], None] | None = None,
     **overrides: Any,
 ) -> SimLog:
@@ -41,6 +43,9 @@ def simulate(
     ----------
     scenario : a :class:`~hylos.sim.scenario.Scenario`, a built-in scenario name
         (:data:`hylos.sim.BUILTIN_SCENARIOS`) or the path of a scenario TOML file.
+    settings : dotted scenario-file keys to set before the file is validated, as
+        ``hylos simulate --set`` (``{"mujoco.tyre_stiffness": 0, "terrain.slope_deg": 10}``,
+        the file's units); needs a scenario name or path.
     progress : optional callback ``(t, duration)`` [s], called as the run goes.
     overrides : fields of :class:`~hylos.sim.scenario.Scenario` to replace, validated like
         the file, in the scenario's units (SI, angles in rad): e.g. ``engine="mujoco"``,
@@ -54,9 +59,14 @@ def simulate(
     """
     load_plugins()
     if isinstance(scenario, Scenario):
+        if settings:
+            raise ScenarioError(
+                "simulate(): settings= (dotted file keys) need a scenario name or TOML path; "
+                "for a Scenario object pass its fields as keyword overrides"
+            )
         sc = scenario
     elif isinstance(scenario, (str, Path)):
-        sc = load_scenario(scenario)
+        sc = load_scenario(scenario, dict(settings) if settings else None)
     else:
         raise ScenarioError(
             f"simulate() needs a Scenario, a built-in scenario name or a TOML path; got "
