@@ -199,17 +199,7 @@ def _zoo(name):
 @pytest.mark.parametrize(
     "name",
     [
-        pytest.param(
-            "quadruped",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="known defect (issue 11): the redundant-leg inverse model of the "
-                "quadruped (newton_inverse keeping the wheels' nominal sideways position) is not "
-                "mirror-equivariant beyond ~30 deg: sub-optimal rho_max 0.660 at heading 270 deg "
-                "against 0.634 at 90 deg on a 30 deg slope, so the folded map's controllability "
-                "limit differs by 0.3 deg",
-            ),
-        ),
+        "quadruped",
         "rover6.urdf",
     ],
 )

@@ -55,6 +55,7 @@ from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import CONTACT_MODELS, contact_geometry
 from hylos.model.hylos_closed_form import SIGN_X, SIGN_Y, HylosClosedForm
 from hylos.model.vehicle import POSTURE, STEERING, Vehicle
+from hylos.posture.fast_chain import nominal_chain, posture_chain
 from hylos.posture.placement import GAP_TOLERANCE, Pose
 from hylos.posture.vector import PITCH, ROLL, X_FIRST, Z_G, posture_from_contacts
 from hylos.terrain.base import Terrain
@@ -230,7 +231,7 @@ def _residual(
     p: np.ndarray,
     contact_model: str,
 ):
-    chain = vehicle.chain(q)
+    chain = posture_chain(vehicle)(q)
     contact = contact_geometry(position, R, chain, vehicle.wheel_radius, terrain, contact_model)
     F = np.concatenate(
         [
@@ -286,11 +287,23 @@ LATERAL_WEIGHT = 1.0
 JOINT_WEIGHT = 1e-3
 #: [rad or m] largest change of a posture joint (or of the platform height) in one iteration
 MAX_STEP = 0.3
+#: the platform-frame plane normals of :func:`newton_inverse` on planes are rounded to 1/NORMAL_GRID
+NORMAL_GRID = 2.0**40
+#: a stage of :func:`newton_inverse` is over for a batch element once an accepted step lowers
+#: its cost by less than this fraction (stage 1: the tasks' optimum is not zero; stage 2: stalled)
+STAGE1_RELATIVE_GAIN = 1e-10
+#: [rad or m] ... or once its step is below this
+STAGE1_STEP = 1e-12
+#: stage 1 converges quadratically where the tasks can be met (their cost goes to 0) and only
+#: linearly where they cannot (a leg stretched straight to keep its track: a singular optimum);
+#: there it is cut after this many iterations (sub-millimetre from its limit) and stage 2
+#: solves the posture equations from that point
+STAGE1_MAX_ITERATIONS = 15
 
 
 def _lateral_freedom(vehicle: Vehicle, free: np.ndarray) -> np.ndarray:
     """(n,) bool: legs whose posture joints move the wheel centre sideways (platform y)."""
-    chain = vehicle.chain(vehicle.q_nominal)
+    chain = nominal_chain(vehicle)
     a = chain.joint_axis
     lever = chain.wheel_center[:, None, :] - chain.joint_anchor
     dC = np.where(chain.joint_is_slide[..., None], a, np.cross(a, lever))
@@ -325,25 +338,126 @@ def newton_inverse(
     """
     p = np.asarray(p, dtype=float)
     batch = p.shape[:-1]
-    free = vehicle.role_mask(POSTURE)
-    q = np.array(
-        np.broadcast_to(vehicle.q_nominal if q0 is None else q0, batch + free.shape), dtype=float
-    )
-    q[..., vehicle.role_mask(STEERING)] = 0.0
     yaw = np.broadcast_to(np.asarray(yaw, dtype=float), batch)
     xy = np.broadcast_to(np.asarray(xy, dtype=float), batch + (2,))
     R = platform_to_world(yaw, p[..., PITCH], p[..., ROLL])
+    q_start = np.array(
+        np.broadcast_to(vehicle.q_nominal if q0 is None else q0, batch + vehicle.q_nominal.shape),
+        dtype=float,
+    )
+    if terrain.planar:
+        return _newton_on_planes(
+            vehicle, p, R, terrain, xy, contact_model, q_start, tolerance, max_iterations
+        )
     if z0 is None:
-        gz = terrain.height(xy) - p[..., Z_G] + vehicle.wheel_radius.mean() * 0.0
+        gz = terrain.height(xy) - p[..., Z_G]
     else:
         gz = np.broadcast_to(np.asarray(z0, dtype=float), batch).copy()
     position = np.concatenate([xy, gz[..., None]], axis=-1)
+    q, position, F, it = _newton_solve(
+        vehicle, p, R, terrain, position, contact_model, q_start, tolerance, max_iterations
+    )
+    return q, position, R, np.max(np.abs(F), axis=-1), it
+
+
+class _PlanesThroughOrigin(Terrain):
+    """One plane through the world origin per batch element, of unit normals ``normals``
+    (B, 3); queries have the batch axis first, (B, ..., 2|3) [m]."""
+
+    name = "planes through the origin"
+    planar = True
+
+    def __init__(self, normals: np.ndarray) -> None:
+        self._n = normals
+
+    def _per_element(self, a: np.ndarray, arr: np.ndarray) -> np.ndarray:
+        return arr.reshape(arr.shape[:1] + (1,) * (a.ndim - 2) + arr.shape[1:])
+
+    def height(self, xy: npt.ArrayLike) -> np.ndarray:
+        a = self._xy(xy)
+        n = self._per_element(a, self._n)
+        return -(n[..., 0] * a[..., 0] + n[..., 1] * a[..., 1]) / n[..., 2]
+
+    def normal(self, xy: npt.ArrayLike) -> np.ndarray:
+        a = self._xy(xy)
+        return np.broadcast_to(self._per_element(a, self._n), a.shape[:-1] + (3,)).copy()
+
+
+def mirror_of(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | None:
+    """(sigma (n,), joint signs (n, k)) of a left/right symmetric vehicle
+    (:mod:`hylos.model.symmetry`), else None; found once per vehicle."""
+    cached = vehicle.__dict__.get("_mirror_of")
+    if cached is None:
+        from hylos.model.symmetry import joint_signs, mirror_pairs
+
+        sigma = mirror_pairs(vehicle)
+        cached = (
+            (None,) if sigma is None else (np.array(sigma), joint_signs(vehicle, np.array(sigma)))
+        )
+        vehicle.__dict__["_mirror_of"] = cached
+    return None if cached[0] is None else cached
+
+
+def _newton_on_planes(vehicle, p, R, terrain, xy, contact_model, q0, tolerance, max_iterations):
+    """:func:`newton_inverse` where each batch element stands on a plane: solved in the
+    platform frame (R = I, the plane through the origin with the normal's platform coordinates
+    n_p = R^t n), where the problem is the same for every heading with the same n_p.
+
+    A left/right symmetric vehicle (:func:`mirror_of`) whose n_p has n_p,y > 0 is solved as its
+    mirror image (legs swapped, p's wheelbases permuted, n_p,y < 0) and mapped back, so the
+    inverse is mirror-equivariant by construction: the slope map's folded headings are the
+    same numbers as the computed ones. The plane's offset c = n_p . r of the contacts is the
+    same in the platform frame, so the platform height follows: G_z = h(xy) - c / n_z.
+    """
+    batch = p.shape[:-1]
+    n_w = np.broadcast_to(terrain.normal(xy), batch + (3,))
+    h = np.broadcast_to(terrain.height(xy), batch)
+    n_p = np.einsum("...ji,...j->...i", R, n_w)  # R^t n
+    mirror = mirror_of(vehicle)
+    flip = np.zeros(batch, dtype=bool) if mirror is None else n_p[..., 1] > 0
+    p_c, q_c, n_c = np.array(p), np.array(q0), np.array(n_p)
+    if np.any(flip):
+        sigma, sign = mirror
+        p_c[flip, X_FIRST:] = p[flip][:, X_FIRST + sigma]
+        q_c[flip] = sign[sigma] * q0[flip][:, sigma]  # the image: q'[j] = s[sigma j] q[sigma j]
+        n_c[flip, 1] = -n_p[flip, 1]
+    # n_p snapped to a 2^-40 grid: a heading and its mirror give n_p equal to rounding only
+    # (1e-16), which the iteration can amplify where a leg is straight (a singular optimum of
+    # stage 1); snapped, both are the same problem. It moves the plane by < 1e-12 rad.
+    n_c = np.round(n_c * NORMAL_GRID) / NORMAL_GRID
+    n_c = n_c / np.linalg.norm(n_c, axis=-1, keepdims=True)
+    flat = int(np.prod(batch, dtype=int))
+    planes = _PlanesThroughOrigin(n_c.reshape(flat, 3))
+    eye = np.broadcast_to(np.eye(3), (flat, 3, 3))
+    position = np.zeros((flat, 3))
+    position[:, 2] = -p_c.reshape(flat, -1)[:, Z_G]
+    q_c, position, F, it = _newton_solve(
+        vehicle, p_c.reshape(flat, -1), eye, planes, position, contact_model,
+        q_c.reshape((flat,) + q0.shape[-2:]), tolerance, max_iterations,
+    )  # fmt: skip
+    q = q_c.reshape(q0.shape)
+    if np.any(flip):
+        sigma, sign = mirror
+        q[flip] = sign[sigma] * q[flip][:, sigma]  # the image of the image: back
+    c = -n_c[..., 2] * position[:, 2].reshape(batch)  # plane offset n_p . r in the platform frame
+    gz = h - c / n_w[..., 2]
+    pos = np.concatenate([xy, gz[..., None]], axis=-1)
+    return q, pos, R, np.max(np.abs(F), axis=-1).reshape(batch), it
+
+
+def _newton_solve(vehicle, p, R, terrain, position, contact_model, q0, tolerance, max_iterations):
+    """The two stages of :func:`newton_inverse` from (q0, position) with the attitude R fixed;
+    returns (q, position, F, iterations)."""
+    batch = p.shape[:-1]
+    free = vehicle.role_mask(POSTURE)
+    q = np.array(q0, dtype=float)
+    q[..., vehicle.role_mask(STEERING)] = 0.0
     n = vehicle.n_legs
     lateral = _lateral_freedom(vehicle, free)
     n_unknowns = int(free.sum()) + 1
     redundant = n_unknowns > 2 * n + 1 + int(lateral.sum())
     tasks = bool(lateral.any() or redundant)
-    y_ref = vehicle.chain(vehicle.q_nominal).wheel_center[:, 1]
+    y_ref = nominal_chain(vehicle).wheel_center[:, 1]
     q_ref = vehicle.q_nominal[free]
 
     def residual(q, position, with_tasks):
@@ -379,19 +493,24 @@ def newton_inverse(
         F, Fa, chain, contact = residual(q, position, with_tasks)
         cost = np.sum(Fa**2, axis=-1)
         lam = np.full(batch, 1e-6)
-        for _ in range(max_iterations):
+        done = np.zeros(batch, dtype=bool)  # per element: converged (or stalled) in this stage
+        for _ in range(
+            min(max_iterations, STAGE1_MAX_ITERATIONS) if with_tasks else max_iterations
+        ):
+            done |= np.max(np.abs(Fa), axis=-1) < tolerance
+            if np.all(done):
+                break
+            it += 1
             J = jacobian(chain, contact, with_tasks)
             JT = np.swapaxes(J, -1, -2)
             grad = (JT @ Fa[..., None])[..., 0]
-            if np.all(np.max(np.abs(Fa), axis=-1) < tolerance) or (
-                with_tasks and np.all(np.max(np.abs(grad), axis=-1) < tolerance**2)
-            ):
-                break
-            it += 1
             A = JT @ J + lam[..., None, None] * np.eye(J.shape[-1])
             step = -np.linalg.solve(A, grad[..., None])[..., 0]
             big = np.max(np.abs(step), axis=-1, keepdims=True)  # a trust region of MAX_STEP
             step = step * np.minimum(1.0, MAX_STEP / np.maximum(big, 1e-300))
+            if with_tasks:  # at the optimum already (a warm start): nothing left to gain
+                done |= np.max(np.abs(step), axis=-1) < STAGE1_STEP
+            step = np.where(done[..., None], 0.0, step)
             q_new = q.copy()
             q_new[..., free] = q[..., free] + step[..., :-1]
             pos_new = position.copy()
@@ -402,19 +521,23 @@ def newton_inverse(
                 lam = lam * 10.0
                 continue
             cost_new = np.sum(Fa_new**2, axis=-1)
-            better = cost_new < cost
+            better = (cost_new < cost) & ~done
+            # stage 1 has a non-zero optimum: it stops where it no longer improves (stage 2
+            # finishes the equations); stage 2 stops so where no configuration meets them (the
+            # residual stays above the tolerance: the caller reports it)
+            gain = cost - cost_new
+            done |= better & (gain <= STAGE1_RELATIVE_GAIN * cost)
+            done |= ~better & (lam > 1e8)
             lam = np.where(better, np.maximum(lam * 0.1, 1e-14), lam * 10.0)
             if np.all(better):
                 q, position, F, Fa, cost = q_new, pos_new, F_new, Fa_new, cost_new
                 chain, contact = chain_new, contact_new
-            else:
+            elif np.any(better):
                 q = np.where(better[..., None, None], q_new, q)
                 position = np.where(better[..., None], pos_new, position)
                 F, Fa, chain, contact = residual(q, position, with_tasks)
                 cost = np.sum(Fa**2, axis=-1)
-            if with_tasks and np.all(~better & (lam > 1e8)):
-                break  # stage 1 can do no better: stage 2 finishes the posture equations
-    return q, position, R, np.max(np.abs(F), axis=-1), it
+    return q, position, F, it
 
 
 def posture_to_configuration(

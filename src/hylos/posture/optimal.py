@@ -59,6 +59,7 @@ from hylos.kinetostatics.statics import GRAVITY, applied_wrench
 from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.vehicle import POSTURE, STEERING, Vehicle
+from hylos.posture.fast_chain import posture_chain
 from hylos.posture.inverse import (
     MAX_TILT,
     check_posture_vector,
@@ -77,6 +78,10 @@ METHODS = ("slsqp", "cg")
 THETA_FLOOR = 1e-3  #: [rad] smallest tip-over angle the optimiser accepts (theta_i > 0)
 LOAD_FLOOR = 1e-4  #: smallest normal load accepted, as a share of the weight (f_n > 0)
 FD_STEP = 1e-6  #: central-difference step on p [rad, m]
+#: Newton iterations of the inverse model per stage in an evaluation of Phi: from the warm start
+#: a reachable posture converges in < 10; an unreachable one (infeasible for the optimiser
+#: anyway) would use the whole default budget of 50
+NEWTON_ITERATIONS = 20
 FEASIBILITY = 1e-6  #: [rad, m] largest constraint violation accepted at an SLSQP optimum
 CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
 LOG_OFFSET = 1e-9  #: the solvers minimise log(Phi + LOG_OFFSET): same minimisers, Phi spans 1e0-1e5
@@ -315,7 +320,7 @@ def criteria_terms(
 
     Shapes as in :func:`~hylos.analysis.evaluate`; the tests check that both agree.
     """
-    chain = vehicle.chain(q)
+    chain = posture_chain(vehicle)(q)
     contact = contact_geometry(
         position, R_world_platform, chain, vehicle.wheel_radius, terrain, contact_model
     )
@@ -420,11 +425,15 @@ class _Problem:
             )
             return ik.q, ik.position, ik.rotation, ik.cos_knee
         q, pos, R, res, _ = newton_inverse(
-            self.vehicle, P, self.terrain, self.xy, self.yaw, self.contact_model, self._q_warm
-        )
+            self.vehicle, P, self.terrain, self.xy, self.yaw, self.contact_model, self._q_warm,
+            max_iterations=NEWTON_ITERATIONS,
+        )  # fmt: skip
         ok = res < 1e-9
-        if np.any(ok):
-            self._q_warm = q[int(np.argmax(ok))]
+        within = ok & np.all(
+            (q >= self.vehicle.q_lower) & (q <= self.vehicle.q_upper), axis=(-1, -2)
+        )
+        if np.any(within):  # a start on the nominal branch only (a straight leg is outside)
+            self._q_warm = q[int(np.argmax(within))]
         return q, pos, R, ok
 
     def limit_margins(self, q: np.ndarray, extra) -> np.ndarray:

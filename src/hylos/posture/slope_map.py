@@ -88,6 +88,7 @@ class PlaneStack(Terrain):
     """
 
     name = "plane stack"
+    planar = True  # one plane per batch element: its normal is the same everywhere
 
     def __init__(self, slopes: npt.ArrayLike) -> None:
         self.slopes = np.asarray(slopes, dtype=float)
