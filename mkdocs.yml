@@ -85,5 +85,7 @@ nav:
       - Postures: api/posture.md
       - Vehicles and models: api/model.md
       - Terrains: api/terrain.md
+      - Posture control: api/control.md
       - Simulation: api/sim.md
+      - Campaigns: api/campaign.md
       - Errors: api/errors.md
