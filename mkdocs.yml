@@ -69,6 +69,7 @@ nav:
   - Concepts:
       - The paper's model: concepts.md
       - Conventions and the paper's slips: conventions.md
+      - Stability margins and traction-optimal forces: margins.md
   - Vehicles: vehicle-files.md
   - Scenarios: scenarios.md
   - Campaigns: campaigns.md

@@ -11,6 +11,9 @@ Run: ``python benchmarks/bench_posture.py [--out out/bench] [--n 200] [--quick]`
   1 x 5 deg (and coarser grids, to show how the time grows with resolution).
 - ``--vehicles quadruped examples/vehicles/rover6.urdf``: each vehicle's map (grid
   ``--vehicle-grid``, default 4 x 20 deg) against the earlier map settings, same process.
+- Generic vehicles' chain (always the quadruped, plus ``--vehicles``): one batched evaluation
+  of Phi with the compiled kinematic tree against MuJoCo's chain() (and, with ``--vehicles``,
+  one optimal solve each way), CPU time, same process.
 
 One core: set OMP/OPENBLAS/MKL threads to 1 before numpy is imported.
 """
@@ -148,6 +151,52 @@ def bench_vehicle_maps(names: list[str], res_deg: float, head_deg: float) -> lis
     return out
 
 
+def bench_generic_chain(names: list[str], solve: bool) -> list[dict]:
+    """One evaluation of Phi's batch (the inverse model of 15 postures, as a central-difference
+    gradient asks, then their criteria) with the compiled kinematic tree
+    (hylos.posture.fast_chain) against the vehicle's MuJoCo chain() it replaced, same process;
+    with ``solve``, one optimal_posture solve (15 deg, heading 90 deg) each way too."""
+    from hylos.model.registry import get_vehicle
+    from hylos.posture.fast_chain import posture_chain
+    from hylos.posture.optimal import PostureProblem
+
+    out = []
+    for name in names:
+        v = get_vehicle(name)
+        fast = posture_chain(v)
+        terrain = slope_terrain(math.radians(15.0))
+        bounds, clearance = default_posture_bounds(v), default_clearance(v)
+        row = {"vehicle": v.name, "compiled": fast is not v.chain}
+        for label, chain in (("compiled", fast), ("mujoco", v.chain)):
+            v.__dict__["_posture_chain"] = chain
+            prob = PostureProblem(
+                v, terrain, np.zeros(2), math.radians(90.0), 1.0, 1.0, "exact", "force-angle",
+                False, clearance,
+            )  # fmt: skip
+            p0 = optimal_posture(v, slope_terrain(0.0), 0.0, bounds=bounds, clearance=clearance,
+                                 max_iterations=1).p  # fmt: skip
+            prob.with_gradient(p0)  # the warm start, then time
+            t0 = time.process_time()
+            reps = 5
+            for _ in range(reps):
+                prob.with_gradient(p0)
+            row[f"{label}_evaluation_ms"] = 1e3 * (time.process_time() - t0) / reps
+            if solve:
+                t0 = time.process_time()
+                res = optimal_posture(
+                    v, terrain, math.radians(90.0), bounds=bounds, clearance=clearance,
+                    tolerance=1e-6,
+                )  # fmt: skip
+                row[f"{label}_solve_cpu_s"] = time.process_time() - t0
+                row[f"{label}_solve_phi"] = res.phi
+        v.__dict__["_posture_chain"] = fast
+        row["evaluation_speedup"] = row["mujoco_evaluation_ms"] / row["compiled_evaluation_ms"]
+        if solve:
+            row["solve_speedup"] = row["mujoco_solve_cpu_s"] / row["compiled_solve_cpu_s"]
+        out.append(row)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("out/bench"))
@@ -195,6 +244,20 @@ def main(argv: list[str] | None = None) -> int:
             f"{grid:<12s} {r['grid_points']:7d} {r['total_s']:9.2f} {t['nominal']:9.3f} "
             f"{t['suboptimal']:9.3f} {t['optimal']:9.2f}"
         )
+    chains = bench_generic_chain(["quadruped", *args.vehicles], solve=bool(args.vehicles))
+    print()
+    print("generic vehicles: compiled kinematic tree vs MuJoCo chain() in the posture solvers")
+    for r in chains:
+        line = (
+            f"{r['vehicle']}: one evaluation of Phi (15 postures) {r['compiled_evaluation_ms']:.1f}"
+            f" ms vs {r['mujoco_evaluation_ms']:.1f} ms CPU: x{r['evaluation_speedup']:.1f}"
+        )
+        if "solve_speedup" in r:
+            line += (
+                f"; a solve {r['compiled_solve_cpu_s']:.2f} s vs {r['mujoco_solve_cpu_s']:.2f} s"
+                f" CPU: x{r['solve_speedup']:.1f}"
+            )
+        print(line)
     vehicle_maps = bench_vehicle_maps(args.vehicles, *args.vehicle_grid)
     for r in vehicle_maps:
         print(
@@ -213,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
                 "optimizer": opt,
                 "slope_map": maps,
                 "vehicle_maps": vehicle_maps,
+                "generic_chain": chains,
                 "goals": {"warm_ms": 5.0, "slope_map_1x5_s": 30.0},
             },
             indent=2,

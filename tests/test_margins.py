@@ -214,3 +214,33 @@ def test_cli_analyze_stability_flag(capsys):
         assert main(["analyze", "--slope", "20", "--heading", "90", "--stability", method]) == 0
         out = capsys.readouterr().out
         assert f"margin [{unit}]" in out and f"= {d[key]:.4f} {unit} (lowest axis)" in out
+
+
+def test_slope_map_and_optimize_with_a_static_margin(capsys, tmp_path):
+    """The stability limit (margin > 0) is the same with the static margin as with the
+    force-angle one (both change sign together); the grid's margin is in metres. optimize
+    keeps Phi with the force-angle theta_i and reports the static margin beside it."""
+    import json
+
+    import hylos
+    from hylos.cli.main import main
+    from hylos.posture.slope_map import slope_map
+
+    vehicle = hylos.HylosClosedForm()
+    kw = dict(postures=("nominal",), resolution=math.radians(2.0),
+              heading_resolution=math.radians(45.0))  # fmt: skip
+    fa = slope_map(vehicle, **kw)
+    st = slope_map(vehicle, stability_method="static", **kw)
+    np.testing.assert_allclose(
+        np.degrees(st.limits["stability"]), np.degrees(fa.limits["stability"]), atol=0.5
+    )
+    assert st.to_dict()["margin_unit"] == "m" and st.margin[0, 0, 0] == pytest.approx(0.15, 0.1)
+    assert np.all((st.margin > 0) == (fa.margin > 0))
+    base = ["optimize", "--slope", "20", "--heading", "90", "--json"]
+    assert main(base) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert main(base + ["--stability", "static"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["phi"] == pytest.approx(plain["phi"], rel=1e-9)
+    assert d["stability_method"] == "static" and d["margin_unit"] == "m"
+    assert 0 < d["stability_margin_m"] < 0.3

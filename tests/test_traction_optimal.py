@@ -243,3 +243,71 @@ def test_passive_joints_keep_zero_torque_with_traction_optimal_forces():
         assert np.max(np.abs(P @ ev.forces.ravel() - rhs)) < 1e-9
         assert np.max(ev.rho) == pytest.approx(math.tan(math.radians(slope_deg)), abs=1e-4)
         assert np.max(ev.rho) < np.max(ev.rho_min_norm)
+
+
+def test_slope_map_traction_optimal_controllability_limit(vehicles):
+    """With traction-optimal forces the controllability limit on a plane is the friction
+    limit atan(f_s) wherever every wheel stays loaded (the grid interpolates f_s - tan(eta)
+    linearly: within 0.1 deg on a 2 deg grid); never below the minimum-norm one."""
+    from hylos.posture.slope_map import TRACTION_OPTIMAL, slope_map
+
+    vehicle = vehicles["hylos"]
+    m = slope_map(
+        vehicle, postures=("nominal", "suboptimal"), resolution=math.radians(2.0),
+        heading_resolution=math.radians(45.0), forces="traction-optimal",
+    )  # fmt: skip
+    assert m.criteria[-1] == TRACTION_OPTIMAL
+    lim = np.degrees(m.limits[TRACTION_OPTIMAL])
+    friction_limit = math.degrees(math.atan(vehicle.friction))
+    np.testing.assert_allclose(lim[1], friction_limit, atol=0.1)  # sub-optimal: level body
+    assert abs(lim[0, 0] - friction_limit) < 0.1  # nominal, facing downhill
+    assert np.all(lim >= np.degrees(m.limits["controllability"]) - 1e-4)  # POLISH_SLACK
+    # where the nominal posture tips before friction saturates, the limit stops there
+    assert np.all(lim[0] <= np.degrees(m.limits["stability"][0]) + 1e-9)
+    d = m.to_dict()
+    assert d["forces"] == "traction-optimal" and TRACTION_OPTIMAL in d["limits_deg"]["nominal"]
+    plain = slope_map(vehicle, postures=("nominal",), heading_resolution=math.radians(90.0))
+    assert plain.criteria == ("stability", "controllability", "workspace")
+    assert plain.rho_max_traction_optimal is None
+    with pytest.raises(InvalidParameterError, match="forces"):
+        slope_map(vehicle, postures=("nominal",), forces="best")
+
+
+def test_cli_optimize_and_slope_map_forces_flag(capsys, tmp_path):
+    code, out, _ = _cli(
+        capsys, "optimize", "--slope", "30", "--heading", "90", "--forces", "traction-optimal",
+        "--json",
+    )  # fmt: skip
+    assert code == 0
+    d = json.loads(out)
+    assert d["forces_method"] == "traction-optimal"
+    assert d["rho_max_traction_optimal"] == pytest.approx(math.tan(math.radians(30)), abs=1e-4)
+    assert d["rho_max_min_norm"] == pytest.approx(d["rho_max"], rel=1e-6)
+    code, out, _ = _cli(
+        capsys, "slope-map", "--postures", "nominal", "--resolution", "5",
+        "--heading-resolution", "90", "--forces", "traction-optimal", "--no-progress",
+        "--out", str(tmp_path),
+    )  # fmt: skip
+    assert code == 0 and "traction-optimal controllability" in out
+    header = (tmp_path / "slope_grid.csv").read_text().splitlines()[0]
+    assert header.endswith("rho_max_traction_optimal")
+
+
+def test_optimal_slope_map_reports_the_asked_margin_and_traction_optimal_rho(vehicles):
+    """The optimal posture's map with another margin and traction-optimal forces: Phi keeps the
+    force-angle theta_i (same optima), the grid margin is the static one [m] at each optimum
+    and the traction-optimal rho_max is tan(slope) wherever the optimum was solved."""
+    from hylos.posture.slope_map import TRACTION_OPTIMAL, slope_map
+
+    vehicle = vehicles["hylos"]
+    kw = dict(postures=("optimal",), resolution=math.radians(10.0),
+              heading_resolution=math.radians(90.0), max_slope=math.radians(40.0))  # fmt: skip
+    plain = slope_map(vehicle, **kw)
+    m = slope_map(vehicle, stability_method="static", forces="traction-optimal", **kw)
+    assert m.criteria[-1] == TRACTION_OPTIMAL and m.to_dict()["margin_unit"] == "m"
+    np.testing.assert_array_equal(m.rho_max, plain.rho_max)  # the same optima
+    solved = m.computed & np.isfinite(m.rho_max)
+    tan = np.broadcast_to(np.tan(m.slopes), m.rho_max.shape)
+    assert np.all(np.abs(m.rho_max_traction_optimal[solved] - tan[solved]) < 1e-4)
+    assert np.all((m.margin[solved] > 0) == (plain.margin[solved] > 0))
+    assert np.all(m.margin[solved] < 1.0)  # metres, not radians of the force-angle margin

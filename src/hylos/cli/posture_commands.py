@@ -23,7 +23,12 @@ from hylos.cli.argtypes import (
     positive_float,
     slope_degrees,
 )
-from hylos.criteria.stability import STABILITY_METHODS
+from hylos.cli.margin_options import (
+    add_margin_flags,
+    optimum_margin_lines,
+    optimum_margins,
+    phi_stability,
+)
 from hylos.errors import InvalidParameterError, NoAdmissiblePostureError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
@@ -66,7 +71,7 @@ def posture_for(
     terrain = slope_terrain(slope)
     res = optimal_posture(
         vehicle, terrain, heading, friction=friction, contact_model=contact_model,
-        stability_method=stability_method, lump_mass=lump_mass,
+        stability_method=phi_stability(stability_method), lump_mass=lump_mass,
     )  # fmt: skip
     if not res.admissible:
         raise NoAdmissiblePostureError(_not_admissible_text(res))
@@ -108,7 +113,7 @@ def add_optimize_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", default="hylos", help="built-in name or MJCF/URDF/TOML file")
     p.add_argument("--friction", type=friction_coefficient, help="friction f_s (default: robot's)")
     p.add_argument("--method", choices=METHODS, default="slsqp", help="slsqp (default) or cg")
-    p.add_argument("--stability", choices=STABILITY_METHODS, default="force-angle")
+    add_margin_flags(p, "the force-angle theta_i enter Phi unless axis-centre is asked")
     p.add_argument("--contact", choices=CONTACT_MODELS, default="exact")
     p.add_argument("--lump-mass", action="store_true", help="all mass at G, as the paper does")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -121,10 +126,22 @@ def run_optimize(args: argparse.Namespace) -> int:
     check_slope(slope, heading)
     res = optimal_posture(
         vehicle, slope_terrain(slope), heading, friction=args.friction, method=args.method,
-        contact_model=args.contact, stability_method=args.stability, lump_mass=args.lump_mass,
+        contact_model=args.contact, stability_method=phi_stability(args.stability),
+        lump_mass=args.lump_mass,
     )  # fmt: skip
     data = res.to_dict()
     data.update(vehicle=vehicle.name, slope_deg=args.slope, heading_deg=args.heading)
+    data.update(
+        optimum_margins(
+            vehicle,
+            res,
+            slope_terrain(slope),
+            args.stability,
+            args.forces,
+            contact_model=args.contact,
+            lump_mass=args.lump_mass,
+        )  # fmt: skip
+    )
     if args.json:
         json.dump(data, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -163,6 +180,7 @@ def format_optimum(d: dict, legs: tuple[str, ...]) -> str:
     normals = ", ".join(f"{leg} {f:.1f}" for leg, f in zip(legs, d["normal_forces_N"], strict=True))
     lines.append(f"normal forces [N]: {normals}")
     lines.append("active workspace bounds: " + (", ".join(d["active_bounds"]) or "none"))
+    lines += optimum_margin_lines(d)
     return "\n".join(lines) + "\n"
 
 
@@ -188,6 +206,7 @@ def add_slope_map_parser(subparsers: argparse._SubParsersAction) -> None:
         "--heading-resolution", type=positive_float, default=5.0, help="heading step [deg]"
     )
     p.add_argument("--max-slope", type=positive_float, default=60.0, help="largest slope [deg]")
+    add_margin_flags(p, "the stability limit is the same for all but axis-centre")
     p.add_argument("--out", required=True, type=output_folder, help="output directory")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_slope_map)
@@ -249,6 +268,8 @@ def run_slope_map(args: argparse.Namespace) -> int:
                 max_slope=math.radians(args.max_slope),
                 progress=bar,
                 on_posture_done=write_partial,
+                stability_method=args.stability,
+                forces=args.forces,
             )
         finally:
             if bar is not None:
@@ -286,7 +307,7 @@ def format_limits(result) -> str:
         f"{'posture':>11s} {'criterion':>16s} {'theta=0':>8s} {'theta=90':>9s} {'min':>8s}",
     ]
     for k, name in enumerate(result.postures):
-        for crit in ("stability", "controllability", "workspace"):
+        for crit in result.criteria:
             lim = np.degrees(result.limits[crit][k])
             bnd = result.bounded[crit][k]
 

@@ -39,483 +39,54 @@ evaluated (or the start) is returned with a status that says so.
 
 from __future__ import annotations
 
-import enum
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TextIO
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
 
-from hylos.criteria.objective import objective
-from hylos.criteria.stability import stability_margin, tipover_angles
-from hylos.criteria.traction import traction_ratios
 from hylos.errors import InvalidParameterError
-from hylos.kinetostatics.contact import CONTACT_MODELS, contact_geometry
-from hylos.kinetostatics.statics import GRAVITY, applied_wrench
-from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
-from hylos.model.hylos_closed_form import HylosClosedForm
-from hylos.model.vehicle import POSTURE, STEERING, Vehicle
-from hylos.posture.fast_chain import posture_chain
+from hylos.kinetostatics.contact import CONTACT_MODELS
+from hylos.model.vehicle import Vehicle
 from hylos.posture.inverse import (
     MAX_TILT,
     check_posture_vector,
-    hylos_plane_ik,
-    newton_inverse,
 )
+from hylos.posture.optimal_problem import (
+    CLEARANCE_SHARE,
+    FD_STEP,
+    LOAD_FLOOR,
+    LOG_OFFSET,
+    NEWTON_ITERATIONS,
+    THETA_FLOOR,
+    CriteriaTerms,
+    PostureProblem,
+    _floor_inverse_square,  # noqa: F401 (tests)
+    criteria_terms,
+    default_clearance,
+    default_posture_bounds,
+)
+from hylos.posture.optimal_result import IterationRecord, OptimalPosture, OptimizationStatus
 from hylos.posture.placement import Pose
 from hylos.posture.seeds import nominal_posture_vector, posture_seeds
 from hylos.posture.stationarity import STATIONARITY_TOLERANCE, is_stationary, kkt_residual
-from hylos.posture.units import JointMargin, joint_is_slide, joint_value_text
+from hylos.posture.units import JointMargin, joint_is_slide
 from hylos.posture.vector import PITCH, ROLL, Z_G, posture_names
 from hylos.terrain.base import Terrain
-from hylos.terrain.plane import PlaneTerrain
 
 METHODS = ("slsqp", "cg")
-THETA_FLOOR = 1e-3  #: [rad] smallest tip-over angle the optimiser accepts (theta_i > 0)
-LOAD_FLOOR = 1e-4  #: smallest normal load accepted, as a share of the weight (f_n > 0)
-FD_STEP = 1e-6  #: central-difference step on p [rad, m]
-#: Newton iterations of the inverse model per stage in an evaluation of Phi: from the warm start
-#: a reachable posture converges in < 10; an unreachable one (infeasible for the optimiser
-#: anyway) would use the whole default budget of 50
-NEWTON_ITERATIONS = 20
+__all__ = [
+    "CLEARANCE_SHARE", "FD_STEP", "LOAD_FLOOR", "LOG_OFFSET", "NEWTON_ITERATIONS", "THETA_FLOOR",
+    "CriteriaTerms", "IterationRecord", "METHODS", "OptimalPosture", "OptimizationStatus",
+    "PostureProblem", "criteria_terms", "default_clearance", "default_posture_bounds",
+    "nominal_posture_vector", "optimal_posture",
+]  # fmt: skip
 FEASIBILITY = 1e-6  #: [rad, m] largest constraint violation accepted at an SLSQP optimum
 CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
-LOG_OFFSET = 1e-9  #: the solvers minimise log(Phi + LOG_OFFSET): same minimisers, Phi spans 1e0-1e5
-
-
-class OptimizationStatus(enum.Enum):
-    """Why the optimiser stopped."""
-
-    CONVERGED = "converged"  #: the solver's stopping test was met at an admissible posture
-    MAX_ITERATIONS = "max_iterations"  #: iteration budget spent; best admissible posture returned
-    STALLED = "stalled"  #: line search / precision loss before the test was met
-    INFEASIBLE = "infeasible"  #: no admissible posture within the workspace was found
-
-
-@dataclass(frozen=True)
-class IterationRecord:
-    """One optimiser iteration: its index, Phi [-], p, largest constraint violation, time [s]."""
-
-    iteration: int
-    phi: float
-    p: np.ndarray
-    max_violation: float
-    elapsed: float
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "p", np.array(self.p, dtype=float))
-        self.p.setflags(write=False)
-
-
-@dataclass(frozen=True)
-class OptimalPosture:
-    """Result of :func:`optimal_posture`.
-
-    Attributes
-    ----------
-    status, message : why it stopped (``message`` says it in words).
-    method : "slsqp" or "cg"; gradients are central finite differences.
-    iterations : solver iterations; evaluations: batched ``evaluate`` calls.
-    phi : Phi(p*) of Eq. (12) (+inf only when status is INFEASIBLE and nothing admissible).
-    p : (3 + n,) p* = (roll [rad], pitch [rad], z_g [m], x_i [m]); always finite.
-    q : (n, k) joints [rad]; pose : platform pose (world).
-    theta : (n_axes,) tip-over angles [rad]; margin: m_s = min theta (Eq. 10).
-    rho : (n,) traction ratios (Eq. 11); rho_max = max rho.
-    normal_forces : (n,) f_n [N].
-    friction : f_s used for ``controllable``.
-    active : names of the workspace bounds active at p* (within 1e-6 rad).
-    max_violation : largest violation of a constraint at p* [rad or N].
-    solve_time : wall-clock time of the solve [s].
-    history : per-iteration records (empty unless requested).
-    kkt_residual : relative first-order optimality residual at p* (0 at a KKT point; see
-        :mod:`hylos.posture.stationarity`); CONVERGED requires it below
-        :data:`~hylos.posture.stationarity.STATIONARITY_TOLERANCE`.
-    failed_constraint : "" when p* is admissible, else the most violated constraint's name.
-    starts : the starting postures the solver ran from (seed names, "x0", restarts).
-    leg_names, joint_names, joint_is_slide : the vehicle's, for the units of ``q``.
-    admissible : property, Phi finite and no constraint failed.
-    """
-
-    status: OptimizationStatus
-    message: str
-    method: str
-    iterations: int
-    evaluations: int
-    phi: float
-    p: np.ndarray
-    q: np.ndarray
-    pose: Pose
-    theta: np.ndarray
-    margin: float
-    rho: np.ndarray
-    rho_max: float
-    normal_forces: np.ndarray
-    friction: float
-    active: tuple[str, ...]
-    max_violation: float
-    solve_time: float
-    posture_names: tuple[str, ...]
-    history: tuple[IterationRecord, ...] = field(default=())
-    kkt_residual: float = float("nan")
-    failed_constraint: str = ""
-    starts: tuple[str, ...] = field(default=())
-    leg_names: tuple[str, ...] = field(default=())
-    joint_names: tuple[tuple[str, ...], ...] = field(default=())
-    joint_is_slide: tuple[tuple[bool, ...], ...] = field(default=())
-
-    def __post_init__(self) -> None:
-        for name in ("p", "q", "theta", "rho", "normal_forces"):
-            arr = np.array(getattr(self, name), dtype=float)
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-
-    @property
-    def converged(self) -> bool:
-        return self.status is OptimizationStatus.CONVERGED
-
-    @property
-    def admissible(self) -> bool:
-        """Phi finite and every constraint met (see ``failed_constraint`` when not)."""
-        return bool(math.isfinite(self.phi) and not self.failed_constraint)
-
-    @property
-    def stable(self) -> bool:
-        return bool(self.margin > 0)
-
-    @property
-    def controllable(self) -> bool:
-        return bool(self.rho_max < self.friction)
-
-    def joints_with_units(self) -> dict:
-        """{leg: {"<joint>_rad" or "<joint>_m": value}} (slides in m, hinges in rad)."""
-        return {
-            leg: {
-                f"{name}_{'m' if slide else 'rad'}": float(v)
-                for name, slide, v in zip(names, slides, q_leg, strict=True)
-            }
-            for leg, names, slides, q_leg in zip(
-                self.leg_names, self.joint_names, self.joint_is_slide, self.q, strict=True
-            )
-        }
-
-    def to_dict(self) -> dict:
-        """JSON-friendly content (angles also in degrees)."""
-
-        def num(x: float) -> float | None:
-            return float(x) if math.isfinite(float(x)) else None
-
-        return {
-            "status": self.status.value,
-            "message": self.message,
-            "method": self.method,
-            "gradient": "central finite differences",
-            "iterations": self.iterations,
-            "evaluations": self.evaluations,
-            "solve_time_s": self.solve_time,
-            "phi": num(self.phi),
-            "posture": {
-                f"{name}_{'rad' if k in (ROLL, PITCH) else 'm'}": float(v)
-                for k, (name, v) in enumerate(zip(self.posture_names, self.p, strict=True))
-            },
-            "roll_deg": math.degrees(self.p[ROLL]),
-            "pitch_deg": math.degrees(self.p[PITCH]),
-            "joints": self.joints_with_units(),
-            "position_m": self.pose.position.tolist(),
-            "yaw_rad": float(self.pose.yaw),
-            "theta_rad": self.theta.tolist(),
-            "stability_margin_rad": float(self.margin),
-            "stability_margin_deg": math.degrees(float(self.margin)),
-            "rho": [num(r) for r in self.rho],
-            "rho_max": num(self.rho_max),
-            "normal_forces_N": self.normal_forces.tolist(),
-            "friction": self.friction,
-            "stable": self.stable,
-            "controllable": self.controllable,
-            "active_bounds": list(self.active),
-            "max_violation": self.max_violation,
-            "admissible": self.admissible,
-            "failed_constraint": self.failed_constraint or None,
-            "kkt_residual": num(self.kkt_residual),
-            "starts": list(self.starts),
-        }
-
-
-def _floor_inverse_square(x: np.ndarray, floor: float) -> np.ndarray:
-    """1/x^2 for x >= floor, continued below by its 2nd-order Taylor polynomial (finite, C^2)."""
-    d = x - floor
-    taylor = 1 / floor**2 - 2 * d / floor**3 + 3 * d**2 / floor**4
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(x >= floor, 1.0 / np.maximum(x, floor) ** 2, taylor)
-
-
-def default_posture_bounds(vehicle: Vehicle, samples: int = 9) -> tuple[np.ndarray, np.ndarray]:
-    """A box on p that contains the leg workspace: |roll|, |pitch| <= 70 deg; z_g and each x_i
-    within the range of the wheel's lowest point (centre -+ r_w) over a grid of ``samples`` values
-    per posture joint spanning its limits (zero steering), widened by 2 r_w [m].
-    """
-    free = vehicle.role_mask(POSTURE)
-    k = int(free.sum(axis=1).max())
-    lo_q = np.where(np.isfinite(vehicle.q_lower), vehicle.q_lower, vehicle.q_nominal - np.pi)
-    hi_q = np.where(np.isfinite(vehicle.q_upper), vehicle.q_upper, vehicle.q_nominal + np.pi)
-    t = np.stack(np.meshgrid(*([np.linspace(0.0, 1.0, samples)] * k), indexing="ij"), -1)
-    t = t.reshape(-1, k)
-    q = np.broadcast_to(vehicle.q_nominal, (t.shape[0],) + free.shape).copy()
-    q[..., vehicle.role_mask(STEERING)] = 0.0
-    for leg in range(vehicle.n_legs):
-        slots = np.nonzero(free[leg])[0]
-        span = hi_q[leg, slots] - lo_q[leg, slots]
-        q[:, leg, slots] = lo_q[leg, slots] + t[:, : len(slots)] * span
-    c = vehicle.chain(q).wheel_center  # (S, n, 3)
-    rw = vehicle.wheel_radius
-    pad = 2 * rw
-    x_lo, x_hi = c[..., 0].min(0) - rw - pad, c[..., 0].max(0) + rw + pad
-    z_lo = float(np.mean(c[..., 2].min(0) - rw - pad))
-    z_hi = float(np.mean(c[..., 2].max(0) + rw + pad))
-    tilt = math.radians(70.0)
-    lo = np.concatenate([[-tilt, -tilt, z_lo], x_lo])
-    hi = np.concatenate([[tilt, tilt, min(z_hi, -1e-3)], x_hi])
-    return lo, hi
-
-
-#: default hip clearance, as a share of the hips' height above flat ground in the nominal posture
-CLEARANCE_SHARE = 0.4
-
-
-def default_clearance(vehicle: Vehicle) -> float:
-    """``CLEARANCE_SHARE`` x the nominal hip height above flat ground [m] (Hylos: 0.10 m)."""
-    p = nominal_posture_vector(vehicle)
-    hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, 2]
-    return CLEARANCE_SHARE * float(np.min(hips - p[Z_G]))
-
-
-@dataclass(frozen=True)
-class CriteriaTerms:
-    """The part of :class:`hylos.analysis.Evaluation` that Phi needs (batched)."""
-
-    forces: np.ndarray
-    rho: np.ndarray
-    theta: np.ndarray
-    margin: np.ndarray
-    phi: np.ndarray
-
-
-def criteria_terms(
-    vehicle: Vehicle,
-    q: np.ndarray,
-    position: np.ndarray,
-    R_world_platform: np.ndarray,
-    terrain: Terrain,
-    contact_model: str = "exact",
-    stability_method: str = "force-angle",
-    lump_mass: bool = False,
-    k_s: float = 1.0,
-    k_rho: float = 1.0,
-) -> CriteriaTerms:
-    """Contacts, forces (Eq. 13), criteria (Eq. 10-12): :func:`hylos.analysis.evaluate`
-    without the leg Jacobians, joint torques and the conditioning check (the on-line path).
-
-    Shapes as in :func:`~hylos.analysis.evaluate`; the tests check that both agree.
-    """
-    chain = posture_chain(vehicle)(q)
-    contact = contact_geometry(
-        position, R_world_platform, chain, vehicle.wheel_radius, terrain, contact_model
-    )
-    L = stack_locomotion(locomotion_matrices(contact))
-    com_p = np.zeros_like(chain.com) if lump_mass else chain.com
-    w = applied_wrench(R_world_platform, com_p, chain.mass)
-    Lt = np.swapaxes(L, -1, -2)
-    x = np.linalg.solve(Lt @ L, w[..., None])  # f = L (L^t L)^-1 w_t, Eq. (13)
-    forces = (L @ x)[..., 0].reshape(L.shape[:-2] + (-1, 3))
-    rho = traction_ratios(forces)
-    com_w = position + np.einsum("...ij,...j->...i", R_world_platform, com_p)
-    f_w = np.einsum("...ij,...j->...i", R_world_platform, w[..., :3])
-    theta = tipover_angles(
-        contact.point_world, com_w, f_w, vehicle.support_cycle, None, stability_method
-    )
-    return CriteriaTerms(
-        forces=forces,
-        rho=rho,
-        theta=theta,
-        margin=stability_margin(theta),
-        phi=objective(theta, rho, k_s, k_rho),
-    )
-
-
-class _Problem:
-    """Phi, the constraints and their finite-difference Jacobians, batched (internal)."""
-
-    def __init__(
-        self,
-        vehicle: Vehicle,
-        terrain: Terrain,
-        xy: np.ndarray,
-        yaw: float,
-        k_s: float,
-        k_rho: float,
-        contact_model: str,
-        stability_method: str,
-        lump_mass: bool,
-        clearance: float,
-        joint_margin: JointMargin | None = None,
-    ) -> None:
-        self.vehicle = vehicle
-        self.clearance = clearance
-        margin = JointMargin() if joint_margin is None else joint_margin
-        self.joint_margin = margin.hinge  # the Hylos knees (hinges) in the closed form
-        #: the first joint anchor of each leg is fixed on the platform (platform coordinates)
-        self.hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, :]
-        self.terrain = terrain
-        self.xy = xy
-        self.yaw = yaw
-        self.k_s, self.k_rho = k_s, k_rho
-        self.contact_model = contact_model
-        self.stability_method = stability_method
-        self.lump_mass = lump_mass
-        self.closed = isinstance(vehicle, HylosClosedForm) and isinstance(terrain, PlaneTerrain)
-        self.normal = terrain.normal(xy)
-        self.height = terrain.height(xy)
-        free = vehicle.role_mask(POSTURE)
-        # the optimiser's workspace: the posture-joint limits moved inwards by joint_margin
-        inward = margin.per_joint(vehicle)[free]
-        lo = vehicle.q_lower[free] + inward
-        hi = vehicle.q_upper[free] - inward
-        self.free = free
-        self.lo_mask, self.hi_mask = np.isfinite(lo), np.isfinite(hi)
-        self.q_lo_all, self.q_hi_all = lo, hi
-        legs = np.nonzero(free)[0]
-        slots = np.nonzero(free)[1]
-        names = [vehicle.joint_names[i][j] for i, j in zip(legs, slots, strict=True)]
-        slide = joint_is_slide(vehicle)[free]
-        lo_names = [
-            f"{n} >= {joint_value_text(v, s)}" for n, v, s in zip(names, lo, slide, strict=True)
-        ]
-        hi_names = [
-            f"{n} <= {joint_value_text(v, s)}" for n, v, s in zip(names, hi, slide, strict=True)
-        ]
-        self.bound_names = tuple(
-            [n for n, m in zip(lo_names, self.lo_mask, strict=True) if m]
-            + [n for n, m in zip(hi_names, self.hi_mask, strict=True) if m]
-        )
-        self.n_bounds = len(self.bound_names)
-        self.weight = vehicle.total_mass * GRAVITY
-        self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
-        self.evaluations = 0
-        self._q_warm: np.ndarray | None = None
-
-    def constraint_names(self) -> tuple[str, ...]:
-        """Names of the entries of g (the order of :meth:`terms`)."""
-        legs, cycle = self.vehicle.leg_names, self.vehicle.support_cycle
-        axes = [f"{legs[a]}-{legs[b]}" for a, b in zip(cycle, cycle[1:] + cycle[:1], strict=True)]
-        return (
-            self.bound_names
-            + tuple(f"{leg} hip clearance >= {self.clearance:.3f} m" for leg in legs)
-            + tuple(f"tip-over angle about {axis} > 0" for axis in axes)
-            + tuple(f"{leg} normal force f_n > 0" for leg in legs)
-        )
-
-    def configurations(self, P: np.ndarray):
-        """Inverse model for a batch (B, m) -> q, position, R, ok (B,)."""
-        if self.closed:
-            ik = hylos_plane_ik(
-                self.vehicle, P, self.normal, self.height, self.xy, self.yaw, self.contact_model
-            )
-            return ik.q, ik.position, ik.rotation, ik.cos_knee
-        q, pos, R, res, _ = newton_inverse(
-            self.vehicle, P, self.terrain, self.xy, self.yaw, self.contact_model, self._q_warm,
-            max_iterations=NEWTON_ITERATIONS,
-        )  # fmt: skip
-        ok = res < 1e-9
-        within = ok & np.all(
-            (q >= self.vehicle.q_lower) & (q <= self.vehicle.q_upper), axis=(-1, -2)
-        )
-        if np.any(within):  # a start on the nominal branch only (a straight leg is outside)
-            self._q_warm = q[int(np.argmax(within))]
-        return q, pos, R, ok
-
-    def limit_margins(self, q: np.ndarray, extra) -> np.ndarray:
-        """Signed distances to the posture-joint limits (>= 0 inside) [rad, first order].
-
-        For Hylos the knee margins are taken on cos(beta) (smooth beyond the two-link reach,
-        where the clipped beta would be flat) and scaled by 1/|sin(limit)| to be radians to
-        first order.
-        """
-        qf = q[..., self.free]
-        lo_m = qf - self.q_lo_all
-        hi_m = self.q_hi_all - qf
-        if self.closed:
-            c = extra  # cos of the knee angle, (..., 4)
-            prm = self.vehicle.params
-            knee_neg = self.vehicle.q_nominal[0, 1] < 0
-            b_lo = prm.beta_min + self.joint_margin
-            b_hi = prm.beta_max - self.joint_margin
-            s_lo, s_hi = abs(math.sin(b_lo)) or 1.0, abs(math.sin(b_hi)) or 1.0
-            d_lo = (c - math.cos(b_lo)) / s_lo
-            d_hi = (math.cos(b_hi) - c) / s_hi
-            lo_m[..., 1::2] = d_lo if knee_neg else -d_lo
-            hi_m[..., 1::2] = d_hi if knee_neg else -d_hi
-        return np.concatenate([lo_m[..., self.lo_mask], hi_m[..., self.hi_mask]], axis=-1)
-
-    def terms(self, P: np.ndarray) -> dict:
-        """Batched values at postures P (B, m): phi (true), phi_ext, constraints g (B, n_g)."""
-        self.evaluations += 1
-        q, pos, R, extra = self.configurations(P)
-        ok = np.ones(P.shape[:-1], dtype=bool) if self.closed else extra
-        ev = criteria_terms(
-            self.vehicle, q, pos, R, self.terrain, self.contact_model, self.stability_method,
-            self.lump_mass, self.k_s, self.k_rho,
-        )  # fmt: skip
-        f = ev.forces
-        fn = f[..., 2]
-        tang2 = f[..., 0] ** 2 + f[..., 1] ** 2
-        phi_ext = self.k_s * np.sum(_floor_inverse_square(ev.theta, THETA_FLOOR), -1)
-        phi_ext = phi_ext + self.k_rho * np.sum(
-            tang2 * _floor_inverse_square(fn, self.load_floor), -1
-        )
-        hips = pos[..., None, :] + np.einsum("...ij,nj->...ni", R, self.hips)
-        ground = hips[..., 2] - self.terrain.height(hips)
-        g = np.concatenate(
-            [
-                self.limit_margins(q, extra),
-                ground - self.clearance,
-                ev.theta - THETA_FLOOR,
-                (fn - self.load_floor) / self.weight,
-            ],
-            axis=-1,
-        )
-        bad = ~ok | ~np.isfinite(phi_ext)
-        phi_ext = np.where(bad, 1e12, phi_ext)
-        g = np.where(bad[..., None], -1.0, g)
-        return {
-            "phi": ev.phi, "phi_ext": phi_ext, "g": g, "q": q, "pos": pos, "ev": ev, "ok": ok,
-            "ground": ground,
-        }  # fmt: skip
-
-    def with_gradient(self, p: np.ndarray) -> dict:
-        """Values at p and central-difference Jacobians, from one batch of 2 m + 1 postures."""
-        m = p.shape[-1]
-        E = FD_STEP * np.eye(m)
-        P = np.concatenate([p[None], p + E, p - E], axis=0)
-        t = self.terms(P)
-        phi = t["phi_ext"]
-        grad = (phi[1 : m + 1] - phi[m + 1 :]) / (2 * FD_STEP)
-        gjac = (t["g"][1 : m + 1] - t["g"][m + 1 :]).T / (2 * FD_STEP)
-        return {
-            "phi": float(t["phi"][0]),
-            "phi_ext": float(phi[0]),
-            "grad": grad,
-            "log_phi": math.log(float(phi[0]) + LOG_OFFSET),
-            "log_grad": grad / (float(phi[0]) + LOG_OFFSET),
-            "g": t["g"][0],
-            "gjac": gjac,
-            "q": t["q"][0],
-            "pos": t["pos"][0],
-            "ev": t["ev"],
-            "ground": t["ground"][0],
-        }
 
 
 def _check_joint_margin(vehicle: Vehicle, joint_margin: object) -> JointMargin:
@@ -637,7 +208,7 @@ def optimal_posture(
     if not (isinstance(h_min, (int, float)) and math.isfinite(h_min)):
         raise InvalidParameterError(f"clearance = {clearance!r}: need a finite height [m]")
     margin = _check_joint_margin(vehicle, joint_margin)
-    prob = _Problem(
+    prob = PostureProblem(
         vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
         stability_method, lump_mass, float(h_min), margin,
     )  # fmt: skip
@@ -870,7 +441,7 @@ class _Run:
     iterations: int
 
 
-def _strict(prob: _Problem, p: np.ndarray) -> bool:
+def _strict(prob: PostureProblem, p: np.ndarray) -> bool:
     """p is admissible (every constraint within FEASIBILITY, Phi finite)."""
     t = prob.terms(p[None])
     return bool(np.isfinite(t["phi"][0]) and _violation(t["g"][0], 0) <= FEASIBILITY)
@@ -899,7 +470,7 @@ def _slsqp(at, start, lo, hi, max_iterations, tolerance, on_iteration):
     return np.asarray(res.x, dtype=float), status, str(res.message), int(res.nit)
 
 
-def _feasibility_phase(prob: _Problem, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _feasibility_phase(prob: PostureProblem, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     """Phase 1: minimise sum min(0, g - 1e-4)^2 within the box (L-BFGS-B) for a strict start."""
     margin = 1e-4
 

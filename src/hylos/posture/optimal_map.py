@@ -38,13 +38,15 @@ class ChainResult:
     """Criteria along the slopes of one heading, (n_eta,) each: margin m_s [rad] (-inf where
     no admissible posture was found, NaN where left out), rho_max (inf / NaN), workspace
     joint-limit margin [rad or m] (-inf / NaN), solved (the optimum was computed there), and
-    the flat-ground optimum (shared by every heading)."""
+    the flat-ground optimum (shared by every heading); rho_traction: the traction-optimal
+    rho_max at the optima (inf / NaN) when ``criteria`` gave it."""
 
     margin: np.ndarray
     rho_max: np.ndarray
     workspace: np.ndarray
     solved: np.ndarray
     flat: OptimalPosture | None
+    rho_traction: np.ndarray | None = None
 
 
 def admissible(res: OptimalPosture) -> bool:
@@ -81,15 +83,20 @@ def heading_chain(
     warm_multistart: bool | None = MAP_WARM_MULTISTART,
     stop_early: bool = True,
     on_point: Callable[[int], None] | None = None,
+    criteria: Callable[[OptimalPosture, float], tuple[float, float]] | None = None,
 ) -> ChainResult:
     """The optimal posture's criteria at each slope [rad] of ``slopes`` for ``heading`` [rad]
     (the module docstring); ``flat``: the optimum at slope 0 when already known;
-    ``on_point(n)`` is called as n more grid points are done."""
+    ``on_point(n)`` is called as n more grid points are done; ``criteria(optimum, slope)``,
+    when given, returns (margin, traction-optimal rho_max) to record instead of the optimum's
+    force-angle margin (another stability method, or ``forces="traction-optimal"``); the early
+    stop then waits for the traction-optimal limit too."""
     from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
 
     n = slopes.size
     margin, rho = np.full(n, np.nan), np.full(n, np.nan)
     work, solved = np.full(n, np.nan), np.zeros(n, dtype=bool)
+    rho_t = np.full(n, np.nan)
     common = dict(friction=friction, **solve_options)
     prev: OptimalPosture | None = None
     for i in range(n):
@@ -112,12 +119,19 @@ def heading_chain(
         margin[i] = res.margin if ok else -np.inf
         rho[i] = res.rho_max if ok else np.inf
         work[i] = limit_margin(vehicle, res.q) if ok else -np.inf
+        rho_t[i] = np.inf
+        if ok and criteria is not None:
+            margin[i], rho_t[i] = criteria(res, float(slopes[i]))
         if on_point is not None:
             on_point(1)
+        traction = () if criteria is None else (friction - rho_t[: i + 1],)
         if stop_early and all_crossed(
-            margin[: i + 1], friction - rho[: i + 1], work[: i + 1] + WORKSPACE_TOLERANCE
+            margin[: i + 1],
+            friction - rho[: i + 1],
+            work[: i + 1] + WORKSPACE_TOLERANCE,
+            *traction,
         ):
             if on_point is not None and i + 1 < n:
                 on_point(n - 1 - i)  # the larger slopes cannot change the limits: left out
             break
-    return ChainResult(margin, rho, work, solved, flat)
+    return ChainResult(margin, rho, work, solved, flat, rho_t if criteria is not None else None)

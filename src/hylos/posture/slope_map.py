@@ -31,28 +31,20 @@ The nominal and sub-optimal postures are evaluated for the whole grid in one bat
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 
 from hylos import limits
-from hylos.criteria.stability import stability_margin, tipover_angles
-from hylos.criteria.traction import traction_ratios
+from hylos.criteria.stability import ANGLE_METHODS, margin_unit
 from hylos.errors import InvalidParameterError
-from hylos.kinetostatics.contact import contact_geometry
-from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
-from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
+from hylos.kinetostatics.traction_optimal import FORCE_METHODS
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.params import HylosParams
 from hylos.model.symmetry import is_mirror_symmetric
-from hylos.model.vehicle import ChainGeometry, Vehicle
-from hylos.outputs import atomic_open, write_json
+from hylos.model.vehicle import Vehicle
 from hylos.posture.inverse import (
     PostureSolution,
     hylos_plane_ik,
@@ -72,215 +64,16 @@ from hylos.posture.optimal_map import (
     limit_margin,
 )
 from hylos.posture.placement import place_on_terrain
+from hylos.posture.slope_grid import PlaneStack, batch_criteria, first_crossing, lumped_criteria
+from hylos.posture.slope_map_result import CRITERIA, POSTURES, TRACTION_OPTIMAL, SlopeMap
 from hylos.posture.suboptimal import suboptimal_posture
 from hylos.terrain.base import Terrain
 
-POSTURES = ("nominal", "suboptimal", "optimal")
-CRITERIA = ("stability", "controllability", "workspace")
+__all__ = ["CRITERIA", "POSTURES", "TRACTION_OPTIMAL", "PlaneStack", "SlopeMap", "first_crossing"]
+__all__ += ["slope_map", "suboptimal_on_slope", "check_grid"]
+
 #: SLSQP tolerance on Phi for the optimal map (the limits agree with 1e-10 to 1e-3 deg, 3x faster)
 MAP_TOLERANCE = 1e-6
-
-
-class PlaneStack(Terrain):
-    """A batch of planes through the origin, slope ``slopes[b]`` descending towards world +x.
-
-    Queries must have the batch axis first: points of shape (B, ..., 2|3) [m].
-    """
-
-    name = "plane stack"
-    planar = True  # one plane per batch element: its normal is the same everywhere
-
-    def __init__(self, slopes: npt.ArrayLike) -> None:
-        self.slopes = np.asarray(slopes, dtype=float)
-        self._n = np.stack(
-            [np.sin(self.slopes), np.zeros_like(self.slopes), np.cos(self.slopes)], -1
-        )
-        self._g = -np.tan(self.slopes)
-
-    def _shape(self, a: np.ndarray, arr: np.ndarray) -> np.ndarray:
-        return arr.reshape(arr.shape[:1] + (1,) * (a.ndim - 2) + arr.shape[1:])
-
-    def height(self, xy: npt.ArrayLike) -> np.ndarray:
-        a = self._xy(xy)
-        return self._shape(a, self._g) * a[..., 0]
-
-    def normal(self, xy: npt.ArrayLike) -> np.ndarray:
-        a = self._xy(xy)
-        return np.broadcast_to(self._shape(a, self._n), a.shape[:-1] + (3,)).copy()
-
-
-@dataclass(frozen=True)
-class SlopeMap:
-    """Limits of Fig. 8 and the grid values they come from.
-
-    Attributes
-    ----------
-    vehicle : vehicle name; friction: f_s.
-    postures : names, the first axis of every array below.
-    slopes : (n_eta,) grid slopes eta_s [rad]; headings: (n_theta,) theta_s [rad].
-    margin : (n_post, n_theta, n_eta) m_s [rad] (-inf where the posture does not exist).
-    rho_max : (n_post, n_theta, n_eta) (inf where a wheel is unloaded or the posture is absent).
-    workspace_margin : (n_post, n_theta, n_eta) smallest joint-limit margin [rad] (< 0 outside).
-    beyond_reach : (n_post, n_theta, n_eta) bool, True where a leg of the sub-optimal posture
-        cannot reach its wheel and the criteria come from the contacts alone with the whole mass
-        at G (the paper's model of Section 3.2: telescopic, massless legs).
-    limits : {criterion: (n_post, n_theta) largest slope [rad]} for stability, controllability,
-        workspace.
-    bounded : {criterion: (n_post, n_theta) bool} False where nothing failed on the grid.
-    compute_time : {posture: seconds}.
-    computed : (n_post, n_theta, n_eta) bool, False where the optimal posture was not solved
-        because every criterion had already failed at a smaller slope of that heading (the
-        limits are first crossings: larger slopes cannot change them); margin, rho_max and
-        workspace_margin are NaN there ("nan" in slope_grid.csv).
-    pending : postures asked for but not computed yet (a partial map given to
-        ``on_posture_done``; empty for a finished map).
-    """
-
-    vehicle: str
-    friction: float
-    postures: tuple[str, ...]
-    slopes: np.ndarray
-    headings: np.ndarray
-    margin: np.ndarray
-    rho_max: np.ndarray
-    workspace_margin: np.ndarray
-    beyond_reach: np.ndarray
-    limits: dict
-    bounded: dict
-    compute_time: dict
-    stability_method: str = "force-angle"
-    contact_model: str = "exact"
-    computed: np.ndarray | None = None
-    pending: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        if self.computed is None:
-            object.__setattr__(self, "computed", np.ones(np.shape(self.margin), dtype=bool))
-        object.__setattr__(self, "pending", tuple(self.pending))
-        names = ("slopes", "headings", "margin", "rho_max", "workspace_margin", "beyond_reach")
-        for name in (*names, "computed"):
-            arr = np.array(getattr(self, name))
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-        for name in ("limits", "bounded"):
-            d = {}
-            for k, v in getattr(self, name).items():
-                arr = np.array(v)
-                arr.setflags(write=False)
-                d[k] = arr
-            object.__setattr__(self, name, d)
-        object.__setattr__(self, "compute_time", dict(self.compute_time))
-
-    def limit(self, posture: str, criterion: str, heading: float) -> float:
-        """The limit slope [rad] of ``posture`` for ``criterion`` at the grid heading nearest to
-        ``heading`` [rad]."""
-        if posture not in self.postures:
-            raise InvalidParameterError(
-                f"posture {posture!r} not in this map; it has {', '.join(self.postures)}"
-            )
-        if criterion not in CRITERIA:
-            raise InvalidParameterError(
-                f"criterion {criterion!r} unknown; choose one of {', '.join(CRITERIA)}"
-            )
-        d = np.abs((self.headings - heading + np.pi) % (2 * np.pi) - np.pi)
-        return float(self.limits[criterion][self.postures.index(posture), int(np.argmin(d))])
-
-    def to_dict(self) -> dict:
-        """JSON-friendly content: settings, per-heading limits [deg], timings."""
-        out = {
-            "vehicle": self.vehicle,
-            "friction": self.friction,
-            "stability_method": self.stability_method,
-            "contact_model": self.contact_model,
-            "slopes_deg": np.degrees(self.slopes).tolist(),
-            "headings_deg": np.degrees(self.headings).tolist(),
-            "compute_time_s": self.compute_time,
-            "postures_pending": list(self.pending),
-            "grid_points_not_computed": {
-                name: int(np.count_nonzero(~self.computed[k]))
-                for k, name in enumerate(self.postures)
-            },
-            "limits_deg": {},
-        }
-        for k, name in enumerate(self.postures):
-            out["limits_deg"][name] = {
-                crit: {
-                    "limit": np.degrees(self.limits[crit][k]).tolist(),
-                    "bounded": self.bounded[crit][k].tolist(),
-                }
-                for crit in CRITERIA
-            }
-        return out
-
-    def write_json(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_json(path, self.to_dict())  # atomic, strict JSON (non-finite as null)
-        return path
-
-    def write_csv(self, directory: str | Path) -> tuple[Path, Path]:
-        """Write ``slope_limits.csv`` (one row per posture and heading) and ``slope_grid.csv``
-        (one row per posture, heading and slope) into ``directory``; angles in degrees."""
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        lim_path, grid_path = d / "slope_limits.csv", d / "slope_grid.csv"
-        with atomic_open(lim_path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            head = ["posture", "heading_deg"]
-            for c in CRITERIA:
-                head += [f"{c}_limit_deg", f"{c}_bounded"]
-            w.writerow(head)
-            for k, name in enumerate(self.postures):
-                for j, th in enumerate(self.headings):
-                    row = [name, f"{math.degrees(th):.6g}"]
-                    for c in CRITERIA:
-                        row += [
-                            f"{math.degrees(self.limits[c][k, j]):.6g}",
-                            int(self.bounded[c][k, j]),
-                        ]
-                    w.writerow(row)
-        with atomic_open(grid_path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(
-                ["posture", "heading_deg", "slope_deg", "margin_rad", "rho_max", "workspace_rad"]
-            )
-            for k, name in enumerate(self.postures):
-                for j, th in enumerate(self.headings):
-                    for i, eta in enumerate(self.slopes):
-                        w.writerow(
-                            [
-                                name,
-                                f"{math.degrees(th):.6g}",
-                                f"{math.degrees(eta):.6g}",
-                                f"{self.margin[k, j, i]:.9g}",
-                                f"{self.rho_max[k, j, i]:.9g}",
-                                f"{self.workspace_margin[k, j, i]:.9g}",
-                            ]
-                        )
-        return lim_path, grid_path
-
-
-def first_crossing(slopes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Largest slope before ``values`` (..., n_eta) first drops to <= 0, linearly interpolated.
-
-    Returns (limit (...) [rad], bounded (...) bool). A criterion failing at the first grid slope
-    gives that slope's value ... i.e. slopes[0]; one never failing gives slopes[-1], unbounded.
-    """
-    v = np.asarray(values, dtype=float)
-    v = np.where(np.isnan(v), -np.inf, v)
-    fail = v <= 0
-    bounded = np.any(fail, axis=-1)
-    k = np.argmax(fail, axis=-1)
-    km = np.maximum(k - 1, 0)
-    a = np.take_along_axis(v, km[..., None], -1)[..., 0]
-    b = np.take_along_axis(v, k[..., None], -1)[..., 0]
-    s0, s1 = slopes[km], slopes[k]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(np.isfinite(b) & (a > b), a / (a - b), 0.0)
-    frac = np.clip(np.nan_to_num(frac), 0.0, 1.0)
-    limit = np.where(k == 0, slopes[0], s0 + frac * (s1 - s0))
-    limit = np.where(bounded, limit, slopes[-1])
-    return limit, bounded
 
 
 def _suboptimal_vector(vehicle: Vehicle, pitch: float = 0.0, z_g: float | None = None):
@@ -316,37 +109,6 @@ def suboptimal_on_slope(
         check_limits=check_limits,
     )  # fmt: skip
     return sol, terrain
-
-
-def _lumped_criteria(vehicle, centers, pos, R, slopes, contact_model, stability_method):
-    """m_s and rho_max from wheel centres alone (zero steering: axis = platform y), mass at G."""
-    axis = np.broadcast_to(np.array([0.0, 1.0, 0.0]), centers.shape)
-    chain = ChainGeometry(
-        wheel_center=centers, wheel_axis=axis, wheel_rotation=np.empty(0), joint_axis=np.empty(0),
-        joint_anchor=np.empty(0), joint_is_slide=np.empty(0), subtree_com=np.empty(0),
-        subtree_mass=np.empty(0), com=np.zeros(centers.shape[:-2] + (3,)),
-        mass=vehicle.total_mass,
-    )  # fmt: skip
-    terrain = PlaneStack(slopes)
-    contact = contact_geometry(pos, R, chain, vehicle.wheel_radius, terrain, contact_model)
-    w = applied_wrench(R, chain.com, chain.mass)
-    forces = solve_contact_forces(stack_locomotion(locomotion_matrices(contact)), w).forces
-    f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
-    theta = tipover_angles(
-        contact.point_world, pos, f_w, vehicle.support_cycle, None, stability_method
-    )
-    return stability_margin(theta), np.max(traction_ratios(forces), axis=-1)
-
-
-def _batch_criteria(vehicle, q, pos, R, slopes, contact_model, stability_method):
-    from hylos.analysis import evaluate  # lazy: hylos.analysis imports hylos.posture
-
-    ev = evaluate(
-        vehicle, q, pos, R, PlaneStack(slopes),
-        contact_model=contact_model, stability_method=stability_method,
-        allow_outside_limits=True,  # reachability is a criterion of its own here
-    )  # fmt: skip
-    return ev.margin, np.max(ev.rho, axis=-1)
 
 
 def check_grid(
@@ -416,6 +178,7 @@ def slope_map(
     optimizer_options: dict | None = None,
     on_posture_done: Callable[[str, SlopeMap], None] | None = None,
     stop_early: bool = True,
+    forces: str = "min-norm",
 ) -> SlopeMap:
     """Compute the Fig. 8 limits on a (slope, heading) grid.
 
@@ -437,6 +200,12 @@ def slope_map(
     on_posture_done : called as on_posture_done(posture, partial_map) as soon as a posture is
         finished, with the map of the postures finished so far (``partial_map.pending`` names
         the others), so a caller can write them before the slow optimal posture is done.
+    stability_method : any of STABILITY_METHODS; ``margin`` holds its values (rad, m or J).
+        The optimal posture minimises Phi with the force-angle theta_i unless an angle
+        method is asked for (its margin is then evaluated at the optimum).
+    forces : "min-norm" (Eq. 13) or "traction-optimal": the latter adds the limit
+        TRACTION_OPTIMAL (max rho_i < f_s with the traction-optimal forces,
+        :mod:`hylos.kinetostatics.traction_optimal`) and ``rho_max_traction_optimal``.
 
     The optimal posture of a heading is solved slope after slope by
     :func:`hylos.posture.optimal_map.heading_chain`: warm-started from the previous slope
@@ -445,7 +214,16 @@ def slope_map(
     ``stop_early=False`` solves every grid point.
     """
 
+    from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
+
     mu = vehicle.friction if friction is None else friction
+    margin_unit(stability_method)  # refuses an unknown method
+    if forces not in FORCE_METHODS:
+        raise InvalidParameterError(
+            f"forces {forces!r} unknown; choose one of {', '.join(FORCE_METHODS)}"
+        )
+    traction = forces == "traction-optimal"
+    angle_method = stability_method if stability_method in ANGLE_METHODS else "force-angle"
     if not (isinstance(mu, (int, float)) and math.isfinite(mu) and mu >= 0):
         raise InvalidParameterError(f"friction = {friction!r}: need a finite number >= 0")
     for label, val, hi in (
@@ -503,6 +281,7 @@ def slope_map(
     work = np.full(shape, -np.inf)
     beyond = np.zeros(shape, dtype=bool)
     computed = np.ones(shape, dtype=bool)  # False: left out, cannot change the limits
+    rho_to = np.full(shape, np.inf) if traction else None
     times: dict = {}
     pos_of = np.searchsorted(comp, folded)  # the computed heading each output heading copies
 
@@ -514,6 +293,7 @@ def slope_map(
             ("stability", margin[sl]),
             ("controllability", mu - rho[sl]),
             ("workspace", work[sl] + WORKSPACE_TOLERANCE),
+            *([(TRACTION_OPTIMAL, mu - rho_to[sl])] if traction else []),
         ):
             lim, bnd = first_crossing(slopes, vals)
             limits[crit], bounded[crit] = lim[:, pos_of], bnd[:, pos_of]
@@ -534,6 +314,7 @@ def slope_map(
             contact_model=contact_model,
             computed=computed[sl][:, pos_of],
             pending=postures[n_done:],
+            rho_max_traction_optimal=rho_to[sl][:, pos_of] if traction else None,
         )
 
     for k, name in enumerate(postures):
@@ -545,12 +326,14 @@ def slope_map(
             pose = place_on_terrain(
                 vehicle, flat_q, stack, np.zeros((flat_q.shape[0], 2)), TH.ravel(), contact_model
             )
-            m_s, r = _batch_criteria(
-                vehicle, flat_q, pose.position, pose.rotation, ETA.ravel(), contact_model,
-                stability_method,
+            m_s, r, r_to = batch_criteria(
+                vehicle, flat_q, pose.position, pose.rotation, stack, contact_model,
+                stability_method, forces,
             )  # fmt: skip
             margin[k] = m_s.reshape(TH.shape)
             rho[k] = r.reshape(TH.shape)
+            if traction:
+                rho_to[k] = r_to.reshape(TH.shape)
             work[k] = limit_margin(vehicle, q)
         elif name == "suboptimal":
             p = np.broadcast_to(_suboptimal_vector(vehicle), TH.shape + (3 + vehicle.n_legs,))
@@ -566,13 +349,16 @@ def slope_map(
                 exists = np.all(ik.reachable, axis=-1)
                 lumped = ~exists
                 if np.any(lumped):  # telescopic, massless legs beyond the two-link reach
-                    m_l, r_l = _lumped_criteria(
+                    m_l, r_l, r_l_to = lumped_criteria(
                         vehicle, ik.center[lumped], pos[lumped], R[lumped], eta[lumped],
-                        contact_model, stability_method,
+                        contact_model, stability_method, forces,
                     )  # fmt: skip
                     lumped_margin = np.full(eta.shape, -np.inf)
                     lumped_rho = np.full(eta.shape, np.inf)
                     lumped_margin[lumped], lumped_rho[lumped] = m_l, r_l
+                    lumped_rho_to = np.full(eta.shape, np.inf)
+                    if traction:
+                        lumped_rho_to[lumped] = r_l_to
             else:
                 q, pos, R, res, _ = newton_inverse(
                     vehicle, P, PlaneStack(eta), np.zeros((eta.size, 2)), TH.ravel(),
@@ -583,16 +369,22 @@ def slope_map(
             # the criteria of the postures that exist (wheels on the ground), -inf / inf elsewhere
             m_s = np.full(eta.shape, -np.inf)
             r = np.full(eta.shape, np.inf)
+            r_to = np.full(eta.shape, np.inf)
             if np.any(exists):
-                m_s[exists], r[exists] = _batch_criteria(
-                    vehicle, q[exists], pos[exists], R[exists], eta[exists], contact_model,
-                    stability_method,
+                m_s[exists], r[exists], r_to_e = batch_criteria(
+                    vehicle, q[exists], pos[exists], R[exists], PlaneStack(eta[exists]),
+                    contact_model, stability_method, forces,
                 )  # fmt: skip
+                if traction:
+                    r_to[exists] = r_to_e
             if np.any(lumped):
                 m_s = np.where(lumped, lumped_margin, m_s)
                 r = np.where(lumped, lumped_rho, r)
+                r_to = np.where(lumped, lumped_rho_to, r_to)
             margin[k] = m_s.reshape(TH.shape)
             rho[k] = r.reshape(TH.shape)
+            if traction:
+                rho_to[k] = r_to.reshape(TH.shape)
             beyond[k] = lumped.reshape(TH.shape)
             work[k] = np.where(exists, limit_margin(vehicle, q), -np.inf).reshape(TH.shape)
         else:
@@ -600,7 +392,7 @@ def slope_map(
             opts.setdefault("bounds", default_posture_bounds(vehicle))
             opts.setdefault("clearance", default_clearance(vehicle))
             opts.setdefault("tolerance", MAP_TOLERANCE)
-            opts.update(contact_model=contact_model, stability_method=stability_method)
+            opts.update(contact_model=contact_model, stability_method=angle_method)
             warm_multistart = opts.pop("multistart", MAP_WARM_MULTISTART)
             done = [0]
 
@@ -609,15 +401,29 @@ def slope_map(
                 if progress is not None:
                     progress(name, done[0], n_c * n_eta)
 
+            extra_criteria = traction or angle_method != stability_method
+
+            def at_optimum(res: OptimalPosture, slope: float) -> tuple[float, float]:
+                """The asked margin and traction-optimal rho_max at an optimum (Phi used the
+                force-angle theta_i and Eq. 13's forces)."""
+                m_s, _, r_to = batch_criteria(
+                    vehicle, res.q, res.pose.position, res.pose.rotation, slope_terrain(slope),
+                    contact_model, stability_method, forces,
+                )  # fmt: skip
+                return float(m_s), float(r_to) if traction else math.nan
+
             flat: OptimalPosture | None = None
             for j in range(n_c):
                 chain = heading_chain(
                     vehicle, slopes, float(headings[comp[j]]), float(mu), opts, flat=flat,
                     warm_multistart=warm_multistart, stop_early=stop_early, on_point=counted,
+                    criteria=at_optimum if extra_criteria else None,
                 )  # fmt: skip
                 flat = chain.flat
                 margin[k, j], rho[k, j], work[k, j] = chain.margin, chain.rho_max, chain.workspace
                 computed[k, j] = chain.solved
+                if traction:
+                    rho_to[k, j] = chain.rho_traction
         times[name] = time.perf_counter() - t0
         if progress is not None and name != "optimal":
             progress(name, 1, 1)

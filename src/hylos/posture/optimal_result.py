@@ -1,0 +1,170 @@
+"""The result records of :func:`hylos.posture.optimal.optimal_posture`: status, iterations,
+the optimum with its criteria and its JSON form (SI units; joints with their units)."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hylos.posture.placement import Pose
+from hylos.posture.vector import PITCH, ROLL
+
+
+class OptimizationStatus(enum.Enum):
+    """Why the optimiser stopped."""
+
+    CONVERGED = "converged"  #: the solver's stopping test was met at an admissible posture
+    MAX_ITERATIONS = "max_iterations"  #: iteration budget spent; best admissible posture returned
+    STALLED = "stalled"  #: line search / precision loss before the test was met
+    INFEASIBLE = "infeasible"  #: no admissible posture within the workspace was found
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    """One optimiser iteration: its index, Phi [-], p, largest constraint violation, time [s]."""
+
+    iteration: int
+    phi: float
+    p: np.ndarray
+    max_violation: float
+    elapsed: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "p", np.array(self.p, dtype=float))
+        self.p.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class OptimalPosture:
+    """Result of :func:`optimal_posture`.
+
+    Attributes
+    ----------
+    status, message : why it stopped (``message`` says it in words).
+    method : "slsqp" or "cg"; gradients are central finite differences.
+    iterations : solver iterations; evaluations: batched ``evaluate`` calls.
+    phi : Phi(p*) of Eq. (12) (+inf only when status is INFEASIBLE and nothing admissible).
+    p : (3 + n,) p* = (roll [rad], pitch [rad], z_g [m], x_i [m]); always finite.
+    q : (n, k) joints [rad]; pose : platform pose (world).
+    theta : (n_axes,) tip-over angles [rad]; margin: m_s = min theta (Eq. 10).
+    rho : (n,) traction ratios (Eq. 11); rho_max = max rho.
+    normal_forces : (n,) f_n [N].
+    friction : f_s used for ``controllable``.
+    active : names of the workspace bounds active at p* (within 1e-6 rad).
+    max_violation : largest violation of a constraint at p* [rad or N].
+    solve_time : wall-clock time of the solve [s].
+    history : per-iteration records (empty unless requested).
+    kkt_residual : relative first-order optimality residual at p* (0 at a KKT point; see
+        :mod:`hylos.posture.stationarity`); CONVERGED requires it below
+        :data:`~hylos.posture.stationarity.STATIONARITY_TOLERANCE`.
+    failed_constraint : "" when p* is admissible, else the most violated constraint's name.
+    starts : the starting postures the solver ran from (seed names, "x0", restarts).
+    leg_names, joint_names, joint_is_slide : the vehicle's, for the units of ``q``.
+    admissible : property, Phi finite and no constraint failed.
+    """
+
+    status: OptimizationStatus
+    message: str
+    method: str
+    iterations: int
+    evaluations: int
+    phi: float
+    p: np.ndarray
+    q: np.ndarray
+    pose: Pose
+    theta: np.ndarray
+    margin: float
+    rho: np.ndarray
+    rho_max: float
+    normal_forces: np.ndarray
+    friction: float
+    active: tuple[str, ...]
+    max_violation: float
+    solve_time: float
+    posture_names: tuple[str, ...]
+    history: tuple[IterationRecord, ...] = field(default=())
+    kkt_residual: float = float("nan")
+    failed_constraint: str = ""
+    starts: tuple[str, ...] = field(default=())
+    leg_names: tuple[str, ...] = field(default=())
+    joint_names: tuple[tuple[str, ...], ...] = field(default=())
+    joint_is_slide: tuple[tuple[bool, ...], ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        for name in ("p", "q", "theta", "rho", "normal_forces"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def converged(self) -> bool:
+        return self.status is OptimizationStatus.CONVERGED
+
+    @property
+    def admissible(self) -> bool:
+        """Phi finite and every constraint met (see ``failed_constraint`` when not)."""
+        return bool(math.isfinite(self.phi) and not self.failed_constraint)
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.margin > 0)
+
+    @property
+    def controllable(self) -> bool:
+        return bool(self.rho_max < self.friction)
+
+    def joints_with_units(self) -> dict:
+        """{leg: {"<joint>_rad" or "<joint>_m": value}} (slides in m, hinges in rad)."""
+        return {
+            leg: {
+                f"{name}_{'m' if slide else 'rad'}": float(v)
+                for name, slide, v in zip(names, slides, q_leg, strict=True)
+            }
+            for leg, names, slides, q_leg in zip(
+                self.leg_names, self.joint_names, self.joint_is_slide, self.q, strict=True
+            )
+        }
+
+    def to_dict(self) -> dict:
+        """JSON-friendly content (angles also in degrees)."""
+
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(float(x)) else None
+
+        return {
+            "status": self.status.value,
+            "message": self.message,
+            "method": self.method,
+            "gradient": "central finite differences",
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "solve_time_s": self.solve_time,
+            "phi": num(self.phi),
+            "posture": {
+                f"{name}_{'rad' if k in (ROLL, PITCH) else 'm'}": float(v)
+                for k, (name, v) in enumerate(zip(self.posture_names, self.p, strict=True))
+            },
+            "roll_deg": math.degrees(self.p[ROLL]),
+            "pitch_deg": math.degrees(self.p[PITCH]),
+            "joints": self.joints_with_units(),
+            "position_m": self.pose.position.tolist(),
+            "yaw_rad": float(self.pose.yaw),
+            "theta_rad": self.theta.tolist(),
+            "stability_margin_rad": float(self.margin),
+            "stability_margin_deg": math.degrees(float(self.margin)),
+            "rho": [num(r) for r in self.rho],
+            "rho_max": num(self.rho_max),
+            "normal_forces_N": self.normal_forces.tolist(),
+            "friction": self.friction,
+            "stable": self.stable,
+            "controllable": self.controllable,
+            "active_bounds": list(self.active),
+            "max_violation": self.max_violation,
+            "admissible": self.admissible,
+            "failed_constraint": self.failed_constraint or None,
+            "kkt_residual": num(self.kkt_residual),
+            "starts": list(self.starts),
+        }
