@@ -133,3 +133,36 @@ def test_controller_on_the_compiled_tree_path_gives_the_reference_command(name):
             np.testing.assert_allclose(getattr(ca, key), getattr(cb, key), atol=1e-9, err_msg=key)
         for key in ("joint_limited", "steering_limited", "singular"):
             np.testing.assert_array_equal(getattr(ca, key), getattr(cb, key))
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+def test_compiled_measurement_equals_mujoco_chain_and_the_reference_estimate(name):
+    """TreeInverseVelocity.measure: the chain equals MuJoCo's (every field, 1e-12), the
+    average-plane normals and the contacts equal the reference estimator's (1e-10)."""
+    from hylos.control.ground_plane import average_plane_normal
+    from hylos.control.inverse_velocity import platform_contacts
+
+    v = _vehicle(name)
+    solver = TreeInverseVelocity.for_vehicle(v)
+    if solver is None:
+        pytest.skip("numba not available (HYLOS_JIT=0)")
+    rng = np.random.default_rng(17)
+    for batch in ((), (4,)):
+        q, *_, normals, _ = _inputs(v, rng, batch)
+        for known in (None, normals):
+            chain, n_got, contact = solver.measure(q, known)
+            ref = v.chain(q)
+            for key in ref.__dataclass_fields__:
+                np.testing.assert_allclose(
+                    np.asarray(getattr(chain, key)), np.asarray(getattr(ref, key)), atol=1e-12,
+                    err_msg=key,
+                )  # fmt: skip
+            if known is None:
+                n_ref = average_plane_normal(ref, v.wheel_radius)[..., None, :]
+                n_ref = np.broadcast_to(n_ref, ref.wheel_center.shape)
+            else:
+                n_ref = known / np.linalg.norm(known, axis=-1, keepdims=True)
+            np.testing.assert_allclose(n_got, n_ref, atol=1e-10)
+            c_ref = platform_contacts(ref, v.wheel_radius, n_ref)
+            np.testing.assert_allclose(contact.r, c_ref.r, atol=1e-10)
+            np.testing.assert_allclose(contact.frame, c_ref.frame, atol=1e-10)

@@ -131,8 +131,9 @@ class PostureController:
         closed form, a constant target (sub-optimal or fixed) and the proportional twist law,
         the usual tick runs compiled (:mod:`hylos.control.jit`); anything unusual (a joint
         reaching a limit, a singular leg, a bad sensor value) takes the general path. For any
-        vehicle whose legs are a tree of hinges and slides, the inverse velocity model of the
-        general path runs compiled (:mod:`hylos.control.jit_tree`, generic steering).
+        vehicle whose legs are a tree of hinges and slides, the general path's measurement
+        (chain, normal estimate, contacts) and inverse velocity model run compiled
+        (:mod:`hylos.control.jit_tree`, generic steering).
         ``HYLOS_JIT=0`` turns every compiled path off.
     guard : wrap the target in a :class:`GuardedTarget` (never a target worse than the rigid
         posture on the current ground; counted in ``target.guarded_ticks``). None (default):
@@ -432,15 +433,22 @@ class PostureController:
             if forces is not None:
                 forces = np.where(bad[..., None], 0.0, forces)
         q_check = v.check_q(q)
-        chain = v.chain(q_check)
-        if known is None:
-            n_est = average_plane_normal(chain, v.wheel_radius)
-            normals = np.broadcast_to(n_est[..., None, :], chain.wheel_center.shape).copy()
-            if self.normals == "estimated":
-                normals = self._estimated_normals(reading, pitch, roll, q_check, normals)
+        tree = self._tree if self.fast else None
+        measured = None
+        if tree is not None and self.normals != "estimated":
+            measured = tree.measure(q_check, known)  # compiled; None: the reference decides
+        if measured is not None:
+            chain, normals, contact = measured
         else:
-            normals = known / np.linalg.norm(known, axis=-1, keepdims=True)
-        contact = platform_contacts(chain, v.wheel_radius, normals)
+            chain = v.chain(q_check)
+            if known is None:
+                n_est = average_plane_normal(chain, v.wheel_radius)
+                normals = np.broadcast_to(n_est[..., None, :], chain.wheel_center.shape).copy()
+                if self.normals == "estimated":
+                    normals = self._estimated_normals(reading, pitch, roll, q_check, normals)
+            else:
+                normals = known / np.linalg.norm(known, axis=-1, keepdims=True)
+            contact = platform_contacts(chain, v.wheel_radius, normals)
         p = posture_from_contacts(roll, pitch, contact)
         inp = TargetInput(reading.time, p, pitch, roll, q_check, normals, contact, chain)
         p_star = np.asarray(self.target(inp), dtype=float)
@@ -457,9 +465,9 @@ class PostureController:
         else:
             s_twist, imbalance = None, np.zeros(batch)
         inv = None
-        if self.fast and self._tree is not None and self.steering in ("auto", "generic"):
+        if tree is not None and self.steering in ("auto", "generic"):
             # the compiled inverse velocity (hylos.control.jit_tree); None: the reference decides
-            inv = self._tree.solve(
+            inv = tree.solve(
                 q_check, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
                 zg_model=self.zg_model, singular=self.singular, cond_max=COND_MAX,
                 iterations=self.iterations, tol=STEERING_TOL,

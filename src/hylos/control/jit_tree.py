@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
+from hylos.geometry.plane_fit import plane_normal_into
 from hylos.model.kinematic_tree import tree_chain_run
 
 #: kernel status: the results are complete.
@@ -37,8 +38,9 @@ OK = 0
 #: kernel status: the reference must decide (module docstring).
 FALLBACK = 1
 
-#: any vehicle's chain, rebound to its compiled version by _compile.
+#: any vehicle's chain and the plane fit, rebound to their compiled versions by _compile.
 _chain = tree_chain_run
+_plane_normal = plane_normal_into
 
 
 def _wrap(x: float) -> float:
@@ -327,6 +329,102 @@ def tree_inverse_run(
     return OK
 
 
+def _disk_contact(c, s, n, rw, r_out) -> bool:
+    """r = C - r_w u/|u|, u = n - (n.sigma) sigma (DESIGN slip 7); False if |u| < 1e-9."""
+    d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
+    u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
+    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    if un < 1e-9:
+        return False
+    r_out[0] = c[0] - rw * (u0 / un)
+    r_out[1] = c[1] - rw * (u1 / un)
+    r_out[2] = c[2] - rw * (u2 / un)
+    return True
+
+
+def tree_measure_run(
+    q, known, use_known, t_i, t_f, j_i, j_f, wheel, rw,
+    center, sigma, rot, axis, anchor, sub_com, com, normals, r_out, frame_out,
+) -> int:  # fmt: skip
+    """What the controller measures at q (n, k), one run: the chain (as
+    :meth:`~hylos.model.mujoco_vehicle.MujocoVehicle.chain`: wheel centres, axes and body
+    rotations, joint axes and anchors, subtree centres of mass, the centre of mass), the
+    contact normals (``known`` (n, 3) normalised if ``use_known``, else the average plane of
+    the contact points, two passes from the platform z axis, Section 4.3) and the disk contacts
+    r_i with their frames (t, l, n). :data:`FALLBACK` where the reference raises or its plane
+    fit takes the SVD (repeated eigenvalue)."""
+    n, k = q.shape[0], q.shape[1]
+    nb = t_i.shape[0]
+    X = np.empty((nb, 3))
+    Rw = np.empty((nb, 3, 3))
+    acc = np.empty((nb, 3))
+    _chain(q, t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center, sigma, axis, anchor, com)
+    for i in range(n):
+        wb = wheel[i, 0]
+        for a in range(3):
+            for c in range(3):
+                rot[i, a, c] = Rw[wb, a, c]
+            for j in range(k):
+                sub_com[i, j, a] = center[i, a]  # slots without a joint: the wheel centre
+    for b in range(nb):
+        m = t_f[b, 16]
+        for jj in range(t_i[b, 1], t_i[b, 1] + t_i[b, 2]):
+            if not m > 0:
+                return FALLBACK
+            leg, slot = j_i[jj, 1], j_i[jj, 2]
+            for a in range(3):
+                sub_com[leg, slot, a] = acc[b, a] / m
+    n_est = np.empty(3)
+    pts = np.empty((n, 3))
+    if use_known:
+        for i in range(n):
+            nn = math.sqrt(known[i, 0] ** 2 + known[i, 1] ** 2 + known[i, 2] ** 2)
+            for a in range(3):
+                normals[i, a] = known[i, a] / nn
+    else:  # the average plane of the contact points, two passes from n = z
+        n_est[0], n_est[1], n_est[2] = 0.0, 0.0, 1.0
+        for _ in range(2):
+            for i in range(n):
+                if not _disk_contact(center[i], sigma[i], n_est, rw[i], pts[i]):
+                    return FALLBACK
+            if not _plane_normal(pts, n_est):
+                return FALLBACK
+        for i in range(n):
+            for a in range(3):
+                normals[i, a] = n_est[a]
+    for i in range(n):
+        if not _disk_contact(center[i], sigma[i], normals[i], rw[i], r_out[i]):
+            return FALLBACK
+        s0, s1, s2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
+        n0, n1, n2 = normals[i, 0], normals[i, 1], normals[i, 2]
+        t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
+        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        if tn < 1e-9:
+            return FALLBACK
+        t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+        frame_out[i, 0, 0], frame_out[i, 0, 1], frame_out[i, 0, 2] = t0, t1, t2
+        frame_out[i, 1, 0] = n1 * t2 - n2 * t1
+        frame_out[i, 1, 1] = n2 * t0 - n0 * t2
+        frame_out[i, 1, 2] = n0 * t1 - n1 * t0
+        frame_out[i, 2, 0], frame_out[i, 2, 1], frame_out[i, 2, 2] = n0, n1, n2
+    return OK
+
+
+def tree_measure_batch(
+    q, known, use_known, t_i, t_f, j_i, j_f, wheel, rw,
+    center, sigma, rot, axis, anchor, sub_com, com, normals, r_out, frame_out,
+) -> int:  # fmt: skip
+    """:func:`tree_measure_run` for each of B runs (leading B axis on q, known and outputs)."""
+    for b in range(q.shape[0]):
+        status = tree_measure_run(
+            q[b], known[b], use_known, t_i, t_f, j_i, j_f, wheel, rw, center[b], sigma[b],
+            rot[b], axis[b], anchor[b], sub_com[b], com[b], normals[b], r_out[b], frame_out[b],
+        )  # fmt: skip
+        if status != OK:
+            return status
+    return OK
+
+
 def tree_inverse_batch(
     q, pdot, v_t, pitch, roll, normals, s_rate, t_i, t_f, j_i, j_f, wheel,
     active, posture, steer_slot, has_steer, slide, rw,
@@ -350,7 +448,8 @@ def tree_inverse_batch(
 
 
 def _compile():
-    """The compiled :func:`tree_inverse_batch`, or None (no numba, ``HYLOS_JIT=0``)."""
+    """The compiled (:func:`tree_inverse_batch`, :func:`tree_measure_batch`), or None (no
+    numba, ``HYLOS_JIT=0``)."""
     from hylos.control.jit import NJIT_OPTIONS, numba_or_none
 
     numba = numba_or_none()
@@ -358,16 +457,21 @@ def _compile():
         return None
     g = globals()
     g["_chain"] = numba.njit(**NJIT_OPTIONS)(tree_chain_run)
-    for name in ("_wrap", "_closest_branch", "tree_inverse_run"):
+    g["_plane_normal"] = numba.njit(**NJIT_OPTIONS)(plane_normal_into)
+    for name in ("_wrap", "_closest_branch", "tree_inverse_run", "_disk_contact"):
         g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
-    return numba.njit(**NJIT_OPTIONS)(tree_inverse_batch)
+    g["tree_measure_run"] = numba.njit(**NJIT_OPTIONS)(tree_measure_run)
+    return (
+        numba.njit(**NJIT_OPTIONS)(tree_inverse_batch),
+        numba.njit(**NJIT_OPTIONS)(tree_measure_batch),
+    )
 
 
 _COMPILED: list = []
 
 
-def compiled_tree_inverse():
-    """The compiled batch kernel (compiled or loaded from the cache on first use), or None."""
+def compiled_tree_kernels():
+    """The compiled batch kernels (compiled or loaded from the cache on first use), or None."""
     if not _COMPILED:
         _COMPILED.append(_compile())
     return _COMPILED[0]
@@ -382,20 +486,21 @@ class TreeInverseVelocity:
     inputs are trusted (the controller checks them).
     """
 
-    def __init__(self, vehicle, tree: tuple, kernel) -> None:
+    def __init__(self, vehicle, tree: tuple, kernels) -> None:
         from hylos.model.vehicle import POSTURE, STEERING, WHEEL
 
         self.vehicle = vehicle
         self.tree = tuple(np.ascontiguousarray(a) for a in tree)
-        self.kernel = kernel
+        self.kernel, self.measure_kernel = kernels
         posture = vehicle.role_mask(POSTURE)
         steer = vehicle.role_mask(STEERING)
         self.posture = np.ascontiguousarray(posture, dtype=np.bool_)
         self.active = np.ascontiguousarray(posture | vehicle.role_mask(WHEEL), dtype=np.bool_)
         self.steer_slot = np.ascontiguousarray(np.argmax(steer, axis=-1), dtype=np.int64)
         self.has_steer = np.ascontiguousarray(steer.any(axis=-1), dtype=np.bool_)
-        slide = vehicle.chain(vehicle.q_nominal).joint_is_slide
-        self.slide = np.ascontiguousarray(slide, dtype=np.bool_)
+        nominal = vehicle.chain(vehicle.q_nominal)
+        self.slide = np.ascontiguousarray(nominal.joint_is_slide, dtype=np.bool_)
+        self.subtree_mass, self.mass = nominal.subtree_mass, nominal.mass
         self.rw = np.ascontiguousarray(vehicle.wheel_radius, dtype=float)
 
     @classmethod
@@ -405,8 +510,8 @@ class TreeInverseVelocity:
         tree = kinematic_tree(vehicle)
         if tree is None:
             return None
-        kernel = compiled_tree_inverse()
-        return None if kernel is None else cls(vehicle, tree, kernel)
+        kernels = compiled_tree_kernels()
+        return None if kernels is None else cls(vehicle, tree, kernels)
 
     def solve(
         self, q, pdot, v_t, pitch, roll, normals, *, normal_rate=None, zg_model="exact",
@@ -475,3 +580,54 @@ class TreeInverseVelocity:
             else np.broadcast_to(np.asarray(normal_rate, dtype=float), batch + (n,)).copy(),
             N=N,
         )
+
+    def measure(self, q, known=None):
+        """(ChainGeometry at q, unit normals (..., n, 3), ContactGeometry) as the controller's
+        reference (``vehicle.chain``, :func:`~hylos.control.ground_plane.average_plane_normal`
+        or the normalised ``known`` normals, ``platform_contacts``), or None (module
+        docstring). q (..., n, k) with at most one batch axis, trusted."""
+        from hylos.kinetostatics.contact import ContactGeometry
+        from hylos.model.vehicle import ChainGeometry
+
+        v = self.vehicle
+        n, k = v.n_legs, v.n_joints
+        q = np.asarray(q, dtype=float)
+        if q.ndim not in (2, 3):
+            return None
+        batch = q.shape[:-2]
+        B = 1 if not batch else batch[0]
+        qb = np.ascontiguousarray(q.reshape(B, n, k))
+        if known is None:
+            kb = np.zeros((B, n, 3))
+        else:
+            kb = np.asarray(known, dtype=float)
+            if kb.shape != batch + (n, 3):
+                return None
+            kb = np.ascontiguousarray(kb.reshape(B, n, 3))
+        out = (
+            np.empty((B, n, 3)), np.empty((B, n, 3)), np.empty((B, n, 3, 3)),
+            np.empty((B, n, k, 3)), np.empty((B, n, k, 3)), np.empty((B, n, k, 3)),
+            np.empty((B, 3)), np.empty((B, n, 3)), np.empty((B, n, 3)), np.empty((B, n, 3, 3)),
+        )  # fmt: skip
+        status = self.measure_kernel(qb, kb, known is not None, *self.tree, self.rw, *out)
+        if status != OK:
+            return None
+        center, sigma, rot, axis, anchor, sub_com, com, normals, r, frame = (
+            o.reshape(batch + o.shape[1:]) for o in out
+        )
+        chain = ChainGeometry(
+            wheel_center=center,
+            wheel_axis=sigma,
+            wheel_rotation=rot,
+            joint_axis=axis,
+            joint_anchor=anchor,
+            joint_is_slide=self.slide,
+            subtree_com=sub_com,
+            subtree_mass=self.subtree_mass,
+            com=com,
+            mass=self.mass,
+        )
+        contact = ContactGeometry(
+            point_world=r, frame_world=frame, r=r, frame=frame, gap=np.zeros(r.shape[:-1])
+        )
+        return chain, normals, contact
