@@ -83,7 +83,9 @@ def test_simulator_uses_the_step_chain_for_hylos():
 
 def test_criteria_pass_equals_evaluate_with_all_wheels_down(monkeypatch):
     # more samples than a chunk, so the chunk boundaries are crossed
-    monkeypatch.setattr(kin, "_CRITERIA_CHUNK", 5)
+    import hylos.sim.kinematic_log as kinematic_log  # the criteria pass lives there
+
+    monkeypatch.setattr(kinematic_log, "_CRITERIA_CHUNK", 5)
     rng = np.random.default_rng(12)
     S = 13
     q, pos, R = _random_samples(rng, S)
