@@ -38,10 +38,15 @@ import os
 import numpy as np
 
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
+from hylos.control.jit_tree import secant_steering
 from hylos.geometry.plane_fit import plane_normal_into
+from hylos.kinetostatics.contact import disk_point_into
 
-#: the least-squares plane normal, rebound to its compiled version by _compile.
+#: the least-squares plane normal, the disk contact and the steering secant step, rebound to
+#: their compiled versions by _compile.
 _plane_normal = plane_normal_into
+_disk_point = disk_point_into
+_secant = secant_steering
 
 #: kernel status: the command is complete.
 OK = 0
@@ -65,19 +70,6 @@ def _inv3(J, out) -> bool:
     out[0, 0], out[0, 1], out[0, 2] = A * s, (c * h - b * k) * s, (b * f - c * e) * s
     out[1, 0], out[1, 1], out[1, 2] = B * s, (a * k - c * g) * s, (c * d - a * f) * s
     out[2, 0], out[2, 1], out[2, 2] = Cc * s, (b * g - a * h) * s, (a * e - b * d) * s
-    return True
-
-
-def _disk_point(c, s, n, rw, out) -> bool:
-    """r = C - r_w u/|u|, u = n - (n.sigma) sigma (paper slip 7); False if |u| < 1e-9."""
-    d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
-    u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
-    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-    if un < 1e-9:
-        return False
-    out[0] = c[0] - rw * (u0 / un)
-    out[1] = c[1] - rw * (u1 / un)
-    out[2] = c[2] - rw * (u2 / un)
     return True
 
 
@@ -451,13 +443,8 @@ def tick_kernel(
                         gnew, best = g0, abs(g0 - current)
                     if abs(g0 + math.pi - current) < best:
                         gnew, best = g0 + math.pi, abs(g0 + math.pi - current)
-                if it > 0:
-                    df = fs[i] - f_prev[i]
-                    dg = current - g_prev[i]
-                    if abs(df) > 1e-14 and abs(dg) > 1e-14:
-                        sec = current - fs[i] * (dg / df)
-                        if abs(sec - current) < 0.5:
-                            gnew = sec
+                if it > 0:  # then the secant step on the Eq. (19) residual
+                    gnew = _secant(current, fs[i], f_prev[i], g_prev[i], gnew)
                 f_prev[i] = fs[i]
                 g_prev[i] = current
                 gam[i] = gnew
@@ -663,8 +650,9 @@ def _compile():
         return None
     g = globals()
     g["_plane_normal"] = numba.njit(**NJIT_OPTIONS)(plane_normal_into)
-    for name in ("_inv3", "_disk_point"):
-        g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
+    g["_disk_point"] = numba.njit(**NJIT_OPTIONS)(disk_point_into)
+    g["_secant"] = numba.njit(**NJIT_OPTIONS)(secant_steering)
+    g["_inv3"] = numba.njit(**NJIT_OPTIONS)(_inv3)
     return numba.njit(**NJIT_OPTIONS)(tick_kernel)
 
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
 from hylos.geometry.plane_fit import plane_normal_into
+from hylos.kinetostatics.contact import disk_point_into
 from hylos.model.kinematic_tree import tree_chain_run
 
 #: kernel status: the results are complete.
@@ -38,9 +39,11 @@ OK = 0
 #: kernel status: the reference must decide (module docstring).
 FALLBACK = 1
 
-#: any vehicle's chain and the plane fit, rebound to their compiled versions by _compile.
+#: any vehicle's chain, the plane fit and the disk contact, rebound to their compiled versions
+#: by _compile.
 _chain = tree_chain_run
 _plane_normal = plane_normal_into
+_disk_point = disk_point_into
 
 
 def _wrap(x: float) -> float:
@@ -56,6 +59,41 @@ def _closest_branch(gamma: float, current: float) -> float:
         if abs(c - current) < dist:
             best, dist = c, abs(c - current)
     return best
+
+
+def secant_steering(current: float, f: float, f_old: float, g_old: float, g: float) -> float:
+    """The secant step on the Eq. (19) residual f(gamma) = 0 from the previous pass (f_old at
+    g_old) to the current angle (f at ``current``), where it is defined and moves less than
+    0.5 rad; else ``g`` (the fixed-point angle). The reference's ``_solve`` step, per leg."""
+    df = f - f_old
+    dg = current - g_old
+    if abs(df) > 1e-14 and abs(dg) > 1e-14:
+        sec = current - f * (dg / df)
+        if abs(sec - current) < 0.5:
+            return sec
+    return g
+
+
+def contact_frame_into(s, n, out) -> bool:
+    """Rows (t, l, n) of a contact frame into ``out`` (3, 3): t = sigma x n / |sigma x n|,
+    l = n x t (:func:`~hylos.kinetostatics.contact.contact_frames`); False where
+    |sigma x n| < 1e-9 (a wheel lying flat: the reference raises)."""
+    s0, s1, s2 = s[0], s[1], s[2]
+    n0, n1, n2 = n[0], n[1], n[2]
+    t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
+    tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    if tn < 1e-9:
+        return False
+    t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+    out[0, 0], out[0, 1], out[0, 2] = t0, t1, t2
+    out[1, 0], out[1, 1], out[1, 2] = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
+    out[2, 0], out[2, 1], out[2, 2] = n0, n1, n2
+    return True
+
+
+#: the secant step and the contact frame, rebound to their compiled versions by _compile.
+_secant = secant_steering
+_frame = contact_frame_into
 
 
 def tree_inverse_run(
@@ -119,29 +157,15 @@ def tree_inverse_run(
         mx = 0.0
         my = 0.0
         for i in range(n):
-            s0, s1, s2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
             n0, n1, n2 = nrm[i, 0], nrm[i, 1], nrm[i, 2]
-            d = n0 * s0 + n1 * s1 + n2 * s2
-            u0, u1, u2 = n0 - d * s0, n1 - d * s1, n2 - d * s2
-            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-            if un < 1e-9:
+            if not _disk_point(center[i], sigma[i], nrm[i], rw[i], r_out[i]):
                 return FALLBACK  # the reference raises SingularConfigurationError
-            r0 = center[i, 0] - rw[i] * u0 / un
-            r1 = center[i, 1] - rw[i] * u1 / un
-            r2 = center[i, 2] - rw[i] * u2 / un
-            r_out[i, 0], r_out[i, 1], r_out[i, 2] = r0, r1, r2
+            r0, r1, r2 = r_out[i, 0], r_out[i, 1], r_out[i, 2]
             mx += r0
             my += r1
-            t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
-            tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-            if tn < 1e-9:
+            if not _frame(sigma[i], nrm[i], frame_out[i]):
                 return FALLBACK
-            t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
-            frame_out[i, 0, 0], frame_out[i, 0, 1], frame_out[i, 0, 2] = t0, t1, t2
-            frame_out[i, 1, 0] = n1 * t2 - n2 * t1
-            frame_out[i, 1, 1] = n2 * t0 - n0 * t2
-            frame_out[i, 1, 2] = n0 * t1 - n1 * t0
-            frame_out[i, 2, 0], frame_out[i, 2, 1], frame_out[i, 2, 2] = n0, n1, n2
+            t0, t1, t2 = frame_out[i, 0, 0], frame_out[i, 0, 1], frame_out[i, 0, 2]
             # columns c_ij = a_j x (r_i - anchor_j) (hinge) or a_j (slide), and at the centre
             for j in range(k):
                 a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
@@ -304,12 +328,7 @@ def tree_inverse_run(
             if math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) < STEERING_HOLD_SPEED:
                 g = current
             if it > 0:
-                df = f[i] - f_prev[i]
-                dg = current - g_prev[i]
-                if abs(df) > 1e-14 and abs(dg) > 1e-14:
-                    sec = current - f[i] * (dg / df)
-                    if abs(sec - current) < 0.5:
-                        g = sec
+                g = _secant(current, f[i], f_prev[i], g_prev[i], g)
             f_prev[i] = f[i]
             g_prev[i] = current
             gam[i] = g
@@ -327,19 +346,6 @@ def tree_inverse_run(
             if not math.isfinite(qdot_out[i, j]):
                 return FALLBACK
     return OK
-
-
-def _disk_contact(c, s, n, rw, r_out) -> bool:
-    """r = C - r_w u/|u|, u = n - (n.sigma) sigma (DESIGN slip 7); False if |u| < 1e-9."""
-    d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
-    u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
-    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-    if un < 1e-9:
-        return False
-    r_out[0] = c[0] - rw * (u0 / un)
-    r_out[1] = c[1] - rw * (u1 / un)
-    r_out[2] = c[2] - rw * (u2 / un)
-    return True
 
 
 def tree_measure_run(
@@ -385,7 +391,7 @@ def tree_measure_run(
         n_est[0], n_est[1], n_est[2] = 0.0, 0.0, 1.0
         for _ in range(2):
             for i in range(n):
-                if not _disk_contact(center[i], sigma[i], n_est, rw[i], pts[i]):
+                if not _disk_point(center[i], sigma[i], n_est, rw[i], pts[i]):
                     return FALLBACK
             if not _plane_normal(pts, n_est):
                 return FALLBACK
@@ -393,20 +399,10 @@ def tree_measure_run(
             for a in range(3):
                 normals[i, a] = n_est[a]
     for i in range(n):
-        if not _disk_contact(center[i], sigma[i], normals[i], rw[i], r_out[i]):
+        if not _disk_point(center[i], sigma[i], normals[i], rw[i], r_out[i]):
             return FALLBACK
-        s0, s1, s2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
-        n0, n1, n2 = normals[i, 0], normals[i, 1], normals[i, 2]
-        t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
-        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        if tn < 1e-9:
+        if not _frame(sigma[i], normals[i], frame_out[i]):
             return FALLBACK
-        t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
-        frame_out[i, 0, 0], frame_out[i, 0, 1], frame_out[i, 0, 2] = t0, t1, t2
-        frame_out[i, 1, 0] = n1 * t2 - n2 * t1
-        frame_out[i, 1, 1] = n2 * t0 - n0 * t2
-        frame_out[i, 1, 2] = n0 * t1 - n1 * t0
-        frame_out[i, 2, 0], frame_out[i, 2, 1], frame_out[i, 2, 2] = n0, n1, n2
     return OK
 
 
@@ -456,9 +452,15 @@ def _compile():
     if numba is None:
         return None
     g = globals()
-    g["_chain"] = numba.njit(**NJIT_OPTIONS)(tree_chain_run)
-    g["_plane_normal"] = numba.njit(**NJIT_OPTIONS)(plane_normal_into)
-    for name in ("_wrap", "_closest_branch", "tree_inverse_run", "_disk_contact"):
+    for name, fn in (
+        ("_chain", tree_chain_run),
+        ("_plane_normal", plane_normal_into),
+        ("_disk_point", disk_point_into),
+        ("_secant", secant_steering),
+        ("_frame", contact_frame_into),
+    ):
+        g[name] = numba.njit(**NJIT_OPTIONS)(fn)
+    for name in ("_wrap", "_closest_branch", "tree_inverse_run"):
         g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
     g["tree_measure_run"] = numba.njit(**NJIT_OPTIONS)(tree_measure_run)
     return (

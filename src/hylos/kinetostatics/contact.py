@@ -15,6 +15,7 @@ Contact frame (Section 2): ``t_i = sigma_i x n_i / |sigma_i x n_i|``, ``l_i = n_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +67,22 @@ def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:
     t = t / norm
     lat = cross(normal, t)
     return np.stack([t, lat, normal], axis=-2)
+
+
+def disk_point_into(c, s, n, rw, out) -> bool:
+    """The disk contact of one wheel in plain floats, as the compiled kernels use it:
+    ``out = C - r_w u/|u|``, ``u = n - (n . sigma) sigma`` (paper slip 7) for the wheel centre
+    c, unit axis s, unit normal n (3,) and radius rw [m]; False (``out`` unchanged) where
+    |u| < 1e-9 (the axis along the normal: no contact point, the array paths raise)."""
+    d = n[0] * s[0] + n[1] * s[1] + n[2] * s[2]
+    u0, u1, u2 = n[0] - d * s[0], n[1] - d * s[1], n[2] - d * s[2]
+    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    if un < 1e-9:
+        return False
+    out[0] = c[0] - rw * (u0 / un)
+    out[1] = c[1] - rw * (u1 / un)
+    out[2] = c[2] - rw * (u2 / un)
+    return True
 
 
 def check_pose_shapes(
