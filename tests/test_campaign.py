@@ -295,3 +295,26 @@ def test_slope_map_study_limits_grow_with_the_half_gauge(tmp_path):
         float(hylos.analyze(get_vehicle("hylos"), q, pose, terrain).evaluation.margin)
     )
     assert limits[1] == pytest.approx(flat, abs=0.2)
+
+
+def test_scenario_path_is_relative_to_the_campaign_file(tmp_path, monkeypatch):
+    from hylos.campaign import load_campaign
+
+    folder = tmp_path / "study"
+    folder.mkdir()
+    (folder / "flat.toml").write_text(
+        'name = "flat"\nduration = 1.0\n[terrain]\ntype = "plane"\nslope_deg = 5.0\n'
+    )
+    (folder / "c.toml").write_text(
+        'scenario = "flat.toml"\n[grid]\n"terrain.slope_deg" = [5.0, 15.0]\n'
+    )
+    monkeypatch.chdir(tmp_path)  # not the campaign's folder
+    c = load_campaign(folder / "c.toml")
+    assert c.base == str(folder / "flat.toml")
+    outcome = run_campaign(c, tmp_path / "out", workers=1)
+    rows = read_csv(tmp_path / "out" / "results.csv")
+    assert outcome.all_ok and [r["terrain.slope_deg"] for r in rows] == ["5.0", "15.0"]
+    # the steeper plane: a larger ground angle in the summary
+    assert float(rows[1]["ground_pitch_max_deg"]) + float(rows[1]["ground_roll_max_deg"]) > (
+        float(rows[0]["ground_pitch_max_deg"]) + float(rows[0]["ground_roll_max_deg"])
+    )
