@@ -236,3 +236,88 @@ def test_kinematic_engine_says_it_ignores_mujoco_faults(tmp_path, capsys):
         else:
             assert sorted(summary["faults_ignored"]) == expect
             assert len(lines) == 1 and "[mujoco.faults]" in lines[0]
+
+
+def _attitude_log(t, pitch, roll, position=None, meta=None):
+    """A minimal SimLog with the channels summarize reads (target p* = 0)."""
+    import numpy as np
+
+    from hylos.sim.log import SimLog
+
+    k = len(t)
+    force = np.zeros((k, 4, 3))
+    force[..., 2] = 30.0
+    zeros = np.zeros(k)
+    return SimLog(
+        channels={
+            "time": t,
+            "pitch": pitch,
+            "roll": roll,
+            "p_target": np.zeros((k, 7)),
+            "force": force,
+            "margin": np.full(k, 0.5),
+            "in_contact": np.ones((k, 4), dtype=bool),
+            "position": np.zeros((k, 3)) if position is None else position,
+            "ground_pitch": zeros,
+            "ground_roll": zeros,
+            "speed_saturated": np.zeros(k, dtype=bool),
+            "joint_limited": np.zeros((k, 4, 4), dtype=bool),
+        },
+        labels={},
+        meta=meta or {},
+    )
+
+
+def test_summary_separates_the_start_up_transient():
+    """A 15 deg roll start decaying exponentially (tau 0.3 s), then a 2 deg bump at t = 6 s:
+    the whole-run max roll error is the start's 15 deg; the transient ends when the error is
+    within 1 deg for 1 s (15 exp(-t / 0.3) = 1 at t = 0.3 ln 15 = 0.81 s); from then on the
+    max error is the bump's 2 deg."""
+    import math
+
+    import numpy as np
+
+    from hylos.sim.summary import summarize
+
+    t = np.arange(0.0, 10.0, 0.01)
+    roll = np.radians(15.0) * np.exp(-t / 0.3)
+    roll[(t >= 6.0) & (t < 6.2)] = math.radians(2.0)
+    s = summarize(_attitude_log(t, np.zeros_like(t), roll), wall_time=1.0)
+    assert s["roll_error_max_deg"] == pytest.approx(15.0)
+    assert s["settling_time_s"] == pytest.approx(0.3 * math.log(15.0), abs=0.011)
+    assert s["roll_error_max_after_settling_deg"] == pytest.approx(2.0)
+    assert s["pitch_error_max_after_settling_deg"] == 0.0
+    # an error that never enters the band: no settling, no after-settling errors
+    s = summarize(_attitude_log(t, np.full_like(t, 0.1), roll), wall_time=1.0)
+    assert s["settling_time_s"] is None
+    assert s["pitch_error_max_after_settling_deg"] is None
+
+
+def test_summary_says_when_a_run_ends_before_its_course():
+    """Planned 10 s at 0.2 m/s (2 m): a run that stops at 4 s after 0.8 m ended early; a full
+    10 s run that covered 1.0 m was slowed; one that covered 2 m is complete."""
+    import numpy as np
+
+    from hylos.sim.summary import summarize
+
+    meta = {"planned_duration_s": 10.0, "commanded_speed_m_s": 0.2, "dt": 0.01}
+
+    def run(duration, speed):
+        t = np.arange(0.0, duration + 1e-9, 0.05)
+        pos = np.zeros((len(t), 3))
+        pos[:, 0] = speed * t
+        zeros = np.zeros_like(t)
+        return summarize(_attitude_log(t, zeros, zeros, pos, meta), wall_time=1.0)
+
+    early = run(4.0, 0.2)
+    assert early["ended_early"] and not early["course_complete"]
+    assert early["distance_fraction"] == pytest.approx(0.4)
+    assert early["planned_distance_m"] == pytest.approx(2.0)
+    assert "ended early" in early["course_note"]
+    slowed = run(10.0, 0.1)
+    assert not slowed["ended_early"] and not slowed["course_complete"]
+    assert slowed["distance_fraction"] == pytest.approx(0.5)
+    full = run(10.0, 0.2)
+    assert full["course_complete"] and full["course_note"].startswith("complete")
+    # a log without the planned course says nothing about it
+    assert summarize(_attitude_log(np.arange(3.0), np.zeros(3), np.zeros(3)))["ended_early"] is None

@@ -187,9 +187,28 @@ def run_simulate(args: argparse.Namespace) -> int:
         f"mean {summary['margin_mean_rad']:.3f} min {summary['margin_min_rad']:.3f} rad; "
         f"{tipped}; outputs in {run.path}"
     )
-    for note in summary.get("notes", ()):  # what the engine chose: friction, actuators
-        print(f"  {note}")
+    for note in (*transient_notes(summary), *summary.get("notes", ())):
+        print(f"  {note}")  # start-up transient, course; what the engine chose (friction...)
     return 0
+
+
+def transient_notes(summary: dict) -> list[str]:
+    """The lines on the start-up transient and the course (:mod:`hylos.sim.summary`)."""
+    t_s = summary.get("settling_time_s")
+    band = summary.get("settling_band_deg")
+    if summary.get("controller") == "none":
+        lines = []  # the rigid posture does not follow a target: no transient to settle
+    elif t_s is None:
+        lines = [f"attitude errors never settled within {band:g} deg of the target p*"]
+    else:
+        lines = [
+            f"settled within {band:g} deg at t = {t_s:.2f} s; from then on max pitch/roll error "
+            f"{summary['pitch_error_max_after_settling_deg']:.2f} / "
+            f"{summary['roll_error_max_after_settling_deg']:.2f} deg"
+        ]
+    if summary.get("course_note") and not summary.get("course_complete", True):
+        lines.append(f"course not covered: {summary['course_note']}")
+    return lines
 
 
 #: (figure function name in hylos.report.timeseries_figures, file name).

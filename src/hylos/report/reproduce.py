@@ -166,6 +166,15 @@ def run_summary(log, summary: dict) -> dict[str, Any]:
         "wheel_lift_fraction",
         "simulated_time_s",
         "distance_m",
+        "settling_time_s",
+        "pitch_error_max_after_settling_deg",
+        "roll_error_max_after_settling_deg",
+        "planned_duration_s",
+        "planned_distance_m",
+        "distance_fraction",
+        "ended_early",
+        "course_complete",
+        "course_note",
     )
     out = {k: summary[k] for k in keep if k in summary}
     for k in ("tipped_over_reason", "faults_active"):

@@ -97,6 +97,17 @@ def optimal_target(vehicle, sc: Scenario | None = None):
         raise _bad(sc.source, f"controller.{key}", str(exc)) from None
 
 
+def planned_course(sc: Scenario) -> dict[str, float]:
+    """The log ``meta`` keys of the planned course (read by :func:`hylos.sim.summary.course`):
+    ``planned_duration_s`` [s] and ``commanded_speed_m_s`` [m/s] (|(speed, lateral)|)."""
+    import math
+
+    return {
+        "planned_duration_s": float(sc.duration),
+        "commanded_speed_m_s": float(math.hypot(sc.speed, sc.lateral)),
+    }
+
+
 def run_kinematic(sc: Scenario):
     """Run a scenario on the kinematic engine; returns its :class:`~hylos.sim.log.SimLog`."""
     from hylos.sim.kinematic import KinematicConfig, KinematicSimulator
@@ -113,6 +124,7 @@ def run_kinematic(sc: Scenario):
     )
     sim = KinematicSimulator(vehicle, terrain, controller, config)
     meta = {"scenario": sc.name, "scenario_source": sc.source, "seed": sc.seed}
+    meta |= planned_course(sc)
     ignored = set_faults(sc)
     if ignored:  # said once, in the summary and in the CLI's output (its "notes")
         meta["summary_extra"] = {

@@ -18,6 +18,15 @@ def _num(x: float) -> float | None:
 #: [s] window of the moving average of ``min_normal_over_mean_filtered``.
 FILTER_WINDOW = 0.2
 
+#: [deg] settling band: the start-up transient ends when both attitude errors |p* - p| (pitch
+#: and roll) are within this band ...
+SETTLING_BAND_DEG = 1.0
+#: [s] ... and stay within it for this long (or to the end of the run, if it is shorter).
+SETTLING_HOLD_S = 1.0
+#: share of the planned distance (commanded speed x planned duration) below which a run is said
+#: not to have covered its course (``course_complete`` false).
+COURSE_FRACTION = 0.95
+
 
 def fired_faults(faults, sim_time: float) -> tuple[list[str], list[str]]:
     """(acted, never acted): the descriptions (``FaultConfig.active()``) of a run's faults split
@@ -50,6 +59,69 @@ def moving_average(x: np.ndarray, t: np.ndarray, window: float = FILTER_WINDOW) 
     return (c[w:] - c[:-w]) / w
 
 
+def settling_time(
+    t: np.ndarray,
+    error: np.ndarray,
+    band: float = math.radians(SETTLING_BAND_DEG),
+    hold: float = SETTLING_HOLD_S,
+) -> float | None:
+    """[s] since the first sample: the first time from which every column of ``error``
+    (k, ...) [rad] stays within ``band`` for ``hold`` seconds (to the end of the run when fewer
+    remain); None when that never happens. A NaN error counts as outside the band."""
+    t = np.asarray(t, dtype=float)
+    err = np.abs(np.asarray(error, dtype=float)).reshape(len(t), -1)
+    inside = np.all(err <= band, axis=-1)  # NaN compares False: outside
+    if not len(t):
+        return None
+    # next_out[i]: time of the first sample at or after i outside the band (inf: none)
+    out_times = np.where(inside, np.inf, t)
+    next_out = np.minimum.accumulate(out_times[::-1])[::-1]
+    ok = inside & ((next_out - t >= hold) | ~np.isfinite(next_out))
+    first = np.flatnonzero(ok)
+    return float(t[first[0]] - t[0]) if len(first) else None
+
+
+def course(log: SimLog, sim_time: float, distance: float) -> dict[str, Any]:
+    """Distance covered against the planned course: the log's ``meta`` keys
+    ``planned_duration_s`` [s] and ``commanded_speed_m_s`` [m/s] (written by both engines'
+    scenario runners; all None when absent)."""
+    planned_t = log.meta.get("planned_duration_s")
+    speed = log.meta.get("commanded_speed_m_s")
+    out: dict[str, Any] = {
+        "planned_duration_s": None,
+        "planned_distance_m": None,
+        "distance_fraction": None,
+        "ended_early": None,
+        "course_complete": None,
+        "course_note": None,
+    }
+    if planned_t is None or speed is None:
+        return out
+    planned_t, speed = float(planned_t), float(speed)
+    planned_d = speed * planned_t
+    dt = float(log.meta.get("dt") or 0.0)
+    early = sim_time < planned_t - max(dt, 1e-6) - 0.05  # the last log sample may fall short
+    fraction = distance / planned_d if planned_d > 0 else None
+    complete = not early and (fraction is None or fraction >= COURSE_FRACTION)
+    if early:
+        note = f"ended early: {sim_time:.2f} s of {planned_t:.2f} s planned"
+    elif not complete:
+        note = "slowed (speed limits or blocked)"
+    else:
+        note = "complete"
+    if fraction is not None:
+        note += f"; covered {distance:.2f} m of {planned_d:.2f} m planned ({100 * fraction:.0f} %)"
+    out.update(
+        planned_duration_s=planned_t,
+        planned_distance_m=planned_d,
+        distance_fraction=_num(fraction) if fraction is not None else None,
+        ended_early=bool(early),
+        course_complete=bool(complete),
+        course_note=note,
+    )
+    return out
+
+
 def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     """Key figures of a run (the targets of Figs. 9-16).
 
@@ -70,6 +142,20 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``normals`` (the controller's normals mode), ``normal_error_mean_deg`` /
     ``normal_error_max_deg`` (angle between the controller's contact normals and the terrain's
     at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`).
+
+    The start-up transient (e.g. a start on a slope that the controller levels) is separated:
+    ``settling_time_s`` is the first time both attitude errors are within
+    :data:`SETTLING_BAND_DEG` (``settling_band_deg``) for :data:`SETTLING_HOLD_S`
+    (``settling_hold_s``), see :func:`settling_time`; ``pitch_error_max_after_settling_deg`` /
+    ``roll_error_max_after_settling_deg`` are the max errors from then on. All three are None
+    when the errors never settle (e.g. the rigid posture, ``controller = "none"``, whose target
+    it does not follow). The whole-run ``pitch_error_max_deg`` / ``roll_error_max_deg`` keep
+    the transient.
+
+    The course (:func:`course`): ``planned_duration_s``, ``planned_distance_m`` (commanded speed
+    x planned duration), ``distance_fraction`` (``distance_m`` over it), ``ended_early`` (the
+    run stopped before its planned duration, e.g. a tip-over), ``course_complete`` (not ended
+    early and at least :data:`COURSE_FRACTION` of the distance) and ``course_note`` (one line).
     """
     pitch = np.asarray(log["pitch"])
     roll = np.asarray(log["roll"])
@@ -84,6 +170,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     mean_fn = float(np.mean(fn))
     pos = np.asarray(log["position"])
     fn_filtered = moving_average(fn, t)
+    err = np.stack([target[:, 1] - pitch, target[:, 0] - roll], axis=-1)  # (k, 2) pitch, roll
+    t_settle = settling_time(t, err)
+    after = None if t_settle is None else np.abs(err[t - t[0] >= t_settle])
+    distance = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=-1)))
     return {
         "scenario": log.meta.get("scenario"),
         "engine": log.meta.get("engine"),
@@ -92,6 +182,15 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "target": str(log.meta.get("target")),
         "pitch_error_max_deg": math.degrees(float(np.max(np.abs(target[:, 1] - pitch)))),
         "roll_error_max_deg": math.degrees(float(np.max(np.abs(target[:, 0] - roll)))),
+        "settling_time_s": t_settle,
+        "settling_band_deg": SETTLING_BAND_DEG,
+        "settling_hold_s": SETTLING_HOLD_S,
+        "pitch_error_max_after_settling_deg": None
+        if after is None
+        else _num(math.degrees(float(np.max(after[:, 0])))),
+        "roll_error_max_after_settling_deg": None
+        if after is None
+        else _num(math.degrees(float(np.max(after[:, 1])))),
         "pitch_range_deg": [math.degrees(float(pitch.min())), math.degrees(float(pitch.max()))],
         "roll_range_deg": [math.degrees(float(roll.min())), math.degrees(float(roll.max()))],
         "ground_pitch_max_deg": math.degrees(float(np.max(np.abs(log["ground_pitch"])))),
@@ -111,7 +210,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "joint_limited_fraction": float(
             np.mean(np.any(np.asarray(log["joint_limited"]).reshape(len(t), -1), axis=-1))
         ),
-        "distance_m": float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=-1))),
+        "distance_m": distance,
+        **course(log, sim_time, distance),
         "simulated_time_s": sim_time,
         "wall_time_s": _num(wall_time),
         "real_time_factor": _num(sim_time / wall_time) if wall_time and wall_time > 0 else None,

@@ -193,7 +193,10 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
     else:
         meta["controller_mode"] = "posture" if res.controller != "none" else "none"
     if sc is not None:
+        from hylos.sim.scenario_run import planned_course
+
         meta.update(scenario=sc.name, scenario_source=sc.source, seed=sc.seed)
+        meta.update(planned_course(sc))
     return SimLog(channels=channels, labels=labels, meta=meta)
 
 
