@@ -7,7 +7,8 @@ import re
 import pytest
 
 from hylos.cli.main import main
-from hylos.report.document import Report
+from hylos.report.claims import SECTIONS
+from hylos.report.document import DIFFERS, NOT_IN_PAPER, REPRODUCED, Report
 from hylos.report.reproduce import comparison_rows, reproduce
 
 
@@ -26,7 +27,15 @@ def second_run(tmp_path_factory):
 
 
 def table_lines(markdown: str) -> list[str]:
-    return [line for line in markdown.splitlines() if line.startswith("| ")][2:]
+    """The rows of the sections' comparison tables (not their headers, not the verdict
+    summary)."""
+    lines, in_summary = [], False
+    for line in markdown.splitlines():
+        if line.startswith("## "):
+            in_summary = line == "## Verdicts"
+        elif line.startswith("| ") and not in_summary and not line.startswith("| quantity |"):
+            lines.append(line)
+    return lines
 
 
 def test_every_figure_the_report_names_exists_and_is_not_empty(first_run):
@@ -57,6 +66,51 @@ def test_every_number_in_the_table_was_computed_by_the_run(first_run):
     other = table_lines(Report("t", changed, comparison_rows(changed)).to_markdown(first_run))
     diff = [a for a, b in zip(rendered, other, strict=True) if a != b]
     assert len(diff) == 1 and "max roll error" in diff[0]
+
+
+def test_verdicts_follow_the_numbers(first_run):
+    """Every row has a verdict; the paper's sub-optimal rows have a rule, the optimal ones
+    are ours; pushing the roll error after settling past the paper's 1 deg flips its verdict
+    to 'differs' and the summary counts follow."""
+    results = json.loads((first_run / "results.json").read_text())
+    rows = comparison_rows(results)
+    assert {c.section for c in rows} == set(SECTIONS)
+    report = Report("t", results, rows)
+    key = "sim_irregular.suboptimal.roll_error_max_after_settling_deg"
+    row = next(c for c in rows if key in c.keys)
+    assert row.verdict(results)[0] == (
+        REPRODUCED if results["sim_irregular"]["suboptimal"][key.split(".")[-1]] < 1 else DIFFERS
+    )
+    for c in rows:
+        if "optimal" in c.quantity and "sub-optimal" not in c.quantity:
+            assert c.verdict(results)[0] == NOT_IN_PAPER, c.quantity
+    before = report.verdict_counts("figs9_12")
+    changed = copy.deepcopy(results)
+    changed["sim_irregular"]["suboptimal"]["roll_error_max_after_settling_deg"] = 1.5
+    after = Report("t", changed, comparison_rows(changed))
+    assert next(c for c in after.comparisons if key in c.keys).verdict(changed)[0] == DIFFERS
+    if row.verdict(results)[0] == REPRODUCED:
+        counts = after.verdict_counts("figs9_12")
+        assert counts[DIFFERS] == before[DIFFERS] + 1
+        assert counts[REPRODUCED] == before[REPRODUCED] - 1
+    # a value the run could not define is n/a, never a verdict
+    changed["sim_irregular"]["suboptimal"]["roll_error_max_after_settling_deg"] = None
+    assert next(c for c in rows if key in c.keys).verdict(changed)[0] == "n/a"
+
+
+def test_report_has_sections_metadata_and_paper_figure_numbers(first_run):
+    md = (first_run / "report.md").read_text()
+    assert md.index("## Verdicts") < md.index("## Fig. 8")
+    for title in SECTIONS.values():
+        assert f"## {title}" in md
+    for meta in ("git revision", "versions", "machine", "started (UTC)"):
+        assert meta in md
+    captions = re.findall(r"^\*(.+)\*$", md, flags=re.M)
+    assert any(c.startswith("Fig. 8:") for c in captions)
+    for number in ("Fig. 10", "Fig. 11", "Fig. 12", "Fig. 14", "Fig. 16"):
+        assert any(c.startswith(number + ":") for c in captions), number
+    assert not any("Figs. 9-12" in c for c in captions)  # each figure its own number
+    assert "[7]" not in md and "eta_s" not in md
 
 
 def test_the_paper_numbers_are_quoted_and_every_case_was_run(first_run):

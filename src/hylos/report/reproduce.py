@@ -29,7 +29,8 @@ import numpy as np
 from hylos.errors import HylosError
 from hylos.outputs import write_json
 from hylos.progress import Progress
-from hylos.report.document import Comparison, Report
+from hylos.report.claims import SECTIONS, comparison_rows
+from hylos.report.document import Report, Section
 
 CONTROLLERS = ("none", "suboptimal", "optimal")
 
@@ -43,6 +44,9 @@ class SimCase:
     engine: str
     title: str
     quick_duration: float  # [s] simulated time in --quick mode
+    section: str = ""  # the report section (hylos.report.claims.SECTIONS)
+    #: the paper's figure numbers of the attitude, normal-force and margin figures ("" : none)
+    figures: tuple[str, str, str] = ("", "", "")
 
 
 SIM_CASES = (
@@ -50,36 +54,46 @@ SIM_CASES = (
         "sim_irregular",
         "paper-sim-irregular",
         "mujoco",
-        "Irregular asymmetric terrain, 0.30 m/s (Figs. 9-12)",
+        "Irregular asymmetric terrain, 0.30 m/s, MuJoCo",
         9.0,
+        "figs9_12",
+        ("Fig. 10", "Fig. 11", "Fig. 12"),
     ),
     SimCase(
         "sim_irregular_kinematic",
         "paper-sim-irregular",
         "kinematic",
-        "Irregular asymmetric terrain, 0.30 m/s (Figs. 9-12), kinematic engine",
+        "Irregular asymmetric terrain, 0.30 m/s, kinematic engine",
         9.0,
+        "figs9_12",
+        ("Fig. 10", "Fig. 11", "Fig. 12"),
     ),
     SimCase(
         "exp_slopes",
         "paper-exp-slopes",
         "mujoco",
-        "Two slopes 18 / 34 deg, heading 38 deg, 0.15 m/s (Figs. 13-14), MuJoCo",
+        "Two slopes 18° / 34°, heading 38°, 0.15 m/s, MuJoCo",
         8.0,
+        "figs13_14",
+        ("Fig. 14", "", ""),
     ),
     SimCase(
         "exp_slopes_kinematic",
         "paper-exp-slopes",
         "kinematic",
-        "Two slopes 18 / 34 deg, heading 38 deg, 0.15 m/s (Figs. 13-14), kinematic",
+        "Two slopes 18° / 34°, heading 38°, 0.15 m/s, kinematic engine",
         8.0,
+        "figs13_14",
+        ("Fig. 14", "", ""),
     ),
     SimCase(
         "exp_irregular",
         "paper-exp-irregular",
         "mujoco",
-        "Asymmetric irregular terrain, heading 0, 0.08 m/s (Figs. 15-16)",
+        "Asymmetric irregular terrain, heading 0, 0.08 m/s, MuJoCo",
         8.0,
+        "figs15_16",
+        ("Fig. 16", "", ""),
     ),
 )
 
@@ -257,6 +271,8 @@ def reproduce(
     controllers: tuple[str, ...] = CONTROLLERS,
 ) -> dict[str, Any]:
     """Run every step, write the figures, ``results.json`` and the report; return results."""
+    from datetime import UTC, datetime
+
     from hylos.model.registry import get_vehicle
     from hylos.posture.slope_map import slope_map
     from hylos.report.comparison_figures import (
@@ -266,6 +282,7 @@ def reproduce(
     )
     from hylos.report.slope_map_figure import slope_map_figure
 
+    started = datetime.now(UTC)
     out = Path(out)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -287,7 +304,7 @@ def reproduce(
     smap.write_json(out / "fig8" / "slope_map.json")
     smap.write_csv(out / "fig8")
     figures["fig8"] = fig_dir / "fig8_slope_map.png"
-    slope_map_figure(smap, figures["fig8"], dpi=80)
+    slope_map_figure(smap, figures["fig8"], dpi=200)
     timings["fig8"] = time.perf_counter() - t0
     results: dict[str, Any] = {"fig8": fig8_results(smap)}
     progress.finish_step()
@@ -306,25 +323,28 @@ def reproduce(
         add_ratios(results[case.key])
         runs = logs[case.key]
         figures[f"{case.key}_attitude"] = plot_attitude_runs(
-            runs, fig_dir / f"{case.key}_attitude.png", case.title
+            runs, fig_dir / f"{case.key}_attitude.png", figure_caption(case, "attitude")
         )
         figures[f"{case.key}_forces"] = plot_normal_forces_runs(
-            runs, fig_dir / f"{case.key}_normal_forces.png", case.title
+            runs, fig_dir / f"{case.key}_normal_forces.png", figure_caption(case, "forces")
         )
         figures[f"{case.key}_margin"] = plot_margin_runs(
-            runs, fig_dir / f"{case.key}_margin.png", case.title
+            runs, fig_dir / f"{case.key}_margin.png", figure_caption(case, "margin")
         )
 
     import hylos
+    from hylos.report.metadata import run_metadata
 
+    metadata = run_metadata(started)
     results["meta"] = {
         "hylos_version": hylos.__version__,
         "quick": quick,
         "python": platform.python_version(),
+        "run": metadata,
     }
     write_json(out / "results.json", results)  # strict JSON: non-finite numbers as null
     write_json(out / "timings.json", timings)
-    report = build_report(results, figures, quick)
+    report = build_report(results, figures, quick, metadata)
     missing = report.check_provenance()
     if missing:  # a programming error: the table names numbers the run did not produce
         raise HylosError(f"report table refers to results the run did not compute: {missing}")
@@ -333,211 +353,54 @@ def reproduce(
     return results
 
 
-def comparison_rows(results: dict[str, Any]) -> list[Comparison]:
-    """The comparison table: the paper's values (text) beside keys into ``results``."""
-    rows = [
-        Comparison(
-            "Fig. 8: nominal stability limit, worst heading [deg]",
-            "smallest at theta_s = 90 deg (gauge < wheelbase)",
-            ("fig8.nominal.stability.worst_heading_deg",),
-            ".0f",
-        ),
-        Comparison(
-            "Fig. 8: nominal stability limit at theta_s = 0 / 90 deg [deg]",
-            "not given numerically",
-            ("fig8.nominal.stability.at_0_deg", "fig8.nominal.stability.at_90_deg"),
-            ".1f",
-        ),
-        Comparison(
-            "Fig. 8: nominal controllability limit at 0 / 90 deg [deg]",
-            "not given numerically; smaller across the slope",
-            ("fig8.nominal.controllability.at_0_deg", "fig8.nominal.controllability.at_90_deg"),
-            ".1f",
-        ),
-        Comparison(
-            "Fig. 8: sub-optimal controllability limit min / max over headings [deg]",
-            "isotropic",
-            ("fig8.suboptimal.controllability.min_deg", "fig8.suboptimal.controllability.max_deg"),
-            ".1f",
-            "isotropic at atan(f_s); see atan f_s below",
-        ),
-        Comparison("atan(f_s) [deg]", "-", ("fig8.atan_friction_deg",), ".1f"),
-        Comparison(
-            "Fig. 8: sub-optimal domain contains the nominal one",
-            "yes, far larger",
-            ("fig8.suboptimal_contains_nominal",),
-        ),
-        Comparison(
-            "Fig. 8: sub-optimal leg-workspace limit at 0 / 90 deg [deg]",
-            "limits the sub-optimal domain in practice",
-            ("fig8.suboptimal.workspace.at_0_deg", "fig8.suboptimal.workspace.at_90_deg"),
-            ".1f",
-            "our assumed leg dimensions",
-        ),
-    ]
-    for key, engine in (("sim_irregular", "MuJoCo"), ("sim_irregular_kinematic", "kinematic")):
-        sim = results.get(key, {})
-        rows += _irregular_rows(sim, key, engine)
-    for key, engine in (("exp_slopes", "MuJoCo"), ("exp_slopes_kinematic", "kinematic")):
-        case = results.get(key, {})
-        if "none" not in case:
-            continue
-        rows.append(
-            Comparison(
-                f"Two slopes ({engine}): ground pitch / roll max [deg]",
-                "Fig. 14 solid curves",
-                (f"{key}.none.max_abs_pitch_deg", f"{key}.none.max_abs_roll_deg"),
-                ".1f",
-                "rigid attitude = equivalent ground angles (Eq. 29)",
-            )
-        )
-        for ctrl in ("suboptimal", "optimal"):
-            if ctrl in case:
-                rows.append(
-                    Comparison(
-                        f"Two slopes ({engine}), {ctrl}: max abs pitch / roll [deg]",
-                        "peaks from the 10 Hz loop and leg speed limits"
-                        if ctrl == "suboptimal"
-                        else "not run",
-                        (f"{key}.{ctrl}.max_abs_pitch_deg", f"{key}.{ctrl}.max_abs_roll_deg"),
-                        ".1f",
-                    )
-                )
-    exp2 = results.get("exp_irregular", {})
-    if "none" in exp2:
-        rows.append(
-            Comparison(
-                "Experiment 2, rigid: max pitch / roll deviation [deg]",
-                "10 / 30",
-                ("exp_irregular.none.max_abs_pitch_deg", "exp_irregular.none.max_abs_roll_deg"),
-                ".1f",
-            )
-        )
-        for ctrl in ("suboptimal", "optimal"):
-            if ctrl in exp2:
-                rows.append(
-                    Comparison(
-                        f"Experiment 2, {ctrl}: max pitch / roll deviation [deg]",
-                        "3 / 4" if ctrl == "suboptimal" else "not run",
-                        (
-                            f"exp_irregular.{ctrl}.max_abs_pitch_deg",
-                            f"exp_irregular.{ctrl}.max_abs_roll_deg",
-                        ),
-                        ".1f",
-                    )
-                )
-    return rows
+def figure_caption(case: SimCase, kind: str) -> str:
+    """The caption (and figure title) of one of a case's figures, with the paper's figure
+    number: ``kind`` is "attitude", "forces" or "margin"."""
+    what = {
+        "attitude": "pitch and roll",
+        "forces": "normal force of each wheel",
+        "margin": "stability margin m_s",
+    }[kind]
+    number = case.figures[("attitude", "forces", "margin").index(kind)]
+    label = number if number else "Not in the paper"
+    return f"{label}: {what}; {case.title}"
 
 
-def _irregular_rows(sim: dict[str, Any], key: str, engine: str) -> list[Comparison]:
-    """Rows of the simulation on irregular terrain (Figs. 9-12) for one engine."""
-    rows = []
-    if "none" in sim:
-        rows += [
-            Comparison(
-                f"Irregular terrain ({engine}): tips over without posture control",
-                "yes",
-                (f"{key}.none.tipped_over",),
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}): share of time a wheel is off the ground, rigid",
-                "wheels leave the ground",
-                (f"{key}.none.wheel_lift_fraction",),
-                ".2f",
-            ),
-        ]
-    for ctrl, label in (("suboptimal", "sub-optimal"), ("optimal", "optimal")):
-        if ctrl not in sim:
-            continue
-        p = f"{key}.{ctrl}"
-        sub = ctrl == "suboptimal"
-        rows += [
-            Comparison(
-                f"Irregular terrain ({engine}), {label} control: tips over",
-                "no",
-                (f"{p}.tipped_over",),
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label}: max roll error [deg]",
-                "< 1" if sub else "not run",
-                (f"{p}.roll_error_max_deg",),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label} / rigid: normal-force std max [N]",
-                "16 / 42" if sub else "not run",
-                (f"{p}.normal_std_max_N", f"{key}.none.normal_std_max_N"),
-                ".1f",
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label}: min normal force / mean, raw / "
-                "0.2 s average",
-                "> 0.5" if sub else "not run",
-                (f"{p}.min_normal_over_mean", f"{p}.min_normal_over_mean_filtered"),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label}: share of time a wheel is off the ground",
-                "0 (all wheels kept in contact)" if sub else "not run",
-                (f"{p}.wheel_lift_fraction",),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label} / rigid: m_s mean [rad]",
-                "0.6 / 0.15" if sub else "not run",
-                (f"{p}.margin_mean_rad", f"{key}.none.margin_mean_rad"),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label} / rigid: m_s min [rad]",
-                "0.5 / 0 (tip-over)" if sub else "not run",
-                (f"{p}.margin_min_rad", f"{key}.none.margin_min_rad"),
-                ".2f",
-            ),
-            Comparison(
-                f"Irregular terrain ({engine}), {label}: normal-force std max over rigid",
-                "0.38 (16/42)" if sub else "not run",
-                (f"{key}.ratios.{ctrl}.normal_std_max_N",),
-                ".2f",
-            ),
-        ]
-    return rows
+def build_report(
+    results: dict[str, Any],
+    figures: dict[str, Path],
+    quick: bool,
+    metadata: dict[str, str] | None = None,
+) -> Report:
+    """The report: verdict summary, run metadata, one section per paper figure."""
+    from hylos.report.reading_notes import DIFFERENCES, NOTES, VERDICT_RULES
 
-
-OPTIMAL_NOTE = "the Phi-optimal posture does not aim at a level platform"
-
-DIFFERENCES = (
-    "Why our numbers differ from the paper's: the paper gives its terrains only as pictures; ours "
-    "are defined in code (hylos.terrain.profile.two_slopes; hylos.terrain.heightfield."
-    "asymmetric_undulations for the simulation, designed so that the rigid posture tips over "
-    "while the height differences stay within the legs' stroke and speed limits at 0.30 m/s; "
-    "asymmetric_irregular for experiment 2) and kept fixed from one version to the next. "
-    "Hylos' platform half-length and half-gauge, masses and actuator limits are our assumptions "
-    "(src/hylos/model/data/hylos.toml). The paper's simulator [7] and its wheel-ground model are "
-    "not available; ours is MuJoCo with rigid contacts (and a quasi-static kinematic engine). "
-    "The stability margin is Papadopoulos & Rey's force-angle measure with the true centre of "
-    "mass. The on-line optimal posture control is a case the paper could not run."
-)
-
-
-def build_report(results: dict[str, Any], figures: dict[str, Path], quick: bool) -> Report:
     title = "hylos: the paper's results reproduced" + (" (quick run)" if quick else "")
-    report = Report(title=title, results=results, comparisons=comparison_rows(results))
-    report.paragraph(DIFFERENCES)
+    intro = [VERDICT_RULES, DIFFERENCES]
     if quick:
-        report.paragraph(
-            "This is a --quick run: coarse maps and shortened simulations; run "
-            "`hylos reproduce` without --quick for the full results."
+        intro.append(
+            "This is a --quick run: coarse maps and shortened simulations (verdicts on partial "
+            "runs); run `hylos reproduce` without --quick for the full results."
         )
-    report.heading("Fig. 8: stability and controllability limits on slopes")
-    report.figure(figures["fig8"], "Limit slope against heading for the three postures")
-    for case in SIM_CASES:
-        if f"{case.key}_attitude" not in figures:
-            continue
-        report.heading(case.title)
-        report.figure(figures[f"{case.key}_attitude"], f"{case.title}: pitch and roll")
-        report.figure(figures[f"{case.key}_forces"], f"{case.title}: normal forces")
-        report.figure(figures[f"{case.key}_margin"], f"{case.title}: stability margin")
+    report = Report(
+        title=title,
+        results=results,
+        comparisons=comparison_rows(results),
+        metadata=dict(metadata or {}),
+        intro=intro,
+    )
+    for key, heading in SECTIONS.items():
+        section = Section(heading, key, notes=NOTES[key](results))
+        if key == "fig8" and "fig8" in figures:
+            section.figures.append(
+                (figures["fig8"], "Fig. 8: limit slope η_s against heading θ_s, three postures")
+            )
+        for case in SIM_CASES:
+            if case.section != key or f"{case.key}_attitude" not in figures:
+                continue
+            for kind in ("attitude", "forces", "margin"):
+                section.figures.append((figures[f"{case.key}_{kind}"], figure_caption(case, kind)))
+        report.sections.append(section)
     return report
 
 

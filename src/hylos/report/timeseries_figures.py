@@ -19,6 +19,24 @@ from hylos.outputs import save_figure
 from hylos.sim.log import SimLog
 
 
+def run_label(log: SimLog) -> str:
+    """What drove the run, for a legend: "rigid nominal posture" (controller none) or
+    "posture control, <target> target" (the log's ``controller_mode`` / ``target`` meta)."""
+    mode = log.meta.get("controller_mode")
+    target = log.meta.get("target")
+    if mode == "none":
+        return "rigid nominal posture"
+    if target and target != "None":
+        return f"posture control, {target} target"
+    return "posture control"
+
+
+def _labels(log: SimLog, compare: SimLog | None, labels: Sequence[str] | None) -> Sequence[str]:
+    if labels is not None:
+        return labels
+    return (run_label(log), run_label(compare) if compare is not None else "")
+
+
 def _pyplot():
     import matplotlib
 
@@ -32,7 +50,7 @@ def plot_pitch_roll(
     log: SimLog,
     path: str | Path,
     compare: SimLog | None = None,
-    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    labels: Sequence[str] | None = None,
     title: str | None = None,
 ) -> Path:
     """Pitch and roll [deg] against time with the ground's equivalent slope angles (Fig. 14).
@@ -42,6 +60,7 @@ def plot_pitch_roll(
     (e.g. without control) dotted.
     """
     plt = _pyplot()
+    labels = _labels(log, compare, labels)
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     t = log.time
     for ax, key, name in ((axes[0], "pitch", "pitch"), (axes[1], "roll", "roll")):
@@ -102,7 +121,7 @@ def plot_attitude(
     log: SimLog,
     path: str | Path,
     compare: SimLog | None = None,
-    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    labels: Sequence[str] | None = None,
     title: str | None = None,
 ) -> Path:
     """Pitch and roll [deg] against time with their targets p* (Fig. 10); ``compare`` adds a
@@ -111,6 +130,7 @@ def plot_attitude(
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     t = log.time
     target = np.asarray(log["p_target"])
+    labels = _labels(log, compare, labels)
     for ax, key, col in ((axes[0], "pitch", 1), (axes[1], "roll", 0)):
         ax.plot(t, np.degrees(target[:, col]), "k-", lw=1.0, label=f"target {key}")
         ax.plot(t, np.degrees(log[key]), "C0-", lw=1.4, label=f"{key}, {labels[0]}")
@@ -127,14 +147,17 @@ def plot_normal_forces(
     log: SimLog,
     path: str | Path,
     compare: SimLog | None = None,
-    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    labels: Sequence[str] | None = None,
     title: str | None = None,
 ) -> Path:
     """Normal force f_n [N] of every wheel against time (Fig. 11); with ``compare``, two panels
     (``compare`` first, as the paper shows the rigid posture above the controlled one)."""
     plt = _pyplot()
+    labels = _labels(log, compare, labels)
     runs = [(compare, labels[1]), (log, labels[0])] if compare is not None else [(log, labels[0])]
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.8 * len(runs) + 0.6), sharex=True)
+    fig, axes = plt.subplots(
+        len(runs), 1, figsize=(8, 2.8 * len(runs) + 0.6), sharex=True, sharey=True
+    )
     axes = np.atleast_1d(axes)
     for ax, (run, label) in zip(axes, runs, strict=True):
         legs = run.meta.get("leg_names", [])
@@ -153,11 +176,12 @@ def plot_margin(
     log: SimLog,
     path: str | Path,
     compare: SimLog | None = None,
-    labels: Sequence[str] = ("posture control", "rigid nominal posture"),
+    labels: Sequence[str] | None = None,
     title: str | None = None,
 ) -> Path:
     """The stability margin m_s [rad] (Eq. 10) against time (Fig. 12), ``compare`` dotted."""
     plt = _pyplot()
+    labels = _labels(log, compare, labels)
     fig, ax = plt.subplots(1, 1, figsize=(8, 3.4))
     ax.plot(log.time, log["margin"], "C2-", lw=1.5, label=labels[0])
     if compare is not None:
