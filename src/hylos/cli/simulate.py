@@ -95,15 +95,39 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
         "--video",
         action="store_true",
         help="MuJoCo engine: render an MP4 headless to OUT/video.mp4 (size and rate from "
-        "[mujoco.video], default 320x240 at 25 fps)",
+        "[mujoco.video], default 640x480 at 25 fps, tracking camera, overlay of time, "
+        "pitch, roll and m_s)",
     )
     p.add_argument(
         "--viewer",
         action="store_true",
         help="MuJoCo engine: watch the run in MuJoCo's interactive viewer (needs a display)",
     )
+    p.add_argument(
+        "--rerun",
+        metavar="FILE.rrd",
+        type=rrd_file,
+        default=None,
+        help="also write the run as a Rerun recording (platform pose, wheel contacts and "
+        "forces, attitude, loads, m_s, commands; open it with `rerun FILE.rrd`; needs "
+        "pip install 'hylos[rerun]')",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run_simulate)
+
+
+def rrd_file(text: str) -> str:
+    """A Rerun recording path: ends in .rrd, is not a folder, its folder exists."""
+    path = Path(text)
+    if path.suffix != ".rrd":
+        raise argparse.ArgumentTypeError(f"{text!r}: a Rerun recording name ends in .rrd")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder; give a file name ending in .rrd")
+    if not path.resolve().parent.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: its folder {str(path.parent)!r} does not exist; create it first"
+        )
+    return text
 
 
 def _viewer_progress(viewer, sim, inner: Callable[[float, float], None] | None):
@@ -161,6 +185,10 @@ def run_simulate(args: argparse.Namespace) -> int:
             )
     if "parquet" in sc.formats:
         _require_pyarrow()
+    if getattr(args, "rerun", None):
+        from hylos.rerun_export import require_rerun
+
+        require_rerun()  # refused before the run
     check_output_dir(args.out)
     prepared = _prepare(sc)  # vehicle, terrain, controller: refused before --out is created
     figures = FIGURES if sc.figure and not args.no_figure else ()
@@ -262,6 +290,11 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
     from hylos.sim.summary import summarize
 
     paths = log.save(out, sc.formats)
+    if getattr(args, "rerun", None):
+        from hylos.rerun_export import write_recording
+
+        with atomic_path(args.rerun) as tmp:
+            write_recording(log, tmp)
     summary = summarize(log, wall_time=wall)
     summary.update(run_outcome(log))
     summary["scenario_file"] = sc.source
@@ -275,6 +308,8 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
         for fn, name in figures:
             plot = getattr(timeseries_figures, fn)
             summary["outputs"].append(str(plot(log, out / name, title=title)))
+    if getattr(args, "rerun", None):
+        summary["outputs"].append(str(args.rerun))
     summary["outputs"].append(str(out / "summary.json"))
     write_json(out / "summary.json", summary)  # strict JSON: non-finite numbers as null
     return summary

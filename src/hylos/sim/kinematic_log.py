@@ -81,6 +81,7 @@ class KinematicLog:
         T = data["time"].shape[1]
         # posture vector (Eq. 15) and the attitude on the contacts' least-squares plane
         r, point = data.pop("_r"), data.pop("_point")
+        data["contact_point"] = point  # (B, T, n, 3) world [m], as MuJoCo's log has it
         errors = self._normal_error_results(data, point, B)
         data["p"] = posture_from_contacts(data["roll"], data["pitch"], _Radii(r))
         n_g = _plane_normal(point.reshape((B * T,) + point.shape[2:]))
@@ -105,7 +106,11 @@ class KinematicLog:
         wall = _time.perf_counter() - wall0
         legs = tuple(v.leg_names)
         joints = tuple(name for leg in v.joint_names for name in leg)
-        labels = {**standard_labels(v), "twist_rate": (legs,)}
+        labels = {
+            **standard_labels(v),
+            "twist_rate": (legs,),
+            "contact_point": (legs, ("x", "y", "z")),
+        }
         base_meta = {
             "engine": self.engine,
             "vehicle": v.name,

@@ -13,6 +13,7 @@ from hylos.errors import InvalidParameterError, SimulationError
 from hylos.model.vehicle import INERT, POSTURE, STEERING, WHEEL, Vehicle
 from hylos.sim.mujoco.actuators import ActuatorChoice, choose_actuators
 from hylos.sim.mujoco.config import FaultConfig
+from hylos.sim.mujoco.scenery import add_scenery, set_clip_planes
 from hylos.sim.mujoco.settings import (
     ActuatorSettings,
     ContactSettings,
@@ -176,6 +177,7 @@ def build_simulation_model(
     _ground_only_collisions(spec, _root_body_name(spec, platform_body))
     friction = float(vehicle.friction)
     add_terrain(spec, terrain, friction=friction)
+    add_scenery(spec)  # sky, checker ground, sun (pictures only, hylos.sim.mujoco.scenery)
     names = vehicle.joint_names
     roles = vehicle.joint_roles
     joints = {j.name for j in spec.joints}
@@ -286,6 +288,7 @@ def build_simulation_model(
         model = spec.compile()
     except ValueError as exc:
         raise SimulationError(f"MuJoCo could not compile the simulation model: {exc}") from None
+    set_clip_planes(model)  # near / far clip in metres, not in units of the terrain's extent
 
     def jid(name: str) -> int:
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)

@@ -30,6 +30,7 @@ from hylos.sim.ground_contact import INVALID, GroundContactMonitor
 from hylos.sim.mujoco.controllers import RigidController
 from hylos.sim.mujoco.engine import _CAPACITY
 from hylos.sim.mujoco.model_build import friction_statement
+from hylos.sim.mujoco.overlay import draw_overlay, overlay_text
 from hylos.sim.mujoco.result import SimResult, attitude_from_up
 from hylos.sim.mujoco.video import VideoConfig, open_video
 
@@ -117,6 +118,7 @@ class RunLoop:
         self.renderer = None
         self.frame_steps: list[int] = []
         self.fi = 0  # next video frame
+        self.overlay = False
         self.frames_written = 0
 
     def _allocate_log(self) -> None:
@@ -137,7 +139,8 @@ class RunLoop:
         self.wall0 = time.perf_counter()
         self.settle()
         if video is not None:
-            self.renderer, self.writer, self.cam = open_video(self.m, video)
+            self.renderer, self.writer, self.cam = open_video(self.m, video, self.pb)
+            self.overlay = video.overlay
             frame_times = np.arange(0.0, self.cfg.duration + 1e-9, 1.0 / video.fps)
             self.frame_steps = list(np.round(frame_times / self.dt).astype(int))
         if self.chunked:
@@ -226,10 +229,24 @@ class RunLoop:
         return False
 
     def video_frame(self) -> None:
-        """Render and write one video frame, the camera on the platform."""
-        self.cam.lookat[:] = self.d.xpos[self.pb]
+        """Render and write one video frame (the camera tracks the platform), with the time,
+        pitch, roll and true m_s (Eq. 10) drawn on it."""
         self.renderer.update_scene(self.d, camera=self.cam)
-        self.writer.append_data(self.renderer.render())
+        frame = self.renderer.render()
+        if self.overlay:
+            r_ = self.d.xmat[self.pb].tolist()
+            g_ = self.m.opt.gravity.tolist()
+            u0 = -(r_[0] * g_[0] + r_[3] * g_[1] + r_[6] * g_[2])  # up = -R^T g
+            u1 = -(r_[1] * g_[0] + r_[4] * g_[1] + r_[7] * g_[2])
+            u2 = -(r_[2] * g_[0] + r_[5] * g_[1] + r_[8] * g_[2])
+            text = overlay_text(
+                self.step * self.dt,
+                math.atan2(-u0, math.hypot(u1, u2)),
+                math.atan2(u1, u2),
+                self.sim.true_margin(),
+            )
+            frame = draw_overlay(frame, text)
+        self.writer.append_data(frame)
         self.frames_written += 1
         self.fi += 1
 

@@ -55,7 +55,8 @@ All keys are optional (defaults in brackets)::
     ground_contact_hold = 0.5 # [s] fewer than min_wheels_on_ground wheels loaded that long
     min_wheels_on_ground = 3  # (while not tipped over): the run stops and is marked invalid
     [mujoco.video]
-    width = 320  height = 240  fps = 25.0  distance = 1.8  azimuth = 135.0  elevation = -25.0
+    width = 640  height = 480  fps = 25.0  distance = 1.8  azimuth = 135.0  elevation = -25.0
+    overlay = true            # time, pitch, roll and m_s drawn on each frame
 """
 
 from __future__ import annotations
@@ -106,12 +107,13 @@ _SAFETY = {
     "min_wheels_on_ground": 3,
 }
 _VIDEO = {
-    "width": 320,
-    "height": 240,
+    "width": 640,
+    "height": 480,
     "fps": 25.0,
     "distance": 1.8,
     "azimuth": 135.0,
     "elevation": -25.0,
+    "overlay": True,
 }
 _SUBTABLES = {"faults": _FAULTS, "safety": _SAFETY, "video": _VIDEO}
 
@@ -302,6 +304,8 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
     v["distance"] = _num(source, "video.distance", v["distance"], lo=0.0, strict=True, hi=1e3)
     v["azimuth"] = _num(source, "video.azimuth", v["azimuth"])
     v["elevation"] = _num(source, "video.elevation", v["elevation"])
+    if not isinstance(v["overlay"], bool):
+        raise _err(source, "video.overlay", f"{v['overlay']!r}: true or false")
     return out
 
 

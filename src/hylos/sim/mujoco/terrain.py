@@ -136,16 +136,19 @@ def mujoco_ground_height(
 ) -> np.ndarray:
     """Height of MuJoCo's collision surface below each (x, y) by a vertical ray cast [m].
 
-    Only static world geoms (group of the terrain) are hit; robot bodies are excluded by
+    Only static world geoms of groups 0 and 1 are hit (the terrain; not the visual-only
+    floor of :mod:`hylos.sim.mujoco.scenery`, group 2); robot bodies are excluded by
     casting from above with ``bodyexclude`` = -1 and ``flg_static`` = 1 (so a robot standing
     there must be out of the way, or use a model without it). NaN where nothing is hit.
     """
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     out = np.full(len(xy), np.nan)
     geomid = np.zeros(1, dtype=np.int32)
+    groups = np.array([1, 1, 0, 1, 1, 1], dtype=np.uint8)
     down = np.array([0.0, 0.0, -1.0])
     for k, (x, y) in enumerate(xy):
-        dist = mujoco.mj_ray(model, data, np.array([x, y, z_from]), down, None, 1, -1, geomid, None)
+        origin = np.array([x, y, z_from])
+        dist = mujoco.mj_ray(model, data, origin, down, groups, 1, -1, geomid, None)
         if dist >= 0:
             out[k] = z_from - dist
     return out

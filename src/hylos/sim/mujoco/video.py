@@ -1,4 +1,9 @@
-"""Headless video of a MuJoCo run: the frame settings and the off-screen renderer + MP4 writer."""
+"""Headless video of a MuJoCo run: the frame settings and the off-screen renderer + MP4 writer.
+
+Frames are 640 x 480 by default, seen by a camera that tracks the platform
+(:func:`tracking_camera`), over the sky and checker ground of :mod:`hylos.sim.mujoco.scenery`,
+with the time, pitch, roll and m_s drawn on each (:mod:`hylos.sim.mujoco.overlay`).
+"""
 
 from __future__ import annotations
 
@@ -14,15 +19,31 @@ from hylos.errors import InvalidParameterError
 
 @dataclass(frozen=True)
 class VideoConfig:
-    """Headless MP4 output: ``path``, frame size [px], frames per second, camera distance [m]."""
+    """Headless MP4 output: ``path``, frame size [px], frames per second, camera distance [m],
+    azimuth and elevation [deg], ``overlay`` (time, pitch, roll, m_s on each frame)."""
 
     path: str | Path
-    width: int = 320
-    height: int = 240
+    width: int = 640
+    height: int = 480
     fps: float = 25.0
     distance: float = 1.8
     azimuth: float = 135.0
     elevation: float = -25.0
+    overlay: bool = True
+
+
+def tracking_camera(
+    body: int, distance: float, azimuth: float, elevation: float
+) -> mujoco.MjvCamera:
+    """A camera that follows ``body`` (MuJoCo's tracking camera: it keeps its distance and
+    angles [m, deg] and moves with the body, smoothed)."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = int(body)
+    cam.distance = distance
+    cam.azimuth = azimuth
+    cam.elevation = elevation
+    return cam
 
 
 def ensure_headless_gl() -> None:
@@ -37,7 +58,9 @@ def ensure_headless_gl() -> None:
         gl_context.GLContext = GLContext
 
 
-def open_video(model: mujoco.MjModel, video: VideoConfig):
+def open_video(model: mujoco.MjModel, video: VideoConfig, track_body: int = -1):
+    """(renderer, MP4 writer, camera) for ``video``; the camera tracks ``track_body`` (a free
+    camera when -1)."""
     import imageio.v2 as iio
 
     for label in ("width", "height"):
@@ -60,9 +83,10 @@ def open_video(model: mujoco.MjModel, video: VideoConfig):
         macro_block_size=1,
         ffmpeg_log_level="error",
     )
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance = video.distance
-    cam.azimuth = video.azimuth
-    cam.elevation = video.elevation
+    if track_body >= 0:
+        cam = tracking_camera(track_body, video.distance, video.azimuth, video.elevation)
+    else:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.distance, cam.azimuth, cam.elevation = video.distance, video.azimuth, video.elevation
     return renderer, writer, cam

@@ -13,8 +13,8 @@ def render_still(
     path: str | Path,
     *,
     at_time: float | None = None,
-    width: int = 480,
-    height: int = 320,
+    width: int = 640,
+    height: int = 480,
     distance: float = 2.0,
     azimuth: float = 150.0,
     elevation: float = -22.0,
@@ -25,7 +25,7 @@ def render_still(
     import mujoco
 
     from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation
-    from hylos.sim.mujoco.video import ensure_headless_gl
+    from hylos.sim.mujoco.video import ensure_headless_gl, tracking_camera
 
     if at_time is not None:
         sc = sc.with_overrides(duration=float(at_time))
@@ -37,10 +37,7 @@ def render_still(
     m.vis.global_.offheight = max(m.vis.global_.offheight, height)
     renderer = mujoco.Renderer(m, height, width)
     try:
-        cam = mujoco.MjvCamera()
-        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
-        cam.lookat[:] = sim.data.xpos[sim.map.platform_body]
+        cam = tracking_camera(sim.map.platform_body, distance, azimuth, elevation)
         renderer.update_scene(sim.data, camera=cam)
         img = renderer.render()
     finally:
@@ -62,8 +59,9 @@ def display_available() -> bool:
 
 
 def open_viewer(sim):
-    """An interactive passive ``mujoco.viewer`` on the simulation; a clear HylosError when no
-    display is available (never a traceback)."""
+    """An interactive passive ``mujoco.viewer`` on the simulation, its camera tracking the
+    platform (:func:`track_platform`); a clear HylosError when no display is available (never
+    a traceback)."""
     if not display_available():
         raise HylosError(
             "--viewer needs a display, and none is available (DISPLAY and WAYLAND_DISPLAY are "
@@ -72,9 +70,25 @@ def open_viewer(sim):
     try:
         import mujoco.viewer
 
-        return mujoco.viewer.launch_passive(sim.model, sim.data)
+        handle = mujoco.viewer.launch_passive(sim.model, sim.data)
     except Exception as exc:  # GLFW/display failures come in many types
         raise HylosError(
             f"--viewer could not open a window ({type(exc).__name__}: {exc}); use --video "
             "to render an MP4 headless"
         ) from None
+    track_platform(handle, sim.map.platform_body)
+    return handle
+
+
+def track_platform(
+    handle, body: int, distance: float = 1.8, azimuth: float = 135.0, elevation: float = -25.0
+) -> None:
+    """Point the viewer's camera at ``body`` and make it follow it (MuJoCo's tracking camera,
+    as the video's); the user can still rotate and zoom it."""
+    import mujoco
+
+    with handle.lock():
+        cam = handle.cam
+        cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        cam.trackbodyid = int(body)
+        cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
