@@ -75,7 +75,10 @@ nav:
   - Campaigns: campaigns.md
   - Command line: cli.md
   - Output files and errors: outputs.md
-  - Reproducing the paper: reproduction.md
+  - Reproducing the paper:
+      - What it runs: reproduction.md
+      - The report and its verdicts: report.md
+  - Video, viewer, Rerun: video.md
   - Tutorials:
       - Analyze a slope: tutorials/analyze_a_slope.py
       - Bring your own URDF: tutorials/own_urdf.py
