@@ -10,8 +10,10 @@ nodes at 5 cm, 2 cm RMS: rougher grids pitch the small quadruped over in the kin
 x controller (rigid posture; sub-optimal posture control with load balancing). One run of
 each, 0.01 s step, controller at 10 Hz, criteria logged at 20 Hz (included), warm (compiled
 kernels loaded before timing): real-time factor (simulated s per wall s) and cost per
-wheel-step (wall time / (steps x wheels)) of the compiled path (hylos.sim.kinematic_jit) and
-of the NumPy reference loop (``sim._compiled = None``), in the same process, and their ratio.
+wheel-step (wall time / (steps x wheels)) of the compiled path (hylos.sim.kinematic_jit and
+the controller's compiled kernels, hylos.control.jit / jit_tree) and of the NumPy reference
+(``sim._compiled = None``, ``PostureController(fast=False)``), in the same process, and their
+ratio.
 The NumPy runs are shorter (their cost per step is what is compared).
 """
 
@@ -69,7 +71,8 @@ def timed_run(sim: KinematicSimulator, duration: float) -> float:
 
 def row(label, terrain_label, mode, v, ter, duration, ref_duration) -> dict:
     def simulator(compiled: bool) -> KinematicSimulator:
-        sim = KinematicSimulator(v, ter, PostureController(v, mode=mode))
+        # the reference: the NumPy step loop and the controller's reference functions
+        sim = KinematicSimulator(v, ter, PostureController(v, mode=mode, fast=compiled))
         if not compiled:
             sim._compiled = None
         return sim

@@ -166,8 +166,9 @@ class KinematicLog:
                 chain = v.chain(q.reshape((B * T,) + q.shape[2:]))
                 used = average_plane_normal(chain, v.wheel_radius).reshape(B, T, 1, 3)
             on = np.asarray(data["in_contact"], dtype=bool)
-            for t in range(T):
-                meters.add(np.broadcast_to(used[:, t], truth[:, t].shape), truth[:, t], on[:, t])
+            used = np.broadcast_to(used, truth.shape)
+            for b, meter in enumerate(meters.meters):  # all samples of a run at once
+                meter.add(used[b], truth[b], on[b])
         return [m.result() for m in meters.meters]
 
 
