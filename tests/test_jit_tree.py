@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hylos.control.inverse_velocity import COND_MAX, STEERING_TOL, posture_inverse_velocity
-from hylos.control.jit_tree import TreeInverseVelocity
+from hylos.control.tree_solver import TreeInverseVelocity
 from hylos.model.registry import get_vehicle
 from hylos.model.vehicle import POSTURE
 

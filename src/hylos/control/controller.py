@@ -233,7 +233,7 @@ class PostureController:
         self._steer = v.role_mask(STEERING)
         self._wheel = v.role_mask(WHEEL)
         self._last_steering: np.ndarray | None = None
-        from hylos.control.jit_tree import TreeInverseVelocity
+        from hylos.control.tree_solver import TreeInverseVelocity
 
         # any vehicle whose legs are a tree of hinges and slides: the compiled inverse velocity
         self._tree = TreeInverseVelocity.for_vehicle(v)
