@@ -247,3 +247,40 @@ def test_bad_normal_rate_is_named():
             VEHICLE, VEHICLE.q_nominal, np.zeros(7), [0.1, 0, 0], 0, 0, n,
             normal_rate=[0.0, np.nan, 0.0, 0.0],
         )  # fmt: skip
+
+
+def test_steering_compensation_keeps_a_caster_wheels_contact_and_wheelbase():
+    # quad_steer (examples/vehicles): the steering axis is tilted 0.6 rad and offset from the
+    # wheel, so turning it alone moves the wheel (it lifted wheels in the kinematic engine)
+    from pathlib import Path
+
+    from hylos.control.inverse_velocity import reduced_matrices
+    from hylos.control.leg_corrections import steering_compensation
+    from hylos.model.registry import get_vehicle
+    from hylos.model.vehicle import STEERING
+
+    zoo = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
+    v = get_vehicle(zoo / "quad_steer.xml")
+    steer = v.role_mask(STEERING)
+    q = v.q_nominal.copy()
+    up = np.tile([0.0, 0.0, 1.0], (v.n_legs, 1))
+    chain = v.chain(q)
+    contact = platform_contacts(chain, v.wheel_radius, up)
+    J_star = reduced_matrices(v, chain, contact)[0]
+    rate = np.array([0.5, -0.3, 0.2, 0.4])  # steering rates [rad/s]
+    dq = steering_compensation(chain, contact, J_star, steer, rate)
+    assert np.all(dq[steer] == 0.0)
+    h = 1e-6
+
+    def moved(extra):
+        qq = q + h * (np.where(steer, rate[:, None], 0.0) + extra)
+        moved_chain = v.chain(qq)
+        c = platform_contacts(moved_chain, v.wheel_radius, up)
+        dx = moved_chain.wheel_center[:, 0] - chain.wheel_center[:, 0]
+        return (c.r[:, 2] - contact.r[:, 2]) / h, dx / h
+
+    dz0, dx0 = moved(0.0)
+    assert np.max(np.abs(dz0)) > 1e-3 or np.max(np.abs(dx0)) > 1e-3  # steering alone moves it
+    dz, dx = moved(dq)
+    np.testing.assert_allclose(dz, 0.0, atol=1e-5)  # contact height (n row) kept
+    np.testing.assert_allclose(dx, 0.0, atol=1e-5)  # wheelbase (x row) kept

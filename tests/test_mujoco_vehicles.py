@@ -266,6 +266,12 @@ def test_zoo_scenarios_run_on_mujoco(name):
     if sc.controller != "none":
         rigid = run(sc.with_overrides(controller="none"))
         assert np.min(log["margin"]) >= np.min(rigid["margin"]) - 0.01
+        # the guard's count reaches the summary (was None on this engine)
+        from hylos.sim.summary import summarize
+
+        summary = summarize(log)
+        assert isinstance(summary["guarded_ticks"], int) and summary["guarded_ticks"] >= 0
+        assert (summary["guard_reason"] is None) == (summary["guarded_ticks"] == 0)
 
 
 def test_zoo_passive_joints_are_free_and_no_posture_joints_means_rigid_only():
@@ -280,13 +286,12 @@ def test_zoo_passive_joints_are_free_and_no_posture_joints_means_rigid_only():
         ENGINES["mujoco"](sc.with_overrides(controller="suboptimal"))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the sub-optimal target (level body, Eq. 28) lowers the quadruped's margin on a 15 deg "
-    "side slope (rigid 0.29 rad, controlled 0.11 rad on MuJoCo): the controller's never-worse "
-    "guard of issue 11 item 4; remove this marker when it lands",
-)
 def test_controlled_quadruped_is_not_worse_than_rigid_on_a_side_slope(quadruped):
     rigid, _, _ = _rest(quadruped, math.radians(15), SIDE, "none", duration=2.0)
     ctrl, _, _ = _rest(quadruped, math.radians(15), SIDE, "suboptimal", duration=2.0)
+    # was 0.11 rad against rigid's 0.29: the track hold ignored the lateral rate of the
+    # minimum-norm leg rates, the uphill wheels drifted outwards and the downhill knees
+    # straightened to their limit
     assert ctrl.margin.min() >= rigid.margin.min() - 0.01
+    assert ctrl.margin[-1] > rigid.margin[-1]  # the sub-optimal posture's larger margin
+    assert abs(ctrl.roll[-1]) < abs(rigid.roll[-1])  # it levels the platform

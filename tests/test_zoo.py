@@ -218,19 +218,10 @@ def test_rigid_kinematic_run(name) -> None:
     assert t[-1] == pytest.approx(1.0)
     assert np.all(np.isfinite(log.channels["position"]))
     assert np.all(log.channels["margin"] > 0)
-    if name == "quad_steer.xml":
-        return  # see test_quad_steer_rigid_run_drives_forward
     moved = log.channels["position"][-1] - log.channels["position"][0]
     assert 0.05 < float(np.hypot(moved[0], moved[1])) < 0.15  # 0.1 m/s for 1 s
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known controller issue (issue 11): with three posture joints and steering the "
-    "kinematic engine's generic steering law drives the steering to its +-1 rad limits; the "
-    "same legs without abduction (a square J*_i) drive straight, so the min-norm posture rates "
-    "of the under-determined leg solve (used in v' of Eq. 19 even in rigid mode) are suspect",
-)
 def test_quad_steer_rigid_run_drives_forward() -> None:
     from hylos.sim.scenario import load_scenario, run_kinematic
 
@@ -239,6 +230,71 @@ def test_quad_steer_rigid_run_drives_forward() -> None:
     moved = log.channels["position"][-1] - log.channels["position"][0]
     assert 0.05 < float(np.hypot(moved[0], moved[1])) < 0.15
     assert np.all(np.abs(log.channels["steering_cmd"]) < 0.5)
+
+
+def _rigid_run_of_a_variant(tmp_path: Path, edit) -> dict:
+    """quad_steer edited by ``edit`` (a text replacement), rigid, 1 s on the kinematic engine."""
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    xml = (ZOO / "quad_steer.xml").read_text()
+    changed = edit(xml)
+    assert changed != xml  # the edit applied
+    (tmp_path / "variant.xml").write_text(changed)
+    toml = (ZOO / "quad_steer.toml").read_text().replace('"quad_steer.xml"', '"variant.xml"')
+    (tmp_path / "variant.toml").write_text(toml)
+    sc = load_scenario(tmp_path / "variant.toml")
+    return run_kinematic(sc.with_overrides(controller="none", duration=1.0)).channels
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        # wider abduction offset, a steering axis tilted less (0.3 rad instead of 0.6)
+        lambda x: (
+            x.replace('pos="0 0.06 0"', 'pos="0 0.09 0"')
+            .replace('pos="0 -0.06 0"', 'pos="0 -0.09 0"')
+            .replace('euler="0 0.6 0"', 'euler="0 0.3 0"')
+        ),
+        # abduction about a tilted axis (a hip that also turns the leg in yaw)
+        lambda x: x.replace('axis="1 0 0"', 'axis="1 0 0.3"'),
+    ],
+    ids=["wide-abduction", "tilted-abduction"],
+)
+def test_redundant_steered_legs_drive_straight_when_rigid(tmp_path: Path, edit) -> None:
+    # the minimum-norm posture rates of an under-determined leg (abduction + flexion + knee +
+    # wheel, three rows in Eq. 21) used to enter v' of Eq. (19) and turn the steering to +-1 rad
+    ch = _rigid_run_of_a_variant(tmp_path, edit)
+    moved = ch["position"][-1] - ch["position"][0]
+    assert 0.05 < float(np.hypot(moved[0], moved[1])) < 0.15
+    assert np.all(np.abs(ch["steering_cmd"]) < 0.05)
+    assert np.all(ch["margin"] > 0)
+
+
+def test_controlled_rover_is_not_worse_than_rigid_on_a_side_slope_kinematic() -> None:
+    """rover6 (hip hinge + lift slide legs, steered end wheels) across its 12 deg side slope."""
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    sc = load_scenario(ZOO / "rover6.toml")
+    assert abs(math.degrees(sc.heading) - 90.0) < 1e-9 and sc.controller == "suboptimal"
+    rigid = run_kinematic(sc.with_overrides(controller="none", duration=4.0)).channels
+    ctrl = run_kinematic(sc.with_overrides(duration=4.0)).channels
+    assert np.min(ctrl["margin"]) >= np.min(rigid["margin"]) - 0.01
+
+
+def test_controlled_quad_steer_is_not_worse_than_rigid_on_a_side_slope() -> None:
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    # abduction + flexion + knee + a tilted, offset steering axis + wheel; it used to fall to
+    # m_s 0.05-0.09 rad at ~1.3 s (rigid 0.30): the steering, turned by the levelling's lateral
+    # contact motion, moved the wheels itself and lifted one (inverse_velocity's
+    # steering_compensation now takes that motion out with the posture joints)
+    sc = load_scenario(ZOO / "quad_steer.toml")
+    assert sc.controller == "suboptimal" and abs(math.degrees(sc.heading) - 90.0) < 1e-9
+    rigid = run_kinematic(sc.with_overrides(controller="none", duration=3.0)).channels
+    ctrl = run_kinematic(sc.with_overrides(duration=3.0)).channels
+    assert np.min(ctrl["margin"]) >= np.min(rigid["margin"]) - 0.01
+    assert ctrl["margin"][-1] > rigid["margin"][-1]  # it levels: the level body's margin
+    assert np.all(ctrl["in_contact"])  # no wheel lifted
 
 
 def test_units_of_slides_in_limit_messages() -> None:

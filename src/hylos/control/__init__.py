@@ -4,7 +4,8 @@ Modules: ``controller`` (the tick, Eq. 24), ``tick_io`` (readings, target input,
 ``targets`` (sub-optimal Eq. 28 and fixed), ``optimal_target`` (on-line Eq. 12), ``guard``
 (never worse than the rigid posture), ``ground_plane`` (average contact plane), ``actuator_limits``
 (speed scale, joint stops), ``compiled_step`` (the compiled Hylos tick), ``inverse_velocity``
-(Eq. 18-23), ``load_balance`` (twist extension), ``fast`` / ``jit`` (fused and compiled math).
+(Eq. 18-23), ``leg_corrections`` (lateral row, steering compensation), ``load_balance`` (twist
+extension), ``jit`` / ``jit_tree`` (compiled math).
 """
 
 from hylos.control.controller import NORMAL_ESTIMATORS, PostureController

@@ -44,7 +44,7 @@ All arrays may carry leading batch axes (several runs in lockstep).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -59,9 +59,11 @@ from hylos.control.inverse_velocity import (
     STEERING_TOL,
     ZG_MODELS,
     InverseVelocity,
+    center_columns,
     platform_contacts,
     posture_inverse_velocity,
 )
+from hylos.control.leg_corrections import lateral_hold, steering_compensation
 from hylos.control.load_balance import (
     DEFAULT_INTEGRAL_LIMIT,
     DEFAULT_LIFT_FRACTION,
@@ -253,31 +255,27 @@ class PostureController:
         lateral = _lateral_freedom(v, self._posture)
         self._lateral = lateral if lateral.any() else None
         self._y_ref = v.chain(v.q_nominal).wheel_center[:, 1]
+        # steered legs of a generic vehicle: compensate the steering's own wheel motion
+        # (Hylos: Section 4.2's approximation, as its compiled tick)
+        self._caster = bool(self._has.any()) and not isinstance(v, HylosClosedForm)
 
-    def _hold_track(self, inv, chain: ChainGeometry):
-        """Joint rates in the null space of J*_i (Eq. 21) that bring each wheel centre back to
-        its nominal lateral position y_i in the platform frame, at the wheelbase gain:
-        ``dq_i = N_i c_i (c_i^T N_i c_i)^-1 (-K_x (y_i - y_i,nominal))``, ``N_i = I - J*^+ J*``,
-        ``c_i = d y_i / d q_i``. Eq. (22) leaves that freedom (rolling t, normal n and
-        wheelbase x rows only) to the minimum-norm solution, which lets a leg with hip
-        abduction drift sideways to its limit; the correction does not change the t, n, x
-        rates (to first order)."""
-        a, anchor = chain.joint_axis, chain.joint_anchor
-        lever = chain.wheel_center[..., :, None, :] - anchor
-        cy = np.where(chain.joint_is_slide, a[..., 1], np.cross(a, lever)[..., 1])
-        cy = np.where(self._posture, cy, 0.0)  # (..., n, k)
-        J = inv.J_star  # (..., n, 3, k)
-        proj = np.eye(J.shape[-1]) - np.linalg.pinv(J) @ J
-        nc = np.einsum("...ij,...j->...i", proj, cy)
+    def _lateral_rate(self, chain: ChainGeometry) -> np.ndarray | None:
+        """The lateral wheel-centre rates ydot_i [m/s] asked of legs that move their wheel
+        sideways (:func:`~hylos.control.leg_corrections.lateral_hold`), or None (no such leg).
+
+        Posture control: back to the nominal track at the wheelbase gain,
+        ``ydot_i = -K_x (y_i - y_i,nominal)`` (platform frame; Eq. 22 leaves y_i free, and the
+        minimum-norm rates let a leg with hip abduction drift sideways to its limit). Rigid
+        mode: 0 (the legs are locked, so the steering of Eq. 19 must not see the minimum-norm
+        posture rates either).
+        """
+        if self._lateral is None:
+            return None
+        y = chain.wheel_center[..., 1]
+        if self.mode != "posture":
+            return np.zeros(y.shape)
         gain = float(np.mean(self.K[X_FIRST:]))
-        err = chain.wheel_center[..., 1] - self._y_ref
-        den = np.sum(cy * nc, axis=-1)
-        ok = self._lateral & (den > 1e-9)
-        rate = np.where(ok, -gain * err / np.where(ok, den, 1.0), 0.0)
-        dq = np.where(self._posture | self._wheel, nc * rate[..., None], 0.0)
-        from dataclasses import replace
-
-        return replace(inv, qdot=inv.qdot + dq)
+        return np.where(self._lateral, -gain * (y - self._y_ref), 0.0)
 
     def _jit_key(self) -> tuple:
         """What decides whether the compiled tick applies (checked every tick)."""
@@ -464,14 +462,23 @@ class PostureController:
             s_twist, imbalance = self._twist(contact.r, forces, bad)
         else:
             s_twist, imbalance = None, np.zeros(batch)
+        lateral_rate = self._lateral_rate(chain)
         inv = None
-        if tree is not None and self.steering in ("auto", "generic"):
+        # the compiled solve has no lateral row; without steering joints the row added after
+        # the solve is the reference's (no v' of Eq. 19 to feed), with steering it is not
+        compiled = lateral_rate is None or not self._has.any()
+        if compiled and tree is not None and self.steering in ("auto", "generic"):
             # the compiled inverse velocity (hylos.control.jit_tree); None: the reference decides
             inv = tree.solve(
                 q_check, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
                 zg_model=self.zg_model, singular=self.singular, cond_max=COND_MAX,
                 iterations=self.iterations, tol=STEERING_TOL,
             )  # fmt: skip
+            if inv is not None and lateral_rate is not None:
+                qdot = lateral_hold(
+                    inv.qdot, inv.J_star, center_columns(chain), self._posture, lateral_rate
+                )
+                inv = replace(inv, qdot=qdot)
         if inv is None:
             inv = posture_inverse_velocity(
                 v,
@@ -486,9 +493,14 @@ class PostureController:
                 steering=self.steering,
                 iterations=self.iterations,
                 normal_rate=s_twist,
+                lateral_rate=lateral_rate,
             )
-        if self._lateral is not None and self.mode == "posture":
-            inv = self._hold_track(inv, chain)
+        steering = self._steering_command(q_check, inv)
+        if self._caster and self.mode == "posture":
+            # the legs take out the steering's own motion of the wheel (tilted/offset axis)
+            turn = (steering[0] - q_check[..., self._legs, self._slot]) / self.period
+            dq = steering_compensation(chain, contact, inv.J_star, self._steer, turn)
+            inv = replace(inv, qdot=inv.qdot + dq)
         return self._limit(
             reading.time,
             q_check,
@@ -500,6 +512,7 @@ class PostureController:
             normals,
             bad,
             imbalance if forces is not None else None,
+            steering,
         )
 
     def _compiled_step(self, reading: SensorReading, v_t) -> ControlCommand | None:
@@ -518,6 +531,18 @@ class PostureController:
             self.vehicle, self._posture, self._wheel, q, qdot, inv, scale, self.period
         )
 
+    def _steering_command(self, q: np.ndarray, inv: InverseVelocity):
+        """(steering angles (..., n), limited (..., n)): Eq. (23)'s angles clipped to the range
+        and to the steering speed times the period; the current angle on legs without one."""
+        v, legs, slot, has = self.vehicle, self._legs, self._slot, self._has
+        current = q[..., legs, slot]
+        want = inv.steering
+        rate = v.qdot_max[legs, slot] * self.period
+        cmd = np.clip(want, self._lo_s, self._hi_s)
+        cmd = np.clip(cmd, current - rate, current + rate)
+        limited = has & (np.abs(cmd - want) > 1e-12)
+        return np.where(has, cmd, current), limited
+
     def _limit(
         self,
         time: float,
@@ -530,6 +555,7 @@ class PostureController:
         normals: np.ndarray,
         bad: np.ndarray,
         imbalance: np.ndarray | None = None,
+        steering: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> ControlCommand:
         v = self.vehicle
         qdot = inv.qdot.copy()
@@ -554,14 +580,10 @@ class PostureController:
         limited = limited | (self._posture & (clipped != qdot))
         qdot = np.where(self._posture, clipped, qdot)
         # 3) steering: range and speed
-        legs, slot, has = self._legs, self._slot, self._has
-        current = q[..., legs, slot]
-        want = inv.steering
-        rate = v.qdot_max[legs, slot] * dt
-        cmd = np.clip(want, self._lo_s, self._hi_s)
-        cmd = np.clip(cmd, current - rate, current + rate)
-        steering_limited = has & (np.abs(cmd - want) > 1e-12)
-        cmd = np.where(has, cmd, current)
+        current = q[..., self._legs, self._slot]
+        if steering is None:
+            steering = self._steering_command(q, inv)
+        cmd, steering_limited = steering
         # hold on bad sensors: nothing moves
         held = np.asarray(bad)
         if np.any(held):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,6 +16,10 @@ from hylos.posture.vector import posture_from_contacts
 #: more than these to be replaced (m_s [rad], rho_max [-])
 GUARD_MARGIN_TOLERANCE = 1e-3
 GUARD_RHO_TOLERANCE = 1e-3
+#: tolerances on the *reached* posture (m_s [rad], rho_max [-]): it lags the target while the
+#: legs move, so the check is looser; worse than rigid by more than these reverts the run
+GUARD_REACHED_MARGIN_TOLERANCE = 0.01
+GUARD_REACHED_RHO_TOLERANCE = 0.01
 
 
 @dataclass
@@ -30,15 +34,26 @@ class GuardedTarget:
     :data:`GUARD_RHO_TOLERANCE`), or cannot be realised (outside the workspace), the rigid
     posture's p is returned instead; this is counted (``guarded_ticks`` of ``ticks``), the
     last reason kept in ``last_reason``, and said once per run by a ``RuntimeWarning``.
+
+    The posture actually *reached* is judged too: the measured configuration (steering at
+    nominal) placed on the same plane. A good target can still be followed along a bad path
+    (legs at their stops, a lateral drift); where the reached posture has a lower m_s or a
+    higher rho_max than the rigid one (beyond :data:`GUARD_REACHED_MARGIN_TOLERANCE`,
+    :data:`GUARD_REACHED_RHO_TOLERANCE`), that run goes back to the rigid posture for the rest
+    of the run (until :meth:`reset`; no switching back and forth), its reason kept in
+    ``reverted`` (run index of the batch -> reason) and counted like the others.
     """
 
     vehicle: Vehicle
     target: PostureTarget
     margin_tolerance: float = GUARD_MARGIN_TOLERANCE
     rho_tolerance: float = GUARD_RHO_TOLERANCE
+    reached_margin_tolerance: float = GUARD_REACHED_MARGIN_TOLERANCE
+    reached_rho_tolerance: float = GUARD_REACHED_RHO_TOLERANCE
     guarded_ticks: int = 0
     ticks: int = 0
     last_reason: str = ""
+    reverted: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -47,6 +62,7 @@ class GuardedTarget:
     def reset(self) -> None:
         self.guarded_ticks = self.ticks = 0
         self.last_reason = ""
+        self.reverted = {}
         if hasattr(self.target, "reset"):
             self.target.reset()
 
@@ -69,8 +85,25 @@ class GuardedTarget:
         p = posture_from_contacts(pose.roll, pose.pitch, contact)
         return p, self._criteria(v.q_nominal, pose, plane)
 
-    def _judge(self, p_star: np.ndarray, r: np.ndarray, pitch: float, roll: float):
-        """(p to use, reason or "") for one run."""
+    def _reached(self, q, plane) -> tuple[float, float] | None:
+        """(m_s, rho_max) of the measured configuration q (steering at nominal) on ``plane``,
+        or None where it cannot be placed there."""
+        from hylos.errors import HylosError
+        from hylos.model.vehicle import STEERING
+        from hylos.posture.placement import place_on_terrain
+
+        v = self.vehicle
+        q = np.where(v.role_mask(STEERING), v.q_nominal, np.asarray(q, dtype=float))
+        try:
+            pose = place_on_terrain(v, q, plane, (0.0, 0.0), 0.0)
+            return self._criteria(q, pose, plane)
+        except HylosError:
+            return None
+
+    def _judge(
+        self, p_star: np.ndarray, q: np.ndarray, r: np.ndarray, pitch: float, roll: float, run: int
+    ):
+        """(p to use, reason or "") for one run (index ``run`` of the batch)."""
         from hylos.errors import HylosError
         from hylos.geometry.rotations import platform_to_world
         from hylos.posture.inverse import posture_to_configuration
@@ -81,6 +114,19 @@ class GuardedTarget:
             p_rigid, (m_r, rho_r) = self._rigid(plane)
         except HylosError:
             return p_star, ""  # no rigid reference on this ground: nothing to compare with
+        if run in self.reverted:
+            return p_rigid, self.reverted[run]
+        reached = self._reached(q, plane)
+        if reached is not None:
+            m_a, rho_a = reached
+            why = ""
+            if m_a < m_r - self.reached_margin_tolerance:
+                why = f"reached posture m_s {m_a:.3f} rad < rigid {m_r:.3f} rad"
+            elif rho_a > rho_r + self.reached_rho_tolerance:
+                why = f"reached posture rho_max {rho_a:.3f} > rigid {rho_r:.3f}"
+            if why:
+                self.reverted[run] = f"{why}: back to the rigid posture for the rest of the run"
+                return p_rigid, self.reverted[run]
         try:
             sol = posture_to_configuration(
                 self.vehicle, p_star, plane, (0.0, 0.0), 0.0, check_limits=True
@@ -102,9 +148,10 @@ class GuardedTarget:
         batch = inp.p.shape[:-1]
         pitch = np.broadcast_to(np.asarray(inp.pitch, dtype=float), batch).reshape(-1)
         roll = np.broadcast_to(np.asarray(inp.roll, dtype=float), batch).reshape(-1)
+        q = np.asarray(inp.q, dtype=float).reshape((-1,) + self.vehicle.q_nominal.shape)
         for b in range(flat.shape[0]):
             self.ticks += 1
-            p_use, reason = self._judge(flat[b], r[b], float(pitch[b]), float(roll[b]))
+            p_use, reason = self._judge(flat[b], q[b], r[b], float(pitch[b]), float(roll[b]), b)
             if reason:
                 if self.guarded_ticks == 0:
                     import warnings

@@ -69,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hylos.control.leg_corrections import lateral_hold
 from hylos.errors import InvalidParameterError, SingularConfigurationError
 from hylos.geometry.rotations import euler_rate_matrix
 from hylos.kinetostatics.contact import ContactGeometry, contact_frames
@@ -392,6 +393,7 @@ def _solve(
     iterations: int,
     tol: float,
     normal_rate: np.ndarray | None = None,
+    lateral_rate: np.ndarray | None = None,
 ) -> InverseVelocity:
     _check_option(singular, SINGULAR_POLICIES, "singular policy")
     _check_option(steering, STEERING_METHODS, "steering method")
@@ -421,6 +423,8 @@ def _solve(
         qdot = np.einsum("...nkj,...nj->...nk", M, arg)
         if extra is not None:
             qdot = qdot + extra
+        if lateral_rate is not None:  # before v' (Eq. 19): the rates that will be commanded
+            qdot = lateral_hold(qdot, J_star, ccols, posture, lateral_rate)
         v, w = v_p[..., None, :3], v_p[..., None, 3:]
         v_prime = (
             v
@@ -560,6 +564,7 @@ def posture_inverse_velocity(
     iterations: int = 30,
     tol: float = STEERING_TOL,
     normal_rate: npt.ArrayLike | None = None,
+    lateral_rate: npt.ArrayLike | None = None,
 ) -> InverseVelocity:
     """Joint rates for a posture rate and trajectory inputs: Eq. (27) then Eq. (22) and (23).
 
@@ -576,6 +581,10 @@ def posture_inverse_velocity(
         controller's load balancing: s_i < 0 pushes wheel i into the ground, i.e. extends its
         leg; the platform twist is unchanged, so with the ``"exact"`` z_g model v_z also
         accounts for the mean height change it causes). None: pure rolling, Eq. (16).
+    lateral_rate : (..., n) optional lateral rate ydot_i [m/s] of each wheel centre in the
+        platform frame, for legs whose posture joints move it sideways (the controller's track
+        hold, 0 in rigid mode; :func:`hylos.control.leg_corrections.lateral_hold`). None: the
+        minimum-norm rates of Eq. (22).
     """
     _check_option(zg_model, ZG_MODELS, "z_g model")
     pdot = np.asarray(pdot, dtype=float)
@@ -597,6 +606,14 @@ def posture_inverse_velocity(
             raise InvalidParameterError(
                 f"normal_rate must be a finite (..., {vehicle.n_legs}) array [m/s]; got shape "
                 f"{normal_rate.shape}"
+            )
+
+    if lateral_rate is not None:
+        lateral_rate = np.asarray(lateral_rate, dtype=float)
+        if lateral_rate.shape[-1:] != (vehicle.n_legs,) or not np.all(np.isfinite(lateral_rate)):
+            raise InvalidParameterError(
+                f"lateral_rate must be a finite (..., {vehicle.n_legs}) array [m/s]; got shape "
+                f"{lateral_rate.shape}"
             )
 
     def twist_of(M, contact, chain, ccols, extra):
@@ -638,4 +655,5 @@ def posture_inverse_velocity(
         iterations=iterations,
         tol=tol,
         normal_rate=normal_rate,
+        lateral_rate=lateral_rate,
     )
