@@ -2,7 +2,9 @@
 
 Baseline in the same process: ``evaluate(..., forces="min-norm")`` of the same batch. The
 traction-optimal distribution loops over the batch calling Clarabel (a few cone programs per
-posture), so its cost is per posture, not amortised by the batch.
+posture), so its cost is per posture, not amortised by the batch. Second baseline: the same
+without the plane's known optimum (``parallel_normals_bound``: one cone program instead of the
+Dinkelbach steps and the last one), as before it existed.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 import numpy as np
 from _common import best_time, parse_out, table, write
 
+import hylos.kinetostatics.traction_optimal as traction_module
 from hylos.analysis import evaluate, slope_terrain
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.registry import get_vehicle
@@ -36,6 +39,12 @@ def main() -> None:
         args = (vehicle, q, pos, R, terrain)
         t_mn = best_time(lambda args=args: evaluate(*args), repeat=3)
         t_to = best_time(lambda args=args: evaluate(*args, forces="traction-optimal"), repeat=3)
+        bound = traction_module.parallel_normals_bound
+        traction_module.parallel_normals_bound = lambda Lt, w: None  # the iteration alone
+        try:
+            t_it = best_time(lambda args=args: evaluate(*args, forces="traction-optimal"), repeat=3)
+        finally:
+            traction_module.parallel_normals_bound = bound
         ev = evaluate(vehicle, q, pos, R, terrain, forces="traction-optimal")
         err = float(np.max(np.abs(np.max(ev.rho, axis=-1) - math.tan(math.radians(25.0)))))
         rows.append(
@@ -44,6 +53,8 @@ def main() -> None:
                 "n": n,
                 "min_norm_per_s": n / t_mn,
                 "traction_optimal_per_s": n / t_to,
+                "iteration_only_per_s": n / t_it,
+                "bound_speedup": t_it / t_to,
                 "ratio": t_mn / t_to,
                 "max_error_vs_tan": err,
             }
@@ -57,6 +68,8 @@ def main() -> None:
                 ("n", "postures", "d"),
                 ("min_norm_per_s", "min-norm / s", ",.0f"),
                 ("traction_optimal_per_s", "traction-opt / s", ",.0f"),
+                ("iteration_only_per_s", "no bound / s", ",.0f"),
+                ("bound_speedup", "x bound", ".2f"),
                 ("ratio", "speed / min-norm", ".4f"),
                 ("max_error_vs_tan", "|rho - tan| max", ".1e"),
             ],

@@ -311,3 +311,35 @@ def test_optimal_slope_map_reports_the_asked_margin_and_traction_optimal_rho(veh
     assert np.all(np.abs(m.rho_max_traction_optimal[solved] - tan[solved]) < 1e-4)
     assert np.all((m.margin[solved] > 0) == (plain.margin[solved] > 0))
     assert np.all(m.margin[solved] < 1.0)  # metres, not radians of the force-angle margin
+
+
+def test_plane_shortcut_equals_the_iteration(vehicles, monkeypatch):
+    """On a plane the known optimum (parallel normals: tan(eta)) is solved by one cone program
+    (0 Dinkelbach steps); the forces equal those of the full iteration."""
+    import hylos.kinetostatics.traction_optimal as module
+
+    vehicle = vehicles["quadruped"]
+    terrain = slope_terrain(math.radians(25.0))
+    n = 6
+    q = np.broadcast_to(vehicle.q_nominal, (n,) + vehicle.q_nominal.shape).copy()
+    pose = place_on_terrain(vehicle, q, terrain, np.zeros((n, 2)), np.linspace(0.0, 6.0, n))
+    args = (vehicle, q, pose.position, pose.rotation, terrain)
+    fast = evaluate(*args, forces="traction-optimal")
+    monkeypatch.setattr(module, "parallel_normals_bound", lambda Lt, w: None)
+    slow = evaluate(*args, forces="traction-optimal")
+    np.testing.assert_allclose(np.max(fast.rho, -1), math.tan(math.radians(25.0)), atol=1e-6)
+    np.testing.assert_allclose(np.max(fast.rho, -1), np.max(slow.rho, -1), atol=1e-6)
+    np.testing.assert_allclose(fast.forces, slow.forces, atol=1e-3 * vehicle.total_mass)
+
+
+def test_plane_bound_only_for_parallel_normals():
+    from hylos.kinetostatics.traction_optimal import parallel_normals_bound
+
+    n = np.array([math.sin(0.3), 0.0, math.cos(0.3)])
+    Lt = np.zeros((6, 12))
+    for i in range(4):
+        Lt[:3, 3 * i + 2] = n
+    w = np.array([0.0, 0.0, 100.0, 0.0, 0.0, 0.0])  # the weight's reaction, world up
+    assert parallel_normals_bound(Lt, w) == pytest.approx(math.tan(0.3), rel=1e-12)
+    Lt[:3, 5] = [0.0, 0.0, 1.0]  # one contact on another plane
+    assert parallel_normals_bound(Lt, w) is None

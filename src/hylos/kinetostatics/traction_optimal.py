@@ -26,6 +26,8 @@ A vehicle with passive joints adds their zero-torque rows ``P f = rhs`` (Eq. 9 w
 :func:`~hylos.kinetostatics.statics.passive_constraints`) to the equalities.
 
 Batches are solved one element after the other (a Python loop calling Clarabel; a few ms each).
+On a plane the optimum tan(eta) is a lower bound known in advance (:func:`parallel_normals_bound`):
+where the last program reaches it, it is the only one solved.
 """
 
 from __future__ import annotations
@@ -198,9 +200,47 @@ class _Problem:
         return None if x is None else x[:-1].reshape(self.n, 3)
 
 
+def parallel_normals_bound(Lt: np.ndarray, w: np.ndarray) -> float | None:
+    """The lower bound |F_tl| / F_n of max rho_i when every contact normal is the same unit
+    vector n (a plane): F = w[:3] is the total contact force, F_n = F . n > 0 and F_tl its part
+    across n; since sum |f_tl,i| >= |sum f_tl,i|, no distribution does better (module
+    docstring). None when the normals differ (> 1e-12) or F_n <= 0."""
+    normals = Lt[:3, 2::3].T  # the force rows of L^t: column 3i+2 is contact i's normal
+    n = normals[0]
+    if not np.all(np.abs(normals - n) <= 1e-12):
+        return None
+    F = w[:3]
+    fn = float(F @ n)
+    if not fn > 0:
+        return None
+    return float(np.linalg.norm(F - fn * n)) / fn
+
+
+def _polished(prob: _Problem, Lt: np.ndarray, w: np.ndarray, t: float) -> tuple | None:
+    """The minimum-norm forces with max rho <= t (1 + POLISH_SLACK), or None when that cone
+    program fails or does not reach t or balance w."""
+    f = prob.min_norm_within(t * (1.0 + POLISH_SLACK) + POLISH_SLACK * 1e-3)
+    if f is None:
+        return None
+    t_pol = _rho_max(f)
+    res = np.linalg.norm(Lt @ f.ravel() - w)
+    if t_pol <= t * (1.0 + 2 * POLISH_SLACK) + 1e-9 and res <= 1e-6 * (np.linalg.norm(w) + 1.0):
+        return f, t_pol
+    return None
+
+
 def _solve_one(Lt: np.ndarray, w: np.ndarray, f_start: np.ndarray) -> tuple:
-    """(forces, rho_max, feasible, steps) of one balance; f_start: the minimum-norm forces."""
+    """(forces, rho_max, feasible, steps) of one balance; f_start: the minimum-norm forces.
+
+    On a plane (every normal the same) the optimum is known when it is reachable: the bound of
+    :func:`parallel_normals_bound`; one cone program (the last, minimum-norm one) at that bound
+    then gives the answer (0 Dinkelbach steps), else the iteration runs as elsewhere."""
     prob = _Problem(Lt, w)
+    bound = parallel_normals_bound(Lt, w)
+    if bound is not None:
+        direct = _polished(prob, Lt, w, bound)
+        if direct is not None:
+            return direct[0], direct[1], True, 0
     f = f_start
     t = _rho_max(f)
     if not np.isfinite(t):
@@ -220,14 +260,9 @@ def _solve_one(Lt: np.ndarray, w: np.ndarray, f_start: np.ndarray) -> tuple:
         f, t = f_new, t_new
         if improved <= STEP_TOLERANCE * max(1.0, t):
             break
-    polished = prob.min_norm_within(t * (1.0 + POLISH_SLACK) + POLISH_SLACK * 1e-3)
+    polished = _polished(prob, Lt, w, t)
     if polished is not None:
-        t_pol = _rho_max(polished)
-        res_pol = np.linalg.norm(Lt @ polished.ravel() - w)
-        if t_pol <= t * (1.0 + 2 * POLISH_SLACK) + 1e-9 and res_pol <= 1e-6 * (
-            np.linalg.norm(w) + 1.0
-        ):
-            f, t = polished, t_pol
+        f, t = polished
     return f, t, True, steps
 
 
