@@ -14,6 +14,11 @@ from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.posture import place_on_terrain
 from hylos.terrain import PlaneTerrain
 
+#: the random batches are joint configurations at one pose, not placed on the ground: evaluate
+#: refuses those by default (the statics hold for wheels on the ground), so the throughput is
+#: measured with the checks off (same arithmetic)
+ANY = {"allow_off_ground": True, "allow_outside_limits": True}
+
 
 def batch(vehicle, n, rng):
     q = np.broadcast_to(vehicle.q_nominal, (n,) + vehicle.q_nominal.shape).copy()
@@ -45,7 +50,7 @@ def main() -> None:
     )
     for n in (1_000, 10_000, 50_000):
         q, pos, R = batch(cf, n, rng)
-        t = best_time(lambda q=q, pos=pos, R=R: evaluate(cf, q, pos, R, terrain), repeat=3)
+        t = best_time(lambda q=q, pos=pos, R=R: evaluate(cf, q, pos, R, terrain, **ANY), repeat=3)
         rows.append(
             {
                 "case": "closed-form batch",
@@ -74,9 +79,9 @@ def main() -> None:
             }
         )
         q, pos, R = batch(mj, 1000, rng)
-        t = best_time(lambda: evaluate(mj, q, pos, R, terrain), repeat=2)
+        t = best_time(lambda: evaluate(mj, q, pos, R, terrain, **ANY), repeat=2)
         q2, pos2, R2 = batch(cf, 1000, rng)
-        t_cf = best_time(lambda: evaluate(cf, q2, pos2, R2, terrain), repeat=3)
+        t_cf = best_time(lambda: evaluate(cf, q2, pos2, R2, terrain, **ANY), repeat=3)
         rows.append(
             {
                 "case": "mujoco batch",
