@@ -164,10 +164,8 @@ class RollingNormalEstimator:
         A[:, :, 3] = np.cross(e3, c)
         b = np.cross(omega0, c) + cdot
         joint_spin = np.einsum("ikd,id->ik", e, a)  # a_i . e_ij
+        joint_spin[np.arange(n), self.wheel_slot] = 1.0  # the wheel joint turns about a_i
         h = a @ omega0 + np.sum(np.where(self.is_hinge, qdot * joint_spin, 0.0), axis=1)
-        # the wheel joint's own axis is a_i: its rate counts once, exactly
-        wheel = np.arange(n), self.wheel_slot
-        h = h - qdot[wheel] * joint_spin[wheel] + qdot[wheel]
         g = np.zeros((n, 4))
         g[:, 3] = a @ e3
         r = self.wheel_radius
