@@ -138,3 +138,25 @@ def axis_margins(
     raise InvalidParameterError(
         f"margin {method!r} unknown here; choose one of {', '.join(MARGIN_UNITS)}"
     )
+
+
+def classical_margins(
+    contact_points: npt.ArrayLike,
+    com: npt.ArrayLike,
+    net_force: npt.ArrayLike,
+    support_cycle: tuple[int, ...],
+) -> dict[str, np.ndarray]:
+    """The static and energy margins of every axis and their minima, for a log.
+
+    Returns ``axis_static_margin`` (..., n_axes) [m] (the d_i of :func:`static_margins`),
+    ``axis_energy_margin`` (..., n_axes) [J] (the E_i of :func:`energy_margins`),
+    ``static_margin`` (...) [m] = min_i d_i and ``energy_margin`` (...) [J] = min_i E_i.
+    """
+    d = static_margins(contact_points, com, net_force, support_cycle)
+    e = energy_margins(contact_points, com, net_force, support_cycle)
+    return {
+        "axis_static_margin": d,
+        "axis_energy_margin": e,
+        "static_margin": np.min(d, axis=-1),
+        "energy_margin": np.min(e, axis=-1),
+    }

@@ -13,6 +13,7 @@ import time as _time
 import numpy as np
 
 from hylos.analysis import axis_names
+from hylos.criteria.margins import classical_margins
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
@@ -208,7 +209,9 @@ def quasi_static_criteria(
     contact_model: str = "exact",
     stability_method: str = "force-angle",
 ) -> dict[str, np.ndarray]:
-    """Forces (S, n, 3), rho (S, n), theta (S, n_axes), margin (S,), phi (S,) for S samples.
+    """Forces (S, n, 3), rho (S, n), theta (S, n_axes), margin (S,), phi (S,) for S samples,
+    and the static [m] and energy [J] margins (per axis and their minima, see
+    :func:`hylos.criteria.margins.classical_margins`).
 
     Samples with every wheel on the ground get the quantities of
     :func:`hylos.analysis.evaluate` (contacts, Eq. 4-7; statics, Eq. 8, 13; criteria,
@@ -218,9 +221,10 @@ def quasi_static_criteria(
     the support-cycle order (theta of a missing axis: NaN; the margin is the minimum over the
     support polygon's axes). Fewer than three supporting wheels cannot hold the vehicle: the
     margin is then <= 0 (two wheels: the angle about their line, taken both ways; one or none:
-    -pi/2), so such samples count as tipping. Samples are processed by contact pattern, in
-    chunks of ``_CRITERIA_CHUNK`` (all operations are per sample, so chunking changes nothing
-    but the memory traffic).
+    -pi/2), so such samples count as tipping; their static and energy margins are <= 0 (two
+    wheels: the line taken both ways; one or none: 0, no polygon). Samples are processed by
+    contact pattern, in chunks of ``_CRITERIA_CHUNK`` (all operations are per sample, so
+    chunking changes nothing but the memory traffic).
     """
     S, n = in_contact.shape
     n_axes = len(vehicle.support_cycle)
@@ -230,6 +234,10 @@ def quasi_static_criteria(
         "theta": np.full((S, n_axes), np.nan),
         "margin": np.zeros(S),
         "phi": np.full(S, np.inf),
+        "axis_static_margin": np.full((S, n_axes), np.nan),
+        "axis_energy_margin": np.full((S, n_axes), np.nan),
+        "static_margin": np.zeros(S),
+        "energy_margin": np.zeros(S),
     }
     in_contact = np.asarray(in_contact, dtype=bool)
     code = in_contact.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64))
@@ -288,6 +296,12 @@ def _support_criteria(
             pair = (int(legs[0]), int(legs[1]))
             th = tipover_angles(contact.point_world, com_w, f_w, pair, None, stability_method)
             margin = np.minimum(np.min(th, axis=-1), 0.0)
+            both_ways = classical_margins(contact.point_world, com_w, f_w, pair)
+            return {
+                "margin": margin,
+                "static_margin": np.minimum(both_ways["static_margin"], 0.0),
+                "energy_margin": np.minimum(both_ways["energy_margin"], 0.0),
+            }
         return {"margin": margin}
     contact = contact_geometry(p, R, chain, vehicle.wheel_radius, terrain, contact_model)
     L = locomotion_matrices(contact)
@@ -306,6 +320,7 @@ def _support_criteria(
             "theta": theta,
             "margin": stability_margin(theta),
             "phi": objective(theta, rho),
+            **classical_margins(contact.point_world, com_w, f_w, cyc),
         }
     forces = np.zeros((len(p), n, 3))
     forces[:, legs] = st.forces
@@ -313,7 +328,9 @@ def _support_criteria(
     rho[:, legs] = traction_ratios(st.forces)
     sub = tuple(i for i in cyc if i in set(legs.tolist()))
     th = tipover_angles(contact.point_world, com_w, f_w, sub, None, stability_method)
+    classical = classical_margins(contact.point_world, com_w, f_w, sub)
     theta = np.full((len(p), n_axes), np.nan)
+    per_axis = {k: np.full((len(p), n_axes), np.nan) for k in _PER_AXIS_MARGINS}
     for j, a in enumerate(sub):
         # column "a-b" of the full cycle holds the support axis a-b only when b, the next wheel
         # of the cycle, also supports; an axis through a lifted wheel is NaN (the axis that
@@ -321,10 +338,19 @@ def _support_criteria(
         b = sub[(j + 1) % len(sub)]
         if cyc[(cyc.index(a) + 1) % n_axes] == b:
             theta[:, cyc.index(a)] = th[:, j]
+            for k in _PER_AXIS_MARGINS:
+                per_axis[k][:, cyc.index(a)] = classical[k][:, j]
     return {
         "force": forces,
         "rho": rho,
         "theta": theta,
         "margin": stability_margin(th),
         "phi": objective(th, rho),
+        "static_margin": classical["static_margin"],
+        "energy_margin": classical["energy_margin"],
+        **per_axis,
     }
+
+
+#: per-axis channels of :func:`hylos.criteria.margins.classical_margins`
+_PER_AXIS_MARGINS = ("axis_static_margin", "axis_energy_margin")

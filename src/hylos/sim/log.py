@@ -52,6 +52,18 @@ STANDARD_CHANNELS: dict[str, tuple[str, str]] = {
         "neighbours)",
     ),
     "margin": ("rad", "stability margin m_s = min theta_i (Eq. 10)"),
+    "axis_static_margin": (
+        "m",
+        "static stability margin d_i of each tip-over axis: signed horizontal distance of the "
+        "COM from the vertical plane through the axis (hylos.criteria.margins); NaN as theta",
+    ),
+    "static_margin": ("m", "static stability margin S = min d_i over the support polygon"),
+    "axis_energy_margin": (
+        "J",
+        "energy stability margin E_i of each tip-over axis (Messuri & Klein): work to lift the "
+        "COM over the axis; NaN as theta",
+    ),
+    "energy_margin": ("J", "energy stability margin E = min E_i over the support polygon"),
     "phi": ("1", "posture objective Phi (Eq. 12; inf when not admissible)"),
     "speed_scale": ("1", "speed-limit scale factor of the command (1: not saturated)"),
     "speed_saturated": ("bool", "the command was scaled by the actuator speed limits"),
@@ -81,6 +93,8 @@ def standard_labels(vehicle) -> dict[str, tuple[tuple[str, ...], ...]]:
         "force": (legs, ("t", "l", "n")),
         "rho": (legs,),
         "theta": (axis_names(vehicle),),
+        "axis_static_margin": (axis_names(vehicle),),
+        "axis_energy_margin": (axis_names(vehicle),),
         "steering_limited": (legs,),
     }
 

@@ -122,13 +122,27 @@ def course(log: SimLog, sim_time: float, distance: float) -> dict[str, Any]:
     return out
 
 
+def _classical_margin_figures(log: SimLog) -> dict[str, float | None]:
+    """Mean and minimum of the static [m] and energy [J] margins over the run."""
+    out: dict[str, float | None] = {}
+    for channel, unit in (("static_margin", "m"), ("energy_margin", "J")):
+        values = np.asarray(log[channel]) if channel in log else None
+        ok = values is not None and values.size and np.all(np.isfinite(values))
+        out[f"stability_margin_{unit}_mean"] = float(np.mean(values)) if ok else None
+        out[f"stability_margin_{unit}_min"] = float(np.min(values)) if ok else None
+    return out
+
+
 def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     """Key figures of a run (the targets of Figs. 9-16).
 
     Keys: ``pitch_error_max_deg`` / ``roll_error_max_deg`` (max |p* - p| in pitch and roll;
     the target is the logged ``p_target``), ``pitch_range_deg`` / ``roll_range_deg`` (min, max),
     ``ground_pitch_max_deg`` / ``ground_roll_max_deg`` (the equivalent slope angles of Fig. 14),
-    ``margin_mean_rad`` / ``margin_min_rad`` (m_s, Eq. 10), ``min_normal_over_mean`` (the
+    ``margin_mean_rad`` / ``margin_min_rad`` (m_s, Eq. 10), ``stability_margin_m_mean`` /
+    ``stability_margin_m_min`` (the static margin [m]) and ``stability_margin_J_mean`` /
+    ``stability_margin_J_min`` (the energy margin [J], :mod:`hylos.criteria.margins`; None
+    for a log without them), ``min_normal_over_mean`` (the
     smallest normal force over the mean normal force, all wheels and samples),
     ``min_normal_over_mean_filtered`` (the same with each wheel's normal force first averaged
     over a sliding window of :data:`FILTER_WINDOW` = 0.2 s of log samples: the impacts and
@@ -197,6 +211,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "ground_roll_max_deg": math.degrees(float(np.max(np.abs(log["ground_roll"])))),
         "margin_mean_rad": float(np.mean(margin)),
         "margin_min_rad": float(np.min(margin)),
+        **_classical_margin_figures(log),
         "min_normal_over_mean": _num(np.min(fn) / mean_fn) if mean_fn > 0 else None,
         "min_normal_over_mean_filtered": _num(np.min(fn_filtered) / mean_fn)
         if mean_fn > 0 and fn_filtered.size

@@ -38,10 +38,12 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
     (t_i = sigma_i x n_i / |sigma_i x n_i|, l_i = n_i x t_i, n_i the terrain normal below the
     wheel, sigma_i the wheel axis from the joints and the platform attitude); traction ratios
     (Eq. 11), tip-over angles (Eq. 10, true contact points and COM, gravity) and Phi (Eq. 12);
+    the static [m] and energy [J] margins of the same axes (:mod:`hylos.criteria.margins`);
     the posture vector (Eq. 15) from the true contacts; the ground's equivalent attitude (the
     average plane of the contacts, Fig. 14); controller outputs held from their tick.
     """
     from hylos.analysis import axis_names
+    from hylos.criteria.margins import classical_margins
     from hylos.criteria.objective import objective
     from hylos.criteria.stability import tipover_angles
     from hylos.criteria.traction import traction_ratios
@@ -69,6 +71,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
     mass = float(sim._mass)
     g = np.array([0.0, 0.0, -GRAVITY * mass])
     theta = tipover_angles(pts, res.com, np.broadcast_to(g, (k, 3)), v.support_cycle)
+    classical = classical_margins(pts, res.com, np.broadcast_to(g, (k, 3)), v.support_cycle)
     phi = objective(theta, rho)
     r = np.einsum("kji,knj->kni", R, pts - res.position[:, None, :])
     p = posture_from_contacts(res.roll, res.pitch, _R(r))
@@ -121,6 +124,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "rho": rho,
         "theta": theta,
         "margin": res.margin,
+        **classical,  # static [m] and energy [J] margins, per axis and their minima
         "phi": phi,
         "speed_scale": scale,
         "speed_saturated": sat,
