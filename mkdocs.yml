@@ -8,6 +8,7 @@ exclude_docs: |
   hooks/
 theme:
   name: material
+  font: false  # the system's fonts: the site needs no network (no Google Fonts)
   features:
     - navigation.sections
     - navigation.top
@@ -27,11 +28,12 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight
   - pymdownx.details
-extra_javascript:
-  - js/mathjax-config.js
-  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+extra_css:
+  - css/math.css
 hooks:
   - docs/hooks/cli_help.py
+  # equations rendered to MathML at build time: the site needs no network (no MathJax CDN)
+  - docs/hooks/math_offline.py
 plugins:
   - search
   - mkdocs-jupyter:
