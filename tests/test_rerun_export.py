@@ -52,6 +52,8 @@ def test_simulate_writes_a_recording_of_the_run(tmp_path, engine, capsys):
     assert rows.get(forces) == k
     assert {f"/loads/f_n/{leg}" for leg in ("FL", "FR", "RL", "RR")} <= set(rows)
     assert any(e.startswith("/commands/") for e in rows)
+    assert rows.get("/world/terrain") == 1  # the ground, once (static)
+    assert rows.get("/margin/static_m") == k and rows.get("/margin/energy_J") == k
     # the values are the log's: pitch in degrees, m_s in rad
     pitch = np.array([float(r["pitch"]) for r in log_rows])
     np.testing.assert_allclose(_column(rrd, "/attitude/pitch"), np.degrees(pitch), atol=1e-9)
@@ -90,3 +92,23 @@ def test_quaternion_matches_the_platform_rotation():
         ]
     ).transpose(2, 0, 1)
     np.testing.assert_allclose(R, platform_to_world(yaw, pitch, roll), atol=1e-12)
+
+
+def test_terrain_mesh_lies_on_the_terrain_and_faces_up():
+    from hylos.rerun_export import TERRAIN_MAX_VERTICES, terrain_mesh
+    from hylos.terrain.plane import PlaneTerrain
+
+    terrain = PlaneTerrain(np.radians(20.0), np.radians(30.0))
+    mesh = terrain_mesh(terrain, np.array([-1.0, -0.5]), np.array([2.0, 0.7]))
+    v, tri = mesh["vertices"], mesh["triangles"]
+    np.testing.assert_allclose(v[:, 2], terrain.height(v[:, :2]), atol=1e-12)
+    assert v[:, 0].min() == -1.0 and v[:, 1].max() == 0.7
+    e1, e2 = v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]
+    up = np.cross(e1, e2)
+    assert np.all(up[:, 2] > 0)  # counter-clockwise from above: the shading side is up
+    face_n = up / np.linalg.norm(up, axis=-1, keepdims=True)
+    np.testing.assert_allclose(
+        face_n, np.broadcast_to(terrain.normal([0.0, 0.0]), face_n.shape), atol=1e-9
+    )
+    assert tri.max() == len(v) - 1 and len(v) <= TERRAIN_MAX_VERTICES**2
+    assert mesh["colors"].dtype == np.uint8

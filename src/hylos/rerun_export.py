@@ -3,6 +3,9 @@
 Open it with the Rerun viewer (``rerun FILE.rrd``; ``pip install 'hylos[rerun]'`` installs the
 SDK and the viewer). Timeline ``time`` [s] (simulated). Entities (world frame, metres):
 
+* ``world/terrain`` — the ground the run drove on (when the terrain is given): a mesh of its
+  height over the run's footprint plus :data:`TERRAIN_MARGIN` m, vertex normals from the
+  terrain, coloured by height;
 * ``world/platform`` — the platform frame: translation = ``position``, rotation from yaw, pitch,
   roll (Z-Y-X, REP-103); ``world/platform/body`` a box spanning the wheel contacts' mean
   footprint (a marker, not the vehicle's geometry);
@@ -13,7 +16,8 @@ SDK and the viewer). Timeline ``time`` [s] (simulated). Entities (world frame, m
   kinematic engine) gets ``world/wheels/normal_loads`` instead: the normal force f_n drawn
   vertically (a quasi-static load, not a direction);
 * time series: ``attitude/{pitch,roll,pitch_target,roll_target,ground_pitch,ground_roll}``
-  [deg], ``loads/f_n/<leg>`` [N], ``margin/m_s`` [rad] (Eq. 10), ``commands/qdot/<joint>``
+  [deg], ``loads/f_n/<leg>`` [N], ``margin/m_s`` [rad] (Eq. 10), ``margin/static_m`` [m] and
+  ``margin/energy_J`` [J] (when the log has them), ``commands/qdot/<joint>``
   [rad/s or m/s], ``commands/steering/<leg>`` [rad], ``commands/speed_scale`` [1].
 
 Samples that are not finite are left out of their series (a gap, never a NaN).
@@ -31,6 +35,10 @@ from hylos.sim.log import SimLog
 #: [m/N] length of a force arrow per newton
 FORCE_SCALE = 0.005
 APPLICATION_ID = "hylos"
+#: [m] ground drawn beyond the run's footprint on each side
+TERRAIN_MARGIN = 1.0
+#: vertices per side of the terrain mesh, at most
+TERRAIN_MAX_VERTICES = 201
 
 
 def require_rerun():
@@ -77,8 +85,42 @@ def _names(log: SimLog, meta_key: str, n: int, prefix: str) -> list[str]:
     return names if len(names) == n else [f"{prefix}{i}" for i in range(n)]
 
 
-def write_recording(log: SimLog, path: str | Path) -> Path:
-    """Write ``log`` as a Rerun recording to ``path`` (.rrd); returns the path."""
+def terrain_mesh(terrain, lo: np.ndarray, hi: np.ndarray) -> dict[str, np.ndarray]:
+    """A triangle mesh of ``terrain`` over the box ``lo``-``hi`` (x, y) [m], world frame:
+    ``vertices`` (V, 3), ``triangles`` (T, 3) counter-clockwise seen from above, ``normals``
+    (V, 3) the terrain's unit normals, ``colors`` (V, 3) uint8 by height (low blue-green, high
+    sand). Cells are 5 cm or coarser, so at most :data:`TERRAIN_MAX_VERTICES` per side."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    n = np.clip(np.ceil((hi - lo) / 0.05).astype(int) + 1, 2, TERRAIN_MAX_VERTICES)
+    xs, ys = np.linspace(lo[0], hi[0], n[0]), np.linspace(lo[1], hi[1], n[1])
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    xy = np.stack([X.ravel(), Y.ravel()], axis=-1)
+    z = np.asarray(terrain.height(xy), dtype=float)
+    normals = np.asarray(terrain.normal(xy), dtype=float)
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(normals))):
+        raise HylosError("the terrain has non-finite heights over the run's footprint")
+    i, j = np.meshgrid(np.arange(n[0] - 1), np.arange(n[1] - 1), indexing="ij")
+    a = (i * n[1] + j).ravel()  # vertex (i, j); (i+1, j) is a + n[1], (i, j+1) is a + 1
+    tri = np.concatenate(
+        [np.stack([a, a + n[1], a + n[1] + 1], -1), np.stack([a, a + n[1] + 1, a + 1], -1)]
+    )
+    span = float(np.ptp(z))
+    u = (z - z.min()) / span if span > 1e-9 else np.full_like(z, 0.5)
+    low, high = np.array([70, 140, 120]), np.array([215, 195, 140])
+    colors = (low + u[:, None] * (high - low)).astype(np.uint8)
+    return {
+        "vertices": np.column_stack([xy, z]),
+        "triangles": tri.astype(np.uint32),
+        "normals": normals,
+        "colors": colors,
+    }
+
+
+def write_recording(log: SimLog, path: str | Path, terrain=None) -> Path:
+    """Write ``log`` as a Rerun recording to ``path`` (.rrd); returns the path.
+
+    ``terrain``: the run's :class:`~hylos.terrain.base.Terrain`, drawn as ``world/terrain``
+    (omitted when None)."""
     rr = require_rerun()
     path = Path(path)
     t = np.asarray(log.time, dtype=float)
@@ -111,6 +153,23 @@ def write_recording(log: SimLog, path: str | Path) -> Path:
     rec.log(
         "world/platform/body", rr.Boxes3D(half_sizes=[size], colors=[[230, 190, 40]]), static=True
     )
+    if terrain is not None:
+        xy = pos[:, :2]
+        if has_points:
+            xy = np.concatenate([xy, np.nan_to_num(pts[..., :2]).reshape(-1, 2)])
+        mesh = terrain_mesh(
+            terrain, xy.min(axis=0) - TERRAIN_MARGIN, xy.max(axis=0) + TERRAIN_MARGIN
+        )
+        rec.log(
+            "world/terrain",
+            rr.Mesh3D(
+                vertex_positions=mesh["vertices"],
+                triangle_indices=mesh["triangles"],
+                vertex_normals=mesh["normals"],
+                vertex_colors=mesh["colors"],
+            ),
+            static=True,
+        )
 
     # wheels: contact points and forces
     fn = np.asarray(log["force"], dtype=float)[..., 2]
@@ -159,6 +218,9 @@ def write_recording(log: SimLog, path: str | Path) -> Path:
     for i, leg in enumerate(legs):
         _scalar(rec, rr, f"loads/f_n/{leg}", t, fn[:, i])
     _scalar(rec, rr, "margin/m_s", t, np.asarray(log["margin"], dtype=float))
+    for channel, entity in (("static_margin", "static_m"), ("energy_margin", "energy_J")):
+        if channel in log:
+            _scalar(rec, rr, f"margin/{entity}", t, np.asarray(log[channel], dtype=float))
     if "qdot" in log:
         qdot = np.asarray(log["qdot"], dtype=float).reshape(k, -1)
         joints = _names(log, "joint_names", qdot.shape[1], "joint")

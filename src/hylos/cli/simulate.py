@@ -294,7 +294,7 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
         from hylos.rerun_export import write_recording
 
         with atomic_path(args.rerun) as tmp:
-            write_recording(log, tmp)
+            write_recording(log, tmp, terrain=sc.build_terrain())
     summary = summarize(log, wall_time=wall)
     summary.update(run_outcome(log))
     summary["scenario_file"] = sc.source
