@@ -213,6 +213,23 @@ def test_usage_errors_are_one_line(capsys):
     assert err.startswith("hylos: error: hylos simulate: ") and err.count("\n") == 1
 
 
+@pytest.mark.parametrize(
+    "argv, command",
+    [
+        (["slope-map", "--out", "o", "--postures", "nominal", "suboptimal"], "hylos slope-map"),
+        (["model", "export-mjcf", "x.xml", "--bogus"], "hylos model export-mjcf"),
+        (["--bogus"], "hylos"),
+    ],
+)
+def test_an_unknown_argument_is_reported_with_its_command(capsys, argv, command):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "hylos: error: hylos:" not in err
+    assert "unrecognized arguments: " + argv[-1] in err and f"(see '{command} --help')" in err
+
+
 def test_hylos_warnings_are_one_line_and_others_keep_their_format(capsys, monkeypatch):
     """A warning raised in hylos's own code reaches a CLI user as ``hylos: warning: ...`` (no
     source path and line); another package's warning keeps Python's format."""

@@ -57,10 +57,24 @@ class HylosArgumentParser(argparse.ArgumentParser):
     """argparse with one-line errors: ``hylos: error: <prog>: <message> (see ... --help)``."""
 
     def error(self, message: str):  # type: ignore[override]
+        where = "" if self.prog == "hylos" else f"{self.prog}: "
         self.exit(
             EXIT_USER_ERROR,
-            f"hylos: error: {self.prog}: {message} (see '{self.prog} --help')\n",
+            f"hylos: error: {where}{message} (see '{self.prog} --help')\n",
         )
+
+
+def _command_parser(parser: argparse.ArgumentParser, raw: Sequence[str]):
+    """The parser of the (sub)command named in ``raw`` (``hylos model export-mjcf ...`` ->
+    that subcommand's), so an unknown argument is reported with the command it was given to."""
+    for token in raw:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs or token not in subs[0].choices:
+            if token.startswith("-") or not subs:
+                continue
+            break
+        parser = subs[0].choices[token]
+    return parser
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -150,7 +164,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
-    args = parser.parse_args(raw)
+    args, unknown = parser.parse_known_args(raw)
+    if unknown:
+        _command_parser(parser, raw).error(f"unrecognized arguments: {' '.join(unknown)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USER_ERROR
