@@ -281,22 +281,21 @@ def test_controlled_rover_is_not_worse_than_rigid_on_a_side_slope_kinematic() ->
     assert np.min(ctrl["margin"]) >= np.min(rigid["margin"]) - 0.01
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known defect (issue 11): on rover6's own 12 deg scenario the guard refuses the "
-    "sub-optimal target at every tick - the Newton inverse posture stops at residuals of "
-    "7.7e-10 to 3e-6 m (tolerance 1e-11 m; loosening the guard's to 1e-6 m does not help), so "
-    "the controlled run is the rigid one (roll error stays 12 deg)",
-)
 def test_controlled_rover_acts_on_its_side_slope() -> None:
     """The controlled rover6 levels its body: the target is used on most ticks and the final
-    roll is well below the slope's 12 deg."""
+    roll is well below the slope's 12 deg, never worse than rigid (m_s min, rho max). The
+    guard used to refuse every tick: the legs (hip about x + lift slide) cannot move a wheel
+    fore-aft, and the inverse demanded wheelbases only the contact geometry sets."""
     from hylos.sim.scenario import load_scenario, run_kinematic
 
-    log = run_kinematic(load_scenario(ZOO / "rover6.toml").with_overrides(duration=4.0))
+    sc = load_scenario(ZOO / "rover6.toml").with_overrides(duration=4.0)
+    log = run_kinematic(sc)
+    rigid = run_kinematic(sc.with_overrides(controller="none")).channels
     ticks = int(round(4.0 * 10)) + 1
     assert log.meta["guarded_ticks"] < ticks // 2
     assert abs(math.degrees(log.channels["roll"][-1])) < 6.0
+    assert np.min(log.channels["margin"]) >= np.min(rigid["margin"]) - 1e-6
+    assert np.max(log.channels["rho"]) <= np.max(rigid["rho"]) + 1e-6
 
 
 def test_controlled_quad_steer_is_not_worse_than_rigid_on_a_side_slope() -> None:

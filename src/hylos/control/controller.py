@@ -250,7 +250,7 @@ class PostureController:
         self._jit = self._jit_constants()
         # legs that move their wheel sideways (e.g. hip abduction): p does not fix the wheels'
         # lateral positions, so the platform is kept centred over its nominal track
-        from hylos.posture.inverse import _lateral_freedom
+        from hylos.posture.newton import _lateral_freedom
 
         lateral = _lateral_freedom(v, self._posture)
         self._lateral = lateral if lateral.any() else None

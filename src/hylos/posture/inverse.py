@@ -27,11 +27,14 @@ IK of each leg in its sagittal plane (Eq. B-1, corrected; see
 No iteration is needed on a plane: the contact offset depends only on the attitude.
 
 ``"newton"`` (any vehicle, any terrain): damped least squares (Levenberg-Marquardt) on the
-residual above, with the Jacobian built from the vehicle's joint screws (:class:`ChainGeometry`):
-a hinge of axis a through o moves the wheel centre by ``a x (C - o)`` and the wheel axis by
-``a x sigma``, and the exact disk contact ``P = C - r_w u(sigma, n)`` follows (the terrain
-normal is frozen over one step; the true residual is re-evaluated every iteration, so this only
-affects the rate of convergence, not the answer).
+residual above, with the Jacobian built from the vehicle's joint screws
+(:mod:`hylos.posture.newton`).
+
+A leg whose posture joints cannot move its wheel fore-aft (a hip hinge about x and a lift
+slide, :func:`~hylos.posture.newton.fore_aft_freedom`) does not choose its wheelbase: x_i is
+where the wheel touches its rim, set by the terrain's tilt in the platform frame. Its x_i
+equation is left out; :attr:`PostureSolution.p` is the posture reached (with those legs'
+x_i), and ``fixed_wheelbases="refuse"`` raises where it differs from the one asked.
 
 The forward map (q, pose) -> p is :func:`configuration_to_posture`; the round trip
 p -> q -> p holds to 1e-9 (tests).
@@ -47,21 +50,27 @@ import numpy.typing as npt
 
 from hylos.errors import (
     InvalidParameterError,
-    SingularConfigurationError,
     UnreachablePostureError,
     WheelsOffGroundError,
 )
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import CONTACT_MODELS, contact_geometry
 from hylos.model.hylos_closed_form import SIGN_X, SIGN_Y, HylosClosedForm
-from hylos.model.vehicle import POSTURE, STEERING, Vehicle
-from hylos.posture.fast_chain import nominal_chain, posture_chain
+from hylos.model.vehicle import Vehicle
+from hylos.posture.newton import (  # noqa: F401  (re-exported: the solver's public names)
+    _residual,
+    fore_aft_freedom,
+    mirror_of,
+    newton_inverse,
+)
 from hylos.posture.placement import GAP_TOLERANCE, Pose
 from hylos.posture.vector import PITCH, ROLL, X_FIRST, Z_G, posture_from_contacts
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
 
 INVERSE_METHODS = ("auto", "closed-form", "newton")
+#: what :func:`posture_to_configuration` does with legs that do not choose their wheelbase
+FIXED_WHEELBASES = ("follow", "refuse")
 #: [rad] largest |roll| or |pitch| accepted in a posture vector.
 MAX_TILT = math.radians(85.0)
 
@@ -77,6 +86,10 @@ class PostureSolution:
     residual : (...) largest |equation residual| [m] (gaps, wheelbases, z_g).
     method : "closed-form" or "newton".
     iterations : Newton iterations (0 for the closed form).
+    p : (..., 3 + n_legs) the posture reached (Eq. 15): the one asked, except the wheelbases of
+        the legs in ``fixed_wheelbase``, which the contact geometry sets.
+    fixed_wheelbase : (n_legs,) True for legs whose posture joints cannot move the wheel
+        fore-aft (:func:`~hylos.posture.newton.fore_aft_freedom`).
     """
 
     q: np.ndarray
@@ -84,6 +97,8 @@ class PostureSolution:
     residual: np.ndarray
     method: str
     iterations: int
+    p: np.ndarray | None = None
+    fixed_wheelbase: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -222,324 +237,6 @@ def _raise_out_of_reach(vehicle: HylosClosedForm, ik: HylosIK) -> None:
     )
 
 
-def _residual(
-    vehicle: Vehicle,
-    q: np.ndarray,
-    position: np.ndarray,
-    R: np.ndarray,
-    terrain: Terrain,
-    p: np.ndarray,
-    contact_model: str,
-):
-    chain = posture_chain(vehicle)(q)
-    contact = contact_geometry(position, R, chain, vehicle.wheel_radius, terrain, contact_model)
-    F = np.concatenate(
-        [
-            contact.r[..., 0] - p[..., X_FIRST:],
-            contact.gap,
-            (contact.r[..., 2].mean(-1) - p[..., Z_G])[..., None],
-        ],
-        axis=-1,
-    )
-    return F, chain, contact
-
-
-def _newton_jacobian(vehicle: Vehicle, chain, contact, R, free: np.ndarray, contact_model: str):
-    """d(residual)/d(posture joints, G_z), (..., 2n+1, n_free+1), from the joint screws."""
-    n = vehicle.n_legs
-    n_p = contact.frame[..., 2, :]  # (..., n, 3) terrain normal, platform coordinates
-    sigma = chain.wheel_axis  # (..., n, 3)
-    a = chain.joint_axis  # (..., n, k, 3)
-    lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
-    dC = np.where(chain.joint_is_slide[..., None], a, np.cross(a, lever))
-    dsig = np.where(chain.joint_is_slide[..., None], 0.0, np.cross(a, sigma[..., :, None, :]))
-    if contact_model == "paper":
-        dP = dC
-    else:
-        ns = np.sum(n_p * sigma, axis=-1)[..., None]  # (..., n, 1)
-        w = n_p - ns * sigma
-        wn = np.linalg.norm(w, axis=-1, keepdims=True)
-        u = w / wn
-        nds = np.einsum("...nj,...nkj->...nk", n_p, dsig)
-        dw = -(nds[..., None] * sigma[..., :, None, :] + ns[..., None] * dsig)
-        du = (dw - np.sum(dw * u[..., :, None, :], -1, keepdims=True) * u[..., :, None, :]) / wn[
-            ..., None
-        ]
-        dP = dC - vehicle.wheel_radius[:, None, None] * du
-    dx = dP[..., 0]  # (..., n, k)
-    dgap = np.einsum("...nj,...nkj->...nk", n_p, dP)
-    dz = dP[..., 2] / n
-    batch = dx.shape[:-2]
-    cols = [(i, j) for i, j in zip(*np.nonzero(free), strict=True)]
-    Jac = np.zeros(batch + (2 * n + 1, len(cols) + 1))
-    for c, (i, j) in enumerate(cols):
-        Jac[..., i, c] = dx[..., i, j]
-        Jac[..., n + i, c] = dgap[..., i, j]
-        Jac[..., 2 * n, c] = dz[..., i, j]
-    n_wz = np.einsum("...j,...nj->...n", R[..., 2, :], n_p)  # world z of the normal
-    Jac[..., n : 2 * n, -1] = n_wz
-    return Jac
-
-
-#: weight of the redundancy tasks (lateral wheel positions [m], joint offsets [rad or m])
-#: against the posture equations in the first stage of :func:`newton_inverse`
-LATERAL_WEIGHT = 1.0
-JOINT_WEIGHT = 1e-3
-#: [rad or m] largest change of a posture joint (or of the platform height) in one iteration
-MAX_STEP = 0.3
-#: the platform-frame plane normals of :func:`newton_inverse` on planes are rounded to 1/NORMAL_GRID
-NORMAL_GRID = 2.0**40
-#: a stage of :func:`newton_inverse` is over for a batch element once an accepted step lowers
-#: its cost by less than this fraction (stage 1: the tasks' optimum is not zero; stage 2: stalled)
-STAGE1_RELATIVE_GAIN = 1e-10
-#: [rad or m] ... or once its step is below this
-STAGE1_STEP = 1e-12
-#: stage 1 converges quadratically where the tasks can be met (their cost goes to 0) and only
-#: linearly where they cannot (a leg stretched straight to keep its track: a singular optimum);
-#: there it is cut after this many iterations (sub-millimetre from its limit) and stage 2
-#: solves the posture equations from that point
-STAGE1_MAX_ITERATIONS = 15
-
-
-def _lateral_freedom(vehicle: Vehicle, free: np.ndarray) -> np.ndarray:
-    """(n,) bool: legs whose posture joints move the wheel centre sideways (platform y)."""
-    chain = nominal_chain(vehicle)
-    a = chain.joint_axis
-    lever = chain.wheel_center[:, None, :] - chain.joint_anchor
-    dC = np.where(chain.joint_is_slide[..., None], a, np.cross(a, lever))
-    return np.any(free & (np.abs(dC[..., 1]) > 1e-9), axis=-1)
-
-
-def newton_inverse(
-    vehicle: Vehicle,
-    p: np.ndarray,
-    terrain: Terrain,
-    xy: npt.ArrayLike,
-    yaw: npt.ArrayLike,
-    contact_model: str = "exact",
-    q0: npt.ArrayLike | None = None,
-    z0: npt.ArrayLike | None = None,
-    tolerance: float = 1e-12,
-    max_iterations: int = 50,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    """Damped least squares on the inverse posture equations; batched, never raises.
-
-    Legs with more posture joints than p fixes (p sets each wheel's x_i and, with the others,
-    its height: 2 numbers per leg) leave a redundancy; it is resolved, not left to the start:
-    each wheel centre keeps its nominal lateral position y_i in the platform frame (the
-    vehicle's nominal track, where the legs can move it sideways, e.g. by hip abduction) and,
-    if freedom remains, the posture joints stay closest to the nominal. Stage 1 solves the
-    posture equations and these tasks together (weights :data:`LATERAL_WEIGHT`,
-    :data:`JOINT_WEIGHT`); stage 2 solves the posture equations alone from there (minimum-norm
-    steps), so they hold to ``tolerance`` even where a task conflicts with them. The answer
-    then depends on p, not on the start ``q0`` (which only speeds it up).
-
-    Returns (q, position, R, residual (...) max |F| of the posture equations, iterations).
-    """
-    p = np.asarray(p, dtype=float)
-    batch = p.shape[:-1]
-    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), batch)
-    xy = np.broadcast_to(np.asarray(xy, dtype=float), batch + (2,))
-    R = platform_to_world(yaw, p[..., PITCH], p[..., ROLL])
-    q_start = np.array(
-        np.broadcast_to(vehicle.q_nominal if q0 is None else q0, batch + vehicle.q_nominal.shape),
-        dtype=float,
-    )
-    if terrain.planar:
-        return _newton_on_planes(
-            vehicle, p, R, terrain, xy, contact_model, q_start, tolerance, max_iterations
-        )
-    if z0 is None:
-        gz = terrain.height(xy) - p[..., Z_G]
-    else:
-        gz = np.broadcast_to(np.asarray(z0, dtype=float), batch).copy()
-    position = np.concatenate([xy, gz[..., None]], axis=-1)
-    q, position, F, it = _newton_solve(
-        vehicle, p, R, terrain, position, contact_model, q_start, tolerance, max_iterations
-    )
-    return q, position, R, np.max(np.abs(F), axis=-1), it
-
-
-class _PlanesThroughOrigin(Terrain):
-    """One plane through the world origin per batch element, of unit normals ``normals``
-    (B, 3); queries have the batch axis first, (B, ..., 2|3) [m]."""
-
-    name = "planes through the origin"
-    planar = True
-
-    def __init__(self, normals: np.ndarray) -> None:
-        self._n = normals
-
-    def _per_element(self, a: np.ndarray, arr: np.ndarray) -> np.ndarray:
-        return arr.reshape(arr.shape[:1] + (1,) * (a.ndim - 2) + arr.shape[1:])
-
-    def height(self, xy: npt.ArrayLike) -> np.ndarray:
-        a = self._xy(xy)
-        n = self._per_element(a, self._n)
-        return -(n[..., 0] * a[..., 0] + n[..., 1] * a[..., 1]) / n[..., 2]
-
-    def normal(self, xy: npt.ArrayLike) -> np.ndarray:
-        a = self._xy(xy)
-        return np.broadcast_to(self._per_element(a, self._n), a.shape[:-1] + (3,)).copy()
-
-
-def mirror_of(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | None:
-    """(sigma (n,), joint signs (n, k)) of a left/right symmetric vehicle
-    (:mod:`hylos.model.symmetry`), else None; found once per vehicle."""
-    cached = vehicle.__dict__.get("_mirror_of")
-    if cached is None:
-        from hylos.model.symmetry import joint_signs, mirror_pairs
-
-        sigma = mirror_pairs(vehicle)
-        cached = (
-            (None,) if sigma is None else (np.array(sigma), joint_signs(vehicle, np.array(sigma)))
-        )
-        vehicle.__dict__["_mirror_of"] = cached
-    return None if cached[0] is None else cached
-
-
-def _newton_on_planes(vehicle, p, R, terrain, xy, contact_model, q0, tolerance, max_iterations):
-    """:func:`newton_inverse` where each batch element stands on a plane: solved in the
-    platform frame (R = I, the plane through the origin with the normal's platform coordinates
-    n_p = R^t n), where the problem is the same for every heading with the same n_p.
-
-    A left/right symmetric vehicle (:func:`mirror_of`) whose n_p has n_p,y > 0 is solved as its
-    mirror image (legs swapped, p's wheelbases permuted, n_p,y < 0) and mapped back, so the
-    inverse is mirror-equivariant by construction: the slope map's folded headings are the
-    same numbers as the computed ones. The plane's offset c = n_p . r of the contacts is the
-    same in the platform frame, so the platform height follows: G_z = h(xy) - c / n_z.
-    """
-    batch = p.shape[:-1]
-    n_w = np.broadcast_to(terrain.normal(xy), batch + (3,))
-    h = np.broadcast_to(terrain.height(xy), batch)
-    n_p = np.einsum("...ji,...j->...i", R, n_w)  # R^t n
-    mirror = mirror_of(vehicle)
-    flip = np.zeros(batch, dtype=bool) if mirror is None else n_p[..., 1] > 0
-    p_c, q_c, n_c = np.array(p), np.array(q0), np.array(n_p)
-    if np.any(flip):
-        sigma, sign = mirror
-        p_c[flip, X_FIRST:] = p[flip][:, X_FIRST + sigma]
-        q_c[flip] = sign[sigma] * q0[flip][:, sigma]  # the image: q'[j] = s[sigma j] q[sigma j]
-        n_c[flip, 1] = -n_p[flip, 1]
-    # n_p snapped to a 2^-40 grid: a heading and its mirror give n_p equal to rounding only
-    # (1e-16), which the iteration can amplify where a leg is straight (a singular optimum of
-    # stage 1); snapped, both are the same problem. It moves the plane by < 1e-12 rad.
-    n_c = np.round(n_c * NORMAL_GRID) / NORMAL_GRID
-    n_c = n_c / np.linalg.norm(n_c, axis=-1, keepdims=True)
-    flat = int(np.prod(batch, dtype=int))
-    planes = _PlanesThroughOrigin(n_c.reshape(flat, 3))
-    eye = np.broadcast_to(np.eye(3), (flat, 3, 3))
-    position = np.zeros((flat, 3))
-    position[:, 2] = -p_c.reshape(flat, -1)[:, Z_G]
-    q_c, position, F, it = _newton_solve(
-        vehicle, p_c.reshape(flat, -1), eye, planes, position, contact_model,
-        q_c.reshape((flat,) + q0.shape[-2:]), tolerance, max_iterations,
-    )  # fmt: skip
-    q = q_c.reshape(q0.shape)
-    if np.any(flip):
-        sigma, sign = mirror
-        q[flip] = sign[sigma] * q[flip][:, sigma]  # the image of the image: back
-    c = -n_c[..., 2] * position[:, 2].reshape(batch)  # plane offset n_p . r in the platform frame
-    gz = h - c / n_w[..., 2]
-    pos = np.concatenate([xy, gz[..., None]], axis=-1)
-    return q, pos, R, np.max(np.abs(F), axis=-1).reshape(batch), it
-
-
-def _newton_solve(vehicle, p, R, terrain, position, contact_model, q0, tolerance, max_iterations):
-    """The two stages of :func:`newton_inverse` from (q0, position) with the attitude R fixed;
-    returns (q, position, F, iterations)."""
-    batch = p.shape[:-1]
-    free = vehicle.role_mask(POSTURE)
-    q = np.array(q0, dtype=float)
-    q[..., vehicle.role_mask(STEERING)] = 0.0
-    n = vehicle.n_legs
-    lateral = _lateral_freedom(vehicle, free)
-    n_unknowns = int(free.sum()) + 1
-    redundant = n_unknowns > 2 * n + 1 + int(lateral.sum())
-    tasks = bool(lateral.any() or redundant)
-    y_ref = nominal_chain(vehicle).wheel_center[:, 1]
-    q_ref = vehicle.q_nominal[free]
-
-    def residual(q, position, with_tasks):
-        F, chain, contact = _residual(vehicle, q, position, R, terrain, p, contact_model)
-        if not with_tasks:
-            return F, F, chain, contact
-        extra = [LATERAL_WEIGHT * (chain.wheel_center[..., lateral, 1] - y_ref[lateral])]
-        if redundant:
-            extra.append(JOINT_WEIGHT * (q[..., free] - q_ref))
-        return F, np.concatenate([F, *extra], axis=-1), chain, contact
-
-    def jacobian(chain, contact, with_tasks):
-        J = _newton_jacobian(vehicle, chain, contact, R, free, contact_model)
-        if not with_tasks:
-            return J
-        rows = [J]
-        a = chain.joint_axis
-        lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
-        dCy = np.where(chain.joint_is_slide, a[..., 1], np.cross(a, lever)[..., 1])
-        cols = [(i, j) for i, j in zip(*np.nonzero(free), strict=True)]
-        Jy = np.zeros(J.shape[:-2] + (n, J.shape[-1]))
-        for c, (i, j) in enumerate(cols):
-            Jy[..., i, c] = dCy[..., i, j]
-        rows.append(LATERAL_WEIGHT * Jy[..., lateral, :])
-        if redundant:
-            Jq = np.zeros(J.shape[:-2] + (len(cols), J.shape[-1]))
-            Jq[..., np.arange(len(cols)), np.arange(len(cols))] = JOINT_WEIGHT
-            rows.append(Jq)
-        return np.concatenate(rows, axis=-2)
-
-    it = 0
-    for with_tasks in (True, False) if tasks else (False,):
-        F, Fa, chain, contact = residual(q, position, with_tasks)
-        cost = np.sum(Fa**2, axis=-1)
-        lam = np.full(batch, 1e-6)
-        done = np.zeros(batch, dtype=bool)  # per element: converged (or stalled) in this stage
-        for _ in range(
-            min(max_iterations, STAGE1_MAX_ITERATIONS) if with_tasks else max_iterations
-        ):
-            done |= np.max(np.abs(Fa), axis=-1) < tolerance
-            if np.all(done):
-                break
-            it += 1
-            J = jacobian(chain, contact, with_tasks)
-            JT = np.swapaxes(J, -1, -2)
-            grad = (JT @ Fa[..., None])[..., 0]
-            A = JT @ J + lam[..., None, None] * np.eye(J.shape[-1])
-            step = -np.linalg.solve(A, grad[..., None])[..., 0]
-            big = np.max(np.abs(step), axis=-1, keepdims=True)  # a trust region of MAX_STEP
-            step = step * np.minimum(1.0, MAX_STEP / np.maximum(big, 1e-300))
-            if with_tasks:  # at the optimum already (a warm start): nothing left to gain
-                done |= np.max(np.abs(step), axis=-1) < STAGE1_STEP
-            step = np.where(done[..., None], 0.0, step)
-            q_new = q.copy()
-            q_new[..., free] = q[..., free] + step[..., :-1]
-            pos_new = position.copy()
-            pos_new[..., 2] += step[..., -1]
-            try:
-                F_new, Fa_new, chain_new, contact_new = residual(q_new, pos_new, with_tasks)
-            except SingularConfigurationError:  # a trial step turned a wheel axis vertical
-                lam = lam * 10.0
-                continue
-            cost_new = np.sum(Fa_new**2, axis=-1)
-            better = (cost_new < cost) & ~done
-            # stage 1 has a non-zero optimum: it stops where it no longer improves (stage 2
-            # finishes the equations); stage 2 stops so where no configuration meets them (the
-            # residual stays above the tolerance: the caller reports it)
-            gain = cost - cost_new
-            done |= better & (gain <= STAGE1_RELATIVE_GAIN * cost)
-            done |= ~better & (lam > 1e8)
-            lam = np.where(better, np.maximum(lam * 0.1, 1e-14), lam * 10.0)
-            if np.all(better):
-                q, position, F, Fa, cost = q_new, pos_new, F_new, Fa_new, cost_new
-                chain, contact = chain_new, contact_new
-            elif np.any(better):
-                q = np.where(better[..., None, None], q_new, q)
-                position = np.where(better[..., None], pos_new, position)
-                F, Fa, chain, contact = residual(q, position, with_tasks)
-                cost = np.sum(Fa**2, axis=-1)
-    return q, position, F, it
-
-
 def posture_to_configuration(
     vehicle: Vehicle,
     p: npt.ArrayLike,
@@ -553,6 +250,7 @@ def posture_to_configuration(
     check_limits: bool = True,
     tolerance: float = 1e-11,
     max_iterations: int = 50,
+    fixed_wheelbases: str = "follow",
 ) -> PostureSolution:
     """The inverse posture model: p (Eq. 15) -> joints q and platform pose on ``terrain``.
 
@@ -568,6 +266,10 @@ def posture_to_configuration(
     q0 : Newton's starting joints (default: the nominal configuration).
     check_limits : raise when the solution leaves the leg workspace (vehicle limits).
     tolerance : largest accepted residual [m] (gaps, wheelbases, z_g).
+    fixed_wheelbases : legs without fore-aft freedom (their x_i follows the contact geometry):
+        ``"follow"`` accepts the wheelbases they reach (in the solution's ``p``); ``"refuse"``
+        raises :class:`UnreachablePostureError` where one differs from the asked x_i by more
+        than ``tolerance``.
 
     Raises
     ------
@@ -575,13 +277,18 @@ def posture_to_configuration(
         Malformed p, method or contact model.
     UnreachablePostureError
         A leg cannot reach its wheel, or a joint leaves its workspace; the message names the
-        leg and the limit.
+        leg and the limit (or, with ``fixed_wheelbases="refuse"``, the leg whose wheelbase
+        cannot be chosen).
     """
     p = check_posture_vector(vehicle, p)
     _check_common(terrain, contact_model)
     if method not in INVERSE_METHODS:
         raise InvalidParameterError(
             f"inverse method {method!r} unknown; choose one of {', '.join(INVERSE_METHODS)}"
+        )
+    if fixed_wheelbases not in FIXED_WHEELBASES:
+        raise InvalidParameterError(
+            f"fixed_wheelbases = {fixed_wheelbases!r}; choose one of {', '.join(FIXED_WHEELBASES)}"
         )
     closed_ok = isinstance(vehicle, HylosClosedForm)
     if method == "closed-form" and not closed_ok:
@@ -623,15 +330,36 @@ def posture_to_configuration(
             f"residual {worst:.3g} m after {iters} Newton iterations (tolerance {tolerance:.1e} "
             "m); the legs cannot reach the requested wheelbases and ground clearance"
         )
-    if check_limits:
-        vehicle.check_limits(q)
     pose = Pose(
         position=position,
         yaw=np.array(yaw_arr, dtype=float),
         pitch=np.array(p[..., PITCH]),
         roll=np.array(p[..., ROLL]),
     )
-    return PostureSolution(q=q, pose=pose, residual=res, method=used, iterations=int(iters))
+    fixed = ~fore_aft_freedom(vehicle)
+    chain = vehicle.chain(q)
+    contact = contact_geometry(
+        position, pose.rotation, chain, vehicle.wheel_radius, terrain, contact_model
+    )
+    reached = np.array(p)
+    reached[..., X_FIRST:] = np.where(fixed, contact.r[..., 0], p[..., X_FIRST:])
+    if fixed_wheelbases == "refuse":
+        off = np.abs(reached[..., X_FIRST:] - p[..., X_FIRST:])
+        if np.any(off > tolerance):
+            leg = int(np.argmax(np.max(off.reshape(-1, vehicle.n_legs), axis=0)))
+            raise UnreachablePostureError(
+                f"leg {vehicle.leg_names[leg]} of {vehicle.name!r} has no posture joint that "
+                f"moves its wheel fore-aft: its wheelbase on {terrain.name!r} is "
+                f"{float(np.ravel(reached[..., X_FIRST + leg])[0]):.4f} m, not the "
+                f"{float(np.ravel(p[..., X_FIRST + leg])[0]):.4f} m asked; ask for that "
+                "wheelbase, or use fixed_wheelbases='follow'"
+            )
+    if check_limits:
+        vehicle.check_limits(q)
+    return PostureSolution(
+        q=q, pose=pose, residual=res, method=used, iterations=int(iters), p=reached,
+        fixed_wheelbase=fixed,
+    )  # fmt: skip
 
 
 def configuration_to_posture(
