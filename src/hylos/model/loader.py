@@ -66,12 +66,13 @@ from hylos.model.mujoco_vehicle import (
     is_ancestor,
 )
 from hylos.model.naming import leg_and_role, role_from_name, sidecar_example
+from hylos.model.sidecar_joints import JOINT_TABLES, apply_joint_tables
 from hylos.model.vehicle import PASSIVE, STEERING, WHEEL
 
 MJCF_SUFFIXES = (".xml", ".mjcf")
 URDF_SUFFIXES = (".urdf",)
 SIDECAR_SUFFIX = ".hylos.toml"
-_TOP_KEYS = {"name", "platform", "friction", "support_cycle", "legs"}
+_TOP_KEYS = {"name", "platform", "friction", "support_cycle", "legs", *JOINT_TABLES}
 _LEG_KEYS = {"name", "joints", "roles", "wheel_body", "wheel_radius", "nominal", "speed_limits"}
 _ROLE_ALIASES = {
     "posture": "posture",
@@ -378,6 +379,7 @@ def load_vehicle_file(
             )
             for leg in legs
         ]
+    legs = apply_joint_tables(legs, data, model, source)
 
     cycle = data.get("support_cycle")
     cycle_idx: tuple[int, ...] | None = None
