@@ -67,6 +67,9 @@ def open_viewer(sim):
             "--viewer needs a display, and none is available (DISPLAY and WAYLAND_DISPLAY are "
             "unset); run without --viewer, or use --video to render an MP4 headless"
         )
+    import threading
+
+    before = set(threading.enumerate())
     try:
         import mujoco.viewer
 
@@ -77,7 +80,40 @@ def open_viewer(sim):
             "to render an MP4 headless"
         ) from None
     track_platform(handle, sim.map.platform_body)
-    return handle
+    started = set(threading.enumerate()) - before
+    # the thread running MuJoCo's render loop (Thread._target: CPython's name for its function)
+    render = [
+        t
+        for t in started
+        if getattr(getattr(t, "_target", None), "__module__", "") == "mujoco.viewer"
+    ]
+    return PassiveViewer(handle, tuple(render))
+
+
+class PassiveViewer:
+    """MuJoCo's passive viewer handle, closed cleanly: :meth:`close` asks the window to close
+    and then waits for the viewer's render thread to end. Without the wait, the interpreter's
+    exit runs ``glfw.terminate`` (registered by ``mujoco.viewer``) while that thread still
+    swaps buffers, and the process dies of a segmentation fault (X error GLXBadDrawable)
+    after the run's outputs are written."""
+
+    #: [s] longest wait for the viewer's thread at close
+    CLOSE_TIMEOUT = 10.0
+
+    def __init__(self, handle, threads: tuple) -> None:
+        self.handle = handle
+        self._threads = threads
+
+    def is_running(self) -> bool:
+        return self.handle.is_running()
+
+    def sync(self) -> None:
+        self.handle.sync()
+
+    def close(self) -> None:
+        self.handle.close()
+        for thread in self._threads:
+            thread.join(self.CLOSE_TIMEOUT)
 
 
 def track_platform(
