@@ -142,6 +142,19 @@ def test_optimize_on_an_impossible_slope_exits_non_zero(capsys):
     assert "status: infeasible" in out and "no posture within the leg workspace" in err
 
 
+def test_analyze_with_an_unreachable_posture_exits_3_as_optimize(capsys):
+    """A sub-optimal posture outside the leg workspace is a result ("no reachable posture
+    here", 3 as optimize's "no admissible posture"), not bad input (2); it exited 2."""
+    # Hylos' sub-optimal workspace limit at heading 0 is 19.2 deg (README's Fig. 8 table)
+    code, out, err = run(capsys, "analyze", "--slope", "30", "--heading", "0", "--posture",
+                         "suboptimal")  # fmt: skip
+    assert code == 3 and out == ""
+    assert "outside" in err and "exit status 3" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "analyze", "--robot", "no_such_robot", "--slope", "10",
+                       "--posture", "suboptimal")  # fmt: skip
+    assert code == 2 and "no_such_robot" in err  # bad input stays 2
+
+
 def test_slope_map_errors_speak_degrees(capsys, tmp_path):
     code, _, err = run(capsys, "slope-map", "--resolution", "100", "--out", str(tmp_path))
     assert code == 2 and "resolution = 100 deg" in err

@@ -10,7 +10,7 @@ import sys
 from hylos.analysis import analyze, nominal_on_slope
 from hylos.cli.argtypes import angle_degrees, friction_coefficient, slope_degrees
 from hylos.criteria.stability import STABILITY_METHODS
-from hylos.errors import NoAdmissiblePostureError
+from hylos.errors import UnreachablePostureError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.kinetostatics.traction_optimal import FORCE_METHODS
 from hylos.model.registry import get_vehicle
@@ -72,7 +72,8 @@ def run_analyze(args: argparse.Namespace) -> int:
     friction = vehicle.friction if args.friction is None else args.friction
     try:
         q, pose, terrain = _posture(args, vehicle, slope, heading, friction)
-    except NoAdmissiblePostureError as exc:
+    except UnreachablePostureError as exc:  # NoAdmissiblePostureError included: a result
+        # ("no admissible / reachable posture here"), not bad input: 3, as optimize's
         print(f"hylos: error: {exc}; exit status 3", file=sys.stderr)
         return 3
     result = analyze(
