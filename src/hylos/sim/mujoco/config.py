@@ -14,6 +14,7 @@ from hylos.errors import InvalidParameterError
 from hylos.limits import check_run_size
 from hylos.sim.mujoco.actuators import ACTUATOR_SOURCES
 from hylos.sim.mujoco.settings import ActuatorSettings, ContactSettings, TyreSettings
+from hylos.sim.mujoco.wheel_torque import WheelDriveConfig
 
 WHEEL_COLLISIONS = ("sphere", "cylinder")
 #: how the contact-force sensors are read at a control tick (:class:`SensorConfig`).
@@ -173,7 +174,9 @@ class SimConfig:
     stiff contacts of ``contact``;
     settle_time [s]: braked rest before t = 0 (not logged); speed_ramp [s]: time to reach the
     speed; seed: sensor noise; actuators: gains of the tuned servos; actuator_source: "auto",
-    "model" or "tuned", which actuators drive the joints (:mod:`hylos.sim.mujoco.actuators`).
+    "model" or "tuned", which actuators drive the joints (:mod:`hylos.sim.mujoco.actuators`);
+    wheel_drive: rate servos or torque motors on the wheels
+    (:class:`~hylos.sim.mujoco.wheel_torque.WheelDriveConfig`).
     """
 
     duration: float = 5.0
@@ -193,6 +196,7 @@ class SimConfig:
     wheel_collision: str = "sphere"
     tyre: TyreSettings | None = None
     actuator_source: str = "auto"
+    wheel_drive: WheelDriveConfig = field(default_factory=WheelDriveConfig)
 
     def __post_init__(self) -> None:
         for label in ("duration", "control_rate", "log_rate"):

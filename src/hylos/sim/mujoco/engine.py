@@ -138,6 +138,7 @@ class MujocoSimulation:
             faults=faults,
             tyre=cfg.tyre,
             actuator_source=cfg.actuator_source,
+            wheel_torque_limit=cfg.wheel_drive.torque_limit if cfg.wheel_drive.torque else None,
         )
         self.data = mujoco.MjData(self.model)
         self.controller: Controller = (
@@ -175,6 +176,9 @@ class MujocoSimulation:
         self._rate_lim = np.where(self._rate, vehicle.qdot_max, np.inf)
         self._steer_act = vehicle.role_mask(STEERING) & (act >= 0)
         self._has_act = act >= 0
+        self._wheel_law = None
+        if cfg.wheel_drive.torque:  # the wheels get torques from the law, not rate commands
+            self._setup_wheel_torque(vehicle, act)
         self._act_ids = act[self._has_act]
         self._qpos_valid = self.map.joint_qpos[self._valid]
         self._mass = float(np.sum(self.model.body_mass[self.map.root_body :]))
@@ -186,6 +190,34 @@ class MujocoSimulation:
         #: the wheel-load sensors by fancy indexing (the loop before the rollout stretches and
         #: the contiguous-view sums), as a reference
         self._reference_loop = False
+
+    def _setup_wheel_torque(self, vehicle: Vehicle, act: np.ndarray) -> None:
+        """The torque drive's law and motors (:mod:`hylos.sim.mujoco.wheel_torque`)."""
+        from hylos.sim.mujoco.wheel_torque import WheelTorqueLaw, wheel_slots
+
+        m, cfg = self.model, self.config
+        slots = wheel_slots(vehicle)
+        legs = np.arange(vehicle.n_legs)
+        self._wheel_slots = slots
+        self._wheel_act = act[legs, slots]
+        if np.any(self._wheel_act < 0):
+            raise InvalidParameterError("wheel_drive = 'torque': a wheel joint has no motor")
+        self._wheel_gear = np.array(m.actuator_gear[self._wheel_act, 0], dtype=float)
+        self._has_act = self._has_act & ~vehicle.role_mask(WHEEL)
+        # m_eff: the vehicle's mass plus the wheels' rotor inertia (armature included) over r^2
+        dofs = self.map.joint_dof[legs, slots]
+        rotor = float(np.sum(m.dof_M0[dofs] / np.asarray(vehicle.wheel_radius) ** 2))
+        mass = float(np.sum(m.body_mass[self.map.root_body :]))
+        self._wheel_law = WheelTorqueLaw(
+            vehicle, cfg.wheel_drive, 1.0 / cfg.control_rate, mass + rotor
+        )
+
+    def apply_wheel_torques(self, tau: np.ndarray) -> None:
+        """Send wheel torques (n_legs,) [N m] to the wheel motors (divided by their gear)."""
+        tau = np.asarray(tau, dtype=float)
+        if not np.all(np.isfinite(tau)):
+            raise SimulationError("a wheel torque is not finite")  # the law never does this
+        self.data.ctrl[self._wheel_act] = tau / self._wheel_gear
 
     # --- state --------------------------------------------------------------------------------
     def reset(self, q0: np.ndarray | None = None) -> Pose:

@@ -11,7 +11,7 @@ import numpy as np
 
 from hylos.errors import InvalidParameterError, SimulationError
 from hylos.model.vehicle import INERT, POSTURE, STEERING, WHEEL, Vehicle
-from hylos.sim.mujoco.actuators import ActuatorChoice, choose_actuators
+from hylos.sim.mujoco.actuators import ActuatorChoice, add_wheel_motors, choose_actuators
 from hylos.sim.mujoco.config import FaultConfig
 from hylos.sim.mujoco.scenery import add_scenery, set_clip_planes
 from hylos.sim.mujoco.settings import (
@@ -86,6 +86,9 @@ class ModelMap:
     platform_name: str = DEFAULT_PLATFORM_BODY
     #: which actuator drives each joint (:mod:`hylos.sim.mujoco.actuators`)
     actuators: ActuatorChoice | None = None
+    #: sensordata address, per wheel body, of its origin's linear velocity (3) followed by its
+    #: angular velocity (3), world [m/s, rad/s] (the wheel slip of the log)
+    wheel_vel_adr: np.ndarray | None = None
 
 
 _AXIS_SENSORS = (
@@ -110,8 +113,16 @@ def _add_frame_sensors(spec: mujoco.MjSpec, prefix: str, body: str, *, position:
 
 
 def _add_log_sensors(spec: mujoco.MjSpec, vehicle: Vehicle, wheel_bodies: list[str]) -> None:
+    xbody = mujoco.mjtObj.mjOBJ_XBODY
     for leg, body in zip(vehicle.leg_names, wheel_bodies, strict=True):
         _add_frame_sensors(spec, f"{leg}_wheel_log", body, position=True)
+        for suffix, kind in (
+            ("linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL),
+            ("angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL),
+        ):
+            spec.add_sensor(
+                name=f"{leg}_wheel_log_{suffix}", type=kind, objtype=xbody, objname=body
+            )
 
 
 def _root_body_name(spec: mujoco.MjSpec, body: str) -> str:
@@ -155,6 +166,7 @@ def build_simulation_model(
     faults: FaultConfig | None = None,
     tyre: TyreSettings | None = None,
     actuator_source: str = "auto",
+    wheel_torque_limit: float | None = None,
 ) -> tuple[mujoco.MjModel, ModelMap, mujoco.MjSpec]:
     """Compile the vehicle on the terrain with its actuators, sensors and settings.
 
@@ -196,9 +208,12 @@ def build_simulation_model(
                 limits[names[i][j]] = float(vehicle.qdot_max[i, j])
             elif names[i][j] not in passive:  # a passive joint may be shared by legs
                 passive.append(names[i][j])
-    choice = choose_actuators(spec, pairs, passive, xml, actuator_source)
+    torque = wheel_torque_limit is not None
+    choice = choose_actuators(spec, pairs, passive, xml, actuator_source, torque_wheels=torque)
     tuned = set(choice.tuned)
     apply_actuator_settings(spec, [p for p in pairs if p[0] in tuned], limits, actuators)
+    if torque:
+        add_wheel_motors(spec, [n for n in choice.motors if n in tuned], wheel_torque_limit)
     # wheels: collision geom and contact sensor
     wheel_joint = {i: names[i][int(np.argmax(roles[i] == WHEEL))] for i in range(vehicle.n_legs)}
     body_of = {}
@@ -335,6 +350,9 @@ def build_simulation_model(
     wheel_pos_adr = np.array([sadr_of(f"{leg}_wheel_log_pos") for leg in vehicle.leg_names])
     wheel_axes_adr = np.array([sadr_of(f"{leg}_wheel_log_xaxis") for leg in vehicle.leg_names])
     platform_axes_adr = sadr_of("platform_log_xaxis")
+    wheel_vel_adr = np.array([sadr_of(f"{leg}_wheel_log_linvel") for leg in vehicle.leg_names])
+    for leg, a in zip(vehicle.leg_names, wheel_vel_adr, strict=True):
+        assert sadr_of(f"{leg}_wheel_log_angvel") == a + 3
     for leg in list(vehicle.leg_names) + [None]:
         base = "platform_log" if leg is None else f"{leg}_wheel_log"
         a = sadr_of(f"{base}_xaxis")
@@ -364,5 +382,6 @@ def build_simulation_model(
         platform_pos_adr=sadr_of("platform_log_pos"),
         platform_name=platform_body,
         actuators=choice,
+        wheel_vel_adr=wheel_vel_adr,
     )
     return model, mapping, spec

@@ -19,7 +19,11 @@ class SimResult:
     q (k, n, j) joints [rad]; command (k, n, j) actuator commands; wheel_force (k, n, 3) [N]
     net force of the ground on each wheel, world frame; normal_force (k, n) [N] its component
     along the terrain normal below the wheel; contact_points (k, n, 3) [m]; com (k, 3) [m];
-    margin (k,) true m_s [rad] (Eq. 10, force-angle, from the true contact points and COM).
+    margin (k,) true m_s [rad] (Eq. 10, force-angle, from the true contact points and COM);
+    wheel_slip (k, n, 3) [m/s] velocity of each wheel's material point at its contact point
+    (world; 0 when it rolls without slipping); wheel_torque (k, n) [N m] the torque commanded
+    to each wheel motor (torque drive; None with the rate servos); drive: the wheel drive and
+    its law's counters (:meth:`~hylos.sim.mujoco.wheel_torque.WheelTorqueLaw.summary`).
     """
 
     vehicle: str
@@ -59,6 +63,9 @@ class SimResult:
     #: which actuators drove the joints (:meth:`~hylos.sim.mujoco.actuators.ActuatorChoice.
     #: to_dict`: source, model, tuned, passive, removed)
     actuators: dict = field(default_factory=dict)
+    wheel_slip: np.ndarray | None = None
+    wheel_torque: np.ndarray | None = None
+    drive: dict = field(default_factory=dict)
 
     @property
     def real_time_factor(self) -> float:

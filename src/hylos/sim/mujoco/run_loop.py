@@ -15,6 +15,7 @@ warning) and in the reference loop, :meth:`~RunLoop.step_plain`; finally
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -53,6 +54,8 @@ def run_simulation(
     reset_controller = getattr(sim.controller, "reset", None)
     if callable(reset_controller):
         reset_controller()
+    if sim._wheel_law is not None:
+        sim._wheel_law.reset()
     return RunLoop(sim, progress, gravity_tilt).run(video)
 
 
@@ -132,6 +135,9 @@ class RunLoop:
         self.log_grav = np.empty((k_log, 3))
         self.log_meas = np.empty((k_log, 2))
         self.log_cmd = np.zeros((k_log, nl, nj))
+        self.law = self.sim._wheel_law
+        self.tau = np.zeros(nl)
+        self.log_tau = np.zeros((k_log, nl)) if self.law is not None else None
 
     # --- the run ------------------------------------------------------------------------------
     def run(self, video: VideoConfig | None) -> SimResult:
@@ -188,7 +194,22 @@ class RunLoop:
         sim, cfg = self.sim, self.cfg
         self.set_gravity(0.0)
         self.n_settle = int(round(cfg.settle_time / self.dt))
-        if self.n_settle:
+        if self.n_settle and self.law is not None:
+            # torque drive: the wheels are held by the law (zero rate command) tick by tick
+            hold = RigidController(sim.vehicle)
+            done = 0
+            while done < self.n_settle:
+                t = (done - self.n_settle) * self.dt
+                mm = sim.measure(t, 0.0, False)
+                cmd = hold.command(mm)
+                sim._apply_command(cmd, False)
+                # placed touching with no load yet: the loads are not used while braked
+                self.wheel_torque_tick(dataclasses.replace(mm, wheel_load=None), cmd, None)
+                nstep = min(self.n_ctrl, self.n_settle - done)
+                mujoco.mj_step(self.m, self.d, nstep=nstep)
+                done += nstep
+            sim._check_warnings((-cfg.settle_time, 0.0))
+        elif self.n_settle:
             hold = RigidController(sim.vehicle)
             sim._apply_command(hold.command(sim.measure(0.0, 0.0, False)), False)
             mujoco.mj_step(self.m, self.d, nstep=self.n_settle)
@@ -212,6 +233,8 @@ class RunLoop:
         self.log_grav[k] = m.opt.gravity
         self.log_meas[k] = self.meas
         self.log_cmd[k] = self.cmd
+        if self.log_tau is not None:
+            self.log_tau[k] = self.tau
         self.k += 1
         self.next_log += self.n_log
         r_ = d.xmat[self.pb].tolist()
@@ -267,12 +290,28 @@ class RunLoop:
         self.meas = (mm.roll, mm.pitch)
         self.cmd = np.asarray(sim.controller.command(mm), dtype=float)
         sim._apply_command(self.cmd, faults_on)
+        if self.law is not None:
+            normals = getattr(getattr(sim.controller, "last", None), "normals", None)
+            self.wheel_torque_tick(mm, self.cmd, normals)
         self.next_ctrl += self.n_ctrl
         if self.ground_contact_stop(t, mean_force) or self.margin_stop(t):
             return True
         if self.progress is not None:
             self.progress(t, cfg.duration)
         return False
+
+    def wheel_torque_tick(self, mm, cmd: np.ndarray, normals) -> None:
+        """Torque drive: the law's wheel torques (:mod:`hylos.sim.mujoco.wheel_torque`) from the
+        measurement ``mm``, the wheel-rate commands in ``cmd`` and the controller's normals
+        (platform frame, or None), sent to the motors."""
+        sim, law = self.sim, self.law
+        legs = np.arange(sim.vehicle.n_legs)
+        rate_cmd = np.asarray(cmd, dtype=float)[legs, sim._wheel_slots]
+        n = None if normals is None else np.asarray(normals, dtype=float)
+        if n is not None and n.shape != (sim.vehicle.n_legs, 3):
+            n = None
+        self.tau = law.tick(mm.t, mm.q, mm.roll, mm.pitch, n, rate_cmd, mm.wheel_load)
+        sim.apply_wheel_torques(self.tau)
 
     def ground_contact_stop(self, t: float, mean_force: np.ndarray | None) -> bool:
         """The ground-contact monitor (:class:`~hylos.sim.ground_contact.GroundContactMonitor`)
@@ -361,6 +400,8 @@ class RunLoop:
         self.log_grav[sel] = g
         self.log_meas[sel] = self.meas
         self.log_cmd[sel] = self.cmd
+        if self.log_tau is not None:
+            self.log_tau[sel] = self.tau
         self.k += c
         self.next_log += c * n_log
         return stop
@@ -424,6 +465,11 @@ class RunLoop:
         # the contact sensor reports the force of the wheel on the ground: negate
         force = -np.stack([sens[:, a + 1 : a + 4] for a in mp.force_sensor_adr], axis=1)
         fn = np.sum(force * normals, axis=-1)
+        slip = None
+        if mp.wheel_vel_adr is not None:  # material point of the wheel at its contact point
+            lin = sens[:, mp.wheel_vel_adr[:, None] + np.arange(3)]
+            ang = sens[:, mp.wheel_vel_adr[:, None] + np.arange(3, 6)]
+            slip = lin + np.cross(ang, pts - xpos)
         theta = tipover_angles(pts, com, sim._mass * grav, v.support_cycle)
         warnings = []
         for kind in _CAPACITY:
@@ -464,4 +510,10 @@ class RunLoop:
             friction=friction,
             friction_source=friction_source,
             actuators=mp.actuators.to_dict() if mp.actuators is not None else {},
+            wheel_slip=slip,
+            wheel_torque=self.log_tau[s].copy() if self.log_tau is not None else None,
+            drive={
+                **self.cfg.wheel_drive.to_dict(),
+                **(self.law.summary() if self.law is not None else {}),
+            },
         )

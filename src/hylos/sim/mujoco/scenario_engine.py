@@ -89,6 +89,7 @@ def sim_config(sc, options: dict[str, Any]):
     """The :class:`~hylos.sim.mujoco.config.SimConfig` of a scenario."""
     from hylos.sim.mujoco.config import FaultConfig, SafetyLimits, SensorConfig, SimConfig
     from hylos.sim.mujoco.settings import ContactSettings, TyreSettings
+    from hylos.sim.mujoco.wheel_torque import WheelDriveConfig
 
     f, s = options["faults"], options["safety"]
     dt = options["timestep"]
@@ -130,6 +131,13 @@ def sim_config(sc, options: dict[str, Any]):
             contact=ContactSettings(timestep=dt, solref=(max(0.004, 2 * dt), 1.0)),
             wheel_collision=options["wheel_collision"],
             actuator_source=options["actuators"],
+            wheel_drive=WheelDriveConfig(
+                drive=options["wheel_drive"],
+                forces=options["torque_forces"],
+                torque_limit=options["wheel_torque_limit"],
+                speed_loop_gain=options["wheel_speed_loop_gain"],
+                speed_integral_time=options["wheel_speed_integral_time"],
+            ),
             tyre=TyreSettings(
                 stiffness=options["tyre_stiffness"],
                 damping_ratio=options["tyre_damping_ratio"],

@@ -31,6 +31,31 @@ def run_notes(res, sim) -> list[str]:
     return notes
 
 
+def drive_summary(res, rho: np.ndarray, slip_speed: np.ndarray | None, in_contact) -> dict:
+    """summary.json keys of the wheel drive: which drive (``wheel_drive``, ``torque_forces``,
+    the law's counters: ticks that fell back), the measured traction ratio (max over the wheels
+    on the ground at each sample, Eq. 11 from MuJoCo's contact forces: its mean and 95th
+    percentile over time) and the wheel slip speed (the tangential velocity of each wheel's
+    material point at its contact point [m/s], wheels on the ground: mean and 95th percentile
+    over samples and wheels)."""
+    out = dict(res.drive)
+    on = np.asarray(in_contact, dtype=bool)
+    r = np.where(on, rho, -np.inf)
+    per_sample = np.max(r, axis=1) if r.size else np.zeros(0)
+    per_sample = per_sample[np.isfinite(per_sample)]
+    out["traction_ratio_max_mean"] = float(np.mean(per_sample)) if per_sample.size else None
+    out["traction_ratio_max_p95"] = (
+        float(np.percentile(per_sample, 95)) if per_sample.size else None
+    )
+    if slip_speed is not None and np.any(on):
+        s = slip_speed[on]
+        out["wheel_slip_speed_mean_m_per_s"] = float(np.mean(s))
+        out["wheel_slip_speed_p95_m_per_s"] = float(np.percentile(s, 95))
+    else:
+        out["wheel_slip_speed_mean_m_per_s"] = out["wheel_slip_speed_p95_m_per_s"] = None
+    return out
+
+
 def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimLog:
     """The standard channels of a MuJoCo run (see :data:`~hylos.sim.log.STANDARD_CHANNELS`).
 
@@ -78,6 +103,10 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
     gp, gr = attitude_on_normal(_plane_normal(pts), res.yaw)
     gap = normals[..., 2] * (pts[..., 2] - sim.terrain.height(pts[..., :2]))
     in_contact = force[..., 2] > CONTACT_FORCE_THRESHOLD
+    slip_speed = None
+    if res.wheel_slip is not None:  # tangential part of the material point's velocity
+        sv = res.wheel_slip
+        slip_speed = np.linalg.norm(sv - np.sum(sv * normals, -1, keepdims=True) * normals, axis=-1)
     steer = v.role_mask(STEERING)
     rate = v.role_mask(POSTURE) | v.role_mask(WHEEL)
     qdot = np.where(rate, res.command, 0.0)
@@ -137,11 +166,16 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "contact_point": pts,
         "com": res.com,
     }
+    if slip_speed is not None:
+        channels["wheel_slip_speed"] = slip_speed
+    if res.wheel_torque is not None:
+        channels["wheel_torque"] = res.wheel_torque
     labels = {
         **standard_labels(v),
         "force_world": (legs, ("x", "y", "z")),
         "contact_point": (legs, ("x", "y", "z")),
         "com": (("x", "y", "z"),),
+        **{name: (legs,) for name in ("wheel_slip_speed", "wheel_torque") if name in channels},
     }
     inner = adapter.inner
     summary_extra = {
@@ -165,6 +199,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         "friction": res.friction,
         "friction_source": res.friction_source,
         "actuators": res.actuators,
+        **drive_summary(res, rho, slip_speed, in_contact),
         # lines the CLI prints after the run's summary line
         "notes": run_notes(res, sim),
     }

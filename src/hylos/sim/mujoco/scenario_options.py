@@ -39,6 +39,13 @@ All keys are optional (defaults in brackets)::
     terrain_cell = 0.04       # [m] grid of sampled analytic terrains
     terrain_margin = 2.0      # [m] around the planned path of sampled terrains
     encoder_resolution = 0.0  # [rad]
+    wheel_drive = "speed"     # "speed": rate servos on the wheels; "torque": torque motors,
+                              # the torques of a contact-force distribution (Eq. 9) from the
+                              # measured state plus a speed loop (hylos.sim.mujoco.wheel_torque)
+    torque_forces = "traction-optimal" # that distribution: or "min-norm" (Eq. 13)
+    wheel_torque_limit = 3.0  # [N m] per wheel motor
+    wheel_speed_loop_gain = 0.5 # g of the speed loop K = g m_eff / T, in (0, 2)
+    wheel_speed_integral_time = 1.0 # [s] its integral time (0: none)
     [mujoco.faults]
     inclinometer_noise_deg = 0.0
     inclinometer_bias_deg = [0.0, 0.0]   # roll, pitch
@@ -87,6 +94,11 @@ _TOP = {
     "terrain_cell": 0.04,
     "terrain_margin": 2.0,
     "encoder_resolution": 0.0,
+    "wheel_drive": "speed",
+    "torque_forces": "traction-optimal",
+    "wheel_torque_limit": 3.0,
+    "wheel_speed_loop_gain": 0.5,
+    "wheel_speed_integral_time": 1.0,
 }
 _FAULTS = {
     "inclinometer_noise_deg": 0.0,
@@ -238,6 +250,31 @@ def validate_mujoco_section(table: dict[str, Any], source: str) -> dict[str, Any
             "wheel_load_filter",
             f"{out['wheel_load_filter']!r}; choose one of {', '.join(WHEEL_LOAD_FILTERS)}",
         )
+    from hylos.sim.mujoco.wheel_torque import TORQUE_FORCES, WHEEL_DRIVES
+
+    if out["wheel_drive"] not in WHEEL_DRIVES:
+        raise _err(
+            source,
+            "wheel_drive",
+            f"{out['wheel_drive']!r}; choose one of {', '.join(WHEEL_DRIVES)} (speed: rate "
+            "servos; torque: motors with the torques of a force distribution)",
+        )
+    if out["torque_forces"] not in TORQUE_FORCES:
+        raise _err(
+            source,
+            "torque_forces",
+            f"{out['torque_forces']!r}; choose one of {', '.join(TORQUE_FORCES)}",
+        )
+    out["wheel_torque_limit"] = _num(
+        source, "wheel_torque_limit", out["wheel_torque_limit"], lo=0.0, strict=True, hi=1e4
+    )
+    g_v = _num(source, "wheel_speed_loop_gain", out["wheel_speed_loop_gain"], lo=0.0)
+    if g_v >= 2:
+        raise _err(source, "wheel_speed_loop_gain", f"{g_v} must be < 2 (the loop's stability)")
+    out["wheel_speed_loop_gain"] = g_v
+    out["wheel_speed_integral_time"] = _num(
+        source, "wheel_speed_integral_time", out["wheel_speed_integral_time"], lo=0.0, hi=1e3
+    )
     # faults
     f = out["faults"]
     f["inclinometer_noise_deg"] = _num(
