@@ -1,19 +1,23 @@
 """Benchmark: the kinematic engine per vehicle and terrain type, compiled against NumPy.
 
-Run ``python benchmarks/bench_kinematic.py [--out DIR] [--quick]``. Prints a table and writes
-``bench_kinematic.json`` under DIR (default out/bench).
+Run ``python benchmarks/bench_kinematic.py [--out DIR] [--quick] [--vehicle NAME ...]
+[--terrain NAME ...]``. Prints a table and writes ``bench_kinematic.json`` under DIR (default
+out/bench).
 
 Rows: vehicle (Hylos' closed form, the built-in quadruped, Hylos on the MuJoCo backend, and a
 zoo vehicle: examples/vehicles/rover6.urdf, else the first file there that loads) x terrain
 type (a 10 deg plane, the two-slope profile of paper-exp-slopes, a rough heightmap of 201 x 101
-nodes at 5 cm, 2 cm RMS: rougher grids pitch the small quadruped over in the kinematic engine)
-x controller (rigid posture; sub-optimal posture control with load balancing). One run of
-each, 0.01 s step, controller at 10 Hz, criteria logged at 20 Hz (included), warm (compiled
-kernels loaded before timing): real-time factor (simulated s per wall s) and cost per
-wheel-step (wall time / (steps x wheels)) of the compiled path (hylos.sim.kinematic_jit and
-the controller's compiled kernels, hylos.control.jit / jit_tree) and of the NumPy reference
-(``sim._compiled = None``, ``PostureController(fast=False)``), in the same process, and their
-ratio.
+nodes at 5 cm with 2 cm RMS, and the same grid scaled to +-0.23 m, the rough grid of the
+comparison with the fastest open peer in issue 17; the quadruped pitches over on it) x
+controller (rigid posture; sub-optimal posture control with load balancing). Each row: one
+warm-up run (loads or compiles the kernels), then ``--repeat`` runs of the compiled path
+(hylos.sim.kinematic_jit and the controller's compiled kernels, hylos.control.jit /
+jit_tree) and one of the NumPy reference (``sim._compiled = None``,
+``PostureController(fast=False)``) in the same process; 0.01 s step, controller at 10 Hz,
+criteria logged at 20 Hz (included). Reported: the real-time factor (simulated s per s) by
+wall time (median and best of the repeats) and by the process's CPU time (best; on a shared
+machine, the wall time also counts the other jobs' turns on the core), the cost per
+wheel-step (CPU time / (steps x wheels)), and the ratio to the reference (CPU per step).
 The NumPy runs are shorter (their cost per step is what is compared).
 """
 
@@ -24,6 +28,7 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 from _common import write
 
 from hylos.control.controller import PostureController
@@ -55,21 +60,27 @@ def vehicles() -> list[tuple[str, object]]:
 
 
 def terrains() -> list[tuple[str, object]]:
-    rough = random_rough(7, extent=((-1.0, 9.0), (-2.5, 2.5)), cell=0.05, rms=0.02)
+    extent, cell = ((-1.0, 9.0), (-2.5, 2.5)), 0.05
+    rough = random_rough(7, extent=extent, cell=cell, rms=0.02)
+    scale = 0.23 / float(np.max(np.abs(rough.heights)))  # the same surface at +-0.23 m
+    rougher = random_rough(7, extent=extent, cell=cell, rms=0.02 * scale)
+    grid = f"{rough.shape[1]}x{rough.shape[0]} 5 cm"
     return [
         ("plane 10 deg", PlaneTerrain(math.radians(10.0), 0.3)),
         ("profile two slopes", two_slopes()),
-        (f"heightmap {rough.shape[1]}x{rough.shape[0]} 5 cm", rough),
+        (f"heightmap {grid} 2 cm rms", rough),
+        (f"heightmap {grid} +-0.23 m", rougher),
     ]
 
 
-def timed_run(sim: KinematicSimulator, duration: float) -> float:
-    t0 = time.perf_counter()
+def timed_run(sim: KinematicSimulator, duration: float) -> tuple[float, float]:
+    """(wall, CPU) seconds of one run."""
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.run(duration, [0.15, 0.0, 0.0], xy=(0.0, 0.0), yaw=0.1, heading_gain=1.0)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def row(label, terrain_label, mode, v, ter, duration, ref_duration) -> dict:
+def row(label, terrain_label, mode, v, ter, duration, ref_duration, repeat) -> dict:
     def simulator(compiled: bool) -> KinematicSimulator:
         # the reference: the NumPy step loop and the controller's reference functions
         sim = KinematicSimulator(v, ter, PostureController(v, mode=mode, fast=compiled))
@@ -80,20 +91,25 @@ def row(label, terrain_label, mode, v, ter, duration, ref_duration) -> dict:
     fast, ref = simulator(True), simulator(False)
     timed_run(fast, 0.2)  # warm-up: loads (or compiles) the kernels
     timed_run(ref, 0.2)
-    wall = timed_run(fast, duration)
-    wall_ref = timed_run(ref, ref_duration)
-    wheel_steps = v.n_legs * duration / STEP
-    us = 1e6 * wall / wheel_steps
-    us_ref = 1e6 * wall_ref / (v.n_legs * ref_duration / STEP)
+    runs = [timed_run(fast, duration) for _ in range(repeat)]
+    walls = sorted(w for w, _ in runs)
+    cpu = min(c for _, c in runs)
+    wall_ref, cpu_ref = timed_run(ref, ref_duration)
+    steps = duration / STEP
+    us = 1e6 * cpu / (v.n_legs * steps)
+    us_ref = 1e6 * cpu_ref / (v.n_legs * ref_duration / STEP)
     return {
         "vehicle": label,
         "terrain": terrain_label,
         "controller": "rigid" if mode == "none" else "sub-optimal + load balancing",
         "compiled": fast._compiled is not None,
         "wheels": v.n_legs,
-        "x_real_time": duration / wall,
+        "x_real_time": duration / walls[len(walls) // 2],
+        "x_real_time_best": duration / walls[0],
+        "x_real_time_cpu": duration / cpu,
         "us_per_wheel_step": us,
         "numpy_x_real_time": ref_duration / wall_ref,
+        "numpy_x_real_time_cpu": ref_duration / cpu_ref,
         "numpy_us_per_wheel_step": us_ref,
         "speedup_vs_numpy": us_ref / us,
     }
@@ -103,32 +119,45 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--quick", action="store_true", help="shorter runs")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs of the compiled path")
+    ap.add_argument("--vehicle", action="append", help="only vehicles whose label has this")
+    ap.add_argument("--terrain", action="append", help="only terrains whose label has this")
     args = ap.parse_args(argv)
     duration, ref_duration = (5.0, 1.0) if args.quick else (20.0, 3.0)
+
+    def wanted(label: str, keys: list[str] | None) -> bool:
+        return keys is None or any(k in label for k in keys)
+
     rows = []
-    head = f"{'vehicle':24s} {'terrain':26s} {'controller':12s}"
-    head += f" {'x real time':>12s} {'us/wheel-step':>14s} {'NumPy x rt':>11s} {'ratio':>7s}"
+    head = f"{'vehicle':22s} {'terrain':30s} {'controller':11s} {'x rt wall (best)':>17s}"
+    head += f" {'x rt CPU':>9s} {'us/wheel-step':>14s} {'NumPy x rt CPU':>15s} {'ratio':>7s}"
     print(head)
     for label, v in vehicles():
+        if not wanted(label, args.vehicle):
+            continue
         for t_label, ter in terrains():
+            if not wanted(t_label, args.terrain):
+                continue
             for mode in ("none", "posture"):
                 try:
-                    r = row(label, t_label, mode, v, ter, duration, ref_duration)
+                    r = row(label, t_label, mode, v, ter, duration, ref_duration, args.repeat)
                 except Exception as exc:  # noqa: BLE001 - a run that fails is a row that says so
-                    print(f"{label:24s} {t_label:26s} {mode:12s} failed: {exc}", flush=True)
+                    print(f"{label:22s} {t_label:30s} {mode:11s} failed: {exc}", flush=True)
                     rows.append({"vehicle": label, "terrain": t_label, "failed": str(exc)})
                     continue
                 rows.append(r)
+                wall = f"{r['x_real_time']:.0f} ({r['x_real_time_best']:.0f})"
                 print(
-                    f"{label:24s} {t_label:26s} {r['controller'][:12]:12s}"
-                    f" {r['x_real_time']:12.1f} {r['us_per_wheel_step']:14.2f}"
-                    f" {r['numpy_x_real_time']:11.1f} {r['speedup_vs_numpy']:7.1f}"
+                    f"{label:22s} {t_label:30s} {r['controller'][:11]:11s} {wall:>17s}"
+                    f" {r['x_real_time_cpu']:9.0f} {r['us_per_wheel_step']:14.2f}"
+                    f" {r['numpy_x_real_time_cpu']:15.1f} {r['speedup_vs_numpy']:7.1f}"
                     + ("" if r["compiled"] else "  (not compiled)"),
                     flush=True,
                 )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     setup = {"step_s": STEP, "duration_s": duration, "numpy_duration_s": ref_duration}
+    setup["repeat"] = args.repeat
     print(f"written {write(out, 'bench_kinematic', rows, {'setup': setup})}")
     return 0
 

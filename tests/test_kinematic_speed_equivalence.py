@@ -235,3 +235,90 @@ def test_compiled_loop_hands_declined_ticks_to_the_controller():
         np.testing.assert_allclose(x[ok], y[ok], rtol=0, atol=1e-9, err_msg=key)
     np.testing.assert_allclose(held[0], held[1], rtol=0, atol=1e-12)
     assert np.any(np.all(a.channels["qdot"][:, :, :2] == 0.0, axis=(1, 2)))  # some ticks held
+
+
+def _criteria_cases():
+    from hylos.terrain.heightfield import random_rough
+    from hylos.terrain.plane import PlaneTerrain
+
+    rough = random_rough(3, extent=((-2.0, 6.0), (-3.0, 3.0)), rms=0.03)
+    return [
+        ("plane", PlaneTerrain(math.radians(12), 0.4)),
+        ("profile", two_slopes()),
+        ("heightmap", rough),
+    ]
+
+
+@pytest.mark.parametrize("vehicle_name", ["hylos", "quadruped"])
+@pytest.mark.parametrize("terrain_name", ["plane", "profile", "heightmap"])
+def test_compiled_criteria_pass_equals_the_numpy_pass(vehicle_name, terrain_name):
+    """hylos.sim.kinematic_jit_criteria against quasi_static_criteria: every contact pattern
+    (four wheels down to none), both angle methods, both contact models, on each terrain type,
+    for Hylos' closed form and a tree vehicle; forces, rho, theta, margin and Phi to 1e-9."""
+    from hylos.model.registry import get_vehicle
+    from hylos.sim.kinematic import KinematicConfig
+
+    terrain = dict(_criteria_cases())[terrain_name]
+    v = VEHICLE if vehicle_name == "hylos" else get_vehicle(vehicle_name)
+    rng = np.random.default_rng(21)
+    S, n = 48, v.n_legs
+    q = np.broadcast_to(v.q_nominal, (S,) + v.q_nominal.shape).copy()
+    span = v.q_upper - v.q_lower
+    q += rng.uniform(-0.1, 0.1, q.shape) * np.where(np.isfinite(span), span, 1.0)
+    q = np.clip(q, v.q_lower, v.q_upper)
+    pos = np.column_stack([rng.uniform(0.0, 4.0, S), rng.uniform(-1, 1, S), np.full(S, 0.3)])
+    R = platform_to_world(
+        rng.uniform(-math.pi, math.pi, S), rng.uniform(-0.3, 0.3, S), rng.uniform(-0.3, 0.3, S)
+    )
+    codes = np.arange(S) % (1 << n)  # every pattern of wheels on the ground
+    on = ((codes[:, None] >> np.arange(n)) & 1).astype(bool)
+    on[: S // 3] = True  # and many samples on all wheels
+    used = 0
+    for method in ("force-angle", "axis-centre"):
+        for model in ("exact", "paper"):
+            cfg = KinematicConfig(stability_method=method, contact_model=model)
+            sim = KinematicSimulator(v, terrain, PostureController(v), cfg)
+            if sim._compiled is None:
+                pytest.skip("numba not installed or HYLOS_JIT=0")
+            got = sim._compiled_criteria(q, pos, R, on)
+            assert got is not None
+            used += 1
+            ref = quasi_static_criteria(
+                v, q, pos, R, terrain, on, contact_model=model, stability_method=method
+            )
+            for key in ("force", "rho", "theta", "margin", "phi"):
+                x, y = got[key], ref[key]
+                np.testing.assert_array_equal(np.isfinite(x), np.isfinite(y), err_msg=key)
+                np.testing.assert_array_equal(np.isnan(x), np.isnan(y), err_msg=key)
+                ok = np.isfinite(y)
+                scale = np.maximum(1.0, np.abs(y[ok])) if key in ("rho", "phi") else 1.0
+                np.testing.assert_allclose(
+                    x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9, err_msg=key
+                )
+    assert used == 4
+    assert np.isfinite(ref["phi"]).sum() > 0 and (ref["margin"] < 0).sum() > 0
+
+
+@pytest.mark.parametrize("normals", ["average-plane", "known"])
+def test_compiled_run_meters_the_normal_errors_of_the_numpy_run(normals):
+    """The compiled loop hands the normals of its ticks to the meter: the normal-error summary
+    equals the NumPy loop's, which meters at every tick (the compiled run used to be measured
+    at its logged samples instead)."""
+    from hylos.terrain.heightfield import random_rough
+
+    ter = random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.02)
+    metas = []
+    for compiled in (True, False):
+        sim = KinematicSimulator(VEHICLE, ter, PostureController(VEHICLE, normals=normals))
+        if sim._compiled is None:
+            pytest.skip("numba not installed or HYLOS_JIT=0")
+        if not compiled:
+            sim._compiled = None
+        logs = sim.run_batch(2.0, [0.15, 0.0, 0.0], [[0.3, 0.0], [0.6, 0.2]], [0.2, -0.3])
+        metas.append([log.meta for log in logs])
+    for a, b in zip(*metas, strict=True):
+        assert a["normal_error_samples"] == b["normal_error_samples"] > 0
+        for key in ("normal_error_mean_deg", "normal_error_max_deg"):
+            assert abs(a[key] - b[key]) <= 1e-9, key
+    if normals == "average-plane":
+        assert metas[1][0]["normal_error_mean_deg"] > 0.1  # rough ground: a real error

@@ -29,8 +29,8 @@ def test_meter_mean_max_and_mask():
 
 @pytest.mark.parametrize("vehicle", ["hylos", "quadruped"])
 def test_kinematic_engine_reports_the_error_of_each_mode(vehicle):
-    """Known normals: no error; the average plane on irregular ground: degrees of error (the
-    compiled Hylos run is measured at its logged samples, the quadruped's at every tick)."""
+    """Known normals: no error; the average plane on irregular ground: degrees of error (both
+    metered at every control tick, the compiled Hylos run included)."""
     base = load_scenario("paper-sim-irregular").with_overrides(duration=3.0)
     if vehicle != "hylos":
         base = base.with_overrides(vehicle=vehicle)

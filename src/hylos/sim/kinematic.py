@@ -436,6 +436,9 @@ class KinematicSimulator(KinematicStep, KinematicLog):
                 draws[i, 0] = rng.normal(0.0, noise, B)
                 draws[i, 1] = rng.normal(0.0, noise, B)
         full = self._full_loop_inputs(B, sense, v_t, heading, heading_gain)
+        # the normals of the compiled ticks (used, true; NaN rows: ticks not run there)
+        tick_normals = (np.full((n_ticks, B, nw, 3), np.nan), np.zeros((n_ticks, B, nw, 3)))
+        tick_normals += (np.zeros((n_ticks, B, nw), dtype=bool),)
         j, k = 0, 0
         in_full = full is not None
         while True:
@@ -449,7 +452,7 @@ class KinematicSimulator(KinematicStep, KinematicLog):
                     kind, tp, tk, tb, tdm, sense, float(total), GRAVITY, float(k_tyre),
                     *full["controller"], full["acc"],
                     *(c[key] for key in cmd_keys),
-                    *(L[key] for key in shapes), j,
+                    *(L[key] for key in shapes), *tick_normals, j,
                 )  # fmt: skip
                 t = k * dt
                 raise_if_off(self.terrain, self._compiled[1])
@@ -529,6 +532,9 @@ class KinematicSimulator(KinematicStep, KinematicLog):
             self._last_normal = last
         if full is not None:
             self._sync_controller(full, n_steps, steer_cmd)
+            used, truth, on = tick_normals
+            for b, meter in enumerate(self._normal_errors.meters):  # every compiled tick
+                meter.add(used[:, b], truth[:, b], on[:, b])
         return {key: L[key][:j] for key in shapes}
 
     def _full_loop_inputs(self, B, sense, v_t, heading, heading_gain) -> dict | None:

@@ -15,12 +15,12 @@ import numpy as np
 from hylos.analysis import axis_names
 from hylos.criteria.margins import classical_margins
 from hylos.criteria.objective import objective
-from hylos.criteria.stability import stability_margin, tipover_angles
+from hylos.criteria.stability import ANGLE_METHODS, stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.geometry.plane_fit import plane_normal
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
-from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
+from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
 from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.model.vehicle import Vehicle
 from hylos.posture.placement import attitude_on_normal
@@ -28,6 +28,7 @@ from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.sim.log import SimLog, standard_labels
 from hylos.sim.normal_error import BatchNormalErrors
 from hylos.terrain.base import Terrain
+from hylos.terrain.jit import raise_if_off
 
 
 class _Radii:
@@ -92,16 +93,24 @@ class KinematicLog:
             k: a for k, a in data.items() if k not in _RECORDED
         }
         R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
-        crit = quasi_static_criteria(
-            v,
+        args = (
             data["q"].reshape((B * T,) + data["q"].shape[2:]),
             data["position"].reshape(B * T, 3),
             R.reshape(B * T, 3, 3),
-            self.terrain,
             data["in_contact"].reshape(B * T, -1),
-            contact_model=self.config.contact_model,
-            stability_method=self.config.stability_method,
         )
+        crit = self._compiled_criteria(*args)
+        if crit is None:
+            crit = quasi_static_criteria(
+                v,
+                args[0],
+                args[1],
+                args[2],
+                self.terrain,
+                args[3],
+                contact_model=self.config.contact_model,
+                stability_method=self.config.stability_method,
+            )
         for key, arr in crit.items():
             data[key] = arr.reshape((B, T) + arr.shape[1:])
         wall = _time.perf_counter() - wall0
@@ -147,29 +156,50 @@ class KinematicLog:
             for b in range(B)
         ]
 
-    def _normal_error_results(self, data: dict, point: np.ndarray, B: int) -> list[dict]:
-        """Per run, the controller's normals against the terrain's (hylos.sim.normal_error):
-        metered at every Python tick; a run compiled whole (Hylos, average plane or known
-        normals) is measured afterwards at its logged samples, with the same estimator."""
-        meters = getattr(self, "_normal_errors", None) or BatchNormalErrors(B)
-        if meters.empty:
-            from hylos.control.ground_plane import average_plane_normal
+    def _compiled_criteria(self, q, position, R, in_contact) -> dict | None:
+        """:func:`quasi_static_criteria` by the compiled pass
+        (:mod:`hylos.sim.kinematic_jit_criteria`, the same operations) when the run went
+        compiled, the margin is an angle and the vehicle has no passive joint; None otherwise,
+        or when a sample is singular (the NumPy pass then raises the error naming it)."""
+        compiled = getattr(self, "_compiled", None)
+        v, cfg = self.vehicle, self.config
+        if (
+            compiled is None
+            or "criteria_batch" not in compiled[2]
+            or cfg.stability_method not in ANGLE_METHODS
+            or v.passive_groups
+        ):
+            return None
+        consts, spec, kernels = compiled
+        on = np.ascontiguousarray(in_contact, dtype=np.bool_)
+        full = on.all(axis=-1)
+        if np.any(full):
+            v.check_q(q[full])  # as evaluate() does
+        S, n = on.shape
+        cycle = np.asarray(v.support_cycle, dtype=np.int64)
+        out = {
+            "force": np.zeros((S, n, 3)),
+            "rho": np.full((S, n), np.inf),
+            "theta": np.full((S, len(cycle)), np.nan),
+            "margin": np.zeros(S),
+            "phi": np.full(S, np.inf),
+        }
+        status = np.zeros(S, dtype=np.int64)
+        bad = kernels["criteria_batch"](
+            np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(position, dtype=float),
+            np.ascontiguousarray(R, dtype=float), on, consts["chain"], consts["rw"], *spec,
+            bool(consts["paper"]), 1 if self.terrain.planar else 3,
+            ANGLE_METHODS.index(cfg.stability_method), cycle, float(consts["total"]), GRAVITY,
+            out["force"], out["rho"], out["theta"], out["margin"], out["phi"], status,
+        )  # fmt: skip
+        raise_if_off(self.terrain, spec)
+        return None if bad else out
 
-            v = self.vehicle
-            q = data["q"]
-            T = q.shape[1]
-            R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
-            truth = self.terrain.normal(point[..., :2].reshape(-1, 2)).reshape(point.shape)
-            truth = np.einsum("btij,btni->btnj", R, truth)  # R^t n: platform frame
-            if self.controller.normals == "known":
-                used = truth
-            else:
-                chain = v.chain(q.reshape((B * T,) + q.shape[2:]))
-                used = average_plane_normal(chain, v.wheel_radius).reshape(B, T, 1, 3)
-            on = np.asarray(data["in_contact"], dtype=bool)
-            used = np.broadcast_to(used, truth.shape)
-            for b, meter in enumerate(meters.meters):  # all samples of a run at once
-                meter.add(used[b], truth[b], on[b])
+    def _normal_error_results(self, data: dict, point: np.ndarray, B: int) -> list[dict]:
+        """Per run, the controller's normals against the terrain's (hylos.sim.normal_error),
+        metered at every control tick (the compiled ticks' normals are handed over by the
+        compiled loop)."""
+        meters = getattr(self, "_normal_errors", None) or BatchNormalErrors(B)
         return [m.result() for m in meters.meters]
 
 

@@ -1,0 +1,266 @@
+"""The compiled kinematic step over a batch of runs: chain, contacts, support, step, loads, log.
+
+Each ``*_batch`` function runs one piece of :mod:`hylos.sim.kinematic_jit_step` over B runs
+(the simulator's event steps and initial placement call them one by one); the ``*_into``
+forms do the same with caller-owned scratch arrays (``work``, :func:`make_work`), so that the
+compiled run loop (:mod:`hylos.sim.kinematic_jit_loop`) allocates them once per run, not at
+every step. :func:`loads_batch` gives the sensed normal wheel loads (Eq. 13 and the tyre
+term), :func:`log_row` writes one logged sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hylos.model.kinematic_tree import tree_chain_run
+from hylos.sim.kinematic_jit_step import _chain_run, _contacts_run, _step_run, _support_run
+
+#: any vehicle's chain (hylos.model.kinematic_tree), rebound to its compiled version.
+_tree_chain_run = tree_chain_run
+
+
+def make_work(n_wheels, n_bodies):
+    """Scratch arrays of the ``*_into`` functions for ``n_wheels`` wheels and a kinematic tree
+    of ``n_bodies`` bodies (0 for Hylos' closed form): (pts, X, Rw, acc, cw, sw, nn, Jg, JtJ,
+    Jtg, dk, pred_k, om, kept, u, K, rhs)."""
+    nw = n_wheels
+    return (
+        np.empty(15),
+        np.empty((n_bodies, 3)),
+        np.empty((n_bodies, 3, 3)),
+        np.empty((n_bodies, 3)),
+        np.empty((nw, 3)),
+        np.empty((nw, 3)),
+        np.empty(3),
+        np.empty((nw, 3)),
+        np.empty((3, 3)),
+        np.empty(3),
+        np.empty((nw, 3)),
+        np.empty((nw, nw)),
+        np.empty(3),
+        np.empty(3, dtype=np.int64),
+        np.empty((nw, 3)),
+        np.empty((3, 3)),
+        np.empty(3),
+    )
+
+
+def chain_into(q, chain, center, sigma, axis, anchor, com, work):
+    """:func:`chain_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
+    kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    pts, X, Rw, acc = work[0], work[1], work[2], work[3]
+    if kind == 0:
+        for bi in range(q.shape[0]):
+            _chain_run(
+                q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi],
+                anchor[bi], com[bi],
+            )  # fmt: skip
+        return
+    for bi in range(q.shape[0]):
+        _tree_chain_run(
+            q[bi], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center[bi], sigma[bi], axis[bi],
+            anchor[bi], com[bi],
+        )  # fmt: skip
+
+
+def chain_batch(q, chain, center, sigma, axis, anchor, com):
+    """The chain of B runs into center, sigma (B, n, 3), axis, anchor (B, n, k, 3), com (B, 3).
+
+    ``chain`` = (kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel): kind 0 is
+    Hylos' closed form (``_HylosStepChain``: M, hinge, leg_mass, total), kind 1 the kinematic
+    tree of any vehicle (:mod:`hylos.model.kinematic_tree`: t_i, t_f, j_i, j_f, wheel)."""
+    work = make_work(center.shape[1], chain[5].shape[0])
+    chain_into(q, chain, center, sigma, axis, anchor, com, work)
+
+
+def contacts_into(
+    pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+    R, point, n, gap, r, n_p, work,
+):  # fmt: skip
+    """:func:`contacts_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
+    cw, sw, nn = work[4], work[5], work[6]
+    for bi in range(pos.shape[0]):
+        _contacts_run(
+            pos, yaw, pitch, roll, bi, center[bi], sigma[bi], last_n, rw, paper_model,
+            kind, tp, tk, tb, tdm, R[bi], cw, sw, n[bi], nn, point[bi], gap[bi], r[bi],
+        )  # fmt: skip
+        for i in range(center.shape[1]):
+            for c in range(3):
+                n_p[bi, i, c] = (
+                    n[bi, i, 0] * R[bi, 0, c]
+                    + n[bi, i, 1] * R[bi, 1, c]
+                    + (n[bi, i, 2] * R[bi, 2, c])
+                )
+
+
+def contacts_batch(
+    pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+    R, point, n, gap, r, n_p,
+):  # fmt: skip
+    """Contacts of B runs: R (B, 3, 3); point, n (world), r, n_p (platform) (B, n, 3); gap."""
+    work = make_work(center.shape[1], 0)
+    contacts_into(
+        pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+        R, point, n, gap, r, n_p, work,
+    )  # fmt: skip
+
+
+def support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work):
+    """:func:`support_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
+    Jg, JtJ, Jtg, dk, pred_k, om, kept = (
+        work[7], work[8], work[9], work[10], work[11], work[12], work[13],
+    )  # fmt: skip
+    for bi in range(pos.shape[0]):
+        _support_run(
+            pos, yaw, pitch, bi, point[bi], n[bi], gap[bi], com[bi], R[bi], tol,
+            Jg, JtJ, Jtg, delta[bi], pred[bi], dk, pred_k, in_c[bi], om, kept,
+        )  # fmt: skip
+
+
+def support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c):
+    """Support of B runs: delta (B, 3) for (z, pitch, roll), pred (B, n), in_c (B, n) 0/1."""
+    work = make_work(point.shape[1], 0)
+    support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
+
+
+def step_into(
+    q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+    steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work,
+) -> bool:  # fmt: skip
+    """:func:`step_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
+    u, K, rhs, om = work[14], work[15], work[16], work[12]
+    ok = True
+    for bi in range(q.shape[0]):
+        ok = (
+            _step_run(
+                q,
+                pos,
+                yaw,
+                pitch,
+                roll,
+                bi,
+                qdot_cmd,
+                steer_cmd,
+                dt,
+                r[bi],
+                axis[bi],
+                anchor[bi],
+                in_c[bi],
+                delta[bi],
+                R[bi],
+                steer_rate,
+                steer_slot,
+                slide,
+                q_lower,
+                q_upper,
+                qdot[bi],
+                u,
+                K,
+                rhs,
+                om,
+            )  # fmt: skip
+            and ok
+        )
+    return ok
+
+
+def step_batch(
+    q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+    steer_rate, steer_slot, slide, q_lower, q_upper, qdot,
+) -> bool:  # fmt: skip
+    """One step of B runs from given contacts and support, in place on q, pos, yaw, pitch,
+    roll; the applied joint rates into qdot (B, n, k). False if a pose became non-finite."""
+    work = make_work(q.shape[1], 0)
+    return step_into(
+        q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+        steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work,
+    )  # fmt: skip
+
+
+def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out):
+    """Sensed normal wheel loads (B, n) [N] (``KinematicSimulator._sensed_loads``): Eq. (13) on
+    the supporting wheels, ``f = W L (L^t W L)^-1 w_t`` with the rows of L_i = [-F_i, F_i x r_i]
+    (Eq. 4; F_i rows t, l, n of the contact frame, platform coordinates) weighted 1 in contact and
+    0 lifted, w_t the weight at the COM (Eq. 8), then the tyre term ``- k_tyre * residual gap``
+    on the wheels in contact, clipped at 0."""
+    nw = r.shape[1]
+    WL = np.empty((3 * nw, 6))
+    LtWL = np.empty((6, 6))
+    w = np.empty(6)
+    for bi in range(r.shape[0]):
+        for i in range(nw):
+            s0, s1, s2 = sigma[bi, i, 0], sigma[bi, i, 1], sigma[bi, i, 2]
+            n0, n1, n2 = normal[bi, i, 0], normal[bi, i, 1], normal[bi, i, 2]
+            t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
+            tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+            t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+            l0, l1, l2 = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
+            rx, ry, rz = r[bi, i, 0], r[bi, i, 1], r[bi, i, 2]
+            for a in range(3):
+                if a == 0:
+                    f0, f1, f2 = t0, t1, t2
+                elif a == 1:
+                    f0, f1, f2 = l0, l1, l2
+                else:
+                    f0, f1, f2 = n0, n1, n2
+                row = 3 * i + a
+                wgt = in_c[bi, i]
+                WL[row, 0], WL[row, 1], WL[row, 2] = -f0 * wgt, -f1 * wgt, -f2 * wgt
+                WL[row, 3] = (f1 * rz - f2 * ry) * wgt  # F skew(r) = F x r
+                WL[row, 4] = (f2 * rx - f0 * rz) * wgt
+                WL[row, 5] = (f0 * ry - f1 * rx) * wgt
+        g0, g1, g2 = R[bi, 2, 0] * -gravity, R[bi, 2, 1] * -gravity, R[bi, 2, 2] * -gravity
+        fx, fy, fz = mass * g0, mass * g1, mass * g2
+        cx, cy, cz = com[bi, 0], com[bi, 1], com[bi, 2]
+        w[0], w[1], w[2] = fx, fy, fz
+        w[3], w[4], w[5] = cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx
+        for a in range(6):
+            for b_ in range(6):
+                acc = 0.0
+                for row in range(3 * nw):
+                    acc += WL[row, a] * WL[row, b_]
+                LtWL[a, b_] = acc
+        x = np.linalg.solve(LtWL, w)
+        for i in range(nw):
+            row = 3 * i + 2
+            fn = 0.0
+            for c in range(6):
+                fn += WL[row, c] * x[c]
+            if in_c[bi, i] > 0.5:
+                fn = fn - k_tyre * pred[bi, i]
+                out[bi, i] = max(fn, 0.0)
+            else:
+                out[bi, i] = 0.0
+
+
+def log_row(
+    j, t, pos, yaw, pitch, roll, q, qdot, in_c, gap, pred, r, point,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+):  # fmt: skip
+    """Write log row j (``KinematicSimulator._record``): pose, joints, applied rates, contacts
+    (a lifted wheel's gap is the larger of its own and the support's prediction) and the held
+    command ``c_*`` of every run."""
+    for bi in range(pos.shape[0]):
+        L_time[j, bi] = t
+        L_pos[j, bi] = pos[bi]
+        L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw[bi], pitch[bi], roll[bi]
+        L_q[j, bi] = q[bi]
+        L_qdot[j, bi] = qdot[bi]
+        for i in range(in_c.shape[1]):
+            inside = in_c[bi, i] > 0.5
+            L_inc[j, bi, i] = inside
+            L_gap[j, bi, i] = gap[bi, i] if inside else max(gap[bi, i], pred[bi, i])
+        L_r[j, bi] = r[bi]
+        L_point[j, bi] = point[bi]
+        L_steer[j, bi] = c_steer[bi]
+        L_pt[j, bi] = c_pt[bi]
+        L_scale[j, bi] = c_scale[bi]
+        L_sat[j, bi] = c_sat[bi]
+        L_jlim[j, bi] = c_jlim[bi]
+        L_slim[j, bi] = c_slim[bi]
+        L_tw[j, bi] = c_tw[bi]
+        L_imb[j, bi] = c_imb[bi]

@@ -1,0 +1,274 @@
+"""The compiled kinematic run loop: a control period in one call, or the whole run.
+
+:func:`run_full` is the loop of :meth:`hylos.sim.kinematic.KinematicSimulator.run_batch` from a
+control tick to the end, with the controller's compiled tick (:func:`hylos.control.jit.tick_kernel`,
+bound to ``_tick`` by :mod:`hylos.sim.kinematic_jit`) inside; :func:`period_begin` /
+:func:`period_run` serve the ticks that the compiled controller declines (the tick then runs
+in :class:`~hylos.control.controller.PostureController`). The steps are the batch functions
+of :mod:`hylos.sim.kinematic_jit_batch`, with one set of scratch arrays per call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hylos.sim.kinematic_jit_batch import (
+    chain_into,
+    contacts_into,
+    loads_batch,
+    log_row,
+    make_work,
+    step_into,
+    support_into,
+)
+from hylos.terrain.jit import HEIGHTFIELD
+
+#: the controller's compiled tick (hylos.control.jit.tick_kernel), bound by the compiler.
+_tick = None
+
+
+def period_begin_into(
+    q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
+    kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads, work,
+):  # fmt: skip
+    """:func:`period_begin` with the scratch arrays ``work`` (``make_work``)."""
+    chain_into(q, chain, center, sigma, axis, anchor, com, work)
+    contacts_into(
+        pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+        R, point, n, gap, r, n_p, work,
+    )  # fmt: skip
+    support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
+    if sense:
+        loads_batch(sigma, n_p, r, R, com, mass, gravity, in_c, pred, k_tyre, loads)
+
+
+def period_begin(
+    q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
+    kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+):  # fmt: skip
+    """The chain, contacts, support (and the sensed loads if ``sense``) at the current state:
+    what ``run_batch`` computes at a control tick (``pre``)."""
+    work = make_work(q.shape[1], chain[5].shape[0])
+    period_begin_into(
+        q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
+        kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
+        center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+        work,
+    )  # fmt: skip
+
+
+def make_log_work(B, nw, nj):
+    """Scratch arrays of :func:`period_steps`: (qdot, q_old, pos_l, yaw_l, pitch_l, roll_l,
+    Rl, point_l, n_l, gap_l, r_l, np_l), the applied rates and the logged pose's contacts."""
+    return (
+        np.empty((B, nw, nj)),
+        np.empty((B, nw, nj)),
+        np.empty((B, 3)),
+        np.empty(B),
+        np.empty(B),
+        np.empty(B),
+        np.empty((B, 3, 3)),
+        np.empty((B, nw, 3)),
+        np.empty((B, nw, 3)),
+        np.empty((B, nw)),
+        np.empty((B, nw, 3)),
+        np.empty((B, nw, 3)),
+    )
+
+
+def period_run(
+    k0, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
+    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
+    kind, tp, tk, tb, tdm,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j0,
+):  # fmt: skip
+    """Steps k0 .. k_end - 1 of ``run_batch`` (k0 a control tick whose ``pre`` arrays are given),
+    with the logged samples written at row j of the ``L_*`` arrays (the held command of the
+    tick: ``c_*``). Returns (next log row, last step done + 1); the second is < k_end when a
+    pose became non-finite or a query went off a heightfield ("raise" policy)."""
+    B, nw, nj = q.shape[0], q.shape[1], q.shape[2]
+    return period_steps(
+        k0, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
+        center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
+        chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
+        kind, tp, tk, tb, tdm,
+        c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+        L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+        L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j0,
+        make_work(nw, chain[5].shape[0]), make_log_work(B, nw, nj),
+    )  # fmt: skip
+
+
+def period_steps(
+    k0, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
+    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
+    kind, tp, tk, tb, tdm,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j0, work, log_work,
+):  # fmt: skip
+    """:func:`period_run` with the scratch arrays ``work`` (``make_work``) and ``log_work``
+    (:func:`make_log_work`)."""
+    B = q.shape[0]
+    qdot, q_old, pos_l, yaw_l, pitch_l, roll_l, Rl, point_l, n_l, gap_l, r_l, np_l = log_work
+    j = j0
+    for k in range(k0, k_end):
+        if k > k0:
+            chain_into(q, chain, center, sigma, axis, anchor, com, work)
+            contacts_into(
+                pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model,
+                kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p, work,
+            )  # fmt: skip
+            support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
+        log = k % log_every == 0
+        if log:  # the supported pose (gaps closed) of this step's start, logged after it
+            for bi in range(B):
+                q_old[bi] = q[bi]
+                pos_l[bi, 0], pos_l[bi, 1] = pos[bi, 0], pos[bi, 1]
+                pos_l[bi, 2] = pos[bi, 2] + delta[bi, 0]
+                yaw_l[bi] = yaw[bi]
+                pitch_l[bi] = pitch[bi] + delta[bi, 1]
+                roll_l[bi] = roll[bi] + delta[bi, 2]
+        ok = step_into(
+            q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+            steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work,
+        )  # fmt: skip
+        if log:
+            contacts_into(
+                pos_l, yaw_l, pitch_l, roll_l, center, sigma, last_n, rw, paper_model,
+                kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l, work,
+            )  # fmt: skip
+            log_row(
+                j, k * dt, pos_l, yaw_l, pitch_l, roll_l, q_old, qdot, in_c, gap_l, pred, r_l,
+                point_l, c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+                L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+                L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+            )  # fmt: skip
+            j += 1
+        if not ok or (kind == HEIGHTFIELD and tp[8] != 0.0):  # diverged, or off the map
+            return j, k
+    return j, k_end
+
+
+def run_full(
+    k0, n_steps, control_every, log_every, dt, q, pos, yaw, pitch, roll, last_n,
+    qdot_cmd, steer_cmd, heading, v_t, heading_gain, noise,
+    center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
+    kind, tp, tk, tb, tdm, sense, mass, gravity, k_tyre,
+    p_star, K, posture_mode, use_known, use_forces, geom, sign_x, sign_y, inv_qmax,
+    qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
+    twist_limit, acc,
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, N_used, N_true, N_on, j0,
+):  # fmt: skip
+    """The loop of ``run_batch`` from control tick k0 to the end, the controller's compiled
+    tick (:func:`hylos.control.jit.tick_kernel`) included. Returns (status, k, j): status 0
+    done (k = n_steps), 1 the tick at k needs the general controller path (the state, the
+    ``pre`` arrays of step k and the warm start are then as the Python loop has them before
+    its ``controller.step``), 2 a pose became non-finite at step k; j the next log row.
+
+    Each compiled tick i also records the normals the controller used and the true ones
+    (platform frame) into N_used[i], N_true[i] (B, n, 3) and the wheels on the ground into
+    N_on[i] (B, n), for the normal-error meter (hylos.sim.normal_error); the rows of the
+    ticks it did not run are left as they were."""
+    B = q.shape[0]
+    pm = np.empty(B)
+    rm = np.empty(B)
+    v_cmd = np.empty((B, 3))
+    nw, nj = q.shape[1], q.shape[2]
+    o_qdot = np.empty((B, nw, nj))
+    o_steer = np.empty((B, nw))
+    o_p = np.empty((B, 3 + nw))
+    o_n = np.empty((B, nw, 3))
+    o_pdot = np.empty((B, 3 + nw))
+    o_scale = np.empty(B)
+    o_tw = np.empty((B, nw))
+    o_imb = np.empty(B)
+    o_slim = np.empty((B, nw), dtype=np.bool_)
+    o_jlim = np.empty((B, nw, nj), dtype=np.bool_)
+    o_acc = np.empty((B, nw))
+    work = make_work(nw, chain[5].shape[0])
+    log_work = make_log_work(B, nw, nj)
+    j = j0
+    k = k0
+    while True:
+        tick = k % control_every == 0
+        period_begin_into(
+            q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
+            kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
+            center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
+            work,
+        )  # fmt: skip
+        if tick:
+            it = k // control_every
+            for bi in range(B):
+                pm[bi] = pitch[bi] + noise[it, 0, bi]
+                rm[bi] = roll[bi] + noise[it, 1, bi]
+                for c in range(3):
+                    v_cmd[bi, c] = v_t[bi, c]
+                if heading_gain > 0:
+                    err = (heading[bi] - yaw[bi] + np.pi) % (2 * np.pi) - np.pi
+                    v_cmd[bi, 2] += heading_gain * err
+            status = _tick(
+                q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K, posture_mode,
+                geom, rw, sign_x, sign_y, q_lower, q_upper, inv_qmax, qdot_max, lo_s, hi_s,
+                period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
+                twist_limit, acc, o_qdot, o_steer, o_p, o_n, o_pdot, o_scale, o_tw, o_imb,
+                o_slim, o_jlim, o_acc,
+            )  # fmt: skip
+            if status != 0:  # pre computed (warm start updated), as the Python loop has it
+                return 1, k, j
+            for bi in range(B):
+                for i in range(nw):
+                    N_on[it, bi, i] = in_c[bi, i] > 0.5
+                    for c in range(3):
+                        N_used[it, bi, i, c] = o_n[bi, i, c]
+                        N_true[it, bi, i, c] = n_p[bi, i, c]
+            if use_forces and twist_ti > 0:
+                acc[:] = o_acc
+            qdot_cmd[:] = o_qdot
+            steer_cmd[:] = o_steer
+            c_steer[:] = o_steer
+            for bi in range(B):
+                c_pt[bi] = p_star[bi]
+            c_scale[:] = o_scale
+            for bi in range(B):
+                c_sat[bi] = o_scale[bi] < 1.0
+            c_jlim[:] = o_jlim
+            c_slim[:] = o_slim
+            c_tw[:] = o_tw
+            if use_forces:
+                c_imb[:] = o_imb
+            else:
+                c_imb[:] = 0.0
+        if k == n_steps:
+            if k % log_every == 0:  # the final sample: this state and its own contacts
+                log_row(
+                    j, k * dt, pos, yaw, pitch, roll, q, qdot_cmd, in_c, gap, pred, r, point,
+                    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+                    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r,
+                    L_point, L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+                )  # fmt: skip
+                j += 1
+            return 0, k, j
+        k_end = min(n_steps, (k // control_every + 1) * control_every)
+        j, k_done = period_steps(
+            k, k_end, log_every, dt, q, pos, yaw, pitch, roll, last_n, qdot_cmd, steer_cmd,
+            center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c,
+            chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper_model,
+            kind, tp, tk, tb, tdm,
+            c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
+            L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+            L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, j, work, log_work,
+        )  # fmt: skip
+        if k_done < k_end:
+            return 2, k_done, j
+        k = k_end
