@@ -254,7 +254,8 @@ def _criteria_cases():
 def test_compiled_criteria_pass_equals_the_numpy_pass(vehicle_name, terrain_name):
     """hylos.sim.kinematic_jit_criteria against quasi_static_criteria: every contact pattern
     (four wheels down to none), both angle methods, both contact models, on each terrain type,
-    for Hylos' closed form and a tree vehicle; forces, rho, theta, margin and Phi to 1e-9."""
+    for Hylos' closed form and a tree vehicle; forces, rho, theta, margin, Phi and the static
+    and energy margins to 1e-9."""
     from hylos.model.registry import get_vehicle
     from hylos.sim.kinematic import KinematicConfig
 
@@ -286,12 +287,14 @@ def test_compiled_criteria_pass_equals_the_numpy_pass(vehicle_name, terrain_name
             ref = quasi_static_criteria(
                 v, q, pos, R, terrain, on, contact_model=model, stability_method=method
             )
-            for key in ("force", "rho", "theta", "margin", "phi"):
+            assert got.keys() == ref.keys()
+            for key in ref:
                 x, y = got[key], ref[key]
                 np.testing.assert_array_equal(np.isfinite(x), np.isfinite(y), err_msg=key)
                 np.testing.assert_array_equal(np.isnan(x), np.isnan(y), err_msg=key)
                 ok = np.isfinite(y)
-                scale = np.maximum(1.0, np.abs(y[ok])) if key in ("rho", "phi") else 1.0
+                relative = key in ("rho", "phi") or "energy" in key  # [J]: relative to m g
+                scale = np.maximum(1.0, np.abs(y[ok])) if relative else 1.0
                 np.testing.assert_allclose(
                     x[ok] / scale, y[ok] / scale, rtol=0, atol=1e-9, err_msg=key
                 )

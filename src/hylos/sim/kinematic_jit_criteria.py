@@ -11,7 +11,10 @@ the traction ratios of Eq. (11), the tip-over angles of Eq. (10) ("force-angle" 
 Eq. (12) (K_s = K_rho = 1). Samples on a subset of the wheels follow
 ``_support_criteria``: a lifted wheel carries no force (rho = inf, Phi = inf), the axes join
 the supporting wheels in support-cycle order, two wheels give the angle about their line both
-ways (margin <= 0), fewer -pi/2.
+ways (margin <= 0), fewer -pi/2. Beside them, the static and energy margins of every axis
+and their minima (:func:`hylos.criteria.margins.classical_margins`: the COM's signed distance
+to the vertical plane of the axis, and m g times the signed rise of the COM to tip over it;
+two wheels: their line both ways, minima <= 0; fewer: 0).
 
 A sample whose contact frame or statics is singular gets ``status = 1`` and its outputs are not
 set: the caller then runs the NumPy pass, which raises the error naming the cause.
@@ -35,11 +38,12 @@ FORCE_ANGLE, AXIS_CENTRE = 0, 1
 
 def _sample_criteria(
     s, p, R, center, sigma, com, on, rw, kind, tp, tk, tb, tdm, paper_model, iterations,
-    method, cycle, mass, gravity, cw, sw, nn, point, F, r, WL, A, x, sub, th,
-    force, rho, theta, margin, phi,
+    method, cycle, mass, gravity, cw, sw, nn, point, F, r, WL, A, x, sub, th, dd, ee,
+    force, rho, theta, margin, phi, ax_static, ax_energy, static, energy,
 ):  # fmt: skip
-    """The criteria of sample s into force[s], rho[s], theta[s], margin[s], phi[s]; returns
-    1 where the contact frames or the statics are singular, else 0 (module docstring)."""
+    """The criteria of sample s into force[s], rho[s], theta[s], margin[s], phi[s],
+    ax_static[s], ax_energy[s], static[s], energy[s]; returns 1 where the contact frames or
+    the statics are singular, else 0 (module docstring)."""
     nw = center.shape[0]
     n_sup = 0
     for i in range(nw):
@@ -51,7 +55,11 @@ def _sample_criteria(
             force[s, i, c] = 0.0
     for a in range(cycle.shape[0]):
         theta[s, a] = np.nan
+        ax_static[s, a] = np.nan
+        ax_energy[s, a] = np.nan
     phi[s] = np.inf
+    static[s] = 0.0
+    energy[s] = 0.0
     if n_sup < 2:
         margin[s] = -np.pi / 2
         return 0
@@ -102,6 +110,10 @@ def _sample_criteria(
     c0 = p[0] + (R[0, 0] * cx + R[0, 1] * cy + R[0, 2] * cz)
     c1 = p[1] + (R[1, 0] * cx + R[1, 1] * cy + R[1, 2] * cz)
     c2 = p[2] + (R[2, 0] * cx + R[2, 1] * cy + R[2, 2] * cz)
+    weight = math.sqrt(fw0 * fw0 + fw1 * fw1 + fw2 * fw2)
+    if not (math.isfinite(weight) and weight > 0):
+        return 1  # no vertical: the NumPy pass raises
+    up0, up1, up2 = -fw0 / weight, -fw1 / weight, -fw2 / weight
     # the support's axes: the support cycle restricted to the supporting wheels (two: the pair)
     m = 0
     if n_sup == 2:
@@ -115,13 +127,33 @@ def _sample_criteria(
                 sub[m] = cycle[a]
                 m += 1
     worst = np.inf
+    worst_d = np.inf
+    worst_e = np.inf
     for j in range(m):
         i0, i1 = sub[j], sub[(j + 1) % m]
         a0 = point[i1, 0] - point[i0, 0]
         a1 = point[i1, 1] - point[i0, 1]
         a2 = point[i1, 2] - point[i0, 2]
         an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        if not an > 0:
+            return 1  # coinciding contacts: the NumPy pass raises
         a0, a1, a2 = a0 / an, a1 / an, a2 / an
+        # static margin d_i: the COM from P_i along the inward horizontal up x a
+        k0, k1, k2 = up1 * a2 - up2 * a1, up2 * a0 - up0 * a2, up0 * a1 - up1 * a0
+        kn = math.sqrt(k0 * k0 + k1 * k1 + k2 * k2)
+        k0, k1, k2 = k0 / kn, k1 / kn, k2 / kn
+        q0, q1, q2 = c0 - point[i0, 0], c1 - point[i0, 1], c2 - point[i0, 2]
+        dd[j] = q0 * k0 + q1 * k1 + q2 * k2
+        # energy margin: m g times the COM's rise to the vertical plane of the axis
+        qa = q0 * a0 + q1 * a1 + q2 * a2
+        e0, e1, e2 = q0 - qa * a0, q1 - qa * a1, q2 - qa * a2
+        ua = up0 * a0 + up1 * a1 + up2 * a2
+        cos_psi = math.sqrt(min(max(1.0 - ua**2, 0.0), 1.0))
+        rise = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) * cos_psi - (e0 * up0 + e1 * up1 + e2 * up2)
+        rise = max(rise, 0.0)
+        ee[j] = weight * (rise if dd[j] >= 0 else -rise)
+        worst_d = min(worst_d, dd[j])
+        worst_e = min(worst_e, ee[j])
         if method == AXIS_CENTRE:
             h0 = 0.5 * (point[i0, 0] + point[i1, 0]) - c0
             h1 = 0.5 * (point[i0, 1] + point[i1, 1]) - c1
@@ -143,8 +175,12 @@ def _sample_criteria(
         worst = min(worst, th[j])
     if n_sup == 2:
         margin[s] = min(worst, 0.0)
+        static[s] = min(worst_d, 0.0)
+        energy[s] = min(worst_e, 0.0)
         return 0
     margin[s] = worst
+    static[s] = worst_d
+    energy[s] = worst_e
     # statics, Eq. (13): rows L_i = [-F_i, F_i x r_i] of the supporting wheels, in wheel order
     rows = 0
     for i in range(nw):
@@ -215,6 +251,8 @@ def _sample_criteria(
     if n_sup == nw:
         for j in range(m):
             theta[s, j] = th[j]
+            ax_static[s, j] = dd[j]
+            ax_energy[s, j] = ee[j]
     else:  # column a-b of the full cycle holds the axis a-b only when b also supports
         n_axes = cycle.shape[0]
         for j in range(m):
@@ -222,6 +260,8 @@ def _sample_criteria(
             for c in range(n_axes):
                 if cycle[c] == a_leg and cycle[(c + 1) % n_axes] == b_leg:
                     theta[s, c] = th[j]
+                    ax_static[s, c] = dd[j]
+                    ax_energy[s, c] = ee[j]
     for j in range(m):  # Eq. (12), K_s = K_rho = 1
         admissible = admissible and th[j] > 0
     if admissible:
@@ -237,11 +277,13 @@ def _sample_criteria(
 
 def criteria_batch(
     q, position, R, on, chain, rw, kind, tp, tk, tb, tdm, paper_model, iterations, method,
-    cycle, mass, gravity, force, rho, theta, margin, phi, status,
+    cycle, mass, gravity, force, rho, theta, margin, phi, ax_static, ax_energy, static, energy,
+    status,
 ):  # fmt: skip
     """Criteria of S samples (module docstring): q (S, n, k), position (S, 3), R (S, 3, 3)
     world from platform, on (S, n) the supporting wheels; chain as ``chain_batch``; out force
     (S, n, 3) [N, contact frames], rho (S, n), theta (S, n_axes) [rad], margin (S,), phi (S,),
+    ax_static (S, n_axes) [m], ax_energy (S, n_axes) [J], static (S,) [m], energy (S,) [J],
     status (S,) 0 or 1 (singular: outputs not set). Returns the number of singular samples."""
     S, nw, nj = q.shape[0], q.shape[1], q.shape[2]
     center = np.empty((S, nw, 3))
@@ -261,12 +303,15 @@ def criteria_batch(
     x = np.empty(6)
     sub = np.empty(max(nw, cycle.shape[0]), dtype=np.int64)
     th = np.empty(max(nw, cycle.shape[0]))
+    dd = np.empty(max(nw, cycle.shape[0]))
+    ee = np.empty(max(nw, cycle.shape[0]))
     bad = 0
     for s in range(S):
         status[s] = _sample_criteria(
             s, position[s], R[s], center[s], sigma[s], com[s], on[s], rw, kind, tp, tk, tb,
             tdm, paper_model, iterations, method, cycle, mass, gravity, cw, sw, nn, point, F,
-            r, WL, A, x, sub, th, force, rho, theta, margin, phi,
+            r, WL, A, x, sub, th, dd, ee, force, rho, theta, margin, phi, ax_static, ax_energy,
+            static, energy,
         )  # fmt: skip
         bad += status[s]
     return bad

@@ -183,6 +183,10 @@ class KinematicLog:
             "theta": np.full((S, len(cycle)), np.nan),
             "margin": np.zeros(S),
             "phi": np.full(S, np.inf),
+            "axis_static_margin": np.full((S, len(cycle)), np.nan),
+            "axis_energy_margin": np.full((S, len(cycle)), np.nan),
+            "static_margin": np.zeros(S),
+            "energy_margin": np.zeros(S),
         }
         status = np.zeros(S, dtype=np.int64)
         bad = kernels["criteria_batch"](
@@ -190,7 +194,7 @@ class KinematicLog:
             np.ascontiguousarray(R, dtype=float), on, consts["chain"], consts["rw"], *spec,
             bool(consts["paper"]), 1 if self.terrain.planar else 3,
             ANGLE_METHODS.index(cfg.stability_method), cycle, float(consts["total"]), GRAVITY,
-            out["force"], out["rho"], out["theta"], out["margin"], out["phi"], status,
+            *out.values(), status,
         )  # fmt: skip
         raise_if_off(self.terrain, spec)
         return None if bad else out
