@@ -79,3 +79,52 @@ def test_mujoco_engine_reports_the_error(tmp_path):
         out[mode] = s["normal_error_mean_deg"]
     assert out["known"] < 1e-6
     assert 0.0 < out["average-plane"] < 1.0  # a plane: the contacts' plane is nearly right
+
+
+def test_mujoco_truth_is_its_own_contact_normal(tmp_path):
+    """The MuJoCo engine measures against MuJoCo's contact normals: on a 15 deg plane those are
+    the plane's (independent: from the slope), on a wheel without contact NaN."""
+    from hylos.sim.mujoco.scenario_engine import build_mujoco_simulation
+    from hylos.terrain.plane import PlaneTerrain
+
+    path = tmp_path / "plane.toml"
+    path.write_text(
+        'name = "side-slope"\nduration = 0.3\n[vehicle]\nname = "hylos"\n'
+        '[terrain]\ntype = "plane"\nslope_deg = 15.0\n[motion]\nspeed = 0.0\n'
+        'heading_deg = 90.0\n[controller]\ntype = "none"\n[sim]\nengine = "mujoco"\n'
+    )
+    sim, _, _ = build_mujoco_simulation(load_scenario(path))
+    sim.run()
+    n = sim.wheel_contact_normals()
+    expected = PlaneTerrain(math.radians(15.0)).normal([0.0, 0.0])
+    np.testing.assert_allclose(n, np.broadcast_to(expected, n.shape), atol=1e-6)
+    sim.data.ncon = 0
+    assert np.all(np.isnan(sim.wheel_contact_normals()))
+
+
+def test_the_error_splits_into_the_wheel_plane_and_sideways():
+    """A normal tilted 10 deg about the wheel axis (y) and one tilted 4 deg towards it: the
+    split puts each error on its side (hand values)."""
+    from hylos.sim.normal_error import wheel_plane_angles_deg
+
+    axis = np.array([[0.0, 1.0, 0.0]])
+    a, b = math.radians(10.0), math.radians(4.0)
+    in_plane = np.array([[math.sin(a), 0.0, math.cos(a)]])
+    sideways = np.array([[0.0, math.sin(b), math.cos(b)]])
+    up = np.array([[0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(
+        np.abs(wheel_plane_angles_deg(in_plane, axis) - wheel_plane_angles_deg(up, axis)),
+        [[10.0, 0.0]],
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(
+        np.abs(wheel_plane_angles_deg(sideways, axis) - wheel_plane_angles_deg(up, axis)),
+        [[0.0, 4.0]],
+        atol=1e-12,
+    )
+    meter = NormalErrorMeter()
+    meter.add(np.vstack([in_plane, sideways]), np.vstack([up, up]), None, np.vstack([axis, axis]))
+    r = meter.result()
+    assert r["normal_error_in_plane_mean_deg"] == pytest.approx(5.0)
+    assert r["normal_error_sideways_mean_deg"] == pytest.approx(2.0)
+    assert NormalErrorMeter().result()["normal_error_sideways_mean_deg"] is None

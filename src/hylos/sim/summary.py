@@ -154,8 +154,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``,
     ``guarded_ticks`` / ``guard_reason`` (the controller's guard, None without one),
     ``normals`` (the controller's normals mode), ``normal_error_mean_deg`` /
-    ``normal_error_max_deg`` (angle between the controller's contact normals and the terrain's
-    at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`).
+    ``normal_error_max_deg`` (angle between the controller's contact normals and the true ones
+    at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`),
+    ``normal_error_in_plane_mean_deg`` / ``normal_error_sideways_mean_deg`` (that error split
+    about each wheel's axis; MuJoCo engine, None elsewhere).
 
     The start-up transient (e.g. a start on a slope that the controller levels) is separated:
     ``settling_time_s`` is the first time both attitude errors are within
@@ -240,4 +242,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "normals": log.meta.get("normals"),
         "normal_error_mean_deg": log.meta.get("normal_error_mean_deg"),
         "normal_error_max_deg": log.meta.get("normal_error_max_deg"),
+        # the same error split about each wheel: its contact angle in the wheel's plane (what
+        # rolling observes) and its sideways tilt (MuJoCo engine; None elsewhere)
+        "normal_error_in_plane_mean_deg": log.meta.get("normal_error_in_plane_mean_deg"),
+        "normal_error_sideways_mean_deg": log.meta.get("normal_error_sideways_mean_deg"),
     }

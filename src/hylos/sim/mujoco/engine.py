@@ -299,6 +299,24 @@ class MujocoSimulation:
             self._normals, self._normals_key = n, key
         return self._normals
 
+    def wheel_contact_normals(self) -> np.ndarray:
+        """(n, 3) world unit normals of MuJoCo's contacts on each wheel's collision geom (the
+        first contact found, pointing away from the ground), NaN rows for a wheel without a
+        contact: the truth the controller's normals are measured against."""
+        d = self.data
+        out = np.full((len(self.map.wheel_bodies), 3), np.nan)
+        if d.ncon == 0:
+            return out
+        geoms = d.contact.geom[: d.ncon]
+        frames = d.contact.frame[: d.ncon, :3]  # the normal, from geom 0 towards geom 1
+        for i, g in enumerate(self.map.wheel_geoms):
+            for side, sign in ((0, -1.0), (1, 1.0)):
+                hit = np.flatnonzero(geoms[:, side] == g)
+                if hit.size:
+                    out[i] = sign * frames[hit[0]]  # away from the other geom: the ground's
+                    break
+        return out
+
     def wheel_gaps(self) -> np.ndarray:
         """(n,) distance [m] of each wheel's contact point (disk-terrain, as the log's) from the
         terrain along its normal at the current state (negative: into the ground)."""

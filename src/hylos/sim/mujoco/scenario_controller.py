@@ -110,6 +110,12 @@ class ScenarioControllerAdapter:
         n = sim.wheel_terrain_normals()
         return n @ R  # rows: R^T n, platform frame
 
+    def _contact_normals(self) -> np.ndarray:
+        """MuJoCo's contact normal on each wheel, platform frame (NaN rows: no contact; the
+        meter skips them)."""
+        R = self.sim.data.xmat[self.sim.map.platform_body].reshape(3, 3)
+        return self.sim.wheel_contact_normals() @ R
+
     def command(self, m) -> np.ndarray:
         ramp = m.speed / self.speed if self.speed != 0 else 1.0
         if not self._library:
@@ -131,9 +137,10 @@ class ScenarioControllerAdapter:
         )
         cmd = self.inner.step(reading, v_t)
         self.last = cmd
-        if self.sim is not None:  # the controller's normals against the terrain's
+        if self.sim is not None:  # the controller's normals against MuJoCo's contact normals
             on = None if m.wheel_load is None else np.asarray(m.wheel_load, dtype=float) > 0
-            self.normal_errors.add(cmd.normals, self._known_normals(), on)
+            axis = self.vehicle.chain(np.asarray(m.q, dtype=float)).wheel_axis  # platform
+            self.normal_errors.add(cmd.normals, self._contact_normals(), on, axis)
         self.ticks.append(
             TickRecord(
                 t=m.t,
