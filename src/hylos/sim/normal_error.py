@@ -71,9 +71,9 @@ class NormalErrorMeter:
         self.largest = max(self.largest, float(a.max()))
         if wheel_axis is not None:
             axis = np.broadcast_to(np.asarray(wheel_axis, dtype=float), np.shape(used))
-            diff = np.abs(
-                wheel_plane_angles_deg(used, axis) - wheel_plane_angles_deg(truth, axis)
-            )[keep]
+            diff = np.abs(wheel_plane_angles_deg(used, axis) - wheel_plane_angles_deg(truth, axis))[
+                keep
+            ]
             ok = np.all(np.isfinite(diff), axis=-1)
             self.split_total += diff[ok].sum(axis=0)
             self.split_count += int(ok.sum())
