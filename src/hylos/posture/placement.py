@@ -192,3 +192,84 @@ def _batched_lstsq(A: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Least-squares step -A^+ g for stacks of small matrices (Gauss-Newton normal equations)."""
     AtA = np.swapaxes(A, -1, -2) @ A + 1e-15 * np.eye(A.shape[-1])
     return -np.linalg.solve(AtA, (np.swapaxes(A, -1, -2) @ g[..., None]))[..., 0]
+
+
+def settle_on_terrain(
+    vehicle: Vehicle,
+    q: npt.ArrayLike,
+    terrain: Terrain,
+    xy: npt.ArrayLike = (0.0, 0.0),
+    yaw: float = 0.0,
+    contact_model: str = "exact",
+    tolerance: float = GAP_TOLERANCE,
+    max_iterations: int = 40,
+) -> tuple[np.ndarray, Pose]:
+    """:func:`place_on_terrain` with the passive joints free (rocker-bogie, oscillating axle):
+    (q with the passive joints settled, pose) of one placement, every wheel on ``terrain``.
+
+    Unknowns (z, pitch, roll, one angle per passive joint, ``Vehicle.passive_groups``);
+    Gauss-Newton on the wheel gaps, minimum-norm steps; the motion the contacts leave free
+    (rocker6: the body turning about the rocker axle through its centre of mass) takes the
+    passive joints back towards their nominal values, as a differential would
+    (:mod:`hylos.sim.passive_settle`, the kinematic engine's rule). A vehicle without passive
+    joints is placed by :func:`place_on_terrain`. Raises :class:`WheelsOffGroundError` where
+    the wheels cannot all touch with the passive joints inside their limits.
+    """
+    q = np.array(vehicle.check_q(q), dtype=float)
+    groups = tuple(vehicle.passive_groups)
+    if q.ndim != 2 or not groups:
+        return q, place_on_terrain(vehicle, q, terrain, xy, yaw, contact_model, tolerance)
+    xy_a, yaw_a = _check_placement_inputs(terrain, xy, yaw, ())
+    first = [g[0] for g in groups]
+    nominal = np.array([vehicle.q_nominal[leg, slot] for leg, slot in first])
+    lower = np.array([vehicle.q_lower[leg, slot] for leg, slot in first])
+    upper = np.array([vehicle.q_upper[leg, slot] for leg, slot in first])
+    start = place_on_terrain(vehicle, q, terrain, xy_a, yaw_a, contact_model, tolerance=np.inf)
+    x = np.concatenate([[start.position[2], start.pitch, start.roll], [q[g] for g in first]])
+
+    def config(x: np.ndarray) -> np.ndarray:
+        out = q.copy()
+        for k, g in enumerate(groups):
+            for leg, slot in g:
+                out[leg, slot] = x[3 + k]
+        return out
+
+    def gaps(x: np.ndarray) -> np.ndarray:
+        pos = np.array([xy_a[0], xy_a[1], x[0]])
+        R = platform_to_world(yaw_a, x[1], x[2])
+        chain = vehicle.chain(config(x))
+        return contact_geometry(pos, R, chain, vehicle.wheel_radius, terrain, contact_model).gap
+
+    eps = 1e-7
+    for _ in range(max_iterations):
+        g = gaps(x)
+        J = np.empty(g.shape + x.shape)
+        for k in range(x.size):
+            dx = np.zeros(x.size)
+            dx[k] = eps
+            J[:, k] = (gaps(x + dx) - gaps(x - dx)) / (2 * eps)
+        Jp = np.linalg.pinv(J, rcond=1e-10)
+        e = np.zeros(x.size)
+        e[3:] = nominal - x[3:]
+        step = -Jp @ g + (e - Jp @ (J @ e))  # minimum norm, then the free motion to nominal
+        x = x + step
+        if np.max(np.abs(step)) < 1e-13:
+            break
+    g = gaps(x)
+    inside = np.all((x[3:] >= lower - 1e-9) & (x[3:] <= upper + 1e-9))
+    if not (np.max(np.abs(g)) <= tolerance and inside):
+        detail = ", ".join(
+            f"{name} {1000 * gap:+.2f} mm" for name, gap in zip(vehicle.leg_names, g, strict=True)
+        )
+        raise WheelsOffGroundError(
+            f"the wheels of {vehicle.name!r} cannot all touch the terrain here, even with its "
+            f"passive joints free{'' if inside else ' (a passive joint at its limit)'}: gaps "
+            f"after the best fit {detail}"
+        )
+    pose = Pose(
+        position=np.array([xy_a[0], xy_a[1], x[0]]),
+        yaw=np.asarray(yaw_a, float),
+        pitch=np.asarray(x[1]),
+        roll=np.asarray(x[2]),
+    )
+    return config(x), pose

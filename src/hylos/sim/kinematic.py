@@ -13,7 +13,9 @@ Each simulation step (``dt``, 100 Hz by default), for every run of a batch in lo
    coordinate), otherwise the one with the lowest centre of mass; the lifted wheel is recorded.
    (With the COM exactly above a diagonal two tripods tie and rounding decides.) For Hylos on
    plane, profile and heightfield terrains these steps run compiled
-   (:mod:`hylos.sim.kinematic_jit`);
+   (:mod:`hylos.sim.kinematic_jit`). A vehicle with passive joints (rocker, bogie,
+   oscillating axle) solves their angles in the same step, every wheel on the ground
+   (:mod:`hylos.sim.passive_settle`; NumPy path);
 3. the platform twist consistent with rolling: ``v_p`` minimising sum_i |L_i v_p - J_i qdot_i|^2
    over the wheels on the ground (Eq. 7, least squares), with qdot the applied joint rates
    (posture, steering and wheel). It moves G (x, y, z) and the attitude (yaw, pitch, roll via
@@ -74,6 +76,7 @@ from hylos.sim.kinematic_step import (  # noqa: F401 - _solve_sym3: tests use it
 )
 from hylos.sim.log import SimLog
 from hylos.sim.normal_error import BatchNormalErrors
+from hylos.sim.passive_settle import PassiveJoints
 from hylos.terrain.base import Terrain
 from hylos.terrain.jit import raise_if_off
 
@@ -169,6 +172,7 @@ class KinematicSimulator(KinematicStep, KinematicLog):
         else:
             self._chain = self._generic_chain
         self._last_normal: np.ndarray | None = None
+        self._passive = PassiveJoints.of(vehicle)  # settled by the support (passive_settle)
         self._compiled = self._compiled_steps()
 
     def _compiled_steps(self) -> tuple | None:
@@ -182,7 +186,7 @@ class KinematicSimulator(KinematicStep, KinematicLog):
         v = self.vehicle
         n = v.n_legs
         spec = terrain_spec(self.terrain)
-        if spec is None:
+        if spec is None or self._passive is not None:  # passive joints: the NumPy support
             return None
         no_int, no_float = np.zeros((0, 3), dtype=np.int64), np.zeros((0, 7))
         if type(v) is HylosClosedForm:
@@ -252,6 +256,9 @@ class KinematicSimulator(KinematicStep, KinematicLog):
         for _ in range(30):
             contact, R = self._contacts(s, chain)
             delta, _, _ = self._support(s, chain, contact, R)
+            if self._passive is not None:
+                s.q = self._passive.apply(s.q, delta[:, 3:])
+                chain = v.chain(s.q)
             s.pos[:, 2] += delta[:, 0]
             s.pitch = s.pitch + delta[:, 1]
             s.roll = s.roll + delta[:, 2]
@@ -360,13 +367,15 @@ class KinematicSimulator(KinematicStep, KinematicLog):
             if k % self.log_every == 0:
                 # log the supported pose (gaps closed), with its own contacts
                 s_log = _State(
-                    q=s.q,
+                    q=s.q if self._passive is None else self._passive.apply(s.q, delta[:, 3:]),
                     pos=s.pos + np.column_stack([np.zeros((B, 2)), delta[:, 0]]),
                     yaw=s.yaw,
                     pitch=s.pitch + delta[:, 1],
                     roll=s.roll + delta[:, 2],
                 )
-                c_log, _ = self._contacts(s_log, chain)  # the chain of s.q
+                if self._passive is not None:  # the settled passive joints' chain
+                    chain = self._chain(s_log.q)
+                c_log, _ = self._contacts(s_log, chain)  # the chain of s_log.q
                 self._record(rec, t, s_log, c_log, in_contact, pred, qdot, cmd)
             s = s_new
             if not np.all(np.isfinite(s.pos)):

@@ -20,13 +20,14 @@ from hylos.criteria.traction import traction_ratios
 from hylos.geometry.plane_fit import plane_normal
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
-from hylos.kinetostatics.statics import GRAVITY, applied_wrench, solve_contact_forces
+from hylos.kinetostatics.statics import GRAVITY, applied_wrench
 from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.model.vehicle import Vehicle
 from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.sim.log import SimLog, standard_labels
 from hylos.sim.normal_error import BatchNormalErrors
+from hylos.sim.passive_settle import supported_forces
 from hylos.terrain.base import Terrain
 from hylos.terrain.jit import raise_if_off
 
@@ -342,14 +343,14 @@ def _support_criteria(
     if len(legs) < n:
         L = L[:, legs]
     w = applied_wrench(R, chain.com, chain.mass)
-    st = solve_contact_forces(L.reshape(L.shape[0], -1, 6), w)
+    st_forces = supported_forces(vehicle, contact, chain, R, L, w, legs)  # passive: tau = 0
     com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
     f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
     if len(legs) == n:  # all wheels down: evaluate()'s statics and criteria (Eq. 10-13)
-        rho = traction_ratios(st.forces)
+        rho = traction_ratios(st_forces)
         theta = tipover_angles(contact.point_world, com_w, f_w, cyc, None, stability_method)
         return {
-            "force": st.forces,
+            "force": st_forces,
             "rho": rho,
             "theta": theta,
             "margin": stability_margin(theta),
@@ -357,9 +358,9 @@ def _support_criteria(
             **classical_margins(contact.point_world, com_w, f_w, cyc),
         }
     forces = np.zeros((len(p), n, 3))
-    forces[:, legs] = st.forces
+    forces[:, legs] = st_forces
     rho = np.full((len(p), n), np.inf)
-    rho[:, legs] = traction_ratios(st.forces)
+    rho[:, legs] = traction_ratios(st_forces)
     sub = tuple(i for i in cyc if i in set(legs.tolist()))
     th = tipover_angles(contact.point_world, com_w, f_w, sub, None, stability_method)
     classical = classical_margins(contact.point_world, com_w, f_w, sub)

@@ -264,7 +264,23 @@ class KinematicStep:
             delta = np.where(use[:, None], dk[rows, best], delta)
             pred = np.where(use[:, None], pred_k[rows, best], pred)
             in_contact = np.where(use[:, None], keep[best], in_contact)
+        if getattr(self, "_passive", None) is not None:
+            return self._settle_passive(s, chain, contact, Jg, g, delta, in_contact, pred)
         return delta, in_contact, pred
+
+    def _settle_passive(self, s, chain, contact, Jg, g, delta, in_contact, pred):
+        """The support with the passive joints free (:mod:`hylos.sim.passive_settle`):
+        delta (B, 3 + m) = (z, pitch, roll, passive joints); runs whose wheels cannot all touch
+        with the passive joints inside their limits keep the rigid support (passive part 0)."""
+        pj = self._passive
+        cols = pj.gap_columns(chain, contact.r, contact.normal)
+        d, dth, pred_s, ok = pj.settle(Jg, g, cols, pj.values(s.q), self.config.contact_tolerance)
+        full = np.zeros((delta.shape[0], 3 + pj.count))
+        full[:, :3] = np.where(ok[:, None], d, delta)
+        full[:, 3:] = np.where(ok[:, None], dth, 0.0)
+        pred = np.where(ok[:, None], pred_s, pred)
+        in_contact = np.where(ok[:, None], True, in_contact)
+        return full, in_contact, pred
 
     def _twist(
         self, contact: _Contacts, chain, qdot: np.ndarray, in_contact: np.ndarray
@@ -378,7 +394,12 @@ class KinematicStep:
         pos = s.pos + vel_w * dt
         pos[:, 2] += delta[:, 0]
         new = _State(
-            q=np.clip(s.q + qdot * dt, v.q_lower, v.q_upper),
+            q=np.clip(
+                (s.q if delta.shape[1] == 3 else self._passive.apply(s.q, delta[:, 3:]))
+                + qdot * dt,
+                v.q_lower,
+                v.q_upper,
+            ),
             pos=pos,
             yaw=s.yaw + rates[:, 2] * dt,
             pitch=s.pitch + delta[:, 1] + rates[:, 1] * dt,

@@ -52,7 +52,7 @@ import numpy as np
 
 from hylos.errors import InvalidParameterError, SimulationError, UnreachablePostureError
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle
-from hylos.posture.placement import Pose, place_on_terrain
+from hylos.posture.placement import Pose, place_on_terrain, settle_on_terrain
 from hylos.sim.margin_jit import compiled_margin, margin_kernel
 from hylos.sim.mujoco.config import SimConfig
 from hylos.sim.mujoco.controllers import Controller, Measurement, make_controller
@@ -226,7 +226,10 @@ class MujocoSimulation:
         q0 = v.q_nominal if q0 is None else v.check_q(q0)
         self.check_within_limits(q0, "initial configuration")
         self._resets += 1
-        pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
+        if v.passive_groups:  # the passive joints settle with the wheels on the ground
+            q0, pose = settle_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
+        else:
+            pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
         mujoco.mj_resetData(m, d)
         fq = self.map.free_qpos
         R = pose.rotation

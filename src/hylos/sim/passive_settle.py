@@ -1,0 +1,167 @@
+"""Passive joints settling in the kinematic engine (rocker-bogie, oscillating axles).
+
+A passive joint (no actuator) turns until the mechanism rests with every wheel it carries on
+the ground. In the kinematic engine's support step (:mod:`hylos.sim.kinematic`, step 2) the
+angles of the passive joints are therefore unknowns beside the platform's (z, pitch, roll):
+the gap of a wheel i carried by passive joint p changes at the rate (platform frame)
+
+    d g_i / d theta_p = n_i . (a_p x (r_i - o_p))   (hinge of axis a_p through o_p)
+                      = n_i . a_p                   (slide)
+
+(the joint screw at the contact point r_i, n_i the terrain normal; the same first-order rate
+as the pose columns of the support). One Gauss-Newton step per sim step closes the gaps with
+the minimum-norm correction. Where the contacts leave a motion free - rocker6: the body turning
+about the rocker axle through its own centre of mass, which no force resists - that motion
+brings the passive angles back towards their nominal values (the projection of
+``theta_nominal - theta`` on the null space of the gap Jacobian), which is what a differential
+bar does (the body at the mean of the two rockers). The contact forces on a settled pose are
+the passive statics' (Eq. 9 with tau_passive = 0: :mod:`hylos.kinetostatics.statics`).
+
+Where the wheels cannot all touch with the passive joints inside their limits, the step is not
+taken and the rigid support (passive joints held) decides which wheels carry the vehicle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hylos.model.vehicle import Vehicle
+
+#: relative singular-value cut-off of the settling step's pseudo-inverse
+SETTLE_RCOND = 1e-10
+
+
+@dataclass(frozen=True)
+class PassiveJoints:
+    """The passive joints of a vehicle: group g is one joint, shared by the (leg, slot) pairs
+    ``legs[g], slots[g]`` (``Vehicle.passive_groups``); its value is the one of its first pair."""
+
+    legs: tuple[np.ndarray, ...]
+    slots: tuple[np.ndarray, ...]
+    lower: np.ndarray  # (m,) [rad or m]
+    upper: np.ndarray
+    nominal: np.ndarray
+
+    @classmethod
+    def of(cls, vehicle: Vehicle) -> PassiveJoints | None:
+        groups = tuple(vehicle.passive_groups)
+        if not groups:
+            return None
+        legs = tuple(np.array([leg for leg, _ in g], dtype=int) for g in groups)
+        slots = tuple(np.array([slot for _, slot in g], dtype=int) for g in groups)
+        first = [(int(leg[0]), int(slot[0])) for leg, slot in zip(legs, slots, strict=True)]
+        pick = (np.array([a for a, _ in first]), np.array([b for _, b in first]))
+        return cls(
+            legs=legs,
+            slots=slots,
+            lower=np.asarray(vehicle.q_lower, dtype=float)[pick],
+            upper=np.asarray(vehicle.q_upper, dtype=float)[pick],
+            nominal=np.asarray(vehicle.q_nominal, dtype=float)[pick],
+        )
+
+    @property
+    def count(self) -> int:
+        return len(self.legs)
+
+    def values(self, q: np.ndarray) -> np.ndarray:
+        """(B, m) passive joint values of q (B, n, k)."""
+        return np.stack(
+            [q[:, leg[0], slot[0]] for leg, slot in zip(self.legs, self.slots, strict=True)], -1
+        )
+
+    def apply(self, q: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+        """q (B, n, k) with every slot of passive joint g moved by dtheta[:, g]."""
+        out = np.array(q, dtype=float)
+        for g, (leg, slot) in enumerate(zip(self.legs, self.slots, strict=True)):
+            out[:, leg, slot] = out[:, leg, slot] + dtheta[:, g : g + 1]
+        return out
+
+    def gap_columns(self, chain, r: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """(B, n, m) gap rates d g_i / d theta_p (module docstring), platform frame inputs:
+        contacts r (B, n, 3) from G, terrain normals (B, n, 3)."""
+        B, n = r.shape[:2]
+        cols = np.zeros((B, n, self.count))
+        slide = np.broadcast_to(np.asarray(chain.joint_is_slide), chain.joint_axis.shape[:-1])
+        for g, (leg, slot) in enumerate(zip(self.legs, self.slots, strict=True)):
+            a = chain.joint_axis[:, leg, slot]  # (B, s, 3)
+            o = chain.joint_anchor[:, leg, slot]
+            screw = np.where(slide[:, leg, slot][..., None], a, np.cross(a, r[:, leg] - o))
+            cols[:, leg, g] = np.sum(normal[:, leg] * screw, axis=-1)
+        return cols
+
+    def settle(
+        self,
+        J_pose: np.ndarray,
+        gap: np.ndarray,
+        J_passive: np.ndarray,
+        theta: np.ndarray,
+        tol: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One settling step: (delta (B, 3) of (z, pitch, roll), dtheta (B, m), predicted gaps
+        (B, n), ok (B,)). ``ok`` where every predicted gap is within ``tol`` [m] and the
+        passive joints stay inside their limits (elsewhere the caller keeps its rigid support).
+        """
+        J = np.concatenate([J_pose, J_passive], axis=-1)  # (B, n, 3 + m)
+        Jp = np.linalg.pinv(J, rcond=SETTLE_RCOND)  # (B, 3 + m, n)
+        step = -(Jp @ gap[..., None])[..., 0]
+        # the free motion (null space of J) towards the nominal passive angles
+        e = np.zeros(step.shape)
+        e[:, 3:] = self.nominal - theta
+        null = e - (Jp @ (J @ e[..., None]))[..., 0]
+        step = step + null
+        pred = gap + (J @ step[..., None])[..., 0]
+        new = theta + step[:, 3:]
+        inside = np.all((new >= self.lower - 1e-12) & (new <= self.upper + 1e-12), axis=-1)
+        ok = inside & (np.max(np.abs(pred), axis=-1) <= tol) & np.all(np.isfinite(step), axis=-1)
+        return step[:, :3], step[:, 3:], pred, ok
+
+
+def supported_forces(vehicle: Vehicle, contact, chain, R: np.ndarray, L: np.ndarray, w, legs):
+    """Contact forces (S, len(legs), 3) of samples resting on the wheels ``legs``: Eq. (13),
+    and, for a vehicle with passive joints, with zero torque at them (Eq. 9 with
+    tau_passive = 0, :func:`~hylos.kinetostatics.statics.solve_contact_forces_passive`; the
+    lifted wheels carry nothing). Samples where no such forces exist (the mechanism is not in
+    static equilibrium there) get the unconstrained Eq. (13) forces and a ``RuntimeWarning``.
+
+    ``L`` (S, len(legs), 3, 6) are the supporting wheels' locomotion matrices, ``w`` (S, 6)."""
+    from hylos.errors import SingularConfigurationError
+    from hylos.kinetostatics.statics import (
+        generalized_gravity,
+        passive_constraints,
+        solve_contact_forces,
+        solve_contact_forces_passive,
+    )
+    from hylos.kinetostatics.velocity import leg_jacobians
+
+    S = L.shape[0]
+    Ls = L.reshape(S, -1, 6)
+    if not vehicle.passive_groups:
+        return solve_contact_forces(Ls, w).forces
+    n = vehicle.n_legs
+    P, rhs = passive_constraints(
+        leg_jacobians(contact, chain), generalized_gravity(chain, R), vehicle.passive_groups
+    )
+    P = P.reshape(S, -1, n, 3)[:, :, legs].reshape(S, P.shape[1], -1)
+    try:
+        return solve_contact_forces_passive(Ls, w, P, rhs).forces
+    except SingularConfigurationError:
+        pass
+    forces = solve_contact_forces(Ls, w).forces
+    bad = 0
+    for i in range(S):
+        try:
+            forces[i] = solve_contact_forces_passive(Ls[i], w[i], P[i], rhs[i]).forces
+        except SingularConfigurationError:
+            bad += 1
+    import warnings
+
+    warnings.warn(
+        f"{vehicle.name}: at {bad} of {S} logged samples no contact forces hold the passive "
+        "joints at zero torque (the mechanism is not in static equilibrium there); their loads "
+        "are the unconstrained minimum-norm ones (Eq. 13)",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return forces
