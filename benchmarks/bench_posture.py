@@ -91,6 +91,73 @@ def bench_optimizer(n: int, seed: int = 0) -> dict:
     }
 
 
+def drive_terrains(n_ticks: int, seed: int = 0) -> list[tuple[float, float]]:
+    """(slope, heading) [rad] of a drive: both change a little each tick (slope 5-40 deg,
+    up to 0.3 deg per tick; heading up to 1 deg per tick), seeded."""
+    rng = np.random.default_rng(seed)
+    eta, th = math.radians(20.0), 0.0
+    out = []
+    for _ in range(n_ticks):
+        eta = min(
+            max(eta + math.radians(rng.uniform(-0.3, 0.3)), math.radians(5)), math.radians(40)
+        )
+        th += math.radians(rng.uniform(-1.0, 1.0))
+        out.append((eta, th))
+    return out
+
+
+def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None) -> dict:
+    """Warm solves along :func:`drive_terrains` (x0 = the previous tick's answer) and cold
+    solves at random slopes, with the exact-gradient kernel and with finite differences
+    (the earlier path), in this process; times [ms] and Phi of both."""
+    import hylos.posture.optimal_problem as problem
+
+    v = HylosClosedForm()
+    bounds, clearance = default_posture_bounds(v), default_clearance(v)
+    drive = drive_terrains(n_ticks)
+    rng = np.random.default_rng(1)
+    colds = [(rng.uniform(math.radians(5), math.radians(40)), rng.uniform(0, math.pi / 2))
+             for _ in range(n_cold)]  # fmt: skip
+    out: dict = {}
+    optimal_posture(v, slope_terrain(0.3), 0.3)  # loads the compiled kernel
+    for label, exact in (("exact", True), ("finite_differences", False)):
+        problem.EXACT_GRADIENTS = exact
+        try:
+            warm_t, warm_phi, not_conv = [], [], 0
+            p = optimal_posture(v, slope_terrain(drive[0][0]), drive[0][1]).p
+            for eta, th in drive:
+                t0 = time.perf_counter()
+                res = optimal_posture(
+                    v, slope_terrain(eta), th, x0=p, bounds=bounds, clearance=clearance,
+                    **({} if budget_s is None else {"time_budget": budget_s}),
+                )  # fmt: skip
+                warm_t.append(time.perf_counter() - t0)
+                warm_phi.append(res.phi)
+                not_conv += not res.converged
+                p = res.p
+            cold_t, cold_phi = [], []
+            for eta, th in colds:
+                t0 = time.perf_counter()
+                res = optimal_posture(v, slope_terrain(eta), th, bounds=bounds, clearance=clearance)
+                cold_t.append(time.perf_counter() - t0)
+                cold_phi.append(res.phi)
+        finally:
+            problem.EXACT_GRADIENTS = True
+        out[label] = {
+            "warm": _stats(warm_t), "cold": _stats(cold_t), "warm_not_converged": not_conv,
+            "warm_phi": warm_phi, "cold_phi": cold_phi,
+        }  # fmt: skip
+    e, f = out["exact"], out["finite_differences"]
+    out["ratios"] = {
+        f"{case}_{stat}": f[case][stat] / e[case][stat]
+        for case in ("warm", "cold") for stat in ("median_ms", "p95_ms", "max_ms")
+    }  # fmt: skip
+    out["cold_phi_lower_share"] = float(
+        np.mean(np.asarray(e["cold_phi"]) < np.asarray(f["cold_phi"]) * (1 - 1e-6))
+    )
+    return out
+
+
 def bench_slope_map(grids: list[tuple[float, float]]) -> list[dict]:
     v = HylosClosedForm()
     out = []

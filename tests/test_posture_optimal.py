@@ -269,8 +269,11 @@ def test_cold_start_runs_from_every_seed_and_keeps_the_best():
 
     lo, hi = default_posture_bounds(V)
     seeds = posture_seeds(V, terrain, np.zeros(2), math.radians(70), "exact", lo, hi)
-    assert [s for s, _ in seeds] == ["level", "suboptimal", "nominal"]
-    assert len(res.starts) >= 2 and set(res.starts) <= {s for s, _ in seeds}
+    names = [s for s, _ in seeds]
+    assert names == ["level", "suboptimal", "nominal", "crouched", "crouched level"]
+    screened = {"screen 1", "screen 2"}
+    started = {s.removesuffix(" (continued)") for s in res.starts}
+    assert len(res.starts) >= 2 and started <= set(names) | screened
     for name, p in seeds:
         single = optimal_posture(V, terrain, math.radians(70), x0=p, multistart=False)
         if single.admissible:

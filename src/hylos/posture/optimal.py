@@ -25,8 +25,18 @@ Scaling: the solvers minimise log(Phi_ext + 1e-9), which has the same minimisers
 (multipliers scaled by 1/Phi) but keeps the gradient of order one whether Phi is 3 or 2e4 (a
 wheel close to lifting); the tolerance is then relative on Phi.
 
-Gradients: central finite differences (step 1e-6), all 2 m + 1 postures of one gradient in one
-batched ``evaluate`` call (leading batch axis); Phi and every constraint come from that batch.
+Gradients: for Hylos' closed form on a plane, exact, from one compiled kernel
+(:mod:`hylos.posture.phi_kernel`: complex step, no BLAS, so the answer is the same for any
+thread count); for other vehicles and terrains, central finite differences (step 1e-6), all
+2 m + 1 postures of one gradient in one batched call (leading batch axis).
+
+Starts (cold): the named seeds of :mod:`hylos.posture.seeds` (level, sub-optimal, nominal and
+the two crouched ones) and the :data:`SCREENED_STARTS` best admissible postures of a fixed
+screening grid (:func:`~hylos.posture.seeds.screen_postures`): Phi has two families of local
+minima on side slopes (the level body; the crouched body parallel to the ground) and, within
+the latter, one per choice of the wheels at their limits. With exact gradients every start
+runs :data:`SCOUT_ITERATIONS` iterations and the best one continues to convergence; otherwise
+every start runs to convergence. The best admissible answer is kept.
 
 Methods: ``"slsqp"`` (scipy SLSQP, the constraints above exactly) and ``"cg"`` (the paper's
 conjugate gradient, scipy CG, which is unconstrained: the constraints enter through an exterior
@@ -47,7 +57,6 @@ from typing import TextIO
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize
 
 from hylos.errors import InvalidParameterError
 from hylos.kinetostatics.contact import CONTACT_MODELS
@@ -56,6 +65,9 @@ from hylos.posture.inverse import (
     MAX_TILT,
     check_posture_vector,
 )
+from hylos.posture.local_solvers import feasibility_phase as _feasibility_phase
+from hylos.posture.local_solvers import penalised_cg as _penalised_cg
+from hylos.posture.local_solvers import slsqp as _slsqp
 from hylos.posture.optimal_problem import (
     CLEARANCE_SHARE,
     FD_STEP,
@@ -70,9 +82,15 @@ from hylos.posture.optimal_problem import (
     default_clearance,
     default_posture_bounds,
 )
-from hylos.posture.optimal_result import IterationRecord, OptimalPosture, OptimizationStatus
+from hylos.posture.optimal_result import (
+    EXACT_GRADIENT,
+    FD_GRADIENT,
+    IterationRecord,
+    OptimalPosture,
+    OptimizationStatus,
+)
 from hylos.posture.placement import Pose
-from hylos.posture.seeds import nominal_posture_vector, posture_seeds
+from hylos.posture.seeds import SAME_SEED, nominal_posture_vector, posture_seeds, screen_postures
 from hylos.posture.stationarity import STATIONARITY_TOLERANCE, is_stationary, kkt_residual
 from hylos.posture.units import JointMargin, joint_is_slide
 from hylos.posture.vector import PITCH, ROLL, Z_G, posture_names
@@ -297,14 +315,19 @@ def optimal_posture(
         )
 
     runs: list[_Run] = []
+    scouted_iterations = 0
     kept_starts: list[tuple[str, np.ndarray]] = []  # admissible starts, the last resort
     if x0 is not None and _strict(prob, start):
         kept_starts.append(("x0", start))
     if x0 is not None:
         runs.append(solve_from("x0", start, max_iterations))
     if x0 is None or multistart is True or (multistart is None and not good(runs[0])):
-        seeds = posture_seeds(vehicle, terrain, xy_arr, float(yaw), contact_model, lo, hi)
+        seeds = posture_seeds(
+            vehicle, terrain, xy_arr, float(yaw), contact_model, lo, hi,
+            admissible=lambda p: _strict(prob, p),
+        )  # fmt: skip
         ok_seeds = [(s, p) for s, p in seeds if _strict(prob, p)]
+        ok_seeds += _screened_seeds(prob, seeds, ok_seeds, lo, hi)
         if not ok_seeds and x0 is None:
             least = min(seeds, key=lambda s: _violation(prob.terms(s[1][None])["g"][0], 0))
             ok_seeds = [("feasibility phase", _feasibility_phase(prob, least[1], lo, hi))]
@@ -312,12 +335,22 @@ def optimal_posture(
             phis = [prob.terms(p[None])["phi_ext"][0] for _, p in ok_seeds]
             ok_seeds = [ok_seeds[int(np.argmin(phis))]]
         kept_starts += [(s, p) for s, p in ok_seeds if _strict(prob, p)]
-        for label, p in ok_seeds:
-            runs.append(solve_from(label, p, max_iterations))
+        if prob.exact_gradients and len(ok_seeds) > 1:
+            # scouting: a few iterations from every start, then the best one to convergence
+            scouts = [solve_from(label, p, SCOUT_ITERATIONS) for label, p in ok_seeds]
+            lead = min(scouts, key=lambda run: _score(at, admissible, run))
+            if lead.status is OptimizationStatus.MAX_ITERATIONS:
+                # the continued run replaces its scout (it may end a rounding above it)
+                scouted_iterations += lead.iterations
+                scouts = [run for run in scouts if run is not lead]
+                scouts.append(solve_from(f"{lead.seed} (continued)", lead.x, max_iterations))
+            runs += scouts
+        else:
+            for label, p in ok_seeds:
+                runs.append(solve_from(label, p, max_iterations))
 
     def score(run: _Run) -> tuple:
-        r = at(run.x)
-        return (not admissible(run.x), r["phi"] if admissible(run.x) else _violation(r["g"], 0))
+        return _score(at, admissible, run)
 
     chosen = min(runs, key=score)
     # a solver that claims convergence at a non-stationary point (or stalls) gets a fresh start
@@ -341,7 +374,7 @@ def optimal_posture(
             0,
         )  # fmt: skip
     x_final, status, message = chosen.x, chosen.status, chosen.message
-    iterations = sum(run.iterations for run in runs)
+    iterations = scouted_iterations + sum(run.iterations for run in runs)
     if len(runs) > 1:
         tried = ", ".join(r.seed for r in runs)
         message = f"{message} (best of {len(runs)} starts: {tried}; kept {chosen.seed})"
@@ -380,6 +413,7 @@ def optimal_posture(
             f"(KKT residual {residual:.2g} > {STATIONARITY_TOLERANCE:g})"
         )
     g = r["g"]
+    ref = prob.posture_terms(x_final)  # forces, criteria, q and pose at the answer
     limit_names = prob.bound_names + tuple(
         f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
     )
@@ -388,11 +422,10 @@ def optimal_posture(
     failed = prob.constraint_names()[int(np.argmin(g))] if viol > feas_tol else ""
     if not np.isfinite(r["phi"]) and not failed:
         failed = "Phi finite (a wheel unloaded or a tip-over angle <= 0)"
-    ev = r["ev"]
-    rho = ev.rho[0]
+    rho = ref["rho"]
     solve_time = time.perf_counter() - t_start
     pose = Pose(
-        position=np.array(r["pos"]),
+        position=ref["pos"],
         yaw=np.array(float(yaw)),
         pitch=np.array(x_final[PITCH]),
         roll=np.array(x_final[ROLL]),
@@ -405,13 +438,13 @@ def optimal_posture(
         evaluations=prob.evaluations,
         phi=float(r["phi"]),
         p=x_final,
-        q=r["q"],
+        q=ref["q"],
         pose=pose,
-        theta=ev.theta[0],
-        margin=float(ev.margin[0]),
+        theta=ref["theta"],
+        margin=float(np.min(ref["theta"])),
         rho=rho,
         rho_max=float(np.max(rho)),
-        normal_forces=ev.forces[0, :, 2],
+        normal_forces=ref["forces"][:, 2],
         friction=float(mu),
         active=active,
         max_violation=viol,
@@ -424,10 +457,68 @@ def optimal_posture(
         leg_names=tuple(vehicle.leg_names),
         joint_names=tuple(tuple(n) for n in vehicle.joint_names),
         joint_is_slide=tuple(tuple(bool(b) for b in row) for row in joint_is_slide(vehicle)),
+        gradient=EXACT_GRADIENT if prob.exact_gradients else FD_GRADIENT,
     )
 
 
 RESTARTS = 2  #: fresh restarts of the solver from a non-stationary answer
+#: iterations of each start before the best one continues (exact-gradient problems)
+SCOUT_ITERATIONS = 12
+#: screened candidates (:func:`hylos.posture.seeds.screen_postures`) kept as starts
+SCREENED_STARTS = 2
+#: (attitude, height) pairs of the first screening stage refined wheel by wheel
+SCREEN_REFINE = 3
+
+
+def _score(at, admissible, run) -> tuple:
+    """Sort key of runs: admissible first, then Phi (or the violation)."""
+    r = at(run.x)
+    ok = admissible(run.x)
+    unfinished = run.status is not OptimizationStatus.CONVERGED  # ties: the converged run
+    phi = float(f"{r['phi']:.10g}") if ok else _violation(r["g"], 0)  # ties to 1e-10
+    return (not ok, phi, unfinished)
+
+
+def _screened_seeds(prob, seeds, ok_seeds, lo, hi) -> list[tuple[str, np.ndarray]]:
+    """The SCREENED_STARTS admissible postures of lowest Phi of a two-stage screen
+    (:func:`~hylos.posture.seeds.screen_postures`): at the terrain, level and sub-optimal
+    attitudes, all wheelbases scaled alike; then every per-wheel choice of scales at the
+    SCREEN_REFINE best (attitude, height) pairs. Each start is farther than SAME_SEED from the
+    ones kept (ties: the first in the grid)."""
+    named = dict(seeds)
+    attitudes = [(0.0, 0.0)]
+    if "nominal" in named:
+        roll, pitch = float(named["nominal"][ROLL]), float(named["nominal"][PITCH])
+        attitudes = [(roll, pitch), (0.0, 0.0), (0.0, pitch)]
+    level = nominal_posture_vector(prob.vehicle, prob.contact_model)
+
+    def ranked(P):
+        phi, g = prob.values(P)
+        phi = np.where(np.isfinite(phi) & (np.min(g, axis=1) >= FEASIBILITY), phi, np.inf)
+        order = np.argsort(phi, kind="stable")
+        return P[order], phi[order]
+
+    P1, phi1 = ranked(screen_postures(level, attitudes, lo, hi))
+    pairs: list[tuple[float, float, float]] = []
+    for p, phi in zip(P1, phi1, strict=True):
+        key = (float(p[ROLL]), float(p[PITCH]), float(p[Z_G]))
+        if np.isfinite(phi) and key not in pairs and len(pairs) < SCREEN_REFINE:
+            pairs.append(key)
+    P2 = [P1]
+    for roll, pitch, z_g in pairs:
+        base = level.copy()
+        base[Z_G] = z_g
+        P2.append(screen_postures(base, [(roll, pitch)], lo, hi, per_wheel=True, z_scales=(1.0,)))
+    P, phi = ranked(np.concatenate(P2, axis=0))
+    out: list[tuple[str, np.ndarray]] = []
+    taken = [p for _, p in ok_seeds]
+    for p, value in zip(P, phi, strict=True):
+        if not np.isfinite(value) or len(out) >= SCREENED_STARTS:
+            break
+        if all(np.max(np.abs(p - other)) > SAME_SEED for other in taken):
+            out.append((f"screen {len(out) + 1}", p))
+            taken.append(p)
+    return out
 
 
 @dataclass(frozen=True)
@@ -443,88 +534,5 @@ class _Run:
 
 def _strict(prob: PostureProblem, p: np.ndarray) -> bool:
     """p is admissible (every constraint within FEASIBILITY, Phi finite)."""
-    t = prob.terms(p[None])
-    return bool(np.isfinite(t["phi"][0]) and _violation(t["g"][0], 0) <= FEASIBILITY)
-
-
-def _slsqp(at, start, lo, hi, max_iterations, tolerance, on_iteration):
-    """scipy SLSQP on log(Phi_ext) with the constraints g >= 0 and the box."""
-    res = minimize(
-        lambda x: at(x)["log_phi"],
-        start,
-        jac=lambda x: at(x)["log_grad"],
-        method="SLSQP",
-        bounds=list(zip(lo, hi, strict=True)),
-        constraints=[{"type": "ineq", "fun": lambda x: at(x)["g"], "jac": lambda x: at(x)["gjac"]}],
-        callback=on_iteration,
-        options={"maxiter": max_iterations, "ftol": tolerance},
-    )
-    raw_status = int(res.status)
-    status = (
-        OptimizationStatus.CONVERGED
-        if raw_status == 0
-        else OptimizationStatus.MAX_ITERATIONS
-        if raw_status == 9
-        else OptimizationStatus.STALLED
-    )
-    return np.asarray(res.x, dtype=float), status, str(res.message), int(res.nit)
-
-
-def _feasibility_phase(prob: PostureProblem, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """Phase 1: minimise sum min(0, g - 1e-4)^2 within the box (L-BFGS-B) for a strict start."""
-    margin = 1e-4
-
-    def fun(x):
-        r = prob.with_gradient(np.clip(x, lo, hi))
-        short = np.minimum(r["g"] - margin, 0.0)
-        return float(np.sum(short**2)), 2 * r["gjac"].T @ short
-
-    res = minimize(
-        fun, start, jac=True, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
-        options={"maxiter": 200, "ftol": 1e-16, "gtol": 1e-14},
-    )  # fmt: skip
-    x = np.clip(np.asarray(res.x, dtype=float), lo, hi)
-    return x if np.all(np.isfinite(x)) else start
-
-
-def _penalised_cg(at, start, lo, hi, max_iterations, tolerance, on_iteration):
-    """Conjugate gradient (scipy CG) on Phi + c sum min(0, g)^2, c raised over three rounds."""
-    x = start.copy()
-    total = 0
-    status = OptimizationStatus.CONVERGED
-    message = ""
-    width = hi - lo
-
-    def box_pen(x):  # keep CG inside the box too (quadratic wall)
-        below = np.minimum(x - lo, 0.0) / width
-        above = np.minimum(hi - x, 0.0) / width
-        return below, above
-
-    for c in (1e3, 1e5, 1e7):
-
-        def fun(x, c=c):
-            r = at(x)
-            viol = np.minimum(r["g"], 0.0)
-            below, above = box_pen(x)
-            val = r["log_phi"] + c * (np.sum(viol**2) + np.sum(below**2) + np.sum(above**2))
-            grad = r["log_grad"] + 2 * c * (r["gjac"].T @ viol) + 2 * c * (below - above) / width
-            return val, grad
-
-        budget = max(max_iterations - total, 1)
-        res = minimize(
-            fun, x, jac=True, method="CG", callback=on_iteration,
-            options={"maxiter": budget, "gtol": max(tolerance, 1e-8) * 1e3},
-        )  # fmt: skip
-        total += int(res.nit)
-        if np.all(np.isfinite(res.x)):
-            x = np.asarray(res.x, dtype=float)
-        message = f"CG (penalty {c:.0e}): {res.message}"
-        if res.status == 1:
-            status = OptimizationStatus.MAX_ITERATIONS
-            break
-        if res.status != 0:
-            status = OptimizationStatus.STALLED
-        if total >= max_iterations:
-            status = OptimizationStatus.MAX_ITERATIONS
-            break
-    return x, status, message, total
+    phi, g = prob.values(p[None])
+    return bool(np.isfinite(phi[0]) and _violation(g[0], 0) <= FEASIBILITY)

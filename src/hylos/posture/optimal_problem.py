@@ -22,11 +22,13 @@ from hylos.kinetostatics.statics import GRAVITY, applied_wrench
 from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.vehicle import POSTURE, STEERING, Vehicle
+from hylos.posture import phi_kernel as pk
 from hylos.posture.fast_chain import posture_chain
 from hylos.posture.inverse import (
     hylos_plane_ik,
     newton_inverse,
 )
+from hylos.posture.phi_kernel import kernel_parameters
 from hylos.posture.seeds import nominal_posture_vector
 from hylos.posture.units import JointMargin, joint_is_slide, joint_value_text
 from hylos.posture.vector import Z_G
@@ -40,6 +42,9 @@ FD_STEP = 1e-6  #: central-difference step on p [rad, m]
 #: a reachable posture converges in < 10; an unreachable one (infeasible for the optimiser
 #: anyway) would use the whole default budget of 50
 NEWTON_ITERATIONS = 20
+#: use the compiled exact-gradient kernel where it applies (False: finite differences
+#: everywhere, the earlier path; the benchmarks compare both in one process)
+EXACT_GRADIENTS = True
 LOG_OFFSET = 1e-9  #: the solvers minimise log(Phi + LOG_OFFSET): same minimisers, Phi spans 1e0-1e5
 
 
@@ -160,6 +165,7 @@ class PostureProblem:
         lump_mass: bool,
         clearance: float,
         joint_margin: JointMargin | None = None,
+        exact_gradients: bool = True,
     ) -> None:
         self.vehicle = vehicle
         self.clearance = clearance
@@ -204,6 +210,10 @@ class PostureProblem:
         self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
+        #: the compiled exact-gradient kernel's parameters (Hylos on a plane), else None
+        use = exact_gradients and EXACT_GRADIENTS
+        self._kernel_prm = kernel_parameters(self) if use else None
+        self.exact_gradients = self._kernel_prm is not None
 
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the entries of g (the order of :meth:`terms`)."""
@@ -293,8 +303,53 @@ class PostureProblem:
             "ground": ground,
         }  # fmt: skip
 
+    def posture_terms(self, p: np.ndarray) -> dict:
+        """Configuration and criteria at one posture p (m,): q (n, k), pos (3,) [m], theta
+        (n_axes,) [rad], rho (n,), forces (n, 3) [N, contact frames]; the kernel's where it
+        applies (equal to :meth:`terms`' to rounding, tested), else :meth:`terms`'."""
+        if self._kernel_prm is None:
+            t = self.terms(np.asarray(p, dtype=float)[None])
+            ev = t["ev"]
+            return {
+                "q": t["q"][0], "pos": np.array(t["pos"][0]), "theta": ev.theta[0],
+                "rho": ev.rho[0], "forces": ev.forces[0],
+            }  # fmt: skip
+        out = np.empty((1, pk.N_OUT))
+        pk.compiled_values_batch()(
+            np.array(p, dtype=float).reshape(1, -1), self._kernel_prm, out,
+            np.empty(pk.N_OUT, dtype=complex),
+        )  # fmt: skip
+        v = out[0]
+        q = np.array(self.vehicle.q_nominal, dtype=float)
+        q[:, 2] = 0.0  # zero steering, as hylos_plane_ik
+        q[:, 0] = v[pk.Q0 : pk.Q0 + 8 : 2]
+        q[:, 1] = v[pk.Q0 + 1 : pk.Q0 + 8 : 2]
+        return {
+            "q": q, "pos": v[pk.POS0 : pk.POS0 + 3].copy(),
+            "theta": v[pk.THETA0 : pk.THETA0 + 4].copy(), "rho": v[pk.RHO0 : pk.RHO0 + 4].copy(),
+            "forces": v[pk.FORCE0 : pk.FORCE0 + 12].reshape(4, 3).copy(),
+        }  # fmt: skip
+
+    def values(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Phi (B,), g (B, n_g)) at postures P (B, m), without derivatives: the compiled
+        kernel where it applies (the same rounding for any BLAS thread count), else
+        :meth:`terms`."""
+        if self._kernel_prm is None:
+            t = self.terms(P)
+            return t["phi"], t["g"]
+        self.evaluations += 1
+        P = np.array(P, dtype=float, order="C").reshape(-1, pk.N_P)
+        out = np.empty((P.shape[0], pk.N_OUT))
+        pk.compiled_values_batch()(P, self._kernel_prm, out, np.empty(pk.N_OUT, dtype=complex))
+        phi = np.where(np.isnan(out[:, pk.PHI]), np.inf, out[:, pk.PHI])
+        g = np.where(np.isnan(out[:, pk.G0 : pk.G0 + pk.N_G]), -1.0, out[:, pk.G0 : pk.G0 + pk.N_G])
+        return phi, g
+
     def with_gradient(self, p: np.ndarray) -> dict:
-        """Values at p and central-difference Jacobians, from one batch of 2 m + 1 postures."""
+        """Values at p and their Jacobians: exact (compiled, :mod:`hylos.posture.phi_kernel`)
+        for Hylos on a plane, else central differences from one batch of 2 m + 1 postures."""
+        if self._kernel_prm is not None:
+            return self._exact_gradient(p)
         m = p.shape[-1]
         E = FD_STEP * np.eye(m)
         P = np.concatenate([p[None], p + E, p - E], axis=0)
@@ -314,4 +369,31 @@ class PostureProblem:
             "pos": t["pos"][0],
             "ev": t["ev"],
             "ground": t["ground"][0],
+        }
+
+    def _exact_gradient(self, p: np.ndarray) -> dict:
+        """:meth:`with_gradient` by the compiled kernel (values equal to the NumPy path's to
+        rounding; the Jacobians exact, the same for any BLAS thread count)."""
+        self.evaluations += 1
+        values = np.empty(pk.N_OUT)
+        jac = np.empty((pk.N_OUT, pk.N_P))
+        ok = pk.compiled_jacobian()(
+            np.array(p, dtype=float), self._kernel_prm, values, jac,
+            np.empty(pk.N_OUT, dtype=complex),
+        )  # fmt: skip
+        g_slice = slice(pk.G0, pk.G0 + pk.N_G)
+        if not ok:  # singular statics: not admissible, as the NumPy path marks it
+            values[pk.PHI], values[pk.PHI_EXT] = np.inf, 1e12
+            values[g_slice] = -1.0
+            jac[:] = 0.0
+        phi_ext = float(values[pk.PHI_EXT])
+        grad = jac[pk.PHI_EXT].copy()
+        return {
+            "phi": float(values[pk.PHI]),
+            "phi_ext": phi_ext,
+            "grad": grad,
+            "log_phi": math.log(phi_ext + LOG_OFFSET),
+            "log_grad": grad / (phi_ext + LOG_OFFSET),
+            "g": values[g_slice].copy(),
+            "gjac": jac[g_slice].copy(),
         }

@@ -37,6 +37,12 @@ class IterationRecord:
         self.p.setflags(write=False)
 
 
+#: the ``gradient`` of a result whose gradients came from the compiled kernel
+EXACT_GRADIENT = "exact (compiled complex step)"
+#: the ``gradient`` of a result whose gradients are central finite differences
+FD_GRADIENT = "central finite differences"
+
+
 @dataclass(frozen=True)
 class OptimalPosture:
     """Result of :func:`optimal_posture`.
@@ -44,7 +50,9 @@ class OptimalPosture:
     Attributes
     ----------
     status, message : why it stopped (``message`` says it in words).
-    method : "slsqp" or "cg"; gradients are central finite differences.
+    method : "slsqp" or "cg".
+    gradient : how the solver's gradients were computed: :data:`EXACT_GRADIENT` (Hylos' closed
+        form on a plane, :mod:`hylos.posture.phi_kernel`) or :data:`FD_GRADIENT`.
     iterations : solver iterations; evaluations: batched ``evaluate`` calls.
     phi : Phi(p*) of Eq. (12) (+inf only when status is INFEASIBLE and nothing admissible).
     p : (3 + n,) p* = (roll [rad], pitch [rad], z_g [m], x_i [m]); always finite.
@@ -92,6 +100,7 @@ class OptimalPosture:
     leg_names: tuple[str, ...] = field(default=())
     joint_names: tuple[tuple[str, ...], ...] = field(default=())
     joint_is_slide: tuple[tuple[bool, ...], ...] = field(default=())
+    gradient: str = "central finite differences"
 
     def __post_init__(self) -> None:
         for name in ("p", "q", "theta", "rho", "normal_forces"):
@@ -138,7 +147,7 @@ class OptimalPosture:
             "status": self.status.value,
             "message": self.message,
             "method": self.method,
-            "gradient": "central finite differences",
+            "gradient": self.gradient,
             "iterations": self.iterations,
             "evaluations": self.evaluations,
             "solve_time_s": self.solve_time,
