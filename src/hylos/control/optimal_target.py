@@ -33,6 +33,8 @@ class _RunState:
     held: np.ndarray | None = None  #: the previous output (after the rate limit)
     time: float | None = None  #: time of the previous tick [s]
     switches: int = 0  #: ticks where the level-seeded solve replaced the warm-started one
+    ticks: int = 0  #: warm-started ticks so far
+    family_switches: int = 0  #: ticks where the global solve replaced the warm-started one
 
 
 @dataclass
@@ -44,7 +46,13 @@ class OptimalTarget:
     yaw 0 (a yaw-free world frame built from the measured pitch and roll), starting from its
     previous answer (cold start the first time and after :meth:`reset`). Each run of a batch
     keeps its own state. If a solve fails (status not converged) the best posture it returns
-    is still used (always finite, see ``optimal_posture``). On top of the bare optimum:
+    is still used (always finite, see ``optimal_posture``). The warm-started solve stays in
+    the family of local minima it is in (``multistart=False``: on side slopes Phi has two, the
+    level body and the crouched one parallel to the ground, and more per choice of the wheels
+    at their limits); a global solve (every seed and the screening grid, as a cold start)
+    replaces it only when the warm answer is not admissible, or, every ``global_every`` ticks,
+    when its Phi is lower by the relative ``switch_hysteresis`` (no chattering between
+    near-equal families). On top of the bare optimum:
 
     * the plane is by default the least-squares plane of the contact points (``plane``), and
       the optimiser's joint limits are moved inwards by ``joint_margin``;
@@ -93,8 +101,13 @@ class OptimalTarget:
         pair or one number (hinges [rad], slides :data:`DEFAULT_SLIDE_MARGIN`). Default
         10 deg for hinges, :data:`DEFAULT_SLIDE_MARGIN` for slides.
     level_restart : also solve from the level seed every tick (see above; twice the cost).
-    switch_hysteresis : relative Phi gain [-], in [0, 1), the level-seeded answer needs to
-        replace the warm-started one.
+    switch_hysteresis : relative Phi gain [-], in [0, 1), the level-seeded or global answer
+        needs to replace the warm-started one.
+    global_every : None (default: only when the warm answer is not admissible) or every how
+        many ticks a global solve is tried against the warm-started one (a cold solve: several
+        times the cost of a warm one).
+    time_budget : None or the wall-clock time [s] of each solve (``optimal_posture``'s
+        anytime budget: the best admissible posture evaluated when it is spent).
     max_rate : None (no limit) or the largest rates of p* (roll [rad/s], pitch [rad/s],
         z_g [m/s], wheelbases x_i [m/s]); each > 0. Default :data:`DEFAULT_MAX_RATE`.
     max_tilt : None (the optimiser's own box, 70 deg) or the largest |roll| and |pitch| of p*
@@ -112,6 +125,8 @@ class OptimalTarget:
     switch_hysteresis: float = 0.02
     max_rate: tuple[float, float, float, float] | None = DEFAULT_MAX_RATE
     max_tilt: float | None = DEFAULT_MAX_TILT
+    global_every: int | None = None
+    time_budget: float | None = None
     name: str = "optimal"
 
     def __post_init__(self) -> None:
@@ -154,11 +169,28 @@ class OptimalTarget:
                     f"max_rate = {self.max_rate!r}: need None or four rates > 0 "
                     "(roll [rad/s], pitch [rad/s], z_g [m/s], wheelbases [m/s])"
                 )
-        clash = {"joint_margin", "x0", "max_iterations", "method"} & set(self.options)
+        g_every = self.global_every
+        if g_every is not None and (
+            isinstance(g_every, bool) or not isinstance(g_every, int) or g_every < 1
+        ):
+            raise InvalidParameterError(
+                f"global_every = {g_every!r}: need None or a number of ticks >= 1"
+            )
+        tb = self.time_budget
+        if tb is not None and (
+            isinstance(tb, bool)
+            or not isinstance(tb, (int, float))
+            or not (math.isfinite(tb) and tb > 0)
+        ):
+            raise InvalidParameterError(f"time_budget = {tb!r}: need None or a time > 0 [s]")
+        clash = {
+            "joint_margin", "x0", "max_iterations", "method", "multistart", "time_budget",
+        } & set(self.options)  # fmt: skip
         if clash:
             raise InvalidParameterError(
                 f"options {sorted(clash)} are set by OptimalTarget's own fields; pass them as "
-                "OptimalTarget(joint_margin=..., max_iterations=..., method=...)"
+                "OptimalTarget(joint_margin=..., max_iterations=..., method=..., "
+                "time_budget=...)"
             )
         if self.max_tilt is not None and (
             isinstance(self.max_tilt, bool)
@@ -203,6 +235,11 @@ class OptimalTarget:
         """Per run of the batch: ticks where the level-seeded solve was taken."""
         return {b: s.switches for b, s in self._state.items()}
 
+    @property
+    def family_switches(self) -> dict[int, int]:
+        """Per run of the batch: ticks where the global solve replaced the warm-started one."""
+        return {b: s.family_switches for b, s in self._state.items()}
+
     def _local_plane(self, inp_normals, r, pitch: float, roll: float):
         """The optimiser's plane (yaw-free world frame) from the platform-frame estimates."""
         from hylos.geometry.rotations import platform_to_world
@@ -224,8 +261,22 @@ class OptimalTarget:
         )
         if self._bounds is not None:
             kw["bounds"] = self._bounds
-        res = self._solve(self.vehicle, plane, 0.0, x0=st.warm, **kw)
-        if self.level_restart and st.warm is not None:
+        if self.time_budget is not None:
+            kw["time_budget"] = self.time_budget
+        if st.warm is None:
+            return self._solve(self.vehicle, plane, 0.0, x0=None, **kw)
+        st.ticks += 1
+        res = self._solve(self.vehicle, plane, 0.0, x0=st.warm, multistart=False, **kw)
+        every = self.global_every
+        if not _admissible(res) or (every is not None and st.ticks % every == 0):
+            alt = self._solve(self.vehicle, plane, 0.0, x0=None, **kw)
+            if _admissible(alt) and (
+                not _admissible(res) or _better(alt.phi, res.phi, self.switch_hysteresis)
+            ):
+                if np.max(np.abs(np.asarray(alt.p) - np.asarray(res.p))) > 1e-6:
+                    st.family_switches += 1
+                res = alt
+        if self.level_restart:
             alt = self._solve(self.vehicle, plane, 0.0, x0=self._level, **kw)
             if _better(alt.phi, res.phi, self.switch_hysteresis):
                 if np.max(np.abs(np.asarray(alt.p) - np.asarray(res.p))) > 1e-6:
@@ -275,6 +326,11 @@ def _is_numbers(x) -> bool:
     except TypeError:
         return False
     return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items)
+
+
+def _admissible(res) -> bool:
+    """An optimiser answer is admissible: Phi finite and no constraint failed."""
+    return bool(math.isfinite(res.phi) and not getattr(res, "failed_constraint", ""))
 
 
 def _better(phi_new: float, phi_old: float, hysteresis: float) -> bool:

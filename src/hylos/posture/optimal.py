@@ -142,6 +142,7 @@ def optimal_posture(
     joint_margin: float | tuple[float, float] | JointMargin = 0.0,
     output: TextIO | None = None,
     multistart: bool | None = None,
+    time_budget: float | None = None,
 ) -> OptimalPosture:
     """p* = argmin Phi(p) (Eq. 12, forces by Eq. 13) within the leg workspace.
 
@@ -176,6 +177,10 @@ def optimal_posture(
         posture. True: x0 and every seed; False: x0 (or the first admissible seed) only.
         Whatever the starts, an answer that is not stationary (KKT residual) is restarted
         from itself up to :data:`RESTARTS` times and never reported CONVERGED.
+    time_budget : None (no limit) or the wall-clock time [s] the solve may take (an anytime
+        solver: once it is spent, no further iteration or start is begun, and the best
+        admissible posture evaluated so far is returned with status TIME_BUDGET; the checks
+        of the answer come on top, about one evaluation).
 
     Raises
     ------
@@ -204,6 +209,16 @@ def optimal_posture(
         raise InvalidParameterError(f"yaw = {yaw!r}: need a finite angle [rad]")
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise InvalidParameterError(f"max_iterations = {max_iterations!r}: need an integer >= 1")
+    if time_budget is not None and not (
+        isinstance(time_budget, (int, float))
+        and not isinstance(time_budget, bool)
+        and math.isfinite(time_budget)
+        and time_budget > 0
+    ):
+        raise InvalidParameterError(
+            f"time_budget = {time_budget!r}: need None or a positive time [s]"
+        )
+    deadline = None if time_budget is None else t_start + float(time_budget)
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise InvalidParameterError(f"tolerance = {tolerance!r}: need a positive number")
     names = posture_names(vehicle.leg_names)
@@ -249,8 +264,15 @@ def optimal_posture(
     best: dict = {"p": None, "phi": np.inf, "viol": np.inf}
     cache: dict = {}
 
-    def at(x: np.ndarray) -> dict:
+    clock = {"armed": deadline is not None}
+
+    def out_of_time() -> bool:
+        return bool(clock["armed"] and time.perf_counter() > deadline)
+
+    def at(x: np.ndarray, timed: bool = True) -> dict:
         key = x.tobytes()
+        if timed and key not in cache and out_of_time():
+            raise _OutOfTime
         if key not in cache:
             if len(cache) > 64:
                 cache.clear()
@@ -262,6 +284,9 @@ def optimal_posture(
             if np.isfinite(r["phi"]) and viol <= 1e-12 and r["phi"] < best["phi"]:
                 best.update(p=np.clip(x, lo, hi).copy(), phi=r["phi"], viol=viol)
         return cache[key]
+
+    def peek(x: np.ndarray) -> dict:  # never out of time: checks of answers
+        return at(x, False)
 
     history: list[IterationRecord] = []
     n_iter = [0]
@@ -287,12 +312,23 @@ def optimal_posture(
             callback(rec)
 
     def solve_from(label: str, x_start: np.ndarray, budget: int) -> _Run:
-        at(x_start)
-        if method == "slsqp":
-            x, status, message, iters = _slsqp(at, x_start, lo, hi, budget, tolerance, on_iteration)
-        else:
-            x, status, message, iters = _penalised_cg(
-                at, x_start, lo, hi, budget, tolerance, on_iteration
+        done = n_iter[0]
+        try:
+            at(x_start)
+            if method == "slsqp":
+                x, status, message, iters = _slsqp(
+                    at, x_start, lo, hi, budget, tolerance, on_iteration
+                )
+            else:
+                x, status, message, iters = _penalised_cg(
+                    at, x_start, lo, hi, budget, tolerance, on_iteration
+                )
+        except _OutOfTime:
+            x = best["p"] if best["p"] is not None else x_start
+            status, iters = OptimizationStatus.TIME_BUDGET, n_iter[0] - done
+            message = (
+                f"time budget {1e3 * float(time_budget):.3g} ms spent: returned the best "
+                "admissible posture evaluated (not converged)"
             )
         if not np.all(np.isfinite(x)):
             x, status = x_start, OptimizationStatus.STALLED
@@ -300,11 +336,11 @@ def optimal_posture(
         return _Run(label, np.clip(x, lo, hi), status, message, int(iters))
 
     def admissible(x: np.ndarray) -> bool:
-        r = at(x)
+        r = at(x, False)
         return bool(np.isfinite(r["phi"]) and _violation(r["g"], prob.n_bounds) <= feas_tol)
 
     def stationarity(x: np.ndarray) -> float:
-        r = at(x)
+        r = at(x, False)
         return kkt_residual(r["log_grad"], r["g"], r["gjac"], x, lo, hi)
 
     def good(run: _Run) -> bool:
@@ -321,25 +357,33 @@ def optimal_posture(
         kept_starts.append(("x0", start))
     if x0 is not None:
         runs.append(solve_from("x0", start, max_iterations))
-    if x0 is None or multistart is True or (multistart is None and not good(runs[0])):
+    more = multistart is True or (multistart is None and not good(runs[0])) if runs else True
+    if x0 is None or (more and not out_of_time()):
         seeds = posture_seeds(
             vehicle, terrain, xy_arr, float(yaw), contact_model, lo, hi,
             admissible=lambda p: _strict(prob, p),
         )  # fmt: skip
         ok_seeds = [(s, p) for s, p in seeds if _strict(prob, p)]
-        ok_seeds += _screened_seeds(prob, seeds, ok_seeds, lo, hi)
+        if not out_of_time():
+            ok_seeds += _screened_seeds(prob, seeds, ok_seeds, lo, hi)
         if not ok_seeds and x0 is None:
             least = min(seeds, key=lambda s: _violation(prob.terms(s[1][None])["g"][0], 0))
             ok_seeds = [("feasibility phase", _feasibility_phase(prob, least[1], lo, hi))]
         if multistart is False and len(ok_seeds) > 1:  # the seed of lowest Phi only
-            phis = [prob.terms(p[None])["phi_ext"][0] for _, p in ok_seeds]
+            phis = [prob.values(p[None])[0][0] for _, p in ok_seeds]
             ok_seeds = [ok_seeds[int(np.argmin(phis))]]
         kept_starts += [(s, p) for s, p in ok_seeds if _strict(prob, p)]
         if prob.exact_gradients and len(ok_seeds) > 1:
             # scouting: a few iterations from every start, then the best one to convergence
-            scouts = [solve_from(label, p, SCOUT_ITERATIONS) for label, p in ok_seeds]
-            lead = min(scouts, key=lambda run: _score(at, admissible, run))
-            if lead.status is OptimizationStatus.MAX_ITERATIONS:
+            scouts = [
+                solve_from(label, p, SCOUT_ITERATIONS) for label, p in ok_seeds if not out_of_time()
+            ]
+            lead = min(scouts, key=lambda run: _score(peek, admissible, run), default=None)
+            if (
+                lead is not None
+                and lead.status is OptimizationStatus.MAX_ITERATIONS
+                and not out_of_time()
+            ):
                 # the continued run replaces its scout (it may end a rounding above it)
                 scouted_iterations += lead.iterations
                 scouts = [run for run in scouts if run is not lead]
@@ -347,27 +391,41 @@ def optimal_posture(
             runs += scouts
         else:
             for label, p in ok_seeds:
-                runs.append(solve_from(label, p, max_iterations))
+                if not out_of_time():
+                    runs.append(solve_from(label, p, max_iterations))
 
     def score(run: _Run) -> tuple:
-        return _score(at, admissible, run)
+        return _score(peek, admissible, run)
 
+    if not runs:  # the budget ended before any start ran
+        fallback = start if x0 is not None else np.clip(nominal_posture_vector(vehicle), lo, hi)
+        p = best["p"] if best["p"] is not None else (kept_starts or [("", fallback)])[0][1]
+        runs.append(
+            _Run(
+                "best evaluated",
+                p,
+                OptimizationStatus.TIME_BUDGET,
+                f"time budget {1e3 * float(time_budget):.3g} ms spent before a start ran",
+                0,
+            )
+        )
     chosen = min(runs, key=score)
     # a solver that claims convergence at a non-stationary point (or stalls) gets a fresh start
     # from its own answer: a new quasi-Newton model, the same point
     for _ in range(RESTARTS):
-        if good(chosen) or chosen.status is OptimizationStatus.MAX_ITERATIONS:
+        unfinished = (OptimizationStatus.MAX_ITERATIONS, OptimizationStatus.TIME_BUDGET)
+        if good(chosen) or chosen.status in unfinished or out_of_time():
             break
         if not admissible(chosen.x):
             break
         again = solve_from(f"{chosen.seed} (restarted)", chosen.x, max_iterations)
         runs.append(again)
         if score(again) <= score(chosen) or good(again):
-            chosen = again if at(again.x)["phi"] <= at(chosen.x)["phi"] * (1 + 1e-9) else chosen
+            chosen = again if peek(again.x)["phi"] <= peek(chosen.x)["phi"] * (1 + 1e-9) else chosen
         if not good(again):
             break
     if not admissible(chosen.x) and kept_starts:
-        label, p = min(kept_starts, key=lambda s: at(s[1])["phi"])
+        label, p = min(kept_starts, key=lambda s: peek(s[1])["phi"])
         chosen = _Run(
             f"{label} (start kept)", p, OptimizationStatus.STALLED,
             f"no solver run ended admissible ({chosen.message}); kept the best admissible start",
@@ -380,12 +438,12 @@ def optimal_posture(
         message = f"{message} (best of {len(runs)} starts: {tried}; kept {chosen.seed})"
 
     # --- verify, fall back if needed ------------------------------------------------------------
-    r = at(x_final)
+    r = peek(x_final)
     viol = _violation(r["g"], prob.n_bounds)
     if not (np.isfinite(r["phi"]) and viol <= feas_tol):
         if best["p"] is not None:
             x_final = best["p"]
-            r = at(x_final)
+            r = peek(x_final)
             viol = _violation(r["g"], prob.n_bounds)
             if status is OptimizationStatus.CONVERGED:
                 status = OptimizationStatus.STALLED
@@ -394,15 +452,17 @@ def optimal_posture(
                 "admissible posture it evaluated"
             )
         else:
-            status = OptimizationStatus.INFEASIBLE
+            spent = status is OptimizationStatus.TIME_BUDGET or out_of_time()
+            status = OptimizationStatus.TIME_BUDGET if spent else OptimizationStatus.INFEASIBLE
             message = (
                 f"{message}; no admissible posture (all wheels loaded, theta_i > 0, joints "
-                f"within limits) was found: largest violation {viol:.3g}"
+                f"within limits) was found{' within the time budget' if spent else ''}: "
+                f"largest violation {viol:.3g}"
             )
     if best["p"] is not None and r["phi"] > best["phi"] + 1e-9 * abs(best["phi"]):
         # SLSQP's merit function may end above a point it visited (e.g. the start): keep the best
         x_final = best["p"]
-        r = at(x_final)
+        r = peek(x_final)
         viol = _violation(r["g"], prob.n_bounds)
         message = f"{message}; returned the best admissible posture evaluated (lower Phi)"
     residual = stationarity(x_final)
@@ -519,6 +579,10 @@ def _screened_seeds(prob, seeds, ok_seeds, lo, hi) -> list[tuple[str, np.ndarray
             out.append((f"screen {len(out) + 1}", p))
             taken.append(p)
     return out
+
+
+class _OutOfTime(Exception):
+    """Raised inside a solver run when the time budget is spent (caught by solve_from)."""
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,8 @@ class OptimizationStatus(enum.Enum):
     MAX_ITERATIONS = "max_iterations"  #: iteration budget spent; best admissible posture returned
     STALLED = "stalled"  #: line search / precision loss before the test was met
     INFEASIBLE = "infeasible"  #: no admissible posture within the workspace was found
+    #: the time budget was spent; the best admissible posture evaluated is returned
+    TIME_BUDGET = "time_budget"
 
 
 @dataclass(frozen=True)

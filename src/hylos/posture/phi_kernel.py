@@ -60,13 +60,36 @@ _SY = (1.0, -1.0, 1.0, -1.0)  # hylos_closed_form.SIGN_Y
 _CYCLE = (0, 2, 3, 1)  # hylos_closed_form.SUPPORT_CYCLE
 
 
+# Functions of a complex step z = x + i y (|y| ~ 1e-30 |dx|): f(z) = f(x) + i y f'(x), exact to
+# rounding since y^2 underflows; much smaller to compile than the general complex functions.
+def _sqrt(z):
+    r = math.sqrt(z.real)
+    return complex(r, z.imag / (2.0 * r))
+
+
+def _cos(z):
+    return complex(math.cos(z.real), -math.sin(z.real) * z.imag)
+
+
+def _sin(z):
+    return complex(math.sin(z.real), math.cos(z.real) * z.imag)
+
+
+def _acos(z):
+    return complex(math.acos(z.real), -z.imag / math.sqrt(1.0 - z.real * z.real))
+
+
+def _atan(z):
+    return complex(math.atan(z.real), z.imag / (1.0 + z.real * z.real))
+
+
 def _atan2(y, x):
-    """atan2 continued analytically to complex arguments (branch on the real parts)."""
+    """atan2 of complex steps (branch on the real parts)."""
     if x.real > 0.0:
-        return np.arctan(y / x)
+        return _atan(y / x)
     if x.real < 0.0:
-        return np.arctan(y / x) + (math.pi if y.real >= 0.0 else -math.pi)
-    return (math.pi / 2 if y.real >= 0.0 else -math.pi / 2) - np.arctan(x / y)
+        return _atan(y / x) + (math.pi if y.real >= 0.0 else -math.pi)
+    return (math.pi / 2 if y.real >= 0.0 else -math.pi / 2) - _atan(x / y)
 
 
 def _inverse_square(x, floor):
@@ -88,8 +111,8 @@ def posture_terms_into(p, prm, out):
     roll, pitch, z_g = p[0], p[1], p[2]
     # R_world_platform = Rz(yaw) Ry(pitch) Rx(roll) (geometry.rotations.platform_to_world)
     ct, st = math.cos(prm[K_YAW]), math.sin(prm[K_YAW])
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = _cos(pitch), _sin(pitch)
+    cr, sr = _cos(roll), _sin(roll)
     R = np.empty((3, 3), dtype=out.dtype)
     R[0, 0], R[0, 1], R[0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
     R[1, 0], R[1, 1], R[1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
@@ -102,7 +125,7 @@ def posture_terms_into(p, prm, out):
     if prm[K_PAPER] > 0.5:
         u0, u2 = zero, zero + 1.0
     else:
-        h = np.sqrt(n0 * n0 + n2 * n2)
+        h = _sqrt(n0 * n0 + n2 * n2)
         u0, u2 = n0 / h, n2 / h
     x_mean = (p[3] + p[4] + p[5] + p[6]) / 4.0
     y_mean = (_SY[0] + _SY[1] + _SY[2] + _SY[3]) * l_y / 4.0
@@ -123,9 +146,9 @@ def posture_terms_into(p, prm, out):
         elif cb.real <= -1.0:
             knee = zero + math.pi
         else:
-            knee = np.arccos(cb)
+            knee = _acos(cb)
         knee = prm[K_KNEE_SIGN] * knee
-        hip = _atan2(Z, X) - _atan2(l2 * np.sin(knee), l1 + l2 * np.cos(knee))
+        hip = _atan2(Z, X) - _atan2(l2 * _sin(knee), l1 + l2 * _cos(knee))
         if hip.real >= math.pi:  # (hip + pi) % 2 pi - pi
             hip = hip - 2 * math.pi
         elif hip.real < -math.pi:
@@ -141,8 +164,8 @@ def posture_terms_into(p, prm, out):
     com = np.zeros(3, dtype=out.dtype)
     for i in range(4):
         al, ab = alpha[i], alpha[i] + beta[i]
-        d1x, d1z = _SX[i] * np.cos(al), np.sin(al)
-        d2x, d2z = _SX[i] * np.cos(ab), np.sin(ab)
+        d1x, d1z = _SX[i] * _cos(al), _sin(al)
+        d2x, d2z = _SX[i] * _cos(ab), _sin(ab)
         hx, hy = _SX[i] * l_x, _SY[i] * l_y
         kx, kz = hx + l1 * d1x, l1 * d1z
         center[i, 0], center[i, 1], center[i, 2] = kx + l2 * d2x, zero + hy, kz + l2 * d2z
@@ -158,9 +181,9 @@ def posture_terms_into(p, prm, out):
     s0, s1, s2 = R[0, 1], R[1, 1], R[2, 1]  # sigma_w = R y
     ns = nw0 * s0 + nw1 * s1 + nw2 * s2
     w0, w1, w2 = nw0 - ns * s0, nw1 - ns * s1, nw2 - ns * s2
-    wn = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    wn = _sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     t0, t1, t2 = s1 * nw2 - s2 * nw1, s2 * nw0 - s0 * nw2, s0 * nw1 - s1 * nw0  # sigma x n
-    tn = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    tn = _sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
     b0, b1, b2 = nw1 * t2 - nw2 * t1, nw2 * t0 - nw0 * t2, nw0 * t1 - nw1 * t0  # l = n x t
     frame_w = np.empty((3, 3), dtype=out.dtype)
@@ -225,7 +248,7 @@ def posture_terms_into(p, prm, out):
         if not d.real > 0.0:
             out[:] = math.nan
             return False
-        A[j, j] = np.sqrt(d)
+        A[j, j] = _sqrt(d)
         for ax in range(j + 1, 6):
             v = A[ax, j]
             for k in range(j):
@@ -260,7 +283,7 @@ def posture_terms_into(p, prm, out):
         ft, fl, fn = force[i, 0], force[i, 1], force[i, 2]
         tang2 = ft * ft + fl * fl
         if fn.real > 0.0:
-            rho[i] = np.sqrt(tang2) / fn
+            rho[i] = _sqrt(tang2) / fn
             phi += k_rho * tang2 / (fn * fn)
         else:
             rho[i] = zero + math.inf
@@ -276,7 +299,7 @@ def posture_terms_into(p, prm, out):
         a0 = point[i1, 0] - point[i0, 0]
         a1 = point[i1, 1] - point[i0, 1]
         a2 = point[i1, 2] - point[i0, 2]
-        an = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        an = _sqrt(a0 * a0 + a1 * a1 + a2 * a2)
         a0, a1, a2 = a0 / an, a1 / an, a2 / an
         if prm[K_AXIS_CENTRE] > 0.5:  # h from c to the axis centre, angle to f_r
             v0 = 0.5 * (point[i0, 0] + point[i1, 0]) - cw0
@@ -294,7 +317,7 @@ def posture_terms_into(p, prm, out):
             fa = f0 * a0 + f1 * a1 + f2 * a2
             e0, e1, e2 = f0 - fa * a0, f1 - fa * a1, f2 - fa * a2  # f_i*
             x0, x1, x2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0  # l x f*
-        sine = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        sine = _sqrt(x0 * x0 + x1 * x1 + x2 * x2)
         dot = v0 * e0 + v1 * e1 + v2 * e2
         ang = _atan2(sine, dot)
         if not (x0 * a0 + x1 * a1 + x2 * a2).real > 0.0:
@@ -441,7 +464,8 @@ def _compile() -> None:
         _COMPILED.update(jacobian=terms_and_jacobian_into, batch=values_batch_into)
         return
     g = globals()
-    for name in ("_atan2", "_inverse_square", "posture_terms_into"):
+    for name in ("_sqrt", "_cos", "_sin", "_acos", "_atan", "_atan2", "_inverse_square",
+                 "posture_terms_into"):  # fmt: skip
         g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
     jac = "boolean(float64[:], float64[:], float64[:], float64[:, :], complex128[:])"
     batch = "boolean(float64[:, :], float64[:], float64[:, :], complex128[:])"
