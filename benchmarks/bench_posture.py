@@ -11,6 +11,11 @@ Run: ``python benchmarks/bench_posture.py [--out out/bench] [--n 200] [--quick]`
   1 x 5 deg (and coarser grids, to show how the time grows with resolution).
 - ``--vehicles quadruped examples/vehicles/rover6.urdf``: each vehicle's map (grid
   ``--vehicle-grid``, default 4 x 20 deg) against the earlier map settings, same process.
+- Real time (issue 14): warm solves along a drive whose slope and heading change a little each
+  tick (x0 = the previous tick's answer) and cold solves at 5-40 deg x 0-90 deg, with the
+  compiled exact-gradient kernel and with finite differences (the earlier gradients, same
+  starts), same process: median, p95, max and their ratios; also warm with a 10 ms budget.
+  ``--realtime-only`` runs this part alone.
 - Generic vehicles' chain (always the quadruped, plus ``--vehicles``): one batched evaluation
   of Phi with the compiled kinematic tree against MuJoCo's chain() (and, with ``--vehicles``,
   one optimal solve each way), CPU time, same process.
@@ -123,28 +128,31 @@ def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None) -> 
     for label, exact in (("exact", True), ("finite_differences", False)):
         problem.EXACT_GRADIENTS = exact
         try:
-            warm_t, warm_phi, not_conv = [], [], 0
+            warm_t, warm_cpu, warm_phi, not_conv = [], [], [], 0
             p = optimal_posture(v, slope_terrain(drive[0][0]), drive[0][1]).p
             for eta, th in drive:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 res = optimal_posture(
                     v, slope_terrain(eta), th, x0=p, bounds=bounds, clearance=clearance,
                     **({} if budget_s is None else {"time_budget": budget_s}),
                 )  # fmt: skip
                 warm_t.append(time.perf_counter() - t0)
+                warm_cpu.append(time.process_time() - c0)
                 warm_phi.append(res.phi)
                 not_conv += not res.converged
                 p = res.p
-            cold_t, cold_phi = [], []
+            cold_t, cold_cpu, cold_phi = [], [], []
             for eta, th in colds:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 res = optimal_posture(v, slope_terrain(eta), th, bounds=bounds, clearance=clearance)
                 cold_t.append(time.perf_counter() - t0)
+                cold_cpu.append(time.process_time() - c0)
                 cold_phi.append(res.phi)
         finally:
             problem.EXACT_GRADIENTS = True
         out[label] = {
             "warm": _stats(warm_t), "cold": _stats(cold_t), "warm_not_converged": not_conv,
+            "warm_cpu": _stats(warm_cpu), "cold_cpu": _stats(cold_cpu),
             "warm_phi": warm_phi, "cold_phi": cold_phi,
         }  # fmt: skip
     e, f = out["exact"], out["finite_differences"]
@@ -156,6 +164,77 @@ def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None) -> 
         np.mean(np.asarray(e["cold_phi"]) < np.asarray(f["cold_phi"]) * (1 - 1e-6))
     )
     return out
+
+
+def drive_cpu(n_ticks: int = 100, n_cold: int = 10) -> dict:
+    """CPU time [ms] of warm solves along :func:`drive_terrains` and of cold solves, with the
+    public API only (so that another source tree's solver runs it too, see --against)."""
+    v = HylosClosedForm()
+    bounds, clearance = default_posture_bounds(v), default_clearance(v)
+    drive = drive_terrains(n_ticks)
+    p = optimal_posture(v, slope_terrain(drive[0][0]), drive[0][1]).p
+    warm, warm_phi = [], []
+    for eta, th in drive:
+        c0 = time.process_time()
+        res = optimal_posture(v, slope_terrain(eta), th, x0=p, bounds=bounds, clearance=clearance)
+        warm.append(time.process_time() - c0)
+        p, _ = res.p, warm_phi.append(res.phi)
+    rng = np.random.default_rng(1)
+    cold, cold_phi = [], []
+    for _ in range(n_cold):
+        eta, th = rng.uniform(math.radians(5), math.radians(40)), rng.uniform(0, math.pi / 2)
+        c0 = time.process_time()
+        res = optimal_posture(v, slope_terrain(eta), th, bounds=bounds, clearance=clearance)
+        cold.append(time.process_time() - c0)
+        cold_phi.append(res.phi)
+    return {"warm_cpu": _stats(warm), "cold_cpu": _stats(cold),
+            "warm_phi_mean": float(np.mean(warm_phi)), "cold_phi": cold_phi}  # fmt: skip
+
+
+def against(src_roots: list[Path], rounds: int = 2) -> list[dict]:
+    """:func:`drive_cpu` in a fresh process per source tree (``ROOT/src`` first on the path),
+    alternating ``rounds`` times: this tree's solver against another one (e.g. main's)."""
+    import subprocess
+    import sys
+
+    here = Path(__file__).resolve().parent
+    code = "import json, bench_posture as b; print(json.dumps(b.drive_cpu()))"
+    out = []
+    for _ in range(rounds):
+        for root in src_roots:
+            env = dict(os.environ, PYTHONPATH=f"{root / 'src'}{os.pathsep}{here}")
+            r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               env=env, check=True)  # fmt: skip
+            out.append({"src": str(root), **json.loads(r.stdout.strip().splitlines()[-1])})
+    return out
+
+
+def _print_realtime(realtime: dict, budget: dict, ticks: int) -> None:
+    print(f"real-time optimal posture (Hylos closed form): {ticks} warm ticks along a drive, "
+          f"{realtime['exact']['cold']['n']} cold solves; same process")  # fmt: skip
+    print(f"{'case':<34s} {'median ms':>10s} {'p95 ms':>10s} {'max ms':>10s}  (wall; CPU)")
+    for key, label in (("exact", "exact gradients (kernel)"), ("finite_differences", "FD")):
+        for case in ("warm", "cold"):
+            st, cpu = realtime[key][case], realtime[key][case + "_cpu"]
+            print(f"{label + ', ' + case:<34s} {st['median_ms']:10.2f} {st['p95_ms']:10.2f} "
+                  f"{st['max_ms']:10.2f}  CPU {cpu['median_ms']:.2f} / {cpu['p95_ms']:.2f} / "
+                  f"{cpu['max_ms']:.2f}")  # fmt: skip
+    st, cpu = budget["warm"], budget["warm_cpu"]
+    print(f"{'exact, warm, 10 ms budget':<34s} {st['median_ms']:10.2f} {st['p95_ms']:10.2f} "
+          f"{st['max_ms']:10.2f}  CPU {cpu['median_ms']:.2f} / {cpu['p95_ms']:.2f} / "
+          f"{cpu['max_ms']:.2f}")  # fmt: skip
+    r = realtime["ratios"]
+    vals = [r[f"{c}_{s}"] for c in ("warm", "cold") for s in ("median_ms", "p95_ms", "max_ms")]
+    print(
+        "FD / exact: warm median x{:.1f}, p95 x{:.1f}, max x{:.1f}; cold median x{:.1f}, "
+        "p95 x{:.1f}, max x{:.1f}".format(*vals)
+    )
+    print(
+        f"warm not converged: exact {realtime['exact']['warm_not_converged']}, FD "
+        f"{realtime['finite_differences']['warm_not_converged']}; cold Phi lower with exact "
+        f"gradients in {100 * realtime['cold_phi_lower_share']:.0f} % of the cases"
+    )
+    print()
 
 
 def bench_slope_map(grids: list[tuple[float, float]]) -> list[dict]:
@@ -278,8 +357,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--vehicle-grid", type=float, nargs=2, default=(4.0, 20.0), metavar=("SLOPE", "HEADING")
     )
+    ap.add_argument("--ticks", type=int, default=200, help="warm ticks of the real-time drive")
+    ap.add_argument("--realtime-only", action="store_true", help="only the real-time section")
+    ap.add_argument(
+        "--against", type=Path, default=None, metavar="ROOT",
+        help="also run the drive with the solver of another source tree ROOT (ROOT/src), "
+        "alternating processes, CPU time",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     n = 20 if args.quick else args.n
+    ticks = 50 if args.quick else args.ticks
+    realtime = bench_realtime(ticks, max(ticks // 10, 5))
+    budget = bench_realtime(ticks, 1, budget_s=0.010)["exact"]
+    _print_realtime(realtime, budget, ticks)
+    compared = []
+    if args.against is not None:
+        mine = Path(__file__).resolve().parents[1]
+        compared = against([args.against.resolve(), mine])
+        for r in compared:
+            w, c = r["warm_cpu"], r["cold_cpu"]
+            print(f"{r['src']}: CPU ms warm {w['median_ms']:.2f} / {w['p95_ms']:.2f} / "
+                  f"{w['max_ms']:.2f}, cold {c['median_ms']:.2f} / {c['p95_ms']:.2f} / "
+                  f"{c['max_ms']:.2f} (median / p95 / max); warm mean Phi "
+                  f"{r['warm_phi_mean']:.4f}")  # fmt: skip
+    if args.realtime_only:
+        args.out.mkdir(parents=True, exist_ok=True)
+        path = args.out / "bench_posture_realtime.json"
+        path.write_text(json.dumps({"machine": platform.platform(), "realtime": realtime,
+                                    "warm_budget_10ms": budget, "against": compared},
+                                   indent=2))  # fmt: skip
+        print(f"\nwrote {path}")
+        return 0
     grids = [(4.0, 20.0), (2.0, 10.0)] + ([] if args.quick else [(1.0, 5.0)])
 
     opt = bench_optimizer(n)
@@ -344,6 +452,8 @@ def main(argv: list[str] | None = None) -> int:
                 "slope_map": maps,
                 "vehicle_maps": vehicle_maps,
                 "generic_chain": chains,
+                "realtime": realtime,
+                "warm_budget_10ms": budget,
                 "goals": {"warm_ms": 5.0, "slope_map_1x5_s": 30.0},
             },
             indent=2,

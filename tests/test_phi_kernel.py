@@ -98,7 +98,7 @@ def test_the_kernel_is_used_only_where_it_applies():
     assert not PostureProblem(V, hf, *args).exact_gradients
     assert PostureProblem(V, slope_terrain(0.2), *args).exact_gradients
     res = optimal_posture(V, slope_terrain(0.2), 0.4)
-    assert res.gradient == "exact (compiled complex step)"
+    assert res.gradient == "exact (complex step)"
 
 
 def _optimize_in_subprocess(threads: str, slope: int, heading: int) -> dict:

@@ -43,7 +43,7 @@ def test_optimize_json_matches_the_library(capsys):
     assert data["slope_deg"] == 20 and data["heading_deg"] == 38
     assert np.allclose(list(data["posture"].values()), ref.p, atol=1e-12)
     assert data["phi"] == pytest.approx(ref.phi)
-    assert data["gradient"] == ref.gradient == "exact (compiled complex step)"
+    assert data["gradient"] == ref.gradient == "exact (complex step)"
 
 
 def test_optimize_table_and_cg(capsys):

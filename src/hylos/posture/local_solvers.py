@@ -2,7 +2,8 @@
 
 Each takes ``at`` (p -> dict with ``log_phi``, ``log_grad``, ``g``, ``gjac``: log(Phi_ext), its
 gradient, the constraints g >= 0 and their Jacobian), a start, the box [lo, hi] and a budget,
-and returns (p, status, message, iterations).
+and returns (p, status, message, iterations). ``on_iteration`` (p -> None, after each
+iteration) may be None for slsqp (SciPy then skips its per-call callback inspection).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def slsqp(at, start, lo, hi, max_iterations, tolerance, on_iteration):
                 "jac": lambda y: at(y * s)["gjac"] * s,
             }
         ],
-        callback=lambda y: on_iteration(y * s),
+        callback=None if on_iteration is None else (lambda y: on_iteration(y * s)),
         options={"maxiter": max_iterations, "ftol": tolerance},
     )
     res.x = res.x * s

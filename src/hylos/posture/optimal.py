@@ -291,6 +291,8 @@ def optimal_posture(
     history: list[IterationRecord] = []
     n_iter = [0]
 
+    records = callback is not None or record_history or output is not None
+
     def on_iteration(xk: np.ndarray) -> None:
         n_iter[0] += 1
         r = at(np.asarray(xk, dtype=float))
@@ -317,7 +319,7 @@ def optimal_posture(
             at(x_start)
             if method == "slsqp":
                 x, status, message, iters = _slsqp(
-                    at, x_start, lo, hi, budget, tolerance, on_iteration
+                    at, x_start, lo, hi, budget, tolerance, on_iteration if records else None
                 )
             else:
                 x, status, message, iters = _penalised_cg(
@@ -339,9 +341,14 @@ def optimal_posture(
         r = at(x, False)
         return bool(np.isfinite(r["phi"]) and _violation(r["g"], prob.n_bounds) <= feas_tol)
 
+    residuals: dict = {}
+
     def stationarity(x: np.ndarray) -> float:
-        r = at(x, False)
-        return kkt_residual(r["log_grad"], r["g"], r["gjac"], x, lo, hi)
+        key = x.tobytes()
+        if key not in residuals:
+            r = at(x, False)
+            residuals[key] = kkt_residual(r["log_grad"], r["g"], r["gjac"], x, lo, hi)
+        return residuals[key]
 
     def good(run: _Run) -> bool:
         return (
@@ -516,7 +523,7 @@ def optimal_posture(
         starts=tuple(run.seed for run in runs),
         leg_names=tuple(vehicle.leg_names),
         joint_names=tuple(tuple(n) for n in vehicle.joint_names),
-        joint_is_slide=tuple(tuple(bool(b) for b in row) for row in joint_is_slide(vehicle)),
+        joint_is_slide=_slide_table(vehicle),
         gradient=EXACT_GRADIENT if prob.exact_gradients else FD_GRADIENT,
     )
 
@@ -579,6 +586,16 @@ def _screened_seeds(prob, seeds, ok_seeds, lo, hi) -> list[tuple[str, np.ndarray
             out.append((f"screen {len(out) + 1}", p))
             taken.append(p)
     return out
+
+
+def _slide_table(vehicle: Vehicle) -> tuple[tuple[bool, ...], ...]:
+    """joint_is_slide(vehicle) as nested tuples (once per vehicle and nominal joints)."""
+    hit = vehicle.__dict__.get("_slide_table")
+    if hit is None or hit[0] is not vehicle.q_nominal:
+        table = tuple(tuple(bool(b) for b in row) for row in joint_is_slide(vehicle))
+        hit = (vehicle.q_nominal, table)
+        vehicle.__dict__["_slide_table"] = hit
+    return hit[1]
 
 
 class _OutOfTime(Exception):

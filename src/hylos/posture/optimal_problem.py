@@ -59,8 +59,19 @@ def _floor_inverse_square(x: np.ndarray, floor: float) -> np.ndarray:
 def default_posture_bounds(vehicle: Vehicle, samples: int = 9) -> tuple[np.ndarray, np.ndarray]:
     """A box on p that contains the leg workspace: |roll|, |pitch| <= 70 deg; z_g and each x_i
     within the range of the wheel's lowest point (centre -+ r_w) over a grid of ``samples`` values
-    per posture joint spanning its limits (zero steering), widened by 2 r_w [m].
+    per posture joint spanning its limits (zero steering), widened by 2 r_w [m]. Computed once
+    per vehicle, ``samples`` and joint limits (new arrays each call).
     """
+    key = f"_default_posture_bounds_{samples}"
+    hit = vehicle.__dict__.get(key)
+    limits = (vehicle.q_nominal, vehicle.q_lower, vehicle.q_upper)
+    if hit is None or any(a is not b for a, b in zip(hit[0], limits, strict=True)):
+        hit = (limits, _default_posture_bounds(vehicle, samples))
+        vehicle.__dict__[key] = hit
+    return hit[1][0].copy(), hit[1][1].copy()
+
+
+def _default_posture_bounds(vehicle: Vehicle, samples: int) -> tuple[np.ndarray, np.ndarray]:
     free = vehicle.role_mask(POSTURE)
     k = int(free.sum(axis=1).max())
     lo_q = np.where(np.isfinite(vehicle.q_lower), vehicle.q_lower, vehicle.q_nominal - np.pi)
@@ -149,6 +160,46 @@ def criteria_terms(
     )
 
 
+def _vehicle_data(vehicle: Vehicle, margin: JointMargin) -> dict:
+    """What PostureProblem needs of the vehicle alone (hips, the optimiser's joint limits and
+    their names, the weight [N]), computed once per vehicle, joint margin and nominal joints."""
+    key = (float(margin.hinge), float(margin.slide))
+    cache = vehicle.__dict__.setdefault("_posture_problem_data", {})
+    hit = cache.get(key)
+    if hit is not None and hit[0] is vehicle.q_nominal:
+        return hit[1]
+    nominal = vehicle.chain(vehicle.q_nominal)
+    free = vehicle.role_mask(POSTURE)
+    # the optimiser's workspace: the posture-joint limits moved inwards by joint_margin
+    inward = margin.per_joint(vehicle)[free]
+    lo = vehicle.q_lower[free] + inward
+    hi = vehicle.q_upper[free] - inward
+    lo_mask, hi_mask = np.isfinite(lo), np.isfinite(hi)
+    legs = np.nonzero(free)[0]
+    slots = np.nonzero(free)[1]
+    names = [vehicle.joint_names[i][j] for i, j in zip(legs, slots, strict=True)]
+    slide = joint_is_slide(vehicle)[free]
+    lo_names = [
+        f"{n} >= {joint_value_text(v, s)}" for n, v, s in zip(names, lo, slide, strict=True)
+    ]
+    hi_names = [
+        f"{n} <= {joint_value_text(v, s)}" for n, v, s in zip(names, hi, slide, strict=True)
+    ]
+    bound_names = tuple(
+        [n for n, m in zip(lo_names, lo_mask, strict=True) if m]
+        + [n for n, m in zip(hi_names, hi_mask, strict=True) if m]
+    )
+    for a in (lo, hi, lo_mask, hi_mask, free):
+        a.setflags(write=False)
+    data = {
+        "hips": nominal.joint_anchor[:, 0, :], "free": free, "lo": lo, "hi": hi,
+        "lo_mask": lo_mask, "hi_mask": hi_mask, "bound_names": bound_names,
+        "weight": float(nominal.mass) * GRAVITY,
+    }  # fmt: skip
+    cache[key] = (vehicle.q_nominal, data)
+    return data
+
+
 class PostureProblem:
     """Phi, the constraints and their finite-difference Jacobians, batched (internal)."""
 
@@ -171,8 +222,9 @@ class PostureProblem:
         self.clearance = clearance
         margin = JointMargin() if joint_margin is None else joint_margin
         self.joint_margin = margin.hinge  # the Hylos knees (hinges) in the closed form
+        static = _vehicle_data(vehicle, margin)
         #: the first joint anchor of each leg is fixed on the platform (platform coordinates)
-        self.hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, :]
+        self.hips = static["hips"]
         self.terrain = terrain
         self.xy = xy
         self.yaw = yaw
@@ -183,30 +235,12 @@ class PostureProblem:
         self.closed = isinstance(vehicle, HylosClosedForm) and isinstance(terrain, PlaneTerrain)
         self.normal = terrain.normal(xy)
         self.height = terrain.height(xy)
-        free = vehicle.role_mask(POSTURE)
-        # the optimiser's workspace: the posture-joint limits moved inwards by joint_margin
-        inward = margin.per_joint(vehicle)[free]
-        lo = vehicle.q_lower[free] + inward
-        hi = vehicle.q_upper[free] - inward
-        self.free = free
-        self.lo_mask, self.hi_mask = np.isfinite(lo), np.isfinite(hi)
-        self.q_lo_all, self.q_hi_all = lo, hi
-        legs = np.nonzero(free)[0]
-        slots = np.nonzero(free)[1]
-        names = [vehicle.joint_names[i][j] for i, j in zip(legs, slots, strict=True)]
-        slide = joint_is_slide(vehicle)[free]
-        lo_names = [
-            f"{n} >= {joint_value_text(v, s)}" for n, v, s in zip(names, lo, slide, strict=True)
-        ]
-        hi_names = [
-            f"{n} <= {joint_value_text(v, s)}" for n, v, s in zip(names, hi, slide, strict=True)
-        ]
-        self.bound_names = tuple(
-            [n for n, m in zip(lo_names, self.lo_mask, strict=True) if m]
-            + [n for n, m in zip(hi_names, self.hi_mask, strict=True) if m]
-        )
+        self.free = static["free"]
+        self.lo_mask, self.hi_mask = static["lo_mask"], static["hi_mask"]
+        self.q_lo_all, self.q_hi_all = static["lo"], static["hi"]
+        self.bound_names = static["bound_names"]
         self.n_bounds = len(self.bound_names)
-        self.weight = vehicle.total_mass * GRAVITY
+        self.weight = static["weight"]
         self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None

@@ -39,8 +39,8 @@ class IterationRecord:
         self.p.setflags(write=False)
 
 
-#: the ``gradient`` of a result whose gradients came from the compiled kernel
-EXACT_GRADIENT = "exact (compiled complex step)"
+#: the ``gradient`` of a result whose gradients came from :mod:`hylos.posture.phi_kernel`
+EXACT_GRADIENT = "exact (complex step)"
 #: the ``gradient`` of a result whose gradients are central finite differences
 FD_GRADIENT = "central finite differences"
 
