@@ -41,8 +41,9 @@ Built-in scenarios (:data:`BUILTIN_SCENARIOS`) are the TOML files of ``hylos/sim
 
 Parsing (the sections and keys, :func:`scenario_from_dict`, :func:`load_scenario`) lives in
 :mod:`hylos.sim.scenario_parse`, re-exported here. Every problem raises
-:class:`~hylos.errors.ScenarioError` naming the file, the key and the valid choices. Types, ranges and resource limits (steps, log size, fixed postures in the
-workspace, faults that can act): :mod:`hylos.sim.scenario_checks`, :mod:`hylos.limits`.
+:class:`~hylos.errors.ScenarioError` naming the file, the key and the valid choices. Types,
+ranges and resource limits (steps, log size, fixed postures in the workspace, faults that can
+act): :mod:`hylos.sim.scenario_checks`, :mod:`hylos.limits`.
 
 Overrides by dotted key (``hylos simulate --set motion.heading_deg=90``, campaign variants):
 ``load_scenario(name, settings={...})``, applied to the TOML table before it is validated
