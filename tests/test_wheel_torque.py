@@ -168,3 +168,48 @@ def test_a_files_wheel_rate_servo_is_refused_and_its_motor_kept(tmp_path):
     assert sim.data.ctrl[a.id] == pytest.approx(0.5)  # 1 N m through a gear of 2
     res = sim.run()
     assert np.all(np.isfinite(res.wheel_torque)) and not math.isnan(res.sim_time)
+
+
+def test_report_section_compares_the_three_drives_from_its_runs(tmp_path, monkeypatch):
+    """The optional report section (hylos reproduce --wheel-drives), on the slope case cut to
+    1 s: every number of its rows is looked up in the runs' results, the verdicts are "not in
+    the paper", and the files it writes are the ones output_names lists."""
+    from hylos.report import wheel_drives as wd
+    from hylos.report.document import NOT_IN_PAPER, Report, Section
+
+    case = next(c for c in wd.CASES if c[0] == "slope30_diagonal")
+    monkeypatch.setattr(wd, "CASES", ((case[0], case[1], case[2], 1.0),))
+    labels = []
+    results, timings = wd.run_wheel_drives(tmp_path, quick=True, step=labels.append)
+    assert len(labels) == 3 and len(timings) == 3
+    runs = results["slope30_diagonal"]
+    assert runs["speed"]["wheel_torque_fallback_ticks"] is None
+    assert runs["torque_traction_optimal"]["wheel_torque_fallback_ticks"] == 0
+    for drive in ("speed", "torque_min_norm", "torque_traction_optimal"):
+        assert runs[drive]["simulated_time_s"] == pytest.approx(1.0)
+    report = Report("t", {wd.SECTION_KEY: results}, comparisons=wd.comparison_rows())
+    report.sections.append(Section(wd.SECTION_TITLE, wd.SECTION_KEY, notes=wd.notes({})))
+    assert report.check_provenance() == []
+    assert report.verdict_counts(wd.SECTION_KEY)[NOT_IN_PAPER] == len(report.comparisons)
+    text = report.to_markdown(tmp_path)
+    assert wd.SECTION_TITLE in text and "torque, traction-optimal" in text
+    for name in wd.output_names():
+        assert (tmp_path / name).is_file(), name
+
+
+def test_reproduce_with_wheel_drives_adds_the_section(tmp_path, monkeypatch):
+    """hylos reproduce --quick --wheel-drives, the paper's simulations left out and the slope
+    case cut to 1 s: the report has the section, its runs' files are the listed outputs."""
+    from hylos.report import wheel_drives as wd
+    from hylos.report.reproduce import output_names, reproduce
+
+    case = next(c for c in wd.CASES if c[0] == "slope30_diagonal")
+    monkeypatch.setattr(wd, "CASES", ((case[0], case[1], case[2], 1.0),))
+    results = reproduce(
+        tmp_path, quick=True, progress_stream=None, cases=(), controllers=(), wheel_drives=True
+    )
+    assert set(results[wd.SECTION_KEY]["slope30_diagonal"]) >= {"speed", "torque_min_norm"}
+    text = (tmp_path / "report.md").read_text()
+    assert f"## {wd.SECTION_TITLE}" in text
+    names = output_names(cases=(), controllers=(), wheel_drives=True)
+    assert all((tmp_path / n).is_file() for n in names), names

@@ -23,6 +23,12 @@ def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick", action="store_true", help="coarse maps and short simulations (about a minute)"
     )
+    p.add_argument(
+        "--wheel-drives",
+        action="store_true",
+        help="also compare the MuJoCo wheel drives (speed servos, torque with min-norm and "
+        "traction-optimal forces) on paper-sim-irregular and a 30 deg slope: six more runs",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
     p.set_defaults(func=run_reproduce)
 
@@ -31,9 +37,13 @@ def run_reproduce(args: argparse.Namespace) -> int:
     from hylos.report.reproduce import main_message, output_names, reproduce
 
     check_output_dir(args.out)
-    with RunFolder(args.out, getattr(args, "argv", ()), output_names()) as run:
+    drives = bool(getattr(args, "wheel_drives", False))
+    with RunFolder(args.out, getattr(args, "argv", ()), output_names(wheel_drives=drives)) as run:
         results = reproduce(
-            run.path, quick=args.quick, progress_stream=None if args.no_progress else sys.stderr
+            run.path,
+            quick=args.quick,
+            progress_stream=None if args.no_progress else sys.stderr,
+            wheel_drives=drives,
         )
         run.complete()
     print(main_message(results))

@@ -9,6 +9,8 @@ Steps (one progress display across all of them):
 3. Figs. 13-14: the first experiment (two slopes, heading 38 deg, 0.15 m/s) re-enacted on both
    engines.
 4. Figs. 15-16: the second experiment (asymmetric irregular terrain, heading 0, 0.08 m/s).
+5. Optional (``wheel_drives=True``, ``hylos reproduce --wheel-drives``): the MuJoCo wheel
+   drives compared (:mod:`hylos.report.wheel_drives`), not in the paper.
 
 Every number of the report's comparison table is looked up in the results dictionary the run
 computed (``results.json``), never typed in; the paper's values are quoted as text.
@@ -249,9 +251,13 @@ def _simulate(case: SimCase, controller: str, quick: bool, out: Path):
 
 
 def output_names(
-    cases: tuple[SimCase, ...] = SIM_CASES, controllers: tuple[str, ...] = CONTROLLERS
+    cases: tuple[SimCase, ...] = SIM_CASES,
+    controllers: tuple[str, ...] = CONTROLLERS,
+    wheel_drives: bool = False,
 ) -> list[str]:
     """Every file :func:`reproduce` writes, relative to its folder (for hylos.outputs)."""
+    from hylos.report import wheel_drives as wd
+
     names = [f"fig8/{n}" for n in ("slope_map.json", "slope_limits.csv", "slope_grid.csv")]
     names.append("figures/fig8_slope_map.png")
     for case in cases:
@@ -260,6 +266,8 @@ def output_names(
         names += [
             f"figures/{case.key}_{fig}.png" for fig in ("attitude", "normal_forces", "margin")
         ]
+    if wheel_drives:
+        names += wd.output_names()
     return names + ["results.json", "timings.json", "report.md", "report.html"]
 
 
@@ -269,8 +277,12 @@ def reproduce(
     progress_stream: TextIO | None = sys.stderr,
     cases: tuple[SimCase, ...] = SIM_CASES,
     controllers: tuple[str, ...] = CONTROLLERS,
+    wheel_drives: bool = False,
 ) -> dict[str, Any]:
-    """Run every step, write the figures, ``results.json`` and the report; return results."""
+    """Run every step, write the figures, ``results.json`` and the report; return results.
+
+    ``wheel_drives``: also compare the MuJoCo wheel drives (:mod:`hylos.report.wheel_drives`,
+    six more runs)."""
     from datetime import UTC, datetime
 
     from hylos.model.registry import get_vehicle
@@ -286,7 +298,11 @@ def reproduce(
     out = Path(out)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    steps = 1 + len(cases) * len(controllers)
+    from hylos.report import wheel_drives as wd
+
+    steps = (
+        1 + len(cases) * len(controllers) + (len(wd.CASES) * len(wd.DRIVES) if wheel_drives else 0)
+    )
     progress = StepProgress(steps, progress_stream)
     timings: dict[str, float] = {}
     figures: dict[str, Path] = {}
@@ -331,6 +347,19 @@ def reproduce(
         figures[f"{case.key}_margin"] = plot_margin_runs(
             runs, fig_dir / f"{case.key}_margin.png", figure_caption(case, "margin")
         )
+
+    if wheel_drives:
+        started_steps = [0]
+
+        def step(label: str) -> None:
+            if started_steps[0]:
+                progress.finish_step()
+            started_steps[0] += 1
+            progress.start(label)
+
+        results[wd.SECTION_KEY], wd_timings = wd.run_wheel_drives(out, quick, step)
+        progress.finish_step()
+        timings.update(wd_timings)
 
     import hylos
     from hylos.report.metadata import run_metadata
@@ -401,6 +430,11 @@ def build_report(
             for kind in ("attitude", "forces", "margin"):
                 section.figures.append((figures[f"{case.key}_{kind}"], figure_caption(case, kind)))
         report.sections.append(section)
+    from hylos.report import wheel_drives as wd
+
+    if wd.SECTION_KEY in results:  # the optional comparison of the wheel drives
+        report.comparisons.extend(wd.comparison_rows())
+        report.sections.append(Section(wd.SECTION_TITLE, wd.SECTION_KEY, notes=wd.notes(results)))
     return report
 
 
