@@ -213,3 +213,10 @@ def test_reproduce_with_wheel_drives_adds_the_section(tmp_path, monkeypatch):
     assert f"## {wd.SECTION_TITLE}" in text
     names = output_names(cases=(), controllers=(), wheel_drives=True)
     assert all((tmp_path / n).is_file() for n in names), names
+
+
+def test_reproduce_help_names_the_wheel_drives_flag(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--help"])
+    assert exc.value.code == 0
+    assert "--wheel-drives" in capsys.readouterr().out
