@@ -112,14 +112,23 @@ def _optimize_in_subprocess(threads: str, slope: int, heading: int) -> dict:
     return data
 
 
+def _same_answer(one: dict, two: dict) -> None:
+    assert one["status"] == two["status"] == "converged"
+    assert one["phi"] == pytest.approx(two["phi"], rel=1e-9)
+    assert np.allclose(list(one["posture"].values()), list(two["posture"].values()), atol=1e-9)
+    assert one["active_bounds"] == two["active_bounds"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("slope, heading", [(25, 90), (30, 60), (40, 30)])
+def test_the_other_issue_cases_give_the_same_answer_for_any_thread_count(slope, heading):
+    _same_answer(_optimize_in_subprocess("1", slope, heading),
+                 _optimize_in_subprocess("2", slope, heading))  # fmt: skip
+
+
 def test_optimize_gives_the_same_answer_for_any_blas_thread_count():
     # 35/45: the finite-difference solver stalled at Phi 14.87 with the default thread count and
     # converged to 6.57 with one thread
     # converged to 6.57 with one thread. SciPy's SLSQP itself calls BLAS, so the last digits
     # (1e-14 here) may still differ between thread counts; the answer is the same
-    one = _optimize_in_subprocess("1", 35, 45)
-    two = _optimize_in_subprocess("2", 35, 45)
-    assert one["status"] == two["status"] == "converged"
-    assert one["phi"] == pytest.approx(two["phi"], rel=1e-9)
-    assert np.allclose(list(one["posture"].values()), list(two["posture"].values()), atol=1e-9)
-    assert one["active_bounds"] == two["active_bounds"]
+    _same_answer(_optimize_in_subprocess("1", 35, 45), _optimize_in_subprocess("2", 35, 45))
