@@ -12,8 +12,11 @@ import sys
 import numpy as np
 import pytest
 
-from hylos.analysis import slope_terrain
+from hylos.analysis import evaluate, slope_terrain
+from hylos.errors import UnreachablePostureError
 from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.posture import phi_kernel as pk
+from hylos.posture.inverse import posture_to_configuration
 from hylos.posture.optimal import optimal_posture
 from hylos.posture.optimal_problem import PostureProblem, default_clearance
 from hylos.posture.seeds import nominal_posture_vector
@@ -21,6 +24,7 @@ from hylos.posture.units import JointMargin
 from hylos.terrain.plane import PlaneTerrain
 
 V = HylosClosedForm()
+pk.compiled_jacobian()  # compiled (or loaded) now: the tests below need the kernel ready
 
 
 def problems():
@@ -75,6 +79,50 @@ def test_values_equal_the_numpy_reference():
             assert np.allclose(one["forces"], ev.forces[k], atol=1e-7), label
             assert np.allclose(one["q"], ref["q"][k], atol=1e-9), label
             assert np.allclose(one["pos"], ref["pos"][k], atol=1e-9), label
+
+
+def test_values_equal_analysis_evaluate():
+    # the kernel's real part against the project's full evaluation of the same configuration
+    P = near_postures(30, 3)
+    terrain, yaw = PlaneTerrain(math.radians(25), 0.4, z0=0.3), 1.1
+    exact = PostureProblem(V, terrain, np.zeros(2), yaw, 1.0, 1.0, "exact", "force-angle", False,
+                           default_clearance(V))  # fmt: skip
+    compared = 0
+    for p in P:
+        one = exact.posture_terms(p)
+        if not np.all(np.isfinite(one["theta"])) or np.any(one["forces"][:, 2] <= 0):
+            continue
+        try:
+            sol = posture_to_configuration(V, p, terrain, (0, 0), yaw, check_limits=False)
+        except UnreachablePostureError:  # beyond the two-link reach: no configuration
+            continue
+        ev = evaluate(V, sol.q, sol.pose.position, sol.pose.rotation, terrain,
+                      allow_outside_limits=True)  # fmt: skip
+        assert np.allclose(one["q"], sol.q, rtol=0, atol=1e-12)
+        assert np.allclose(one["theta"], ev.theta, rtol=1e-12, atol=1e-14)
+        assert np.allclose(one["forces"], ev.forces, rtol=1e-12, atol=1e-11)
+        assert np.allclose(one["rho"], ev.rho, rtol=1e-12, atol=1e-14)
+        phi, _ = exact.values(p[None])
+        if np.isfinite(ev.phi):
+            assert phi[0] == pytest.approx(float(ev.phi), rel=1e-12)
+        compared += 1
+    assert compared >= 10
+
+
+def test_until_the_kernel_is_compiled_the_solver_uses_finite_differences(monkeypatch, tmp_path):
+    started = []
+    monkeypatch.setattr(pk, "kernel_ready", lambda: False)
+    monkeypatch.setattr(pk, "compile_in_background", lambda: started.append(True))
+    args = (np.zeros(2), 0.0, 1.0, 1.0, "exact", "force-angle", False, default_clearance(V))
+    prob = PostureProblem(V, slope_terrain(0.3), *args)
+    assert not prob.exact_gradients and started  # no wait: FD now, the compiler started
+    res = optimal_posture(V, slope_terrain(0.3), 0.5)
+    assert res.gradient == "central finite differences" and res.converged
+    # an empty cache folder holds no compiled kernel for this source
+    import hylos._compile_cache as cc
+
+    monkeypatch.setattr(cc, "cache_folder_of", lambda source: tmp_path)
+    assert not pk._cached_for_current_source()
 
 
 def test_jacobians_equal_central_differences():

@@ -36,6 +36,9 @@ def run(argv):
 
 
 def test_optimize_json_matches_the_library(capsys):
+    from hylos.posture.phi_kernel import compiled_jacobian
+
+    compiled_jacobian()  # compiled (or loaded) now, so the solve uses the exact kernel
     assert run(["optimize", "--slope", "20", "--heading", "38", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     ref = optimal_posture(V, slope_terrain(math.radians(20)), math.radians(38))

@@ -245,8 +245,11 @@ class PostureProblem:
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
         #: the compiled exact-gradient kernel's parameters (Hylos on a plane), else None
-        use = exact_gradients and EXACT_GRADIENTS
-        self._kernel_prm = kernel_parameters(self) if use else None
+        prm = kernel_parameters(self) if exact_gradients and EXACT_GRADIENTS else None
+        if prm is not None and not pk.kernel_ready():  # never wait for the compiler
+            pk.compile_in_background()
+            prm = None
+        self._kernel_prm = prm
         self.exact_gradients = self._kernel_prm is not None
 
     def constraint_names(self) -> tuple[str, ...]:

@@ -23,12 +23,28 @@ the derivative along e_k in the imaginary parts to rounding (the complex step, S
 1998; no subtraction, so h = 1e-30 and no truncation error). :func:`terms_and_jacobian_into`
 runs it once per component of p: values and the exact Jacobian of all outputs in one call.
 Compiled by numba (``HYLOS_JIT=0``: interpreted, same numbers, much slower). The tests check it
-against the NumPy reference (values to 1e-9) and central differences (Jacobian).
+against the NumPy reference and ``analysis.evaluate`` (values) and central differences
+(Jacobian).
+
+Why a second coding of contacts, Eq. 13, Eq. 10-12 beside the compiled forward kernels of
+:mod:`hylos.kinetostatics.evaluation_jit`: the complex step needs arithmetic that is safe for
+complex numbers (no ``abs``, no LAPACK, branches on real parts, first-order function
+expansions), and this kernel includes Hylos' closed-form inverse model and the optimiser's
+constraints; it is the compiled *derivative* path of the optimiser, for Hylos on a plane only.
+
+Compiling takes 35-40 s (numba's typing of one large function); it never makes a run wait:
+while :func:`kernel_ready` is False (not compiled in this process and not in numba's cache for
+the current source), :class:`~hylos.posture.optimal_problem.PostureProblem` uses finite
+differences and :func:`compile_in_background` starts one detached process that compiles the
+kernel into the cache for the next runs (``hylos warmup`` may call :func:`compiled_jacobian`).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 
@@ -454,6 +470,53 @@ def kernel_parameters(problem) -> np.ndarray | None:
 
 
 _COMPILED: dict = {}
+_BACKGROUND: list = []  # the background compile process, once per process
+
+
+def _cached_for_current_source() -> bool:
+    """True when numba's cache holds both entry points for this source file (an index file
+    per function, not older than the source)."""
+    from hylos._compile_cache import cache_folder_of
+
+    folder = cache_folder_of(__file__)
+    if folder is None or not folder.is_dir():
+        return False
+    src_mtime = os.path.getmtime(__file__)
+    for fn in (terms_and_jacobian_into, values_batch_into):
+        line = fn.__code__.co_firstlineno
+        hits = list(folder.glob(f"phi_kernel.{fn.__name__}-{line}.py*.nbi"))
+        if not any(h.stat().st_mtime >= src_mtime for h in hits):
+            return False
+    return True
+
+
+def kernel_ready() -> bool:
+    """The kernel can run now without compiling: compiled in this process, interpreted
+    (``HYLOS_JIT=0`` or no numba), or in numba's cache for the current source."""
+    if _COMPILED:
+        return True
+    from hylos.control.jit import numba_or_none
+
+    return numba_or_none() is None or _cached_for_current_source()
+
+
+def compile_in_background() -> None:
+    """Start (once per process) a detached Python process that compiles the kernel into
+    numba's cache; its output is discarded. Nothing happens when caching is off."""
+    from hylos._compile_cache import cache_folder_of
+
+    if _BACKGROUND or cache_folder_of(__file__) is None:
+        return
+    code = "from hylos.posture.phi_kernel import compiled_jacobian; compiled_jacobian()"
+    _BACKGROUND.append(
+        subprocess.Popen(
+            [sys.executable, "-c", code],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )  # fmt: skip
+    )
 
 
 def _compile() -> None:
