@@ -1,4 +1,5 @@
-# make demo  : create .venv if missing, install hylos, run the main job (hylos reproduce)
+# make demo  : create .venv if missing, install hylos (and compile its kernels into the user's
+#              cache: hylos warmup), run the main job (hylos reproduce)
 # make test  : same set-up, then lint (ruff), the docs site (--strict) and the test suite
 #              (tests marked slow left out: pytest -m slow runs them)
 # make docs  : the documentation site into site/ (mkdocs --strict, tutorials executed)
@@ -21,6 +22,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test,docs]"
+	$(BIN)/hylos warmup || echo "hylos warmup failed: the kernels will compile on first use"
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -13,17 +13,6 @@ The shortest paths:
     hylos.simulate("paper-sim-irregular", engine="kinematic", duration=5.0)   # a SimLog
 """
 
-import sys as _sys
-import types as _types
-
-from hylos.analysis import (
-    Evaluation,
-    PostureAnalysis,
-    analyze,
-    evaluate,
-    nominal_on_slope,
-    slope_terrain,
-)
 from hylos.errors import (
     HylosError,
     InvalidParameterError,
@@ -36,14 +25,6 @@ from hylos.errors import (
     UnreachablePostureError,
     WheelsOffGroundError,
 )
-from hylos.model.hylos_closed_form import HylosClosedForm
-from hylos.model.params import HylosParams, load_params
-from hylos.model.registry import builtin_robot_names, get_vehicle
-from hylos.model.vehicle import ChainGeometry, Vehicle
-from hylos.posture import Pose, place_on_terrain, suboptimal_posture
-from hylos.posture import compute_slope_map as slope_map
-from hylos.posture import optimal_posture as optimize
-from hylos.terrain import PlaneTerrain, Terrain
 
 __version__ = "0.1.0"
 
@@ -83,8 +64,29 @@ __all__ = [
     "suboptimal_posture",
 ]
 
-#: Attributes imported on first use (they load the simulation engines, MuJoCo included).
+#: Attributes imported on first use: ``import hylos`` (and the CLI) loads no SciPy, MuJoCo or
+#: numba until a name that needs them is used (a one-off process starts faster).
 _LAZY = {
+    "Evaluation": ("hylos.analysis", "Evaluation"),
+    "PostureAnalysis": ("hylos.analysis", "PostureAnalysis"),
+    "analyze": ("hylos.analysis", "analyze"),
+    "evaluate": ("hylos.analysis", "evaluate"),
+    "nominal_on_slope": ("hylos.analysis", "nominal_on_slope"),
+    "slope_terrain": ("hylos.analysis", "slope_terrain"),
+    "HylosClosedForm": ("hylos.model.hylos_closed_form", "HylosClosedForm"),
+    "HylosParams": ("hylos.model.params", "HylosParams"),
+    "load_params": ("hylos.model.params", "load_params"),
+    "builtin_robot_names": ("hylos.model.registry", "builtin_robot_names"),
+    "get_vehicle": ("hylos.model.registry", "get_vehicle"),
+    "ChainGeometry": ("hylos.model.vehicle", "ChainGeometry"),
+    "Vehicle": ("hylos.model.vehicle", "Vehicle"),
+    "Pose": ("hylos.posture", "Pose"),
+    "place_on_terrain": ("hylos.posture", "place_on_terrain"),
+    "suboptimal_posture": ("hylos.posture", "suboptimal_posture"),
+    "slope_map": ("hylos.posture", "compute_slope_map"),
+    "optimize": ("hylos.posture", "optimal_posture"),
+    "PlaneTerrain": ("hylos.terrain", "PlaneTerrain"),
+    "Terrain": ("hylos.terrain", "Terrain"),
     "simulate": ("hylos.run_scenario", "simulate"),
     "load_scenario": ("hylos.sim.scenario", "load_scenario"),
 }
@@ -101,13 +103,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'hylos' has no attribute {name!r}")
 
 
-class _CallableSlopeMapModule(_types.ModuleType):
-    """``hylos.posture.slope_map`` is both the module (``from hylos.posture.slope_map import
-    SlopeMap`` keeps working) and, called, the function ``compute_slope_map``: so that
-    ``from hylos.posture import slope_map; slope_map(vehicle)`` does what it reads."""
-
-    def __call__(self, *args, **kwargs):
-        return self.slope_map(*args, **kwargs)
-
-
-_sys.modules["hylos.posture.slope_map"].__class__ = _CallableSlopeMapModule
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

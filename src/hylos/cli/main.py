@@ -77,13 +77,63 @@ def _command_parser(parser: argparse.ArgumentParser, raw: Sequence[str]):
     return parser
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from hylos.cli.analyze import add_analyze_parser
-    from hylos.cli.posture_commands import add_optimize_parser, add_slope_map_parser
-    from hylos.cli.reproduce import add_reproduce_parser
-    from hylos.cli.robots import add_model_parser, add_robots_parser
-    from hylos.cli.simulate import add_simulate_parser
-    from hylos.cli.sweep import add_sweep_parser
+#: the commands in the order of ``hylos --help``: (module under hylos.cli, its parser adder,
+#: the one-line help). Only the module of the command being run is imported (a one-off process
+#: then loads no SciPy, matplotlib or MuJoCo it does not use); the help lines are the adders'
+#: own (tests/test_cli_lazy.py checks they agree).
+COMMANDS = {
+    "analyze": (
+        "analyze",
+        "add_analyze_parser",
+        "contact forces, traction and tip-over stability of a posture on a slope",
+    ),
+    "optimize": (
+        "posture_commands",
+        "add_optimize_parser",
+        "optimal posture p* = argmin Phi (Eq. 12) on a slope, within the leg workspace",
+    ),
+    "slope-map": (
+        "posture_commands",
+        "add_slope_map_parser",
+        "stability / controllability / workspace limit slopes per heading (Fig. 8)",
+    ),
+    "simulate": (
+        "simulate",
+        "add_simulate_parser",
+        "simulate a scenario (log, figures, summary JSON, optional video)",
+    ),
+    "sweep": (
+        "sweep",
+        "add_sweep_parser",
+        "run a campaign of variants (grid, random draws, cases) on a pool or Ray",
+    ),
+    "reproduce": (
+        "reproduce",
+        "add_reproduce_parser",
+        "re-compute the paper's results (Figs. 8-16) and write a report",
+    ),
+    "warmup": (
+        "warmup",
+        "add_warmup_parser",
+        "compile every kernel into the cache ahead of the first run (a few minutes, once)",
+    ),
+    "robots": ("robots", "add_robots_parser", "list the built-in vehicles"),
+    "model": ("robots", "add_model_parser", "vehicle model tools"),
+}
+
+
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The command word of a command line (the first argument that is not an option)."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word
+    return None
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The full parser; with ``only`` (a command name) that command's full parser beside
+    one-line stand-ins for the others (same ``hylos --help``, fewer imports)."""
+    import importlib
 
     parser = HylosArgumentParser(
         prog="hylos",
@@ -91,14 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"hylos {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    add_analyze_parser(sub)
-    add_optimize_parser(sub)
-    add_slope_map_parser(sub)
-    add_simulate_parser(sub)
-    add_sweep_parser(sub)
-    add_reproduce_parser(sub)
-    add_robots_parser(sub)
-    add_model_parser(sub)
+    for name, (module, adder, help_line) in COMMANDS.items():
+        if only is None or name == only:
+            mod = importlib.import_module(f"hylos.cli.{module}")
+            getattr(mod, adder)(sub)
+        else:
+            sub.add_parser(name, help=help_line, add_help=False)
     return parser
 
 
@@ -162,8 +210,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
+    command = _command_of(raw)
+    parser = build_parser(only=command if command in COMMANDS else None)
     args, unknown = parser.parse_known_args(raw)
     if unknown:
         _command_parser(parser, raw).error(f"unrecognized arguments: {' '.join(unknown)}")
@@ -171,6 +220,10 @@ def _main(argv: Sequence[str] | None) -> int:
         parser.print_help()
         return EXIT_USER_ERROR
     args.argv = ["hylos", *raw]  # recorded in the outputs' manifest (run.json)
+    if not getattr(args, "no_progress", False):
+        from hylos._jit import enable_compile_note
+
+        enable_compile_note()  # one line on stderr if compiling kernels takes > 1 s
     try:
         with _sigterm_as_interrupt():
             return int(args.func(args) or 0)

@@ -210,7 +210,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     tipped = f"tipped over ({summary['tipped_over_reason']})" if summary["tipped_over"] else "held"
     print(
         f"{sc.name} [{sc.engine}, controller {sc.controller}]: {summary['simulated_time_s']:.1f} s "
-        f"simulated in {summary['wall_time_s']:.2f} s; max pitch/roll error "
+        f"simulated in {summary['wall_time_s']:.2f} s{_process_note(summary)}; max pitch/roll "
+        "error "
         f"{summary['pitch_error_max_deg']:.2f} / {summary['roll_error_max_deg']:.2f} deg; m_s "
         f"mean {summary['margin_mean_rad']:.3f} min {summary['margin_min_rad']:.3f} rad; "
         f"{tipped}; outputs in {run.path}"
@@ -218,6 +219,18 @@ def run_simulate(args: argparse.Namespace) -> int:
     for note in (*transient_notes(summary), *summary.get("notes", ())):
         print(f"  {note}")  # start-up transient, course; what the engine chose (friction...)
     return 0
+
+
+def _process_note(summary: dict) -> str:
+    """`` (N x real time; process P s, M x)``: the run's and the whole process's speed."""
+    rtf = summary.get("real_time_factor")
+    if rtf is None:
+        return ""
+    text = f" ({rtf:.3g} x real time"
+    age, prtf = summary.get("process_time_s"), summary.get("process_real_time_factor")
+    if age is not None and prtf is not None:
+        text += f"; whole process {age:.2f} s, {prtf:.3g} x"
+    return text + ")"
 
 
 def transient_notes(summary: dict) -> list[str]:
@@ -311,8 +324,25 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
     if getattr(args, "rerun", None):
         summary["outputs"].append(str(args.rerun))
     summary["outputs"].append(str(out / "summary.json"))
+    summary.update(process_times(summary.get("simulated_time_s")))
     write_json(out / "summary.json", summary)  # strict JSON: non-finite numbers as null
     return summary
+
+
+def process_times(simulated: float | None) -> dict:
+    """The whole process beside the run (``wall_time_s`` / ``real_time_factor``: the engine's
+    run alone): ``process_time_s`` [s] since the process started (imports, kernel loading or
+    compiling, the run, the log and figures written), ``process_real_time_factor`` and
+    ``compile_time_s`` (compiling kernels in this process; 0 when all came from the cache)."""
+    from hylos._jit import compile_seconds, process_age_s
+
+    age = process_age_s()
+    ok = age is not None and age > 0 and simulated is not None
+    return {
+        "process_time_s": age,
+        "process_real_time_factor": simulated / age if ok else None,
+        "compile_time_s": compile_seconds(),
+    }
 
 
 def summary_reason(summary: dict) -> str:

@@ -8,30 +8,39 @@ Modules: ``controller`` (the tick, Eq. 24), ``tick_io`` (readings, target input,
 extension), ``jit`` / ``jit_tree`` (compiled math).
 """
 
-from hylos.control.controller import NORMAL_ESTIMATORS, PostureController
-from hylos.control.ground_plane import average_plane_normal
-from hylos.control.guard import GuardedTarget
-from hylos.control.inverse_velocity import (
-    ZG_MODELS,
-    InverseVelocity,
-    coupling_matrix,
-    generic_steering_angle,
-    hylos_steering_angle,
-    inverse_velocity,
-    platform_contacts,
-    posture_inverse_velocity,
-    reduced_matrices,
-    selection_matrices,
-)
-from hylos.control.load_balance import (
-    DEFAULT_TWIST_GAIN,
-    support_null_projector,
-    twist_mode,
-    twist_rates,
-)
-from hylos.control.optimal_target import DEFAULT_SLIDE_MARGIN, OptimalTarget
-from hylos.control.targets import FixedTarget, SuboptimalTarget, nominal_posture
-from hylos.control.tick_io import ControlCommand, PostureTarget, SensorReading, TargetInput
+# a function named like its module: imported now, so that the name is the function
+from hylos.control.inverse_velocity import inverse_velocity
+
+#: the names below, imported on first use (PEP 562): importing the package loads none of
+#: its modules, so a process imports only what it uses (a one-off run starts faster)
+_LAZY = {
+    "NORMAL_ESTIMATORS": ("hylos.control.controller", "NORMAL_ESTIMATORS"),
+    "PostureController": ("hylos.control.controller", "PostureController"),
+    "average_plane_normal": ("hylos.control.ground_plane", "average_plane_normal"),
+    "GuardedTarget": ("hylos.control.guard", "GuardedTarget"),
+    "ZG_MODELS": ("hylos.control.inverse_velocity", "ZG_MODELS"),
+    "InverseVelocity": ("hylos.control.inverse_velocity", "InverseVelocity"),
+    "coupling_matrix": ("hylos.control.inverse_velocity", "coupling_matrix"),
+    "generic_steering_angle": ("hylos.control.inverse_velocity", "generic_steering_angle"),
+    "hylos_steering_angle": ("hylos.control.inverse_velocity", "hylos_steering_angle"),
+    "platform_contacts": ("hylos.control.inverse_velocity", "platform_contacts"),
+    "posture_inverse_velocity": ("hylos.control.inverse_velocity", "posture_inverse_velocity"),
+    "reduced_matrices": ("hylos.control.inverse_velocity", "reduced_matrices"),
+    "selection_matrices": ("hylos.control.inverse_velocity", "selection_matrices"),
+    "DEFAULT_TWIST_GAIN": ("hylos.control.load_balance", "DEFAULT_TWIST_GAIN"),
+    "support_null_projector": ("hylos.control.load_balance", "support_null_projector"),
+    "twist_mode": ("hylos.control.load_balance", "twist_mode"),
+    "twist_rates": ("hylos.control.load_balance", "twist_rates"),
+    "DEFAULT_SLIDE_MARGIN": ("hylos.control.optimal_target", "DEFAULT_SLIDE_MARGIN"),
+    "OptimalTarget": ("hylos.control.optimal_target", "OptimalTarget"),
+    "FixedTarget": ("hylos.control.targets", "FixedTarget"),
+    "SuboptimalTarget": ("hylos.control.targets", "SuboptimalTarget"),
+    "nominal_posture": ("hylos.control.targets", "nominal_posture"),
+    "ControlCommand": ("hylos.control.tick_io", "ControlCommand"),
+    "PostureTarget": ("hylos.control.tick_io", "PostureTarget"),
+    "SensorReading": ("hylos.control.tick_io", "SensorReading"),
+    "TargetInput": ("hylos.control.tick_io", "TargetInput"),
+}
 
 __all__ = [
     "DEFAULT_SLIDE_MARGIN",
@@ -62,3 +71,18 @@ __all__ = [
     "reduced_matrices",
     "selection_matrices",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

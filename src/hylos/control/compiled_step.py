@@ -77,7 +77,9 @@ def compiled_constants(ctl: PostureController) -> dict | None:
     ctl._jit = consts
     try:  # load (or compile) the kernel now, not at the first tick of a timed loop
         up = np.tile([0.0, 0.0, 1.0], (v.n_legs, 1))
-        nominal = SensorReading(np.asarray(0.0), np.asarray(0.0), v.q_nominal, normals=up)
+        # writable arrays, as in a run (a read-only q would compile a second kernel)
+        q0 = np.array(v.q_nominal, dtype=float)
+        nominal = SensorReading(np.asarray(0.0), np.asarray(0.0), q0, normals=up)
         compiled_step(ctl, nominal, np.zeros(3))  # None (declined) is fine here
     except Exception as exc:  # noqa: BLE001 - a numba failure: the general path stays
         import warnings

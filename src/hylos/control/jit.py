@@ -33,10 +33,11 @@ Set the environment variable ``HYLOS_JIT=0`` to run without it (no numba import)
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
+# the switch and the options of every compiled kernel (hylos._jit), re-exported here
+from hylos._jit import NJIT_OPTIONS, numba_or_none  # noqa: F401
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
 from hylos.control.jit_tree import secant_steering
 from hylos.geometry.plane_fit import plane_normal_into
@@ -620,26 +621,6 @@ def tick_kernel(
             steer_lim_out[bi, i] = abs(cmd - gam[i]) > 1e-12
             steer_out[bi, i] = cmd
     return OK
-
-
-#: how every compiled kernel of hylos is built (compiled once, then loaded from the user's cache
-#: folder, see hylos._compile_cache; "cache" is switched off when that folder is not writable)
-NJIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
-
-
-def numba_or_none():
-    """The numba module, or None with ``HYLOS_JIT=0`` or without numba: the one switch of all
-    compiled paths (this tick, the kinematic run loop, the MuJoCo safety margin)."""
-    if os.environ.get("HYLOS_JIT", "1").strip() == "0":
-        return None
-    from hylos._compile_cache import configure_numba_cache
-
-    NJIT_OPTIONS["cache"] = configure_numba_cache()  # before numba reads NUMBA_CACHE_DIR
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
-        return None
-    return numba
 
 
 def _compile():

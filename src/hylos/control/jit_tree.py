@@ -447,7 +447,7 @@ def tree_inverse_batch(
 def _compile():
     """The compiled (:func:`tree_inverse_batch`, :func:`tree_measure_batch`), or None (no
     numba, ``HYLOS_JIT=0``)."""
-    from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+    from hylos._jit import NJIT_OPTIONS, numba_or_none
 
     numba = numba_or_none()
     if numba is None:

@@ -1,13 +1,31 @@
 """Vehicle models: the Vehicle interface, Hylos (closed form and MuJoCo), generic MJCF/URDF."""
 
-from hylos.model.hylos_closed_form import LEG_NAMES, HylosClosedForm
-from hylos.model.loader import load_vehicle_file
-from hylos.model.mjcf_hylos import hylos_mjcf, hylos_mujoco_vehicle
-from hylos.model.mobility import MobilityIndex, mobility_index
-from hylos.model.mujoco_vehicle import LegSpec, MujocoVehicle, VehicleSpec
-from hylos.model.params import HylosParams, load_params
-from hylos.model.registry import BACKENDS, builtin_robot_names, get_vehicle, vehicle_mjcf
-from hylos.model.vehicle import INERT, POSTURE, STEERING, WHEEL, ChainGeometry, Vehicle
+#: the names below, imported on first use (PEP 562): importing the package loads none of
+#: its modules, so a process imports only what it uses (a one-off run starts faster)
+_LAZY = {
+    "LEG_NAMES": ("hylos.model.hylos_closed_form", "LEG_NAMES"),
+    "HylosClosedForm": ("hylos.model.hylos_closed_form", "HylosClosedForm"),
+    "load_vehicle_file": ("hylos.model.loader", "load_vehicle_file"),
+    "hylos_mjcf": ("hylos.model.mjcf_hylos", "hylos_mjcf"),
+    "hylos_mujoco_vehicle": ("hylos.model.mjcf_hylos", "hylos_mujoco_vehicle"),
+    "MobilityIndex": ("hylos.model.mobility", "MobilityIndex"),
+    "mobility_index": ("hylos.model.mobility", "mobility_index"),
+    "LegSpec": ("hylos.model.mujoco_vehicle", "LegSpec"),
+    "MujocoVehicle": ("hylos.model.mujoco_vehicle", "MujocoVehicle"),
+    "VehicleSpec": ("hylos.model.mujoco_vehicle", "VehicleSpec"),
+    "HylosParams": ("hylos.model.params", "HylosParams"),
+    "load_params": ("hylos.model.params", "load_params"),
+    "BACKENDS": ("hylos.model.registry", "BACKENDS"),
+    "builtin_robot_names": ("hylos.model.registry", "builtin_robot_names"),
+    "get_vehicle": ("hylos.model.registry", "get_vehicle"),
+    "vehicle_mjcf": ("hylos.model.registry", "vehicle_mjcf"),
+    "INERT": ("hylos.model.vehicle", "INERT"),
+    "POSTURE": ("hylos.model.vehicle", "POSTURE"),
+    "STEERING": ("hylos.model.vehicle", "STEERING"),
+    "WHEEL": ("hylos.model.vehicle", "WHEEL"),
+    "ChainGeometry": ("hylos.model.vehicle", "ChainGeometry"),
+    "Vehicle": ("hylos.model.vehicle", "Vehicle"),
+}
 
 __all__ = [
     "BACKENDS",
@@ -33,3 +51,18 @@ __all__ = [
     "mobility_index",
     "vehicle_mjcf",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -52,8 +52,12 @@ def kinematic_tree(vehicle) -> tuple | None:
     each leg's wheel body (tree index) and wheel joint slot. Body 0 is the platform; parents
     come first.
     """
-    from hylos.model.mujoco_vehicle import MujocoVehicle
+    import sys
 
+    loaded = sys.modules.get("hylos.model.mujoco_vehicle")  # not loaded: no MujocoVehicle yet
+    if loaded is None:  # (importing it would load MuJoCo into a closed-form run)
+        return None
+    MujocoVehicle = loaded.MujocoVehicle
     if not isinstance(vehicle, MujocoVehicle) or type(vehicle).chain is not MujocoVehicle.chain:
         return None  # another backend, or a chain() of its own: the tree would not be it
     model = vehicle.model

@@ -21,8 +21,6 @@ from pathlib import Path
 
 from hylos.errors import InvalidParameterError, UnknownRobotError
 from hylos.model.hylos_closed_form import HylosClosedForm
-from hylos.model.loader import MJCF_SUFFIXES, URDF_SUFFIXES, load_vehicle_file
-from hylos.model.mjcf_hylos import hylos_mjcf, hylos_mujoco_vehicle
 from hylos.model.params import load_params
 from hylos.model.vehicle import Vehicle
 
@@ -44,6 +42,28 @@ def _unknown(name: str) -> UnknownRobotError:
     )
 
 
+def load_vehicle_file(path):
+    """:func:`hylos.model.loader.load_vehicle_file` (MuJoCo imported on first use only: naming
+    the closed-form Hylos needs none of it)."""
+    from hylos.model.loader import load_vehicle_file as load
+
+    return load(path)
+
+
+def hylos_mjcf(params) -> str:
+    """:func:`hylos.model.mjcf_hylos.hylos_mjcf` (imported on first use)."""
+    from hylos.model.mjcf_hylos import hylos_mjcf as mjcf
+
+    return mjcf(params)
+
+
+def hylos_mujoco_vehicle(params):
+    """:func:`hylos.model.mjcf_hylos.hylos_mujoco_vehicle` (imported on first use)."""
+    from hylos.model.mjcf_hylos import hylos_mujoco_vehicle as vehicle
+
+    return vehicle(params)
+
+
 def _load_quadruped() -> Vehicle:
     ref = resources.files("hylos.model.data").joinpath("quadruped.xml")
     with resources.as_file(ref) as path:
@@ -55,6 +75,8 @@ def _resolve(name_or_path: str | Path) -> tuple[str, Path | None]:
     text = str(name_or_path)
     if text.lower() in _BUILTIN and not isinstance(name_or_path, Path):
         return text.lower(), None
+    from hylos.model.loader import MJCF_SUFFIXES, URDF_SUFFIXES
+
     path = Path(name_or_path)
     suffix = path.suffix.lower()
     if path.is_file() and suffix in MJCF_SUFFIXES + URDF_SUFFIXES:

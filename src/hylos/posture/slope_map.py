@@ -32,7 +32,9 @@ The nominal and sub-optimal postures are evaluated for the whole grid in one bat
 from __future__ import annotations
 
 import math
+import sys as _sys
 import time
+import types as _types
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -430,3 +432,15 @@ def slope_map(
         if on_posture_done is not None:
             on_posture_done(name, assemble(k + 1))
     return assemble(len(postures))
+
+
+class _CallableSlopeMapModule(_types.ModuleType):
+    """This module is both the module (``from hylos.posture.slope_map import SlopeMap``) and,
+    called, :func:`slope_map`: so that ``from hylos.posture import slope_map;
+    slope_map(vehicle)`` does what it reads."""
+
+    def __call__(self, *args, **kwargs):
+        return slope_map(*args, **kwargs)
+
+
+_sys.modules[__name__].__class__ = _CallableSlopeMapModule

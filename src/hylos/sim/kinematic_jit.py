@@ -87,7 +87,7 @@ def _compile():
 
     Each function is compiled once and bound, under its name, in every module of the loop
     that refers to it (numba resolves a kernel's callees through its module's globals)."""
-    from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+    from hylos._jit import NJIT_OPTIONS, numba_or_none
 
     numba = numba_or_none()
     if numba is None:

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+from hylos._jit import NJIT_OPTIONS, numba_or_none
 
 
 def margin_kernel(xpos, xmat, wheel_bodies, axis_local, normals, rw, com, gravity, cycle, nxt):

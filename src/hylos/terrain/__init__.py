@@ -1,20 +1,26 @@
 """Terrains: the height/normal interface, planes, profiles, heightfields and heightmap files."""
 
-from hylos.terrain.base import Terrain, normal_from_gradient
-from hylos.terrain.heightfield import (
-    ASYMMETRIC_BUMPS,
-    UNDULATIONS,
-    UNDULATIONS_BUDGET,
-    HeightfieldTerrain,
-    asymmetric_irregular,
-    asymmetric_undulations,
-    random_rough,
-    undulation_profiles,
-    with_hole,
-)
-from hylos.terrain.heightmap_io import load_heightmap, save_heightmap
-from hylos.terrain.plane import PlaneTerrain
-from hylos.terrain.profile import TWO_SLOPES_DEFAULTS, ProfileTerrain, two_slopes
+#: the names below, imported on first use (PEP 562): importing the package loads none of
+#: its modules, so a process imports only what it uses (a one-off run starts faster)
+_LAZY = {
+    "Terrain": ("hylos.terrain.base", "Terrain"),
+    "normal_from_gradient": ("hylos.terrain.base", "normal_from_gradient"),
+    "ASYMMETRIC_BUMPS": ("hylos.terrain.heightfield", "ASYMMETRIC_BUMPS"),
+    "UNDULATIONS": ("hylos.terrain.heightfield", "UNDULATIONS"),
+    "UNDULATIONS_BUDGET": ("hylos.terrain.heightfield", "UNDULATIONS_BUDGET"),
+    "HeightfieldTerrain": ("hylos.terrain.heightfield", "HeightfieldTerrain"),
+    "asymmetric_irregular": ("hylos.terrain.heightfield", "asymmetric_irregular"),
+    "asymmetric_undulations": ("hylos.terrain.heightfield", "asymmetric_undulations"),
+    "random_rough": ("hylos.terrain.heightfield", "random_rough"),
+    "undulation_profiles": ("hylos.terrain.heightfield", "undulation_profiles"),
+    "with_hole": ("hylos.terrain.heightfield", "with_hole"),
+    "load_heightmap": ("hylos.terrain.heightmap_io", "load_heightmap"),
+    "save_heightmap": ("hylos.terrain.heightmap_io", "save_heightmap"),
+    "PlaneTerrain": ("hylos.terrain.plane", "PlaneTerrain"),
+    "TWO_SLOPES_DEFAULTS": ("hylos.terrain.profile", "TWO_SLOPES_DEFAULTS"),
+    "ProfileTerrain": ("hylos.terrain.profile", "ProfileTerrain"),
+    "two_slopes": ("hylos.terrain.profile", "two_slopes"),
+}
 
 __all__ = [
     "ASYMMETRIC_BUMPS",
@@ -35,3 +41,18 @@ __all__ = [
     "undulation_profiles",
     "with_hole",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

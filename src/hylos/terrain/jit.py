@@ -194,7 +194,7 @@ def compiled_queries() -> dict | None:
     """{name: numba function} of the queries (compiled or loaded from the cache on first use),
     or None without numba or with ``HYLOS_JIT=0``."""
     if not _COMPILED:
-        from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+        from hylos._jit import NJIT_OPTIONS, numba_or_none
 
         numba = numba_or_none()
         if numba is None:

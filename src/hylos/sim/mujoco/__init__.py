@@ -15,26 +15,30 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before the first import of mujoco
 
-from hylos.sim.mujoco.config import (  # noqa: E402
-    WHEEL_COLLISIONS,
-    WHEEL_LOAD_FILTERS,
-    FaultConfig,
-    SafetyLimits,
-    SensorConfig,
-    SimConfig,
-)
-from hylos.sim.mujoco.controllers import (  # noqa: E402
-    CONTROLLER_MODES,
-    Controller,
-    Measurement,
-    RigidController,
-    SimpleSuboptimalController,
-    make_controller,
-)
-from hylos.sim.mujoco.engine import MujocoSimulation, hylos_simulation, simulate  # noqa: E402
-from hylos.sim.mujoco.model_build import ModelMap, build_simulation_model  # noqa: E402
-from hylos.sim.mujoco.result import SimResult, attitude_from_up  # noqa: E402
-from hylos.sim.mujoco.video import VideoConfig  # noqa: E402
+#: the names below, imported on first use (PEP 562): importing the package loads none of
+#: its modules, so a process imports only what it uses (a one-off run starts faster)
+_LAZY = {
+    "WHEEL_COLLISIONS": ("hylos.sim.mujoco.config", "WHEEL_COLLISIONS"),
+    "WHEEL_LOAD_FILTERS": ("hylos.sim.mujoco.config", "WHEEL_LOAD_FILTERS"),
+    "FaultConfig": ("hylos.sim.mujoco.config", "FaultConfig"),
+    "SafetyLimits": ("hylos.sim.mujoco.config", "SafetyLimits"),
+    "SensorConfig": ("hylos.sim.mujoco.config", "SensorConfig"),
+    "SimConfig": ("hylos.sim.mujoco.config", "SimConfig"),
+    "CONTROLLER_MODES": ("hylos.sim.mujoco.controllers", "CONTROLLER_MODES"),
+    "Controller": ("hylos.sim.mujoco.controllers", "Controller"),
+    "Measurement": ("hylos.sim.mujoco.controllers", "Measurement"),
+    "RigidController": ("hylos.sim.mujoco.controllers", "RigidController"),
+    "SimpleSuboptimalController": ("hylos.sim.mujoco.controllers", "SimpleSuboptimalController"),
+    "make_controller": ("hylos.sim.mujoco.controllers", "make_controller"),
+    "MujocoSimulation": ("hylos.sim.mujoco.engine", "MujocoSimulation"),
+    "hylos_simulation": ("hylos.sim.mujoco.engine", "hylos_simulation"),
+    "simulate": ("hylos.sim.mujoco.engine", "simulate"),
+    "ModelMap": ("hylos.sim.mujoco.model_build", "ModelMap"),
+    "build_simulation_model": ("hylos.sim.mujoco.model_build", "build_simulation_model"),
+    "SimResult": ("hylos.sim.mujoco.result", "SimResult"),
+    "attitude_from_up": ("hylos.sim.mujoco.result", "attitude_from_up"),
+    "VideoConfig": ("hylos.sim.mujoco.video", "VideoConfig"),
+}
 
 __all__ = [
     "CONTROLLER_MODES",
@@ -58,3 +62,18 @@ __all__ = [
     "make_controller",
     "simulate",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -40,11 +40,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
-
-import mujoco
+from typing import TYPE_CHECKING
 
 from hylos.errors import InvalidParameterError
 from hylos.model.vehicle import STEERING, WHEEL
+
+if TYPE_CHECKING:  # mujoco itself is imported where a model is built (a faster start)
+    import mujoco
 
 ACTUATOR_SOURCES = ("auto", "model", "tuned")
 #: actuator kinds that take the engine's command, per role
@@ -66,6 +68,8 @@ def is_builtin_model(xml: str) -> bool:
 def actuator_kind(act) -> str:
     """The kind of an ``MjsActuator`` by its dynamics, gain and bias: ``"velocity"``,
     ``"intvelocity"``, ``"position"``, ``"motor"`` (a force/torque) or ``"other"``."""
+    import mujoco
+
     dyn, gain, bias = act.dyntype, act.gaintype, act.biastype
     g0 = float(act.gainprm[0])
     kp, kv = -float(act.biasprm[1]), -float(act.biasprm[2])
@@ -144,6 +148,8 @@ def choose_actuators(
     :class:`~hylos.errors.InvalidParameterError` for an unknown source or a kept actuator that
     does not take the engine's command.
     """
+    import mujoco
+
     if source not in ACTUATOR_SOURCES:
         raise InvalidParameterError(
             f"actuator source {source!r}; choose one of {', '.join(ACTUATOR_SOURCES)}"
@@ -240,6 +246,8 @@ def _integrate_rate(act, joint) -> None:
     ``intvelocity`` (dynamics integrator, activation = set-point limited to the joint range),
     its kp and kv kept; the command range (positions) is dropped, the engine clips rates to the
     vehicle's speed limits."""
+    import mujoco
+
     lo, hi = float(joint.range[0]), float(joint.range[1])
     limited = joint.limited == mujoco.mjtLimited.mjLIMITED_TRUE or (
         joint.limited == mujoco.mjtLimited.mjLIMITED_AUTO and hi > lo

@@ -40,11 +40,14 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from hylos.errors import InvalidParameterError
+
+if TYPE_CHECKING:  # mujoco itself is imported where a model is built (a faster start)
+    import mujoco
 
 #: actuator kinds assigned to joint roles.
 ROLE_ACTUATORS = {"posture": "intvelocity", "wheel": "intvelocity", "steering": "position"}
@@ -283,18 +286,15 @@ class TyreSettings:
         return asdict(self)
 
 
+#: MuJoCo's enum member names of each setting (mujoco.mjtIntegrator, mjtCone, mjtJacobian)
 _INTEGRATORS = {
-    "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "euler": "mjINT_EULER",
+    "implicit": "mjINT_IMPLICIT",
+    "implicitfast": "mjINT_IMPLICITFAST",
+    "rk4": "mjINT_RK4",
 }
-_CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
-_JACOBIANS = {
-    "dense": mujoco.mjtJacobian.mjJAC_DENSE,
-    "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
-    "auto": mujoco.mjtJacobian.mjJAC_AUTO,
-}
+_CONES = {"pyramidal": "mjCONE_PYRAMIDAL", "elliptic": "mjCONE_ELLIPTIC"}
+_JACOBIANS = {"dense": "mjJAC_DENSE", "sparse": "mjJAC_SPARSE", "auto": "mjJAC_AUTO"}
 
 #: creep speed [m/s] of the braked Hylos on a 34 deg slope with the defaults above (heading
 #: 0 = facing downhill, 90 = side slope), cylinder wheels; the sphere wheels of the engine's
@@ -314,14 +314,16 @@ def apply_contact_settings(spec: mujoco.MjSpec, settings: ContactSettings | None
     ``solimp``; every hinge and slide joint gets the armature (free joints are left alone).
     Call it after the terrain is added so that the terrain geom gets the same settings.
     """
+    import mujoco
+
     s = settings if settings is not None else ContactSettings()
     spec.option.timestep = s.timestep
-    spec.option.integrator = _INTEGRATORS[s.integrator]
-    spec.option.cone = _CONES[s.cone]
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, _INTEGRATORS[s.integrator])
+    spec.option.cone = getattr(mujoco.mjtCone, _CONES[s.cone])
     spec.option.impratio = s.impratio
     spec.option.iterations = s.iterations
     spec.option.tolerance = s.tolerance
-    spec.option.jacobian = _JACOBIANS[s.jacobian]
+    spec.option.jacobian = getattr(mujoco.mjtJacobian, _JACOBIANS[s.jacobian])
     for g in spec.geoms:
         if g.contype or g.conaffinity:
             g.condim = s.condim
@@ -353,6 +355,8 @@ def apply_actuator_settings(
     deleted first; the command of posture and wheel actuators is a joint rate [rad/s], of
     steering actuators an angle [rad].
     """
+    import mujoco
+
     a = settings if settings is not None else ActuatorSettings()
     roles = dict(joint_roles)
     joints = {j.name: j for j in spec.joints}

@@ -1,0 +1,50 @@
+"""``hylos warmup``: compile every kernel into the cache ahead of the first run."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def add_warmup_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "warmup",
+        help="compile every kernel into the cache ahead of the first run (a few minutes, once)",
+        description="Compile the numba kernels of every command (kinematic and MuJoCo "
+        "simulation, analysis, optimisation) by running each on a tiny problem, so that the "
+        "first real run loads them from the cache instead of compiling them. `make` runs it "
+        "after installing; run it again after upgrading hylos or numba. The cache folder is "
+        "$HYLOS_CACHE_DIR/numba, else $XDG_CACHE_HOME/hylos/numba or ~/.cache/hylos/numba.",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=run_warmup)
+
+
+def run_warmup(args: argparse.Namespace) -> int:
+    from hylos._compile_cache import configure_numba_cache, numba_cache_dir
+    from hylos._jit import compile_seconds, disable_compile_note, jit_enabled
+    from hylos.warmup import warm_kernels
+
+    if not jit_enabled():
+        print("hylos warmup: HYLOS_JIT=0, nothing to compile", file=sys.stderr)
+        return 0
+    disable_compile_note()  # this command is the compiling
+
+    def report(label: str, seconds: float) -> None:
+        if not args.quiet:
+            print(f"  {label}: {seconds:.1f} s", file=sys.stderr, flush=True)
+
+    if not args.quiet:
+        print(f"hylos warmup: compiling kernels into {numba_cache_dir()} ...", file=sys.stderr)
+    t0 = time.perf_counter()
+    steps = warm_kernels(report=report)
+    cached = configure_numba_cache()
+    if not args.quiet:
+        where = "cached" if cached else "NOT cached (the cache folder is not writable)"
+        print(
+            f"hylos warmup: {len(steps)} paths in {time.perf_counter() - t0:.1f} s "
+            f"({compile_seconds():.1f} s compiling); kernels {where}",
+            file=sys.stderr,
+        )
+    return 0 if cached else 1

@@ -1,0 +1,151 @@
+"""A fast one-off process and a note while compiling (hylos._jit, the lazy CLI, warmup)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import hylos
+import hylos._jit as jit
+
+SRC = str(Path(hylos.__file__).parent.parent)
+HEAVY = ("scipy", "matplotlib", "mujoco", "numba", "pandas")
+
+
+def _python(code: str, **env) -> subprocess.CompletedProcess:
+    full = {**os.environ, "PYTHONPATH": SRC, **env}
+    return subprocess.run(
+        [sys.executable, "-c", code], env=full, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_import_hylos_loads_no_heavy_library():
+    code = f"import sys, hylos; print([m for m in {HEAVY!r} if m in sys.modules])"
+    r = _python(code)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
+
+
+def test_a_kinematic_run_without_figures_loads_neither_mujoco_nor_matplotlib(tmp_path):
+    code = (
+        "import sys\nfrom hylos.cli.main import main\n"
+        "argv = ['simulate', 'paper-exp-slopes', '--engine', 'kinematic', '--duration', '0.3',"
+        f" '--no-figure', '--no-progress', '--out', {str(tmp_path / 'o')!r}]\n"
+        "assert main(argv) == 0\n"
+        "print([m for m in ('mujoco', 'matplotlib', 'pandas') if m in sys.modules])"
+    )
+    r = _python(code, HYLOS_JIT="0")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "[]"
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert 0 < summary["wall_time_s"] < summary["process_time_s"]
+    assert summary["process_real_time_factor"] == pytest.approx(
+        summary["simulated_time_s"] / summary["process_time_s"]
+    )
+    assert summary["compile_time_s"] == 0.0  # HYLOS_JIT=0: nothing compiled
+
+
+def test_the_lazy_parser_has_the_commands_own_help_lines():
+    from hylos.cli.main import COMMANDS, build_parser
+
+    full = build_parser()
+    sub = next(a for a in full._actions if a.dest == "command")
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    assert list(helps) == list(COMMANDS)
+    assert helps == {name: help_line for name, (_, _, help_line) in COMMANDS.items()}
+    lazy = build_parser(only="robots")
+    sub = next(a for a in lazy._actions if a.dest == "command")
+    assert {a.dest: a.help for a in sub._choices_actions} == helps
+
+
+def test_process_age_is_positive_and_bounded():
+    age = jit.process_age_s()
+    assert age is not None and 0 < age < 1e6
+
+
+def _fresh_note(monkeypatch, after: float) -> io.StringIO:
+    note = jit._CompileNote()
+    monkeypatch.setattr(jit, "_NOTE", note)
+    monkeypatch.setattr(jit, "NOTE_AFTER_S", after)
+    stream = io.StringIO()
+    jit.enable_compile_note(stream)
+    return stream
+
+
+def test_compile_note_written_once_when_compiling_is_long(monkeypatch):
+    stream = _fresh_note(monkeypatch, after=0.0)
+    for _ in range(3):  # three compilations (nested ones count once)
+        jit._NOTE.start()
+        jit._NOTE.start()
+        jit._NOTE.end()
+        jit._NOTE.end()
+    assert stream.getvalue() == jit.COMPILE_NOTE + "\n"
+    assert jit.compile_seconds() > 0
+
+
+def test_no_compile_note_for_short_compiles_or_when_disabled(monkeypatch):
+    stream = _fresh_note(monkeypatch, after=60.0)
+    jit._NOTE.start()
+    jit._NOTE.end()
+    assert stream.getvalue() == ""
+    stream = _fresh_note(monkeypatch, after=0.0)
+    jit.disable_compile_note()
+    jit._NOTE.start()
+    jit._NOTE.end()
+    assert stream.getvalue() == ""
+
+
+def test_compile_note_comes_from_numba_compile_events(monkeypatch):
+    numba = jit.numba_or_none()
+    if numba is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    stream = _fresh_note(monkeypatch, after=0.0)
+    jit._NOTE.install(numba)
+
+    def twice(x):
+        return 2.0 * x
+
+    kernel = jit.njit(twice, cache=False)
+    assert kernel(1.5) == 3.0
+    assert stream.getvalue() == jit.COMPILE_NOTE + "\n"
+    assert kernel(2.5) == 5.0  # compiled already: no second note
+    assert stream.getvalue().count(jit.COMPILE_NOTE) == 1
+
+
+def test_warmup_command_without_numba_says_so(capsys):
+    from hylos.cli.main import main
+
+    os.environ["HYLOS_JIT"], old = "0", os.environ.get("HYLOS_JIT")
+    try:
+        assert main(["warmup"]) == 0
+    finally:
+        if old is None:
+            del os.environ["HYLOS_JIT"]
+        else:
+            os.environ["HYLOS_JIT"] = old
+    assert "nothing to compile" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_warmup_caches_the_kernels_of_a_kinematic_run(tmp_path):
+    """After ``hylos warmup`` a kinematic run compiles nothing (all loaded from the cache)."""
+    env = {**os.environ, "PYTHONPATH": SRC, "HYLOS_CACHE_DIR": str(tmp_path / "c")}
+    env.pop("NUMBA_CACHE_DIR", None)
+    env.pop("HYLOS_JIT", None)
+    cli = [sys.executable, "-m", "hylos"]
+    done = subprocess.run([*cli, "warmup"], env=env, capture_output=True, text=True, timeout=1800)
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "o"
+    argv = ["simulate", "paper-exp-slopes", "--engine", "kinematic", "--no-figure"]
+    run = subprocess.run(
+        [*cli, *argv, "--out", str(out)], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert run.returncode == 0, run.stderr
+    assert jit.COMPILE_NOTE not in run.stderr
+    assert json.loads((out / "summary.json").read_text())["compile_time_s"] == 0.0
