@@ -3,7 +3,8 @@
 # make test  : same set-up, then lint (ruff), the docs site (--strict) and the test suite
 #              (tests marked slow left out: pytest -m slow runs them)
 # make docs  : the documentation site into site/ (mkdocs --strict, tutorials executed)
-# make bench : benchmarks (not part of the tests)
+# make bench : benchmarks, quick versions (a few minutes; not part of the tests);
+#              make bench-full: the long versions
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -14,7 +15,7 @@ export MPLBACKEND := Agg
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test lint format bench clean venv docs docs-check
+.PHONY: demo test lint format bench bench-full clean venv docs docs-check
 
 venv: $(STAMP)
 
@@ -49,6 +50,9 @@ docs-check: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py --out $(OUT)/bench
+
+bench-full: $(STAMP)
+	$(BIN)/python benchmarks/run_all.py --full --out $(OUT)/bench
 
 clean:
 	rm -rf $(VENV) $(OUT) build site .cache src/*.egg-info .pytest_cache .ruff_cache

@@ -17,6 +17,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 def parse_out(description: str) -> Path:
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--out", default="out/bench", help="folder for the JSON results")
+    # run_all.py passes --quick to every benchmark; these short ones have no longer version
+    parser.add_argument("--quick", action="store_true", help="accepted, no effect here")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -149,3 +149,56 @@ def test_warmup_caches_the_kernels_of_a_kinematic_run(tmp_path):
     assert run.returncode == 0, run.stderr
     assert jit.COMPILE_NOTE not in run.stderr
     assert json.loads((out / "summary.json").read_text())["compile_time_s"] == 0.0
+
+
+class _FakeChild:
+    pid = 4242
+
+
+def _first_run(monkeypatch, tmp_path, background: str, stamped: bool):
+    """interpret_while_compiling with a stamp in tmp_path and no real child process."""
+    stamp = tmp_path / "warmup-x.done"
+    if stamped:
+        stamp.write_text("done")
+    monkeypatch.setattr(jit, "warmup_stamp", lambda: stamp)
+    monkeypatch.setenv(jit.BACKGROUND_ENV, background)
+    monkeypatch.setenv("HYLOS_JIT", "1")
+    started = []
+
+    def popen(cmd, **kwargs):
+        started.append((cmd, kwargs["env"]))
+        return _FakeChild()
+
+    monkeypatch.setattr(subprocess, "Popen", popen)
+    stream = io.StringIO()
+    return jit.interpret_while_compiling(stream), started, stream.getvalue()
+
+
+def test_first_run_interprets_while_warmup_compiles_in_the_background(monkeypatch, tmp_path):
+    did, started, said = _first_run(monkeypatch, tmp_path, "1", stamped=False)
+    assert did and os.environ["HYLOS_JIT"] == "0"  # this process: interpreted path
+    assert jit.numba_or_none() is None
+    [(cmd, env)] = started
+    assert cmd[-2:] == ["hylos", "warmup"] and "HYLOS_JIT" not in env
+    assert env[jit.BACKGROUND_ENV] == "0"
+    assert (tmp_path / "warmup.pid").read_text() == "4242"
+    assert "interpreted" in said and "pid 4242" in said and len(said.splitlines()) == 1
+
+
+def test_no_background_compile_once_warm_or_when_not_wanted(monkeypatch, tmp_path):
+    for background, stamped in (("1", True), ("0", False)):
+        did, started, said = _first_run(monkeypatch, tmp_path, background, stamped)
+        assert not did and not started and said == ""
+        assert os.environ["HYLOS_JIT"] == "1"
+
+
+def test_sources_digest_changes_with_a_source_file(tmp_path, monkeypatch):
+    before = jit.sources_digest()
+    assert jit.sources_digest() == before  # stable
+    target = Path(jit.__file__)
+    st = target.stat()
+    try:
+        os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+        assert jit.sources_digest() != before
+    finally:
+        os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns))

@@ -3,14 +3,18 @@
 Every compiled kernel of hylos is built here (rules for a new kernel: build it with
 :func:`njit`, inside a function that runs on first use, never at import; give it C-contiguous,
 writable float64 / int64 arrays and Python floats / ints / bools, always the same types, so
-that numba compiles and caches it once; see docs/performance.md):
+that numba compiles and caches it once; add a tiny run of its path to
+:data:`hylos.warmup.STEPS`):
 
 - ``HYLOS_JIT=0`` runs every path interpreted (no numba import, same results, slower);
 - :data:`NJIT_OPTIONS` ``cache=True``: compiled once, then loaded from the user's cache folder
   (:mod:`hylos._compile_cache`; ``cache`` is switched off when that folder is not writable);
 - :func:`enable_compile_note` (the CLI calls it) writes one line on stderr, once per process,
   when compiling takes more than :data:`NOTE_AFTER_S` (a first run, or a changed source); a
-  kernel loaded from the cache is no compile and prints nothing.
+  kernel loaded from the cache is no compile and prints nothing;
+- :func:`interpret_while_compiling` (the CLI calls it): a first run at a terminal, before
+  ``hylos warmup`` ever ran for these sources, runs interpreted while a background
+  ``hylos warmup`` compiles the kernels (``HYLOS_BACKGROUND_COMPILE``).
 """
 
 from __future__ import annotations
@@ -72,6 +76,7 @@ class _CompileNote:
         self.started = 0.0
         self.timer: threading.Timer | None = None
         self.written = False
+        self.locked = False
         self.lock = threading.Lock()
 
     def install(self, numba) -> None:
@@ -134,13 +139,16 @@ _NOTE = _CompileNote()
 def enable_compile_note(stream=None) -> None:
     """Write :data:`COMPILE_NOTE` on ``stream`` (default: stderr at that moment), once per
     process, when compiling kernels takes more than :data:`NOTE_AFTER_S`."""
-    _NOTE.enabled = True
-    _NOTE.stream = stream
+    if not _NOTE.locked:
+        _NOTE.enabled = True
+        _NOTE.stream = stream
 
 
-def disable_compile_note() -> None:
-    """No compile note (the default for library use)."""
+def disable_compile_note(for_good: bool = False) -> None:
+    """No compile note (the default for library use); ``for_good``: not even if enabled
+    later in this process (``hylos warmup``, whose steps are CLI commands)."""
     _NOTE.enabled = False
+    _NOTE.locked = _NOTE.locked or for_good
 
 
 def compile_seconds() -> float:
@@ -161,3 +169,102 @@ def process_age_s() -> float | None:
         return time.clock_gettime(time.CLOCK_BOOTTIME) - start_ticks / ticks
     except (OSError, ValueError, IndexError, AttributeError):
         return None
+
+
+# --- the first run on a machine whose kernels were never compiled ------------------------------
+#: environment variable: "1" a first run with no compiled kernels runs interpreted while
+#: ``hylos warmup`` compiles them in the background, "0" it compiles them itself (numba's
+#: usual way), unset: "1" when stderr is a terminal (a person waiting), else "0"
+BACKGROUND_ENV = "HYLOS_BACKGROUND_COMPILE"
+
+
+def sources_digest() -> str:
+    """A digest of what the cached kernels depend on: hylos' sources (path, size, mtime), the
+    Python and numba versions (numba checks the same, per source file)."""
+    import hashlib
+    from pathlib import Path
+
+    root = Path(__file__).parent
+    h = hashlib.sha256(sys.version.encode())
+    try:
+        from importlib.metadata import version
+
+        h.update(version("numba").encode())
+    except Exception:  # noqa: BLE001 - no metadata: the sources alone decide
+        pass
+    for path in sorted(root.rglob("*.py")):
+        st = path.stat()
+        h.update(f"{path.relative_to(root)}:{st.st_size}:{st.st_mtime_ns};".encode())
+    return h.hexdigest()[:20]
+
+
+def warmup_stamp():
+    """The file :func:`hylos.warmup.warm_kernels` leaves in the cache folder once every kernel
+    of these sources is cached (None when caching is off)."""
+    from hylos._compile_cache import configure_numba_cache, numba_cache_dir
+
+    if not configure_numba_cache():
+        return None
+    return numba_cache_dir() / f"warmup-{sources_digest()}.done"
+
+
+def _background_wanted() -> bool:
+    value = os.environ.get(BACKGROUND_ENV, "").strip()
+    if value in ("0", "1"):
+        return value == "1"
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+def interpret_while_compiling(stream=None) -> bool:
+    """On a first run (no warm-up stamp for these sources; see :func:`warmup_stamp`) when
+    wanted (:data:`BACKGROUND_ENV`): start ``hylos warmup`` in a background process (one at a
+    time: a lock file holds its pid), switch this process to the interpreted path
+    (``HYLOS_JIT=0``: same results, slower) and say so on ``stream``; True if it did. Call it
+    before any kernel is used."""
+    if not jit_enabled() or not _background_wanted():
+        return False
+    stamp = warmup_stamp()
+    if stamp is None or stamp.exists():
+        return False
+    import subprocess
+
+    lock = stamp.parent / "warmup.pid"
+    pid = _live_pid(lock)
+    if pid is None:
+        env = {k: v for k, v in os.environ.items() if k != "HYLOS_JIT"}
+        env[BACKGROUND_ENV] = "0"
+        log = stamp.parent / "warmup.log"
+        with open(log, "w") as out:
+            child = subprocess.Popen(
+                [sys.executable, "-m", "hylos", "warmup"],
+                stdin=subprocess.DEVNULL,
+                stdout=out,
+                stderr=out,
+                env=env,
+                start_new_session=True,  # not killed by this terminal's Ctrl-C
+            )
+        pid = child.pid
+        lock.write_text(str(pid))
+    os.environ["HYLOS_JIT"] = "0"
+    stream = stream if stream is not None else sys.stderr
+    print(
+        "hylos: kernels not compiled yet: this run is interpreted (same results, slower) while "
+        f"`hylos warmup` compiles them in the background (pid {pid}, log {stamp.parent}/"
+        f"warmup.log; {BACKGROUND_ENV}=0 compiles in this process instead)",
+        file=stream,
+        flush=True,
+    )
+    return True
+
+
+def _live_pid(lock) -> int | None:
+    """The pid in ``lock`` if that process still runs, else None."""
+    try:
+        pid = int(lock.read_text().strip())
+        os.kill(pid, 0)
+    except (OSError, ValueError):
+        return None
+    return pid

@@ -6,7 +6,7 @@ module runs each command's compiled paths on tiny problems (the same entry point
 types as a real run, so the cached kernels are the ones a real run loads): after it, the first
 run of any command loads its kernels from the cache (about a second) instead of compiling them.
 
-Add a step to :data:`STEPS` with each new compiled path (docs/performance.md).
+Add a step to :data:`STEPS` with each new compiled path (the rules: :mod:`hylos._jit`).
 """
 
 from __future__ import annotations

@@ -122,6 +122,10 @@ COMMANDS = {
 }
 
 
+#: the commands that may run compiled kernels
+COMPILING_COMMANDS = ("analyze", "optimize", "slope-map", "simulate", "sweep", "reproduce")
+
+
 def _command_of(argv: Sequence[str]) -> str | None:
     """The command word of a command line (the first argument that is not an option)."""
     for word in argv:
@@ -220,10 +224,13 @@ def _main(argv: Sequence[str] | None) -> int:
         parser.print_help()
         return EXIT_USER_ERROR
     args.argv = ["hylos", *raw]  # recorded in the outputs' manifest (run.json)
-    if not getattr(args, "no_progress", False):
-        from hylos._jit import enable_compile_note
+    if command in COMPILING_COMMANDS:
+        from hylos._jit import enable_compile_note, interpret_while_compiling
 
-        enable_compile_note()  # one line on stderr if compiling kernels takes > 1 s
+        # a first run, at a terminal: interpreted while the kernels compile in the background
+        interpret_while_compiling()
+        if not getattr(args, "no_progress", False):
+            enable_compile_note()  # one line on stderr if compiling kernels takes > 1 s
     try:
         with _sigterm_as_interrupt():
             return int(args.func(args) or 0)

@@ -196,6 +196,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     names = [f"log.{fmt}" for fmt in ("csv", "parquet")] + [name for _, name in FIGURES]
     names += ["video.mp4", "summary.json"]
     with RunFolder(args.out, getattr(args, "argv", ()), names) as run:
+        args.process_times = True  # this process is the run's: summary.json says its time
         summary = _run_and_write(sc, run.path, prepared, video, viewer, figures, args)
         valid = summary.get("valid", True)
         run.complete("complete" if valid else "invalid", None if valid else summary_reason(summary))
@@ -324,7 +325,8 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
     if getattr(args, "rerun", None):
         summary["outputs"].append(str(args.rerun))
     summary["outputs"].append(str(out / "summary.json"))
-    summary.update(process_times(summary.get("simulated_time_s")))
+    if getattr(args, "process_times", False):  # a hylos simulate process (not a campaign's)
+        summary.update(process_times(summary.get("simulated_time_s")))
     write_json(out / "summary.json", summary)  # strict JSON: non-finite numbers as null
     return summary
 

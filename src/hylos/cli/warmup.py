@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -23,13 +24,20 @@ def add_warmup_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run_warmup(args: argparse.Namespace) -> int:
     from hylos._compile_cache import configure_numba_cache, numba_cache_dir
-    from hylos._jit import compile_seconds, disable_compile_note, jit_enabled
+    from hylos._jit import (
+        BACKGROUND_ENV,
+        compile_seconds,
+        disable_compile_note,
+        jit_enabled,
+        warmup_stamp,
+    )
     from hylos.warmup import warm_kernels
 
     if not jit_enabled():
         print("hylos warmup: HYLOS_JIT=0, nothing to compile", file=sys.stderr)
         return 0
-    disable_compile_note()  # this command is the compiling
+    disable_compile_note(for_good=True)  # this command is the compiling (its steps are commands)
+    os.environ[BACKGROUND_ENV] = "0"  # its steps compile here, not in yet another process
 
     def report(label: str, seconds: float) -> None:
         if not args.quiet:
@@ -40,6 +48,9 @@ def run_warmup(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     steps = warm_kernels(report=report)
     cached = configure_numba_cache()
+    if cached:  # the first runs of these sources need not compile (hylos._jit)
+        stamp = warmup_stamp()
+        stamp.write_text(f"{len(steps)} paths\n")
     if not args.quiet:
         where = "cached" if cached else "NOT cached (the cache folder is not writable)"
         print(

@@ -1,0 +1,172 @@
+"""Benchmark: one-off ``hylos`` processes, first run (empty kernel cache) and later runs.
+
+Run ``python benchmarks/bench_coldstart.py [--out DIR] [--quick]``. Prints a table and writes
+``bench_coldstart.json`` under DIR (default out/bench).
+
+Each row is one whole process (``python -m hylos ...``: imports, kernel loading or compiling,
+the run and its outputs included), timed from outside: wall time and CPU time (user + sys of
+the child). Cases, each cache folder (``HYLOS_CACHE_DIR``) new and empty at first:
+
+- ``first run, background``: the 50 s kinematic simulation as the first command of a machine
+  whose kernels were never compiled, as at a terminal (``HYLOS_BACKGROUND_COMPILE=1``): it runs
+  interpreted while ``hylos warmup`` compiles in the background (``background warmup``: its
+  wall time, waited for before the next row; its CPU is not the child's, so not measured);
+- ``after warmup``: each command's first run once the kernels are cached (after ``make``);
+- ``interpreted``: ``HYLOS_JIT=0`` (no numba), the fallback's cost;
+- without ``--quick`` also, per command in its own empty cache: ``cold`` (compiling in the
+  process, ``HYLOS_BACKGROUND_COMPILE=0``, what a run that is not at a terminal does) and
+  ``warm`` (the same command again), and ``hylos warmup`` itself, cold.
+
+The machine is shared: the CPU column is the less load-dependent figure (the load average is
+printed and written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import table, write
+
+#: (label, command line after ``hylos``; ``{out}`` is an output folder)
+COMMANDS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("analyze", ("analyze", "--slope", "20", "--heading", "90")),
+    ("optimize", ("optimize", "--slope", "20", "--heading", "90")),
+    (
+        "slope-map (nominal, coarse)",
+        (
+            "slope-map",
+            "--postures",
+            "nominal",
+            "--resolution",
+            "5",
+            "--heading-resolution",
+            "45",
+            "--out",
+            "{out}",
+            "--no-progress",
+        ),
+    ),
+    (
+        "simulate kinematic 50 s, no figures",
+        ("simulate", "paper-exp-slopes", "--engine", "kinematic", "--no-figure", "--out", "{out}"),
+    ),
+    (
+        "simulate kinematic 50 s, with figures",
+        ("simulate", "paper-exp-slopes", "--engine", "kinematic", "--out", "{out}"),
+    ),
+    (
+        "simulate mujoco 5 s",
+        (
+            "simulate",
+            "paper-exp-slopes",
+            "--engine",
+            "mujoco",
+            "--duration",
+            "5",
+            "--no-figure",
+            "--out",
+            "{out}",
+        ),
+    ),
+)
+
+
+def one_process(
+    argv: tuple[str, ...], cache: Path, out: Path, jit: bool = True, background: bool = False
+) -> dict:
+    """Wall and CPU seconds of ``python -m hylos argv`` (a child process)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "HYLOS_JIT")}
+    env.update(HYLOS_CACHE_DIR=str(cache), MPLBACKEND="Agg", MUJOCO_GL="egl")
+    env["HYLOS_BACKGROUND_COMPILE"] = "1" if background else "0"
+    if not jit:
+        env["HYLOS_JIT"] = "0"
+    args = [a.replace("{out}", str(out)) for a in argv]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-m", "hylos", *args], env=env, capture_output=True, text=True
+    )
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if done.returncode != 0:
+        raise RuntimeError(f"hylos {' '.join(args)} exited {done.returncode}: {done.stderr}")
+    noted = "compiling kernels" in done.stderr or "interpreted" in done.stderr
+    return {"wall_s": wall, "cpu_s": cpu, "compile_note": noted}
+
+
+def wait_for_background_warmup(cache: Path, limit_s: float = 3600.0) -> float:
+    """[s] until the background ``hylos warmup`` started in ``cache`` ended (its pid file)."""
+    t0 = time.perf_counter()
+    pid_file = cache / "numba" / "warmup.pid"
+    pid = int(pid_file.read_text())
+    while time.perf_counter() - t0 < limit_s:
+        try:
+            os.kill(pid, 0)
+        except OSError:
+            break
+        time.sleep(0.5)
+    else:
+        raise RuntimeError(f"the background warmup (pid {pid}) still runs after {limit_s} s")
+    if not list((cache / "numba").glob("warmup-*.done")):
+        raise RuntimeError(f"the background warmup failed: {(cache / 'numba' / 'warmup.log')}")
+    return time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench", help="folder for the JSON results")
+    ap.add_argument("--quick", action="store_true", help="no cold case per command")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    load0 = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="bench-coldstart-") as tmp:
+        tmp = Path(tmp)
+
+        def row(label: str, case: str, argv, cache: Path, **kw) -> None:
+            r = one_process(argv, cache, tmp / f"o{len(rows)}", **kw)
+            rows.append({"command": label, "case": case, **r})
+            took = f"{r['wall_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU"
+            print(f"  {label}, {case}: {took}", flush=True)
+
+        first = tmp / "first"
+        label, cmd = COMMANDS[3]  # the 50 s kinematic simulation
+        row(label, "first run, background", cmd, first, background=True)
+        waited = wait_for_background_warmup(first)
+        rows.append({"command": "warmup", "case": "background warmup", "wall_s": waited})
+        print(f"  background warmup: {waited:.1f} s wall (after the first run)", flush=True)
+        for label, cmd in COMMANDS:
+            row(label, "after warmup", cmd, first)
+        for label, cmd in COMMANDS:
+            row(label, "interpreted", cmd, tmp / "unused", jit=False)
+        if not args.quick:
+            row("warmup", "cold", ("warmup",), tmp / "warmed")
+            for label, cmd in COMMANDS:
+                cache = tmp / f"cache{len(rows)}"
+                row(label, "cold", cmd, cache)
+                row(label, "warm", cmd, cache)
+    load1 = os.getloadavg()[0]
+    cols = [
+        ("command", "command", ""),
+        ("case", "case", ""),
+        ("wall_s", "wall [s]", ".2f"),
+        ("cpu_s", "CPU [s]", ".2f"),
+        ("compile_note", "note", ""),
+    ]
+    print(table(rows, cols))
+    print(f"load average (1 min) {load0:.1f} before, {load1:.1f} after")
+    print(f"wrote {write(out, 'bench_coldstart', rows, {'load_avg': [load0, load1]})}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
