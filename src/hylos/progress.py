@@ -19,18 +19,25 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
-from tqdm import tqdm
-
-# no tqdm monitor thread: our bars are fed by their callers, and a campaign forks its pool
-# workers from this process (a thread at fork time is unsafe)
-tqdm.monitor_interval = 0
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 #: [s] minimum wall time between two redraws on a terminal.
 TERMINAL_INTERVAL = 0.1
 #: steps of the line-per-step output off a terminal (10: a line per 10 %).
 LOG_STEPS = 10
+
+
+def _tqdm():
+    """tqdm's class, imported on first use (a run without progress does not load it)."""
+    from tqdm import tqdm
+
+    # no tqdm monitor thread: our bars are fed by their callers, and a campaign forks its pool
+    # workers from this process (a thread at fork time is unsafe)
+    tqdm.monitor_interval = 0
+    return tqdm
 
 
 def _is_terminal(stream: TextIO) -> bool:
@@ -88,7 +95,7 @@ class Progress:
         self._closed = False
         self._bar: tqdm | None = None
         if self.enabled and self.terminal:
-            self._bar = tqdm(
+            self._bar = _tqdm()(
                 total=self.total if self.total > 0 else None,
                 desc=self.label or None,
                 unit=self.unit or "it",
@@ -166,7 +173,7 @@ class Progress:
         """The current line (tqdm's meter text)."""
         total = self.total if self.total > 0 else None
         shown = min(self.value, self.total) if total else self.value
-        line = tqdm.format_meter(
+        line = _tqdm().format_meter(
             shown,
             total,
             self._clock() - self._start,

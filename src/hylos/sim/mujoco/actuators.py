@@ -225,6 +225,8 @@ def choose_actuators(
 def add_wheel_motors(spec: mujoco.MjSpec, joints: Iterable[str], torque_limit: float) -> None:
     """Replace the actuator of each named (tuned) wheel joint by a torque motor: ``<motor
     gear="1" ctrlrange="-limit limit">`` [N m] (torque drive, module docstring)."""
+    import mujoco
+
     names = set(joints)
     for act in list(spec.actuators):
         if act.target in names:
