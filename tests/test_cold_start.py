@@ -202,3 +202,21 @@ def test_sources_digest_changes_with_a_source_file(tmp_path, monkeypatch):
         assert jit.sources_digest() != before
     finally:
         os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns))
+
+
+def test_warmup_steps_call_functions_and_report_each(monkeypatch):
+    from hylos import warmup
+
+    if jit.numba_or_none() is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    called = []
+    monkeypatch.setattr(jit, "compile_seconds", lambda: called.append(1) or 0.0)
+    seen = []
+    done = warmup.warm_kernels(
+        steps=[("a function", ("hylos._jit:compile_seconds",))],
+        report=lambda label, s: seen.append(label),
+    )
+    assert called == [1] and seen == ["a function"]
+    assert [label for label, _ in done] == ["a function"] and done[0][1] >= 0
+    labels = [label for label, _ in warmup.STEPS]
+    assert labels.index("posture objective kernel") < labels.index("optimal posture")

@@ -16,7 +16,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-#: (label, command line of a tiny run): each compiles and caches the kernels of one path
+#: (label, command line of a tiny run, or ("module:function",) to call): each compiles and
+#: caches the kernels of one path
 STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "kinematic simulation, Hylos, sub-optimal posture control",
@@ -43,6 +44,9 @@ STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "MuJoCo simulation, Hylos, sub-optimal posture control",
         ("simulate", "paper-exp-slopes", "--engine", "mujoco", "--duration", "0.3"),
     ),
+    # a kernel that no tiny command compiles in this process (optimize would compile it in a
+    # background process of its own): "module:function", called
+    ("posture objective kernel", ("hylos.posture.phi_kernel:compiled_jacobian",)),
     ("posture analysis", ("analyze", "--slope", "20", "--heading", "90")),
     ("optimal posture", ("optimize", "--slope", "20", "--heading", "90")),
 )
@@ -63,6 +67,16 @@ def warm_kernels(
     done = []
     with tempfile.TemporaryDirectory(prefix="hylos-warmup-") as tmp:
         for i, (label, argv) in enumerate(steps):
+            if ":" in argv[0]:  # a function that compiles its kernels
+                import importlib
+
+                module, name = argv[0].split(":")
+                t0 = time.perf_counter()
+                getattr(importlib.import_module(module), name)()
+                done.append((label, time.perf_counter() - t0))
+                if report is not None:
+                    report(label, done[-1][1])
+                continue
             out = Path(tmp) / f"step{i}"
             extra = ["--out", str(out)] if argv[0] == "simulate" else []
             if argv[0] == "simulate":
