@@ -87,7 +87,7 @@ def global_reference(slope_deg, heading_deg, seeds=(0,), popsize=15, maxiter=250
 
 def check_case(slope_deg, heading_deg, **kwargs):
     res = optimal_posture(V, slope_terrain(math.radians(slope_deg)), math.radians(heading_deg))
-    assert res.converged and res.admissible
+    assert res.converged and res.admissible, (res.status, res.phi, res.message)
     phi_ref, g_ref = reference_terms(res.p, slope_terrain(math.radians(slope_deg)),
                                      math.radians(heading_deg))  # fmt: skip
     assert g_ref.min() >= -1e-6  # admissible by the independent check too

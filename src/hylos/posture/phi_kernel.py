@@ -42,7 +42,6 @@ kernel into the cache for the next runs (``hylos warmup`` may call :func:`compil
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 
@@ -474,18 +473,31 @@ _BACKGROUND: list = []  # the background compile process, once per process
 
 
 def _cached_for_current_source() -> bool:
-    """True when numba's cache holds both entry points for this source file (an index file
-    per function, not older than the source)."""
+    """True when numba's cache holds both entry points for this source file: each one's index
+    file read as numba reads it (numba version, SHA-256 of the source, at least one entry)."""
+    import hashlib
+    import pickle
+
+    import numba
+
     from hylos._compile_cache import cache_folder_of
 
     folder = cache_folder_of(__file__)
     if folder is None or not folder.is_dir():
         return False
-    src_mtime = os.path.getmtime(__file__)
+    with open(__file__, "rb") as f:
+        stamp = hashlib.sha256(f.read()).digest()
+    version = f"{sys.version_info[0]}{sys.version_info[1]}"
     for fn in (terms_and_jacobian_into, values_batch_into):
-        line = fn.__code__.co_firstlineno
-        hits = list(folder.glob(f"phi_kernel.{fn.__name__}-{line}.py*.nbi"))
-        if not any(h.stat().st_mtime >= src_mtime for h in hits):
+        index = folder / f"phi_kernel.{fn.__name__}-{fn.__code__.co_firstlineno}.py{version}.nbi"
+        try:
+            with open(index, "rb") as f:
+                if pickle.load(f) != numba.__version__:
+                    return False
+                saved, overloads = pickle.loads(f.read())
+        except (OSError, pickle.UnpicklingError, EOFError, ValueError, TypeError):
+            return False
+        if saved != stamp or not overloads:
             return False
     return True
 
@@ -494,6 +506,8 @@ def kernel_ready() -> bool:
     """The kernel can run now without compiling: compiled in this process, interpreted
     (``HYLOS_JIT=0`` or no numba), or in numba's cache for the current source."""
     if _COMPILED:
+        return True
+    if _BACKGROUND and _BACKGROUND[0].poll() is not None:  # compiled (or found) by it
         return True
     from hylos.control.jit import numba_or_none
 
