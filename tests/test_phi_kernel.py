@@ -180,3 +180,18 @@ def test_optimize_gives_the_same_answer_for_any_blas_thread_count():
     # converged to 6.57 with one thread. SciPy's SLSQP itself calls BLAS, so the last digits
     # (1e-14 here) may still differ between thread counts; the answer is the same
     _same_answer(_optimize_in_subprocess("1", 35, 45), _optimize_in_subprocess("2", 35, 45))
+
+
+def test_scouting_with_exact_gradients_is_not_worse_than_running_every_start(monkeypatch):
+    # 35/90: with one scout continued, the nominal start ended non-stationary at Phi 8.48 while
+    # every start run to convergence (the finite-difference path) reaches 8.197
+    import hylos.posture.optimal_problem as problem
+
+    terrain, yaw = slope_terrain(math.radians(35)), math.radians(90)
+    exact = optimal_posture(V, terrain, yaw)
+    assert exact.gradient == "exact (complex step)"
+    monkeypatch.setattr(problem, "EXACT_GRADIENTS", False)
+    every = optimal_posture(V, terrain, yaw)
+    assert every.gradient == "central finite differences"
+    assert exact.converged and exact.admissible
+    assert exact.phi <= every.phi * (1 + 1e-6)

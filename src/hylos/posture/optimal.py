@@ -35,7 +35,8 @@ the two crouched ones) and the :data:`SCREENED_STARTS` best admissible postures 
 screening grid (:func:`~hylos.posture.seeds.screen_postures`): Phi has two families of local
 minima on side slopes (the level body; the crouched body parallel to the ground) and, within
 the latter, one per choice of the wheels at their limits. With exact gradients every start
-runs :data:`SCOUT_ITERATIONS` iterations and the best one continues to convergence; otherwise
+runs :data:`SCOUT_ITERATIONS` iterations and the :data:`SCOUTS_CONTINUED` best continue to
+convergence; otherwise
 every start runs to convergence. The best admissible answer is kept.
 
 Methods: ``"slsqp"`` (scipy SLSQP, the constraints above exactly) and ``"cg"`` (the paper's
@@ -385,12 +386,12 @@ def optimal_posture(
             scouts = [
                 solve_from(label, p, SCOUT_ITERATIONS) for label, p in ok_seeds if not out_of_time()
             ]
-            lead = min(scouts, key=lambda run: _score(peek, admissible, run), default=None)
-            if (
-                lead is not None
-                and lead.status is OptimizationStatus.MAX_ITERATIONS
-                and not out_of_time()
-            ):
+            # the SCOUTS_CONTINUED best scouts continue to convergence (one alone could end at
+            # a non-stationary point while the next one reaches the best family: 35/90)
+            ranked = sorted(scouts, key=lambda run: _score(peek, admissible, run))
+            for lead in ranked[:SCOUTS_CONTINUED]:
+                if lead.status is not OptimizationStatus.MAX_ITERATIONS or out_of_time():
+                    continue
                 # the continued run replaces its scout (it may end a rounding above it)
                 scouted_iterations += lead.iterations
                 scouts = [run for run in scouts if run is not lead]
@@ -529,8 +530,10 @@ def optimal_posture(
 
 
 RESTARTS = 2  #: fresh restarts of the solver from a non-stationary answer
-#: iterations of each start before the best one continues (exact-gradient problems)
+#: iterations of each start before the best ones continue (exact-gradient problems)
 SCOUT_ITERATIONS = 12
+#: scouts (best first) that continue to convergence
+SCOUTS_CONTINUED = 2
 #: screened candidates (:func:`hylos.posture.seeds.screen_postures`) kept as starts
 SCREENED_STARTS = 2
 #: (attitude, height) pairs of the first screening stage refined wheel by wheel
