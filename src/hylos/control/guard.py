@@ -10,7 +10,7 @@ import numpy as np
 from hylos.control.ground_plane import fit_plane_normal, plane_of_normal
 from hylos.control.tick_io import PostureTarget, TargetInput
 from hylos.model.vehicle import Vehicle
-from hylos.posture.vector import posture_from_contacts
+from hylos.posture.vector import Z_G, posture_from_contacts
 
 #: tolerances of :class:`GuardedTarget`: the target must be worse than the rigid posture by
 #: more than these to be replaced (m_s [rad], rho_max [-])
@@ -42,6 +42,11 @@ class GuardedTarget:
     :data:`GUARD_REACHED_RHO_TOLERANCE`), that run goes back to the rigid posture for the rest
     of the run (until :meth:`reset`; no switching back and forth), its reason kept in
     ``reverted`` (run index of the batch -> reason) and counted like the others.
+
+    With ``adapt_clearance`` (default), a target out of the leg workspace at its clearance z_g
+    is tried at the nearest clearance the legs reach, same attitude and wheelbases
+    (:func:`hylos.posture.suboptimal_reach.reachable_posture`), and that p is followed if it
+    passes the same comparison (counted in ``adapted_ticks``).
     """
 
     vehicle: Vehicle
@@ -50,17 +55,21 @@ class GuardedTarget:
     rho_tolerance: float = GUARD_RHO_TOLERANCE
     reached_margin_tolerance: float = GUARD_REACHED_MARGIN_TOLERANCE
     reached_rho_tolerance: float = GUARD_REACHED_RHO_TOLERANCE
+    adapt_clearance: bool = True
     guarded_ticks: int = 0
+    adapted_ticks: int = 0
     ticks: int = 0
     last_reason: str = ""
     reverted: dict = field(default_factory=dict)
+    _z_last: dict = field(default_factory=dict, repr=False)
 
     @property
     def name(self) -> str:
         return f"{getattr(self.target, 'name', type(self.target).__name__)} (guarded)"
 
     def reset(self) -> None:
-        self.guarded_ticks = self.ticks = 0
+        self.guarded_ticks = self.adapted_ticks = self.ticks = 0
+        self._z_last = {}
         self.last_reason = ""
         self.reverted = {}
         if hasattr(self.target, "reset"):
@@ -107,6 +116,7 @@ class GuardedTarget:
         from hylos.errors import HylosError
         from hylos.geometry.rotations import platform_to_world
         from hylos.posture.inverse import posture_to_configuration
+        from hylos.posture.suboptimal_reach import reachable_posture
 
         R = platform_to_world(0.0, pitch, roll)
         plane = plane_of_normal(fit_plane_normal(np.asarray(r, dtype=float) @ R.T))
@@ -128,9 +138,14 @@ class GuardedTarget:
                 self.reverted[run] = f"{why}: back to the rigid posture for the rest of the run"
                 return p_rigid, self.reverted[run]
         try:
-            sol = posture_to_configuration(
-                self.vehicle, p_star, plane, (0.0, 0.0), 0.0, check_limits=True
-            )
+            if self.adapt_clearance:  # the target's z_g moved into the leg workspace if needed
+                sol = reachable_posture(
+                    self.vehicle, p_star, plane, (0.0, 0.0), 0.0, z_first=self._z_last.get(run)
+                )
+            else:
+                sol = posture_to_configuration(
+                    self.vehicle, p_star, plane, (0.0, 0.0), 0.0, check_limits=True
+                )
             m_t, rho_t = self._criteria(sol.q, sol.pose, plane)
         except HylosError as exc:
             return p_rigid, f"target not realisable on this ground ({exc})"
@@ -138,7 +153,15 @@ class GuardedTarget:
             return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad"
         if rho_t > rho_r + self.rho_tolerance:
             return p_rigid, f"target rho_max {rho_t:.3f} > rigid {rho_r:.3f}"
-        return p_star, ""
+        p_use = np.array(p_star, dtype=float)
+        z = float(sol.p[Z_G]) if sol.p is not None else float(p_use[Z_G])
+        if abs(z - p_use[Z_G]) > 1e-12:
+            self.adapted_ticks += 1
+            self._z_last[run] = z
+            p_use[Z_G] = z
+        else:
+            self._z_last.pop(run, None)
+        return p_use, ""
 
     def __call__(self, inp: TargetInput) -> np.ndarray:
         p_star = np.array(self.target(inp), dtype=float)
