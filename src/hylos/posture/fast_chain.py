@@ -78,6 +78,48 @@ def _compiled_tree_chain(vehicle: Vehicle) -> Callable | None:
     return chain
 
 
+def compiled_chain_spec(vehicle: Vehicle) -> tuple | None:
+    """(chain_batch, chain, mass) for the compiled chain of ``vehicle``: the batch function
+    ``chain_batch(q, chain, center, sigma, axis, anchor, com)`` of
+    :mod:`hylos.sim.kinematic_jit`, its ``chain`` tuple (kind 0: Hylos' closed form, Eq. B-1,
+    B-5; kind 1: the kinematic tree of :mod:`hylos.model.kinematic_tree`) and the total mass
+    [kg]; None without numba (``HYLOS_JIT=0``) or for another vehicle. Built once per vehicle."""
+    cached = vehicle.__dict__.get("_compiled_chain_spec")
+    if cached is None:
+        cached = (_chain_spec(vehicle),)
+        vehicle.__dict__["_compiled_chain_spec"] = cached
+    return cached[0]
+
+
+def _chain_spec(vehicle: Vehicle) -> tuple | None:
+    from hylos.model.hylos_closed_form import HylosClosedForm
+
+    n = vehicle.n_legs
+    if type(vehicle) is HylosClosedForm:
+        from hylos.sim.kinematic_step import _HylosStepChain
+
+        ch = _HylosStepChain(vehicle)
+        no_int, no_float = np.zeros((0, 3), dtype=np.int64), np.zeros((0, 7))
+        chain = (0, np.ascontiguousarray(ch.M), np.ascontiguousarray(ch.hinge, dtype=float))
+        chain += (float(ch.leg_mass), float(ch.total), no_int, np.zeros((0, 17)), no_int)
+        chain += (no_float, np.zeros((0, 2), dtype=np.int64))
+        mass = float(ch.total)
+    else:
+        from hylos.model.kinematic_tree import kinematic_tree
+
+        tree = kinematic_tree(vehicle)
+        if tree is None:
+            return None
+        chain = (1, np.zeros((n, 5, 15)), np.zeros((n, 3)), 0.0, 0.0, *tree)
+        mass = float(tree[1][0, 16])
+    from hylos.sim.kinematic_jit import compiled_kernels
+
+    kernels = compiled_kernels()
+    if kernels is None:
+        return None
+    return kernels["chain_batch"], chain, mass
+
+
 def posture_chain(vehicle: Vehicle) -> Callable:
     """q -> chain for the posture solvers (module docstring); built once per vehicle."""
     cached = vehicle.__dict__.get("_posture_chain")

@@ -1,0 +1,507 @@
+"""Contacts, statics and criteria of a batch of postures, compiled with numba (same equations).
+
+The readable reference is :func:`hylos.analysis.evaluate` (and its on-line subset
+:func:`hylos.posture.optimal_problem.criteria_terms`); this module computes, for one posture
+per run, in loops that numba compiles (``njit(cache=True)``, :mod:`hylos._compile_cache`):
+
+1. the disk contacts ``P_i = C_i - r_w u_i`` (paper slip 7; or the paper's Appendix B-1 point
+   straight below the centre) on any terrain of :func:`hylos.terrain.jit.terrain_spec`
+   (planes, profiles, heightfields), with the reference's normal passes, the gaps and the
+   contact frames (t, l, n) (:func:`contacts_run`);
+2. the minimum-norm contact forces of Eq. (13), ``f = L (L^t L)^-1 w_t`` with L of Eq. (4)-(7)
+   and w_t the weight at the centre of mass (Eq. 8), L^t L in closed form and solved by its
+   3 x 3 Schur complement (no LAPACK call), and the residual |L^t f - w_t|
+   (:func:`min_norm_forces_run`);
+3. the traction ratios rho_i of Eq. (11), the tip-over angles theta_i of Eq. (10) (force-angle
+   or axis-centre, :mod:`hylos.criteria.stability`), m_s and Phi of Eq. (12)
+   (:func:`criteria_run`).
+
+The legs' chain comes from the compiled chain of :mod:`hylos.sim.kinematic_jit`
+(``chain_batch``: Hylos' closed form, or any vehicle whose legs are a kinematic tree,
+:func:`hylos.posture.fast_chain.compiled_chain_spec`). Joint torques (Eq. 9), L and J are not
+computed here (the NumPy :func:`~hylos.analysis.evaluate` gives them); neither are an external
+wrench, passive joints (the constrained statics) or the non-angle margins.
+:func:`compiled_criteria` is the front-end; it returns None
+when the compiled path does not apply (no numba, ``HYLOS_JIT=0``, another vehicle or terrain),
+and raises the reference's :class:`~hylos.errors.SingularConfigurationError` where it would.
+Tested equal to the reference to 1e-9 (tests/test_evaluation_jit.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hylos.errors import SingularConfigurationError
+from hylos.terrain.jit import PLANE, terrain_height, terrain_normal
+
+#: the terrain queries, rebound to their compiled versions by _compile.
+_height = terrain_height
+_normal = terrain_normal
+
+#: run status: the results are complete.
+OK = 0
+#: run status: a wheel axis along its terrain normal (no contact point or frame).
+WHEEL_FLAT = 1
+#: run status: L^t L is singular (the contacts cannot balance the wrench).
+STATICS_SINGULAR = 2
+
+#: tip-over angle methods of :func:`criteria_run` (hylos.criteria.stability.ANGLE_METHODS).
+FORCE_ANGLE, AXIS_CENTRE = 0, 1
+_METHOD_CODES = {"force-angle": FORCE_ANGLE, "axis-centre": AXIS_CENTRE}
+
+
+def contacts_run(
+    b, pos, R, center, sigma, rw, paper, passes, kind, tp, tk, tb, tdm, nn, point, frame, r, gap,
+):  # fmt: skip
+    """Contacts of posture b (:func:`hylos.kinetostatics.contact.contact_geometry`):
+    ``point[b]`` (world), ``frame`` (n, 3, 3) rows (t, l, n) in world, ``r`` (n, 3) (platform,
+    G -> P_i) and ``gap[b]`` [m] out; ``passes`` normal queries per wheel (1 on a plane, the
+    reference's ``iterations`` elsewhere). nn (3,) is scratch.
+
+    The disk point ``C - r_w u/|u|``, ``u = n - (n . sigma) sigma`` and the frame
+    ``t = sigma x n / |sigma x n|``, ``l = n x t`` are the arithmetic of
+    :func:`~hylos.kinetostatics.contact.disk_point_into` and
+    :func:`~hylos.control.jit_tree.contact_frame_into`, written here on scalars, and on a plane
+    the normal and height are read from its spec (the PLANE branch of
+    :mod:`hylos.terrain.jit`): calling those helpers on arrays cost half the evaluation
+    (measured, benchmarks/bench_throughput.py). Returns :data:`OK` or :data:`WHEEL_FLAT`."""
+    for i in range(center.shape[1]):
+        x0, x1, x2 = center[b, i, 0], center[b, i, 1], center[b, i, 2]
+        c0 = pos[b, 0] + (R[b, 0, 0] * x0 + R[b, 0, 1] * x1 + R[b, 0, 2] * x2)
+        c1 = pos[b, 1] + (R[b, 1, 0] * x0 + R[b, 1, 1] * x1 + R[b, 1, 2] * x2)
+        c2 = pos[b, 2] + (R[b, 2, 0] * x0 + R[b, 2, 1] * x1 + R[b, 2, 2] * x2)
+        x0, x1, x2 = sigma[b, i, 0], sigma[b, i, 1], sigma[b, i, 2]
+        s0 = R[b, 0, 0] * x0 + R[b, 0, 1] * x1 + R[b, 0, 2] * x2
+        s1 = R[b, 1, 0] * x0 + R[b, 1, 1] * x1 + R[b, 1, 2] * x2
+        s2 = R[b, 2, 0] * x0 + R[b, 2, 1] * x1 + R[b, 2, 2] * x2
+        if kind == PLANE:
+            n0, n1, n2 = tp[3], tp[4], tp[5]
+        else:
+            _normal(kind, tp, tk, tb, tdm, c0, c1, nn)
+            n0, n1, n2 = nn[0], nn[1], nn[2]
+        p0, p1, p2 = c0, c1, c2
+        for k in range(passes):
+            if k > 0:
+                _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
+                n0, n1, n2 = nn[0], nn[1], nn[2]
+            if paper:  # Appendix B-1: straight below the centre, platform z
+                p0 = c0 - rw[i] * R[b, 0, 2]
+                p1 = c1 - rw[i] * R[b, 1, 2]
+                p2 = c2 - rw[i] * R[b, 2, 2]
+            else:
+                d = n0 * s0 + n1 * s1 + n2 * s2
+                u0, u1, u2 = n0 - d * s0, n1 - d * s1, n2 - d * s2
+                un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+                if un < 1e-9:
+                    return WHEEL_FLAT
+                p0 = c0 - rw[i] * (u0 / un)
+                p1 = c1 - rw[i] * (u1 / un)
+                p2 = c2 - rw[i] * (u2 / un)
+        if kind == PLANE:
+            h = tp[0] + (p0 * tp[1] + p1 * tp[2])
+        else:
+            h = _height(kind, tp, tk, tb, tdm, p0, p1)
+        gap[b, i] = n2 * (p2 - h)
+        t0, t1, t2 = s1 * n2 - s2 * n1, s2 * n0 - s0 * n2, s0 * n1 - s1 * n0
+        tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        if tn < 1e-9:
+            return WHEEL_FLAT
+        t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+        frame[i, 0, 0], frame[i, 0, 1], frame[i, 0, 2] = t0, t1, t2
+        frame[i, 1, 0] = n1 * t2 - n2 * t1
+        frame[i, 1, 1] = n2 * t0 - n0 * t2
+        frame[i, 1, 2] = n0 * t1 - n1 * t0
+        frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2] = n0, n1, n2
+        point[b, i, 0], point[b, i, 1], point[b, i, 2] = p0, p1, p2
+        d0, d1, d2 = p0 - pos[b, 0], p1 - pos[b, 1], p2 - pos[b, 2]
+        for c in range(3):
+            r[i, c] = d0 * R[b, 0, c] + d1 * R[b, 1, c] + d2 * R[b, 2, c]
+    return OK
+
+
+def min_norm_forces_run(b, frame, r, R, w, f) -> float:
+    """Eq. (13) for one posture: f (n, 3) = L (L^t L)^-1 w_t in the contact frames [N].
+
+    ``frame`` (n, 3, 3): each contact's rows (t, l, n) in world; r (n, 3): G -> P_i and w
+    (6,): w_t (force, moment about G), platform coordinates; R: R_world_platform. With the
+    frames orthonormal, L_i = (-F_i, F_i [r_i]x) (Eq. 4, F_i the frame in platform
+    coordinates) gives ``L_i^t L_i = [[I, -[r_i]x], [[r_i]x, |r_i|^2 I - r_i r_i^t]]``, so
+    L^t L = [[n I, -[c]x], [[c]x, M]] with c = sum r_i and M = sum (|r_i|^2 I - r_i r_i^t);
+    its Schur complement ``S = M + [c]x [c]x / n`` (a 3 x 3 positive definite matrix unless
+    the contacts are collinear) gives x = (x_v, x_w) and ``f_i = F_i (r_i x x_w - x_v)``.
+    Posture b of the batch arrays R (B, 3, 3) and f (B, n, 3). Returns |L^t f - w_t| (L^t f
+    summed from the forces found), NaN where S is singular (f then NaN)."""
+    n = r.shape[0]
+    c0 = c1 = c2 = 0.0
+    m00 = m11 = m22 = m01 = m02 = m12 = 0.0
+    for i in range(n):
+        rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+        c0 += rx
+        c1 += ry
+        c2 += rz
+        m00 += ry * ry + rz * rz
+        m11 += rx * rx + rz * rz
+        m22 += rx * rx + ry * ry
+        m01 -= rx * ry
+        m02 -= rx * rz
+        m12 -= ry * rz
+    cc = c0 * c0 + c1 * c1 + c2 * c2
+    s00 = m00 + (c0 * c0 - cc) / n
+    s11 = m11 + (c1 * c1 - cc) / n
+    s22 = m22 + (c2 * c2 - cc) / n
+    s01 = m01 + c0 * c1 / n
+    s02 = m02 + c0 * c2 / n
+    s12 = m12 + c1 * c2 / n
+    wf0, wf1, wf2 = w[0], w[1], w[2]
+    b0 = w[3] - (c1 * wf2 - c2 * wf1) / n
+    b1 = w[4] - (c2 * wf0 - c0 * wf2) / n
+    b2 = w[5] - (c0 * wf1 - c1 * wf0) / n
+    # Cholesky of S (3 x 3), a relative pivot floor: collinear contacts are singular
+    floor = 1e-14 * (s00 + s11 + s22)
+    l00 = s00
+    if not (l00 > floor and math.isfinite(l00)):
+        return _no_forces(b, f)
+    l00 = math.sqrt(l00)
+    l10, l20 = s01 / l00, s02 / l00
+    l11 = s11 - l10 * l10
+    if not l11 > floor:
+        return _no_forces(b, f)
+    l11 = math.sqrt(l11)
+    l21 = (s12 - l20 * l10) / l11
+    l22 = s22 - l20 * l20 - l21 * l21
+    if not l22 > floor:
+        return _no_forces(b, f)
+    l22 = math.sqrt(l22)
+    y0 = b0 / l00
+    y1 = (b1 - l10 * y0) / l11
+    y2 = (b2 - l20 * y0 - l21 * y1) / l22
+    x2 = y2 / l22
+    x1 = (y1 - l21 * x2) / l11
+    x0 = (y0 - l10 * x1 - l20 * x2) / l00
+    v0 = (wf0 + (c1 * x2 - c2 * x1)) / n  # x_v = (w_F + c x x_w) / n
+    v1 = (wf1 + (c2 * x0 - c0 * x2)) / n
+    v2 = (wf2 + (c0 * x1 - c1 * x0)) / n
+    F0 = F1 = F2 = M0 = M1 = M2 = 0.0
+    for i in range(n):
+        rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
+        g0 = ry * x2 - rz * x1 - v0  # r_i x x_w - x_v, platform coordinates
+        g1 = rz * x0 - rx * x2 - v1
+        g2 = rx * x1 - ry * x0 - v2
+        gw0 = R[b, 0, 0] * g0 + R[b, 0, 1] * g1 + R[b, 0, 2] * g2
+        gw1 = R[b, 1, 0] * g0 + R[b, 1, 1] * g1 + R[b, 1, 2] * g2
+        gw2 = R[b, 2, 0] * g0 + R[b, 2, 1] * g1 + R[b, 2, 2] * g2
+        for a in range(3):
+            f[b, i, a] = frame[i, a, 0] * gw0 + frame[i, a, 1] * gw1 + frame[i, a, 2] * gw2
+        # L_i^t f_i = (-h_i, -(r_i x h_i)), h_i = F_i^t f_i (platform)
+        e0 = frame[i, 0, 0] * f[b, i, 0] + frame[i, 1, 0] * f[b, i, 1] + frame[i, 2, 0] * f[b, i, 2]
+        e1 = frame[i, 0, 1] * f[b, i, 0] + frame[i, 1, 1] * f[b, i, 1] + frame[i, 2, 1] * f[b, i, 2]
+        e2 = frame[i, 0, 2] * f[b, i, 0] + frame[i, 1, 2] * f[b, i, 1] + frame[i, 2, 2] * f[b, i, 2]
+        h0 = R[b, 0, 0] * e0 + R[b, 1, 0] * e1 + R[b, 2, 0] * e2
+        h1 = R[b, 0, 1] * e0 + R[b, 1, 1] * e1 + R[b, 2, 1] * e2
+        h2 = R[b, 0, 2] * e0 + R[b, 1, 2] * e1 + R[b, 2, 2] * e2
+        F0 -= h0
+        F1 -= h1
+        F2 -= h2
+        M0 -= ry * h2 - rz * h1
+        M1 -= rz * h0 - rx * h2
+        M2 -= rx * h1 - ry * h0
+    res = (F0 - wf0) ** 2 + (F1 - wf1) ** 2 + (F2 - wf2) ** 2
+    res += (M0 - w[3]) ** 2 + (M1 - w[4]) ** 2 + (M2 - w[5]) ** 2
+    return math.sqrt(res)
+
+
+def _no_forces(b, f) -> float:
+    """NaN forces of posture b and a NaN residual (a singular L^t L)."""
+    for i in range(f.shape[1]):
+        f[b, i, 0] = f[b, i, 1] = f[b, i, 2] = math.nan
+    return math.nan
+
+
+def criteria_run(b, point, com_w, fw_, f, cycle, method, k_s, k_rho, rho, theta) -> float:
+    """Posture b of the batch arrays: rho_i (Eq. 11, +inf where f_n <= 0), theta_i of each
+    tip-over axis cycle[e] -> cycle[e + 1] (Eq. 10: ``method`` :data:`FORCE_ANGLE` or
+    :data:`AXIS_CENTRE`, net force ``fw_`` (3,) at ``com_w``, world) into ``rho``,
+    ``theta``; returns Phi of Eq. (12)
+    (+inf where some theta_i <= 0 or rho_i is infinite)."""
+    admissible = True
+    sum_rho = 0.0
+    for i in range(f.shape[1]):
+        fn = f[b, i, 2]
+        if fn > 0:
+            rho[b, i] = math.hypot(f[b, i, 0], f[b, i, 1]) / fn
+        else:
+            rho[b, i] = math.inf
+        if not math.isfinite(rho[b, i]):
+            admissible = False
+        sum_rho += rho[b, i] * rho[b, i]
+    g0, g1, g2 = fw_[0], fw_[1], fw_[2]
+    m = cycle.shape[0]
+    sum_theta = 0.0
+    for e in range(m):
+        i0, i1 = cycle[e], cycle[(e + 1) % m]
+        a0 = point[b, i1, 0] - point[b, i0, 0]
+        a1 = point[b, i1, 1] - point[b, i0, 1]
+        a2 = point[b, i1, 2] - point[b, i0, 2]
+        an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 / an, a1 / an, a2 / an
+        if method == AXIS_CENTRE:
+            u0 = 0.5 * (point[b, i0, 0] + point[b, i1, 0]) - com_w[b, 0]
+            u1 = 0.5 * (point[b, i0, 1] + point[b, i1, 1]) - com_w[b, 1]
+            u2 = 0.5 * (point[b, i0, 2] + point[b, i1, 2]) - com_w[b, 2]
+            v0, v1, v2 = g0, g1, g2
+            c0, c1, c2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0  # h x f
+            sign = 1.0 if c0 * a0 + c1 * a1 + c2 * a2 > 0 else -1.0
+        else:
+            e0, e1, e2 = (
+                point[b, i1, 0] - com_w[b, 0],
+                point[b, i1, 1] - com_w[b, 1],
+                point[b, i1, 2] - com_w[b, 2],
+            )
+            k = e0 * a0 + e1 * a1 + e2 * a2
+            l0, l1, l2 = e0 - k * a0, e1 - k * a1, e2 - k * a2  # l_i
+            k = g0 * a0 + g1 * a1 + g2 * a2
+            u0, u1, u2 = g0 - k * a0, g1 - k * a1, g2 - k * a2  # f_i*
+            v0, v1, v2 = l0, l1, l2
+            c0, c1, c2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0  # f* x l
+            sign = 1.0 if -(c0 * a0 + c1 * a1 + c2 * a2) > 0 else -1.0  # (l x f*) . a
+        ang = math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), u0 * v0 + u1 * v1 + u2 * v2)
+        theta[b, e] = sign * ang
+        if not theta[b, e] > 0:
+            admissible = False
+        else:
+            sum_theta += 1.0 / theta[b, e] ** 2
+    if not admissible:
+        return math.inf
+    return k_s * sum_theta + k_rho * sum_rho
+
+
+def evaluate_batch(
+    center, sigma, com, mass, pos, R, rw, paper, passes, kind, tp, tk, tb, tdm,
+    cycle, method, lump, gravity, k_s, k_rho,
+    forces, rho, theta, margin, phi, gap, point, com_w, residual, status,
+):  # fmt: skip
+    """Contacts, Eq. (13) forces and criteria of B postures (module docstring): the chain's
+    center, sigma (B, n, 3), com (B, 3) [platform frame], mass [kg]; pose pos (B, 3), R (B, 3,
+    3). Out: forces (B, n, 3), rho, gap (B, n), theta (B, n_axes), margin, phi, residual,
+    status (B,), point (B, n, 3), com_w (B, 3) (world)."""
+    n = center.shape[1]
+    nn = np.empty(3)
+    frame = np.empty((n, 3, 3))
+    r = np.empty((n, 3))
+    w = np.empty(6)
+    cp = np.empty(3)
+    fnet = np.empty(3)
+    for b in range(center.shape[0]):
+        st = contacts_run(
+            b, pos, R, center, sigma, rw, paper, passes, kind, tp, tk, tb, tdm, nn, point, frame,
+            r, gap,
+        )  # fmt: skip
+        if st != OK:
+            status[b] = st
+            continue
+        for a in range(3):
+            cp[a] = 0.0 if lump else com[b, a]
+        # w_t of Eq. (8): the weight at the COM, platform coordinates (applied_wrench)
+        fx = mass * (R[b, 2, 0] * -gravity)
+        fy = mass * (R[b, 2, 1] * -gravity)
+        fz = mass * (R[b, 2, 2] * -gravity)
+        w[0], w[1], w[2] = fx, fy, fz
+        w[3] = cp[1] * fz - cp[2] * fy
+        w[4] = cp[2] * fx - cp[0] * fz
+        w[5] = cp[0] * fy - cp[1] * fx
+        residual[b] = min_norm_forces_run(b, frame, r, R, w, forces)
+        scale = math.sqrt(fx * fx + fy * fy + fz * fz + w[3] ** 2 + w[4] ** 2 + w[5] ** 2)
+        if not (residual[b] <= 1e-6 * (scale + 1e-300)):
+            status[b] = STATICS_SINGULAR
+            continue
+        for a in range(3):
+            com_w[b, a] = pos[b, a] + (R[b, a, 0] * cp[0] + R[b, a, 1] * cp[1] + R[b, a, 2] * cp[2])
+            fnet[a] = R[b, a, 0] * fx + R[b, a, 1] * fy + R[b, a, 2] * fz
+        phi[b] = criteria_run(b, point, com_w, fnet, forces, cycle, method, k_s, k_rho, rho, theta)
+        lo = math.inf
+        for e in range(theta.shape[1]):
+            lo = min(lo, theta[b, e])
+        margin[b] = lo
+        status[b] = OK
+
+
+def _compile():
+    """{name: compiled function} of this module's entry points, or None (no numba, or
+    HYLOS_JIT=0)."""
+    from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+
+    numba = numba_or_none()
+    if numba is None:
+        return None
+    from hylos.terrain.jit import compiled_queries
+
+    queries = compiled_queries()
+    g = globals()
+    g["_height"], g["_normal"] = queries["terrain_height"], queries["terrain_normal"]
+    opts = dict(NJIT_OPTIONS, cache=NJIT_OPTIONS["cache"] and _cache_is_fresh())
+    for name in ("contacts_run", "_no_forces", "min_norm_forces_run", "criteria_run"):
+        g[name] = numba.njit(**opts)(g[name])
+    for name in ("evaluate_batch",):
+        g[name] = numba.njit(**opts)(g[name])
+    return {"evaluate_batch": g["evaluate_batch"]}
+
+
+def _cache_is_fresh() -> bool:
+    """Delete this module's numba cache files if a file its kernels embed changed since they
+    were written (numba's cache only checks this file: hylos/terrain/jit.py; a stamp file
+    holds its hash). True if caching is safe."""
+    import hashlib
+    from pathlib import Path
+
+    import hylos.terrain.jit as terrain_module
+    from hylos._compile_cache import cache_folder_of
+
+    digest = hashlib.sha256()
+    for module in (terrain_module,):
+        digest.update(Path(module.__file__).read_bytes())
+    cache_dir = cache_folder_of(__file__)
+    if cache_dir is None:
+        return False
+    stamp = cache_dir / "evaluation_jit.jit-sha256"
+    try:
+        if stamp.is_file() and stamp.read_text() == digest.hexdigest():
+            return True
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        for f in cache_dir.glob("evaluation_jit.*-*.nb*"):
+            f.unlink()
+        stamp.write_text(digest.hexdigest())
+        return True
+    except OSError:  # a read-only cache: compile in each process instead
+        return False
+
+
+_COMPILED: list = []
+
+
+def compiled_evaluation_kernels() -> dict | None:
+    """The compiled entry points (compiled or loaded from the cache on first use), or None."""
+    if not _COMPILED:
+        _COMPILED.append(_compile())
+    return _COMPILED[0]
+
+
+@dataclass(frozen=True)
+class CompiledCriteria:
+    """Batched results of :func:`compiled_criteria` (leading batch axes ``...``): forces
+    (..., n, 3) [N] in the contact frames (Eq. 13), rho (..., n) (Eq. 11), theta (..., n_axes)
+    [rad] (Eq. 10), margin m_s (...) [rad], phi (...) (Eq. 12), gap (..., n) [m], point_world
+    (..., n, 3) and com_world (..., 3) [m], residual (...) |L^t f - w_t|."""
+
+    forces: np.ndarray
+    rho: np.ndarray
+    theta: np.ndarray
+    margin: np.ndarray
+    phi: np.ndarray
+    gap: np.ndarray
+    point_world: np.ndarray
+    com_world: np.ndarray
+    residual: np.ndarray
+
+
+#: postures per compiled call (the chain and the criteria of one chunk stay in the CPU cache)
+CHUNK = 4096
+
+
+def compiled_criteria(
+    vehicle,
+    q: np.ndarray,
+    position: np.ndarray,
+    R_world_platform: np.ndarray,
+    terrain,
+    contact_model: str = "exact",
+    stability_method: str = "force-angle",
+    lump_mass: bool = False,
+    k_s: float = 1.0,
+    k_rho: float = 1.0,
+    gravity: float = 9.81,
+    iterations: int = 3,
+) -> CompiledCriteria | None:
+    """Contacts, Eq. (13) forces and the criteria of a batch (module docstring), or None when
+    the compiled path does not apply. q (..., n, k), position (..., 3), R (..., 3, 3) as in
+    :func:`hylos.analysis.evaluate` (already checked by the caller: finite, rotations).
+
+    Raises :class:`~hylos.errors.SingularConfigurationError` where the reference does (a wheel
+    axis along its normal; contacts that cannot balance the wrench)."""
+    from hylos.posture.fast_chain import compiled_chain_spec
+    from hylos.terrain.jit import raise_if_off, terrain_spec
+
+    method = _METHOD_CODES.get(stability_method)
+    if method is None or contact_model not in ("exact", "paper") or vehicle.passive_groups:
+        return None  # passive joints: the constrained statics of the reference
+    spec = compiled_chain_spec(vehicle)
+    tspec = terrain_spec(terrain)
+    if spec is None or tspec is None:
+        return None
+    kernels = compiled_evaluation_kernels()
+    if kernels is None:
+        return None
+    chain_batch, chain, mass = spec
+    q = np.asarray(q, dtype=float)
+    n, k = q.shape[-2:]
+    batch = q.shape[:-2]
+    B = int(np.prod(batch, dtype=int))
+    flat_q = np.ascontiguousarray(q.reshape(B, n, k))
+    pos = np.ascontiguousarray(np.broadcast_to(position, batch + (3,)).reshape(B, 3), float)
+    R = np.ascontiguousarray(
+        np.broadcast_to(R_world_platform, batch + (3, 3)).reshape(B, 3, 3), float
+    )
+    cycle = np.asarray(vehicle.support_cycle, dtype=np.int64)
+    m = cycle.size
+    rw = np.ascontiguousarray(np.broadcast_to(vehicle.wheel_radius, (n,)), dtype=float)
+    forces, point = np.empty((B, n, 3)), np.empty((B, n, 3))
+    rho, gap = np.empty((B, n)), np.empty((B, n))
+    theta = np.empty((B, m))
+    margin, phi, residual = np.empty(B), np.empty(B), np.empty(B)
+    com_w = np.empty((B, 3))
+    status = np.zeros(B, dtype=np.int64)
+    c = min(CHUNK, max(B, 1))
+    center, sigma = np.empty((c, n, 3)), np.empty((c, n, 3))
+    axis, anchor, com = np.empty((c, n, k, 3)), np.empty((c, n, k, 3)), np.empty((c, 3))
+    passes = 1 if terrain.planar else max(int(iterations), 1)
+    kind, tp, tk, tb, tdm = tspec
+    evaluate = kernels["evaluate_batch"]
+    for s in range(0, B, CHUNK):
+        e = min(s + CHUNK, B)
+        w = e - s
+        chain_batch(flat_q[s:e], chain, center[:w], sigma[:w], axis[:w], anchor[:w], com[:w])
+        evaluate(
+            center[:w], sigma[:w], com[:w], mass, pos[s:e], R[s:e], rw,
+            contact_model == "paper", passes, kind, tp, tk, tb, tdm, cycle, method,
+            bool(lump_mass), float(gravity), float(k_s), float(k_rho),
+            forces[s:e], rho[s:e], theta[s:e], margin[s:e], phi[s:e], gap[s:e], point[s:e],
+            com_w[s:e], residual[s:e], status[s:e],
+        )  # fmt: skip
+    raise_if_off(terrain, tspec)
+    if np.any(status == WHEEL_FLAT):
+        raise SingularConfigurationError(
+            "a wheel axis is parallel to the terrain normal (wheel lying flat): the contact frame "
+            "t = sigma x n is undefined; keep each wheel plane within 90 deg of the normal"
+        )
+    if np.any(status == STATICS_SINGULAR):
+        raise SingularConfigurationError(
+            "L^t L is singular: the contacts cannot balance an arbitrary wrench (fewer than three "
+            "non-collinear contacts?)"
+        )
+
+    def shaped(a: np.ndarray, tail: tuple = ()) -> np.ndarray:
+        return a.reshape(batch + tail)
+
+    return CompiledCriteria(
+        forces=shaped(forces, (n, 3)),
+        rho=shaped(rho, (n,)),
+        theta=shaped(theta, (m,)),
+        margin=shaped(margin),
+        phi=shaped(phi),
+        gap=shaped(gap, (n,)),
+        point_world=shaped(point, (n, 3)),
+        com_world=shaped(com_w, (3,)),
+        residual=shaped(residual),
+    )

@@ -1,0 +1,133 @@
+"""The compiled batch evaluation (hylos.kinetostatics.evaluation_jit) equals the reference
+hylos.analysis.evaluate: contacts, Eq. 13 forces, rho, theta, m_s and Phi, to 1e-9."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hylos.analysis import evaluate
+from hylos.errors import SingularConfigurationError
+from hylos.geometry.rotations import platform_to_world
+from hylos.kinetostatics.evaluation_jit import compiled_criteria
+from hylos.model.registry import get_vehicle
+from hylos.posture import place_on_terrain
+from hylos.terrain import PlaneTerrain
+from hylos.terrain.heightfield import HeightfieldTerrain
+
+pytestmark = pytest.mark.skipif(
+    os.environ.get("HYLOS_JIT", "1").strip() == "0", reason="compiled path switched off"
+)
+
+ZOO = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
+ANY = {"allow_off_ground": True, "allow_outside_limits": True}
+
+
+def _bumpy() -> HeightfieldTerrain:
+    x = np.linspace(-3.0, 3.0, 61)
+    y = np.linspace(-2.0, 2.0, 41)
+    X, Y = np.meshgrid(x, y)
+    heights = 0.05 * np.sin(2.1 * X) * np.cos(1.7 * Y) + 0.12 * X
+    return HeightfieldTerrain(heights, (0.1, 0.1), (-3.0, -2.0))
+
+
+def _configurations(vehicle, terrain, n, spread, seed=0):
+    """n configurations near the nominal one, each posture joint moved at random (the wheels
+    then float or sink a little: evaluate is asked to allow it), at the nominal pose."""
+    rng = np.random.default_rng(seed)
+    pose = place_on_terrain(vehicle, vehicle.q_nominal, terrain)
+    q = np.broadcast_to(vehicle.q_nominal, (n,) + vehicle.q_nominal.shape).copy()
+    free = vehicle.role_mask("posture")
+    q[:, free] += rng.uniform(-spread, spread, size=(n, int(free.sum())))
+    steer = vehicle.role_mask("steering")
+    q[:, steer] += rng.uniform(-0.3, 0.3, size=(n, int(steer.sum())))
+    tilt = rng.uniform(-0.05, 0.05, size=(n, 3))
+    R = pose.rotation @ platform_to_world(tilt[:, 0], tilt[:, 1], tilt[:, 2])
+    pos = pose.position + rng.uniform(-0.01, 0.01, size=(n, 3))
+    return q, pos, R
+
+
+def _assert_equal(fast, ref):
+    assert fast is not None
+    for name in ("forces", "rho", "theta", "margin", "phi"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert np.array_equal(np.isfinite(a), np.isfinite(b)), name
+        fin = np.isfinite(b)
+        scale = 1.0 + np.abs(b[fin])
+        assert np.all(np.abs(a[fin] - b[fin]) <= 1e-9 * scale), name
+    assert np.allclose(fast.gap, ref.contact.gap, rtol=0, atol=1e-12)
+    assert np.allclose(fast.point_world, ref.contact.point_world, rtol=0, atol=1e-12)
+    assert np.allclose(fast.com_world, ref.com_world, rtol=0, atol=1e-12)
+
+
+VEHICLES = ("hylos", "quadruped", "quad_steer.xml", "rover6.urdf", "slider4.xml", "skid4.urdf")
+
+
+def _vehicle(name):
+    return get_vehicle(ZOO / name if "." in name else name)
+
+
+@pytest.mark.parametrize("name", VEHICLES)
+@pytest.mark.parametrize("contact_model", ["exact", "paper"])
+def test_equal_to_evaluate_on_a_slope(name, contact_model):
+    v = _vehicle(name)
+    terrain = PlaneTerrain(math.radians(17.0), math.radians(35.0))
+    q, pos, R = _configurations(v, terrain, 40, 0.15)
+    fast = compiled_criteria(v, q, pos, R, terrain, contact_model)
+    ref = evaluate(v, q, pos, R, terrain, contact_model=contact_model, **ANY)
+    _assert_equal(fast, ref)
+    assert np.any(np.isfinite(ref.phi)) and np.any(ref.margin > 0)  # not all degenerate
+
+
+@pytest.mark.parametrize("name", ("hylos", "quad_steer.xml"))
+def test_equal_on_a_heightfield_axis_centre_and_lumped_mass(name):
+    v = _vehicle(name)
+    terrain = _bumpy()
+    q, pos, R = _configurations(v, terrain, 30, 0.1, seed=3)
+    for method, lump in (("force-angle", False), ("axis-centre", True)):
+        fast = compiled_criteria(
+            v, q, pos, R, terrain, stability_method=method, lump_mass=lump, k_s=0.7, k_rho=2.0
+        )
+        ref = evaluate(
+            v, q, pos, R, terrain, stability_method=method, lump_mass=lump, k_s=0.7, k_rho=2.0,
+            **ANY,
+        )  # fmt: skip
+        _assert_equal(fast, ref)
+
+
+def test_batch_shapes_follow_q():
+    v = get_vehicle("hylos")
+    terrain = PlaneTerrain(0.2)
+    q, pos, R = _configurations(v, terrain, 12, 0.1)
+    fast = compiled_criteria(
+        v, q.reshape(3, 4, 4, 4), pos.reshape(3, 4, 3), R.reshape(3, 4, 3, 3), terrain
+    )
+    assert fast.forces.shape == (3, 4, 4, 3) and fast.phi.shape == (3, 4)
+    flat = compiled_criteria(v, q, pos, R, terrain)
+    assert np.array_equal(fast.phi.reshape(-1), flat.phi)
+
+
+def test_not_applicable_returns_none():
+    v = get_vehicle(ZOO / "rocker6.xml")  # passive joints: the constrained statics
+    terrain = PlaneTerrain(0.1)
+    assert compiled_criteria(v, v.q_nominal, np.zeros(3), np.eye(3), terrain) is None
+    h = get_vehicle("hylos")
+    assert (
+        compiled_criteria(h, h.q_nominal, np.zeros(3), np.eye(3), terrain, "exact", "static")
+        is None
+    )
+
+
+def test_a_flat_wheel_raises_like_the_reference():
+    v = get_vehicle("hylos")
+    terrain = PlaneTerrain(0.0)
+    # platform rolled by 90 deg: every wheel axis along the normal
+    R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+    with pytest.raises(SingularConfigurationError):
+        evaluate(v, v.q_nominal, np.array([0.0, 0.0, 0.5]), R, terrain, **ANY)
+    with pytest.raises(SingularConfigurationError):
+        compiled_criteria(v, v.q_nominal, np.array([0.0, 0.0, 0.5]), R, terrain)
