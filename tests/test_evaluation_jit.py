@@ -131,3 +131,41 @@ def test_a_flat_wheel_raises_like_the_reference():
         evaluate(v, v.q_nominal, np.array([0.0, 0.0, 0.5]), R, terrain, **ANY)
     with pytest.raises(SingularConfigurationError):
         compiled_criteria(v, v.q_nominal, np.array([0.0, 0.0, 0.5]), R, terrain)
+
+
+def test_collinear_contacts_give_no_forces():
+    """Four wheels in one line cannot balance the weight (L^t L singular: the reference
+    solve_contact_forces raises): the kernel flags them, with NaN forces and Phi = inf."""
+    from hylos.kinetostatics.contact import contact_geometry
+    from hylos.kinetostatics.evaluation_jit import STATICS_SINGULAR, compiled_evaluation_kernels
+    from hylos.kinetostatics.statics import applied_wrench, solve_contact_forces
+    from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
+    from hylos.model.vehicle import ChainGeometry
+    from hylos.terrain.jit import terrain_spec
+
+    center = np.array([[[x, 0.0, -0.3] for x in (-0.3, -0.1, 0.1, 0.3)]])
+    sigma = np.broadcast_to([0.0, 1.0, 0.0], center.shape).copy()
+    com = np.array([[0.0, 0.05, 0.0]])
+    terrain = PlaneTerrain(0.0)
+    rw = np.full(4, 0.1)
+    chain = ChainGeometry(
+        wheel_center=center, wheel_axis=sigma, wheel_rotation=np.empty(0),
+        joint_axis=np.empty(0), joint_anchor=np.empty(0), joint_is_slide=np.empty(0),
+        subtree_com=np.empty(0), subtree_mass=np.empty(0), com=com, mass=10.0,
+    )  # fmt: skip
+    pos, R = np.zeros((1, 3)), np.eye(3)[None]
+    contact = contact_geometry(pos, R, chain, rw, terrain)
+    with pytest.raises(SingularConfigurationError):
+        solve_contact_forces(
+            stack_locomotion(locomotion_matrices(contact)), applied_wrench(R, com, 10.0)
+        )
+    out = [np.empty((1, 4, 3)), np.empty((1, 4)), np.empty((1, 4)), np.empty(1), np.empty(1)]
+    out += [np.empty((1, 4)), np.empty((1, 4, 3)), np.empty((1, 3)), np.empty(1)]
+    status = np.zeros(1, dtype=np.int64)
+    kind, tp, tk, tb, tdm = terrain_spec(terrain)
+    compiled_evaluation_kernels()["evaluate_batch"](
+        center, sigma, com, 10.0, pos, R, rw, False, 1, kind, tp, tk, tb, tdm,
+        np.array([0, 1, 3, 2], dtype=np.int64), 0, False, 9.81, 1.0, 1.0, *out, status,
+    )  # fmt: skip
+    assert status[0] == STATICS_SINGULAR
+    assert np.all(np.isnan(out[0])) and np.all(np.isinf(out[1])) and np.isinf(out[4][0])

@@ -314,9 +314,10 @@ def evaluate_batch(
         w[5] = cp[0] * fy - cp[1] * fx
         residual[b] = min_norm_forces_run(b, frame, r, R, w, forces)
         scale = math.sqrt(fx * fx + fy * fy + fz * fz + w[3] ** 2 + w[4] ** 2 + w[5] ** 2)
+        status[b] = OK
         if not (residual[b] <= 1e-6 * (scale + 1e-300)):
-            status[b] = STATICS_SINGULAR
-            continue
+            status[b] = STATICS_SINGULAR  # no forces: rho = inf, Phi = inf (theta still)
+            _no_forces(b, forces)
         for a in range(3):
             com_w[b, a] = pos[b, a] + (R[b, a, 0] * cp[0] + R[b, a, 1] * cp[1] + R[b, a, 2] * cp[2])
             fnet[a] = R[b, a, 0] * fx + R[b, a, 1] * fy + R[b, a, 2] * fz
@@ -325,7 +326,6 @@ def evaluate_batch(
         for e in range(theta.shape[1]):
             lo = min(lo, theta[b, e])
         margin[b] = lo
-        status[b] = OK
 
 
 def _compile():
@@ -423,16 +423,22 @@ def compiled_criteria(
     k_rho: float = 1.0,
     gravity: float = 9.81,
     iterations: int = 3,
+    strict: bool = True,
 ) -> CompiledCriteria | None:
     """Contacts, Eq. (13) forces and the criteria of a batch (module docstring), or None when
     the compiled path does not apply. q (..., n, k), position (..., 3), R (..., 3, 3) as in
     :func:`hylos.analysis.evaluate` (already checked by the caller: finite, rotations).
 
     Raises :class:`~hylos.errors.SingularConfigurationError` where the reference does (a wheel
-    axis along its normal; contacts that cannot balance the wrench)."""
+    axis along its normal; contacts that cannot balance the wrench). With ``strict=False``
+    (the optimiser's :func:`~hylos.posture.optimal_problem.criteria_terms`, which never checks
+    the statics) contacts that cannot balance the wrench give NaN forces, rho = inf and
+    Phi = inf there instead."""
+    from hylos.criteria.objective import check_weights
     from hylos.posture.fast_chain import compiled_chain_spec
     from hylos.terrain.jit import raise_if_off, terrain_spec
 
+    check_weights(k_s, k_rho)
     method = _METHOD_CODES.get(stability_method)
     if method is None or contact_model not in ("exact", "paper") or vehicle.passive_groups:
         return None  # passive joints: the constrained statics of the reference
@@ -485,7 +491,7 @@ def compiled_criteria(
             "a wheel axis is parallel to the terrain normal (wheel lying flat): the contact frame "
             "t = sigma x n is undefined; keep each wheel plane within 90 deg of the normal"
         )
-    if np.any(status == STATICS_SINGULAR):
+    if strict and np.any(status == STATICS_SINGULAR):
         raise SingularConfigurationError(
             "L^t L is singular: the contacts cannot balance an arbitrary wrench (fewer than three "
             "non-collinear contacts?)"
