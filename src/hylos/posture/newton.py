@@ -27,6 +27,7 @@ from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
 from hylos.model.vehicle import POSTURE, STEERING, Vehicle
 from hylos.posture.fast_chain import nominal_chain, posture_chain
+from hylos.posture.newton_jit import compiled_newton_on_planes
 from hylos.posture.vector import PITCH, ROLL, X_FIRST, Z_G
 from hylos.terrain.base import Terrain
 
@@ -246,6 +247,9 @@ def _newton_on_planes(vehicle, p, R, terrain, xy, contact_model, q0, tolerance, 
     inverse is mirror-equivariant by construction: the slope map's folded headings are the
     same numbers as the computed ones. The plane's offset c = n_p . r of the contacts is the
     same in the platform frame, so the platform height follows: G_z = h(xy) - c / n_z.
+    A vehicle whose legs are a kinematic tree runs :func:`_newton_solve`'s algorithm compiled
+    (:mod:`hylos.posture.newton_jit`, each element on its own; the iteration count returned is
+    then the largest element's).
     """
     batch = p.shape[:-1]
     n_w = np.broadcast_to(terrain.normal(xy), batch + (3,))
@@ -269,10 +273,13 @@ def _newton_on_planes(vehicle, p, R, terrain, xy, contact_model, q0, tolerance, 
     eye = np.broadcast_to(np.eye(3), (flat, 3, 3))
     position = np.zeros((flat, 3))
     position[:, 2] = -p_c.reshape(flat, -1)[:, Z_G]
-    q_c, position, F, it = _newton_solve(
-        vehicle, p_c.reshape(flat, -1), eye, planes, position, contact_model,
-        q_c.reshape((flat,) + q0.shape[-2:]), tolerance, max_iterations,
-    )  # fmt: skip
+    args = (p_c.reshape(flat, -1), position, contact_model, q_c.reshape((flat,) + q0.shape[-2:]))
+    solved = compiled_newton_on_planes(  # the same algorithm compiled (tree vehicles)
+        vehicle, args[0], n_c.reshape(flat, 3), *args[1:], tolerance, max_iterations
+    )
+    if solved is None:
+        solved = _newton_solve(vehicle, args[0], eye, planes, *args[1:], tolerance, max_iterations)
+    q_c, position, F, it = solved
     q = q_c.reshape(q0.shape)
     if np.any(flip):
         sigma, sign = mirror
