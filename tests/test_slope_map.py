@@ -253,6 +253,26 @@ def test_interrupted_cli_run_keeps_the_finished_postures(tmp_path, monkeypatch, 
     assert (out / "INCOMPLETE").is_file()
 
 
+def test_finished_postures_are_on_disk_before_the_optimal_map_starts(tmp_path, monkeypatch):
+    """Each finished posture's map is written as soon as it is done: when the first optimal
+    solve starts, slope_map.json already holds the nominal and sub-optimal limits."""
+    import hylos.posture.optimal_map as om
+    from hylos.cli.main import main
+
+    out = tmp_path / "map"
+    seen = []
+
+    def first_solve(*args, **kwargs):
+        data = json.loads((out / "slope_map.json").read_text())
+        seen.append((list(data["limits_deg"]), data["postures_pending"]))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(om, "optimal_posture", first_solve)
+    argv = ["slope-map", "--resolution", "5", "--heading-resolution", "45", "--no-progress"]
+    assert main([*argv, "--out", str(out)]) == 130
+    assert seen == [(["nominal", "suboptimal"], ["optimal"])]
+
+
 def test_optimal_chain_stops_once_every_limit_is_known():
     from hylos.posture.optimal_map import all_crossed
 
