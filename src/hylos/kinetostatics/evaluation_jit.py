@@ -331,7 +331,7 @@ def evaluate_batch(
 def _compile():
     """{name: compiled function} of this module's entry points, or None (no numba, or
     HYLOS_JIT=0)."""
-    from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+    from hylos._jit import NJIT_OPTIONS, numba_or_none
 
     numba = numba_or_none()
     if numba is None:

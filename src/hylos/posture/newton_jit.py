@@ -334,7 +334,7 @@ def newton_planes_batch(
 
 def _compile():
     """The compiled :func:`newton_planes_batch`, or None (no numba, or HYLOS_JIT=0)."""
-    from hylos.control.jit import NJIT_OPTIONS, numba_or_none
+    from hylos._jit import NJIT_OPTIONS, numba_or_none
 
     numba = numba_or_none()
     if numba is None:
@@ -429,3 +429,20 @@ def compiled_newton_on_planes(
     if np.any(status != OK):
         return None  # the reference raises the named error there
     return q, pos, F, int(its.max(initial=0))
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the kernels of the generic vehicles' posture solvers:
+    this Newton inverse and :mod:`hylos.kinetostatics.evaluation_jit`, by one tiny call each
+    on the built-in quadruped (``hylos warmup``)."""
+    from hylos.kinetostatics.evaluation_jit import compiled_criteria
+    from hylos.model.registry import get_vehicle
+    from hylos.posture.seeds import nominal_posture_vector
+    from hylos.terrain.plane import PlaneTerrain
+
+    v = get_vehicle("quadruped")
+    q = np.array(v.q_nominal)[None]
+    p = nominal_posture_vector(v)[None]
+    position = np.array([[0.0, 0.0, -p[0, 2]]])
+    compiled_newton_on_planes(v, p, np.array([[0.0, 0.0, 1.0]]), position, "exact", q, 1e-12, 2)
+    compiled_criteria(v, q, position, np.eye(3)[None], PlaneTerrain(0.1), strict=False)
