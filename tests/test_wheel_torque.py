@@ -86,6 +86,7 @@ def test_torque_drive_follows_the_speed_on_a_plane_without_nan():
     extra = log.meta["summary_extra"]
     assert extra["wheel_drive"] == "torque" and extra["torque_forces"] == "traction-optimal"
     assert extra["wheel_torque_fallback_ticks"] == 0
+    assert any("0 of" in n and "fell back" in n for n in extra["notes"]), extra["notes"]
     x = np.asarray(log["position"])[:, 0]
     planned = 0.2 * (2.0 - 0.25)  # the 0.5 s linear ramp costs 0.25 s of travel
     assert x[-1] - x[0] == pytest.approx(planned, rel=0.05)

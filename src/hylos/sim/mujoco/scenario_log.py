@@ -28,6 +28,18 @@ def run_notes(res, sim) -> list[str]:
     choice = sim.map.actuators
     if choice is not None:
         notes.append(choice.describe())
+    drive = res.drive or {}
+    if drive.get("wheel_drive") == "torque":
+        reasons = drive.get("wheel_torque_fallback_reasons") or {}
+        why = f" ({', '.join(f'{k}: {v}' for k, v in reasons.items())})" if reasons else ""
+        fell, ticks = (
+            drive.get("wheel_torque_fallback_ticks", 0),
+            drive.get("wheel_torque_ticks", 0),
+        )
+        notes.append(
+            f"wheel torques ({drive.get('torque_forces')} forces): {fell} of {ticks} ticks fell "
+            f"back to the safe law{why}"
+        )
     return notes
 
 
