@@ -43,7 +43,7 @@ STEP = 0.01
 
 
 def vehicles() -> list[tuple[str, object]]:
-    out = [("hylos", HylosClosedForm()), ("quadruped", get_vehicle("quadruped"))]
+    out = [("hylos (closed form)", HylosClosedForm()), ("quadruped", get_vehicle("quadruped"))]
     out.append(("hylos (MuJoCo backend)", get_vehicle("hylos", backend="mujoco")))
     zoo = Path(__file__).resolve().parent.parent / "examples" / "vehicles"
     files = sorted(zoo.glob("*")) if zoo.is_dir() else []

@@ -213,7 +213,7 @@ class KinematicSimulator(KinematicStep, KinematicLog):
             "rw": np.ascontiguousarray(self._rw, dtype=float),
             "steer_rate": np.ascontiguousarray(rate, dtype=float),
             "steer_slot": slot,
-            "slide": np.ascontiguousarray(v.chain(v.q_nominal).joint_is_slide, dtype=np.bool_),
+            "slide": self._slide_mask(),
             "q_lower": np.ascontiguousarray(v.q_lower, dtype=float),
             "q_upper": np.ascontiguousarray(v.q_upper, dtype=float),
             "tol": float(self.config.contact_tolerance),
@@ -221,6 +221,25 @@ class KinematicSimulator(KinematicStep, KinematicLog):
             "total": total,
         }
         return consts, spec, kernels
+
+    def _slide_mask(self) -> np.ndarray:
+        """(n, k) bool: which joints are slides (computed once: a chain costs ~1 ms)."""
+        if getattr(self, "_slide", None) is None:
+            v = self.vehicle
+            self._slide = np.ascontiguousarray(v.chain(v.q_nominal).joint_is_slide, dtype=bool)
+        return self._slide
+
+    def _placement_chain(self, q: np.ndarray):
+        """The chain of :meth:`initial_state` (wheel centres, axes, COM): compiled
+        (``kinematic_jit.chain_batch``) when the run goes compiled, else the vehicle's."""
+        if self._compiled is None:
+            return self.vehicle.chain(q)
+        B, n, k = q.shape
+        out = [np.empty((B, n, 3)), np.empty((B, n, 3)), np.empty((B, n, k, 3))]
+        out += [np.empty((B, n, k, 3)), np.empty((B, 3))]
+        self._compiled[2]["chain_batch"](np.ascontiguousarray(q), self._compiled[0]["chain"], *out)
+        mass = float(self._compiled[0]["total"])
+        return _StepChain(out[0], out[1], out[2], out[3], self._slide_mask(), out[4], mass)
 
     def _generic_chain(self, q: np.ndarray) -> _StepChain:
         c = self.vehicle.chain(q)
@@ -249,10 +268,12 @@ class KinematicSimulator(KinematicStep, KinematicLog):
         v.check_limits(q)
         pitch, roll = attitude_on_normal(self.terrain.normal(xy), yaw)
         R = platform_to_world(yaw, pitch, roll)
-        chain = v.chain(q)
+        chain = self._placement_chain(q)
         depth = np.einsum("bij,bnj->bni", R, chain.wheel_center)[..., 2].mean(axis=-1)
         z = self.terrain.height(xy) - depth + self._rw.mean()
         s = _State(q=q, pos=np.column_stack([xy, z]), yaw=yaw, pitch=pitch, roll=roll)
+        if self._compiled is not None and "place_batch" in self._compiled[2]:
+            return self._place_compiled(s, chain, R)
         for _ in range(30):
             contact, R = self._contacts(s, chain)
             delta, _, _ = self._support(s, chain, contact, R)
@@ -265,6 +286,35 @@ class KinematicSimulator(KinematicStep, KinematicLog):
             if np.max(np.abs(delta)) < 1e-13:
                 break
         return s
+
+    def _place_compiled(self, s: _State, chain, R: np.ndarray) -> _State:
+        """The placement loop of :meth:`initial_state` in one compiled call
+        (``kinematic_jit_loop.place_batch``, the same rounds), warm-started like the NumPy
+        loop's first round (exact model: the normals below the wheel centres)."""
+        consts, spec, kernels = self._compiled
+        B, n_w = s.pos.shape[0], self.vehicle.n_legs
+        paper = bool(consts["paper"])
+        if paper:
+            last = np.zeros((B, n_w, 3))
+        else:
+            center = s.pos[:, None, :] + np.einsum("bij,bnj->bni", R, chain.wheel_center)
+            last = np.ascontiguousarray(self.terrain.normal(center), dtype=float)
+        pos, yaw, pitch, roll = (
+            np.array(a, dtype=float) for a in (s.pos, s.yaw, s.pitch, s.roll)
+        )  # fmt: skip
+        out = [np.empty((B, 3, 3))] + [np.empty((B, n_w, 3)) for _ in range(2)]
+        out += [np.empty((B, n_w)), np.empty((B, n_w, 3)), np.empty((B, n_w, 3))]
+        out += [np.empty((B, 3)), np.empty((B, n_w)), np.empty((B, n_w))]
+        kernels["place_batch"](
+            pos, yaw, pitch, roll, np.ascontiguousarray(chain.wheel_center, dtype=float),
+            np.ascontiguousarray(chain.wheel_axis, dtype=float),
+            np.ascontiguousarray(chain.com, dtype=float), last, consts["rw"], paper, *spec,
+            float(consts["tol"]), 30, *out,
+        )  # fmt: skip
+        raise_if_off(self.terrain, spec)
+        if not paper:
+            self._last_normal = last
+        return _State(q=s.q, pos=pos, yaw=yaw, pitch=pitch, roll=roll)
 
     def run(
         self,

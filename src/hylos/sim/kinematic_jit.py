@@ -15,8 +15,8 @@ agrees to ~3e-15, whole logs to ~1e-12 (rounding amplified by the closed loop; t
   ``loads_batch``; a logged sample, ``log_row``), also the initial placement's and the event
   steps' entry points;
 - :mod:`hylos.sim.kinematic_jit_loop`: a control period in one call (``period_begin`` /
-  ``period_run``, for ticks the compiled controller declines) and the whole loop with the
-  controller's compiled tick inside (``run_full``);
+  ``period_run``, for ticks the compiled controller declines), the whole loop with the
+  controller's compiled tick inside (``run_full``) and the initial placement (``place_batch``);
 - :mod:`hylos.sim.kinematic_jit_criteria`: the quasi-static criteria of the logged samples.
 
 This module compiles them (:func:`compiled_kernels`) and keeps numba's cache of them
@@ -61,6 +61,7 @@ _BATCH = (
     "log_row",
 )
 _LOOP = ("period_begin_into", "make_log_work", "period_steps", "period_begin", "period_run")
+_LOOP += ("place_batch",)
 _CRITERIA = ("_sample_criteria", "criteria_batch")
 #: the entry points compiled_kernels() returns (run_full added when the controller's tick is).
 ENTRY_POINTS = (
@@ -72,6 +73,7 @@ ENTRY_POINTS = (
     "log_row",
     "period_begin",
     "period_run",
+    "place_batch",
     "criteria_batch",
 )
 

@@ -244,23 +244,28 @@ def log_row(
     """Write log row j (``KinematicSimulator._record``): pose, joints, applied rates, contacts
     (a lifted wheel's gap is the larger of its own and the support's prediction) and the held
     command ``c_*`` of every run."""
-    for bi in range(pos.shape[0]):
+    nw, nj = q.shape[1], q.shape[2]
+    for bi in range(pos.shape[0]):  # element by element: no array views per field
         L_time[j, bi] = t
-        L_pos[j, bi] = pos[bi]
+        for c in range(3):
+            L_pos[j, bi, c] = pos[bi, c]
         L_yaw[j, bi], L_pitch[j, bi], L_roll[j, bi] = yaw[bi], pitch[bi], roll[bi]
-        L_q[j, bi] = q[bi]
-        L_qdot[j, bi] = qdot[bi]
-        for i in range(in_c.shape[1]):
+        for i in range(nw):
             inside = in_c[bi, i] > 0.5
             L_inc[j, bi, i] = inside
             L_gap[j, bi, i] = gap[bi, i] if inside else max(gap[bi, i], pred[bi, i])
-        L_r[j, bi] = r[bi]
-        L_point[j, bi] = point[bi]
-        L_steer[j, bi] = c_steer[bi]
-        L_pt[j, bi] = c_pt[bi]
+            L_steer[j, bi, i] = c_steer[bi, i]
+            L_slim[j, bi, i] = c_slim[bi, i]
+            L_tw[j, bi, i] = c_tw[bi, i]
+            for c in range(3):
+                L_r[j, bi, i, c] = r[bi, i, c]
+                L_point[j, bi, i, c] = point[bi, i, c]
+            for k in range(nj):
+                L_q[j, bi, i, k] = q[bi, i, k]
+                L_qdot[j, bi, i, k] = qdot[bi, i, k]
+                L_jlim[j, bi, i, k] = c_jlim[bi, i, k]
+        for c in range(c_pt.shape[1]):
+            L_pt[j, bi, c] = c_pt[bi, c]
         L_scale[j, bi] = c_scale[bi]
         L_sat[j, bi] = c_sat[bi]
-        L_jlim[j, bi] = c_jlim[bi]
-        L_slim[j, bi] = c_slim[bi]
-        L_tw[j, bi] = c_tw[bi]
         L_imb[j, bi] = c_imb[bi]

@@ -272,3 +272,33 @@ def run_full(
         if k_done < k_end:
             return 2, k_done, j
         k = k_end
+
+
+def place_batch(
+    pos, yaw, pitch, roll, center, sigma, com, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+    tol, iterations, R, point, n, gap, r, n_p, delta, pred, in_c,
+):  # fmt: skip
+    """The placement loop of ``KinematicSimulator.initial_state``: up to ``iterations`` rounds
+    of contacts and support correction on the fixed chain (center, sigma (B, n, 3), com (B, 3)),
+    each applied to (z, pitch, roll) in place, until every correction is below 1e-13; last_n
+    holds the warm-start normals (the caller sets the first ones). Returns the rounds done;
+    it stops early when a query went off a heightfield ("raise" policy)."""
+    work = make_work(center.shape[1], 0)
+    for it in range(iterations):
+        contacts_into(
+            pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+            R, point, n, gap, r, n_p, work,
+        )  # fmt: skip
+        support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
+        small = True
+        for bi in range(pos.shape[0]):
+            pos[bi, 2] += delta[bi, 0]
+            pitch[bi] = pitch[bi] + delta[bi, 1]
+            roll[bi] = roll[bi] + delta[bi, 2]
+            for c in range(3):
+                small = small and abs(delta[bi, c]) < 1e-13
+        if kind == HEIGHTFIELD and tp[8] != 0.0:
+            return it + 1
+        if small:
+            return it + 1
+    return iterations
