@@ -29,6 +29,12 @@ def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> None:
         help="also compare the MuJoCo wheel drives (speed servos, torque with min-norm and "
         "traction-optimal forces) on paper-sim-irregular and a 30 deg slope: six more runs",
     )
+    p.add_argument(
+        "--normals-modes",
+        action="store_true",
+        help="also compare the controller's contact normals (known, average plane, estimated) "
+        "on paper-sim-irregular (MuJoCo), against MuJoCo's contact normals: three more runs",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress display on stderr")
     p.set_defaults(func=run_reproduce)
 
@@ -37,13 +43,16 @@ def run_reproduce(args: argparse.Namespace) -> int:
     from hylos.report.reproduce import main_message, output_names, reproduce
 
     check_output_dir(args.out)
-    drives = bool(getattr(args, "wheel_drives", False))
-    with RunFolder(args.out, getattr(args, "argv", ()), output_names(wheel_drives=drives)) as run:
+    extras = {
+        "wheel_drives": bool(getattr(args, "wheel_drives", False)),
+        "normals_modes": bool(getattr(args, "normals_modes", False)),
+    }
+    with RunFolder(args.out, getattr(args, "argv", ()), output_names(**extras)) as run:
         results = reproduce(
             run.path,
             quick=args.quick,
             progress_stream=None if args.no_progress else sys.stderr,
-            wheel_drives=drives,
+            **extras,
         )
         run.complete()
     print(main_message(results))

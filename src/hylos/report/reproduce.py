@@ -11,6 +11,8 @@ Steps (one progress display across all of them):
 4. Figs. 15-16: the second experiment (asymmetric irregular terrain, heading 0, 0.08 m/s).
 5. Optional (``wheel_drives=True``, ``hylos reproduce --wheel-drives``): the MuJoCo wheel
    drives compared (:mod:`hylos.report.wheel_drives`), not in the paper.
+6. Optional (``normals_modes=True``, ``hylos reproduce --normals-modes``): the controller's
+   contact-normal modes compared (:mod:`hylos.report.normals_modes`), not in the paper.
 
 Every number of the report's comparison table is looked up in the results dictionary the run
 computed (``results.json``), never typed in; the paper's values are quoted as text.
@@ -254,9 +256,9 @@ def output_names(
     cases: tuple[SimCase, ...] = SIM_CASES,
     controllers: tuple[str, ...] = CONTROLLERS,
     wheel_drives: bool = False,
+    normals_modes: bool = False,
 ) -> list[str]:
     """Every file :func:`reproduce` writes, relative to its folder (for hylos.outputs)."""
-    from hylos.report import wheel_drives as wd
 
     names = [f"fig8/{n}" for n in ("slope_map.json", "slope_limits.csv", "slope_grid.csv")]
     names.append("figures/fig8_slope_map.png")
@@ -266,8 +268,8 @@ def output_names(
         names += [
             f"figures/{case.key}_{fig}.png" for fig in ("attitude", "normal_forces", "margin")
         ]
-    if wheel_drives:
-        names += wd.output_names()
+    for extra in _optional_sections(wheel_drives, normals_modes):
+        names += extra.output_names()
     return names + ["results.json", "timings.json", "report.md", "report.html"]
 
 
@@ -278,15 +280,18 @@ def reproduce(
     cases: tuple[SimCase, ...] = SIM_CASES,
     controllers: tuple[str, ...] = CONTROLLERS,
     wheel_drives: bool = False,
+    normals_modes: bool = False,
 ) -> dict[str, Any]:
     """Run every step, write the figures, ``results.json`` and the report; return results.
 
     ``wheel_drives``: also compare the MuJoCo wheel drives (:mod:`hylos.report.wheel_drives`,
-    six more runs)."""
+    six more runs); ``normals_modes``: also compare the controller's contact-normal modes
+    (:mod:`hylos.report.normals_modes`, three more runs)."""
     from datetime import UTC, datetime
 
     from hylos.model.registry import get_vehicle
     from hylos.posture.slope_map import slope_map
+    from hylos.report import variant_sections
     from hylos.report.comparison_figures import (
         plot_attitude_runs,
         plot_margin_runs,
@@ -298,11 +303,9 @@ def reproduce(
     out = Path(out)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    from hylos.report import wheel_drives as wd
-
-    steps = (
-        1 + len(cases) * len(controllers) + (len(wd.CASES) * len(wd.DRIVES) if wheel_drives else 0)
-    )
+    extras = _optional_sections(wheel_drives, normals_modes)
+    steps = 1 + len(cases) * len(controllers)
+    steps += sum(len(e.section().cases) * len(e.section().variants) for e in extras)
     progress = StepProgress(steps, progress_stream)
     timings: dict[str, float] = {}
     figures: dict[str, Path] = {}
@@ -348,18 +351,12 @@ def reproduce(
             runs, fig_dir / f"{case.key}_margin.png", figure_caption(case, "margin")
         )
 
-    if wheel_drives:
-        started_steps = [0]
-
-        def step(label: str) -> None:
-            if started_steps[0]:
-                progress.finish_step()
-            started_steps[0] += 1
-            progress.start(label)
-
-        results[wd.SECTION_KEY], wd_timings = wd.run_wheel_drives(out, quick, step)
+    for extra in extras:
+        results[extra.SECTION_KEY], extra_timings = variant_sections.run_section(
+            extra.section(), out, quick, _StepStarter(progress)
+        )
         progress.finish_step()
-        timings.update(wd_timings)
+        timings.update(extra_timings)
 
     import hylos
     from hylos.report.metadata import run_metadata
@@ -430,12 +427,37 @@ def build_report(
             for kind in ("attitude", "forces", "margin"):
                 section.figures.append((figures[f"{case.key}_{kind}"], figure_caption(case, kind)))
         report.sections.append(section)
+    for extra in _optional_sections(True, True):  # the optional comparisons that ran
+        if extra.SECTION_KEY in results:
+            report.comparisons.extend(extra.comparison_rows())
+            report.sections.append(
+                Section(extra.SECTION_TITLE, extra.SECTION_KEY, notes=extra.notes(results))
+            )
+    return report
+
+
+class _StepStarter:
+    """``step(label)`` for a section's runs: finishes the previous step, starts the next."""
+
+    def __init__(self, progress) -> None:
+        self.progress = progress
+        self.started = 0
+
+    def __call__(self, label: str) -> None:
+        if self.started:
+            self.progress.finish_step()
+        self.started += 1
+        self.progress.start(label)
+
+
+def _optional_sections(wheel_drives: bool, normals_modes: bool) -> list:
+    """The modules of the optional sections asked for (each has ``section()``,
+    ``output_names()``, ``comparison_rows()``, ``notes(results)``, ``SECTION_KEY`` and
+    ``SECTION_TITLE``)."""
+    from hylos.report import normals_modes as nm
     from hylos.report import wheel_drives as wd
 
-    if wd.SECTION_KEY in results:  # the optional comparison of the wheel drives
-        report.comparisons.extend(wd.comparison_rows())
-        report.sections.append(Section(wd.SECTION_TITLE, wd.SECTION_KEY, notes=wd.notes(results)))
-    return report
+    return [m for on, m in ((wheel_drives, wd), (normals_modes, nm)) if on]
 
 
 def main_message(results: dict[str, Any]) -> str:

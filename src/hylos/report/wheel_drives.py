@@ -9,12 +9,13 @@ the section's rows are "not in the paper" (the paper drives its wheels by speed)
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from hylos.report import variant_sections
 from hylos.report.document import Comparison
+from hylos.report.variant_sections import VariantSection
 
 SECTION_KEY = "wheel_drives"
 SECTION_TITLE = "Not in the paper: torque-driven wheels (MuJoCo), three wheel drives"
@@ -61,26 +62,36 @@ KEEP = (
 )
 
 
+#: the table's rows: (text, summary key, format)
+QUANTITIES = (
+    ("measured max ρ_i, mean over time", "traction_ratio_max_mean", ".3f"),
+    ("wheel slip speed, mean [m/s]", "wheel_slip_speed_mean_m_per_s", ".2g"),
+    ("m_s min [rad]", "margin_min_rad", ".3f"),
+    ("course covered (fraction of the planned distance)", "distance_fraction", ".2f"),
+    ("tipped over", "tipped_over", ""),
+)
+
+
+def section() -> VariantSection:
+    """The section as data (:mod:`hylos.report.variant_sections`), from this module's
+    :data:`CASES` and :data:`DRIVES`."""
+    return VariantSection(
+        key=SECTION_KEY,
+        title=SECTION_TITLE,
+        cases=CASES,
+        variants=tuple(
+            (key, {"mujoco.wheel_drive": drive, "mujoco.torque_forces": forces}, label)
+            for key, drive, forces, label in DRIVES
+        ),
+        keep=KEEP,
+        quantities=QUANTITIES,
+        paper="speed-driven wheels only",
+    )
+
+
 def output_names() -> list[str]:
     """The files the section's runs write, relative to the report's folder."""
-    return [
-        f"{SECTION_KEY}/{case}/{drive}/{name}"
-        for case, *_ in CASES
-        for drive, *_ in DRIVES
-        for name in ("log.csv", "summary.json")
-    ]
-
-
-def _scenario(source: str | dict, wheel_drive: str, forces: str, duration: float | None):
-    from hylos.sim.scenario import load_scenario, scenario_from_dict
-    from hylos.sim.scenario_overrides import apply_settings
-
-    settings: dict[str, Any] = {"mujoco.wheel_drive": wheel_drive, "mujoco.torque_forces": forces}
-    if duration is not None:
-        settings["duration"] = duration
-    if isinstance(source, str):
-        return load_scenario(source, settings)
-    return scenario_from_dict(apply_settings(source, settings), "<report: slope30-diagonal>")
+    return variant_sections.output_names(section())
 
 
 def run_wheel_drives(
@@ -88,57 +99,13 @@ def run_wheel_drives(
 ) -> tuple[dict[str, Any], dict[str, float]]:
     """Run every case with every drive; (results, wall times [s]). ``step(label)`` is called
     before each run (progress)."""
-    import hylos.sim  # noqa: F401  (registers the engines and terrains)
-    from hylos.outputs import write_json
-    from hylos.sim.scenario import ENGINES
-    from hylos.sim.summary import summarize
-
-    results: dict[str, Any] = {}
-    timings: dict[str, float] = {}
-    for case, source, title, quick_duration in CASES:
-        results[case] = {"title": title}
-        for drive, wheel_drive, forces, label in DRIVES:
-            if step is not None:
-                step(f"wheel drives: {case} {label}")
-            sc = _scenario(source, wheel_drive, forces, quick_duration if quick else None)
-            t0 = time.perf_counter()
-            log = ENGINES["mujoco"](sc)
-            wall = time.perf_counter() - t0
-            summary = summarize(log, wall_time=wall)
-            for k, v in log.meta.get("summary_extra", {}).items():  # the engine's own keys
-                summary.setdefault(k, v)
-            folder = out / SECTION_KEY / case / drive
-            log.save(folder, ("csv",))
-            write_json(folder / "summary.json", summary)
-            results[case][drive] = {k: summary.get(k) for k in KEEP}
-            timings[f"{SECTION_KEY}.{case}.{drive}"] = wall
-    return results, timings
+    return variant_sections.run_section(section(), out, quick, step)
 
 
 def comparison_rows() -> list[Comparison]:
     """The section's rows: per case, each quantity for the three drives (servos / min-norm /
     traction-optimal), "not in the paper"."""
-    rows = []
-    quantities = (
-        ("measured max ρ_i, mean over time", "traction_ratio_max_mean", ".3f"),
-        ("wheel slip speed, mean [m/s]", "wheel_slip_speed_mean_m_per_s", ".2g"),
-        ("m_s min [rad]", "margin_min_rad", ".3f"),
-        ("course covered (fraction of the planned distance)", "distance_fraction", ".2f"),
-        ("tipped over", "tipped_over", ""),
-    )
-    drives = " / ".join(label for *_, label in DRIVES)
-    for case, _source, title, _q in CASES:
-        for text, key, fmt in quantities:
-            rows.append(
-                Comparison(
-                    f"{title}: {text}; {drives}",
-                    "speed-driven wheels only",
-                    tuple(f"{SECTION_KEY}.{case}.{d}.{key}" for d, *_ in DRIVES),
-                    fmt,
-                    section=SECTION_KEY,
-                )
-            )
-    return rows
+    return variant_sections.comparison_rows(section())
 
 
 def notes(results: dict[str, Any]) -> list[str]:
