@@ -1,10 +1,10 @@
 """Run every benchmark in this folder (``make bench``): quick by default, ``--full`` for all.
 
 ``python benchmarks/run_all.py [--out DIR] [--full] [--timeout S]``: each ``bench_*.py`` runs
-in its own process, with ``--quick`` unless ``--full`` (shorter runs, fewer sizes: a few
-minutes in all on an idle 2-core machine; the full set takes far longer). A benchmark that
-fails or passes ``--timeout`` seconds (default 900 quick, none full) is listed at the end and
-the exit status is 1.
+in its own process, with ``--quick`` unless ``--full`` (shorter runs, fewer sizes; measured:
+``bench_control.py --quick`` 207 s CPU, the set as a whole not timed yet; the full set takes
+far longer). A benchmark that fails or passes ``--timeout`` seconds (default 1800 quick, none
+full) is listed at the end and the exit status is 1.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def main(argv=None) -> int:
     ap.add_argument("--full", action="store_true", help="the long version of every benchmark")
     ap.add_argument("--timeout", type=float, default=None, help="seconds per benchmark")
     args = ap.parse_args(argv)
-    timeout = args.timeout if args.timeout is not None else (None if args.full else 900.0)
+    timeout = args.timeout if args.timeout is not None else (None if args.full else 1800.0)
     extra = ["--out", args.out] + ([] if args.full else ["--quick"])
     failed = []
     for script in sorted(HERE.glob("bench_*.py")):
