@@ -169,3 +169,21 @@ def test_collinear_contacts_give_no_forces():
     )  # fmt: skip
     assert status[0] == STATICS_SINGULAR
     assert np.all(np.isnan(out[0])) and np.all(np.isinf(out[1])) and np.isinf(out[4][0])
+
+
+@pytest.mark.parametrize("name", ("hylos", "quadruped"))
+def test_criteria_terms_compiled_equals_its_numpy_path(name, monkeypatch):
+    """The optimiser's criteria_terms runs the compiled path; the NumPy one gives the same."""
+    import hylos.posture.optimal_problem as op
+
+    v = _vehicle(name)
+    terrain = PlaneTerrain(math.radians(25.0))
+    q, pos, R = _configurations(v, terrain, 15, 0.1, seed=5)
+    fast = op.criteria_terms(v, q, pos, R, terrain)
+    monkeypatch.setattr(op, "compiled_criteria", lambda *a, **k: None)
+    ref = op.criteria_terms(v, q, pos, R, terrain)
+    for field in ("forces", "rho", "theta", "margin", "phi"):
+        a, b = getattr(fast, field), getattr(ref, field)
+        assert np.array_equal(np.isfinite(a), np.isfinite(b)), field
+        fin = np.isfinite(b)
+        assert np.all(np.abs(a[fin] - b[fin]) <= 1e-9 * (1 + np.abs(b[fin]))), field

@@ -18,6 +18,7 @@ from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
 from hylos.kinetostatics.contact import contact_geometry
+from hylos.kinetostatics.evaluation_jit import compiled_criteria
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench
 from hylos.kinetostatics.velocity import locomotion_matrices, stack_locomotion
 from hylos.model.hylos_closed_form import HylosClosedForm
@@ -133,8 +134,16 @@ def criteria_terms(
     """Contacts, forces (Eq. 13), criteria (Eq. 10-12): :func:`hylos.analysis.evaluate`
     without the leg Jacobians, joint torques and the conditioning check (the on-line path).
 
-    Shapes as in :func:`~hylos.analysis.evaluate`; the tests check that both agree.
+    Shapes as in :func:`~hylos.analysis.evaluate`; the tests check that both agree. Runs
+    compiled where :func:`hylos.kinetostatics.evaluation_jit.compiled_criteria` applies (same
+    numbers to 1e-9; where the contacts cannot balance the weight: NaN forces, Phi = inf).
     """
+    fast = compiled_criteria(
+        vehicle, q, position, R_world_platform, terrain, contact_model, stability_method,
+        lump_mass, k_s, k_rho, strict=False,
+    )  # fmt: skip
+    if fast is not None:
+        return CriteriaTerms(fast.forces, fast.rho, fast.theta, fast.margin, fast.phi)
     chain = posture_chain(vehicle)(q)
     contact = contact_geometry(
         position, R_world_platform, chain, vehicle.wheel_radius, terrain, contact_model
