@@ -3,8 +3,9 @@
 Run ``python benchmarks/bench_campaign.py [--out DIR] [--quick]``. Prints a table and writes
 ``bench_campaign.json`` under DIR (default out/bench).
 
-Two campaigns, each measured in this process with one worker and then with the pool (warm: a
-first variant run before timing loads the compiled kernels):
+Two campaigns, each measured in this process with one worker and then with the pool (warm:
+``hylos.warmup.warm_kernels`` and a first variant run before timing, so every kernel is in the
+cache and loaded):
 
 * ``slope-map``: a design study (``study = "slope-map"``), the three postures' Fig. 8 limits
   on a coarse grid for l_y x l_1 (about a second of CPU per variant): the work a campaign is
@@ -112,6 +113,12 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench-campaign-"))
     rows = []
     try:
+        # every kernel compiled and in the cache first, as make's install step does (else the
+        # in-process baseline runs while the posture kernel compiles in the background, with
+        # finite differences, and the pool, started later, finds it cached)
+        from hylos.warmup import warm_kernels
+
+        warm_kernels()
         timed(simulate_campaign(1, 1.0), tmp / "warm", 1)  # compiled kernels in this process
         for name, c in (
             ("slope-map", slope_map_campaign(n_gauges)),
