@@ -64,6 +64,8 @@ __all__ = [
     "suboptimal_posture",
 ]
 
+from hylos._lazy import lazy_exports
+
 #: Attributes imported on first use: ``import hylos`` (and the CLI) loads no SciPy, MuJoCo or
 #: numba until a name that needs them is used (a one-off process starts faster).
 _LAZY = {
@@ -92,16 +94,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        module, attr = _LAZY[name]
-        value = getattr(importlib.import_module(module), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'hylos' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())

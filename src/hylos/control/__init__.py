@@ -8,6 +8,8 @@ Modules: ``controller`` (the tick, Eq. 24), ``tick_io`` (readings, target input,
 extension), ``jit`` / ``jit_tree`` (compiled math).
 """
 
+from hylos._lazy import lazy_exports
+
 # a function named like its module: imported now, so that the name is the function
 from hylos.control.inverse_velocity import inverse_velocity
 
@@ -73,16 +75,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        module, attr = _LAZY[name]
-        value = getattr(importlib.import_module(module), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())

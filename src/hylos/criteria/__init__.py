@@ -1,6 +1,8 @@
 """Locomotion criteria of Section 3.1: stability (Eq. 10), traction (Eq. 11), objective (Eq. 12);
 the static and energy stability margins beside the force-angle one."""
 
+from hylos._lazy import lazy_exports
+
 # a function named like its module: imported now, so that the name is the function
 from hylos.criteria.objective import objective
 
@@ -38,16 +40,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        module, attr = _LAZY[name]
-        value = getattr(importlib.import_module(module), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())

@@ -15,6 +15,8 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before the first import of mujoco
 
+from hylos._lazy import lazy_exports
+
 #: the names below, imported on first use (PEP 562): importing the package loads none of
 #: its modules, so a process imports only what it uses (a one-off run starts faster)
 _LAZY = {
@@ -64,16 +66,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        module, attr = _LAZY[name]
-        value = getattr(importlib.import_module(module), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, globals())
