@@ -97,6 +97,9 @@ def run_analyze(args: argparse.Namespace) -> int:
         for i, leg in enumerate(vehicle.leg_names)
     }
     data["posture"] = args.posture
+    source = getattr(vehicle, "nominal_source", None)  # file vehicles: where q_nominal is from
+    if isinstance(source, str) and source:
+        data["nominal_source"] = source
     data["slope_deg"] = args.slope
     data["heading_deg"] = args.heading
     if args.json:
@@ -114,9 +117,12 @@ def _r(x: float) -> float:
 
 def format_table(d: dict) -> str:
     """Readable table of an analysis dict (see PostureAnalysis.to_dict)."""
+    source = d.get("nominal_source")
+    nominal_from = f" from {source}" if d["posture"] == "nominal" and source else ""
     lines = [
         f"{d['vehicle']} on a {d['slope_deg']:g} deg slope, heading {d['heading_deg']:g} deg, "
-        f"{d['posture']} posture (friction {d['friction']:g} ({d['friction_source']}), "
+        f"{d['posture']} posture{nominal_from} (friction {d['friction']:g} "
+        f"({d['friction_source']}), "
         f"stability: {d['stability_method']})",
         "",
         f"{'wheel':<6}{'f_t [N]':>10}{'f_l [N]':>10}{'f_n [N]':>10}{'|f_tl| [N]':>12}"

@@ -17,7 +17,7 @@ which joints form each wheel-leg, with their roles. Two ways (``docs/vehicle-fil
        roles = ["posture", "posture", "wheel"]     # optional: from the joint-name suffixes
        wheel_body = "FL_wheel"        # optional: the wheel joint's body (checked if given)
        wheel_radius = 0.05            # optional [m]: from the wheel body's cylinder/sphere geom
-       nominal = [0.0, -1.5708, 0.0]  # optional [rad or m]: keyframe "nominal", else qpos0
+       nominal = [0.0, -1.5708, 0.0]  # optional [rad or m]: keyframe nominal/home, else qpos0
        speed_limits = [0.6, 0.6, 30]  # optional [rad/s or m/s]: URDF, actuators, else inf
 
 2. **Naming rules** when there is no sidecar (or it has no ``[[legs]]``): the platform is the

@@ -73,6 +73,20 @@ _SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
 _FREE = int(mujoco.mjtJoint.mjJNT_FREE)
 
 
+#: keyframe names read as the nominal posture, in order (``home``: MuJoCo Menagerie's convention)
+NOMINAL_KEYFRAMES = ("nominal", "home")
+
+
+def nominal_keyframe(model: mujoco.MjModel) -> tuple[int, str]:
+    """(id, name) of the keyframe that holds the nominal posture (the first of
+    :data:`NOMINAL_KEYFRAMES` in the model), ``(-1, "")`` if none: then ``qpos0``."""
+    for name in NOMINAL_KEYFRAMES:
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
+        if key >= 0:
+            return int(key), name
+    return -1, ""
+
+
 @dataclass(frozen=True)
 class LegSpec:
     """One wheel-leg chain of a MuJoCo model.
@@ -420,7 +434,7 @@ class MujocoVehicle(Vehicle):
 
     def _nominal(self) -> np.ndarray:
         model = self.model
-        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "nominal")
+        key, key_name = nominal_keyframe(model)
         qpos = model.key_qpos[key] if key >= 0 else model.qpos0
         q = np.zeros(self._valid.shape)
         for i, leg in enumerate(self.spec.legs):
@@ -431,8 +445,19 @@ class MujocoVehicle(Vehicle):
                 q[i, :n] = qpos[self.qpos_adr[i, :n]]
         if not np.all(np.isfinite(q)):
             raise ModelFileError(f"vehicle {self.name!r}: nominal posture is not finite")
-        self._nominal_source = "keyframe 'nominal'" if key >= 0 else "qpos0"
+        self._nominal_source = (
+            f"keyframe {key_name!r}" if key >= 0 else "the file's zero pose (qpos0)"
+        )
         return q
+
+    @property
+    def nominal_source(self) -> str:
+        """Where :attr:`q_nominal` comes from: ``"sidecar"``, ``"keyframe 'nominal'"``,
+        ``"keyframe 'home'"`` or ``"qpos0"`` (``"sidecar and ..."`` when it gives some legs)."""
+        given = [leg.nominal is not None for leg in self.spec.legs]
+        if all(given):
+            return "sidecar"
+        return f"sidecar and {self._nominal_source}" if any(given) else self._nominal_source
 
     def _check_nominal(self) -> None:
         """Raise :class:`ModelFileError` if the nominal posture is outside the joint limits."""
@@ -446,7 +471,8 @@ class MujocoVehicle(Vehicle):
                 f"leg {leg.name}: nominal value {self.q_nominal[i, k]:.6g} {unit} of joint "
                 f"{self.joint_names[i][k]!r} (from {source}) is outside its range "
                 f"[{self.q_lower[i, k]:.6g}, {self.q_upper[i, k]:.6g}] {unit}; give a nominal "
-                "posture (sidecar 'nominal' or a keyframe named 'nominal') inside the limits"
+                "posture (sidecar 'nominal' or a keyframe named 'nominal' or 'home') inside the "
+                "limits"
             )
 
     def _friction(self) -> tuple[float, str]:

@@ -10,8 +10,9 @@ They set a few joints without rewriting the legs (which the naming rules may hav
     fl_knee_joint = 2.0
 
 A joint not listed keeps its value from the leg's own ``nominal`` / ``speed_limits`` list, the
-keyframe ``nominal``, ``qpos0`` or the model file's limits. A joint both in a table and in its
-leg's own list is refused (two values for one joint), as is a name that is not a leg joint.
+keyframe ``nominal`` (else ``home``), ``qpos0`` or the model file's limits. A joint both in a
+table and in its leg's own list is refused (two values for one joint), as is a name that is not
+a leg joint.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import replace
 import mujoco
 
 from hylos.errors import ModelFileError
-from hylos.model.mujoco_vehicle import LegSpec
+from hylos.model.mujoco_vehicle import LegSpec, nominal_keyframe
 
 #: top-level sidecar tables keyed by joint name
 JOINT_TABLES = ("nominal", "speed_limits")
@@ -42,8 +43,9 @@ def _value(key: str, joint: str, value: object, where: str) -> float | None:
 
 
 def _default_nominal(model: mujoco.MjModel, joints: tuple[str, ...]) -> list[float]:
-    """The joints' values in the keyframe ``nominal``, else ``qpos0`` (the vehicle's rule)."""
-    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "nominal")
+    """The joints' values in the nominal keyframe (``nominal``, else ``home``), else ``qpos0``
+    (the vehicle's rule, :func:`~hylos.model.mujoco_vehicle.nominal_keyframe`)."""
+    key, _ = nominal_keyframe(model)
     qpos = model.key_qpos[key] if key >= 0 else model.qpos0
     out = []
     for j in joints:

@@ -11,7 +11,12 @@ import numpy as np
 
 from hylos.errors import InvalidParameterError, SimulationError
 from hylos.model.vehicle import INERT, POSTURE, STEERING, WHEEL, Vehicle
-from hylos.sim.mujoco.actuators import ActuatorChoice, add_wheel_motors, choose_actuators
+from hylos.sim.mujoco.actuators import (
+    ActuatorChoice,
+    add_wheel_motors,
+    choose_actuators,
+    is_builtin_model,
+)
 from hylos.sim.mujoco.config import FaultConfig
 from hylos.sim.mujoco.scenery import add_scenery, set_clip_planes
 from hylos.sim.mujoco.settings import (
@@ -89,6 +94,8 @@ class ModelMap:
     #: sensordata address, per wheel body, of its origin's linear velocity (3) followed by its
     #: angular velocity (3), world [m/s, rad/s] (the wheel slip of the log)
     wheel_vel_adr: np.ndarray | None = None
+    #: the model file's own colliding world geoms (its floor) that the terrain replaced
+    replaced_world_geoms: tuple[str, ...] = ()
 
 
 _AXIS_SENSORS = (
@@ -149,6 +156,19 @@ def _ground_only_collisions(spec: mujoco.MjSpec, root: str) -> None:
             g.contype, g.conaffinity = 1, 0
 
 
+def _remove_world_geoms(spec: mujoco.MjSpec) -> tuple[str, ...]:
+    """Delete the colliding geoms fixed to the world body (a file's own floor, e.g. a MuJoCo
+    Menagerie ``floor`` plane; the generated Hylos MJCF's ``ground``): the scenario's terrain
+    is the only ground. Returns their names (``<type>`` for an unnamed geom). Geoms of static
+    child bodies (obstacles) are kept."""
+    removed = []
+    for g in list(spec.worldbody.geoms):
+        if g.contype or g.conaffinity:
+            removed.append(g.name or f"<{mujoco.mjtGeom(g.type).name.removeprefix('mjGEOM_')}>")
+            spec.delete(g)
+    return tuple(removed)
+
+
 def _collision_wheel_geoms(spec: mujoco.MjSpec, body_name: str) -> list:
     body = spec.body(body_name)
     return [g for g in body.geoms if g.contype or g.conaffinity]
@@ -188,7 +208,8 @@ def build_simulation_model(
         )
     _ground_only_collisions(spec, _root_body_name(spec, platform_body))
     friction = float(vehicle.friction)
-    add_terrain(spec, terrain, friction=friction)
+    replaced = _remove_world_geoms(spec)
+    add_terrain(spec, terrain, friction=friction, replace_ground=None)
     add_scenery(spec)  # sky, checker ground, sun (pictures only, hylos.sim.mujoco.scenery)
     names = vehicle.joint_names
     roles = vehicle.joint_roles
@@ -383,5 +404,6 @@ def build_simulation_model(
         platform_name=platform_body,
         actuators=choice,
         wheel_vel_adr=wheel_vel_adr,
+        replaced_world_geoms=() if is_builtin_model(xml) else replaced,
     )
     return model, mapping, spec

@@ -28,6 +28,10 @@ def run_notes(res, sim) -> list[str]:
     choice = sim.map.actuators
     if choice is not None:
         notes.append(choice.describe())
+    replaced = getattr(sim.map, "replaced_world_geoms", ())
+    if replaced:
+        names = ", ".join(repr(n) for n in replaced)
+        notes.append(f"the model file's world geoms {names} removed: the terrain is the ground")
     drive = res.drive or {}
     if drive.get("wheel_drive") == "torque":
         reasons = drive.get("wheel_torque_fallback_reasons") or {}
