@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from hylos.control.inverse_velocity import InverseVelocity
+from hylos.control.tick_io import ControlCommand
+from hylos.errors import SensorError
 from hylos.model.vehicle import Vehicle
 
 
@@ -85,3 +87,98 @@ def stop_at_joint_limits(
         resolved = np.where(fixed, fixed_rate, np.where(free, sol, 0.0))
         qdot = np.where(touched, resolved, np.where(fixed, fixed_rate, qdot))
     return qdot, fixed
+
+
+def steering_command(ctl, q: np.ndarray, inv: InverseVelocity) -> tuple[np.ndarray, np.ndarray]:
+    """(steering angles (..., n), limited (..., n)) of controller ``ctl``: Eq. (23)'s angles
+    clipped to the range and to the steering speed times the period; the current angle on legs
+    without one."""
+    v, legs, slot, has = ctl.vehicle, ctl._legs, ctl._slot, ctl._has
+    current = q[..., legs, slot]
+    want = inv.steering
+    rate = v.qdot_max[legs, slot] * ctl.period
+    cmd = np.clip(want, ctl._lo_s, ctl._hi_s)
+    cmd = np.clip(cmd, current - rate, current + rate)
+    limited = has & (np.abs(cmd - want) > 1e-12)
+    return np.where(has, cmd, current), limited
+
+
+def limited_command(
+    ctl,
+    time: float,
+    q: np.ndarray,
+    inv: InverseVelocity,
+    p: np.ndarray,
+    p_star: np.ndarray,
+    pdot: np.ndarray,
+    v_t: np.ndarray,
+    normals: np.ndarray,
+    bad: np.ndarray,
+    imbalance: np.ndarray | None = None,
+    steering: tuple[np.ndarray, np.ndarray] | None = None,
+) -> ControlCommand:
+    """The :class:`~hylos.control.tick_io.ControlCommand` of controller ``ctl``
+    (:class:`~hylos.control.controller.PostureController`) from its inverse velocity solution:
+    rigid mode's posture joints held, one speed scale for the whole command, the posture joints
+    stopped at their limits within one period (and a safety clip), the steering range and rate,
+    every joint held on a bad reading (``bad`` (...)); refuses a non-finite command."""
+    v = ctl.vehicle
+    qdot = inv.qdot.copy()
+    if ctl.mode == "none":
+        qdot = np.where(ctl._posture, 0.0, qdot)
+    # 1) speed limits: one factor for the whole command (direction kept)
+    scale = speed_scale(qdot, ctl._inv_qmax)
+    qdot = qdot * scale[..., None, None]
+    # 2) position limits of the posture joints within one period, keeping the contacts
+    limited = np.zeros(qdot.shape, dtype=bool)
+    if ctl.mode == "posture":
+        qdot, limited = stop_at_joint_limits(
+            v, ctl._posture, ctl._wheel, q, qdot, inv, scale, ctl.period
+        )
+        if np.any(limited):
+            extra = speed_scale(qdot, ctl._inv_qmax)
+            qdot = qdot * extra[..., None, None]
+            scale = scale * extra
+    # safety net: never command a posture joint past its limit within one period
+    dt = ctl.period
+    hi = np.maximum((v.q_upper - q) / dt, 0.0)
+    lo = np.minimum((v.q_lower - q) / dt, 0.0)
+    clipped = np.clip(qdot, lo, hi)
+    limited = limited | (ctl._posture & (clipped != qdot))
+    qdot = np.where(ctl._posture, clipped, qdot)
+    # 3) steering: range and speed
+    current = q[..., ctl._legs, ctl._slot]
+    if steering is None:
+        steering = steering_command(ctl, q, inv)
+    cmd, steering_limited = steering
+    # hold on bad sensors: nothing moves
+    held = np.asarray(bad)
+    if np.any(held):
+        qdot = np.where(held[..., None, None], 0.0, qdot)
+        last = ctl._last_steering
+        keep = current if last is None or np.shape(last) != np.shape(cmd) else last
+        cmd = np.where(held[..., None], keep, cmd)
+    ctl._last_steering = cmd.copy()
+    if not (np.all(np.isfinite(qdot)) and np.all(np.isfinite(cmd))):  # pragma: no cover
+        raise SensorError("the controller produced a non-finite command; refusing to send it")
+    return ControlCommand(
+        time=float(time),
+        qdot=qdot,
+        steering=cmd,
+        p=p,
+        p_target=p_star,
+        p_error=p_star - p,
+        pdot=pdot,
+        v_t=v_t,
+        normals=normals,
+        scale=scale,
+        speed_saturated=scale < 1.0,
+        joint_limited=limited,
+        steering_limited=steering_limited,
+        singular=inv.damped,
+        held=held,
+        twist_rate=np.where(held[..., None], 0.0, inv.normal_rate * scale[..., None]),
+        load_imbalance=(
+            np.zeros(held.shape) if imbalance is None else np.where(held, 0.0, imbalance)
+        ),
+    )

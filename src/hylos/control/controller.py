@@ -49,7 +49,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import numpy.typing as npt
 
-from hylos.control.actuator_limits import speed_scale, stop_at_joint_limits
+from hylos.control.actuator_limits import (
+    limited_command,
+    speed_scale,
+    steering_command,
+    stop_at_joint_limits,
+)
 from hylos.control.compiled_step import compiled_constants, compiled_key, compiled_step
 from hylos.control.ground_plane import average_plane_normal
 from hylos.control.guard import GuardedTarget
@@ -532,86 +537,9 @@ class PostureController:
         )
 
     def _steering_command(self, q: np.ndarray, inv: InverseVelocity):
-        """(steering angles (..., n), limited (..., n)): Eq. (23)'s angles clipped to the range
-        and to the steering speed times the period; the current angle on legs without one."""
-        v, legs, slot, has = self.vehicle, self._legs, self._slot, self._has
-        current = q[..., legs, slot]
-        want = inv.steering
-        rate = v.qdot_max[legs, slot] * self.period
-        cmd = np.clip(want, self._lo_s, self._hi_s)
-        cmd = np.clip(cmd, current - rate, current + rate)
-        limited = has & (np.abs(cmd - want) > 1e-12)
-        return np.where(has, cmd, current), limited
+        """:func:`hylos.control.actuator_limits.steering_command` for this controller."""
+        return steering_command(self, q, inv)
 
-    def _limit(
-        self,
-        time: float,
-        q: np.ndarray,
-        inv: InverseVelocity,
-        p: np.ndarray,
-        p_star: np.ndarray,
-        pdot: np.ndarray,
-        v_t: np.ndarray,
-        normals: np.ndarray,
-        bad: np.ndarray,
-        imbalance: np.ndarray | None = None,
-        steering: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> ControlCommand:
-        v = self.vehicle
-        qdot = inv.qdot.copy()
-        if self.mode == "none":
-            qdot = np.where(self._posture, 0.0, qdot)
-        # 1) speed limits: one factor for the whole command (direction kept)
-        scale = self._speed_scale(qdot)
-        qdot = qdot * scale[..., None, None]
-        # 2) position limits of the posture joints within one period, keeping the contacts
-        limited = np.zeros(qdot.shape, dtype=bool)
-        if self.mode == "posture":
-            qdot, limited = self._joint_limits(q, qdot, inv, scale)
-            if np.any(limited):
-                extra = self._speed_scale(qdot)
-                qdot = qdot * extra[..., None, None]
-                scale = scale * extra
-        # safety net: never command a posture joint past its limit within one period
-        dt = self.period
-        hi = np.maximum((v.q_upper - q) / dt, 0.0)
-        lo = np.minimum((v.q_lower - q) / dt, 0.0)
-        clipped = np.clip(qdot, lo, hi)
-        limited = limited | (self._posture & (clipped != qdot))
-        qdot = np.where(self._posture, clipped, qdot)
-        # 3) steering: range and speed
-        current = q[..., self._legs, self._slot]
-        if steering is None:
-            steering = self._steering_command(q, inv)
-        cmd, steering_limited = steering
-        # hold on bad sensors: nothing moves
-        held = np.asarray(bad)
-        if np.any(held):
-            qdot = np.where(held[..., None, None], 0.0, qdot)
-            last = self._last_steering
-            keep = current if last is None or np.shape(last) != np.shape(cmd) else last
-            cmd = np.where(held[..., None], keep, cmd)
-        self._last_steering = cmd.copy()
-        if not (np.all(np.isfinite(qdot)) and np.all(np.isfinite(cmd))):  # pragma: no cover
-            raise SensorError("the controller produced a non-finite command; refusing to send it")
-        return ControlCommand(
-            time=float(time),
-            qdot=qdot,
-            steering=cmd,
-            p=p,
-            p_target=p_star,
-            p_error=p_star - p,
-            pdot=pdot,
-            v_t=v_t,
-            normals=normals,
-            scale=scale,
-            speed_saturated=scale < 1.0,
-            joint_limited=limited,
-            steering_limited=steering_limited,
-            singular=inv.damped,
-            held=held,
-            twist_rate=np.where(held[..., None], 0.0, inv.normal_rate * scale[..., None]),
-            load_imbalance=(
-                np.zeros(held.shape) if imbalance is None else np.where(held, 0.0, imbalance)
-            ),
-        )
+    def _limit(self, time: float, q: np.ndarray, inv: InverseVelocity, *args) -> ControlCommand:
+        """:func:`hylos.control.actuator_limits.limited_command` for this controller."""
+        return limited_command(self, time, q, inv, *args)
