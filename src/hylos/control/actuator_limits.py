@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from hylos.control.inverse_velocity import InverseVelocity
+from hylos.control.leg_inverse import rolling_priority_inverse
 from hylos.control.tick_io import ControlCommand
 from hylos.errors import SensorError
 from hylos.model.vehicle import Vehicle
@@ -82,7 +83,9 @@ def stop_at_joint_limits(
         rhs[..., 1] += s_n
         rhs = rhs - np.einsum("...nik,...nk->...ni", J2, np.where(fixed, fixed_rate, 0.0))
         Jf = np.where(free[..., None, :], J2, 0.0)
-        sol = np.einsum("...nki,...ni->...nk", np.linalg.pinv(Jf), rhs)
+        no = np.zeros(Jf.shape[:-2], dtype=bool)  # plain (not damped) inverse
+        G = rolling_priority_inverse(Jf, posture & free, wheel & free, no, no * 0.0)
+        sol = np.einsum("...nki,...ni->...nk", G, rhs)  # the wheel keeps the rolling (t row)
         touched = np.any(fixed, axis=-1, keepdims=True)
         resolved = np.where(fixed, fixed_rate, np.where(free, sol, 0.0))
         qdot = np.where(touched, resolved, np.where(fixed, fixed_rate, qdot))

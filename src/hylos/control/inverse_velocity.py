@@ -22,12 +22,15 @@ paper's exact form)::
     qdot_i = (J*_i)^-1 L*_i (v_p, xdot_i)                                      (22)
 
 J*_i is over the *active* slots of the leg (posture joints and wheel). For Hylos it is 3 x 3
-(alpha, beta, omega); for another vehicle with more posture joints it is solved with the
-minimum-norm pseudo-inverse. A singular J*_i (condition number above ``cond_max``) raises
-:class:`~hylos.errors.SingularConfigurationError` naming the leg, or with ``singular="damped"``
-is solved by damped least squares ``(J^t J + lambda^2 I)^-1 J^t`` with ``lambda = damping * s_max``
-(documented fallback: finite rates, the rolling constraint of that leg is then only approximate;
-the leg is flagged in :attr:`InverseVelocity.damped`).
+(alpha, beta, omega); for another vehicle with more posture joints the rolling (t row) is given
+to the wheel and the n and x rows to the posture joints, minimum norm among themselves
+(:mod:`hylos.control.leg_inverse`: the plain pseudo-inverse would also roll the contact by
+turning the shank about the wheel centre). A singular J*_i (condition number above
+``cond_max``) raises :class:`~hylos.errors.SingularConfigurationError` naming the leg, or with
+``singular="damped"`` its posture part is solved by damped least squares
+``(J^t J + lambda^2 I)^-1 J^t`` with ``lambda = damping * s_max`` (documented fallback: finite
+rates, the rolling constraint of that leg is then only approximate; the leg is flagged in
+:attr:`InverseVelocity.damped`).
 
 Steering (Eq. 19, 23, B-6). The l row of Eq. (18) is the non-holonomic constraint
 ``sigma_i . v'_i = 0`` with ``v'_i = v + omega x r_i + sum_{posture j} qdot_j c_ij`` (Eq. 19).
@@ -70,6 +73,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.control.leg_corrections import lateral_hold
+from hylos.control.leg_inverse import rolling_priority_inverse
 from hylos.control.steering_angles import (  # noqa: F401  (re-exported: public names)
     STEERING_HOLD_SPEED,
     generic_steering_angle,
@@ -253,8 +257,9 @@ def _solve_legs(
     cond_max: float,
     damping: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """M_i = (J*_i)^+ L*_i (..., n, k, 7), condition numbers, damped flags and (J*_i)^+."""
-    U, s, Vt = np.linalg.svd(J_star, full_matrices=False)  # s: (..., n, 3)
+    """M_i = G_i L*_i (..., n, k, 7), condition numbers, damped flags and G_i, the leg inverse
+    of :func:`~hylos.control.leg_inverse.rolling_priority_inverse` ((J*_i)^-1 where regular)."""
+    s = np.linalg.svd(J_star, compute_uv=False)  # (..., n, 3)
     n_active = _active_mask(vehicle).sum(axis=-1)  # (n,)
     rank = np.minimum(3, n_active)
     smax = s[..., 0]
@@ -272,13 +277,10 @@ def _solve_legs(
             "folded leg, or a contact normal along the platform x axis); move the leg away from "
             "the singularity or use singular='damped'"
         )
-    keep = np.arange(s.shape[-1]) < rank[:, None]  # (n, 3)
-    lam = damping * smax[..., None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_plain = np.where(keep & (s > 0), 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    inv_damped = np.where(keep, s / (s * s + lam * lam), 0.0)
-    inv = np.where(bad[..., None], inv_damped, inv_plain)
-    pinv = np.einsum("...ji,...j,...kj->...ik", Vt, inv, U)  # (..., n, k, 3)
+    # the rolling (t row) on the wheel, the n and x rows on the posture joints (leg_inverse)
+    pinv = rolling_priority_inverse(
+        J_star, vehicle.role_mask(POSTURE), vehicle.role_mask(WHEEL), bad, damping * smax
+    )  # (..., n, k, 3)
     return pinv @ L_star, cond, bad, pinv
 
 

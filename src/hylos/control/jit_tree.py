@@ -97,6 +97,59 @@ _secant = secant_steering
 _frame = contact_frame_into
 
 
+def _priority_inverse(J, posture, active, damped, lam, G) -> None:
+    """G (k, 3) = the rolling-priority inverse of one leg's J* (3, k) (compiled twin of
+    :func:`hylos.control.leg_inverse.rolling_priority_inverse`): the posture columns take rows n
+    and x (minimum norm, damped least squares ``s / (s^2 + lam^2)`` if ``damped``), the wheel
+    column (active, not posture) the t row given them."""
+    k = J.shape[1]
+    B = np.zeros((2, k))
+    n_posture = 0
+    for j in range(k):
+        if posture[j]:
+            n_posture += 1
+            B[0, j] = J[1, j]
+            B[1, j] = J[2, j]
+    U, s, Vt = np.linalg.svd(B, full_matrices=False)
+    rank = min(2, n_posture)
+    for j in range(k):
+        G[j, 0] = 0.0
+        for c in range(2):
+            acc = 0.0
+            for e in range(s.shape[0]):
+                if e < rank:
+                    if damped:
+                        inv = s[e] / (s[e] * s[e] + lam * lam)
+                    else:
+                        inv = 1.0 / s[e] if s[e] > 0 else 0.0
+                    acc += Vt[e, j] * inv * U[c, e]
+            G[j, 1 + c] = acc
+    # the wheel: c_w . (I - J_P G_P) / |c_w|^2
+    cw0 = cw1 = cw2 = 0.0
+    for j in range(k):
+        if active[j] and not posture[j]:
+            cw0 += J[0, j]
+            cw1 += J[1, j]
+            cw2 += J[2, j]
+    norm2 = cw0 * cw0 + cw1 * cw1 + cw2 * cw2
+    if norm2 <= 0.0:
+        return
+    for c in range(3):
+        # row c of (I - J_P G_P), dotted with c_w
+        acc = cw0 if c == 0 else (cw1 if c == 1 else cw2)
+        for r in range(3):
+            cr = cw0 if r == 0 else (cw1 if r == 1 else cw2)
+            jg = 0.0
+            for j in range(k):
+                if posture[j]:
+                    jg += J[r, j] * G[j, c]
+            acc -= cr * jg
+        w = acc / norm2
+        for j in range(k):
+            if active[j] and not posture[j]:
+                G[j, c] += w
+
+
 def tree_inverse_run(
     q, pdot, v_t, pitch, roll, normals, s_rate, t_i, t_f, j_i, j_f, wheel,
     active, posture, steer_slot, has_steer, slide, rw,
@@ -130,7 +183,7 @@ def tree_inverse_run(
     nrm = np.empty((n, 3))
     cols = np.empty((n, k, 3))
     ccols = np.empty((n, k, 3))
-    pinv_row = np.empty(3)
+    G = np.empty((k, 3))
     f = np.empty(n)
     f_prev = np.empty(n)
     g_prev = np.empty(n)
@@ -209,9 +262,9 @@ def tree_inverse_run(
             if contact_drift:
                 L_out[i, 2, 4] = -(center[i, 2] - r2)
                 L_out[i, 2, 5] = center[i, 1] - r1
-            # M_i = (J*_i)^+ L*_i (Eq. 22) by the SVD; condition over the leg's rank
-            U, s, Vt = np.linalg.svd(J_out[i], full_matrices=False)
-            m = s.shape[0]
+            # condition of J*_i over the leg's rank; M_i = G_i L*_i (Eq. 22) with G_i the
+            # rolling-priority inverse (hylos.control.leg_inverse)
+            _, s, _ = np.linalg.svd(J_out[i], full_matrices=False)
             rank = min(3, n_active[i])
             smax = s[0]
             smin = s[max(rank - 1, 0)]
@@ -221,24 +274,14 @@ def tree_inverse_run(
                 return FALLBACK  # the reference raises, naming the leg
             cond_out[i] = cond
             damped_out[i] = bad
-            lam = damping * smax
+            _priority_inverse(J_out[i], posture[i], active[i], bad, damping * smax, G)
             for j in range(k):
-                for c in range(3):
-                    acc_p = 0.0
-                    for e in range(m):
-                        if e < rank:
-                            if bad:
-                                inv = s[e] / (s[e] * s[e] + lam * lam)
-                            else:
-                                inv = 1.0 / s[e] if s[e] > 0 else 0.0
-                            acc_p += Vt[e, j] * inv * U[c, e]
-                    pinv_row[c] = acc_p  # (J*_i)^+ [j, c] = sum_e V[j, e] inv_e U[c, e]
-                N_out[i, j] = pinv_row[1]  # N_i: the n column
+                N_out[i, j] = G[j, 1]  # N_i: the n column
                 for b_ in range(7):
                     M_out[i, j, b_] = (
-                        pinv_row[0] * L_out[i, 0, b_]
-                        + pinv_row[1] * L_out[i, 1, b_]
-                        + pinv_row[2] * L_out[i, 2, b_]
+                        G[j, 0] * L_out[i, 0, b_]
+                        + G[j, 1] * L_out[i, 1, b_]
+                        + G[j, 2] * L_out[i, 2, b_]
                     )
         mx /= n
         my /= n
@@ -461,7 +504,7 @@ def _compile():
         ("_frame", contact_frame_into),
     ):
         g[name] = numba.njit(**NJIT_OPTIONS)(fn)
-    for name in ("_wrap", "_closest_branch", "tree_inverse_run"):
+    for name in ("_wrap", "_closest_branch", "_priority_inverse", "tree_inverse_run"):
         g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
     g["tree_measure_run"] = numba.njit(**NJIT_OPTIONS)(tree_measure_run)
     return (
