@@ -7,7 +7,10 @@ Accepted forms (case-insensitive, a trailing ``_joint``/``_jnt`` is ignored):
 * ROS-style words, either order: ``front_left_wheel_joint``, ``left_front_hip_joint``,
   ``rear_right_steer_joint``, ``middle_left_lift_joint``, ``back_...``, ``hind_...``,
   ``mid_...``, ``center_...``: leg names F/M/R (front, middle, rear) + L/R (left, right), so
-  ``FL``, ``ML``, ``RR``.
+  ``FL``, ``ML``, ``RR``; the pair may stand anywhere in the name
+  (``wheel_front_left_joint``);
+* a leg code after a first word of 4 letters or more: ``wheel_FL_joint``, ``wheel_rr``,
+  ``knee_lf`` (codes of F/M/R/H/B + L/R in either order, upper-cased: ``FL``, ``LH``).
 
 The role comes from the rest of the name: a word starting with ``steer`` makes a steering
 joint, a word ``wheel`` a wheel joint, a word ``passive`` a passive joint; anything else
@@ -32,6 +35,8 @@ _ENDS = {
     "centre": "M",
 }
 _JOINT_WORDS = ("joint", "jnt")
+#: leg codes read anywhere in a name (F/M/R/H/B = front, middle, rear, hind, back; L/R)
+_LEG_CODES = {a + b for a in "fmrhb" for b in "lr"} | {b + a for a in "fmh" for b in "lr"}
 
 
 def _words(joint: str) -> list[str]:
@@ -65,10 +70,18 @@ def leg_and_role(joint: str) -> tuple[str, str] | None:
     """(leg name, role) read from a joint name, or ``None`` if the name follows no rule."""
     words = _words(joint)
     low = [w.lower() for w in words]
-    if len(words) >= 3 and low[0] in _ENDS and low[1] in _SIDES:
-        return _ENDS[low[0]] + _SIDES[low[1]], role_from_words(words[2:])
-    if len(words) >= 3 and low[0] in _SIDES and low[1] in _ENDS:
-        return _ENDS[low[1]] + _SIDES[low[0]], role_from_words(words[2:])
+    for i in range(len(words) - 1):  # an end word and a side word, either order, anywhere
+        rest = words[:i] + words[i + 2 :]
+        if not rest:
+            break
+        if low[i] in _ENDS and low[i + 1] in _SIDES:
+            return _ENDS[low[i]] + _SIDES[low[i + 1]], role_from_words(rest)
+        if low[i] in _SIDES and low[i + 1] in _ENDS:
+            return _ENDS[low[i + 1]] + _SIDES[low[i]], role_from_words(rest)
+    if len(words) >= 2 and len(words[0]) > 3:  # a leg code after a longer first word
+        for i in range(1, len(words)):
+            if low[i] in _LEG_CODES:
+                return words[i].upper(), role_from_words(words[:i] + words[i + 1 :])
     if len(words) >= 2:
         leg = words[0]
         if leg.islower() and len(leg) <= 3:
