@@ -13,8 +13,9 @@ Run: ``python benchmarks/bench_posture.py [--out out/bench] [--n 200] [--quick]`
   ``--vehicle-grid``, default 4 x 20 deg) against the earlier map settings, same process.
 - Real time (issue 14): warm solves along a drive whose slope and heading change a little each
   tick (x0 = the previous tick's answer) and cold solves at 5-40 deg x 0-90 deg, with the
-  compiled exact-gradient kernel and with finite differences (the earlier gradients, same
-  starts), same process: median, p95, max and their ratios; also warm with a 10 ms budget.
+  compiled SQP (:mod:`hylos.posture.sqp`), with scipy's SLSQP on the same exact gradients
+  (the reference path) and with SLSQP on finite differences, same process: CPU median, p95,
+  max and their ratios; also warm with a 10 ms budget.
   ``--realtime-only`` runs this part alone.
 - Generic vehicles' chain (always the quadruped, plus ``--vehicles``): one batched evaluation
   of Phi with the compiled kinematic tree against MuJoCo's chain() (and, with ``--vehicles``,
@@ -111,10 +112,20 @@ def drive_terrains(n_ticks: int, seed: int = 0) -> list[tuple[float, float]]:
     return out
 
 
-def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None) -> dict:
+#: the solver paths of the real-time set: (label, exact gradients, compiled SQP)
+REALTIME_PATHS = (
+    ("compiled_sqp", True, True),
+    ("slsqp", True, False),
+    ("finite_differences", False, False),
+)
+
+
+def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None, paths=None) -> dict:
     """Warm solves along :func:`drive_terrains` (x0 = the previous tick's answer) and cold
-    solves at random slopes, with the exact-gradient kernel and with finite differences
-    (the earlier path), in this process; times [ms] and Phi of both."""
+    solves at random slopes, for each of ``paths`` (default :data:`REALTIME_PATHS`: the
+    compiled SQP, scipy's SLSQP with the same exact gradients, SLSQP with finite differences),
+    in this process; times [ms] and Phi of each."""
+    import hylos.posture.local_solvers as local
     import hylos.posture.optimal_problem as problem
 
     v = HylosClosedForm()
@@ -124,9 +135,9 @@ def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None) -> 
     colds = [(rng.uniform(math.radians(5), math.radians(40)), rng.uniform(0, math.pi / 2))
              for _ in range(n_cold)]  # fmt: skip
     out: dict = {}
-    optimal_posture(v, slope_terrain(0.3), 0.3)  # loads the compiled kernel
-    for label, exact in (("exact", True), ("finite_differences", False)):
-        problem.EXACT_GRADIENTS = exact
+    optimal_posture(v, slope_terrain(0.3), 0.3)  # loads the compiled kernels
+    for label, exact, compiled in REALTIME_PATHS if paths is None else paths:
+        problem.EXACT_GRADIENTS, local.COMPILED_SQP = exact, compiled
         try:
             warm_t, warm_cpu, warm_phi, not_conv = [], [], [], 0
             p = optimal_posture(v, slope_terrain(drive[0][0]), drive[0][1]).p
@@ -149,19 +160,29 @@ def bench_realtime(n_ticks: int, n_cold: int, budget_s: float | None = None) -> 
                 cold_cpu.append(time.process_time() - c0)
                 cold_phi.append(res.phi)
         finally:
-            problem.EXACT_GRADIENTS = True
+            problem.EXACT_GRADIENTS, local.COMPILED_SQP = True, True
         out[label] = {
             "warm": _stats(warm_t), "cold": _stats(cold_t), "warm_not_converged": not_conv,
             "warm_cpu": _stats(warm_cpu), "cold_cpu": _stats(cold_cpu),
             "warm_phi": warm_phi, "cold_phi": cold_phi,
         }  # fmt: skip
-    e, f = out["exact"], out["finite_differences"]
-    out["ratios"] = {
-        f"{case}_{stat}": f[case][stat] / e[case][stat]
-        for case in ("warm", "cold") for stat in ("median_ms", "p95_ms", "max_ms")
+    if paths is not None:
+        return out
+    fast, ref, fd = out["compiled_sqp"], out["slsqp"], out["finite_differences"]
+    stats = ("median_ms", "p95_ms", "max_ms")
+    out["ratios"] = {  # the reference SLSQP path's CPU time over the compiled SQP's
+        f"{case}_{stat}": ref[f"{case}_cpu"][stat] / fast[f"{case}_cpu"][stat]
+        for case in ("warm", "cold") for stat in stats
     }  # fmt: skip
+    out["fd_ratios"] = {  # finite differences over exact gradients, both SLSQP
+        f"{case}_{stat}": fd[f"{case}_cpu"][stat] / ref[f"{case}_cpu"][stat]
+        for case in ("warm", "cold") for stat in stats
+    }  # fmt: skip
+    rel = [abs(a - b) / b for key in ("warm_phi", "cold_phi")
+           for a, b in zip(fast[key], ref[key], strict=True)]  # fmt: skip
+    out["sqp_vs_slsqp_phi_max_rel"] = float(max(rel))
     out["cold_phi_lower_share"] = float(
-        np.mean(np.asarray(e["cold_phi"]) < np.asarray(f["cold_phi"]) * (1 - 1e-6))
+        np.mean(np.asarray(ref["cold_phi"]) < np.asarray(fd["cold_phi"]) * (1 - 1e-6))
     )
     return out
 
@@ -210,29 +231,35 @@ def against(src_roots: list[Path], rounds: int = 2) -> list[dict]:
 
 
 def _print_realtime(realtime: dict, budget: dict, ticks: int) -> None:
+    n_cold = realtime["compiled_sqp"]["cold"]["n"]
     print(f"real-time optimal posture (Hylos closed form): {ticks} warm ticks along a drive, "
-          f"{realtime['exact']['cold']['n']} cold solves; same process")  # fmt: skip
-    print(f"{'case':<34s} {'median ms':>10s} {'p95 ms':>10s} {'max ms':>10s}  (wall; CPU)")
-    for key, label in (("exact", "exact gradients (kernel)"), ("finite_differences", "FD")):
+          f"{n_cold} cold solves; same process, CPU time")  # fmt: skip
+    print(f"{'case (CPU ms)':<34s} {'median':>8s} {'p95':>8s} {'max':>8s}  (wall median / max)")
+    labels = (("compiled_sqp", "compiled SQP"), ("slsqp", "SLSQP, exact gradients"),
+              ("finite_differences", "SLSQP, finite differences"))  # fmt: skip
+    for key, label in labels:
         for case in ("warm", "cold"):
             st, cpu = realtime[key][case], realtime[key][case + "_cpu"]
-            print(f"{label + ', ' + case:<34s} {st['median_ms']:10.2f} {st['p95_ms']:10.2f} "
-                  f"{st['max_ms']:10.2f}  CPU {cpu['median_ms']:.2f} / {cpu['p95_ms']:.2f} / "
-                  f"{cpu['max_ms']:.2f}")  # fmt: skip
+            name = f"{label}, {case}"
+            print(f"{name:<34s} {cpu['median_ms']:8.2f} {cpu['p95_ms']:8.2f} {cpu['max_ms']:8.2f}"
+                  f"  ({st['median_ms']:.2f} / {st['max_ms']:.2f})")  # fmt: skip
     st, cpu = budget["warm"], budget["warm_cpu"]
-    print(f"{'exact, warm, 10 ms budget':<34s} {st['median_ms']:10.2f} {st['p95_ms']:10.2f} "
-          f"{st['max_ms']:10.2f}  CPU {cpu['median_ms']:.2f} / {cpu['p95_ms']:.2f} / "
-          f"{cpu['max_ms']:.2f}")  # fmt: skip
-    r = realtime["ratios"]
-    vals = [r[f"{c}_{s}"] for c in ("warm", "cold") for s in ("median_ms", "p95_ms", "max_ms")]
+    name = "compiled SQP, warm, 10 ms budget"
+    print(f"{name:<34s} {cpu['median_ms']:8.2f} {cpu['p95_ms']:8.2f} {cpu['max_ms']:8.2f}"
+          f"  ({st['median_ms']:.2f} / {st['max_ms']:.2f})")  # fmt: skip
+    for key, text in (("ratios", "SLSQP / compiled SQP"), ("fd_ratios", "FD / exact (SLSQP)")):
+        r = realtime[key]
+        vals = [r[f"{c}_{s}"] for c in ("warm", "cold") for s in ("median_ms", "p95_ms", "max_ms")]
+        print(
+            text
+            + ": warm median x{:.1f}, p95 x{:.1f}, max x{:.1f}; cold median x{:.1f}, "
+            "p95 x{:.1f}, max x{:.1f}".format(*vals)
+        )
     print(
-        "FD / exact: warm median x{:.1f}, p95 x{:.1f}, max x{:.1f}; cold median x{:.1f}, "
-        "p95 x{:.1f}, max x{:.1f}".format(*vals)
-    )
-    print(
-        f"warm not converged: exact {realtime['exact']['warm_not_converged']}, FD "
-        f"{realtime['finite_differences']['warm_not_converged']}; cold Phi lower with exact "
-        f"gradients in {100 * realtime['cold_phi_lower_share']:.0f} % of the cases"
+        f"warm not converged: compiled SQP {realtime['compiled_sqp']['warm_not_converged']}, "
+        f"SLSQP {realtime['slsqp']['warm_not_converged']}, FD "
+        f"{realtime['finite_differences']['warm_not_converged']}; largest relative Phi "
+        f"difference compiled SQP vs SLSQP {realtime['sqp_vs_slsqp_phi_max_rel']:.1e}"
     )
     print()
 
@@ -368,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     n = 20 if args.quick else args.n
     ticks = 50 if args.quick else args.ticks
     realtime = bench_realtime(ticks, max(ticks // 10, 5))
-    budget = bench_realtime(ticks, 1, budget_s=0.010)["exact"]
+    budget = bench_realtime(ticks, 1, budget_s=0.010, paths=[REALTIME_PATHS[0]])["compiled_sqp"]
     _print_realtime(realtime, budget, ticks)
     compared = []
     if args.against is not None:

@@ -253,6 +253,7 @@ def test_a_false_convergence_claim_is_caught(monkeypatch):
         return start.copy(), OptimizationStatus.CONVERGED, "pretends", 0
 
     monkeypatch.setattr(opt, "_slsqp", lazy_solver)
+    monkeypatch.setattr(opt._local, "COMPILED_SQP", False)  # the stub is the local solver
     terrain = slope_terrain(math.radians(20))
     start = optimal_posture(V, terrain, 0.5, max_iterations=1, multistart=False).p
     res = optimal_posture(V, terrain, 0.5, x0=start, multistart=False)
@@ -296,6 +297,7 @@ def test_an_admissible_start_is_kept_when_every_run_ends_outside(monkeypatch):
         return x, OptimizationStatus.STALLED, "wandered off", 3
 
     monkeypatch.setattr(opt, "_slsqp", wandering_solver)
+    monkeypatch.setattr(opt._local, "COMPILED_SQP", False)  # the stub is the local solver
     monkeypatch.setattr(opt, "_strict", lambda prob, p: True if p[2] < -0.2 else False)
     res = optimal_posture(V, slope_terrain(math.radians(10)), 0.3)
     assert res.admissible and res.max_violation <= 1e-6

@@ -11,6 +11,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
+from hylos.posture import phi_kernel as pk
+from hylos.posture import sqp
+from hylos.posture.optimal_problem import LOG_OFFSET
 from hylos.posture.optimal_result import OptimizationStatus
 
 #: SLSQP works on p / SLSQP_SCALE [rad, m]: its first quasi-Newton step is the gradient itself
@@ -109,3 +112,66 @@ def penalised_cg(at, start, lo, hi, max_iterations, tolerance, on_iteration):
             status = OptimizationStatus.MAX_ITERATIONS
             break
     return x, status, message, total
+
+
+#: use the compiled SQP (:mod:`hylos.posture.sqp`) where the exact-gradient kernel applies
+#: (False: scipy's SLSQP everywhere, the reference path; the benchmark compares both)
+COMPILED_SQP = True
+_SQP_STATUS = {}
+
+
+def compiled_sqp(prob, start, lo, hi, max_iterations, tolerance, out_of_time, on_iteration):
+    """:mod:`hylos.posture.sqp` on the problem of :func:`slsqp` (the same scaling, box and
+    stopping tolerance), for a problem with the compiled kernel (``prob._kernel_prm``).
+
+    out_of_time (() -> bool) or None: checked between iterations (then one iteration per
+    compiled call). Returns (p, status, message, iterations, final) where ``final`` is
+    (values, jacobian) at p [the kernel's layout] and (best_p, best_phi) the best admissible
+    point evaluated; status None when the solver gave up (incompatible linearised
+    constraints, undefined start): the caller then runs the reference path.
+    """
+    if not _SQP_STATUS:
+        _SQP_STATUS.update({
+            sqp.CONVERGED: OptimizationStatus.CONVERGED,
+            sqp.MAX_ITERATIONS: OptimizationStatus.MAX_ITERATIONS,
+            sqp.LINE_SEARCH_FAILED: OptimizationStatus.STALLED,
+        })  # fmt: skip
+    solver = sqp.compiled_solver()
+    n = start.shape[0]
+    m = pk.N_G + 2 * n
+    s = SLSQP_SCALE
+    y = np.array(start, dtype=float) / s
+    B = np.empty((n, n))
+    mu = np.empty(m)
+    lam = np.empty(m)
+    istate = np.zeros(sqp.N_ISTATE, dtype=np.int64)
+    fstate = np.zeros(sqp.N_FSTATE)
+    values = np.empty(pk.N_OUT)
+    jac = np.empty((pk.N_OUT, n))
+    best_x = np.array(start, dtype=float)
+    work = np.empty(pk.N_OUT, dtype=np.complex128)
+    stepwise = out_of_time is not None or on_iteration is not None
+    steps = 1 if stepwise else max_iterations + 1
+    timed_out = False
+    while True:
+        done = int(istate[sqp.I_ITER])
+        code = solver(
+            y, B, mu, istate, fstate, values, jac, best_x, lam, prob._kernel_prm, lo, hi, s,
+            pk.PHI_EXT, pk.PHI, pk.G0, pk.N_G, LOG_OFFSET, float(tolerance), int(max_iterations),
+            steps, work,
+        )  # fmt: skip
+        if on_iteration is not None and istate[sqp.I_ITER] > done:
+            on_iteration(y * s)
+        if code != sqp.RUNNING:
+            break
+        if out_of_time is not None and out_of_time():
+            timed_out = True
+            break
+    prob.evaluations += int(istate[sqp.I_EVALS])
+    best = (best_x.copy(), float(fstate[sqp.F_BEST_PHI]))
+    iters = int(istate[sqp.I_ITER])
+    if timed_out:
+        return y * s, OptimizationStatus.TIME_BUDGET, "", iters, ((values, jac), best)
+    if code not in _SQP_STATUS:
+        return y * s, None, sqp.STATUS_TEXT[code], iters, (None, best)
+    return y * s, _SQP_STATUS[code], sqp.STATUS_TEXT[code], iters, ((values, jac), best)

@@ -39,8 +39,11 @@ runs :data:`SCOUT_ITERATIONS` iterations and the :data:`SCOUTS_CONTINUED` best c
 convergence; otherwise
 every start runs to convergence. The best admissible answer is kept.
 
-Methods: ``"slsqp"`` (scipy SLSQP, the constraints above exactly) and ``"cg"`` (the paper's
-conjugate gradient, scipy CG, which is unconstrained: the constraints enter through an exterior
+Methods: ``"slsqp"`` (the constraints above exactly: with exact gradients the compiled SQP of
+:mod:`hylos.posture.sqp`, no Python per iteration, tested equal to scipy's SLSQP, which runs
+otherwise and wherever the compiled one gives up: the readable reference path) and ``"cg"``
+(the paper's conjugate gradient, scipy CG, which is unconstrained: the constraints enter
+through an exterior
 quadratic penalty raised in three rounds, so CG's optimum may violate an active bound by up to
 ``CG_FEASIBILITY`` [rad]).
 
@@ -53,7 +56,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TextIO
 
 import numpy as np
@@ -62,10 +64,12 @@ import numpy.typing as npt
 from hylos.errors import InvalidParameterError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
+from hylos.posture import local_solvers as _local
 from hylos.posture.inverse import (
     MAX_TILT,
     check_posture_vector,
 )
+from hylos.posture.local_solvers import compiled_sqp as _compiled_sqp
 from hylos.posture.local_solvers import feasibility_phase as _feasibility_phase
 from hylos.posture.local_solvers import penalised_cg as _penalised_cg
 from hylos.posture.local_solvers import slsqp as _slsqp
@@ -83,17 +87,31 @@ from hylos.posture.optimal_problem import (
     default_clearance,
     default_posture_bounds,
 )
+from hylos.posture.optimal_problem import kernel_record as _kernel_record
 from hylos.posture.optimal_result import (
-    EXACT_GRADIENT,
-    FD_GRADIENT,
     IterationRecord,
     OptimalPosture,
     OptimizationStatus,
+    build_result,
 )
-from hylos.posture.placement import Pose
-from hylos.posture.seeds import SAME_SEED, nominal_posture_vector, posture_seeds, screen_postures
+from hylos.posture.optimal_starts import (  # noqa: F401 (the multistart's budgets, re-exported)
+    FEASIBILITY,
+    RESTARTS,
+    SCOUT_ITERATIONS,
+    SCOUTS_CONTINUED,
+    SCREEN_REFINE,
+    SCREENED_STARTS,
+    OutOfTime,
+    Run,
+    run_score,
+    screened_seeds,
+)
+from hylos.posture.optimal_starts import strict as _strict
+from hylos.posture.optimal_starts import violation as _violation
+from hylos.posture.seeds import nominal_posture_vector, posture_seeds
+from hylos.posture.sqp import sqp_ready
 from hylos.posture.stationarity import STATIONARITY_TOLERANCE, is_stationary, kkt_residual
-from hylos.posture.units import JointMargin, joint_is_slide
+from hylos.posture.units import JointMargin
 from hylos.posture.vector import PITCH, ROLL, Z_G, posture_names
 from hylos.terrain.base import Terrain
 
@@ -104,7 +122,6 @@ __all__ = [
     "PostureProblem", "criteria_terms", "default_clearance", "default_posture_bounds",
     "nominal_posture_vector", "optimal_posture",
 ]  # fmt: skip
-FEASIBILITY = 1e-6  #: [rad, m] largest constraint violation accepted at an SLSQP optimum
 CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
 
 
@@ -114,10 +131,6 @@ def _check_joint_margin(vehicle: Vehicle, joint_margin: object) -> JointMargin:
     margin = JointMargin.of(joint_margin)
     margin.check(vehicle)
     return margin
-
-
-def _violation(g: np.ndarray, n_bounds: int) -> float:
-    return float(max(0.0, -float(np.min(g)))) if g.size else 0.0
 
 
 def optimal_posture(
@@ -262,6 +275,7 @@ def optimal_posture(
         raise InvalidParameterError(f"multistart = {multistart!r}: need None, True or False")
 
     feas_tol = FEASIBILITY if method == "slsqp" else CG_FEASIBILITY
+    compiled = method == "slsqp" and prob.exact_gradients and _local.COMPILED_SQP and sqp_ready()
     best: dict = {"p": None, "phi": np.inf, "viol": np.inf}
     cache: dict = {}
 
@@ -273,7 +287,7 @@ def optimal_posture(
     def at(x: np.ndarray, timed: bool = True) -> dict:
         key = x.tobytes()
         if timed and key not in cache and out_of_time():
-            raise _OutOfTime
+            raise OutOfTime
         if key not in cache:
             if len(cache) > 64:
                 cache.clear()
@@ -314,19 +328,35 @@ def optimal_posture(
         if callback is not None:
             callback(rec)
 
-    def solve_from(label: str, x_start: np.ndarray, budget: int) -> _Run:
+    def solve_from(label: str, x_start: np.ndarray, budget: int) -> Run:
         done = n_iter[0]
         try:
-            at(x_start)
-            if method == "slsqp":
+            status = None
+            if compiled:
+                if out_of_time():
+                    raise OutOfTime
+                x, status, message, iters, (final, (p_best, phi_best)) = _compiled_sqp(
+                    prob, x_start, lo, hi, budget, tolerance,
+                    out_of_time if clock["armed"] else None, on_iteration if records else None,
+                )  # fmt: skip
+                if phi_best < best["phi"]:
+                    best.update(p=p_best, phi=phi_best, viol=0.0)
+                if final is not None:
+                    cache[np.clip(x, lo, hi).tobytes()] = _kernel_record(*final)
+                n_iter[0] += 0 if records else iters
+                if status is OptimizationStatus.TIME_BUDGET:
+                    raise OutOfTime
+            if status is None:
+                at(x_start)
+            if status is None and method == "slsqp":  # the reference path (or its fallback)
                 x, status, message, iters = _slsqp(
                     at, x_start, lo, hi, budget, tolerance, on_iteration if records else None
                 )
-            else:
+            elif status is None:
                 x, status, message, iters = _penalised_cg(
                     at, x_start, lo, hi, budget, tolerance, on_iteration
                 )
-        except _OutOfTime:
+        except OutOfTime:
             x = best["p"] if best["p"] is not None else x_start
             status, iters = OptimizationStatus.TIME_BUDGET, n_iter[0] - done
             message = (
@@ -336,7 +366,7 @@ def optimal_posture(
         if not np.all(np.isfinite(x)):
             x, status = x_start, OptimizationStatus.STALLED
             message = f"solver returned a non-finite posture ({message}); kept the start"
-        return _Run(label, np.clip(x, lo, hi), status, message, int(iters))
+        return Run(label, np.clip(x, lo, hi), status, message, int(iters))
 
     def admissible(x: np.ndarray) -> bool:
         r = at(x, False)
@@ -351,18 +381,18 @@ def optimal_posture(
             residuals[key] = kkt_residual(r["log_grad"], r["g"], r["gjac"], x, lo, hi)
         return residuals[key]
 
-    def good(run: _Run) -> bool:
+    def good(run: Run) -> bool:
         return (
             run.status is OptimizationStatus.CONVERGED
             and admissible(run.x)
             and is_stationary(stationarity(run.x))
         )
 
-    runs: list[_Run] = []
+    runs: list[Run] = []
     scouted_iterations = 0
-    kept_starts: list[tuple[str, np.ndarray]] = []  # admissible starts, the last resort
-    if x0 is not None and _strict(prob, start):
-        kept_starts.append(("x0", start))
+    # admissible starts, the last resort (x0's admissibility checked only when it is needed)
+    kept_starts: list[tuple[str, np.ndarray]] = []
+    x0_kept = x0 is not None
     if x0 is not None:
         runs.append(solve_from("x0", start, max_iterations))
     more = multistart is True or (multistart is None and not good(runs[0])) if runs else True
@@ -373,14 +403,14 @@ def optimal_posture(
         )  # fmt: skip
         ok_seeds = [(s, p) for s, p in seeds if _strict(prob, p)]
         if not out_of_time():
-            ok_seeds += _screened_seeds(prob, seeds, ok_seeds, lo, hi)
+            ok_seeds += screened_seeds(prob, seeds, ok_seeds, lo, hi)
         if not ok_seeds and x0 is None:
             least = min(seeds, key=lambda s: _violation(prob.terms(s[1][None])["g"][0], 0))
             ok_seeds = [("feasibility phase", _feasibility_phase(prob, least[1], lo, hi))]
         if multistart is False and len(ok_seeds) > 1:  # the seed of lowest Phi only
             phis = [prob.values(p[None])[0][0] for _, p in ok_seeds]
             ok_seeds = [ok_seeds[int(np.argmin(phis))]]
-        kept_starts += [(s, p) for s, p in ok_seeds if _strict(prob, p)]
+        kept_starts += [(s, p) for s, p in ok_seeds if s != "feasibility phase" or _strict(prob, p)]
         if prob.exact_gradients and len(ok_seeds) > 1:
             # scouting: a few iterations from every start, then the best one to convergence
             scouts = [
@@ -388,7 +418,7 @@ def optimal_posture(
             ]
             # the SCOUTS_CONTINUED best scouts continue to convergence (one alone could end at
             # a non-stationary point while the next one reaches the best family: 35/90)
-            ranked = sorted(scouts, key=lambda run: _score(peek, admissible, run))
+            ranked = sorted(scouts, key=lambda run: run_score(peek, admissible, run))
             for lead in ranked[:SCOUTS_CONTINUED]:
                 if lead.status is not OptimizationStatus.MAX_ITERATIONS or out_of_time():
                     continue
@@ -402,14 +432,17 @@ def optimal_posture(
                 if not out_of_time():
                     runs.append(solve_from(label, p, max_iterations))
 
-    def score(run: _Run) -> tuple:
-        return _score(peek, admissible, run)
+    def score(run: Run) -> tuple:
+        return run_score(peek, admissible, run)
 
     if not runs:  # the budget ended before any start ran
         fallback = start if x0 is not None else np.clip(nominal_posture_vector(vehicle), lo, hi)
+        if x0_kept and _strict(prob, start):
+            kept_starts.insert(0, ("x0", start))
+        x0_kept = False
         p = best["p"] if best["p"] is not None else (kept_starts or [("", fallback)])[0][1]
         runs.append(
-            _Run(
+            Run(
                 "best evaluated",
                 p,
                 OptimizationStatus.TIME_BUDGET,
@@ -432,9 +465,11 @@ def optimal_posture(
             chosen = again if peek(again.x)["phi"] <= peek(chosen.x)["phi"] * (1 + 1e-9) else chosen
         if not good(again):
             break
+    if not admissible(chosen.x) and x0_kept and _strict(prob, start):
+        kept_starts.insert(0, ("x0", start))
     if not admissible(chosen.x) and kept_starts:
         label, p = min(kept_starts, key=lambda s: peek(s[1])["phi"])
-        chosen = _Run(
+        chosen = Run(
             f"{label} (start kept)", p, OptimizationStatus.STALLED,
             f"no solver run ended admissible ({chosen.message}); kept the best admissible start",
             0,
@@ -480,143 +515,7 @@ def optimal_posture(
             f"{message}; the solver reported convergence but the posture is not stationary "
             f"(KKT residual {residual:.2g} > {STATIONARITY_TOLERANCE:g})"
         )
-    g = r["g"]
-    ref = prob.posture_terms(x_final)  # forces, criteria, q and pose at the answer
-    limit_names = prob.bound_names + tuple(
-        f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
-    )
-    n_limits = len(limit_names)
-    active = tuple(name for name, val in zip(limit_names, g[:n_limits], strict=True) if val < 1e-6)
-    failed = prob.constraint_names()[int(np.argmin(g))] if viol > feas_tol else ""
-    if not np.isfinite(r["phi"]) and not failed:
-        failed = "Phi finite (a wheel unloaded or a tip-over angle <= 0)"
-    rho = ref["rho"]
-    solve_time = time.perf_counter() - t_start
-    pose = Pose(
-        position=ref["pos"],
-        yaw=np.array(float(yaw)),
-        pitch=np.array(x_final[PITCH]),
-        roll=np.array(x_final[ROLL]),
-    )
-    return OptimalPosture(
-        status=status,
-        message=message,
-        method=method,
-        iterations=int(iterations),
-        evaluations=prob.evaluations,
-        phi=float(r["phi"]),
-        p=x_final,
-        q=ref["q"],
-        pose=pose,
-        theta=ref["theta"],
-        margin=float(np.min(ref["theta"])),
-        rho=rho,
-        rho_max=float(np.max(rho)),
-        normal_forces=ref["forces"][:, 2],
-        friction=float(mu),
-        active=active,
-        max_violation=viol,
-        solve_time=solve_time,
-        posture_names=names,
-        history=tuple(history),
-        kkt_residual=residual,
-        failed_constraint=failed,
-        starts=tuple(run.seed for run in runs),
-        leg_names=tuple(vehicle.leg_names),
-        joint_names=tuple(tuple(n) for n in vehicle.joint_names),
-        joint_is_slide=_slide_table(vehicle),
-        gradient=EXACT_GRADIENT if prob.exact_gradients else FD_GRADIENT,
-    )
-
-
-RESTARTS = 2  #: fresh restarts of the solver from a non-stationary answer
-#: iterations of each start before the best ones continue (exact-gradient problems)
-SCOUT_ITERATIONS = 12
-#: scouts (best first) that continue to convergence
-SCOUTS_CONTINUED = 2
-#: screened candidates (:func:`hylos.posture.seeds.screen_postures`) kept as starts
-SCREENED_STARTS = 2
-#: (attitude, height) pairs of the first screening stage refined wheel by wheel
-SCREEN_REFINE = 3
-
-
-def _score(at, admissible, run) -> tuple:
-    """Sort key of runs: admissible first, then Phi (or the violation)."""
-    r = at(run.x)
-    ok = admissible(run.x)
-    unfinished = run.status is not OptimizationStatus.CONVERGED  # ties: the converged run
-    phi = float(f"{r['phi']:.10g}") if ok else _violation(r["g"], 0)  # ties to 1e-10
-    return (not ok, phi, unfinished)
-
-
-def _screened_seeds(prob, seeds, ok_seeds, lo, hi) -> list[tuple[str, np.ndarray]]:
-    """The SCREENED_STARTS admissible postures of lowest Phi of a two-stage screen
-    (:func:`~hylos.posture.seeds.screen_postures`): at the terrain, level and sub-optimal
-    attitudes, all wheelbases scaled alike; then every per-wheel choice of scales at the
-    SCREEN_REFINE best (attitude, height) pairs. Each start is farther than SAME_SEED from the
-    ones kept (ties: the first in the grid)."""
-    named = dict(seeds)
-    attitudes = [(0.0, 0.0)]
-    if "nominal" in named:
-        roll, pitch = float(named["nominal"][ROLL]), float(named["nominal"][PITCH])
-        attitudes = [(roll, pitch), (0.0, 0.0), (0.0, pitch)]
-    level = nominal_posture_vector(prob.vehicle, prob.contact_model)
-
-    def ranked(P):
-        phi, g = prob.values(P)
-        phi = np.where(np.isfinite(phi) & (np.min(g, axis=1) >= FEASIBILITY), phi, np.inf)
-        order = np.argsort(phi, kind="stable")
-        return P[order], phi[order]
-
-    P1, phi1 = ranked(screen_postures(level, attitudes, lo, hi))
-    pairs: list[tuple[float, float, float]] = []
-    for p, phi in zip(P1, phi1, strict=True):
-        key = (float(p[ROLL]), float(p[PITCH]), float(p[Z_G]))
-        if np.isfinite(phi) and key not in pairs and len(pairs) < SCREEN_REFINE:
-            pairs.append(key)
-    P2 = [P1]
-    for roll, pitch, z_g in pairs:
-        base = level.copy()
-        base[Z_G] = z_g
-        P2.append(screen_postures(base, [(roll, pitch)], lo, hi, per_wheel=True, z_scales=(1.0,)))
-    P, phi = ranked(np.concatenate(P2, axis=0))
-    out: list[tuple[str, np.ndarray]] = []
-    taken = [p for _, p in ok_seeds]
-    for p, value in zip(P, phi, strict=True):
-        if not np.isfinite(value) or len(out) >= SCREENED_STARTS:
-            break
-        if all(np.max(np.abs(p - other)) > SAME_SEED for other in taken):
-            out.append((f"screen {len(out) + 1}", p))
-            taken.append(p)
-    return out
-
-
-def _slide_table(vehicle: Vehicle) -> tuple[tuple[bool, ...], ...]:
-    """joint_is_slide(vehicle) as nested tuples (once per vehicle and nominal joints)."""
-    hit = vehicle.__dict__.get("_slide_table")
-    if hit is None or hit[0] is not vehicle.q_nominal:
-        table = tuple(tuple(bool(b) for b in row) for row in joint_is_slide(vehicle))
-        hit = (vehicle.q_nominal, table)
-        vehicle.__dict__["_slide_table"] = hit
-    return hit[1]
-
-
-class _OutOfTime(Exception):
-    """Raised inside a solver run when the time budget is spent (caught by solve_from)."""
-
-
-@dataclass(frozen=True)
-class _Run:
-    """One solver run: the seed's name, its answer, status, message and iterations."""
-
-    seed: str
-    x: np.ndarray
-    status: OptimizationStatus
-    message: str
-    iterations: int
-
-
-def _strict(prob: PostureProblem, p: np.ndarray) -> bool:
-    """p is admissible (every constraint within FEASIBILITY, Phi finite)."""
-    phi, g = prob.values(p[None])
-    return bool(np.isfinite(phi[0]) and _violation(g[0], 0) <= FEASIBILITY)
+    return build_result(
+        prob, x_final, r, viol, feas_tol, status, message, method, iterations, yaw, mu, names,
+        history, residual, runs, t_start,
+    )  # fmt: skip

@@ -427,19 +427,24 @@ class PostureProblem:
             np.array(p, dtype=float), self._kernel_prm, values, jac,
             np.empty(pk.N_OUT, dtype=complex),
         )  # fmt: skip
-        g_slice = slice(pk.G0, pk.G0 + pk.N_G)
         if not ok:  # singular statics: not admissible, as the NumPy path marks it
             values[pk.PHI], values[pk.PHI_EXT] = np.inf, 1e12
-            values[g_slice] = -1.0
+            values[pk.G0 : pk.G0 + pk.N_G] = -1.0
             jac[:] = 0.0
-        phi_ext = float(values[pk.PHI_EXT])
-        grad = jac[pk.PHI_EXT].copy()
-        return {
-            "phi": float(values[pk.PHI]),
-            "phi_ext": phi_ext,
-            "grad": grad,
-            "log_phi": math.log(phi_ext + LOG_OFFSET),
-            "log_grad": grad / (phi_ext + LOG_OFFSET),
-            "g": values[g_slice].copy(),
-            "gjac": jac[g_slice].copy(),
-        }
+        return kernel_record(values, jac)
+
+
+def kernel_record(values: np.ndarray, jac: np.ndarray) -> dict:
+    """:meth:`PostureProblem.with_gradient`'s dict from the kernel's values (N_OUT,) and
+    Jacobian (N_OUT, 7) (:mod:`hylos.posture.phi_kernel`'s layout); copies."""
+    phi_ext = float(values[pk.PHI_EXT])
+    grad = jac[pk.PHI_EXT].copy()
+    return {
+        "phi": float(values[pk.PHI]),
+        "phi_ext": phi_ext,
+        "grad": grad,
+        "log_phi": math.log(phi_ext + LOG_OFFSET),
+        "log_grad": grad / (phi_ext + LOG_OFFSET),
+        "g": values[pk.G0 : pk.G0 + pk.N_G].copy(),
+        "gjac": jac[pk.G0 : pk.G0 + pk.N_G].copy(),
+    }

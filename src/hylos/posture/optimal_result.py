@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hylos.posture.placement import Pose
+from hylos.posture.units import joint_is_slide
 from hylos.posture.vector import PITCH, ROLL
 
 
@@ -179,3 +180,73 @@ class OptimalPosture:
             "kkt_residual": num(self.kkt_residual),
             "starts": list(self.starts),
         }
+
+
+def build_result(
+    prob, x_final, r, viol, feas_tol, status, message, method, iterations, yaw, mu, names,
+    history, residual, runs, t_start,
+) -> OptimalPosture:  # fmt: skip
+    """The :class:`OptimalPosture` of :func:`hylos.posture.optimal.optimal_posture` at its
+    answer x_final (r: the values there, viol: its largest violation; the rest as named)."""
+    import time
+
+    import numpy as np
+
+    vehicle = prob.vehicle
+    g = r["g"]
+    ref = prob.posture_terms(x_final)  # forces, criteria, q and pose at the answer
+    limit_names = prob.bound_names + tuple(
+        f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
+    )
+    n_limits = len(limit_names)
+    active = tuple(name for name, val in zip(limit_names, g[:n_limits], strict=True) if val < 1e-6)
+    failed = prob.constraint_names()[int(np.argmin(g))] if viol > feas_tol else ""
+    if not np.isfinite(r["phi"]) and not failed:
+        failed = "Phi finite (a wheel unloaded or a tip-over angle <= 0)"
+    rho = ref["rho"]
+    solve_time = time.perf_counter() - t_start
+    pose = Pose(
+        position=ref["pos"],
+        yaw=np.array(float(yaw)),
+        pitch=np.array(x_final[PITCH]),
+        roll=np.array(x_final[ROLL]),
+    )
+    return OptimalPosture(
+        status=status,
+        message=message,
+        method=method,
+        iterations=int(iterations),
+        evaluations=prob.evaluations,
+        phi=float(r["phi"]),
+        p=x_final,
+        q=ref["q"],
+        pose=pose,
+        theta=ref["theta"],
+        margin=float(np.min(ref["theta"])),
+        rho=rho,
+        rho_max=float(np.max(rho)),
+        normal_forces=ref["forces"][:, 2],
+        friction=float(mu),
+        active=active,
+        max_violation=viol,
+        solve_time=solve_time,
+        posture_names=names,
+        history=tuple(history),
+        kkt_residual=residual,
+        failed_constraint=failed,
+        starts=tuple(run.seed for run in runs),
+        leg_names=tuple(vehicle.leg_names),
+        joint_names=tuple(tuple(n) for n in vehicle.joint_names),
+        joint_is_slide=_slide_table(vehicle),
+        gradient=EXACT_GRADIENT if prob.exact_gradients else FD_GRADIENT,
+    )
+
+
+def _slide_table(vehicle) -> tuple[tuple[bool, ...], ...]:
+    """joint_is_slide(vehicle) as nested tuples (once per vehicle and nominal joints)."""
+    hit = vehicle.__dict__.get("_slide_table")
+    if hit is None or hit[0] is not vehicle.q_nominal:
+        table = tuple(tuple(bool(b) for b in row) for row in joint_is_slide(vehicle))
+        hit = (vehicle.q_nominal, table)
+        vehicle.__dict__["_slide_table"] = hit
+    return hit[1]

@@ -473,23 +473,31 @@ _BACKGROUND: list = []  # the background compile process, once per process
 
 
 def _cached_for_current_source() -> bool:
-    """True when numba's cache holds both entry points for this source file: each one's index
-    file read as numba reads it (numba version, SHA-256 of the source, at least one entry)."""
+    """True when numba's cache holds both entry points for this source file."""
+    return cached_for_source(__file__, (terms_and_jacobian_into, values_batch_into))
+
+
+def cached_for_source(source_file, functions) -> bool:
+    """True when numba's cache holds every one of ``functions`` (defined in ``source_file``):
+    each one's index file read as numba reads it (numba version, SHA-256 of the source, at
+    least one entry)."""
     import hashlib
     import pickle
+    from pathlib import Path
 
     import numba
 
     from hylos._compile_cache import cache_folder_of
 
-    folder = cache_folder_of(__file__)
+    folder = cache_folder_of(source_file)
     if folder is None or not folder.is_dir():
         return False
-    with open(__file__, "rb") as f:
+    stem = Path(source_file).stem
+    with open(source_file, "rb") as f:
         stamp = hashlib.sha256(f.read()).digest()
     version = f"{sys.version_info[0]}{sys.version_info[1]}"
-    for fn in (terms_and_jacobian_into, values_batch_into):
-        index = folder / f"phi_kernel.{fn.__name__}-{fn.__code__.co_firstlineno}.py{version}.nbi"
+    for fn in functions:
+        index = folder / f"{stem}.{fn.__name__}-{fn.__code__.co_firstlineno}.py{version}.nbi"
         try:
             with open(index, "rb") as f:
                 if pickle.load(f) != numba.__version__:
@@ -521,7 +529,8 @@ def compile_in_background() -> None:
 
     if _BACKGROUND or cache_folder_of(__file__) is None:
         return
-    code = "from hylos.posture.phi_kernel import compiled_jacobian; compiled_jacobian()"
+    # the kernel and the compiled SQP around it (hylos.posture.sqp)
+    code = "from hylos.posture.sqp import compiled_solver; compiled_solver()"
     _BACKGROUND.append(
         subprocess.Popen(
             [sys.executable, "-c", code],
