@@ -47,6 +47,7 @@ STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # a kernel that no tiny command compiles in this process (optimize would compile it in a
     # background process of its own): "module:function", called
     ("posture objective kernel", ("hylos.posture.phi_kernel:compiled_jacobian",)),
+    ("compiled SQP of the optimal posture", ("hylos.posture.sqp:compiled_solver",)),
     ("generic vehicles' inverse posture and evaluation", ("hylos.posture.newton_jit:warm_up",)),
     ("posture analysis", ("analyze", "--slope", "20", "--heading", "90")),
     ("optimal posture", ("optimize", "--slope", "20", "--heading", "90")),
