@@ -49,6 +49,7 @@ STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("posture objective kernel", ("hylos.posture.phi_kernel:compiled_jacobian",)),
     ("compiled SQP of the optimal posture", ("hylos.posture.sqp:compiled_solver",)),
     ("generic vehicles' inverse posture and evaluation", ("hylos.posture.newton_jit:warm_up",)),
+    ("the posture controller's guard (placements)", ("hylos.control.guard_jit:warm_up",)),
     ("posture analysis", ("analyze", "--slope", "20", "--heading", "90")),
     ("optimal posture", ("optimize", "--slope", "20", "--heading", "90")),
 )

@@ -234,7 +234,7 @@ class PostureController:
         if not isinstance(self.guard, bool):
             raise InvalidParameterError(f"guard = {self.guard!r}: need None, True or False")
         if self.guard and self.mode == "posture" and not isinstance(self.target, GuardedTarget):
-            self.target = GuardedTarget(self.vehicle, self.target)
+            self.target = GuardedTarget(self.vehicle, self.target, fast=self.fast)
         v = self.vehicle
         self._posture = v.role_mask(POSTURE)
         self._steer = v.role_mask(STEERING)

@@ -8,9 +8,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hylos.control.ground_plane import fit_plane_normal, plane_of_normal
+from hylos.control.guard_jit import OFF_GROUND, PLACED, placed_on_plane
+from hylos.control.guard_reach import reachable_on_plane
 from hylos.control.tick_io import PostureTarget, TargetInput
+from hylos.errors import HylosError, SingularConfigurationError, WheelsOffGroundError
+from hylos.geometry.rotations import platform_to_world
 from hylos.model.vehicle import Vehicle
-from hylos.posture.vector import Z_G, posture_from_contacts
+from hylos.posture.fast_chain import compiled_chain_spec
+from hylos.posture.vector import PITCH, ROLL, Z_G
 
 #: tolerances of :class:`GuardedTarget`: the target must be worse than the rigid posture by
 #: more than these to be replaced (m_s [rad], rho_max [-])
@@ -20,6 +25,14 @@ GUARD_RHO_TOLERANCE = 1e-3
 #: legs move, so the check is looser; worse than rigid by more than these reverts the run
 GUARD_REACHED_MARGIN_TOLERANCE = 0.01
 GUARD_REACHED_RHO_TOLERANCE = 0.01
+
+
+@dataclass(frozen=True)
+class _PlacementChain:
+    """The wheel centres and axes (n, 3) of a chain (platform frame), all a placement uses."""
+
+    wheel_center: np.ndarray
+    wheel_axis: np.ndarray
 
 
 @dataclass
@@ -47,6 +60,12 @@ class GuardedTarget:
     is tried at the nearest clearance the legs reach, same attitude and wheelbases
     (:func:`hylos.posture.suboptimal_reach.reachable_posture`), and that p is followed if it
     passes the same comparison (counted in ``adapted_ticks``).
+
+    With ``fast`` (default; the controller passes its own) the placements run compiled
+    (:mod:`hylos.control.guard_jit`), the clearance search solves its candidates as one batch
+    of the compiled Newton (:mod:`hylos.control.guard_reach`) and the three criteria are one
+    compiled call: the same decisions and targets as ``fast=False`` (the reference functions;
+    tested tick by tick on drives), some 30 times faster.
     """
 
     vehicle: Vehicle
@@ -61,7 +80,11 @@ class GuardedTarget:
     ticks: int = 0
     last_reason: str = ""
     reverted: dict = field(default_factory=dict)
+    fast: bool = True
     _z_last: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        self._nominal_chain = self.vehicle.chain(self.vehicle.q_nominal)
 
     @property
     def name(self) -> str:
@@ -75,59 +98,146 @@ class GuardedTarget:
         if hasattr(self.target, "reset"):
             self.target.reset()
 
-    def _criteria(self, q, pose, plane) -> tuple[float, float]:
+    def _criteria(self, q, position, R, plane) -> tuple[float, float]:
+        return self._criteria_of([(q, position, R)], plane)[0]
+
+    def _criteria_of(self, items: list, plane) -> list:
+        """(m_s, rho_max) of each (q, position, R) on ``plane``, or the HylosError it raises
+        (``fast``: one call for all, where none raises; else one call each)."""
         from hylos.posture.optimal import criteria_terms
 
-        t = criteria_terms(self.vehicle, q, pose.position, pose.rotation, plane)
-        rho = np.max(t.rho)
-        return float(t.margin), float(rho) if np.isfinite(rho) else math.inf
+        def pairs(t) -> list:
+            rho = np.max(t.rho, axis=-1)
+            return [
+                (float(m), float(r) if np.isfinite(r) else math.inf)
+                for m, r in zip(np.ravel(t.margin), np.ravel(rho), strict=True)
+            ]
 
-    def _rigid(self, plane):
-        from hylos.kinetostatics.contact import contact_geometry
-        from hylos.posture.placement import place_on_terrain
+        if len(items) > 1 and self.fast:
+            try:
+                q, position, R = (np.stack(a) for a in zip(*items, strict=True))
+                return pairs(criteria_terms(self.vehicle, q, position, R, plane))
+            except HylosError:
+                pass  # one of them raises: each on its own, as the reference
+        out = []
+        for q, position, R in items:
+            try:
+                out.append(pairs(criteria_terms(self.vehicle, q, position, R, plane))[0])
+            except HylosError as exc:
+                out.append(exc)
+        return out
 
+    def _chain(self, q: np.ndarray):
+        """The chain of q: the compiled tree's where the placement runs compiled (equal to
+        ``vehicle.chain`` to 1e-12), else ``vehicle.chain``."""
         v = self.vehicle
-        pose = place_on_terrain(v, v.q_nominal, plane, (0.0, 0.0), 0.0)
-        contact = contact_geometry(
-            pose.position, pose.rotation, v.chain(v.q_nominal), v.wheel_radius, plane
-        )
-        p = posture_from_contacts(pose.roll, pose.pitch, contact)
-        return p, self._criteria(v.q_nominal, pose, plane)
+        if q is v.q_nominal:
+            return self._nominal_chain
+        spec = compiled_chain_spec(v) if self.fast else None
+        if spec is None:
+            return v.chain(q)
+        chain_batch, chain, _ = spec
+        n, k = q.shape
+        center, sigma = np.empty((1, n, 3)), np.empty((1, n, 3))
+        axis, anchor, com = np.empty((1, n, k, 3)), np.empty((1, n, k, 3)), np.empty((1, 3))
+        chain_batch(np.ascontiguousarray(q[None]), chain, center, sigma, axis, anchor, com)
+        return _PlacementChain(center[0], sigma[0])
 
-    def _reached(self, q, plane) -> tuple[float, float] | None:
-        """(m_s, rho_max) of the measured configuration q (steering at nominal) on ``plane``,
-        or None where it cannot be placed there."""
-        from hylos.errors import HylosError
-        from hylos.model.vehicle import STEERING
-        from hylos.posture.placement import place_on_terrain
-
+    def _place(self, q: np.ndarray, plane):
+        """(position (3,), R (3, 3), pitch, roll, r (n, 3)) of configuration q placed on
+        ``plane`` at xy = 0, yaw = 0 (:func:`~hylos.posture.placement.place_on_terrain`; its
+        compiled form :func:`hylos.control.guard_jit.placed_on_plane` where it applies, the
+        same numbers); raises the reference's :class:`~hylos.errors.HylosError` where q cannot
+        be placed there."""
         v = self.vehicle
-        q = np.where(v.role_mask(STEERING), v.q_nominal, np.asarray(q, dtype=float))
+        placed = placed_on_plane(v, self._chain(q), plane) if self.fast else None
+        if placed is None:
+            from hylos.kinetostatics.contact import contact_geometry
+            from hylos.posture.placement import place_on_terrain
+
+            chain = v.chain(q)
+            pose = place_on_terrain(v, q, plane, (0.0, 0.0), 0.0)  # raises where it must
+            contact = contact_geometry(pose.position, pose.rotation, chain, v.wheel_radius, plane)
+            return pose.position, pose.rotation, float(pose.pitch), float(pose.roll), contact.r
+        if placed[0] == OFF_GROUND:
+            raise WheelsOffGroundError(
+                f"the wheels of {v.name!r} cannot all touch the guard's ground plane in this "
+                "configuration"
+            )
+        if placed[0] != PLACED:
+            raise SingularConfigurationError(
+                "a wheel axis is parallel to the guard's ground plane normal: no contact point"
+            )
+        _, (z, pitch, roll), r = placed
+        R = platform_to_world(0.0, pitch, roll)
+        return np.array([0.0, 0.0, z]), R, float(pitch), float(roll), r
+
+    def _target_on(self, p_star: np.ndarray, plane, run: int):
+        """(q, position, R, z_g) of the target realised on ``plane`` (its clearance adapted
+        with ``adapt_clearance``), or the HylosError that says why it cannot be."""
+        from hylos.posture.inverse import posture_to_configuration
+        from hylos.posture.suboptimal_reach import reachable_posture
+
+        z_first = self._z_last.get(run)
         try:
-            pose = place_on_terrain(v, q, plane, (0.0, 0.0), 0.0)
-            return self._criteria(q, pose, plane)
-        except HylosError:
-            return None
+            fast = None
+            if self.adapt_clearance and self.fast:  # the same search, candidates batched
+                fast = reachable_on_plane(self.vehicle, p_star, plane, z_first)
+            if fast is not None:
+                q_t, position_t, z = fast
+                return q_t, position_t, platform_to_world(0.0, p_star[PITCH], p_star[ROLL]), z
+            if self.adapt_clearance:  # the target's z_g moved into the leg workspace
+                sol = reachable_posture(
+                    self.vehicle, p_star, plane, (0.0, 0.0), 0.0, z_first=z_first
+                )
+            else:
+                sol = posture_to_configuration(
+                    self.vehicle, p_star, plane, (0.0, 0.0), 0.0, check_limits=True
+                )
+        except HylosError as exc:
+            return exc
+        z = float(sol.p[Z_G]) if sol.p is not None else float(p_star[Z_G])
+        return sol.q, sol.pose.position, sol.pose.rotation, z
 
     def _judge(
         self, p_star: np.ndarray, q: np.ndarray, r: np.ndarray, pitch: float, roll: float, run: int
     ):
-        """(p to use, reason or "") for one run (index ``run`` of the batch)."""
-        from hylos.errors import HylosError
-        from hylos.geometry.rotations import platform_to_world
-        from hylos.posture.inverse import posture_to_configuration
-        from hylos.posture.suboptimal_reach import reachable_posture
+        """(p to use, reason or "") for one run (index ``run`` of the batch).
 
+        The placements and the target's realisation are computed first, then their criteria
+        in one call; the decisions are taken in the order of the class docstring."""
+        from hylos.model.vehicle import STEERING
+
+        v = self.vehicle
         R = platform_to_world(0.0, pitch, roll)
         plane = plane_of_normal(fit_plane_normal(np.asarray(r, dtype=float) @ R.T))
         try:
-            p_rigid, (m_r, rho_r) = self._rigid(plane)
+            position_r, R_r, pitch_r, roll_r, r_r = self._place(v.q_nominal, plane)
         except HylosError:
             return p_star, ""  # no rigid reference on this ground: nothing to compare with
+        p_rigid = np.concatenate([[roll_r, pitch_r, r_r[:, 2].mean()], r_r[:, 0]])
+        items = [(v.q_nominal, position_r, R_r)]
+        if run not in self.reverted:
+            q_a = np.where(v.role_mask(STEERING), v.q_nominal, np.asarray(q, dtype=float))
+            try:
+                items.append((q_a,) + self._place(q_a, plane)[:2])
+            except HylosError:
+                items.append(None)  # the measured posture does not fit this ground
+            target = self._target_on(p_star, plane, run)
+            if not isinstance(target, HylosError):
+                items.append(target[:3])
+        crit = self._criteria_of([it for it in items if it is not None], plane)
+        if isinstance(crit[0], HylosError):
+            return p_star, ""
+        m_r, rho_r = crit[0]
         if run in self.reverted:
             return p_rigid, self.reverted[run]
-        reached = self._reached(q, plane)
-        if reached is not None:
+        k = 1
+        reached = None
+        if items[1] is not None:
+            reached = crit[k]
+            k += 1
+        if reached is not None and not isinstance(reached, HylosError):
             m_a, rho_a = reached
             why = ""
             if m_a < m_r - self.reached_margin_tolerance:
@@ -137,24 +247,17 @@ class GuardedTarget:
             if why:
                 self.reverted[run] = f"{why}: back to the rigid posture for the rest of the run"
                 return p_rigid, self.reverted[run]
-        try:
-            if self.adapt_clearance:  # the target's z_g moved into the leg workspace if needed
-                sol = reachable_posture(
-                    self.vehicle, p_star, plane, (0.0, 0.0), 0.0, z_first=self._z_last.get(run)
-                )
-            else:
-                sol = posture_to_configuration(
-                    self.vehicle, p_star, plane, (0.0, 0.0), 0.0, check_limits=True
-                )
-            m_t, rho_t = self._criteria(sol.q, sol.pose, plane)
-        except HylosError as exc:
-            return p_rigid, f"target not realisable on this ground ({exc})"
+        if not isinstance(target, HylosError) and isinstance(crit[k], HylosError):
+            target = crit[k]
+        if isinstance(target, HylosError):
+            return p_rigid, f"target not realisable on this ground ({target})"
+        m_t, rho_t = crit[k]
         if m_t < m_r - self.margin_tolerance:
             return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad"
         if rho_t > rho_r + self.rho_tolerance:
             return p_rigid, f"target rho_max {rho_t:.3f} > rigid {rho_r:.3f}"
         p_use = np.array(p_star, dtype=float)
-        z = float(sol.p[Z_G]) if sol.p is not None else float(p_use[Z_G])
+        z = target[3]
         if abs(z - p_use[Z_G]) > 1e-12:
             self.adapted_ticks += 1
             self._z_last[run] = z

@@ -487,6 +487,33 @@ def tick_kernel(
     return OK
 
 
+def _drop_stale_tick_cache() -> bool:
+    """Delete :func:`tick_kernel`'s numba cache files if :mod:`hylos.control.jit_limits`
+    (whose loops the kernel embeds; numba's cache only checks the kernel's own file) changed
+    since they were written (a stamp file holds its hash); True if caching is safe."""
+    import hashlib
+    from pathlib import Path
+
+    import hylos.control.jit_limits as limits
+    from hylos._compile_cache import cache_folder_of
+
+    digest = hashlib.sha256(Path(limits.__file__).read_bytes()).hexdigest()
+    cache_dir = cache_folder_of(__file__)
+    if cache_dir is None:  # caching is off
+        return False
+    stamp = cache_dir / "jit.tick_kernel.jit_limits-sha256"
+    try:
+        if stamp.is_file() and stamp.read_text() == digest:
+            return True
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        for f in cache_dir.glob("jit.tick_kernel-*.nb*"):
+            f.unlink()
+        stamp.write_text(digest)
+        return True
+    except OSError:  # a read-only installation: compile it in each process instead
+        return False
+
+
 def _compile():
     """The numba-compiled :func:`tick_kernel` (and helpers), or None without numba or with
     ``HYLOS_JIT=0``."""
@@ -499,7 +526,9 @@ def _compile():
     g["_secant"] = numba.njit(**NJIT_OPTIONS)(secant_steering)
     g["_inv3"] = numba.njit(**NJIT_OPTIONS)(inv3)
     g["_stop_at_limits"] = numba.njit(**NJIT_OPTIONS)(stop_at_limits)
-    return numba.njit(**NJIT_OPTIONS)(tick_kernel)
+    opts = dict(NJIT_OPTIONS)
+    opts["cache"] = bool(opts["cache"]) and _drop_stale_tick_cache()
+    return numba.njit(**opts)(tick_kernel)
 
 
 _COMPILED: list = []

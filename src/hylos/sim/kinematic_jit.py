@@ -128,18 +128,20 @@ def _compile():
 
 def _drop_stale_run_full_cache() -> bool:
     """Delete the compiled loop's numba cache files if a file its kernels embed changed since
-    they were written (the loop's own files, hylos/control/jit.py, hylos/terrain/jit.py,
-    hylos/model/kinematic_tree.py; a stamp file holds their hash); True if caching is safe."""
+    they were written (the loop's own files, hylos/control/jit.py and jit_limits.py,
+    hylos/terrain/jit.py, hylos/model/kinematic_tree.py; a stamp file holds their hash); True if
+    caching is safe."""
     import hashlib
     from pathlib import Path
 
     import hylos.control.jit as jit_module
+    import hylos.control.jit_limits as limits_module
     import hylos.model.kinematic_tree as tree_module
     import hylos.terrain.jit as terrain_module
     from hylos._compile_cache import cache_folder_of
 
     digest = hashlib.sha256()
-    for module in (jit_module, terrain_module, tree_module, *_modules()):
+    for module in (jit_module, limits_module, terrain_module, tree_module, *_modules()):
         digest.update(Path(module.__file__).read_bytes())
     digest = digest.hexdigest()
     cache_dir = cache_folder_of(__file__)

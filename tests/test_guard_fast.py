@@ -1,0 +1,179 @@
+"""The guard's compiled placements and batched clearance search (hylos.control.guard_jit,
+hylos.control.guard_reach) against the reference functions, and the fast guard against the
+reference guard (``GuardedTarget(fast=False)``) tick by tick on drives: the same decisions
+(guarded, adapted, reverted, the reasons) and the same targets."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from hylos.control.controller import PostureController, SensorReading
+from hylos.control.ground_plane import plane_of_normal
+from hylos.control.guard import GuardedTarget
+from hylos.control.guard_jit import OFF_GROUND, PLACED, compiled_placement, placed_on_plane
+from hylos.control.guard_reach import reachable_on_plane
+from hylos.control.targets import FixedTarget, SuboptimalTarget, nominal_posture
+from hylos.errors import UnreachablePostureError, WheelsOffGroundError
+from hylos.model.registry import get_vehicle
+from hylos.model.vehicle import POSTURE
+from hylos.posture.placement import place_on_terrain
+from hylos.posture.suboptimal_reach import reachable_posture
+from hylos.sim.kinematic import KinematicSimulator
+from hylos.terrain.plane import PlaneTerrain
+from hylos.terrain.profile import two_slopes
+
+compiled = pytest.mark.skipif(compiled_placement() is None, reason="HYLOS_JIT=0 (no numba)")
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+@compiled
+@pytest.mark.parametrize("name", ["quadruped", "examples/vehicles/rover6.urdf"])
+def test_placement_on_a_plane_equals_place_on_terrain(name):
+    v = get_vehicle(name)
+    rng = np.random.default_rng(3)
+    posture = v.role_mask(POSTURE)
+    placed_any = off_any = False
+    for trial in range(12):
+        plane = plane_of_normal(_unit([*rng.uniform(-0.3, 0.3, 2), 1.0]))
+        # half the trials: a symmetric change (fits a plane), half: one leg only (does not)
+        q = v.q_nominal.copy()
+        if trial % 2:
+            q[0] = np.clip(q[0] + 0.2 * posture[0], v.q_lower[0], v.q_upper[0])
+        status, x, r = placed_on_plane(v, v.chain(q), plane)
+        try:
+            pose = place_on_terrain(v, q, plane, (0.0, 0.0), 0.0)
+        except WheelsOffGroundError:
+            assert status == OFF_GROUND
+            off_any = True
+            continue
+        assert status == PLACED
+        placed_any = True
+        np.testing.assert_allclose(x, [pose.position[2], pose.pitch, pose.roll], atol=1e-9)
+    assert placed_any and off_any  # both outcomes were compared
+
+
+@compiled
+@pytest.mark.parametrize("slope_deg", [0.0, 12.0, 15.0])
+def test_batched_clearance_search_equals_reachable_posture(slope_deg, tmp_path):
+    from test_suboptimal_clearance import write_vehicle
+
+    v = get_vehicle(str(write_vehicle(tmp_path)))
+    xn, zg = nominal_posture(v)
+    p = np.concatenate([[0.0, 0.0, zg], xn])  # the level sub-optimal posture (pitch 0)
+    plane = PlaneTerrain(slope=math.radians(slope_deg), downhill_azimuth=math.pi / 2)
+    for z_first in (None, float(p[2]) * 0.9):
+        try:
+            ref = reachable_posture(v, p, plane, (0.0, 0.0), 0.0, z_first=z_first)
+        except UnreachablePostureError as exc:
+            with pytest.raises(UnreachablePostureError, match=str(exc)[:40]):
+                reachable_on_plane(v, p, plane, z_first)
+            continue
+        q, position, z = reachable_on_plane(v, p, plane, z_first)
+        assert z == ref.p[2]
+        np.testing.assert_allclose(q, ref.q, atol=1e-12)
+        np.testing.assert_allclose(position, ref.pose.position, atol=1e-12)
+
+
+class _Recorder:
+    """A pass-through target that keeps every input and output (to replay a drive)."""
+
+    name = "recorder"
+
+    def __init__(self, inner):
+        self.inner, self.inputs = inner, []
+
+    def __call__(self, inp):
+        self.inputs.append(inp)
+        return self.inner(inp)
+
+
+def _drive(v, target, terrain, duration, yaw):
+    guard = GuardedTarget(v, target)
+    rec = _Recorder(guard)
+    ctl = PostureController(v, target=rec, guard=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        KinematicSimulator(v, terrain, ctl).run(duration, [0.15, 0.0, 0.0], yaw=yaw)
+    return rec.inputs
+
+
+def _replay_both(v, make_target, inputs):
+    """Both guards tick by tick on the same inputs: their state after every tick."""
+    fast = GuardedTarget(v, make_target())
+    ref = GuardedTarget(v, make_target(), fast=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for inp in inputs:
+            a, b = fast(inp), ref(inp)
+            np.testing.assert_allclose(a, b, atol=1e-9, rtol=0)
+            assert fast.guarded_ticks == ref.guarded_ticks
+            assert fast.adapted_ticks == ref.adapted_ticks
+            assert fast.last_reason == ref.last_reason
+            assert fast.reverted == ref.reverted
+    return fast
+
+
+@compiled
+def test_fast_guard_equals_reference_while_adapting_the_clearance(tmp_path):
+    from test_suboptimal_clearance import write_vehicle
+
+    v = get_vehicle(str(write_vehicle(tmp_path)))
+    plane = PlaneTerrain(slope=math.radians(12.0))
+
+    def make():
+        return SuboptimalTarget.for_vehicle(v)
+
+    inputs = _drive(v, make(), plane, 2.0, math.pi / 2)  # across the slope
+    fast = _replay_both(v, make, inputs)
+    assert fast.adapted_ticks > 10  # the case this drive is about
+
+
+@compiled
+def test_fast_guard_equals_reference_on_two_slopes():
+    v = get_vehicle("quadruped")
+
+    def make():
+        return SuboptimalTarget.for_vehicle(v)
+
+    _replay_both(v, make, _drive(v, make(), two_slopes(), 3.0, math.radians(38.0)))
+
+
+@compiled
+def test_fast_guard_equals_reference_when_it_keeps_the_rigid_posture():
+    v = get_vehicle("quadruped")
+    x = 0.05  # wheels drawn in under the body: worse than rigid on a climb
+
+    def make():
+        return FixedTarget(np.array([0.0, 0.26, -0.36, x, x, -x, -x]))
+
+    fast = _replay_both(v, make, _drive(v, make(), PlaneTerrain(0.26), 1.0, 0.0))
+    assert fast.guarded_ticks > 0
+
+
+@compiled
+def test_fast_guard_equals_reference_when_the_reached_posture_reverts():
+    v = get_vehicle("quadruped")
+    bad = v.q_nominal.copy()
+    bad[:2, 1] += 0.5
+    bad[2:, 1] -= 0.5
+    readings = [
+        SensorReading(pitch=0.0, roll=0.0, q=v.q_nominal.copy()),
+        SensorReading(pitch=0.0, roll=0.0, q=bad),
+        SensorReading(pitch=0.0, roll=-0.26, q=v.q_nominal.copy()),
+    ]
+    rec = _Recorder(GuardedTarget(v, SuboptimalTarget.for_vehicle(v)))
+    ctl = PostureController(v, target=rec, guard=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for r in readings:
+            ctl.step(r, [0.0, 0.0, 0.0])
+    fast = _replay_both(v, lambda: SuboptimalTarget.for_vehicle(v), rec.inputs)
+    assert set(fast.reverted) == {0}
