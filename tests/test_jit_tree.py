@@ -107,7 +107,7 @@ def test_compiled_tree_inverse_declines_what_the_reference_refuses():
     assert got is None
 
 
-@pytest.mark.parametrize("name", ["quadruped", "rover6.urdf", "slider4.xml"])
+@pytest.mark.parametrize("name", ["quadruped", "rover6.urdf", "slider4.xml", "quad_steer.xml"])
 def test_controller_on_the_compiled_tree_path_gives_the_reference_command(name):
     """PostureController of a tree vehicle: fast=True (inverse velocity compiled) and
     fast=False (the reference) give the same command to 1e-9 over seeded readings, both
@@ -166,3 +166,35 @@ def test_compiled_measurement_equals_mujoco_chain_and_the_reference_estimate(nam
             c_ref = platform_contacts(ref, v.wheel_radius, n_ref)
             np.testing.assert_allclose(contact.r, c_ref.r, atol=1e-10)
             np.testing.assert_allclose(contact.frame, c_ref.frame, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["rover6.urdf", "quad_steer.xml"])
+@pytest.mark.parametrize("mode", ["none", "posture"])
+def test_steered_legs_with_a_lateral_hold_run_compiled(name, mode, monkeypatch):
+    """Steered legs that also move their wheel sideways (the lateral hold of
+    hylos.control.leg_corrections inside the steering fixed point): the tick runs the compiled
+    inverse velocity (the reference is never called) and gives the reference's command."""
+    import hylos.control.controller as controller_module
+    from hylos.control.controller import PostureController, SensorReading
+
+    v = _vehicle(name)
+    if TreeInverseVelocity.for_vehicle(v) is None:
+        pytest.skip("numba not available (HYLOS_JIT=0)")
+    rng = np.random.default_rng(11)
+    readings = []
+    for _ in range(4):
+        q, _, v_t, pitch, roll, _, _ = _inputs(v, rng)
+        readings.append((SensorReading(np.asarray(pitch), np.asarray(roll), q), v_t))
+    ref = PostureController(v, mode=mode, fast=False, guard=False)
+    expected = [ref.step(r, v_t) for r, v_t in readings]
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the reference inverse velocity ran on the compiled path")
+
+    monkeypatch.setattr(controller_module, "posture_inverse_velocity", refuse)
+    fast = PostureController(v, mode=mode, fast=True, guard=False)
+    assert fast._lateral is not None and fast._has.any()  # the case of this test
+    for (r, v_t), cb in zip(readings, expected, strict=True):
+        ca = fast.step(r, v_t)
+        for key in ("qdot", "steering", "p", "pdot", "scale"):
+            np.testing.assert_allclose(getattr(ca, key), getattr(cb, key), atol=1e-9, err_msg=key)

@@ -64,11 +64,10 @@ from hylos.control.inverse_velocity import (
     STEERING_TOL,
     ZG_MODELS,
     InverseVelocity,
-    center_columns,
     platform_contacts,
     posture_inverse_velocity,
 )
-from hylos.control.leg_corrections import lateral_hold, steering_compensation
+from hylos.control.leg_corrections import steering_compensation
 from hylos.control.load_balance import (
     DEFAULT_INTEGRAL_LIMIT,
     DEFAULT_LIFT_FRACTION,
@@ -469,21 +468,13 @@ class PostureController:
             s_twist, imbalance = None, np.zeros(batch)
         lateral_rate = self._lateral_rate(chain)
         inv = None
-        # the compiled solve has no lateral row; without steering joints the row added after
-        # the solve is the reference's (no v' of Eq. 19 to feed), with steering it is not
-        compiled = lateral_rate is None or not self._has.any()
-        if compiled and tree is not None and self.steering in ("auto", "generic"):
+        if tree is not None and self.steering in ("auto", "generic"):
             # the compiled inverse velocity (hylos.control.jit_tree); None: the reference decides
             inv = tree.solve(
                 q_check, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
-                zg_model=self.zg_model, singular=self.singular, cond_max=COND_MAX,
-                iterations=self.iterations, tol=STEERING_TOL,
+                lateral_rate=lateral_rate, zg_model=self.zg_model, singular=self.singular,
+                cond_max=COND_MAX, iterations=self.iterations, tol=STEERING_TOL,
             )  # fmt: skip
-            if inv is not None and lateral_rate is not None:
-                qdot = lateral_hold(
-                    inv.qdot, inv.J_star, center_columns(chain), self._posture, lateral_rate
-                )
-                inv = replace(inv, qdot=qdot)
         if inv is None:
             inv = posture_inverse_velocity(
                 v,

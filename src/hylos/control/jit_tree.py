@@ -92,9 +92,45 @@ def contact_frame_into(s, n, out) -> bool:
     return True
 
 
-#: the secant step and the contact frame, rebound to their compiled versions by _compile.
+def lateral_hold_into(qdot, J, ccols, posture, rate) -> None:
+    """:func:`hylos.control.leg_corrections.lateral_hold` for one leg, in place on qdot (k,):
+    ``qdot += N c (ydot - c . qdot) / (c . N c)`` with c the posture joints' lateral centre
+    columns (ccols (k, 3), posture (k,)), ``N = I - V V^t`` over the right singular vectors of
+    J*_i (J (3, k)) whose singular values exceed NumPy pinv's cutoff (1e-15 s_max: the plain
+    pseudo-inverse's null space, also where Eq. 22 was damped); ``rate`` the asked ydot [m/s].
+    Unchanged where the null space has no lateral component (``c . N c <= 1e-6 |c|^2``)."""
+    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    k = qdot.shape[0]
+    cut = 1e-15 * s[0]
+    nc = np.empty(k)
+    for j in range(k):
+        nc[j] = ccols[j, 1] if posture[j] else 0.0
+    cy = nc.copy()
+    for e in range(s.shape[0]):
+        if s[e] > cut:
+            d = 0.0
+            for j in range(k):
+                d += Vt[e, j] * cy[j]
+            for j in range(k):
+                nc[j] -= Vt[e, j] * d
+    den = 0.0
+    cc = 0.0
+    y0 = 0.0
+    for j in range(k):
+        den += cy[j] * nc[j]
+        cc += cy[j] * cy[j]
+        y0 += cy[j] * qdot[j]
+    if den > 1e-6 * cc and den > 0.0:
+        g = (rate - y0) / den
+        for j in range(k):
+            qdot[j] += nc[j] * g
+
+
+#: the secant step, the contact frame and the lateral hold, rebound to their compiled versions
+#: by _compile.
 _secant = secant_steering
 _frame = contact_frame_into
+_lateral = lateral_hold_into
 
 
 def _priority_inverse(J, posture, active, damped, lam, G) -> None:
@@ -151,7 +187,7 @@ def _priority_inverse(J, posture, active, damped, lam, G) -> None:
 
 
 def tree_inverse_run(
-    q, pdot, v_t, pitch, roll, normals, s_rate, t_i, t_f, j_i, j_f, wheel,
+    q, pdot, v_t, pitch, roll, normals, s_rate, lat_rate, use_lateral, t_i, t_f, j_i, j_f, wheel,
     active, posture, steer_slot, has_steer, slide, rw,
     zg_exact, contact_drift, singular_raise, iterations, tol, cond_max, damping,
     qdot_out, q_out, v_p_out, xdot_out, r_out, frame_out, cond_out, damped_out, resid_out,
@@ -162,9 +198,12 @@ def tree_inverse_run(
 
     Inputs: q (n, k) joints; pdot (3 + n,) posture rate; v_t (3,) (v_x, v_y, yaw rate); pitch,
     roll [rad]; normals (n, 3) contact normals (any length > 0); s_rate (n,) normal rates
-    [m/s]; the tree arrays of :func:`~hylos.model.kinematic_tree.kinematic_tree`; active,
-    posture (n, k) bool; steer_slot (n,) the steering slot (the reference's argmax: 0 on a leg
-    without steering), has_steer (n,) bool; slide (n, k) bool; rw (n,) wheel radii [m].
+    [m/s]; lat_rate (n,) the lateral wheel-centre rates of
+    :func:`~hylos.control.leg_corrections.lateral_hold`, applied before v'_i where
+    ``use_lateral`` [m/s]; the tree arrays of
+    :func:`~hylos.model.kinematic_tree.kinematic_tree`; active, posture (n, k) bool; steer_slot
+    (n,) the steering slot (the reference's argmax: 0 on a leg without steering), has_steer
+    (n,) bool; slide (n, k) bool; rw (n,) wheel radii [m].
     Outputs: the fields of :class:`~hylos.control.inverse_velocity.InverseVelocity` for one
     run: qdot_out, q_out (n, k), v_p_out (6,), xdot_out (n,), r_out (n, 3), frame_out
     (n, 3, 3), cond_out (n,), damped_out (n,) bool, resid_out (n,), J_out (n, 3, k), L_out
@@ -329,10 +368,13 @@ def tree_inverse_run(
                     x += M_out[i, j, b_] * v_p_out[b_]
                 x += N_out[i, j] * s_rate[i]
                 qdot_out[i, j] = x
+            if use_lateral:  # before v' (Eq. 19): the rates that will be commanded
+                _lateral(qdot_out[i], J_out[i], ccols[i], posture[i], lat_rate[i])
+            for j in range(k):
                 if posture[i, j]:
-                    v0 += x * cols[i, j, 0]
-                    v1 += x * cols[i, j, 1]
-                    v2 += x * cols[i, j, 2]
+                    v0 += qdot_out[i, j] * cols[i, j, 0]
+                    v1 += qdot_out[i, j] * cols[i, j, 1]
+                    v2 += qdot_out[i, j] * cols[i, j, 2]
             vprime[i, 0], vprime[i, 1], vprime[i, 2] = v0, v1, v2
             f[i] = sigma[i, 0] * v0 + sigma[i, 1] * v1 + sigma[i, 2] * v2
             resid_out[i] = abs(f[i])
@@ -466,7 +508,7 @@ def tree_measure_batch(
 
 
 def tree_inverse_batch(
-    q, pdot, v_t, pitch, roll, normals, s_rate, t_i, t_f, j_i, j_f, wheel,
+    q, pdot, v_t, pitch, roll, normals, s_rate, lat_rate, use_lateral, t_i, t_f, j_i, j_f, wheel,
     active, posture, steer_slot, has_steer, slide, rw,
     zg_exact, contact_drift, singular_raise, iterations, tol, cond_max, damping,
     qdot_out, q_out, v_p_out, xdot_out, r_out, frame_out, cond_out, damped_out, resid_out,
@@ -476,11 +518,11 @@ def tree_inverse_batch(
     :data:`FALLBACK` as soon as one run needs the reference."""
     for b in range(q.shape[0]):
         status = tree_inverse_run(
-            q[b], pdot[b], v_t[b], pitch[b], roll[b], normals[b], s_rate[b], t_i, t_f, j_i,
-            j_f, wheel, active, posture, steer_slot, has_steer, slide, rw, zg_exact,
-            contact_drift, singular_raise, iterations, tol, cond_max, damping, qdot_out[b],
-            q_out[b], v_p_out[b], xdot_out[b], r_out[b], frame_out[b], cond_out[b],
-            damped_out[b], resid_out[b], J_out[b], L_out[b], M_out[b], N_out[b],
+            q[b], pdot[b], v_t[b], pitch[b], roll[b], normals[b], s_rate[b], lat_rate[b],
+            use_lateral, t_i, t_f, j_i, j_f, wheel, active, posture, steer_slot, has_steer,
+            slide, rw, zg_exact, contact_drift, singular_raise, iterations, tol, cond_max,
+            damping, qdot_out[b], q_out[b], v_p_out[b], xdot_out[b], r_out[b], frame_out[b],
+            cond_out[b], damped_out[b], resid_out[b], J_out[b], L_out[b], M_out[b], N_out[b],
         )  # fmt: skip
         if status != OK:
             return status
@@ -502,6 +544,7 @@ def _compile():
         ("_disk_point", disk_point_into),
         ("_secant", secant_steering),
         ("_frame", contact_frame_into),
+        ("_lateral", lateral_hold_into),
     ):
         g[name] = numba.njit(**NJIT_OPTIONS)(fn)
     for name in ("_wrap", "_closest_branch", "_priority_inverse", "tree_inverse_run"):

@@ -50,11 +50,13 @@ class TreeInverseVelocity:
         return None if kernels is None else cls(vehicle, tree, kernels)
 
     def solve(
-        self, q, pdot, v_t, pitch, roll, normals, *, normal_rate=None, zg_model="exact",
+        self, q, pdot, v_t, pitch, roll, normals, *, normal_rate=None, lateral_rate=None,
+        zg_model="exact",
         singular="damped", contact_drift=True, cond_max, damping=1e-3, iterations=4, tol,
     ):  # fmt: skip
         """The reference's :class:`InverseVelocity` (same shapes: q (..., n, k) with at most
-        one batch axis), or None (module docstring)."""
+        one batch axis; ``lateral_rate`` (..., n) as the reference's), or None (module
+        docstring)."""
         from hylos.control.inverse_velocity import InverseVelocity
         from hylos.kinetostatics.contact import ContactGeometry
 
@@ -75,6 +77,8 @@ class TreeInverseVelocity:
                 rows(q, (n, k)), rows(pdot, (3 + n,)), rows(v_t, (3,)), rows(pitch, ()),
                 rows(roll, ()), rows(normals, (n, 3)),
                 rows(np.zeros(n) if normal_rate is None else normal_rate, (n,)),
+                rows(np.zeros(n) if lateral_rate is None else lateral_rate, (n,)),
+                lateral_rate is not None,
             )  # fmt: skip
         except ValueError:
             return None  # shapes the reference judges
