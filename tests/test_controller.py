@@ -577,3 +577,30 @@ def test_compiled_tick_edge_cases_follow_the_general_path():
         assert np.all(np.isfinite(ctl.step(huge, [0.1, 0.0, 0.0]).qdot))
     with pytest.raises(InvalidParameterError, match="iterations"):
         PostureController(VEHICLE, iterations=0)
+
+
+def test_hylos_generic_steering_runs_the_compiled_tick_with_the_generic_commands():
+    """steering="generic" on Hylos' closed form: the compiled tick applies (its closed-form
+    Eq. 23 solves the same Eq. 19, steering and wheel axes being orthogonal) and gives the
+    generic reference's command (fast=False) to 1e-9, rigid and controlled, with loads."""
+    from hylos.control.jit import compiled_tick
+
+    if compiled_tick() is None:
+        pytest.skip("numba not available (HYLOS_JIT=0)")
+    v = HylosClosedForm()
+    rng = np.random.default_rng(21)
+    for trial in range(12):
+        moving = v.joint_roles != "wheel"
+        q = np.clip(v.q_nominal + rng.uniform(-0.2, 0.2, v.q_nominal.shape) * moving,
+                    v.q_lower, v.q_upper)  # fmt: skip
+        forces = rng.uniform(10.0, 40.0, 4) if trial % 2 else None
+        pitch, roll = rng.uniform(-0.3, 0.3, 2)
+        r = SensorReading(np.asarray(pitch), np.asarray(roll), q, wheel_forces=forces)
+        v_t = [0.15, rng.normal(0.0, 0.05), rng.normal(0.0, 0.2)]
+        mode = ("posture", "none")[trial % 3 == 0]
+        fast = PostureController(v, steering="generic", mode=mode)
+        assert fast._jit is not None  # the compiled tick applies
+        ref = PostureController(v, steering="generic", mode=mode, fast=False)
+        a, b = fast.step(r, v_t), ref.step(r, v_t)
+        for key in ("qdot", "steering", "p", "pdot", "scale", "twist_rate"):
+            np.testing.assert_allclose(getattr(a, key), getattr(b, key), atol=1e-9, err_msg=key)

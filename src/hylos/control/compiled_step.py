@@ -49,7 +49,9 @@ def compiled_constants(ctl: PostureController) -> dict | None:
         and constant
         and ctl.normals != "estimated"
         and type(v) is HylosClosedForm
-        and ctl.steering in ("auto", "closed-form")
+        # "generic": Eq. (19) solved about Hylos' steering axis, which is orthogonal to the
+        # wheel axis, has Eq. (23)'s roots: the closed form gives its angles (to 1e-13, tested)
+        and ctl.steering in ("auto", "closed-form", "generic")
         and ctl.twist_law == "proportional"
     ):
         return None

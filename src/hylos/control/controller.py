@@ -121,7 +121,9 @@ class PostureController:
     on_bad_sensor : "raise" (SensorError) or "hold".
     iterations : steering/contact fixed-point passes in the inverse model.
     steering : "auto" (closed form for Hylos), "closed-form" or "generic" (Eq. 19 solved from
-        the steering joint screw).
+        the steering joint screw; on Hylos' closed form the compiled tick's closed form, which
+        gives the same angles, steering axis and wheel axis being orthogonal; ``fast=False``
+        runs the generic reference).
     twist_gain : k_w [m/s] of the load balancing (module docstring, extension beyond the
         paper); acts only on readings with ``wheel_forces``; 0 turns it off. In the
         two-regime law, the gain while every wheel is loaded.
