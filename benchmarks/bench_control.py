@@ -1,7 +1,8 @@
 """Benchmark: posture controller step time and kinematic simulation speed.
 
-Run ``python benchmarks/bench_control.py [--out DIR] [--quick] [--batches B1,B2,...]``. Prints a
-table and writes ``bench_control.json`` under DIR (default out/bench).
+Run ``python benchmarks/bench_control.py [--out DIR] [--quick] [--batches B1,B2,...]
+[--only controller|sim]``. Prints a table and writes ``bench_control.json`` under DIR (default
+out/bench).
 
 Measured:
 - controller step (10 Hz tick: normal estimate, Eq. 24, Eq. 27, Eq. 22/23, limits) for Hylos
@@ -9,10 +10,14 @@ Measured:
   steering solver, on the MuJoCo backend, for the built-in quadruped and a zoo vehicle
   (examples/vehicles/rover6.urdf; the compiled inverse velocity of hylos.control.jit_tree),
   rigid (``mode="none"``) and with posture control (the default target; for vehicles other
-  than Hylos' closed form that includes the guard, which places the rigid posture on the
-  ground every tick); each against the reference functions (``fast=False``) in the same
-  process (``ratio``: reference time / compiled time); the goal is <= 0.3 ms (15 % of the
-  ~2.2 ms of MuJoCo physics per 0.1 s control period);
+  than Hylos' closed form that includes the guard, which places the rigid and the measured
+  posture on the ground every tick and realises the target there, hylos.control.guard_jit and
+  guard_reach); each against the reference functions (``fast=False``, the reference guard) in
+  the same process (``ratio``: reference time / compiled time), CPU time per tick (best of
+  five rounds); the goal is <= 0.3 ms for Hylos (15 % of the ~2.2 ms of MuJoCo physics per
+  0.1 s control period) and <= 0.5 ms for the tree vehicles;
+- the kinematic simulator for the tree vehicles (quadruped, zoo rover6) on the same terrain,
+  one run, rigid and with sub-optimal control, as a multiple of real time by CPU time;
 - the kinematic simulator at a 100 Hz step on the two-slope terrain of paper-exp-slopes
   (0.15 m/s, heading 38 deg, controller at 10 Hz, criteria logged at 20 Hz), as a multiple of
   real time: one run, and B runs in lockstep (aggregate simulated seconds per wall second),
@@ -38,14 +43,15 @@ from hylos.terrain.profile import two_slopes
 
 
 def time_call(fn, repeat: int, rounds: int = 5) -> float:
-    """Best of ``rounds`` mean times over ``repeat`` calls [s] (robust to a loaded machine)."""
+    """Best of ``rounds`` mean CPU times over ``repeat`` calls [s] (robust to a loaded machine:
+    the process's CPU time, not the wall clock)."""
     fn()  # warm-up
     best = math.inf
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(repeat):
             fn()
-        best = min(best, (time.perf_counter() - t0) / repeat)
+        best = min(best, (time.process_time() - t0) / repeat)
     return best
 
 
@@ -89,6 +95,35 @@ def controller_rows(repeat: int) -> list[dict]:
                     "ms": 1e3 * times[0],
                     "reference_ms": 1e3 * times[1],
                     "ratio": times[1] / times[0],
+                }
+            )
+    return rows
+
+
+def tree_sim_rows(duration: float) -> list[dict]:
+    """One kinematic run of each tree vehicle on the two slopes, rigid and sub-optimal, warm:
+    x real time by CPU time."""
+    import warnings
+
+    rows = []
+    for label, v in controller_vehicles():
+        if label not in ("quadruped", "zoo rover6.urdf"):
+            continue
+        for mode in ("none", "posture"):
+            sim = KinematicSimulator(v, two_slopes(), PostureController(v, mode=mode))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # the guard says when it acts
+                sim.run(0.3, [0.15, 0.0, 0.0], yaw=math.radians(38.0))  # warm-up
+                t0 = time.process_time()
+                sim.run(duration, [0.15, 0.0, 0.0], yaw=math.radians(38.0))
+                cpu = time.process_time() - t0
+            rows.append(
+                {
+                    "what": f"kinematic sim 100 Hz, two slopes, {label}, controller {mode}",
+                    "batch": 1,
+                    "simulated_s": duration,
+                    "cpu_s": cpu,
+                    "x_real_time": duration / cpu,
                 }
             )
     return rows
@@ -138,12 +173,22 @@ def main(argv=None) -> int:
         help="comma-separated batch sizes of the sim rows (default 1,16,64,256,1024; "
         "--quick: 1,64,256)",
     )
+    ap.add_argument(
+        "--only",
+        choices=("controller", "sim"),
+        default=None,
+        help="only the controller-step rows and the tree vehicles' runs, or only Hylos' sim rows",
+    )
     args = ap.parse_args(argv)
     duration = 10.0 if args.quick else 36.0
     batches = args.batches or ([1, 64, 256] if args.quick else [1, 16, 64, 256, 1024])
     if any(b < 1 for b in batches):
         ap.error(f"--batches: batch sizes must be >= 1, got {batches}")
-    rows = controller_rows(50 if args.quick else 200) + sim_rows(duration, batches)
+    rows = []
+    if args.only != "sim":
+        rows += controller_rows(50 if args.quick else 200) + tree_sim_rows(duration / 2)
+    if args.only != "controller":
+        rows += sim_rows(duration, batches)
     print(f"{'benchmark':64s} {'result':>22s} {'reference':>12s} {'ratio':>6s}")
     for r in rows:
         if "ms" in r:
