@@ -136,6 +136,28 @@ def test_fast_guard_equals_reference_while_adapting_the_clearance(tmp_path):
     assert fast.adapted_ticks > 10  # the case this drive is about
 
 
+def test_the_adapted_clearance_is_the_target_followed(tmp_path):
+    """A target moved to a reachable clearance (no reason: not guarded) is what the guard
+    returns: its z_g is the adapted one (it was computed, counted, then discarded: the
+    controller followed the unreachable nominal clearance)."""
+    from hylos.posture.vector import Z_G
+    from test_suboptimal_clearance import write_vehicle
+
+    v = get_vehicle(str(write_vehicle(tmp_path)))
+    plane = PlaneTerrain(slope=math.radians(12.0))
+    inputs = _drive(v, SuboptimalTarget.for_vehicle(v), plane, 1.0, math.pi / 2)
+    for fast in (True, False):
+        guard = GuardedTarget(v, SuboptimalTarget.for_vehicle(v), fast=fast)
+        nominal_z = SuboptimalTarget.for_vehicle(v).z_g
+        for inp in inputs:
+            before = guard.adapted_ticks
+            p = np.ravel(guard(inp))
+            if guard.adapted_ticks > before:  # adapted this tick
+                assert abs(p[Z_G] - nominal_z) > 1e-6
+                assert p[Z_G] == guard._z_last[0]
+        assert guard.adapted_ticks > 5 and guard.guarded_ticks == 0
+
+
 @compiled
 def test_fast_guard_equals_reference_on_two_slopes():
     v = get_vehicle("quadruped")

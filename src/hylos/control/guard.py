@@ -291,5 +291,5 @@ class GuardedTarget:
                     )
                 self.guarded_ticks += 1
                 self.last_reason = reason
-                flat[b] = p_use
+            flat[b] = p_use  # the rigid posture, or the target (its clearance adapted)
         return flat.reshape(p_star.shape)
