@@ -311,6 +311,7 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
     kw = dict(
         postures=("optimal",), resolution=math.radians(4.0),
         heading_resolution=math.radians(90.0), max_slope=math.radians(60.0),
+        workers=1,  # the stand-in optimiser counts its calls in this process
     )  # fmt: skip
     for k_rho[0] in (1.2, 2.0):  # controllability fails at 36 / 24 deg
         calls.clear()

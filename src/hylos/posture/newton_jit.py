@@ -433,8 +433,9 @@ def compiled_newton_on_planes(
 
 def warm_up() -> None:
     """Compile (or load from the cache) the kernels of the generic vehicles' posture solvers:
-    this Newton inverse and :mod:`hylos.kinetostatics.evaluation_jit`, by one tiny call each
-    on the built-in quadruped (``hylos warmup``)."""
+    this Newton inverse, :mod:`hylos.kinetostatics.evaluation_jit` and the optimiser's
+    pipeline of :mod:`hylos.posture.tree_problem`, by one tiny call each on the built-in
+    quadruped (``hylos warmup``)."""
     from hylos.kinetostatics.evaluation_jit import compiled_criteria
     from hylos.model.registry import get_vehicle
     from hylos.posture.seeds import nominal_posture_vector
@@ -446,3 +447,11 @@ def warm_up() -> None:
     position = np.array([[0.0, 0.0, -p[0, 2]]])
     compiled_newton_on_planes(v, p, np.array([[0.0, 0.0, 1.0]]), position, "exact", q, 1e-12, 2)
     compiled_criteria(v, q, position, np.eye(3)[None], PlaneTerrain(0.1), strict=False)
+    from hylos.posture.optimal_problem import PostureProblem, default_clearance
+
+    problem = PostureProblem(
+        v, PlaneTerrain(0.1), np.zeros(2), 0.0, 1.0, 1.0, "exact", "force-angle", False,
+        default_clearance(v),
+    )  # fmt: skip
+    if problem._tree is not None:
+        problem._tree.values(p)

@@ -135,3 +135,95 @@ def heading_chain(
                 on_point(n - 1 - i)  # the larger slopes cannot change the limits: left out
             break
     return ChainResult(margin, rho, work, solved, flat, rho_t if criteria is not None else None)
+
+
+def default_workers(n_headings: int) -> int:
+    """Processes for :func:`heading_chains`: the CPUs this process may use, at most one per
+    heading; 1 (serial) where processes cannot be forked."""
+    import os
+    import sys
+
+    if sys.platform != "linux":
+        return 1
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - other platforms
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, n_headings))
+
+
+#: the arguments of the running :func:`heading_chains` (read by forked workers, not pickled)
+_JOB: dict = {}
+
+
+def _chain_of(j: int) -> ChainResult:
+    job = _JOB
+    return heading_chain(
+        job["vehicle"], job["slopes"], float(job["headings"][j]), job["friction"],
+        job["solve_options"], flat=job["flat"], **job["options"],
+    )  # fmt: skip
+
+
+def heading_chains(
+    vehicle: Vehicle,
+    slopes: np.ndarray,
+    headings: np.ndarray,
+    friction: float,
+    solve_options: dict,
+    *,
+    workers: int | None = None,
+    on_heading: Callable[[int, ChainResult], None] | None = None,
+    **options,
+) -> list[ChainResult]:
+    """:func:`heading_chain` for every heading [rad] of ``headings`` (``options`` passed on),
+    on ``workers`` processes (None: :func:`default_workers`; 1: serial, in this process).
+
+    The flat-ground optimum (slope 0, shared by every heading) is solved first, here, by the
+    call the first heading's chain makes; then each heading is solved from it alone, so the
+    answer is the same serial or parallel (tested). ``on_heading(j, chain)`` is called in
+    this process as each heading is done (in completion order when parallel); ``on_point``
+    in ``options`` is called here too, with a heading's points once it is done."""
+    on_point = options.pop("on_point", None)
+    n_h = len(headings)
+    first = heading_chain(
+        vehicle, slopes[:1], float(headings[0]), friction, solve_options, stop_early=False,
+        **{k: v for k, v in options.items() if k != "stop_early"},
+    )  # fmt: skip
+    workers = default_workers(n_h) if workers is None else max(1, int(workers))
+    chains: list[ChainResult | None] = [None] * n_h
+
+    def done(j: int, chain: ChainResult) -> None:
+        chains[j] = chain
+        if on_point is not None:
+            on_point(int(slopes.size))
+        if on_heading is not None:
+            on_heading(j, chain)
+
+    _JOB.clear()
+    _JOB.update(
+        vehicle=vehicle, slopes=slopes, headings=headings, friction=friction,
+        solve_options=solve_options, flat=first.flat, options=options,
+    )  # fmt: skip
+    try:
+        if workers <= 1 or n_h < 2:
+            for j in range(n_h):
+                done(j, _chain_of(j))
+        else:
+            _run_pool(workers, n_h, done)
+    finally:
+        _JOB.clear()
+    return [c for c in chains if c is not None]
+
+
+def _run_pool(workers: int, n_h: int, done: Callable[[int, ChainResult], None]) -> None:
+    """Every heading on a pool of forked processes (they inherit :data:`_JOB`)."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+    try:
+        futures = {pool.submit(_chain_of, j): j for j in range(n_h)}
+        for fut in cf.as_completed(futures):
+            done(futures[fut], fut.result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -260,6 +260,13 @@ class PostureProblem:
             prm = None
         self._kernel_prm = prm
         self.exact_gradients = self._kernel_prm is not None
+        #: a tree vehicle on a plane: the same values and central differences in one compiled
+        #: call (hylos.posture.tree_problem), else None
+        self._tree = None
+        if prm is None and not self.closed:
+            from hylos.posture.tree_problem import tree_evaluator
+
+            self._tree = tree_evaluator(self)
 
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the entries of g (the order of :meth:`terms`)."""
@@ -380,6 +387,9 @@ class PostureProblem:
         """(Phi (B,), g (B, n_g)) at postures P (B, m), without derivatives: the compiled
         kernel where it applies (the same rounding for any BLAS thread count), else
         :meth:`terms`."""
+        if self._tree is not None:
+            self.evaluations += 1
+            return self._tree.values(P)
         if self._kernel_prm is None:
             t = self.terms(P)
             return t["phi"], t["g"]
@@ -396,6 +406,9 @@ class PostureProblem:
         for Hylos on a plane, else central differences from one batch of 2 m + 1 postures."""
         if self._kernel_prm is not None:
             return self._exact_gradient(p)
+        if self._tree is not None:
+            self.evaluations += 1
+            return self._tree.with_gradient(p)
         m = p.shape[-1]
         E = FD_STEP * np.eye(m)
         P = np.concatenate([p[None], p + E, p - E], axis=0)

@@ -62,7 +62,7 @@ from hylos.posture.optimal import (
 from hylos.posture.optimal_map import (
     MAP_WARM_MULTISTART,
     WORKSPACE_TOLERANCE,
-    heading_chain,
+    heading_chains,
     limit_margin,
 )
 from hylos.posture.placement import place_on_terrain
@@ -181,6 +181,7 @@ def slope_map(
     on_posture_done: Callable[[str, SlopeMap], None] | None = None,
     stop_early: bool = True,
     forces: str = "min-norm",
+    workers: int | None = None,
 ) -> SlopeMap:
     """Compute the Fig. 8 limits on a (slope, heading) grid.
 
@@ -213,7 +214,9 @@ def slope_map(
     :func:`hylos.posture.optimal_map.heading_chain`: warm-started from the previous slope
     (a warm answer that is not admissible is solved again from every seed), and no solve once
     every criterion has failed (the limits are unchanged; ``computed`` is False there).
-    ``stop_early=False`` solves every grid point.
+    ``stop_early=False`` solves every grid point. ``workers``: processes for the optimal
+    posture's headings (:func:`hylos.posture.optimal_map.heading_chains`; None: one per CPU
+    this process may use, 1: serial; the same map either way).
     """
 
     from hylos.analysis import slope_terrain  # lazy: hylos.analysis imports hylos.posture
@@ -241,6 +244,10 @@ def slope_map(
         raise InvalidParameterError(
             f"max slope = {math.degrees(max_slope):.4g} deg: must be in (0, 89) deg"
         )
+    if workers is not None and not (
+        isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1
+    ):
+        raise InvalidParameterError(f"workers = {workers!r}: need None or an integer >= 1")
     postures = tuple(postures)
     if (
         not postures
@@ -414,18 +421,17 @@ def slope_map(
                 )  # fmt: skip
                 return float(m_s), float(r_to) if traction else math.nan
 
-            flat: OptimalPosture | None = None
-            for j in range(n_c):
-                chain = heading_chain(
-                    vehicle, slopes, float(headings[comp[j]]), float(mu), opts, flat=flat,
-                    warm_multistart=warm_multistart, stop_early=stop_early, on_point=counted,
-                    criteria=at_optimum if extra_criteria else None,
-                )  # fmt: skip
-                flat = chain.flat
+            def keep(j: int, chain, k: int = k) -> None:
                 margin[k, j], rho[k, j], work[k, j] = chain.margin, chain.rho_max, chain.workspace
                 computed[k, j] = chain.solved
                 if traction:
                     rho_to[k, j] = chain.rho_traction
+
+            heading_chains(
+                vehicle, slopes, headings[comp], float(mu), opts, workers=workers,
+                on_heading=keep, warm_multistart=warm_multistart, stop_early=stop_early,
+                on_point=counted, criteria=at_optimum if extra_criteria else None,
+            )  # fmt: skip
         times[name] = time.perf_counter() - t0
         if progress is not None and name != "optimal":
             progress(name, 1, 1)
