@@ -61,6 +61,7 @@ def _stats(times: list[float]) -> dict:
 
 
 def bench_optimizer(n: int, seed: int = 0) -> dict:
+    """Cold and warm solves on ``n`` random slopes (module docstring), CPU time."""
     v = HylosClosedForm()
     bounds, clearance = default_posture_bounds(v), default_clearance(v)  # computed once, on-line
     rng = np.random.default_rng(seed)
@@ -70,9 +71,9 @@ def bench_optimizer(n: int, seed: int = 0) -> dict:
     for _ in range(n):
         eta = rng.uniform(0, math.radians(40))
         th = rng.uniform(0, 2 * math.pi)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         cold = optimal_posture(v, slope_terrain(eta), th, bounds=bounds, clearance=clearance)
-        cold_t.append(time.perf_counter() - t0)
+        cold_t.append(time.process_time() - t0)
         cold_it.append(cold.iterations)
         not_converged["cold"] += not cold.converged
         eta2 = min(max(eta + rng.uniform(-1, 1) * math.radians(1), 0.0), math.radians(41))
@@ -81,12 +82,12 @@ def bench_optimizer(n: int, seed: int = 0) -> dict:
             (1e-10, warm_t, warm_it, "warm"),
             (1e-6, warm6_t, warm6_it, "warm_1e-6"),
         ):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             warm = optimal_posture(
                 v, slope_terrain(eta2), th2, x0=cold.p, bounds=bounds, clearance=clearance,
                 tolerance=tol,
             )  # fmt: skip
-            times.append(time.perf_counter() - t0)
+            times.append(time.process_time() - t0)
             its.append(warm.iterations)
             not_converged[key] += not warm.converged
     return {
@@ -420,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
     opt = bench_optimizer(n)
     maps = bench_slope_map(grids)
 
-    print(f"optimal posture (SLSQP, Hylos closed form), {n} random slopes, one core")
+    print(f"optimal posture (Hylos closed form, default solver), {n} random slopes, one core, CPU")
     print(f"{'case':<22s} {'median ms':>10s} {'p95 ms':>10s} {'max ms':>10s} {'iters':>7s}")
     for key, label in (
         ("cold", "cold start"),

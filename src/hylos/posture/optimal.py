@@ -127,9 +127,15 @@ CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
 
 def _check_joint_margin(vehicle: Vehicle, joint_margin: object) -> JointMargin:
     """joint_margin as a :class:`JointMargin`, each value below half the narrowest finite range
-    of its joint type (InvalidParameterError otherwise)."""
+    of its joint type (InvalidParameterError otherwise). A margin once accepted for a vehicle's
+    limits is remembered (on-line solves ask the same every tick)."""
     margin = JointMargin.of(joint_margin)
-    margin.check(vehicle)
+    limits = (vehicle.q_lower, vehicle.q_upper)
+    ok = vehicle.__dict__.setdefault("_accepted_joint_margins", {})
+    hit = ok.get((margin.hinge, margin.slide))
+    if hit is None or hit[0] is not limits[0] or hit[1] is not limits[1]:
+        margin.check(vehicle)
+        ok[(margin.hinge, margin.slide)] = limits
     return margin
 
 

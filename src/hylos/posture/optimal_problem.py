@@ -356,10 +356,11 @@ class PostureProblem:
             "ground": ground,
         }  # fmt: skip
 
-    def posture_terms(self, p: np.ndarray) -> dict:
+    def posture_terms(self, p: np.ndarray, values: np.ndarray | None = None) -> dict:
         """Configuration and criteria at one posture p (m,): q (n, k), pos (3,) [m], theta
         (n_axes,) [rad], rho (n,), forces (n, 3) [N, contact frames]; the kernel's where it
-        applies (equal to :meth:`terms`' to rounding, tested), else :meth:`terms`'."""
+        applies (equal to :meth:`terms`' to rounding, tested), else :meth:`terms`'. ``values``:
+        the kernel's outputs at p if already known (``kernel_record(...)["values"]``)."""
         if self._kernel_prm is None:
             t = self.terms(np.asarray(p, dtype=float)[None])
             ev = t["ev"]
@@ -367,12 +368,14 @@ class PostureProblem:
                 "q": t["q"][0], "pos": np.array(t["pos"][0]), "theta": ev.theta[0],
                 "rho": ev.rho[0], "forces": ev.forces[0],
             }  # fmt: skip
-        out = np.empty((1, pk.N_OUT))
-        pk.compiled_values_batch()(
-            np.array(p, dtype=float).reshape(1, -1), self._kernel_prm, out,
-            np.empty(pk.N_OUT, dtype=complex),
-        )  # fmt: skip
-        v = out[0]
+        if values is None:
+            out = np.empty((1, pk.N_OUT))
+            pk.compiled_values_batch()(
+                np.array(p, dtype=float).reshape(1, -1), self._kernel_prm, out,
+                np.empty(pk.N_OUT, dtype=complex),
+            )  # fmt: skip
+            values = out[0]
+        v = values
         q = np.array(self.vehicle.q_nominal, dtype=float)
         q[:, 2] = 0.0  # zero steering, as hylos_plane_ik
         q[:, 0] = v[pk.Q0 : pk.Q0 + 8 : 2]
@@ -460,4 +463,5 @@ def kernel_record(values: np.ndarray, jac: np.ndarray) -> dict:
         "log_grad": grad / (phi_ext + LOG_OFFSET),
         "g": values[pk.G0 : pk.G0 + pk.N_G].copy(),
         "gjac": jac[pk.G0 : pk.G0 + pk.N_G].copy(),
+        "values": values.copy(),
     }

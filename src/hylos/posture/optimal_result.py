@@ -194,7 +194,7 @@ def build_result(
 
     vehicle = prob.vehicle
     g = r["g"]
-    ref = prob.posture_terms(x_final)  # forces, criteria, q and pose at the answer
+    ref = prob.posture_terms(x_final, r.get("values"))  # forces, criteria, q and pose at the answer
     limit_names = prob.bound_names + tuple(
         f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
     )

@@ -421,32 +421,16 @@ def kernel_parameters(problem) -> np.ndarray | None:
     from hylos.posture.optimal_problem import THETA_FLOOR
     from hylos.terrain.plane import PlaneTerrain
 
-    vehicle, terrain = problem.vehicle, problem.terrain
+    terrain = problem.terrain
     if not (problem.closed and isinstance(terrain, PlaneTerrain)):
         return None
     if problem.stability_method not in ("force-angle", "axis-centre"):
         return None
-    if not (np.all(problem.lo_mask) and np.all(problem.hi_mask)):
+    base = _vehicle_parameters(problem)
+    if base is None:
         return None
-    alo, ahi = problem.q_lo_all[0::2], problem.q_hi_all[0::2]
-    if np.ptp(alo) > 0 or np.ptp(ahi) > 0:  # one hip range for all legs
-        return None
-    prm = vehicle.params
-    b_lo = prm.beta_min + problem.joint_margin
-    b_hi = prm.beta_max - problem.joint_margin
+    out = base.copy()
     normal = np.asarray(problem.normal, dtype=float).reshape(3)
-    out = np.zeros(N_PARAMS)
-    out[K_LX], out[K_LY], out[K_L1], out[K_L2], out[K_RW] = (
-        prm.l_x,
-        prm.l_y,
-        prm.l_1,
-        prm.l_2,
-        prm.r_w,
-    )
-    out[K_M_PLATFORM], out[K_M1], out[K_M2], out[K_MW] = (
-        prm.m_platform, prm.m_link_1, prm.m_link_2, prm.m_wheel,
-    )  # fmt: skip
-    out[K_KNEE_SIGN] = -1.0 if vehicle.q_nominal[0, 1] < 0 else 1.0
     out[K_NX], out[K_NY], out[K_NZ] = normal
     out[K_HEIGHT] = float(np.asarray(problem.height).reshape(()))
     out[K_Z0] = terrain.z0
@@ -462,9 +446,39 @@ def kernel_parameters(problem) -> np.ndarray | None:
     out[K_WEIGHT] = problem.weight
     out[K_THETA_FLOOR] = THETA_FLOOR
     out[K_GRAVITY] = GRAVITY
-    out[K_COS_BLO], out[K_S_BLO] = math.cos(b_lo), abs(math.sin(b_lo)) or 1.0
-    out[K_COS_BHI], out[K_S_BHI] = math.cos(b_hi), abs(math.sin(b_hi)) or 1.0
-    out[K_ALO], out[K_AHI] = alo[0], ahi[0]
+    return out
+
+
+def _vehicle_parameters(problem) -> np.ndarray | None:
+    """The vehicle's part of :func:`kernel_parameters` (geometry, masses, joint limits with the
+    problem's margin), or None when a limit is not finite or the hips differ; remembered per
+    vehicle, margin and limit arrays (read-only copy)."""
+    vehicle = problem.vehicle
+    cache = vehicle.__dict__.setdefault("_phi_kernel_parameters", {})
+    hit = cache.get(problem.joint_margin)
+    keys = (problem.q_lo_all, problem.q_hi_all, vehicle.params, vehicle.q_nominal)
+    if hit is not None and all(a is b for a, b in zip(hit[0], keys, strict=True)):
+        return hit[1]
+    out = None
+    alo, ahi = problem.q_lo_all[0::2], problem.q_hi_all[0::2]
+    # one finite hip range for all legs
+    if np.all(problem.lo_mask) and np.all(problem.hi_mask) and np.ptp(alo) == np.ptp(ahi) == 0:
+        prm = vehicle.params
+        b_lo = prm.beta_min + problem.joint_margin
+        b_hi = prm.beta_max - problem.joint_margin
+        out = np.zeros(N_PARAMS)
+        out[K_LX], out[K_LY], out[K_L1], out[K_L2], out[K_RW] = (
+            prm.l_x, prm.l_y, prm.l_1, prm.l_2, prm.r_w,
+        )  # fmt: skip
+        out[K_M_PLATFORM], out[K_M1], out[K_M2], out[K_MW] = (
+            prm.m_platform, prm.m_link_1, prm.m_link_2, prm.m_wheel,
+        )  # fmt: skip
+        out[K_KNEE_SIGN] = -1.0 if vehicle.q_nominal[0, 1] < 0 else 1.0
+        out[K_COS_BLO], out[K_S_BLO] = math.cos(b_lo), abs(math.sin(b_lo)) or 1.0
+        out[K_COS_BHI], out[K_S_BHI] = math.cos(b_hi), abs(math.sin(b_hi)) or 1.0
+        out[K_ALO], out[K_AHI] = alo[0], ahi[0]
+        out.setflags(write=False)
+    cache[problem.joint_margin] = (keys, out)
     return out
 
 
