@@ -6,11 +6,21 @@ allow it on its slopes; a vehicle with little extension reserve (bent legs near 
 cannot: on a side slope its downhill legs would have to extend beyond their reach (or its
 uphill legs fold beyond their stops). Levelled at another clearance, the same posture can be
 within the workspace. :func:`reachable_posture` returns p itself where the inverse posture
-model realises it, else the same roll, pitch and wheelbases at the realisable z_g nearest to
-p's (searched on both sides within :data:`CLEARANCE_SPAN` of |z_g|, then refined by bisection
-to :data:`CLEARANCE_RESOLUTION`), else raises the inverse model's error for p. The
-controller's guard (:class:`hylos.control.guard.GuardedTarget`) uses it; ``analyze`` and the
-slope maps keep the paper's nominal clearance.
+model realises it *inside* the workspace, else the same roll, pitch and wheelbases at the
+nearest such z_g (searched on both sides within :data:`CLEARANCE_SPAN` of |z_g|, then refined
+by bisection to :data:`CLEARANCE_RESOLUTION`), else p where it is realisable at all, else raises
+the inverse model's error for p.
+
+Inside means that the clearance z_g +- :data:`EXTENSION_MARGIN` is realisable too (every leg
+can still extend and fold by that much), and that no leg is near a singular configuration:
+the smallest singular value of each leg's wheel-centre Jacobian over its posture joints (of
+the rank it has at the nominal posture) is at least :data:`SINGULAR_RATIO` of its nominal
+value. A stretched leg (the knee straight) is such a configuration: there the joint rates to
+follow the ground grow without bound, and a controller overshoots into the other knee branch
+(a four-wheeler with abduction + hip + knee legs, knees 4 deg from straight, flipped them back
+and forth on a 14 deg side slope; abduction still gave it 1 cm of reach). The controller's guard
+(:class:`hylos.control.guard.GuardedTarget`) uses it; ``analyze`` and the slope maps keep the
+paper's nominal clearance and plain reachability.
 """
 
 from __future__ import annotations
@@ -30,6 +40,58 @@ CLEARANCE_SPAN = 0.5
 CLEARANCE_CANDIDATES = 8
 #: [m] the bisection stops when the bracket is this narrow
 CLEARANCE_RESOLUTION = 1e-3
+#: [m] extension and folding reserve every leg keeps at the guard's target (module docstring)
+EXTENSION_MARGIN = 0.01
+#: smallest singular value of a leg's centre Jacobian, as a fraction of its nominal value
+SINGULAR_RATIO = 0.25
+
+
+def _leg_singular_values(vehicle: Vehicle, q: np.ndarray, rank: np.ndarray | None = None):
+    """(sigma_r per leg (n,), rank (n,)): the r-th singular value of each leg's wheel-centre
+    Jacobian over its posture joints [m/rad or 1] (platform frame), r = ``rank`` or the
+    numerical rank at ``q``."""
+    from hylos.control.inverse_velocity import center_columns
+    from hylos.model.vehicle import POSTURE
+
+    cols = np.where(vehicle.role_mask(POSTURE)[..., None], center_columns(vehicle.chain(q)), 0.0)
+    s = np.linalg.svd(cols, compute_uv=False)  # (n, min(k, 3))
+    if rank is None:
+        rank = np.sum(s > 1e-6 * np.maximum(s[:, :1], 1e-12), axis=-1)
+    idx = np.maximum(rank - 1, 0)
+    sig = np.where(rank > 0, s[np.arange(len(rank)), idx], np.inf)
+    return sig, rank
+
+
+def far_from_singular(vehicle: Vehicle, q: np.ndarray) -> bool:
+    """True if no leg of configuration ``q`` is near a singular one (module docstring)."""
+    nominal, rank = _leg_singular_values(vehicle, vehicle.q_nominal)
+    sig, _ = _leg_singular_values(vehicle, np.asarray(q, dtype=float), rank)
+    return bool(np.all(sig >= SINGULAR_RATIO * nominal))
+
+
+def _nearest_clearance(solve, z0: float) -> PostureSolution | None:
+    """The solution at the clearance nearest to z0 [m] that ``solve`` accepts (candidates on
+    both sides within CLEARANCE_SPAN, then bisection to CLEARANCE_RESOLUTION), or None."""
+    span = CLEARANCE_SPAN * abs(z0)
+    for k in range(1, CLEARANCE_CANDIDATES + 1):
+        for sign in (1.0, -1.0):
+            z = z0 + sign * span * k / CLEARANCE_CANDIDATES
+            if z >= 0:
+                continue
+            sol = solve(z)
+            if sol is None:
+                continue
+            near = z0 + sign * span * (k - 1) / CLEARANCE_CANDIDATES  # not accepted
+            far = z
+            while abs(far - near) > CLEARANCE_RESOLUTION:
+                mid = 0.5 * (near + far)
+                trial = solve(mid)
+                if trial is None:
+                    near = mid
+                else:
+                    far, sol = mid, trial
+            return sol
+    return None
 
 
 def reachable_posture(
@@ -54,42 +116,44 @@ def reachable_posture(
     """
     p = np.array(p, dtype=float)
 
-    def solve(z: float) -> PostureSolution | None:
+    def plain(z: float, q0=None) -> PostureSolution | None:
+        """The solution at clearance z [m], or None where the legs cannot realise it."""
         trial = p.copy()
         trial[Z_G] = z
         try:
             return posture_to_configuration(
-                vehicle, trial, terrain, xy, yaw, contact_model=contact_model
+                vehicle, trial, terrain, xy, yaw, contact_model=contact_model, q0=q0
             )
         except UnreachablePostureError:
             return None
 
+    def solve(z: float) -> PostureSolution | None:
+        """The solution at clearance z if z +- EXTENSION_MARGIN are realisable too."""
+        sol = plain(z)
+        if sol is None or not far_from_singular(vehicle, sol.q):
+            return None
+        for dz in (-EXTENSION_MARGIN, EXTENSION_MARGIN):
+            if z + dz >= 0 or plain(z + dz, q0=sol.q) is None:
+                return None
+        return sol
+
     z0 = float(p[Z_G])
     try:
-        return posture_to_configuration(vehicle, p, terrain, xy, yaw, contact_model=contact_model)
+        reached = posture_to_configuration(
+            vehicle, p, terrain, xy, yaw, contact_model=contact_model
+        )
     except UnreachablePostureError as exc:
-        first_error = exc
-    if z_first is not None and z_first < 0:
-        sol = solve(z_first)
+        reached, first_error = None, exc
+    if reached is not None and solve(z0) is not None:
+        return reached
+    for ok in (solve, plain):  # inside the workspace if possible, else on its edge
+        if z_first is not None and z_first < 0:
+            sol = ok(z_first)
+            if sol is not None:
+                return sol
+        sol = _nearest_clearance(ok, z0)
         if sol is not None:
             return sol
-    span = CLEARANCE_SPAN * abs(z0)
-    for k in range(1, CLEARANCE_CANDIDATES + 1):
-        for sign in (1.0, -1.0):
-            z = z0 + sign * span * k / CLEARANCE_CANDIDATES
-            if z >= 0:
-                continue
-            sol = solve(z)
-            if sol is None:
-                continue
-            near = z0 + sign * span * (k - 1) / CLEARANCE_CANDIDATES  # unreachable side
-            far = z
-            while abs(far - near) > CLEARANCE_RESOLUTION:
-                mid = 0.5 * (near + far)
-                trial = solve(mid)
-                if trial is None:
-                    near = mid
-                else:
-                    far, sol = mid, trial
-            return sol
+        if reached is not None:
+            return reached  # realisable at z0, though on the edge of the workspace
     raise first_error
