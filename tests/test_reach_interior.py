@@ -96,3 +96,21 @@ formats = ["csv"]
     assert summary["settling_time_s"] is not None
     for leg in ("LF", "RF", "LH", "RH"):
         assert np.all(log[f"q_{leg}_KFE"] < 0.0), leg  # no knee passes through straight
+
+
+def test_the_batched_guard_search_finds_the_same_clearance(robot):
+    """control.guard_reach mirrors reachable_posture (the compiled guard's path)."""
+    from hylos.control.guard_reach import reachable_on_plane
+    from hylos.terrain.plane import PlaneTerrain
+
+    vehicle = get_vehicle(str(robot))
+    nominal, _ = suboptimal_on_slope(vehicle, SLOPE, HEADING)
+    plane = PlaneTerrain(slope=SLOPE, downhill_azimuth=math.pi / 2)  # heading 90: uphill left
+    ref = reachable_posture(vehicle, nominal.p, plane, (0.0, 0.0), 0.0)
+    got = reachable_on_plane(vehicle, nominal.p, plane)
+    if got is None:
+        pytest.skip("no compiled Newton (HYLOS_JIT=0)")
+    q, _, z = got
+    assert z == pytest.approx(ref.p[Z_G], abs=1e-12)
+    assert z > nominal.p[Z_G] + 0.005
+    np.testing.assert_allclose(q, ref.q, atol=1e-9)

@@ -6,7 +6,9 @@ clearances on each side of p's z_g in order, one inverse posture solve each (the
 of :func:`hylos.posture.newton.newton_inverse` behind
 :func:`hylos.posture.inverse.posture_to_configuration`: residual within 1e-11 m and the joints
 within their limits), and refines the first realisable one by bisection to
-CLEARANCE_RESOLUTION. On a plane the compiled Newton solves every batch element on its own
+CLEARANCE_RESOLUTION; it does so first for clearances *inside* the workspace (z_g +-
+EXTENSION_MARGIN realisable, no leg near a singular configuration), then for any realisable
+one. On a plane the compiled Newton solves every batch element on its own
 (:mod:`hylos.posture.newton_jit`), so solving the candidates as one batch gives each the numbers
 of its own solve: :func:`reachable_on_plane` returns the clearance and configuration the
 reference returns, with two batched calls instead of up to eighteen single ones (the bisection
@@ -24,6 +26,8 @@ from hylos.posture.suboptimal_reach import (
     CLEARANCE_CANDIDATES,
     CLEARANCE_RESOLUTION,
     CLEARANCE_SPAN,
+    EXTENSION_MARGIN,
+    far_from_singular,
 )
 from hylos.posture.vector import Z_G
 
@@ -90,32 +94,51 @@ def reachable_on_plane(vehicle, p: np.ndarray, plane, z_first: float | None = No
             if z < 0:
                 ladder.append((z, z0 + sign * span * (k - 1) / CLEARANCE_CANDIDATES))
 
-    def batch(zs: list[float]):
+    def plain(zs: list[float]):
         P = np.repeat(p[None], len(zs), axis=0)
         P[:, Z_G] = zs
         return _solve(vehicle, P, plane)
 
-    solved = batch(first)
-    if solved is None:
-        return None
-    ok, q, position = solved[:3]
-    for j, z in enumerate(first):
-        if ok[j]:
-            return q[j], position[j], z
-    solved = batch([z for z, _ in ladder]) if ladder else None
-    if solved is not None:
+    def inside(zs: list[float]):
+        """The reference's ``solve``: z and z +- EXTENSION_MARGIN realisable, far from
+        singular configurations (one batch of 3 len(zs) rows)."""
+        d = EXTENSION_MARGIN
+        solved = plain(list(zs) + [z - d for z in zs] + [z + d for z in zs])
+        if solved is None:
+            return None
         ok, q, position = solved[:3]
-        hits = np.flatnonzero(ok)
-        if hits.size:
-            j = int(hits[0])
-            far, near = ladder[j]
-            best = (q[j], position[j], far)
-            while abs(far - near) > CLEARANCE_RESOLUTION:
-                mid = 0.5 * (near + far)
-                okm, qm, pm = batch([mid])[:3]
-                if okm[0]:
-                    far, best = mid, (qm[0], pm[0], mid)
-                else:
-                    near = mid
-            return best
+        m = len(zs)
+        good = ok[:m] & ok[m : 2 * m] & ok[2 * m :]
+        good &= np.array([z + d < 0 for z in zs])
+        good = np.array([bool(g) and far_from_singular(vehicle, q[j]) for j, g in enumerate(good)])
+        return good, q[:m], position[:m]
+
+    reached = plain([z0])
+    if reached is None:
+        return None
+    reached_ok, reached_q, reached_pos = reached[:3]
+    for batch in (inside, plain):  # inside the workspace if possible, else on its edge
+        solved = batch(first)
+        ok, q, position = solved[:3]
+        for j, z in enumerate(first):
+            if ok[j]:
+                return q[j], position[j], z
+        solved = batch([z for z, _ in ladder]) if ladder else None
+        if solved is not None:
+            ok, q, position = solved[:3]
+            hits = np.flatnonzero(ok)
+            if hits.size:
+                j = int(hits[0])
+                far, near = ladder[j]
+                best = (q[j], position[j], far)
+                while abs(far - near) > CLEARANCE_RESOLUTION:
+                    mid = 0.5 * (near + far)
+                    okm, qm, pm = batch([mid])[:3]
+                    if okm[0]:
+                        far, best = mid, (qm[0], pm[0], mid)
+                    else:
+                        near = mid
+                return best
+        if reached_ok[0]:
+            return reached_q[0], reached_pos[0], z0  # realisable, on the workspace's edge
     raise _first_error(vehicle, p, plane)

@@ -116,13 +116,13 @@ def reachable_posture(
     """
     p = np.array(p, dtype=float)
 
-    def plain(z: float, q0=None) -> PostureSolution | None:
+    def plain(z: float) -> PostureSolution | None:
         """The solution at clearance z [m], or None where the legs cannot realise it."""
         trial = p.copy()
         trial[Z_G] = z
         try:
             return posture_to_configuration(
-                vehicle, trial, terrain, xy, yaw, contact_model=contact_model, q0=q0
+                vehicle, trial, terrain, xy, yaw, contact_model=contact_model
             )
         except UnreachablePostureError:
             return None
@@ -133,7 +133,7 @@ def reachable_posture(
         if sol is None or not far_from_singular(vehicle, sol.q):
             return None
         for dz in (-EXTENSION_MARGIN, EXTENSION_MARGIN):
-            if z + dz >= 0 or plain(z + dz, q0=sol.q) is None:
+            if z + dz >= 0 or plain(z + dz) is None:
                 return None
         return sol
 
