@@ -56,14 +56,22 @@ def expm_batch(A):
 
 def assert_logs_equal(logs_a, logs_b, atol=1e-9):
     """Two lists of SimLog agree channel by channel to ``atol`` (rho relative to max(1, |rho|));
-    the same channels, NaN/inf at the same places."""
+    the same channels, NaN/inf at the same places. A wheel whose normal force is zero within
+    ``atol`` in both logs (the exact load is zero: e.g. a wheel on the line of two others) may
+    have rho = inf in one log and a finite rho in the other (the sign of a rounding-level f_n
+    decides); everywhere else rho's inf must match."""
     assert len(logs_a) == len(logs_b)
     for a, b in zip(logs_a, logs_b, strict=True):
         assert a.channels.keys() == b.channels.keys()
         for key in a.channels:
             x = np.asarray(a.channels[key], dtype=float)
             y = np.asarray(b.channels[key], dtype=float)
-            assert np.array_equal(np.isfinite(x), np.isfinite(y)), key
-            ok = np.isfinite(x)
+            differ = np.isfinite(x) != np.isfinite(y)
+            if key == "rho" and "force" in a.channels:
+                fa = np.asarray(a.channels["force"], dtype=float)[..., 2]
+                fb = np.asarray(b.channels["force"], dtype=float)[..., 2]
+                differ &= ~((np.abs(fa) <= atol) & (np.abs(fb) <= atol))
+            assert not np.any(differ), key
+            ok = np.isfinite(x) & np.isfinite(y)
             scale = np.maximum(1.0, np.abs(y[ok])) if key == "rho" else 1.0
             np.testing.assert_allclose(x[ok] / scale, y[ok] / scale, rtol=0, atol=atol, err_msg=key)

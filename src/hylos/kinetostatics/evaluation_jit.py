@@ -346,7 +346,8 @@ def _compile():
         g[name] = numba.njit(**opts)(g[name])
     for name in ("evaluate_batch",):
         g[name] = numba.njit(**opts)(g[name])
-    return {"evaluate_batch": g["evaluate_batch"]}
+    names = ("evaluate_batch", "contacts_run", "min_norm_forces_run", "criteria_run")
+    return {name: g[name] for name in names}
 
 
 def _cache_is_fresh() -> bool:
@@ -382,7 +383,10 @@ _COMPILED: list = []
 
 
 def compiled_evaluation_kernels() -> dict | None:
-    """The compiled entry points (compiled or loaded from the cache on first use), or None."""
+    """The compiled entry points (compiled or loaded from the cache on first use), or None:
+    ``evaluate_batch`` and the per-posture ``contacts_run``, ``min_norm_forces_run`` and
+    ``criteria_run`` (the kinematic engine's logged criteria call them,
+    :mod:`hylos.sim.kinematic_jit_criteria`)."""
     if not _COMPILED:
         _COMPILED.append(_compile())
     return _COMPILED[0]

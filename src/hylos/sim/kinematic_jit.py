@@ -17,7 +17,9 @@ agrees to ~3e-15, whole logs to ~1e-12 (rounding amplified by the closed loop; t
 - :mod:`hylos.sim.kinematic_jit_loop`: a control period in one call (``period_begin`` /
   ``period_run``, for ticks the compiled controller declines), the whole loop with the
   controller's compiled tick inside (``run_full``) and the initial placement (``place_batch``);
-- :mod:`hylos.sim.kinematic_jit_criteria`: the quasi-static criteria of the logged samples.
+- :mod:`hylos.sim.kinematic_jit_criteria`: the quasi-static criteria of the logged samples
+  (calling the contacts, Eq. 13 forces and Eq. 10-12 criteria of
+  :mod:`hylos.kinetostatics.evaluation_jit`).
 
 This module compiles them (:func:`compiled_kernels`) and keeps numba's cache of them
 consistent. Terrains: planes, profiles (``two_slopes``) and heightfields (both
@@ -62,7 +64,7 @@ _BATCH = (
 )
 _LOOP = ("period_begin_into", "make_log_work", "period_steps", "period_begin", "period_run")
 _LOOP += ("place_batch",)
-_CRITERIA = ("_sample_criteria", "criteria_batch")
+_CRITERIA = ("_classical_margins", "_sample_criteria", "criteria_batch")
 #: the entry points compiled_kernels() returns (run_full added when the controller's tick is).
 ENTRY_POINTS = (
     "chain_batch",
@@ -108,6 +110,11 @@ def _compile():
             if name in vars(m):
                 setattr(m, name, fn)
 
+    from hylos.kinetostatics.evaluation_jit import compiled_evaluation_kernels
+
+    evaluation = compiled_evaluation_kernels()  # the one compiled copy of Eq. 10-13
+    for name in ("contacts_run", "min_norm_forces_run", "criteria_run"):
+        bind(name, evaluation[name])
     bind("_height", queries["terrain_height"])
     bind("_normal", queries["terrain_normal"])
     bind("_tree_chain_run", numba.njit(**opts)(tree_chain_run))
@@ -129,19 +136,21 @@ def _compile():
 def _drop_stale_run_full_cache() -> bool:
     """Delete the compiled loop's numba cache files if a file its kernels embed changed since
     they were written (the loop's own files, hylos/control/jit.py and jit_limits.py,
-    hylos/terrain/jit.py, hylos/model/kinematic_tree.py; a stamp file holds their hash); True if
-    caching is safe."""
+    hylos/terrain/jit.py, hylos/model/kinematic_tree.py, hylos/kinetostatics/evaluation_jit.py;
+    a stamp file holds their hash); True if caching is safe."""
     import hashlib
     from pathlib import Path
 
     import hylos.control.jit as jit_module
     import hylos.control.jit_limits as limits_module
+    import hylos.kinetostatics.evaluation_jit as evaluation_module
     import hylos.model.kinematic_tree as tree_module
     import hylos.terrain.jit as terrain_module
     from hylos._compile_cache import cache_folder_of
 
     digest = hashlib.sha256()
-    for module in (jit_module, limits_module, terrain_module, tree_module, *_modules()):
+    modules = (jit_module, limits_module, terrain_module, tree_module, evaluation_module)
+    for module in (*modules, *_modules()):
         digest.update(Path(module.__file__).read_bytes())
     digest = digest.hexdigest()
     cache_dir = cache_folder_of(__file__)
