@@ -88,3 +88,31 @@ def cache_folder_of(source_file: str | Path) -> Path | None:
         folder = os.path.dirname(os.path.abspath(source_file))
         digest = hashlib.sha1(folder.encode()).hexdigest()
         return path / f"{os.path.basename(folder)}_{digest}"
+
+
+def drop_stale_cache(kernel_file: str | Path, pattern: str, stamp: str, sources: list) -> bool:
+    """Delete the numba cache files ``pattern`` (a glob in the cache folder of ``kernel_file``)
+    when a source file their kernels embed changed since they were written (numba's cache only
+    checks the kernel's own file): the files ``sources`` are hashed into the stamp file
+    ``stamp`` there. True if caching is safe, False when caching is off or the folder is
+    read-only (then compile in each process)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for source in sources:
+        digest.update(Path(source).read_bytes())
+    digest = digest.hexdigest()
+    cache_dir = cache_folder_of(kernel_file)
+    if cache_dir is None:  # caching is off (no writable cache folder)
+        return False
+    stamp_file = cache_dir / stamp
+    try:
+        if stamp_file.is_file() and stamp_file.read_text() == digest:
+            return True
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        for f in cache_dir.glob(pattern):
+            f.unlink()
+        stamp_file.write_text(digest)
+        return True
+    except OSError:  # a read-only installation: compile it in each process instead
+        return False

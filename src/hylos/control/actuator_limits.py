@@ -164,24 +164,9 @@ def limited_command(
     ctl._last_steering = cmd.copy()
     if not (np.all(np.isfinite(qdot)) and np.all(np.isfinite(cmd))):  # pragma: no cover
         raise SensorError("the controller produced a non-finite command; refusing to send it")
-    return ControlCommand(
-        time=float(time),
-        qdot=qdot,
-        steering=cmd,
-        p=p,
-        p_target=p_star,
-        p_error=p_star - p,
-        pdot=pdot,
-        v_t=v_t,
-        normals=normals,
-        scale=scale,
-        speed_saturated=scale < 1.0,
-        joint_limited=limited,
-        steering_limited=steering_limited,
-        singular=inv.damped,
-        held=held,
-        twist_rate=np.where(held[..., None], 0.0, inv.normal_rate * scale[..., None]),
-        load_imbalance=(
-            np.zeros(held.shape) if imbalance is None else np.where(held, 0.0, imbalance)
-        ),
-    )
+    twist = np.where(held[..., None], 0.0, inv.normal_rate * scale[..., None])
+    imbalance = np.zeros(held.shape) if imbalance is None else np.where(held, 0.0, imbalance)
+    return ControlCommand.of(
+        time, qdot, cmd, p, p_star, pdot, v_t, normals, scale, (limited, steering_limited),
+        inv.damped, held, twist, imbalance,
+    )  # fmt: skip

@@ -185,22 +185,9 @@ def compiled_step(ctl: PostureController, reading: SensorReading, v_t) -> Contro
         out_twist, out_slim, out_jlim = out_twist[0], out_slim[0], out_jlim[0]
         out_scale, out_imb = out_scale[0], out_imb.reshape(())  # as the general path
     ctl._last_steering = out_steer.copy()
-    return ControlCommand(
-        time=float(reading.time),
-        qdot=out_qdot,
-        steering=out_steer,
-        p=out_p,
-        p_target=p_star,
-        p_error=p_star - out_p,
-        pdot=out_pdot,
-        v_t=vb[0] if one else vb,
-        normals=out_n,
-        scale=out_scale,
-        speed_saturated=out_scale < 1.0,
-        joint_limited=out_jlim,
-        steering_limited=out_slim,
-        singular=np.zeros(batch + (4,), dtype=bool),
-        held=np.zeros(batch, dtype=bool),
-        twist_rate=out_twist,
-        load_imbalance=out_imb if use_forces else np.zeros(batch),
-    )
+    no_damped, no_hold = np.zeros(batch + (4,), dtype=bool), np.zeros(batch, dtype=bool)
+    return ControlCommand.of(
+        reading.time, out_qdot, out_steer, out_p, p_star, out_pdot, vb[0] if one else vb, out_n,
+        out_scale, (out_jlim, out_slim), no_damped, no_hold, out_twist,
+        out_imb if use_forces else np.zeros(batch),
+    )  # fmt: skip

@@ -489,29 +489,14 @@ def tick_kernel(
 
 def _drop_stale_tick_cache() -> bool:
     """Delete :func:`tick_kernel`'s numba cache files if :mod:`hylos.control.jit_limits`
-    (whose loops the kernel embeds; numba's cache only checks the kernel's own file) changed
-    since they were written (a stamp file holds its hash); True if caching is safe."""
-    import hashlib
-    from pathlib import Path
-
+    (whose loops the kernel embeds) changed since they were written
+    (:func:`hylos._compile_cache.drop_stale_cache`); True if caching is safe."""
     import hylos.control.jit_limits as limits
-    from hylos._compile_cache import cache_folder_of
+    from hylos._compile_cache import drop_stale_cache
 
-    digest = hashlib.sha256(Path(limits.__file__).read_bytes()).hexdigest()
-    cache_dir = cache_folder_of(__file__)
-    if cache_dir is None:  # caching is off
-        return False
-    stamp = cache_dir / "jit.tick_kernel.jit_limits-sha256"
-    try:
-        if stamp.is_file() and stamp.read_text() == digest:
-            return True
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        for f in cache_dir.glob("jit.tick_kernel-*.nb*"):
-            f.unlink()
-        stamp.write_text(digest)
-        return True
-    except OSError:  # a read-only installation: compile it in each process instead
-        return False
+    return drop_stale_cache(
+        __file__, "jit.tick_kernel-*.nb*", "jit.tick_kernel.jit_limits-sha256", [limits.__file__]
+    )
 
 
 def _compile():

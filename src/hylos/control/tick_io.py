@@ -116,3 +116,13 @@ class ControlCommand:
     held: np.ndarray
     twist_rate: np.ndarray | None = None
     load_imbalance: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, time, qdot, steering, p, p_target, pdot, v_t, normals, scale, limited,
+           singular, held, twist_rate, load_imbalance) -> ControlCommand:  # fmt: skip
+        """The command with its derived fields: ``p_error = p_target - p``, ``speed_saturated
+        = scale < 1``; ``limited`` = (joint_limited, steering_limited)."""
+        return cls(
+            float(time), qdot, steering, p, p_target, p_target - p, pdot, v_t, normals, scale,
+            scale < 1.0, limited[0], limited[1], singular, held, twist_rate, load_imbalance,
+        )  # fmt: skip

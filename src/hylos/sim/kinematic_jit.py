@@ -137,36 +137,20 @@ def _drop_stale_run_full_cache() -> bool:
     """Delete the compiled loop's numba cache files if a file its kernels embed changed since
     they were written (the loop's own files, hylos/control/jit.py and jit_limits.py,
     hylos/terrain/jit.py, hylos/model/kinematic_tree.py, hylos/kinetostatics/evaluation_jit.py;
-    a stamp file holds their hash); True if caching is safe."""
-    import hashlib
-    from pathlib import Path
-
+    a stamp file holds their hash, :func:`hylos._compile_cache.drop_stale_cache`); True if
+    caching is safe."""
     import hylos.control.jit as jit_module
     import hylos.control.jit_limits as limits_module
     import hylos.kinetostatics.evaluation_jit as evaluation_module
     import hylos.model.kinematic_tree as tree_module
     import hylos.terrain.jit as terrain_module
-    from hylos._compile_cache import cache_folder_of
+    from hylos._compile_cache import drop_stale_cache
 
-    digest = hashlib.sha256()
     modules = (jit_module, limits_module, terrain_module, tree_module, evaluation_module)
-    for module in (*modules, *_modules()):
-        digest.update(Path(module.__file__).read_bytes())
-    digest = digest.hexdigest()
-    cache_dir = cache_folder_of(__file__)
-    if cache_dir is None:  # caching is off (no writable cache folder)
-        return False
-    stamp = cache_dir / "kinematic_jit.run_full.jit-sha256"
-    try:
-        if stamp.is_file() and stamp.read_text() == digest:
-            return True
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        for f in cache_dir.glob("kinematic_jit*.*-*.nb*"):
-            f.unlink()
-        stamp.write_text(digest)
-        return True
-    except OSError:  # a read-only installation: compile it in each process instead
-        return False
+    return drop_stale_cache(
+        __file__, "kinematic_jit*.*-*.nb*", "kinematic_jit.run_full.jit-sha256",
+        [m.__file__ for m in (*modules, *_modules())],
+    )  # fmt: skip
 
 
 _COMPILED: list = []
