@@ -51,3 +51,67 @@ def three_joint_mjcf(hfe: float, kfe: float) -> str:
   <keyframe><key name="home" qpos="0 0 0.5 1 0 0 0 {home}"/></keyframe>
 </mujoco>
 """
+
+
+def straight_leg_urdf() -> str:
+    """A 28.4 kg URDF quadruped (REP-105 frames, ``left_front_abad_joint`` ... names) whose
+    legs hang straight at the zero pose: abduction (x) + hip (y) + knee (y) + wheel (r 0.07 m),
+    thigh and shank 0.2 m; a singular nominal posture (the knee straight)."""
+
+    def link(name, m, xyz="0 0 0", coll=""):
+        i = max(1e-4, m * 0.002)
+        return (
+            f'<link name="{name}"><inertial><origin xyz="{xyz}"/><mass value="{m}"/>'
+            f'<inertia ixx="{i}" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial>'
+            f"{coll}</link>\n"
+        )
+
+    def joint(name, typ, parent, child, xyz, axis, lim=None):
+        limit = (
+            f'<limit lower="{lim[0]}" upper="{lim[1]}" effort="100" velocity="1.0"/>'
+            if lim
+            else '<limit effort="30" velocity="10"/>'
+        )
+        return (
+            f'<joint name="{name}" type="{typ}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}</joint>\n'
+        )
+
+    tyre = (
+        '<collision><origin rpy="1.5707963267948966 0 0"/>'
+        '<geometry><cylinder radius="0.07" length="0.05"/></geometry></collision>'
+    )
+    out = ['<?xml version="1.0"?>\n<robot name="straight4">\n<link name="base_footprint"/>\n']
+    out.append(
+        '<link name="base_link"><inertial><origin xyz="0 0 0"/><mass value="18"/>'
+        '<inertia ixx="0.255" iyy="0.75" izz="0.975" ixy="0" ixz="0" iyz="0"/></inertial>'
+        '<collision><geometry><box size="0.7 0.4 0.1"/></geometry></collision></link>\n'
+    )
+    out.append(
+        joint("base_footprint_joint", "fixed", "base_footprint", "base_link", "0 0 0.52", "0 0 1")
+    )
+    for fb, x in (("front", 0.3), ("rear", -0.3)):
+        for lr, y in (("left", 0.2), ("right", -0.2)):
+            p = f"{lr}_{fb}"
+            out.append(link(f"{p}_abad_link", 0.6))
+            out.append(
+                joint(f"{p}_abad_joint", "revolute", "base_link", f"{p}_abad_link",
+                      f"{x} {y} -0.05", "1 0 0", (-0.4, 0.4))
+            )  # fmt: skip
+            out.append(link(f"{p}_thigh_link", 0.8, "0 0 -0.1"))
+            out.append(
+                joint(f"{p}_hip_joint", "revolute", f"{p}_abad_link", f"{p}_thigh_link",
+                      "0 0 0", "0 1 0", (-1.2, 1.2))
+            )  # fmt: skip
+            out.append(link(f"{p}_shin_link", 0.5, "0 0 -0.1"))
+            out.append(
+                joint(f"{p}_knee_joint", "revolute", f"{p}_thigh_link", f"{p}_shin_link",
+                      "0 0 -0.2", "0 1 0", (-2.2, 2.2))
+            )  # fmt: skip
+            out.append(link(f"{p}_wheel_link", 0.7, "0 0 0", tyre))
+            out.append(
+                joint(f"{p}_wheel_joint", "continuous", f"{p}_shin_link", f"{p}_wheel_link",
+                      "0 0 -0.2", "0 1 0")
+            )  # fmt: skip
+    out.append("</robot>\n")
+    return "".join(out)

@@ -146,6 +146,41 @@ def fore_aft_freedom(vehicle: Vehicle) -> np.ndarray:
     return _freedom(vehicle, vehicle.role_mask(POSTURE), 0)
 
 
+#: [rad] bend given to the posture hinges of a leg that is singular at the nominal posture
+BENT_START = 0.3
+
+
+def _centre_rank(vehicle: Vehicle, q: np.ndarray) -> np.ndarray:
+    """Numerical rank (n,) of each leg's wheel-centre Jacobian over its posture joints."""
+    chain = vehicle.chain(q)
+    lever = chain.wheel_center[:, None, :] - chain.joint_anchor
+    cols = np.where(
+        chain.joint_is_slide[..., None], chain.joint_axis, np.cross(chain.joint_axis, lever)
+    )
+    cols = np.where(vehicle.role_mask(POSTURE)[..., None], cols, 0.0)
+    s = np.linalg.svd(cols, compute_uv=False)
+    return np.sum(s > 1e-6 * np.maximum(s[:, :1], 1e-12), axis=-1)
+
+
+def newton_start(vehicle: Vehicle) -> np.ndarray:
+    """Newton's default start (n, k): the nominal configuration, except for legs that are
+    singular there (a straight knee: the wheel-centre Jacobian over the posture joints has a
+    lower rank than with the hinges bent), whose posture hinges are bent by
+    :data:`BENT_START` (within their limits). From a straight knee Newton cannot bend it (the
+    leg length does not change to first order) and shortens the leg with the other joints, or
+    stalls. Cached per vehicle."""
+    cached = vehicle.__dict__.get("_newton_start")
+    if cached is not None:
+        return cached
+    q = np.array(vehicle.q_nominal, dtype=float)
+    hinge = vehicle.role_mask(POSTURE) & ~np.asarray(vehicle.chain(q).joint_is_slide)
+    bent = np.clip(q + BENT_START * hinge, vehicle.q_lower, vehicle.q_upper)
+    singular = _centre_rank(vehicle, q) < _centre_rank(vehicle, bent)
+    start = np.where(singular[:, None], bent, q)
+    vehicle.__dict__["_newton_start"] = start
+    return start
+
+
 def newton_inverse(
     vehicle: Vehicle,
     p: np.ndarray,
@@ -181,7 +216,9 @@ def newton_inverse(
     xy = np.broadcast_to(np.asarray(xy, dtype=float), batch + (2,))
     R = platform_to_world(yaw, p[..., PITCH], p[..., ROLL])
     q_start = np.array(
-        np.broadcast_to(vehicle.q_nominal if q0 is None else q0, batch + vehicle.q_nominal.shape),
+        np.broadcast_to(
+            newton_start(vehicle) if q0 is None else q0, batch + vehicle.q_nominal.shape
+        ),
         dtype=float,
     )
     if terrain.planar:
