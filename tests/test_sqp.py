@@ -89,3 +89,23 @@ def test_the_compiled_path_keeps_the_time_budget_semantics(monkeypatch):
     res = optimal_posture(V, terrain, yaw, x0=start.p, multistart=False, callback=records.append)
     assert res.converged and len(records) == res.iterations >= 1
     assert records[-1].phi == pytest.approx(res.phi, rel=1e-9)
+
+
+@needs_compiled
+def test_a_singular_quasi_newton_matrix_is_reset_not_handed_to_slsqp(monkeypatch):
+    # 27.4 deg / heading 234.2 deg: after 43 iterations of one continued start the BFGS matrix
+    # had lost its positive definiteness to rounding (smallest eigenvalue 3e-18), the QP failed
+    # and SciPy's SLSQP redid the run from its start (25-48 ms for the cold solve, 11 ms now)
+    import hylos.posture.optimal as opt
+
+    calls = []
+    real = opt._slsqp
+    monkeypatch.setattr(opt, "_slsqp", lambda *a: calls.append(1) or real(*a))
+    terrain, yaw = slope_terrain(math.radians(27.42167937922779)), math.radians(234.16533945641388)
+    monkeypatch.setattr(local_solvers, "COMPILED_SQP", True)
+    fast = optimal_posture(V, terrain, yaw)
+    assert fast.converged and calls == []  # no run handed to SLSQP
+    monkeypatch.setattr(local_solvers, "COMPILED_SQP", False)
+    ref = optimal_posture(V, terrain, yaw)
+    assert ref.converged and calls  # the stand-in does call the reference solver
+    assert fast.phi == pytest.approx(ref.phi, rel=1e-6)

@@ -13,7 +13,8 @@ of Kraft's SLSQP):
 2. a line search on the L1 merit function f + sum_j mu_j max(0, -g_j) (mu_j from the QP's
    multipliers, raised as in SLSQP), Armijo with quadratic interpolation, steps >= 0.1;
 3. a damped BFGS update of B (Powell's damping keeps B positive definite) with the gradient of
-   the Lagrangian; B starts as the identity (as SLSQP).
+   the Lagrangian; B starts as the identity (as SLSQP), and is reset to it when a QP fails
+   (rounding can make B singular), before the QP is declared incompatible.
 
 Stopping test (SLSQP's, ``tolerance`` = its ftol): after a step, (|f_new - f| < tol or
 |step| < tol) and the summed constraint violation < tol; or the QP's predicted decrease
@@ -148,8 +149,15 @@ def sqp_run(
             A[n_g + n + i, i] = -1.0
             bvec[n_g + n + i] = hi[i] / scale - y[i]
         if not qp_solve(H, c, A, bvec, d, lam_new):
-            istate[I_STATUS] = QP_INFEASIBLE
-            return QP_INFEASIBLE
+            # B may have lost its positive definiteness to rounding (eigenvalues ~1e-18 seen):
+            # restart the quasi-Newton model from the identity, as SLSQP resets its factor
+            for i in range(n):
+                for j in range(n):
+                    B[i, j] = 1.0 if i == j else 0.0
+                    H[i, j] = B[i, j]
+            if not qp_solve(H, c, A, bvec, d, lam_new):
+                istate[I_STATUS] = QP_INFEASIBLE
+                return QP_INFEASIBLE
         istate[I_ITER] += 1
         for j in range(m):
             lam[j] = lam_new[j]
