@@ -199,3 +199,31 @@ def test_fast_guard_equals_reference_when_the_reached_posture_reverts():
             ctl.step(r, [0.0, 0.0, 0.0])
     fast = _replay_both(v, lambda: SuboptimalTarget.for_vehicle(v), rec.inputs)
     assert set(fast.reverted) == {0}
+
+
+@compiled
+@pytest.mark.parametrize("name", ["quadruped", "examples/vehicles/rover6.urdf", "threejoint"])
+def test_far_from_singular_on_the_compiled_chain_equals_the_reference(name, tmp_path):
+    from hylos.control.guard_reach import _far_from_singular
+    from hylos.posture.suboptimal_reach import far_from_singular
+
+    if name == "threejoint":  # abduction + hip + knee: its knees can be straightened
+        from vehicle_files import three_joint_mjcf
+
+        path = tmp_path / "threejoint.xml"
+        path.write_text(three_joint_mjcf(0.5, -1.0))
+        name = str(path)
+    v = get_vehicle(name)
+    rng = np.random.default_rng(8)
+    lo, hi = np.nan_to_num(v.q_lower, neginf=-3.0), np.nan_to_num(v.q_upper, posinf=3.0)
+    seen = set()
+    for trial in range(40):
+        q = np.clip(v.q_nominal + rng.uniform(-1.5, 1.5, v.q_nominal.shape), lo, hi)
+        if trial % 4 == 0:
+            q = np.where(v.role_mask(POSTURE), np.clip(0.0, lo, hi), v.q_nominal)  # stretched
+        expected = far_from_singular(v, q)
+        assert _far_from_singular(v, q) == expected
+        seen.add(expected)
+    assert True in seen
+    if "threejoint" in name:
+        assert False in seen  # both outcomes compared

@@ -27,7 +27,6 @@ from hylos.posture.suboptimal_reach import (
     CLEARANCE_RESOLUTION,
     CLEARANCE_SPAN,
     EXTENSION_MARGIN,
-    far_from_singular,
 )
 from hylos.posture.vector import Z_G
 
@@ -72,6 +71,43 @@ def _first_error(vehicle, p: np.ndarray, plane) -> UnreachablePostureError:
     return UnreachablePostureError("no clearance realises this posture")  # pragma: no cover
 
 
+def _far_from_singular(vehicle, q: np.ndarray) -> bool:
+    """:func:`hylos.posture.suboptimal_reach.far_from_singular` with its nominal reference
+    (the legs' singular values at the nominal configuration) computed once per vehicle and
+    the wheel-centre columns from the compiled tree chain (equal to ``vehicle.chain``'s to
+    1e-12) where there is one."""
+    from hylos.model.vehicle import POSTURE
+    from hylos.posture.fast_chain import compiled_chain_spec
+    from hylos.posture.suboptimal_reach import SINGULAR_RATIO, _leg_singular_values
+
+    cached = vehicle.__dict__.get("_guard_nominal_singular")
+    if cached is None:
+        nominal_chain = vehicle.chain(vehicle.q_nominal)
+        cached = (
+            _leg_singular_values(vehicle, vehicle.q_nominal),
+            vehicle.role_mask(POSTURE)[..., None],
+            np.asarray(nominal_chain.joint_is_slide, dtype=bool)[..., None],
+        )
+        vehicle.__dict__["_guard_nominal_singular"] = cached
+    (nominal, rank), posture, slide = cached
+    q = np.asarray(q, dtype=float)
+    spec = compiled_chain_spec(vehicle)
+    if spec is None:
+        sig, _ = _leg_singular_values(vehicle, q, rank)
+    else:  # the reference's center_columns on the compiled chain
+        chain_batch, chain, _ = spec
+        n, k = q.shape
+        center, sigma = np.empty((1, n, 3)), np.empty((1, n, 3))
+        axis, anchor, com = np.empty((1, n, k, 3)), np.empty((1, n, k, 3)), np.empty((1, 3))
+        chain_batch(np.ascontiguousarray(q[None]), chain, center, sigma, axis, anchor, com)
+        cols = np.cross(axis[0], center[0][:, None, :] - anchor[0])
+        cols = np.where(posture, np.where(slide, axis[0], cols), 0.0)
+        s = np.linalg.svd(cols, compute_uv=False)
+        idx = np.maximum(rank - 1, 0)
+        sig = np.where(rank > 0, s[np.arange(len(rank)), idx], np.inf)
+    return bool(np.all(sig >= SINGULAR_RATIO * nominal))
+
+
 def reachable_on_plane(vehicle, p: np.ndarray, plane, z_first: float | None = None):
     """(q (n, k), position (3,), z_g) of ``reachable_posture(vehicle, p, plane, (0, 0), 0,
     z_first=z_first)`` (module docstring), or None where the compiled Newton does not apply.
@@ -87,58 +123,66 @@ def reachable_on_plane(vehicle, p: np.ndarray, plane, z_first: float | None = No
     z0 = float(p[Z_G])
     first = [z0] + ([float(z_first)] if z_first is not None and z_first < 0 else [])
     span = CLEARANCE_SPAN * abs(z0)
-    ladder = []  # (z, the unreachable neighbour toward z0) in the reference's order
+    ladder = []  # (z, the unaccepted neighbour toward z0) in the reference's order
     for k in range(1, CLEARANCE_CANDIDATES + 1):
         for sign in (1.0, -1.0):
             z = z0 + sign * span * k / CLEARANCE_CANDIDATES
             if z < 0:
                 ladder.append((z, z0 + sign * span * (k - 1) / CLEARANCE_CANDIDATES))
+    d = EXTENSION_MARGIN
 
     def plain(zs: list[float]):
         P = np.repeat(p[None], len(zs), axis=0)
         P[:, Z_G] = zs
         return _solve(vehicle, P, plane)
 
+    def inside_of(zs: list[float], solved):
+        """The reference's ``solve`` on the rows of ``plain(zs + zs - d + zs + d)``: z and
+        z +- EXTENSION_MARGIN realisable, far from singular configurations."""
+        ok, q, position = solved[:3]
+        m = len(zs)
+        good = ok[:m] & ok[m : 2 * m] & ok[2 * m :] & np.array([z + d < 0 for z in zs])
+        good = np.array([bool(g) and _far_from_singular(vehicle, q[j]) for j, g in enumerate(good)])
+        return good, q[:m], position[:m]
+
     def inside(zs: list[float]):
-        """The reference's ``solve``: z and z +- EXTENSION_MARGIN realisable, far from
-        singular configurations (one batch of 3 len(zs) rows)."""
-        d = EXTENSION_MARGIN
         solved = plain(list(zs) + [z - d for z in zs] + [z + d for z in zs])
+        return None if solved is None else inside_of(zs, solved)
+
+    def nearest(batch):
+        """The reference's _nearest_clearance for the acceptance ``batch``, or None."""
+        solved = batch([z for z, _ in ladder]) if ladder else None
         if solved is None:
             return None
         ok, q, position = solved[:3]
-        m = len(zs)
-        good = ok[:m] & ok[m : 2 * m] & ok[2 * m :]
-        good &= np.array([z + d < 0 for z in zs])
-        good = np.array([bool(g) and far_from_singular(vehicle, q[j]) for j, g in enumerate(good)])
-        return good, q[:m], position[:m]
+        hits = np.flatnonzero(ok)
+        if not hits.size:
+            return None
+        j = int(hits[0])
+        far, near = ladder[j]
+        best = (q[j], position[j], far)
+        while abs(far - near) > CLEARANCE_RESOLUTION:
+            mid = 0.5 * (near + far)
+            okm, qm, pm = batch([mid])[:3]
+            if okm[0]:
+                far, best = mid, (qm[0], pm[0], mid)
+            else:
+                near = mid
+        return best
 
-    reached = plain([z0])
-    if reached is None:
+    # one batch for the first clearances: plain at z0 (the reference's ``reached``) and at
+    # z_first, and the +- EXTENSION_MARGIN rows of the inside test
+    solved = plain(first + [z - d for z in first] + [z + d for z in first])
+    if solved is None:
         return None
-    reached_ok, reached_q, reached_pos = reached[:3]
-    for batch in (inside, plain):  # inside the workspace if possible, else on its edge
-        solved = batch(first)
-        ok, q, position = solved[:3]
-        for j, z in enumerate(first):
-            if ok[j]:
-                return q[j], position[j], z
-        solved = batch([z for z, _ in ladder]) if ladder else None
-        if solved is not None:
-            ok, q, position = solved[:3]
-            hits = np.flatnonzero(ok)
-            if hits.size:
-                j = int(hits[0])
-                far, near = ladder[j]
-                best = (q[j], position[j], far)
-                while abs(far - near) > CLEARANCE_RESOLUTION:
-                    mid = 0.5 * (near + far)
-                    okm, qm, pm = batch([mid])[:3]
-                    if okm[0]:
-                        far, best = mid, (qm[0], pm[0], mid)
-                    else:
-                        near = mid
-                return best
-        if reached_ok[0]:
-            return reached_q[0], reached_pos[0], z0  # realisable, on the workspace's edge
+    plain_ok, plain_q, plain_pos = solved[:3]
+    for batch, first_ok in ((inside, inside_of(first, solved)[0]), (plain, plain_ok)):
+        for j, z in enumerate(first):  # inside the workspace if possible, else on its edge
+            if first_ok[j]:
+                return plain_q[j], plain_pos[j], z
+        best = nearest(batch)
+        if best is not None:
+            return best
+        if plain_ok[0]:
+            return plain_q[0], plain_pos[0], z0  # realisable, on the workspace's edge
     raise _first_error(vehicle, p, plane)
