@@ -47,8 +47,10 @@ def batch(vehicle, terrain, n, rng):
     q = np.broadcast_to(vehicle.q_nominal, (n,) + vehicle.q_nominal.shape).copy()
     free = vehicle.role_mask("posture")
     q[:, free] += rng.uniform(-0.05, 0.05, size=(n, int(free.sum())))
-    pos = np.broadcast_to(pose.position, (n, 3))
-    R = np.broadcast_to(pose.rotation, (n, 3, 3))
+    # a batch of configurations, each with its own pose arrays (as the optimiser's batches):
+    # both paths get the same C-contiguous (n, 3) and (n, 3, 3) arrays
+    pos = np.ascontiguousarray(np.broadcast_to(pose.position, (n, 3)))
+    R = np.ascontiguousarray(np.broadcast_to(pose.rotation, (n, 3, 3)))
     return q, pos, R
 
 

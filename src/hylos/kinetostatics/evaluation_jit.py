@@ -16,11 +16,13 @@ per run, in loops that numba compiles (``njit(cache=True)``, :mod:`hylos._compil
    or axis-centre, :mod:`hylos.criteria.stability`), m_s and Phi of Eq. (12)
    (:func:`criteria_run`).
 
-The legs' chain comes from the compiled chain of :mod:`hylos.sim.kinematic_jit`
-(``chain_batch``: Hylos' closed form, or any vehicle whose legs are a kinematic tree,
-:func:`hylos.posture.fast_chain.compiled_chain_spec`). Joint torques (Eq. 9), L and J are not
-computed here (the NumPy :func:`~hylos.analysis.evaluate` gives them); neither are an external
-wrench, passive joints (the constrained statics) or the non-angle margins.
+The legs' chain is the compiled loop's (:mod:`hylos.sim.kinematic_jit`: Hylos' closed form,
+or any vehicle whose legs are a kinematic tree, :func:`hylos.posture.fast_chain.
+compiled_chain_spec`); :func:`evaluate_postures` runs it and 1-3 for each posture in one loop,
+the per-posture functions inlined (no call, no array view per posture). Joint torques
+(Eq. 9), L and J are not computed here (the NumPy :func:`~hylos.analysis.evaluate` gives them);
+neither are an external wrench, passive joints (the constrained statics) or the non-angle
+margins.
 :func:`compiled_criteria` is the front-end; it returns None
 when the compiled path does not apply (no numba, ``HYLOS_JIT=0``, another vehicle or terrain),
 and raises the reference's :class:`~hylos.errors.SingularConfigurationError` where it would.
@@ -40,6 +42,10 @@ from hylos.terrain.jit import PLANE, terrain_height, terrain_normal
 #: the terrain queries, rebound to their compiled versions by _compile.
 _height = terrain_height
 _normal = terrain_normal
+#: the legs' chain (hylos.sim.kinematic_jit_step._chain_run: Hylos' closed form; the tree of
+#: hylos.model.kinematic_tree), bound to the compiled loop's kernels by _compile.
+_chain_run = None
+_tree_chain_run = None
 
 #: run status: the results are complete.
 OK = 0
@@ -56,7 +62,8 @@ _METHOD_CODES = {"force-angle": FORCE_ANGLE, "axis-centre": AXIS_CENTRE}
 def contacts_run(
     b, pos, R, center, sigma, rw, paper, passes, kind, tp, tk, tb, tdm, nn, point, frame, r, gap,
 ):  # fmt: skip
-    """Contacts of posture b (:func:`hylos.kinetostatics.contact.contact_geometry`):
+    """Contacts of posture b (:func:`hylos.kinetostatics.contact.contact_geometry`) from its
+    wheel centres ``center`` and axes ``sigma`` (n, 3) (platform) and pose ``pos[b]``, ``R[b]``:
     ``point[b]`` (world), ``frame`` (n, 3, 3) rows (t, l, n) in world, ``r`` (n, 3) (platform,
     G -> P_i) and ``gap[b]`` [m] out; ``passes`` normal queries per wheel (1 on a plane, the
     reference's ``iterations`` elsewhere). nn (3,) is scratch.
@@ -68,12 +75,12 @@ def contacts_run(
     the normal and height are read from its spec (the PLANE branch of
     :mod:`hylos.terrain.jit`): calling those helpers on arrays cost half the evaluation
     (measured, benchmarks/bench_throughput.py). Returns :data:`OK` or :data:`WHEEL_FLAT`."""
-    for i in range(center.shape[1]):
-        x0, x1, x2 = center[b, i, 0], center[b, i, 1], center[b, i, 2]
+    for i in range(center.shape[0]):
+        x0, x1, x2 = center[i, 0], center[i, 1], center[i, 2]
         c0 = pos[b, 0] + (R[b, 0, 0] * x0 + R[b, 0, 1] * x1 + R[b, 0, 2] * x2)
         c1 = pos[b, 1] + (R[b, 1, 0] * x0 + R[b, 1, 1] * x1 + R[b, 1, 2] * x2)
         c2 = pos[b, 2] + (R[b, 2, 0] * x0 + R[b, 2, 1] * x1 + R[b, 2, 2] * x2)
-        x0, x1, x2 = sigma[b, i, 0], sigma[b, i, 1], sigma[b, i, 2]
+        x0, x1, x2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
         s0 = R[b, 0, 0] * x0 + R[b, 0, 1] * x1 + R[b, 0, 2] * x2
         s1 = R[b, 1, 0] * x0 + R[b, 1, 1] * x1 + R[b, 1, 2] * x2
         s2 = R[b, 2, 0] * x0 + R[b, 2, 1] * x1 + R[b, 2, 2] * x2
@@ -278,59 +285,115 @@ def criteria_run(b, point, com_w, fw_, f, cycle, method, k_s, k_rho, rho, theta)
     return k_s * sum_theta + k_rho * sum_rho
 
 
+def _posture_run(
+    b, center, sigma, com, mass, pos, R, rw, paper, passes, terrain, cycle, method, lump, gravity,
+    k_s, k_rho, scratch, out,
+):  # fmt: skip
+    """Contacts, Eq. (13) forces and criteria of posture b (module docstring) from its chain:
+    center, sigma (n, 3), com (3,) [platform frame]; ``terrain`` = (kind, tp, tk, tb, tdm);
+    ``out`` = (forces, rho, theta, margin, phi, gap, point, com_w, residual, status), written at
+    index b as in :func:`evaluate_batch`; ``scratch`` = (nn, frame, r, w, cp, fnet). (Under 30
+    arguments: Python compiles a longer call as ``f(*args)``, which numba cannot inline.)"""
+    kind, tp, tk, tb, tdm = terrain
+    nn, frame, r, w, cp, fnet = scratch
+    forces, rho, theta, margin, phi, gap, point, com_w, residual, status = out
+    st = contacts_run(
+        b, pos, R, center, sigma, rw, paper, passes, kind, tp, tk, tb, tdm, nn, point, frame, r,
+        gap,
+    )  # fmt: skip
+    if st != OK:
+        status[b] = st
+        return
+    for a in range(3):
+        cp[a] = 0.0 if lump else com[a]
+    # w_t of Eq. (8): the weight at the COM, platform coordinates (applied_wrench)
+    fx = mass * (R[b, 2, 0] * -gravity)
+    fy = mass * (R[b, 2, 1] * -gravity)
+    fz = mass * (R[b, 2, 2] * -gravity)
+    w[0], w[1], w[2] = fx, fy, fz
+    w[3] = cp[1] * fz - cp[2] * fy
+    w[4] = cp[2] * fx - cp[0] * fz
+    w[5] = cp[0] * fy - cp[1] * fx
+    residual[b] = min_norm_forces_run(b, frame, r, R, w, forces)
+    scale = math.sqrt(fx * fx + fy * fy + fz * fz + w[3] ** 2 + w[4] ** 2 + w[5] ** 2)
+    status[b] = OK
+    if not (residual[b] <= 1e-6 * (scale + 1e-300)):
+        status[b] = STATICS_SINGULAR  # no forces: rho = inf, Phi = inf (theta still)
+        _no_forces(b, forces)
+    for a in range(3):
+        com_w[b, a] = pos[b, a] + (R[b, a, 0] * cp[0] + R[b, a, 1] * cp[1] + R[b, a, 2] * cp[2])
+        fnet[a] = R[b, a, 0] * fx + R[b, a, 1] * fy + R[b, a, 2] * fz
+    phi[b] = criteria_run(b, point, com_w, fnet, forces, cycle, method, k_s, k_rho, rho, theta)
+    lo = math.inf
+    for e in range(theta.shape[1]):
+        lo = min(lo, theta[b, e])
+    margin[b] = lo
+
+
 def evaluate_batch(
     center, sigma, com, mass, pos, R, rw, paper, passes, kind, tp, tk, tb, tdm,
     cycle, method, lump, gravity, k_s, k_rho,
     forces, rho, theta, margin, phi, gap, point, com_w, residual, status,
 ):  # fmt: skip
-    """Contacts, Eq. (13) forces and criteria of B postures (module docstring): the chain's
-    center, sigma (B, n, 3), com (B, 3) [platform frame], mass [kg]; pose pos (B, 3), R (B, 3,
-    3). Out: forces (B, n, 3), rho, gap (B, n), theta (B, n_axes), margin, phi, residual,
-    status (B,), point (B, n, 3), com_w (B, 3) (world)."""
+    """Contacts, Eq. (13) forces and criteria of B postures (module docstring) from their
+    chain: center, sigma (B, n, 3), com (B, 3) [platform frame], mass [kg]; pose pos (B, 3), R
+    (B, 3, 3). Out: forces (B, n, 3), rho, gap (B, n), theta (B, n_axes), margin, phi,
+    residual, status (B,), point (B, n, 3), com_w (B, 3) (world)."""
     n = center.shape[1]
-    nn = np.empty(3)
-    frame = np.empty((n, 3, 3))
-    r = np.empty((n, 3))
-    w = np.empty(6)
-    cp = np.empty(3)
-    fnet = np.empty(3)
+    nn, frame, r, w, cp, fnet = (
+        np.empty(3), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty(6), np.empty(3), np.empty(3)
+    )  # fmt: skip
+    scratch = (nn, frame, r, w, cp, fnet)
+    terrain = (kind, tp, tk, tb, tdm)
+    out = (forces, rho, theta, margin, phi, gap, point, com_w, residual, status)
     for b in range(center.shape[0]):
-        st = contacts_run(
-            b, pos, R, center, sigma, rw, paper, passes, kind, tp, tk, tb, tdm, nn, point, frame,
-            r, gap,
+        _posture_run(
+            b, center[b], sigma[b], com[b], mass, pos, R, rw, paper, passes, terrain, cycle,
+            method, lump, gravity, k_s, k_rho, scratch, out,
         )  # fmt: skip
-        if st != OK:
-            status[b] = st
-            continue
-        for a in range(3):
-            cp[a] = 0.0 if lump else com[b, a]
-        # w_t of Eq. (8): the weight at the COM, platform coordinates (applied_wrench)
-        fx = mass * (R[b, 2, 0] * -gravity)
-        fy = mass * (R[b, 2, 1] * -gravity)
-        fz = mass * (R[b, 2, 2] * -gravity)
-        w[0], w[1], w[2] = fx, fy, fz
-        w[3] = cp[1] * fz - cp[2] * fy
-        w[4] = cp[2] * fx - cp[0] * fz
-        w[5] = cp[0] * fy - cp[1] * fx
-        residual[b] = min_norm_forces_run(b, frame, r, R, w, forces)
-        scale = math.sqrt(fx * fx + fy * fy + fz * fz + w[3] ** 2 + w[4] ** 2 + w[5] ** 2)
-        status[b] = OK
-        if not (residual[b] <= 1e-6 * (scale + 1e-300)):
-            status[b] = STATICS_SINGULAR  # no forces: rho = inf, Phi = inf (theta still)
-            _no_forces(b, forces)
-        for a in range(3):
-            com_w[b, a] = pos[b, a] + (R[b, a, 0] * cp[0] + R[b, a, 1] * cp[1] + R[b, a, 2] * cp[2])
-            fnet[a] = R[b, a, 0] * fx + R[b, a, 1] * fy + R[b, a, 2] * fz
-        phi[b] = criteria_run(b, point, com_w, fnet, forces, cycle, method, k_s, k_rho, rho, theta)
-        lo = math.inf
-        for e in range(theta.shape[1]):
-            lo = min(lo, theta[b, e])
-        margin[b] = lo
 
 
-def _compile():
-    """{name: compiled function} of this module's entry points, or None (no numba, or
-    HYLOS_JIT=0)."""
+def evaluate_postures(
+    q, chain, mass, pos, R, rw, paper, passes, kind, tp, tk, tb, tdm,
+    cycle, method, lump, gravity, k_s, k_rho,
+    forces, rho, theta, margin, phi, gap, point, com_w, residual, status,
+):  # fmt: skip
+    """:func:`evaluate_batch` of B postures from their joint coordinates q (B, n, k): each
+    posture's chain (``chain`` as :func:`hylos.sim.kinematic_jit_batch.chain_batch`: Hylos'
+    closed form, Eq. B-1, B-5, or a kinematic tree) into scratch, then its contacts, forces
+    and criteria, in one loop (nothing per posture is allocated or written but the outputs)."""
+    kind_c, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    B, n, k = q.shape[0], q.shape[1], q.shape[2]
+    nb = t_i.shape[0]
+    pts, X, Rw, acc = np.empty(15), np.empty((nb, 3)), np.empty((nb, 3, 3)), np.empty((nb, 3))
+    center, sigma, com = np.empty((n, 3)), np.empty((n, 3)), np.empty(3)
+    axis, anchor = np.empty((n, k, 3)), np.empty((n, k, 3))
+    nn, frame, r, w, cp, fnet = (
+        np.empty(3), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty(6), np.empty(3), np.empty(3)
+    )  # fmt: skip
+    scratch = (nn, frame, r, w, cp, fnet)
+    terrain = (kind, tp, tk, tb, tdm)
+    out = (forces, rho, theta, margin, phi, gap, point, com_w, residual, status)
+    for b in range(B):
+        if kind_c == 0:
+            _chain_run(q, b, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
+        else:
+            _tree_chain_run(
+                q[b], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center, sigma, axis, anchor, com
+            )
+        _posture_run(
+            b, center, sigma, com, mass, pos, R, rw, paper, passes, terrain, cycle, method, lump,
+            gravity, k_s, k_rho, scratch, out,
+        )  # fmt: skip
+
+
+#: numba options of this module's kernels (set by _compile_physics: cache off when stale)
+_OPTIONS: dict = {}
+
+
+def _compile_physics():
+    """{name: compiled function} of the per-posture physics (contacts, Eq. 13, Eq. 10-12) and
+    :func:`evaluate_batch`, or None (no numba, or HYLOS_JIT=0)."""
     from hylos._jit import NJIT_OPTIONS, numba_or_none
 
     numba = numba_or_none()
@@ -341,27 +404,57 @@ def _compile():
     queries = compiled_queries()
     g = globals()
     g["_height"], g["_normal"] = queries["terrain_height"], queries["terrain_normal"]
-    opts = dict(NJIT_OPTIONS, cache=NJIT_OPTIONS["cache"] and _cache_is_fresh())
-    for name in ("contacts_run", "_no_forces", "min_norm_forces_run", "criteria_run"):
-        g[name] = numba.njit(**opts)(g[name])
-    for name in ("evaluate_batch",):
-        g[name] = numba.njit(**opts)(g[name])
+    _OPTIONS.update(NJIT_OPTIONS, cache=NJIT_OPTIONS["cache"] and _cache_is_fresh())
+    # the per-posture functions are inlined into their loops (numba IR): a call per posture
+    # with some thirty array arguments cost a third of the evaluation (benchmarks/
+    # bench_throughput.py), and one loop lets the compiler hoist its invariants
+    names = ("contacts_run", "_no_forces", "min_norm_forces_run", "criteria_run", "_posture_run")
+    for name in names:  # callees first
+        g[name] = numba.njit(inline="always", **_OPTIONS)(g[name])
+    g["evaluate_batch"] = numba.njit(**_OPTIONS)(g["evaluate_batch"])
     names = ("evaluate_batch", "contacts_run", "min_norm_forces_run", "criteria_run")
     return {name: g[name] for name in names}
 
 
+def _compile():
+    """:func:`compiled_physics` and the fused :func:`evaluate_postures` (its chain: the
+    compiled loop's, :mod:`hylos.sim.kinematic_jit`), or None."""
+    physics = compiled_physics()
+    if physics is None:
+        return None
+    from hylos.sim.kinematic_jit import compiled_kernels
+
+    if compiled_kernels() is None:
+        return None
+    import numba
+
+    import hylos.sim.kinematic_jit_batch as batch_module
+    import hylos.sim.kinematic_jit_step as step_module
+
+    g = globals()
+    # Hylos' closed-form chain inlined (its source: kinematic_jit_step, also compiled there)
+    chain_source = getattr(step_module._chain_run, "py_func", step_module._chain_run)
+    g["_chain_run"] = numba.njit(inline="always", **_OPTIONS)(chain_source)
+    g["_tree_chain_run"] = batch_module._tree_chain_run  # compiled by compiled_kernels
+    g["evaluate_postures"] = numba.njit(**_OPTIONS)(g["evaluate_postures"])
+    return dict(physics, evaluate_postures=g["evaluate_postures"])
+
+
 def _cache_is_fresh() -> bool:
     """Delete this module's numba cache files if a file its kernels embed changed since they
-    were written (numba's cache only checks this file: hylos/terrain/jit.py; a stamp file
-    holds its hash). True if caching is safe."""
+    were written (numba's cache only checks this file: hylos/terrain/jit.py and the chain's
+    hylos/sim/kinematic_jit_step.py and hylos/model/kinematic_tree.py; a stamp file holds
+    their hash). True if caching is safe."""
     import hashlib
     from pathlib import Path
 
+    import hylos.model.kinematic_tree as tree_module
+    import hylos.sim.kinematic_jit_step as step_module
     import hylos.terrain.jit as terrain_module
     from hylos._compile_cache import cache_folder_of
 
     digest = hashlib.sha256()
-    for module in (terrain_module,):
+    for module in (terrain_module, step_module, tree_module):
         digest.update(Path(module.__file__).read_bytes())
     cache_dir = cache_folder_of(__file__)
     if cache_dir is None:
@@ -379,14 +472,23 @@ def _cache_is_fresh() -> bool:
         return False
 
 
+_PHYSICS: list = []
 _COMPILED: list = []
 
 
+def compiled_physics() -> dict | None:
+    """The compiled per-posture physics (compiled or loaded from the cache on first use), or
+    None: ``contacts_run``, ``min_norm_forces_run`` and ``criteria_run`` (the kinematic
+    engine's logged criteria call them, :mod:`hylos.sim.kinematic_jit_criteria`) and
+    ``evaluate_batch``."""
+    if not _PHYSICS:
+        _PHYSICS.append(_compile_physics())
+    return _PHYSICS[0]
+
+
 def compiled_evaluation_kernels() -> dict | None:
-    """The compiled entry points (compiled or loaded from the cache on first use), or None:
-    ``evaluate_batch`` and the per-posture ``contacts_run``, ``min_norm_forces_run`` and
-    ``criteria_run`` (the kinematic engine's logged criteria call them,
-    :mod:`hylos.sim.kinematic_jit_criteria`)."""
+    """:func:`compiled_physics` and ``evaluate_postures`` (chain, contacts, forces and criteria
+    in one loop, what :func:`compiled_criteria` calls), or None."""
     if not _COMPILED:
         _COMPILED.append(_compile())
     return _COMPILED[0]
@@ -408,10 +510,6 @@ class CompiledCriteria:
     point_world: np.ndarray
     com_world: np.ndarray
     residual: np.ndarray
-
-
-#: postures per compiled call (the chain and the criteria of one chunk stay in the CPU cache)
-CHUNK = 4096
 
 
 def compiled_criteria(
@@ -453,7 +551,7 @@ def compiled_criteria(
     kernels = compiled_evaluation_kernels()
     if kernels is None:
         return None
-    chain_batch, chain, mass = spec
+    _, chain, mass = spec
     q = np.asarray(q, dtype=float)
     n, k = q.shape[-2:]
     batch = q.shape[:-2]
@@ -472,23 +570,13 @@ def compiled_criteria(
     margin, phi, residual = np.empty(B), np.empty(B), np.empty(B)
     com_w = np.empty((B, 3))
     status = np.zeros(B, dtype=np.int64)
-    c = min(CHUNK, max(B, 1))
-    center, sigma = np.empty((c, n, 3)), np.empty((c, n, 3))
-    axis, anchor, com = np.empty((c, n, k, 3)), np.empty((c, n, k, 3)), np.empty((c, 3))
     passes = 1 if terrain.planar else max(int(iterations), 1)
     kind, tp, tk, tb, tdm = tspec
-    evaluate = kernels["evaluate_batch"]
-    for s in range(0, B, CHUNK):
-        e = min(s + CHUNK, B)
-        w = e - s
-        chain_batch(flat_q[s:e], chain, center[:w], sigma[:w], axis[:w], anchor[:w], com[:w])
-        evaluate(
-            center[:w], sigma[:w], com[:w], mass, pos[s:e], R[s:e], rw,
-            contact_model == "paper", passes, kind, tp, tk, tb, tdm, cycle, method,
-            bool(lump_mass), float(gravity), float(k_s), float(k_rho),
-            forces[s:e], rho[s:e], theta[s:e], margin[s:e], phi[s:e], gap[s:e], point[s:e],
-            com_w[s:e], residual[s:e], status[s:e],
-        )  # fmt: skip
+    kernels["evaluate_postures"](
+        flat_q, chain, mass, pos, R, rw, contact_model == "paper", passes, kind, tp, tk, tb,
+        tdm, cycle, method, bool(lump_mass), float(gravity), float(k_s), float(k_rho), forces,
+        rho, theta, margin, phi, gap, point, com_w, residual, status,
+    )  # fmt: skip
     raise_if_off(terrain, tspec)
     if np.any(status == WHEEL_FLAT):
         raise SingularConfigurationError(

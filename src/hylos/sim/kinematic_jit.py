@@ -110,9 +110,9 @@ def _compile():
             if name in vars(m):
                 setattr(m, name, fn)
 
-    from hylos.kinetostatics.evaluation_jit import compiled_evaluation_kernels
+    from hylos.kinetostatics.evaluation_jit import compiled_physics
 
-    evaluation = compiled_evaluation_kernels()  # the one compiled copy of Eq. 10-13
+    evaluation = compiled_physics()  # the one compiled copy of the contacts, Eq. 10-13
     for name in ("contacts_run", "min_norm_forces_run", "criteria_run"):
         bind(name, evaluation[name])
     bind("_height", queries["terrain_height"])

@@ -98,8 +98,8 @@ def _sample_criteria(
         margin[s] = -np.pi / 2
         return 0
     st = contacts_run(
-        s, pos, R, center, sigma, rw, paper_model, iterations, kind, tp, tk, tb, tdm, nn, point,
-        frame, r, gap,
+        s, pos, R, center[s], sigma[s], rw, paper_model, iterations, kind, tp, tk, tb, tdm, nn,
+        point, frame, r, gap,
     )  # fmt: skip
     if st != OK:
         return 1
