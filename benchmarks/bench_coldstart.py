@@ -5,7 +5,8 @@ Run ``python benchmarks/bench_coldstart.py [--out DIR] [--quick]``. Prints a tab
 
 Each row is one whole process (``python -m hylos ...``: imports, kernel loading or compiling,
 the run and its outputs included), timed from outside: wall time and CPU time (user + sys of
-the child). Cases, each cache folder (``HYLOS_CACHE_DIR``) new and empty at first:
+the child), with Python's bytecode cache on (as installed). Cases, each cache folder
+(``HYLOS_CACHE_DIR``) new and empty at first:
 
 - ``first run, background``: the 50 s kinematic simulation as the first command of a machine
   whose kernels were never compiled, as at a terminal (``HYLOS_BACKGROUND_COMPILE=1``): it runs
@@ -82,7 +83,10 @@ def one_process(
     argv: tuple[str, ...], cache: Path, out: Path, jit: bool = True, background: bool = False
 ) -> dict:
     """Wall and CPU seconds of ``python -m hylos argv`` (a child process)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "HYLOS_JIT")}
+    # PYTHONDONTWRITEBYTECODE: an installed hylos has its bytecode cached (pip writes it);
+    # with it set every process would compile hylos' sources to bytecode again
+    drop = ("NUMBA_CACHE_DIR", "HYLOS_JIT", "PYTHONDONTWRITEBYTECODE")
+    env = {k: v for k, v in os.environ.items() if k not in drop}
     env.update(HYLOS_CACHE_DIR=str(cache), MPLBACKEND="Agg", MUJOCO_GL="egl")
     env["HYLOS_BACKGROUND_COMPILE"] = "1" if background else "0"
     if not jit:

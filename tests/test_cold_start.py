@@ -220,3 +220,56 @@ def test_warmup_steps_call_functions_and_report_each(monkeypatch):
     assert [label for label, _ in done] == ["a function"] and done[0][1] >= 0
     labels = [label for label, _ in warmup.STEPS]
     assert labels.index("posture objective kernel") < labels.index("optimal posture")
+
+
+def test_numba_starts_without_scipy_linalg_and_loads_cached_kernels_lightly(tmp_path):
+    """hylos' numba import skips SciPy's BLAS probe (SciPy's linear algebra still imports
+    afterwards), and a kernel loaded from the cache does not refresh numba's whole target
+    context (its lowering registries, e.g. numba.typed.typeddict) while the first process,
+    which compiles it, does; both give the kernel's result."""
+    if jit.numba_or_none() is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    (tmp_path / "tiny_kernel.py").write_text("def triple(x):\n    return 3.0 * x\n")
+    code = (
+        f"import sys; sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from hylos._jit import njit, numba_or_none\n"
+        "numba_or_none()\n"
+        "linalg = 'scipy.linalg' in sys.modules\n"
+        "import tiny_kernel\n"
+        "print(njit(tiny_kernel.triple)(2.0), linalg, 'numba.typed.typeddict' in sys.modules)\n"
+        "import scipy.linalg.cython_lapack\n"
+    )
+    env = {"HYLOS_CACHE_DIR": str(tmp_path / "cache"), "HYLOS_JIT": "1"}
+    first, second = _python(code, **env), _python(code, **env)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stdout.split() == ["6.0", "False", "True"]  # compiled: full refresh
+    assert second.stdout.split() == ["6.0", "False", "False"]  # loaded: runtime only
+
+
+def test_one_background_warmup_at_a_time_and_steps_by_name(monkeypatch, tmp_path):
+    """hylos.warmup.compile_in_background (the one background-compile mechanism) starts
+    ``hylos warmup --step ...`` for the steps asked, writes its pid, and starts nothing while
+    that process lives; an unknown step label is refused with the labels known."""
+    from hylos import warmup
+    from hylos.errors import InvalidParameterError
+
+    monkeypatch.setattr(jit, "warmup_stamp", lambda: tmp_path / "warmup-x.done")
+    started = []
+
+    class _Alive:
+        pid = os.getpid()  # a live process
+
+    def popen(cmd, **kwargs):
+        started.append(cmd)
+        return _Alive()
+
+    monkeypatch.setattr(subprocess, "Popen", popen)
+    assert warmup.compile_in_background(("hylos.posture.sqp:compiled_solver",)) == os.getpid()
+    assert started[0][-4:] == ["hylos", "warmup", "--step", "hylos.posture.sqp:compiled_solver"]
+    assert (tmp_path / "warmup.pid").read_text() == str(os.getpid())
+    assert warmup.compile_in_background() == os.getpid() and len(started) == 1
+    assert warmup.select_steps(["posture analysis"]) == [
+        ("posture analysis", dict(warmup.STEPS)["posture analysis"])
+    ]
+    with pytest.raises(InvalidParameterError, match="posture analysis"):
+        warmup.select_steps(["no such step"])

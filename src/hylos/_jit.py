@@ -47,11 +47,66 @@ def numba_or_none():
 
     NJIT_OPTIONS["cache"] = configure_numba_cache()  # before numba reads NUMBA_CACHE_DIR
     try:
-        import numba
+        numba = _import_numba()
     except ImportError:  # pragma: no cover - numba is a dependency; kept optional at run time
         return None
     _NOTE.install(numba)
     return numba
+
+
+#: SciPy's BLAS / LAPACK wrappers, which ``import numba`` loads only to set a flag
+_NUMBA_PROBES = ("scipy.linalg.cython_blas", "scipy.linalg.cython_lapack")
+
+
+def _import_numba():
+    """``import numba``, without two start-up costs that a run loading cached kernels does not
+    need (a one-off kinematic run: ~1.7 s of CPU, of which these were ~0.5 s):
+
+    - numba's import probes SciPy's BLAS (``numba.np.arraymath._HAVE_BLAS``, which only picks
+      the implementation of np.convolve / np.correlate, unused by hylos): the probe is made to
+      fail, so SciPy is not imported; numba's linear algebra (np.linalg.pinv, svd) still
+      imports SciPy when a kernel using it compiles or runs;
+    - before loading each cached kernel numba refreshes its whole target context (imports and
+      installs every lowering registry): a cached kernel needs only numba's runtime, so a load
+      initialises just that (:func:`_light_cache_load`); numba's compiler still refreshes the
+      context before any compilation."""
+    if "numba" in sys.modules:  # imported elsewhere first
+        _light_cache_load()
+        return sys.modules["numba"]
+    blocked = [name for name in _NUMBA_PROBES if name not in sys.modules]
+    for name in blocked:
+        sys.modules[name] = None  # import fails: ImportError
+    try:
+        import numba
+    finally:
+        for name in blocked:
+            if sys.modules.get(name, 0) is None:
+                del sys.modules[name]
+    _light_cache_load()
+    return numba
+
+
+def _light_cache_load() -> None:
+    """numba's ``Cache.load_overload`` without its full target-context refresh (it keeps
+    numba's runtime initialisation); the full load if anything in it fails."""
+    try:
+        from numba.core import caching
+        from numba.core.runtime import rtsys
+    except ImportError:  # pragma: no cover - another numba layout: its own load
+        return
+    full = caching.Cache.load_overload
+    if getattr(full, "_hylos_light", False):
+        return
+
+    def load_overload(self, sig, target_context):
+        try:
+            rtsys.initialize(target_context)
+            return self._load_overload(sig, target_context)
+        except Exception:  # noqa: BLE001 - e.g. a numba whose loads need more: the full one
+            return full(self, sig, target_context)
+
+    load_overload._hylos_light = True
+    caching.Cache.load_overload = load_overload
 
 
 def njit(fn, **options):
@@ -229,25 +284,9 @@ def interpret_while_compiling(stream=None) -> bool:
     stamp = warmup_stamp()
     if stamp is None or stamp.exists():
         return False
-    import subprocess
+    from hylos.warmup import compile_in_background
 
-    lock = stamp.parent / "warmup.pid"
-    pid = _live_pid(lock)
-    if pid is None:
-        env = {k: v for k, v in os.environ.items() if k != "HYLOS_JIT"}
-        env[BACKGROUND_ENV] = "0"
-        log = stamp.parent / "warmup.log"
-        with open(log, "w") as out:
-            child = subprocess.Popen(
-                [sys.executable, "-m", "hylos", "warmup"],
-                stdin=subprocess.DEVNULL,
-                stdout=out,
-                stderr=out,
-                env=env,
-                start_new_session=True,  # not killed by this terminal's Ctrl-C
-            )
-        pid = child.pid
-        lock.write_text(str(pid))
+    pid = compile_in_background()
     os.environ["HYLOS_JIT"] = "0"
     stream = stream if stream is not None else sys.stderr
     print(

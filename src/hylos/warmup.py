@@ -7,10 +7,16 @@ types as a real run, so the cached kernels are the ones a real run loads): after
 run of any command loads its kernels from the cache (about a second) instead of compiling them.
 
 Add a step to :data:`STEPS` with each new compiled path (the rules: :mod:`hylos._jit`).
+:func:`compile_in_background` is the one way hylos compiles kernels in another process (a
+first run at a terminal, :func:`hylos._jit.interpret_while_compiling`; the optimal posture's
+kernel, :func:`hylos.posture.phi_kernel.compile_in_background`).
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -53,6 +59,59 @@ STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("posture analysis", ("analyze", "--slope", "20", "--heading", "90")),
     ("optimal posture", ("optimize", "--slope", "20", "--heading", "90")),
 )
+
+
+def compile_in_background(steps: tuple[str, ...] = ()) -> int | None:
+    """Start a detached ``hylos warmup`` (only ``steps``, labels of :data:`STEPS` or
+    ``"module:function"`` names, when given) that compiles kernels into the cache while this
+    process goes on; its output goes to ``warmup.log`` in the cache folder. One at a time per
+    cache folder (``warmup.pid`` holds its pid): while one runs, nothing is started. Returns
+    the pid of the warm-up running, or None when caching is off."""
+    from hylos import _jit
+
+    stamp = _jit.warmup_stamp()
+    if stamp is None:
+        return None
+    lock = stamp.parent / "warmup.pid"
+    pid = _jit._live_pid(lock)
+    if pid is not None:
+        return pid
+    env = {k: v for k, v in os.environ.items() if k != "HYLOS_JIT"}
+    env[_jit.BACKGROUND_ENV] = "0"  # it compiles itself, not in yet another process
+    cmd = [sys.executable, "-m", "hylos", "warmup"]
+    for step in steps:
+        cmd += ["--step", step]
+    with open(stamp.parent / "warmup.log", "w") as out:
+        child = subprocess.Popen(
+            cmd,
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=out,
+            env=env,
+            start_new_session=True,  # not killed by this terminal's Ctrl-C
+        )
+    lock.write_text(str(child.pid))
+    return child.pid
+
+
+def select_steps(names: list[str]) -> list[tuple[str, tuple[str, ...]]]:
+    """The steps named (labels of :data:`STEPS`, or ``"module:function"``: called); raises
+    :class:`~hylos.errors.InvalidParameterError` naming an unknown label."""
+    from hylos.errors import InvalidParameterError
+
+    labels = dict(STEPS)
+    out = []
+    for name in names:
+        if ":" in name:
+            out.append((name, (name,)))
+        elif name in labels:
+            out.append((name, labels[name]))
+        else:
+            raise InvalidParameterError(
+                f"unknown warm-up step {name!r}: use a label of hylos.warmup.STEPS "
+                f"({', '.join(map(repr, labels))}) or 'module:function'"
+            )
+    return out
 
 
 def warm_kernels(

@@ -19,6 +19,14 @@ def add_warmup_parser(subparsers: argparse._SubParsersAction) -> None:
         "$HYLOS_CACHE_DIR/numba, else $XDG_CACHE_HOME/hylos/numba or ~/.cache/hylos/numba.",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument(
+        "--step",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="compile only this step (a label of hylos.warmup.STEPS, or module:function, "
+        "called); repeatable; the first-run stamp is then not written",
+    )
     p.set_defaults(func=run_warmup)
 
 
@@ -31,7 +39,7 @@ def run_warmup(args: argparse.Namespace) -> int:
         jit_enabled,
         warmup_stamp,
     )
-    from hylos.warmup import warm_kernels
+    from hylos.warmup import STEPS, select_steps, warm_kernels
 
     if not jit_enabled():
         print("hylos warmup: HYLOS_JIT=0, nothing to compile", file=sys.stderr)
@@ -46,9 +54,10 @@ def run_warmup(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"hylos warmup: compiling kernels into {numba_cache_dir()} ...", file=sys.stderr)
     t0 = time.perf_counter()
-    steps = warm_kernels(report=report)
+    chosen = STEPS if args.step is None else select_steps(args.step)
+    steps = warm_kernels(chosen, report=report)
     cached = configure_numba_cache()
-    if cached:  # the first runs of these sources need not compile (hylos._jit)
+    if cached and args.step is None:  # first runs of these sources need not compile (_jit)
         stamp = warmup_stamp()
         stamp.write_text(f"{len(steps)} paths\n")
     if not args.quiet:
