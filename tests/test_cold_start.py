@@ -223,10 +223,10 @@ def test_warmup_steps_call_functions_and_report_each(monkeypatch):
 
 
 def test_numba_starts_without_scipy_linalg_and_loads_cached_kernels_lightly(tmp_path):
-    """hylos' numba import skips SciPy's BLAS probe (SciPy's linear algebra still imports
-    afterwards), and a kernel loaded from the cache does not refresh numba's whole target
-    context (its lowering registries, e.g. numba.typed.typeddict) while the first process,
-    which compiles it, does; both give the kernel's result."""
+    """A kernel loaded from the cache does not refresh numba's whole target context (its
+    lowering registries, e.g. numba.typed.typeddict, and SciPy's linear algebra for numba's
+    BLAS probe) while the first process, which compiles it, does; both give the kernel's
+    result, and SciPy's linear algebra still imports afterwards."""
     if jit.numba_or_none() is None:
         pytest.skip("numba off (HYLOS_JIT=0)")
     (tmp_path / "tiny_kernel.py").write_text("def triple(x):\n    return 3.0 * x\n")
@@ -234,15 +234,15 @@ def test_numba_starts_without_scipy_linalg_and_loads_cached_kernels_lightly(tmp_
         f"import sys; sys.path.insert(0, {str(tmp_path)!r})\n"
         "from hylos._jit import njit, numba_or_none\n"
         "numba_or_none()\n"
-        "linalg = 'scipy.linalg' in sys.modules\n"
         "import tiny_kernel\n"
-        "print(njit(tiny_kernel.triple)(2.0), linalg, 'numba.typed.typeddict' in sys.modules)\n"
+        "y = njit(tiny_kernel.triple)(2.0)\n"
+        "print(y, 'scipy.linalg' in sys.modules, 'numba.typed.typeddict' in sys.modules)\n"
         "import scipy.linalg.cython_lapack\n"
     )
     env = {"HYLOS_CACHE_DIR": str(tmp_path / "cache"), "HYLOS_JIT": "1"}
     first, second = _python(code, **env), _python(code, **env)
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
-    assert first.stdout.split() == ["6.0", "False", "True"]  # compiled: full refresh
+    assert first.stdout.split() == ["6.0", "True", "True"]  # compiled: full refresh
     assert second.stdout.split() == ["6.0", "False", "False"]  # loaded: runtime only
 
 

@@ -54,34 +54,15 @@ def numba_or_none():
     return numba
 
 
-#: SciPy's BLAS / LAPACK wrappers, which ``import numba`` loads only to set a flag
-_NUMBA_PROBES = ("scipy.linalg.cython_blas", "scipy.linalg.cython_lapack")
-
-
 def _import_numba():
-    """``import numba``, without two start-up costs that a run loading cached kernels does not
-    need (a one-off kinematic run: ~1.7 s of CPU, of which these were ~0.5 s):
+    """``import numba``, with cached kernels loaded without numba's full target set-up: before
+    loading each cached kernel numba refreshes its whole target context (imports and installs
+    every lowering registry, and on the way SciPy's linear algebra for its BLAS probe; a
+    one-off kinematic run spent ~0.3 s of its ~1.7 s CPU there); a cached kernel needs only
+    numba's runtime, so a load initialises just that (:func:`_light_cache_load`). numba's
+    compiler still does the full set-up before any compilation."""
+    import numba
 
-    - numba's import probes SciPy's BLAS (``numba.np.arraymath._HAVE_BLAS``, which only picks
-      the implementation of np.convolve / np.correlate, unused by hylos): the probe is made to
-      fail, so SciPy is not imported; numba's linear algebra (np.linalg.pinv, svd) still
-      imports SciPy when a kernel using it compiles or runs;
-    - before loading each cached kernel numba refreshes its whole target context (imports and
-      installs every lowering registry): a cached kernel needs only numba's runtime, so a load
-      initialises just that (:func:`_light_cache_load`); numba's compiler still refreshes the
-      context before any compilation."""
-    if "numba" in sys.modules:  # imported elsewhere first
-        _light_cache_load()
-        return sys.modules["numba"]
-    blocked = [name for name in _NUMBA_PROBES if name not in sys.modules]
-    for name in blocked:
-        sys.modules[name] = None  # import fails: ImportError
-    try:
-        import numba
-    finally:
-        for name in blocked:
-            if sys.modules.get(name, 0) is None:
-                del sys.modules[name]
     _light_cache_load()
     return numba
 
