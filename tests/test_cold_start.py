@@ -273,3 +273,13 @@ def test_one_background_warmup_at_a_time_and_steps_by_name(monkeypatch, tmp_path
     ]
     with pytest.raises(InvalidParameterError, match="posture analysis"):
         warmup.select_steps(["no such step"])
+
+
+def test_warmup_refuses_an_unknown_step_in_one_line(monkeypatch, capsys):
+    from hylos.cli.main import main
+
+    monkeypatch.setenv("HYLOS_JIT", "1")
+    assert main(["warmup", "--step", "no such step"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hylos: error: unknown warm-up step 'no such step'")
+    assert len(err.splitlines()) == 1

@@ -44,6 +44,7 @@ def run_warmup(args: argparse.Namespace) -> int:
     if not jit_enabled():
         print("hylos warmup: HYLOS_JIT=0, nothing to compile", file=sys.stderr)
         return 0
+    chosen = STEPS if args.step is None else select_steps(args.step)  # unknown: refused
     disable_compile_note(for_good=True)  # this command is the compiling (its steps are commands)
     os.environ[BACKGROUND_ENV] = "0"  # its steps compile here, not in yet another process
 
@@ -54,7 +55,6 @@ def run_warmup(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"hylos warmup: compiling kernels into {numba_cache_dir()} ...", file=sys.stderr)
     t0 = time.perf_counter()
-    chosen = STEPS if args.step is None else select_steps(args.step)
     steps = warm_kernels(chosen, report=report)
     cached = configure_numba_cache()
     if cached and args.step is None:  # first runs of these sources need not compile (_jit)
