@@ -443,33 +443,16 @@ def _compile():
 def _cache_is_fresh() -> bool:
     """Delete this module's numba cache files if a file its kernels embed changed since they
     were written (numba's cache only checks this file: hylos/terrain/jit.py and the chain's
-    hylos/sim/kinematic_jit_step.py and hylos/model/kinematic_tree.py; a stamp file holds
-    their hash). True if caching is safe."""
-    import hashlib
-    from pathlib import Path
-
+    hylos/sim/kinematic_jit_step.py and hylos/model/kinematic_tree.py;
+    :func:`hylos._compile_cache.drop_stale_cache`). True if caching is safe."""
     import hylos.model.kinematic_tree as tree_module
     import hylos.sim.kinematic_jit_step as step_module
     import hylos.terrain.jit as terrain_module
-    from hylos._compile_cache import cache_folder_of
+    from hylos._compile_cache import drop_stale_cache
 
-    digest = hashlib.sha256()
-    for module in (terrain_module, step_module, tree_module):
-        digest.update(Path(module.__file__).read_bytes())
-    cache_dir = cache_folder_of(__file__)
-    if cache_dir is None:
-        return False
-    stamp = cache_dir / "evaluation_jit.jit-sha256"
-    try:
-        if stamp.is_file() and stamp.read_text() == digest.hexdigest():
-            return True
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        for f in cache_dir.glob("evaluation_jit.*-*.nb*"):
-            f.unlink()
-        stamp.write_text(digest.hexdigest())
-        return True
-    except OSError:  # a read-only cache: compile in each process instead
-        return False
+    sources = [m.__file__ for m in (terrain_module, step_module, tree_module)]
+    stamp = "evaluation_jit.jit-sha256"
+    return drop_stale_cache(__file__, "evaluation_jit.*-*.nb*", stamp, sources)
 
 
 _PHYSICS: list = []
