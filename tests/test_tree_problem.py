@@ -122,3 +122,30 @@ def test_optimal_map_is_the_same_with_the_compiled_pipeline(monkeypatch):
 def test_slope_map_refuses_bad_worker_counts(bad):
     with pytest.raises(InvalidParameterError, match="workers"):
         slope_map(get_vehicle("quadruped"), postures=("nominal",), workers=bad)
+
+
+@pytest.mark.parametrize("name", ["quadruped", str(ZOO / "rover6.urdf")])
+def test_jacobians_read_late_or_never_keep_the_numpy_path(name, monkeypatch):
+    """A line search reads the values of most points only: the Jacobians computed when first
+    read (from the start the values used) are those of the batch solved at once, and the warm
+    start sequence is the NumPy path's, whatever is read and when."""
+    v = get_vehicle(name)
+    ref = _problem(v, 20.0, 60.0, False, monkeypatch)
+    fast = _problem(v, 20.0, 60.0, True, monkeypatch)
+    P = _postures(v, 8, seed=3)
+    P[5, 3:] += 0.5  # wheels out of reach: not within the limits, solved at once
+    late = []
+    for i, p in enumerate(P):
+        a, b = ref.with_gradient(p), fast.with_gradient(p)
+        for key in ("phi", "phi_ext", "log_phi", "g", "q"):
+            np.testing.assert_array_equal(b[key], a[key], err_msg=key)
+        if i % 3 == 0:
+            late.append((a, b))  # read after the next evaluations
+        elif i % 3 == 1:
+            np.testing.assert_array_equal(b["gjac"], a["gjac"])
+        np.testing.assert_array_equal(fast._q_warm, ref._q_warm)
+    for a, b in late:
+        for key in ("log_grad", "grad", "gjac"):
+            np.testing.assert_array_equal(b[key], a[key], err_msg=key)
+    with pytest.raises(KeyError):
+        fast.with_gradient(P[0])["no such key"]

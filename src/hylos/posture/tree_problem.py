@@ -308,12 +308,13 @@ class TreeEvaluator:
         self.q_nominal = np.ascontiguousarray(v.q_nominal, dtype=float)
         self.n_g = problem.n_bounds + 2 * v.n_legs + len(v.support_cycle)
 
-    def _run(self, P: np.ndarray, warm_from_first: bool) -> tuple:
+    def _run(self, P: np.ndarray, warm_from_first: bool, q0=None, update_warm=True) -> tuple:
         prob = self.problem
         P = np.ascontiguousarray(P, dtype=float)
         B = P.shape[0]
         n, k = self.q_nominal.shape
-        q0 = self.q_nominal if prob._q_warm is None else np.ascontiguousarray(prob._q_warm)
+        if q0 is None:
+            q0 = self.start()
         q, pos, R = np.empty((B, n, k)), np.empty((B, 3)), np.empty((B, 3, 3))
         ok, within = np.empty(B, dtype=np.bool_), np.empty(B, dtype=np.bool_)
         bad = np.empty(B, dtype=np.bool_)
@@ -327,13 +328,18 @@ class TreeEvaluator:
         ground = hips[..., 2] - prob.terrain.height(hips)
         rows = slice(prob.n_bounds, prob.n_bounds + n)
         g[:, rows] = np.where(bad[:, None], g[:, rows], ground - prob.clearance)
-        if np.any(within):  # as PostureProblem.configurations: the first within the limits
+        if update_warm and np.any(within):  # as PostureProblem.configurations
             prob._q_warm = q[int(np.argmax(within))]
-        return q, pos, ok, phi, phi_ext, g
+        return q, pos, ok, phi, phi_ext, g, within
+
+    def start(self) -> np.ndarray:
+        """The Newton start of the next evaluation (the problem's warm start)."""
+        q_warm = self.problem._q_warm
+        return self.q_nominal if q_warm is None else np.ascontiguousarray(q_warm, dtype=float)
 
     def values(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Phi (B,), g (B, n_g)) at postures P (B, m), each from the warm start."""
-        _, _, _, phi, _, g = self._run(np.asarray(P, dtype=float).reshape(-1, self.m), False)
+        _, _, _, phi, _, g, _ = self._run(np.asarray(P, dtype=float).reshape(-1, self.m), False)
         return phi, g
 
     @property
@@ -341,21 +347,71 @@ class TreeEvaluator:
         return 3 + self.problem.vehicle.n_legs
 
     def with_gradient(self, p: np.ndarray) -> dict:
-        """Values at p and their central-difference Jacobians (PostureProblem.with_gradient)."""
+        """Values at p and their central-difference Jacobians (PostureProblem.with_gradient).
+
+        The Jacobians are computed when first read (a line search reads the values of most
+        points only): the 2 m perturbed postures are then solved from the start the values
+        used, so every number is the one of the batch of 2 m + 1 postures solved at once, and
+        the next warm start is the same (where p itself is not within the limits the batch
+        is solved at once, as its first posture within them is the next warm start)."""
         p = np.asarray(p, dtype=float)
+        q0 = self.start().copy()
+        q, pos, _, phi, phi_ext, g, within = self._run(p[None], False, q0)
+        if not within[0]:
+            return self._record(self._batch(p, q0, True))
+        return LazyGradient(self, p, q0, (q, pos, phi, phi_ext, g))
+
+    def _batch(self, p: np.ndarray, q0: np.ndarray, update_warm: bool) -> tuple:
+        """p and p +- h e_k from the start q0: (q, pos, phi, phi_ext, g) of the 2 m + 1."""
         m = p.shape[-1]
-        h = self.fd_step
-        E = h * np.eye(m)
+        E = self.fd_step * np.eye(m)
         P = np.concatenate([p[None], p + E, p - E], axis=0)
-        q, pos, _, phi, phi_ext, g = self._run(P, WARM_FROM_BASE)
+        q, pos, _, phi, phi_ext, g, _ = self._run(P, WARM_FROM_BASE, q0, update_warm)
+        return q, pos, phi, phi_ext, g
+
+    def _record(self, batch: tuple) -> dict:
+        q, pos, phi, phi_ext, g = batch
+        out = _values_record(q, pos, phi, phi_ext, g, self.log_offset)
+        out.update(self._derivatives(phi_ext, g, out["phi_ext"]))
+        return out
+
+    def _derivatives(self, phi_ext: np.ndarray, g: np.ndarray, base: float) -> dict:
+        """Central differences from the 2 m + 1 batch's Phi_ext and g."""
+        m = self.m
+        h = self.fd_step
         grad = (phi_ext[1 : m + 1] - phi_ext[m + 1 :]) / (2 * h)
         gjac = (g[1 : m + 1] - g[m + 1 :]).T / (2 * h)
-        base = float(phi_ext[0])
-        shifted = base + self.log_offset
-        return {
-            "phi": float(phi[0]), "phi_ext": base, "grad": grad, "log_phi": math.log(shifted),
-            "log_grad": grad / shifted, "g": g[0], "gjac": gjac, "q": q[0], "pos": pos[0],
-        }  # fmt: skip
+        return {"grad": grad, "log_grad": grad / (base + self.log_offset), "gjac": gjac}
+
+
+def _values_record(q, pos, phi, phi_ext, g, log_offset) -> dict:
+    base = float(phi_ext[0])
+    return {
+        "phi": float(phi[0]), "phi_ext": base, "log_phi": math.log(base + log_offset),
+        "g": g[0], "q": q[0], "pos": pos[0],
+    }  # fmt: skip
+
+
+#: the keys of :meth:`TreeEvaluator.with_gradient`'s record computed when first read
+DERIVATIVE_KEYS = ("grad", "log_grad", "gjac")
+
+
+class LazyGradient(dict):
+    """:meth:`TreeEvaluator.with_gradient`'s record: the values now, the Jacobians
+    (:data:`DERIVATIVE_KEYS`) from the 2 m perturbed postures when first read."""
+
+    def __init__(self, evaluator: TreeEvaluator, p: np.ndarray, q0: np.ndarray, values):
+        super().__init__(_values_record(*values, evaluator.log_offset))
+        self._source = (evaluator, p.copy(), q0)
+
+    def __missing__(self, key):
+        if key not in DERIVATIVE_KEYS or self._source is None:
+            raise KeyError(key)
+        evaluator, p, q0 = self._source
+        _, _, _, phi_ext, g = evaluator._batch(p, q0, False)  # the warm start: already set
+        self.update(evaluator._derivatives(phi_ext, g, self["phi_ext"]))
+        self._source = None
+        return self[key]
 
 
 def _powers(floor: float) -> np.ndarray:

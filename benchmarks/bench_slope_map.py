@@ -1,0 +1,128 @@
+"""Benchmark: the default slope map (0-60 deg x 1 deg, headings every 5 deg, three postures)
+of the generic vehicles, whose optimal posture map is the cost (issue 11 item 5: <= 60 s).
+
+Baseline in the same process: the optimal posture's chains of three headings (0, 90, 150 deg,
+every slope) with ``hylos.posture.tree_problem.ENABLED = False`` (PostureProblem's NumPy
+front-ends around the same compiled Newton and criteria kernels, the earlier path) against
+the compiled pipeline (same numbers to the last bit, so the same optimiser path: checked
+here). Then the whole default map with the compiled pipeline: serial (``workers=1``, CPU
+seconds of this process) and on the process pool (``workers=None``: wall seconds, and the
+CPU of this process plus its reaped workers). Wall times depend on the load of the machine
+(``os.getloadavg()`` is recorded). ``--quick``: the whole map of the quadruped and rover6
+only; the subset of all four.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import resource
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import table, write
+
+from hylos.model.registry import get_vehicle
+from hylos.posture import tree_problem
+from hylos.posture.optimal import default_clearance, default_posture_bounds
+from hylos.posture.optimal_map import heading_chains
+from hylos.posture.slope_map import MAP_TOLERANCE, slope_map
+from hylos.warmup import warm_kernels
+
+ZOO = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
+VEHICLES = {
+    "quadruped": "quadruped",
+    "rover6": str(ZOO / "rover6.urdf"),
+    "slider4": str(ZOO / "slider4.xml"),
+    "quad_steer": str(ZOO / "quad_steer.xml"),
+}
+SUBSET_HEADINGS = (0.0, 90.0, 150.0)  # [deg]
+
+
+def cpu_children() -> float:
+    """CPU seconds [user + system] of this process and its reaped children."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def subset(vehicle, compiled: bool) -> tuple[float, list]:
+    """CPU seconds of the optimal chains of SUBSET_HEADINGS (serial) and the chains."""
+    tree_problem.ENABLED = compiled
+    slopes = np.radians(np.arange(61.0))
+    opts = dict(
+        bounds=default_posture_bounds(vehicle), clearance=default_clearance(vehicle),
+        tolerance=MAP_TOLERANCE,
+    )  # fmt: skip
+    t0 = time.process_time()
+    chains = heading_chains(
+        vehicle, slopes, np.radians(SUBSET_HEADINGS), vehicle.friction, opts, workers=1
+    )
+    return time.process_time() - t0, chains
+
+
+def same_chains(a: list, b: list) -> bool:
+    return all(
+        np.array_equal(getattr(x, f), getattr(y, f), equal_nan=True)
+        for x, y in zip(a, b, strict=True)
+        for f in ("margin", "rho_max", "workspace")
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench", help="folder for the JSON results")
+    ap.add_argument("--quick", action="store_true", help="whole maps of quadruped, rover6 only")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    warm_kernels()  # every kernel compiled (or loaded) before timing
+    rows = []
+    for name, spec in VEHICLES.items():
+        vehicle = get_vehicle(spec)
+        row: dict = {"vehicle": name, "load_start": os.getloadavg()[0]}
+        t_numpy, ref = subset(vehicle, False)
+        t_tree, fast = subset(vehicle, True)
+        row.update(subset_numpy_cpu_s=t_numpy, subset_tree_cpu_s=t_tree)
+        row.update(subset_ratio=t_numpy / t_tree, subset_same=same_chains(ref, fast))
+        if not args.quick or name in ("quadruped", "rover6"):
+            t0 = time.process_time()
+            serial = slope_map(vehicle, workers=1)
+            row["map_serial_cpu_s"] = time.process_time() - t0
+            row["map_optimal_cpu_s"] = serial.compute_time["optimal"]
+            c0, w0 = cpu_children(), time.perf_counter()
+            pool = slope_map(vehicle)
+            row["map_pool_wall_s"] = time.perf_counter() - w0
+            row["map_pool_cpu_s"] = cpu_children() - c0
+            row["map_pool_same"] = all(
+                np.array_equal(serial.limits[c], pool.limits[c], equal_nan=True)
+                for c in serial.limits
+            )
+            lim = serial.limits["controllability"][serial.postures.index("optimal")]
+            row["optimal_controllability_min_deg"] = math.degrees(float(np.min(lim)))
+        row["load_end"] = os.getloadavg()[0]
+        rows.append(row)
+        print(row, flush=True)
+    tree_problem.ENABLED = True
+    print(
+        table(
+            rows,
+            [
+                ("vehicle", "vehicle", "s"),
+                ("subset_numpy_cpu_s", "3 headings NumPy", ".2f"),
+                ("subset_tree_cpu_s", "3 headings tree", ".2f"),
+                ("subset_ratio", "ratio", ".2f"),
+                ("map_serial_cpu_s", "map CPU serial", ".1f"),
+                ("map_pool_wall_s", "map wall pool", ".1f"),
+                ("map_pool_cpu_s", "map CPU pool", ".1f"),
+                ("load_end", "load", ".1f"),
+            ],
+        )
+    )
+    print("wrote", write(out, "slope_map", rows))
+
+
+if __name__ == "__main__":
+    main()
