@@ -124,6 +124,24 @@ def test_slope_map_refuses_bad_worker_counts(bad):
         slope_map(get_vehicle("quadruped"), postures=("nominal",), workers=bad)
 
 
+def test_straight_legged_vehicle_starts_like_the_numpy_path(tmp_path, monkeypatch):
+    """Without a warm start both paths start Newton from newton_start (bent hinges on legs
+    that are singular at the nominal posture)."""
+    from vehicle_files import straight_leg_urdf
+
+    path = tmp_path / "straight4.urdf"
+    path.write_text(straight_leg_urdf())
+    v = get_vehicle(str(path))
+    ref = _problem(v, 14.0, 90.0, False, monkeypatch)
+    fast = _problem(v, 14.0, 90.0, True, monkeypatch)
+    assert fast._tree is not None
+    P = _postures(v, 6, seed=5)
+    t = ref.terms(P)
+    phi, g = fast.values(P)
+    np.testing.assert_array_equal(phi, t["phi"])
+    np.testing.assert_array_equal(g, t["g"])
+
+
 @pytest.mark.parametrize("name", ["quadruped", str(ZOO / "rover6.urdf")])
 def test_jacobians_read_late_or_never_keep_the_numpy_path(name, monkeypatch):
     """A line search reads the values of most points only: the Jacobians computed when first

@@ -305,7 +305,11 @@ class TreeEvaluator:
         self.fd_step = fd_step
         self.log_offset = log_offset
         v = problem.vehicle
-        self.q_nominal = np.ascontiguousarray(v.q_nominal, dtype=float)
+        from hylos.posture.newton import newton_start
+
+        #: the Newton start without a warm start (newton_inverse's q0=None: bent hinges on
+        #: legs that are singular at the nominal posture)
+        self.q_nominal = np.ascontiguousarray(newton_start(v), dtype=float)
         self.n_g = problem.n_bounds + 2 * v.n_legs + len(v.support_cycle)
 
     def _run(self, P: np.ndarray, warm_from_first: bool, q0=None, update_warm=True) -> tuple:
