@@ -9,7 +9,7 @@ here). Then the whole default map with the compiled pipeline: serial (``workers=
 seconds of this process) and on the process pool (``workers=None``: wall seconds, and the
 CPU of this process plus its reaped workers). Wall times depend on the load of the machine
 (``os.getloadavg()`` is recorded). ``--quick``: the whole map of the quadruped and rover6
-only; the subset of all four.
+only, and the subset of all but quad_steer (whose three headings take ~3 min of CPU).
 """
 
 from __future__ import annotations
@@ -81,6 +81,8 @@ def main() -> None:
     warm_kernels()  # every kernel compiled (or loaded) before timing
     rows = []
     for name, spec in VEHICLES.items():
+        if args.quick and name == "quad_steer":
+            continue
         vehicle = get_vehicle(spec)
         row: dict = {"vehicle": name, "load_start": os.getloadavg()[0]}
         t_numpy, ref = subset(vehicle, False)
