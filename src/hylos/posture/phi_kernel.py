@@ -42,7 +42,6 @@ kernel into the cache for the next runs (``hylos warmup`` may call :func:`compil
 from __future__ import annotations
 
 import math
-import subprocess
 import sys
 
 import numpy as np
@@ -537,23 +536,16 @@ def kernel_ready() -> bool:
 
 
 def compile_in_background() -> None:
-    """Start (once per process) a detached Python process that compiles the kernel into
-    numba's cache; its output is discarded. Nothing happens when caching is off."""
+    """Start (once per process) the detached warm-up of :func:`hylos.warmup.compile_in_background`
+    for the kernel and the compiled SQP around it (:mod:`hylos.posture.sqp`): one mechanism for
+    every background compile, one at a time per cache folder, its log ``warmup.log`` in the
+    cache folder. Nothing happens when caching is off."""
     from hylos._compile_cache import cache_folder_of
+    from hylos.warmup import compile_in_background as start_warmup
 
     if _BACKGROUND or cache_folder_of(__file__) is None:
         return
-    # the kernel and the compiled SQP around it (hylos.posture.sqp)
-    code = "from hylos.posture.sqp import compiled_solver; compiled_solver()"
-    _BACKGROUND.append(
-        subprocess.Popen(
-            [sys.executable, "-c", code],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )  # fmt: skip
-    )
+    _BACKGROUND.append(start_warmup(("hylos.posture.sqp:compiled_solver",)))
 
 
 def _compile() -> None:
