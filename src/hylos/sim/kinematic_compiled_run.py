@@ -1,0 +1,227 @@
+"""The kinematic simulator's run loop on the compiled path: inputs, calls, hand-back.
+
+:class:`CompiledRunLoop` is a mixin of :class:`hylos.sim.kinematic.KinematicSimulator`: its
+``_run_periods`` runs ``KinematicSimulator.run_batch``'s loop with the compiled kernels of
+:mod:`hylos.sim.kinematic_jit` (the whole loop in ``kinematic_jit_loop.run_full`` while the
+controller's compiled tick applies, else a control period per call around
+``PostureController.step``), the same operations in the same order as the NumPy loop, and
+returns the recorded channels for ``_finish``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hylos.control.controller import SensorReading
+from hylos.errors import SimulationError
+from hylos.kinetostatics.statics import GRAVITY
+from hylos.terrain.jit import raise_if_off
+
+
+class CompiledRunLoop:
+    """The compiled run loop of :class:`~hylos.sim.kinematic.KinematicSimulator` (a mixin: it
+    reads the simulator's ``_compiled``, config, controller and normal-error meters)."""
+
+    def _run_periods(self, s, v_t, heading, heading_gain, rng, n_steps, sense) -> dict:
+        """The loop of :meth:`run_batch` with each control period's steps and logged samples in
+        one compiled call (``kinematic_jit.period_begin`` / ``period_run``); the controller
+        tick stays :meth:`PostureController.step`. Same operations, same order; returns the
+        recorded channels for :meth:`_finish`."""
+        cfg = self.config
+        consts, (kind, tp, tk, tb, tdm), kj = self._compiled
+        chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper, total = (
+            consts[key]
+            for key in (
+                "chain", "rw", "steer_rate", "steer_slot", "slide", "q_lower", "q_upper", "tol",
+                "paper", "total",
+            )
+        )  # fmt: skip
+        dt, ce, le = cfg.dt, self.control_every, self.log_every
+        B, nw, nj = s.q.shape
+        q, pos, yaw, pitch, roll = (
+            np.array(a, dtype=float) for a in (s.q, s.pos, s.yaw, s.pitch, s.roll)
+        )
+        last = np.zeros((B, nw, 3)) if paper else np.array(self._last_normal, dtype=float)
+        pre = {
+            "center": (B, nw, 3), "sigma": (B, nw, 3), "axis": (B, nw, nj, 3),
+            "anchor": (B, nw, nj, 3), "com": (B, 3), "R": (B, 3, 3), "point": (B, nw, 3),
+            "n": (B, nw, 3), "gap": (B, nw), "r": (B, nw, 3), "n_p": (B, nw, 3), "delta": (B, 3),
+            "pred": (B, nw), "in_c": (B, nw), "loads": (B, nw),
+        }  # fmt: skip
+        P = {key: np.empty(shape) for key, shape in pre.items()}
+        T = n_steps // le + 1
+        shapes = {
+            "time": (), "position": (3,), "yaw": (), "pitch": (), "roll": (), "q": (nw, nj),
+            "qdot": (nw, nj), "in_contact": (nw,), "gap": (nw,), "_r": (nw, 3),
+            "_point": (nw, 3), "steering_cmd": (nw,), "p_target": (3 + nw,), "speed_scale": (),
+            "speed_saturated": (), "joint_limited": (nw, nj), "steering_limited": (nw,),
+            "twist_rate": (nw,), "load_imbalance": (),
+        }  # fmt: skip
+        boolean = {"in_contact", "speed_saturated", "joint_limited", "steering_limited"}
+        L = {
+            key: np.zeros((T, B) + shape, dtype=bool if key in boolean else float)
+            for key, shape in shapes.items()
+        }
+        k_tyre = cfg.tyre_stiffness
+        if k_tyre is None:
+            k_tyre = float(total) * GRAVITY / (nw * cfg.contact_tolerance)
+        qdot_cmd = np.zeros((B, nw, nj))
+        steer_cmd = np.ascontiguousarray(q[:, np.arange(nw), self._steer_slot])
+        cmd_keys = (
+            "steering_cmd", "p_target", "speed_scale", "speed_saturated", "joint_limited",
+            "steering_limited", "twist_rate", "load_imbalance",
+        )  # fmt: skip
+        c = {key: L[key][0].copy() for key in cmd_keys}  # held-command buffers (B, ...)
+        # the inclinometer noise of every tick, drawn in the Python loop's order
+        noise = cfg.inclinometer_noise
+        n_ticks = n_steps // ce + 1
+        draws = np.zeros((n_ticks, 2, B))
+        if noise:
+            for i in range(n_ticks):
+                draws[i, 0] = rng.normal(0.0, noise, B)
+                draws[i, 1] = rng.normal(0.0, noise, B)
+        full = self._full_loop_inputs(B, sense, v_t, heading, heading_gain)
+        # the normals of the compiled ticks (used, true; NaN rows: ticks not run there)
+        tick_normals = (np.full((n_ticks, B, nw, 3), np.nan), np.zeros((n_ticks, B, nw, 3)))
+        tick_normals += (np.zeros((n_ticks, B, nw), dtype=bool),)
+        j, k = 0, 0
+        in_full = full is not None
+        while True:
+            t = k * dt
+            if in_full and k % ce == 0:  # ticks and periods compiled until a tick declines
+                status, k, j = kj["run_full"](
+                    k, n_steps, ce, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd,
+                    steer_cmd, full["heading"], full["v_t"], float(heading_gain), draws,
+                    *(P[key] for key in pre),
+                    chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper,
+                    kind, tp, tk, tb, tdm, sense, float(total), GRAVITY, float(k_tyre),
+                    *full["controller"], full["acc"],
+                    *(c[key] for key in cmd_keys),
+                    *(L[key] for key in shapes), *tick_normals, j,
+                )  # fmt: skip
+                t = k * dt
+                raise_if_off(self.terrain, self._compiled[1])
+                if status == 0:
+                    break
+                if status == 2:
+                    raise SimulationError(
+                        f"the kinematic simulation diverged at t = {t:.3f} s (non-finite "
+                        "pose); check the terrain and the commands"
+                    )
+                self._sync_controller(full, k, steer_cmd)  # status 1: the general path
+            else:
+                kj["period_begin"](
+                    q, pos, yaw, pitch, roll, last, chain, rw, paper,
+                    kind, tp, tk, tb, tdm, tol, sense, float(total), GRAVITY, float(k_tyre),
+                    *(P[key] for key in pre),
+                )  # fmt: skip
+                raise_if_off(self.terrain, self._compiled[1])
+            if k % ce == 0:
+                it = k // ce
+                reading = SensorReading(
+                    pitch=pitch + (draws[it, 0] if noise else 0.0),
+                    roll=roll + (draws[it, 1] if noise else 0.0),
+                    q=q.copy(),
+                    normals=P["n_p"].copy(),
+                    time=t,
+                    wheel_forces=P["loads"].copy() if sense else None,
+                )
+                v_cmd = v_t
+                if heading_gain > 0:
+                    v_cmd = v_t.copy()
+                    err = (heading - yaw + np.pi) % (2 * np.pi) - np.pi
+                    v_cmd[:, 2] += heading_gain * err
+                cmd = self.controller.step(reading, v_cmd)
+                self._normal_errors.add(cmd.normals, P["n_p"], P["in_c"] > 0)
+                qdot_cmd = np.array(cmd.qdot, dtype=float)
+                steer_cmd = np.array(cmd.steering, dtype=float)
+                tw = cmd.twist_rate if cmd.twist_rate is not None else np.zeros((B, nw))
+                li = cmd.load_imbalance if cmd.load_imbalance is not None else np.zeros(B)
+                c["steering_cmd"][:] = steer_cmd
+                c["p_target"][:] = cmd.p_target
+                c["speed_scale"][:] = np.asarray(cmd.scale, float)
+                c["speed_saturated"][:] = cmd.speed_saturated
+                c["joint_limited"][:] = cmd.joint_limited
+                c["steering_limited"][:] = cmd.steering_limited
+                c["twist_rate"][:] = tw
+                c["load_imbalance"][:] = li
+                if full is not None and getattr(self.controller, "_twist_int", None) is not None:
+                    full["acc"][:] = np.reshape(self.controller._twist_int, (B, 4))
+            if k == n_steps:
+                if k % le == 0:  # the final sample: this state and its own contacts
+                    kj["log_row"](
+                        j, t, pos, yaw, pitch, roll, q, qdot_cmd, P["in_c"], P["gap"],
+                        P["pred"], P["r"], P["point"], *(c[key] for key in cmd_keys),
+                        *(L[key] for key in shapes),
+                    )  # fmt: skip
+                    j += 1
+                break
+            k_end = min(n_steps, (k // ce + 1) * ce)
+            j, k_done = kj["period_run"](
+                k, k_end, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd, steer_cmd,
+                *(P[key] for key in list(pre)[:-1]),
+                chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper,
+                kind, tp, tk, tb, tdm,
+                *(c[key] for key in cmd_keys),
+                *(L[key] for key in shapes),
+                j,
+            )  # fmt: skip
+            raise_if_off(self.terrain, self._compiled[1])
+            if k_done < k_end:
+                raise SimulationError(
+                    f"the kinematic simulation diverged at t = {k_done * dt:.3f} s (non-finite "
+                    "pose); check the terrain and the commands"
+                )
+            k = k_end
+        if not paper:
+            self._last_normal = last
+        if full is not None:
+            self._sync_controller(full, n_steps, steer_cmd)
+            used, truth, on = tick_normals
+            for b, meter in enumerate(self._normal_errors.meters):  # every compiled tick
+                meter.add(used[:, b], truth[:, b], on[:, b])
+        return {key: L[key][:j] for key in shapes}
+
+    def _full_loop_inputs(self, B, sense, v_t, heading, heading_gain) -> dict | None:
+        """The controller's compiled-tick inputs for ``kinematic_jit.run_full`` when its tick
+        applies (``PostureController._jit``; a constant target), else None."""
+        ctl = self.controller
+        k = getattr(ctl, "_jit", None)
+        if k is None or "run_full" not in self._compiled[2] or ctl._jit_for != ctl._jit_key():
+            return None
+        from hylos.control.controller import TargetInput
+        from hylos.control.inverse_velocity import COND_MAX, STEERING_TOL
+
+        p_star = np.asarray(
+            ctl.target(TargetInput(0.0, np.zeros((B, 7)), None, None, None, None, None, None)),
+            dtype=float,
+        )
+        if p_star.shape != (B, 7) or not np.all(np.isfinite(p_star)):
+            return None
+        use_forces = bool(sense and ctl.twist_gain > 0 and ctl.mode == "posture")
+        acc = ctl._twist_int
+        acc = np.zeros((B, 4)) if acc is None or acc.shape != (B, 4) else np.array(acc)
+        controller = (
+            np.ascontiguousarray(p_star), ctl.K, ctl.mode == "posture",
+            ctl.normals == "known", use_forces, k["geom"], k["sign_x"], k["sign_y"],
+            k["inv_qmax"], k["qdot_max"], k["lo_s"], k["hi_s"], float(ctl.period),
+            ctl.zg_model != "paper", int(ctl.iterations), STEERING_TOL, COND_MAX,
+            float(ctl.twist_gain), float(ctl.twist_integral_time),
+            float(ctl.twist_integral_limit),
+        )  # fmt: skip
+        return {
+            "controller": controller,
+            "acc": acc,
+            "use_forces": use_forces,
+            "heading": np.ascontiguousarray(heading, dtype=float),
+            "v_t": np.ascontiguousarray(v_t, dtype=float),
+        }
+
+    def _sync_controller(self, full: dict, k: int, steering=None) -> None:
+        """Hand the compiled loop's controller state (integral term, last steering) back to
+        the controller, as its own ticks would have left it."""
+        ctl = self.controller
+        if full["use_forces"] and ctl.twist_integral_time > 0 and k > 0:
+            ctl._twist_int = full["acc"].copy()
+        if steering is not None and k > 0:
+            ctl._last_steering = np.array(steering, dtype=float)
