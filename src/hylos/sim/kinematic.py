@@ -78,8 +78,8 @@ from hylos.sim.kinematic_step import (  # noqa: F401 - _solve_sym3: tests use it
 from hylos.sim.log import SimLog
 from hylos.sim.normal_error import BatchNormalErrors
 from hylos.sim.passive_settle import PassiveJoints
-from hylos.terrain.base import Terrain
-from hylos.terrain.jit import raise_if_off
+from hylos.terrain.base import MAX_COORDINATE, Terrain
+from hylos.terrain.jit import _OFF_RECORD, HEIGHTFIELD, raise_if_off
 
 ENGINE_NAME = "kinematic"
 
@@ -180,7 +180,23 @@ class KinematicSimulator(KinematicStep, KinematicLog, CompiledRunLoop):
         """(constant inputs, terrain spec, compiled kernels) when the run can go compiled (a
         plane, profile or heightfield terrain; Hylos' closed form or any vehicle whose legs are
         a tree of hinges and slides, :mod:`hylos.model.kinematic_tree`; hylos.sim.kinematic_jit),
-        else None."""
+        else None. Built once per (vehicle, terrain, config) objects: a run with the same ones
+        reuses them (~0.1 ms per run)."""
+        key = (self.vehicle, self.terrain, self.config)
+        cached = getattr(self, "_compiled_for", None)
+        if cached is not None and all(a is b for a, b in zip(cached[0], key, strict=True)):
+            spec = cached[1][
+                1
+            ]  # the same objects: the same inputs (a run's first call builds them)
+            if spec[0] == HEIGHTFIELD:
+                spec[1][_OFF_RECORD] = 0.0  # a fresh off-grid record (hylos.terrain.jit)
+            return cached[1]
+        compiled = self._build_compiled_steps()
+        self._compiled_for = (key, compiled) if compiled is not None else None
+        return compiled
+
+    def _build_compiled_steps(self) -> tuple | None:
+        """:meth:`_compiled_steps` built anew."""
         from hylos.model.kinematic_tree import kinematic_tree
         from hylos.sim.kinematic_jit import compiled_kernels, terrain_spec
 
@@ -267,6 +283,12 @@ class KinematicSimulator(KinematicStep, KinematicLog, CompiledRunLoop):
         q = np.broadcast_to(v.check_q(q), (B, v.n_legs, v.n_joints)).copy()
         self._last_normal = None
         v.check_limits(q)
+        if (
+            self._compiled is not None
+            and "place_initial" in self._compiled[2]
+            and np.all(np.abs(xy) <= MAX_COORDINATE)  # else the terrain's query says what is wrong
+        ):
+            return self._place_initial_compiled(xy, yaw, q)
         pitch, roll = attitude_on_normal(self.terrain.normal(xy), yaw)
         R = platform_to_world(yaw, pitch, roll)
         chain = self._placement_chain(q)
@@ -287,6 +309,28 @@ class KinematicSimulator(KinematicStep, KinematicLog, CompiledRunLoop):
             if np.max(np.abs(delta)) < 1e-13:
                 break
         return s
+
+    def _place_initial_compiled(self, xy: np.ndarray, yaw: np.ndarray, q: np.ndarray) -> _State:
+        """:meth:`initial_state` in one compiled call (``kinematic_jit_loop.place_initial``: the
+        same attitude, height, warm start and placement rounds as the NumPy lines)."""
+        consts, spec, kernels = self._compiled
+        B, n_w, k = q.shape
+        paper = bool(consts["paper"])
+        pos, pitch, roll, last = np.empty((B, 3)), np.empty(B), np.empty(B), np.empty((B, n_w, 3))
+        chain = [np.empty((B, n_w, 3)), np.empty((B, n_w, 3)), np.empty((B, n_w, k, 3))]
+        chain += [np.empty((B, n_w, k, 3)), np.empty((B, 3))]
+        out = [np.empty((B, 3, 3))] + [np.empty((B, n_w, 3)) for _ in range(2)]
+        out += [np.empty((B, n_w)), np.empty((B, n_w, 3)), np.empty((B, n_w, 3))]
+        out += [np.empty((B, 3)), np.empty((B, n_w)), np.empty((B, n_w))]
+        kernels["place_initial"](
+            np.ascontiguousarray(xy, dtype=float), yaw, np.ascontiguousarray(q, dtype=float),
+            consts["chain"], consts["rw"], paper, *spec, float(consts["tol"]), 30,
+            pos, pitch, roll, last, *chain, *out,
+        )  # fmt: skip
+        raise_if_off(self.terrain, spec)
+        if not paper:
+            self._last_normal = last
+        return _State(q=q, pos=pos, yaw=yaw, pitch=pitch, roll=roll)
 
     def _place_compiled(self, s: _State, chain, R: np.ndarray) -> _State:
         """The placement loop of :meth:`initial_state` in one compiled call

@@ -51,9 +51,14 @@ _MODULES = (
 _STEP = ("_solve_sym3", "_chain_run", "_contacts_run", "_support_run", "_step_run")
 _BATCH = (
     "make_work",
+    "chain_all",
+    "chain_moved",
     "chain_into",
+    "contacts_all",
     "contacts_into",
+    "support_all",
     "support_into",
+    "step_all",
     "step_into",
     "chain_batch",
     "contacts_batch",
@@ -61,9 +66,10 @@ _BATCH = (
     "step_batch",
     "loads_batch",
     "log_row",
+    "log_geometry",
 )
 _LOOP = ("period_begin_into", "make_log_work", "period_steps", "period_begin", "period_run")
-_LOOP += ("place_batch",)
+_LOOP += ("place_batch", "place_initial")
 _CRITERIA = ("_classical_margins", "_sample_criteria", "criteria_batch")
 #: the entry points compiled_kernels() returns (run_full added when the controller's tick is).
 ENTRY_POINTS = (
@@ -73,9 +79,11 @@ ENTRY_POINTS = (
     "step_batch",
     "loads_batch",
     "log_row",
+    "log_geometry",
     "period_begin",
     "period_run",
     "place_batch",
+    "place_initial",
     "criteria_batch",
 )
 
@@ -96,6 +104,7 @@ def _compile():
     numba = numba_or_none()
     if numba is None:
         return None
+    from hylos.geometry.plane_fit import plane_normal_into
     from hylos.model.kinematic_tree import tree_chain_run
     from hylos.terrain.jit import compiled_queries
 
@@ -118,6 +127,7 @@ def _compile():
     bind("_height", queries["terrain_height"])
     bind("_normal", queries["terrain_normal"])
     bind("_tree_chain_run", numba.njit(**opts)(tree_chain_run))
+    bind("_plane_normal", numba.njit(**opts)(plane_normal_into))
     for module, names in zip(modules, (_STEP, _BATCH, _LOOP, _CRITERIA), strict=True):
         for name in names:  # callees first
             bind(name, numba.njit(**opts)(getattr(module, name)))
@@ -135,21 +145,26 @@ def _compile():
 
 def _drop_stale_run_full_cache() -> bool:
     """Delete the compiled loop's numba cache files if a file its kernels embed changed since
-    they were written (the loop's own files, hylos/control/jit.py and jit_limits.py,
-    hylos/terrain/jit.py, hylos/model/kinematic_tree.py, hylos/kinetostatics/evaluation_jit.py;
-    a stamp file holds their hash, :func:`hylos._compile_cache.drop_stale_cache`); True if
-    caching is safe."""
+    they were written (the loop's own files, every file of hylos/control/ (the controller's
+    tick and its callees), hylos/terrain/jit.py, hylos/model/kinematic_tree.py,
+    hylos/kinetostatics/evaluation_jit.py and contact.py, hylos/geometry/plane_fit.py; a stamp
+    file holds their hash, :func:`hylos._compile_cache.drop_stale_cache`); True if caching is
+    safe."""
+    from pathlib import Path
+
     import hylos.control.jit as jit_module
-    import hylos.control.jit_limits as limits_module
+    import hylos.geometry.plane_fit as plane_module
+    import hylos.kinetostatics.contact as contact_module
     import hylos.kinetostatics.evaluation_jit as evaluation_module
     import hylos.model.kinematic_tree as tree_module
     import hylos.terrain.jit as terrain_module
     from hylos._compile_cache import drop_stale_cache
 
-    modules = (jit_module, limits_module, terrain_module, tree_module, evaluation_module)
+    control = sorted(str(f) for f in Path(jit_module.__file__).parent.glob("*.py"))
+    modules = (terrain_module, tree_module, evaluation_module, contact_module, plane_module)
     return drop_stale_cache(
         __file__, "kinematic_jit*.*-*.nb*", "kinematic_jit.run_full.jit-sha256",
-        [m.__file__ for m in (*modules, *_modules())],
+        control + [m.__file__ for m in (*modules, *_modules())],
     )  # fmt: skip
 
 

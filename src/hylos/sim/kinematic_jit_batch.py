@@ -5,7 +5,8 @@ Each ``*_batch`` function runs one piece of :mod:`hylos.sim.kinematic_jit_step` 
 forms do the same with caller-owned scratch arrays (``work``, :func:`make_work`), so that the
 compiled run loop (:mod:`hylos.sim.kinematic_jit_loop`) allocates them once per run, not at
 every step. :func:`loads_batch` gives the sensed normal wheel loads (Eq. 13 and the tyre
-term), :func:`log_row` writes one logged sample.
+term), :func:`log_row` writes one logged sample, :func:`log_geometry` the logged samples'
+ground normals and attitudes.
 """
 
 from __future__ import annotations
@@ -14,11 +15,14 @@ import math
 
 import numpy as np
 
+from hylos.geometry.plane_fit import plane_normal_into
 from hylos.model.kinematic_tree import tree_chain_run
 from hylos.sim.kinematic_jit_step import _chain_run, _contacts_run, _step_run, _support_run
 
-#: any vehicle's chain (hylos.model.kinematic_tree), rebound to its compiled version.
+#: any vehicle's chain (hylos.model.kinematic_tree) and the least-squares plane normal
+#: (hylos.geometry.plane_fit), rebound to their compiled versions.
 _tree_chain_run = tree_chain_run
+_plane_normal = plane_normal_into
 
 
 def make_work(n_wheels, n_bodies):
@@ -47,22 +51,57 @@ def make_work(n_wheels, n_bodies):
     )
 
 
-def chain_into(q, chain, center, sigma, axis, anchor, com, work):
-    """:func:`chain_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
-    kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
-    pts, X, Rw, acc = work[0], work[1], work[2], work[3]
+def chain_all(
+    q, kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, pts, X, Rw, acc,
+    center, sigma, axis, anchor, com,
+):  # fmt: skip
+    """The chain of every run (``chain`` unpacked, scratch pts, X, Rw, acc given): the form
+    the compiled loop calls (no tuple passed per step)."""
     if kind == 0:
         for bi in range(q.shape[0]):
-            _chain_run(
-                q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi],
-                anchor[bi], com[bi],
-            )  # fmt: skip
+            _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
         return
     for bi in range(q.shape[0]):
         _tree_chain_run(
             q[bi], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center[bi], sigma[bi], axis[bi],
             anchor[bi], com[bi],
         )  # fmt: skip
+
+
+def chain_moved(
+    q, q_seen, kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, pts, X, Rw, acc,
+    center, sigma, axis, anchor, com,
+):  # fmt: skip
+    """:func:`chain_all` for the runs whose chain joints moved since the chain was last
+    computed by this function (q_seen (B, n, k) holds their joints then; NaN: never): Hylos'
+    closed form depends on the first three joints of each leg only (the wheel spins freely),
+    so a rigid posture computes its chain once. Any other vehicle: every run, every call."""
+    if kind != 0:
+        chain_all(
+            q, kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, pts, X, Rw, acc,
+            center, sigma, axis, anchor, com,
+        )  # fmt: skip
+        return
+    for bi in range(q.shape[0]):
+        same = True
+        for i in range(q.shape[1]):
+            for c in range(3):
+                same = same and q[bi, i, c] == q_seen[bi, i, c]
+        if same:
+            continue
+        _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
+        for i in range(q.shape[1]):
+            for c in range(3):
+                q_seen[bi, i, c] = q[bi, i, c]
+
+
+def chain_into(q, chain, center, sigma, axis, anchor, com, work):
+    """:func:`chain_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
+    kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    chain_all(
+        q, kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, work[0], work[1],
+        work[2], work[3], center, sigma, axis, anchor, com,
+    )  # fmt: skip
 
 
 def chain_batch(q, chain, center, sigma, axis, anchor, com):
@@ -75,24 +114,27 @@ def chain_batch(q, chain, center, sigma, axis, anchor, com):
     chain_into(q, chain, center, sigma, axis, anchor, com, work)
 
 
+def contacts_all(
+    pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+    R, point, n, gap, r, n_p, nn,
+):  # fmt: skip
+    """:func:`contacts_batch` with the scratch nn (3,) given."""
+    for bi in range(pos.shape[0]):
+        _contacts_run(
+            pos, yaw, pitch, roll, bi, center, sigma, last_n, rw, paper_model,
+            kind, tp, tk, tb, tdm, R, n, nn, point, gap, r, n_p,
+        )  # fmt: skip
+
+
 def contacts_into(
     pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
     R, point, n, gap, r, n_p, work,
 ):  # fmt: skip
     """:func:`contacts_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
-    cw, sw, nn = work[4], work[5], work[6]
-    for bi in range(pos.shape[0]):
-        _contacts_run(
-            pos, yaw, pitch, roll, bi, center[bi], sigma[bi], last_n, rw, paper_model,
-            kind, tp, tk, tb, tdm, R[bi], cw, sw, n[bi], nn, point[bi], gap[bi], r[bi],
-        )  # fmt: skip
-        for i in range(center.shape[1]):
-            for c in range(3):
-                n_p[bi, i, c] = (
-                    n[bi, i, 0] * R[bi, 0, c]
-                    + n[bi, i, 1] * R[bi, 1, c]
-                    + (n[bi, i, 2] * R[bi, 2, c])
-                )
+    contacts_all(
+        pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+        R, point, n, gap, r, n_p, work[6],
+    )  # fmt: skip
 
 
 def contacts_batch(
@@ -100,23 +142,30 @@ def contacts_batch(
     R, point, n, gap, r, n_p,
 ):  # fmt: skip
     """Contacts of B runs: R (B, 3, 3); point, n (world), r, n_p (platform) (B, n, 3); gap."""
-    work = make_work(center.shape[1], 0)
-    contacts_into(
+    contacts_all(
         pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
-        R, point, n, gap, r, n_p, work,
+        R, point, n, gap, r, n_p, np.empty(3),
     )  # fmt: skip
+
+
+def support_all(
+    pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, Jg, JtJ, Jtg, dk, pred_k,
+    om, kept,
+):  # fmt: skip
+    """:func:`support_batch` with the scratch arrays given (``make_work``'s Jg .. kept)."""
+    for bi in range(pos.shape[0]):
+        _support_run(
+            pos, yaw, pitch, bi, point, n, gap, com, R, tol, Jg, JtJ, Jtg, delta, pred, dk,
+            pred_k, in_c, om, kept,
+        )  # fmt: skip
 
 
 def support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work):
     """:func:`support_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
-    Jg, JtJ, Jtg, dk, pred_k, om, kept = (
-        work[7], work[8], work[9], work[10], work[11], work[12], work[13],
+    support_all(
+        pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work[7], work[8],
+        work[9], work[10], work[11], work[12], work[13],
     )  # fmt: skip
-    for bi in range(pos.shape[0]):
-        _support_run(
-            pos, yaw, pitch, bi, point[bi], n[bi], gap[bi], com[bi], R[bi], tol,
-            Jg, JtJ, Jtg, delta[bi], pred[bi], dk, pred_k, in_c[bi], om, kept,
-        )  # fmt: skip
 
 
 def support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c):
@@ -125,12 +174,11 @@ def support_batch(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c
     support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
 
 
-def step_into(
+def step_all(
     q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
-    steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work,
+    steer_rate, steer_slot, slide, q_lower, q_upper, qdot, u, K, rhs, om,
 ) -> bool:  # fmt: skip
-    """:func:`step_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
-    u, K, rhs, om = work[14], work[15], work[16], work[12]
+    """:func:`step_batch` with the scratch arrays u, K, rhs, om given."""
     ok = True
     for bi in range(q.shape[0]):
         ok = (
@@ -144,18 +192,18 @@ def step_into(
                 qdot_cmd,
                 steer_cmd,
                 dt,
-                r[bi],
-                axis[bi],
-                anchor[bi],
-                in_c[bi],
-                delta[bi],
-                R[bi],
+                r,
+                axis,
+                anchor,
+                in_c,
+                delta,
+                R,
                 steer_rate,
                 steer_slot,
                 slide,
                 q_lower,
                 q_upper,
-                qdot[bi],
+                qdot,
                 u,
                 K,
                 rhs,
@@ -164,6 +212,18 @@ def step_into(
             and ok
         )
     return ok
+
+
+def step_into(
+    q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+    steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work,
+) -> bool:  # fmt: skip
+    """:func:`step_batch` with the scratch arrays ``work`` (:func:`make_work`)."""
+    return step_all(
+        q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+        steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work[14], work[15], work[16],
+        work[12],
+    )  # fmt: skip
 
 
 def step_batch(
@@ -269,3 +329,18 @@ def log_row(
         L_scale[j, bi] = c_scale[bi]
         L_sat[j, bi] = c_sat[bi]
         L_imb[j, bi] = c_imb[bi]
+
+
+def log_geometry(point, yaw, pitch, roll, n_g, ok, R):
+    """Per logged sample s: the upward normal of the least-squares plane of its contact points
+    point[s] (n, 3) into n_g[s] (``plane_fit.plane_normal_into``; ok[s] False where that closed
+    form does not apply, the caller then uses ``plane_fit.plane_normal``) and
+    ``R_world_platform`` of (yaw, pitch, roll)[s] into R[s] (``rotations.platform_to_world``)."""
+    for s in range(point.shape[0]):
+        ok[s] = _plane_normal(point[s], n_g[s])
+        ct, st = math.cos(yaw[s]), math.sin(yaw[s])
+        cp, sp = math.cos(pitch[s]), math.sin(pitch[s])
+        cr, sr = math.cos(roll[s]), math.sin(roll[s])
+        R[s, 0, 0], R[s, 0, 1], R[s, 0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
+        R[s, 1, 0], R[s, 1, 1], R[s, 1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
+        R[s, 2, 0], R[s, 2, 1], R[s, 2, 2] = -sp, cp * sr, cp * cr

@@ -10,18 +10,27 @@ of :mod:`hylos.sim.kinematic_jit_batch`, with one set of scratch arrays per call
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hylos.sim.kinematic_jit_batch import (
-    chain_into,
+    chain_all,
+    chain_moved,
+    contacts_all,
     contacts_into,
     loads_batch,
     log_row,
     make_work,
-    step_into,
+    step_all,
+    support_all,
     support_into,
 )
-from hylos.terrain.jit import HEIGHTFIELD
+from hylos.terrain.jit import HEIGHTFIELD, terrain_height, terrain_normal
+
+#: the terrain queries (hylos.terrain.jit), rebound to their compiled versions by the compiler.
+_height = terrain_height
+_normal = terrain_normal
 
 #: the controller's compiled tick (hylos.control.jit.tick_kernel), bound by the compiler.
 _tick = None
@@ -31,12 +40,18 @@ def period_begin_into(
     q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
     kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
     center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads, work,
+    q_seen,
 ):  # fmt: skip
-    """:func:`period_begin` with the scratch arrays ``work`` (``make_work``)."""
-    chain_into(q, chain, center, sigma, axis, anchor, com, work)
-    contacts_into(
+    """:func:`period_begin` with the scratch arrays ``work`` (``make_work``) and the chain's
+    joints record ``q_seen`` (``kinematic_jit_batch.chain_moved``)."""
+    ck, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    chain_moved(
+        q, q_seen, ck, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, work[0], work[1],
+        work[2], work[3], center, sigma, axis, anchor, com,
+    )  # fmt: skip
+    contacts_all(
         pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
-        R, point, n, gap, r, n_p, work,
+        R, point, n, gap, r, n_p, work[6],
     )  # fmt: skip
     support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
     if sense:
@@ -55,13 +70,14 @@ def period_begin(
         q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
         kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
         center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
-        work,
+        work, np.full(q.shape, np.nan),
     )  # fmt: skip
 
 
 def make_log_work(B, nw, nj):
     """Scratch arrays of :func:`period_steps`: (qdot, q_old, pos_l, yaw_l, pitch_l, roll_l,
-    Rl, point_l, n_l, gap_l, r_l, np_l), the applied rates and the logged pose's contacts."""
+    Rl, point_l, n_l, gap_l, r_l, np_l, q_seen), the applied rates, the logged pose's contacts
+    and the joints of the last chain computed (NaN: none yet; ``chain_moved``)."""
     return (
         np.empty((B, nw, nj)),
         np.empty((B, nw, nj)),
@@ -75,6 +91,7 @@ def make_log_work(B, nw, nj):
         np.empty((B, nw)),
         np.empty((B, nw, 3)),
         np.empty((B, nw, 3)),
+        np.full((B, nw, nj), np.nan),
     )
 
 
@@ -116,16 +133,30 @@ def period_steps(
     """:func:`period_run` with the scratch arrays ``work`` (``make_work``) and ``log_work``
     (:func:`make_log_work`)."""
     B = q.shape[0]
-    qdot, q_old, pos_l, yaw_l, pitch_l, roll_l, Rl, point_l, n_l, gap_l, r_l, np_l = log_work
+    qdot, q_old, pos_l, yaw_l, pitch_l, roll_l, Rl, point_l, n_l, gap_l, r_l, np_l, q_seen = (
+        log_work
+    )
+    ck, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    pts, X, Rw, acc, nn = work[0], work[1], work[2], work[3], work[6]
+    Jg, JtJ, Jtg, dk, pred_k, om, kept = (
+        work[7], work[8], work[9], work[10], work[11], work[12], work[13],
+    )  # fmt: skip
+    u, K, rhs = work[14], work[15], work[16]
     j = j0
     for k in range(k0, k_end):
         if k > k0:
-            chain_into(q, chain, center, sigma, axis, anchor, com, work)
-            contacts_into(
-                pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model,
-                kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p, work,
+            chain_moved(
+                q, q_seen, ck, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, pts, X,
+                Rw, acc, center, sigma, axis, anchor, com,
             )  # fmt: skip
-            support_into(pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, work)
+            contacts_all(
+                pos, yaw, pitch, roll, center, sigma, last_n, rw, paper_model,
+                kind, tp, tk, tb, tdm, R, point, n, gap, r, n_p, nn,
+            )  # fmt: skip
+            support_all(
+                pos, yaw, pitch, point, n, gap, com, R, tol, delta, pred, in_c, Jg, JtJ, Jtg,
+                dk, pred_k, om, kept,
+            )  # fmt: skip
         log = k % log_every == 0
         if log:  # the supported pose (gaps closed) of this step's start, logged after it
             for bi in range(B):
@@ -135,14 +166,14 @@ def period_steps(
                 yaw_l[bi] = yaw[bi]
                 pitch_l[bi] = pitch[bi] + delta[bi, 1]
                 roll_l[bi] = roll[bi] + delta[bi, 2]
-        ok = step_into(
+        ok = step_all(
             q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
-            steer_rate, steer_slot, slide, q_lower, q_upper, qdot, work,
+            steer_rate, steer_slot, slide, q_lower, q_upper, qdot, u, K, rhs, om,
         )  # fmt: skip
         if log:
-            contacts_into(
+            contacts_all(
                 pos_l, yaw_l, pitch_l, roll_l, center, sigma, last_n, rw, paper_model,
-                kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l, work,
+                kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l, nn,
             )  # fmt: skip
             log_row(
                 j, k * dt, pos_l, yaw_l, pitch_l, roll_l, q_old, qdot, in_c, gap_l, pred, r_l,
@@ -205,7 +236,7 @@ def run_full(
             q, pos, yaw, pitch, roll, last_n, chain, rw, paper_model,
             kind, tp, tk, tb, tdm, tol, sense, mass, gravity, k_tyre,
             center, sigma, axis, anchor, com, R, point, n, gap, r, n_p, delta, pred, in_c, loads,
-            work,
+            work, log_work[12],
         )  # fmt: skip
         if tick:
             it = k // control_every
@@ -302,3 +333,62 @@ def place_batch(
         if small:
             return it + 1
     return iterations
+
+
+def place_initial(
+    xy, yaw, q, chain, rw, paper_model, kind, tp, tk, tb, tdm, tol, iterations,
+    pos, pitch, roll, last_n, center, sigma, axis, anchor, com, R, point, n, gap, r, n_p,
+    delta, pred, in_c,
+):  # fmt: skip
+    """``KinematicSimulator.initial_state`` in one call: the chain of q (B, n, k), the attitude
+    on the terrain normal at xy (B, 2) (``placement.attitude_on_normal``: roll = asin(-n'_y),
+    pitch = atan2(n'_x, n'_z), n' the normal in the yawed frame), the height that puts the
+    mean wheel centre at the terrain height plus the mean wheel radius, the warm-start normals
+    below the wheel centres (exact model; zeros for the paper's) into last_n, then the rounds
+    of :func:`place_batch`. pos (B, 3), pitch, roll (B,) out. Returns the rounds done."""
+    B, nw = q.shape[0], q.shape[1]
+    work = make_work(nw, chain[5].shape[0])
+    ck, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    chain_all(
+        q, ck, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, work[0], work[1], work[2],
+        work[3], center, sigma, axis, anchor, com,
+    )  # fmt: skip
+    nn = work[6]
+    rw_mean = 0.0
+    for i in range(nw):
+        rw_mean += rw[i]
+    rw_mean /= nw
+    for bi in range(B):
+        x, y = xy[bi, 0], xy[bi, 1]
+        _normal(kind, tp, tk, tb, tdm, x, y, nn)
+        c, s_ = math.cos(yaw[bi]), math.sin(yaw[bi])
+        nx = c * nn[0] + s_ * nn[1]
+        ny = -s_ * nn[0] + c * nn[1]
+        roll[bi] = math.asin(min(max(-ny, -1.0), 1.0))
+        pitch[bi] = math.atan2(nx, nn[2])
+        cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
+        cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
+        R20, R21, R22 = -sp, cp * sr, cp * cr
+        depth = 0.0
+        for i in range(nw):
+            depth += R20 * center[bi, i, 0] + R21 * center[bi, i, 1] + R22 * center[bi, i, 2]
+        depth /= nw
+        pos[bi, 0], pos[bi, 1] = x, y
+        pos[bi, 2] = _height(kind, tp, tk, tb, tdm, x, y) - depth + rw_mean
+        R00, R01, R02 = c * cp, c * sp * sr - s_ * cr, c * sp * cr + s_ * sr
+        R10, R11, R12 = s_ * cp, s_ * sp * sr + c * cr, s_ * sp * cr - c * sr
+        for i in range(nw):
+            if paper_model:
+                last_n[bi, i, 0] = last_n[bi, i, 1] = last_n[bi, i, 2] = 0.0
+                continue
+            e0, e1, e2 = center[bi, i, 0], center[bi, i, 1], center[bi, i, 2]
+            wx = pos[bi, 0] + (R00 * e0 + R01 * e1 + R02 * e2)
+            wy = pos[bi, 1] + (R10 * e0 + R11 * e1 + R12 * e2)
+            _normal(kind, tp, tk, tb, tdm, wx, wy, nn)
+            last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = nn[0], nn[1], nn[2]
+    if kind == HEIGHTFIELD and tp[8] != 0.0:
+        return 0
+    return place_batch(
+        pos, yaw, pitch, roll, center, sigma, com, last_n, rw, paper_model, kind, tp, tk, tb,
+        tdm, tol, iterations, R, point, n, gap, r, n_p, delta, pred, in_c,
+    )  # fmt: skip

@@ -51,143 +51,116 @@ def _solve_sym3(A, b, out):
 
 def _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com):
     """The leg chain of run bi (``_HylosStepChain``: Eq. B-1, B-5; points linear in
-    1, cos a, sin a, cos(a+b), sin(a+b))."""
-    com[0] = com[1] = com[2] = 0.0
+    1, cos a, sin a, cos(a+b), sin(a+b)) into center, sigma (B, n, 3), axis, anchor (B, n, k, 3)
+    and com (B, 3) at row bi (whole arrays indexed in place: no per-run views)."""
+    c0 = c1 = c2 = 0.0
     for i in range(4):
         q0 = q[bi, i, 0]
         ab = q0 + q[bi, i, 1]
-        basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
-        pts[:] = 0.0
-        for m in range(5):
-            for c in range(15):
-                pts[c] += basis[m] * M[i, m, c]
+        b1, b2, b3, b4 = math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab)
+        for c in range(15):
+            pts[c] = (
+                M[i, 0, c] + b1 * M[i, 1, c] + b2 * M[i, 2, c] + b3 * M[i, 3, c] + b4 * M[i, 4, c]
+            )
         cg, sg = math.cos(q[bi, i, 2]), math.sin(q[bi, i, 2])
         for c in range(3):
-            center[i, c] = pts[6 + c]
-            axis[i, 0, c] = hinge[i, c]
-            axis[i, 1, c] = hinge[i, c]
-            axis[i, 2, c] = pts[12 + c]
-            anchor[i, 0, c] = pts[c]
-            anchor[i, 1, c] = pts[3 + c]
-            anchor[i, 2, c] = pts[6 + c]
-            anchor[i, 3, c] = pts[6 + c]
-            com[c] += leg_mass * pts[9 + c]
-        sigma[i, 0] = -sg * pts[14]
-        sigma[i, 1] = cg
-        sigma[i, 2] = -sg * -pts[12]
-        for c in range(3):
-            axis[i, 3, c] = sigma[i, c]
-    for c in range(3):
-        com[c] /= total
+            center[bi, i, c] = pts[6 + c]
+            axis[bi, i, 0, c] = hinge[i, c]
+            axis[bi, i, 1, c] = hinge[i, c]
+            axis[bi, i, 2, c] = pts[12 + c]
+            anchor[bi, i, 0, c] = pts[c]
+            anchor[bi, i, 1, c] = pts[3 + c]
+            anchor[bi, i, 2, c] = pts[6 + c]
+            anchor[bi, i, 3, c] = pts[6 + c]
+        c0 += leg_mass * pts[9]
+        c1 += leg_mass * pts[10]
+        c2 += leg_mass * pts[11]
+        s0, s1, s2 = -sg * pts[14], cg, -sg * -pts[12]
+        sigma[bi, i, 0], sigma[bi, i, 1], sigma[bi, i, 2] = s0, s1, s2
+        axis[bi, i, 3, 0], axis[bi, i, 3, 1], axis[bi, i, 3, 2] = s0, s1, s2
+    com[bi, 0], com[bi, 1], com[bi, 2] = c0 / total, c1 / total, c2 / total
 
 
 def _contacts_run(
-    pos,
-    yaw,
-    pitch,
-    roll,
-    bi,
-    center,
-    sigma,
-    last_n,
-    rw,
-    paper_model,
-    kind,
-    tp,
-    tk,
-    tb,
-    tdm,
-    R,
-    cw,
-    sw,
-    n,
-    nn,
-    point,
-    gap,
-    r,
-):
+    pos, yaw, pitch, roll, bi, center, sigma, last_n, rw, paper_model, kind, tp, tk, tb, tdm,
+    R, n, nn, point, gap, r, n_p,
+):  # fmt: skip
     """Disk contacts of run bi on the terrain (``KinematicSimulator._contacts``, paper slip 7);
-    R, point, n (world), gap and r (platform) out; last_n updated (exact model)."""
+    R (B, 3, 3), point, n (world), r, n_p (platform) (B, n, 3) and gap (B, n) out at row bi;
+    last_n updated (exact model); nn (3,) is scratch."""
     ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
     cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
-    R[0, 0], R[0, 1], R[0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
-    R[1, 0], R[1, 1], R[1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
-    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
-    for i in range(center.shape[0]):
-        for a in range(3):
-            cw[i, a] = pos[bi, a] + (
-                center[i, 0] * R[a, 0] + center[i, 1] * R[a, 1] + center[i, 2] * R[a, 2]
-            )
-            sw[i, a] = sigma[i, 0] * R[a, 0] + sigma[i, 1] * R[a, 1] + sigma[i, 2] * R[a, 2]
+    R00, R01, R02 = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
+    R10, R11, R12 = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
+    R20, R21, R22 = -sp, cp * sr, cp * cr
+    R[bi, 0, 0], R[bi, 0, 1], R[bi, 0, 2] = R00, R01, R02
+    R[bi, 1, 0], R[bi, 1, 1], R[bi, 1, 2] = R10, R11, R12
+    R[bi, 2, 0], R[bi, 2, 1], R[bi, 2, 2] = R20, R21, R22
+    px, py, pz = pos[bi, 0], pos[bi, 1], pos[bi, 2]
+    for i in range(center.shape[1]):
+        e0, e1, e2 = center[bi, i, 0], center[bi, i, 1], center[bi, i, 2]
+        cw0 = px + (e0 * R00 + e1 * R01 + e2 * R02)
+        cw1 = py + (e0 * R10 + e1 * R11 + e2 * R12)
+        cw2 = pz + (e0 * R20 + e1 * R21 + e2 * R22)
+        g0, g1, g2 = sigma[bi, i, 0], sigma[bi, i, 1], sigma[bi, i, 2]
+        sw0 = g0 * R00 + g1 * R01 + g2 * R02
+        sw1 = g0 * R10 + g1 * R11 + g2 * R12
+        sw2 = g0 * R20 + g1 * R21 + g2 * R22
+        rwi = rw[i]
         if paper_model:
-            for a in range(3):
-                point[i, a] = cw[i, a] - rw[i] * R[a, 2]
-            _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
-            n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
+            p0, p1, p2 = cw0 - rwi * R02, cw1 - rwi * R12, cw2 - rwi * R22
+            _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
+            n0, n1, n2 = nn[0], nn[1], nn[2]
         else:
-            n[i, 0], n[i, 1], n[i, 2] = last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2]
+            n0, n1, n2 = last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2]
+            p0 = p1 = p2 = 0.0
             for p_ in range(2):
-                d = n[i, 0] * sw[i, 0] + n[i, 1] * sw[i, 1] + n[i, 2] * sw[i, 2]
-                u0 = n[i, 0] - d * sw[i, 0]
-                u1 = n[i, 1] - d * sw[i, 1]
-                u2 = n[i, 2] - d * sw[i, 2]
+                d = n0 * sw0 + n1 * sw1 + n2 * sw2
+                u0 = n0 - d * sw0
+                u1 = n1 - d * sw1
+                u2 = n2 - d * sw2
                 un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-                point[i, 0] = cw[i, 0] - rw[i] * u0 / un
-                point[i, 1] = cw[i, 1] - rw[i] * u1 / un
-                point[i, 2] = cw[i, 2] - rw[i] * u2 / un
+                p0 = cw0 - rwi * u0 / un
+                p1 = cw1 - rwi * u1 / un
+                p2 = cw2 - rwi * u2 / un
                 if p_ == 0:
-                    _normal(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1], nn)
-                    n[i, 0], n[i, 1], n[i, 2] = nn[0], nn[1], nn[2]
-            last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = n[i, 0], n[i, 1], n[i, 2]
-        h = _height(kind, tp, tk, tb, tdm, point[i, 0], point[i, 1])
-        gap[i] = n[i, 2] * (point[i, 2] - h)
-        d0, d1, d2 = (
-            point[i, 0] - pos[bi, 0],
-            point[i, 1] - pos[bi, 1],
-            point[i, 2] - pos[bi, 2],
-        )
-        for c in range(3):
-            r[i, c] = d0 * R[0, c] + d1 * R[1, c] + d2 * R[2, c]
+                    _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
+                    n0, n1, n2 = nn[0], nn[1], nn[2]
+            last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = n0, n1, n2
+        point[bi, i, 0], point[bi, i, 1], point[bi, i, 2] = p0, p1, p2
+        n[bi, i, 0], n[bi, i, 1], n[bi, i, 2] = n0, n1, n2
+        h = _height(kind, tp, tk, tb, tdm, p0, p1)
+        gap[bi, i] = n2 * (p2 - h)
+        d0, d1, d2 = p0 - px, p1 - py, p2 - pz
+        r[bi, i, 0] = d0 * R00 + d1 * R10 + d2 * R20
+        r[bi, i, 1] = d0 * R01 + d1 * R11 + d2 * R21
+        r[bi, i, 2] = d0 * R02 + d1 * R12 + d2 * R22
+        n_p[bi, i, 0] = n0 * R00 + n1 * R10 + (n2 * R20)
+        n_p[bi, i, 1] = n0 * R01 + n1 * R11 + (n2 * R21)
+        n_p[bi, i, 2] = n0 * R02 + n1 * R12 + (n2 * R22)
 
 
 def _support_run(
-    pos,
-    yaw,
-    pitch,
-    bi,
-    point,
-    n,
-    gap,
-    com,
-    R,
-    tol,
-    Jg,
-    JtJ,
-    Jtg,
-    delta,
-    pred,
-    dk,
-    pred_k,
-    in_c,
-    om,
-    kept,
-):
-    """Support correction of run bi (``KinematicSimulator._support``); delta, pred, in_c out."""
+    pos, yaw, pitch, bi, point, n, gap, com, R, tol, Jg, JtJ, Jtg, delta, pred, dk, pred_k,
+    in_c, om, kept,
+):  # fmt: skip
+    """Support correction of run bi (``KinematicSimulator._support``): delta (B, 3), pred, in_c
+    (B, n) out at row bi (the other arrays: the contacts at row bi; Jg .. kept scratch)."""
     ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
     cy, sy = ct, st
     ap0, ap1, ap2 = -sy, cy, 0.0
     ar0, ar1, ar2 = cy * cp, sy * cp, -sp
-    nw = point.shape[0]
+    nw = point.shape[1]
     for i in range(nw):
-        r0 = point[i, 0] - pos[bi, 0]
-        r1 = point[i, 1] - pos[bi, 1]
-        r2 = point[i, 2] - pos[bi, 2]
-        x0 = r1 * n[i, 2] - r2 * n[i, 1]  # rho x n
-        x1 = r2 * n[i, 0] - r0 * n[i, 2]
-        x2 = r0 * n[i, 1] - r1 * n[i, 0]
-        Jg[i, 0] = n[i, 2]
+        r0 = point[bi, i, 0] - pos[bi, 0]
+        r1 = point[bi, i, 1] - pos[bi, 1]
+        r2 = point[bi, i, 2] - pos[bi, 2]
+        x0 = r1 * n[bi, i, 2] - r2 * n[bi, i, 1]  # rho x n
+        x1 = r2 * n[bi, i, 0] - r0 * n[bi, i, 2]
+        x2 = r0 * n[bi, i, 1] - r1 * n[bi, i, 0]
+        Jg[i, 0] = n[bi, i, 2]
         Jg[i, 1] = x0 * ap0 + x1 * ap1 + x2 * ap2
         Jg[i, 2] = x0 * ar0 + x1 * ar1 + x2 * ar2
     for a in range(3):
@@ -195,22 +168,28 @@ def _support_run(
         for b_ in range(3):
             JtJ[a, b_] = 0.0
         for i in range(nw):
-            Jtg[a] += Jg[i, a] * gap[i]
+            Jtg[a] += Jg[i, a] * gap[bi, i]
             for b_ in range(3):
                 JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
-    _solve_sym3(JtJ, Jtg, delta)
+    _solve_sym3(JtJ, Jtg, om)
     worst = 0.0
     for a in range(3):
-        delta[a] = -delta[a]
+        delta[bi, a] = -om[a]
     for i in range(nw):
-        pred[i] = gap[i] + (Jg[i, 0] * delta[0] + Jg[i, 1] * delta[1] + Jg[i, 2] * delta[2])
-        in_c[i] = 1.0
-        worst = max(worst, abs(pred[i]))
+        pred[bi, i] = gap[bi, i] + (
+            Jg[i, 0] * delta[bi, 0] + Jg[i, 1] * delta[bi, 1] + Jg[i, 2] * delta[bi, 2]
+        )
+        in_c[bi, i] = 1.0
+        worst = max(worst, abs(pred[bi, i]))
     if worst > tol and nw >= 4:
         # support k drops wheel k; four wheels: keep the valid tripod whose COM vertical is
         # most inside, more wheels: the valid support with the lowest centre of mass
-        cx = pos[bi, 0] + (com[0] * R[0, 0] + com[1] * R[0, 1] + com[2] * R[0, 2])
-        cyw = pos[bi, 1] + (com[0] * R[1, 0] + com[1] * R[1, 1] + com[2] * R[1, 2])
+        cx = pos[bi, 0] + (
+            com[bi, 0] * R[bi, 0, 0] + com[bi, 1] * R[bi, 0, 1] + com[bi, 2] * R[bi, 0, 2]
+        )
+        cyw = pos[bi, 1] + (
+            com[bi, 0] * R[bi, 1, 0] + com[bi, 1] * R[bi, 1, 1] + com[bi, 2] * R[bi, 1, 2]
+        )
         c0, c1 = cx - pos[bi, 0], cyw - pos[bi, 1]
         jc1 = ap0 * c1 - ap1 * c0  # (a_pitch x c)_z, (a_roll x c)_z: the COM height's rates
         jc2 = ar0 * c1 - ar1 * c0
@@ -223,14 +202,14 @@ def _support_run(
                     JtJ[a, b_] = 0.0
                 for i in range(nw):
                     if i != k:
-                        Jtg[a] += Jg[i, a] * gap[i]
+                        Jtg[a] += Jg[i, a] * gap[bi, i]
                         for b_ in range(3):
                             JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
             _solve_sym3(JtJ, Jtg, om)
             for a in range(3):
                 dk[k, a] = -om[a]
             for i in range(nw):
-                pred_k[k, i] = gap[i] + (
+                pred_k[k, i] = gap[bi, i] + (
                     Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
                 )
             valid = pred_k[k, k] >= -1e-7
@@ -245,9 +224,9 @@ def _support_run(
                 if j != k:
                     kept[m] = j
                     m += 1
-            ax_, ay_ = point[kept[0], 0], point[kept[0], 1]
-            bx_, by_ = point[kept[1], 0], point[kept[1], 1]
-            cx_, cy_ = point[kept[2], 0], point[kept[2], 1]
+            ax_, ay_ = point[bi, kept[0], 0], point[bi, kept[0], 1]
+            bx_, by_ = point[bi, kept[1], 0], point[bi, kept[1], 1]
+            cx_, cy_ = point[bi, kept[2], 0], point[bi, kept[2], 1]
             area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
             if not abs(area) > 1e-12:
                 area = 1e-12
@@ -262,68 +241,46 @@ def _support_run(
             any_valid = any_valid or pred_k[k, k] >= -1e-7
         if any_valid:
             for a in range(3):
-                delta[a] = dk[best, a]
+                delta[bi, a] = dk[best, a]
             for i in range(nw):
-                pred[i] = pred_k[best, i]
-                in_c[i] = 0.0 if i == best else 1.0
+                pred[bi, i] = pred_k[best, i]
+                in_c[bi, i] = 0.0 if i == best else 1.0
 
 
 def _step_run(
-    q,
-    pos,
-    yaw,
-    pitch,
-    roll,
-    bi,
-    qdot_cmd,
-    steer_cmd,
-    dt,
-    r,
-    axis,
-    anchor,
-    in_c,
-    delta,
-    R,
-    steer_rate,
-    steer_slot,
-    slide,
-    q_lower,
-    q_upper,
-    qdot,
-    u,
-    K,
-    rhs,
-    om,
-):
+    q, pos, yaw, pitch, roll, bi, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
+    steer_rate, steer_slot, slide, q_lower, q_upper, qdot, u, K, rhs, om,
+):  # fmt: skip
     """Applied joint rates, rolling twist (Eq. 7) and pose integration (Eq. A-2 inverted) of run
-    bi (``KinematicSimulator._step``); False if the pose became non-finite."""
+    bi (``KinematicSimulator._step``; the contacts, support and qdot (B, n, k) at row bi);
+    False if the pose became non-finite."""
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
     cr, sr = math.cos(roll[bi]), math.sin(roll[bi])
     n, nj = q.shape[1], q.shape[2]
     for i in range(n):
         for j in range(nj):
-            qdot[i, j] = qdot_cmd[bi, i, j]
+            qdot[bi, i, j] = qdot_cmd[bi, i, j]
         js = steer_slot[i]
         if js >= 0:  # the steering moves towards its command at its speed limit
             cur = q[bi, i, js]
             lim = steer_rate[i] * dt
-            qdot[i, js] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
+            qdot[bi, i, js] = min(max(steer_cmd[bi, i] - cur, -lim), lim) / dt
     for i in range(n):
         for c in range(3):
             u[i, c] = 0.0
         for j in range(nj):
-            a0, a1, a2 = axis[i, j, 0], axis[i, j, 1], axis[i, j, 2]
+            a0, a1, a2 = axis[bi, i, j, 0], axis[bi, i, j, 1], axis[bi, i, j, 2]
             if slide[i, j]:  # a slide moves the contact along its axis
-                u[i, 0] += qdot[i, j] * a0
-                u[i, 1] += qdot[i, j] * a1
-                u[i, 2] += qdot[i, j] * a2
+                u[i, 0] += qdot[bi, i, j] * a0
+                u[i, 1] += qdot[bi, i, j] * a1
+                u[i, 2] += qdot[bi, i, j] * a2
                 continue
-            l0 = r[i, 0] - anchor[i, j, 0]
-            l1 = r[i, 1] - anchor[i, j, 1]
-            l2 = r[i, 2] - anchor[i, j, 2]
-            u[i, 0] += qdot[i, j] * (a1 * l2 - a2 * l1)
-            u[i, 1] += qdot[i, j] * (a2 * l0 - a0 * l2)
-            u[i, 2] += qdot[i, j] * (a0 * l1 - a1 * l0)
+            l0 = r[bi, i, 0] - anchor[bi, i, j, 0]
+            l1 = r[bi, i, 1] - anchor[bi, i, j, 1]
+            l2 = r[bi, i, 2] - anchor[bi, i, j, 2]
+            u[i, 0] += qdot[bi, i, j] * (a1 * l2 - a2 * l1)
+            u[i, 1] += qdot[bi, i, j] * (a2 * l0 - a0 * l2)
+            u[i, 2] += qdot[bi, i, j] * (a0 * l1 - a1 * l0)
     W = 0.0
     s0 = s1 = s2 = 0.0
     b10 = b11 = b12 = 0.0
@@ -332,16 +289,16 @@ def _step_run(
         for b_ in range(3):
             K[a, b_] = 0.0
     for i in range(n):
-        w = in_c[i]
+        w = in_c[bi, i]
         W += w
-        w0, w1, w2 = w * r[i, 0], w * r[i, 1], w * r[i, 2]
+        w0, w1, w2 = w * r[bi, i, 0], w * r[bi, i, 1], w * r[bi, i, 2]
         s0 += w0
         s1 += w1
         s2 += w2
         for a in range(3):
-            wa = w * r[i, a]
+            wa = w * r[bi, i, a]
             for b_ in range(3):
-                K[a, b_] -= wa * r[i, b_]  # -rr
+                K[a, b_] -= wa * r[bi, i, b_]  # -rr
         b10 -= w * u[i, 0]
         b11 -= w * u[i, 1]
         b12 -= w * u[i, 2]
@@ -369,15 +326,15 @@ def _step_run(
     roll_rate = wx + sp * yaw_rate
     pitch_rate = cr * wy - sr * wz
     for a in range(3):
-        pos[bi, a] += (R[a, 0] * v0 + R[a, 1] * v1 + R[a, 2] * v2) * dt
-    pos[bi, 2] += delta[0]
+        pos[bi, a] += (R[bi, a, 0] * v0 + R[bi, a, 1] * v1 + R[bi, a, 2] * v2) * dt
+    pos[bi, 2] += delta[bi, 0]
     for i in range(n):
         for j in range(nj):
-            x = q[bi, i, j] + qdot[i, j] * dt
+            x = q[bi, i, j] + qdot[bi, i, j] * dt
             q[bi, i, j] = min(max(x, q_lower[i, j]), q_upper[i, j])
     yaw[bi] = yaw[bi] + yaw_rate * dt
-    pitch[bi] = pitch[bi] + delta[1] + pitch_rate * dt
-    roll[bi] = roll[bi] + delta[2] + roll_rate * dt
+    pitch[bi] = pitch[bi] + delta[bi, 1] + pitch_rate * dt
+    roll[bi] = roll[bi] + delta[bi, 2] + roll_rate * dt
     if not (math.isfinite(pos[bi, 0]) and math.isfinite(pos[bi, 1]) and math.isfinite(pos[bi, 2])):
         return False
     return True

@@ -87,13 +87,14 @@ class KinematicLog:
         data["contact_point"] = point  # (B, T, n, 3) world [m], as MuJoCo's log has it
         errors = self._normal_error_results(data, point, B)
         data["p"] = posture_from_contacts(data["roll"], data["pitch"], _Radii(r))
-        n_g = _plane_normal(point.reshape((B * T,) + point.shape[2:]))
+        n_g, R = self._log_geometry(point.reshape((B * T,) + point.shape[2:]), data)
         gp, gr = attitude_on_normal(n_g.reshape(B, T, 3), data["yaw"])
         data["ground_pitch"], data["ground_roll"] = gp, gr
         data = {k: data[k] for k in _RECORDED if k in data} | {
             k: a for k, a in data.items() if k not in _RECORDED
         }
-        R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
+        if R is None:
+            R = platform_to_world(data["yaw"], data["pitch"], data["roll"])
         args = (
             data["q"].reshape((B * T,) + data["q"].shape[2:]),
             data["position"].reshape(B * T, 3),
@@ -115,13 +116,7 @@ class KinematicLog:
         for key, arr in crit.items():
             data[key] = arr.reshape((B, T) + arr.shape[1:])
         wall = _time.perf_counter() - wall0
-        legs = tuple(v.leg_names)
-        joints = tuple(name for leg in v.joint_names for name in leg)
-        labels = {
-            **standard_labels(v),
-            "twist_rate": (legs,),
-            "contact_point": (legs, ("x", "y", "z")),
-        }
+        legs, joints, labels = self._log_names()
         base_meta = {
             "engine": self.engine,
             "vehicle": v.name,
@@ -156,6 +151,42 @@ class KinematicLog:
             )
             for b in range(B)
         ]
+
+    def _log_names(self) -> tuple:
+        """(leg names, joint names, channel labels) of the logs: the vehicle's, built once per
+        vehicle object (each SimLog gets its own copy of the labels)."""
+        v = self.vehicle
+        cached = getattr(self, "_log_names_for", None)
+        if cached is None or cached[0] is not v:
+            legs = tuple(v.leg_names)
+            joints = tuple(name for leg in v.joint_names for name in leg)
+            labels = {
+                **standard_labels(v),
+                "twist_rate": (legs,),
+                "contact_point": (legs, ("x", "y", "z")),
+            }
+            cached = self._log_names_for = (v, legs, joints, labels)
+        return cached[1], cached[2], cached[3]
+
+    def _log_geometry(self, points: np.ndarray, data: dict) -> tuple:
+        """(n_g (S, 3), R (S, 3, 3) or None) of the S = B T logged samples: the upward normal of
+        each sample's contact-point plane and its R_world_platform, by one compiled pass
+        (``kinematic_jit_batch.log_geometry``) when the run went compiled (the samples where its
+        closed form does not apply by ``plane_normal``), else NumPy (R None: the caller's)."""
+        compiled = getattr(self, "_compiled", None)
+        if compiled is None or "log_geometry" not in compiled[2]:
+            return _plane_normal(points), None
+        S = points.shape[0]
+        n_g, R, ok = np.empty((S, 3)), np.empty((S, 3, 3)), np.empty(S, dtype=np.bool_)
+        yaw, pitch, roll = (
+            np.ascontiguousarray(data[key], dtype=float).reshape(S)
+            for key in ("yaw", "pitch", "roll")
+        )
+        pts = np.ascontiguousarray(points, dtype=float)
+        compiled[2]["log_geometry"](pts, yaw, pitch, roll, n_g, ok, R)
+        if not np.all(ok):
+            n_g[~ok] = _plane_normal(pts[~ok])
+        return n_g, R.reshape(data["yaw"].shape + (3, 3))
 
     def _compiled_criteria(self, q, position, R, in_contact) -> dict | None:
         """:func:`quasi_static_criteria` by the compiled pass

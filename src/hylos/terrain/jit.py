@@ -33,6 +33,7 @@ import numpy as np
 PLANE, PROFILE, HEIGHTFIELD = 0, 1, 2
 #: params slots of a heightfield spec: the off-grid record (flag, x, y).
 _OFF, _OFF_X, _OFF_Y = 8, 9, 10
+_OFF_RECORD = slice(_OFF, _OFF_Y + 1)
 #: a heightfield query this far outside the grid (in cells) is off it (HeightfieldTerrain).
 _GRID_TOL = 1e-9
 

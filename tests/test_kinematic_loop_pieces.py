@@ -1,0 +1,120 @@
+"""Pieces of the compiled kinematic loop against the functions they replace.
+
+- ``kinematic_jit_batch.chain_moved``: the chain is recomputed exactly when a chain joint moved
+  (a spinning wheel does not move Hylos' chain), and equals the closed form then;
+- ``kinematic_jit_batch.log_geometry``: the logged samples' ground normals and rotations equal
+  ``plane_fit.plane_normal`` and ``rotations.platform_to_world``;
+- ``kinematic_jit_loop.place_initial``: the initial placement equals the NumPy placement of
+  ``KinematicSimulator.initial_state`` on a plane, a profile and a heightfield;
+- a simulator reused after a run that went off a heightfield starts with a fresh off-grid
+  record (its compiled inputs are reused between runs).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hylos.control.controller import PostureController
+from hylos.errors import InvalidParameterError
+from hylos.geometry.plane_fit import plane_normal
+from hylos.geometry.rotations import platform_to_world
+from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.sim.kinematic import KinematicSimulator
+from hylos.sim.kinematic_jit import compiled_kernels
+from hylos.terrain.generators import random_rough
+from hylos.terrain.plane import PlaneTerrain
+from hylos.terrain.profile import two_slopes
+
+VEHICLE = HylosClosedForm()
+
+
+@pytest.fixture(scope="module")
+def kernels():
+    k = compiled_kernels()
+    if k is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    return k
+
+
+def _chain_inputs():
+    sim = KinematicSimulator(VEHICLE, PlaneTerrain(0.1, 0.0), PostureController(VEHICLE))
+    return sim._compiled[0]["chain"]
+
+
+def test_chain_moved_recomputes_only_when_a_chain_joint_moved(kernels):
+    import hylos.sim.kinematic_jit_batch as batch
+
+    chain = _chain_inputs()
+    rng = np.random.default_rng(3)
+    q = np.broadcast_to(VEHICLE.q_nominal, (2, 4, 4)).copy()
+    q[..., :3] += rng.uniform(-0.2, 0.2, (2, 4, 3))
+    out = [np.zeros((2, 4, 3)), np.zeros((2, 4, 3)), np.zeros((2, 4, 4, 3))]
+    out += [np.zeros((2, 4, 4, 3)), np.zeros((2, 3))]
+    work = batch.make_work(4, 0)
+    seen = np.full(q.shape, np.nan)
+
+    def call():
+        batch.chain_moved(q, seen, *chain, work[0], work[1], work[2], work[3], *out)
+
+    call()
+    ref = VEHICLE.chain(q)
+    np.testing.assert_allclose(out[0], ref.wheel_center, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out[4], ref.com, rtol=0, atol=1e-12)
+    out[0][:] = -7.0  # poisoned: a skipped chain leaves it, a computed one overwrites it
+    q[..., 3] += 1.0  # the wheels spin: Hylos' chain does not move
+    call()
+    assert np.all(out[0] == -7.0)
+    q[1, 2, 1] += 0.05  # a knee of run 1 moves: run 1 only is recomputed
+    call()
+    assert np.all(out[0][0] == -7.0)
+    np.testing.assert_allclose(out[0][1], VEHICLE.chain(q[1:]).wheel_center[0], atol=1e-12)
+
+
+def test_log_geometry_equals_plane_normal_and_platform_to_world(kernels):
+    rng = np.random.default_rng(5)
+    S = 50
+    pts = rng.normal(0.0, 0.4, (S, 4, 3))
+    pts[..., 2] *= 0.1
+    pts[0] = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]  # a square: a repeated eigenvalue
+    yaw, pitch, roll = (rng.uniform(-1.0, 1.0, S) for _ in range(3))
+    n_g, R, ok = np.empty((S, 3)), np.empty((S, 3, 3)), np.empty(S, dtype=np.bool_)
+    kernels["log_geometry"](pts, yaw, pitch, roll, n_g, ok, R)
+    ref = plane_normal(pts)
+    np.testing.assert_allclose(n_g[ok], ref[ok], rtol=0, atol=1e-12)
+    assert ok[1:].all()
+    np.testing.assert_allclose(R, platform_to_world(yaw, pitch, roll), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("terrain_name", ["plane", "profile", "heightfield"])
+@pytest.mark.parametrize("contact_model", ["exact", "paper"])
+def test_place_initial_equals_the_numpy_placement(kernels, terrain_name, contact_model):
+    from hylos.sim.kinematic import KinematicConfig
+
+    terrain = {
+        "plane": PlaneTerrain(math.radians(12.0), 0.7),
+        "profile": two_slopes(),
+        "heightfield": random_rough(4, extent=((-2.0, 3.0), (-2.0, 2.0)), cell=0.05, rms=0.03),
+    }[terrain_name]
+    cfg = KinematicConfig(contact_model=contact_model)
+    states = []
+    for compiled in (True, False):
+        sim = KinematicSimulator(VEHICLE, terrain, PostureController(VEHICLE), cfg)
+        if not compiled:
+            sim._compiled = None
+        states.append(sim.initial_state([[0.3, 0.2], [1.1, -0.4]], [0.4, -2.0]))
+    for name in ("pos", "yaw", "pitch", "roll", "q"):
+        np.testing.assert_allclose(
+            getattr(states[0], name), getattr(states[1], name), rtol=0, atol=1e-12
+        )
+
+
+def test_a_simulator_reused_after_going_off_a_heightfield(kernels):
+    terrain = random_rough(2, extent=((-1.0, 1.5), (-1.0, 1.0)), cell=0.05, rms=0.01)
+    sim = KinematicSimulator(VEHICLE, terrain, PostureController(VEHICLE))
+    with pytest.raises(InvalidParameterError):
+        sim.run(30.0, [0.3, 0.0, 0.0], yaw=0.0)  # drives off the map (+x)
+    log = sim.run(0.5, [0.1, 0.0, 0.0], yaw=0.0)  # a short run on the map: no stale record
+    assert np.all(np.isfinite(log["position"]))
