@@ -199,7 +199,7 @@ class KinematicLog:
             compiled is None
             or "criteria_batch" not in compiled[2]
             or cfg.stability_method not in ANGLE_METHODS
-            or v.passive_groups
+            or getattr(self, "_passive", None) is not None  # (PassiveJoints.of: passive groups)
         ):
             return None
         consts, spec, kernels = compiled
