@@ -59,7 +59,10 @@ def chain_all(
     the compiled loop calls (no tuple passed per step)."""
     if kind == 0:
         for bi in range(q.shape[0]):
-            _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
+            _chain_run(
+                q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi],
+                anchor[bi], com[bi],
+            )  # fmt: skip
         return
     for bi in range(q.shape[0]):
         _tree_chain_run(
@@ -89,7 +92,10 @@ def chain_moved(
                 same = same and q[bi, i, c] == q_seen[bi, i, c]
         if same:
             continue
-        _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
+        _chain_run(
+            q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi], anchor[bi],
+            com[bi],
+        )  # fmt: skip
         for i in range(q.shape[1]):
             for c in range(3):
                 q_seen[bi, i, c] = q[bi, i, c]

@@ -51,34 +51,34 @@ def _solve_sym3(A, b, out):
 
 def _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com):
     """The leg chain of run bi (``_HylosStepChain``: Eq. B-1, B-5; points linear in
-    1, cos a, sin a, cos(a+b), sin(a+b)) into center, sigma (B, n, 3), axis, anchor (B, n, k, 3)
-    and com (B, 3) at row bi (whole arrays indexed in place: no per-run views)."""
-    c0 = c1 = c2 = 0.0
+    1, cos a, sin a, cos(a+b), sin(a+b))."""
+    com[0] = com[1] = com[2] = 0.0
     for i in range(4):
         q0 = q[bi, i, 0]
         ab = q0 + q[bi, i, 1]
-        b1, b2, b3, b4 = math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab)
-        for c in range(15):
-            pts[c] = (
-                M[i, 0, c] + b1 * M[i, 1, c] + b2 * M[i, 2, c] + b3 * M[i, 3, c] + b4 * M[i, 4, c]
-            )
+        basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
+        pts[:] = 0.0
+        for m in range(5):
+            for c in range(15):
+                pts[c] += basis[m] * M[i, m, c]
         cg, sg = math.cos(q[bi, i, 2]), math.sin(q[bi, i, 2])
         for c in range(3):
-            center[bi, i, c] = pts[6 + c]
-            axis[bi, i, 0, c] = hinge[i, c]
-            axis[bi, i, 1, c] = hinge[i, c]
-            axis[bi, i, 2, c] = pts[12 + c]
-            anchor[bi, i, 0, c] = pts[c]
-            anchor[bi, i, 1, c] = pts[3 + c]
-            anchor[bi, i, 2, c] = pts[6 + c]
-            anchor[bi, i, 3, c] = pts[6 + c]
-        c0 += leg_mass * pts[9]
-        c1 += leg_mass * pts[10]
-        c2 += leg_mass * pts[11]
-        s0, s1, s2 = -sg * pts[14], cg, -sg * -pts[12]
-        sigma[bi, i, 0], sigma[bi, i, 1], sigma[bi, i, 2] = s0, s1, s2
-        axis[bi, i, 3, 0], axis[bi, i, 3, 1], axis[bi, i, 3, 2] = s0, s1, s2
-    com[bi, 0], com[bi, 1], com[bi, 2] = c0 / total, c1 / total, c2 / total
+            center[i, c] = pts[6 + c]
+            axis[i, 0, c] = hinge[i, c]
+            axis[i, 1, c] = hinge[i, c]
+            axis[i, 2, c] = pts[12 + c]
+            anchor[i, 0, c] = pts[c]
+            anchor[i, 1, c] = pts[3 + c]
+            anchor[i, 2, c] = pts[6 + c]
+            anchor[i, 3, c] = pts[6 + c]
+            com[c] += leg_mass * pts[9 + c]
+        sigma[i, 0] = -sg * pts[14]
+        sigma[i, 1] = cg
+        sigma[i, 2] = -sg * -pts[12]
+        for c in range(3):
+            axis[i, 3, c] = sigma[i, c]
+    for c in range(3):
+        com[c] /= total
 
 
 def _contacts_run(
