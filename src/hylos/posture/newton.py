@@ -150,16 +150,19 @@ def fore_aft_freedom(vehicle: Vehicle) -> np.ndarray:
 BENT_START = 0.3
 
 
-def _centre_rank(vehicle: Vehicle, q: np.ndarray) -> np.ndarray:
-    """Numerical rank (n,) of each leg's wheel-centre Jacobian over its posture joints."""
-    chain = vehicle.chain(q)
-    lever = chain.wheel_center[:, None, :] - chain.joint_anchor
-    cols = np.where(
-        chain.joint_is_slide[..., None], chain.joint_axis, np.cross(chain.joint_axis, lever)
-    )
-    cols = np.where(vehicle.role_mask(POSTURE)[..., None], cols, 0.0)
-    s = np.linalg.svd(cols, compute_uv=False)
-    return np.sum(s > 1e-6 * np.maximum(s[:, :1], 1e-12), axis=-1)
+def leg_centre_singular_values(vehicle: Vehicle, q: np.ndarray, rank: np.ndarray | None = None):
+    """(sigma_r per leg (n,), rank (n,)): the r-th singular value of each leg's wheel-centre
+    Jacobian over its posture joints [m/rad or 1] (platform frame), r = ``rank`` or the
+    numerical rank at ``q`` (columns: :func:`hylos.control.inverse_velocity.center_columns`)."""
+    from hylos.control.inverse_velocity import center_columns
+
+    cols = np.where(vehicle.role_mask(POSTURE)[..., None], center_columns(vehicle.chain(q)), 0.0)
+    s = np.linalg.svd(cols, compute_uv=False)  # (n, min(k, 3))
+    if rank is None:
+        rank = np.sum(s > 1e-6 * np.maximum(s[:, :1], 1e-12), axis=-1)
+    idx = np.maximum(rank - 1, 0)
+    sig = np.where(rank > 0, s[np.arange(len(rank)), idx], np.inf)
+    return sig, rank
 
 
 def newton_start(vehicle: Vehicle) -> np.ndarray:
@@ -175,7 +178,9 @@ def newton_start(vehicle: Vehicle) -> np.ndarray:
     q = np.array(vehicle.q_nominal, dtype=float)
     hinge = vehicle.role_mask(POSTURE) & ~np.asarray(vehicle.chain(q).joint_is_slide)
     bent = np.clip(q + BENT_START * hinge, vehicle.q_lower, vehicle.q_upper)
-    singular = _centre_rank(vehicle, q) < _centre_rank(vehicle, bent)
+    singular = (
+        leg_centre_singular_values(vehicle, q)[1] < leg_centre_singular_values(vehicle, bent)[1]
+    )
     start = np.where(singular[:, None], bent, q)
     vehicle.__dict__["_newton_start"] = start
     return start

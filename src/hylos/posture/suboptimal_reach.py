@@ -31,6 +31,7 @@ import numpy.typing as npt
 from hylos.errors import UnreachablePostureError
 from hylos.model.vehicle import Vehicle
 from hylos.posture.inverse import PostureSolution, posture_to_configuration
+from hylos.posture.newton import leg_centre_singular_values as _leg_singular_values
 from hylos.posture.vector import Z_G
 from hylos.terrain.base import Terrain
 
@@ -46,27 +47,15 @@ EXTENSION_MARGIN = 0.01
 SINGULAR_RATIO = 0.25
 
 
-def _leg_singular_values(vehicle: Vehicle, q: np.ndarray, rank: np.ndarray | None = None):
-    """(sigma_r per leg (n,), rank (n,)): the r-th singular value of each leg's wheel-centre
-    Jacobian over its posture joints [m/rad or 1] (platform frame), r = ``rank`` or the
-    numerical rank at ``q``."""
-    from hylos.control.inverse_velocity import center_columns
-    from hylos.model.vehicle import POSTURE
-
-    cols = np.where(vehicle.role_mask(POSTURE)[..., None], center_columns(vehicle.chain(q)), 0.0)
-    s = np.linalg.svd(cols, compute_uv=False)  # (n, min(k, 3))
-    if rank is None:
-        rank = np.sum(s > 1e-6 * np.maximum(s[:, :1], 1e-12), axis=-1)
-    idx = np.maximum(rank - 1, 0)
-    sig = np.where(rank > 0, s[np.arange(len(rank)), idx], np.inf)
-    return sig, rank
-
-
 def far_from_singular(vehicle: Vehicle, q: np.ndarray) -> bool:
-    """True if no leg of configuration ``q`` is near a singular one (module docstring)."""
-    nominal, rank = _leg_singular_values(vehicle, vehicle.q_nominal)
-    sig, _ = _leg_singular_values(vehicle, np.asarray(q, dtype=float), rank)
-    return bool(np.all(sig >= SINGULAR_RATIO * nominal))
+    """True if no leg of configuration ``q`` is near a singular one (module docstring); the
+    nominal reference is computed once per vehicle."""
+    nominal = vehicle.__dict__.get("_nominal_singular_values")
+    if nominal is None:
+        nominal = _leg_singular_values(vehicle, vehicle.q_nominal)
+        vehicle.__dict__["_nominal_singular_values"] = nominal
+    sig, _ = _leg_singular_values(vehicle, np.asarray(q, dtype=float), nominal[1])
+    return bool(np.all(sig >= SINGULAR_RATIO * nominal[0]))
 
 
 def _nearest_clearance(solve, z0: float) -> PostureSolution | None:
@@ -127,9 +116,10 @@ def reachable_posture(
         except UnreachablePostureError:
             return None
 
-    def solve(z: float) -> PostureSolution | None:
-        """The solution at clearance z if z +- EXTENSION_MARGIN are realisable too."""
-        sol = plain(z)
+    def solve(z: float, sol: PostureSolution | None = None) -> PostureSolution | None:
+        """The solution at clearance z (``sol`` if already solved) if z +- EXTENSION_MARGIN
+        are realisable too."""
+        sol = plain(z) if sol is None else sol
         if sol is None or not far_from_singular(vehicle, sol.q):
             return None
         for dz in (-EXTENSION_MARGIN, EXTENSION_MARGIN):
@@ -144,7 +134,7 @@ def reachable_posture(
         )
     except UnreachablePostureError as exc:
         reached, first_error = None, exc
-    if reached is not None and solve(z0) is not None:
+    if reached is not None and solve(z0, reached) is not None:
         return reached
     for ok in (solve, plain):  # inside the workspace if possible, else on its edge
         if z_first is not None and z_first < 0:
