@@ -238,8 +238,15 @@ def transient_notes(summary: dict) -> list[str]:
     """The lines on the start-up transient and the course (:mod:`hylos.sim.summary`)."""
     t_s = summary.get("settling_time_s")
     band = summary.get("settling_band_deg")
+    guarded, judged = summary.get("guarded_ticks"), summary.get("target_ticks")
     if summary.get("controller") == "none":
         lines = []  # the rigid posture does not follow a target: no transient to settle
+    elif guarded and judged and guarded >= judged:
+        # every tick kept the rigid posture: its attitude "errors" are against the rigid one
+        lines = [
+            f"posture target never adopted: the guard kept the rigid posture on all {judged} "
+            f"controller ticks ({summary.get('guard_reason')})"
+        ]
     elif t_s is None:
         lines = [f"attitude errors never settled within {band:g} deg of the target p*"]
     else:
@@ -248,6 +255,11 @@ def transient_notes(summary: dict) -> list[str]:
             f"{summary['pitch_error_max_after_settling_deg']:.2f} / "
             f"{summary['roll_error_max_after_settling_deg']:.2f} deg"
         ]
+    if guarded and judged and guarded < judged:
+        lines.append(
+            f"the guard kept the rigid posture on {guarded} of {judged} controller ticks "
+            f"(last reason: {summary.get('guard_reason')})"
+        )
     if summary.get("course_note") and not summary.get("course_complete", True):
         lines.append(f"course not covered: {summary['course_note']}")
     return lines

@@ -152,7 +152,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``tipped_over`` (m_s < 0 at some sample), ``wheel_lift_fraction`` (share of samples with a
     wheel in the air), ``speed_saturated_fraction``, ``joint_limited_fraction``,
     ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``,
-    ``guarded_ticks`` / ``guard_reason`` (the controller's guard, None without one),
+    ``guarded_ticks`` / ``guard_reason`` / ``target_ticks`` (the controller's guard: ticks
+    where it kept the rigid posture, the last reason, ticks it judged; None without one),
     ``normals`` (the controller's normals mode), ``normal_error_mean_deg`` /
     ``normal_error_max_deg`` (angle between the controller's contact normals and the true ones
     at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`),
@@ -236,6 +237,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         # control ticks where the target was worse than the rigid posture and was replaced
         # by it (hylos.control.guard.GuardedTarget; None: no guard)
         "guarded_ticks": log.meta.get("guarded_ticks"),
+        "target_ticks": log.meta.get("target_ticks"),  # the guard's ticks (runs x ticks)
         "guard_reason": log.meta.get("guard_reason"),
         # the controller's contact normals against the terrain's, wheels on the ground
         # (hylos.sim.normal_error; None when nothing was measured)

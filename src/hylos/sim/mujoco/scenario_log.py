@@ -247,6 +247,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         meta.update(adapter.normal_errors.result())  # hylos.sim.normal_error
         # the controller's never-worse guard (hylos.control.guard), as the kinematic engine
         meta["guarded_ticks"] = getattr(inner.target, "guarded_ticks", None)
+        meta["target_ticks"] = getattr(inner.target, "ticks", None)
         meta["guard_reason"] = getattr(inner.target, "last_reason", None) or None
     else:
         meta["controller_mode"] = "posture" if res.controller != "none" else "none"
