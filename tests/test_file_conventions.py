@@ -92,3 +92,29 @@ engine = "mujoco"
     assert summary["tipped_over"] is False
     assert summary["margin_min_rad"] > 0.1
     assert "'floor' removed" in printed
+
+
+def test_a_keyframe_written_without_floating_base_keeps_its_joint_values(tmp_path):
+    """A file whose platform has no joint (hylos adds the free joint "root") and whose keyframe
+    lists only the leg joints: MuJoCo pads such a keyframe with zeros at the end, which shifted
+    every joint value by seven (the nominal hip read from another joint, silently)."""
+    reference = get_vehicle("quadruped", backend="mujoco")
+    text = _quadruped_text().replace('<freejoint name="root"/>', "")
+    text = text.replace('qpos="0 0 0.390134 1 0 0 0  ', 'qpos="')
+    assert '<freejoint name="root"/>' not in text and 'qpos="0 0.6 -1.2 0' in text
+    vehicle = get_vehicle(str(_write(tmp_path, text)), backend="mujoco")
+    np.testing.assert_allclose(vehicle.q_nominal, reference.q_nominal, atol=1e-12)
+    assert vehicle.nominal_source == "keyframe 'nominal'"
+    # the platform's keyframe pose is the body's own (the file gives it no pose)
+    key_qpos = vehicle.model.key_qpos[0]
+    body = vehicle.model.body("platform")
+    np.testing.assert_allclose(key_qpos[:3], body.pos, atol=1e-12)
+    np.testing.assert_allclose(key_qpos[3:7], body.quat, atol=1e-12)
+
+
+def test_radian_ranges_in_a_degree_mjcf_are_pointed_at(tmp_path):
+    """MJCF reads hinge ranges in degrees unless <compiler angle="radian"/>: ranges written in
+    radians are then 57 x too narrow and the nominal posture falls outside them."""
+    text = _quadruped_text().replace('angle="radian" ', "")
+    with pytest.raises(ModelFileError, match=r"outside its range.*angle=\"radian\""):
+        get_vehicle(str(_write(tmp_path, text)), backend="mujoco")

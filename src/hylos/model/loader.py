@@ -49,6 +49,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from hylos.errors import ModelFileError
 from hylos.model.file_checks import (
@@ -176,8 +177,38 @@ def _ensure_free_joint(spec: mujoco.MjSpec, platform: str) -> bool:
         return False
     existing = {j.name for j in spec.joints}
     name = "root" if "root" not in existing else "hylos_root"
+    keys = [(key, np.array(key.qpos), np.array(key.qvel)) for key in spec.keys]
+    sizes = _state_sizes(spec) if keys else None
     body.add_freejoint(name=name)
+    if sizes is not None:
+        _keyframes_with_free_joint(spec, keys, sizes, name, body)
     return True
+
+
+def _state_sizes(spec: mujoco.MjSpec) -> tuple[int, int] | None:
+    """(nq, nv) of the model as written, or None if it does not compile (reported later)."""
+    try:
+        model = spec.compile()
+    except Exception:
+        return None
+    return model.nq, model.nv
+
+
+def _keyframes_with_free_joint(spec, keys, sizes, joint: str, body) -> None:
+    """Keyframes written for the file without a floating base (``nq`` values) get the added free
+    joint's values inserted where MuJoCo puts them: the body's own position and orientation
+    (qpos) and zero velocity (qvel). MuJoCo would instead pad the end with zeros, shifting every
+    joint value by seven (the nominal posture read from the wrong joints)."""
+    model = spec.compile()
+    adr_q = int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)])
+    adr_v = int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)])
+    nq, nv = sizes
+    pose = np.concatenate([np.asarray(body.pos, dtype=float), np.asarray(body.quat, dtype=float)])
+    for key, qpos, qvel in keys:
+        if qpos.size == nq:
+            key.qpos = np.concatenate([qpos[:adr_q], pose, qpos[adr_q:]])
+        if qvel.size == nv:
+            key.qvel = np.concatenate([qvel[:adr_v], np.zeros(6), qvel[adr_v:]])
 
 
 def _legs_by_naming_rules(
@@ -414,4 +445,16 @@ def load_vehicle_file(
     try:
         return MujocoVehicle(model, vspec, xml=xml)
     except ModelFileError as exc:
-        raise ModelFileError(f"{source}: {exc}") from None
+        raise ModelFileError(f"{source}: {exc}{_degree_hint(spec, kind, str(exc))}") from None
+
+
+def _degree_hint(spec: mujoco.MjSpec, kind: str, message: str) -> str:
+    """A note for an MJCF read in degrees (MuJoCo's default, no ``<compiler angle="radian"/>``)
+    when a hinge value fell outside its range: ranges written in radians become 57 x too narrow."""
+    if kind != "mjcf" or not spec.compiler.degree or "outside its range" not in message:
+        return ""
+    return (
+        ' (this MJCF has no <compiler angle="radian"/>, so MuJoCo reads its hinge ranges in '
+        'degrees while keyframes stay in radians: add angle="radian" if the ranges are '
+        "written in radians)"
+    )
