@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -82,6 +83,23 @@ def test_hylos_square_legs_keep_the_papers_inverse():
     wheel = ~posture
     G = rolling_priority_inverse(J, posture, wheel, np.zeros(5, dtype=bool), np.zeros(5))
     np.testing.assert_allclose(J @ G, np.broadcast_to(np.eye(3), (5, 3, 3)), atol=1e-10)
+
+
+def test_damped_rows_without_damping_at_a_singular_leg_warn_nothing():
+    """A damped leg with lam = 0 and a zero singular value (a leg at a singular configuration,
+    joint limits freeing columns) gets no motion in that direction, and no 0/0 on the way: the
+    NumPy warning reached users as "hylos: warning: invalid value encountered in divide"."""
+    J = np.zeros((2, 3, 3))
+    J[:, 0, 2] = 1.0  # the wheel: t row only
+    J[:, 1, 0] = 1.0  # one posture joint moves the n row; the x row has no joint at all
+    posture = np.array([True, True, False])
+    wheel = ~posture
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        G = rolling_priority_inverse(J, posture, wheel, np.ones(2, dtype=bool), np.zeros(2))
+    assert np.all(np.isfinite(G))
+    np.testing.assert_allclose(G[:, 0, 1], 1.0)  # the n row's joint
+    np.testing.assert_allclose(G[:, :, 2], 0.0)  # the x row: no joint moves it, none asked
 
 
 def _scenario(tmp_path, robot, controller: str, slope_deg: float) -> str:

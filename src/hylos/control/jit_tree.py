@@ -155,7 +155,8 @@ def _priority_inverse(J, posture, active, damped, lam, G) -> None:
             for e in range(s.shape[0]):
                 if e < rank:
                     if damped:
-                        inv = s[e] / (s[e] * s[e] + lam * lam)
+                        d = s[e] * s[e] + lam * lam  # 0 only at s = 0, lam = 0: no motion
+                        inv = s[e] / d if d > 0 else 0.0
                     else:
                         inv = 1.0 / s[e] if s[e] > 0 else 0.0
                     acc += Vt[e, j] * inv * U[c, e]

@@ -32,7 +32,8 @@ def _pinv_rows(B: np.ndarray, rank: np.ndarray, damped: np.ndarray, lam: np.ndar
     keep = np.arange(s.shape[-1]) < rank[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         plain = np.where(keep & (s > 0), 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    soft = np.where(keep, s / (s * s + lam[..., None] ** 2), 0.0)
+    denom = s * s + lam[..., None] ** 2  # 0 only where s = 0 and lam = 0: no motion there
+    soft = np.where(keep & (denom > 0), s / np.where(denom > 0, denom, 1.0), 0.0)
     inv = np.where(damped[..., None], soft, plain)
     return np.einsum("...ji,...j,...kj->...ik", Vt, inv, U)
 
