@@ -125,6 +125,21 @@ def test_until_the_kernel_is_compiled_the_solver_uses_finite_differences(monkeyp
     assert not pk._cached_for_current_source()
 
 
+def test_kernel_ready_asks_the_cache_while_a_background_compile_runs(monkeypatch):
+    # the background warm-up is kept as its pid (hylos.warmup.compile_in_background returns
+    # an int or None): kernel_ready called .poll() on it, an AttributeError on the second
+    # optimal_posture of a process that started without a cached kernel
+    from hylos.control.jit import numba_or_none
+
+    monkeypatch.setattr(pk, "_COMPILED", {})
+    for pid in (4242, None):
+        monkeypatch.setattr(pk, "_BACKGROUND", [pid])
+        monkeypatch.setattr(pk, "_cached_for_current_source", lambda: False)
+        assert pk.kernel_ready() is (numba_or_none() is None)
+        monkeypatch.setattr(pk, "_cached_for_current_source", lambda: True)
+        assert pk.kernel_ready() is True
+
+
 def test_jacobians_equal_central_differences():
     P = near_postures(6, 2)
     for label, exact, fd in problems():

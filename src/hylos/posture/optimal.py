@@ -65,14 +65,12 @@ from hylos.errors import InvalidParameterError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
 from hylos.posture import local_solvers as _local
-from hylos.posture.inverse import (
-    MAX_TILT,
-    check_posture_vector,
-)
+from hylos.posture.kkt_jit import compiled_kkt_residual as _compiled_kkt
 from hylos.posture.local_solvers import compiled_sqp as _compiled_sqp
 from hylos.posture.local_solvers import feasibility_phase as _feasibility_phase
 from hylos.posture.local_solvers import penalised_cg as _penalised_cg
 from hylos.posture.local_solvers import slsqp as _slsqp
+from hylos.posture.optimal_inputs import checked_start, prepared_bounds, require_posture_joints
 from hylos.posture.optimal_problem import (
     CLEARANCE_SHARE,
     FD_STEP,
@@ -112,7 +110,6 @@ from hylos.posture.seeds import nominal_posture_vector, posture_seeds
 from hylos.posture.sqp import sqp_ready
 from hylos.posture.stationarity import STATIONARITY_TOLERANCE, is_stationary, kkt_residual
 from hylos.posture.units import JointMargin
-from hylos.posture.vector import PITCH, ROLL, Z_G, posture_names
 from hylos.terrain.base import Terrain
 
 METHODS = ("slsqp", "cg")
@@ -123,6 +120,8 @@ __all__ = [
     "nominal_posture_vector", "optimal_posture",
 ]  # fmt: skip
 CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
+#: a warm solve whose first run is good returns at once (False: through every check; tests)
+QUICK_WARM_ANSWER = True
 
 
 def _check_joint_margin(vehicle: Vehicle, joint_margin: object) -> JointMargin:
@@ -208,7 +207,7 @@ def optimal_posture(
         Bad weights, friction, method, bounds, x0 or joint_margin (checked before any work).
     """
     t_start = time.perf_counter()
-    vehicle.require_posture_joints("posture optimisation")
+    names = require_posture_joints(vehicle)
     if method not in METHODS:
         raise InvalidParameterError(
             f"method {method!r} unknown; choose one of {', '.join(METHODS)}"
@@ -241,19 +240,7 @@ def optimal_posture(
     deadline = None if time_budget is None else t_start + float(time_budget)
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise InvalidParameterError(f"tolerance = {tolerance!r}: need a positive number")
-    names = posture_names(vehicle.leg_names)
-    m = len(names)
-    lo, hi = default_posture_bounds(vehicle) if bounds is None else bounds
-    lo = np.asarray(lo, dtype=float)
-    hi = np.asarray(hi, dtype=float)
-    if lo.shape != (m,) or hi.shape != (m,) or np.any(~(lo < hi)) or np.any(np.isnan(lo + hi)):
-        raise InvalidParameterError(
-            f"bounds must be two arrays of shape ({m},) with lower < upper for {', '.join(names)}"
-        )
-    tilt_cap = np.full(m, np.inf)
-    tilt_cap[[ROLL, PITCH]] = MAX_TILT
-    lo, hi = np.maximum(lo, -tilt_cap), np.minimum(hi, tilt_cap)
-    hi[Z_G] = min(hi[Z_G], -1e-6)
+    lo, hi, lo_list, hi_list = prepared_bounds(vehicle, bounds, names, default_posture_bounds)
     xy_arr = np.asarray(xy, dtype=float)
     if xy_arr.shape != (2,) or not np.all(np.isfinite(xy_arr)):
         raise InvalidParameterError(f"xy = {xy!r}: need two finite numbers [m]")
@@ -268,15 +255,7 @@ def optimal_posture(
 
     # --- starting points ----------------------------------------------------------------------
     if x0 is not None:
-        start = check_posture_vector(vehicle, x0).astype(float)
-        if start.shape != (m,):
-            raise InvalidParameterError(f"x0 has shape {start.shape}; expected ({m},)")
-        out = np.nonzero((start < lo) | (start > hi))[0]
-        if out.size:
-            k = int(out[0])
-            raise InvalidParameterError(
-                f"x0 {names[k]} = {start[k]:.4g} is outside the bounds [{lo[k]:.4g}, {hi[k]:.4g}]"
-            )
+        start = checked_start(vehicle, x0, lo_list, hi_list, names)
     if multistart is not None and not isinstance(multistart, bool):
         raise InvalidParameterError(f"multistart = {multistart!r}: need None, True or False")
 
@@ -384,8 +363,29 @@ def optimal_posture(
         key = x.tobytes()
         if key not in residuals:
             r = at(x, False)
-            residuals[key] = kkt_residual(r["log_grad"], r["g"], r["gjac"], x, lo, hi)
+            compiled_kkt = _compiled_kkt() if compiled else None
+            residuals[key] = (kkt_residual if compiled_kkt is None else compiled_kkt)(
+                r["log_grad"], r["g"], r["gjac"], np.ascontiguousarray(x), lo, hi
+            )
         return residuals[key]
+
+    def quick_answer(run: Run) -> OptimalPosture | None:
+        """The result of a warm solve whose first run is a converged, admissible, stationary
+        posture no worse than the best point evaluated: what the checks below conclude then
+        (the same result, tested), without their bookkeeping. None otherwise."""
+        r = cache.get(run.x.tobytes())
+        if run.status is not OptimizationStatus.CONVERGED or r is None:
+            return None
+        viol = _violation(r["g"], prob.n_bounds)
+        phi = r["phi"]
+        if not (math.isfinite(phi) and viol <= feas_tol) or not is_stationary(stationarity(run.x)):
+            return None
+        if best["p"] is not None and phi > best["phi"] + 1e-9 * abs(best["phi"]):
+            return None
+        return build_result(
+            prob, run.x, r, viol, feas_tol, run.status, run.message, method, run.iterations, yaw,
+            mu, names, history, residuals[run.x.tobytes()], runs, t_start,
+        )  # fmt: skip
 
     def good(run: Run) -> bool:
         return (
@@ -401,6 +401,10 @@ def optimal_posture(
     x0_kept = x0 is not None
     if x0 is not None:
         runs.append(solve_from("x0", start, max_iterations))
+        if QUICK_WARM_ANSWER and compiled and not records and multistart is not True:
+            answer = quick_answer(runs[0])
+            if answer is not None:
+                return answer
     more = multistart is True or (multistart is None and not good(runs[0])) if runs else True
     if x0 is None or (more and not out_of_time()):
         seeds = posture_seeds(

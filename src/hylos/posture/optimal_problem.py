@@ -102,10 +102,16 @@ CLEARANCE_SHARE = 0.4
 
 
 def default_clearance(vehicle: Vehicle) -> float:
-    """``CLEARANCE_SHARE`` x the nominal hip height above flat ground [m] (Hylos: 0.10 m)."""
-    p = nominal_posture_vector(vehicle)
-    hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, 2]
-    return CLEARANCE_SHARE * float(np.min(hips - p[Z_G]))
+    """``CLEARANCE_SHARE`` x the nominal hip height above flat ground [m] (Hylos: 0.10 m).
+    Computed once per vehicle and nominal joints (on-line solves ask it every tick)."""
+    hit = vehicle.__dict__.get("_default_clearance")
+    key = (vehicle.q_nominal, getattr(vehicle, "params", None))
+    if hit is None or any(a is not b for a, b in zip(hit[0], key, strict=True)):
+        p = nominal_posture_vector(vehicle)
+        hips = vehicle.chain(vehicle.q_nominal).joint_anchor[:, 0, 2]
+        hit = (key, CLEARANCE_SHARE * float(np.min(hips - p[Z_G])))
+        vehicle.__dict__["_default_clearance"] = hit
+    return hit[1]
 
 
 @dataclass(frozen=True)

@@ -187,7 +187,9 @@ def build_result(
     history, residual, runs, t_start,
 ) -> OptimalPosture:  # fmt: skip
     """The :class:`OptimalPosture` of :func:`hylos.posture.optimal.optimal_posture` at its
-    answer x_final (r: the values there, viol: its largest violation; the rest as named)."""
+    answer x_final (r: the values there, viol: its largest violation; the rest as named).
+    Built as :func:`fresh_record` (new read-only arrays, no second copy: on-line solves build
+    one every tick)."""
     import time
 
     import numpy as np
@@ -195,37 +197,39 @@ def build_result(
     vehicle = prob.vehicle
     g = r["g"]
     ref = prob.posture_terms(x_final, r.get("values"))  # forces, criteria, q and pose at the answer
-    limit_names = prob.bound_names + tuple(
-        f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
-    )
+    limit_names = _limit_names(prob)
     n_limits = len(limit_names)
-    active = tuple(name for name, val in zip(limit_names, g[:n_limits], strict=True) if val < 1e-6)
+    active = tuple(limit_names[k] for k in np.flatnonzero(g[:n_limits] < 1e-6).tolist())
     failed = prob.constraint_names()[int(np.argmin(g))] if viol > feas_tol else ""
-    if not np.isfinite(r["phi"]) and not failed:
+    if not math.isfinite(r["phi"]) and not failed:
         failed = "Phi finite (a wheel unloaded or a tip-over angle <= 0)"
-    rho = ref["rho"]
+    rho = _frozen(ref["rho"])
+    theta = _frozen(ref["theta"])
+    p = _frozen(x_final)
     solve_time = time.perf_counter() - t_start
-    pose = Pose(
-        position=ref["pos"],
-        yaw=np.array(float(yaw)),
-        pitch=np.array(x_final[PITCH]),
-        roll=np.array(x_final[ROLL]),
+    pose = fresh_record(
+        Pose,
+        position=_frozen(ref["pos"]),
+        yaw=_frozen(yaw),
+        pitch=_frozen(p[PITCH]),
+        roll=_frozen(p[ROLL]),
     )
-    return OptimalPosture(
+    return fresh_record(
+        OptimalPosture,
         status=status,
         message=message,
         method=method,
         iterations=int(iterations),
         evaluations=prob.evaluations,
         phi=float(r["phi"]),
-        p=x_final,
-        q=ref["q"],
+        p=p,
+        q=_frozen(ref["q"]),
         pose=pose,
-        theta=ref["theta"],
-        margin=float(np.min(ref["theta"])),
+        theta=theta,
+        margin=float(np.min(theta)),
         rho=rho,
         rho_max=float(np.max(rho)),
-        normal_forces=ref["forces"][:, 2],
+        normal_forces=_frozen(ref["forces"][:, 2]),
         friction=float(mu),
         active=active,
         max_violation=viol,
@@ -236,10 +240,49 @@ def build_result(
         failed_constraint=failed,
         starts=tuple(run.seed for run in runs),
         leg_names=tuple(vehicle.leg_names),
-        joint_names=tuple(tuple(n) for n in vehicle.joint_names),
+        joint_names=_joint_names(vehicle),
         joint_is_slide=_slide_table(vehicle),
         gradient=EXACT_GRADIENT if prob.exact_gradients else FD_GRADIENT,
     )
+
+
+def _frozen(value) -> np.ndarray:
+    """A new read-only float64 array holding ``value``."""
+    arr = np.array(value, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def fresh_record(cls, **fields):
+    """An instance of the frozen dataclass ``cls`` with ``fields`` (every field, each already
+    in its final form: new read-only float arrays where ``cls.__post_init__`` would make them),
+    without ``__init__``'s conversions and copies. Equal to ``cls(**fields)`` (tested)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
+
+
+def _limit_names(prob) -> tuple[str, ...]:
+    """The names of the joint bounds and hip clearances (the first entries of g), once per
+    vehicle, bound names and clearance."""
+    vehicle = prob.vehicle
+    key = (prob.bound_names, prob.clearance, tuple(vehicle.leg_names))
+    hit = vehicle.__dict__.get("_optimal_limit_names")
+    if hit is None or hit[0] != key:
+        names = prob.bound_names + tuple(
+            f"{leg} hip clearance >= {prob.clearance:.3f} m" for leg in vehicle.leg_names
+        )
+        hit = (key, names)
+        vehicle.__dict__["_optimal_limit_names"] = hit
+    return hit[1]
+
+
+def _joint_names(vehicle) -> tuple[tuple[str, ...], ...]:
+    hit = vehicle.__dict__.get("_joint_name_table")
+    if hit is None or hit[0] is not vehicle.joint_names:
+        hit = (vehicle.joint_names, tuple(tuple(n) for n in vehicle.joint_names))
+        vehicle.__dict__["_joint_name_table"] = hit
+    return hit[1]
 
 
 def _slide_table(vehicle) -> tuple[tuple[bool, ...], ...]:

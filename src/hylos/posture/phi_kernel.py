@@ -416,12 +416,14 @@ def kernel_parameters(problem) -> np.ndarray | None:
     """The float parameter vector of a :class:`~hylos.posture.optimal_problem.PostureProblem`
     for Hylos' closed form on a plane, or None when the kernel does not apply (another vehicle
     or terrain, a joint limit that is not finite)."""
-    from hylos.kinetostatics.statics import GRAVITY
-    from hylos.posture.optimal_problem import THETA_FLOOR
-    from hylos.terrain.plane import PlaneTerrain
+    if not _CONSTANTS:
+        from hylos.kinetostatics.statics import GRAVITY
+        from hylos.posture.optimal_problem import THETA_FLOOR
+        from hylos.terrain.plane import PlaneTerrain
 
+        _CONSTANTS.update(GRAVITY=GRAVITY, THETA_FLOOR=THETA_FLOOR, PlaneTerrain=PlaneTerrain)
     terrain = problem.terrain
-    if not (problem.closed and isinstance(terrain, PlaneTerrain)):
+    if not (problem.closed and isinstance(terrain, _CONSTANTS["PlaneTerrain"])):
         return None
     if problem.stability_method not in ("force-angle", "axis-centre"):
         return None
@@ -429,8 +431,7 @@ def kernel_parameters(problem) -> np.ndarray | None:
     if base is None:
         return None
     out = base.copy()
-    normal = np.asarray(problem.normal, dtype=float).reshape(3)
-    out[K_NX], out[K_NY], out[K_NZ] = normal
+    out[K_NX : K_NZ + 1] = np.asarray(problem.normal, dtype=float).reshape(3)
     out[K_HEIGHT] = float(np.asarray(problem.height).reshape(()))
     out[K_Z0] = terrain.z0
     out[K_GRADX], out[K_GRADY] = terrain._gradient
@@ -443,9 +444,12 @@ def kernel_parameters(problem) -> np.ndarray | None:
     out[K_CLEARANCE] = problem.clearance
     out[K_LOAD_FLOOR] = problem.load_floor
     out[K_WEIGHT] = problem.weight
-    out[K_THETA_FLOOR] = THETA_FLOOR
-    out[K_GRAVITY] = GRAVITY
+    out[K_THETA_FLOOR] = _CONSTANTS["THETA_FLOOR"]
+    out[K_GRAVITY] = _CONSTANTS["GRAVITY"]
     return out
+
+
+_CONSTANTS: dict = {}  # kernel_parameters' imports, once (they import this module)
 
 
 def _vehicle_parameters(problem) -> np.ndarray | None:
@@ -528,8 +532,7 @@ def kernel_ready() -> bool:
     (``HYLOS_JIT=0`` or no numba), or in numba's cache for the current source."""
     if _COMPILED:
         return True
-    if _BACKGROUND and _BACKGROUND[0].poll() is not None:  # compiled (or found) by it
-        return True
+    # a background compile (_BACKGROUND holds its pid) shows in the cache when it is done
     from hylos.control.jit import numba_or_none
 
     return numba_or_none() is None or _cached_for_current_source()

@@ -40,6 +40,7 @@ import types
 
 import numpy as np
 
+from hylos.posture import kkt_jit
 from hylos.posture.sqp_qp import qp_solve
 
 # status codes of :func:`sqp_run`
@@ -349,6 +350,7 @@ def compiled_solver():
         from hylos.posture import phi_kernel as pk
 
         kernel = pk.compiled_jacobian()
+        kkt_jit.compile_kkt()  # the answers' KKT test (hylos.posture.kkt_jit), cached beside
         _SOLVER.append(build_solver(kernel, cache=_cache_is_fresh()))
     return _SOLVER[0]
 
@@ -392,7 +394,12 @@ def sqp_ready() -> bool:
         return False
     if pk._COMPILED and pk._COMPILED["jacobian"] is pk.terms_and_jacobian_into:
         return False
-    ok = pk.kernel_ready() and pk.cached_for_source(__file__, (sqp_run,)) and _stamp_current()
+    ok = (
+        pk.kernel_ready()
+        and pk.cached_for_source(__file__, (sqp_run,))
+        and pk.cached_for_source(kkt_jit.__file__, (kkt_jit.kkt_residual_loops,))
+        and _stamp_current()
+    )
     if not ok:
         pk.compile_in_background()
     return ok
