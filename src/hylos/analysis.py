@@ -174,7 +174,10 @@ def evaluate(
     P = rhs = None
     if vehicle.passive_groups:  # tau = 0 at passive joints too (statics module docstring)
         P, rhs = passive_constraints(
-            J_legs, 0.0 * q_g if lump_mass else q_g, vehicle.passive_groups
+            J_legs,
+            0.0 * q_g if lump_mass else q_g,
+            vehicle.passive_groups,
+            vehicle.passive_basis[0],
         )
         statics = solve_contact_forces_passive(L_stacked, w, P, rhs)
     else:

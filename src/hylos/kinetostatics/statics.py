@@ -24,7 +24,9 @@ which is Eq. (13) when there is no passive joint (``A^+ = L (L^t L)^-1``). A^+ i
 SVD with a relative cut-off, so dependent rows (two rockers on one axle: their torques and the
 body's moment about the axle are one equation) are allowed when consistent; an inconsistent
 system (no force distribution holds every passive joint at rest: the mechanism would move)
-raises :class:`~hylos.errors.SingularConfigurationError`.
+raises :class:`~hylos.errors.SingularConfigurationError`. Passive joints coupled by a
+differential (``theta = T phi + t0``, :mod:`hylos.model.passive_coupling`) have one row per
+independent motion instead: ``T^t P f = T^t (-Q_g)``, zero generalised torque along it.
 """
 
 from __future__ import annotations
@@ -130,6 +132,7 @@ def passive_constraints(
     J_legs: npt.ArrayLike,
     gravity_force: npt.ArrayLike,
     groups: tuple[tuple[tuple[int, int], ...], ...],
+    basis: npt.ArrayLike | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(P, rhs) of the zero-torque rows ``P f = rhs`` of the passive joints (module docstring).
 
@@ -138,10 +141,14 @@ def passive_constraints(
     J_legs : (..., n, 3, k) leg Jacobians (Eq. 5-7), contact frames.
     gravity_force : (..., n, k) Q_g (:func:`generalized_gravity`), or zeros (lumped mass).
     groups : one tuple of (leg, slot) pairs per passive joint (``Vehicle.passive_groups``).
+    basis : (n_p, r) T of coupled passive joints (a differential: ``Vehicle.passive_basis``);
+        the rows are then ``T^t P f = T^t rhs``, zero generalised torque along each motion the
+        couplings allow (:mod:`hylos.model.passive_coupling`). None: every joint free (T = I).
 
     Returns
     -------
-    P : (..., n_p, 3 n) ; rhs : (..., n_p) = -Q_g of each passive joint [N m or N].
+    P : (..., n_p or r, 3 n) ; rhs : (..., n_p or r) = -Q_g of each passive joint (or motion)
+    [N m or N].
     """
     J = np.asarray(J_legs, dtype=float)
     Q = np.broadcast_to(
@@ -155,7 +162,12 @@ def passive_constraints(
             P[..., row, leg, :] += J[..., leg, :, slot]
         leg, slot = group[0]
         rhs[..., row] = -Q[..., leg, slot]
-    return P.reshape(P.shape[:-2] + (3 * n,)), rhs
+    P = P.reshape(P.shape[:-2] + (3 * n,))
+    if basis is not None:
+        T = np.asarray(basis, dtype=float)
+        P = np.einsum("pr,...pc->...rc", T, P)
+        rhs = np.einsum("pr,...p->...r", T, rhs)
+    return P, rhs
 
 
 def solve_contact_forces_passive(

@@ -121,30 +121,34 @@ def check_finite(model: mujoco.MjModel, source: str) -> None:
 
 
 def check_no_closed_loops(model: mujoco.MjModel, source: str) -> None:
-    """Refuse equality constraints: the kinetostatics would ignore the loop they close."""
-    if model.neq == 0:
+    """Refuse equality constraints: the kinetostatics would ignore the loop they close. Joint
+    couplings (a differential between passive joints, a URDF mimic) pass here and are checked
+    with the legs' roles (:mod:`hylos.model.passive_coupling`)."""
+    loops = [e for e in range(model.neq) if int(model.eq_type[e]) != int(mujoco.mjtEq.mjEQ_JOINT)]
+    if not loops:
         return
+    first = loops[0]
     kinds = {
         int(mujoco.mjtEq.mjEQ_CONNECT): ("connect", mujoco.mjtObj.mjOBJ_BODY),
         int(mujoco.mjtEq.mjEQ_WELD): ("weld", mujoco.mjtObj.mjOBJ_BODY),
         int(mujoco.mjtEq.mjEQ_JOINT): ("joint", mujoco.mjtObj.mjOBJ_JOINT),
         int(mujoco.mjtEq.mjEQ_TENDON): ("tendon", mujoco.mjtObj.mjOBJ_TENDON),
     }
-    kind, objtype = kinds.get(int(model.eq_type[0]), ("other", None))
+    kind, objtype = kinds.get(int(model.eq_type[first]), ("other", None))
     objs = ""
     if objtype is not None:
         names = [
-            mujoco.mj_id2name(model, objtype, int(model.eq_obj1id[0])),
-            mujoco.mj_id2name(model, objtype, int(model.eq_obj2id[0])),
+            mujoco.mj_id2name(model, objtype, int(model.eq_obj1id[first])),
+            mujoco.mj_id2name(model, objtype, int(model.eq_obj2id[first])),
         ]
         objs = " between " + " and ".join(repr(n) for n in names if n)
-    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_EQUALITY, 0)
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_EQUALITY, first)
     label = f" {name!r}" if name else ""
     raise ModelFileError(
-        f"{source}: {model.neq} equality constraint(s), e.g. {kind}{label}{objs} (a closed "
-        "kinematic loop, differential or URDF mimic joint): the kinetostatics treat legs as "
-        "serial chains and would ignore it, so the file is refused; remove the constraint "
-        "(model a differential as one passive joint per side, role 'passive')"
+        f"{source}: {len(loops)} equality constraint(s), e.g. {kind}{label}{objs} (a closed "
+        "kinematic loop): the kinetostatics treat legs as serial chains and would ignore it, "
+        "so the file is refused; remove the constraint (a differential between two passive "
+        "joints is a joint equality: <equality><joint joint1 joint2 polycoef='0 -1 0 0 0'/>)"
     )
 
 

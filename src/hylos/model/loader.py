@@ -37,8 +37,9 @@ documented default 0.8 (every URDF: MuJoCo reads no friction from URDF); the veh
 (``friction_source``: "sidecar", "model file", "default").
 
 Any problem (missing file, text that is not UTF-8, malformed XML/URDF/TOML, NaN or inf in the
-model, equality constraints (closed loops), unknown body or joint, a leg without a wheel joint, a
-non-positive wheel radius, a nominal posture outside the limits ...) raises
+model, equality constraints other than a differential (closed loops), unknown body or joint, a
+leg without a wheel joint, a non-positive wheel radius, a nominal posture outside the limits
+...) raises
 :class:`~hylos.errors.ModelFileError`, one line saying what was wrong and where.
 """
 

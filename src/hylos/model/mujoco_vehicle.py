@@ -45,6 +45,7 @@ from hylos.model.mujoco_tree import (  # noqa: F401  (re-exported: the backend's
     support_cycle_from_points,
     wheel_geom,
 )
+from hylos.model.passive_coupling import couplings_from_model
 from hylos.model.vehicle import (
     INERT,
     PASSIVE,
@@ -249,6 +250,9 @@ class MujocoVehicle(Vehicle):
         )
         self.q_nominal = self._nominal()
         self._check_nominal()
+        self.passive_couplings = couplings_from_model(
+            model, self.joint_ids, self.passive_groups, self.q_nominal
+        )
         self.friction, self.friction_source = self._friction()
         self.support_cycle = self._support_cycle()
         self.actuated_joints = frozenset(

@@ -115,6 +115,9 @@ class Vehicle(ABC):
     has_actuators: bool = False
     actuated_joints: frozenset[str] = frozenset()
     shared_slots: tuple[tuple[tuple[int, int], ...], ...] = ()
+    #: differentials: (dependent group, independent group, ratio, offset) over passive_groups,
+    #: theta_dep = ratio theta_ind + offset (:mod:`hylos.model.passive_coupling`)
+    passive_couplings: tuple[tuple[int, int, float, float], ...] = ()
     backend: str = "abstract"
 
     def __setattr__(self, name: str, value: object) -> None:
@@ -185,6 +188,15 @@ class Vehicle(ABC):
             if (int(leg), int(slot)) not in shared:
                 groups.append(((int(leg), int(slot)),))
         return tuple(groups)
+
+    @property
+    def passive_basis(self) -> tuple[np.ndarray, np.ndarray]:
+        """(T (m, r), t0 (m,)): the passive joint values ``theta = T phi + t0`` over the
+        independent ones (:func:`hylos.model.passive_coupling.passive_basis`; T = I without
+        couplings), m = ``len(passive_groups)``."""
+        from hylos.model.passive_coupling import passive_basis
+
+        return passive_basis(len(self.passive_groups), self.passive_couplings)
 
     @abstractmethod
     def chain(self, q: npt.ArrayLike) -> ChainGeometry:

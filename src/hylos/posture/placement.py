@@ -224,14 +224,22 @@ def settle_on_terrain(
     nominal = np.array([vehicle.q_nominal[leg, slot] for leg, slot in first])
     lower = np.array([vehicle.q_lower[leg, slot] for leg, slot in first])
     upper = np.array([vehicle.q_upper[leg, slot] for leg, slot in first])
+    # unknowns: the independent passive values phi, theta = T phi + t0 (a differential)
+    T, t0 = vehicle.passive_basis
+    T_pinv = np.linalg.pinv(T)
+    phi_nominal = T_pinv @ (nominal - t0)
     start = place_on_terrain(vehicle, q, terrain, xy_a, yaw_a, contact_model, tolerance=np.inf)
-    x = np.concatenate([[start.position[2], start.pitch, start.roll], [q[g] for g in first]])
+    theta_q = np.array([q[g] for g in first])
+    x = np.concatenate([[start.position[2], start.pitch, start.roll], T_pinv @ (theta_q - t0)])
+
+    def theta_of(x: np.ndarray) -> np.ndarray:
+        return T @ x[3:] + t0
 
     def config(x: np.ndarray) -> np.ndarray:
         out = q.copy()
-        for k, g in enumerate(groups):
+        for value, g in zip(theta_of(x), groups, strict=True):
             for leg, slot in g:
-                out[leg, slot] = x[3 + k]
+                out[leg, slot] = value
         return out
 
     def gaps(x: np.ndarray) -> np.ndarray:
@@ -250,13 +258,14 @@ def settle_on_terrain(
             J[:, k] = (gaps(x + dx) - gaps(x - dx)) / (2 * eps)
         Jp = np.linalg.pinv(J, rcond=1e-10)
         e = np.zeros(x.size)
-        e[3:] = nominal - x[3:]
+        e[3:] = phi_nominal - x[3:]
         step = -Jp @ g + (e - Jp @ (J @ e))  # minimum norm, then the free motion to nominal
         x = x + step
         if np.max(np.abs(step)) < 1e-13:
             break
     g = gaps(x)
-    inside = np.all((x[3:] >= lower - 1e-9) & (x[3:] <= upper + 1e-9))
+    theta = theta_of(x)
+    inside = np.all((theta >= lower - 1e-9) & (theta <= upper + 1e-9))
     if not (np.max(np.abs(g)) <= tolerance and inside):
         detail = ", ".join(
             f"{name} {1000 * gap:+.2f} mm" for name, gap in zip(vehicle.leg_names, g, strict=True)

@@ -43,6 +43,9 @@ class PassiveJoints:
     lower: np.ndarray  # (m,) [rad or m]
     upper: np.ndarray
     nominal: np.ndarray
+    #: (m, r) theta = T phi + t0 over the independent passive joints (a differential couples
+    #: two: ``Vehicle.passive_basis``); the identity without couplings
+    basis: np.ndarray | None = None
 
     @classmethod
     def of(cls, vehicle: Vehicle) -> PassiveJoints | None:
@@ -59,6 +62,7 @@ class PassiveJoints:
             lower=np.asarray(vehicle.q_lower, dtype=float)[pick],
             upper=np.asarray(vehicle.q_upper, dtype=float)[pick],
             nominal=np.asarray(vehicle.q_nominal, dtype=float)[pick],
+            basis=vehicle.passive_basis[0] if vehicle.passive_couplings else None,
         )
 
     @property
@@ -103,19 +107,24 @@ class PassiveJoints:
         (B, n), ok (B,)). ``ok`` where every predicted gap is within ``tol`` [m] and the
         passive joints stay inside their limits (elsewhere the caller keeps its rigid support).
         """
-        J = np.concatenate([J_pose, J_passive], axis=-1)  # (B, n, 3 + m)
-        Jp = np.linalg.pinv(J, rcond=SETTLE_RCOND)  # (B, 3 + m, n)
+        T = self.basis
+        if T is not None:  # coupled joints: the unknowns are the independent ones, phi
+            J_passive = J_passive @ T
+        J = np.concatenate([J_pose, J_passive], axis=-1)  # (B, n, 3 + r)
+        Jp = np.linalg.pinv(J, rcond=SETTLE_RCOND)  # (B, 3 + r, n)
         step = -(Jp @ gap[..., None])[..., 0]
         # the free motion (null space of J) towards the nominal passive angles
         e = np.zeros(step.shape)
-        e[:, 3:] = self.nominal - theta
+        to_nominal = self.nominal - theta
+        e[:, 3:] = to_nominal if T is None else to_nominal @ np.linalg.pinv(T).T
         null = e - (Jp @ (J @ e[..., None]))[..., 0]
         step = step + null
         pred = gap + (J @ step[..., None])[..., 0]
-        new = theta + step[:, 3:]
+        dtheta = step[:, 3:] if T is None else step[:, 3:] @ T.T
+        new = theta + dtheta
         inside = np.all((new >= self.lower - 1e-12) & (new <= self.upper + 1e-12), axis=-1)
         ok = inside & (np.max(np.abs(pred), axis=-1) <= tol) & np.all(np.isfinite(step), axis=-1)
-        return step[:, :3], step[:, 3:], pred, ok
+        return step[:, :3], dtheta, pred, ok
 
 
 def supported_forces(vehicle: Vehicle, contact, chain, R: np.ndarray, L: np.ndarray, w, legs):
@@ -141,7 +150,10 @@ def supported_forces(vehicle: Vehicle, contact, chain, R: np.ndarray, L: np.ndar
         return solve_contact_forces(Ls, w).forces
     n = vehicle.n_legs
     P, rhs = passive_constraints(
-        leg_jacobians(contact, chain), generalized_gravity(chain, R), vehicle.passive_groups
+        leg_jacobians(contact, chain),
+        generalized_gravity(chain, R),
+        vehicle.passive_groups,
+        vehicle.passive_basis[0],
     )
     P = P.reshape(S, -1, n, 3)[:, :, legs].reshape(S, P.shape[1], -1)
     try:

@@ -176,7 +176,7 @@ def static_wheel_torques(
     q_g = generalized_gravity(chain, R, gravity)
     P = rhs = None
     if vehicle.passive_groups:
-        P, rhs = passive_constraints(J, q_g, vehicle.passive_groups)
+        P, rhs = passive_constraints(J, q_g, vehicle.passive_groups, vehicle.passive_basis[0])
         statics = solve_contact_forces_passive(L_stacked, w, P, rhs)
     else:
         statics = solve_contact_forces(L_stacked, w)  # Eq. (13)
