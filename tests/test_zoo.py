@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -374,7 +375,7 @@ def test_analyze_states_the_friction_source(name, source, capsys) -> None:
     "command",
     [
         ["optimize", "--slope", "10", "--heading", "0"],
-        ["slope-map", "--out", "OUT", "--resolution", "10"],
+        ["slope-map", "--out", "OUT", "--resolution", "10", "--postures", "nominal,optimal"],
     ],
 )
 def test_cli_refuses_posture_tasks_without_posture_joints(command, tmp_path, capsys) -> None:
@@ -384,3 +385,18 @@ def test_cli_refuses_posture_tasks_without_posture_joints(command, tmp_path, cap
     assert main(argv[:1] + ["--robot", str(ZOO / "skid4.urdf")] + argv[1:]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("hylos: error:") and "no posture joints" in err[0]
+
+
+def test_cli_slope_map_of_a_vehicle_without_posture_joints_maps_the_nominal(tmp_path, capsys):
+    """By default slope-map maps every posture the vehicle has: a skid-steer's nominal only,
+    and says so (asking for the optimal posture explicitly is refused, above)."""
+    from hylos.cli.main import main
+
+    out = tmp_path / "map"
+    argv = ["slope-map", "--robot", str(ZOO / "skid4.urdf"), "--out", str(out)]
+    argv += ["--resolution", "10", "--heading-resolution", "90", "--max-slope", "40"]
+    assert main(argv + ["--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "no posture joints: mapping its nominal posture only" in err
+    data = json.loads((out / "slope_map.json").read_text())
+    assert list(data["limits_deg"]) == ["nominal"] and data["postures_pending"] == []

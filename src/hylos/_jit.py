@@ -98,6 +98,13 @@ def njit(fn, **options):
     return numba.njit(**{**NJIT_OPTIONS, **options})(fn)
 
 
+def bind_compiled(namespace: dict, **callees) -> None:
+    """Bind each of ``callees`` compiled (:func:`njit`) into ``namespace`` (a module's
+    ``globals()``) under its keyword: the kernels compiled after it call compiled code."""
+    for name, fn in callees.items():
+        namespace[name] = njit(fn)
+
+
 class _CompileNote:
     """Times numba's compilations (its ``numba:compile`` events, outermost only) and writes
     :data:`COMPILE_NOTE` once when their total passes :data:`NOTE_AFTER_S` (a timer thread,

@@ -198,8 +198,9 @@ def add_slope_map_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--postures",
         type=posture_list,
-        default=POSTURES,
-        help="comma-separated postures among nominal,suboptimal,optimal (default: all)",
+        default=None,
+        help="comma-separated postures among nominal,suboptimal,optimal (default: all; the "
+        "nominal only for a vehicle with no posture joints)",
     )
     p.add_argument("--resolution", type=positive_float, default=1.0, help="slope step [deg]")
     p.add_argument(
@@ -248,6 +249,15 @@ def run_slope_map(args: argparse.Namespace) -> int:
     if not args.max_slope < 89.0:
         raise InvalidParameterError(f"--max-slope {args.max_slope:g}: must be below 89 deg")
     check_output_dir(args.out)
+    postures = args.postures
+    if postures is None:  # the default: every posture the vehicle has
+        postures = POSTURES if vehicle.has_posture_joints else ("nominal",)
+        if not vehicle.has_posture_joints:
+            print(
+                f"hylos: {vehicle.name!r} has no posture joints: mapping its nominal posture "
+                "only (the sub-optimal and optimal postures are the nominal one)",
+                file=sys.stderr,
+            )
     with RunFolder(args.out, getattr(args, "argv", ()), SLOPE_MAP_FILES) as run:
 
         def write_partial(name: str, partial) -> None:
@@ -262,7 +272,7 @@ def run_slope_map(args: argparse.Namespace) -> int:
             result = slope_map(
                 vehicle,
                 friction=args.friction,
-                postures=args.postures,
+                postures=postures,
                 resolution=math.radians(args.resolution),
                 heading_resolution=math.radians(args.heading_resolution),
                 max_slope=math.radians(args.max_slope),

@@ -24,6 +24,7 @@ Equal to the reference to rounding (tests/test_guard_jit.py); ``HYLOS_JIT=0`` ru
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -190,26 +191,18 @@ def place_on_plane(
 
 
 def _compile():
-    from hylos._jit import NJIT_OPTIONS, numba_or_none
+    from hylos._jit import bind_compiled, njit, numba_or_none
 
-    numba = numba_or_none()
-    if numba is None:
+    if numba_or_none() is None:
         return None
-    g = globals()
-    g["_rotation"] = numba.njit(**NJIT_OPTIONS)(_rotation)
-    g["_gaps"] = numba.njit(**NJIT_OPTIONS)(_gaps)
-    g["_normal_step"] = numba.njit(**NJIT_OPTIONS)(_normal_step)
-    return numba.njit(**NJIT_OPTIONS)(place_on_plane)
+    bind_compiled(globals(), _rotation=_rotation, _gaps=_gaps, _normal_step=_normal_step)
+    return njit(place_on_plane)
 
 
-_COMPILED: list = []
-
-
+@functools.cache
 def compiled_placement():
     """The compiled :func:`place_on_plane` (compiled or loaded from the cache), or None."""
-    if not _COMPILED:
-        _COMPILED.append(_compile())
-    return _COMPILED[0]
+    return _compile()
 
 
 def placed_on_plane(vehicle, chain, plane, contact_model: str = "exact"):

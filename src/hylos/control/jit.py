@@ -32,12 +32,13 @@ Set the environment variable ``HYLOS_JIT=0`` to run without it (no numba import)
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 # the switch and the options of every compiled kernel (hylos._jit), re-exported here
-from hylos._jit import NJIT_OPTIONS, numba_or_none  # noqa: F401
+from hylos._jit import NJIT_OPTIONS, bind_compiled, numba_or_none  # noqa: F401
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
 from hylos.control.jit_limits import inv3, stop_at_limits
 from hylos.control.jit_tree import secant_steering
@@ -505,22 +506,20 @@ def _compile():
     numba = numba_or_none()
     if numba is None:
         return None
-    g = globals()
-    g["_plane_normal"] = numba.njit(**NJIT_OPTIONS)(plane_normal_into)
-    g["_disk_point"] = numba.njit(**NJIT_OPTIONS)(disk_point_into)
-    g["_secant"] = numba.njit(**NJIT_OPTIONS)(secant_steering)
-    g["_inv3"] = numba.njit(**NJIT_OPTIONS)(inv3)
-    g["_stop_at_limits"] = numba.njit(**NJIT_OPTIONS)(stop_at_limits)
+    bind_compiled(
+        globals(),
+        _plane_normal=plane_normal_into,
+        _disk_point=disk_point_into,
+        _secant=secant_steering,
+        _inv3=inv3,
+        _stop_at_limits=stop_at_limits,
+    )
     opts = dict(NJIT_OPTIONS)
     opts["cache"] = bool(opts["cache"]) and _drop_stale_tick_cache()
     return numba.njit(**opts)(tick_kernel)
 
 
-_COMPILED: list = []
-
-
+@functools.cache
 def compiled_tick():
     """The compiled kernel (compiled or loaded from the cache on first use), or None."""
-    if not _COMPILED:
-        _COMPILED.append(_compile())
-    return _COMPILED[0]
+    return _compile()

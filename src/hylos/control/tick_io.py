@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+import numpy.typing as npt
 
 from hylos.kinetostatics.contact import ContactGeometry
 from hylos.model.vehicle import ChainGeometry
@@ -109,11 +110,11 @@ class ControlCommand:
     v_t: np.ndarray
     normals: np.ndarray
     scale: np.ndarray
-    speed_saturated: np.ndarray
-    joint_limited: np.ndarray
-    steering_limited: np.ndarray
-    singular: np.ndarray
-    held: np.ndarray
+    speed_saturated: npt.NDArray[np.bool_]
+    joint_limited: npt.NDArray[np.bool_]
+    steering_limited: npt.NDArray[np.bool_]
+    singular: npt.NDArray[np.bool_]
+    held: npt.NDArray[np.bool_]
     twist_rate: np.ndarray | None = None
     load_imbalance: np.ndarray | None = None
 
