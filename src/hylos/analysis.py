@@ -317,9 +317,21 @@ class PostureAnalysis:
     #: per leg, per slot: the joint names and the unit of their values ("rad", "m", "-")
     joint_names: tuple[tuple[str, ...], ...] = ()
     joint_units: tuple[tuple[str, ...], ...] = ()
+    #: the vehicle has passive joints (rocker, bogie, oscillating axle)
+    passive_joints: bool = False
 
     def __post_init__(self) -> None:
         freeze_array_fields(self)
+
+    @property
+    def lifting_wheels(self) -> tuple[str, ...]:
+        """The wheels whose min-norm normal force (Eq. 13, with the passive joints' zero torque
+        where there are any) is not positive: they would pull on the ground. A rigid vehicle's
+        load then shifts to the other wheels (m_s > 0 still holds it); a passive joint limits
+        that shift, so a vehicle with passive joints may tip over before m_s reaches 0."""
+        e = self.evaluation
+        rho = e.rho if e.rho_min_norm is None else e.rho_min_norm
+        return tuple(n for n, r in zip(self.leg_names, rho, strict=True) if not np.isfinite(r))
 
     def joints_by_unit(self) -> dict[str, dict[str, float]]:
         """Per leg, ``{<joint>_<unit>: value}`` in the joint's SI unit (``FL_hip_rad``,
@@ -413,6 +425,8 @@ class PostureAnalysis:
             "statics_residual": float(e.residual),
             "stable": self.stable,
             "controllable": self.controllable,
+            "lifting_wheels": list(self.lifting_wheels),
+            "passive_joints": self.passive_joints,
         }
 
 
@@ -466,6 +480,7 @@ def analyze(
         friction_source=vehicle.friction_source if friction is None else "--friction",
         joint_names=tuple(tuple(leg) for leg in vehicle.joint_names),
         joint_units=tuple(tuple(str(u) for u in leg) for leg in vehicle.joint_units),
+        passive_joints=bool(vehicle.passive_groups),
     )
 
 

@@ -151,6 +151,15 @@ def format_table(d: dict) -> str:
         f"{'controllable' if d['controllable'] else 'NOT controllable (slips)'}",
         "",
     ]
+    lifting = d.get("lifting_wheels") or []
+    if lifting and d.get("passive_joints") and d["stable"]:
+        wheels = ", ".join(lifting)
+        lines[-1:-1] = [
+            f"warning: wheel{'s' if len(lifting) > 1 else ''} {wheels} would pull on the ground "
+            "(min-norm normal force <= 0, Eq. 13 with the passive joints): a passive joint keeps "
+            "the load from moving to the other wheels, so this vehicle may tip over although "
+            "m_s > 0 (m_s assumes the load can shift; traction-optimal forces need braked wheels)"
+        ]
     return "\n".join(lines)
 
 
