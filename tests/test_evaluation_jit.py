@@ -83,6 +83,26 @@ def test_equal_to_evaluate_on_a_slope(name, contact_model):
     assert np.any(np.isfinite(ref.phi)) and np.any(ref.margin > 0)  # not all degenerate
 
 
+@pytest.mark.parametrize("name", ("hylos", "quadruped"))
+@pytest.mark.parametrize("method", ["force-angle", "axis-centre"])
+def test_phi_and_forces_within_1e12_of_evaluate(name, method):
+    # the compiled kernels multiply by reciprocals where the reference divides (issue 14's
+    # throughput): the answers stay within 1e-12 (relative) of the NumPy reference
+    v = _vehicle(name)
+    terrain = PlaneTerrain(math.radians(23.0), math.radians(110.0))
+    q, pos, R = _configurations(v, terrain, 400, 0.1, seed=5)
+    fast = compiled_criteria(v, q, pos, R, terrain, stability_method=method)
+    ref = evaluate(v, q, pos, R, terrain, stability_method=method, **ANY)
+    fin = np.isfinite(ref.phi)
+    assert fin.sum() > 100
+    if name == "hylos":  # (a tree vehicle's chain equals MuJoCo's to ~1e-15 m, which a wheel
+        # close to lifting amplifies in rho and Phi: 3e-12 relative there before these kernels)
+        assert np.all(np.abs(fast.phi[fin] - ref.phi[fin]) <= 1e-12 * ref.phi[fin])
+    weight = float(np.max(np.abs(ref.forces[fin])))
+    assert np.all(np.abs(fast.forces[fin] - ref.forces[fin]) <= 1e-12 * weight)
+    assert np.all(np.abs(fast.theta[fin] - ref.theta[fin]) <= 1e-12)
+
+
 @pytest.mark.parametrize("name", ("hylos", "quad_steer.xml"))
 def test_equal_on_a_heightfield_axis_centre_and_lumped_mass(name):
     v = _vehicle(name)

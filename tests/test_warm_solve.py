@@ -169,3 +169,39 @@ def test_remembered_bounds_are_still_checked_when_they_change():
         optimal_posture(V, terrain, 0.0, x0=far, bounds=(lo, hi))
     with pytest.raises(InvalidParameterError, match="shape"):
         optimal_posture(V, terrain, 0.0, x0=start[:4], bounds=(lo, hi))
+
+
+_DRIVE_SCRIPT = """
+import json, math
+from hylos.analysis import slope_terrain
+from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.posture.optimal import default_clearance, default_posture_bounds, optimal_posture
+v = HylosClosedForm()
+b, c = default_posture_bounds(v), default_clearance(v)
+p = optimal_posture(v, slope_terrain(0.4), 0.3).p
+out = []
+for k in range(6):
+    r = optimal_posture(v, slope_terrain(0.4 + 0.004 * k), 0.3 + 0.015 * k, x0=p, bounds=b,
+                        clearance=c)
+    p = r.p
+    out.append([r.phi.hex(), r.kkt_residual.hex(), [x.hex() for x in r.p.tolist()], r.status.value])
+print(json.dumps(out))
+"""
+
+
+@needs_compiled
+def test_a_warm_drive_is_the_same_to_the_bit_for_any_blas_thread_count():
+    import json
+    import os
+    import subprocess
+    import sys
+
+    runs = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        r = subprocess.run([sys.executable, "-c", _DRIVE_SCRIPT], capture_output=True, text=True,
+                           env=env, timeout=300)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        runs.append(json.loads(r.stdout.strip().splitlines()[-1]))
+    assert runs[0] == runs[1]
+    assert all(tick[3] == "converged" for tick in runs[0])

@@ -17,8 +17,9 @@ per run, in loops that numba compiles (``njit(cache=True)``, :mod:`hylos._compil
    (:func:`criteria_run`).
 
 The legs' chain is the compiled loop's (:mod:`hylos.sim.kinematic_jit`: Hylos' closed form,
-or any vehicle whose legs are a kinematic tree, :func:`hylos.posture.fast_chain.
-compiled_chain_spec`); :func:`evaluate_postures` runs it and 1-3 for each posture in one loop,
+asked for only what 1-3 read, or any vehicle whose legs are a kinematic tree,
+:func:`hylos.posture.fast_chain.compiled_chain_spec`); :func:`evaluate_postures` runs it and
+1-3 for each posture in one loop,
 the per-posture functions inlined (no call, no array view per posture). Joint torques
 (Eq. 9), L and J are not computed here (the NumPy :func:`~hylos.analysis.evaluate` gives them);
 neither are an external wrench, passive joints (the constrained statics) or the non-angle
@@ -42,8 +43,9 @@ from hylos.terrain.jit import PLANE, terrain_height, terrain_normal
 #: the terrain queries, rebound to their compiled versions by _compile.
 _height = terrain_height
 _normal = terrain_normal
-#: the legs' chain (hylos.sim.kinematic_jit_step._chain_run: Hylos' closed form; the tree of
-#: hylos.model.kinematic_tree), bound to the compiled loop's kernels by _compile.
+#: the legs' chain (hylos.sim.kinematic_jit_step._chain_run: Hylos' closed form, here without
+#: the joint anchors and axes; the tree of hylos.model.kinematic_tree), bound to the compiled
+#: loop's kernels by _compile.
 _chain_run = None
 _tree_chain_run = None
 
@@ -75,15 +77,20 @@ def contacts_run(
     the normal and height are read from its spec (the PLANE branch of
     :mod:`hylos.terrain.jit`): calling those helpers on arrays cost half the evaluation
     (measured, benchmarks/bench_throughput.py). Returns :data:`OK` or :data:`WHEEL_FLAT`."""
+    # the pose in locals: the outputs written below may alias R and pos for the compiler
+    R00, R01, R02 = R[b, 0, 0], R[b, 0, 1], R[b, 0, 2]
+    R10, R11, R12 = R[b, 1, 0], R[b, 1, 1], R[b, 1, 2]
+    R20, R21, R22 = R[b, 2, 0], R[b, 2, 1], R[b, 2, 2]
+    g0, g1, g2 = pos[b, 0], pos[b, 1], pos[b, 2]
     for i in range(center.shape[0]):
         x0, x1, x2 = center[i, 0], center[i, 1], center[i, 2]
-        c0 = pos[b, 0] + (R[b, 0, 0] * x0 + R[b, 0, 1] * x1 + R[b, 0, 2] * x2)
-        c1 = pos[b, 1] + (R[b, 1, 0] * x0 + R[b, 1, 1] * x1 + R[b, 1, 2] * x2)
-        c2 = pos[b, 2] + (R[b, 2, 0] * x0 + R[b, 2, 1] * x1 + R[b, 2, 2] * x2)
+        c0 = g0 + (R00 * x0 + R01 * x1 + R02 * x2)
+        c1 = g1 + (R10 * x0 + R11 * x1 + R12 * x2)
+        c2 = g2 + (R20 * x0 + R21 * x1 + R22 * x2)
         x0, x1, x2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
-        s0 = R[b, 0, 0] * x0 + R[b, 0, 1] * x1 + R[b, 0, 2] * x2
-        s1 = R[b, 1, 0] * x0 + R[b, 1, 1] * x1 + R[b, 1, 2] * x2
-        s2 = R[b, 2, 0] * x0 + R[b, 2, 1] * x1 + R[b, 2, 2] * x2
+        s0 = R00 * x0 + R01 * x1 + R02 * x2
+        s1 = R10 * x0 + R11 * x1 + R12 * x2
+        s2 = R20 * x0 + R21 * x1 + R22 * x2
         if kind == PLANE:
             n0, n1, n2 = tp[3], tp[4], tp[5]
         else:
@@ -95,18 +102,19 @@ def contacts_run(
                 _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
                 n0, n1, n2 = nn[0], nn[1], nn[2]
             if paper:  # Appendix B-1: straight below the centre, platform z
-                p0 = c0 - rw[i] * R[b, 0, 2]
-                p1 = c1 - rw[i] * R[b, 1, 2]
-                p2 = c2 - rw[i] * R[b, 2, 2]
+                p0 = c0 - rw[i] * R02
+                p1 = c1 - rw[i] * R12
+                p2 = c2 - rw[i] * R22
             else:
                 d = n0 * s0 + n1 * s1 + n2 * s2
                 u0, u1, u2 = n0 - d * s0, n1 - d * s1, n2 - d * s2
                 un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
                 if un < 1e-9:
                     return WHEEL_FLAT
-                p0 = c0 - rw[i] * (u0 / un)
-                p1 = c1 - rw[i] * (u1 / un)
-                p2 = c2 - rw[i] * (u2 / un)
+                k_u = rw[i] / un
+                p0 = c0 - k_u * u0
+                p1 = c1 - k_u * u1
+                p2 = c2 - k_u * u2
         if kind == PLANE:
             h = tp[0] + (p0 * tp[1] + p1 * tp[2])
         else:
@@ -116,16 +124,18 @@ def contacts_run(
         tn = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
         if tn < 1e-9:
             return WHEEL_FLAT
-        t0, t1, t2 = t0 / tn, t1 / tn, t2 / tn
+        inv_t = 1.0 / tn
+        t0, t1, t2 = t0 * inv_t, t1 * inv_t, t2 * inv_t
         frame[i, 0, 0], frame[i, 0, 1], frame[i, 0, 2] = t0, t1, t2
         frame[i, 1, 0] = n1 * t2 - n2 * t1
         frame[i, 1, 1] = n2 * t0 - n0 * t2
         frame[i, 1, 2] = n0 * t1 - n1 * t0
         frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2] = n0, n1, n2
         point[b, i, 0], point[b, i, 1], point[b, i, 2] = p0, p1, p2
-        d0, d1, d2 = p0 - pos[b, 0], p1 - pos[b, 1], p2 - pos[b, 2]
-        for c in range(3):
-            r[i, c] = d0 * R[b, 0, c] + d1 * R[b, 1, c] + d2 * R[b, 2, c]
+        d0, d1, d2 = p0 - g0, p1 - g1, p2 - g2
+        r[i, 0] = d0 * R00 + d1 * R10 + d2 * R20
+        r[i, 1] = d0 * R01 + d1 * R11 + d2 * R21
+        r[i, 2] = d0 * R02 + d1 * R12 + d2 * R22
     return OK
 
 
@@ -156,59 +166,67 @@ def min_norm_forces_run(b, frame, r, R, w, f) -> float:
         m02 -= rx * rz
         m12 -= ry * rz
     cc = c0 * c0 + c1 * c1 + c2 * c2
-    s00 = m00 + (c0 * c0 - cc) / n
-    s11 = m11 + (c1 * c1 - cc) / n
-    s22 = m22 + (c2 * c2 - cc) / n
-    s01 = m01 + c0 * c1 / n
-    s02 = m02 + c0 * c2 / n
-    s12 = m12 + c1 * c2 / n
+    inv_n = 1.0 / n  # reciprocals: four divisions instead of twenty-one (exact for n = 4)
+    s00 = m00 + (c0 * c0 - cc) * inv_n
+    s11 = m11 + (c1 * c1 - cc) * inv_n
+    s22 = m22 + (c2 * c2 - cc) * inv_n
+    s01 = m01 + c0 * c1 * inv_n
+    s02 = m02 + c0 * c2 * inv_n
+    s12 = m12 + c1 * c2 * inv_n
     wf0, wf1, wf2 = w[0], w[1], w[2]
-    b0 = w[3] - (c1 * wf2 - c2 * wf1) / n
-    b1 = w[4] - (c2 * wf0 - c0 * wf2) / n
-    b2 = w[5] - (c0 * wf1 - c1 * wf0) / n
+    b0 = w[3] - (c1 * wf2 - c2 * wf1) * inv_n
+    b1 = w[4] - (c2 * wf0 - c0 * wf2) * inv_n
+    b2 = w[5] - (c0 * wf1 - c1 * wf0) * inv_n
     # Cholesky of S (3 x 3), a relative pivot floor: collinear contacts are singular
     floor = 1e-14 * (s00 + s11 + s22)
     l00 = s00
     if not (l00 > floor and math.isfinite(l00)):
         return _no_forces(b, f)
     l00 = math.sqrt(l00)
-    l10, l20 = s01 / l00, s02 / l00
+    i00 = 1.0 / l00
+    l10, l20 = s01 * i00, s02 * i00
     l11 = s11 - l10 * l10
     if not l11 > floor:
         return _no_forces(b, f)
     l11 = math.sqrt(l11)
-    l21 = (s12 - l20 * l10) / l11
+    i11 = 1.0 / l11
+    l21 = (s12 - l20 * l10) * i11
     l22 = s22 - l20 * l20 - l21 * l21
     if not l22 > floor:
         return _no_forces(b, f)
-    l22 = math.sqrt(l22)
-    y0 = b0 / l00
-    y1 = (b1 - l10 * y0) / l11
-    y2 = (b2 - l20 * y0 - l21 * y1) / l22
-    x2 = y2 / l22
-    x1 = (y1 - l21 * x2) / l11
-    x0 = (y0 - l10 * x1 - l20 * x2) / l00
-    v0 = (wf0 + (c1 * x2 - c2 * x1)) / n  # x_v = (w_F + c x x_w) / n
-    v1 = (wf1 + (c2 * x0 - c0 * x2)) / n
-    v2 = (wf2 + (c0 * x1 - c1 * x0)) / n
+    i22 = 1.0 / math.sqrt(l22)
+    y0 = b0 * i00
+    y1 = (b1 - l10 * y0) * i11
+    y2 = (b2 - l20 * y0 - l21 * y1) * i22
+    x2 = y2 * i22
+    x1 = (y1 - l21 * x2) * i11
+    x0 = (y0 - l10 * x1 - l20 * x2) * i00
+    v0 = (wf0 + (c1 * x2 - c2 * x1)) * inv_n  # x_v = (w_F + c x x_w) / n
+    v1 = (wf1 + (c2 * x0 - c0 * x2)) * inv_n
+    v2 = (wf2 + (c0 * x1 - c1 * x0)) * inv_n
     F0 = F1 = F2 = M0 = M1 = M2 = 0.0
+    R00, R01, R02 = R[b, 0, 0], R[b, 0, 1], R[b, 0, 2]  # in locals (f may alias R)
+    R10, R11, R12 = R[b, 1, 0], R[b, 1, 1], R[b, 1, 2]
+    R20, R21, R22 = R[b, 2, 0], R[b, 2, 1], R[b, 2, 2]
     for i in range(n):
         rx, ry, rz = r[i, 0], r[i, 1], r[i, 2]
         g0 = ry * x2 - rz * x1 - v0  # r_i x x_w - x_v, platform coordinates
         g1 = rz * x0 - rx * x2 - v1
         g2 = rx * x1 - ry * x0 - v2
-        gw0 = R[b, 0, 0] * g0 + R[b, 0, 1] * g1 + R[b, 0, 2] * g2
-        gw1 = R[b, 1, 0] * g0 + R[b, 1, 1] * g1 + R[b, 1, 2] * g2
-        gw2 = R[b, 2, 0] * g0 + R[b, 2, 1] * g1 + R[b, 2, 2] * g2
-        for a in range(3):
-            f[b, i, a] = frame[i, a, 0] * gw0 + frame[i, a, 1] * gw1 + frame[i, a, 2] * gw2
+        gw0 = R00 * g0 + R01 * g1 + R02 * g2
+        gw1 = R10 * g0 + R11 * g1 + R12 * g2
+        gw2 = R20 * g0 + R21 * g1 + R22 * g2
+        ft = frame[i, 0, 0] * gw0 + frame[i, 0, 1] * gw1 + frame[i, 0, 2] * gw2
+        fl = frame[i, 1, 0] * gw0 + frame[i, 1, 1] * gw1 + frame[i, 1, 2] * gw2
+        fn = frame[i, 2, 0] * gw0 + frame[i, 2, 1] * gw1 + frame[i, 2, 2] * gw2
+        f[b, i, 0], f[b, i, 1], f[b, i, 2] = ft, fl, fn
         # L_i^t f_i = (-h_i, -(r_i x h_i)), h_i = F_i^t f_i (platform)
-        e0 = frame[i, 0, 0] * f[b, i, 0] + frame[i, 1, 0] * f[b, i, 1] + frame[i, 2, 0] * f[b, i, 2]
-        e1 = frame[i, 0, 1] * f[b, i, 0] + frame[i, 1, 1] * f[b, i, 1] + frame[i, 2, 1] * f[b, i, 2]
-        e2 = frame[i, 0, 2] * f[b, i, 0] + frame[i, 1, 2] * f[b, i, 1] + frame[i, 2, 2] * f[b, i, 2]
-        h0 = R[b, 0, 0] * e0 + R[b, 1, 0] * e1 + R[b, 2, 0] * e2
-        h1 = R[b, 0, 1] * e0 + R[b, 1, 1] * e1 + R[b, 2, 1] * e2
-        h2 = R[b, 0, 2] * e0 + R[b, 1, 2] * e1 + R[b, 2, 2] * e2
+        e0 = frame[i, 0, 0] * ft + frame[i, 1, 0] * fl + frame[i, 2, 0] * fn
+        e1 = frame[i, 0, 1] * ft + frame[i, 1, 1] * fl + frame[i, 2, 1] * fn
+        e2 = frame[i, 0, 2] * ft + frame[i, 1, 2] * fl + frame[i, 2, 2] * fn
+        h0 = R00 * e0 + R10 * e1 + R20 * e2
+        h1 = R01 * e0 + R11 * e1 + R21 * e2
+        h2 = R02 * e0 + R12 * e1 + R22 * e2
         F0 -= h0
         F1 -= h1
         F2 -= h2
@@ -237,14 +255,14 @@ def criteria_run(b, point, com_w, fw_, f, cycle, method, k_s, k_rho, rho, theta)
     sum_rho = 0.0
     for i in range(f.shape[1]):
         fn = f[b, i, 2]
-        if fn > 0:
-            rho[b, i] = math.hypot(f[b, i, 0], f[b, i, 1]) / fn
-        else:
-            rho[b, i] = math.inf
-        if not math.isfinite(rho[b, i]):
+        ft, fl = f[b, i, 0], f[b, i, 1]
+        rho_i = math.sqrt(ft * ft + fl * fl) / fn if fn > 0 else math.inf
+        rho[b, i] = rho_i
+        if not math.isfinite(rho_i):
             admissible = False
-        sum_rho += rho[b, i] * rho[b, i]
+        sum_rho += rho_i * rho_i
     g0, g1, g2 = fw_[0], fw_[1], fw_[2]
+    w0, w1, w2 = com_w[b, 0], com_w[b, 1], com_w[b, 2]  # in locals (theta may alias com_w)
     m = cycle.shape[0]
     sum_theta = 0.0
     for e in range(m):
@@ -252,21 +270,17 @@ def criteria_run(b, point, com_w, fw_, f, cycle, method, k_s, k_rho, rho, theta)
         a0 = point[b, i1, 0] - point[b, i0, 0]
         a1 = point[b, i1, 1] - point[b, i0, 1]
         a2 = point[b, i1, 2] - point[b, i0, 2]
-        an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-        a0, a1, a2 = a0 / an, a1 / an, a2 / an
+        inv_a = 1.0 / math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 * inv_a, a1 * inv_a, a2 * inv_a
         if method == AXIS_CENTRE:
-            u0 = 0.5 * (point[b, i0, 0] + point[b, i1, 0]) - com_w[b, 0]
-            u1 = 0.5 * (point[b, i0, 1] + point[b, i1, 1]) - com_w[b, 1]
-            u2 = 0.5 * (point[b, i0, 2] + point[b, i1, 2]) - com_w[b, 2]
+            u0 = 0.5 * (point[b, i0, 0] + point[b, i1, 0]) - w0
+            u1 = 0.5 * (point[b, i0, 1] + point[b, i1, 1]) - w1
+            u2 = 0.5 * (point[b, i0, 2] + point[b, i1, 2]) - w2
             v0, v1, v2 = g0, g1, g2
             c0, c1, c2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0  # h x f
             sign = 1.0 if c0 * a0 + c1 * a1 + c2 * a2 > 0 else -1.0
         else:
-            e0, e1, e2 = (
-                point[b, i1, 0] - com_w[b, 0],
-                point[b, i1, 1] - com_w[b, 1],
-                point[b, i1, 2] - com_w[b, 2],
-            )
+            e0, e1, e2 = point[b, i1, 0] - w0, point[b, i1, 1] - w1, point[b, i1, 2] - w2
             k = e0 * a0 + e1 * a1 + e2 * a2
             l0, l1, l2 = e0 - k * a0, e1 - k * a1, e2 - k * a2  # l_i
             k = g0 * a0 + g1 * a1 + g2 * a2
@@ -274,12 +288,12 @@ def criteria_run(b, point, com_w, fw_, f, cycle, method, k_s, k_rho, rho, theta)
             v0, v1, v2 = l0, l1, l2
             c0, c1, c2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0  # f* x l
             sign = 1.0 if -(c0 * a0 + c1 * a1 + c2 * a2) > 0 else -1.0  # (l x f*) . a
-        ang = math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), u0 * v0 + u1 * v1 + u2 * v2)
-        theta[b, e] = sign * ang
-        if not theta[b, e] > 0:
+        ang = sign * math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), u0 * v0 + u1 * v1 + u2 * v2)
+        theta[b, e] = ang
+        if not ang > 0:
             admissible = False
         else:
-            sum_theta += 1.0 / theta[b, e] ** 2
+            sum_theta += 1.0 / ang**2
     if not admissible:
         return math.inf
     return k_s * sum_theta + k_rho * sum_rho
@@ -376,7 +390,9 @@ def evaluate_postures(
     out = (forces, rho, theta, margin, phi, gap, point, com_w, residual, status)
     for b in range(B):
         if kind_c == 0:
-            _chain_run(q, b, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com)
+            _chain_run(
+                q, b, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com, False
+            )
         else:
             _tree_chain_run(
                 q[b], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center, sigma, axis, anchor, com

@@ -61,7 +61,7 @@ def chain_all(
         for bi in range(q.shape[0]):
             _chain_run(
                 q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi],
-                anchor[bi], com[bi],
+                anchor[bi], com[bi], True,
             )  # fmt: skip
         return
     for bi in range(q.shape[0]):
@@ -94,7 +94,7 @@ def chain_moved(
             continue
         _chain_run(
             q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi], anchor[bi],
-            com[bi],
+            com[bi], True,
         )  # fmt: skip
         for i in range(q.shape[1]):
             for c in range(3):

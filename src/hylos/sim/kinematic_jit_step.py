@@ -49,34 +49,53 @@ def _solve_sym3(A, b, out):
     out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv
 
 
-def _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com):
-    """The leg chain of run bi (``_HylosStepChain``: Eq. B-1, B-5; points linear in
-    1, cos a, sin a, cos(a+b), sin(a+b))."""
+def _chain_run(q, bi, M, hinge, leg_mass, total, pts, center, sigma, axis, anchor, com, full):
+    """The leg chain of run bi (``_HylosStepChain``: Eq. B-1, B-5; each point coordinate c is
+    ``M[i, 0, c] + cos a M[i, 1, c] + sin a M[i, 2, c] + cos(a+b) M[i, 3, c] +
+    sin(a+b) M[i, 4, c]``, summed in that order): the wheel centres, the wheel axes and the
+    centre of mass, and with ``full`` the joints' anchors and axes too (the simulator's velocity
+    model reads them; the batched evaluation, :mod:`hylos.kinetostatics.evaluation_jit`, does
+    not: it passes False, and computes 8 of the 15 coordinates per leg). ``pts`` (15,) is
+    unused (the coordinates stay in registers)."""
     com[0] = com[1] = com[2] = 0.0
     for i in range(4):
         q0 = q[bi, i, 0]
         ab = q0 + q[bi, i, 1]
-        basis = (1.0, math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab))
-        pts[:] = 0.0
-        for m in range(5):
-            for c in range(15):
-                pts[c] += basis[m] * M[i, m, c]
-        cg, sg = math.cos(q[bi, i, 2]), math.sin(q[bi, i, 2])
-        for c in range(3):
-            center[i, c] = pts[6 + c]
-            axis[i, 0, c] = hinge[i, c]
-            axis[i, 1, c] = hinge[i, c]
-            axis[i, 2, c] = pts[12 + c]
-            anchor[i, 0, c] = pts[c]
-            anchor[i, 1, c] = pts[3 + c]
-            anchor[i, 2, c] = pts[6 + c]
-            anchor[i, 3, c] = pts[6 + c]
-            com[c] += leg_mass * pts[9 + c]
-        sigma[i, 0] = -sg * pts[14]
+        c1, s1, c2, s2 = math.cos(q0), math.sin(q0), math.cos(ab), math.sin(ab)
+        for c in range(6, 12):  # the wheel centre (6-8) and the leg's centre of mass (9-11)
+            v = M[i, 0, c] + c1 * M[i, 1, c] + s1 * M[i, 2, c] + c2 * M[i, 3, c]
+            v += s2 * M[i, 4, c]
+            if c < 9:
+                center[i, c - 6] = v
+            else:
+                com[c - 9] += leg_mass * v
+        # the wheel axis before steering (12-14; 13 only for the joint axes)
+        a0 = M[i, 0, 12] + c1 * M[i, 1, 12] + s1 * M[i, 2, 12] + c2 * M[i, 3, 12]
+        a0 += s2 * M[i, 4, 12]
+        a2 = M[i, 0, 14] + c1 * M[i, 1, 14] + s1 * M[i, 2, 14] + c2 * M[i, 3, 14]
+        a2 += s2 * M[i, 4, 14]
+        steer = q[bi, i, 2]
+        if steer == 0.0:  # the usual case: cos, sin exactly (1, +-0) without the calls
+            cg, sg = 1.0, steer
+        else:
+            cg, sg = math.cos(steer), math.sin(steer)
+        sigma[i, 0] = -sg * a2
         sigma[i, 1] = cg
-        sigma[i, 2] = -sg * -pts[12]
-        for c in range(3):
-            axis[i, 3, c] = sigma[i, c]
+        sigma[i, 2] = -sg * -a0
+        if full:
+            for c in range(6):  # the hip (0-2) and knee (3-5) anchors
+                v = M[i, 0, c] + c1 * M[i, 1, c] + s1 * M[i, 2, c] + c2 * M[i, 3, c]
+                v += s2 * M[i, 4, c]
+                anchor[i, c // 3, c % 3] = v
+            a1 = M[i, 0, 13] + c1 * M[i, 1, 13] + s1 * M[i, 2, 13] + c2 * M[i, 3, 13]
+            a1 += s2 * M[i, 4, 13]
+            axis[i, 2, 0], axis[i, 2, 1], axis[i, 2, 2] = a0, a1, a2
+            for c in range(3):
+                axis[i, 0, c] = hinge[i, c]
+                axis[i, 1, c] = hinge[i, c]
+                anchor[i, 2, c] = center[i, c]
+                anchor[i, 3, c] = center[i, c]
+                axis[i, 3, c] = sigma[i, c]
     for c in range(3):
         com[c] /= total
 
