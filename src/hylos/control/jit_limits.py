@@ -16,6 +16,10 @@ import math
 
 import numpy as np
 
+from hylos.control.small_linalg import pinv_into
+
+_pinv = pinv_into  # compiled in hylos.control.jit._compile (bind_compiled), before the tick
+
 
 def inv3(J, out) -> bool:
     """``out`` = J^-1 for a 3 x 3 J by its adjugate; False if singular (det 0 or non-finite).
@@ -113,7 +117,8 @@ def stop_at_limits(
             else:
                 A[i, 0], A[i, 1], A[i, 2], rr[i] = 0.0, 0.0, 0.0, 0.0
         if locked_any:
-            Ap = np.linalg.pinv(A)
+            Ap = np.empty((3, 4))
+            _pinv(A, Ap)
             u0 = Ap[0, 0] * rr[0] + Ap[0, 1] * rr[1] + Ap[0, 2] * rr[2] + Ap[0, 3] * rr[3]
             u1 = Ap[1, 0] * rr[0] + Ap[1, 1] * rr[1] + Ap[1, 2] * rr[2] + Ap[1, 3] * rr[3]
             u2 = Ap[2, 0] * rr[0] + Ap[2, 1] * rr[1] + Ap[2, 2] * rr[2] + Ap[2, 3] * rr[3]
@@ -148,7 +153,8 @@ def stop_at_limits(
                     free_k = (k_ != 2) and not fixed[i, k_]  # active: hip, knee, wheel
                     Jf[a_, k_] = Jst[i, a_, k_] if free_k else 0.0
             if touched:
-                Jp = np.linalg.pinv(Jf)
+                Jp = np.empty((4, 2))
+                _pinv(Jf, Jp)
                 for k_ in range(4):
                     if fixed[i, k_]:
                         qdot[i, k_] = fixed_rate[i, k_]

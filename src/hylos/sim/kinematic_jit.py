@@ -48,7 +48,7 @@ _MODULES = (
     "hylos.sim.kinematic_jit_criteria",
 )
 #: functions compiled, per module, callees first; the public entry points are the last group.
-_STEP = ("_solve_sym3", "_chain_run", "_contacts_run", "_support_run", "_step_run")
+_STEP = ("solve_into", "_solve_sym3", "_chain_run", "_contacts_run", "_support_run", "_step_run")
 _BATCH = (
     "make_work",
     "chain_all",

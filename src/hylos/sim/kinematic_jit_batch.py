@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from hylos.control.small_linalg import solve_into
 from hylos.geometry.plane_fit import plane_normal_into
 from hylos.model.kinematic_tree import tree_chain_run
 from hylos.sim.kinematic_jit_step import _chain_run, _contacts_run, _step_run, _support_run
@@ -288,7 +289,8 @@ def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out
                 for row in range(3 * nw):
                     acc += WL[row, a] * WL[row, b_]
                 LtWL[a, b_] = acc
-        x = np.linalg.solve(LtWL, w)
+        x = np.empty(6)
+        solve_into(LtWL, w, x)  # LU, as np.linalg.solve (no LAPACK: no SciPy)
         for i in range(nw):
             row = 3 * i + 2
             fn = 0.0

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from hylos.control.small_linalg import solve_into
 from hylos.terrain.jit import terrain_height, terrain_normal
 
 #: the terrain queries (hylos.terrain.jit), rebound to their compiled versions by the compiler.
@@ -37,8 +38,7 @@ def _solve_sym3(A, b, out):
         out[0] = out[1] = out[2] = np.nan  # a non-finite pose: the caller raises
         return
     if not abs(det) > 1e-10 * scale:
-        x = np.linalg.solve(A, b)
-        out[0], out[1], out[2] = x[0], x[1], x[2]
+        solve_into(A, b, out)  # LU, as np.linalg.solve (no LAPACK: no SciPy)
         return
     c11 = a00 * a22 - a02 * a02
     c12 = a01 * a02 - a00 * a12
