@@ -4,8 +4,9 @@ Modules: :mod:`~hylos.sim.mujoco.config` (run, sensor, fault, safety settings),
 :mod:`~hylos.sim.mujoco.settings` (contact, actuator, tyre settings), :mod:`~hylos.sim.mujoco.
 terrain` (the terrain as a MuJoCo geom), :mod:`~hylos.sim.mujoco.model_build` (the compiled
 model), :mod:`~hylos.sim.mujoco.controllers` (controllers on the simulated sensors),
-:mod:`~hylos.sim.mujoco.engine` (:class:`MujocoSimulation`: state, sensors, safety margin,
-physics stretches), :mod:`~hylos.sim.mujoco.run_loop` (one run), :mod:`~hylos.sim.mujoco.result`
+:mod:`~hylos.sim.mujoco.engine` (:class:`MujocoSimulation`: set-up, reset, commands, physics
+stretches), :mod:`~hylos.sim.mujoco.state_readings` (its sensors, contacts and true margin),
+:mod:`~hylos.sim.mujoco.run_loop` (one run), :mod:`~hylos.sim.mujoco.result`
 (:class:`SimResult`), :mod:`~hylos.sim.mujoco.video` (headless MP4). Scenarios on this engine:
 :mod:`~hylos.sim.mujoco.scenario_engine` (the ``mujoco`` engine plugin) with its
 ``scenario_*`` modules and :mod:`~hylos.sim.mujoco.viewer`.
