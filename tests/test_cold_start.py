@@ -51,6 +51,37 @@ def test_a_kinematic_run_without_figures_loads_neither_mujoco_nor_matplotlib(tmp
     assert summary["compile_time_s"] == 0.0  # HYLOS_JIT=0: nothing compiled
 
 
+def test_the_runs_time_leaves_out_the_kernels_loaded_during_it(monkeypatch, tmp_path):
+    """summary.json's wall_time_s / real_time_factor are the simulation's own: the kernels
+    loaded (or compiled) during the run are kernel_time_s, said on the printed line."""
+    import time
+
+    from hylos.cli import simulate as cli_simulate
+    from hylos.cli.main import main
+
+    real = cli_simulate.ENGINES["kinematic"]
+
+    took = []
+
+    def engine_loading_kernels(sc):
+        t0 = time.perf_counter()
+        time.sleep(0.2)
+        jit._LOADS[0] += 0.2  # as if loading kernels took that long
+        log = real(sc)
+        took.append(time.perf_counter() - t0)
+        return log
+
+    monkeypatch.setitem(cli_simulate.ENGINES, "kinematic", engine_loading_kernels)
+    out = tmp_path / "o"
+    argv = ["simulate", "paper-exp-slopes", "--engine", "kinematic", "--duration", "0.3"]
+    assert main([*argv, "--no-figure", "--no-progress", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["kernel_time_s"] == pytest.approx(0.2, abs=0.05)
+    # without the kernels' 0.2 s, the run's own time is left
+    assert 0 < summary["wall_time_s"] <= took[0] - 0.15
+    assert summary["real_time_factor"] == pytest.approx(0.3 / summary["wall_time_s"])
+
+
 def test_the_lazy_parser_has_the_commands_own_help_lines():
     from hylos.cli.main import COMMANDS, build_parser
 
@@ -244,6 +275,62 @@ def test_numba_starts_without_scipy_linalg_and_loads_cached_kernels_lightly(tmp_
     assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
     assert first.stdout.split() == ["6.0", "True", "True"]  # compiled: full refresh
     assert second.stdout.split() == ["6.0", "False", "False"]  # loaded: runtime only
+
+
+def test_a_cached_kernel_loads_without_its_bitcode_and_still_links_into_a_new_one(tmp_path):
+    """hylos._jit loads a cached kernel's machine code without parsing its LLVM bitcode (the
+    names it defines from the ELF symbol table); a kernel compiled later in the same process
+    that calls it still links it in (the bitcode parsed then), with the right results."""
+    if jit.numba_or_none() is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    (tmp_path / "tiny_calls.py").write_text(
+        "def triple(x):\n    return 3.0 * x\n\n\n"
+        "def call_twice(x):\n    return _triple(x) + _triple(1.0)\n"
+    )
+    code = (
+        f"import sys; sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from hylos._jit import njit, numba_or_none, load_seconds\n"
+        "numba_or_none()\n"
+        "import llvmlite.binding as ll\n"
+        "parsed = []\n"
+        "parse = ll.parse_bitcode\n"
+        "ll.parse_bitcode = lambda b: parsed.append(1) or parse(b)\n"
+        "import tiny_calls\n"
+        "tiny_calls._triple = njit(tiny_calls.triple)\n"
+        "a = tiny_calls._triple(2.0)\n"
+        "n_load = len(parsed)\n"
+        "b = njit(tiny_calls.call_twice, cache=False)(2.0)\n"  # compiled here: links triple
+        "print(a, b, n_load, len(parsed) > n_load, load_seconds() > 0)\n"
+    )
+    env = {"HYLOS_CACHE_DIR": str(tmp_path / "cache"), "HYLOS_JIT": "1"}
+    first, second = _python(code, **env), _python(code, **env)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert second.stdout.split() == ["6.0", "9.0", "0", "True", "True"]  # loaded, then linked
+    assert first.stdout.split()[:2] == ["6.0", "9.0"]
+
+
+def test_elf_defined_symbols_are_the_names_numba_reads_from_the_bitcode():
+    if jit.numba_or_none() is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    import llvmlite.binding as ll
+    import numba
+
+    @numba.njit(cache=False)
+    def kernel(x):
+        return x * x + 1.0
+
+    kernel(2.0)
+    library = kernel.overloads[kernel.signatures[0]].library
+    _, kind, (object_code, bitcode) = library.serialize_using_object_code()
+    assert kind == "object"
+    module = ll.parse_bitcode(bitcode)
+    defined = {
+        g.name for gs in (module.functions, module.global_variables) for g in gs
+        if not g.is_declaration
+    }  # fmt: skip
+    names = jit._elf_defined_symbols(object_code)
+    assert defined <= names and len(names - defined) <= 1  # and the file symbol
+    assert jit._elf_defined_symbols(b"not an object") is None
 
 
 def test_one_background_warmup_at_a_time_and_steps_by_name(monkeypatch, tmp_path):

@@ -69,7 +69,9 @@ def _import_numba():
 
 def _light_cache_load() -> None:
     """numba's ``Cache.load_overload`` without its full target-context refresh (it keeps
-    numba's runtime initialisation); the full load if anything in it fails."""
+    numba's runtime initialisation; the full load if anything in it fails), timed
+    (:func:`load_seconds`), and a cached library's LLVM bitcode parsed only when another
+    kernel links it in (:func:`_lazy_linking_module`)."""
     try:
         from numba.core import caching
         from numba.core.runtime import rtsys
@@ -80,14 +82,98 @@ def _light_cache_load() -> None:
         return
 
     def load_overload(self, sig, target_context):
+        t0 = time.perf_counter()
         try:
             rtsys.initialize(target_context)
             return self._load_overload(sig, target_context)
         except Exception:  # noqa: BLE001 - e.g. a numba whose loads need more: the full one
             return full(self, sig, target_context)
+        finally:
+            _LOADS[0] += time.perf_counter() - t0
 
     load_overload._hylos_light = True
     caching.Cache.load_overload = load_overload
+    _lazy_linking_module()
+
+
+#: [s] wall time spent loading cached kernels in this process
+_LOADS = [0.0]
+
+
+def load_seconds() -> float:
+    """[s] wall time this process spent loading kernels from the cache so far."""
+    return _LOADS[0]
+
+
+def _lazy_linking_module() -> None:
+    """A cached kernel is its machine code plus its LLVM bitcode, which numba parses at every
+    load (to link the kernel into another one being compiled, and for the names it defines):
+    ~0.1 s of a one-off run. Here the names come from the machine code's ELF symbol table
+    (:func:`_elf_defined_symbols`, the same set) and the bitcode is parsed only when a kernel
+    being compiled links this one in; numba's own load where the object is not ELF."""
+    try:
+        import llvmlite.binding as ll
+        from numba.core.codegen import CPUCodeLibrary
+    except ImportError:  # pragma: no cover - another numba layout: its own load
+        return
+    own = CPUCodeLibrary.__dict__.get("_unserialize")
+    linking = CPUCodeLibrary._get_module_for_linking
+    if own is None or getattr(linking, "_hylos_lazy", False):  # pragma: no cover
+        return
+    numba_unserialize = own.__func__
+
+    def _unserialize(cls, codegen, state):
+        name, kind, data = state
+        names = _elf_defined_symbols(data[0]) if kind == "object" else None
+        if names is None:
+            return numba_unserialize(cls, codegen, state)
+        object_code, shared_bitcode = data
+        self = codegen.create_library(name)
+        self.enable_object_caching()
+        self._set_compiled_object(object_code)
+        self._hylos_bitcode = shared_bitcode
+        self._finalize_final_module()
+        codegen._engine._defined_symbols |= names
+        return self
+
+    def _get_module_for_linking(self):
+        bitcode = self.__dict__.pop("_hylos_bitcode", None)
+        if bitcode is not None and self._shared_module is None:
+            self._shared_module = ll.parse_bitcode(bitcode)
+        return linking(self)
+
+    _get_module_for_linking._hylos_lazy = True
+    CPUCodeLibrary._unserialize = classmethod(_unserialize)
+    CPUCodeLibrary._get_module_for_linking = _get_module_for_linking
+
+
+def _elf_defined_symbols(obj) -> set[str] | None:
+    """The names of the symbols an ELF-64 little-endian object defines (its symbol table's
+    entries with a section), or None for another format or anything malformed."""
+    import struct
+
+    try:
+        obj = bytes(obj)
+        if obj[:4] != b"\x7fELF" or obj[4] != 2 or obj[5] != 1:
+            return None
+        (shoff,) = struct.unpack_from("<Q", obj, 0x28)
+        shentsize, shnum = struct.unpack_from("<HH", obj, 0x3A)
+        names = set()
+        for k in range(shnum):
+            base = shoff + k * shentsize
+            if struct.unpack_from("<I", obj, base + 4)[0] != 2:  # SHT_SYMTAB
+                continue
+            offset, size, link = struct.unpack_from("<QQI", obj, base + 24)
+            (strings,) = struct.unpack_from("<Q", obj, shoff + link * shentsize + 24)
+            for name, _, _, section, _, _ in struct.iter_unpack(
+                "<IBBHQQ", obj[offset : offset + size]
+            ):
+                if section and name:
+                    start = strings + name
+                    names.add(obj[start : obj.index(b"\0", start)].decode())
+        return names or None
+    except (struct.error, ValueError, IndexError, UnicodeDecodeError):
+        return None
 
 
 def njit(fn, **options):

@@ -223,11 +223,17 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 
 def _process_note(summary: dict) -> str:
-    """`` (N x real time; process P s, M x)``: the run's and the whole process's speed."""
+    """`` (N x real time; kernels loaded in K s; whole process P s, M x)``: the simulation's
+    own speed, the kernels' loading or compiling during the run (not in the simulation's
+    time), the whole process's time and speed."""
     rtf = summary.get("real_time_factor")
     if rtf is None:
         return ""
     text = f" ({rtf:.3g} x real time"
+    kernels = summary.get("kernel_time_s") or 0.0
+    if kernels >= 0.005:
+        how = "compiled" if (summary.get("compile_time_s") or 0.0) > 0 else "loaded"
+        text += f"; kernels {how} in {kernels:.2f} s"
     age, prtf = summary.get("process_time_s"), summary.get("process_real_time_factor")
     if age is not None and prtf is not None:
         text += f"; whole process {age:.2f} s, {prtf:.3g} x"
@@ -300,7 +306,10 @@ def _prepare(sc):
 
 def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, args) -> dict:
     """Run the scenario and write its outputs into ``out`` (each file atomically)."""
+    from hylos._jit import compile_seconds, load_seconds
+
     bar = None if getattr(args, "no_progress", False) else Progress(sc.duration, sc.name, "s")
+    k0 = compile_seconds() + load_seconds()
     t0 = time.perf_counter()
     try:
         if sc.engine == "mujoco":
@@ -313,6 +322,8 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - t0
+    # the simulation itself: without the kernels loaded (or compiled) during the run
+    kernels = min(max(compile_seconds() + load_seconds() - k0, 0.0), wall)
     from hylos.sim.summary import summarize
 
     paths = log.save(out, sc.formats)
@@ -321,7 +332,8 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
 
         with atomic_path(args.rerun) as tmp:
             write_recording(log, tmp, terrain=sc.build_terrain())
-    summary = summarize(log, wall_time=wall)
+    summary = summarize(log, wall_time=wall - kernels)
+    summary["kernel_time_s"] = kernels
     summary.update(run_outcome(log))
     summary["scenario_file"] = sc.source
     summary["outputs"] = [str(p) for p in paths]
@@ -344,8 +356,9 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
 
 
 def process_times(simulated: float | None) -> dict:
-    """The whole process beside the run (``wall_time_s`` / ``real_time_factor``: the engine's
-    run alone): ``process_time_s`` [s] since the process started (imports, kernel loading or
+    """The whole process beside the run (``wall_time_s`` / ``real_time_factor``: the
+    simulation itself, without ``kernel_time_s``, the kernels loaded or compiled during the
+    run): ``process_time_s`` [s] since the process started (imports, kernel loading or
     compiling, the run, the log and figures written), ``process_real_time_factor`` and
     ``compile_time_s`` (compiling kernels in this process; 0 when all came from the cache)."""
     from hylos._jit import compile_seconds, process_age_s
