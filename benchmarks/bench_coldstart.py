@@ -8,25 +8,30 @@ the run and its outputs included), timed from outside: wall time and CPU time (u
 the child), with Python's bytecode cache on (as installed). Cases, each cache folder
 (``HYLOS_CACHE_DIR``) new and empty at first:
 
-- ``first run, background``: the 50 s kinematic simulation as the first command of a machine
-  whose kernels were never compiled, as at a terminal (``HYLOS_BACKGROUND_COMPILE=1``): it runs
-  interpreted while ``hylos warmup`` compiles in the background (``background warmup``: its
-  wall time, waited for before the next row; its CPU is not the child's, so not measured);
+- ``first run, background``: each command as the first of a machine whose kernels were
+  never compiled, as at a terminal (``HYLOS_BACKGROUND_COMPILE=1``): it runs interpreted while
+  ``hylos warmup`` compiles in the background (on the other core); that warm-up is stopped after
+  the row, but for the 50 s kinematic simulation's (``background warmup``: its wall time, waited
+  for before the next row; its CPU is not the child's, so not measured);
 - ``after warmup``: each command's first run once the kernels are cached (after ``make``);
 - ``interpreted``: ``HYLOS_JIT=0`` (no numba), the fallback's cost;
 - without ``--quick`` also, per command in its own empty cache: ``cold`` (compiling in the
   process, ``HYLOS_BACKGROUND_COMPILE=0``, what a run that is not at a terminal does) and
   ``warm`` (the same command again), and ``hylos warmup`` itself, cold.
 
-The machine is shared: the CPU column is the less load-dependent figure (the load average is
-printed and written).
+A simulate row also gives the simulation's own time and real-time factor (``summary.json``
+``wall_time_s``, ``real_time_factor``: without the kernels loaded during the run, its
+``kernel_time_s``) beside the whole process's. The machine is shared: the CPU column is the
+less load-dependent figure (the load average is printed and written).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
@@ -103,7 +108,33 @@ def one_process(
     if done.returncode != 0:
         raise RuntimeError(f"hylos {' '.join(args)} exited {done.returncode}: {done.stderr}")
     noted = "compiling kernels" in done.stderr or "interpreted" in done.stderr
-    return {"wall_s": wall, "cpu_s": cpu, "compile_note": noted}
+    answer = {"wall_s": wall, "cpu_s": cpu, "compile_note": noted}
+    summary = out / "summary.json"
+    if summary.is_file():  # a simulate run: the simulation's own speed beside the process's
+        s = json.loads(summary.read_text())
+        for key, name in (("sim_s", "wall_time_s"), ("sim_rtf", "real_time_factor")):
+            if s.get(name) is not None:
+                answer[key] = s[name]
+        if s.get("kernel_time_s") is not None:
+            answer["kernels_s"] = s["kernel_time_s"]
+    return answer
+
+
+def stop_background_warmup(cache: Path) -> None:
+    """End the background ``hylos warmup`` a first run started in ``cache`` (this benchmark's
+    child's child; its pid file), so that it does not load the rows after it."""
+    pid_file = cache / "numba" / "warmup.pid"
+    try:
+        pid = int(pid_file.read_text())
+        os.kill(pid, signal.SIGINT)  # hylos ends on Ctrl-C (exit 130)
+    except (OSError, ValueError):
+        return
+    for _ in range(200):
+        try:
+            os.kill(pid, 0)
+        except OSError:
+            return
+        time.sleep(0.1)
 
 
 def wait_for_background_warmup(cache: Path, limit_s: float = 3600.0) -> float:
@@ -142,6 +173,13 @@ def main(argv=None) -> int:
             took = f"{r['wall_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU"
             print(f"  {label}, {case}: {took}", flush=True)
 
+        # each command as the first of a machine, at a terminal: interpreted while the
+        # kernels compile in the background (stopped after the row, but for the kinematic
+        # simulation's, whose cache the "after warmup" rows use)
+        for i, (label, cmd) in enumerate(COMMANDS):
+            if i != 3:
+                row(label, "first run, background", cmd, tmp / f"first{i}", background=True)
+                stop_background_warmup(tmp / f"first{i}")
         first = tmp / "first"
         label, cmd = COMMANDS[3]  # the 50 s kinematic simulation
         row(label, "first run, background", cmd, first, background=True)
@@ -165,6 +203,9 @@ def main(argv=None) -> int:
         ("wall_s", "wall [s]", ".2f"),
         ("cpu_s", "CPU [s]", ".2f"),
         ("compile_note", "note", ""),
+        ("sim_s", "simulation [s]", ".2f"),
+        ("sim_rtf", "its x real time", ".0f"),
+        ("kernels_s", "kernels loaded [s]", ".2f"),
     ]
     print(table(rows, cols))
     print(f"load average (1 min) {load0:.1f} before, {load1:.1f} after")
