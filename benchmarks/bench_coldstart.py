@@ -186,6 +186,11 @@ def main(argv=None) -> int:
         waited = wait_for_background_warmup(first)
         rows.append({"command": "warmup", "case": "background warmup", "wall_s": waited})
         print(f"  background warmup: {waited:.1f} s wall (after the first run)", flush=True)
+        for line in (first / "numba" / "warmup.log").read_text().splitlines():
+            label, _, took = line.strip().rpartition(": ")  # "  <step>: 12.3 s" per step
+            if line.startswith("  ") and took.endswith(" s"):
+                rows.append({"command": f"  step: {label}", "case": "background warmup",
+                             "wall_s": float(took[:-2])})  # fmt: skip
         for label, cmd in COMMANDS:
             row(label, "after warmup", cmd, first)
         for label, cmd in COMMANDS:

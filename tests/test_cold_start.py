@@ -60,7 +60,11 @@ def test_the_runs_time_leaves_out_the_kernels_loaded_during_it(monkeypatch, tmp_
     from hylos.cli.main import main
 
     real = cli_simulate.ENGINES["kinematic"]
-
+    out = tmp_path / "o"
+    argv = ["simulate", "paper-exp-slopes", "--engine", "kinematic", "--duration", "0.3"]
+    # its kernels compiled or loaded in this process first (an empty cache would compile them
+    # inside the run below and add that time)
+    assert main([*argv, "--no-figure", "--no-progress", "--out", str(tmp_path / "w")]) == 0
     took = []
 
     def engine_loading_kernels(sc):
@@ -72,8 +76,6 @@ def test_the_runs_time_leaves_out_the_kernels_loaded_during_it(monkeypatch, tmp_
         return log
 
     monkeypatch.setitem(cli_simulate.ENGINES, "kinematic", engine_loading_kernels)
-    out = tmp_path / "o"
-    argv = ["simulate", "paper-exp-slopes", "--engine", "kinematic", "--duration", "0.3"]
     assert main([*argv, "--no-figure", "--no-progress", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["kernel_time_s"] == pytest.approx(0.2, abs=0.05)
@@ -370,3 +372,50 @@ def test_warmup_refuses_an_unknown_step_in_one_line(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert err.startswith("hylos: error: unknown warm-up step 'no such step'")
     assert len(err.splitlines()) == 1
+
+
+def test_every_commands_warmup_steps_are_steps():
+    from hylos import warmup
+
+    labels = dict(warmup.STEPS)
+    for command, steps in warmup.COMMAND_STEPS.items():
+        assert steps and all(step in labels for step in steps), command
+    assert warmup.command_steps("simulate", "mujoco") == (
+        "MuJoCo simulation, Hylos, sub-optimal posture control",
+    )
+    assert all("kinematic" in s for s in warmup.command_steps("simulate", "kinematic"))
+    assert warmup.command_steps("reproduce") == ()  # compiled only once every step is
+    ordered = warmup.ordered_steps(["optimal posture"])
+    assert ordered[0][0] == "optimal posture" and sorted(ordered) == sorted(warmup.STEPS)
+
+
+def test_a_first_run_has_its_commands_kernels_compiled_first(monkeypatch, tmp_path):
+    """The background warm-up of a first run compiles the command's own steps first (then the
+    rest); once those are stamped, the command runs compiled before the whole warm-up ends."""
+    own = ("posture analysis",)
+    monkeypatch.setattr(jit, "warmup_stamp", lambda: tmp_path / "warmup-x.done")
+    monkeypatch.setenv(jit.BACKGROUND_ENV, "1")
+    monkeypatch.setenv("HYLOS_JIT", "1")
+    started = []
+    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: started.append(cmd) or _FakeChild())
+    assert jit.interpret_while_compiling(io.StringIO(), own_steps=own)
+    assert started[0][-4:] == ["hylos", "warmup", "--first", "posture analysis"]
+    monkeypatch.setenv("HYLOS_JIT", "1")  # the run above switched this process off
+    (tmp_path / "warmup.pid").unlink()
+    jit.step_stamp("posture analysis").write_text("cached")
+    assert not jit.interpret_while_compiling(io.StringIO(), own_steps=own)  # compiled now
+    # another command: its own steps not stamped, so interpreted, its steps first
+    assert jit.interpret_while_compiling(io.StringIO(), own_steps=("optimal posture",))
+    assert started[1][-2:] == ["--first", "optimal posture"]
+
+
+def test_warm_kernels_stamps_each_step_done(monkeypatch, tmp_path):
+    from hylos import warmup
+
+    if jit.numba_or_none() is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    monkeypatch.setattr(jit, "warmup_stamp", lambda: tmp_path / "warmup-x.done")
+    assert not jit.step_stamp("a tiny step").exists()
+    warmup.warm_kernels((("a tiny step", ("os:getpid",)),))
+    assert jit.step_stamp("a tiny step").exists()
+    assert jit.step_stamp("a tiny step") != jit.step_stamp("another step")

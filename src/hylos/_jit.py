@@ -337,6 +337,18 @@ def warmup_stamp():
     return numba_cache_dir() / f"warmup-{sources_digest()}.done"
 
 
+def step_stamp(label: str, stamp=None):
+    """The file :func:`hylos.warmup.warm_kernels` leaves in the cache folder once the kernels of
+    one warm-up step (a label of :data:`hylos.warmup.STEPS`) are cached for these sources (None
+    when caching is off); ``stamp``: :func:`warmup_stamp`'s answer, if known already."""
+    import hashlib
+
+    stamp = warmup_stamp() if stamp is None else stamp
+    if stamp is None:
+        return None
+    return stamp.with_name(f"{stamp.stem}-{hashlib.sha1(label.encode()).hexdigest()[:10]}.step")
+
+
 def _background_wanted() -> bool:
     value = os.environ.get(BACKGROUND_ENV, "").strip()
     if value in ("0", "1"):
@@ -347,20 +359,24 @@ def _background_wanted() -> bool:
         return False
 
 
-def interpret_while_compiling(stream=None) -> bool:
-    """On a first run (no warm-up stamp for these sources; see :func:`warmup_stamp`) when
-    wanted (:data:`BACKGROUND_ENV`): start ``hylos warmup`` in a background process (one at a
-    time: a lock file holds its pid), switch this process to the interpreted path
-    (``HYLOS_JIT=0``: same results, slower) and say so on ``stream``; True if it did. Call it
-    before any kernel is used."""
+def interpret_while_compiling(stream=None, own_steps: tuple[str, ...] = ()) -> bool:
+    """On a first run (no warm-up stamp for these sources, see :func:`warmup_stamp`, and not
+    every one of ``own_steps``, the command's warm-up steps, stamped, see :func:`step_stamp`)
+    when wanted (:data:`BACKGROUND_ENV`): start ``hylos warmup`` in a background process (one
+    at a time: a lock file holds its pid) that compiles ``own_steps`` first, then the rest;
+    switch this process to the interpreted path (``HYLOS_JIT=0``: same results, slower) and
+    say so on ``stream``; True if it did. The command's next run is compiled as soon as its
+    own steps are. Call it before any kernel is used."""
     if not jit_enabled() or not _background_wanted():
         return False
     stamp = warmup_stamp()
     if stamp is None or stamp.exists():
         return False
+    if own_steps and all(step_stamp(label, stamp).exists() for label in own_steps):
+        return False
     from hylos.warmup import compile_in_background
 
-    pid = compile_in_background()
+    pid = compile_in_background(first=own_steps)
     os.environ["HYLOS_JIT"] = "0"
     stream = stream if stream is not None else sys.stderr
     print(

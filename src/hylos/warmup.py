@@ -61,12 +61,39 @@ STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 
-def compile_in_background(steps: tuple[str, ...] = ()) -> int | None:
+#: the warm-up steps whose kernels each command's usual run loads (the first run of a command
+#: has them compiled first, see :func:`hylos._jit.interpret_while_compiling`); a command not
+#: here (sweep, reproduce) counts as compiled only once every step is
+_KINEMATIC = (
+    "kinematic simulation, Hylos, sub-optimal posture control",
+    "kinematic simulation, Hylos, rigid nominal posture",
+    "kinematic simulation, Hylos, irregular ground",
+)
+_MUJOCO = ("MuJoCo simulation, Hylos, sub-optimal posture control",)
+_OPTIMAL = ("posture objective kernel", "compiled SQP of the optimal posture")
+COMMAND_STEPS: dict[str, tuple[str, ...]] = {
+    "simulate": _KINEMATIC + _MUJOCO,
+    "analyze": ("posture analysis",),
+    "optimize": _OPTIMAL + ("optimal posture",),
+    "slope-map": ("posture analysis",) + _OPTIMAL,
+}
+
+
+def command_steps(command: str | None, engine: str | None = None) -> tuple[str, ...]:
+    """The warm-up steps of ``command`` (:data:`COMMAND_STEPS`); for ``simulate`` with an
+    ``engine`` given (``--engine``), that engine's only."""
+    if command == "simulate" and engine in ("kinematic", "mujoco"):
+        return _KINEMATIC if engine == "kinematic" else _MUJOCO
+    return COMMAND_STEPS.get(command or "", ())
+
+
+def compile_in_background(steps: tuple[str, ...] = (), first: tuple[str, ...] = ()) -> int | None:
     """Start a detached ``hylos warmup`` (only ``steps``, labels of :data:`STEPS` or
-    ``"module:function"`` names, when given) that compiles kernels into the cache while this
-    process goes on; its output goes to ``warmup.log`` in the cache folder. One at a time per
-    cache folder (``warmup.pid`` holds its pid): while one runs, nothing is started. Returns
-    the pid of the warm-up running, or None when caching is off."""
+    ``"module:function"`` names, when given; else every step, ``first`` first) that compiles
+    kernels into the cache while this process goes on; its output goes to ``warmup.log`` in
+    the cache folder. One at a time per cache folder (``warmup.pid`` holds its pid): while one
+    runs, nothing is started. Returns the pid of the warm-up running, or None when caching is
+    off."""
     from hylos import _jit
 
     stamp = _jit.warmup_stamp()
@@ -81,6 +108,8 @@ def compile_in_background(steps: tuple[str, ...] = ()) -> int | None:
     cmd = [sys.executable, "-m", "hylos", "warmup"]
     for step in steps:
         cmd += ["--step", step]
+    for step in () if steps else first:
+        cmd += ["--first", step]
     with open(stamp.parent / "warmup.log", "w") as out:
         child = subprocess.Popen(
             cmd,
@@ -114,14 +143,23 @@ def select_steps(names: list[str]) -> list[tuple[str, tuple[str, ...]]]:
     return out
 
 
+def ordered_steps(first: list[str]) -> list[tuple[str, tuple[str, ...]]]:
+    """Every step of :data:`STEPS`, the ones named in ``first`` first (in that order);
+    unknown names refused as :func:`select_steps` does."""
+    head = select_steps(first)
+    named = {label for label, _ in head}
+    return head + [(label, argv) for label, argv in STEPS if label not in named]
+
+
 def warm_kernels(
     steps=STEPS, report: Callable[[str, float], None] | None = None
 ) -> list[tuple[str, float]]:
-    """Run ``steps`` (default :data:`STEPS`) in this process; [(label, wall seconds)].
+    """Run ``steps`` (default :data:`STEPS`) in this process; [(label, wall seconds)]. Each
+    step done leaves its stamp (:func:`hylos._jit.step_stamp`) in the cache folder.
 
     Outputs go to a temporary folder, deleted after. Raises what a step raises (a failing
     step is a bug, not a user error)."""
-    from hylos._jit import numba_or_none
+    from hylos._jit import numba_or_none, step_stamp
     from hylos.cli.main import main
 
     if numba_or_none() is None:
@@ -136,6 +174,7 @@ def warm_kernels(
                 t0 = time.perf_counter()
                 getattr(importlib.import_module(module), name)()
                 done.append((label, time.perf_counter() - t0))
+                _stamp(step_stamp(label))
                 if report is not None:
                     report(label, done[-1][1])
                 continue
@@ -149,9 +188,15 @@ def warm_kernels(
             if code != 0:
                 raise RuntimeError(f"warm-up step {label!r} ({' '.join(argv)}) exited {code}")
             done.append((label, time.perf_counter() - t0))
+            _stamp(step_stamp(label))
             if report is not None:
                 report(label, done[-1][1])
     return done
+
+
+def _stamp(path) -> None:
+    if path is not None:
+        path.write_text("cached\n")
 
 
 class _quiet:

@@ -226,9 +226,11 @@ def _main(argv: Sequence[str] | None) -> int:
     args.argv = ["hylos", *raw]  # recorded in the outputs' manifest (run.json)
     if command in COMPILING_COMMANDS:
         from hylos._jit import enable_compile_note, interpret_while_compiling
+        from hylos.warmup import command_steps
 
         # a first run, at a terminal: interpreted while the kernels compile in the background
-        interpret_while_compiling()
+        # (this command's first)
+        interpret_while_compiling(own_steps=command_steps(command, getattr(args, "engine", None)))
         if not getattr(args, "no_progress", False):
             enable_compile_note()  # one line on stderr if compiling kernels takes > 1 s
     try:

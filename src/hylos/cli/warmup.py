@@ -27,6 +27,14 @@ def add_warmup_parser(subparsers: argparse._SubParsersAction) -> None:
         help="compile only this step (a label of hylos.warmup.STEPS, or module:function, "
         "called); repeatable; the first-run stamp is then not written",
     )
+    p.add_argument(
+        "--first",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="compile this step first, then every other (a first run at a terminal asks for "
+        "its command's steps); repeatable",
+    )
     p.set_defaults(func=run_warmup)
 
 
@@ -39,12 +47,15 @@ def run_warmup(args: argparse.Namespace) -> int:
         jit_enabled,
         warmup_stamp,
     )
-    from hylos.warmup import STEPS, select_steps, warm_kernels
+    from hylos.warmup import STEPS, ordered_steps, select_steps, warm_kernels
 
     if not jit_enabled():
         print("hylos warmup: HYLOS_JIT=0, nothing to compile", file=sys.stderr)
         return 0
-    chosen = STEPS if args.step is None else select_steps(args.step)  # unknown: refused
+    if args.step is not None:
+        chosen = select_steps(args.step)  # unknown: refused
+    else:
+        chosen = ordered_steps(args.first) if args.first else STEPS
     disable_compile_note(for_good=True)  # this command is the compiling (its steps are commands)
     os.environ[BACKGROUND_ENV] = "0"  # its steps compile here, not in yet another process
 
