@@ -1,8 +1,6 @@
 """``python -m hylos``: the same command line as the ``hylos`` script (:mod:`hylos.cli.main`)."""
 
-import sys
-
-from hylos.cli.main import main
+from hylos.cli.main import run
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

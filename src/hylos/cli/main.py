@@ -1,4 +1,5 @@
-"""The ``hylos`` command line: ``main(argv=None)`` is the console-script entry point.
+"""The ``hylos`` command line: ``main(argv=None)`` runs one (its exit status returned);
+:func:`run` is the console script and ``python -m hylos`` (``main``, then :func:`exit_now`).
 
 The error boundary (README, "Errors and exit status"): a user error is one line
 ``hylos: error: ...`` on stderr and exit status 2 — bad flags (argparse), every
@@ -205,6 +206,35 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
         stream.write(text)
     except OSError:  # stderr gone: nothing to tell
         pass
+
+
+def run() -> None:
+    """The ``hylos`` script and ``python -m hylos``: :func:`main` on ``sys.argv``, then
+    :func:`exit_now` with its status."""
+    exit_now(main())
+
+
+def exit_now(code: int) -> None:
+    """End this process with status ``code`` once its exit handlers ran (:mod:`atexit`: the
+    temporary folders, logging, child pools) and stdout / stderr are flushed, without the
+    interpreter's teardown (freeing every module and numba's compiled code: ~0.13 s of CPU, a
+    sixth of a one-off 50 s kinematic ``simulate``). Python's own exit instead while another
+    non-daemon thread runs (Python waits for it) or without ``atexit._run_exitfuncs``."""
+    import atexit
+    import os
+
+    handlers = getattr(atexit, "_run_exitfuncs", None)
+    main_thread = threading.main_thread()
+    running = [t for t in threading.enumerate() if t is not main_thread and not t.daemon]
+    if handlers is None or any(t.is_alive() for t in running):
+        sys.exit(code)
+    handlers()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):  # closed or gone: nothing to flush
+            pass
+    os._exit(code)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
