@@ -205,6 +205,17 @@ def compiled_placement():
     return _compile()
 
 
+def placement_ready() -> bool:
+    """:func:`compiled_placement` runs now without compiling: built in this process or in
+    numba's cache for the current source (False without numba or with ``HYLOS_JIT=0``)."""
+    if compiled_placement.cache_info().currsize:
+        return compiled_placement() is not None
+    from hylos._jit import numba_or_none
+    from hylos.posture.phi_kernel import cached_for_source
+
+    return numba_or_none() is not None and cached_for_source(__file__, (place_on_plane,))
+
+
 def placed_on_plane(vehicle, chain, plane, contact_model: str = "exact"):
     """(status, (z, pitch, roll), r (n, 3) platform frame) of ``chain`` (one configuration of
     ``vehicle``) placed on ``plane`` (a :class:`~hylos.terrain.plane.PlaneTerrain` through the

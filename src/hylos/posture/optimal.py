@@ -407,9 +407,11 @@ def optimal_posture(
                 return answer
     more = multistart is True or (multistart is None and not good(runs[0])) if runs else True
     if x0 is None or (more and not out_of_time()):
+        from hylos.control.guard_jit import placement_ready  # (hylos.control imports this)
+
         seeds = posture_seeds(
             vehicle, terrain, xy_arr, float(yaw), contact_model, lo, hi,
-            admissible=lambda p: _strict(prob, p),
+            admissible=lambda p: _strict(prob, p), compiled=compiled and placement_ready(),
         )  # fmt: skip
         ok_seeds = [(s, p) for s, p in seeds if _strict(prob, p)]
         if not out_of_time():

@@ -23,6 +23,7 @@ the admissible ones of lowest Phi as extra starts (a deterministic global screen
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -73,22 +74,26 @@ def posture_seeds(
     lo: np.ndarray,
     hi: np.ndarray,
     admissible: Callable[[np.ndarray], bool] | None = None,
+    compiled: bool = False,
 ) -> list[tuple[str, np.ndarray]]:
     """The named seeds above, clipped to the box [lo, hi], duplicates dropped.
 
     ``admissible`` (p -> bool) picks each crouched seed's first admissible scale; without it
-    the first scale is used.
+    the first scale is used. ``compiled``: place the rigid nominal posture on a plane with the
+    compiled placement (:func:`_rigid_on_plane`; the caller checks it is ready).
     """
     level = nominal_posture_vector(vehicle, contact_model)
     seeds = [("level", level)]
     attitudes = [("crouched level", 0.0, 0.0)]
     try:
-        pose = place_on_terrain(vehicle, vehicle.q_nominal, terrain, xy, yaw, contact_model)
-        contact = contact_geometry(
-            pose.position, pose.rotation, vehicle.chain(vehicle.q_nominal),
-            vehicle.wheel_radius, terrain, contact_model,
-        )  # fmt: skip
-        rigid = posture_from_contacts(pose.roll, pose.pitch, contact)
+        rigid = _rigid_on_plane(vehicle, terrain, yaw, contact_model) if compiled else None
+        if rigid is None:
+            pose = place_on_terrain(vehicle, vehicle.q_nominal, terrain, xy, yaw, contact_model)
+            contact = contact_geometry(
+                pose.position, pose.rotation, vehicle.chain(vehicle.q_nominal),
+                vehicle.wheel_radius, terrain, contact_model,
+            )  # fmt: skip
+            rigid = posture_from_contacts(pose.roll, pose.pitch, contact)
         seeds.append(
             ("suboptimal", suboptimal_posture(level[X_FIRST:], level[Z_G], float(rigid[PITCH])))
         )
@@ -112,6 +117,30 @@ def posture_seeds(
         if all(np.max(np.abs(p - other)) > SAME_SEED for _, other in out):
             out.append((name, p))
     return out
+
+
+def _rigid_on_plane(vehicle: Vehicle, terrain: Terrain, yaw: float, contact_model: str):
+    """p of the rigid nominal posture placed on the plane ``terrain`` (the ``"nominal"`` seed)
+    by the compiled placement (:func:`hylos.control.guard_jit.placed_on_plane`, the algorithm
+    of :func:`~hylos.posture.placement.place_on_terrain`): the plane seen from the heading's
+    frame (its downhill azimuth minus yaw, through the platform origin; p does not depend on
+    the position on a plane), so the same posture to rounding. None where it does not apply
+    (another terrain, no numba, a wheel lying flat: the reference then says why);
+    WheelsOffGroundError where the reference raises it."""
+    if type(terrain) is not PlaneTerrain:
+        return None
+    from hylos.control.guard_jit import OFF_GROUND, PLACED, placed_on_plane
+
+    turned = PlaneTerrain(
+        terrain.slope, math.remainder(terrain.downhill_azimuth - float(yaw), 2 * math.pi)
+    )
+    placed = placed_on_plane(vehicle, vehicle.chain(vehicle.q_nominal), turned, contact_model)
+    if placed is None or placed[0] not in (PLACED, OFF_GROUND):
+        return None
+    status, x, r = placed
+    if status == OFF_GROUND:
+        raise WheelsOffGroundError("the rigid nominal posture does not fit this plane")
+    return np.concatenate([[x[2], x[1], r[:, 2].mean()], r[:, 0]])
 
 
 #: z_g and wheelbase scales of :func:`screen_postures`
