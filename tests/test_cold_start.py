@@ -311,6 +311,30 @@ def test_a_cached_kernel_loads_without_its_bitcode_and_still_links_into_a_new_on
     assert first.stdout.split()[:2] == ["6.0", "9.0"]
 
 
+def test_a_cached_hylos_kernel_loads_without_numbas_extension_scan(tmp_path):
+    """numba reads every installed package's entry points (its extensions) before a kernel's
+    first call; for a hylos kernel loaded from the cache it does not (a kernel compiled does:
+    numba's compiler scans them first), and the kernel's result is the same."""
+    if jit.numba_or_none() is None:
+        pytest.skip("numba off (HYLOS_JIT=0)")
+    (tmp_path / "tiny_scan.py").write_text("def triple(x):\n    return 3.0 * x\n")
+    code = (
+        f"import sys; sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from hylos._jit import njit, numba_or_none\n"
+        "numba_or_none()\n"
+        "from numba.core import entrypoints\n"
+        "import tiny_scan\n"
+        "import hylos._jit\n"
+        "hylos._jit.OWN_MODULES += ('tiny_scan',)  # as a kernel of hylos\n"
+        "print(njit(tiny_scan.triple)(2.0), entrypoints._already_initialized)\n"
+    )
+    env = {"HYLOS_CACHE_DIR": str(tmp_path / "cache"), "HYLOS_JIT": "1"}
+    first, second = _python(code, **env), _python(code, **env)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stdout.split() == ["6.0", "True"]  # compiled: extensions looked for
+    assert second.stdout.split() == ["6.0", "False"]  # loaded from the cache: no scan
+
+
 def test_elf_defined_symbols_are_the_names_numba_reads_from_the_bitcode():
     if jit.numba_or_none() is None:
         pytest.skip("numba off (HYLOS_JIT=0)")

@@ -94,6 +94,34 @@ def _light_cache_load() -> None:
     load_overload._hylos_light = True
     caching.Cache.load_overload = load_overload
     _lazy_linking_module()
+    _extensions_when_compiling()
+
+
+#: the modules whose kernels are hylos' own (see :func:`_extensions_when_compiling`)
+OWN_MODULES: tuple[str, ...] = ("hylos.",)
+
+
+def _extensions_when_compiling() -> None:
+    """Before a kernel's first call numba looks for its extensions (``init_all``: every
+    installed package's entry points read, ~0.04 s CPU of a one-off run). For hylos' own
+    kernels (a function of a ``hylos.`` module) that is left to numba's compiler, which does
+    it before compiling anything (its target context's refresh), so a kernel loaded from the
+    cache does not pay for it; hylos' kernels take arrays and numbers only (no extension
+    type to recognise). Other numba functions keep numba's own order."""
+    try:
+        from numba.core.dispatcher import _DispatcherBase
+    except ImportError:  # pragma: no cover - another numba layout: numba's own order
+        return
+    hook = _DispatcherBase.__dict__.get("_compilation_chain_init_hook")
+    if hook is None or getattr(hook, "_hylos_deferred", False):  # pragma: no cover
+        return
+
+    def _compilation_chain_init_hook(self):
+        if not getattr(self.py_func, "__module__", "").startswith(OWN_MODULES):
+            hook(self)
+
+    _compilation_chain_init_hook._hylos_deferred = True
+    _DispatcherBase._compilation_chain_init_hook = _compilation_chain_init_hook
 
 
 #: [s] wall time spent loading cached kernels in this process
