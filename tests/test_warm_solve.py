@@ -205,3 +205,24 @@ def test_a_warm_drive_is_the_same_to_the_bit_for_any_blas_thread_count():
         runs.append(json.loads(r.stdout.strip().splitlines()[-1]))
     assert runs[0] == runs[1]
     assert all(tick[3] == "converged" for tick in runs[0])
+
+
+@needs_compiled
+def test_a_loose_tolerance_still_ends_stationary_from_its_warm_start():
+    # bench_posture's warm solves at tol 1e-6: two of twenty stopped short of a KKT point
+    # (residual 0.0017, 0.0028 > 1e-3), ran every other start and its restarts with the same
+    # tolerance and returned STALLED after ~6 ms; continued at the default tolerance from the
+    # x0 run's answer they converge near the answer of tol 1e-10
+    bounds, clearance = default_posture_bounds(V), default_clearance(V)
+    rng = np.random.default_rng(0)
+    for _ in range(14):
+        eta, th = rng.uniform(0, math.radians(40)), rng.uniform(0, 2 * math.pi)
+        cold = optimal_posture(V, slope_terrain(eta), th, bounds=bounds, clearance=clearance)
+        eta2 = min(max(eta + rng.uniform(-1, 1) * math.radians(1), 0.0), math.radians(41))
+        th2 = th + rng.uniform(-1, 1) * math.radians(1)
+        kw = dict(x0=cold.p, bounds=bounds, clearance=clearance)
+        loose = optimal_posture(V, slope_terrain(eta2), th2, tolerance=1e-6, **kw)
+        tight = optimal_posture(V, slope_terrain(eta2), th2, **kw)
+        assert loose.converged and loose.kkt_residual <= 1e-3
+        assert loose.starts == ("x0",)
+        assert loose.phi == pytest.approx(tight.phi, rel=1e-4)  # (a looser stop)

@@ -47,12 +47,18 @@ through an exterior
 quadratic penalty raised in three rounds, so CG's optimum may violate an active bound by up to
 ``CG_FEASIBILITY`` [rad]).
 
+A solver run that stops at a posture which is not a KKT point is restarted from it; asked for a
+tolerance looser than the default (:data:`POLISH_TOLERANCE`), that restart, and a warm start's
+continuation before any other start, use the default one (a loose stop can fall short of the
+stationarity test).
+
 The result never holds a non-finite posture: when a solver fails, the best admissible posture it
 evaluated (or the start) is returned with a status that says so.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -122,6 +128,9 @@ __all__ = [
 CG_FEASIBILITY = 1e-4  #: [rad] the same for the penalised CG
 #: a warm solve whose first run is good returns at once (False: through every check; tests)
 QUICK_WARM_ANSWER = True
+#: [-] the default stopping tolerance: a solve asked for a looser one that stops at a posture
+#: that is not stationary continues from it at this one (once), as its restarts do
+POLISH_TOLERANCE = 1e-10
 
 
 def _check_joint_margin(vehicle: Vehicle, joint_margin: object) -> JointMargin:
@@ -313,7 +322,7 @@ def optimal_posture(
         if callback is not None:
             callback(rec)
 
-    def solve_from(label: str, x_start: np.ndarray, budget: int) -> Run:
+    def solve_from(label: str, x_start: np.ndarray, budget: int, tol: float = tolerance) -> Run:
         done = n_iter[0]
         try:
             status = None
@@ -321,7 +330,7 @@ def optimal_posture(
                 if out_of_time():
                     raise OutOfTime
                 x, status, message, iters, (final, (p_best, phi_best)) = _compiled_sqp(
-                    prob, x_start, lo, hi, budget, tolerance,
+                    prob, x_start, lo, hi, budget, tol,
                     out_of_time if clock["armed"] else None, on_iteration if records else None,
                 )  # fmt: skip
                 if phi_best < best["phi"]:
@@ -335,11 +344,11 @@ def optimal_posture(
                 at(x_start)
             if status is None and method == "slsqp":  # the reference path (or its fallback)
                 x, status, message, iters = _slsqp(
-                    at, x_start, lo, hi, budget, tolerance, on_iteration if records else None
+                    at, x_start, lo, hi, budget, tol, on_iteration if records else None
                 )
             elif status is None:
                 x, status, message, iters = _penalised_cg(
-                    at, x_start, lo, hi, budget, tolerance, on_iteration
+                    at, x_start, lo, hi, budget, tol, on_iteration
                 )
         except OutOfTime:
             x = best["p"] if best["p"] is not None else x_start
@@ -387,6 +396,9 @@ def optimal_posture(
             mu, names, history, residuals[run.x.tobytes()], runs, t_start,
         )  # fmt: skip
 
+    def converged_admissible(run: Run) -> bool:
+        return run.status is OptimizationStatus.CONVERGED and admissible(run.x)
+
     def good(run: Run) -> bool:
         return (
             run.status is OptimizationStatus.CONVERGED
@@ -401,6 +413,14 @@ def optimal_posture(
     x0_kept = x0 is not None
     if x0 is not None:
         runs.append(solve_from("x0", start, max_iterations))
+        if tolerance > POLISH_TOLERANCE and not good(runs[0]) and converged_admissible(runs[0]):
+            # a loose tolerance can stop short of a KKT point: the same start's run continued
+            # at the default tolerance, before any other start (its iterations summed)
+            more_run = solve_from("x0", runs[0].x, max_iterations, POLISH_TOLERANCE)
+            if good(more_run):
+                runs[0] = dataclasses.replace(
+                    more_run, iterations=runs[0].iterations + more_run.iterations
+                )
         if QUICK_WARM_ANSWER and compiled and not records and multistart is not True:
             answer = quick_answer(runs[0])
             if answer is not None:
@@ -471,7 +491,9 @@ def optimal_posture(
             break
         if not admissible(chosen.x):
             break
-        again = solve_from(f"{chosen.seed} (restarted)", chosen.x, max_iterations)
+        again = solve_from(  # (a loose tolerance restarts at the default one)
+            f"{chosen.seed} (restarted)", chosen.x, max_iterations, min(tolerance, POLISH_TOLERANCE)
+        )
         runs.append(again)
         if score(again) <= score(chosen) or good(again):
             chosen = again if peek(again.x)["phi"] <= peek(chosen.x)["phi"] * (1 + 1e-9) else chosen
