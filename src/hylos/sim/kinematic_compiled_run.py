@@ -151,8 +151,8 @@ class CompiledRunLoop:
                 if k % le == 0:  # the final sample: this state and its own contacts
                     kj["log_row"](
                         j, t, pos, yaw, pitch, roll, q, qdot_cmd, P["in_c"], P["gap"],
-                        P["pred"], P["r"], P["point"], *(c[key] for key in cmd_keys),
-                        *(L[key] for key in shapes),
+                        P["pred"], P["r"], P["point"], tuple(c[key] for key in cmd_keys),
+                        tuple(L[key] for key in shapes),
                     )  # fmt: skip
                     j += 1
                 break

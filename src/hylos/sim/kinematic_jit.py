@@ -48,7 +48,8 @@ _MODULES = (
     "hylos.sim.kinematic_jit_criteria",
 )
 #: functions compiled, per module, callees first; the public entry points are the last group.
-_STEP = ("solve_into", "_solve_sym3", "_chain_run", "_contacts_run", "_support_run", "_step_run")
+_STEP = ("solve_into", "_solve_sym3", "_chain_run", "_contacts_run", "_normal_equations")
+_STEP += ("_support_run", "_step_run")
 _BATCH = (
     "make_work",
     "chain_all",
@@ -71,6 +72,15 @@ _BATCH = (
 _LOOP = ("period_begin_into", "make_log_work", "period_steps", "period_begin", "period_run")
 _LOOP += ("place_batch", "place_initial")
 _CRITERIA = ("_classical_margins", "_sample_criteria", "criteria_batch")
+#: the step loop's callees inlined into it (numba IR; hylos.terrain.jit.inline_into): a call
+#: with some twenty array arguments costs ~20 ns (each array unpacked, its reference count
+#: taken and given back), of the order of a step piece's arithmetic. Each inlined copy costs
+#: compile time (the terrain queries' three kinds in each): the code run once per tick or per
+#: logged sample (period_begin_into, the logged pose's contacts) stays calls
+_HOT = frozenset({("hylos.sim.kinematic_jit_loop", "period_steps")})
+#: (solve_into: _solve_sym3's rare LU fallback, a call)
+_INLINED = frozenset(_STEP) - {"solve_into"} | {"chain_moved", "contacts_all", "support_all"}
+_INLINED |= {"step_all", "log_row"}
 #: the entry points compiled_kernels() returns (run_full added when the controller's tick is).
 ENTRY_POINTS = (
     "chain_batch",
@@ -106,7 +116,7 @@ def _compile():
         return None
     from hylos.geometry.plane_fit import plane_normal_into
     from hylos.model.kinematic_tree import tree_chain_run
-    from hylos.terrain.jit import compiled_queries
+    from hylos.terrain.jit import INLINE_CALLERS, compiled_queries, inline_into
 
     modules = _modules()
     queries = compiled_queries()
@@ -128,9 +138,12 @@ def _compile():
     bind("_normal", queries["terrain_normal"])
     bind("_tree_chain_run", numba.njit(**opts)(tree_chain_run))
     bind("_plane_normal", numba.njit(**opts)(plane_normal_into))
+    INLINE_CALLERS.update(_HOT)  # the terrain queries too
+    hot = inline_into(_HOT)
     for module, names in zip(modules, (_STEP, _BATCH, _LOOP, _CRITERIA), strict=True):
         for name in names:  # callees first
-            bind(name, numba.njit(**opts)(getattr(module, name)))
+            inline = hot if name in _INLINED else "never"
+            bind(name, numba.njit(inline=inline, **opts)(getattr(module, name)))
     out = {name: getattr(m, name) for m in modules for name in ENTRY_POINTS if name in vars(m)}
     from hylos.control.jit import compiled_tick
 

@@ -29,7 +29,8 @@ _plane_normal = plane_normal_into
 def make_work(n_wheels, n_bodies):
     """Scratch arrays of the ``*_into`` functions for ``n_wheels`` wheels and a kinematic tree
     of ``n_bodies`` bodies (0 for Hylos' closed form): (pts, X, Rw, acc, cw, sw, nn, Jg, JtJ,
-    Jtg, dk, pred_k, om, kept, u, K, rhs)."""
+    Jtg, dk, pred_k, om, kept, u, K, rhs); Jg (n, 12): the support's gap Jacobian and its
+    products (``kinematic_jit_step._normal_equations``)."""
     nw = n_wheels
     return (
         np.empty(15),
@@ -39,7 +40,7 @@ def make_work(n_wheels, n_bodies):
         np.empty((nw, 3)),
         np.empty((nw, 3)),
         np.empty(3),
-        np.empty((nw, 3)),
+        np.empty((nw, 12)),
         np.empty((3, 3)),
         np.empty(3),
         np.empty((nw, 3)),
@@ -303,15 +304,17 @@ def loads_batch(sigma, normal, r, R, com, mass, gravity, in_c, pred, k_tyre, out
                 out[bi, i] = 0.0
 
 
-def log_row(
-    j, t, pos, yaw, pitch, roll, q, qdot, in_c, gap, pred, r, point,
-    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
-    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
-    L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
-):  # fmt: skip
+def log_row(j, t, pos, yaw, pitch, roll, q, qdot, in_c, gap, pred, r, point, cmd, logs):
     """Write log row j (``KinematicSimulator._record``): pose, joints, applied rates, contacts
     (a lifted wheel's gap is the larger of its own and the support's prediction) and the held
-    command ``c_*`` of every run."""
+    command of every run. ``cmd`` = (c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw,
+    c_imb), ``logs`` = (L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r,
+    L_point, L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb): packed, so that the
+    call has under 30 arguments (CPython passes a longer one as f(*args), which numba does
+    not inline)."""
+    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb = cmd
+    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r = logs[:10]
+    L_point, L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb = logs[10:]
     nw, nj = q.shape[1], q.shape[2]
     for bi in range(pos.shape[0]):  # element by element: no array views per field
         L_time[j, bi] = t

@@ -142,6 +142,11 @@ def period_steps(
         work[7], work[8], work[9], work[10], work[11], work[12], work[13],
     )  # fmt: skip
     u, K, rhs = work[14], work[15], work[16]
+    cmd = (c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb)
+    logs = (
+        L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
+        L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+    )  # fmt: skip
     j = j0
     for k in range(k0, k_end):
         if k > k0:
@@ -170,16 +175,14 @@ def period_steps(
             q, pos, yaw, pitch, roll, qdot_cmd, steer_cmd, dt, r, axis, anchor, in_c, delta, R,
             steer_rate, steer_slot, slide, q_lower, q_upper, qdot, u, K, rhs, om,
         )  # fmt: skip
-        if log:
-            contacts_all(
+        if log:  # contacts_into: a call (contacts_all is inlined above)
+            contacts_into(
                 pos_l, yaw_l, pitch_l, roll_l, center, sigma, last_n, rw, paper_model,
-                kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l, nn,
+                kind, tp, tk, tb, tdm, Rl, point_l, n_l, gap_l, r_l, np_l, work,
             )  # fmt: skip
             log_row(
                 j, k * dt, pos_l, yaw_l, pitch_l, roll_l, q_old, qdot, in_c, gap_l, pred, r_l,
-                point_l, c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
-                L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
-                L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+                point_l, cmd, logs,
             )  # fmt: skip
             j += 1
         if not ok or (kind == HEIGHTFIELD and tp[8] != 0.0):  # diverged, or off the map
@@ -284,9 +287,9 @@ def run_full(
             if k % log_every == 0:  # the final sample: this state and its own contacts
                 log_row(
                     j, k * dt, pos, yaw, pitch, roll, q, qdot_cmd, in_c, gap, pred, r, point,
-                    c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
-                    L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r,
-                    L_point, L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb,
+                    (c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb),
+                    (L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r,
+                     L_point, L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb),
                 )  # fmt: skip
                 j += 1
             return 0, k, j

@@ -33,7 +33,8 @@ def _solve_sym3(A, b, out):
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
     det = a00 * c00 + a01 * c01 + a02 * c02
-    scale = (a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) ** 1.5
+    norm2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)
+    scale = norm2 * math.sqrt(norm2)  # |A|^3 (a square root: ~20 ns less than a power)
     if not (math.isfinite(det) and math.isfinite(scale)):
         out[0] = out[1] = out[2] = np.nan  # a non-finite pose: the caller raises
         return
@@ -160,12 +161,37 @@ def _contacts_run(
         n_p[bi, i, 2] = n0 * R02 + n1 * R12 + (n2 * R22)
 
 
+def _normal_equations(Jg, nw, skip, JtJ, Jtg):
+    """J^t J (3, 3) and J^t g (3,) of the support's rows i != skip (-1: all) from the products
+    that ``_support_run`` keeps beside each row of J (Jg[i, 3:9] the upper triangle of
+    J_i^t J_i, Jg[i, 9:12] J_i^t g_i): the sums, in row order, of ``np.matmul``'s products."""
+    s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+    t0 = t1 = t2 = 0.0
+    for i in range(nw):
+        if i == skip:
+            continue
+        s00 += Jg[i, 3]
+        s01 += Jg[i, 4]
+        s02 += Jg[i, 5]
+        s11 += Jg[i, 6]
+        s12 += Jg[i, 7]
+        s22 += Jg[i, 8]
+        t0 += Jg[i, 9]
+        t1 += Jg[i, 10]
+        t2 += Jg[i, 11]
+    JtJ[0, 0], JtJ[0, 1], JtJ[0, 2] = s00, s01, s02
+    JtJ[1, 0], JtJ[1, 1], JtJ[1, 2] = s01, s11, s12
+    JtJ[2, 0], JtJ[2, 1], JtJ[2, 2] = s02, s12, s22
+    Jtg[0], Jtg[1], Jtg[2] = t0, t1, t2
+
+
 def _support_run(
     pos, yaw, pitch, bi, point, n, gap, com, R, tol, Jg, JtJ, Jtg, delta, pred, dk, pred_k,
     in_c, om, kept,
 ):  # fmt: skip
     """Support correction of run bi (``KinematicSimulator._support``): delta (B, 3), pred, in_c
-    (B, n) out at row bi (the other arrays: the contacts at row bi; Jg .. kept scratch)."""
+    (B, n) out at row bi (the other arrays: the contacts at row bi; Jg .. kept scratch, Jg
+    (n, 12): the gap Jacobian's rows and their products, :func:`_normal_equations`)."""
     ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
     cy, sy = ct, st
@@ -179,17 +205,14 @@ def _support_run(
         x0 = r1 * n[bi, i, 2] - r2 * n[bi, i, 1]  # rho x n
         x1 = r2 * n[bi, i, 0] - r0 * n[bi, i, 2]
         x2 = r0 * n[bi, i, 1] - r1 * n[bi, i, 0]
-        Jg[i, 0] = n[bi, i, 2]
-        Jg[i, 1] = x0 * ap0 + x1 * ap1 + x2 * ap2
-        Jg[i, 2] = x0 * ar0 + x1 * ar1 + x2 * ar2
-    for a in range(3):
-        Jtg[a] = 0.0
-        for b_ in range(3):
-            JtJ[a, b_] = 0.0
-        for i in range(nw):
-            Jtg[a] += Jg[i, a] * gap[bi, i]
-            for b_ in range(3):
-                JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
+        j0 = Jg[i, 0] = n[bi, i, 2]
+        j1 = Jg[i, 1] = x0 * ap0 + x1 * ap1 + x2 * ap2
+        j2 = Jg[i, 2] = x0 * ar0 + x1 * ar1 + x2 * ar2
+        g = gap[bi, i]  # the products of J^t J and J^t g, shared by the fit and the tripods
+        Jg[i, 3], Jg[i, 4], Jg[i, 5] = j0 * j0, j0 * j1, j0 * j2
+        Jg[i, 6], Jg[i, 7], Jg[i, 8] = j1 * j1, j1 * j2, j2 * j2
+        Jg[i, 9], Jg[i, 10], Jg[i, 11] = j0 * g, j1 * g, j2 * g
+    _normal_equations(Jg, nw, -1, JtJ, Jtg)
     _solve_sym3(JtJ, Jtg, om)
     worst = 0.0
     for a in range(3):
@@ -215,15 +238,7 @@ def _support_run(
         best = -1
         best_score = -np.inf if nw == 4 else np.inf
         for k in range(nw):
-            for a in range(3):
-                Jtg[a] = 0.0
-                for b_ in range(3):
-                    JtJ[a, b_] = 0.0
-                for i in range(nw):
-                    if i != k:
-                        Jtg[a] += Jg[i, a] * gap[bi, i]
-                        for b_ in range(3):
-                            JtJ[a, b_] += Jg[i, a] * Jg[i, b_]
+            _normal_equations(Jg, nw, k, JtJ, Jtg)
             _solve_sym3(JtJ, Jtg, om)
             for a in range(3):
                 dk[k, a] = -om[a]

@@ -107,7 +107,8 @@ def _solve_sym3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
     det = a00 * c00 + a01 * c01 + a02 * c02
-    scale = (a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) ** 1.5
+    norm2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)
+    scale = norm2 * np.sqrt(norm2)  # |A|^3 (Frobenius; a square root, not a power)
     if not np.all(np.abs(det) > 1e-10 * scale):
         return np.linalg.solve(A, b[..., None])[..., 0]
     c11 = a00 * a22 - a02 * a02

@@ -188,6 +188,23 @@ def terrain_batch(kind, tp, tk, tb, tdm, xy, heights_out, normals_out):
         terrain_normal(kind, tp, tk, tb, tdm, xy[k, 0], xy[k, 1], normals_out[k])
 
 
+#: (module, function) names of the compiled functions that inline the queries (numba IR;
+#: :mod:`hylos.sim.kinematic_jit` adds its step loop before compiling it): a call with the
+#: spec's four arrays costs ~20 ns, a plane's query inlined ~1 ns. Elsewhere they are calls.
+INLINE_CALLERS: set = set()
+
+
+def inline_into(callers) -> object:
+    """A numba ``inline=`` cost model: inline the call when the function being compiled (its
+    (module, name)) is in ``callers``, a set that may grow until that function compiles."""
+
+    def cost_model(expr, caller_ir, callee_ir) -> bool:
+        fid = caller_ir.func_id
+        return (fid.modname, fid.func_name) in callers
+
+    return cost_model
+
+
 _COMPILED: list = []
 
 
@@ -203,7 +220,9 @@ def compiled_queries() -> dict | None:
         else:
             g = globals()
             names = ("_grid_cell", "_grid_height_gradient", "terrain_height", "terrain_normal")
-            for name in names + ("terrain_batch",):  # callees first
-                g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
+            inline = inline_into(INLINE_CALLERS)
+            for name in names:  # callees first
+                g[name] = numba.njit(inline=inline, **NJIT_OPTIONS)(g[name])
+            g["terrain_batch"] = numba.njit(**NJIT_OPTIONS)(g["terrain_batch"])
             _COMPILED.append({name: g[name] for name in names[2:] + ("terrain_batch",)})
     return _COMPILED[0]
