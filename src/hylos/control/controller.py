@@ -35,6 +35,15 @@ simulator that senses the loads gets the balancing. ``twist_gain=0`` turns it of
 off by default: ``twist_law="two-regime"`` (a fixed fast rate while a wheel is lifted) and an
 integral term (``twist_integral_time`` > 0, clamped to ``twist_integral_limit``).
 
+Singular legs (an extension beyond the paper, :mod:`hylos.control.singular_escape`): Eq. (22)
+cannot shorten a leg that is singular where it stands (a straight knee). Under a guarded
+sub-optimal or fixed target (``GuardedTarget.configuration`` says which configuration realises
+it; the guard is every vehicle's default but Hylos' closed form), such a leg follows
+joint-space feedback along its singular direction toward that configuration, and where a leg
+stays singular because its target is straight too, every posture joint does near it once the
+others have bent; Eq. (22) alone on legs away from their singularity (Hylos' and the zoo's)
+and under the on-line optimal target. Counted in ``escape_ticks``.
+
 ``mode="none"`` is the rigid nominal posture (no posture control): posture joint rates are zero,
 only steering and wheel rates follow the trajectory.
 
@@ -79,6 +88,7 @@ from hylos.control.load_balance import (
     twist_rates,
     two_regime_twist_rates,
 )
+from hylos.control.singular_escape import escape_track, escaped_inverse
 from hylos.control.targets import SuboptimalTarget
 from hylos.control.tick_io import (
     ControlCommand,
@@ -223,6 +233,10 @@ class PostureController:
                 ">= 1 (passes of Eq. 19/23 per tick; 4 by default)"
             )
         self._twist_int: np.ndarray | None = None
+        self.escape_ticks = (
+            0  # ticks with a singular leg on joint-space feedback (cleared by reset)
+        )
+        self._escape_star = None  # this tick's target chain (hylos.control.singular_escape)
         self._estimator = None  # the rolling normal estimator (normals="estimated")
         if self.target is None:
             self.target = SuboptimalTarget.for_vehicle(self.vehicle)
@@ -281,7 +295,8 @@ class PostureController:
         if self.mode != "posture":
             return np.zeros(y.shape)
         gain = float(np.mean(self.K[X_FIRST:]))
-        return np.where(self._lateral, -gain * (y - self._y_ref), 0.0)
+        y_ref = escape_track(self, chain, self._y_ref)  # hylos.control.singular_escape
+        return np.where(self._lateral, -gain * (y - y_ref), 0.0)
 
     def _jit_key(self) -> tuple:
         """What decides whether the compiled tick applies (checked every tick)."""
@@ -301,6 +316,8 @@ class PostureController:
         self._last_steering = None
         self._twist_int = None
         self._estimator = None
+        self.escape_ticks = 0
+        self._escape_star = None
         reset = getattr(self.target, "reset", None)
         if callable(reset):
             reset()
@@ -469,36 +486,15 @@ class PostureController:
         else:
             s_twist, imbalance = None, np.zeros(batch)
         lateral_rate = self._lateral_rate(chain)
-        inv = None
-        if tree is not None and self.steering in ("auto", "generic"):
-            # the compiled inverse velocity (hylos.control.jit_tree); None: the reference decides
-            inv = tree.solve(
-                q_check, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
-                lateral_rate=lateral_rate, zg_model=self.zg_model, singular=self.singular,
-                cond_max=COND_MAX, iterations=self.iterations, tol=STEERING_TOL,
-            )  # fmt: skip
-        if inv is None:
-            inv = posture_inverse_velocity(
-                v,
-                q_check,
-                pdot,
-                v_t,
-                pitch,
-                roll,
-                normals,
-                zg_model=self.zg_model,
-                singular=self.singular,
-                steering=self.steering,
-                iterations=self.iterations,
-                normal_rate=s_twist,
-                lateral_rate=lateral_rate,
-            )
+
+        inv = self._inverse(q_check, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate)
         steering = self._steering_command(q_check, inv)
         if self._caster and self.mode == "posture":
             # the legs take out the steering's own motion of the wheel (tilted/offset axis)
             turn = (steering[0] - q_check[..., self._legs, self._slot]) / self.period
             dq = steering_compensation(chain, contact, inv.J_star, self._steer, turn)
             inv = replace(inv, qdot=inv.qdot + dq)
+        inv = escaped_inverse(self, q_check, chain, inv)  # a leg singular where it stands
         return self._limit(
             reading.time,
             q_check,
@@ -512,6 +508,25 @@ class PostureController:
             imbalance if forces is not None else None,
             steering,
         )
+
+    def _inverse(self, q, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate):
+        """Eq. (27), (22), (23) for one tick: the compiled inverse velocity of a tree vehicle
+        (:mod:`hylos.control.jit_tree`) or, where it declines, the reference."""
+        tree = self._tree if self.fast else None
+        inv = None
+        if tree is not None and self.steering in ("auto", "generic"):
+            inv = tree.solve(
+                q, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
+                lateral_rate=lateral_rate, zg_model=self.zg_model, singular=self.singular,
+                cond_max=COND_MAX, iterations=self.iterations, tol=STEERING_TOL,
+            )  # fmt: skip
+        if inv is None:
+            inv = posture_inverse_velocity(
+                self.vehicle, q, pdot, v_t, pitch, roll, normals, zg_model=self.zg_model,
+                singular=self.singular, steering=self.steering, iterations=self.iterations,
+                normal_rate=s_twist, lateral_rate=lateral_rate,
+            )  # fmt: skip
+        return inv
 
     def _compiled_step(self, reading: SensorReading, v_t) -> ControlCommand | None:
         """The compiled tick or None (:func:`hylos.control.compiled_step.compiled_step`)."""

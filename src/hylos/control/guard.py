@@ -66,6 +66,12 @@ class GuardedTarget:
     of the compiled Newton (:mod:`hylos.control.guard_reach`) and the three criteria are one
     compiled call: the same decisions and targets as ``fast=False`` (the reference functions;
     tested tick by tick on drives), some 30 times faster.
+
+    After each call, ``configuration`` (..., n, k) holds the joint configuration that realises
+    the p returned on the ground plane (platform frame, steering at nominal): the target's
+    Newton solution, or the nominal configuration where the rigid posture is kept, or the
+    measured q where there is no ground to compare on. The controller steers legs that are
+    singular where they stand toward it in joint space (:mod:`hylos.control.singular_escape`).
     """
 
     vehicle: Vehicle
@@ -81,6 +87,7 @@ class GuardedTarget:
     last_reason: str = ""
     reverted: dict = field(default_factory=dict)
     fast: bool = True
+    configuration: np.ndarray | None = None
     _z_last: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -93,6 +100,7 @@ class GuardedTarget:
     def reset(self) -> None:
         self.guarded_ticks = self.adapted_ticks = self.ticks = 0
         self._z_last = {}
+        self.configuration = None
         self.last_reason = ""
         self.reverted = {}
         if hasattr(self.target, "reset"):
@@ -202,7 +210,8 @@ class GuardedTarget:
     def _judge(
         self, p_star: np.ndarray, q: np.ndarray, r: np.ndarray, pitch: float, roll: float, run: int
     ):
-        """(p to use, reason or "") for one run (index ``run`` of the batch).
+        """(p to use, reason or "", the configuration realising it) for one run (index ``run``
+        of the batch; the configuration as ``configuration``).
 
         The placements and the target's realisation are computed first, then their criteria
         in one call; the decisions are taken in the order of the class docstring."""
@@ -214,7 +223,7 @@ class GuardedTarget:
         try:
             position_r, R_r, pitch_r, roll_r, r_r = self._place(v.q_nominal, plane)
         except HylosError:
-            return p_star, ""  # no rigid reference on this ground: nothing to compare with
+            return p_star, "", q  # no rigid reference on this ground: nothing to compare with
         p_rigid = np.concatenate([[roll_r, pitch_r, r_r[:, 2].mean()], r_r[:, 0]])
         items = [(v.q_nominal, position_r, R_r)]
         if run not in self.reverted:
@@ -228,10 +237,11 @@ class GuardedTarget:
                 items.append(target[:3])
         crit = self._criteria_of([it for it in items if it is not None], plane)
         if isinstance(crit[0], HylosError):
-            return p_star, ""
+            return p_star, "", q
         m_r, rho_r = crit[0]
+        rigid = v.q_nominal
         if run in self.reverted:
-            return p_rigid, self.reverted[run]
+            return p_rigid, self.reverted[run], rigid
         k = 1
         reached = None
         if items[1] is not None:
@@ -246,16 +256,16 @@ class GuardedTarget:
                 why = f"reached posture rho_max {rho_a:.3f} > rigid {rho_r:.3f}"
             if why:
                 self.reverted[run] = f"{why}: back to the rigid posture for the rest of the run"
-                return p_rigid, self.reverted[run]
+                return p_rigid, self.reverted[run], rigid
         if not isinstance(target, HylosError) and isinstance(crit[k], HylosError):
             target = crit[k]
         if isinstance(target, HylosError):
-            return p_rigid, f"target not realisable on this ground ({target})"
+            return p_rigid, f"target not realisable on this ground ({target})", rigid
         m_t, rho_t = crit[k]
         if m_t < m_r - self.margin_tolerance:
-            return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad"
+            return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad", rigid
         if rho_t > rho_r + self.rho_tolerance:
-            return p_rigid, f"target rho_max {rho_t:.3f} > rigid {rho_r:.3f}"
+            return p_rigid, f"target rho_max {rho_t:.3f} > rigid {rho_r:.3f}", rigid
         p_use = np.array(p_star, dtype=float)
         z = target[3]
         if abs(z - p_use[Z_G]) > 1e-12:
@@ -264,7 +274,7 @@ class GuardedTarget:
             p_use[Z_G] = z
         else:
             self._z_last.pop(run, None)
-        return p_use, ""
+        return p_use, "", target[0]
 
     def __call__(self, inp: TargetInput) -> np.ndarray:
         p_star = np.array(self.target(inp), dtype=float)
@@ -275,9 +285,12 @@ class GuardedTarget:
         pitch = np.broadcast_to(np.asarray(inp.pitch, dtype=float), batch).reshape(-1)
         roll = np.broadcast_to(np.asarray(inp.roll, dtype=float), batch).reshape(-1)
         q = np.asarray(inp.q, dtype=float).reshape((-1,) + self.vehicle.q_nominal.shape)
+        configuration = q.copy()
         for b in range(flat.shape[0]):
             self.ticks += 1
-            p_use, reason = self._judge(flat[b], q[b], r[b], float(pitch[b]), float(roll[b]), b)
+            p_use, reason, configuration[b] = self._judge(
+                flat[b], q[b], r[b], float(pitch[b]), float(roll[b]), b
+            )
             if reason:
                 if self.guarded_ticks == 0:
                     import warnings
@@ -292,4 +305,5 @@ class GuardedTarget:
                 self.guarded_ticks += 1
                 self.last_reason = reason
             flat[b] = p_use  # the rigid posture, or the target (its clearance adapted)
+        self.configuration = configuration.reshape(batch + self.vehicle.q_nominal.shape)
         return flat.reshape(p_star.shape)

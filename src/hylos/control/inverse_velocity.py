@@ -207,8 +207,11 @@ def center_columns(chain: ChainGeometry) -> np.ndarray:
     Zero for the wheel and steering joints (their axes pass through the centre).
     """
     lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
-    cols = np.cross(chain.joint_axis, lever)
-    return np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
+    a, b = chain.joint_axis, lever  # a x b written out: np.cross's products, without its
+    cols = np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],  # axis handling (each tick)
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)  # fmt: skip
+    return np.where(chain.joint_is_slide[..., None], a, cols)
 
 
 # --- Eq. (20)-(22) --------------------------------------------------------------------------

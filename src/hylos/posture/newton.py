@@ -25,7 +25,7 @@ import numpy.typing as npt
 from hylos.errors import SingularConfigurationError
 from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
-from hylos.model.vehicle import POSTURE, STEERING, Vehicle
+from hylos.model.vehicle import POSTURE, STEERING, ChainGeometry, Vehicle
 from hylos.posture.fast_chain import nominal_chain, posture_chain
 from hylos.posture.newton_jit import compiled_newton_on_planes
 from hylos.posture.vector import PITCH, ROLL, X_FIRST, Z_G
@@ -150,19 +150,71 @@ def fore_aft_freedom(vehicle: Vehicle) -> np.ndarray:
 BENT_START = 0.3
 
 
-def leg_centre_singular_values(vehicle: Vehicle, q: np.ndarray, rank: np.ndarray | None = None):
+def _posture_groups(vehicle: Vehicle) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The legs grouped by their number m of posture joints: [(legs (L,), slots (L, m))], the
+    posture slots of each leg in order. Cached per vehicle."""
+    cached = vehicle.__dict__.get("_posture_groups")
+    if cached is None:
+        posture = vehicle.role_mask(POSTURE)
+        count = posture.sum(axis=-1)
+        cached = []
+        for m in np.unique(count[count > 0]):
+            legs = np.flatnonzero(count == m)
+            cached.append((legs, np.argsort(~posture[legs], axis=-1, kind="stable")[:, :m]))
+        vehicle.__dict__["_posture_groups"] = cached
+    return cached
+
+
+def leg_centre_singular_values(
+    vehicle: Vehicle,
+    q: np.ndarray | None,
+    rank: np.ndarray | None = None,
+    *,
+    chain: ChainGeometry | None = None,
+    directions: bool = False,
+    largest: bool = False,
+):
     """(sigma_r per leg (n,), rank (n,)): the r-th singular value of each leg's wheel-centre
     Jacobian over its posture joints [m/rad or 1] (platform frame), r = ``rank`` or the
-    numerical rank at ``q`` (columns: :func:`hylos.control.inverse_velocity.center_columns`)."""
+    numerical rank at ``q`` (columns: :func:`hylos.control.inverse_velocity.center_columns`).
+
+    ``chain`` (..., n, ...) instead of ``q``: that chain's legs (leading batch axes allowed;
+    then ``rank`` must be given, (n,)). With ``directions``, (sigma_r (..., n), rank, sigma_1
+    (..., n), v (..., n, k)): also the largest singular value and the unit joint-space
+    direction v_i of sigma_r (zero off the posture joints; the one a singular leg cannot move
+    its wheel centre along to first order). The SVD is taken over each leg's posture joints
+    alone (legs grouped by their number of posture joints), so v_i never points along a joint
+    that does not move the wheel centre (the wheel, the steering). ``largest`` alone: the same
+    four with v None."""
     from hylos.control.inverse_velocity import center_columns
 
-    cols = np.where(vehicle.role_mask(POSTURE)[..., None], center_columns(vehicle.chain(q)), 0.0)
-    s = np.linalg.svd(cols, compute_uv=False)  # (n, min(k, 3))
+    cols = center_columns(vehicle.chain(q) if chain is None else chain)  # (..., n, k, 3)
+    n, k = cols.shape[-3:-1]
+    batch = cols.shape[:-3]
+    s = np.zeros(batch + (n, 3))
+    vec = np.zeros(batch + (n, 3, k)) if directions else None  # row j: s[..., j]'s direction
+    for legs, slots in _posture_groups(vehicle):
+        sub = cols[..., legs[:, None], slots, :]  # over the posture joints alone
+        if not directions:
+            sv = np.linalg.svd(sub, compute_uv=False)
+            s[..., legs, : sv.shape[-1]] = sv
+            continue
+        u, sv, _ = np.linalg.svd(sub)
+        c = sv.shape[-1]
+        s[..., legs, :c] = sv
+        rows = np.zeros(batch + (len(legs), c, k))
+        rows[..., np.arange(len(legs))[:, None, None], np.arange(c)[None, :, None],
+             slots[:, None, :]] = np.swapaxes(u[..., :c], -1, -2)  # fmt: skip
+        vec[..., legs, :c, :] = rows
     if rank is None:
-        rank = np.sum(s > 1e-6 * np.maximum(s[:, :1], 1e-12), axis=-1)
-    idx = np.maximum(rank - 1, 0)
-    sig = np.where(rank > 0, s[np.arange(len(rank)), idx], np.inf)
-    return sig, rank
+        rank = np.sum(s > 1e-6 * np.maximum(s[..., :1], 1e-12), axis=-1)
+    rank = np.asarray(rank)
+    idx = np.broadcast_to(np.maximum(rank - 1, 0), s.shape[:-1])[..., None]
+    sig = np.where(rank > 0, np.take_along_axis(s, idx, axis=-1)[..., 0], np.inf)
+    if not (directions or largest):
+        return sig, rank
+    v = np.take_along_axis(vec, idx[..., None], axis=-2)[..., 0, :] if directions else None
+    return sig, rank, s[..., 0], v
 
 
 def newton_start(vehicle: Vehicle) -> np.ndarray:

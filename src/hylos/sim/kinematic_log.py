@@ -128,6 +128,7 @@ class KinematicLog:
             "target": getattr(self.controller.target, "name", type(self.controller.target)),
             "guarded_ticks": getattr(self.controller.target, "guarded_ticks", None),
             "target_ticks": getattr(self.controller.target, "ticks", None),
+            "escape_ticks": getattr(self.controller, "escape_ticks", None),
             "guard_reason": getattr(self.controller.target, "last_reason", None) or None,
             "gains": self.controller.K.tolist(),
             "normals": self.controller.normals,

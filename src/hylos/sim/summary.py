@@ -154,6 +154,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``,
     ``guarded_ticks`` / ``guard_reason`` / ``target_ticks`` (the controller's guard: ticks
     where it kept the rigid posture, the last reason, ticks it judged; None without one),
+    ``escape_ticks`` (controller ticks with a leg singular where it stood, e.g. a straight
+    knee, on the joint-space feedback of :mod:`hylos.control.singular_escape`),
     ``normals`` (the controller's normals mode), ``normal_error_mean_deg`` /
     ``normal_error_max_deg`` (angle between the controller's contact normals and the true ones
     at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`),
@@ -239,6 +241,9 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "guarded_ticks": log.meta.get("guarded_ticks"),
         "target_ticks": log.meta.get("target_ticks"),  # the guard's ticks (runs x ticks)
         "guard_reason": log.meta.get("guard_reason"),
+        # ticks with a leg singular where it stood on joint-space feedback toward the
+        # target configuration (hylos.control.singular_escape; None: not recorded)
+        "escape_ticks": log.meta.get("escape_ticks"),
         # the controller's contact normals against the terrain's, wheels on the ground
         # (hylos.sim.normal_error; None when nothing was measured)
         "normals": log.meta.get("normals"),

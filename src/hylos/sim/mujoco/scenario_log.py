@@ -249,6 +249,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         meta["guarded_ticks"] = getattr(inner.target, "guarded_ticks", None)
         meta["target_ticks"] = getattr(inner.target, "ticks", None)
         meta["guard_reason"] = getattr(inner.target, "last_reason", None) or None
+        meta["escape_ticks"] = getattr(inner, "escape_ticks", None)  # singular_escape
     else:
         meta["controller_mode"] = "posture" if res.controller != "none" else "none"
     if sc is not None:
