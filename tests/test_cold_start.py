@@ -443,3 +443,25 @@ def test_warm_kernels_stamps_each_step_done(monkeypatch, tmp_path):
     warmup.warm_kernels((("a tiny step", ("os:getpid",)),))
     assert jit.step_stamp("a tiny step").exists()
     assert jit.step_stamp("a tiny step") != jit.step_stamp("another step")
+
+
+def test_the_background_warmup_runs_at_a_lower_priority(monkeypatch, tmp_path):
+    """The warm-up a first run starts is niced (BACKGROUND_NICE), so the interpreted run that
+    waits for nothing keeps its share of the CPU."""
+    from hylos import warmup
+
+    seen = []
+    monkeypatch.setattr(jit, "warmup_stamp", lambda: tmp_path / "warmup-x.done")
+    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: seen.append(kw) or _FakeChild())
+    warmup.compile_in_background()
+    assert seen[0]["preexec_fn"] is warmup.lower_priority
+    monkeypatch.undo()  # the real Popen again
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    child = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpriority(os.PRIO_PROCESS, 0))"],
+        preexec_fn=warmup.lower_priority,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert int(child.stdout) == min(base + warmup.BACKGROUND_NICE, 19)

@@ -118,9 +118,25 @@ def compile_in_background(steps: tuple[str, ...] = (), first: tuple[str, ...] = 
             stderr=out,
             env=env,
             start_new_session=True,  # not killed by this terminal's Ctrl-C
+            preexec_fn=lower_priority,  # the run waiting for it (interpreted) goes first
         )
     lock.write_text(str(child.pid))
     return child.pid
+
+
+#: how much the background warm-up's scheduling priority is lowered (``nice``)
+BACKGROUND_NICE = 10
+
+
+def lower_priority() -> None:
+    """In the background warm-up's process, before it starts: lower its CPU priority by
+    :data:`BACKGROUND_NICE`, so that on a busy machine the command that started it (a first
+    run, interpreted meanwhile) keeps its share of the CPU. Nothing where ``os.nice`` is
+    missing or refused."""
+    try:
+        os.nice(BACKGROUND_NICE)
+    except (AttributeError, OSError):
+        pass
 
 
 def select_steps(names: list[str]) -> list[tuple[str, tuple[str, ...]]]:
