@@ -15,8 +15,8 @@ from hylos.errors import CampaignError
 
 #: numbers that are wall-clock times (they differ run to run)
 TIMES = {"variant_wall_time_s", "wall_time_s", "real_time_factor"}
-#: timings of a `hylos simulate` process (its summary only: a campaign row has no process)
-TIMES |= {"process_time_s", "process_real_time_factor", "compile_time_s"}
+#: timings of the process (a `hylos simulate` summary's) and of the kernels loaded during a run
+TIMES |= {"process_time_s", "process_real_time_factor", "compile_time_s", "kernel_time_s"}
 
 
 def six_variants(duration: float = 1.0, **extra) -> dict:
