@@ -2,10 +2,12 @@
 of the generic vehicles, whose optimal posture map is the cost (issue 11 item 5: <= 60 s).
 
 Baseline in the same process: the optimal posture's chains of three headings (0, 90, 150 deg,
-every slope) with ``hylos.posture.tree_problem.ENABLED = False`` (PostureProblem's NumPy
-front-ends around the same compiled Newton and criteria kernels, the earlier path) against
-the compiled pipeline (same numbers to the last bit, so the same optimiser path: checked
-here). Then the whole default map with the compiled pipeline: serial (``workers=1``, CPU
+every slope) with central differences everywhere (``optimal_map.MAP_WARM_FORWARD = False``,
+2 m + 1 postures per gradient, the earlier path) against forward ones (m + 1) in the warm
+solves, both on the compiled pipeline; ``subset_phi_*``: how the optimum's Phi of the forward
+chains compares cell by cell (other paths through a rugged Phi: other local minima, either
+way).
+Then the whole default map with the compiled pipeline: serial (``workers=1``, CPU
 seconds of this process) and on the process pool (``workers=None``: wall seconds, and the
 CPU of this process plus its reaped workers). Wall times depend on the load of the machine
 (``os.getloadavg()`` is recorded). ``--quick``: the whole map of the quadruped and rover6
@@ -25,7 +27,7 @@ import numpy as np
 from _common import table, write
 
 from hylos.model.registry import get_vehicle
-from hylos.posture import tree_problem
+from hylos.posture import optimal_map
 from hylos.posture.optimal import default_clearance, default_posture_bounds
 from hylos.posture.optimal_map import heading_chains
 from hylos.posture.slope_map import MAP_TOLERANCE, slope_map
@@ -48,9 +50,9 @@ def cpu_children() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def subset(vehicle, compiled: bool) -> tuple[float, list]:
+def subset(vehicle, forward: bool) -> tuple[float, list]:
     """CPU seconds of the optimal chains of SUBSET_HEADINGS (serial) and the chains."""
-    tree_problem.ENABLED = compiled
+    optimal_map.MAP_WARM_FORWARD = forward
     slopes = np.radians(np.arange(61.0))
     opts = dict(
         bounds=default_posture_bounds(vehicle), clearance=default_clearance(vehicle),
@@ -63,12 +65,17 @@ def subset(vehicle, compiled: bool) -> tuple[float, list]:
     return time.process_time() - t0, chains
 
 
-def same_chains(a: list, b: list) -> bool:
-    return all(
-        np.array_equal(getattr(x, f), getattr(y, f), equal_nan=True)
-        for x, y in zip(a, b, strict=True)
-        for f in ("margin", "rho_max", "workspace")
-    )
+def phi_ratios(a: list, b: list) -> dict:
+    """Phi of chains b over a where both are admissible: the largest, smallest and mean log
+    ratio, and the cells admissible in a but not in b."""
+    pa, pb = np.concatenate([c.phi for c in a]), np.concatenate([c.phi for c in b])
+    ok = np.isfinite(pa) & np.isfinite(pb)
+    r = pb[ok] / pa[ok]
+    lost = int(np.sum(np.isfinite(pa) & ~np.isfinite(pb)))
+    return dict(
+        subset_phi_max_ratio=float(r.max()), subset_phi_min_ratio=float(r.min()),
+        subset_phi_mean_log=float(np.mean(np.log(r))), subset_cells_lost=lost,
+    )  # fmt: skip
 
 
 def main() -> None:
@@ -85,10 +92,10 @@ def main() -> None:
             continue
         vehicle = get_vehicle(spec)
         row: dict = {"vehicle": name, "load_start": os.getloadavg()[0]}
-        t_numpy, ref = subset(vehicle, False)
-        t_tree, fast = subset(vehicle, True)
-        row.update(subset_numpy_cpu_s=t_numpy, subset_tree_cpu_s=t_tree)
-        row.update(subset_ratio=t_numpy / t_tree, subset_same=same_chains(ref, fast))
+        t_central, ref = subset(vehicle, False)
+        t_forward, fast = subset(vehicle, True)
+        row.update(subset_central_cpu_s=t_central, subset_forward_cpu_s=t_forward)
+        row.update(subset_ratio=t_central / t_forward, **phi_ratios(ref, fast))
         if not args.quick or name in ("quadruped", "rover6"):
             t0 = time.process_time()
             serial = slope_map(vehicle, workers=1)
@@ -107,15 +114,16 @@ def main() -> None:
         row["load_end"] = os.getloadavg()[0]
         rows.append(row)
         print(row, flush=True)
-    tree_problem.ENABLED = True
     print(
         table(
             rows,
             [
                 ("vehicle", "vehicle", "s"),
-                ("subset_numpy_cpu_s", "3 headings NumPy", ".2f"),
-                ("subset_tree_cpu_s", "3 headings tree", ".2f"),
+                ("subset_central_cpu_s", "3 headings central", ".2f"),
+                ("subset_forward_cpu_s", "3 headings forward", ".2f"),
                 ("subset_ratio", "ratio", ".2f"),
+                ("subset_phi_max_ratio", "Phi ratio max", ".3f"),
+                ("subset_phi_mean_log", "mean log", ".4f"),
                 ("map_serial_cpu_s", "map CPU serial", ".1f"),
                 ("map_pool_wall_s", "map wall pool", ".1f"),
                 ("map_pool_cpu_s", "map CPU pool", ".1f"),

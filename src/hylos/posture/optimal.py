@@ -27,8 +27,10 @@ wheel close to lifting); the tolerance is then relative on Phi.
 
 Gradients: for Hylos' closed form on a plane, exact, from one compiled kernel
 (:mod:`hylos.posture.phi_kernel`: complex step, no BLAS, so the answer is the same for any
-thread count); for other vehicles and terrains, central finite differences (step 1e-6), all
-2 m + 1 postures of one gradient in one batched call (leading batch axis).
+thread count); for other vehicles and terrains, finite differences (step 1e-6), all postures
+of one gradient in one batched call (leading batch axis): central (2 m + 1 postures), or forward
+(m + 1) where ``forward_differences`` asks it and the inverse is the Newton model (a slope map's
+warm solves, :mod:`hylos.posture.optimal_map`).
 
 Starts (cold): the named seeds of :mod:`hylos.posture.seeds` (level, sub-optimal, nominal and
 the two crouched ones) and the :data:`SCREENED_STARTS` best admissible postures of a fixed
@@ -171,6 +173,7 @@ def optimal_posture(
     output: TextIO | None = None,
     multistart: bool | None = None,
     time_budget: float | None = None,
+    forward_differences: bool = False,
 ) -> OptimalPosture:
     """p* = argmin Phi(p) (Eq. 12, forces by Eq. 13) within the leg workspace.
 
@@ -209,6 +212,12 @@ def optimal_posture(
         solver: once it is spent, no further iteration or start is begun, and the best
         admissible posture evaluated so far is returned with status TIME_BUDGET; the checks
         of the answer come on top, about one evaluation).
+    forward_differences : finite-difference gradients (vehicles solved by the Newton inverse)
+        by forward differences, m + 1 postures per gradient instead of the 2 m + 1 of central
+        ones. The Newton's answers carry its tolerance (|F| < 1e-12 m), so at the step 1e-6
+        central differences are no more accurate than forward ones (measured: within 7e-4 of
+        the largest entry), and each posture costs a Newton solve: half the time of a
+        gradient. Ignored where the gradients are exact or the inverse is in closed form.
 
     Raises
     ------
@@ -260,6 +269,7 @@ def optimal_posture(
     prob = PostureProblem(
         vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
         stability_method, lump_mass, float(h_min), margin,
+        forward_differences=bool(forward_differences),
     )  # fmt: skip
 
     # --- starting points ----------------------------------------------------------------------
@@ -270,7 +280,10 @@ def optimal_posture(
 
     feas_tol = FEASIBILITY if method == "slsqp" else CG_FEASIBILITY
     compiled = method == "slsqp" and prob.exact_gradients and _local.COMPILED_SQP and sqp_ready()
-    best: dict = {"p": None, "phi": np.inf, "viol": np.inf}
+    #: the best strictly admissible posture evaluated, with its record: the Newton inverse's
+    #: answer at a posture depends on its start (the problem's warm start), so a re-evaluation
+    #: later in the solve may land on another branch of the legs (a knee beyond its limit)
+    best: dict = {"p": None, "phi": np.inf, "viol": np.inf, "r": None}
     cache: dict = {}
 
     clock = {"armed": deadline is not None}
@@ -291,7 +304,7 @@ def optimal_posture(
             # fallback candidates must be strictly admissible: a point 1e-7 outside an active
             # bound has a (spuriously) lower Phi than the solver's optimum on it
             if np.isfinite(r["phi"]) and viol <= 1e-12 and r["phi"] < best["phi"]:
-                best.update(p=np.clip(x, lo, hi).copy(), phi=r["phi"], viol=viol)
+                best.update(p=np.clip(x, lo, hi).copy(), phi=r["phi"], viol=viol, r=r)
         return cache[key]
 
     def peek(x: np.ndarray) -> dict:  # never out of time: checks of answers
@@ -334,7 +347,7 @@ def optimal_posture(
                     out_of_time if clock["armed"] else None, on_iteration if records else None,
                 )  # fmt: skip
                 if phi_best < best["phi"]:
-                    best.update(p=p_best, phi=phi_best, viol=0.0)
+                    best.update(p=p_best, phi=phi_best, viol=0.0, r=None)
                 if final is not None:
                     cache[np.clip(x, lo, hi).tobytes()] = _kernel_record(*final)
                 n_iter[0] += 0 if records else iters
@@ -515,12 +528,20 @@ def optimal_posture(
         message = f"{message} (best of {len(runs)} starts: {tried}; kept {chosen.seed})"
 
     # --- verify, fall back if needed ------------------------------------------------------------
+    def best_record() -> dict:
+        """The record of best["p"] as it was evaluated (re-evaluated where none was kept),
+        cached again for the checks that follow."""
+        if best["r"] is None:
+            return peek(best["p"])
+        cache[best["p"].tobytes()] = best["r"]
+        return best["r"]
+
     r = peek(x_final)
     viol = _violation(r["g"], prob.n_bounds)
     if not (np.isfinite(r["phi"]) and viol <= feas_tol):
         if best["p"] is not None:
             x_final = best["p"]
-            r = peek(x_final)
+            r = best_record()
             viol = _violation(r["g"], prob.n_bounds)
             if status is OptimizationStatus.CONVERGED:
                 status = OptimizationStatus.STALLED
@@ -539,7 +560,7 @@ def optimal_posture(
     if best["p"] is not None and r["phi"] > best["phi"] + 1e-9 * abs(best["phi"]):
         # SLSQP's merit function may end above a point it visited (e.g. the start): keep the best
         x_final = best["p"]
-        r = peek(x_final)
+        r = best_record()
         viol = _violation(r["g"], prob.n_bounds)
         message = f"{message}; returned the best admissible posture evaluated (lower Phi)"
     residual = stationarity(x_final)

@@ -31,6 +31,11 @@ WORKSPACE_TOLERANCE = 1e-6  #: [rad, m] a joint this close to its limit counts a
 #: admissible); None ran the seeds after every stall: 5-10x the time on the quadruped, whose
 #: finite-difference gradients often stall SLSQP a little away from the optimum
 MAP_WARM_MULTISTART: bool | None = False
+#: a warm-started map solve's gradients by forward differences (``optimal_posture``'s
+#: ``forward_differences``: half the postures per gradient); the cold solves keep central ones
+#: (measured: from the seeds at the quadruped's 40 deg / 120 deg, forward ones ended with no
+#: admissible run, Phi 26.0 against 14.2). False: central everywhere, the earlier path
+MAP_WARM_FORWARD = True
 
 
 @dataclass
@@ -39,7 +44,8 @@ class ChainResult:
     no admissible posture was found, NaN where left out), rho_max (inf / NaN), workspace
     joint-limit margin [rad or m] (-inf / NaN), solved (the optimum was computed there), and
     the flat-ground optimum (shared by every heading); rho_traction: the traction-optimal
-    rho_max at the optima (inf / NaN) when ``criteria`` gave it."""
+    rho_max at the optima (inf / NaN) when ``criteria`` gave it; phi: Phi (Eq. 12) of the
+    optimum (inf where not admissible, NaN where left out)."""
 
     margin: np.ndarray
     rho_max: np.ndarray
@@ -47,6 +53,7 @@ class ChainResult:
     solved: np.ndarray
     flat: OptimalPosture | None
     rho_traction: np.ndarray | None = None
+    phi: np.ndarray | None = None
 
 
 def admissible(res: OptimalPosture) -> bool:
@@ -96,7 +103,7 @@ def heading_chain(
     n = slopes.size
     margin, rho = np.full(n, np.nan), np.full(n, np.nan)
     work, solved = np.full(n, np.nan), np.zeros(n, dtype=bool)
-    rho_t = np.full(n, np.nan)
+    rho_t, phi = np.full(n, np.nan), np.full(n, np.nan)
     common = dict(friction=friction, **solve_options)
     prev: OptimalPosture | None = None
     for i in range(n):
@@ -108,8 +115,9 @@ def heading_chain(
             res = None
             if prev is not None:  # warm start from the previous slope alone
                 res = optimal_posture(
-                    vehicle, terrain, heading, x0=prev.p, multistart=warm_multistart, **common
-                )
+                    vehicle, terrain, heading, x0=prev.p, multistart=warm_multistart,
+                    forward_differences=MAP_WARM_FORWARD, **common,
+                )  # fmt: skip
             if res is None or not admissible(res):  # cold: every seed
                 res = optimal_posture(vehicle, terrain, heading, **common)
         if i == 0:
@@ -120,6 +128,7 @@ def heading_chain(
         rho[i] = res.rho_max if ok else np.inf
         work[i] = limit_margin(vehicle, res.q) if ok else -np.inf
         rho_t[i] = np.inf
+        phi[i] = res.phi if ok else np.inf
         if ok and criteria is not None:
             margin[i], rho_t[i] = criteria(res, float(slopes[i]))
         if on_point is not None:
@@ -134,7 +143,8 @@ def heading_chain(
             if on_point is not None and i + 1 < n:
                 on_point(n - 1 - i)  # the larger slopes cannot change the limits: left out
             break
-    return ChainResult(margin, rho, work, solved, flat, rho_t if criteria is not None else None)
+    rho_t = rho_t if criteria is not None else None
+    return ChainResult(margin, rho, work, solved, flat, rho_t, phi)
 
 
 def default_workers(n_headings: int) -> int:

@@ -38,7 +38,7 @@ from hylos.terrain.plane import PlaneTerrain
 
 THETA_FLOOR = 1e-3  #: [rad] smallest tip-over angle the optimiser accepts (theta_i > 0)
 LOAD_FLOOR = 1e-4  #: smallest normal load accepted, as a share of the weight (f_n > 0)
-FD_STEP = 1e-6  #: central-difference step on p [rad, m]
+FD_STEP = 1e-6  #: finite-difference step on p [rad, m]
 #: Newton iterations of the inverse model per stage in an evaluation of Phi: from the warm start
 #: a reachable posture converges in < 10; an unreachable one (infeasible for the optimiser
 #: anyway) would use the whole default budget of 50
@@ -232,6 +232,7 @@ class PostureProblem:
         clearance: float,
         joint_margin: JointMargin | None = None,
         exact_gradients: bool = True,
+        forward_differences: bool = False,
     ) -> None:
         self.vehicle = vehicle
         self.clearance = clearance
@@ -259,6 +260,9 @@ class PostureProblem:
         self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
+        #: the finite differences' scheme: forward (m + 1 postures per gradient) where asked
+        #: and the inverse is the Newton model, else central (2 m + 1); see optimal_posture
+        self.forward_differences = bool(forward_differences) and not self.closed
         #: the compiled exact-gradient kernel's parameters (Hylos on a plane), else None
         prm = kernel_parameters(self) if exact_gradients and EXACT_GRADIENTS else None
         if prm is not None and not pk.kernel_ready():  # never wait for the compiler
@@ -266,7 +270,7 @@ class PostureProblem:
             prm = None
         self._kernel_prm = prm
         self.exact_gradients = self._kernel_prm is not None
-        #: a tree vehicle on a plane: the same values and central differences in one compiled
+        #: a tree vehicle on a plane: the same values and finite differences in one compiled
         #: call (hylos.posture.tree_problem), else None
         self._tree = None
         if prm is None and not self.closed:
@@ -412,19 +416,16 @@ class PostureProblem:
 
     def with_gradient(self, p: np.ndarray) -> dict:
         """Values at p and their Jacobians: exact (compiled, :mod:`hylos.posture.phi_kernel`)
-        for Hylos on a plane, else central differences from one batch of 2 m + 1 postures."""
+        for Hylos on a plane, else finite differences from one batch of postures
+        (:meth:`difference_postures`)."""
         if self._kernel_prm is not None:
             return self._exact_gradient(p)
         if self._tree is not None:
             self.evaluations += 1
             return self._tree.with_gradient(p)
-        m = p.shape[-1]
-        E = FD_STEP * np.eye(m)
-        P = np.concatenate([p[None], p + E, p - E], axis=0)
-        t = self.terms(P)
+        t = self.terms(self.difference_postures(p))
         phi = t["phi_ext"]
-        grad = (phi[1 : m + 1] - phi[m + 1 :]) / (2 * FD_STEP)
-        gjac = (t["g"][1 : m + 1] - t["g"][m + 1 :]).T / (2 * FD_STEP)
+        grad, gjac = self.differences(phi, t["g"])
         return {
             "phi": float(t["phi"][0]),
             "phi_ext": float(phi[0]),
@@ -438,6 +439,23 @@ class PostureProblem:
             "ev": t["ev"],
             "ground": t["ground"][0],
         }
+
+    def difference_postures(self, p: np.ndarray) -> np.ndarray:
+        """p and p + h e_k (forward differences, m + 1 postures) or p, p + h e_k, p - h e_k
+        (central, 2 m + 1), h = FD_STEP (``forward_differences``)."""
+        E = FD_STEP * np.eye(p.shape[-1])
+        steps = [p + E] if self.forward_differences else [p + E, p - E]
+        return np.concatenate([p[None], *steps], axis=0)
+
+    def differences(self, phi_ext: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(grad Phi_ext (m,), d g / d p (n_g, m)) from the values at
+        :meth:`difference_postures`."""
+        m = (phi_ext.shape[0] - 1) // (1 if self.forward_differences else 2)
+        if self.forward_differences:
+            grad = (phi_ext[1:] - phi_ext[0]) / FD_STEP
+            return grad, (g[1:] - g[0]).T / FD_STEP
+        grad = (phi_ext[1 : m + 1] - phi_ext[m + 1 :]) / (2 * FD_STEP)
+        return grad, (g[1 : m + 1] - g[m + 1 :]).T / (2 * FD_STEP)
 
     def _exact_gradient(self, p: np.ndarray) -> dict:
         """:meth:`with_gradient` by the compiled kernel (values equal to the NumPy path's to

@@ -44,6 +44,8 @@ class IterationRecord:
 EXACT_GRADIENT = "exact (complex step)"
 #: the ``gradient`` of a result whose gradients are central finite differences
 FD_GRADIENT = "central finite differences"
+#: ... forward finite differences (optimal_posture's ``forward_differences``)
+FD_FORWARD_GRADIENT = "forward finite differences"
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,8 @@ class OptimalPosture:
     status, message : why it stopped (``message`` says it in words).
     method : "slsqp" or "cg".
     gradient : how the solver's gradients were computed: :data:`EXACT_GRADIENT` (Hylos' closed
-        form on a plane, :mod:`hylos.posture.phi_kernel`) or :data:`FD_GRADIENT`.
+        form on a plane, :mod:`hylos.posture.phi_kernel`), :data:`FD_GRADIENT` or
+        :data:`FD_FORWARD_GRADIENT`.
     iterations : solver iterations; evaluations: batched ``evaluate`` calls.
     phi : Phi(p*) of Eq. (12) (+inf only when status is INFEASIBLE and nothing admissible).
     p : (3 + n,) p* = (roll [rad], pitch [rad], z_g [m], x_i [m]); always finite.
@@ -242,7 +245,11 @@ def build_result(
         leg_names=tuple(vehicle.leg_names),
         joint_names=_joint_names(vehicle),
         joint_is_slide=_slide_table(vehicle),
-        gradient=EXACT_GRADIENT if prob.exact_gradients else FD_GRADIENT,
+        gradient=EXACT_GRADIENT
+        if prob.exact_gradients
+        else FD_FORWARD_GRADIENT
+        if prob.forward_differences
+        else FD_GRADIENT,
     )
 
 

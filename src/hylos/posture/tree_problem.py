@@ -1,4 +1,4 @@
-"""Phi (Eq. 12), the optimiser's constraints and their central differences in one compiled call,
+"""Phi (Eq. 12), the optimiser's constraints and their finite differences in one compiled call,
 for a vehicle whose legs are a kinematic tree on a plane.
 
 :class:`hylos.posture.optimal_problem.PostureProblem` evaluates, for a batch of posture vectors
@@ -21,10 +21,9 @@ that numba compiles, per posture:
    posture is not ``ok`` or Phi_ext is not finite: Phi_ext = 1e12, g = -1 (as ``terms``).
 
 For a gradient (:meth:`TreeEvaluator.with_gradient`) the batch is p and p +- h e_k (central
-differences, h = FD_STEP, as the NumPy path): the base posture starts its Newton from the
-problem's warm start, and the 2 m perturbed ones from the base's answer (1-3 iterations instead
-of ~10; the answer is the same to the Newton tolerance, 1e-12, where the posture equations
-have one solution near it). Tested equal to ``PostureProblem.terms`` / ``with_gradient``
+differences) or p and p + h e_k (forward ones, the problem's ``forward_differences``), h =
+FD_STEP, as the NumPy path (``PostureProblem.difference_postures``), every posture's Newton from
+the problem's warm start. Tested equal to ``PostureProblem.terms`` / ``with_gradient``
 (tests/test_tree_problem.py).
 
 :func:`tree_evaluator` is the front-end: None where it does not apply (no numba or
@@ -53,6 +52,9 @@ NORMAL_GRID = 2.0**40  #: hylos.posture.newton.NORMAL_GRID
 BAD_PHI_EXT = 1e12  #: Phi_ext where a posture is not admissible (PostureProblem.terms)
 NEWTON_OK = 1e-9  #: [m] max |F| of an accepted inverse (PostureProblem.configurations)
 #: the perturbed postures of a gradient start their Newton from the base posture's answer
+#: (measured and left out: the quadruped's chains at 90, 120, 150, 180 deg took 164 s CPU
+#: instead of 19 s, with central differences: where the inverse's first stage is cut, its
+#: answer depends on the start, so the differences are noise and SLSQP wanders)
 WARM_FROM_BASE = False
 
 
@@ -294,7 +296,7 @@ def compiled_problem_kernel():
 
 
 class TreeEvaluator:
-    """:meth:`PostureProblem.terms`-equivalent values and central-difference gradients of one
+    """:meth:`PostureProblem.terms`-equivalent values and finite-difference gradients of one
     problem, in one compiled call each (module docstring). Shares the problem's warm start
     (``problem._q_warm``) and counts its evaluations."""
 
@@ -351,11 +353,11 @@ class TreeEvaluator:
         return 3 + self.problem.vehicle.n_legs
 
     def with_gradient(self, p: np.ndarray) -> dict:
-        """Values at p and their central-difference Jacobians (PostureProblem.with_gradient).
+        """Values at p and their finite-difference Jacobians (PostureProblem.with_gradient).
 
         The Jacobians are computed when first read (a line search reads the values of most
-        points only): the 2 m perturbed postures are then solved from the start the values
-        used, so every number is the one of the batch of 2 m + 1 postures solved at once, and
+        points only): the perturbed postures are then solved from the start the values
+        used, so every number is the one of the whole batch solved at once, and
         the next warm start is the same (where p itself is not within the limits the batch
         is solved at once, as its first posture within them is the next warm start)."""
         p = np.asarray(p, dtype=float)
@@ -366,10 +368,9 @@ class TreeEvaluator:
         return LazyGradient(self, p, q0, (q, pos, phi, phi_ext, g))
 
     def _batch(self, p: np.ndarray, q0: np.ndarray, update_warm: bool) -> tuple:
-        """p and p +- h e_k from the start q0: (q, pos, phi, phi_ext, g) of the 2 m + 1."""
-        m = p.shape[-1]
-        E = self.fd_step * np.eye(m)
-        P = np.concatenate([p[None], p + E, p - E], axis=0)
+        """p and its perturbed postures (PostureProblem.difference_postures) from the start
+        q0: (q, pos, phi, phi_ext, g) of the batch."""
+        P = self.problem.difference_postures(p)
         q, pos, _, phi, phi_ext, g, _ = self._run(P, WARM_FROM_BASE, q0, update_warm)
         return q, pos, phi, phi_ext, g
 
@@ -380,11 +381,8 @@ class TreeEvaluator:
         return out
 
     def _derivatives(self, phi_ext: np.ndarray, g: np.ndarray, base: float) -> dict:
-        """Central differences from the 2 m + 1 batch's Phi_ext and g."""
-        m = self.m
-        h = self.fd_step
-        grad = (phi_ext[1 : m + 1] - phi_ext[m + 1 :]) / (2 * h)
-        gjac = (g[1 : m + 1] - g[m + 1 :]).T / (2 * h)
+        """The finite differences (PostureProblem.differences) from the batch's Phi_ext, g."""
+        grad, gjac = self.problem.differences(phi_ext, g)
         return {"grad": grad, "log_grad": grad / (base + self.log_offset), "gjac": gjac}
 
 
@@ -402,7 +400,7 @@ DERIVATIVE_KEYS = ("grad", "log_grad", "gjac")
 
 class LazyGradient(dict):
     """:meth:`TreeEvaluator.with_gradient`'s record: the values now, the Jacobians
-    (:data:`DERIVATIVE_KEYS`) from the 2 m perturbed postures when first read."""
+    (:data:`DERIVATIVE_KEYS`) from the perturbed postures when first read."""
 
     def __init__(self, evaluator: TreeEvaluator, p: np.ndarray, q0: np.ndarray, values):
         super().__init__(_values_record(*values, evaluator.log_offset))
