@@ -63,12 +63,12 @@ def test_inverse_is_mirror_equivariant(eta_deg, heading_deg):
     # issue 11 item 3: at 30 deg the downhill legs stretch straight (a singular optimum of the
     # track task) and the heading and its mirror ended 1e-3 rad apart (rho_max 0.660 vs 0.634)
     from hylos.model.symmetry import joint_signs, mirror_pairs
-    from hylos.posture.slope_map import _suboptimal_vector
+    from hylos.posture.slope_map import suboptimal_vector
 
     sigma = np.array(mirror_pairs(QUAD))
     sign = joint_signs(QUAD, sigma)
     terrain = slope_terrain(math.radians(eta_deg))
-    p = _suboptimal_vector(QUAD)
+    p = suboptimal_vector(QUAD)
     th = math.radians(heading_deg)
     q, pos, _, res, _ = newton_inverse(QUAD, p, terrain, (0.0, 0.0), th)
     q_m, pos_m, _, res_m, _ = newton_inverse(QUAD, p, terrain, (0.0, 0.0), -th)

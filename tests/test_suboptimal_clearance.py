@@ -3,11 +3,13 @@ hip and knee pitch legs bent at their nominal, fl_* names, sidecar nominal): lev
 nominal clearance its downhill legs cannot reach the ground on a 12-15 deg side slope, so the
 controller's guard refused the target at every tick ('not realisable'); levelled at the nearest
 clearance that the legs reach, it exists, it has more margin than the rigid posture, and the
-controller follows it. (analyze's and the slope map's sub-optimal posture keep the paper's
-nominal clearance: their workspace limit is that of Section 5.)"""
+controller follows it. (The slope map's sub-optimal posture keeps the paper's nominal
+clearance: its workspace limit is that of Section 5. analyze's takes the nominal clearance where
+the legs reach it and the controller's clearance elsewhere, and says so.)"""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -72,12 +74,12 @@ def urdf(tmp_path_factory) -> Path:
 def test_nominal_clearance_is_out_of_reach_and_another_is_not(urdf):
     from hylos.analysis import slope_terrain
     from hylos.posture.inverse import posture_to_configuration
-    from hylos.posture.slope_map import _suboptimal_vector
+    from hylos.posture.slope_map import suboptimal_vector
     from hylos.posture.suboptimal_reach import reachable_posture
 
     v = get_vehicle(urdf)
     terrain = slope_terrain(math.radians(15.0))
-    p = _suboptimal_vector(v, 0.0, None)
+    p = suboptimal_vector(v, 0.0, None)
     with pytest.raises(UnreachablePostureError):
         posture_to_configuration(v, p, terrain, (0.0, 0.0), math.radians(90.0))
     sol = reachable_posture(v, p, terrain, (0.0, 0.0), math.radians(90.0))
@@ -93,13 +95,13 @@ def test_nominal_clearance_is_out_of_reach_and_another_is_not(urdf):
 
 def test_the_reachable_posture_beats_nominal(urdf):
     from hylos.analysis import evaluate, nominal_on_slope, slope_terrain
-    from hylos.posture.slope_map import _suboptimal_vector
+    from hylos.posture.slope_map import suboptimal_vector
     from hylos.posture.suboptimal_reach import reachable_posture
 
     v = get_vehicle(urdf)
     slope, heading = math.radians(15.0), math.radians(90.0)
     terrain = slope_terrain(slope)
-    sol = reachable_posture(v, _suboptimal_vector(v, 0.0, None), terrain, (0.0, 0.0), heading)
+    sol = reachable_posture(v, suboptimal_vector(v, 0.0, None), terrain, (0.0, 0.0), heading)
     ev = evaluate(v, sol.q, sol.pose.position, sol.pose.rotation, terrain)
     q, pose, _ = nominal_on_slope(v, slope, heading)
     nominal = evaluate(v, q, pose.position, pose.rotation, terrain)
@@ -110,11 +112,11 @@ def test_the_reachable_posture_beats_nominal(urdf):
 def test_hylos_keeps_its_nominal_clearance():
     """Where the nominal clearance is reachable nothing changes (Hylos, Section 5's -0.25 m)."""
     from hylos.analysis import slope_terrain
-    from hylos.posture.slope_map import _suboptimal_vector
+    from hylos.posture.slope_map import suboptimal_vector
     from hylos.posture.suboptimal_reach import reachable_posture
 
     v = get_vehicle("hylos")
-    p = _suboptimal_vector(v, 0.0, None)
+    p = suboptimal_vector(v, 0.0, None)
     sol = reachable_posture(v, p, slope_terrain(math.radians(15.0)), (0.0, 0.0), math.pi / 2)
     assert sol.p[2] == pytest.approx(-0.25, abs=1e-12) and p[2] == pytest.approx(-0.25)
 
@@ -137,3 +139,22 @@ def test_controlled_run_levels_at_the_reachable_clearance(urdf, tmp_path):
     assert np.min(ctrl["margin"]) >= np.min(rigid["margin"]) - 1e-6
     assert np.max(ctrl["rho"]) <= np.max(rigid["rho"]) + 1e-6
     assert abs(math.degrees(ctrl["roll"][-1])) < 2.0 < abs(math.degrees(rigid["roll"][-1]))
+
+
+def test_analyze_takes_the_controllers_clearance_where_the_nominal_is_out_of_reach(
+    urdf, capsys
+) -> None:
+    """`analyze --posture suboptimal` refused (exit 3, 'no configuration realises this posture')
+    where the controller's guard levels the vehicle at a clearance its legs reach; it now
+    analyses that posture, says so on stderr, and its margin is above the rigid posture's."""
+    from hylos.cli.main import main
+
+    base = ["analyze", "--robot", str(urdf), "--slope", "14", "--heading", "90", "--json"]
+    assert main(base) == 0
+    rigid = json.loads(capsys.readouterr().out)
+    assert main(base + ["--posture", "suboptimal"]) == 0
+    captured = capsys.readouterr()
+    levelled = json.loads(captured.out)
+    assert "outside the legs' workspace here; clearance adapted to z_g =" in captured.err
+    assert abs(levelled["pose"]["roll_deg"]) < 1e-6  # level body (Section 5)
+    assert levelled["stability_margin_rad"] > rigid["stability_margin_rad"]

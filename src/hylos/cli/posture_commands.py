@@ -66,7 +66,7 @@ def posture_for(
     if name == "nominal":
         return nominal_on_slope(vehicle, slope, heading, contact_model)
     if name == "suboptimal":
-        sol, terrain = suboptimal_on_slope(vehicle, slope, heading, contact_model=contact_model)
+        sol, terrain = _suboptimal_within_reach(vehicle, slope, heading, contact_model)
         return sol.q, sol.pose, terrain
     terrain = slope_terrain(slope)
     res = optimal_posture(
@@ -76,6 +76,37 @@ def posture_for(
     if not res.admissible:
         raise NoAdmissiblePostureError(_not_admissible_text(res))
     return res.q, res.pose, terrain
+
+
+def _suboptimal_within_reach(vehicle: Vehicle, slope: float, heading: float, contact_model: str):
+    """The sub-optimal posture (level body, Eq. 28 wheelbases) at the nominal clearance; where
+    the legs cannot reach it there, at the nearest clearance they can (what the controller's
+    guard targets: :func:`hylos.posture.suboptimal_reach.reachable_posture`), said on stderr.
+    Raises the nominal clearance's :class:`~hylos.errors.UnreachablePostureError` when no
+    clearance realises it."""
+    from hylos.errors import UnreachablePostureError
+    from hylos.posture.slope_map import suboptimal_vector
+    from hylos.posture.suboptimal_reach import reachable_posture
+    from hylos.posture.vector import Z_G
+
+    try:
+        return suboptimal_on_slope(vehicle, slope, heading, contact_model=contact_model)
+    except UnreachablePostureError as at_nominal:
+        terrain = slope_terrain(slope)
+        p = suboptimal_vector(vehicle)
+        try:
+            sol = reachable_posture(
+                vehicle, p, terrain, (0.0, 0.0), heading, contact_model=contact_model
+            )
+        except UnreachablePostureError:
+            raise at_nominal from None
+        print(
+            f"hylos: the sub-optimal posture at the nominal clearance z_g = {p[Z_G]:.4f} m is "
+            f"outside the legs' workspace here; clearance adapted to z_g = {sol.p[Z_G]:.4f} m "
+            "(the nearest the legs realise, as the posture controller's guard does)",
+            file=sys.stderr,
+        )
+        return sol, terrain
 
 
 def _not_admissible_text(res) -> str:

@@ -78,7 +78,7 @@ __all__ += ["slope_map", "suboptimal_on_slope", "check_grid"]
 MAP_TOLERANCE = 1e-6
 
 
-def _suboptimal_vector(vehicle: Vehicle, pitch: float = 0.0, z_g: float | None = None):
+def suboptimal_vector(vehicle: Vehicle, pitch: float = 0.0, z_g: float | None = None):
     """Section 5's sub-optimal posture vector (roll 0, Eq. 28 wheelbases)."""
     if isinstance(vehicle, HylosClosedForm):
         prm: HylosParams = vehicle.params
@@ -105,7 +105,7 @@ def suboptimal_on_slope(
 
     check_slope(slope, heading)
     terrain = slope_terrain(slope)
-    p = _suboptimal_vector(vehicle, pitch, z_g)
+    p = suboptimal_vector(vehicle, pitch, z_g)
     sol = posture_to_configuration(
         vehicle, p, terrain, (0.0, 0.0), heading, contact_model=contact_model,
         check_limits=check_limits,
@@ -345,7 +345,7 @@ def slope_map(
                 rho_to[k] = r_to.reshape(TH.shape)
             work[k] = limit_margin(vehicle, q)
         elif name == "suboptimal":
-            p = np.broadcast_to(_suboptimal_vector(vehicle), TH.shape + (3 + vehicle.n_legs,))
+            p = np.broadcast_to(suboptimal_vector(vehicle), TH.shape + (3 + vehicle.n_legs,))
             P = p.reshape(-1, p.shape[-1])
             eta = ETA.ravel()
             normal = np.stack([np.sin(eta), np.zeros_like(eta), np.cos(eta)], -1)
