@@ -81,6 +81,9 @@ _HOT = frozenset({("hylos.sim.kinematic_jit_loop", "period_steps")})
 #: (solve_into: _solve_sym3's rare LU fallback, a call)
 _INLINED = frozenset(_STEP) - {"solve_into"} | {"chain_moved", "contacts_all", "support_all"}
 _INLINED |= {"step_all", "log_row"}
+#: where the terrain queries are inlined besides: the logged samples' contacts
+#: (evaluation_jit.contacts_run, itself inlined there; four queries per wheel off a plane)
+_QUERIES_INLINED = frozenset({("hylos.sim.kinematic_jit_criteria", "_sample_criteria")})
 #: the entry points compiled_kernels() returns (run_full added when the controller's tick is).
 ENTRY_POINTS = (
     "chain_batch",
@@ -138,7 +141,7 @@ def _compile():
     bind("_normal", queries["terrain_normal"])
     bind("_tree_chain_run", numba.njit(**opts)(tree_chain_run))
     bind("_plane_normal", numba.njit(**opts)(plane_normal_into))
-    INLINE_CALLERS.update(_HOT)  # the terrain queries too
+    INLINE_CALLERS.update(_HOT | _QUERIES_INLINED)  # the terrain queries too
     hot = inline_into(_HOT)
     for module, names in zip(modules, (_STEP, _BATCH, _LOOP, _CRITERIA), strict=True):
         for name in names:  # callees first
@@ -158,11 +161,11 @@ def _compile():
 
 def _drop_stale_run_full_cache() -> bool:
     """Delete the compiled loop's numba cache files if a file its kernels embed changed since
-    they were written (the loop's own files, every file of hylos/control/ (the controller's
-    tick and its callees), hylos/terrain/jit.py, hylos/model/kinematic_tree.py,
-    hylos/kinetostatics/evaluation_jit.py and contact.py, hylos/geometry/plane_fit.py; a stamp
-    file holds their hash, :func:`hylos._compile_cache.drop_stale_cache`); True if caching is
-    safe."""
+    they were written (this file, which says what is inlined where; the loop's own files,
+    every file of hylos/control/ (the controller's tick and its callees), hylos/terrain/jit.py,
+    hylos/model/kinematic_tree.py, hylos/kinetostatics/evaluation_jit.py and contact.py,
+    hylos/geometry/plane_fit.py; a stamp file holds their hash,
+    :func:`hylos._compile_cache.drop_stale_cache`); True if caching is safe."""
     from pathlib import Path
 
     import hylos.control.jit as jit_module
@@ -177,7 +180,7 @@ def _drop_stale_run_full_cache() -> bool:
     modules = (terrain_module, tree_module, evaluation_module, contact_module, plane_module)
     return drop_stale_cache(
         __file__, "kinematic_jit*.*-*.nb*", "kinematic_jit.run_full.jit-sha256",
-        control + [m.__file__ for m in (*modules, *_modules())],
+        control + [__file__] + [m.__file__ for m in (*modules, *_modules())],
     )  # fmt: skip
 
 
