@@ -15,7 +15,7 @@ from hylos.analysis import slope_terrain
 from hylos.model.registry import get_vehicle
 from hylos.posture.inverse import posture_to_configuration
 from hylos.posture.newton import BENT_START, newton_start
-from hylos.posture.slope_map import _suboptimal_vector
+from hylos.posture.slope_map import suboptimal_vector
 from hylos.posture.suboptimal_reach import reachable_posture
 from vehicle_files import straight_leg_urdf
 
@@ -39,7 +39,7 @@ def test_the_start_bends_only_singular_legs(vehicle):
 
 @pytest.mark.parametrize("dz", [0.05, 0.1])
 def test_a_lower_level_posture_is_realisable(vehicle, dz):
-    p = _suboptimal_vector(vehicle, 0.0, None)
+    p = suboptimal_vector(vehicle, 0.0, None)
     p[2] += dz  # the body lower than its straight-leg clearance
     sol = posture_to_configuration(
         vehicle, p, slope_terrain(math.radians(14.0)), (0.0, 0.0), math.radians(90.0)
@@ -49,7 +49,7 @@ def test_a_lower_level_posture_is_realisable(vehicle, dz):
 
 
 def test_the_guard_finds_a_clearance_for_the_level_body(vehicle):
-    p = _suboptimal_vector(vehicle, 0.0, None)
+    p = suboptimal_vector(vehicle, 0.0, None)
     sol = reachable_posture(
         vehicle, p, slope_terrain(math.radians(14.0)), (0.0, 0.0), math.radians(90.0)
     )
