@@ -209,6 +209,35 @@ def test_skid_steer_nominal_slope_map() -> None:
         slope_map(v, resolution=math.radians(10), heading_resolution=math.radians(90))
 
 
+def test_skid_steer_slope_map_study_maps_the_nominal_posture_by_default(tmp_path) -> None:
+    """A slope-map campaign on a vehicle with no posture joints maps its nominal posture when
+    slope_map.postures is not given (as `hylos slope-map` does since 5d2e09d); asked for
+    explicitly, the other postures are still refused."""
+    from hylos.campaign import campaign_from_dict, run_campaign
+    from hylos.campaign.results import read_csv
+
+    opts = {
+        "vehicle.name": str(ZOO / "skid4.urdf"),
+        "slope_map.resolution_deg": 10.0,
+        "slope_map.heading_resolution_deg": 90.0,
+        "slope_map.max_slope_deg": 40.0,
+    }
+    outcome = run_campaign(
+        campaign_from_dict({"study": "slope-map", "set": opts}), tmp_path / "d", workers=1
+    )
+    assert outcome.all_ok
+    (row,) = read_csv(tmp_path / "d" / "results.csv")
+    assert 0 < float(row["nominal.stability_worst_deg"]) <= 40.0
+    assert not any(k.startswith(("suboptimal.", "optimal.")) for k in row)
+    asked = {**opts, "slope_map.postures": ["nominal", "optimal"]}
+    outcome = run_campaign(
+        campaign_from_dict({"study": "slope-map", "set": asked}), tmp_path / "a", workers=1
+    )
+    assert not outcome.all_ok
+    (row,) = read_csv(tmp_path / "a" / "results.csv")
+    assert row["status"] == "failed" and "no posture joints" in row["error"]
+
+
 @pytest.mark.parametrize("name", FILES)
 def test_rigid_kinematic_run(name) -> None:
     from hylos.sim.scenario import load_scenario, run_kinematic

@@ -90,7 +90,10 @@ def variant_options(base: dict, source: str, settings: dict[str, Any]) -> dict[s
             f"slope_map.postures: {postures!r} must be a list among {', '.join(POSTURES)}"
         )
     params = vehicle_params(str(vehicle["name"]), dims, source) if dims else None
-    return {"vehicle": vehicle, "params": params, "options": options}
+    # not given: every posture the vehicle has (the nominal only without posture joints, as
+    # `hylos slope-map` does; run_variant)
+    given = "slope_map.postures" in settings
+    return {"vehicle": vehicle, "params": params, "options": options, "postures_given": given}
 
 
 def build_vehicle(spec: dict[str, Any]):
@@ -143,11 +146,14 @@ def run_variant(
     spec = variant_options(base, source, settings)
     vehicle = build_vehicle(spec)
     opt = spec["options"]
+    postures = tuple(opt["postures"])
+    if not spec["postures_given"] and not vehicle.has_posture_joints:
+        postures = ("nominal",)  # its sub-optimal and optimal postures are the nominal one
     with RunFolder(out, command, FILES) as run:
         smap = slope_map(
             vehicle,
             friction=opt["friction"],
-            postures=tuple(opt["postures"]),
+            postures=postures,
             resolution=math.radians(opt["resolution_deg"]),
             heading_resolution=math.radians(opt["heading_resolution_deg"]),
             max_slope=math.radians(opt["max_slope_deg"]),
