@@ -115,3 +115,21 @@ def test_solve_into_refuses_what_numpy_refuses(compiled):
     bad[1, 2] = np.nan
     with pytest.raises(np.linalg.LinAlgError, match="infs or NaNs"):
         fn(bad, np.ones(3), x)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_pinv_into_refuses_what_numpy_refuses(compiled, bad):
+    """A non-finite matrix raises LinAlgError, as numba's numpy.linalg.pinv (which
+    stop_at_limits called before small_linalg) does; NumPy's raises or gives NaNs. It is not a
+    silent zero pseudo-inverse (what the cut-off made of a NaN singular value)."""
+    fn = _maybe_compiled(pinv_into, compiled)
+    for shape in [(4, 3), (2, 4)]:
+        M = np.ones(shape)
+        M[1, 2] = bad
+        try:
+            assert not np.all(np.isfinite(np.linalg.pinv(M)))
+        except np.linalg.LinAlgError:
+            pass
+        with pytest.raises(np.linalg.LinAlgError, match="infs or NaNs"):
+            fn(M, np.empty(shape[::-1]))

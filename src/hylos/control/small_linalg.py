@@ -70,7 +70,8 @@ _JACOBI_SWEEPS = 30
 def pinv_into(M, out) -> None:
     """``out`` (n x m) = the Moore-Penrose pseudo-inverse of ``M`` (m x n), as
     ``numpy.linalg.pinv(M)`` (same cut-off, :data:`PINV_RCOND`), by a one-sided Jacobi SVD
-    (Hestenes). For the joint-limit re-solve's 4 x 3 and 2 x 4 matrices
+    (Hestenes); raises :class:`numpy.linalg.LinAlgError` as NumPy does when M holds a NaN or
+    an infinity. For the joint-limit re-solve's 4 x 3 and 2 x 4 matrices
     (:func:`hylos.control.jit_limits.stop_at_limits`)."""
     m, n = M.shape
     tall = m >= n
@@ -79,7 +80,10 @@ def pinv_into(M, out) -> None:
     V = np.zeros((c, c))
     for i in range(r):
         for j in range(c):
-            W[i, j] = M[i, j] if tall else M[j, i]
+            a = M[i, j] if tall else M[j, i]
+            if not math.isfinite(a):  # as NumPy: not a zero pseudo-inverse (the cut-off's NaN)
+                raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
+            W[i, j] = a
     for j in range(c):
         V[j, j] = 1.0
     # a column this small is null: below the cut-off (1e-16 |M|_F < 1e-15 s_max), not rotated
