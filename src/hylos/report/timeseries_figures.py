@@ -37,13 +37,28 @@ def _labels(log: SimLog, compare: SimLog | None, labels: Sequence[str] | None) -
     return (run_label(log), run_label(compare) if compare is not None else "")
 
 
-def _pyplot():
-    import matplotlib
+def _figure(figsize: tuple[float, float]):
+    """A matplotlib Figure on the Agg canvas, without pyplot (not loaded, no figure manager to
+    close): what ``plt.figure(figsize=...)`` gives with the default rcParams."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
 
-    return plt
+
+def _finish(fig, path: str | Path, title: str | None, log: SimLog) -> Path:
+    """Suptitle, tight layout, PNG at 120 dpi. The layout is ``fig.tight_layout()``'s (the
+    same engine and padding), executed once without being left on the figure: a figure that
+    keeps a layout engine is drawn twice by ``savefig`` (a layout pass, then the picture)."""
+    from matplotlib.layout_engine import TightLayoutEngine
+
+    fig.suptitle(title or str(log.meta.get("scenario", "")))
+    TightLayoutEngine().execute(fig)
+    path = Path(path)
+    save_figure(fig, path, dpi=120)
+    return path
 
 
 def plot_pitch_roll(
@@ -59,9 +74,9 @@ def plot_pitch_roll(
     average plane of the contacts); dashed: the platform's. ``compare`` adds a second run
     (e.g. without control) dotted.
     """
-    plt = _pyplot()
     labels = _labels(log, compare, labels)
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig = _figure((8, 5.5))
+    axes = fig.subplots(2, 1, sharex=True)
     t = log.time
     for ax, key, name in ((axes[0], "pitch", "pitch"), (axes[1], "roll", "roll")):
         ax.plot(t, np.degrees(log[f"ground_{key}"]), "k-", lw=1.2, label=f"ground {name}")
@@ -74,18 +89,13 @@ def plot_pitch_roll(
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     axes[1].set_xlabel("time [s]")
-    fig.suptitle(title or str(log.meta.get("scenario", "")))
-    fig.tight_layout()
-    path = Path(path)
-    save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, path, title, log)
 
 
 def plot_forces_margin(log: SimLog, path: str | Path, title: str | None = None) -> Path:
     """Normal forces f_n [N] of every wheel and the stability margin m_s [rad] against time."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig = _figure((8, 5.5))
+    axes = fig.subplots(2, 1, sharex=True)
     t = log.time
     legs = log.meta.get("leg_names", [])
     fn = log["force"][..., 2]
@@ -99,22 +109,7 @@ def plot_forces_margin(log: SimLog, path: str | Path, title: str | None = None) 
     axes[1].set_ylabel("stability margin m_s [rad]")
     axes[1].set_xlabel("time [s]")
     axes[1].grid(True, alpha=0.3)
-    fig.suptitle(title or str(log.meta.get("scenario", "")))
-    fig.tight_layout()
-    path = Path(path)
-    save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-def _finish(fig, path: str | Path, title: str | None, log: SimLog) -> Path:
-    plt = _pyplot()
-    fig.suptitle(title or str(log.meta.get("scenario", "")))
-    fig.tight_layout()
-    path = Path(path)
-    save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, path, title, log)
 
 
 def plot_attitude(
@@ -126,8 +121,8 @@ def plot_attitude(
 ) -> Path:
     """Pitch and roll [deg] against time with their targets p* (Fig. 10); ``compare`` adds a
     second run dotted."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    fig = _figure((8, 5.5))
+    axes = fig.subplots(2, 1, sharex=True)
     t = log.time
     target = np.asarray(log["p_target"])
     labels = _labels(log, compare, labels)
@@ -152,12 +147,10 @@ def plot_normal_forces(
 ) -> Path:
     """Normal force f_n [N] of every wheel against time (Fig. 11); with ``compare``, two panels
     (``compare`` first, as the paper shows the rigid posture above the controlled one)."""
-    plt = _pyplot()
     labels = _labels(log, compare, labels)
     runs = [(compare, labels[1]), (log, labels[0])] if compare is not None else [(log, labels[0])]
-    fig, axes = plt.subplots(
-        len(runs), 1, figsize=(8, 2.8 * len(runs) + 0.6), sharex=True, sharey=True
-    )
+    fig = _figure((8, 2.8 * len(runs) + 0.6))
+    axes = fig.subplots(len(runs), 1, sharex=True, sharey=True)
     axes = np.atleast_1d(axes)
     for ax, (run, label) in zip(axes, runs, strict=True):
         legs = run.meta.get("leg_names", [])
@@ -180,9 +173,9 @@ def plot_margin(
     title: str | None = None,
 ) -> Path:
     """The stability margin m_s [rad] (Eq. 10) against time (Fig. 12), ``compare`` dotted."""
-    plt = _pyplot()
     labels = _labels(log, compare, labels)
-    fig, ax = plt.subplots(1, 1, figsize=(8, 3.4))
+    fig = _figure((8, 3.4))
+    ax = fig.subplots(1, 1)
     ax.plot(log.time, log["margin"], "C2-", lw=1.5, label=labels[0])
     if compare is not None:
         ax.plot(compare.time, compare["margin"], "C3:", lw=1.5, label=labels[1])
