@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hylos._workers import worker_signals
 from hylos.campaign.results import make_row, write_csv, write_parquet
 from hylos.campaign.spec import Campaign, Variant
 from hylos.errors import CampaignError
@@ -281,14 +282,6 @@ def _write_shipped(folder: Path, event: dict[str, Any]) -> None:
         summary["outputs"] = [str(p).replace(remote, str(folder)) for p in summary["outputs"]]
 
 
-def _worker_signals() -> None:
-    """In a pool process: Ctrl-C is the driver's (it ends the workers), SIGTERM kills."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 def pool_context():
     """Forked workers on Linux (they start with the modules the driver loaded while planning,
     no import and no second start-up: measured in benchmarks/bench_campaign.py), spawned
@@ -314,7 +307,7 @@ def run_pool(tasks: list[dict], workers: int) -> Iterator[dict]:
     import concurrent.futures as cf
 
     pool = cf.ProcessPoolExecutor(
-        max_workers=min(workers, len(tasks)), mp_context=pool_context(), initializer=_worker_signals
+        max_workers=min(workers, len(tasks)), mp_context=pool_context(), initializer=worker_signals
     )
     try:
         pending = {pool.submit(execute, task) for task in tasks}

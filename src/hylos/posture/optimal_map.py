@@ -230,10 +230,20 @@ def _run_pool(workers: int, n_h: int, done: Callable[[int, ChainResult], None]) 
     import concurrent.futures as cf
     import multiprocessing
 
-    pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+    from hylos._workers import worker_signals
+
+    pool = cf.ProcessPoolExecutor(
+        workers, mp_context=multiprocessing.get_context("fork"), initializer=worker_signals
+    )
     try:
         futures = {pool.submit(_chain_of, j): j for j in range(n_h)}
         for fut in cf.as_completed(futures):
             done(futures[fut], fut.result())
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:
+        # a Ctrl-C or SIGTERM (or a failed heading): stop the headings still running now (a
+        # heading can take minutes; waiting for them kept the workers, and the parent, alive)
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
