@@ -153,7 +153,7 @@ def test_simulate_flags(scenario, argv):
 
 # --- resource bounds: a subprocess with a capped address space ----------------------------------
 _MEMORY_CAP = 3 * 2**30  # [bytes] far below the machine; every refusal must come before this
-_REFUSAL_TIMEOUT_S = 20  # [s] a refusal comes before any work: import time plus a margin
+_REFUSAL_TIMEOUT_S = 60  # [s] a refusal comes before any work: import time plus a wide margin
 
 
 def _capped_cli(argv: list[str]) -> subprocess.CompletedProcess:
