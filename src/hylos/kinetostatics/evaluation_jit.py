@@ -17,21 +17,20 @@ per run, in loops that numba compiles (``njit(cache=True)``, :mod:`hylos._compil
    (:func:`criteria_run`).
 
 The legs' chain is the compiled loop's (:mod:`hylos.sim.kinematic_jit`: Hylos' closed form,
-asked for only what 1-3 read, or any vehicle whose legs are a kinematic tree,
+asked for only what 1-3 read, or any kinematic-tree vehicle,
 :func:`hylos.posture.fast_chain.compiled_chain_spec`); :func:`evaluate_postures` runs it and
-1-3 for each posture in one loop,
-the per-posture functions inlined (no call, no array view per posture). Joint torques
-(Eq. 9), L and J are not computed here (the NumPy :func:`~hylos.analysis.evaluate` gives them);
-neither are an external wrench, passive joints (the constrained statics) or the non-angle
-margins.
-:func:`compiled_criteria` is the front-end; it returns None
-when the compiled path does not apply (no numba, ``HYLOS_JIT=0``, another vehicle or terrain),
-and raises the reference's :class:`~hylos.errors.SingularConfigurationError` where it would.
-Tested equal to the reference to 1e-9 (tests/test_evaluation_jit.py).
+1-3 per posture in one loop, the per-posture functions inlined. Not computed here (the NumPy
+:func:`~hylos.analysis.evaluate` does): joint torques (Eq. 9), L, J, an external wrench,
+passive joints (the constrained statics), the non-angle margins. :func:`compiled_criteria` is
+the front-end: None where the compiled path does not apply (no numba, ``HYLOS_JIT=0``, another
+vehicle or terrain); it raises the reference's
+:class:`~hylos.errors.SingularConfigurationError` where it would. Tested equal to the
+reference to 1e-9 (tests/test_evaluation_jit.py).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -471,26 +470,20 @@ def _cache_is_fresh() -> bool:
     return drop_stale_cache(__file__, "evaluation_jit.*-*.nb*", stamp, sources)
 
 
-_PHYSICS: list = []
-_COMPILED: list = []
-
-
+@functools.cache
 def compiled_physics() -> dict | None:
     """The compiled per-posture physics (compiled or loaded from the cache on first use), or
     None: ``contacts_run``, ``min_norm_forces_run`` and ``criteria_run`` (the kinematic
     engine's logged criteria call them, :mod:`hylos.sim.kinematic_jit_criteria`) and
     ``evaluate_batch``."""
-    if not _PHYSICS:
-        _PHYSICS.append(_compile_physics())
-    return _PHYSICS[0]
+    return _compile_physics()
 
 
+@functools.cache
 def compiled_evaluation_kernels() -> dict | None:
     """:func:`compiled_physics` and ``evaluate_postures`` (chain, contacts, forces and criteria
     in one loop, what :func:`compiled_criteria` calls), or None."""
-    if not _COMPILED:
-        _COMPILED.append(_compile())
-    return _COMPILED[0]
+    return _compile()
 
 
 @dataclass(frozen=True)
