@@ -343,7 +343,7 @@ def test_wheel_without_radius_geom(tmp_path: Path) -> None:
         'type="cylinder" size="0.05 0.01" zaxis="0 1 0"', 'type="box" size="0.05 0.01 0.05"'
     )
     path = write(tmp_path / "boxwheel.xml", xml)
-    with pytest.raises(ModelFileError, match="no cylinder or sphere geom"):
+    with pytest.raises(ModelFileError, match="no cylinder, sphere or mesh geom"):
         load_vehicle_file(path)
 
 

@@ -94,8 +94,9 @@ def sidecar_path(model_path: str | Path) -> Path:
     return p.with_name(p.stem + SIDECAR_SUFFIX)
 
 
-def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str]:
-    """Parse the model file into an MjSpec; return it and its kind ("mjcf" or "urdf")."""
+def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str, bool]:
+    """Parse the model file into an MjSpec; return it, its kind ("mjcf" or "urdf") and whether
+    a file it names (mesh, texture, heightfield) was made absolute (:func:`_resolve_files`)."""
     if not path.is_file():
         raise ModelFileError(
             f"model file {str(path)!r} does not exist (expected an MJCF .xml or URDF .urdf file)"
@@ -122,7 +123,60 @@ def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str]:
         raise ModelFileError(f"{path}: not a valid {kind.upper()} model: {exc}".strip()) from None
     if kind == "urdf":
         spec.compiler.fusestatic = False
-    return spec, kind
+    return spec, kind, _resolve_files(spec, path)
+
+
+def _package_roots(path: Path) -> list[Path]:
+    """Where a ROS package may be: ROS_PACKAGE_PATH's folders, AMENT_PREFIX_PATH's share/,
+    then the model file's folder and its ancestors (a description package's urdf/ folder)."""
+    import os
+
+    roots = [Path(d) for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    prefixes = os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+    roots += [Path(d) / "share" for d in prefixes if d]
+    return roots + list(path.resolve().parents)
+
+
+def _resolve_files(spec: mujoco.MjSpec, path: Path) -> bool:
+    """The files a model names made absolute (True if any was): ``package://PKG/rest`` (ROS)
+    found as ``ROOT/PKG/rest`` or as ``rest`` in a folder named PKG among
+    :func:`_package_roots`; relative names against the model's folder (and its ``meshdir`` or
+    ``texturedir``), so that the model compiles from any working directory and from its saved
+    XML. :class:`ModelFileError` naming the mesh and where it was looked for when a package is
+    not found."""
+    base = path.resolve().parent
+    changed = False
+    folders = [
+        (spec.meshes, Path(spec.compiler.meshdir or "")),
+        (spec.hfields, Path(spec.compiler.meshdir or "")),
+        (spec.textures, Path(spec.compiler.texturedir or "")),
+    ]
+    for mesh, subdir in ((item, sub) for items, sub in folders for item in items):
+        name = mesh.file
+        if not name:
+            continue
+        if name.startswith("package://"):
+            package, _, rest = name[len("package://") :].partition("/")
+            roots = _package_roots(path)
+            found = [r / package / rest for r in roots] + [
+                r / rest for r in roots if r.name == package
+            ]
+            hit = next((f for f in found if f.is_file()), None)
+            if hit is None:
+                raise ModelFileError(
+                    f"{path}: mesh {mesh.name!r} is {name!r}, and the ROS package "
+                    f"{package!r} was not found (looked in ROS_PACKAGE_PATH, "
+                    "AMENT_PREFIX_PATH/share and the folders above the model file); set "
+                    "ROS_PACKAGE_PATH to the folder holding the package, or write the mesh's "
+                    "path relative to the model file"
+                )
+            mesh.file, changed = str(hit), True
+        elif not Path(name).is_absolute():
+            for candidate in (base / subdir / name, base / name):
+                if candidate.is_file():
+                    mesh.file, changed = str(candidate), True
+                    break
+    return changed
 
 
 def _read_sidecar(path: Path) -> dict:
@@ -367,7 +421,7 @@ def load_vehicle_file(
         Missing or malformed file, or a model that does not follow the conventions.
     """
     path = Path(path)
-    spec, kind = _read_spec(path)
+    spec, kind, files_moved = _read_spec(path)
     side_path = Path(sidecar) if sidecar is not None else sidecar_path(path)
     data: dict = {}
     if sidecar is not None or side_path.is_file():
@@ -376,7 +430,7 @@ def load_vehicle_file(
     text = read_utf8(path, "model file")
 
     platform = _platform_name(spec, data.get("platform"), source)
-    modified = _ensure_free_joint(spec, platform)
+    modified = _ensure_free_joint(spec, platform) or files_moved
     try:
         model = spec.compile()
     except Exception as exc:  # MuJoCo compiler errors are ValueError

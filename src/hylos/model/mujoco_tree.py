@@ -102,6 +102,54 @@ def wheel_geom(model: mujoco.MjModel, body: int, axis: np.ndarray | None = None)
     return g
 
 
+def mesh_wheel_radius(model: mujoco.MjModel, body: int, joint: int) -> tuple[float, int] | None:
+    """(radius [m], geom) of a wheel whose only round shape is a mesh, or ``None``.
+
+    The radius is the largest distance of the mesh's vertices from the wheel joint's axis (a
+    URDF's wheel is often a collision mesh). Colliding mesh geoms of ``body`` are preferred,
+    the largest radius wins. :class:`ModelFileError` if that mesh is not centred on the axis
+    (its rim's points farther than 5 % of the radius off a circle about the axis).
+    """
+    mesh = int(mujoco.mjtGeom.mjGEOM_MESH)
+    geoms = [
+        g
+        for g in range(model.ngeom)
+        if int(model.geom_bodyid[g]) == body and int(model.geom_type[g]) == mesh
+    ]
+    if not geoms:
+        return None
+    colliding = [g for g in geoms if model.geom_contype[g] or model.geom_conaffinity[g]]
+    axis = np.asarray(model.jnt_axis[joint], dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    origin = np.asarray(model.jnt_pos[joint], dtype=float)
+    best: tuple[float, int, np.ndarray] | None = None
+    for g in colliding or geoms:
+        m = int(model.geom_dataid[g])
+        start, count = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+        verts = model.mesh_vert[start : start + count] @ rot.reshape(3, 3).T + model.geom_pos[g]
+        rel = verts - origin
+        radial = rel - np.outer(rel @ axis, axis)
+        dist = np.linalg.norm(radial, axis=1)
+        if count and (best is None or float(dist.max()) > best[0]):
+            best = (float(dist.max()), g, radial)
+    if best is None:
+        return None
+    radius, g, radial = best
+    rim = radial[np.linalg.norm(radial, axis=1) > 0.5 * radius]
+    off = float(np.linalg.norm(rim.mean(axis=0))) if len(rim) else radius
+    if not radius > 0 or off > 0.05 * radius:
+        gname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"#{g}"
+        bname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)
+        raise ModelFileError(
+            f"wheel body {bname!r}: mesh geom {gname!r} is not a wheel centred on the wheel "
+            f"joint's axis (its rim's centre is {off:.4g} m off the axis, radius {radius:.4g} "
+            "m); give wheel_radius in the sidecar"
+        )
+    return radius, g
+
+
 def check_mass_outside_platform(model: mujoco.MjModel, platform: int) -> None:
     """Refuse mass on bodies of the vehicle's tree outside the platform's subtree (the
     analysis uses the platform's subtree mass and COM, so that mass would be left out)."""

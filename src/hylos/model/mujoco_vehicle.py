@@ -41,6 +41,7 @@ from hylos.model.mujoco_tree import (  # noqa: F401  (re-exported: the backend's
     check_mass_outside_platform,
     is_ancestor,
     joint_id,
+    mesh_wheel_radius,
     root_body,
     support_cycle_from_points,
     wheel_geom,
@@ -426,12 +427,13 @@ class MujocoVehicle(Vehicle):
         jid = int(self.joint_ids[i, self._wheel_slots[i]])
         g = wheel_geom(self.model, body, self.model.jnt_axis[jid])
         bname = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, body)
-        if g is None:
+        from_mesh = None if g is not None else mesh_wheel_radius(self.model, body, jid)
+        if g is None and from_mesh is None:
             raise ModelFileError(
-                f"leg {leg.name}: wheel body {bname!r} has no cylinder or sphere geom to read the "
-                "wheel radius from; add one or give wheel_radius in a sidecar"
+                f"leg {leg.name}: wheel body {bname!r} has no cylinder, sphere or mesh geom to "
+                "read the wheel radius from; add one or give wheel_radius in a sidecar"
             )
-        r = float(self.model.geom_size[g, 0])
+        r = float(self.model.geom_size[g, 0]) if from_mesh is None else from_mesh[0]
         if not r > 0:
             raise ModelFileError(f"leg {leg.name}: wheel radius of body {bname!r} is {r}; need > 0")
         return r
@@ -487,8 +489,11 @@ class MujocoVehicle(Vehicle):
                 raise ModelFileError(f"friction = {f}; must be a finite number >= 0")
             return f, self.spec.friction_source
         values = []
-        for body in self.wheel_bodies:
+        for i, body in enumerate(self.wheel_bodies):
             g = wheel_geom(self.model, int(body))
+            if g is None:
+                jid = int(self.joint_ids[i, self._wheel_slots[i]])
+                g = (mesh_wheel_radius(self.model, int(body), jid) or (0.0, None))[1]
             if g is not None:
                 values.append(float(self.model.geom_friction[g, 0]))
         if values and (self.spec.geom_friction_explicit or min(values) != MUJOCO_DEFAULT_FRICTION):
