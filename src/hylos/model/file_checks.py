@@ -176,3 +176,31 @@ def urdf_speed_limits(root, path: Path) -> dict[str, float]:
         if 0 < value < np.inf:
             out[name] = value
     return out
+
+
+def urdf_gazebo_friction(root, path: Path, links: list[str]) -> float | None:
+    """The smallest ``<gazebo reference=LINK><mu1>``/``<mu2>`` of the wheel ``links`` (the ROS
+    convention for a URDF's friction, read by Gazebo), or ``None`` if none of them has one.
+
+    A value that is not a finite number >= 0 is refused (:class:`ModelFileError`)."""
+    wanted = set(links)
+    values = []
+    for gazebo in root.iter("gazebo"):
+        if gazebo.get("reference") not in wanted:
+            continue
+        for tag in ("mu1", "mu2"):
+            element = gazebo.find(tag)
+            if element is None:
+                continue
+            text = (element.text or "").strip()
+            try:
+                value = float(text)
+            except ValueError:
+                value = float("nan")
+            if not (np.isfinite(value) and value >= 0):
+                raise ModelFileError(
+                    f"{path}: <gazebo reference={gazebo.get('reference')!r}> has <{tag}>{text}"
+                    f"</{tag}>; a friction coefficient must be a finite number >= 0"
+                )
+            values.append(value)
+    return min(values) if values else None

@@ -32,9 +32,11 @@ URDF never has one), so the model can also be simulated. URDF files are compiled
 ``fusestatic`` off (bodies joined by fixed joints are kept, so their names stay usable) and the
 ``<limit velocity>`` of URDF joints become speed limits unless the sidecar gives them.
 
-Friction: the sidecar's ``friction``, else the wheel geoms' (MJCF files that set it), else the
-documented default 0.8 (every URDF: MuJoCo reads no friction from URDF); the vehicle says which
-(``friction_source``: "sidecar", "model file", "default").
+Friction: the sidecar's ``friction``, else the wheel geoms' (MJCF files that set it) or a URDF's
+Gazebo ``<mu1>``/``<mu2>`` of its wheel links (MuJoCo reads no friction from URDF), else the
+documented default 0.8; the vehicle says which (``friction_source``: "sidecar", "model file",
+"model file: <gazebo> mu1/mu2", "default"). Mesh and texture files are made absolute, ROS
+``package://`` URIs resolved (:func:`_resolve_files`).
 
 Any problem (missing file, text that is not UTF-8, malformed XML/URDF/TOML, NaN or inf in the
 model, equality constraints other than a differential (closed loops), unknown body or joint, a
@@ -58,6 +60,7 @@ from hylos.model.file_checks import (
     check_no_closed_loops,
     check_text_numbers,
     read_utf8,
+    urdf_gazebo_friction,
     urdf_speed_limits,
 )
 from hylos.model.mujoco_vehicle import (
@@ -485,6 +488,11 @@ def load_vehicle_file(
         isinstance(friction, bool) or not isinstance(friction, (int, float))
     ):
         raise ModelFileError(f"{source}: friction must be a number")
+    friction_source = "sidecar"
+    if friction is None and kind == "urdf":
+        wheel_links = _urdf_wheel_links(ET.fromstring(text), legs)
+        friction = urdf_gazebo_friction(ET.fromstring(text), path, wheel_links)
+        friction_source = "model file: <gazebo> mu1/mu2"
 
     model_name = spec.modelname if spec.modelname not in ("", "MuJoCo Model") else path.stem
     vname = name or data.get("name") or model_name
@@ -494,13 +502,27 @@ def load_vehicle_file(
         name=str(vname),
         support_cycle=cycle_idx,
         friction=None if friction is None else float(friction),
-        friction_source="sidecar",
+        friction_source=friction_source,
         geom_friction_explicit=kind == "mjcf" and "friction" in text,
     )
     try:
         return MujocoVehicle(model, vspec, xml=xml)
     except ModelFileError as exc:
         raise ModelFileError(f"{source}: {exc}{_degree_hint(spec, kind, str(exc))}") from None
+
+
+def _urdf_wheel_links(root, legs: list[LegSpec]) -> list[str]:
+    """The child links of the legs' wheel joints in a URDF's parsed XML root."""
+    child = {
+        j.get("name"): (j.find("child").get("link") if j.find("child") is not None else None)
+        for j in root.iter("joint")
+    }
+    out = []
+    for leg in legs:
+        for joint, role in zip(leg.joints, leg.roles, strict=True):
+            if role == WHEEL and child.get(joint):
+                out.append(child[joint])
+    return out
 
 
 def _degree_hint(spec: mujoco.MjSpec, kind: str, message: str) -> str:

@@ -176,3 +176,34 @@ def test_mjcf_mesh_folder_and_mesh_wheel_radius(tmp_path: Path, monkeypatch) -> 
 def test_a_mesh_off_the_wheel_axis_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ModelFileError, match="not a wheel centred on the wheel joint's axis"):
         load_vehicle_file(mjcf_with_mesh_wheels(tmp_path, offset=0.03))
+
+
+def gazebo_tags(mu1: str, mu2: str, links: list[str]) -> str:
+    return "".join(
+        f'<gazebo reference="{link}"><mu1>{mu1}</mu1><mu2>{mu2}</mu2><kp>1e6</kp></gazebo>'
+        for link in links
+    )
+
+
+WHEEL_LINKS = [f"{name}_wheel_link" for name, *_ in LEGS]
+
+
+def test_urdf_friction_from_gazebo_mu(tmp_path: Path) -> None:
+    """A URDF's friction is Gazebo's <mu1>/<mu2> of the wheel links (the smallest), stated as
+    the model file's; without them the documented default 0.8; a sidecar value wins."""
+    urdf = ros_package(tmp_path, CYLINDER)
+    plain = urdf.read_text()
+    assert load_vehicle_file(urdf).friction_source == "default"
+    tags = gazebo_tags("1.1", "1.05", WHEEL_LINKS[:3]) + gazebo_tags("1.2", "1.2", WHEEL_LINKS[3:])
+    tags += '<gazebo reference="base_link"><mu1>0.1</mu1></gazebo>'  # not a wheel: ignored
+    urdf.write_text(plain.replace("</robot>", tags + "</robot>"))
+    vehicle = load_vehicle_file(urdf)
+    assert vehicle.friction == pytest.approx(1.05)
+    assert vehicle.friction_source.startswith("model file")
+    sidecar = urdf.with_name("meshrover.hylos.toml")
+    sidecar.write_text("friction = 0.7\n" + SIDECAR)
+    assert load_vehicle_file(urdf).friction == pytest.approx(0.7)
+    sidecar.write_text(SIDECAR)
+    urdf.write_text(plain.replace("</robot>", gazebo_tags("-1", "1", WHEEL_LINKS) + "</robot>"))
+    with pytest.raises(ModelFileError, match="mu1.*finite number >= 0"):
+        load_vehicle_file(urdf)
