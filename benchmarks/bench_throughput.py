@@ -7,11 +7,13 @@ gives L, J and the joint torques) against
 criteria compiled), same configurations, same process. Vehicles: Hylos (closed form), the
 built-in quadruped (MJCF, compiled kinematic tree) and a zoo MJCF (examples/vehicles). Goals
 (issue 14): >= 1,000,000 postures/s for Hylos, >= 200,000/s for a generic MJCF vehicle.
+Batches of 20,000 postures; "faults / call" counts the compiled call's minor page faults.
 """
 
 from __future__ import annotations
 
 import os
+import resource
 import time
 from pathlib import Path
 
@@ -31,15 +33,19 @@ ANY = {"allow_off_ground": True, "allow_outside_limits": True}
 GOALS = {"hylos": 1_000_000, "quadruped": 200_000, "quad_steer.xml": 200_000}
 
 
-def best_cpu_time(fn, repeat: int) -> float:
+def best_cpu_time(fn, repeat: int) -> tuple[float, float]:
     """Best CPU time of one call [s] over ``repeat`` tries (this process's CPU: on a shared
-    machine the wall time also counts the other processes' turns on the core)."""
+    machine the wall time also counts the other processes' turns on the core), and the page
+    faults per call (the kernel's time zeroing fresh pages counts in that CPU time: output
+    arrays that malloc gives back to the OS between calls are faulted in again at each)."""
     best = float("inf")
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     for _ in range(repeat):
         t0 = time.process_time()
         fn()
         best = min(best, time.process_time() - t0)
-    return best
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults
+    return best, faults / repeat
 
 
 def batch(vehicle, terrain, n, rng):
@@ -78,7 +84,7 @@ def main() -> None:
             return compiled_criteria(v, q, pos, R, terrain)
 
         t_ref, t_jit = best_time(ref_call, repeat=3), best_time(jit_call, repeat=7)
-        c_ref, c_jit = best_cpu_time(ref_call, 3), best_cpu_time(jit_call, 7)
+        (c_ref, _), (c_jit, faults) = best_cpu_time(ref_call, 3), best_cpu_time(jit_call, 7)
         ref = evaluate(v, q[:n_ref], pos[:n_ref], R[:n_ref], terrain, **ANY)
         fast = compiled_criteria(v, q[:n_ref], pos[:n_ref], R[:n_ref], terrain)
         fin = np.isfinite(ref.phi)
@@ -92,6 +98,7 @@ def main() -> None:
                 "compiled_cpu_per_s": q.shape[0] / c_jit,
                 "goal_per_s": GOALS[name],
                 "first_call_s": first_call,
+                "compiled_faults_per_call": faults,
                 "max_phi_diff": float(np.max(np.abs(fast.phi[fin] - ref.phi[fin]), initial=0)),
                 "load_1min": load,
             }
@@ -109,6 +116,7 @@ def main() -> None:
                 ("compiled_cpu_per_s", "compiled / CPU s", ",.0f"),
                 ("goal_per_s", "goal / s", ",.0f"),
                 ("first_call_s", "first call s", ".2f"),
+                ("compiled_faults_per_call", "faults / call", ".0f"),
                 ("max_phi_diff", "max |dPhi|", ".1e"),
             ],
         )

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -207,3 +209,38 @@ def test_criteria_terms_compiled_equals_its_numpy_path(name, monkeypatch):
         assert np.array_equal(np.isfinite(a), np.isfinite(b)), field
         fin = np.isfinite(b)
         assert np.all(np.abs(a[fin] - b[fin]) <= 1e-9 * (1 + np.abs(b[fin]))), field
+
+
+_FAULTS_SCRIPT = """
+import resource
+import numpy as np
+from hylos.kinetostatics.evaluation_jit import compiled_criteria
+from hylos.model.registry import get_vehicle
+from hylos.posture import place_on_terrain
+from hylos.terrain import PlaneTerrain
+
+v, terrain = get_vehicle("hylos"), PlaneTerrain(np.radians(17.0), np.radians(30.0))
+pose = place_on_terrain(v, v.q_nominal, terrain)
+n = 20_000
+q = np.broadcast_to(v.q_nominal, (n,) + v.q_nominal.shape).copy()
+pos = np.ascontiguousarray(np.broadcast_to(pose.position, (n, 3)))
+R = np.ascontiguousarray(np.broadcast_to(pose.rotation, (n, 3, 3)))
+for _ in range(3):
+    compiled_criteria(v, q, pos, R, terrain)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(5):
+    compiled_criteria(v, q, pos, R, terrain)
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc, Linux")
+def test_repeated_batches_do_not_fault_their_outputs_in_again():
+    # ten fresh output arrays of a 20,000-posture batch (7 MB) went back to the OS after each
+    # call and were page-faulted in again by the next: 1,645 minor faults per call, a fifth of
+    # its CPU time (benchmarks/bench_throughput.py). In a fresh process (another one's earlier
+    # allocations can hide it), repeated calls now reuse the heap's pages
+    r = subprocess.run([sys.executable, "-c", _FAULTS_SCRIPT], capture_output=True, text=True,
+                       timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert float(r.stdout.strip().splitlines()[-1]) < 100  # 7 MB is 1,700 pages of 4 KiB

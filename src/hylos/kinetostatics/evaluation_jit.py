@@ -556,12 +556,16 @@ def compiled_criteria(
     cycle = np.asarray(vehicle.support_cycle, dtype=np.int64)
     m = cycle.size
     rw = np.ascontiguousarray(np.broadcast_to(vehicle.wheel_radius, (n,)), dtype=float)
-    forces, point = np.empty((B, n, 3)), np.empty((B, n, 3))
-    rho, gap = np.empty((B, n)), np.empty((B, n))
-    theta = np.empty((B, m))
-    margin, phi, residual = np.empty(B), np.empty(B), np.empty(B)
-    com_w = np.empty((B, 3))
-    status = np.zeros(B, dtype=np.int64)
+    # the outputs in one block: as ten arrays (7 MB at 20,000 postures) malloc gave them back to
+    # the OS after each call, the next faulting them in again (~1,650 page faults, 1/5 of it)
+    shapes = ((n, 3), (n, 3), (n,), (n,), (m,), (), (), (), (3,), ())
+    ends = np.cumsum([B * math.prod(s) for s in shapes])
+    block = np.empty(int(ends[-1]))
+    forces, point, rho, gap, theta, margin, phi, residual, com_w, status = (
+        block[e - B * math.prod(s) : e].reshape((B, *s)) for s, e in zip(shapes, ends, strict=True)
+    )
+    status = status.view(np.int64)  # same size as float64
+    status[:] = 0
     passes = 1 if terrain.planar else max(int(iterations), 1)
     kind, tp, tk, tb, tdm = tspec
     kernels["evaluate_postures"](
@@ -581,17 +585,14 @@ def compiled_criteria(
             "non-collinear contacts?)"
         )
 
-    def shaped(a: np.ndarray, tail: tuple = ()) -> np.ndarray:
-        return a.reshape(batch + tail)
-
     return CompiledCriteria(
-        forces=shaped(forces, (n, 3)),
-        rho=shaped(rho, (n,)),
-        theta=shaped(theta, (m,)),
-        margin=shaped(margin),
-        phi=shaped(phi),
-        gap=shaped(gap, (n,)),
-        point_world=shaped(point, (n, 3)),
-        com_world=shaped(com_w, (3,)),
-        residual=shaped(residual),
+        forces=forces.reshape(batch + (n, 3)),
+        rho=rho.reshape(batch + (n,)),
+        theta=theta.reshape(batch + (m,)),
+        margin=margin.reshape(batch),
+        phi=phi.reshape(batch),
+        gap=gap.reshape(batch + (n,)),
+        point_world=point.reshape(batch + (n, 3)),
+        com_world=com_w.reshape(batch + (3,)),
+        residual=residual.reshape(batch),
     )
