@@ -238,7 +238,7 @@ def test_kinematic_engine_says_it_ignores_mujoco_faults(tmp_path, capsys):
             assert len(lines) == 1 and "[mujoco.faults]" in lines[0]
 
 
-def _attitude_log(t, pitch, roll, position=None, meta=None):
+def _attitude_log(t, pitch, roll, position=None, meta=None, yaw=None):
     """A minimal SimLog with the channels summarize reads (target p* = 0)."""
     import numpy as np
 
@@ -262,7 +262,8 @@ def _attitude_log(t, pitch, roll, position=None, meta=None):
             "ground_roll": zeros,
             "speed_saturated": np.zeros(k, dtype=bool),
             "joint_limited": np.zeros((k, 4, 4), dtype=bool),
-        },
+        }
+        | ({} if yaw is None else {"yaw": yaw}),
         labels={},
         meta=meta or {},
     )
@@ -319,5 +320,39 @@ def test_summary_says_when_a_run_ends_before_its_course():
     assert slowed["distance_fraction"] == pytest.approx(0.5)
     full = run(10.0, 0.2)
     assert full["course_complete"] and full["course_note"].startswith("complete")
+
+
+def test_summary_says_when_a_run_turns_less_than_commanded():
+    """Planned 10 s at 0.2 m/s turning 6 deg/s open loop (60 deg): a run that turned 20 deg
+    (a skid-steer's wheels slipping) did not complete its course and says so; one that turned
+    59 deg did; with a heading hold (heading_gain > 0) the yaw rate only offsets the held
+    heading, so no turn is planned."""
+    import numpy as np
+
+    from hylos.sim.summary import summarize
+
+    meta = {"planned_duration_s": 10.0, "commanded_speed_m_s": 0.2, "dt": 0.01}
+    meta["commanded_yaw_rate_rad_s"] = np.radians(6.0)
+
+    def run(turn_deg, meta):
+        t = np.arange(0.0, 10.0 + 1e-9, 0.05)
+        pos = np.zeros((len(t), 3))
+        pos[:, 0] = 0.2 * t
+        yaw = 3.0 + np.radians(turn_deg) * t / t[-1]  # crosses +-pi: unwrapped
+        yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
+        zeros = np.zeros_like(t)
+        return summarize(_attitude_log(t, zeros, zeros, pos, meta, yaw), wall_time=1.0)
+
+    short = run(20.0, meta)
+    assert not short["course_complete"]
+    assert short["turned_deg"] == pytest.approx(20.0)
+    assert short["planned_turn_deg"] == pytest.approx(60.0)
+    assert short["turn_fraction"] == pytest.approx(1 / 3)
+    assert "turned 20.0 deg of 60.0 deg planned" in short["course_note"]
+    assert short["course_note"].startswith("turned less than commanded")
+    full = run(59.0, meta)
+    assert full["course_complete"] and full["course_note"].startswith("complete")
+    held = run(20.0, meta | {"heading_gain_1_s": 1.0})
+    assert held["course_complete"] and held["planned_turn_deg"] is None
     # a log without the planned course says nothing about it
     assert summarize(_attitude_log(np.arange(3.0), np.zeros(3), np.zeros(3)))["ended_early"] is None

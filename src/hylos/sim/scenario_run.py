@@ -99,12 +99,16 @@ def optimal_target(vehicle, sc: Scenario | None = None):
 
 def planned_course(sc: Scenario) -> dict[str, float]:
     """The log ``meta`` keys of the planned course (read by :func:`hylos.sim.summary.course`):
-    ``planned_duration_s`` [s] and ``commanded_speed_m_s`` [m/s] (|(speed, lateral)|)."""
+    ``planned_duration_s`` [s], ``commanded_speed_m_s`` [m/s] (|(speed, lateral)|) and
+    ``commanded_yaw_rate_rad_s`` [rad/s], ``heading_gain_1_s`` [1/s] (> 0: the initial heading
+    is held, so the yaw rate only offsets it)."""
     import math
 
     return {
         "planned_duration_s": float(sc.duration),
         "commanded_speed_m_s": float(math.hypot(sc.speed, sc.lateral)),
+        "commanded_yaw_rate_rad_s": float(sc.yaw_rate),
+        "heading_gain_1_s": float(sc.heading_gain),
     }
 
 

@@ -26,6 +26,8 @@ SETTLING_HOLD_S = 1.0
 #: share of the planned distance (commanded speed x planned duration) below which a run is said
 #: not to have covered its course (``course_complete`` false).
 COURSE_FRACTION = 0.95
+#: the smallest commanded turn over a run that the course checks [rad] (~3 deg).
+MIN_PLANNED_TURN = 0.05
 
 
 def fired_faults(faults, sim_time: float) -> tuple[list[str], list[str]]:
@@ -81,16 +83,24 @@ def settling_time(
     return float(t[first[0]] - t[0]) if len(first) else None
 
 
-def course(log: SimLog, sim_time: float, distance: float) -> dict[str, Any]:
-    """Distance covered against the planned course: the log's ``meta`` keys
-    ``planned_duration_s`` [s] and ``commanded_speed_m_s`` [m/s] (written by both engines'
-    scenario runners; all None when absent)."""
+def course(
+    log: SimLog, sim_time: float, distance: float, turned: float | None = None
+) -> dict[str, Any]:
+    """Distance covered and turn made against the planned course: the log's ``meta`` keys
+    ``planned_duration_s`` [s], ``commanded_speed_m_s`` [m/s] and ``commanded_yaw_rate_rad_s``
+    [rad/s] (written by both engines' scenario runners; all None when absent). ``turned`` is
+    the yaw change of the run [rad] (unwrapped); an open-loop turn (``heading_gain_1_s`` 0:
+    no heading hold) of at least :data:`MIN_PLANNED_TURN` counts only if
+    :data:`COURSE_FRACTION` of it was made."""
     planned_t = log.meta.get("planned_duration_s")
     speed = log.meta.get("commanded_speed_m_s")
     out: dict[str, Any] = {
         "planned_duration_s": None,
         "planned_distance_m": None,
         "distance_fraction": None,
+        "planned_turn_deg": None,
+        "turned_deg": None if turned is None else math.degrees(turned),
+        "turn_fraction": None,
         "ended_early": None,
         "course_complete": None,
         "course_note": None,
@@ -102,19 +112,35 @@ def course(log: SimLog, sim_time: float, distance: float) -> dict[str, Any]:
     dt = float(log.meta.get("dt") or 0.0)
     early = sim_time < planned_t - max(dt, 1e-6) - 0.05  # the last log sample may fall short
     fraction = distance / planned_d if planned_d > 0 else None
-    complete = not early and (fraction is None or fraction >= COURSE_FRACTION)
+    planned_turn = float(log.meta.get("commanded_yaw_rate_rad_s") or 0.0) * planned_t
+    held = float(log.meta.get("heading_gain_1_s") or 0.0) > 0  # the initial heading is held
+    turn_fraction = None
+    if turned is not None and not held and abs(planned_turn) >= MIN_PLANNED_TURN:
+        turn_fraction = turned / planned_turn
+    covered = fraction is None or fraction >= COURSE_FRACTION
+    turned_enough = turn_fraction is None or turn_fraction >= COURSE_FRACTION
+    complete = not early and covered and turned_enough
     if early:
         note = f"ended early: {sim_time:.2f} s of {planned_t:.2f} s planned"
-    elif not complete:
+    elif not covered:
         note = "slowed (speed limits or blocked)"
+    elif not turned_enough:
+        note = "turned less than commanded (wheels slipping or blocked)"
     else:
         note = "complete"
     if fraction is not None:
         note += f"; covered {distance:.2f} m of {planned_d:.2f} m planned ({100 * fraction:.0f} %)"
+    if turn_fraction is not None:
+        note += (
+            f"; turned {math.degrees(turned):.1f} deg of {math.degrees(planned_turn):.1f} deg "
+            f"planned ({100 * turn_fraction:.0f} %)"
+        )
     out.update(
         planned_duration_s=planned_t,
         planned_distance_m=planned_d,
         distance_fraction=_num(fraction) if fraction is not None else None,
+        planned_turn_deg=None if held else math.degrees(planned_turn),
+        turn_fraction=_num(turn_fraction) if turn_fraction is not None else None,
         ended_early=bool(early),
         course_complete=bool(complete),
         course_note=note,
@@ -178,6 +204,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     """
     pitch = np.asarray(log["pitch"])
     roll = np.asarray(log["roll"])
+    yaw = np.asarray(log.channels.get("yaw", []), dtype=float)
     target = np.asarray(log["p_target"])
     fn = np.asarray(log["force"])[..., 2]
     margin = np.asarray(log["margin"])
@@ -231,7 +258,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
             np.mean(np.any(np.asarray(log["joint_limited"]).reshape(len(t), -1), axis=-1))
         ),
         "distance_m": distance,
-        **course(log, sim_time, distance),
+        **course(log, sim_time, distance, float(np.unwrap(yaw)[-1] - yaw[0]) if len(yaw) else None),
         "simulated_time_s": sim_time,
         "wall_time_s": _num(wall_time),
         "real_time_factor": _num(sim_time / wall_time) if wall_time and wall_time > 0 else None,
