@@ -17,6 +17,12 @@ import numpy.typing as npt
 from hylos._arrays import freeze_array_fields
 from hylos.criteria.margins import axis_margins
 from hylos.criteria.objective import objective
+from hylos.criteria.passive_stability import (
+    EffectiveMargin,
+    effective_tipover_angles,
+    ray_matrix,
+    without_neutral_rows,
+)
 from hylos.criteria.stability import (
     ANGLE_METHODS,
     margin_unit,
@@ -57,7 +63,10 @@ class Evaluation:
     torques (..., n, k) [N m]; L (..., n, 3, 6); J (..., n, 3, k).
     theta, margin and phi are always the angles of Eq. (10) (the force-angle ones when
     ``stability_method`` is not an angle); axis_margin (..., n_axes) and method_margin (...) are
-    the chosen method's values in ``margin_unit`` ("rad", "m" or "J"). forces_method says which
+    the chosen method's values in ``margin_unit`` ("rad", "m" or "J"). theta and axis_margin are
+    those of the axes between contacts; for a vehicle with passive joints margin, method_margin
+    and phi are those of its effective support polygon (``effective``) instead, and
+    contact_margin keeps the contacts' m_s. forces_method says which
     distribution the forces are ("min-norm", Eq. 13, or "traction-optimal"); rho_min_norm
     (..., n) are the minimum-norm rho_i beside them.
     """
@@ -80,6 +89,11 @@ class Evaluation:
     margin_unit: str = "rad"
     forces_method: str = "min-norm"
     rho_min_norm: np.ndarray | None = None
+    #: m_s over the polygon of all contacts (Eq. 10 as the paper writes it), (...) [rad]
+    contact_margin: np.ndarray | None = None
+    #: a vehicle with passive joints: Eq. (10) on its effective support polygon
+    #: (:mod:`hylos.criteria.passive_stability`), which gives margin, method_margin and phi
+    effective: EffectiveMargin | None = None
 
     def __post_init__(self) -> None:
         freeze_array_fields(self)
@@ -213,6 +227,17 @@ def evaluate(
         per_axis = axis_margins(
             stability_method, contact.point_world, com_w, f_w, vehicle.support_cycle
         )
+    margin, method_margin, eff_theta, effective = stability_margin(theta), None, theta, None
+    if P is not None:  # the effective support polygon of the passive joints (Eq. 9 and 10)
+        effective = effective_tipover_angles(
+            contact.point_world,
+            ray_matrix(contact.frame_world, *without_neutral_rows(P, rhs, L_stacked, w), f_w),
+            com_w, f_w,
+            m_w if has_moment else None, angle_method,
+            None if angle_method == stability_method else stability_method,
+        )  # fmt: skip
+        eff_theta, margin = effective.theta, effective.margin
+        method_margin = np.min(effective.theta if effective.extra is None else effective.extra, -1)
     return Evaluation(
         contact=contact,
         L=L_legs,
@@ -220,18 +245,20 @@ def evaluate(
         forces=f,
         rho=rho,
         theta=theta,
-        margin=stability_margin(theta),
-        phi=objective(theta, rho, k_s, k_rho),
+        margin=margin,
+        phi=objective(eff_theta, rho, k_s, k_rho),
         com_world=com_w,
         mass=chain.mass,
         residual=residual,
         torques=torques,
         stability_method=stability_method,
         axis_margin=per_axis,
-        method_margin=np.min(per_axis, axis=-1),
+        method_margin=np.min(per_axis, axis=-1) if method_margin is None else method_margin,
         margin_unit=unit,
         forces_method=forces,
         rho_min_norm=rho_min_norm,
+        contact_margin=stability_margin(theta),
+        effective=effective,
     )
 
 
@@ -427,6 +454,36 @@ class PostureAnalysis:
             "controllable": self.controllable,
             "lifting_wheels": list(self.lifting_wheels),
             "passive_joints": self.passive_joints,
+            **self._effective_dict(),
+        }
+
+    def _effective_dict(self) -> dict:
+        """A vehicle with passive joints: the contacts' m_s and the effective support polygon
+        (its vertices in order, each a set of wheels with their load shares, and its axes)."""
+        e = self.evaluation
+        if e.effective is None:
+            return {}
+        eff = e.effective.contacts
+        cycle = e.effective.cycles[0]
+        names = ["+".join(self.leg_names[i] for i in eff.supports[k]) for k in cycle]
+        support = [
+            {
+                "wheels": [self.leg_names[i] for i in eff.supports[k]],
+                "load_shares": [float(eff.loads[k, i]) for i in eff.supports[k]],
+                "point_world_m": eff.points[k].tolist(),
+            }
+            for k in cycle
+        ]
+        theta = e.effective.theta
+        axes = [
+            {"axis": f"{a} / {b}", "theta_rad": float(t), "theta_deg": math.degrees(float(t))}
+            for a, b, t in zip(names, names[1:] + names[:1], theta[list(cycle)], strict=True)
+        ]
+        return {
+            "contact_margin_rad": float(e.contact_margin),
+            "contact_margin_deg": math.degrees(float(e.contact_margin)),
+            "effective_support": support,
+            "effective_tipover_axes": axes,
         }
 
 

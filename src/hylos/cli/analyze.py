@@ -151,16 +151,25 @@ def format_table(d: dict) -> str:
         f"{'controllable' if d['controllable'] else 'NOT controllable (slips)'}",
         "",
     ]
-    lifting = d.get("lifting_wheels") or []
-    if lifting and d.get("passive_joints") and d["stable"]:
-        wheels = ", ".join(lifting)
-        lines[-1:-1] = [
-            f"warning: wheel{'s' if len(lifting) > 1 else ''} {wheels} would pull on the ground "
-            "(min-norm normal force <= 0, Eq. 13 with the passive joints): a passive joint keeps "
-            "the load from moving to the other wheels, so this vehicle may tip over although "
-            "m_s > 0 (m_s assumes the load can shift; traction-optimal forces need braked wheels)"
-        ]
+    if "effective_support" in d:
+        lines[-1:-1] = _effective_lines(d)
     return "\n".join(lines)
+
+
+def _effective_lines(d: dict) -> list[str]:
+    """A vehicle with passive joints: what its m_s is taken over (docs/vehicle-files.md)."""
+    vertices = ", ".join("+".join(v["wheels"]) for v in d["effective_support"]) or "none"
+    out = [
+        f"passive joints: m_s is taken over the effective support polygon ({vertices}; a "
+        "wheel set carries its load at one point, the passive joints at zero torque); over "
+        f"all contacts m_s would be {d['contact_margin_deg']:.2f} deg",
+    ]
+    if d["contact_margin_rad"] > 0 >= d["stability_margin_rad"]:
+        out.append(
+            "warning: the contacts' polygon would hold it, but a passive joint keeps the load "
+            "from moving to the other wheels: it tips over"
+        )
+    return out
 
 
 #: label and unit of each non-angle margin's JSON key (see hylos.analysis.MARGIN_KEYS)
@@ -174,16 +183,25 @@ _MARGIN_COLUMNS = {
 def _margin_lines(d: dict) -> list[str]:
     """The tip-over axis table: theta [deg], and the chosen static/energy margin per axis."""
     key = next((k for k in _MARGIN_COLUMNS if k in d), None)
+    effective = []
+    if d.get("effective_tipover_axes"):
+        effective = ["", f"{'effective tip-over axis':<24}{'theta [deg]':>12}"] + [
+            f"{a['axis']:<24}{a['theta_deg']:>12.2f}" for a in d["effective_tipover_axes"]
+        ]
     if key is None:
         lines = ["", f"{'tip-over axis':<14}{'theta [deg]':>12}"]
-        return lines + [f"{a['axis']:<14}{a['theta_deg']:>12.2f}" for a in d["tipover_axes"]]
+        return (
+            lines
+            + [f"{a['axis']:<14}{a['theta_deg']:>12.2f}" for a in d["tipover_axes"]]
+            + effective
+        )
     label, unit = _MARGIN_COLUMNS[key]
     per_axis = key.replace("stability_margin", "margin")
     lines = ["", f"{'tip-over axis':<14}{'theta [deg]':>12}{f'margin [{unit}]':>14}"]
     for a in d["tipover_axes"]:
         lines.append(f"{a['axis']:<14}{a['theta_deg']:>12.2f}{a[per_axis]:>14.4f}")
     lines.append(f"{label} = {d[key]:.4f} {unit} (lowest axis)")
-    return lines
+    return lines + effective
 
 
 def _min_norm_note(d: dict) -> str:

@@ -143,7 +143,16 @@ def criteria_terms(
     Shapes as in :func:`~hylos.analysis.evaluate`; the tests check that both agree. Runs
     compiled where :func:`hylos.kinetostatics.evaluation_jit.compiled_criteria` applies (same
     numbers to 1e-9; where the contacts cannot balance the weight: NaN forces, Phi = inf).
+    A vehicle with passive joints gets evaluate()'s own terms (its statics and effective
+    support polygon, :mod:`hylos.posture.passive_terms`).
     """
+    if vehicle.passive_groups:
+        from hylos.posture.passive_terms import passive_criteria_terms
+
+        return passive_criteria_terms(
+            vehicle, q, position, R_world_platform, terrain, contact_model, stability_method,
+            lump_mass, k_s, k_rho,
+        )  # fmt: skip
     fast = compiled_criteria(
         vehicle, q, position, R_world_platform, terrain, contact_model, stability_method,
         lump_mass, k_s, k_rho, strict=False,
@@ -282,6 +291,10 @@ class PostureProblem:
         """Names of the entries of g (the order of :meth:`terms`)."""
         legs, cycle = self.vehicle.leg_names, self.vehicle.support_cycle
         axes = [f"{legs[a]}-{legs[b]}" for a, b in zip(cycle, cycle[1:] + cycle[:1], strict=True)]
+        if self.vehicle.passive_groups:  # theta per effective contact (posture.passive_terms)
+            from hylos.posture.passive_terms import effective_axis_names
+
+            axes = [f"{name} (effective support)" for name in effective_axis_names(self.vehicle)]
         return (
             self.bound_names
             + tuple(f"{leg} hip clearance >= {self.clearance:.3f} m" for leg in legs)
