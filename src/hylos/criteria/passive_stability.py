@@ -175,15 +175,19 @@ def effective_contacts(points: npt.ArrayLike, A: npt.ArrayLike) -> EffectiveCont
     return EffectiveContacts(points=cop, valid=valid, loads=loads, supports=supports)
 
 
-def _hull_cycle(xy: np.ndarray) -> tuple[int, ...]:
-    """Indices of the convex hull of the points xy (m, 2), counter-clockwise (Andrew's monotone
-    chain), the points on its edges kept as vertices (as a vehicle's support cycle keeps a
-    middle wheel: the axis-centre angles depend on them), coincident ones once; one or two
-    points as they are."""
-    order = sorted(range(len(xy)), key=lambda i: (xy[i, 0], xy[i, 1]))
+def _hull_cycle(xy: list) -> tuple[int, ...]:
+    """Indices of the convex hull of the points xy (m (x, y) pairs, plain floats: this runs once
+    per batch element), counter-clockwise (Andrew's monotone chain), the points on its edges
+    kept as vertices (as a vehicle's support cycle keeps a middle wheel: the axis-centre angles
+    depend on them), coincident ones once; one or two points as they are."""
+    order = sorted(range(len(xy)), key=lambda i: xy[i])
     unique: list[int] = []
     for i in order:
-        if not unique or np.max(np.abs(xy[i] - xy[unique[-1]])) > MERGE_DISTANCE:
+        if (
+            not unique
+            or max(abs(xy[i][0] - xy[unique[-1]][0]), abs(xy[i][1] - xy[unique[-1]][1]))
+            > MERGE_DISTANCE
+        ):
             unique.append(i)
     if len(unique) < 3:
         return tuple(unique)
@@ -208,12 +212,13 @@ def _hull_cycle(xy: np.ndarray) -> tuple[int, ...]:
 
 
 def _seen_from_above(points: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """points (m, 3) in a plane normal to ``up`` (unit), coordinates (e1, e2) with e1 x e2 = up."""
-    seed = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = seed - np.dot(seed, up) * up
-    e1 /= np.linalg.norm(e1)
+    """points (B, K, 3) in planes normal to ``up`` (B, 3) (unit): coordinates (B, K, 2) along
+    (e1, e2) with e1 x e2 = up (counter-clockwise seen from above stays so)."""
+    seed = np.where(np.abs(up[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = seed - np.sum(seed * up, axis=-1, keepdims=True) * up
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
     e2 = np.cross(up, e1)
-    return np.stack([points @ e1, points @ e2], axis=-1)
+    return np.stack([np.einsum("bkj,bj->bk", points, e1), np.einsum("bkj,bj->bk", points, e2)], -1)
 
 
 @dataclass(frozen=True)
@@ -261,43 +266,61 @@ def effective_tipover_angles(
     moment = None
     if net_moment is not None:
         moment = np.broadcast_to(np.asarray(net_moment, dtype=float), batch + (3,)).reshape(-1, 3)
-    theta = np.full(flat_valid.shape, np.inf)
-    extra = None if extra_method is None else np.full(flat_valid.shape, np.inf)
+    B = flat_valid.shape[0]
     cycles = []
-    for b in range(flat_valid.shape[0]):
-        idx = np.flatnonzero(flat_valid[b])
-        up = -f[b] / np.linalg.norm(f[b])
-        local = _hull_cycle(_seen_from_above(flat_pts[b, idx], up)) if len(idx) else ()
-        cycle = tuple(int(idx[i]) for i in local)
+    # each polygon's axes as point pairs (B, K, 2, 3), slot k = the axis starting at vertex k
+    # (to the next vertex: ``after``); the other slots are set to +inf afterwards
+    after = np.broadcast_to(np.arange(K), (B, K)).copy()
+    on_axis = np.zeros((B, K), dtype=bool)
+    special: dict[int, tuple[int, ...]] = {}  # no or one vertex
+    up = -f / np.linalg.norm(f, axis=-1, keepdims=True)
+    xy = _seen_from_above(np.where(flat_valid[..., None], flat_pts, 0.0), up).tolist()
+    valid = flat_valid.tolist()
+    for b in range(B):
+        idx = [k for k in range(K) if valid[b][k]]
+        local = _hull_cycle([xy[b][k] for k in idx]) if idx else ()
+        cycle = tuple(idx[i] for i in local)
         cycles.append(cycle)
-        for name, out in ((method, theta), (extra_method, extra)):
-            if name is not None:
-                t = _polygon_values(name, flat_pts[b, list(cycle)], com[b], f[b], moment, b)
-                out[b, list(cycle) if cycle else [0]] = t
-    return EffectiveMargin(
-        contacts=eff,
-        theta=theta.reshape(batch + (K,)),
-        cycles=tuple(cycles),
-        extra=None if extra is None else extra.reshape(batch + (K,)),
-    )
+        if len(cycle) < 2:
+            special[b] = cycle
+            continue
+        after[b, list(cycle)] = cycle[1:] + cycle[:1]
+        on_axis[b, list(cycle)] = True
+    start = np.where(on_axis[..., None], flat_pts, 0.0)
+    end = np.take_along_axis(flat_pts, after[..., None], axis=1)
+    end = np.where(on_axis[..., None], end, 0.0)
+    end[..., 0] += ~on_axis  # a unit segment where there is no axis (no NaN, set to +inf)
+    pairs = np.stack([start, end], axis=-2)
+    moment_k = None if moment is None else np.broadcast_to(moment[:, None], (B, K, 3))
+    com_k, f_k = np.broadcast_to(com[:, None], (B, K, 3)), np.broadcast_to(f[:, None], (B, K, 3))
+    out = []
+    for name in (method, extra_method):
+        if name is None:
+            out.append(None)
+            continue
+        if name in ANGLE_METHODS:  # Eq. (10) on axis 0 -> 1 of each pair
+            t = tipover_angles(pairs, com_k, f_k, (0, 1), moment_k, name)[..., 0]
+        else:
+            t = axis_margins(name, pairs, com_k, f_k, (0, 1))[..., 0]
+        t = np.where(on_axis, t, np.inf)
+        for b, cycle in special.items():
+            t[b, list(cycle) or [0]] = _degenerate_value(
+                name, flat_pts[b, list(cycle)], com[b], f[b]
+            )
+        out.append(t.reshape(batch + (K,)))
+    return EffectiveMargin(contacts=eff, theta=out[0], cycles=tuple(cycles), extra=out[1])
 
 
-def _polygon_values(method, pts, com, force, moment, b) -> np.ndarray:
-    """Eq. (10) (or a margin of :mod:`hylos.criteria.margins`) on each axis of the polygon
-    ``pts`` (m, 3), in order. No point (no equilibrium with the passive joints at rest): one
-    axis at -pi (or -inf m, J); one point: minus the angle between f_r and the line from the COM
-    to it (the vehicle balances on it at best; -inf for the non-angle margins unless on it)."""
+def _degenerate_value(method: str, pts: np.ndarray, com: np.ndarray, force: np.ndarray) -> float:
+    """The margin of an effective support of no point (no equilibrium with the passive joints
+    at rest: -pi, or -inf m, J) or one point (minus the angle between f_r and the line from
+    the COM to it: it balances there at best; the non-angle margins: 0 on it, else -inf)."""
     if len(pts) == 0:
-        return np.array([-np.pi if method in ANGLE_METHODS else -np.inf])
-    if len(pts) == 1:
-        angle = _off_line_angle(pts[0], com, force)
-        if method in ANGLE_METHODS:
-            return np.array([-angle])
-        return np.array([0.0 if angle <= 0 else -np.inf])
-    cycle = tuple(range(len(pts)))
+        return -np.pi if method in ANGLE_METHODS else -np.inf
+    angle = _off_line_angle(pts[0], com, force)
     if method in ANGLE_METHODS:
-        return tipover_angles(pts, com, force, cycle, None if moment is None else moment[b], method)
-    return axis_margins(method, pts, com, force, cycle)
+        return -angle
+    return 0.0 if angle <= 0 else -np.inf
 
 
 def _off_line_angle(point: np.ndarray, com: np.ndarray, force: np.ndarray) -> float:
