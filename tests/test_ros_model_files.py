@@ -131,6 +131,9 @@ def test_package_found_through_ros_package_path(tmp_path: Path, monkeypatch) -> 
     monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws"))
     vehicle = load_vehicle_file(elsewhere)
     assert np.allclose(vehicle.wheel_radius, RADIUS, atol=1e-6)
+    (tmp_path / "ws" / "meshrover_description" / "meshes" / "wheel.stl").unlink()
+    with pytest.raises(ModelFileError, match="which has no file 'meshes/wheel.stl'"):
+        load_vehicle_file(elsewhere)
 
 
 def test_saved_model_compiles_from_another_directory(tmp_path: Path, monkeypatch) -> None:

@@ -154,30 +154,33 @@ def _resolve_files(spec: mujoco.MjSpec, path: Path) -> bool:
         (spec.hfields, Path(spec.compiler.meshdir or "")),
         (spec.textures, Path(spec.compiler.texturedir or "")),
     ]
-    for mesh, subdir in ((item, sub) for items, sub in folders for item in items):
-        name = mesh.file
+    for item, subdir in ((item, sub) for items, sub in folders for item in items):
+        name = item.file
         if not name:
             continue
         if name.startswith("package://"):
             package, _, rest = name[len("package://") :].partition("/")
             roots = _package_roots(path)
-            found = [r / package / rest for r in roots] + [
-                r / rest for r in roots if r.name == package
-            ]
-            hit = next((f for f in found if f.is_file()), None)
+            folders_found = [r / package for r in roots if (r / package).is_dir()]
+            folders_found += [r for r in roots if r.name == package and r.is_dir()]
+            hit = next((f / rest for f in folders_found if (f / rest).is_file()), None)
+            if hit is None and folders_found:
+                raise ModelFileError(
+                    f"{path}: {name!r} (of {item.name!r}): the ROS package {package!r} is "
+                    f"{folders_found[0]}, which has no file {rest!r}"
+                )
             if hit is None:
                 raise ModelFileError(
-                    f"{path}: mesh {mesh.name!r} is {name!r}, and the ROS package "
-                    f"{package!r} was not found (looked in ROS_PACKAGE_PATH, "
-                    "AMENT_PREFIX_PATH/share and the folders above the model file); set "
-                    "ROS_PACKAGE_PATH to the folder holding the package, or write the mesh's "
-                    "path relative to the model file"
+                    f"{path}: {name!r} (of {item.name!r}): the ROS package {package!r} was "
+                    "not found (looked in ROS_PACKAGE_PATH, AMENT_PREFIX_PATH/share and the "
+                    "folders above the model file); set ROS_PACKAGE_PATH to the folder holding "
+                    "the package, or write the path relative to the model file"
                 )
-            mesh.file, changed = str(hit), True
+            item.file, changed = str(hit), True
         elif not Path(name).is_absolute():
             for candidate in (base / subdir / name, base / name):
                 if candidate.is_file():
-                    mesh.file, changed = str(candidate), True
+                    item.file, changed = str(candidate), True
                     break
     return changed
 
