@@ -19,6 +19,7 @@ from hylos.sim.kinematic import KinematicSimulator
 from hylos.sim.kinematic_jit import compiled_kernels
 from hylos.terrain.heightfield import random_rough
 from hylos.terrain.plane import PlaneTerrain
+from hylos.terrain.profile import two_slopes
 
 
 def six_wheel_rover() -> str:
@@ -126,23 +127,38 @@ def _logs(v, terrain, compiled, kw, duration=2.0):
         ("rover6", "heightfield", {}),
         ("zoo rover6.urdf", "heightfield", {}),
         ("zoo slider4.xml", "plane", {}),
+        # rigid: the whole loop compiled, the tree vehicle's tick included (every terrain type)
+        ("zoo rover6.urdf", "plane", {"mode": "none"}),
+        ("zoo rover6.urdf", "profile", {"mode": "none"}),
+        ("zoo rover6.urdf", "heightfield", {"mode": "none"}),
+        ("quadruped", "heightfield", {"mode": "none"}),
+        ("zoo slider4.xml", "profile", {"mode": "none", "normals": "known"}),
     ],
 )
-def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, rover):
+def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, rover, monkeypatch):
     if compiled_kernels() is None:
         pytest.skip("numba not installed or HYLOS_JIT=0")
     vehicles = _vehicles(rover)
     if name not in vehicles:
         pytest.skip(f"{name} is not in examples/vehicles")
     v = vehicles[name]
-    ter = (
-        PlaneTerrain(math.radians(12), 0.6)
-        if terrain == "plane"
-        else random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015)
-    )
-    a_logs, b_logs = _logs(v, ter, True, kw), _logs(v, ter, False, kw)
+    ter = {
+        "plane": lambda: PlaneTerrain(math.radians(12), 0.6),
+        "profile": two_slopes,
+        "heightfield": lambda: random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015),
+    }[terrain]()
+    ticks = []  # the ticks run by PostureController.step (the general path)
+    step = PostureController.step
+    monkeypatch.setattr(PostureController, "step", lambda c, *a: ticks.append(1) or step(c, *a))
+    a_logs = _logs(v, ter, True, kw)
+    compiled_ticks = len(ticks)
+    b_logs = _logs(v, ter, False, kw)
     assert_logs_equal(a_logs, b_logs, atol=1e-9)
     assert all(np.ptp(b.channels["position"][:, 0]) > 0.1 for b in b_logs)  # they drove
+    if kw.get("mode") == "none":  # every tick on the compiled tree tick, inside run_full
+        assert compiled_ticks == 0 and len(ticks) > 10
+        steering = np.concatenate([b.channels["steering_cmd"] for b in a_logs])
+        assert np.ptp(steering) > 1e-3 or not np.any(v.joint_roles == "steering")
 
 
 def test_a_vehicle_with_its_own_chain_keeps_the_numpy_loop():

@@ -9,8 +9,9 @@ per pass of the steering fixed point, exactly as the reference:
 1. the chain at q; the disk contacts r_i = C_i - r_w u_i on the given normals (paper slip 7),
    frames (t, l, n) with t = sigma x n / |sigma x n|;
 2. J*_i and L*_i of Eq. (21) over the active slots (posture joints and wheel), M_i = (J*_i)^+
-   L*_i (Eq. 22) by the SVD, the minimum-norm pseudo-inverse, or damped least squares where the
-   condition number exceeds ``cond_max`` (flagged);
+   L*_i (Eq. 22) by the SVD (one-sided Jacobi, :mod:`hylos.control.small_svd`: LAPACK's was
+   most of the kernel's time), the minimum-norm pseudo-inverse, or damped least squares where
+   the condition number exceeds ``cond_max`` (flagged);
 3. Eq. (27) with v_z from Eq. (26) or the exact z_g model (Eq. 25), the load-balancing normal
    rates s_i (qdot_i gains N_i s_i);
 4. the Eq. (19) residual sigma_i . v'_i and the generic steering update (Rodrigues rotation of
@@ -31,6 +32,7 @@ import math
 import numpy as np
 
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
+from hylos.control.small_svd import svd_rows_into
 from hylos.geometry.plane_fit import plane_normal_into
 from hylos.kinetostatics.contact import disk_point_into
 from hylos.model.kinematic_tree import tree_chain_run
@@ -40,9 +42,10 @@ OK = 0
 #: kernel status: the reference must decide (module docstring).
 FALLBACK = 1
 
-#: any vehicle's chain, the plane fit and the disk contact, rebound to their compiled versions
-#: by _compile.
+#: any vehicle's chain, the plane fit, the disk contact and the small SVD, rebound to their
+#: compiled versions by _compile.
 _chain = tree_chain_run
+_svd = svd_rows_into
 _plane_normal = plane_normal_into
 _disk_point = disk_point_into
 
@@ -92,14 +95,15 @@ def contact_frame_into(s, n, out) -> bool:
     return True
 
 
-def lateral_hold_into(qdot, J, ccols, posture, rate) -> None:
+def lateral_hold_into(qdot, s, Vt, ccols, posture, rate) -> None:
     """:func:`hylos.control.leg_corrections.lateral_hold` for one leg, in place on qdot (k,):
     ``qdot += N c (ydot - c . qdot) / (c . N c)`` with c the posture joints' lateral centre
     columns (ccols (k, 3), posture (k,)), ``N = I - V V^t`` over the right singular vectors of
-    J*_i (J (3, k)) whose singular values exceed NumPy pinv's cutoff (1e-15 s_max: the plain
-    pseudo-inverse's null space, also where Eq. 22 was damped); ``rate`` the asked ydot [m/s].
-    Unchanged where the null space has no lateral component (``c . N c <= 1e-6 |c|^2``)."""
-    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    J*_i (its thin SVD's values s (3,), descending, and rows Vt (3, k),
+    :func:`hylos.control.small_svd.svd_rows_into`) whose singular values exceed NumPy pinv's
+    cutoff (1e-15 s_max: the plain pseudo-inverse's null space, also where Eq. 22 was damped);
+    ``rate`` the asked ydot [m/s]. Unchanged where the null space has no lateral component
+    (``c . N c <= 1e-6 |c|^2``)."""
     k = qdot.shape[0]
     cut = 1e-15 * s[0]
     nc = np.empty(k)
@@ -133,20 +137,21 @@ _frame = contact_frame_into
 _lateral = lateral_hold_into
 
 
-def _priority_inverse(J, posture, active, damped, lam, G) -> None:
+def _priority_inverse(J, posture, active, damped, lam, G, B, s, U, Vt, W, V) -> None:
     """G (k, 3) = the rolling-priority inverse of one leg's J* (3, k) (compiled twin of
     :func:`hylos.control.leg_inverse.rolling_priority_inverse`): the posture columns take rows n
     and x (minimum norm, damped least squares ``s / (s^2 + lam^2)`` if ``damped``), the wheel
-    column (active, not posture) the t row given them."""
+    column (active, not posture) the t row given them. B (2, k), s (2,), U (2, 2), Vt (2, k),
+    W (k, 2), V (2, 2): scratch (the posture block and its SVD, ``small_svd``)."""
     k = J.shape[1]
-    B = np.zeros((2, k))
     n_posture = 0
     for j in range(k):
+        B[0, j] = B[1, j] = 0.0
         if posture[j]:
             n_posture += 1
             B[0, j] = J[1, j]
             B[1, j] = J[2, j]
-    U, s, Vt = np.linalg.svd(B, full_matrices=False)
+    _svd(B, s, U, Vt, W, V)
     rank = min(2, n_posture)
     for j in range(k):
         G[j, 0] = 0.0
@@ -231,6 +236,13 @@ def tree_inverse_run(
     vprime = np.empty((n, 3))
     Cc = np.empty(n)
     n_active = np.zeros(n, dtype=np.int64)
+    sJ = np.empty((n, 3))  # J*_i's thin SVD (hylos.control.small_svd), kept for the lateral hold
+    UJ = np.empty((3, 3))
+    VtJ = np.empty((n, 3, k))
+    WJ = np.empty((k, 3))
+    VJ = np.empty((3, 3))
+    sB, sS, sU = np.empty((2, k)), np.empty(2), np.empty((2, 2))
+    sVt, sW, sV = np.empty((2, k)), np.empty((k, 2)), np.empty((2, 2))
     for i in range(n):
         for j in range(k):
             q_out[i, j] = q[i, j]
@@ -304,7 +316,8 @@ def tree_inverse_run(
                 L_out[i, 2, 5] = center[i, 1] - r1
             # condition of J*_i over the leg's rank; M_i = G_i L*_i (Eq. 22) with G_i the
             # rolling-priority inverse (hylos.control.leg_inverse)
-            _, s, _ = np.linalg.svd(J_out[i], full_matrices=False)
+            s = sJ[i]
+            _svd(J_out[i], s, UJ, VtJ[i], WJ, VJ)
             rank = min(3, n_active[i])
             smax = s[0]
             smin = s[max(rank - 1, 0)]
@@ -314,7 +327,10 @@ def tree_inverse_run(
                 return FALLBACK  # the reference raises, naming the leg
             cond_out[i] = cond
             damped_out[i] = bad
-            _priority_inverse(J_out[i], posture[i], active[i], bad, damping * smax, G)
+            _priority_inverse(
+                J_out[i], posture[i], active[i], bad, damping * smax, G, sB, sS, sU, sVt, sW,
+                sV,
+            )  # fmt: skip
             for j in range(k):
                 N_out[i, j] = G[j, 1]  # N_i: the n column
                 for b_ in range(7):
@@ -370,7 +386,7 @@ def tree_inverse_run(
                 x += N_out[i, j] * s_rate[i]
                 qdot_out[i, j] = x
             if use_lateral:  # before v' (Eq. 19): the rates that will be commanded
-                _lateral(qdot_out[i], J_out[i], ccols[i], posture[i], lat_rate[i])
+                _lateral(qdot_out[i], sJ[i], VtJ[i], ccols[i], posture[i], lat_rate[i])
             for j in range(k):
                 if posture[i, j]:
                     v0 += qdot_out[i, j] * cols[i, j, 0]
@@ -546,6 +562,7 @@ def _compile():
         ("_secant", secant_steering),
         ("_frame", contact_frame_into),
         ("_lateral", lateral_hold_into),
+        ("_svd", svd_rows_into),
     ):
         g[name] = numba.njit(**NJIT_OPTIONS)(fn)
     for name in ("_wrap", "_closest_branch", "_priority_inverse", "tree_inverse_run"):

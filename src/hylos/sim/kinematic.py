@@ -210,29 +210,32 @@ class KinematicSimulator(KinematicStep, KinematicLog, CompiledRunLoop):
             ch = self._chain_numpy
             chain = (0, np.ascontiguousarray(ch.M), np.ascontiguousarray(ch.hinge, dtype=float))
             chain += (float(ch.leg_mass), float(ch.total), no_int, np.zeros((0, 17)), no_int)
-            chain += (no_float, np.zeros((0, 2), dtype=np.int64))
+            chain += (no_float, np.zeros((0, 3), dtype=np.int64))
             total = float(ch.total)
         else:
             tree = kinematic_tree(v)
             if tree is None:
                 return None
-            chain = (1, np.zeros((n, 5, 15)), np.zeros((n, 3)), 0.0, 0.0, *tree)
+            chain = (1, np.zeros((n, 5, 15)), np.zeros((n, 3)), 0.0, 0.0, *tree[:4])
+            chain += (spin_free_wheels(tree),)
             total = float(tree[1][0, 16])
         kernels = compiled_kernels()
         if kernels is None:
             return None
+        # C-contiguous writable copies: the same argument types for every vehicle (one compile)
+        chain = tuple(np.array(a, order="C") if isinstance(a, np.ndarray) else a for a in chain)
         legs = np.arange(n)
         has = self._steer.any(axis=-1)
         slot = np.where(has, self._steer_slot, -1).astype(np.int64)
         rate = np.where(has, v.qdot_max[legs, self._steer_slot], 0.0)
         consts = {
             "chain": chain,
-            "rw": np.ascontiguousarray(self._rw, dtype=float),
+            "rw": np.array(self._rw, dtype=float, order="C"),
             "steer_rate": np.ascontiguousarray(rate, dtype=float),
             "steer_slot": slot,
             "slide": self._slide_mask(),
-            "q_lower": np.ascontiguousarray(v.q_lower, dtype=float),
-            "q_upper": np.ascontiguousarray(v.q_upper, dtype=float),
+            "q_lower": np.array(v.q_lower, dtype=float, order="C"),
+            "q_upper": np.array(v.q_upper, dtype=float, order="C"),
             "tol": float(self.config.contact_tolerance),
             "paper": self.config.contact_model == "paper",
             "total": total,
@@ -480,6 +483,32 @@ class KinematicSimulator(KinematicStep, KinematicLog, CompiledRunLoop):
                 )
         logs = self._finish(rec, B, dict(meta or {}, heading_gain=heading_gain), wall0)
         return logs
+
+
+def spin_free_wheels(tree: tuple) -> np.ndarray:
+    """The tree's ``wheel`` (n, 2) (:func:`hylos.model.kinematic_tree.kinematic_tree`) with a
+    third column: 1 where the leg's chain (wheel centre and axis, joint axes and anchors, centre
+    of mass) does not depend on its wheel joint, so that the compiled loop recomputes it only
+    when another joint moved (``kinematic_jit_batch.chain_moved``): the wheel joint a hinge,
+    the last joint of its body, that body a leaf whose origin and centre of mass lie on the
+    joint's axis (within 1e-12 m; rotating a point on the axis about it leaves it in place)."""
+    t_i, t_f, j_i, j_f, wheel = tree
+    out = np.zeros((wheel.shape[0], 3), dtype=np.int64)
+    out[:, :2] = wheel
+    parents = set(int(p) for p in t_i[1:, 0])
+    for i, (wb, slot) in enumerate(wheel):
+        first, count = int(t_i[wb, 1]), int(t_i[wb, 2])
+        jj = first + count - 1
+        if count < 1 or j_i[jj, 0] != 0 or j_i[jj, 1] != i or j_i[jj, 2] != slot:
+            continue  # HINGE = 0 (kinematic_tree); the wheel joint is not the body's last
+        if int(wb) in parents:
+            continue  # the wheel body carries other bodies
+        a, p = j_f[jj, 0:3] / np.linalg.norm(j_f[jj, 0:3]), j_f[jj, 3:6]
+        on_axis = all(
+            np.linalg.norm(np.cross(x - p, a)) <= 1e-12 for x in (np.zeros(3), t_f[wb, 13:16])
+        )
+        out[i, 2] = int(on_axis)
+    return out
 
 
 def replace_config(config: KinematicConfig, **kwargs: Any) -> KinematicConfig:

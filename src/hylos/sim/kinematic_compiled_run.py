@@ -95,7 +95,7 @@ class CompiledRunLoop:
                     *(P[key] for key in pre),
                     chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper,
                     kind, tp, tk, tb, tdm, sense, float(total), GRAVITY, float(k_tyre),
-                    *full["controller"], full["acc"],
+                    *full["controller"], full["acc"], full["tree"],
                     *(c[key] for key in cmd_keys),
                     *(L[key] for key in shapes), *tick_normals, j,
                 )  # fmt: skip
@@ -146,7 +146,7 @@ class CompiledRunLoop:
                 c["twist_rate"][:] = tw
                 c["load_imbalance"][:] = li
                 if full is not None and getattr(self.controller, "_twist_int", None) is not None:
-                    full["acc"][:] = np.reshape(self.controller._twist_int, (B, 4))
+                    full["acc"][:] = np.reshape(self.controller._twist_int, (B, nw))
             if k == n_steps:
                 if k % le == 0:  # the final sample: this state and its own contacts
                     kj["log_row"](
@@ -183,35 +183,61 @@ class CompiledRunLoop:
         return {key: L[key][:j] for key in shapes}
 
     def _full_loop_inputs(self, B, sense, v_t, heading, heading_gain) -> dict | None:
-        """The controller's compiled-tick inputs for ``kinematic_jit.run_full`` when its tick
-        applies (``PostureController._jit``; a constant target), else None."""
+        """The controller's compiled-tick inputs for ``kinematic_jit.run_full`` when a compiled
+        tick applies, else None: Hylos' closed form (``PostureController._jit``; a constant
+        target), or a tree vehicle in rigid mode (:func:`_tree_tick_applies`)."""
         ctl = self.controller
-        k = getattr(ctl, "_jit", None)
-        if k is None or "run_full" not in self._compiled[2] or ctl._jit_for != ctl._jit_key():
+        if "run_full" not in self._compiled[2]:
             return None
+        tree = self._compiled[0]["chain"][0] == 1
+        if tree:
+            if not _tree_tick_applies(ctl):
+                return None
+        else:
+            k = getattr(ctl, "_jit", None)
+            if k is None or ctl._jit_for != ctl._jit_key():
+                return None
         from hylos.control.controller import TargetInput
         from hylos.control.inverse_velocity import COND_MAX, STEERING_TOL
 
+        nw = self.vehicle.n_legs
         p_star = np.asarray(
-            ctl.target(TargetInput(0.0, np.zeros((B, 7)), None, None, None, None, None, None)),
+            ctl.target(TargetInput(0.0, np.zeros((B, 3 + nw)), None, None, None, None, None, None)),
             dtype=float,
         )
-        if p_star.shape != (B, 7) or not np.all(np.isfinite(p_star)):
+        if p_star.shape != (B, 3 + nw) or not np.all(np.isfinite(p_star)):
             return None
         use_forces = bool(sense and ctl.twist_gain > 0 and ctl.mode == "posture")
         acc = ctl._twist_int
-        acc = np.zeros((B, 4)) if acc is None or acc.shape != (B, 4) else np.array(acc)
+        acc = np.zeros((B, nw)) if acc is None or acc.shape != (B, nw) else np.array(acc)
+
+        def c(x, dtype=float):  # C-contiguous, writable: one compiled run_full for all
+            return np.array(x, dtype=dtype, order="C")
+
+        if tree:
+            t = ctl._tree  # hylos.control.tree_solver.TreeInverseVelocity
+            geom = sign_x = sign_y = np.zeros(4)
+            tree_ctl = (
+                c(t.active, np.bool_), c(t.posture, np.bool_), c(t.steer_slot, np.int64),
+                c(t.has_steer, np.bool_), ctl._lateral is not None, 1e-3,
+                ctl.singular == "raise",
+            )  # fmt: skip
+        else:
+            geom, sign_x, sign_y = k["geom"], k["sign_x"], k["sign_y"]
+            no_mask = np.zeros((1, 1), dtype=np.bool_)
+            tree_ctl = (no_mask, no_mask.copy(), np.zeros(1, dtype=np.int64))
+            tree_ctl += (np.zeros(1, dtype=np.bool_), False, 1e-3, False)
         controller = (
-            np.ascontiguousarray(p_star), ctl.K, ctl.mode == "posture",
-            ctl.normals == "known", use_forces, k["geom"], k["sign_x"], k["sign_y"],
-            k["inv_qmax"], k["qdot_max"], k["lo_s"], k["hi_s"], float(ctl.period),
-            ctl.zg_model != "paper", int(ctl.iterations), STEERING_TOL, COND_MAX,
-            float(ctl.twist_gain), float(ctl.twist_integral_time),
-            float(ctl.twist_integral_limit),
+            c(p_star), c(ctl.K), ctl.mode == "posture", ctl.normals == "known", use_forces,
+            c(geom), c(sign_x), c(sign_y), c(ctl._inv_qmax), c(self.vehicle.qdot_max),
+            c(ctl._lo_s), c(ctl._hi_s), float(ctl.period), ctl.zg_model != "paper",
+            int(ctl.iterations), STEERING_TOL, COND_MAX, float(ctl.twist_gain),
+            float(ctl.twist_integral_time), float(ctl.twist_integral_limit),
         )  # fmt: skip
         return {
             "controller": controller,
             "acc": acc,
+            "tree": tree_ctl,
             "use_forces": use_forces,
             "heading": np.ascontiguousarray(heading, dtype=float),
             "v_t": np.ascontiguousarray(v_t, dtype=float),
@@ -225,3 +251,24 @@ class CompiledRunLoop:
             ctl._twist_int = full["acc"].copy()
         if steering is not None and k > 0:
             ctl._last_steering = np.array(steering, dtype=float)
+
+
+def _tree_tick_applies(ctl) -> bool:
+    """Whether :func:`hylos.control.jit_tree_tick.tree_tick_kernel` computes ``ctl``'s tick:
+    the compiled paths on, a tree vehicle (``ctl._tree``), the rigid mode, a constant target
+    (sub-optimal at the target pitch, or fixed), the average-plane or known normals and the
+    generic steering (what ``PostureController.step`` then runs on the same kernels)."""
+    from hylos.control.targets import FixedTarget, SuboptimalTarget
+
+    target = ctl.target
+    constant = type(target) is FixedTarget or (
+        type(target) is SuboptimalTarget and not target.use_measured_pitch
+    )
+    return bool(
+        ctl.fast
+        and getattr(ctl, "_tree", None) is not None
+        and ctl.mode == "none"
+        and constant
+        and ctl.normals in ("average-plane", "known")
+        and ctl.steering in ("auto", "generic")
+    )

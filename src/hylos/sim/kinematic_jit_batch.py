@@ -80,12 +80,27 @@ def chain_moved(
     """:func:`chain_all` for the runs whose chain joints moved since the chain was last
     computed by this function (q_seen (B, n, k) holds their joints then; NaN: never): Hylos'
     closed form depends on the first three joints of each leg only (the wheel spins freely),
-    so a rigid posture computes its chain once. Any other vehicle: every run, every call."""
+    so a rigid posture computes its chain once. A tree vehicle's chain does not depend on the
+    wheel joint of a leg whose ``wheel[i, 2]`` is 1 (the wheel body a leaf whose origin and
+    centre of mass lie on its spin axis, :func:`hylos.sim.kinematic.spin_free_wheels`); its
+    other joints are compared."""
     if kind != 0:
-        chain_all(
-            q, kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, pts, X, Rw, acc,
-            center, sigma, axis, anchor, com,
-        )  # fmt: skip
+        nk = q.shape[2]
+        for bi in range(q.shape[0]):
+            same = True
+            for i in range(q.shape[1]):
+                skip = wheel[i, 1] if wheel[i, 2] != 0 else -1
+                for c in range(nk):
+                    same = same and (c == skip or q[bi, i, c] == q_seen[bi, i, c])
+            if same:
+                continue
+            _tree_chain_run(
+                q[bi], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center[bi], sigma[bi], axis[bi],
+                anchor[bi], com[bi],
+            )  # fmt: skip
+            for i in range(q.shape[1]):
+                for c in range(nk):
+                    q_seen[bi, i, c] = q[bi, i, c]
         return
     for bi in range(q.shape[0]):
         same = True
@@ -117,7 +132,8 @@ def chain_batch(q, chain, center, sigma, axis, anchor, com):
 
     ``chain`` = (kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel): kind 0 is
     Hylos' closed form (``_HylosStepChain``: M, hinge, leg_mass, total), kind 1 the kinematic
-    tree of any vehicle (:mod:`hylos.model.kinematic_tree`: t_i, t_f, j_i, j_f, wheel)."""
+    tree of any vehicle (:mod:`hylos.model.kinematic_tree`: t_i, t_f, j_i, j_f, wheel; wheel
+    (n, 3) here: the tree's two columns and the spin-free flag of :func:`chain_moved`)."""
     work = make_work(center.shape[1], chain[5].shape[0])
     chain_into(q, chain, center, sigma, axis, anchor, com, work)
 

@@ -32,8 +32,11 @@ from hylos.terrain.jit import HEIGHTFIELD, terrain_height, terrain_normal
 _height = terrain_height
 _normal = terrain_normal
 
-#: the controller's compiled tick (hylos.control.jit.tick_kernel), bound by the compiler.
+#: the controller's compiled ticks, bound by the compiler: Hylos' closed form
+#: (hylos.control.jit.tick_kernel) and any tree vehicle's rigid tick
+#: (hylos.control.jit_tree_tick.tree_tick_kernel).
 _tick = None
+_tree_tick = None
 
 
 def period_begin_into(
@@ -198,13 +201,15 @@ def run_full(
     kind, tp, tk, tb, tdm, sense, mass, gravity, k_tyre,
     p_star, K, posture_mode, use_known, use_forces, geom, sign_x, sign_y, inv_qmax,
     qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
-    twist_limit, acc,
+    twist_limit, acc, tree_ctl,
     c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
     L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
     L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, N_used, N_true, N_on, j0,
 ):  # fmt: skip
     """The loop of ``run_batch`` from control tick k0 to the end, the controller's compiled
-    tick (:func:`hylos.control.jit.tick_kernel`) included. Returns (status, k, j): status 0
+    tick included: :func:`hylos.control.jit.tick_kernel` for Hylos' closed form (chain kind
+    0), :func:`hylos.control.jit_tree_tick.tree_tick_kernel` for a tree vehicle (kind 1; its
+    constants ``tree_ctl``; geom, sign_x, sign_y unused). Returns (status, k, j): status 0
     done (k = n_steps), 1 the tick at k needs the general controller path (the state, the
     ``pre`` arrays of step k and the warm start are then as the Python loop has them before
     its ``controller.step``), 2 a pose became non-finite at step k; j the next log row.
@@ -214,6 +219,7 @@ def run_full(
     N_on[i] (B, n), for the normal-error meter (hylos.sim.normal_error); the rows of the
     ticks it did not run are left as they were."""
     B = q.shape[0]
+    ck, t_i, t_f, j_i, j_f, wheel = chain[0], chain[5], chain[6], chain[7], chain[8], chain[9]
     pm = np.empty(B)
     rm = np.empty(B)
     v_cmd = np.empty((B, 3))
@@ -251,13 +257,22 @@ def run_full(
                 if heading_gain > 0:
                     err = (heading[bi] - yaw[bi] + np.pi) % (2 * np.pi) - np.pi
                     v_cmd[bi, 2] += heading_gain * err
-            status = _tick(
-                q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K, posture_mode,
-                geom, rw, sign_x, sign_y, q_lower, q_upper, inv_qmax, qdot_max, lo_s, hi_s,
-                period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
-                twist_limit, acc, o_qdot, o_steer, o_p, o_n, o_pdot, o_scale, o_tw, o_imb,
-                o_slim, o_jlim, o_acc,
-            )  # fmt: skip
+            if ck == 0:
+                status = _tick(
+                    q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K,
+                    posture_mode, geom, rw, sign_x, sign_y, q_lower, q_upper, inv_qmax,
+                    qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max,
+                    twist_gain, twist_ti, twist_limit, acc, o_qdot, o_steer, o_p, o_n, o_pdot,
+                    o_scale, o_tw, o_imb, o_slim, o_jlim, o_acc,
+                )  # fmt: skip
+            else:
+                status = _tree_tick(
+                    q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K,
+                    posture_mode, t_i, t_f, j_i, j_f, wheel, tree_ctl, rw, slide, q_lower,
+                    q_upper, inv_qmax, qdot_max, lo_s, hi_s, period, zg_exact, iterations,
+                    stol, cond_max, acc, o_qdot, o_steer, o_p, o_n, o_pdot, o_scale, o_tw,
+                    o_imb, o_slim, o_jlim, o_acc,
+                )  # fmt: skip
             if status != 0:  # pre computed (warm start updated), as the Python loop has it
                 return 1, k, j
             for bi in range(B):
