@@ -299,3 +299,22 @@ def test_no_equilibrium_in_a_batch_is_not_admissible(tmp_path) -> None:
     assert np.all(np.isfinite(terms[0].forces)) and terms[0].margin[0] == float(level.margin)
     assert np.all(np.isnan(terms[1].forces)) and np.all(np.isinf(terms[1].phi))
     assert np.all(terms[1].margin == -np.pi)
+
+
+def test_kinematic_log_takes_the_effective_margin(axle) -> None:
+    """The kinematic engine's quasi-static criteria (its log, summary and tip-over verdict):
+    every wheel down, evaluate()'s effective margin and Phi; the uphill rear wheel lifted, the
+    polygon of the three others' rays, inside the four's."""
+    from hylos.sim.kinematic_log import quasi_static_criteria
+
+    q, pose, ev = _on_slope(axle, 36.0, 90.0)
+    terrain = nominal_on_slope(axle, math.radians(36.0), math.radians(90.0))[2]
+    both = np.array([[True] * 4, [leg != "RL" for leg in axle.leg_names]])
+    crit = quasi_static_criteria(
+        axle, np.stack([q, q]), np.stack([pose.position] * 2), np.stack([pose.rotation] * 2),
+        terrain, both,
+    )  # fmt: skip
+    assert abs(crit["margin"][0] - float(ev.margin)) <= 1e-12
+    assert crit["phi"][0] == pytest.approx(float(ev.phi), rel=1e-12)
+    assert crit["margin"][0] < float(ev.contact_margin)  # not the contacts' m_s
+    assert crit["margin"][1] < crit["margin"][0]

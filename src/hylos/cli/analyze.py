@@ -200,7 +200,8 @@ def _margin_lines(d: dict) -> list[str]:
     lines = ["", f"{'tip-over axis':<14}{'theta [deg]':>12}{f'margin [{unit}]':>14}"]
     for a in d["tipover_axes"]:
         lines.append(f"{a['axis']:<14}{a['theta_deg']:>12.2f}{a[per_axis]:>14.4f}")
-    lines.append(f"{label} = {d[key]:.4f} {unit} (lowest axis)")
+    where = "of the effective polygon" if effective else ""
+    lines.append(f"{label} = {d[key]:.4f} {unit} (lowest axis{where and ' ' + where})")
     return lines + effective
 
 

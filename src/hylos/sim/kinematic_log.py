@@ -27,7 +27,7 @@ from hylos.posture.placement import attitude_on_normal
 from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.sim.log import SimLog, standard_labels
 from hylos.sim.normal_error import BatchNormalErrors
-from hylos.sim.passive_settle import supported_forces
+from hylos.sim.passive_settle import supported_forces, supported_margin
 from hylos.terrain.base import Terrain
 from hylos.terrain.jit import raise_if_off
 
@@ -379,6 +379,9 @@ def _support_criteria(
     st_forces = supported_forces(vehicle, contact, chain, R, L, w, legs)  # passive: tau = 0
     com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
     f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+    eff = None  # passive joints: m_s (and Phi) on the effective support polygon, as evaluate()
+    if vehicle.passive_groups:
+        eff = supported_margin(vehicle, contact, chain, p, R, L, w, legs, stability_method).theta
     if len(legs) == n:  # all wheels down: evaluate()'s statics and criteria (Eq. 10-13)
         rho = traction_ratios(st_forces)
         theta = tipover_angles(contact.point_world, com_w, f_w, cyc, None, stability_method)
@@ -386,8 +389,8 @@ def _support_criteria(
             "force": st_forces,
             "rho": rho,
             "theta": theta,
-            "margin": stability_margin(theta),
-            "phi": objective(theta, rho),
+            "margin": stability_margin(theta if eff is None else eff),
+            "phi": objective(theta if eff is None else eff, rho),
             **classical_margins(contact.point_world, com_w, f_w, cyc),
         }
     forces = np.zeros((len(p), n, 3))
@@ -412,8 +415,8 @@ def _support_criteria(
         "force": forces,
         "rho": rho,
         "theta": theta,
-        "margin": stability_margin(th),
-        "phi": objective(th, rho),
+        "margin": stability_margin(th if eff is None else eff),
+        "phi": objective(th if eff is None else eff, rho),
         "static_margin": classical["static_margin"],
         "energy_margin": classical["energy_margin"],
         **per_axis,

@@ -177,3 +177,34 @@ def supported_forces(vehicle: Vehicle, contact, chain, R: np.ndarray, L: np.ndar
         stacklevel=2,
     )
     return forces
+
+
+def supported_margin(vehicle: Vehicle, contact, chain, p, R, L, w, legs, method: str):
+    """Eq. (10) on the effective support polygon of samples resting on the wheels ``legs``
+    (:mod:`hylos.criteria.passive_stability`: the passive joints at zero torque, the lifted
+    wheels carrying nothing): an
+    :class:`~hylos.criteria.passive_stability.EffectiveMargin` over those wheels. Arguments as
+    :func:`supported_forces`, ``p`` (S, 3) the platform origins [m]; ``method`` an angle
+    method of Eq. (10)."""
+    from hylos.criteria.passive_stability import (
+        effective_tipover_angles,
+        ray_matrix,
+        without_neutral_rows,
+    )
+    from hylos.kinetostatics.statics import generalized_gravity, passive_constraints
+    from hylos.kinetostatics.velocity import leg_jacobians
+
+    S, n = L.shape[0], vehicle.n_legs
+    P, rhs = passive_constraints(
+        leg_jacobians(contact, chain),
+        generalized_gravity(chain, R),
+        vehicle.passive_groups,
+        vehicle.passive_basis[0],
+    )
+    P = P.reshape(S, -1, n, 3)[:, :, legs].reshape(S, P.shape[1], -1)
+    P, rhs = without_neutral_rows(P, rhs, L.reshape(S, -1, 6), w)
+    f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
+    com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
+    frames = contact.frame_world[:, legs]
+    A = ray_matrix(frames, P, rhs, f_w)
+    return effective_tipover_angles(contact.point_world[:, legs], A, com_w, f_w, None, method)
