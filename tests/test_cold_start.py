@@ -167,7 +167,9 @@ def test_warmup_command_without_numba_says_so(capsys):
 
 @pytest.mark.slow
 def test_warmup_caches_the_kernels_of_a_kinematic_run(tmp_path):
-    """After ``hylos warmup`` a kinematic run compiles nothing (all loaded from the cache)."""
+    """After ``hylos warmup`` a kinematic run compiles nothing (all loaded from the cache), for
+    Hylos and for a zoo vehicle (a kinematic tree: before the warm-up's tree step, the first
+    such run compiled for 88 s wall, 32 s CPU)."""
     env = {**os.environ, "PYTHONPATH": SRC, "HYLOS_CACHE_DIR": str(tmp_path / "c")}
     env.pop("NUMBA_CACHE_DIR", None)
     env.pop("HYLOS_JIT", None)
@@ -176,6 +178,14 @@ def test_warmup_caches_the_kernels_of_a_kinematic_run(tmp_path):
     assert done.returncode == 0, done.stderr
     out = tmp_path / "o"
     argv = ["simulate", "paper-exp-slopes", "--engine", "kinematic", "--no-figure"]
+    run = subprocess.run(
+        [*cli, *argv, "--out", str(out)], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert run.returncode == 0, run.stderr
+    assert jit.COMPILE_NOTE not in run.stderr
+    assert json.loads((out / "summary.json").read_text())["compile_time_s"] == 0.0
+    zoo = Path(__file__).resolve().parents[1] / "examples" / "vehicles" / "quad_steer.toml"
+    argv = ["simulate", str(zoo), "--engine", "kinematic", "--duration", "1", "--no-figure"]
     run = subprocess.run(
         [*cli, *argv, "--out", str(out)], env=env, capture_output=True, text=True, timeout=600
     )

@@ -50,6 +50,21 @@ STEPS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "MuJoCo simulation, Hylos, sub-optimal posture control",
         ("simulate", "paper-exp-slopes", "--engine", "mujoco", "--duration", "0.3"),
     ),
+    # the kinematic loop of every kinematic-tree vehicle (MJCF, URDF: one set of kernels for
+    # all; without it the first kinematic run of a zoo vehicle compiled them, ~30 s CPU)
+    (
+        "kinematic simulation, tree vehicle (quadruped), sub-optimal posture control",
+        (
+            "simulate",
+            "paper-exp-slopes",
+            "--set",
+            "vehicle.name=quadruped",
+            "--engine",
+            "kinematic",
+            "--duration",
+            "0.3",
+        ),
+    ),
     # a kernel that no tiny command compiles in this process (optimize would compile it in a
     # background process of its own): "module:function", called
     ("posture objective kernel", ("hylos.posture.phi_kernel:compiled_jacobian",)),
