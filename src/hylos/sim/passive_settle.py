@@ -84,15 +84,26 @@ class PassiveJoints:
 
     def gap_columns(self, chain, r: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """(B, n, m) gap rates d g_i / d theta_p (module docstring), platform frame inputs:
-        contacts r (B, n, 3) from G, terrain normals (B, n, 3)."""
+        contacts r (B, n, 3) from G, terrain normals (B, n, 3). Every (leg, slot) pair of every
+        group in one pass (a leg is moved by a passive joint through one slot at most)."""
         B, n = r.shape[:2]
-        cols = np.zeros((B, n, self.count))
+        group = np.concatenate([np.full(len(leg), g) for g, leg in enumerate(self.legs)])
+        leg = np.concatenate(self.legs)
+        slot = np.concatenate(self.slots)
+        a = chain.joint_axis[:, leg, slot]  # (B, pairs, 3)
+        lever = r[:, leg] - chain.joint_anchor[:, leg, slot]
+        screw = np.stack(
+            [
+                a[..., 1] * lever[..., 2] - a[..., 2] * lever[..., 1],
+                a[..., 2] * lever[..., 0] - a[..., 0] * lever[..., 2],
+                a[..., 0] * lever[..., 1] - a[..., 1] * lever[..., 0],
+            ],
+            axis=-1,
+        )  # a x (r - o), a hinge
         slide = np.broadcast_to(np.asarray(chain.joint_is_slide), chain.joint_axis.shape[:-1])
-        for g, (leg, slot) in enumerate(zip(self.legs, self.slots, strict=True)):
-            a = chain.joint_axis[:, leg, slot]  # (B, s, 3)
-            o = chain.joint_anchor[:, leg, slot]
-            screw = np.where(slide[:, leg, slot][..., None], a, np.cross(a, r[:, leg] - o))
-            cols[:, leg, g] = np.sum(normal[:, leg] * screw, axis=-1)
+        screw = np.where(slide[:, leg, slot][..., None], a, screw)
+        cols = np.zeros((B, n, self.count))
+        cols[:, leg, group] = np.einsum("bpj,bpj->bp", normal[:, leg], screw)
         return cols
 
     def settle(
