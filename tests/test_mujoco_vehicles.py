@@ -101,7 +101,9 @@ def test_rest_loads_agree_with_the_statics(which, slope_deg, request):
     twist = diff @ w
     np.testing.assert_allclose(diff - twist * w, 0.0, atol=LOAD_TOL * weight)
     assert abs(twist) < TWIST_TOL * weight
-    assert res.margin[-1] == pytest.approx(float(ev.margin), abs=0.01)
+    # MuJoCo's log observes the simulated contacts: the paper's m_s over them (a vehicle with
+    # passive joints has evaluate()'s effective margin as ev.margin, its contacts' as this)
+    assert res.margin[-1] == pytest.approx(float(ev.contact_margin), abs=0.01)
 
 
 def test_controlled_rover_is_not_worse_than_rigid_on_a_side_slope(rover):
@@ -246,7 +248,9 @@ def test_zoo_rest_loads_agree_with_the_statics(name, slope_deg):
     seen, unseen = _split_indeterminate(res, vehicle, diff)
     np.testing.assert_allclose(seen, 0.0, atol=LOAD_TOL * weight)
     np.testing.assert_allclose(unseen, 0.0, atol=TWIST_TOL * weight)
-    assert res.margin[-1] == pytest.approx(float(ev.margin), abs=0.01)
+    # MuJoCo's log observes the simulated contacts: the paper's m_s over them (a vehicle with
+    # passive joints has evaluate()'s effective margin as ev.margin, its contacts' as this)
+    assert res.margin[-1] == pytest.approx(float(ev.contact_margin), abs=0.01)
 
 
 @pytest.mark.parametrize("name", ["rover6", "quad_steer", "slider4", "rocker6", "skid4"])
