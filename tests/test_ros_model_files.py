@@ -210,3 +210,47 @@ def test_urdf_friction_from_gazebo_mu(tmp_path: Path) -> None:
     urdf.write_text(plain.replace("</robot>", gazebo_tags("-1", "1", WHEEL_LINKS) + "</robot>"))
     with pytest.raises(ModelFileError, match="mu1.*finite number >= 0"):
         load_vehicle_file(urdf)
+
+
+XACRO = "http://www.ros.org/wiki/xacro"
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda t: t.replace(
+            '<robot name="meshrover">',
+            f'<robot name="meshrover" xmlns:xacro="{XACRO}">'
+            '<xacro:property name="r" value="0.09"/>',
+        ),
+        lambda t: t.replace('radius="0.09"', 'radius="${wheel_radius}"'),
+    ],
+    ids=["xacro-element", "xacro-expression"],
+)
+def test_unexpanded_xacro_is_refused_with_the_command_to_expand_it(tmp_path: Path, edit) -> None:
+    """A URDF that still holds xacro would load without the parts its macros make."""
+    urdf = ros_package(tmp_path, CYLINDER)
+    urdf.write_text(edit(urdf.read_text()))
+    with pytest.raises(ModelFileError, match="unexpanded xacro.*xacro meshrover.urdf >"):
+        load_vehicle_file(urdf)
+
+
+def test_a_xacro_file_given_as_robot_says_to_expand_it(tmp_path: Path) -> None:
+    from hylos.errors import UnknownRobotError
+    from hylos.model.registry import get_vehicle
+
+    path = tmp_path / "rover.urdf.xacro"
+    path.write_text(urdf_text(CYLINDER))
+    with pytest.raises(UnknownRobotError, match="xacro file: expand it.*rover.urdf"):
+        get_vehicle(path)
+
+
+def test_expanded_xacro_output_loads(tmp_path: Path) -> None:
+    """xacro's output keeps the namespace declaration on <robot>: that alone is fine."""
+    urdf = ros_package(tmp_path, CYLINDER)
+    urdf.write_text(
+        urdf.read_text().replace(
+            '<robot name="meshrover">', f'<robot name="meshrover" xmlns:xacro="{XACRO}">'
+        )
+    )
+    assert load_vehicle_file(urdf).n_legs == 4

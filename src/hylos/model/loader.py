@@ -120,6 +120,8 @@ def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str, bool]:
     except ET.ParseError as exc:
         raise ModelFileError(f"{path}: malformed XML ({exc})") from None
     check_text_numbers(root, path)
+    if kind == "urdf":
+        _refuse_xacro(root, path)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError (or RuntimeError)
@@ -127,6 +129,25 @@ def _read_spec(path: Path) -> tuple[mujoco.MjSpec, str, bool]:
     if kind == "urdf":
         spec.compiler.fusestatic = False
     return spec, kind, _resolve_files(spec, path)
+
+
+XACRO_NAMESPACE = "{http://www.ros.org/wiki/xacro}"
+
+
+def _refuse_xacro(root, path: Path) -> None:
+    """A URDF still holding xacro macros (``<xacro:...>`` elements or ``${...}`` values) would
+    load as a robot without the parts the macros make: refuse it, saying how to expand it."""
+    for element in root.iter():
+        tag = element.tag if isinstance(element.tag, str) else ""
+        unexpanded = tag.startswith(XACRO_NAMESPACE) or tag.startswith("xacro:")
+        unexpanded = unexpanded or any("${" in v for v in element.attrib.values())
+        if unexpanded:
+            local = tag.removeprefix(XACRO_NAMESPACE).removeprefix("xacro:")
+            what = f"<xacro:{local}>" if local != tag else f"<{tag}> with a ${{...}} value"
+            raise ModelFileError(
+                f"{path}: unexpanded xacro ({what}); expand it to a plain URDF first "
+                f"(ROS 2: `xacro {path.name} > expanded.urdf`, ROS 1: `rosrun xacro xacro ...`)"
+            )
 
 
 def _package_roots(path: Path) -> list[Path]:

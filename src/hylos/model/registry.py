@@ -83,6 +83,12 @@ def _resolve(name_or_path: str | Path) -> tuple[str, Path | None]:
         return "model", path
     if path.is_file() and suffix in _PARAM_SUFFIXES:
         return "params", path
+    if path.is_file() and suffix == ".xacro":
+        raise UnknownRobotError(
+            f"{text!r} is a xacro file: expand it to a plain URDF first (ROS 2: `xacro "
+            f"{path.name} > {path.name.removesuffix('.xacro').removesuffix('.urdf')}.urdf`, "
+            "ROS 1: `rosrun xacro xacro ...`), then pass the .urdf"
+        )
     raise _unknown(text)
 
 
