@@ -2,11 +2,12 @@
 of the generic vehicles, whose optimal posture map is the cost (issue 11 item 5: <= 60 s).
 
 Baseline in the same process: the optimal posture's chains of three headings (0, 90, 150 deg,
-every slope) with central differences everywhere (``optimal_map.MAP_WARM_FORWARD = False``,
-2 m + 1 postures per gradient, the earlier path) against forward ones (m + 1) in the warm
-solves, both on the compiled pipeline; ``subset_phi_*``: how the optimum's Phi of the forward
-chains compares cell by cell (other paths through a rugged Phi: other local minima, either
-way).
+every slope) warm-started from the previous slope's optimum alone
+(``optimal_map.MAP_WARM_EXTRAPOLATE = False``, the earlier path) against the start
+extrapolated from the two previous optima with its check from the previous one (the default),
+both with forward differences in the warm solves, on the compiled pipeline;
+``subset_phi_*``: how the optimum's Phi of the new chains compares cell by cell (other paths
+through a rugged Phi: other local minima, either way).
 Then the whole default map with the compiled pipeline: serial (``workers=1``, CPU
 seconds of this process) and on the process pool (``workers=None``: wall seconds, and the
 CPU of this process plus its reaped workers). Wall times depend on the load of the machine
@@ -50,9 +51,9 @@ def cpu_children() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def subset(vehicle, forward: bool) -> tuple[float, list]:
+def subset(vehicle, extrapolate: bool) -> tuple[float, list]:
     """CPU seconds of the optimal chains of SUBSET_HEADINGS (serial) and the chains."""
-    optimal_map.MAP_WARM_FORWARD = forward
+    optimal_map.MAP_WARM_EXTRAPOLATE = extrapolate
     slopes = np.radians(np.arange(61.0))
     opts = dict(
         bounds=default_posture_bounds(vehicle), clearance=default_clearance(vehicle),
@@ -92,10 +93,10 @@ def main() -> None:
             continue
         vehicle = get_vehicle(spec)
         row: dict = {"vehicle": name, "load_start": os.getloadavg()[0]}
-        t_central, ref = subset(vehicle, False)
-        t_forward, fast = subset(vehicle, True)
-        row.update(subset_central_cpu_s=t_central, subset_forward_cpu_s=t_forward)
-        row.update(subset_ratio=t_central / t_forward, **phi_ratios(ref, fast))
+        t_previous, ref = subset(vehicle, False)
+        t_extrapolated, fast = subset(vehicle, True)
+        row.update(subset_previous_cpu_s=t_previous, subset_extrapolated_cpu_s=t_extrapolated)
+        row.update(subset_ratio=t_previous / t_extrapolated, **phi_ratios(ref, fast))
         if not args.quick or name in ("quadruped", "rover6"):
             t0 = time.process_time()
             serial = slope_map(vehicle, workers=1)
@@ -119,8 +120,8 @@ def main() -> None:
             rows,
             [
                 ("vehicle", "vehicle", "s"),
-                ("subset_central_cpu_s", "3 headings central", ".2f"),
-                ("subset_forward_cpu_s", "3 headings forward", ".2f"),
+                ("subset_previous_cpu_s", "3 headings previous", ".2f"),
+                ("subset_extrapolated_cpu_s", "3 headings extrapolated", ".2f"),
                 ("subset_ratio", "ratio", ".2f"),
                 ("subset_phi_max_ratio", "Phi ratio max", ".3f"),
                 ("subset_phi_mean_log", "mean log", ".4f"),

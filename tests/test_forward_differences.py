@@ -117,3 +117,26 @@ def test_the_best_admissible_posture_keeps_the_record_it_was_admissible_with():
     )  # fmt: skip
     assert res.admissible and res.max_violation == 0.0, res.failed_constraint
     assert np.all(res.q <= v.q_upper) and np.all(res.q >= v.q_lower)
+
+
+def test_the_answer_keeps_the_configuration_its_record_was_evaluated_with():
+    """A warm solve (a map's, from the previous slope's optimum) whose last point was not
+    admissible returns the best admissible posture it evaluated; its joints, tip-over angles
+    and forces were then computed again by the Newton inverse from another warm start, which
+    landed on another branch of a leg: q 0.040 rad outside the joint limits and m_s 0.5210
+    instead of 0.5202, in a result reported admissible (the quadruped's map at 100 deg / 34
+    deg). They now come from the evaluation the answer was judged by."""
+    from hylos.criteria.objective import objective
+    from hylos.posture.optimal_map import limit_margin
+
+    v = get_vehicle("quadruped")
+    x0 = [0.5661239396831758, -0.11229404458987677, -0.13087764385499237, 0.3764312554642454,
+          0.5355943110017524, -0.643162425498429, -0.6431624254984913]  # fmt: skip
+    res = optimal_posture(
+        v, slope_terrain(math.radians(34.0)), math.radians(100.0), x0=x0, multistart=False,
+        bounds=default_posture_bounds(v), clearance=default_clearance(v),
+        tolerance=MAP_TOLERANCE, forward_differences=True,
+    )  # fmt: skip
+    assert res.admissible and res.max_violation <= 1e-6
+    assert limit_margin(v, np.asarray(res.q)) >= -1e-9
+    np.testing.assert_allclose(objective(res.theta, res.rho, 1.0, 1.0), res.phi, rtol=1e-9)

@@ -321,8 +321,11 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
         slopes = m.slopes
         stop = int(np.argmax(0.6 - slopes <= 0))
         assert slopes[stop] == pytest.approx(math.radians(36.0))
-        # 3 headings computed (mirror), slope 0 solved once, the failing slope warm + cold
-        assert n_calls == 3 * stop + 4
+        # 3 headings computed (mirror), slope 0 solved once; per heading slope 1 warm from
+        # slope 0, each later one from the extrapolated start and its check from the
+        # previous optimum (MAP_SCOUT_ITERATIONS), the failing slope extrapolated, previous
+        # and cold
+        assert n_calls == 3 * (1 + 2 * (stop - 2) + 3) + 1
         assert len(calls) > n_calls + 3 * (len(slopes) - stop - 1)  # the full grid solved all
         assert m.computed[0, :, : stop + 1].all() and full.computed.all()
         assert not m.computed[0, :, stop + 1 :].any()

@@ -1,11 +1,21 @@
 """The optimal posture along the slopes of one heading, for a slope map (Section 5.1, Fig. 8).
 
 :func:`heading_chain` solves :func:`hylos.posture.optimal.optimal_posture` (Eq. 12) slope after
-slope on the plane of Fig. 7, warm-started from the previous slope, and gives the three
-criteria of :mod:`hylos.posture.slope_map` at each slope: m_s (Eq. 10), rho_max (Eq. 11) and
-the smallest joint-limit margin. The limits are first crossings, so one shortcut leaves the
+slope on the plane of Fig. 7, warm-started along the slopes, and gives the three criteria
+of :mod:`hylos.posture.slope_map` at each slope: m_s (Eq. 10), rho_max (Eq. 11) and the
+smallest joint-limit margin. The limits are first crossings, so one shortcut leaves the
 limits exactly as the full chain gives them: once every criterion has failed at some slope,
 the larger slopes are not solved (NaN, ``solved`` False).
+
+Warm starts: from the optimum extrapolated linearly from the two previous slopes' optima
+(:data:`MAP_WARM_EXTRAPOLATE`; the optimum moves smoothly with the slope, so SLSQP starts
+next to it), checked by :data:`MAP_SCOUT_ITERATIONS` iterations from the previous optimum
+(continued where they reach a lower Phi: the extrapolation can keep an active set one slope
+too long); where the extrapolated solve is not admissible, the previous optimum alone, then
+the seeds. Measured (quadruped, 5 headings 60-180 deg x 61 slopes, one process): 21.2 s CPU
+from the previous optimum alone, 2.3 s extrapolated without the check, 6.9 s with it; Phi per
+cell 0.47-1.26 x the earlier path's (6 of 305 cells above 1.05 x, 19 below 0.95 x, mean log
+-0.019: its long warm solves land in other local minima, either way); rover6 the same Phi.
 
 Measured and left out: an admissibility probe beyond the controllability limit (one solver
 iteration from the previous optimum instead of a solve; stability and the workspace only ask
@@ -24,6 +34,7 @@ import numpy as np
 
 from hylos.model.vehicle import POSTURE, Vehicle
 from hylos.posture.optimal import OptimalPosture, optimal_posture
+from hylos.posture.optimal_result import OptimizationStatus
 
 WORKSPACE_TOLERANCE = 1e-6  #: [rad, m] a joint this close to its limit counts as within it
 #: ``multistart`` of a warm-started map solve: False keeps an admissible answer of the warm start
@@ -36,6 +47,15 @@ MAP_WARM_MULTISTART: bool | None = False
 #: (measured: from the seeds at the quadruped's 40 deg / 120 deg, forward ones ended with no
 #: admissible run, Phi 26.0 against 14.2). False: central everywhere, the earlier path
 MAP_WARM_FORWARD = True
+#: a warm solve starts from the optimum extrapolated linearly along the slopes from the two
+#: previous ones (both admissible), clipped to the box, instead of the previous optimum alone;
+#: where that solve is not admissible the previous optimum is the start, then the seeds (False:
+#: the previous optimum alone, the earlier path; the benchmark compares both)
+MAP_WARM_EXTRAPOLATE = True
+#: SLSQP iterations of the check of an extrapolated start's optimum from the previous optimum
+#: (measured on rover6, 5 headings x 61 slopes: with 12 every cell's Phi as the earlier path's;
+#: with 6 or 8 up to 1.25 / 1.22 x at a few cells; without the check up to 2.9 x)
+MAP_SCOUT_ITERATIONS = 12
 
 
 @dataclass
@@ -79,6 +99,36 @@ def all_crossed(*values: np.ndarray) -> bool:
     return all(bool(np.any(~(np.asarray(v) > 0))) for v in values)
 
 
+def _extrapolated(prev, before, slopes: np.ndarray, i: int, bounds) -> np.ndarray | None:
+    """The warm start of slope i: the optima at slopes i - 1 and i - 2 extrapolated linearly
+    to slopes[i] (:data:`MAP_WARM_EXTRAPOLATE`; None where there is no such pair), clipped to
+    the box ``bounds`` (lower, upper) when given."""
+    if not MAP_WARM_EXTRAPOLATE or prev is None or before is None or i < 2:
+        return None
+    t = (slopes[i] - slopes[i - 1]) / (slopes[i - 1] - slopes[i - 2])
+    guess = prev.p + t * (prev.p - before.p)
+    if bounds is not None:
+        guess = np.clip(guess, np.asarray(bounds[0], float), np.asarray(bounds[1], float))
+    return guess if np.all(np.isfinite(guess)) else None
+
+
+def _scouted(vehicle, terrain, heading, prev, res, warm, common) -> OptimalPosture:
+    """The extrapolated start's optimum ``res`` checked against the previous optimum's start:
+    :data:`MAP_SCOUT_ITERATIONS` iterations from ``prev.p`` and, where they reach a lower Phi,
+    that run continued to convergence; the lowest admissible answer is kept. (Following the
+    extrapolation alone keeps the active set of the previous slopes one slope too long: rover6
+    at 120 deg, 30-32 deg, converged at Phi 16.98 / 20.56 instead of 15.01 / 17.08.)"""
+    budget = {**common, "max_iterations": MAP_SCOUT_ITERATIONS}
+    scout = optimal_posture(vehicle, terrain, heading, x0=prev.p, **warm, **budget)
+    if not (admissible(scout) and scout.phi < res.phi * (1 - 1e-9)):
+        return res
+    if scout.status is OptimizationStatus.MAX_ITERATIONS:
+        more = optimal_posture(vehicle, terrain, heading, x0=scout.p, **warm, **common)
+        if admissible(more) and more.phi <= scout.phi:
+            return more
+    return scout
+
+
 def heading_chain(
     vehicle: Vehicle,
     slopes: np.ndarray,
@@ -106,6 +156,7 @@ def heading_chain(
     rho_t, phi = np.full(n, np.nan), np.full(n, np.nan)
     common = dict(friction=friction, **solve_options)
     prev: OptimalPosture | None = None
+    before: OptimalPosture | None = None  # the optimum before prev (None: not admissible)
     for i in range(n):
         terrain = slope_terrain(float(slopes[i]))
         solved[i] = True
@@ -113,17 +164,22 @@ def heading_chain(
             res = flat  # flat ground: the heading does not matter
         else:
             res = None
-            if prev is not None:  # warm start from the previous slope alone
-                res = optimal_posture(
-                    vehicle, terrain, heading, x0=prev.p, multistart=warm_multistart,
-                    forward_differences=MAP_WARM_FORWARD, **common,
-                )  # fmt: skip
+            guess = _extrapolated(prev, before, slopes, i, solve_options.get("bounds"))
+            warm = dict(multistart=warm_multistart, forward_differences=MAP_WARM_FORWARD)
+            if guess is not None:
+                res = optimal_posture(vehicle, terrain, heading, x0=guess, **warm, **common)
+            if prev is not None and res is not None and admissible(res):
+                if MAP_SCOUT_ITERATIONS > 0:
+                    res = _scouted(vehicle, terrain, heading, prev, res, warm, common)
+            elif prev is not None:  # warm start from the previous slope alone
+                res = optimal_posture(vehicle, terrain, heading, x0=prev.p, **warm, **common)
             if res is None or not admissible(res):  # cold: every seed
                 res = optimal_posture(vehicle, terrain, heading, **common)
         if i == 0:
             flat = res
-        prev = res
         ok = admissible(res)
+        before = prev if prev is not None and admissible(prev) and ok else None
+        prev = res
         margin[i] = res.margin if ok else -np.inf
         rho[i] = res.rho_max if ok else np.inf
         work[i] = limit_margin(vehicle, res.q) if ok else -np.inf

@@ -17,6 +17,7 @@ import numpy as np
 from hylos.criteria.objective import objective
 from hylos.criteria.stability import stability_margin, tipover_angles
 from hylos.criteria.traction import traction_ratios
+from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
 from hylos.kinetostatics.evaluation_jit import compiled_criteria
 from hylos.kinetostatics.statics import GRAVITY, applied_wrench
@@ -32,7 +33,7 @@ from hylos.posture.inverse import (
 from hylos.posture.phi_kernel import kernel_parameters
 from hylos.posture.seeds import nominal_posture_vector
 from hylos.posture.units import JointMargin, joint_is_slide, joint_value_text
-from hylos.posture.vector import Z_G
+from hylos.posture.vector import PITCH, ROLL, Z_G
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
 
@@ -379,11 +380,27 @@ class PostureProblem:
             "ground": ground,
         }  # fmt: skip
 
-    def posture_terms(self, p: np.ndarray, values: np.ndarray | None = None) -> dict:
+    def posture_terms(
+        self, p: np.ndarray, values: np.ndarray | None = None, record: dict | None = None
+    ) -> dict:
         """Configuration and criteria at one posture p (m,): q (n, k), pos (3,) [m], theta
         (n_axes,) [rad], rho (n,), forces (n, 3) [N, contact frames]; the kernel's where it
         applies (equal to :meth:`terms`' to rounding, tested), else :meth:`terms`'. ``values``:
-        the kernel's outputs at p if already known (``kernel_record(...)["values"]``)."""
+        the kernel's outputs at p if already known (``kernel_record(...)["values"]``);
+        ``record``: p's evaluation (:meth:`with_gradient`), whose configuration is then
+        kept (the Newton inverse solved again from another warm start may land on another
+        branch of a leg: the answer's q, criteria and constraints would not agree)."""
+        if self._kernel_prm is None and record is not None and "q" in record:
+            q, pos = np.asarray(record["q"], dtype=float), np.asarray(record["pos"], dtype=float)
+            R = platform_to_world(self.yaw, float(p[PITCH]), float(p[ROLL]))
+            ev = criteria_terms(
+                self.vehicle, q[None], pos[None], R[None], self.terrain, self.contact_model,
+                self.stability_method, self.lump_mass, self.k_s, self.k_rho,
+            )  # fmt: skip
+            return {
+                "q": q, "pos": np.array(pos), "theta": ev.theta[0], "rho": ev.rho[0],
+                "forces": ev.forces[0],
+            }  # fmt: skip
         if self._kernel_prm is None:
             t = self.terms(np.asarray(p, dtype=float)[None])
             ev = t["ev"]

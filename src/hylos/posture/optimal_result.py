@@ -199,7 +199,8 @@ def build_result(
 
     vehicle = prob.vehicle
     g = r["g"]
-    ref = prob.posture_terms(x_final, r.get("values"))  # forces, criteria, q and pose at the answer
+    # forces, criteria, q and pose at the answer: the configuration r was evaluated with
+    ref = prob.posture_terms(x_final, r.get("values"), r)
     limit_names = _limit_names(prob)
     n_limits = len(limit_names)
     active = tuple(limit_names[k] for k in np.flatnonzero(g[:n_limits] < 1e-6).tolist())

@@ -1,0 +1,78 @@
+"""A slope map's warm solves start from the optimum extrapolated along the slopes
+(optimal_map.MAP_WARM_EXTRAPOLATE), checked by a short run from the previous optimum: the
+optimum's Phi per cell against the earlier path (the previous optimum alone) on a coarse grid
+of the default 1-deg step, where a speed-up must not change it by more than stated."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hylos.model.registry import get_vehicle
+from hylos.posture import optimal_map
+from hylos.posture.optimal import default_clearance, default_posture_bounds
+from hylos.posture.optimal_map import _extrapolated, heading_chains
+from hylos.posture.slope_map import MAP_TOLERANCE
+
+ZOO = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
+#: (vehicle, headings [deg]): the quadruped's rear headings are its hardest chains
+CASES = [
+    ("quadruped", (100.0, 150.0)),
+    (str(ZOO / "rover6.urdf"), (60.0, 120.0)),
+    (str(ZOO / "slider4.xml"), (60.0, 120.0)),
+]
+
+
+def _chains(vehicle, headings, extrapolate, monkeypatch):
+    monkeypatch.setattr(optimal_map, "MAP_WARM_EXTRAPOLATE", extrapolate)
+    opts = dict(
+        bounds=default_posture_bounds(vehicle), clearance=default_clearance(vehicle),
+        tolerance=MAP_TOLERANCE,
+    )  # fmt: skip
+    slopes = np.radians(np.arange(0.0, 41.0, 1.0))[::2]  # 2-deg steps to 40 deg
+    chains = heading_chains(
+        vehicle, slopes, np.radians(headings), vehicle.friction, opts, workers=1,
+        stop_early=False,
+    )  # fmt: skip
+    return np.array([c.phi for c in chains])
+
+
+@pytest.mark.skipif(os.environ.get("HYLOS_JIT", "1").strip() == "0", reason="slow uncompiled")
+@pytest.mark.parametrize("name,headings", CASES)
+def test_extrapolated_warm_starts_keep_the_optimum(name, headings, monkeypatch):
+    """Every cell admissible where the earlier path found an admissible optimum; rover6 and
+    slider4 no worse than 1e-6 in any cell; the quadruped (many local minima: a chain whose
+    path changes lands in other ones, either way) per cell at most 1.25 x and on average
+    (mean log ratio) at most 0.02 above, as forward differences were held to (measured here:
+    0.77-1.19 x, mean log +0.0005 on 60/100/120/150 deg)."""
+    v = get_vehicle(name)
+    earlier = _chains(v, headings, False, monkeypatch)
+    new = _chains(v, headings, True, monkeypatch)
+    ok = np.isfinite(earlier)
+    assert ok.sum() >= 30
+    assert np.all(np.isfinite(new[ok]))
+    ratio = new[ok] / earlier[ok]
+    if name == "quadruped":
+        assert np.max(ratio) <= 1.25
+        assert np.mean(np.log(ratio)) <= 0.02
+    else:
+        assert np.max(ratio) <= 1 + 1e-6
+
+
+def test_the_extrapolated_start_is_linear_and_stays_in_the_box():
+    class Res:
+        def __init__(self, p):
+            self.p = np.asarray(p, dtype=float)
+
+    slopes = np.radians([0.0, 1.0, 2.0, 4.0])
+    lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 0.5])
+    guess = _extrapolated(Res([0.2, 0.1]), Res([0.1, 0.0]), slopes, 3, (lo, hi))
+    np.testing.assert_allclose(guess, [0.4, 0.3])  # twice the last step: 2 deg after 1 deg
+    guess = _extrapolated(Res([0.2, 0.4]), Res([0.1, 0.0]), slopes, 2, (lo, hi))
+    np.testing.assert_allclose(guess, [0.3, 0.5])  # 0.8 clipped to the box
+    assert _extrapolated(Res([0.2, 0.4]), None, slopes, 2, (lo, hi)) is None
+    assert math.isfinite(float(np.sum(_extrapolated(Res([0, 0]), Res([0, 0]), slopes, 2, None))))
