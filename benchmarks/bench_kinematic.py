@@ -4,8 +4,9 @@ Run ``python benchmarks/bench_kinematic.py [--out DIR] [--quick] [--vehicle NAME
 [--terrain NAME ...]``. Prints a table and writes ``bench_kinematic.json`` under DIR (default
 out/bench).
 
-Rows: vehicle (Hylos' closed form, the built-in quadruped, Hylos on the MuJoCo backend, and a
-zoo vehicle: examples/vehicles/rover6.urdf, else the first file there that loads) x terrain
+Rows: vehicle (Hylos' closed form, the built-in quadruped, Hylos on the MuJoCo backend, and two
+zoo vehicles: examples/vehicles/rover6.urdf, six wheels, and slider4.xml, four wheels on lift
+slides; else the first file there that loads) x terrain
 type (a 10 deg plane, the two-slope profile of paper-exp-slopes, a rough heightmap of 201 x 101
 nodes at 5 cm with 2 cm RMS, and the same grid scaled to +-0.23 m, the rough grid of the
 comparison with the fastest open peer in issue 17; the quadruped pitches over on it) x
@@ -18,7 +19,9 @@ criteria logged at 20 Hz (included). Reported: the real-time factor (simulated s
 wall time (median and best of the repeats) and by the process's CPU time (best; on a shared
 machine, the wall time also counts the other jobs' turns on the core), the cost per
 wheel-step (CPU time / (steps x wheels)), and the ratio to the reference (CPU per step).
-The NumPy runs are shorter (their cost per step is what is compared).
+The NumPy runs are shorter (their cost per step is what is compared). Last, per vehicle and
+controller, each terrain's CPU real-time factor over the plane's (issue 17's heightmap target:
+>= 0.8).
 """
 
 from __future__ import annotations
@@ -47,13 +50,15 @@ def vehicles() -> list[tuple[str, object]]:
     out.append(("hylos (MuJoCo backend)", get_vehicle("hylos", backend="mujoco")))
     zoo = Path(__file__).resolve().parent.parent / "examples" / "vehicles"
     files = sorted(zoo.glob("*")) if zoo.is_dir() else []
-    files.sort(key=lambda p: p.name != "rover6.urdf")  # the zoo's ROS rover first
+    wanted = ("rover6.urdf", "slider4.xml")  # the zoo's ROS rover and its four-wheel slider
+    files.sort(key=lambda p: wanted.index(p.name) if p.name in wanted else len(wanted))
+    found = 0
     for path in files:
-        if path.suffix not in (".xml", ".urdf"):
+        if path.suffix not in (".xml", ".urdf") or found == 2:
             continue
         try:
             out.append((f"zoo {path.name}", get_vehicle(str(path))))
-            break
+            found += 1
         except Exception as exc:  # noqa: BLE001 - a file the loader refuses is not benchmarked
             print(f"(zoo vehicle {path.name} not benchmarked: {exc})")
     return out
@@ -154,6 +159,19 @@ def main(argv=None) -> int:
                     + ("" if r["compiled"] else "  (not compiled)"),
                     flush=True,
                 )
+    print("\nCPU real-time factor over the plane's (same vehicle and controller):")
+    for r in rows:
+        plane = [
+            p for p in rows
+            if p["vehicle"] == r["vehicle"] and p.get("controller") == r.get("controller")
+            and p["terrain"].startswith("plane") and "x_real_time_cpu" in p
+        ]  # fmt: skip
+        if "x_real_time_cpu" in r and plane and not r["terrain"].startswith("plane"):
+            r["ratio_to_plane_cpu"] = r["x_real_time_cpu"] / plane[0]["x_real_time_cpu"]
+            print(
+                f"{r['vehicle']:22s} {r['terrain']:30s} {r['controller'][:11]:11s}"
+                f" {r['ratio_to_plane_cpu']:5.2f}"
+            )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     setup = {"step_s": STEP, "duration_s": duration, "numpy_duration_s": ref_duration}

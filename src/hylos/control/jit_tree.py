@@ -192,15 +192,35 @@ def _priority_inverse(J, posture, active, damped, lam, G, B, s, U, Vt, W, V) -> 
                 G[j, c] += w
 
 
+def inverse_work(n, k, nb):
+    """Scratch arrays of :func:`tree_inverse_run` for n legs of k slots and a tree of nb bodies:
+    the chain's (X, Rw, acc, center, sigma, axis, anchor, com), the contacts' and Eq. (21)'s
+    (nrm, cols, ccols, G), the steering fixed point's (f, f_prev, g_prev, gam, vprime, Cc), the
+    active slots per leg, and the SVDs' (J*_i's: sJ, UJ, VtJ, WJ, VJ; the posture block's: sB,
+    sS, sU, sVt, sW, sV; :mod:`hylos.control.small_svd`)."""
+    return (
+        np.empty((nb, 3)), np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, k, 3)), np.empty((n, k, 3)), np.empty(3),
+        np.empty((n, 3)), np.empty((n, k, 3)), np.empty((n, k, 3)), np.empty((k, 3)),
+        np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3)), np.empty(n),
+        np.zeros(n, dtype=np.int64),
+        np.empty((n, 3)), np.empty((3, 3)), np.empty((n, 3, k)), np.empty((k, 3)),
+        np.empty((3, 3)),
+        np.empty((2, k)), np.empty(2), np.empty((2, 2)), np.empty((2, k)), np.empty((k, 2)),
+        np.empty((2, 2)),
+    )  # fmt: skip
+
+
 def tree_inverse_run(
     q, pdot, v_t, pitch, roll, normals, s_rate, lat_rate, use_lateral, t_i, t_f, j_i, j_f, wheel,
     active, posture, steer_slot, has_steer, slide, rw,
     zg_exact, contact_drift, singular_raise, iterations, tol, cond_max, damping,
     qdot_out, q_out, v_p_out, xdot_out, r_out, frame_out, cond_out, damped_out, resid_out,
-    J_out, L_out, M_out, N_out,
+    J_out, L_out, M_out, N_out, work,
 ) -> int:  # fmt: skip
     """Eq. (27), (22), (19)/(23) for one run (module docstring); returns :data:`OK` or
-    :data:`FALLBACK`. Units: rad, m, s; platform frame.
+    :data:`FALLBACK`. Units: rad, m, s; platform frame; ``work`` the scratch arrays of
+    :func:`inverse_work` (allocated once per batch: ~30 allocations were ~10% of a pass).
 
     Inputs: q (n, k) joints; pdot (3 + n,) posture rate; v_t (3,) (v_x, v_y, yaw rate); pitch,
     roll [rad]; normals (n, 3) contact normals (any length > 0); s_rate (n,) normal rates
@@ -216,33 +236,11 @@ def tree_inverse_run(
     (n, 3, 7), M_out (n, k, 7), N_out (n, k).
     """
     n, k = q.shape[0], q.shape[1]
-    nb = t_i.shape[0]
-    X = np.empty((nb, 3))
-    Rw = np.empty((nb, 3, 3))
-    acc = np.empty((nb, 3))
-    center = np.empty((n, 3))
-    sigma = np.empty((n, 3))
-    axis = np.empty((n, k, 3))
-    anchor = np.empty((n, k, 3))
-    com = np.empty(3)
-    nrm = np.empty((n, 3))
-    cols = np.empty((n, k, 3))
-    ccols = np.empty((n, k, 3))
-    G = np.empty((k, 3))
-    f = np.empty(n)
-    f_prev = np.empty(n)
-    g_prev = np.empty(n)
-    gam = np.empty(n)
-    vprime = np.empty((n, 3))
-    Cc = np.empty(n)
-    n_active = np.zeros(n, dtype=np.int64)
-    sJ = np.empty((n, 3))  # J*_i's thin SVD (hylos.control.small_svd), kept for the lateral hold
-    UJ = np.empty((3, 3))
-    VtJ = np.empty((n, 3, k))
-    WJ = np.empty((k, 3))
-    VJ = np.empty((3, 3))
-    sB, sS, sU = np.empty((2, k)), np.empty(2), np.empty((2, 2))
-    sVt, sW, sV = np.empty((2, k)), np.empty((k, 2)), np.empty((2, 2))
+    X, Rw, acc, center, sigma, axis, anchor, com, nrm, cols, ccols, G = work[:12]
+    f, f_prev, g_prev, gam, vprime, Cc, n_active = work[12:19]
+    sJ, UJ, VtJ, WJ, VJ, sB, sS, sU, sVt, sW, sV = work[19:]
+    for i in range(n):
+        n_active[i] = 0
     for i in range(n):
         for j in range(k):
             q_out[i, j] = q[i, j]
@@ -533,6 +531,7 @@ def tree_inverse_batch(
 ) -> int:  # fmt: skip
     """:func:`tree_inverse_run` for each of B runs (inputs and outputs with a leading B axis);
     :data:`FALLBACK` as soon as one run needs the reference."""
+    work = inverse_work(q.shape[1], q.shape[2], t_i.shape[0])
     for b in range(q.shape[0]):
         status = tree_inverse_run(
             q[b], pdot[b], v_t[b], pitch[b], roll[b], normals[b], s_rate[b], lat_rate[b],
@@ -540,6 +539,7 @@ def tree_inverse_batch(
             slide, rw, zg_exact, contact_drift, singular_raise, iterations, tol, cond_max,
             damping, qdot_out[b], q_out[b], v_p_out[b], xdot_out[b], r_out[b], frame_out[b],
             cond_out[b], damped_out[b], resid_out[b], J_out[b], L_out[b], M_out[b], N_out[b],
+            work,
         )  # fmt: skip
         if status != OK:
             return status
@@ -565,7 +565,9 @@ def _compile():
         ("_svd", svd_rows_into),
     ):
         g[name] = numba.njit(**NJIT_OPTIONS)(fn)
-    for name in ("_wrap", "_closest_branch", "_priority_inverse", "tree_inverse_run"):
+    for name in ("_wrap", "_closest_branch", "_priority_inverse", "inverse_work"):
+        g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
+    for name in ("tree_inverse_run",):
         g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
     g["tree_measure_run"] = numba.njit(**NJIT_OPTIONS)(tree_measure_run)
     return (

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from hylos.control.jit_tree import tree_inverse_run, tree_measure_run
+from hylos.control.jit_tree import inverse_work, tree_inverse_run, tree_measure_run
 
 #: kernel status: the command is complete.
 OK = 0
@@ -42,12 +42,13 @@ FALLBACK = 1
 #: :func:`compiled_tree_tick`.
 _measure = tree_measure_run
 _inverse = tree_inverse_run
+_inverse_work = inverse_work
 
 
 def tree_tick_kernel(
     q, pitch, roll, v_t, known, use_known, forces, use_forces, p_star, K, posture_mode,
     t_i, t_f, j_i, j_f, wheel, tree_ctl, rw, slide, q_lower, q_upper, inv_qmax, qdot_max,
-    lo_s, hi_s, period, zg_exact, iterations, tol, cond_max, acc,
+    lo_s, hi_s, period, zg_exact, iterations, tol, cond_max, acc, work,
     qdot_out, steer_out, p_out, n_out, pdot_out, scale_out, twist_out, imb_out, steer_lim_out,
     joint_lim_out, acc_out,
 ) -> int:  # fmt: skip
@@ -61,36 +62,14 @@ def tree_tick_kernel(
     rates: zero in rigid mode), damping, singular_raise). Outputs: the joint rates (B, n, k),
     steering angles, p (B, 3 + n), the normals used (B, n, 3), pdot (zero), the speed scale,
     the normal rates (zero), the imbalance (zero), the steering-limited and joint-limited
-    flags and the integral term (``acc`` unchanged)."""
+    flags and the integral term (``acc`` unchanged). ``work``: :func:`tick_work`'s scratch."""
     active, posture, steer_slot, has_steer, use_lateral, damping, singular_raise = tree_ctl
     if posture_mode:
         return FALLBACK  # posture control: the guarded target and load balancing (module doc)
     B, n, k = q.shape[0], q.shape[1], q.shape[2]
-    center = np.empty((n, 3))
-    sigma = np.empty((n, 3))
-    rot = np.empty((n, 3, 3))
-    axis = np.empty((n, k, 3))
-    anchor = np.empty((n, k, 3))
-    sub_com = np.empty((n, k, 3))
-    com = np.empty(3)
-    normals = np.empty((n, 3))
-    r = np.empty((n, 3))
-    frame = np.empty((n, 3, 3))
-    pdot = np.zeros(3 + n)
-    zeros = np.zeros(n)
-    qd = np.empty((n, k))
-    qn = np.empty((n, k))
-    v_p = np.empty(6)
-    xdot = np.empty(n)
-    r2 = np.empty((n, 3))
-    frame2 = np.empty((n, 3, 3))
-    cond = np.empty(n)
-    damped = np.empty(n, dtype=np.bool_)
-    resid = np.empty(n)
-    J = np.empty((n, 3, k))
-    L = np.empty((n, 3, 7))
-    M = np.empty((n, k, 7))
-    N = np.empty((n, k))
+    center, sigma, rot, axis, anchor, sub_com, com, normals, r, frame = work[:10]
+    pdot, zeros, qd, qn, v_p, xdot, r2, frame2, cond, damped, resid = work[10:21]
+    J, L, M, N, inv_work = work[21:]
     for bi in range(B):
         # a bad reading (non-finite, attitude out of range): the general path raises or holds
         if not (math.isfinite(pitch[bi]) and math.isfinite(roll[bi])):
@@ -127,7 +106,7 @@ def tree_tick_kernel(
             q[bi], pdot, v_t[bi], pitch[bi], roll[bi], normals, zeros, zeros, use_lateral,
             t_i, t_f, j_i, j_f, wheel, active, posture, steer_slot, has_steer, slide, rw,
             zg_exact, True, singular_raise, iterations, tol, cond_max, damping,
-            qd, qn, v_p, xdot, r2, frame2, cond, damped, resid, J, L, M, N,
+            qd, qn, v_p, xdot, r2, frame2, cond, damped, resid, J, L, M, N, inv_work,
         )  # fmt: skip
         if status != OK:
             return FALLBACK  # (a damped leg is no reason: the loop does not log it)
@@ -173,9 +152,27 @@ def tree_tick_kernel(
     return OK
 
 
+def tick_work(n, k, nb):
+    """Scratch arrays of :func:`tree_tick_kernel` for n legs of k slots and a tree of nb bodies
+    (allocated once per run by the kinematic loop): the measurement's, pdot and the normal and
+    lateral rates (zeros, never written), the inverse velocity's outputs and its own scratch
+    (:func:`hylos.control.jit_tree.inverse_work`)."""
+    return (
+        np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, k, 3)),
+        np.empty((n, k, 3)), np.empty((n, k, 3)), np.empty(3), np.empty((n, 3)),
+        np.empty((n, 3)), np.empty((n, 3, 3)),
+        np.zeros(3 + n), np.zeros(n), np.empty((n, k)), np.empty((n, k)), np.empty(6),
+        np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n),
+        np.empty(n, dtype=np.bool_), np.empty(n),
+        np.empty((n, 3, k)), np.empty((n, 3, 7)), np.empty((n, k, 7)), np.empty((n, k)),
+        _inverse_work(n, k, nb),
+    )  # fmt: skip
+
+
 def compiled_tree_tick(njit):
-    """:func:`tree_tick_kernel` compiled by ``njit`` (the kinematic loop's options), its callees
-    the compiled kernels of :mod:`hylos.control.jit_tree`; None without them."""
+    """(:func:`tree_tick_kernel`, :func:`tick_work`) compiled by ``njit`` (the kinematic loop's
+    options), their callees the compiled kernels of :mod:`hylos.control.jit_tree`; None
+    without them."""
     from hylos.control import jit_tree
 
     if jit_tree.compiled_tree_kernels() is None:
@@ -183,4 +180,5 @@ def compiled_tree_tick(njit):
     g = globals()
     g["_measure"] = jit_tree.tree_measure_run  # rebound to compiled versions by jit_tree
     g["_inverse"] = jit_tree.tree_inverse_run
-    return njit(tree_tick_kernel)
+    g["_inverse_work"] = jit_tree.inverse_work
+    return njit(tree_tick_kernel), njit(tick_work)

@@ -49,7 +49,7 @@ _MODULES = (
 )
 #: functions compiled, per module, callees first; the public entry points are the last group.
 _STEP = ("solve_into", "_solve_sym3", "_chain_run", "_contacts_run", "_normal_equations")
-_STEP += ("_support_run", "_step_run")
+_STEP += ("_tripod_score", "_tripod_support", "_support_run", "_step_run")
 _BATCH = (
     "make_work",
     "chain_all",
@@ -158,7 +158,7 @@ def _compile():
     if tick is not None and tree_tick is not None:
         loop = modules[2]
         loop._tick = tick
-        loop._tree_tick = tree_tick
+        loop._tree_tick, loop._tree_tick_work = tree_tick
         loop.run_full = numba.njit(**opts)(loop.run_full)
         out["run_full"] = loop.run_full
     return out

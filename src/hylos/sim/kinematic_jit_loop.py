@@ -37,6 +37,7 @@ _normal = terrain_normal
 #: (hylos.control.jit_tree_tick.tree_tick_kernel).
 _tick = None
 _tree_tick = None
+_tree_tick_work = None
 
 
 def period_begin_into(
@@ -237,6 +238,7 @@ def run_full(
     o_acc = np.empty((B, nw))
     work = make_work(nw, chain[5].shape[0])
     log_work = make_log_work(B, nw, nj)
+    tick_work = _tree_tick_work(nw, nj, t_i.shape[0])  # (tiny for Hylos: t_i has no rows)
     j = j0
     k = k0
     while True:
@@ -270,8 +272,8 @@ def run_full(
                     q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K,
                     posture_mode, t_i, t_f, j_i, j_f, wheel, tree_ctl, rw, slide, q_lower,
                     q_upper, inv_qmax, qdot_max, lo_s, hi_s, period, zg_exact, iterations,
-                    stol, cond_max, acc, o_qdot, o_steer, o_p, o_n, o_pdot, o_scale, o_tw,
-                    o_imb, o_slim, o_jlim, o_acc,
+                    stol, cond_max, acc, tick_work, o_qdot, o_steer, o_p, o_n, o_pdot, o_scale,
+                    o_tw, o_imb, o_slim, o_jlim, o_acc,
                 )  # fmt: skip
             if status != 0:  # pre computed (warm start updated), as the Python loop has it
                 return 1, k, j

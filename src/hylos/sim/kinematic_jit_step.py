@@ -118,7 +118,12 @@ def _contacts_run(
     R[bi, 1, 0], R[bi, 1, 1], R[bi, 1, 2] = R10, R11, R12
     R[bi, 2, 0], R[bi, 2, 1], R[bi, 2, 2] = R20, R21, R22
     px, py, pz = pos[bi, 0], pos[bi, 1], pos[bi, 2]
-    for i in range(center.shape[1]):
+    nw = center.shape[1]
+    # two loops over the wheels, the same operations per wheel: each wheel's first normal
+    # query, then its second disk pass and height query (on a heightfield the queries are
+    # chains of dependent arithmetic; in separate loops the wheels' chains overlap). Between
+    # them point[bi, i] holds the wheel centre, r[bi, i] its axis (world), n[bi, i] the normal.
+    for i in range(nw):
         e0, e1, e2 = center[bi, i, 0], center[bi, i, 1], center[bi, i, 2]
         cw0 = px + (e0 * R00 + e1 * R01 + e2 * R02)
         cw1 = py + (e0 * R10 + e1 * R11 + e2 * R12)
@@ -129,27 +134,38 @@ def _contacts_run(
         sw2 = g0 * R20 + g1 * R21 + g2 * R22
         rwi = rw[i]
         if paper_model:
-            p0, p1, p2 = cw0 - rwi * R02, cw1 - rwi * R12, cw2 - rwi * R22
-            _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
-            n0, n1, n2 = nn[0], nn[1], nn[2]
-        else:
+            p0, p1 = cw0 - rwi * R02, cw1 - rwi * R12
+        else:  # the first disk pass, on the previous step's normal
             n0, n1, n2 = last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2]
-            p0 = p1 = p2 = 0.0
-            for p_ in range(2):
-                d = n0 * sw0 + n1 * sw1 + n2 * sw2
-                u0 = n0 - d * sw0
-                u1 = n1 - d * sw1
-                u2 = n2 - d * sw2
-                un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-                p0 = cw0 - rwi * u0 / un
-                p1 = cw1 - rwi * u1 / un
-                p2 = cw2 - rwi * u2 / un
-                if p_ == 0:
-                    _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
-                    n0, n1, n2 = nn[0], nn[1], nn[2]
+            d = n0 * sw0 + n1 * sw1 + n2 * sw2
+            u0 = n0 - d * sw0
+            u1 = n1 - d * sw1
+            u2 = n2 - d * sw2
+            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            p0 = cw0 - rwi * u0 / un
+            p1 = cw1 - rwi * u1 / un
+        _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
+        n[bi, i, 0], n[bi, i, 1], n[bi, i, 2] = nn[0], nn[1], nn[2]
+        point[bi, i, 0], point[bi, i, 1], point[bi, i, 2] = cw0, cw1, cw2
+        r[bi, i, 0], r[bi, i, 1], r[bi, i, 2] = sw0, sw1, sw2
+    for i in range(nw):
+        cw0, cw1, cw2 = point[bi, i, 0], point[bi, i, 1], point[bi, i, 2]
+        sw0, sw1, sw2 = r[bi, i, 0], r[bi, i, 1], r[bi, i, 2]
+        n0, n1, n2 = n[bi, i, 0], n[bi, i, 1], n[bi, i, 2]
+        rwi = rw[i]
+        if paper_model:
+            p0, p1, p2 = cw0 - rwi * R02, cw1 - rwi * R12, cw2 - rwi * R22
+        else:  # the second pass, on the queried normal
+            d = n0 * sw0 + n1 * sw1 + n2 * sw2
+            u0 = n0 - d * sw0
+            u1 = n1 - d * sw1
+            u2 = n2 - d * sw2
+            un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+            p0 = cw0 - rwi * u0 / un
+            p1 = cw1 - rwi * u1 / un
+            p2 = cw2 - rwi * u2 / un
             last_n[bi, i, 0], last_n[bi, i, 1], last_n[bi, i, 2] = n0, n1, n2
         point[bi, i, 0], point[bi, i, 1], point[bi, i, 2] = p0, p1, p2
-        n[bi, i, 0], n[bi, i, 1], n[bi, i, 2] = n0, n1, n2
         h = _height(kind, tp, tk, tb, tdm, p0, p1)
         gap[bi, i] = n2 * (p2 - h)
         d0, d1, d2 = p0 - px, p1 - py, p2 - pz
@@ -235,9 +251,14 @@ def _support_run(
         c0, c1 = cx - pos[bi, 0], cyw - pos[bi, 1]
         jc1 = ap0 * c1 - ap1 * c0  # (a_pitch x c)_z, (a_roll x c)_z: the COM height's rates
         jc2 = ar0 * c1 - ar1 * c0
+        if nw == 4:
+            _tripod_support(
+                bi, point, gap, Jg, JtJ, Jtg, om, dk, pred_k, kept, cx, cyw, delta, pred, in_c
+            )
+            return
         best = -1
-        best_score = -np.inf if nw == 4 else np.inf
-        for k in range(nw):
+        best_score = np.inf
+        for k in range(nw):  # more wheels: the valid support with the lowest centre of mass
             _normal_equations(Jg, nw, k, JtJ, Jtg)
             _solve_sym3(JtJ, Jtg, om)
             for a in range(3):
@@ -247,28 +268,8 @@ def _support_run(
                     Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
                 )
             valid = pred_k[k, k] >= -1e-7
-            if nw != 4:  # lowest COM: np.argmin, the first minimum
-                score = dk[k, 0] + dk[k, 1] * jc1 + dk[k, 2] * jc2 if valid else np.inf
-                if best < 0 or score < best_score:
-                    best, best_score = k, score
-                continue
-            # barycentric coordinates of the COM in the tripod (kept wheels in order)
-            m = 0
-            for j in range(4):
-                if j != k:
-                    kept[m] = j
-                    m += 1
-            ax_, ay_ = point[bi, kept[0], 0], point[bi, kept[0], 1]
-            bx_, by_ = point[bi, kept[1], 0], point[bi, kept[1], 1]
-            cx_, cy_ = point[bi, kept[2], 0], point[bi, kept[2], 1]
-            area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
-            if not abs(area) > 1e-12:
-                area = 1e-12
-            la = ((bx_ - cx) * (cy_ - cyw) - (by_ - cyw) * (cx_ - cx)) / area
-            lb = ((cx_ - cx) * (ay_ - cyw) - (cy_ - cyw) * (ax_ - cx)) / area
-            lc = 1.0 - la - lb
-            score = min(la, min(lb, lc)) if valid else -np.inf
-            if best < 0 or score > best_score:  # np.argmax: the first maximum
+            score = dk[k, 0] + dk[k, 1] * jc1 + dk[k, 2] * jc2 if valid else np.inf
+            if best < 0 or score < best_score:  # np.argmin: the first minimum
                 best, best_score = k, score
         any_valid = False
         for k in range(nw):
@@ -279,6 +280,66 @@ def _support_run(
             for i in range(nw):
                 pred[bi, i] = pred_k[best, i]
                 in_c[bi, i] = 0.0 if i == best else 1.0
+
+
+def _tripod_score(bi, point, k, kept, cx, cyw) -> float:
+    """The smallest barycentric coordinate of the COM's vertical (cx, cyw) in the tripod that
+    drops wheel k of run bi (its kept wheels in order into ``kept``): the four-wheel support's
+    score (``_support``), which does not depend on the tripod's solve."""
+    m = 0
+    for j in range(4):
+        if j != k:
+            kept[m] = j
+            m += 1
+    ax_, ay_ = point[bi, kept[0], 0], point[bi, kept[0], 1]
+    bx_, by_ = point[bi, kept[1], 0], point[bi, kept[1], 1]
+    cx_, cy_ = point[bi, kept[2], 0], point[bi, kept[2], 1]
+    area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
+    if not abs(area) > 1e-12:
+        area = 1e-12
+    la = ((bx_ - cx) * (cy_ - cyw) - (by_ - cyw) * (cx_ - cx)) / area
+    lb = ((cx_ - cx) * (ay_ - cyw) - (cy_ - cyw) * (ax_ - cx)) / area
+    lc = 1.0 - la - lb
+    return min(la, min(lb, lc))
+
+
+def _tripod_support(
+    bi, point, gap, Jg, JtJ, Jtg, om, dk, pred_k, kept, cx, cyw, delta, pred, in_c
+):  # fmt: skip
+    """Four wheels, the fit leaving a gap above the tolerance: of the valid tripods (the dropped
+    wheel's predicted gap >= -1e-7) the one whose COM vertical is most inside (np.argmax over
+    the scores: the first maximum), delta, pred and in_c at row bi; the fit kept if none is
+    valid. The tripods are solved in the order of their scores (which do not depend on the
+    solves) until a valid one: the same choice, the same arithmetic for it, as solving all
+    four (on rough ground one solve instead of four at ~95% of the steps, measured)."""
+    s0 = _tripod_score(bi, point, 0, kept, cx, cyw)
+    s1 = _tripod_score(bi, point, 1, kept, cx, cyw)
+    s2 = _tripod_score(bi, point, 2, kept, cx, cyw)
+    s3 = _tripod_score(bi, point, 3, kept, cx, cyw)
+    tried = 0  # a bit per tripod solved
+    for _ in range(4):
+        k = -1
+        best_score = -np.inf
+        for c in range(4):  # the best score not tried yet; ties: the lowest index
+            sc = s0 if c == 0 else (s1 if c == 1 else (s2 if c == 2 else s3))
+            if (tried >> c) & 1 == 0 and (k < 0 or sc > best_score):
+                k, best_score = c, sc
+        tried |= 1 << k
+        _normal_equations(Jg, 4, k, JtJ, Jtg)
+        _solve_sym3(JtJ, Jtg, om)
+        for a in range(3):
+            dk[k, a] = -om[a]
+        for i in range(4):
+            pred_k[k, i] = gap[bi, i] + (
+                Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
+            )
+        if pred_k[k, k] >= -1e-7:  # valid: the chosen tripod
+            for a in range(3):
+                delta[bi, a] = dk[k, a]
+            for i in range(4):
+                pred[bi, i] = pred_k[k, i]
+                in_c[bi, i] = 0.0 if i == k else 1.0
+            return
 
 
 def _step_run(

@@ -12,8 +12,12 @@ one point at a time with the operations, in the same order, of:
   breakpoints, half-widths and slope changes;
 - :class:`~hylos.terrain.heightfield.HeightfieldTerrain` (``HEIGHTFIELD``), both
   interpolations ("bilinear", "triangles") and both outside policies: params = (x0, y0, dx,
-  dy, nx, ny, triangles, clamp, off, off_x, off_y), knots = the heights row by row
-  (``heights[j, i]`` at ``knots[j * nx + i]``).
+  dy, nx, ny, triangles, clamp, off, off_x, off_y, 1/dx, 1/dy), knots = the heights row by
+  row (``heights[j, i]`` at ``knots[j * nx + i]``). The divisions by the cell size and by the
+  normal's norm are multiplications by reciprocals here (a division is on the critical path
+  of each query: four of them were ~10 ns of a ~40 ns query): the results differ from the
+  class's by an ulp or so (tests: 1e-14), and ``floor`` of a clamped (non-negative) cell
+  coordinate is its truncation.
 
 Off the grid with ``outside="raise"`` (or at a non-finite point) a compiled loop cannot raise
 the terrain's error: the query answers as ``"clamp"`` would and records the first such point in
@@ -34,6 +38,8 @@ PLANE, PROFILE, HEIGHTFIELD = 0, 1, 2
 #: params slots of a heightfield spec: the off-grid record (flag, x, y).
 _OFF, _OFF_X, _OFF_Y = 8, 9, 10
 _OFF_RECORD = slice(_OFF, _OFF_Y + 1)
+#: params slots of a heightfield spec: the reciprocals of the cell size.
+_INV_DX, _INV_DY = 11, 12
 #: a heightfield query this far outside the grid (in cells) is off it (HeightfieldTerrain).
 _GRID_TOL = 1e-9
 
@@ -68,7 +74,8 @@ def terrain_spec(terrain) -> tuple | None:
         (x0, y0), (dx, dy) = terrain.origin, terrain.cell
         triangles = terrain.interpolation == "triangles"
         clamp = terrain.outside == "clamp"
-        params = np.array([x0, y0, dx, dy, nx, ny, triangles, clamp, 0.0, 0.0, 0.0], dtype=float)
+        params = [x0, y0, dx, dy, nx, ny, triangles, clamp, 0.0, 0.0, 0.0, 1.0 / dx, 1.0 / dy]
+        params = np.array(params, dtype=float)
         heights = np.array(terrain.heights, dtype=float).reshape(-1)
         return HEIGHTFIELD, params, heights, empty, empty
     return None
@@ -87,10 +94,10 @@ def _grid_cell(tp, heights, x, y):
     """(s, t, h00, h10, h01, h11, clamped_u, clamped_v) of the grid cell at (x, y), as
     ``HeightfieldTerrain._locate``; an off-grid or non-finite point under "raise" is recorded
     in tp (module docstring) and answered clamped."""
-    x0, y0, dx, dy = tp[0], tp[1], tp[2], tp[3]
+    x0, y0 = tp[0], tp[1]
     nx, ny = int(tp[4]), int(tp[5])
-    u = (x - x0) / dx
-    v = (y - y0) / dy
+    u = (x - x0) * tp[_INV_DX]
+    v = (y - y0) * tp[_INV_DY]
     if not (math.isfinite(u) and math.isfinite(v)):
         if tp[_OFF] == 0.0:
             tp[_OFF], tp[_OFF_X], tp[_OFF_Y] = 1.0, x, y
@@ -104,8 +111,8 @@ def _grid_cell(tp, heights, x, y):
     cv = (v < 0) or (v > ny - 1)
     u = min(max(u, 0.0), nx - 1.0)
     v = min(max(v, 0.0), ny - 1.0)
-    i = min(int(math.floor(u)), nx - 2)
-    j = min(int(math.floor(v)), ny - 2)
+    i = min(int(u), nx - 2)  # u, v >= 0: truncation is floor
+    j = min(int(v), ny - 2)
     s = u - i
     t = v - j
     k = j * nx + i
@@ -116,18 +123,18 @@ def _grid_height_gradient(tp, heights, x, y):
     """(h, dh/dx, dh/dy) of the heightfield's interpolant at (x, y)
     (``HeightfieldTerrain._height_and_gradient``)."""
     s, t, h00, h10, h01, h11, cu, cv = _grid_cell(tp, heights, x, y)
-    dx, dy = tp[2], tp[3]
+    idx, idy = tp[_INV_DX], tp[_INV_DY]
     if tp[6] == 0.0:  # bilinear
         z = (1 - s) * (1 - t) * h00 + s * (1 - t) * h10 + (1 - s) * t * h01 + s * t * h11
-        gx = ((1 - t) * (h10 - h00) + t * (h11 - h01)) / dx
-        gy = ((1 - s) * (h01 - h00) + s * (h11 - h10)) / dy
+        gx = ((1 - t) * (h10 - h00) + t * (h11 - h01)) * idx
+        gy = ((1 - s) * (h01 - h00) + s * (h11 - h10)) * idy
     else:  # triangles split along (0,0)-(1,1): the lower one (s >= t) has vertices 00, 10, 11
         if s >= t:
             gxs, gys = h10 - h00, h11 - h10
         else:
             gxs, gys = h11 - h01, h01 - h00
         z = h00 + gxs * s + gys * t
-        gx, gy = gxs / dx, gys / dy
+        gx, gy = gxs * idx, gys * idy
     if cu:
         gx = 0.0
     if cv:
@@ -163,8 +170,8 @@ def terrain_normal(kind, tp, tk, tb, tdm, x, y, out):
         return
     if kind == HEIGHTFIELD:  # (-h_x, -h_y, 1) / norm (terrain.base.normal_from_gradient)
         _, gx, gy = _grid_height_gradient(tp, tk, x, y)
-        norm = math.sqrt(gx * gx + gy * gy + 1.0)
-        out[0], out[1], out[2] = -gx / norm, -gy / norm, 1.0 / norm
+        inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
+        out[0], out[1], out[2] = -gx * inv, -gy * inv, inv
         return
     s = x * tp[2] + y * tp[3]
     g = tp[1]
