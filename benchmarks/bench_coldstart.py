@@ -40,6 +40,7 @@ from pathlib import Path
 
 from _common import table, write
 
+ZOO = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
 #: (label, command line after ``hylos``; ``{out}`` is an output folder)
 COMMANDS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("analyze", ("analyze", "--slope", "20", "--heading", "90")),
@@ -66,6 +67,18 @@ COMMANDS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "simulate kinematic 50 s, with figures",
         ("simulate", "paper-exp-slopes", "--engine", "kinematic", "--out", "{out}"),
+    ),
+    (
+        "simulate zoo quad_steer kinematic 20 s, no figures",
+        (
+            "simulate",
+            str(ZOO / "quad_steer.toml"),
+            "--engine",
+            "kinematic",
+            "--no-figure",
+            "--out",
+            "{out}",
+        ),
     ),
     (
         "simulate mujoco 5 s",
