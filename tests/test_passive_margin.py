@@ -224,7 +224,9 @@ def _mujoco_tips(tmp_path: Path, vehicle_file: Path, slope: float, heading: floa
     from hylos.cli.main import main
 
     for suffix in (".xml", ".hylos.toml"):
-        shutil.copy(vehicle_file.with_suffix("").with_suffix(suffix), tmp_path)
+        source = vehicle_file.with_suffix("").with_suffix(suffix)
+        if source.parent != tmp_path:
+            shutil.copy(source, tmp_path)
     tag = f"s{slope:g}h{heading:g}".replace(".", "_")
     scenario = tmp_path / f"{tag}.toml"
     scenario.write_text(
@@ -318,3 +320,23 @@ def test_kinematic_log_takes_the_effective_margin(axle) -> None:
     assert crit["phi"][0] == pytest.approx(float(ev.phi), rel=1e-12)
     assert crit["margin"][0] < float(ev.contact_margin)  # not the contacts' m_s
     assert crit["margin"][1] < crit["margin"][0]
+
+
+@pytest.mark.slow
+def test_mujoco_agrees_on_the_differential_vehicle(tmp_path) -> None:
+    """test_differential's four-wheeler (rockers coupled by a differential), friction 2 so that
+    it tips before it slides, heading 45 deg: MuJoCo holds it at 44 deg and it tips over at
+    48 deg, where the contacts' m_s is still positive (0 at 50.6 deg) and the effective margin
+    is not (0 at 45.6 deg; measured beside: MuJoCo also holds it at 45, 46 and 47 deg, on the
+    safe side as for the axle). ~10 s."""
+    from test_differential import _mjcf, _sidecar
+
+    grip = '<default><geom friction="2.0 0.005 0.0001"/></default><worldbody>'
+    (tmp_path / "diffbar4.xml").write_text(_mjcf().replace("<worldbody>", grip, 1))
+    (tmp_path / "diffbar4.hylos.toml").write_text(_sidecar())
+    v = get_vehicle(tmp_path / "diffbar4.xml")
+    for slope, tips in ((44.0, False), (48.0, True)):
+        _, _, ev = _on_slope(v, slope, 45.0)
+        assert ev.contact_margin > 0
+        assert (ev.margin < 0) == tips
+        assert _mujoco_tips(tmp_path, tmp_path / "diffbar4.xml", slope, 45.0) == tips
