@@ -355,7 +355,8 @@ class PostureAnalysis:
         """The wheels whose min-norm normal force (Eq. 13, with the passive joints' zero torque
         where there are any) is not positive: they would pull on the ground. A rigid vehicle's
         load then shifts to the other wheels (m_s > 0 still holds it); a passive joint limits
-        that shift, so a vehicle with passive joints may tip over before m_s reaches 0."""
+        that shift, which the effective support polygon of such a vehicle's m_s accounts for
+        (:mod:`hylos.criteria.passive_stability`)."""
         e = self.evaluation
         rho = e.rho if e.rho_min_norm is None else e.rho_min_norm
         return tuple(n for n, r in zip(self.leg_names, rho, strict=True) if not np.isfinite(r))
