@@ -33,6 +33,7 @@ from hylos.errors import InvalidParameterError, NoAdmissiblePostureError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
 from hylos.outputs import RunFolder, check_output_dir
+from hylos.posture.ground_check import buried_joints, buried_text
 from hylos.posture.optimal import METHODS, optimal_posture
 from hylos.posture.slope_map import POSTURES, slope_map, suboptimal_on_slope
 from hylos.progress import Progress
@@ -75,6 +76,9 @@ def posture_for(
     )  # fmt: skip
     if not res.admissible:
         raise NoAdmissiblePostureError(_not_admissible_text(res))
+    buried = buried_joints(vehicle, res.q, res.pose.position, res.pose.rotation, terrain)
+    if buried:
+        raise NoAdmissiblePostureError(_buried_text(buried))
     return res.q, res.pose, terrain
 
 
@@ -107,6 +111,13 @@ def _suboptimal_within_reach(vehicle: Vehicle, slope: float, heading: float, con
             file=sys.stderr,
         )
         return sol, terrain
+
+
+def _buried_text(buried) -> str:
+    return (
+        f"the optimal posture found puts {buried_text(buried)}, which no vehicle can take (the "
+        "optimiser keeps only the hips above a clearance); not admissible"
+    )
 
 
 def _not_admissible_text(res) -> str:
@@ -173,6 +184,13 @@ def run_optimize(args: argparse.Namespace) -> int:
             lump_mass=args.lump_mass,
         )  # fmt: skip
     )
+    buried = buried_joints(
+        vehicle, res.q, res.pose.position, res.pose.rotation, slope_terrain(slope)
+    )
+    data["buried_joints"] = {name: depth for name, depth in buried}  # [m] below the ground
+    if buried and data["admissible"]:
+        data["admissible"] = False
+        data["failed_constraint"] = f"{buried[0][0]} above the ground ({buried[0][1]:.3f} m below)"
     if args.json:
         json.dump(data, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -184,6 +202,9 @@ def run_optimize(args: argparse.Namespace) -> int:
             "not admissible; exit status 3",
             file=sys.stderr,
         )
+        return 3
+    if buried:
+        print(f"hylos: error: {_buried_text(buried)}; exit status 3", file=sys.stderr)
         return 3
     return 0
 

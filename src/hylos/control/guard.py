@@ -15,6 +15,7 @@ from hylos.errors import HylosError, SingularConfigurationError, WheelsOffGround
 from hylos.geometry.rotations import platform_to_world
 from hylos.model.vehicle import Vehicle
 from hylos.posture.fast_chain import compiled_chain_spec
+from hylos.posture.ground_check import buried_joints, buried_text
 from hylos.posture.vector import PITCH, ROLL, Z_G
 
 #: tolerances of :class:`GuardedTarget`: the target must be worse than the rigid posture by
@@ -261,6 +262,9 @@ class GuardedTarget:
             target = crit[k]
         if isinstance(target, HylosError):
             return p_rigid, f"target not realisable on this ground ({target})", rigid
+        buried = buried_joints(v, target[0], target[1], target[2], plane)
+        if buried:  # a knee through the ground: no vehicle takes it (hylos.posture.ground_check)
+            return p_rigid, f"target puts {buried_text(buried)}", rigid
         m_t, rho_t = crit[k]
         if m_t < m_r - self.margin_tolerance:
             return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad", rigid
