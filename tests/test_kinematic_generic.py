@@ -178,3 +178,43 @@ def test_a_vehicle_with_its_own_chain_keeps_the_numpy_loop():
     if (ZOO / "rocker6.xml").is_file():  # a passive joint shared by several legs: not a tree
         rocker = get_vehicle(str(ZOO / "rocker6.xml"))
         assert rocker.shared_slots and kinematic_tree(rocker) is None
+
+
+@pytest.mark.parametrize("name", ["quadruped", "rover6", "zoo rover6.urdf", "zoo slider4.xml"])
+def test_spin_free_wheels_leave_the_chain_unchanged(name, rover):
+    """The compiled loop skips the chain when only spin-free wheels turned: their flag is set
+    only where turning the wheel joint changes none of the chain's outputs."""
+    from hylos.model.vehicle import WHEEL
+    from hylos.sim.kinematic import spin_free_wheels
+
+    vehicles = _vehicles(rover)
+    if name not in vehicles:
+        pytest.skip(f"{name} is not in examples/vehicles")
+    v = vehicles[name]
+    tree = kinematic_tree(v)
+    wheel = spin_free_wheels(tree)
+    np.testing.assert_array_equal(wheel[:, :2], tree[4])
+    n, k = v.q_nominal.shape
+    nb = tree[0].shape[0]
+
+    def chain(q):
+        out = [np.empty((n, 3)), np.empty((n, 3)), np.empty((n, k, 3)), np.empty((n, k, 3))]
+        out.append(np.empty(3))
+        scratch = (np.empty((nb, 3)), np.empty((nb, 3, 3)), np.empty((nb, 3)))
+        tree_chain_run(q, *tree, *scratch, *out)
+        return out
+
+    rng = np.random.default_rng(3)
+    q0 = np.array(v.q_nominal, dtype=float)
+    ref = chain(q0)
+    spun = q0.copy()
+    spun[v.role_mask(WHEEL)] += rng.uniform(-3.0, 3.0, int(v.role_mask(WHEEL).sum()))
+    got = chain(spun)
+    for a, b in zip(ref, got, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    assert np.all(wheel[:, 2] == 1)  # every wheel here is a leaf on its axis
+    # a wheel whose centre of mass is off its axis is not spin-free: its turn moves the COM
+    off = tuple(np.array(a) for a in tree)
+    off[1][int(off[4][0, 0]), 13] += 0.01  # leg 0's wheel body COM, 1 cm off in x
+    flags = spin_free_wheels(off)[:, 2]
+    assert flags[0] == 0 and np.all(flags[1:] == wheel[1:, 2])
