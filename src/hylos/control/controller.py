@@ -89,6 +89,7 @@ from hylos.control.load_balance import (
     two_regime_twist_rates,
 )
 from hylos.control.singular_escape import escape_track, escaped_inverse
+from hylos.control.steering_range import range_limited_posture
 from hylos.control.targets import SuboptimalTarget
 from hylos.control.tick_io import (
     ControlCommand,
@@ -236,6 +237,7 @@ class PostureController:
         self.escape_ticks = (
             0  # ticks with a singular leg on joint-space feedback (cleared by reset)
         )
+        self.range_ticks = 0  # ticks with the posture slowed for the steering range (reset)
         self._escape_star = None  # this tick's target chain (hylos.control.singular_escape)
         self._estimator = None  # the rolling normal estimator (normals="estimated")
         if self.target is None:
@@ -278,6 +280,9 @@ class PostureController:
         # steered legs of a generic vehicle: compensate the steering's own wheel motion
         # (Hylos: Section 4.2's approximation, as its compiled tick)
         self._caster = bool(self._has.any()) and not isinstance(v, HylosClosedForm)
+        # steering joints of a limited range (hylos.control.steering_range)
+        narrow = self._has & (self._hi_s - self._lo_s < np.pi)
+        self._ranged = self._caster and bool(narrow.any())
 
     def _lateral_rate(self, chain: ChainGeometry) -> np.ndarray | None:
         """The lateral wheel-centre rates ydot_i [m/s] asked of legs that move their wheel
@@ -317,6 +322,7 @@ class PostureController:
         self._twist_int = None
         self._estimator = None
         self.escape_ticks = 0
+        self.range_ticks = 0
         self._escape_star = None
         reset = getattr(self.target, "reset", None)
         if callable(reset):
@@ -488,6 +494,16 @@ class PostureController:
         lateral_rate = self._lateral_rate(chain)
 
         inv = self._inverse(q_check, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate)
+        if self._ranged and self.mode == "posture":
+            # a wheel line beyond the steering range: the posture part slowed until it is not
+            def solve(s, passes):
+                lat = None if lateral_rate is None else lateral_rate * s[..., None]
+                pd = pdot * s[..., None]
+                return self._inverse(q_check, pd, v_t, pitch, roll, normals, s_twist, lat, passes)
+
+            inv, s = range_limited_posture(self, q_check, chain, inv, solve)
+            pdot = pdot * s[..., None]
+            self.range_ticks += int(np.any(s < 1.0))
         steering = self._steering_command(q_check, inv)
         if self._caster and self.mode == "posture":
             # the legs take out the steering's own motion of the wheel (tilted/offset axis)
@@ -509,21 +525,23 @@ class PostureController:
             steering,
         )
 
-    def _inverse(self, q, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate):
+    def _inverse(self, q, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate, passes=None):
         """Eq. (27), (22), (23) for one tick: the compiled inverse velocity of a tree vehicle
-        (:mod:`hylos.control.jit_tree`) or, where it declines, the reference."""
+        (:mod:`hylos.control.jit_tree`) or, where it declines, the reference; ``passes`` of
+        the steering fixed point (default ``iterations``; 1 holds the steering of ``q``)."""
+        iterations = self.iterations if passes is None else passes
         tree = self._tree if self.fast else None
         inv = None
         if tree is not None and self.steering in ("auto", "generic"):
             inv = tree.solve(
                 q, pdot, v_t, pitch, roll, normals, normal_rate=s_twist,
                 lateral_rate=lateral_rate, zg_model=self.zg_model, singular=self.singular,
-                cond_max=COND_MAX, iterations=self.iterations, tol=STEERING_TOL,
+                cond_max=COND_MAX, iterations=iterations, tol=STEERING_TOL,
             )  # fmt: skip
         if inv is None:
             inv = posture_inverse_velocity(
                 self.vehicle, q, pdot, v_t, pitch, roll, normals, zg_model=self.zg_model,
-                singular=self.singular, steering=self.steering, iterations=self.iterations,
+                singular=self.singular, steering=self.steering, iterations=iterations,
                 normal_rate=s_twist, lateral_rate=lateral_rate,
             )  # fmt: skip
         return inv

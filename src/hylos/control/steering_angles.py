@@ -86,3 +86,25 @@ def generic_steering_angle(
         gamma = cur + np.take_along_axis(cands, np.argmin(np.abs(cands), axis=0)[None], 0)[0]
     still = np.linalg.norm(v, axis=-1) < STEERING_HOLD_SPEED
     return np.where(still, cur, gamma)
+
+
+def reachable_line(
+    want: npt.ArrayLike, lower: npt.ArrayLike, upper: npt.ArrayLike, orthogonal: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
+    """The root of Eq. (19) nearest the steering range and how far beyond it it is.
+
+    Where the steering axis is orthogonal to the wheel axis the roots are ``want + k pi`` (the
+    same wheel line, rolled either way); elsewhere only ``want``. Returns (that root clipped to
+    [lower, upper], its distance to the range [rad], 0 when the wheel can follow its line).
+    want, lower, upper, orthogonal : (..., n) [rad].
+    """
+    w = np.asarray(want, dtype=float)
+    k = np.array([0.0, -1.0, 1.0, -2.0, 2.0]).reshape((5,) + (1,) * w.ndim)
+    cands = w + np.pi * np.where(np.asarray(orthogonal, bool), k, 0.0)
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    beyond = np.maximum(np.maximum(lo - cands, cands - hi), 0.0)
+    best = np.argmin(beyond, axis=0)[None]  # the first, i.e. ``want``, on ties
+    return (
+        np.clip(np.take_along_axis(cands, best, 0)[0], lo, hi),
+        np.take_along_axis(beyond, best, 0)[0],
+    )

@@ -1,0 +1,136 @@
+"""Posture rates slowed to what a limited steering range can follow: an extension of Section
+4.3 (Eq. 24) for steering joints of a limited range (the paper's Hylos steers freely).
+
+Eq. (19) asks each wheel to roll along the velocity ``v'_i`` of its contact point. While the
+platform levels (roll rate omega_x) every contact moves sideways in the platform frame at about
+``omega_x z_i`` (0.18 m/s on the zoo's quad_steer levelling from 12 deg at K_p = 2/s), and the
+legs' own pitch rates (one side extends, the other shortens) roll the contacts fore and aft in
+opposite senses. At low speed the wheel lines are then nearly lateral, beyond a steering range
+of +-1 rad, and their nearest roots are mirrored left/right: clipped, the wheels were dragged
+sideways at opposite angles (MuJoCo, whose speed ramps up from 0: commands -1, +1, -1, +1 for
+0.4 s, the yaw 0.094 rad off for good; the kinematic engine, at full speed from t = 0, had its
+lines within reach and steered all wheels alike).
+
+Here the posture part of the command (``pdot`` of Eq. 24 and the controller's lateral track
+rates) is scaled by one factor s in [0, 1] per run, the largest for which every steered wheel's
+line (``v'_i = v'_i,0 + s (v'_i,1 - v'_i,0)``, linear in s at the current configuration;
+subscripts: posture part off / on) can be followed, at some angle within :data:`RANGE_MARGIN`
+of the range and within :data:`LEVELLING_TURN_RATE` times the period of the current angle, with
+a side slip at most :data:`SLIP_TOL` above the trajectory's own (:func:`range_slip`). At rest
+no levelling is possible without side slip, so (almost) none is asked, and a wheel whose
+contact moves slower than :data:`REST_SPEED` keeps its angle; the posture converges once the
+vehicle moves, the faster the faster it goes. The trajectory (v_t) is never slowed, nor the
+load balancing (their own side slip, e.g. a yaw rate beyond the range, is clipped as before).
+Where the wheel lines are within range (the usual case) the command is unchanged.
+
+The turn rate is slow on purpose: steering moves the contact of a wheel whose contact is off
+its steering axis (an offset or trailing wheel), which can take margin before the levelling
+gives it back; at 1 rad/s quad_steer's m_s stays within 0.01 rad of the rigid posture's
+(kinematic 0.296 vs 0.304, MuJoCo 0.299 vs 0.300; at 5 rad/s 0.294 and 0.296).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from hylos.control.inverse_velocity import InverseVelocity, contact_point_columns
+from hylos.control.steering_angles import reachable_line
+
+#: [rad] the wheel lines are asked to stay this far inside the steering range.
+RANGE_MARGIN = 0.05
+#: [rad/s] the steering is turned at most this fast for the posture part (the lines are asked
+#: to stay within reach of the current angle within one control period).
+LEVELLING_TURN_RATE = 1.0
+#: [m/s] side slip |sigma . v'| accepted at the best angle within the range.
+SLIP_TOL = 1e-3
+#: [m/s] below this contact speed a slowed wheel keeps its steering angle.
+REST_SPEED = 5e-3
+#: samples of the steering range in :func:`range_slip`; bisection steps on s.
+_SAMPLES, _STEPS = 65, 24
+
+
+def contact_velocity(vehicle, inv: InverseVelocity, posture: np.ndarray) -> np.ndarray:
+    """v'_i of Eq. (19), (..., n, 3): ``v + omega x r_i + sum_posture qdot_ij c_ij``."""
+    cols = contact_point_columns(inv.contact, vehicle.chain(inv.q))
+    v, w = inv.v_p[..., None, :3], inv.v_p[..., None, 3:]
+    moved = np.einsum("...nk,...nkj->...nj", np.where(posture, inv.qdot, 0.0), cols)
+    return v + np.cross(w, inv.contact.r) + moved
+
+
+def range_slip(sigma, mu, v_prime, current, lower, upper) -> np.ndarray:
+    """The least side slip ``|sigma(g) . v'|`` over steering angles g in [lower, upper],
+    (..., n) [m/s]; 0 where Eq. (19) has a root in the range.
+
+    ``sigma(d) . v' = A cos d + B sin d + C`` with d = g - current (the Rodrigues rotation of
+    :func:`~hylos.control.steering_angles.generic_steering_angle`), sampled on the range; a
+    sign change between samples is a root.
+    sigma, mu, v_prime : (..., n, 3); current, lower, upper : (..., n) [rad].
+    """
+    ms = np.sum(mu * sigma, axis=-1, keepdims=True)
+    A = np.sum((sigma - mu * ms) * v_prime, axis=-1)
+    B = np.sum(np.cross(mu, sigma) * v_prime, axis=-1)
+    C = ms[..., 0] * np.sum(mu * v_prime, axis=-1)
+    u = np.linspace(0.0, 1.0, _SAMPLES)
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    wide = ~(hi - lo < np.pi)  # a range of pi or more holds a root (also unlimited joints)
+    lo, hi = np.where(wide, 0.0, lo), np.where(wide, 0.0, hi)
+    d = (lo - current)[..., None] + (hi - lo)[..., None] * u
+    f = A[..., None] * np.cos(d) + B[..., None] * np.sin(d) + C[..., None]
+    root = wide | np.any(np.signbit(f[..., 1:]) != np.signbit(f[..., :-1]), axis=-1)
+    return np.where(root, 0.0, np.min(np.abs(f), axis=-1))
+
+
+def posture_scale(slip_of, batch: tuple) -> np.ndarray:
+    """The largest s in [0, 1] (per batch element, ``batch`` its shape) for which no steered
+    leg slips more than :data:`SLIP_TOL` beyond what the trajectory alone leaves
+    (``slip_of(s) <= slip_of(0) + SLIP_TOL``), by bisection; 1 where s = 1 does."""
+    limit = slip_of(np.zeros(batch)) + SLIP_TOL
+    ok1 = np.all(slip_of(np.ones(batch)) <= limit, axis=-1)
+    lo, hi = np.zeros(batch), np.ones(batch)
+    for _ in range(_STEPS):
+        mid = 0.5 * (lo + hi)
+        ok = np.all(slip_of(mid) <= limit, axis=-1)
+        lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+    return np.where(ok1, 1.0, lo)
+
+
+def range_limited_posture(ctl, q, chain, inv: InverseVelocity, solve):
+    """(inverse velocity, s (...)) of controller ``ctl``
+    (:class:`~hylos.control.controller.PostureController`): ``inv`` as it is where every
+    steered wheel's Eq. (19) root is within its range, else solved again with the posture part
+    scaled by s (module docstring). ``solve(s, passes)`` is the inverse velocity with the
+    posture part times s (``passes`` of the steering fixed point; 1 holds the steering of q)."""
+    v, legs, slot, has = ctl.vehicle, ctl._legs, ctl._slot, ctl._has
+    batch = q.shape[:-2]
+    mu = chain.joint_axis[..., legs, slot, :]
+    sigma = chain.wheel_axis
+    orthogonal = np.abs(np.sum(mu * sigma, axis=-1)) < 1e-6
+    _, beyond = reachable_line(inv.steering, ctl._lo_s, ctl._hi_s, orthogonal)
+    need = np.any(has & (beyond > 0.0), axis=-1)  # (...): runs with a line out of range
+    if not np.any(need):
+        return inv, np.ones(batch)
+    posture = ctl._posture
+    v0 = contact_velocity(v, solve(np.zeros(batch), 1), posture)
+    dv = contact_velocity(v, solve(np.ones(batch), 1), posture) - v0
+    current = q[..., legs, slot]
+    margin = np.minimum(RANGE_MARGIN, 0.25 * (ctl._hi_s - ctl._lo_s))
+    turn = np.minimum(v.qdot_max[legs, slot], LEVELLING_TURN_RATE) * ctl.period
+    lo = np.maximum(ctl._lo_s + margin, np.minimum(current, ctl._hi_s) - turn)
+    hi = np.minimum(ctl._hi_s - margin, np.maximum(current, ctl._lo_s) + turn)
+
+    def slip_of(s):
+        slip = range_slip(sigma, mu, v0 + s[..., None, None] * dv, current, lo, hi)
+        return np.where(has, slip, 0.0)
+
+    s = np.where(need, posture_scale(slip_of, batch), 1.0)
+    if np.all(s >= 1.0):
+        return inv, s
+    inv = solve(s, ctl.iterations)
+    # a wheel that barely moves is not turned for it (at rest: s ~ 0, the line meaningless)
+    slow = np.linalg.norm(contact_velocity(v, inv, posture), axis=-1) < REST_SPEED
+    still = has & (s < 1.0)[..., None] & slow
+    if np.any(still):
+        inv = replace(inv, steering=np.where(still, current, inv.steering))
+    return inv, s
