@@ -84,17 +84,20 @@ def test_analyze_balances_the_weight(urdf, slope_deg, heading_deg):
 
 
 def test_suboptimal_and_optimal_postures_are_no_worse_than_nominal(urdf, capsys):
+    import json
+
     from hylos.cli.main import main
 
     margins = {}
-    for posture in ("nominal", "suboptimal", "optimal"):
-        argv = ["analyze", "--robot", str(urdf), "--slope", "15", "--heading", "90"]
+    argv = ["analyze", "--robot", str(urdf), "--slope", "15", "--heading", "90"]
+    for posture in ("nominal", "suboptimal"):
         assert main([*argv, "--posture", posture, "--json"]) == 0
-        import json
-
         margins[posture] = json.loads(capsys.readouterr().out)["stability_margin_rad"]
     assert margins["suboptimal"] >= margins["nominal"]
-    assert margins["optimal"] >= margins["nominal"]
+    # the optimiser keeps only the hips above a clearance, and this vehicle's optimum puts a
+    # knee 0.046 m through the ground (hylos.posture.ground_check): refused, said so, exit 3
+    assert main([*argv, "--posture", "optimal", "--json"]) == 3
+    assert "knee_joint' 0.0" in capsys.readouterr().err
 
 
 def test_controlled_run_is_no_worse_than_rigid(urdf, tmp_path):
