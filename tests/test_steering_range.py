@@ -16,6 +16,7 @@ import pytest
 from hylos.control.controller import SensorReading
 from hylos.control.steering_angles import reachable_line
 from hylos.control.steering_range import SLIP_TOL, posture_scale, range_slip
+from hylos.sim.summary import summarize
 
 ZOO = Path(__file__).resolve().parents[1] / "examples" / "vehicles"
 ROLL = math.radians(12.0)
@@ -135,3 +136,17 @@ def test_both_engines_steer_alike_and_mujoco_holds_the_heading(quad_steer) -> No
     np.testing.assert_array_equal(signs["mujoco"], signs["kinematic"])
     yaw = np.asarray(runs["mujoco"]["yaw"])
     assert np.max(np.abs(yaw - yaw[0])) < 0.03  # was 0.094 rad at 1 s (5.4 deg)
+    # each run says how many ticks its posture was slowed for the steering range
+    for name, log in runs.items():
+        assert log.meta["range_ticks"] > 0, name
+        assert summarize(log)["range_ticks"] == log.meta["range_ticks"]
+
+
+def test_a_run_without_steering_limits_counts_no_range_ticks() -> None:
+    """rover6's steered legs follow their lines within range on its scenario's slope."""
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    sc = load_scenario(Path(__file__).parents[1] / "examples" / "vehicles" / "rover6.toml")
+    log = run_kinematic(sc.with_overrides(duration=2.0))
+    assert log.meta["range_ticks"] == 0
+    assert summarize(log)["range_ticks"] == 0

@@ -182,6 +182,8 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     where it kept the rigid posture, the last reason, ticks it judged; None without one),
     ``escape_ticks`` (controller ticks with a leg singular where it stood, e.g. a straight
     knee, on the joint-space feedback of :mod:`hylos.control.singular_escape`),
+    ``range_ticks`` (ticks with the posture slowed for the steering range,
+    :mod:`hylos.control.steering_range`),
     ``normals`` (the controller's normals mode), ``normal_error_mean_deg`` /
     ``normal_error_max_deg`` (angle between the controller's contact normals and the true ones
     at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`),
@@ -271,6 +273,9 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         # ticks with a leg singular where it stood on joint-space feedback toward the
         # target configuration (hylos.control.singular_escape; None: not recorded)
         "escape_ticks": log.meta.get("escape_ticks"),
+        # ticks with the posture part slowed so that the steered wheels can follow their
+        # Eq. (19) lines within the steering range (hylos.control.steering_range)
+        "range_ticks": log.meta.get("range_ticks"),
         # the controller's contact normals against the terrain's, wheels on the ground
         # (hylos.sim.normal_error; None when nothing was measured)
         "normals": log.meta.get("normals"),

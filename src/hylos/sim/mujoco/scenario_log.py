@@ -250,6 +250,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         meta["target_ticks"] = getattr(inner.target, "ticks", None)
         meta["guard_reason"] = getattr(inner.target, "last_reason", None) or None
         meta["escape_ticks"] = getattr(inner, "escape_ticks", None)  # singular_escape
+        meta["range_ticks"] = getattr(inner, "range_ticks", None)  # steering_range
     else:
         meta["controller_mode"] = "posture" if res.controller != "none" else "none"
     if sc is not None:
