@@ -15,6 +15,7 @@ from hylos.analysis import slope_terrain
 from hylos.errors import InvalidParameterError
 from hylos.model.registry import get_vehicle
 from hylos.posture import tree_problem
+from hylos.posture.ground_check import joint_clearances
 from hylos.posture.optimal import default_clearance, default_posture_bounds
 from hylos.posture.optimal_map import heading_chains
 from hylos.posture.optimal_problem import PostureProblem
@@ -59,6 +60,11 @@ def test_values_and_gradients_equal_the_numpy_path(name, slope, heading, monkeyp
     P = _postures(v, 12, seed=int(slope + heading))
     t = ref.terms(P)
     phi, g = fast.values(P)
+    # the other joints' clearance rows (knees, quad_steer's steering, slider4's z slides) are
+    # there in both, last (rover6's joints on the hip - wheel segment get none)
+    n_rows = len(joint_clearances(v)[3])
+    assert (n_rows > 0) == (name != str(ZOO / "rover6.urdf"))
+    assert g.shape[1] == len(ref.constraint_names()) == fast._tree.n_g + n_rows
     # the same numbers to the last bit (the same operations in the same order), so that the
     # optimiser takes the same path: the same slope map as the NumPy front-ends
     np.testing.assert_array_equal(phi, t["phi"])
@@ -140,6 +146,25 @@ def test_straight_legged_vehicle_starts_like_the_numpy_path(tmp_path, monkeypatc
     phi, g = fast.values(P)
     np.testing.assert_array_equal(phi, t["phi"])
     np.testing.assert_array_equal(g, t["g"])
+
+
+def test_knee_rows_equal_where_the_knees_are_below_the_ground(monkeypatch):
+    """Deep crouches on a side slope: knee rows negative (a knee through the ground), the same
+    in both paths, values and central differences."""
+    v = get_vehicle("quadruped")
+    ref = _problem(v, 15.0, 90.0, False, monkeypatch)
+    fast = _problem(v, 15.0, 90.0, True, monkeypatch)
+    rng = np.random.default_rng(11)  # rolled 17 deg, crouched, legs spread: knees folded down
+    P = np.r_[0.3, -0.07, -0.2, 0.3, 0.5, -0.3, -0.5] + rng.normal(0.0, 0.02, (10, 7))
+    t = ref.terms(P)
+    phi, g = fast.values(P)
+    knees = t["g"][:, -4:]
+    assert np.any(knees[~np.all(t["g"] == -1.0, axis=1)] < 0)
+    np.testing.assert_array_equal(g, t["g"])
+    for p in P[:2]:
+        a, b = ref.with_gradient(p), fast.with_gradient(p)
+        for key in ("g", "gjac"):
+            np.testing.assert_array_equal(b[key], a[key], err_msg=key)
 
 
 @pytest.mark.parametrize("name", ["quadruped", str(ZOO / "rover6.urdf")])

@@ -90,14 +90,16 @@ def test_suboptimal_and_optimal_postures_are_no_worse_than_nominal(urdf, capsys)
 
     margins = {}
     argv = ["analyze", "--robot", str(urdf), "--slope", "15", "--heading", "90"]
-    for posture in ("nominal", "suboptimal"):
+    for posture in ("nominal", "suboptimal", "optimal"):
         assert main([*argv, "--posture", posture, "--json"]) == 0
-        margins[posture] = json.loads(capsys.readouterr().out)["stability_margin_rad"]
+        out = json.loads(capsys.readouterr().out)
+        margins[posture] = out["stability_margin_rad"]
     assert margins["suboptimal"] >= margins["nominal"]
-    # the optimiser keeps only the hips above a clearance, and this vehicle's optimum puts a
-    # knee 0.046 m through the ground (hylos.posture.ground_check): refused, said so, exit 3
-    assert main([*argv, "--posture", "optimal", "--json"]) == 3
-    assert "knee_joint' 0.0" in capsys.readouterr().err
+    assert margins["optimal"] >= margins["nominal"]
+    # the optimiser keeps the knees above the ground too (their anchors hang below the hips:
+    # hylos.posture.ground_check.joint_clearances); the hips-only optimum put one 0.046 m
+    # through it and was refused (exit 3)
+    assert out.get("buried_joints") in (None, [])
 
 
 def test_controlled_run_is_no_worse_than_rigid(urdf, tmp_path):

@@ -79,7 +79,9 @@ def posture_for(
     buried = buried_joints(vehicle, res.q, res.pose.position, res.pose.rotation, terrain)
     if buried:
         raise NoAdmissiblePostureError(_buried_text(buried))
-    return res.q, res.pose, terrain
+    # admissible: each joint bound met to the optimiser's feasibility tolerance (an answer at
+    # a hard limit may be up to that beyond it); analysed at the limit (evaluate checks 1e-9)
+    return np.clip(res.q, vehicle.q_lower, vehicle.q_upper), res.pose, terrain
 
 
 def _suboptimal_within_reach(vehicle: Vehicle, slope: float, heading: float, contact_model: str):

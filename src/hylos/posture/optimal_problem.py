@@ -3,8 +3,10 @@
 :func:`criteria_terms` gives contacts, forces (Eq. 13) and criteria (Eq. 10-12) of a batch of
 configurations; :class:`PostureProblem` maps posture vectors p (Eq. 15) through the inverse
 model and evaluates Phi's finite extension and g(p) >= 0 (leg workspace, hip clearance,
-theta_i, f_n) for :func:`hylos.posture.optimal.optimal_posture` (see its module docstring);
-:func:`default_posture_bounds` and :func:`default_clearance` are its default box and clearance.
+theta_i, f_n, the other joints' clearance) for :func:`hylos.posture.optimal.optimal_posture`
+(see its module docstring); :func:`default_posture_bounds` and :func:`default_clearance` are its
+default box and hip clearance (the other joints' rows:
+:func:`hylos.posture.ground_check.joint_clearances`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.vehicle import POSTURE, STEERING, Vehicle
 from hylos.posture import phi_kernel as pk
 from hylos.posture.fast_chain import posture_chain
+from hylos.posture.ground_check import joint_clearances
 from hylos.posture.inverse import (
     hylos_plane_ik,
     newton_inverse,
@@ -73,9 +76,13 @@ def default_posture_bounds(vehicle: Vehicle, samples: int = 9) -> tuple[np.ndarr
     return hit[1][0].copy(), hit[1][1].copy()
 
 
-def _default_posture_bounds(vehicle: Vehicle, samples: int) -> tuple[np.ndarray, np.ndarray]:
+def _joint_grid(vehicle: Vehicle, samples: int) -> np.ndarray:
+    """Configurations (S, n, k): ``samples`` values per posture joint spanning its limits (the
+    same on every leg), zero steering, the other joints nominal."""
     free = vehicle.role_mask(POSTURE)
     k = int(free.sum(axis=1).max())
+    if k == 0:
+        return np.array(vehicle.q_nominal, dtype=float)[None]
     lo_q = np.where(np.isfinite(vehicle.q_lower), vehicle.q_lower, vehicle.q_nominal - np.pi)
     hi_q = np.where(np.isfinite(vehicle.q_upper), vehicle.q_upper, vehicle.q_nominal + np.pi)
     t = np.stack(np.meshgrid(*([np.linspace(0.0, 1.0, samples)] * k), indexing="ij"), -1)
@@ -86,7 +93,11 @@ def _default_posture_bounds(vehicle: Vehicle, samples: int) -> tuple[np.ndarray,
         slots = np.nonzero(free[leg])[0]
         span = hi_q[leg, slots] - lo_q[leg, slots]
         q[:, leg, slots] = lo_q[leg, slots] + t[:, : len(slots)] * span
-    c = vehicle.chain(q).wheel_center  # (S, n, 3)
+    return q
+
+
+def _default_posture_bounds(vehicle: Vehicle, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    c = vehicle.chain(_joint_grid(vehicle, samples)).wheel_center  # (S, n, 3)
     rw = vehicle.wheel_radius
     pad = 2 * rw
     x_lo, x_hi = c[..., 0].min(0) - rw - pad, c[..., 0].max(0) + rw + pad
@@ -268,6 +279,9 @@ class PostureProblem:
         self.n_bounds = len(self.bound_names)
         self.weight = static["weight"]
         self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
+        #: the other joints' clearance rows (the last rows of g, joint_clearances)
+        rows = joint_clearances(vehicle)
+        self.joint_legs, self.joint_slots, self.joint_clearance, self.joint_names = rows
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
         #: the finite differences' scheme: forward (m + 1 postures per gradient) where asked
@@ -301,7 +315,26 @@ class PostureProblem:
             + tuple(f"{leg} hip clearance >= {self.clearance:.3f} m" for leg in legs)
             + tuple(f"tip-over angle about {axis} > 0" for axis in axes)
             + tuple(f"{leg} normal force f_n > 0" for leg in legs)
+            + self.joint_clearance_names()
         )
+
+    def joint_clearance_names(self) -> tuple[str, ...]:
+        """Names of the other joints' clearance rows (the last entries of g)."""
+        return tuple(
+            f"{name} ground clearance >= {c:.3f} m"
+            for name, c in zip(self.joint_names, self.joint_clearance, strict=True)
+        )
+
+    def joint_heights(self, q: np.ndarray, pos: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Heights [m] of the clearance-checked joint anchors above the terrain (B, K) for
+        configurations q (B, n, k), positions (B, 3), R_world_platform (B, 3, 3)."""
+        if not self.joint_names:
+            return np.zeros(q.shape[:-2] + (0,))
+        q = np.where(np.isfinite(q), q, self.vehicle.q_nominal)  # not admissible anyway
+        anchor = posture_chain(self.vehicle)(q).joint_anchor
+        anchor = anchor[..., self.joint_legs, self.joint_slots, :]
+        world = pos[..., None, :] + np.einsum("...ij,...kj->...ki", R, anchor)
+        return world[..., 2] - self.terrain.height(world)
 
     def configurations(self, P: np.ndarray):
         """Inverse model for a batch (B, m) -> q, position, R, ok (B,)."""
@@ -369,6 +402,7 @@ class PostureProblem:
                 ground - self.clearance,
                 ev.theta - THETA_FLOOR,
                 (fn - self.load_floor) / self.weight,
+                self.joint_heights(q, pos, R) - self.joint_clearance,
             ],
             axis=-1,
         )

@@ -204,6 +204,10 @@ def build_result(
     limit_names = _limit_names(prob)
     n_limits = len(limit_names)
     active = tuple(limit_names[k] for k in np.flatnonzero(g[:n_limits] < 1e-6).tolist())
+    if prob.joint_names:  # the other joints' clearances (the last rows of g)
+        tail = g[len(g) - len(prob.joint_names) :]
+        clear_names = prob.joint_clearance_names()
+        active += tuple(clear_names[k] for k in np.flatnonzero(tail < 1e-6).tolist())
     failed = prob.constraint_names()[int(np.argmin(g))] if viol > feas_tol else ""
     if not math.isfinite(r["phi"]) and not failed:
         failed = "Phi finite (a wheel unloaded or a tip-over angle <= 0)"

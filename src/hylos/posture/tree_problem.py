@@ -19,6 +19,9 @@ that numba compiles, per posture:
 4. Phi's finite extension and g = (joint limits, hip clearance, theta_i, f_n) in the order of
    :meth:`~hylos.posture.optimal_problem.PostureProblem.constraint_names`, and where a
    posture is not ``ok`` or Phi_ext is not finite: Phi_ext = 1e12, g = -1 (as ``terms``).
+   The hip clearances and the other joints' clearance rows (the last rows of g,
+   :func:`~hylos.posture.optimal_problem.joint_clearances`) are then set by the front-end from
+   the kernel's q, position and R with ``PostureProblem``'s own NumPy code (the same rounding).
 
 For a gradient (:meth:`TreeEvaluator.with_gradient`) the batch is p and p +- h e_k (central
 differences) or p and p + h e_k (forward ones, the problem's ``forward_differences``), h =
@@ -334,6 +337,9 @@ class TreeEvaluator:
         ground = hips[..., 2] - prob.terrain.height(hips)
         rows = slice(prob.n_bounds, prob.n_bounds + n)
         g[:, rows] = np.where(bad[:, None], g[:, rows], ground - prob.clearance)
+        if prob.joint_names:  # the other joints' clearance rows, by PostureProblem's own code
+            knees = prob.joint_heights(q, pos, R) - prob.joint_clearance
+            g = np.concatenate([g, np.where(bad[:, None], -1.0, knees)], axis=1)
         if update_warm and np.any(within):  # as PostureProblem.configurations
             prob._q_warm = q[int(np.argmax(within))]
         return q, pos, ok, phi, phi_ext, g, within
