@@ -138,6 +138,23 @@ class PassiveJoints:
         return step[:, :3], dtheta, pred, ok
 
 
+def _passive_rows(vehicle: Vehicle, contact, chain, R: np.ndarray, legs):
+    """(P, rhs): Eq. (9)'s zero-torque rows of the passive joints
+    (:func:`~hylos.kinetostatics.statics.passive_constraints`), P's columns restricted to the
+    supporting wheels ``legs``: P (S, rows, 3 len(legs)), rhs (S, rows)."""
+    from hylos.kinetostatics.statics import generalized_gravity, passive_constraints
+    from hylos.kinetostatics.velocity import leg_jacobians
+
+    P, rhs = passive_constraints(
+        leg_jacobians(contact, chain),
+        generalized_gravity(chain, R),
+        vehicle.passive_groups,
+        vehicle.passive_basis[0],
+    )
+    S = P.shape[0]
+    return P.reshape(S, -1, vehicle.n_legs, 3)[:, :, legs].reshape(S, P.shape[1], -1), rhs
+
+
 def supported_forces(vehicle: Vehicle, contact, chain, R: np.ndarray, L: np.ndarray, w, legs):
     """Contact forces (S, len(legs), 3) of samples resting on the wheels ``legs``: Eq. (13),
     and, for a vehicle with passive joints, with zero torque at them (Eq. 9 with
@@ -147,26 +164,13 @@ def supported_forces(vehicle: Vehicle, contact, chain, R: np.ndarray, L: np.ndar
 
     ``L`` (S, len(legs), 3, 6) are the supporting wheels' locomotion matrices, ``w`` (S, 6)."""
     from hylos.errors import SingularConfigurationError
-    from hylos.kinetostatics.statics import (
-        generalized_gravity,
-        passive_constraints,
-        solve_contact_forces,
-        solve_contact_forces_passive,
-    )
-    from hylos.kinetostatics.velocity import leg_jacobians
+    from hylos.kinetostatics.statics import solve_contact_forces, solve_contact_forces_passive
 
     S = L.shape[0]
     Ls = L.reshape(S, -1, 6)
     if not vehicle.passive_groups:
         return solve_contact_forces(Ls, w).forces
-    n = vehicle.n_legs
-    P, rhs = passive_constraints(
-        leg_jacobians(contact, chain),
-        generalized_gravity(chain, R),
-        vehicle.passive_groups,
-        vehicle.passive_basis[0],
-    )
-    P = P.reshape(S, -1, n, 3)[:, :, legs].reshape(S, P.shape[1], -1)
+    P, rhs = _passive_rows(vehicle, contact, chain, R, legs)
     try:
         return solve_contact_forces_passive(Ls, w, P, rhs).forces
     except SingularConfigurationError:
@@ -202,17 +206,9 @@ def supported_margin(vehicle: Vehicle, contact, chain, p, R, L, w, legs, method:
         ray_matrix,
         without_neutral_rows,
     )
-    from hylos.kinetostatics.statics import generalized_gravity, passive_constraints
-    from hylos.kinetostatics.velocity import leg_jacobians
 
-    S, n = L.shape[0], vehicle.n_legs
-    P, rhs = passive_constraints(
-        leg_jacobians(contact, chain),
-        generalized_gravity(chain, R),
-        vehicle.passive_groups,
-        vehicle.passive_basis[0],
-    )
-    P = P.reshape(S, -1, n, 3)[:, :, legs].reshape(S, P.shape[1], -1)
+    S = L.shape[0]
+    P, rhs = _passive_rows(vehicle, contact, chain, R, legs)
     P, rhs = without_neutral_rows(P, rhs, L.reshape(S, -1, 6), w)
     f_w = np.einsum("...ij,...j->...i", R, w[..., :3])
     com_w = p + np.einsum("...ij,...j->...i", R, chain.com)
