@@ -252,6 +252,24 @@ def test_rigid_kinematic_run(name) -> None:
     assert 0.05 < float(np.hypot(moved[0], moved[1])) < 0.15  # 0.1 m/s for 1 s
 
 
+def test_log_columns_name_the_file_joints_only() -> None:
+    """Legs with fewer joints than the widest are padded with inert slots internally; the log's
+    joint columns are the file's joints, nothing else (skid4: one wheel joint per leg)."""
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    sc = load_scenario(ZOO / "skid4.toml")
+    vehicle = get_vehicle(ZOO / "skid4.urdf")
+    assert vehicle.n_joints == 3  # padded: the per-leg solve needs 3 slots
+    cols = run_kinematic(sc.with_overrides(controller="none", duration=0.2)).columns()
+    joints = sorted(c.removeprefix("q_") for c in cols if c.startswith("q_"))
+    wheels = [f"{c}_{s}_wheel_joint" for c in ("front", "rear") for s in ("left", "right")]
+    assert joints == sorted(wheels)
+    for channel in ("qdot", "joint_limited"):
+        assert sorted(c for c in cols if c.startswith(channel + "_")) == [
+            f"{channel}_{j}" for j in joints
+        ]
+
+
 def test_quad_steer_rigid_run_drives_forward() -> None:
     from hylos.sim.scenario import load_scenario, run_kinematic
 
@@ -398,6 +416,22 @@ def test_analyze_states_the_friction_source(name, source, capsys) -> None:
 
     assert main(["analyze", "--robot", str(ZOO / name), "--slope", "10", "--heading", "90"]) == 0
     assert f"(friction {source}," in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["analyze", "optimize"])
+def test_json_joints_are_the_file_joints(command, capsys) -> None:
+    """rover6's middle legs have no steering joint (padded with an inert slot internally): the
+    JSON's joints per leg are the file's joints with their units, no padding."""
+    from hylos.cli.main import main
+
+    args = [command, "--robot", str(ZOO / "rover6.urdf"), "--slope", "10", "--heading", "90"]
+    assert main(args + ["--json"]) == 0
+    joints = json.loads(capsys.readouterr().out)["joints"]
+    vehicle = get_vehicle(ZOO / "rover6.urdf")
+    for i, leg in enumerate(vehicle.leg_names):
+        real = [n for n, r in zip(vehicle.joint_names[i], vehicle.joint_roles[i]) if r != "inert"]
+        assert [k.rsplit("_", 1)[0] for k in joints[leg]] == real
+    assert len(joints["ML"]) == 3 and len(joints["FL"]) == 4  # hip, lift, (steer,) wheel
 
 
 @pytest.mark.parametrize(

@@ -14,7 +14,6 @@ from hylos.errors import UnreachablePostureError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.kinetostatics.traction_optimal import FORCE_METHODS
 from hylos.model.registry import get_vehicle
-from hylos.posture.units import joint_is_slide
 
 POSTURES = ("nominal", "suboptimal", "optimal")
 
@@ -87,15 +86,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         lump_mass=args.lump_mass,
         forces=args.forces,
     )
-    data = result.to_dict()
-    slide = joint_is_slide(vehicle)
-    data["joints"] = {  # the unit in each key: slides in m, hinges in rad
-        leg: {
-            f"{name}_{'m' if s else 'rad'}": float(v)
-            for name, s, v in zip(vehicle.joint_names[i], slide[i], q[i], strict=True)
-        }
-        for i, leg in enumerate(vehicle.leg_names)
-    }
+    data = result.to_dict()  # "joints": the unit in each key (slides in m, hinges in rad)
     data["posture"] = args.posture
     source = getattr(vehicle, "nominal_source", None)  # file vehicles: where q_nominal is from
     if isinstance(source, str) and source:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hylos.model.vehicle import INERT
 from hylos.posture.placement import Pose
 from hylos.posture.units import joint_is_slide
 from hylos.posture.vector import PITCH, ROLL
@@ -132,11 +133,13 @@ class OptimalPosture:
         return bool(self.rho_max < self.friction)
 
     def joints_with_units(self) -> dict:
-        """{leg: {"<joint>_rad" or "<joint>_m": value}} (slides in m, hinges in rad)."""
+        """{leg: {"<joint>_rad" or "<joint>_m": value}} (slides in m, hinges in rad; padding
+        slots left out)."""
         return {
             leg: {
                 f"{name}_{'m' if slide else 'rad'}": float(v)
                 for name, slide, v in zip(names, slides, q_leg, strict=True)
+                if name
             }
             for leg, names, slides, q_leg in zip(
                 self.leg_names, self.joint_names, self.joint_is_slide, self.q, strict=True
@@ -290,9 +293,19 @@ def _limit_names(prob) -> tuple[str, ...]:
 
 
 def _joint_names(vehicle) -> tuple[tuple[str, ...], ...]:
+    """The vehicle's joint names per leg and slot, "" for the inert padding slots (a leg with
+    fewer joints than the widest: not joints of the vehicle's file)."""
     hit = vehicle.__dict__.get("_joint_name_table")
     if hit is None or hit[0] is not vehicle.joint_names:
-        hit = (vehicle.joint_names, tuple(tuple(n) for n in vehicle.joint_names))
+        roles = getattr(vehicle, "joint_roles", None)
+        table = tuple(
+            tuple(
+                "" if roles is not None and roles[i][j] == INERT else name
+                for j, name in enumerate(leg)
+            )
+            for i, leg in enumerate(vehicle.joint_names)
+        )
+        hit = (vehicle.joint_names, table)
         vehicle.__dict__["_joint_name_table"] = hit
     return hit[1]
 

@@ -76,10 +76,18 @@ def standard_labels(vehicle) -> dict[str, tuple[tuple[str, ...], ...]]:
     """Column labels of the standard channels for ``vehicle`` (legs, joints, posture names,
     tip-over axes), shared by every engine."""
     from hylos.analysis import axis_names
+    from hylos.model.vehicle import INERT
     from hylos.posture.vector import posture_names
 
     legs = tuple(vehicle.leg_names)
-    joints = tuple(name for leg in vehicle.joint_names for name in leg)
+    # a leg with fewer joints than the widest is padded with inert slots (hylos.model.vehicle):
+    # their label is None, so they get no column (they are not joints of the vehicle's file)
+    roles = getattr(vehicle, "joint_roles", None)
+    joints = tuple(
+        None if roles is not None and roles[i][j] == INERT else name
+        for i, leg in enumerate(vehicle.joint_names)
+        for j, name in enumerate(leg)
+    )
     return {
         "position": (("x", "y", "z"),),
         "q": (joints,),
@@ -99,10 +107,16 @@ def standard_labels(vehicle) -> dict[str, tuple[tuple[str, ...], ...]]:
     }
 
 
-def _suffixes(labels: Sequence[Sequence[str]]) -> list[str]:
-    out = [""]
+def _suffixes(labels: Sequence[Sequence[str | None]]) -> list[str | None]:
+    """Column suffixes of a channel's entries (row-major); None where a label is None (an
+    entry with no column: an inert padding slot)."""
+    out: list[str | None] = [""]
     for axis in labels:
-        out = [f"{a}_{b}" if a else str(b) for a in out for b in axis]
+        out = [
+            None if a is None or b is None else (f"{a}_{b}" if a else str(b))
+            for a in out
+            for b in axis
+        ]
     return out
 
 
@@ -204,7 +218,8 @@ class SimLog:
             if labels is None or math.prod(len(x) for x in labels) != flat.shape[1]:
                 labels = tuple(tuple(str(i) for i in range(s)) for s in arr.shape[1:])
             for j, suffix in enumerate(_suffixes(labels)):
-                out[f"{name}_{suffix}"] = flat[:, j]
+                if suffix is not None:
+                    out[f"{name}_{suffix}"] = flat[:, j]
         return out
 
     def to_csv(self, path: str | Path) -> Path:
