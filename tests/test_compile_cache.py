@@ -117,3 +117,29 @@ def test_stale_run_full_cache_is_dropped_in_the_new_location(monkeypatch, tmp_pa
     assert stale.exists()
     monkeypatch.setitem(cc._STATE, "dir", None)  # caching off: never cache run_full
     assert kj._drop_stale_run_full_cache() is False
+
+
+def test_stale_tree_kernel_caches_go_when_an_embedded_file_changes(monkeypatch, tmp_path):
+    """jit_tree's kernels and small_svd's SVD embed small_linalg's Jacobi rotations (and the
+    chain, plane fit, contact): their cache files go when the stamped hash differs."""
+    import hylos._compile_cache as cc
+    import hylos.control.jit_tree as jt
+
+    monkeypatch.setitem(cc._STATE, "dir", tmp_path)
+    folder = cc.cache_folder_of(jt.__file__)
+    folder.mkdir(parents=True)
+    stale = [folder / "jit_tree.tree_inverse_run-1.py311.nbi"]
+    stale.append(folder / "small_svd.svd_rows_into-1.py311.nbi")
+    other = folder / "guard_jit.place_on_plane-1.py311.nbi"  # not embedding them: kept
+    for f in (*stale, other):
+        f.write_text("old")
+    (folder / "jit_tree.embedded-sha256").write_text("another small_linalg.py")
+    (folder / "small_svd.small_linalg-sha256").write_text("another small_linalg.py")
+    assert jt._drop_stale_tree_cache() is True
+    assert not any(f.exists() for f in stale) and other.exists()
+    for f in stale:
+        f.write_text("fresh")
+    assert jt._drop_stale_tree_cache() is True  # the stamps now match: kept
+    assert all(f.exists() for f in stale)
+    monkeypatch.setitem(cc._STATE, "dir", None)  # caching off: never cache them
+    assert jt._drop_stale_tree_cache() is False

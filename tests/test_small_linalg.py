@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hylos._jit import numba_or_none
-from hylos.control.small_linalg import pinv_into, solve_into
+from hylos.control.small_linalg import bind_sweeps, pinv_into, solve_into
 
 
 def _locked_rows(rng, locked):
@@ -47,6 +47,7 @@ def _maybe_compiled(fn, compiled):
     numba = numba_or_none()
     if numba is None:
         pytest.skip("numba off (HYLOS_JIT=0)")
+    bind_sweeps(numba.njit(cache=False))  # the Jacobi rotations pinv_into calls, compiled
     return numba.njit(cache=False)(fn)
 
 

@@ -6,11 +6,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hylos._jit import numba_or_none
+from hylos.control.small_linalg import bind_sweeps
 from hylos.control.small_svd import svd_rows_into
 
 
+@pytest.mark.parametrize("compiled", [False, True])
 @pytest.mark.parametrize("shape", [(3, 4), (2, 4), (3, 3), (3, 5), (2, 3), (3, 2)])
-def test_jacobi_svd_equals_lapacks(shape):
+def test_jacobi_svd_equals_lapacks(shape, compiled):
+    """Interpreted and compiled (the rotations shared with small_linalg.pinv_into)."""
+    svd = svd_rows_into
+    if compiled:
+        numba = numba_or_none()
+        if numba is None:
+            pytest.skip("numba off (HYLOS_JIT=0)")
+        bind_sweeps(numba.njit(cache=False))
+        svd = numba.njit(cache=False)(svd_rows_into)
     rng = np.random.default_rng(sum(shape))
     m, k = shape
     r = min(m, k)
@@ -23,7 +34,7 @@ def test_jacobi_svd_equals_lapacks(shape):
             A[-1] = 2.0 * A[0]
         s, U, Vt = np.empty(m), np.empty((m, m)), np.empty((m, k))
         before = A.copy()
-        svd_rows_into(A, s, U, Vt, np.empty((k, m)), np.empty((m, m)))
+        svd(A, s, U, Vt, np.empty((k, m)), np.empty((m, m)))
         np.testing.assert_array_equal(A, before)
         U_ref, s_ref, Vt_ref = np.linalg.svd(A, full_matrices=False)
         np.testing.assert_allclose(s[:r], s_ref, rtol=0, atol=1e-13)

@@ -39,7 +39,7 @@ import numpy as np
 
 # the switch and the options of every compiled kernel (hylos._jit), re-exported here
 from hylos._jit import NJIT_OPTIONS, bind_compiled, numba_or_none  # noqa: F401
-from hylos.control import jit_limits
+from hylos.control import jit_limits, small_linalg
 from hylos.control.inverse_velocity import STEERING_HOLD_SPEED
 from hylos.control.jit_limits import inv3, stop_at_limits
 from hylos.control.jit_tree import secant_steering
@@ -491,19 +491,25 @@ def tick_kernel(
 
 def _drop_stale_tick_cache() -> bool:
     """Delete :func:`tick_kernel`'s numba cache files if :mod:`hylos.control.jit_limits` or
-    :mod:`hylos.control.small_linalg`
-    (whose loops the kernel embeds) changed since they were written
-    (:func:`hylos._compile_cache.drop_stale_cache`); True if caching is safe."""
+    :mod:`hylos.control.small_linalg` (whose loops the kernel embeds) changed since they were
+    written, and :mod:`~hylos.control.jit_limits`' own (its re-solve embeds ``pinv_into`` and
+    its Jacobi rotations) if ``small_linalg`` did (:func:`hylos._compile_cache.drop_stale_cache`);
+    True if caching is safe."""
     import hylos.control.jit_limits as limits
     import hylos.control.small_linalg as small_linalg
     from hylos._compile_cache import drop_stale_cache
 
-    return drop_stale_cache(
+    tick = drop_stale_cache(
         __file__,
         "jit.tick_kernel-*.nb*",
         "jit.tick_kernel.jit_limits-sha256",
         [limits.__file__, small_linalg.__file__],
     )
+    own = drop_stale_cache(
+        limits.__file__, "jit_limits.*-*.nb*", "jit_limits.small_linalg-sha256",
+        [small_linalg.__file__],
+    )  # fmt: skip
+    return tick and own
 
 
 def _compile():
@@ -512,7 +518,10 @@ def _compile():
     numba = numba_or_none()
     if numba is None:
         return None
+    opts = dict(NJIT_OPTIONS)
+    opts["cache"] = bool(opts["cache"]) and _drop_stale_tick_cache()
     # stop_at_limits' pseudo-inverse (hylos.control.small_linalg: no LAPACK, so no SciPy)
+    small_linalg.bind_sweeps(numba.njit(**opts))
     bind_compiled(vars(jit_limits), _pinv=jit_limits.pinv_into)
     bind_compiled(
         globals(),
@@ -522,8 +531,6 @@ def _compile():
         _inv3=inv3,
         _stop_at_limits=stop_at_limits,
     )
-    opts = dict(NJIT_OPTIONS)
-    opts["cache"] = bool(opts["cache"]) and _drop_stale_tick_cache()
     return numba.njit(**opts)(tick_kernel)
 
 

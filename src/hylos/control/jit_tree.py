@@ -546,14 +546,34 @@ def tree_inverse_batch(
     return OK
 
 
+def _drop_stale_tree_cache() -> bool:
+    """Delete the numba cache files of this module's kernels and of ``svd_rows_into`` if a
+    file whose loops they embed changed since they were written (numba checks only a kernel's
+    own file; :func:`hylos._compile_cache.drop_stale_cache`); True if caching is safe."""
+    import importlib
+
+    from hylos._compile_cache import drop_stale_cache
+
+    names = ("control.small_svd", "control.small_linalg", "model.kinematic_tree")
+    names += ("geometry.plane_fit", "kinetostatics.contact", "control.inverse_velocity")
+    sources = [importlib.import_module(f"hylos.{name}").__file__ for name in names]
+    ok = drop_stale_cache(__file__, "jit_tree.*-*.nb*", "jit_tree.embedded-sha256", sources)
+    stamp = "small_svd.small_linalg-sha256"
+    return drop_stale_cache(sources[0], "small_svd.*-*.nb*", stamp, sources[1:2]) and ok
+
+
 def _compile():
     """The compiled (:func:`tree_inverse_batch`, :func:`tree_measure_batch`), or None (no
     numba, ``HYLOS_JIT=0``)."""
     from hylos._jit import NJIT_OPTIONS, numba_or_none
+    from hylos.control.small_linalg import bind_sweeps
 
     numba = numba_or_none()
     if numba is None:
         return None
+    opts = dict(NJIT_OPTIONS)
+    opts["cache"] = bool(opts["cache"]) and _drop_stale_tree_cache()
+    bind_sweeps(numba.njit(**opts))  # svd_rows_into's rotations (hylos.control.small_linalg)
     g = globals()
     for name, fn in (
         ("_chain", tree_chain_run),
@@ -564,15 +584,15 @@ def _compile():
         ("_lateral", lateral_hold_into),
         ("_svd", svd_rows_into),
     ):
-        g[name] = numba.njit(**NJIT_OPTIONS)(fn)
+        g[name] = numba.njit(**opts)(fn)
     for name in ("_wrap", "_closest_branch", "_priority_inverse", "inverse_work"):
-        g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
+        g[name] = numba.njit(**opts)(g[name])
     for name in ("tree_inverse_run",):
-        g[name] = numba.njit(**NJIT_OPTIONS)(g[name])
-    g["tree_measure_run"] = numba.njit(**NJIT_OPTIONS)(tree_measure_run)
+        g[name] = numba.njit(**opts)(g[name])
+    g["tree_measure_run"] = numba.njit(**opts)(tree_measure_run)
     return (
-        numba.njit(**NJIT_OPTIONS)(tree_inverse_batch),
-        numba.njit(**NJIT_OPTIONS)(tree_measure_batch),
+        numba.njit(**opts)(tree_inverse_batch),
+        numba.njit(**opts)(tree_measure_batch),
     )
 
 

@@ -8,10 +8,13 @@ for the few-by-few matrices the kernels have:
 
 - :func:`solve_into`: x with A x = b, LU with partial pivoting (LAPACK's ``gesv``), and the
   same :class:`numpy.linalg.LinAlgError` on a singular or non-finite A;
-- :func:`pinv_into`: the Moore-Penrose pseudo-inverse, as ``numpy.linalg.pinv``.
+- :func:`pinv_into`: the Moore-Penrose pseudo-inverse, as ``numpy.linalg.pinv``;
+- :func:`jacobi_sweeps`: the one-sided Jacobi (Hestenes) rotations behind it, which
+  :func:`hylos.control.small_svd.svd_rows_into` uses too.
 
 Plain Python until a kernel module compiles them (:func:`hylos.control.jit._compile`,
-:func:`hylos.sim.kinematic_jit._compile`).
+:func:`hylos.sim.kinematic_jit._compile`; :func:`hylos.control.jit_tree._compile`); the
+compilers bind :func:`jacobi_sweeps` compiled to ``_sweeps`` first (:func:`bind_sweeps`).
 """
 
 from __future__ import annotations
@@ -67,31 +70,13 @@ PINV_RCOND = 1e-15
 _JACOBI_SWEEPS = 30
 
 
-def pinv_into(M, out) -> None:
-    """``out`` (n x m) = the Moore-Penrose pseudo-inverse of ``M`` (m x n), as
-    ``numpy.linalg.pinv(M)`` (same cut-off, :data:`PINV_RCOND`), by a one-sided Jacobi SVD
-    (Hestenes); raises :class:`numpy.linalg.LinAlgError` as NumPy does when M holds a NaN or
-    an infinity. For the joint-limit re-solve's 4 x 3 and 2 x 4 matrices
-    (:func:`hylos.control.jit_limits.stop_at_limits`)."""
-    m, n = M.shape
-    tall = m >= n
-    r, c = (m, n) if tall else (n, m)  # W = M (tall) or M^T: r x c with r >= c
-    W = np.empty((r, c))
-    V = np.zeros((c, c))
-    for i in range(r):
-        for j in range(c):
-            a = M[i, j] if tall else M[j, i]
-            if not math.isfinite(a):  # as NumPy: not a zero pseudo-inverse (the cut-off's NaN)
-                raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
-            W[i, j] = a
-    for j in range(c):
-        V[j, j] = 1.0
-    # a column this small is null: below the cut-off (1e-16 |M|_F < 1e-15 s_max), not rotated
-    frob2 = 0.0
-    for i in range(r):
-        for j in range(c):
-            frob2 += W[i, j] * W[i, j]
-    null2 = 1e-32 * frob2
+def jacobi_sweeps(W, V, null2) -> None:
+    """One-sided Jacobi (Hestenes): rotate the pairs of columns of W (r x c) until they are
+    orthogonal, the same rotations applied to the columns of V (c x c; the identity on entry,
+    so that on return W_in = W V^T). A column whose squared norm is <= ``null2`` is null: not
+    rotated (it stays an exact zero direction). At most :data:`_JACOBI_SWEEPS` sweeps (a
+    few-by-few matrix converges in 3 to 6)."""
+    r, c = W.shape[0], W.shape[1]
     for _ in range(_JACOBI_SWEEPS):
         rotated = False
         for p in range(c - 1):
@@ -121,6 +106,47 @@ def pinv_into(M, out) -> None:
                     V[i, p], V[i, q] = cos * vp - sin * vq, sin * vp + cos * vq
         if not rotated:
             break
+
+
+#: :func:`jacobi_sweeps` as the callers call it: rebound to its compiled version by
+#: :func:`bind_sweeps` before a kernel that calls it compiles.
+_sweeps = jacobi_sweeps
+
+
+def bind_sweeps(njit) -> None:
+    """Bind ``_sweeps`` to ``njit(jacobi_sweeps)`` (``njit``: a numba decorator), once per
+    process, so that :func:`pinv_into` and :func:`hylos.control.small_svd.svd_rows_into`
+    compile against compiled rotations."""
+    if _sweeps is jacobi_sweeps:
+        globals()["_sweeps"] = njit(jacobi_sweeps)
+
+
+def pinv_into(M, out) -> None:
+    """``out`` (n x m) = the Moore-Penrose pseudo-inverse of ``M`` (m x n), as
+    ``numpy.linalg.pinv(M)`` (same cut-off, :data:`PINV_RCOND`), by a one-sided Jacobi SVD
+    (Hestenes); raises :class:`numpy.linalg.LinAlgError` as NumPy does when M holds a NaN or
+    an infinity. For the joint-limit re-solve's 4 x 3 and 2 x 4 matrices
+    (:func:`hylos.control.jit_limits.stop_at_limits`)."""
+    m, n = M.shape
+    tall = m >= n
+    r, c = (m, n) if tall else (n, m)  # W = M (tall) or M^T: r x c with r >= c
+    W = np.empty((r, c))
+    V = np.zeros((c, c))
+    for i in range(r):
+        for j in range(c):
+            a = M[i, j] if tall else M[j, i]
+            if not math.isfinite(a):  # as NumPy: not a zero pseudo-inverse (the cut-off's NaN)
+                raise np.linalg.LinAlgError("Array must not contain infs or NaNs.")
+            W[i, j] = a
+    for j in range(c):
+        V[j, j] = 1.0
+    # a column this small is null: below the cut-off (1e-16 |M|_F < 1e-15 s_max), not rotated
+    frob2 = 0.0
+    for i in range(r):
+        for j in range(c):
+            frob2 += W[i, j] * W[i, j]
+    null2 = 1e-32 * frob2
+    _sweeps(W, V, null2)
     # W = U diag(s), M (or M^T) = W V^T: pinv = V diag(1/s^2) W^T (or its transpose)
     s_max = 0.0
     s2 = np.empty(c)

@@ -9,15 +9,15 @@ few-by-few matrices there (J*_i, 3 x k; the posture block of the rolling-priorit
 A^T rotated pairwise until orthogonal (relative accuracy of every singular value, exact zeros
 for exactly dependent rows). Its callers use the singular values and the pairs (u_e, v_e) only
 through sign- and basis-invariant sums, so they agree with LAPACK's to rounding (tested,
-tests/test_small_svd.py). Plain Python until :mod:`hylos.control.jit_tree` compiles it.
+tests/test_small_svd.py). The rotations are :func:`hylos.control.small_linalg.jacobi_sweeps`
+(one copy for both). Plain Python until :mod:`hylos.control.jit_tree` compiles it.
 """
 
 from __future__ import annotations
 
 import math
 
-#: the rotation sweeps at most (a few-by-few matrix converges in 3-6).
-_SWEEPS = 30
+from hylos.control import small_linalg
 
 
 def svd_rows_into(A, s, U, Vt, W, V) -> None:
@@ -37,35 +37,7 @@ def svd_rows_into(A, s, U, Vt, W, V) -> None:
         for b_ in range(m):
             V[a_, b_] = 1.0 if a_ == b_ else 0.0
     null2 = 1e-32 * frob2  # a column this small is null (far below any cut-off of the callers)
-    for _ in range(_SWEEPS):
-        rotated = False
-        for p in range(m - 1):
-            for q in range(p + 1, m):
-                alpha, beta, gamma = 0.0, 0.0, 0.0
-                for i in range(k):
-                    alpha += W[i, p] * W[i, p]
-                    beta += W[i, q] * W[i, q]
-                    gamma += W[i, p] * W[i, q]
-                if alpha <= null2 or beta <= null2:
-                    continue
-                if abs(gamma) <= 2.2e-16 * math.sqrt(alpha) * math.sqrt(beta):
-                    continue  # orthogonal to rounding
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                az = abs(zeta)  # tan of the rotation angle, the smaller root
-                tan = 1.0 / (az + math.sqrt(1.0 + az * az)) if az < 1e150 else 0.5 / az
-                if zeta < 0.0:
-                    tan = -tan
-                cos = 1.0 / math.sqrt(1.0 + tan * tan)
-                sin = cos * tan
-                for i in range(k):
-                    wp, wq = W[i, p], W[i, q]
-                    W[i, p], W[i, q] = cos * wp - sin * wq, sin * wp + cos * wq
-                for i in range(m):
-                    vp, vq = V[i, p], V[i, q]
-                    V[i, p], V[i, q] = cos * vp - sin * vq, sin * vp + cos * vq
-        if not rotated:
-            break
+    small_linalg._sweeps(W, V, null2)  # the rotations of pinv_into (bound compiled)
     # A^T = W V^T, W = Vt^T diag(s): A = V diag(s) Vt; the columns sorted by norm, descending
     for j in range(m):
         acc = 0.0
