@@ -1,5 +1,5 @@
-"""``hylos simulate``'s five figures keep their content (axes, lines, labels, titles, layout)
-now that they are drawn without pyplot and laid out once; importing them loads neither pyplot
+"""``hylos simulate``'s five figures keep their content (axes, lines, labels, titles) and a
+layout that fits (drawn without pyplot, fixed margins); importing them loads neither pyplot
 nor SciPy's optimizers (synthetic logs, fast)."""
 
 from __future__ import annotations
@@ -79,10 +79,27 @@ def test_each_simulate_figure_keeps_its_axes_lines_and_labels(tmp_path, monkeypa
         assert got == legend
         assert ax.xaxis.get_gridlines()[0].get_visible()  # grid on
     assert axes[-1].get_xlabel() == "time [s]"
-    # the tight layout was applied (not matplotlib's default subplot margins), and not left on
-    # the figure (savefig would then draw it twice)
+    # the fixed layout: not matplotlib's default margins, no layout engine left on the figure
+    # (savefig would run it), every text inside the picture and clear of the other panels
     assert axes[0].get_position().x0 != pytest.approx(0.125)
     assert fig.get_layout_engine() is None
+    _texts_fit(fig)
+
+
+def _texts_fit(fig) -> None:
+    """Each panel with all it draws (axis and tick labels, title, legend) lies inside the
+    figure and clear of the other panels, and the suptitle above them (pixels, as drawn)."""
+    fig.canvas.draw()  # at the figure's own dpi (savefig drew it at another)
+    renderer = fig.canvas.get_renderer()
+    width, height = fig.canvas.get_width_height()
+    frames = [ax.get_window_extent(renderer) for ax in fig.axes]
+    for i, ax in enumerate(fig.axes):
+        box = ax.get_tightbbox(renderer)
+        assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height, (i, box)
+        for j, other in enumerate(frames):
+            assert j == i or box.y1 <= other.y0 or box.y0 >= other.y1, (i, j)
+    title = fig._suptitle.get_window_extent(renderer)
+    assert title.y1 <= height and all(title.y0 >= ax.get_tightbbox(renderer).y1 for ax in fig.axes)
 
 
 def test_margin_figures_draw_the_zero_line_and_the_series(tmp_path, monkeypatch):

@@ -14,9 +14,17 @@ def readonly(a: np.ndarray) -> np.ndarray:
     return v
 
 
+#: the field names of each dataclass frozen so far (``dataclasses.fields`` costs more than
+#: the freezing itself: these records are built at every controller tick and step)
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def freeze_array_fields(obj: object) -> None:
     """Replace every ndarray field of a (frozen) dataclass by a read-only view."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
+    names = _FIELD_NAMES.get(type(obj))
+    if names is None:
+        names = _FIELD_NAMES[type(obj)] = tuple(f.name for f in dataclasses.fields(obj))
+    for name in names:
+        value = getattr(obj, name)
         if isinstance(value, np.ndarray):
-            object.__setattr__(obj, f.name, readonly(value))
+            object.__setattr__(obj, name, readonly(value))

@@ -80,7 +80,7 @@ from hylos.control.steering_angles import (  # noqa: F401  (re-exported: public 
     hylos_steering_angle,
 )
 from hylos.errors import InvalidParameterError, SingularConfigurationError
-from hylos.geometry.rotations import euler_rate_matrix
+from hylos.geometry.rotations import cross, euler_rate_matrix
 from hylos.kinetostatics.contact import ContactGeometry, contact_frames
 from hylos.kinetostatics.velocity import locomotion_matrices
 from hylos.model.hylos_closed_form import SIGN_X, HylosClosedForm
@@ -197,7 +197,7 @@ def platform_contacts(
 def contact_point_columns(contact: ContactGeometry, chain: ChainGeometry) -> np.ndarray:
     """c_ij = a_j x (r_i - anchor_j) (hinge) or a_j (slide), platform frame; (..., n, k, 3)."""
     lever = contact.r[..., :, None, :] - chain.joint_anchor
-    cols = np.cross(chain.joint_axis, lever)
+    cols = cross(chain.joint_axis, lever)
     return np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
 
 
@@ -207,11 +207,8 @@ def center_columns(chain: ChainGeometry) -> np.ndarray:
     Zero for the wheel and steering joints (their axes pass through the centre).
     """
     lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
-    a, b = chain.joint_axis, lever  # a x b written out: np.cross's products, without its
-    cols = np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],  # axis handling (each tick)
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)  # fmt: skip
-    return np.where(chain.joint_is_slide[..., None], a, cols)
+    cols = cross(chain.joint_axis, lever)
+    return np.where(chain.joint_is_slide[..., None], chain.joint_axis, cols)
 
 
 # --- Eq. (20)-(22) --------------------------------------------------------------------------
@@ -266,8 +263,7 @@ def _solve_legs(
     n_active = _active_mask(vehicle).sum(axis=-1)  # (n,)
     rank = np.minimum(3, n_active)
     smax = s[..., 0]
-    last = np.broadcast_to(np.maximum(rank - 1, 0)[:, None], s.shape[:-1] + (1,))
-    smin = np.take_along_axis(s, last, axis=-1)[..., 0]
+    smin = s[..., np.arange(rank.size), np.maximum(rank - 1, 0)]  # the rank-th value per leg
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(smin > 0, smax / np.where(smin > 0, smin, 1.0), np.inf)
     bad = ~(cond <= cond_max)
@@ -365,7 +361,7 @@ def _solve(
         v, w = v_p[..., None, :3], v_p[..., None, 3:]
         v_prime = (
             v
-            + np.cross(w, contact.r)
+            + cross(w, contact.r)
             + np.einsum("...nk,...nkj->...nj", np.where(posture, qdot, 0.0), cols)
         )
         f = np.sum(chain.wheel_axis * v_prime, axis=-1)  # Eq. (19), signed
@@ -562,7 +558,7 @@ def posture_inverse_velocity(
         G = np.einsum("...nk,...nkj->...nj", jz, M)  # (..., n, 7)
         d = chain.wheel_center - contact.r
         w = v_p[..., None, 3:]
-        drift = np.cross(w, d)[..., 2] if contact_drift else 0.0 * d[..., 2]
+        drift = cross(w, d)[..., 2] if contact_drift else 0.0 * d[..., 2]
         base = v_p.copy()
         base[..., 2] = 0.0
         arg = np.concatenate(

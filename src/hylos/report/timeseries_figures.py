@@ -48,14 +48,38 @@ def _figure(figsize: tuple[float, float]):
     return fig
 
 
-def _finish(fig, path: str | Path, title: str | None, log: SimLog) -> Path:
-    """Suptitle, tight layout, PNG at 120 dpi. The layout is ``fig.tight_layout()``'s (the
-    same engine and padding), executed once without being left on the figure: a figure that
-    keeps a layout engine is drawn twice by ``savefig`` (a layout pass, then the picture)."""
-    from matplotlib.layout_engine import TightLayoutEngine
+#: [in] the figures' margins: room for the y tick labels and the y label (left, up to about
+#: six characters a tick label), the x label (bottom), the suptitle (top); and between panels
+MARGIN_IN = {"left": 0.85, "right": 0.15, "bottom": 0.6, "top": 0.5}
+GAP_IN = 0.2
+#: [in] more at the top and between panels when the panels have titles
+PANEL_TITLE_IN = 0.2
 
+
+def _layout(fig, titled: bool = False) -> None:
+    """Fixed margins (:data:`MARGIN_IN`, :data:`GAP_IN`) for the figure's panels stacked in one
+    column: what ``fig.tight_layout()`` gave these figures within ~0.3 in, without measuring
+    every text first (a tight layout lays out and measures every tick label before the
+    picture is drawn: ~0.06 s of CPU a figure, ~0.3 s of the five of a ``hylos simulate``)."""
+    w, h = fig.get_size_inches()
+    n = len(fig.axes)
+    extra = PANEL_TITLE_IN if titled else 0.0
+    top, bottom, gap = MARGIN_IN["top"] + extra, MARGIN_IN["bottom"], GAP_IN + extra
+    panel = (h - top - bottom - gap * (n - 1)) / n  # [in] height of one panel
+    fig.subplots_adjust(
+        left=MARGIN_IN["left"] / w,
+        right=1.0 - MARGIN_IN["right"] / w,
+        bottom=bottom / h,
+        top=1.0 - top / h,
+        hspace=gap / panel,  # a fraction of the mean panel height (matplotlib's unit)
+    )
+
+
+def _finish(fig, path: str | Path, title: str | None, log: SimLog, titled: bool = False) -> Path:
+    """Suptitle, the fixed layout (:func:`_layout`; ``titled``: the panels have titles), PNG
+    at 120 dpi."""
     fig.suptitle(title or str(log.meta.get("scenario", "")))
-    TightLayoutEngine().execute(fig)
+    _layout(fig, titled)
     path = Path(path)
     save_figure(fig, path, dpi=120)
     return path
@@ -162,7 +186,7 @@ def plot_normal_forces(
         ax.legend(loc="best", fontsize=8, ncol=4)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    return _finish(fig, path, title, log)
+    return _finish(fig, path, title, log, titled=True)
 
 
 def plot_margin(
