@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -137,3 +138,29 @@ def test_report_package_names_load_on_first_use():
     assert callable(report.reproduce)  # the function, not the submodule of the same name
     with pytest.raises(AttributeError):
         report.no_such_name  # noqa: B018
+
+
+def test_the_cli_draws_the_same_pngs_with_matplotlib_imported_lighter(tmp_path):
+    """``hylos simulate`` imports the figures' module by ``figures_module`` (matplotlib's
+    artists without their ``set`` property lists): the same PNG bytes as the plain import."""
+    tests = str(Path(__file__).parent)
+    code = (
+        "import sys, numpy as np\n"
+        f"sys.path.insert(0, {tests!r})\n"
+        "from test_simulate_figures import _log\n"
+        "import hylos.cli.simulate as cs\n"
+        "tf = cs.figures_module() if sys.argv[1] == 'cli' else __import__("
+        "'hylos.report.timeseries_figures', fromlist=['x'])\n"
+        "import matplotlib.artist, matplotlib.lines\n"
+        "print(len(matplotlib.lines.Line2D.set.__doc__ or ''))\n"
+        "tf.plot_pitch_roll(_log(), sys.argv[2], title='t')\n"
+    )
+    docs = {}
+    for way in ("cli", "plain"):
+        out = subprocess.run(
+            [sys.executable, "-c", code, way, str(tmp_path / f"{way}.png")],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        docs[way] = int(out.stdout.split()[-1])
+    assert (tmp_path / "cli.png").read_bytes() == (tmp_path / "plain.png").read_bytes()
+    assert docs["plain"] > 1000 > docs["cli"]  # the property list was left out, nothing else

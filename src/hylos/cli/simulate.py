@@ -340,8 +340,7 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
     if video:
         summary["outputs"].append(str(out / "video.mp4"))
     if figures:
-        from hylos.report import timeseries_figures
-
+        timeseries_figures = figures_module()
         title = f"{sc.name}: {sc.engine}, controller {sc.controller}"
         for fn, name in figures:
             plot = getattr(timeseries_figures, fn)
@@ -353,6 +352,21 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
         summary.update(process_times(summary.get("simulated_time_s")))
     write_json(out / "summary.json", summary)  # strict JSON: non-finite numbers as null
     return summary
+
+
+def figures_module():
+    """:mod:`hylos.report.timeseries_figures`, matplotlib imported without the property lists
+    it writes into the docstring of each of its artist classes' ``set`` (``matplotlib.artist.
+    kwdoc``, ~0.1 s of CPU of a one-off run; a ``hylos`` process never shows them). Only when
+    matplotlib's artists are not loaded yet; the rest of matplotlib as usual."""
+    if "matplotlib.figure" not in sys.modules:
+        import matplotlib.artist
+
+        if callable(getattr(matplotlib.artist, "kwdoc", None)):
+            matplotlib.artist.kwdoc = lambda artist: ""
+    from hylos.report import timeseries_figures
+
+    return timeseries_figures
 
 
 def process_times(simulated: float | None) -> dict:
