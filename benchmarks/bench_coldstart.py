@@ -10,19 +10,22 @@ the child), with Python's bytecode cache on (as installed). Cases, each cache fo
 
 - ``first run, background``: each command as the first of a machine whose kernels were
   never compiled, as at a terminal (``HYLOS_BACKGROUND_COMPILE=1``): it runs interpreted while
-  ``hylos warmup`` compiles in the background (on the other core); that warm-up is stopped after
-  the row, but for the 50 s kinematic simulation's (``background warmup``: its wall time, waited
-  for before the next row; its CPU is not the child's, so not measured);
+  ``hylos warmup`` compiles in the background (at a lower priority); that warm-up is stopped
+  after the row (SIGTERM: a benchmark run as a background job has SIGINT ignored, and so do
+  its children);
+- ``warmup, cold``: ``hylos warmup`` in the foreground in an empty cache (what ``make`` does at
+  install), wall and CPU, and each of its steps' wall time (``  step: ...`` rows); its cache
+  is the next rows';
 - ``after warmup``: each command's first run once the kernels are cached (after ``make``);
 - ``interpreted``: ``HYLOS_JIT=0`` (no numba), the fallback's cost;
 - without ``--quick`` also, per command in its own empty cache: ``cold`` (compiling in the
   process, ``HYLOS_BACKGROUND_COMPILE=0``, what a run that is not at a terminal does) and
-  ``warm`` (the same command again), and ``hylos warmup`` itself, cold.
+  ``warm`` (the same command again).
 
 A simulate row also gives the simulation's own time and real-time factor (``summary.json``
 ``wall_time_s``, ``real_time_factor``: without the kernels loaded during the run, its
 ``kernel_time_s``) beside the whole process's. The machine is shared: the CPU column is the
-less load-dependent figure (the load average is printed and written).
+less load-dependent figure (the 1-minute load average as each row starts is in its row).
 """
 
 from __future__ import annotations
@@ -121,7 +124,7 @@ def one_process(
     if done.returncode != 0:
         raise RuntimeError(f"hylos {' '.join(args)} exited {done.returncode}: {done.stderr}")
     noted = "compiling kernels" in done.stderr or "interpreted" in done.stderr
-    answer = {"wall_s": wall, "cpu_s": cpu, "compile_note": noted}
+    answer = {"wall_s": wall, "cpu_s": cpu, "compile_note": noted, "stderr": done.stderr}
     summary = out / "summary.json"
     if summary.is_file():  # a simulate run: the simulation's own speed beside the process's
         s = json.loads(summary.read_text())
@@ -139,33 +142,20 @@ def stop_background_warmup(cache: Path) -> None:
     pid_file = cache / "numba" / "warmup.pid"
     try:
         pid = int(pid_file.read_text())
-        os.kill(pid, signal.SIGINT)  # hylos ends on Ctrl-C (exit 130)
+        # SIGTERM: hylos ends on it (exit 143); SIGINT is ignored in a background job's children
+        os.kill(pid, signal.SIGTERM)
     except (OSError, ValueError):
         return
-    for _ in range(200):
+    for _ in range(300):  # Python handles the signal once numba's compiler call returns
         try:
             os.kill(pid, 0)
         except OSError:
             return
         time.sleep(0.1)
-
-
-def wait_for_background_warmup(cache: Path, limit_s: float = 3600.0) -> float:
-    """[s] until the background ``hylos warmup`` started in ``cache`` ended (its pid file)."""
-    t0 = time.perf_counter()
-    pid_file = cache / "numba" / "warmup.pid"
-    pid = int(pid_file.read_text())
-    while time.perf_counter() - t0 < limit_s:
-        try:
-            os.kill(pid, 0)
-        except OSError:
-            break
-        time.sleep(0.5)
-    else:
-        raise RuntimeError(f"the background warmup (pid {pid}) still runs after {limit_s} s")
-    if not list((cache / "numba").glob("warmup-*.done")):
-        raise RuntimeError(f"the background warmup failed: {(cache / 'numba' / 'warmup.log')}")
-    return time.perf_counter() - t0
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
 
 
 def main(argv=None) -> int:
@@ -181,35 +171,29 @@ def main(argv=None) -> int:
         tmp = Path(tmp)
 
         def row(label: str, case: str, argv, cache: Path, **kw) -> None:
+            load = os.getloadavg()[0]
             r = one_process(argv, cache, tmp / f"o{len(rows)}", **kw)
-            rows.append({"command": label, "case": case, **r})
+            rows.append({"command": label, "case": case, **r, "load": load})
             took = f"{r['wall_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU"
             print(f"  {label}, {case}: {took}", flush=True)
 
         # each command as the first of a machine, at a terminal: interpreted while the
-        # kernels compile in the background (stopped after the row, but for the kinematic
-        # simulation's, whose cache the "after warmup" rows use)
+        # kernels compile in the background (stopped after the row)
         for i, (label, cmd) in enumerate(COMMANDS):
-            if i != 3:
-                row(label, "first run, background", cmd, tmp / f"first{i}", background=True)
-                stop_background_warmup(tmp / f"first{i}")
+            row(label, "first run, background", cmd, tmp / f"first{i}", background=True)
+            stop_background_warmup(tmp / f"first{i}")
         first = tmp / "first"
-        label, cmd = COMMANDS[3]  # the 50 s kinematic simulation
-        row(label, "first run, background", cmd, first, background=True)
-        waited = wait_for_background_warmup(first)
-        rows.append({"command": "warmup", "case": "background warmup", "wall_s": waited})
-        print(f"  background warmup: {waited:.1f} s wall (after the first run)", flush=True)
-        for line in (first / "numba" / "warmup.log").read_text().splitlines():
+        row("warmup", "cold", ("warmup",), first)
+        for line in rows[-1]["stderr"].splitlines():
             label, _, took = line.strip().rpartition(": ")  # "  <step>: 12.3 s" per step
             if line.startswith("  ") and took.endswith(" s"):
-                rows.append({"command": f"  step: {label}", "case": "background warmup",
+                rows.append({"command": f"  step: {label}", "case": "warmup, cold",
                              "wall_s": float(took[:-2])})  # fmt: skip
         for label, cmd in COMMANDS:
             row(label, "after warmup", cmd, first)
         for label, cmd in COMMANDS:
             row(label, "interpreted", cmd, tmp / "unused", jit=False)
         if not args.quick:
-            row("warmup", "cold", ("warmup",), tmp / "warmed")
             for label, cmd in COMMANDS:
                 cache = tmp / f"cache{len(rows)}"
                 row(label, "cold", cmd, cache)
@@ -224,9 +208,12 @@ def main(argv=None) -> int:
         ("sim_s", "simulation [s]", ".2f"),
         ("sim_rtf", "its x real time", ".0f"),
         ("kernels_s", "kernels loaded [s]", ".2f"),
+        ("load", "load (1 min)", ".1f"),
     ]
     print(table(rows, cols))
     print(f"load average (1 min) {load0:.1f} before, {load1:.1f} after")
+    for r in rows:
+        r.pop("stderr", None)
     print(f"wrote {write(out, 'bench_coldstart', rows, {'load_avg': [load0, load1]})}")
     return 0
 

@@ -475,3 +475,20 @@ def test_the_background_warmup_runs_at_a_lower_priority(monkeypatch, tmp_path):
         timeout=60,
     )
     assert int(child.stdout) == min(base + warmup.BACKGROUND_NICE, 19)
+
+
+@pytest.mark.skipif(not Path("/proc/self/autogroup").exists(), reason="no Linux autogroups")
+def test_the_background_warmup_lowers_its_sessions_priority_too():
+    """With autogroups the CPU is shared between sessions before nice values count: the
+    warm-up, in a session of its own (start_new_session), lowers its session's priority."""
+    from hylos import warmup
+
+    child = subprocess.run(
+        [sys.executable, "-c", "print(open('/proc/self/autogroup').read())"],
+        preexec_fn=warmup.lower_priority,
+        start_new_session=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert child.stdout.split()[-2:] == ["nice", str(warmup.BACKGROUND_NICE)]

@@ -143,14 +143,27 @@ def compile_in_background(steps: tuple[str, ...] = (), first: tuple[str, ...] = 
 BACKGROUND_NICE = 10
 
 
+#: Linux: the scheduling group of the process's session (``sched(7)``, autogroup)
+AUTOGROUP = "/proc/self/autogroup"
+
+
 def lower_priority() -> None:
-    """In the background warm-up's process, before it starts: lower its CPU priority by
-    :data:`BACKGROUND_NICE`, so that on a busy machine the command that started it (a first
-    run, interpreted meanwhile) keeps its share of the CPU. Nothing where ``os.nice`` is
+    """In the background warm-up's process, before it starts (in its own session): lower its
+    CPU priority by :data:`BACKGROUND_NICE`, so that on a busy machine the command that
+    started it (a first run, interpreted meanwhile) keeps its share of the CPU. On Linux
+    with autogroups (``/proc/sys/kernel/sched_autogroup_enabled``) the CPU is shared between
+    sessions first and a process's nice value counts only within its session: the warm-up,
+    alone in a new session, also lowers its session's (:data:`AUTOGROUP`; without it a
+    niced warm-up took a full share beside the run waiting for it). Nothing where either is
     missing or refused."""
     try:
         os.nice(BACKGROUND_NICE)
     except (AttributeError, OSError):
+        pass
+    try:
+        with open(AUTOGROUP, "w") as f:
+            f.write(str(BACKGROUND_NICE))
+    except OSError:
         pass
 
 
