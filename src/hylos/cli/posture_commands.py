@@ -106,6 +106,15 @@ def _suboptimal_within_reach(vehicle: Vehicle, slope: float, heading: float, con
             )
         except UnreachablePostureError:
             raise at_nominal from None
+        if sol.method == "joint-space":  # legs that cannot level the body here at all
+            print(
+                "hylos: the legs cannot level the body here (realisable postures: a manifold "
+                "of p); the most level configuration they allow: roll "
+                f"{math.degrees(float(sol.pose.roll)):.2f} deg, pitch "
+                f"{math.degrees(float(sol.pose.pitch)):.2f} deg, z_g = {sol.p[Z_G]:.4f} m",
+                file=sys.stderr,
+            )
+            return sol, terrain
         print(
             f"hylos: the sub-optimal posture at the nominal clearance z_g = {p[Z_G]:.4f} m is "
             f"outside the legs' workspace here; clearance adapted to z_g = {sol.p[Z_G]:.4f} m "

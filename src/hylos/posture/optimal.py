@@ -73,6 +73,7 @@ from hylos.errors import InvalidParameterError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
 from hylos.posture import local_solvers as _local
+from hylos.posture.joint_space import joint_space_needed, joint_space_optimum
 from hylos.posture.kkt_jit import compiled_kkt_residual as _compiled_kkt
 from hylos.posture.local_solvers import compiled_sqp as _compiled_sqp
 from hylos.posture.local_solvers import feasibility_phase as _feasibility_phase
@@ -266,6 +267,14 @@ def optimal_posture(
     if not (isinstance(h_min, (int, float)) and math.isfinite(h_min)):
         raise InvalidParameterError(f"clearance = {clearance!r}: need a finite height [m]")
     margin = _check_joint_margin(vehicle, joint_margin)
+    if joint_space_needed(vehicle, contact_model):  # posture map of rank < dim p: joint space
+        return joint_space_optimum(
+            vehicle, terrain, float(yaw), xy=xy_arr, friction=mu, k_s=k_s, k_rho=k_rho,
+            max_iterations=max_iterations, tolerance=tolerance, contact_model=contact_model,
+            stability_method=stability_method, lump_mass=lump_mass, clearance=float(h_min),
+            joint_margin=margin, time_budget=time_budget, multistart=multistart,
+            x0=None if x0 is None else checked_start(vehicle, x0, lo_list, hi_list, names),
+        )  # fmt: skip
     prob = PostureProblem(
         vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
         stability_method, lump_mass, float(h_min), margin,

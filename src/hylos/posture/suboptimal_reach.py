@@ -21,6 +21,12 @@ follow the ground grow without bound, and a controller overshoots into the other
 and forth on a 14 deg side slope; abduction still gave it 1 cm of reach). The controller's guard
 (:class:`hylos.control.guard.GuardedTarget`) uses it; ``analyze`` and the slope maps keep the
 paper's nominal clearance and plain reachability.
+
+A vehicle whose posture map has rank < dim p (:func:`hylos.posture.joint_space.joint_space_needed`:
+e.g. one pitch hip per leg) cannot level its body exactly on a slope at any clearance: there
+the answer is the most level configuration its legs allow
+(:func:`hylos.posture.joint_space_level.level_solution`: least squares on roll and pitch, then
+on the clearance and wheelbases; its ``p`` is the posture reached, ``method`` "joint-space").
 """
 
 from __future__ import annotations
@@ -146,4 +152,12 @@ def reachable_posture(
             return sol
         if reached is not None:
             return reached  # realisable at z0, though on the edge of the workspace
+    from hylos.posture.joint_space import joint_space_needed  # (lazy: rarely needed)
+    from hylos.posture.joint_space_level import level_solution
+
+    if joint_space_needed(vehicle, contact_model):  # realisable postures: a manifold of p
+        try:
+            return level_solution(vehicle, p, terrain, xy, yaw, contact_model)
+        except UnreachablePostureError:
+            pass
     raise first_error
