@@ -456,39 +456,32 @@ def test_warm_kernels_stamps_each_step_done(monkeypatch, tmp_path):
 
 
 def test_the_background_warmup_runs_at_a_lower_priority(monkeypatch, tmp_path):
-    """The warm-up a first run starts is niced (BACKGROUND_NICE), so the interpreted run that
-    waits for nothing keeps its share of the CPU."""
+    """The warm-up a first run starts is niced (BACKGROUND_NICE) once started, so the
+    interpreted run that waits for nothing keeps its share of the CPU (and does not wait for
+    a deprioritised child to start)."""
     from hylos import warmup
 
-    seen = []
+    seen, lowered = [], []
     monkeypatch.setattr(jit, "warmup_stamp", lambda: tmp_path / "warmup-x.done")
     monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: seen.append(kw) or _FakeChild())
+    monkeypatch.setattr(warmup, "lower_priority", lowered.append)
     warmup.compile_in_background()
-    assert seen[0]["preexec_fn"] is warmup.lower_priority
+    assert "preexec_fn" not in seen[0] and seen[0]["start_new_session"]
+    assert lowered == [_FakeChild.pid]
     monkeypatch.undo()  # the real Popen again
-    base = os.getpriority(os.PRIO_PROCESS, 0)
-    child = subprocess.run(
-        [sys.executable, "-c", "import os; print(os.getpriority(os.PRIO_PROCESS, 0))"],
-        preexec_fn=warmup.lower_priority,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert int(child.stdout) == min(base + warmup.BACKGROUND_NICE, 19)
-
-
-@pytest.mark.skipif(not Path("/proc/self/autogroup").exists(), reason="no Linux autogroups")
-def test_the_background_warmup_lowers_its_sessions_priority_too():
-    """With autogroups the CPU is shared between sessions before nice values count: the
-    warm-up, in a session of its own (start_new_session), lowers its session's priority."""
-    from hylos import warmup
-
-    child = subprocess.run(
-        [sys.executable, "-c", "print(open('/proc/self/autogroup').read())"],
-        preexec_fn=warmup.lower_priority,
-        start_new_session=True,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert child.stdout.split()[-2:] == ["nice", str(warmup.BACKGROUND_NICE)]
+    code = "import sys; sys.stdin.readline(); print(open('/proc/self/autogroup').read())"
+    child = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    try:
+        base = os.getpriority(os.PRIO_PROCESS, child.pid)
+        warmup.lower_priority(child.pid)
+        assert os.getpriority(os.PRIO_PROCESS, child.pid) == min(base + warmup.BACKGROUND_NICE, 19)
+        group, _ = child.communicate("go\n", timeout=60)
+    finally:
+        child.kill()
+    # with autogroups the CPU is shared between sessions before nice values count: the
+    # warm-up's own session is lowered too
+    if Path("/proc/self/autogroup").exists():
+        assert group.split()[-2:] == ["nice", str(warmup.BACKGROUND_NICE)]

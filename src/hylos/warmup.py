@@ -133,8 +133,8 @@ def compile_in_background(steps: tuple[str, ...] = (), first: tuple[str, ...] = 
             stderr=out,
             env=env,
             start_new_session=True,  # not killed by this terminal's Ctrl-C
-            preexec_fn=lower_priority,  # the run waiting for it (interpreted) goes first
         )
+    lower_priority(child.pid)  # the run waiting for it (interpreted) goes first
     lock.write_text(str(child.pid))
     return child.pid
 
@@ -143,25 +143,23 @@ def compile_in_background(steps: tuple[str, ...] = (), first: tuple[str, ...] = 
 BACKGROUND_NICE = 10
 
 
-#: Linux: the scheduling group of the process's session (``sched(7)``, autogroup)
-AUTOGROUP = "/proc/self/autogroup"
-
-
-def lower_priority() -> None:
-    """In the background warm-up's process, before it starts (in its own session): lower its
-    CPU priority by :data:`BACKGROUND_NICE`, so that on a busy machine the command that
-    started it (a first run, interpreted meanwhile) keeps its share of the CPU. On Linux
-    with autogroups (``/proc/sys/kernel/sched_autogroup_enabled``) the CPU is shared between
-    sessions first and a process's nice value counts only within its session: the warm-up,
-    alone in a new session, also lowers its session's (:data:`AUTOGROUP`; without it a
-    niced warm-up took a full share beside the run waiting for it). Nothing where either is
-    missing or refused."""
+def lower_priority(pid: int) -> None:
+    """Lower the CPU priority of the background warm-up ``pid`` (just started, in a session of
+    its own) by :data:`BACKGROUND_NICE`, so that on a busy machine the command that started
+    it (a first run, interpreted meanwhile) keeps its share of the CPU. On Linux with
+    autogroups (``/proc/sys/kernel/sched_autogroup_enabled``) the CPU is shared between
+    sessions first and a nice value counts only within its session, so the warm-up's session
+    is lowered too (``/proc/PID/autogroup``; without it a niced warm-up took a full share
+    beside the run waiting for it). Done from this process once the child started: lowered
+    before its start (``preexec_fn``), the child waited for the CPU to start at all while
+    ``Popen`` waits for that start (a first ``analyze`` took 8 s of wall time for 0.3 s of
+    CPU at load 12). Nothing where either is missing or refused."""
     try:
-        os.nice(BACKGROUND_NICE)
+        os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, pid) + BACKGROUND_NICE)
     except (AttributeError, OSError):
         pass
     try:
-        with open(AUTOGROUP, "w") as f:
+        with open(f"/proc/{pid}/autogroup", "w") as f:
             f.write(str(BACKGROUND_NICE))
     except OSError:
         pass
