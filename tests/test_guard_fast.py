@@ -82,6 +82,37 @@ def test_batched_clearance_search_equals_reachable_posture(slope_deg, tmp_path):
         np.testing.assert_allclose(position, ref.pose.position, atol=1e-12)
 
 
+@compiled
+@pytest.mark.parametrize("name", ["quadruped", "examples/vehicles/slider4.xml"])
+def test_compiled_clearance_search_equals_reachable_posture_on_zoo_planes(name):
+    """The one-call search (guard_reach.reach_kernel) against the reference on planes of both
+    lateral signs (a symmetric vehicle's mirrored problem and the direct one), with and
+    without a last clearance, at the level and a pitched target."""
+    from hylos.posture.newton import mirror_of
+
+    v = get_vehicle(name)
+    assert mirror_of(v) is not None  # both vehicles are left/right symmetric: both branches
+    xn, zg = nominal_posture(v)
+    compared = raised = 0
+    for slope_deg, azimuth in [(0.0, 0.0), (8.0, 1.0), (15.0, -1.2), (25.0, 2.5), (30.0, 0.3)]:
+        plane = PlaneTerrain(slope=math.radians(slope_deg), downhill_azimuth=azimuth)
+        for pitch, z_first in [(0.0, None), (0.1, zg * 0.9), (0.0, zg * 1.2)]:
+            p = np.concatenate([[0.0, pitch, zg], xn])
+            try:
+                ref = reachable_posture(v, p, plane, (0.0, 0.0), 0.0, z_first=z_first)
+            except UnreachablePostureError as exc:
+                with pytest.raises(UnreachablePostureError, match=str(exc)[:40]):
+                    reachable_on_plane(v, p, plane, z_first)
+                raised += 1
+                continue
+            q, position, z = reachable_on_plane(v, p, plane, z_first)
+            assert z == ref.p[2]
+            np.testing.assert_allclose(q, ref.q, atol=1e-12)
+            np.testing.assert_allclose(position, ref.pose.position, atol=1e-12)
+            compared += 1
+    assert compared >= 6  # most cases realise a clearance (the others raise, compared too)
+
+
 class _Recorder:
     """A pass-through target that keeps every input and output (to replay a drive)."""
 
@@ -227,3 +258,30 @@ def test_far_from_singular_on_the_compiled_chain_equals_the_reference(name, tmp_
     assert True in seen
     if "threejoint" in name:
         assert False in seen  # both outcomes compared
+
+
+@compiled
+def test_compiled_search_leaves_a_rank_deficient_vehicle_to_the_reference(tmp_path):
+    """One pitch hip per leg cannot level on 20 deg: the reference's clearance search falls
+    back to the most level configuration (hylos.posture.joint_space_level); the compiled one
+    returns None there, so the guard runs the reference, never an error the reference does
+    not raise."""
+    from test_joint_space import _urdf
+
+    legs = [
+        ("front_left", 0.25, 0.24, 1), ("front_right", 0.25, -0.24, 1),
+        ("rear_left", -0.25, 0.24, -1), ("rear_right", -0.25, -0.24, -1),
+    ]  # fmt: skip
+    path = tmp_path / "hips4.urdf"
+    path.write_text(_urdf("hips4", legs, 12.0, 0.08, 0.8))
+    v = get_vehicle(path)
+    xn, zg = nominal_posture(v)
+    p = np.concatenate([[0.0, 0.0, zg], xn])
+    plane = PlaneTerrain(slope=math.radians(20.0), downhill_azimuth=0.0)
+    ref = reachable_posture(v, p, plane, (0.0, 0.0), 0.0)  # the fallback: no raise
+    assert ref.q is not None
+    assert reachable_on_plane(v, p, plane) is None
+    flat = reachable_on_plane(v, p, PlaneTerrain(0.0))  # level ground: realisable, compiled
+    assert flat is not None
+    ref_flat = reachable_posture(v, p, PlaneTerrain(0.0), (0.0, 0.0), 0.0)
+    np.testing.assert_allclose(flat[0], ref_flat.q, atol=1e-12)

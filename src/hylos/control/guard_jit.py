@@ -245,10 +245,16 @@ def placed_on_plane(vehicle, chain, plane, contact_model: str = "exact"):
 
 
 def warm_up() -> None:
-    """Compile (or load from the cache) :func:`place_on_plane` by one tiny placement of the
-    built-in quadruped (``hylos warmup``)."""
+    """Compile (or load from the cache) :func:`place_on_plane` and the clearance search of
+    :mod:`hylos.control.guard_reach` by one tiny placement and search of the built-in
+    quadruped (``hylos warmup``)."""
+    from hylos.control.guard_reach import reachable_on_plane
+    from hylos.control.targets import SuboptimalTarget
     from hylos.model.registry import get_vehicle
     from hylos.terrain.plane import PlaneTerrain
 
     v = get_vehicle("quadruped")
-    placed_on_plane(v, v.chain(v.q_nominal), PlaneTerrain(0.1))
+    plane = PlaneTerrain(0.1)
+    placed_on_plane(v, v.chain(v.q_nominal), plane)
+    target = SuboptimalTarget.for_vehicle(v)
+    reachable_on_plane(v, np.concatenate([[0.0, 0.0, target.z_g], target.x_nominal]), plane)
