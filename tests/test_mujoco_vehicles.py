@@ -278,6 +278,32 @@ def test_zoo_scenarios_run_on_mujoco(name):
         assert (summary["guard_reason"] is None) == (summary["guarded_ticks"] == 0)
 
 
+@pytest.mark.parametrize("name", ["skid4", "rover6"])
+def test_rigid_zoo_vehicle_starts_on_rough_ground_on_mujoco(name):
+    """On rough ground a rigid vehicle's wheels cannot all touch: MuJoCo starts it resting on
+    the wheels that can (the others a few mm up, named in the notes) instead of refusing."""
+    sc = load_scenario(ZOO / f"{name}.toml").with_overrides(
+        engine="mujoco", duration=0.5, controller="none"
+    )
+    sc = sc.with_overrides(
+        terrain_type="random-rough",
+        terrain_params={
+            "seed": 3,
+            "rms": 0.02,
+            "extent": [[-1.0, 3.0], [-1.5, 1.5]],
+            "cell": 0.04,
+            "correlation_length": 0.4,
+            "hurst": 0.8,
+        },
+    )
+    log = ENGINES["mujoco"](sc)
+    extra = log.meta["summary_extra"]
+    assert extra["valid"] and not extra["tipped_over"], extra["tipped_over_reason"]
+    (note,) = [n for n in extra["notes"] if n.startswith("start:")]
+    assert "mm above it" in note
+    assert np.sum(log["in_contact"][-1]) >= 3
+
+
 def test_zoo_passive_joints_are_free_and_no_posture_joints_means_rigid_only():
     rocker = get_vehicle(str(ZOO / "rocker6.xml"), backend="mujoco")
     sim = MujocoSimulation(rocker, rocker.xml, PlaneTerrain(), SimConfig(duration=0.2))

@@ -64,3 +64,41 @@ def test_bad_slopes():
         nominal_on_slope(v, float("nan"), 0.0)
     with pytest.raises(InvalidParameterError, match="heading"):
         nominal_on_slope(v, 0.1, float("inf"))
+
+
+@pytest.mark.parametrize("seed", [1, 3, 7])
+def test_rest_on_rough_ground_leans_on_three_wheels_none_below(seed):
+    """A rigid vehicle on rough ground cannot have all four wheels down: rest_on_terrain leaves
+    none below the ground and at least three on it (it is then dropped by the dynamic engine);
+    where all can touch it is place_on_terrain's pose."""
+    from hylos.posture.placement import rest_on_terrain
+    from hylos.terrain.generators import random_rough
+
+    v = HylosClosedForm()
+    terrain = random_rough(seed, extent=((-1.0, 1.0), (-1.0, 1.0)), rms=0.02)
+    with pytest.raises(WheelsOffGroundError):
+        place_on_terrain(v, v.q_nominal, terrain, (0.1, -0.2), 0.3)
+    pose, gaps = rest_on_terrain(v, v.q_nominal, terrain, (0.1, -0.2), 0.3)
+    from hylos.kinetostatics import contact_geometry
+
+    g = contact_geometry(pose.position, pose.rotation, v.chain(v.q_nominal), v.wheel_radius,
+                         terrain).gap  # fmt: skip
+    np.testing.assert_allclose(gaps, np.maximum(g, 0.0), atol=1e-12)
+    assert np.min(g) > -1e-7
+    assert np.sum(g < 1e-6) >= 3
+    assert 1e-4 < np.max(g) < 2 * v.wheel_radius.min()
+    plane = PlaneTerrain(0.2)
+    pose, gaps = rest_on_terrain(v, v.q_nominal, plane, (0.0, 0.0), 0.5)
+    assert np.all(gaps == 0)
+    ref = place_on_terrain(v, v.q_nominal, plane, (0.0, 0.0), 0.5)
+    np.testing.assert_array_equal(pose.position, ref.position)
+
+
+def test_rest_refuses_a_wheel_far_off_the_ground():
+    from hylos.posture.placement import rest_on_terrain
+
+    v = HylosClosedForm()
+    q = v.q_nominal.copy()
+    q[0, 1] = -math.radians(70)  # 7 cm higher: that leg, not the ground, keeps it off
+    with pytest.raises(WheelsOffGroundError, match="FL"):
+        rest_on_terrain(v, q, PlaneTerrain(0.1))

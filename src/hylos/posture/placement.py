@@ -9,6 +9,7 @@ wheels on the ground and raises :class:`~hylos.errors.WheelsOffGroundError`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,6 +92,36 @@ def place_on_terrain(
     q = vehicle.check_q(q)
     batch = q.shape[:-2]
     xy, yaw = _check_placement_inputs(terrain, xy, yaw, batch)
+    x, gaps = _fit_pose(vehicle, q, terrain, xy, yaw, contact_model, max_iterations)
+    g = gaps(x)
+    worst = np.max(np.abs(g))
+    if not np.isfinite(worst):
+        raise WheelsOffGroundError(
+            f"cannot place {vehicle.name!r} on {getattr(terrain, 'name', 'the terrain')!r} here: "
+            "the terrain's height or normal under the wheels is not finite (position too far "
+            "from the origin, or outside the terrain?)"
+        )
+    if worst > tolerance:
+        flat = g.reshape(-1, g.shape[-1])
+        row = int(np.argmax(np.max(np.abs(flat), axis=-1)))
+        detail = ", ".join(
+            f"{name} {1000 * gap:+.2f} mm"
+            for name, gap in zip(vehicle.leg_names, flat[row], strict=True)
+        )
+        raise WheelsOffGroundError(
+            f"the wheels of {vehicle.name!r} cannot all touch the terrain in this configuration "
+            f"(gaps after the best fit: {detail}; tolerance {1000 * tolerance:.1e} mm). Choose "
+            "leg angles whose wheels fit the ground, e.g. the posture solver's, or a symmetric "
+            "posture on a plane"
+        )
+    pos = np.concatenate([xy, x[..., :1]], axis=-1)
+    return Pose(position=pos, yaw=np.asarray(yaw, float), pitch=x[..., 1], roll=x[..., 2])
+
+
+def _fit_pose(vehicle, q, terrain, xy, yaw, contact_model, max_iterations):
+    """(x = (..., 3) the least-squares (z, pitch, roll) of the wheel gaps, gaps(x) -> (..., n)
+    [m]) for :func:`place_on_terrain` and :func:`rest_on_terrain` (inputs checked)."""
+    batch = q.shape[:-2]
     chain = vehicle.chain(q)
     pitch, roll = attitude_on_normal(terrain.normal(xy), yaw)
     R = platform_to_world(yaw, pitch, roll)
@@ -127,29 +158,85 @@ def place_on_terrain(
         x = x + step
         if np.max(np.abs(step)) < 1e-14:
             break
+    return x, gaps
+
+
+def rest_on_terrain(
+    vehicle: Vehicle,
+    q: npt.ArrayLike,
+    terrain: Terrain,
+    xy: npt.ArrayLike = (0.0, 0.0),
+    yaw: float = 0.0,
+    contact_model: str = "exact",
+    max_gap: float | None = None,
+    tolerance: float = GAP_TOLERANCE,
+) -> tuple[Pose, np.ndarray]:
+    """A starting pose for a dynamic engine on ground the wheels cannot all touch at ``q``.
+
+    (pose, gaps (n_legs,) [m]): :func:`place_on_terrain`'s pose (gaps 0) where every wheel can
+    touch; else its least-squares fit raised along the world z until no wheel is below the
+    ground, then lowered as far as the wheels let it (the smallest sum of gaps with none below
+    the ground: it rests on three wheels or more, the others in the air): a rigid four-wheeler
+    on rough ground, a six-wheeler with fixed middle wheels. The engine lets the vehicle settle
+    onto the wheels that carry it. Raises :class:`WheelsOffGroundError` where the configuration
+    cannot put every wheel on the ground's tangent plane under the vehicle (a leg out of place:
+    the error names it, as :func:`place_on_terrain`'s), or a wheel would hang more than
+    ``max_gap`` [m] (default: the smallest wheel diameter) above the ground.
+    """
+    try:
+        return place_on_terrain(vehicle, q, terrain, xy, yaw, contact_model, tolerance), np.zeros(
+            vehicle.n_legs
+        )
+    except WheelsOffGroundError as exc:
+        error = exc
+    q = vehicle.check_q(q)
+    if q.ndim != 2:
+        raise InvalidParameterError("rest_on_terrain places one vehicle: q (n_legs, n_joints)")
+    xy_a, yaw_a = _check_placement_inputs(terrain, xy, yaw, ())
+    n = np.asarray(terrain.normal(xy_a), dtype=float)
+    if np.all(np.isfinite(n)):  # the configuration itself must fit the ground's tangent plane
+        from hylos.terrain.plane import PlaneTerrain
+
+        slope = math.acos(float(np.clip(n[2], -1.0, 1.0)))
+        plane = PlaneTerrain(slope, math.atan2(float(n[1]), float(n[0])) if slope else 0.0)
+        place_on_terrain(vehicle, q, plane, xy_a, yaw_a, contact_model, tolerance)
+    x, gaps = _fit_pose(vehicle, q, terrain, xy_a, yaw_a, contact_model, 30)
+    n_z = max(float(n[2]), 0.1)
+
+    def lifted(x: np.ndarray) -> np.ndarray:
+        for _ in range(20):  # the gaps are along the local normals: a few rounds
+            g = gaps(x)
+            if not np.all(np.isfinite(g)):
+                raise error
+            if np.min(g) >= -tolerance:
+                break
+            x = x + np.array([-np.min(g) / n_z, 0.0, 0.0])
+        return x
+
+    x = lifted(x)
+    # then lowered onto the ground as far as the wheels let it: min sum of gaps with every gap
+    # >= 0 (linearised, small steps): a vertex of that problem rests on three wheels or more
+    from scipy.optimize import linprog
+
+    for _ in range(10):
+        g = gaps(x)
+        J = np.empty((g.size, 3))
+        for k in range(3):
+            dx = np.zeros(3)
+            dx[k] = 1e-7
+            J[:, k] = (gaps(x + dx) - gaps(x - dx)) / 2e-7
+        trust = [(-0.01, 0.01), (-0.05, 0.05), (-0.05, 0.05)]  # [m], [rad], [rad]
+        lp = linprog(J.sum(axis=0), A_ub=-J, b_ub=g, bounds=trust, method="highs")
+        if lp.status != 0 or float(np.max(np.abs(lp.x))) < 1e-12:
+            break
+        x = lifted(x + lp.x)
     g = gaps(x)
-    worst = np.max(np.abs(g))
-    if not np.isfinite(worst):
-        raise WheelsOffGroundError(
-            f"cannot place {vehicle.name!r} on {getattr(terrain, 'name', 'the terrain')!r} here: "
-            "the terrain's height or normal under the wheels is not finite (position too far "
-            "from the origin, or outside the terrain?)"
-        )
-    if worst > tolerance:
-        flat = g.reshape(-1, g.shape[-1])
-        row = int(np.argmax(np.max(np.abs(flat), axis=-1)))
-        detail = ", ".join(
-            f"{name} {1000 * gap:+.2f} mm"
-            for name, gap in zip(vehicle.leg_names, flat[row], strict=True)
-        )
-        raise WheelsOffGroundError(
-            f"the wheels of {vehicle.name!r} cannot all touch the terrain in this configuration "
-            f"(gaps after the best fit: {detail}; tolerance {1000 * tolerance:.1e} mm). Choose "
-            "leg angles whose wheels fit the ground, e.g. the posture solver's, or a symmetric "
-            "posture on a plane"
-        )
-    pos = np.concatenate([xy, x[..., :1]], axis=-1)
-    return Pose(position=pos, yaw=np.asarray(yaw, float), pitch=x[..., 1], roll=x[..., 2])
+    limit = 2 * float(np.min(vehicle.wheel_radius)) if max_gap is None else float(max_gap)
+    if np.min(g) < -tolerance or np.max(g) > limit:
+        raise error
+    pos = np.concatenate([xy_a, x[..., :1]], axis=-1)
+    pose = Pose(position=pos, yaw=np.asarray(yaw_a, float), pitch=x[..., 1], roll=x[..., 2])
+    return pose, np.maximum(g, 0.0)
 
 
 def _check_placement_inputs(

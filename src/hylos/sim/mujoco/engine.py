@@ -53,7 +53,7 @@ import numpy as np
 
 from hylos.errors import InvalidParameterError, SimulationError, UnreachablePostureError
 from hylos.model.vehicle import POSTURE, STEERING, WHEEL, Vehicle
-from hylos.posture.placement import Pose, place_on_terrain, settle_on_terrain
+from hylos.posture.placement import Pose, rest_on_terrain, settle_on_terrain
 from hylos.sim.margin_jit import compiled_margin
 from hylos.sim.mujoco.config import SimConfig
 from hylos.sim.mujoco.controllers import Controller, make_controller
@@ -228,10 +228,14 @@ class MujocoSimulation(StateReadings):
         q0 = v.q_nominal if q0 is None else v.check_q(q0)
         self.check_within_limits(q0, "initial configuration")
         self._resets += 1
+        #: [m] per wheel, its height above the ground at the start (0: touching); not all 0
+        #: where the wheels cannot all touch at q0 (rough ground under a rigid vehicle): the
+        #: vehicle is then dropped onto the wheels that carry it (rest_on_terrain)
+        self.start_gaps = np.zeros(v.n_legs)
         if v.passive_groups:  # the passive joints settle with the wheels on the ground
             q0, pose = settle_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
         else:
-            pose = place_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
+            pose, self.start_gaps = rest_on_terrain(v, q0, self.terrain, cfg.start_xy, cfg.yaw)
         mujoco.mj_resetData(m, d)
         fq = self.map.free_qpos
         R = pose.rotation

@@ -21,6 +21,10 @@ def _plane_normal(points: np.ndarray) -> np.ndarray:
     return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
 
 
+#: [m] a wheel this far above the ground at the start is named in the run's notes
+START_GAP_NOTE = 1e-5
+
+
 def run_notes(res, sim) -> list[str]:
     """What the run used that the user did not necessarily choose: the friction and its
     source, which actuators drove the joints (one line each)."""
@@ -32,6 +36,14 @@ def run_notes(res, sim) -> list[str]:
     if replaced:
         names = ", ".join(repr(n) for n in replaced)
         notes.append(f"the model file's world geoms {names} removed: the terrain is the ground")
+    gaps = np.asarray(getattr(sim, "start_gaps", ()), dtype=float)
+    if gaps.size and np.any(gaps > START_GAP_NOTE):
+        named = [(leg, g) for leg, g in zip(sim.vehicle.leg_names, gaps, strict=True)]
+        off = ", ".join(f"{leg} {1000 * g:.1f} mm" for leg, g in named if g > START_GAP_NOTE)
+        notes.append(
+            "start: the wheels cannot all touch this ground in the initial configuration; "
+            f"placed with {off} above it and dropped onto the others during the settle time"
+        )
     drive = res.drive or {}
     if drive.get("wheel_drive") == "torque":
         reasons = drive.get("wheel_torque_fallback_reasons") or {}
