@@ -485,3 +485,10 @@ def test_the_background_warmup_runs_at_a_lower_priority(monkeypatch, tmp_path):
     # warm-up's own session is lowered too
     if Path("/proc/self/autogroup").exists():
         assert group.split()[-2:] == ["nice", str(warmup.BACKGROUND_NICE)]
+        mine = Path("/proc/self/autogroup").read_text()
+        same = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+        try:  # a child in this session: its (our) autogroup is left alone
+            warmup.lower_priority(same.pid)
+            assert Path("/proc/self/autogroup").read_text() == mine
+        finally:
+            same.kill()

@@ -159,9 +159,11 @@ def lower_priority(pid: int) -> None:
     except (AttributeError, OSError):
         pass
     try:
+        if os.getsid(pid) == os.getsid(0):  # never this process's own session (the caller's)
+            return
         with open(f"/proc/{pid}/autogroup", "w") as f:
             f.write(str(BACKGROUND_NICE))
-    except OSError:
+    except (AttributeError, OSError):
         pass
 
 
