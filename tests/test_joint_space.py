@@ -235,3 +235,23 @@ def test_cli_analyze_suboptimal(hips4, tmp_path, capsys):
     # optimize: exit 0 with an admissible optimum, 3 where there is none (60 deg side slope)
     assert main(["optimize", "--robot", str(path), "--slope", "20", "--heading", "0"]) == 0
     assert main(["optimize", "--robot", str(path), "--slope", "60", "--heading", "90"]) == 3
+
+
+def test_slope_map_never_below_nominal(hips4):
+    """The slope map of one-hip legs: the optimal posture's stability and controllability
+    limits are at least the nominal's at every heading (main: the optimal map, stuck at the
+    nominal until it became unrealisable, fell below it: 39 against 56.8 deg at 45 deg), and
+    the sub-optimal posture exists on every slope (main: its limits were 0 everywhere)."""
+    from hylos.posture.slope_map import slope_map
+
+    smap = slope_map(
+        hips4, resolution=math.radians(5), heading_resolution=math.radians(45),
+        max_slope=math.radians(40), workers=1,
+    )  # fmt: skip
+    for heading in smap.headings:
+        for crit in ("stability", "controllability"):
+            nominal = smap.limit("nominal", crit, heading)
+            assert smap.limit("optimal", crit, heading) >= nominal - 1e-12, (crit, heading)
+        assert smap.limit("suboptimal", "workspace", heading) >= math.radians(40) - 1e-12
+    k = smap.postures.index("suboptimal")
+    assert np.all(np.isfinite(smap.margin[k]))

@@ -387,16 +387,32 @@ def joint_space_optimum(
     runs: list = []
     nominal = nominal_start(prob)
     warm = None if x0 is None else _warm_start(prob, x0)
-    if warm is not None:
+    if warm is not None and multistart is not True and nominal is not None:
+        # the same warm solve asked again (a slope map's check from the previous optimum
+        # meets the remembered configuration its extrapolated solve started from)
+        key = None
+        if terrain.planar:
+            key = (
+                terrain.normal(prob.xy).tobytes(), float(terrain.height(prob.xy)),
+                prob.xy.tobytes(), prob.yaw, warm.tobytes(), k_s, k_rho, clearance,
+                joint_margin.hinge, joint_margin.slide, contact_model, stability_method,
+                lump_mass, tolerance,
+            )  # fmt: skip
+            last = vehicle.__dict__.get("_joint_space_last")
+            if last is not None and last[0] == key:
+                return last[1]
         _solved(prob, "x0 (remembered configuration)", warm, max_iterations, tolerance, runs)
-        if multistart is not True and nominal is not None:
-            r = prob.with_gradient(nominal)
-            runs.append(("nominal", nominal, r, None, "start", 0, np.inf))
-            result = joint_space_result(prob, runs, friction, t0)
-            if result.converged and result.phi <= r["phi"]:
-                _remember(prob, result)
-                return result
-            runs = runs[:-1]
+        r = prob.with_gradient(nominal)
+        runs.append(("nominal", nominal, r, None, "start", 0, np.inf))
+        result = joint_space_result(prob, runs, friction, t0)
+        if result.converged and result.phi <= r["phi"]:
+            _remember(prob, result)
+            if key is not None:
+                vehicle.__dict__["_joint_space_last"] = (key, result)
+            return result
+        runs = runs[:-1]
+    elif warm is not None:
+        _solved(prob, "x0 (remembered configuration)", warm, max_iterations, tolerance, runs)
     for label, v0 in joint_space_starts(prob, nominal):
         if runs and time_budget is not None and time.perf_counter() - t0 > time_budget:
             break

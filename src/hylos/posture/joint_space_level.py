@@ -27,6 +27,9 @@ from hylos.posture.vector import PITCH, ROLL, Z_G
 W_SHAPE = 1e-3
 #: iteration budget of the least squares
 LEVEL_ITERATIONS = 200
+#: SLSQP's tolerance on it [rad^2] (hip4-like legs, 3 headings x 61 slopes: the same tilt to
+#: 1e-3 deg as 1e-14, 3x less CPU; 1e-8 moves it by 0.02 deg)
+LEVEL_FTOL = 1e-10
 
 
 def level_configuration(
@@ -90,7 +93,7 @@ def level_configuration(
             {"type": "eq", "fun": lambda v: at(v)[2], "jac": lambda v: at(v)[3]},
             {"type": "ineq", "fun": lambda v: at(v)[4], "jac": lambda v: at(v)[5]},
         ],
-        options={"maxiter": LEVEL_ITERATIONS, "ftol": 1e-14},
+        options={"maxiter": LEVEL_ITERATIONS, "ftol": LEVEL_FTOL},
     )
     v = np.asarray(res.x, dtype=float)
     if not np.all(np.isfinite(v)):

@@ -53,6 +53,8 @@ from hylos.posture.inverse import (
     newton_inverse,
     posture_to_configuration,
 )
+from hylos.posture.joint_space import joint_space_needed
+from hylos.posture.joint_space_level import level_grid
 from hylos.posture.optimal import (
     OptimalPosture,
     default_clearance,
@@ -368,6 +370,9 @@ def slope_map(
                     lumped_rho_to = np.full(eta.shape, np.inf)
                     if traction:
                         lumped_rho_to[lumped] = r_l_to
+            elif joint_space_needed(vehicle, contact_model):  # the most level reachable ones
+                q, pos, R, exists = level_grid(vehicle, eta, TH.ravel(), contact_model)
+                lumped = np.zeros_like(exists)
             else:
                 q, pos, R, res, _ = newton_inverse(
                     vehicle, P, PlaneStack(eta), np.zeros((eta.size, 2)), TH.ravel(),
