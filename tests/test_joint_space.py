@@ -255,3 +255,9 @@ def test_slope_map_never_below_nominal(hips4):
         assert smap.limit("suboptimal", "workspace", heading) >= math.radians(40) - 1e-12
     k = smap.postures.index("suboptimal")
     assert np.all(np.isfinite(smap.margin[k]))
+
+
+def test_cg_says_slsqp_ran(hips4):
+    """The paper's CG has no form with the contact equalities: SLSQP runs, and says so."""
+    res = optimal_posture(hips4, slope_terrain(math.radians(20)), 0.0, method="cg")
+    assert res.method == "slsqp" and "SLSQP was used" in res.message and res.converged

@@ -30,6 +30,7 @@ perturbed configurations of one gradient in one batched evaluation).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -348,6 +349,14 @@ def _remember(prob, result) -> None:
     del memo[:-WARM_MEMORY]
 
 
+def _noted(result, method: str):
+    """The result, its message saying that SLSQP ran where "cg" was asked."""
+    if method != "cg":
+        return result
+    note = "method cg has no joint-space form (contact equalities): SLSQP was used; "
+    return dataclasses.replace(result, message=note + result.message)
+
+
 def joint_space_optimum(
     vehicle: Vehicle,
     terrain: Terrain,
@@ -367,6 +376,7 @@ def joint_space_optimum(
     time_budget: float | None = None,
     x0=None,
     multistart: bool | None = None,
+    method: str = "slsqp",
 ):
     """argmin Phi in joint space (module docstring), as an
     :class:`~hylos.posture.optimal_result.OptimalPosture` (inputs checked by the caller,
@@ -376,7 +386,9 @@ def joint_space_optimum(
     of a remembered answer at this yaw, that answer's configuration, moved onto the contacts,
     is the first start; its run is returned alone when it converges admissible and
     stationary no worse than the nominal (unless ``multistart`` is True), else every start
-    runs. ``time_budget`` [s]: no further start once spent (the first always runs)."""
+    runs. ``time_budget`` [s]: no further start once spent (the first always runs). ``method``
+    "cg" (the paper's unconstrained CG) has no form with the contact equalities: SLSQP runs,
+    and the message says so."""
     from hylos.posture.joint_space_result import joint_space_result
 
     t0 = time.perf_counter()
@@ -400,7 +412,7 @@ def joint_space_optimum(
             )  # fmt: skip
             last = vehicle.__dict__.get("_joint_space_last")
             if last is not None and last[0] == key:
-                return last[1]
+                return _noted(last[1], method)
         _solved(prob, "x0 (remembered configuration)", warm, max_iterations, tolerance, runs)
         r = prob.with_gradient(nominal)
         runs.append(("nominal", nominal, r, None, "start", 0, np.inf))
@@ -409,7 +421,7 @@ def joint_space_optimum(
             _remember(prob, result)
             if key is not None:
                 vehicle.__dict__["_joint_space_last"] = (key, result)
-            return result
+            return _noted(result, method)
         runs = runs[:-1]
     elif warm is not None:
         _solved(prob, "x0 (remembered configuration)", warm, max_iterations, tolerance, runs)
@@ -419,7 +431,7 @@ def joint_space_optimum(
         _solved(prob, label, v0, max_iterations, tolerance, runs)
     result = joint_space_result(prob, runs, friction, t0)
     _remember(prob, result)
-    return result
+    return _noted(result, method)
 
 
 __all__ = [

@@ -272,7 +272,7 @@ def optimal_posture(
             vehicle, terrain, float(yaw), xy=xy_arr, friction=mu, k_s=k_s, k_rho=k_rho,
             max_iterations=max_iterations, tolerance=tolerance, contact_model=contact_model,
             stability_method=stability_method, lump_mass=lump_mass, clearance=float(h_min),
-            joint_margin=margin, time_budget=time_budget, multistart=multistart,
+            joint_margin=margin, time_budget=time_budget, multistart=multistart, method=method,
             x0=None if x0 is None else checked_start(vehicle, x0, lo_list, hi_list, names),
         )  # fmt: skip
     prob = PostureProblem(
