@@ -106,19 +106,26 @@ def posture_rank(vehicle: Vehicle, contact_model: str = "exact") -> tuple[int, i
     base = flat_nominal(vehicle, contact_model)
     result = (chosen, chosen)
     if base is not None and vehicle.role_mask(POSTURE).any():
-        prob = JointSpaceProblem.bare(vehicle, PlaneTerrain(), contact_model)
-        v0 = prob.variables(*base)
-        V = prob.difference_postures(v0)
-        t = prob.contact_terms(V)
-        _, hjac = prob.differences(np.zeros(V.shape[0]), t["h"])
-        keep = np.concatenate([[True, True, True], tracked])
-        _, pjac = prob.differences(np.zeros(V.shape[0]), t["p"][:, keep])
-        Z = null_space(hjac)
-        s = np.linalg.svd(pjac @ Z, compute_uv=False) if Z.size else np.zeros(0)
-        rank = int(np.sum(s > RANK_TOLERANCE * max(float(s[0]) if s.size else 0.0, 1e-12)))
-        result = (rank, chosen)
+        try:
+            result = (_realisable_rank(vehicle, base, tracked, contact_model), chosen)
+        except (HylosError, np.linalg.LinAlgError, ValueError):
+            pass  # no rank at the nominal: the p-space solver, as before
     cache[contact_model] = (vehicle.q_nominal, result)
     return result
+
+
+def _realisable_rank(vehicle: Vehicle, base, tracked: np.ndarray, contact_model: str) -> int:
+    """The rank of d p / d v (p's chosen components) on the contacts' tangent space at the
+    configuration ``base`` (q, Pose) on flat ground (central differences)."""
+    prob = JointSpaceProblem.bare(vehicle, PlaneTerrain(), contact_model)
+    V = prob.difference_postures(prob.variables(*base))
+    t = prob.contact_terms(V)
+    _, hjac = prob.differences(np.zeros(V.shape[0]), t["h"])
+    keep = np.concatenate([[True, True, True], tracked])
+    _, pjac = prob.differences(np.zeros(V.shape[0]), t["p"][:, keep])
+    Z = null_space(hjac)
+    s = np.linalg.svd(pjac @ Z, compute_uv=False) if Z.size else np.zeros(0)
+    return int(np.sum(s > RANK_TOLERANCE * max(float(s[0]) if s.size else 0.0, 1e-12)))
 
 
 def joint_space_needed(vehicle: Vehicle, contact_model: str = "exact") -> bool:
