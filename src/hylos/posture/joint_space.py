@@ -404,22 +404,22 @@ def joint_space_optimum(
         clearance, joint_margin,
     )  # fmt: skip
     runs: list = []
-    nominal = nominal_start(prob)
     warm = None if x0 is None else _warm_start(prob, x0)
-    if warm is not None and multistart is not True and nominal is not None:
+    key = None
+    if warm is not None and multistart is not True and terrain.planar:
         # the same warm solve asked again (a slope map's check from the previous optimum
         # meets the remembered configuration its extrapolated solve started from)
-        key = None
-        if terrain.planar:
-            key = (
-                terrain.normal(prob.xy).tobytes(), float(terrain.height(prob.xy)),
-                prob.xy.tobytes(), prob.yaw, warm.tobytes(), k_s, k_rho, clearance,
-                joint_margin.hinge, joint_margin.slide, contact_model, stability_method,
-                lump_mass, tolerance,
-            )  # fmt: skip
-            last = vehicle.__dict__.get("_joint_space_last")
-            if last is not None and last[0] == key:
-                return _noted(last[1], method)
+        key = (
+            terrain.normal(prob.xy).tobytes(), float(terrain.height(prob.xy)),
+            prob.xy.tobytes(), prob.yaw, warm.tobytes(), k_s, k_rho, clearance,
+            joint_margin.hinge, joint_margin.slide, contact_model, stability_method,
+            lump_mass, tolerance,
+        )  # fmt: skip
+        last = vehicle.__dict__.get("_joint_space_last")
+        if last is not None and last[0] == key:
+            return _noted(last[1], method)
+    nominal = nominal_start(prob)
+    if warm is not None and multistart is not True and nominal is not None:
         _solved(prob, "x0 (remembered configuration)", warm, max_iterations, tolerance, runs)
         r = prob.with_gradient(nominal)
         runs.append(("nominal", nominal, r, None, "start", 0, np.inf))
