@@ -176,20 +176,22 @@ def solve_row(z, pb, problem, q_out, pos_out, work) -> int:
 
 
 def _accept(z, inside, pb, problem, far, q_out, pos_out, work) -> int:
-    """1 if clearance z is accepted (``inside``: z and z +- EXTENSION_MARGIN realised, z +
-    EXTENSION_MARGIN < 0, far from singular configurations; else z realised), its solution in
-    q_out, pos_out; 0 if not; -1 if the Newton kernel declined."""
+    """1 if clearance z is accepted (``inside``: z realised, far from singular configurations,
+    z +- EXTENSION_MARGIN below 0 and realised, checked in the reference's order; else z
+    realised), its solution in q_out, pos_out; 0 if not; -1 if the Newton kernel declined."""
     got = solve_row(z, pb, problem, q_out, pos_out, work)
     if got != 1 or not inside:
         return got
-    if not z + EXTENSION_MARGIN < 0:
+    if not far_row(q_out, *far, work):
         return 0
     q_t, p_t = work[20], work[22]
     for dz in (-EXTENSION_MARGIN, EXTENSION_MARGIN):
+        if z + dz >= 0:
+            return 0
         side = solve_row(z + dz, pb, problem, q_t, p_t, work)
         if side != 1:
             return side
-    return 1 if far_row(q_out, *far, work) else 0
+    return 1
 
 
 def reach_kernel(pb, z_first, has_first, problem, far, q_out, pos_out, work):
