@@ -1,8 +1,8 @@
 """Benchmark: the kinematic engine per vehicle and terrain type, compiled against NumPy.
 
-Run ``python benchmarks/bench_kinematic.py [--out DIR] [--quick] [--vehicle NAME ...]
-[--terrain NAME ...]``. Prints a table and writes ``bench_kinematic.json`` under DIR (default
-out/bench).
+Run ``python benchmarks/bench_kinematic.py [--out DIR] [--quick] [--rounds N] [--vehicle NAME
+...] [--terrain NAME ...]``. Prints a table and writes ``bench_kinematic.json`` under DIR
+(default out/bench).
 
 Rows: vehicle (Hylos' closed form, the built-in quadruped, Hylos on the MuJoCo backend, and two
 zoo vehicles: examples/vehicles/rover6.urdf, six wheels, and slider4.xml, four wheels on lift
@@ -10,24 +10,30 @@ slides; else the first file there that loads) x terrain
 type (a 10 deg plane, the two-slope profile of paper-exp-slopes, a rough heightmap of 201 x 101
 nodes at 5 cm with 2 cm RMS, and the same grid scaled to +-0.23 m, the rough grid of the
 comparison with the fastest open peer in issue 17; the quadruped pitches over on it) x
-controller (rigid posture; sub-optimal posture control with load balancing). Each row: one
-warm-up run (loads or compiles the kernels), then ``--repeat`` runs of the compiled path
-(hylos.sim.kinematic_jit and the controller's compiled kernels, hylos.control.jit /
-jit_tree) and one of the NumPy reference (``sim._compiled = None``,
-``PostureController(fast=False)``) in the same process; 0.01 s step, controller at 10 Hz,
-criteria logged at 20 Hz (included). Reported: the real-time factor (simulated s per s) by
-wall time (median and best of the repeats) and by the process's CPU time (best; on a shared
-machine, the wall time also counts the other jobs' turns on the core), the cost per
-wheel-step (CPU time / (steps x wheels)), and the ratio to the reference (CPU per step).
-The NumPy runs are shorter (their cost per step is what is compared). Last, per vehicle and
-controller, each terrain's CPU real-time factor over the plane's (issue 17's heightmap target:
->= 0.8).
+controller (rigid posture; sub-optimal posture control with load balancing). Per vehicle and
+controller, one warm-up run per terrain (loads or compiles the kernels), then ``--rounds``
+rounds that run each terrain once in turn (interleaved: a change of the machine's load
+between rounds affects every terrain alike) with the compiled path (hylos.sim.kinematic_jit
+and the controller's compiled kernels, hylos.control.jit / jit_tree), then one run per
+terrain of the NumPy reference (``sim._compiled = None``, ``PostureController(fast=False)``)
+in the same process; 0.01 s step, controller at 10 Hz, criteria logged at 20 Hz (included).
+Reported: the real-time factor (simulated s per s) by wall time (median and best of the
+rounds) and by the process's CPU time (best; on a shared machine, the wall time also counts
+the other jobs' turns on the core), the cost per wheel-step (CPU time / (steps x wheels)),
+and the ratio to the reference (CPU per step). The NumPy runs are shorter (their cost per
+step is what is compared). Last, per vehicle and controller, each terrain's CPU real-time
+factor over the plane's (issue 17's heightmap target: >= 0.8): the ratio of the best
+rounds, and the smallest and median of the rounds' own ratios (a terrain's run over the
+plane's run of the same round). The load average (1 min) before and after is printed and
+written.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import statistics
 import time
 from pathlib import Path
 
@@ -85,46 +91,59 @@ def timed_run(sim: KinematicSimulator, duration: float) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def row(label, terrain_label, mode, v, ter, duration, ref_duration, repeat) -> dict:
-    def simulator(compiled: bool) -> KinematicSimulator:
+def rows_interleaved(label, mode, v, ters, duration, ref_duration, rounds) -> list[dict]:
+    """The rows of one vehicle and controller over the terrains ``ters`` [(label, terrain)]:
+    ``rounds`` rounds of one compiled run per terrain in turn, then one NumPy run each."""
+
+    def simulator(ter, compiled: bool) -> KinematicSimulator:
         # the reference: the NumPy step loop and the controller's reference functions
         sim = KinematicSimulator(v, ter, PostureController(v, mode=mode, fast=compiled))
         if not compiled:
             sim._compiled = None
         return sim
 
-    fast, ref = simulator(True), simulator(False)
-    timed_run(fast, 0.2)  # warm-up: loads (or compiles) the kernels
-    timed_run(ref, 0.2)
-    runs = [timed_run(fast, duration) for _ in range(repeat)]
-    walls = sorted(w for w, _ in runs)
-    cpu = min(c for _, c in runs)
-    wall_ref, cpu_ref = timed_run(ref, ref_duration)
+    fast = [simulator(ter, True) for _, ter in ters]
+    for sim in fast:
+        timed_run(sim, 0.2)  # warm-up: loads (or compiles) the kernels
+    runs = [[timed_run(sim, duration) for sim in fast] for _ in range(rounds)]
     steps = duration / STEP
-    us = 1e6 * cpu / (v.n_legs * steps)
-    us_ref = 1e6 * cpu_ref / (v.n_legs * ref_duration / STEP)
-    return {
-        "vehicle": label,
-        "terrain": terrain_label,
-        "controller": "rigid" if mode == "none" else "sub-optimal + load balancing",
-        "compiled": fast._compiled is not None,
-        "wheels": v.n_legs,
-        "x_real_time": duration / walls[len(walls) // 2],
-        "x_real_time_best": duration / walls[0],
-        "x_real_time_cpu": duration / cpu,
-        "us_per_wheel_step": us,
-        "numpy_x_real_time": ref_duration / wall_ref,
-        "numpy_x_real_time_cpu": ref_duration / cpu_ref,
-        "numpy_us_per_wheel_step": us_ref,
-        "speedup_vs_numpy": us_ref / us,
-    }
+    out = []
+    for t, (t_label, ter) in enumerate(ters):
+        ref = simulator(ter, False)
+        timed_run(ref, 0.2)
+        wall_ref, cpu_ref = timed_run(ref, ref_duration)
+        walls = sorted(r[t][0] for r in runs)
+        cpus = [r[t][1] for r in runs]
+        us = 1e6 * min(cpus) / (v.n_legs * steps)
+        us_ref = 1e6 * cpu_ref / (v.n_legs * ref_duration / STEP)
+        out.append(
+            {
+                "vehicle": label,
+                "terrain": t_label,
+                "controller": "rigid" if mode == "none" else "sub-optimal + load balancing",
+                "compiled": fast[t]._compiled is not None,
+                "wheels": v.n_legs,
+                "x_real_time": duration / walls[len(walls) // 2],
+                "x_real_time_best": duration / walls[0],
+                "x_real_time_cpu": duration / min(cpus),
+                "cpu_s_rounds": cpus,
+                "us_per_wheel_step": us,
+                "numpy_x_real_time": ref_duration / wall_ref,
+                "numpy_x_real_time_cpu": ref_duration / cpu_ref,
+                "numpy_us_per_wheel_step": us_ref,
+                "speedup_vs_numpy": us_ref / us,
+            }
+        )
+    return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--quick", action="store_true", help="shorter runs")
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs of the compiled path")
+    ap.add_argument(
+        "--rounds", "--repeat", type=int, default=5, help="interleaved rounds of compiled runs"
+    )
     ap.add_argument("--vehicle", action="append", help="only vehicles whose label has this")
     ap.add_argument("--terrain", action="append", help="only terrains whose label has this")
     args = ap.parse_args(argv)
@@ -133,33 +152,37 @@ def main(argv=None) -> int:
     def wanted(label: str, keys: list[str] | None) -> bool:
         return keys is None or any(k in label for k in keys)
 
+    load_before = os.getloadavg()[0]
+    print(f"load average (1 min) before: {load_before:.1f}")
     rows = []
     head = f"{'vehicle':22s} {'terrain':30s} {'controller':11s} {'x rt wall (best)':>17s}"
     head += f" {'x rt CPU':>9s} {'us/wheel-step':>14s} {'NumPy x rt CPU':>15s} {'ratio':>7s}"
     print(head)
+    ters = [(t, ter) for t, ter in terrains() if wanted(t, args.terrain)]
     for label, v in vehicles():
-        if not wanted(label, args.vehicle):
+        if not wanted(label, args.vehicle) or not ters:
             continue
-        for t_label, ter in terrains():
-            if not wanted(t_label, args.terrain):
+        for mode in ("none", "posture"):
+            try:
+                group = rows_interleaved(
+                    label, mode, v, ters, duration, ref_duration, max(args.rounds, 1)
+                )
+            except Exception as exc:  # noqa: BLE001 - a run that fails is a row that says so
+                print(f"{label:22s} {mode:11s} failed: {exc}", flush=True)
+                rows.append({"vehicle": label, "controller": mode, "failed": str(exc)})
                 continue
-            for mode in ("none", "posture"):
-                try:
-                    r = row(label, t_label, mode, v, ter, duration, ref_duration, args.repeat)
-                except Exception as exc:  # noqa: BLE001 - a run that fails is a row that says so
-                    print(f"{label:22s} {t_label:30s} {mode:11s} failed: {exc}", flush=True)
-                    rows.append({"vehicle": label, "terrain": t_label, "failed": str(exc)})
-                    continue
-                rows.append(r)
+            rows += group
+            for r in group:
                 wall = f"{r['x_real_time']:.0f} ({r['x_real_time_best']:.0f})"
                 print(
-                    f"{label:22s} {t_label:30s} {r['controller'][:11]:11s} {wall:>17s}"
+                    f"{label:22s} {r['terrain']:30s} {r['controller'][:11]:11s} {wall:>17s}"
                     f" {r['x_real_time_cpu']:9.0f} {r['us_per_wheel_step']:14.2f}"
                     f" {r['numpy_x_real_time_cpu']:15.1f} {r['speedup_vs_numpy']:7.1f}"
                     + ("" if r["compiled"] else "  (not compiled)"),
                     flush=True,
                 )
-    print("\nCPU real-time factor over the plane's (same vehicle and controller):")
+    print("\nCPU real-time factor over the plane's (same vehicle and controller, interleaved):")
+    print(f"{'':65s} {'best':>5s} {'min':>5s} {'median':>6s} (of the rounds)")
     for r in rows:
         plane = [
             p for p in rows
@@ -167,15 +190,20 @@ def main(argv=None) -> int:
             and p["terrain"].startswith("plane") and "x_real_time_cpu" in p
         ]  # fmt: skip
         if "x_real_time_cpu" in r and plane and not r["terrain"].startswith("plane"):
-            r["ratio_to_plane_cpu"] = r["x_real_time_cpu"] / plane[0]["x_real_time_cpu"]
+            p = plane[0]
+            r["ratio_to_plane_cpu"] = r["x_real_time_cpu"] / p["x_real_time_cpu"]
+            per = [a / b for a, b in zip(p["cpu_s_rounds"], r["cpu_s_rounds"], strict=True)]
+            r["ratio_to_plane_rounds"] = per
             print(
                 f"{r['vehicle']:22s} {r['terrain']:30s} {r['controller'][:11]:11s}"
-                f" {r['ratio_to_plane_cpu']:5.2f}"
+                f" {r['ratio_to_plane_cpu']:5.2f} {min(per):5.2f} {statistics.median(per):6.2f}"
             )
+    load_after = os.getloadavg()[0]
+    print(f"load average (1 min) after: {load_after:.1f}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     setup = {"step_s": STEP, "duration_s": duration, "numpy_duration_s": ref_duration}
-    setup["repeat"] = args.repeat
+    setup |= {"rounds": args.rounds, "load_before": load_before, "load_after": load_after}
     print(f"written {write(out, 'bench_kinematic', rows, {'setup': setup})}")
     return 0
 

@@ -133,6 +133,8 @@ def _logs(v, terrain, compiled, kw, duration=2.0):
         ("zoo rover6.urdf", "heightfield", {"mode": "none"}),
         ("quadruped", "heightfield", {"mode": "none"}),
         ("zoo slider4.xml", "profile", {"mode": "none", "normals": "known"}),
+        ("zoo slider4.xml", "heightfield", {"mode": "none"}),
+        ("zoo slider4.xml", "plane", {"mode": "none"}),
     ],
 )
 def test_compiled_loop_of_any_vehicle_equals_the_numpy_loop(name, terrain, kw, rover, monkeypatch):

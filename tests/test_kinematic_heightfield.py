@@ -124,6 +124,32 @@ def test_compiled_loop_on_a_heightfield_equals_the_numpy_loop(interpolation, kw)
     assert moved > 0.005  # the rough ground moved the platform up and down
 
 
+@pytest.mark.parametrize("rigid", [True, False])
+def test_compiled_loop_on_rough_ground_equals_the_numpy_loop_through_tripods(rigid):
+    """Issue 17's +-0.23 m grid (201 x 101 nodes, 5 cm cells, bench_kinematic's): rough enough
+    that the four-wheel fit leaves a gap at most steps; the tripod supports (solved in score
+    order) and the logged criteria (their contact passes over all wheels at once) equal the
+    NumPy loop's."""
+    if compiled_queries() is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    extent = ((-1.0, 9.0), (-2.5, 2.5))
+    base = random_rough(7, extent=extent, cell=0.05, rms=0.02)
+    scale = 0.23 / float(np.max(np.abs(base.heights)))
+    ter = random_rough(7, extent=extent, cell=0.05, rms=0.02 * scale)
+    logs = []
+    for compiled in (True, False):
+        ctl = PostureController(VEHICLE, **({"mode": "none"} if rigid else {}))
+        sim = KinematicSimulator(VEHICLE, ter, ctl)
+        if not compiled:
+            sim._compiled = None
+        xy = np.array([[0.0, 0.0], [0.3, -0.2]])
+        logs.append(sim.run_batch(3.0, [0.15, 0.0, 0.0], xy, [0.1, -0.1], heading_gain=1.0))
+    assert_logs_equal(logs[0], logs[1], atol=1e-9)
+    on = np.concatenate([b.channels["in_contact"] for b in logs[1]])
+    assert np.mean(~on.all(axis=1)) > 0.5  # most logged samples rest on a tripod
+    assert np.all(np.isfinite(np.concatenate([b.channels["margin"] for b in logs[1]])))
+
+
 def test_driving_off_a_heightfield_is_the_terrains_error_on_both_paths():
     if compiled_queries() is None:
         pytest.skip("numba not installed or HYLOS_JIT=0")

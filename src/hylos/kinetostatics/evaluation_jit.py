@@ -66,44 +66,47 @@ def contacts_run(
     """Contacts of posture b (:func:`hylos.kinetostatics.contact.contact_geometry`) from its
     wheel centres ``center`` and axes ``sigma`` (n, 3) (platform) and pose ``pos[b]``, ``R[b]``:
     ``point[b]`` (world), ``frame`` (n, 3, 3) rows (t, l, n) in world, ``r`` (n, 3) (platform,
-    G -> P_i) and ``gap[b]`` [m] out; ``passes`` normal queries per wheel (1 on a plane, the
-    reference's ``iterations`` elsewhere). nn (3,) is scratch.
-
-    The disk point ``C - r_w u/|u|``, ``u = n - (n . sigma) sigma`` and the frame
-    ``t = sigma x n / |sigma x n|``, ``l = n x t`` are the arithmetic of
-    :func:`~hylos.kinetostatics.contact.disk_point_into` and
-    :func:`~hylos.control.jit_tree.contact_frame_into`, written here on scalars, and on a plane
-    the normal and height are read from its spec (the PLANE branch of
-    :mod:`hylos.terrain.jit`): calling those helpers on arrays cost half the evaluation
-    (measured, benchmarks/bench_throughput.py). Returns :data:`OK` or :data:`WHEEL_FLAT`."""
+    G -> P_i) and ``gap[b]`` [m] out; ``passes`` >= 1 normal queries per wheel (1 on a plane,
+    the reference's ``iterations`` elsewhere). nn (3,) is scratch. The disk point ``C - r_w u/|u|``,
+    ``u = n - (n . sigma) sigma``, the frame ``t = sigma x n / |sigma x n|``, ``l = n x t``:
+    the arithmetic of :func:`~hylos.kinetostatics.contact.disk_point_into` and
+    :func:`~hylos.control.jit_tree.contact_frame_into` on scalars, a plane's normal and height
+    read from its spec (helpers on arrays cost half the evaluation, bench_throughput.py).
+    Returns :data:`OK` or :data:`WHEEL_FLAT`."""
     # the pose in locals: the outputs written below may alias R and pos for the compiler
     R00, R01, R02 = R[b, 0, 0], R[b, 0, 1], R[b, 0, 2]
     R10, R11, R12 = R[b, 1, 0], R[b, 1, 1], R[b, 1, 2]
     R20, R21, R22 = R[b, 2, 0], R[b, 2, 1], R[b, 2, 2]
     g0, g1, g2 = pos[b, 0], pos[b, 1], pos[b, 2]
-    for i in range(center.shape[0]):
+    nw = center.shape[0]
+    # each pass over all the wheels before the next, the same operations per wheel (off a plane
+    # the passes chain dependent queries: the wheels' chains then overlap, -20% on a heightmap);
+    # between them frame[i] holds the wheel's centre, axis, normal and point[b, i] its point
+    for i in range(nw):
         x0, x1, x2 = center[i, 0], center[i, 1], center[i, 2]
         c0 = g0 + (R00 * x0 + R01 * x1 + R02 * x2)
         c1 = g1 + (R10 * x0 + R11 * x1 + R12 * x2)
         c2 = g2 + (R20 * x0 + R21 * x1 + R22 * x2)
         x0, x1, x2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
-        s0 = R00 * x0 + R01 * x1 + R02 * x2
-        s1 = R10 * x0 + R11 * x1 + R12 * x2
-        s2 = R20 * x0 + R21 * x1 + R22 * x2
+        frame[i, 1, 0] = R00 * x0 + R01 * x1 + R02 * x2
+        frame[i, 1, 1] = R10 * x0 + R11 * x1 + R12 * x2
+        frame[i, 1, 2] = R20 * x0 + R21 * x1 + R22 * x2
+        frame[i, 0, 0], frame[i, 0, 1], frame[i, 0, 2] = c0, c1, c2
         if kind == PLANE:
-            n0, n1, n2 = tp[3], tp[4], tp[5]
+            frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2] = tp[3], tp[4], tp[5]
         else:
             _normal(kind, tp, tk, tb, tdm, c0, c1, nn)
-            n0, n1, n2 = nn[0], nn[1], nn[2]
-        p0, p1, p2 = c0, c1, c2
-        for k in range(passes):
+            frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2] = nn[0], nn[1], nn[2]
+    for k in range(passes):
+        for i in range(nw):
+            c0, c1, c2 = frame[i, 0, 0], frame[i, 0, 1], frame[i, 0, 2]
+            s0, s1, s2 = frame[i, 1, 0], frame[i, 1, 1], frame[i, 1, 2]
             if k > 0:
-                _normal(kind, tp, tk, tb, tdm, p0, p1, nn)
-                n0, n1, n2 = nn[0], nn[1], nn[2]
+                _normal(kind, tp, tk, tb, tdm, point[b, i, 0], point[b, i, 1], nn)
+                frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2] = nn[0], nn[1], nn[2]
+            n0, n1, n2 = frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2]
             if paper:  # Appendix B-1: straight below the centre, platform z
-                p0 = c0 - rw[i] * R02
-                p1 = c1 - rw[i] * R12
-                p2 = c2 - rw[i] * R22
+                p0, p1, p2 = c0 - rw[i] * R02, c1 - rw[i] * R12, c2 - rw[i] * R22
             else:
                 d = n0 * s0 + n1 * s1 + n2 * s2
                 u0, u1, u2 = n0 - d * s0, n1 - d * s1, n2 - d * s2
@@ -111,9 +114,12 @@ def contacts_run(
                 if un < 1e-9:
                     return WHEEL_FLAT
                 k_u = rw[i] / un
-                p0 = c0 - k_u * u0
-                p1 = c1 - k_u * u1
-                p2 = c2 - k_u * u2
+                p0, p1, p2 = c0 - k_u * u0, c1 - k_u * u1, c2 - k_u * u2
+            point[b, i, 0], point[b, i, 1], point[b, i, 2] = p0, p1, p2
+    for i in range(nw):
+        s0, s1, s2 = frame[i, 1, 0], frame[i, 1, 1], frame[i, 1, 2]
+        n0, n1, n2 = frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2]
+        p0, p1, p2 = point[b, i, 0], point[b, i, 1], point[b, i, 2]
         if kind == PLANE:
             h = tp[0] + (p0 * tp[1] + p1 * tp[2])
         else:
@@ -129,8 +135,6 @@ def contacts_run(
         frame[i, 1, 0] = n1 * t2 - n2 * t1
         frame[i, 1, 1] = n2 * t0 - n0 * t2
         frame[i, 1, 2] = n0 * t1 - n1 * t0
-        frame[i, 2, 0], frame[i, 2, 1], frame[i, 2, 2] = n0, n1, n2
-        point[b, i, 0], point[b, i, 1], point[b, i, 2] = p0, p1, p2
         d0, d1, d2 = p0 - g0, p1 - g1, p2 - g2
         r[i, 0] = d0 * R00 + d1 * R10 + d2 * R20
         r[i, 1] = d0 * R01 + d1 * R11 + d2 * R21

@@ -207,7 +207,10 @@ def _support_run(
 ):  # fmt: skip
     """Support correction of run bi (``KinematicSimulator._support``): delta (B, 3), pred, in_c
     (B, n) out at row bi (the other arrays: the contacts at row bi; Jg .. kept scratch, Jg
-    (n, 12): the gap Jacobian's rows and their products, :func:`_normal_equations`)."""
+    (n, 12): the gap Jacobian's rows and their products, :func:`_normal_equations`; dk: the
+    more-wheel supports' solves; pred_k and kept: unused (the supports' predictions are formed
+    for the dropped wheel and the chosen support only, the tripods' kept wheels by index
+    arithmetic), left in the callers' signature)."""
     ct, st = math.cos(yaw[bi]), math.sin(yaw[bi])
     cp, sp = math.cos(pitch[bi]), math.sin(pitch[bi])
     cy, sy = ct, st
@@ -252,48 +255,41 @@ def _support_run(
         jc1 = ap0 * c1 - ap1 * c0  # (a_pitch x c)_z, (a_roll x c)_z: the COM height's rates
         jc2 = ar0 * c1 - ar1 * c0
         if nw == 4:
-            _tripod_support(
-                bi, point, gap, Jg, JtJ, Jtg, om, dk, pred_k, kept, cx, cyw, delta, pred, in_c
-            )
+            _tripod_support(bi, point, gap, Jg, JtJ, Jtg, om, cx, cyw, delta, pred, in_c)
             return
         best = -1
         best_score = np.inf
+        any_valid = False
         for k in range(nw):  # more wheels: the valid support with the lowest centre of mass
             _normal_equations(Jg, nw, k, JtJ, Jtg)
             _solve_sym3(JtJ, Jtg, om)
-            for a in range(3):
-                dk[k, a] = -om[a]
-            for i in range(nw):
-                pred_k[k, i] = gap[bi, i] + (
-                    Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
-                )
-            valid = pred_k[k, k] >= -1e-7
-            score = dk[k, 0] + dk[k, 1] * jc1 + dk[k, 2] * jc2 if valid else np.inf
+            d0, d1, d2 = -om[0], -om[1], -om[2]
+            dk[k, 0], dk[k, 1], dk[k, 2] = d0, d1, d2
+            # the dropped wheel's predicted gap decides (the others' only for the chosen one)
+            valid = gap[bi, k] + (Jg[k, 0] * d0 + Jg[k, 1] * d1 + Jg[k, 2] * d2) >= -1e-7
+            any_valid = any_valid or valid
+            score = d0 + d1 * jc1 + d2 * jc2 if valid else np.inf
             if best < 0 or score < best_score:  # np.argmin: the first minimum
                 best, best_score = k, score
-        any_valid = False
-        for k in range(nw):
-            any_valid = any_valid or pred_k[k, k] >= -1e-7
         if any_valid:
-            for a in range(3):
-                delta[bi, a] = dk[best, a]
+            d0, d1, d2 = dk[best, 0], dk[best, 1], dk[best, 2]
+            delta[bi, 0], delta[bi, 1], delta[bi, 2] = d0, d1, d2
             for i in range(nw):
-                pred[bi, i] = pred_k[best, i]
+                pred[bi, i] = gap[bi, i] + (Jg[i, 0] * d0 + Jg[i, 1] * d1 + Jg[i, 2] * d2)
                 in_c[bi, i] = 0.0 if i == best else 1.0
 
 
-def _tripod_score(bi, point, k, kept, cx, cyw) -> float:
+def _tripod_score(bi, point, k, cx, cyw) -> float:
     """The smallest barycentric coordinate of the COM's vertical (cx, cyw) in the tripod that
-    drops wheel k of run bi (its kept wheels in order into ``kept``): the four-wheel support's
-    score (``_support``), which does not depend on the tripod's solve."""
-    m = 0
-    for j in range(4):
-        if j != k:
-            kept[m] = j
-            m += 1
-    ax_, ay_ = point[bi, kept[0], 0], point[bi, kept[0], 1]
-    bx_, by_ = point[bi, kept[1], 0], point[bi, kept[1], 1]
-    cx_, cy_ = point[bi, kept[2], 0], point[bi, kept[2], 1]
+    drops wheel k of run bi (its kept wheels k0 < k1 < k2, by index arithmetic rather than a
+    scratch array): the four-wheel support's score (``_support``), which does not depend on
+    the tripod's solve."""
+    k0 = 1 if k == 0 else 0
+    k1 = 2 if k <= 1 else 1
+    k2 = 2 if k == 3 else 3
+    ax_, ay_ = point[bi, k0, 0], point[bi, k0, 1]
+    bx_, by_ = point[bi, k1, 0], point[bi, k1, 1]
+    cx_, cy_ = point[bi, k2, 0], point[bi, k2, 1]
     area = (bx_ - ax_) * (cy_ - ay_) - (by_ - ay_) * (cx_ - ax_)
     if not abs(area) > 1e-12:
         area = 1e-12
@@ -303,41 +299,40 @@ def _tripod_score(bi, point, k, kept, cx, cyw) -> float:
     return min(la, min(lb, lc))
 
 
-def _tripod_support(
-    bi, point, gap, Jg, JtJ, Jtg, om, dk, pred_k, kept, cx, cyw, delta, pred, in_c
-):  # fmt: skip
+def _tripod_support(bi, point, gap, Jg, JtJ, Jtg, om, cx, cyw, delta, pred, in_c):
     """Four wheels, the fit leaving a gap above the tolerance: of the valid tripods (the dropped
     wheel's predicted gap >= -1e-7) the one whose COM vertical is most inside (np.argmax over
     the scores: the first maximum), delta, pred and in_c at row bi; the fit kept if none is
     valid. The tripods are solved in the order of their scores (which do not depend on the
     solves) until a valid one: the same choice, the same arithmetic for it, as solving all
-    four (on rough ground one solve instead of four at ~95% of the steps, measured)."""
-    s0 = _tripod_score(bi, point, 0, kept, cx, cyw)
-    s1 = _tripod_score(bi, point, 1, kept, cx, cyw)
-    s2 = _tripod_score(bi, point, 2, kept, cx, cyw)
-    s3 = _tripod_score(bi, point, 3, kept, cx, cyw)
+    four (on rough ground one solve instead of four at ~95% of the steps, measured). Only the
+    dropped wheel's prediction is formed before the choice (the others' after it, the same
+    sums)."""
+    s0 = _tripod_score(bi, point, 0, cx, cyw)
+    s1 = _tripod_score(bi, point, 1, cx, cyw)
+    s2 = _tripod_score(bi, point, 2, cx, cyw)
+    s3 = _tripod_score(bi, point, 3, cx, cyw)
     tried = 0  # a bit per tripod solved
     for _ in range(4):
+        # the best score not tried yet; ties: the lowest index
         k = -1
         best_score = -np.inf
-        for c in range(4):  # the best score not tried yet; ties: the lowest index
-            sc = s0 if c == 0 else (s1 if c == 1 else (s2 if c == 2 else s3))
-            if (tried >> c) & 1 == 0 and (k < 0 or sc > best_score):
-                k, best_score = c, sc
+        if tried & 1 == 0:
+            k, best_score = 0, s0
+        if tried & 2 == 0 and (k < 0 or s1 > best_score):
+            k, best_score = 1, s1
+        if tried & 4 == 0 and (k < 0 or s2 > best_score):
+            k, best_score = 2, s2
+        if tried & 8 == 0 and (k < 0 or s3 > best_score):
+            k = 3
         tried |= 1 << k
         _normal_equations(Jg, 4, k, JtJ, Jtg)
         _solve_sym3(JtJ, Jtg, om)
-        for a in range(3):
-            dk[k, a] = -om[a]
-        for i in range(4):
-            pred_k[k, i] = gap[bi, i] + (
-                Jg[i, 0] * dk[k, 0] + Jg[i, 1] * dk[k, 1] + Jg[i, 2] * dk[k, 2]
-            )
-        if pred_k[k, k] >= -1e-7:  # valid: the chosen tripod
-            for a in range(3):
-                delta[bi, a] = dk[k, a]
+        d0, d1, d2 = -om[0], -om[1], -om[2]
+        if gap[bi, k] + (Jg[k, 0] * d0 + Jg[k, 1] * d1 + Jg[k, 2] * d2) >= -1e-7:  # valid
+            delta[bi, 0], delta[bi, 1], delta[bi, 2] = d0, d1, d2
             for i in range(4):
-                pred[bi, i] = pred_k[k, i]
+                pred[bi, i] = gap[bi, i] + (Jg[i, 0] * d0 + Jg[i, 1] * d1 + Jg[i, 2] * d2)
                 in_c[bi, i] = 0.0 if i == k else 1.0
             return
 
