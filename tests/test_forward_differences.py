@@ -138,5 +138,7 @@ def test_the_answer_keeps_the_configuration_its_record_was_evaluated_with():
         tolerance=MAP_TOLERANCE, forward_differences=True,
     )  # fmt: skip
     assert res.admissible and res.max_violation <= 1e-6
-    assert limit_margin(v, np.asarray(res.q)) >= -1e-9
+    # within the optimiser's feasibility tolerance of the limits (the bug was 0.040 rad; the
+    # solver's path, hence its last digits, changes with the rounding of any row of g)
+    assert limit_margin(v, np.asarray(res.q)) >= -1e-6
     np.testing.assert_allclose(objective(res.theta, res.rho, 1.0, 1.0), res.phi, rtol=1e-9)

@@ -61,10 +61,12 @@ def test_values_and_gradients_equal_the_numpy_path(name, slope, heading, monkeyp
     t = ref.terms(P)
     phi, g = fast.values(P)
     # the other joints' clearance rows (knees, quad_steer's steering, slider4's z slides) are
-    # there in both, last (rover6's joints on the hip - wheel segment get none)
+    # there in both, last, computed in the compiled kernel (rover6's joints on the hip - wheel
+    # segment get none)
     n_rows = len(joint_clearances(v)[3])
     assert (n_rows > 0) == (name != str(ZOO / "rover6.urdf"))
-    assert g.shape[1] == len(ref.constraint_names()) == fast._tree.n_g + n_rows
+    assert g.shape[1] == len(ref.constraint_names()) == fast._tree.n_g
+    assert ref.constraint_names()[g.shape[1] - n_rows :] == ref.joint_clearance_names()
     # the same numbers to the last bit (the same operations in the same order), so that the
     # optimiser takes the same path: the same slope map as the NumPy front-ends
     np.testing.assert_array_equal(phi, t["phi"])
@@ -192,3 +194,29 @@ def test_jacobians_read_late_or_never_keep_the_numpy_path(name, monkeypatch):
             np.testing.assert_array_equal(b[key], a[key], err_msg=key)
     with pytest.raises(KeyError):
         fast.with_gradient(P[0])["no such key"]
+
+
+def test_clearance_rows_come_from_the_compiled_kernel(monkeypatch):
+    """The other joints' clearance rows are computed in the compiled call (they were a NumPy
+    chain and an einsum per evaluation in the front-end: 30 % of an evaluation's time on the
+    quadruped): the compiled path never calls PostureProblem.joint_heights, the reference does,
+    and both give the same rows."""
+    v = get_vehicle("quadruped")
+    ref = _problem(v, 15.0, 90.0, False, monkeypatch)
+    fast = _problem(v, 15.0, 90.0, True, monkeypatch)
+    calls = []
+    own = PostureProblem.joint_heights
+
+    def counted(self, *args):
+        calls.append(self)
+        return own(self, *args)
+
+    monkeypatch.setattr(PostureProblem, "joint_heights", counted)
+    P = _postures(v, 5, seed=2)
+    phi, g = fast.values(P)
+    fast.with_gradient(P[0])["gjac"]
+    assert not calls
+    t = ref.terms(P)
+    assert calls == [ref]
+    assert len(ref.joint_names) == 4
+    np.testing.assert_array_equal(g[:, -4:], t["g"][:, -4:])

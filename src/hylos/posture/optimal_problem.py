@@ -61,6 +61,22 @@ def _floor_inverse_square(x: np.ndarray, floor: float) -> np.ndarray:
         return np.where(x >= floor, 1.0 / np.maximum(x, floor) ** 2, taylor)
 
 
+def _rotated(pos: np.ndarray, R: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """World points pos + R a (..., K, 3) of platform-frame points a ((K, 3) or (..., K, 3)),
+    positions pos (..., 3), R_world_platform (..., 3, 3): each R a summed left to right, as the
+    compiled kernel of :mod:`hylos.posture.tree_problem` does (the same bits there; einsum's
+    order of sums depends on the shapes)."""
+    R = R[..., None, :, :]
+    return np.stack(
+        [
+            pos[..., None, c]
+            + (R[..., c, 0] * a[..., 0] + R[..., c, 1] * a[..., 1] + R[..., c, 2] * a[..., 2])
+            for c in range(3)
+        ],
+        axis=-1,
+    )
+
+
 def default_posture_bounds(vehicle: Vehicle, samples: int = 9) -> tuple[np.ndarray, np.ndarray]:
     """A box on p that contains the leg workspace: |roll|, |pitch| <= 70 deg; z_g and each x_i
     within the range of the wheel's lowest point (centre -+ r_w) over a grid of ``samples`` values
@@ -332,8 +348,7 @@ class PostureProblem:
             return np.zeros(q.shape[:-2] + (0,))
         q = np.where(np.isfinite(q), q, self.vehicle.q_nominal)  # not admissible anyway
         anchor = posture_chain(self.vehicle)(q).joint_anchor
-        anchor = anchor[..., self.joint_legs, self.joint_slots, :]
-        world = pos[..., None, :] + np.einsum("...ij,...kj->...ki", R, anchor)
+        world = _rotated(pos, R, anchor[..., self.joint_legs, self.joint_slots, :])
         return world[..., 2] - self.terrain.height(world)
 
     def configurations(self, P: np.ndarray):
@@ -394,7 +409,7 @@ class PostureProblem:
         phi_ext = phi_ext + self.k_rho * np.sum(
             tang2 * _floor_inverse_square(fn, self.load_floor), -1
         )
-        hips = pos[..., None, :] + np.einsum("...ij,nj->...ni", R, self.hips)
+        hips = _rotated(pos, R, self.hips)
         ground = hips[..., 2] - self.terrain.height(hips)
         g = np.concatenate(
             [

@@ -16,12 +16,13 @@ that numba compiles, per posture:
    iterates), the platform height from the plane's offset, ``ok`` where max |F| < 1e-9;
 3. the chain, contacts, Eq. (13) forces and the criteria (the compiled ``evaluate_batch`` of
    :mod:`~hylos.kinetostatics.evaluation_jit`);
-4. Phi's finite extension and g = (joint limits, hip clearance, theta_i, f_n) in the order of
+4. Phi's finite extension and g = (joint limits, hip clearance, theta_i, f_n, the other joints'
+   clearance rows of :func:`~hylos.posture.ground_check.joint_clearances`) in the order of
    :meth:`~hylos.posture.optimal_problem.PostureProblem.constraint_names`, and where a
    posture is not ``ok`` or Phi_ext is not finite: Phi_ext = 1e12, g = -1 (as ``terms``).
-   The hip clearances and the other joints' clearance rows (the last rows of g,
-   :func:`~hylos.posture.optimal_problem.joint_clearances`) are then set by the front-end from
-   the kernel's q, position and R with ``PostureProblem``'s own NumPy code (the same rounding).
+   The anchors' world points pos + R a are summed in the order of ``PostureProblem``'s NumPy
+   code (``optimal_problem._rotated``): the same bits. (The front-end computed the clearance
+   rows in NumPy after each call until session 12: 30 % of a call's time on the quadruped.)
 
 For a gradient (:meth:`TreeEvaluator.with_gradient`) the batch is p and p +- h e_k (central
 differences) or p and p + h e_k (forward ones, the problem's ``forward_differences``), h =
@@ -77,7 +78,7 @@ def problem_batch(
     free_slot, q_ref, tolerance, max_iterations,
     mass, kind, tp, tk, tb, tdm, cycle, method, lump, gravity, k_s, k_rho,
     q_lower, q_upper, lo_all, hi_all, lo_mask, hi_mask, hips, clearance, theta_floor,
-    load_floor, weight,
+    load_floor, weight, j_legs, j_slots, j_clear,
     q_out, pos_out, R, ok_out, phi_out, phi_ext_out, g_out, within_out, bad_out,
 ):  # fmt: skip
     """The module docstring's pipeline for B postures P (B, m): q_out (B, n, k), pos_out (B, 3)
@@ -224,6 +225,15 @@ def problem_batch(
         for i in range(n):
             g_out[b, row] = (forces[b, i, 2] - load_floor[0]) / weight
             row += 1
+        for r in range(j_legs.shape[0]):  # the other joints' clearance rows (joint_heights)
+            a0 = anchor[b, j_legs[r], j_slots[r], 0]
+            a1 = anchor[b, j_legs[r], j_slots[r], 1]
+            a2 = anchor[b, j_legs[r], j_slots[r], 2]
+            wx = pos_out[b, 0] + (R[b, 0, 0] * a0 + R[b, 0, 1] * a1 + R[b, 0, 2] * a2)
+            wy = pos_out[b, 1] + (R[b, 1, 0] * a0 + R[b, 1, 1] * a1 + R[b, 1, 2] * a2)
+            wz = pos_out[b, 2] + (R[b, 2, 0] * a0 + R[b, 2, 1] * a1 + R[b, 2, 2] * a2)
+            g_out[b, row] = (wz - (tp[0] + (wx * tp[1] + wy * tp[2]))) - j_clear[r]
+            row += 1
         bad_out[b] = not ok_out[b] or status[b] == _ev.WHEEL_FLAT or not math.isfinite(ext)
         if bad_out[b]:
             ext = BAD_PHI_EXT
@@ -316,6 +326,7 @@ class TreeEvaluator:
         #: legs that are singular at the nominal posture)
         self.q_nominal = np.ascontiguousarray(newton_start(v), dtype=float)
         self.n_g = problem.n_bounds + 2 * v.n_legs + len(v.support_cycle)
+        self.n_g += len(problem.joint_names)  # the other joints' clearance rows, last
 
     def _run(self, P: np.ndarray, warm_from_first: bool, q0=None, update_warm=True) -> tuple:
         prob = self.problem
@@ -331,15 +342,6 @@ class TreeEvaluator:
         self.kernel(
             P, warm_from_first, q0, *self.consts, q, pos, R, ok, phi, phi_ext, g, within, bad
         )  # fmt: skip
-        # the hip clearances as PostureProblem.terms computes them (einsum's order of sums
-        # depends on the shapes; the same rounding keeps the optimiser's path the same)
-        hips = pos[:, None, :] + np.einsum("...ij,nj->...ni", R, prob.hips)
-        ground = hips[..., 2] - prob.terrain.height(hips)
-        rows = slice(prob.n_bounds, prob.n_bounds + n)
-        g[:, rows] = np.where(bad[:, None], g[:, rows], ground - prob.clearance)
-        if prob.joint_names:  # the other joints' clearance rows, by PostureProblem's own code
-            knees = prob.joint_heights(q, pos, R) - prob.joint_clearance
-            g = np.concatenate([g, np.where(bad[:, None], -1.0, knees)], axis=1)
         if update_warm and np.any(within):  # as PostureProblem.configurations
             prob._q_warm = q[int(np.argmax(within))]
         return q, pos, ok, phi, phi_ext, g, within
@@ -474,6 +476,7 @@ def tree_evaluator(problem) -> TreeEvaluator | None:
         arr(v.q_lower), arr(v.q_upper), arr(problem.q_lo_all), arr(problem.q_hi_all),
         arr(problem.lo_mask, np.bool_), arr(problem.hi_mask, np.bool_), arr(problem.hips),
         float(problem.clearance), _powers(op.THETA_FLOOR), _powers(problem.load_floor),
-        float(problem.weight),
+        float(problem.weight), np.array(problem.joint_legs, np.int64),  # writable copies:
+        np.array(problem.joint_slots, np.int64), np.array(problem.joint_clearance, float),
     )  # fmt: skip
     return TreeEvaluator(problem, kernel, consts, op.FD_STEP, op.LOG_OFFSET)
