@@ -261,3 +261,24 @@ def test_cg_says_slsqp_ran(hips4):
     """The paper's CG has no form with the contact equalities: SLSQP runs, and says so."""
     res = optimal_posture(hips4, slope_terrain(math.radians(20)), 0.0, method="cg")
     assert res.method == "slsqp" and "SLSQP was used" in res.message and res.converged
+
+
+def test_box_on_p_is_kept(hips4):
+    """optimal_posture's box on p (the on-line target's max tilt) holds in joint space too: the
+    unbounded optimum at 20/90 rolls the body 20 deg with the slope; capped at 10 deg it
+    stays within 10 deg (to the feasibility tolerance), admissible, and a warm start whose
+    p is a rounding outside the box is accepted (a joint-space answer's p meets it to 1e-6)."""
+    from hylos.posture.optimal import default_posture_bounds
+
+    terrain = slope_terrain(math.radians(20))
+    free = optimal_posture(hips4, terrain, math.radians(90))
+    lo, hi = default_posture_bounds(hips4)
+    lo[:2], hi[:2] = -math.radians(10), math.radians(10)
+    capped = optimal_posture(hips4, terrain, math.radians(90), bounds=(lo, hi))
+    assert abs(free.p[0]) > math.radians(15)
+    assert capped.admissible and abs(capped.p[0]) <= math.radians(10) + 1e-6
+    assert capped.phi >= free.phi
+    x0 = np.array(capped.p)
+    x0[0] = math.copysign(math.radians(10) + 1e-9, x0[0])
+    warm = optimal_posture(hips4, terrain, math.radians(90), bounds=(lo, hi), x0=x0)
+    assert warm.admissible and abs(warm.p[0]) <= math.radians(10) + 1e-6

@@ -50,7 +50,7 @@ from hylos.posture.optimal_problem import (
     _vehicle_data,
 )
 from hylos.posture.stationarity import kkt_residual
-from hylos.posture.vector import posture_from_contacts
+from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.terrain.base import Terrain
 from hylos.terrain.plane import PlaneTerrain
 
@@ -141,7 +141,7 @@ class JointSpaceProblem(PostureProblem):
 
     def __init__(
         self, vehicle, terrain, xy, yaw, k_s, k_rho, contact_model, stability_method,
-        lump_mass, clearance, joint_margin,
+        lump_mass, clearance, joint_margin, p_bounds=None,
     ) -> None:  # fmt: skip
         # PostureProblem's attributes without its p-space machinery (kernels, Newton warm start)
         self.vehicle = vehicle
@@ -175,6 +175,13 @@ class JointSpaceProblem(PostureProblem):
         q0 = np.array(vehicle.q_nominal, dtype=float)
         q0[vehicle.role_mask(STEERING)] = 0.0  # zero steering, as the inverse posture model
         self._q_base = q0
+        #: the box on p (lower, upper) as rows p - lower >= 0, upper - p >= 0 (finite entries),
+        #: the last rows of g (optimal_posture's ``bounds``: e.g. the controller's max tilt)
+        self.p_lo = self.p_hi = None
+        self.n_pbound = 0
+        if p_bounds is not None:
+            self.p_lo, self.p_hi = (np.asarray(b, dtype=float) for b in p_bounds)
+            self.n_pbound = int(np.isfinite(self.p_lo).sum() + np.isfinite(self.p_hi).sum())
 
     @classmethod
     def bare(cls, vehicle: Vehicle, terrain: Terrain, contact_model: str) -> JointSpaceProblem:
@@ -214,11 +221,33 @@ class JointSpaceProblem(PostureProblem):
         p = posture_from_contacts(V[..., nj + 1], V[..., nj + 2], contact)
         return {"h": contact.gap, "p": p}
 
+    def terms(self, V: np.ndarray) -> dict:
+        """PostureProblem's values and rows at v (B, m), the box rows on p appended to g, and
+        the contacts' gaps h and posture p (:meth:`contact_terms`)."""
+        t = super().terms(V)
+        c = self.contact_terms(V)
+        t.update(h=c["h"], p=c["p"])
+        if self.n_pbound:
+            lo, hi = self.p_lo, self.p_hi
+            rows = [(c["p"] - lo)[..., np.isfinite(lo)], (hi - c["p"])[..., np.isfinite(hi)]]
+            t["g"] = np.concatenate([t["g"], *rows], axis=-1)
+        return t
+
+    def constraint_names(self) -> tuple[str, ...]:
+        """Names of the entries of g (PostureProblem's, then the box on p)."""
+        names = super().constraint_names()
+        if not self.n_pbound:
+            return names
+        labels = posture_names(tuple(self.vehicle.leg_names))
+        lo = [f"{n} >= {b:.4g}" for n, b in zip(labels, self.p_lo, strict=True) if np.isfinite(b)]
+        hi = [f"{n} <= {b:.4g}" for n, b in zip(labels, self.p_hi, strict=True) if np.isfinite(b)]
+        return names + tuple(lo + hi)
+
     def with_gradient(self, v: np.ndarray) -> dict:
         """Values at v and their central-difference Jacobians (one batch of 2 m + 1)."""
         V = self.difference_postures(np.asarray(v, dtype=float))
         t = self.terms(V)
-        c = self.contact_terms(V)
+        c = t
         phi = t["phi_ext"]
         grad, gjac = self.differences(phi, t["g"])
         _, hjac = self.differences(phi, c["h"])
@@ -356,6 +385,21 @@ def _remember(prob, result) -> None:
     del memo[:-WARM_MEMORY]
 
 
+def warm_hint(vehicle: Vehicle, x0, lo, hi, lo_list, hi_list, names) -> np.ndarray:
+    """x0 checked as optimal_posture checks it, except that a finite x0 of the right shape is
+    clipped into the box: a joint-space answer's p (from its contacts) meets its box only to
+    FEASIBILITY, and x0 is only a hint here (:func:`_warm_start`)."""
+    from hylos.posture.optimal_inputs import checked_start
+
+    try:
+        arr = np.array(x0, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is not None and arr.shape == (len(names),) and np.all(np.isfinite(arr)):
+        return np.clip(arr, lo, hi)
+    return checked_start(vehicle, x0, lo_list, hi_list, names)
+
+
 def _noted(result, method: str):
     """The result, its message saying that SLSQP ran where "cg" was asked."""
     if method != "cg":
@@ -384,6 +428,7 @@ def joint_space_optimum(
     x0=None,
     multistart: bool | None = None,
     method: str = "slsqp",
+    bounds=None,
 ):
     """argmin Phi in joint space (module docstring), as an
     :class:`~hylos.posture.optimal_result.OptimalPosture` (inputs checked by the caller,
@@ -393,15 +438,16 @@ def joint_space_optimum(
     of a remembered answer at this yaw, that answer's configuration, moved onto the contacts,
     is the first start; its run is returned alone when it converges admissible and
     stationary no worse than the nominal (unless ``multistart`` is True), else every start
-    runs. ``time_budget`` [s]: no further start once spent (the first always runs). ``method``
-    "cg" (the paper's unconstrained CG) has no form with the contact equalities: SLSQP runs,
-    and the message says so."""
+    runs. ``bounds``: a box (lower, upper) on p, rows of g (the answer's p is within it to
+    :data:`FEASIBILITY`). ``time_budget`` [s]: no further start once spent (the first always
+    runs). ``method`` "cg" (the paper's unconstrained CG) has no form with the contact
+    equalities: SLSQP runs, and the message says so."""
     from hylos.posture.joint_space_result import joint_space_result
 
     t0 = time.perf_counter()
     prob = JointSpaceProblem(
         vehicle, terrain, xy, yaw, k_s, k_rho, contact_model, stability_method, lump_mass,
-        clearance, joint_margin,
+        clearance, joint_margin, bounds,
     )  # fmt: skip
     runs: list = []
     warm = None if x0 is None else _warm_start(prob, x0)
@@ -413,7 +459,7 @@ def joint_space_optimum(
             terrain.normal(prob.xy).tobytes(), float(terrain.height(prob.xy)),
             prob.xy.tobytes(), prob.yaw, warm.tobytes(), k_s, k_rho, clearance,
             joint_margin.hinge, joint_margin.slide, contact_model, stability_method,
-            lump_mass, tolerance,
+            lump_mass, tolerance, None if bounds is None else np.asarray(bounds).tobytes(),
         )  # fmt: skip
         last = vehicle.__dict__.get("_joint_space_last")
         if last is not None and last[0] == key:

@@ -74,10 +74,14 @@ def joint_space_result(prob, runs: list, friction: float, t0: float) -> OptimalP
     limit_names = _limit_names(prob)
     n_limits = len(limit_names)
     active = tuple(limit_names[k] for k in np.flatnonzero(g[:n_limits] < 1e-6).tolist())
+    core = len(g) - prob.n_pbound  # the box rows on p come last
     if prob.joint_names:
-        tail = g[len(g) - len(prob.joint_names) :]
+        tail = g[core - len(prob.joint_names) : core]
         clear = prob.joint_clearance_names()
         active += tuple(clear[k] for k in np.flatnonzero(tail < 1e-6).tolist())
+    if prob.n_pbound:
+        box = prob.constraint_names()[core:]
+        active += tuple(box[k] for k in np.flatnonzero(g[core:] < 1e-6).tolist())
     failed = ""
     if viol > FEASIBILITY:
         names = prob.constraint_names()

@@ -73,7 +73,7 @@ from hylos.errors import InvalidParameterError
 from hylos.kinetostatics.contact import CONTACT_MODELS
 from hylos.model.vehicle import Vehicle
 from hylos.posture import local_solvers as _local
-from hylos.posture.joint_space import joint_space_needed, joint_space_optimum
+from hylos.posture.joint_space import joint_space_needed, joint_space_optimum, warm_hint
 from hylos.posture.kkt_jit import compiled_kkt_residual as _compiled_kkt
 from hylos.posture.local_solvers import compiled_sqp as _compiled_sqp
 from hylos.posture.local_solvers import feasibility_phase as _feasibility_phase
@@ -273,7 +273,8 @@ def optimal_posture(
             max_iterations=max_iterations, tolerance=tolerance, contact_model=contact_model,
             stability_method=stability_method, lump_mass=lump_mass, clearance=float(h_min),
             joint_margin=margin, time_budget=time_budget, multistart=multistart, method=method,
-            x0=None if x0 is None else checked_start(vehicle, x0, lo_list, hi_list, names),
+            x0=None if x0 is None else warm_hint(vehicle, x0, lo, hi, lo_list, hi_list, names),
+            bounds=None if bounds is None else (lo, hi),
         )  # fmt: skip
     prob = PostureProblem(
         vehicle, terrain, xy_arr, float(yaw), float(k_s), float(k_rho), contact_model,
