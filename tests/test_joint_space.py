@@ -282,3 +282,11 @@ def test_box_on_p_is_kept(hips4):
     x0[0] = math.copysign(math.radians(10) + 1e-9, x0[0])
     warm = optimal_posture(hips4, terrain, math.radians(90), bounds=(lo, hi), x0=x0)
     assert warm.admissible and abs(warm.p[0]) <= math.radians(10) + 1e-6
+
+
+def test_time_budget_is_said(mixed6):
+    """A budget spent before every start ran: status time_budget (not converged), the answer
+    still the best admissible one evaluated (the first start always runs)."""
+    res = optimal_posture(mixed6, slope_terrain(math.radians(25)), 0.0, time_budget=1e-9)
+    assert res.status.value == "time_budget" and "time budget" in res.message
+    assert res.admissible

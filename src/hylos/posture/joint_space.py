@@ -49,6 +49,7 @@ from hylos.posture.optimal_problem import (
     PostureProblem,
     _vehicle_data,
 )
+from hylos.posture.optimal_result import OptimizationStatus
 from hylos.posture.stationarity import kkt_residual
 from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.terrain.base import Terrain
@@ -478,11 +479,20 @@ def joint_space_optimum(
         runs = runs[:-1]
     elif warm is not None:
         _solved(prob, "x0 (remembered configuration)", warm, max_iterations, tolerance, runs)
-    for label, v0 in joint_space_starts(prob, nominal):
+    starts = joint_space_starts(prob, nominal)
+    spent = 0
+    for label, v0 in starts:
         if runs and time_budget is not None and time.perf_counter() - t0 > time_budget:
             break
         _solved(prob, label, v0, max_iterations, tolerance, runs)
+        spent += 1
     result = joint_space_result(prob, runs, friction, t0)
+    if spent < len(starts):  # as optimal_posture's anytime solve: said, not CONVERGED
+        result = dataclasses.replace(
+            result, status=OptimizationStatus.TIME_BUDGET,
+            message=f"time budget {1e3 * float(time_budget):.3g} ms spent after {spent} of "
+            f"{len(starts)} starts: returned the best posture evaluated; {result.message}",
+        )  # fmt: skip
     _remember(prob, result)
     return _noted(result, method)
 
