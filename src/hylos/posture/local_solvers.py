@@ -9,7 +9,6 @@ iteration) may be None for slsqp (SciPy then skips its per-call callback inspect
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from hylos.posture import phi_kernel as pk
 from hylos.posture import sqp
@@ -25,6 +24,8 @@ SLSQP_SCALE = 0.02
 
 def slsqp(at, start, lo, hi, max_iterations, tolerance, on_iteration):
     """scipy SLSQP on log(Phi_ext) with the constraints g >= 0 and the box (scaled p)."""
+    from scipy.optimize import minimize  # here: importing this module loads no SciPy
+
     s = SLSQP_SCALE
     res = minimize(
         lambda y: at(y * s)["log_phi"],
@@ -56,6 +57,8 @@ def slsqp(at, start, lo, hi, max_iterations, tolerance, on_iteration):
 
 def feasibility_phase(prob, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     """Phase 1: minimise sum min(0, g - 1e-4)^2 within the box (L-BFGS-B) for a strict start."""
+    from scipy.optimize import minimize
+
     margin = 1e-4
 
     def fun(x):
@@ -73,6 +76,8 @@ def feasibility_phase(prob, start: np.ndarray, lo: np.ndarray, hi: np.ndarray):
 
 def penalised_cg(at, start, lo, hi, max_iterations, tolerance, on_iteration):
     """Conjugate gradient (scipy CG) on Phi + c sum min(0, g)^2, c raised over three rounds."""
+    from scipy.optimize import minimize
+
     x = start.copy()
     total = 0
     status = OptimizationStatus.CONVERGED

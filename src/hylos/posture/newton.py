@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hylos.errors import SingularConfigurationError
-from hylos.geometry.rotations import platform_to_world
+from hylos.geometry.rotations import cross, platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
 from hylos.model.vehicle import POSTURE, STEERING, ChainGeometry, Vehicle
 from hylos.posture.fast_chain import nominal_chain, posture_chain
@@ -70,8 +70,8 @@ def _newton_jacobian(
     sigma = chain.wheel_axis  # (..., n, 3)
     a = chain.joint_axis  # (..., n, k, 3)
     lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
-    dC = np.where(chain.joint_is_slide[..., None], a, np.cross(a, lever))
-    dsig = np.where(chain.joint_is_slide[..., None], 0.0, np.cross(a, sigma[..., :, None, :]))
+    dC = np.where(chain.joint_is_slide[..., None], a, cross(a, lever))
+    dsig = np.where(chain.joint_is_slide[..., None], 0.0, cross(a, sigma[..., :, None, :]))
     if contact_model == "paper":
         dP = dC
     else:
@@ -130,7 +130,7 @@ def _freedom(vehicle: Vehicle, free: np.ndarray, axis: int) -> np.ndarray:
     chain = nominal_chain(vehicle)
     a = chain.joint_axis
     lever = chain.wheel_center[:, None, :] - chain.joint_anchor
-    dC = np.where(chain.joint_is_slide[..., None], a, np.cross(a, lever))
+    dC = np.where(chain.joint_is_slide[..., None], a, cross(a, lever))
     return np.any(free & (np.abs(dC[..., axis]) > FREEDOM_THRESHOLD), axis=-1)
 
 
@@ -417,7 +417,7 @@ def _newton_solve(vehicle, p, R, terrain, position, contact_model, q0, tolerance
         rows = [J]
         a = chain.joint_axis
         lever = chain.wheel_center[..., :, None, :] - chain.joint_anchor
-        dCy = np.where(chain.joint_is_slide, a[..., 1], np.cross(a, lever)[..., 1])
+        dCy = np.where(chain.joint_is_slide, a[..., 1], cross(a, lever)[..., 1])
         cols = [(i, j) for i, j in zip(*np.nonzero(free), strict=True)]
         Jy = np.zeros(J.shape[:-2] + (n, J.shape[-1]))
         for c, (i, j) in enumerate(cols):

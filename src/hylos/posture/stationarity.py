@@ -14,7 +14,6 @@ SLSQP of recent SciPy releases can report success there). Units: those of grad f
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import nnls
 
 #: a constraint counts as active below this value [rad, m or share of the weight]
 ACTIVE_TOLERANCE = 1e-5
@@ -51,6 +50,8 @@ def kkt_residual(
     scale = max(1.0, float(np.linalg.norm(grad)))
     if A.shape[0] == 0:
         return float(np.linalg.norm(grad)) / scale
+    from scipy.optimize import nnls  # here: importing this module loads no SciPy
+
     _, resid = nnls(A.T, grad)
     return float(resid) / scale
 
