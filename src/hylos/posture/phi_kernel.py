@@ -76,8 +76,10 @@ _CYCLE = (0, 2, 3, 1)  # hylos_closed_form.SUPPORT_CYCLE
 
 # Functions of a complex step z = x + i y (|y| ~ 1e-30 |dx|): f(z) = f(x) + i y f'(x), exact to
 # rounding since y^2 underflows; much smaller to compile than the general complex functions.
+# Outside a function's domain each returns NaN as the compiled kernel does (numba's
+# error_model "numpy"); the interpreted path (HYLOS_JIT=0) raised "math domain error" there.
 def _sqrt(z):
-    r = math.sqrt(z.real)
+    r = math.sqrt(z.real) if z.real >= 0.0 else math.nan
     return complex(r, z.imag / (2.0 * r))
 
 
@@ -90,6 +92,8 @@ def _sin(z):
 
 
 def _acos(z):
+    if not -1.0 <= z.real <= 1.0:  # NaN included
+        return complex(math.nan, math.nan)
     return complex(math.acos(z.real), -z.imag / math.sqrt(1.0 - z.real * z.real))
 
 
