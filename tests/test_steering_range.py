@@ -98,9 +98,13 @@ def test_levelling_while_driving_steers_every_wheel_alike_within_range(quad_stee
 
 def test_lines_within_range_leave_the_command_as_it_was(quad_steer) -> None:
     sc, vehicle = quad_steer
-    ctl, cmd = _command(sc, vehicle, [0.1, 0.0, 0.0], roll=math.radians(1.0))
+    # 0.5 deg: the lines stay within one period's turn (1 rad/s) of straight ahead too (at
+    # 1 deg they are 0.15 rad off, beyond the 0.1 rad a wheel whose steering moves its
+    # contact may turn in a period: slowed since steering_range's turn limit)
+    roll = math.radians(0.5)
+    ctl, cmd = _command(sc, vehicle, [0.1, 0.0, 0.0], roll=roll)
     assert ctl.range_ticks == 0
-    np.testing.assert_allclose(cmd.pdot[0], -ctl.K[0] * math.radians(1.0), rtol=1e-12)
+    np.testing.assert_allclose(cmd.pdot[0], -ctl.K[0] * roll, rtol=1e-12)
 
 
 def test_a_batch_is_slowed_per_run(quad_steer) -> None:

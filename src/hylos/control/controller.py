@@ -89,7 +89,8 @@ from hylos.control.load_balance import (
     two_regime_twist_rates,
 )
 from hylos.control.singular_escape import escape_track, escaped_inverse
-from hylos.control.steering_range import range_limited_posture
+from hylos.control.steering_margin import margin_limited_posture, steering_moves_contact
+from hylos.control.steering_range import range_limited_posture, turn_limited
 from hylos.control.targets import SuboptimalTarget
 from hylos.control.tick_io import (
     ControlCommand,
@@ -238,6 +239,8 @@ class PostureController:
             0  # ticks with a singular leg on joint-space feedback (cleared by reset)
         )
         self.range_ticks = 0  # ticks with the posture slowed for the steering range (reset)
+        self.margin_ticks = 0  # ticks with the posture slowed for the steering's m_s (reset)
+        self._margin_offset: dict = {}  # run -> its first tick's m_s offset (steering_margin)
         self._escape_star = None  # this tick's target chain (hylos.control.singular_escape)
         self._estimator = None  # the rolling normal estimator (normals="estimated")
         if self.target is None:
@@ -283,6 +286,10 @@ class PostureController:
         # steering joints of a limited range (hylos.control.steering_range)
         narrow = self._has & (self._hi_s - self._lo_s < np.pi)
         self._ranged = self._caster and bool(narrow.any())
+        # the steering's own m_s judged one period ahead (hylos.control.steering_margin)
+        self._look_ahead = (
+            self._caster and isinstance(self.target, GuardedTarget) and steering_moves_contact(v)
+        )
 
     def _lateral_rate(self, chain: ChainGeometry) -> np.ndarray | None:
         """The lateral wheel-centre rates ydot_i [m/s] asked of legs that move their wheel
@@ -323,6 +330,8 @@ class PostureController:
         self._estimator = None
         self.escape_ticks = 0
         self.range_ticks = 0
+        self.margin_ticks = 0
+        self._margin_offset = {}
         self._escape_star = None
         reset = getattr(self.target, "reset", None)
         if callable(reset):
@@ -494,22 +503,33 @@ class PostureController:
         lateral_rate = self._lateral_rate(chain)
 
         inv = self._inverse(q_check, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate)
+
+        def solve(s, passes):  # the posture part of the command times s (...)
+            lat = None if lateral_rate is None else lateral_rate * s[..., None]
+            pd = pdot * s[..., None]
+            return self._inverse(q_check, pd, v_t, pitch, roll, normals, s_twist, lat, passes)
+
+        s = np.ones(batch)
         if self._ranged and self.mode == "posture":
             # a wheel line beyond the steering range: the posture part slowed until it is not
-            def solve(s, passes):
-                lat = None if lateral_rate is None else lateral_rate * s[..., None]
-                pd = pdot * s[..., None]
-                return self._inverse(q_check, pd, v_t, pitch, roll, normals, s_twist, lat, passes)
-
             inv, s = range_limited_posture(self, q_check, chain, inv, solve)
-            pdot = pdot * s[..., None]
             self.range_ticks += int(np.any(s < 1.0))
-        steering = self._steering_command(q_check, inv)
-        if self._caster and self.mode == "posture":
-            # the legs take out the steering's own motion of the wheel (tilted/offset axis)
-            turn = (steering[0] - q_check[..., self._legs, self._slot]) / self.period
-            dq = steering_compensation(chain, contact, inv.J_star, self._steer, turn)
-            inv = replace(inv, qdot=inv.qdot + dq)
+        steering = self._turned(q_check, chain, contact, inv)
+        inv = self._compensated(chain, contact, q_check, inv, steering)
+        if self._look_ahead and self.mode == "posture":
+            # the steering it asks for must not take the margin below the rigid posture's
+
+            def command_of(s_try):
+                inv_s = solve(s_try, self.iterations)
+                steer_s = self._turned(q_check, chain, contact, inv_s)
+                return self._compensated(chain, contact, q_check, inv_s, steer_s), steer_s
+
+            inv, steering, s_m = margin_limited_posture(
+                self, q_check, inv, steering, command_of, s, pitch, roll, pdot
+            )
+            self.margin_ticks += int(np.any(s_m < s))
+            s = s_m
+        pdot = pdot * s[..., None]
         inv = escaped_inverse(self, q_check, chain, inv)  # a leg singular where it stands
         return self._limit(
             reading.time,
@@ -524,6 +544,25 @@ class PostureController:
             imbalance if forces is not None else None,
             steering,
         )
+
+    def _turned(self, q, chain, contact, inv: InverseVelocity):
+        """The steering command of ``inv``; under posture control, legs of a limited range whose
+        steering moves the contact turn at most the turn rate
+        (:func:`~hylos.control.steering_range.turn_limited`)."""
+        steering = self._steering_command(q, inv)
+        if self._ranged and self.mode == "posture":
+            steering = turn_limited(self, q, chain, contact, steering)
+        return steering
+
+    def _compensated(self, chain, contact, q, inv: InverseVelocity, steering) -> InverseVelocity:
+        """``inv`` with the legs taking out the steering's own motion of the wheel (a tilted or
+        offset steering axis, :func:`~hylos.control.leg_corrections.steering_compensation`)
+        under posture control; as it is otherwise."""
+        if not (self._caster and self.mode == "posture"):
+            return inv
+        turn = (steering[0] - q[..., self._legs, self._slot]) / self.period
+        dq = steering_compensation(chain, contact, inv.J_star, self._steer, turn)
+        return replace(inv, qdot=inv.qdot + dq)
 
     def _inverse(self, q, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate, passes=None):
         """Eq. (27), (22), (23) for one tick: the compiled inverse velocity of a tree vehicle

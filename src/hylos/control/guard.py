@@ -16,6 +16,12 @@ from hylos.geometry.rotations import platform_to_world
 from hylos.model.vehicle import Vehicle
 from hylos.posture.fast_chain import compiled_chain_spec
 from hylos.posture.ground_check import buried_joints, buried_text
+from hylos.posture.steering_tilt import (
+    STEER_TILT_MAX,
+    steering_slots,
+    tilted_steering,
+    tilted_text,
+)
 from hylos.posture.vector import PITCH, ROLL, Z_G
 
 #: tolerances of :class:`GuardedTarget`: the target must be worse than the rigid posture by
@@ -30,10 +36,12 @@ GUARD_REACHED_RHO_TOLERANCE = 0.01
 
 @dataclass(frozen=True)
 class _PlacementChain:
-    """The wheel centres and axes (n, 3) of a chain (platform frame), all a placement uses."""
+    """The wheel centres and axes (n, 3) of a chain (platform frame), all a placement uses,
+    and the joint axes (n, k, 3) the steering check uses."""
 
     wheel_center: np.ndarray
     wheel_axis: np.ndarray
+    joint_axis: np.ndarray
 
 
 @dataclass
@@ -56,6 +64,14 @@ class GuardedTarget:
     :data:`GUARD_REACHED_RHO_TOLERANCE`), that run goes back to the rigid posture for the rest
     of the run (until :meth:`reset`; no switching back and forth), its reason kept in
     ``reverted`` (run index of the batch -> reason) and counted like the others.
+
+    A target that lays a steering axis toward the ground is not followed either: where any
+    steering joint's axis in the realised target is tilted from the ground normal by more than
+    ``max(max_steer_tilt, its tilt in the rigid posture)`` (default
+    :data:`~hylos.posture.steering_tilt.STEER_TILT_MAX`, 60 deg), Eq. (19) cannot steer that
+    wheel (:mod:`hylos.posture.steering_tilt`) and the rigid posture is kept. Each tick the
+    rigid reference on the plane, ``reference[run] = (plane, normal, m_r)``, is kept for the
+    controller's steering look-ahead (:mod:`hylos.control.steering_margin`).
 
     With ``adapt_clearance`` (default), a target out of the leg workspace at its clearance z_g
     is tried at the nearest clearance the legs reach, same attitude and wheelbases
@@ -82,6 +98,7 @@ class GuardedTarget:
     reached_margin_tolerance: float = GUARD_REACHED_MARGIN_TOLERANCE
     reached_rho_tolerance: float = GUARD_REACHED_RHO_TOLERANCE
     adapt_clearance: bool = True
+    max_steer_tilt: float = STEER_TILT_MAX
     guarded_ticks: int = 0
     adapted_ticks: int = 0
     ticks: int = 0
@@ -89,10 +106,12 @@ class GuardedTarget:
     reverted: dict = field(default_factory=dict)
     fast: bool = True
     configuration: np.ndarray | None = None
+    reference: dict = field(default_factory=dict)
     _z_last: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         self._nominal_chain = self.vehicle.chain(self.vehicle.q_nominal)
+        self._steered = bool(steering_slots(self.vehicle)[0].size)
 
     @property
     def name(self) -> str:
@@ -102,6 +121,7 @@ class GuardedTarget:
         self.guarded_ticks = self.adapted_ticks = self.ticks = 0
         self._z_last = {}
         self.configuration = None
+        self.reference = {}
         self.last_reason = ""
         self.reverted = {}
         if hasattr(self.target, "reset"):
@@ -150,7 +170,7 @@ class GuardedTarget:
         center, sigma = np.empty((1, n, 3)), np.empty((1, n, 3))
         axis, anchor, com = np.empty((1, n, k, 3)), np.empty((1, n, k, 3)), np.empty((1, 3))
         chain_batch(np.ascontiguousarray(q[None]), chain, center, sigma, axis, anchor, com)
-        return _PlacementChain(center[0], sigma[0])
+        return _PlacementChain(center[0], sigma[0], axis[0])
 
     def _place(self, q: np.ndarray, plane):
         """(position (3,), R (3, 3), pitch, roll, r (n, 3)) of configuration q placed on
@@ -220,7 +240,8 @@ class GuardedTarget:
 
         v = self.vehicle
         R = platform_to_world(0.0, pitch, roll)
-        plane = plane_of_normal(fit_plane_normal(np.asarray(r, dtype=float) @ R.T))
+        normal = fit_plane_normal(np.asarray(r, dtype=float) @ R.T)
+        plane = plane_of_normal(normal)
         try:
             position_r, R_r, pitch_r, roll_r, r_r = self._place(v.q_nominal, plane)
         except HylosError:
@@ -240,6 +261,7 @@ class GuardedTarget:
         if isinstance(crit[0], HylosError):
             return p_star, "", q
         m_r, rho_r = crit[0]
+        self.reference[run] = (plane, normal, m_r)  # the steering look-ahead's (steering_margin)
         rigid = v.q_nominal
         if run in self.reverted:
             return p_rigid, self.reverted[run], rigid
@@ -265,6 +287,13 @@ class GuardedTarget:
         buried = buried_joints(v, target[0], target[1], target[2], plane)
         if buried:  # a knee through the ground: no vehicle takes it (hylos.posture.ground_check)
             return p_rigid, f"target puts {buried_text(buried)}", rigid
+        if self._steered:  # a steering axis near the ground: Eq. 19 cannot steer it
+            tilted = tilted_steering(
+                v, self._chain(target[0]).joint_axis, target[2],
+                self._nominal_chain.joint_axis, R_r, normal, self.max_steer_tilt,
+            )  # fmt: skip
+            if tilted:
+                return p_rigid, f"target puts the {tilted_text(tilted, self.max_steer_tilt)}", rigid
         m_t, rho_t = crit[k]
         if m_t < m_r - self.margin_tolerance:
             return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad", rigid
@@ -290,6 +319,7 @@ class GuardedTarget:
         roll = np.broadcast_to(np.asarray(inp.roll, dtype=float), batch).reshape(-1)
         q = np.asarray(inp.q, dtype=float).reshape((-1,) + self.vehicle.q_nominal.shape)
         configuration = q.copy()
+        self.reference = {}
         for b in range(flat.shape[0]):
             self.ticks += 1
             p_use, reason, configuration[b] = self._judge(

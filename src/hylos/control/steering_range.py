@@ -24,9 +24,19 @@ load balancing (their own side slip, e.g. a yaw rate beyond the range, is clippe
 Where the wheel lines are within range (the usual case) the command is unchanged.
 
 The turn rate is slow on purpose: steering moves the contact of a wheel whose contact is off
-its steering axis (an offset or trailing wheel), which can take margin before the levelling
-gives it back; at 1 rad/s quad_steer's m_s stays within 0.01 rad of the rigid posture's
-(kinematic 0.296 vs 0.304, MuJoCo 0.299 vs 0.300; at 5 rad/s 0.294 and 0.296).
+its steering axis (an offset or trailing wheel, an axis tilted along the shank), which can take
+margin before the levelling gives it back, and a fast swing of such a wheel under load lifts it.
+For those legs (the axis at least :data:`STEER_LEVER_MIN` from the contact) the posture part
+is also slowed where a line is within range but beyond one period's turn of the current angle,
+and the command turns them no faster than the turn rate (:func:`turn_limited`; also for the
+trajectory's own turns, which then lag: the cost of never swinging such a wheel): under
+the on-line optimal target a trailing-caster MJCF's rear wheel swung from -0.83 to +0.86 rad in
+0.2 s and lifted (kinematic m_s 0.023, rigid 0.223). A wheel whose contact
+moves slower than :data:`REST_SPEED` keeps its last commanded angle on every tick (MuJoCo's
+speed ramp: a near-rigid target at rest asked +1.1 rad of the abduction-flex-knee-steer MJCF's
+wheels on the first tick, and two lifted). Steering axes through the contact (rover6's) are
+left as they were. The margin the steering itself costs is judged by
+:mod:`hylos.control.steering_margin`.
 """
 
 from __future__ import annotations
@@ -43,6 +53,10 @@ RANGE_MARGIN = 0.05
 #: [rad/s] the steering is turned at most this fast for the posture part (the lines are asked
 #: to stay within reach of the current angle within one control period).
 LEVELLING_TURN_RATE = 1.0
+#: [m] a steering joint whose axis passes closer than this to its wheel's contact point hardly
+#: moves the contact when it turns, and is not held to the turn rate (rover6's vertical axes
+#: through the wheel centres: 0 at the nominal posture, a few mm tilted; quad_steer 35 mm)
+STEER_LEVER_MIN = 0.01
 #: [m/s] side slip |sigma . v'| accepted at the best angle within the range.
 SLIP_TOL = 1e-3
 #: [m/s] below this contact speed a slowed wheel keeps its steering angle.
@@ -107,30 +121,61 @@ def range_limited_posture(ctl, q, chain, inv: InverseVelocity, solve):
     mu = chain.joint_axis[..., legs, slot, :]
     sigma = chain.wheel_axis
     orthogonal = np.abs(np.sum(mu * sigma, axis=-1)) < 1e-6
-    _, beyond = reachable_line(inv.steering, ctl._lo_s, ctl._hi_s, orthogonal)
-    need = np.any(has & (beyond > 0.0), axis=-1)  # (...): runs with a line out of range
-    if not np.any(need):
-        return inv, np.ones(batch)
     posture = ctl._posture
-    v0 = contact_velocity(v, solve(np.zeros(batch), 1), posture)
-    dv = contact_velocity(v, solve(np.ones(batch), 1), posture) - v0
     current = q[..., legs, slot]
     margin = np.minimum(RANGE_MARGIN, 0.25 * (ctl._hi_s - ctl._lo_s))
     turn = np.minimum(v.qdot_max[legs, slot], LEVELLING_TURN_RATE) * ctl.period
     lo = np.maximum(ctl._lo_s + margin, np.minimum(current, ctl._hi_s) - turn)
     hi = np.minimum(ctl._hi_s - margin, np.maximum(current, ctl._lo_s) + turn)
+    _, beyond = reachable_line(inv.steering, ctl._lo_s, ctl._hi_s, orthogonal)
+    _, beyond_turn = reachable_line(inv.steering, lo - margin, hi + margin, orthogonal)
+    # a wheel that barely moves is not turned for it (at rest the line is meaningless)
+    slow = np.linalg.norm(contact_velocity(v, inv, posture), axis=-1) < REST_SPEED
+    # (...): runs with a line out of range, or out of this period's turn, on a moving wheel
+    # legs whose steering moves the contact (a tilted or offset axis): only they are held to
+    # the turn rate (a steering axis through the contact turns the wheel without moving it)
+    anchor = chain.joint_anchor[..., legs, slot, :]
+    lever = np.linalg.norm(np.cross(mu, inv.contact.r - anchor), axis=-1)
+    turned = has & ~slow & (lever > STEER_LEVER_MIN)
+    need = np.any(has & (beyond > 0.0) | turned & (beyond_turn > 0.0), axis=-1)
+    if not np.any(need):
+        return _kept_still(ctl, inv, has & slow, current), np.ones(batch)
+    v0 = contact_velocity(v, solve(np.zeros(batch), 1), posture)
+    dv = contact_velocity(v, solve(np.ones(batch), 1), posture) - v0
 
     def slip_of(s):
         slip = range_slip(sigma, mu, v0 + s[..., None, None] * dv, current, lo, hi)
         return np.where(has, slip, 0.0)
 
     s = np.where(need, posture_scale(slip_of, batch), 1.0)
-    if np.all(s >= 1.0):
-        return inv, s
-    inv = solve(s, ctl.iterations)
-    # a wheel that barely moves is not turned for it (at rest: s ~ 0, the line meaningless)
-    slow = np.linalg.norm(contact_velocity(v, inv, posture), axis=-1) < REST_SPEED
-    still = has & (s < 1.0)[..., None] & slow
-    if np.any(still):
-        inv = replace(inv, steering=np.where(still, current, inv.steering))
-    return inv, s
+    if np.any(s < 1.0):
+        inv = solve(s, ctl.iterations)
+        slow = np.linalg.norm(contact_velocity(v, inv, posture), axis=-1) < REST_SPEED
+    return _kept_still(ctl, inv, has & slow, current), s
+
+
+def turn_limited(ctl, q, chain, contact, steering):
+    """The steering command ``(angles, limited)`` (..., n) with every leg whose steering moves
+    its contact (axis at least :data:`STEER_LEVER_MIN` from it) turned at most the turn rate
+    times the period (+ :data:`RANGE_MARGIN`) from its current angle (module docstring)."""
+    legs, slot, has = ctl._legs, ctl._slot, ctl._has
+    mu = chain.joint_axis[..., legs, slot, :]
+    anchor = chain.joint_anchor[..., legs, slot, :]
+    lever = np.linalg.norm(np.cross(mu, contact.r - anchor), axis=-1)
+    current = q[..., legs, slot]
+    turn = np.minimum(ctl.vehicle.qdot_max[legs, slot], LEVELLING_TURN_RATE) * ctl.period
+    held = has & (lever > STEER_LEVER_MIN)
+    turn = turn + RANGE_MARGIN  # the posture part was slowed to within turn; this is a stop
+    angles = np.where(held, np.clip(steering[0], current - turn, current + turn), steering[0])
+    return angles, steering[1] | (held & (angles != steering[0]))
+
+
+def _kept_still(ctl, inv: InverseVelocity, still: np.ndarray, current: np.ndarray):
+    """``inv`` with the steering of the wheels ``still`` (..., n) kept: at their last command
+    (a servo that settles off it is not walked away by commanding where it settled), or at
+    the current angle on the first tick."""
+    if not np.any(still):
+        return inv
+    last = ctl._last_steering
+    keep = current if last is None or np.shape(last) != np.shape(current) else last
+    return replace(inv, steering=np.where(still, keep, inv.steering))
