@@ -57,6 +57,9 @@ LEVELLING_TURN_RATE = 1.0
 #: moves the contact when it turns, and is not held to the turn rate (rover6's vertical axes
 #: through the wheel centres: 0 at the nominal posture, a few mm tilted; quad_steer 35 mm)
 STEER_LEVER_MIN = 0.01
+#: [rad] the turn limit's stop beyond one period's turn (the posture part is slowed to within
+#: the turn up to the slip tolerance, SLIP_TOL / speed: 0.01 rad at 0.1 m/s)
+TURN_SLACK = 0.02
 #: [m/s] side slip |sigma . v'| accepted at the best angle within the range.
 SLIP_TOL = 1e-3
 #: [m/s] below this contact speed a slowed wheel keeps its steering angle.
@@ -157,7 +160,7 @@ def range_limited_posture(ctl, q, chain, inv: InverseVelocity, solve):
 def turn_limited(ctl, q, chain, contact, steering):
     """The steering command ``(angles, limited)`` (..., n) with every leg whose steering moves
     its contact (axis at least :data:`STEER_LEVER_MIN` from it) turned at most the turn rate
-    times the period (+ :data:`RANGE_MARGIN`) from its current angle (module docstring)."""
+    times the period (+ :data:`TURN_SLACK`) from its current angle (module docstring)."""
     legs, slot, has = ctl._legs, ctl._slot, ctl._has
     mu = chain.joint_axis[..., legs, slot, :]
     anchor = chain.joint_anchor[..., legs, slot, :]
@@ -165,7 +168,7 @@ def turn_limited(ctl, q, chain, contact, steering):
     current = q[..., legs, slot]
     turn = np.minimum(ctl.vehicle.qdot_max[legs, slot], LEVELLING_TURN_RATE) * ctl.period
     held = has & (lever > STEER_LEVER_MIN)
-    turn = turn + RANGE_MARGIN  # the posture part was slowed to within turn; this is a stop
+    turn = turn + TURN_SLACK  # the posture part was slowed to within turn; this is a stop
     angles = np.where(held, np.clip(steering[0], current - turn, current + turn), steering[0])
     return angles, steering[1] | (held & (angles != steering[0]))
 
