@@ -41,13 +41,12 @@ from hylos.geometry.rotations import platform_to_world
 from hylos.kinetostatics.contact import contact_geometry
 from hylos.model.vehicle import POSTURE, STEERING, Vehicle
 from hylos.posture.fast_chain import posture_chain
-from hylos.posture.ground_check import joint_clearances
 from hylos.posture.newton import fore_aft_freedom
 from hylos.posture.optimal_problem import (
-    LOAD_FLOOR,
     LOG_OFFSET,
     PostureProblem,
     _vehicle_data,
+    set_workspace_rows,
 )
 from hylos.posture.optimal_result import OptimizationStatus
 from hylos.posture.stationarity import kkt_residual
@@ -158,15 +157,7 @@ class JointSpaceProblem(PostureProblem):
         self.stability_method = stability_method
         self.lump_mass = lump_mass
         self.closed = False
-        self.free = static["free"]
-        self.lo_mask, self.hi_mask = static["lo_mask"], static["hi_mask"]
-        self.q_lo_all, self.q_hi_all = static["lo"], static["hi"]
-        self.bound_names = static["bound_names"]
-        self.n_bounds = len(self.bound_names)
-        self.weight = static["weight"]
-        self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
-        rows = joint_clearances(vehicle)
-        self.joint_legs, self.joint_slots, self.joint_clearance, self.joint_names = rows
+        set_workspace_rows(self, vehicle, static)
         self.evaluations = 0
         self.forward_differences = False
         self.exact_gradients = False

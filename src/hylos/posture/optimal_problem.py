@@ -252,6 +252,21 @@ def _vehicle_data(vehicle: Vehicle, margin: JointMargin) -> dict:
     return data
 
 
+def set_workspace_rows(problem, vehicle: Vehicle, static: dict) -> None:
+    """The vehicle's rows of g on ``problem`` (PostureProblem and the joint-space problem):
+    the posture joints' bounds (``static`` = :func:`_vehicle_data`), the weight [N] and load
+    floor, and the other joints' clearance rows (the last rows of g, joint_clearances)."""
+    problem.free = static["free"]
+    problem.lo_mask, problem.hi_mask = static["lo_mask"], static["hi_mask"]
+    problem.q_lo_all, problem.q_hi_all = static["lo"], static["hi"]
+    problem.bound_names = static["bound_names"]
+    problem.n_bounds = len(problem.bound_names)
+    problem.weight = static["weight"]
+    problem.load_floor = LOAD_FLOOR * problem.weight / vehicle.n_legs
+    rows = joint_clearances(vehicle)
+    problem.joint_legs, problem.joint_slots, problem.joint_clearance, problem.joint_names = rows
+
+
 class PostureProblem:
     """Phi, the constraints and their finite-difference Jacobians, batched (internal)."""
 
@@ -288,16 +303,7 @@ class PostureProblem:
         self.closed = isinstance(vehicle, HylosClosedForm) and isinstance(terrain, PlaneTerrain)
         self.normal = terrain.normal(xy)
         self.height = terrain.height(xy)
-        self.free = static["free"]
-        self.lo_mask, self.hi_mask = static["lo_mask"], static["hi_mask"]
-        self.q_lo_all, self.q_hi_all = static["lo"], static["hi"]
-        self.bound_names = static["bound_names"]
-        self.n_bounds = len(self.bound_names)
-        self.weight = static["weight"]
-        self.load_floor = LOAD_FLOOR * self.weight / vehicle.n_legs
-        #: the other joints' clearance rows (the last rows of g, joint_clearances)
-        rows = joint_clearances(vehicle)
-        self.joint_legs, self.joint_slots, self.joint_clearance, self.joint_names = rows
+        set_workspace_rows(self, vehicle, static)
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
         #: the finite differences' scheme: forward (m + 1 postures per gradient) where asked
