@@ -319,7 +319,7 @@ def test_sigterm_marks_the_outputs_and_exits_143(tmp_path, scenario, monkeypatch
 
     monkeypatch.setattr(figs, "plot_attitude", terminated)
     out = tmp_path / "out"
-    assert simulate(scenario, out) == 143
+    assert simulate(scenario, out, "--figures") == 143  # stopped while drawing
     assert "terminated" in capsys.readouterr().err
     assert json.loads((out / MANIFEST_NAME).read_text())["status"] == "interrupted"
     assert (out / MARKER_NAME).is_file() and (out / "log.csv").is_file()
@@ -335,7 +335,7 @@ def test_ctrl_c_after_the_log_marks_the_run_interrupted(tmp_path, scenario, monk
     out = tmp_path / "out"
     assert simulate(scenario, out, "--format", "parquet", "--no-figure") == 0  # a previous run
     monkeypatch.setattr(figs, "plot_attitude", interrupted)
-    assert simulate(scenario, out) == 130
+    assert simulate(scenario, out, "--figures") == 130
     assert "interrupted" in capsys.readouterr().err
     manifest = json.loads((out / MANIFEST_NAME).read_text())
     assert manifest["status"] == "interrupted"

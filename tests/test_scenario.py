@@ -94,7 +94,8 @@ def test_cli_writes_log_figure_and_summary(tmp_path, monkeypatch):
         "[motion]\nspeed = 0.1\nheading_deg = 30.0\n"
     )
     out = tmp_path / "out"
-    assert run_cli(["simulate", str(scen), "--out", str(out), "--format", "parquet"]) == 0
+    argv = ["simulate", str(scen), "--out", str(out), "--format", "parquet", "--figures"]
+    assert run_cli(argv) == 0
     summary = json.loads((out / "summary.json").read_text())
     for key in (
         "pitch_error_max_deg",

@@ -500,3 +500,35 @@ class RunFolder:
         for d in reversed(self._created):
             with contextlib.suppress(OSError):
                 d.rmdir()
+
+
+@contextlib.contextmanager
+def add_to_run(path: str | os.PathLike, names: Sequence[str], what: str = "RUN") -> Iterator[Path]:
+    """Write more files into a finished run's folder (``hylos figures``): the folder locked as
+    a run holds it (a run in progress there is refused), its manifest must say the run ended
+    (``complete`` or ``invalid``); yields the folder; then the ``names`` written (each file
+    atomically, by the caller) are added to the manifest's ``outputs``, with ``updated_utc``.
+    Nothing else of the folder is touched; a failure leaves the manifest as it was."""
+    folder = RunFolder(path, outputs=names, what=what)
+    if not folder.path.is_dir():
+        raise OutputError(f"{what} {_show(folder.path)} does not exist")
+    folder._lock()
+    try:
+        manifest = folder.path / MANIFEST_NAME
+        try:
+            data = json.loads(manifest.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            data = None
+        status = data.get("status") if isinstance(data, dict) else None
+        if status not in ("complete", "invalid"):
+            raise OutputError(
+                f"{what} {_show(folder.path)}: its {MANIFEST_NAME} does not say a finished run "
+                f"(status {status!r}): only a finished run's folder can be added to"
+            )
+        yield folder.path
+        outputs = [n for n in data.get("outputs", []) if isinstance(n, str)]
+        data["outputs"] = list(dict.fromkeys(outputs + folder.written()))
+        data["updated_utc"] = _now()
+        write_json(manifest, data)
+    finally:
+        folder._release(remove_lock=True)

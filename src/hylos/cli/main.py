@@ -103,6 +103,11 @@ COMMANDS = {
         "add_simulate_parser",
         "simulate a scenario (log, figures, summary JSON, optional video)",
     ),
+    "figures": (
+        "figures",
+        "add_figures_parser",
+        "draw a finished simulate run's figures from its log",
+    ),
     "sweep": (
         "sweep",
         "add_sweep_parser",

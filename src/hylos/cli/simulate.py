@@ -7,9 +7,13 @@ and ``--viewer`` (interactive MuJoCo window) need the MuJoCo engine.
 
 Outputs under ``--out``: ``log.csv`` / ``log.parquet``; ``summary.json`` (the keys of
 :func:`hylos.sim.summary.summarize` plus ``tipped_over_reason`` and ``faults_active`` for every
-engine, and MuJoCo's loop timing); figures ``pitch_roll.png`` (pitch and roll against the
-ground's equivalent angles, Figs. 14 and 16), ``attitude.png`` (Fig. 10), ``normal_forces.png``
-(Fig. 11), ``stability_margin.png`` (Fig. 12) and ``forces_margin.png`` (both); ``video.mp4``.
+engine, and MuJoCo's loop timing); with ``--figures`` (or the scenario's ``[outputs] figure
+= true``; off by default: matplotlib and the five figures cost ~1.1 s of CPU, more than a
+one-off 50 s kinematic run's own process, and a line on stderr says how to get them) the
+figures ``pitch_roll.png`` (pitch and roll against the ground's equivalent angles, Figs. 14 and
+16), ``attitude.png`` (Fig. 10), ``normal_forces.png`` (Fig. 11), ``stability_margin.png``
+(Fig. 12) and ``forces_margin.png`` (both), which ``hylos figures OUT`` (:mod:`hylos.cli.figures`)
+also draws later from the run's log; ``video.mp4``.
 Every file is written atomically and the folder is locked and marked by a manifest
 ``run.json`` (:mod:`hylos.outputs`); the scenario, vehicle and terrain are checked before
 ``--out`` is created.
@@ -25,6 +29,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from hylos.cli.argtypes import output_folder, positive_float
+from hylos.cli.figures import FIGURES, draw_figures, figures_module  # noqa: F401 - re-exported
 from hylos.errors import HylosError, ScenarioError
 from hylos.outputs import RunFolder, atomic_path, check_output_dir, write_json
 from hylos.progress import Progress
@@ -47,10 +52,11 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Run a scenario: a built-in name ("
             + ", ".join(BUILTIN_SCENARIOS)
-            + ") or a scenario TOML file. Writes log.csv (and log.parquet if asked), "
-            "summary.json, pitch_roll.png, attitude.png, normal_forces.png, "
-            "stability_margin.png and forces_margin.png under --out (and video.mp4 with "
-            "--video)."
+            + ") or a scenario TOML file. Writes log.csv (and log.parquet if asked) and "
+            "summary.json under --out; with --figures (or the scenario's [outputs] figure = "
+            "true) also pitch_roll.png, attitude.png, normal_forces.png, "
+            "stability_margin.png and forces_margin.png (`hylos figures OUT` draws them later "
+            "from the log); video.mp4 with --video."
         ),
     )
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML path")
@@ -90,7 +96,17 @@ def add_simulate_parser(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="log format (repeat for several; default: the scenario's, csv)",
     )
-    p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
+    drawing = p.add_mutually_exclusive_group()
+    drawing.add_argument(
+        "--figures",
+        action="store_true",
+        help="draw the five figures at the end of the run (~1 s more; default: the "
+        "scenario's [outputs] figure, false unless set; `hylos figures OUT` draws them later "
+        "from the run's log)",
+    )
+    drawing.add_argument(
+        "--no-figure", action="store_true", help="no figures, even if the scenario asks for them"
+    )
     p.add_argument(
         "--video",
         action="store_true",
@@ -191,7 +207,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         require_rerun()  # refused before the run
     check_output_dir(args.out)
     prepared = _prepare(sc)  # vehicle, terrain, controller: refused before --out is created
-    figures = FIGURES if sc.figure and not args.no_figure else ()
+    figures = FIGURES if wants_figures(sc, args) else ()
     # every name a run may write, so a previous run's files never pass for this one's
     names = [f"log.{fmt}" for fmt in ("csv", "parquet")] + [name for _, name in FIGURES]
     names += ["video.mp4", "summary.json"]
@@ -219,7 +235,24 @@ def run_simulate(args: argparse.Namespace) -> int:
     )
     for note in (*transient_notes(summary), *summary.get("notes", ())):
         print(f"  {note}")  # start-up transient, course; what the engine chose (friction...)
+    if not figures and not getattr(args, "no_figure", False):
+        print(FIGURES_NOTE.format(out=run.path), file=sys.stderr)
     return 0
+
+
+#: the stderr line of a run that drew no figures (and was not told --no-figure)
+FIGURES_NOTE = (
+    "hylos: no figures drawn (they cost ~1 s): add --figures, or draw them from this run's "
+    "log: hylos figures {out}"
+)
+
+
+def wants_figures(sc, args: argparse.Namespace) -> bool:
+    """Figures drawn: ``--figures``, else the scenario's ``[outputs] figure`` (default false)
+    unless ``--no-figure``."""
+    if getattr(args, "figures", False):
+        return True
+    return bool(sc.figure) and not getattr(args, "no_figure", False)
 
 
 def _process_note(summary: dict) -> str:
@@ -269,16 +302,6 @@ def transient_notes(summary: dict) -> list[str]:
     if summary.get("course_note") and not summary.get("course_complete", True):
         lines.append(f"course not covered: {summary['course_note']}")
     return lines
-
-
-#: (figure function name in hylos.report.timeseries_figures, file name).
-FIGURES = (
-    ("plot_pitch_roll", "pitch_roll.png"),
-    ("plot_attitude", "attitude.png"),
-    ("plot_normal_forces", "normal_forces.png"),
-    ("plot_margin", "stability_margin.png"),
-    ("plot_forces_margin", "forces_margin.png"),
-)
 
 
 def _require_pyarrow() -> None:
@@ -339,12 +362,9 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
     summary["outputs"] = [str(p) for p in paths]
     if video:
         summary["outputs"].append(str(out / "video.mp4"))
+    summary["title"] = f"{sc.name}: {sc.engine}, controller {sc.controller}"  # the figures'
     if figures:
-        timeseries_figures = figures_module()
-        title = f"{sc.name}: {sc.engine}, controller {sc.controller}"
-        for fn, name in figures:
-            plot = getattr(timeseries_figures, fn)
-            summary["outputs"].append(str(plot(log, out / name, title=title)))
+        summary["outputs"] += [str(p) for p in draw_figures(log, out, summary["title"], figures)]
     if getattr(args, "rerun", None):
         summary["outputs"].append(str(args.rerun))
     summary["outputs"].append(str(out / "summary.json"))
@@ -352,21 +372,6 @@ def _run_and_write(sc, out: Path, prepared, video: bool, viewer: bool, figures, 
         summary.update(process_times(summary.get("simulated_time_s")))
     write_json(out / "summary.json", summary)  # strict JSON: non-finite numbers as null
     return summary
-
-
-def figures_module():
-    """:mod:`hylos.report.timeseries_figures`, matplotlib imported without the property lists
-    it writes into the docstring of each of its artist classes' ``set`` (``matplotlib.artist.
-    kwdoc``, ~0.1 s of CPU of a one-off run; a ``hylos`` process never shows them). Only when
-    matplotlib's artists are not loaded yet; the rest of matplotlib as usual."""
-    if "matplotlib.figure" not in sys.modules:
-        import matplotlib.artist
-
-        if callable(getattr(matplotlib.artist, "kwdoc", None)):
-            matplotlib.artist.kwdoc = lambda artist: ""
-    from hylos.report import timeseries_figures
-
-    return timeseries_figures
 
 
 def process_times(simulated: float | None) -> dict:

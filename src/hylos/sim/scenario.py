@@ -23,7 +23,8 @@ Layout (every key optional except ``[terrain] type``; defaults in brackets)::
                   optimal target's distance from the posture-joint limits (type "optimal")
     [sim]         engine ["kinematic"], dt [0.01 s], log_hz [20], contact_tolerance [0.001 m]
     [sensors]     inclinometer_noise_deg [0]
-    [outputs]     formats [["csv"]] (csv, parquet), figure [true]
+    [outputs]     formats [["csv"]] (csv, parquet), figure [false] (the five figures; hylos
+                  simulate --figures draws them too, hylos figures OUT from a run's log)
 
 Terrain types live in :data:`TERRAIN_TYPES` (name -> :class:`TerrainType`: a factory and its
 keys with defaults, and an optional ``prepare`` hook run at load time, e.g. to resolve a

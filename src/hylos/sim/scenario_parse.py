@@ -59,7 +59,7 @@ _SECTIONS: dict[str, dict[str, Any]] = {
     },
     "sim": {"engine": "kinematic", "dt": 0.01, "log_hz": 20.0, "contact_tolerance": 1e-3},
     "sensors": {"inclinometer_noise_deg": 0.0},
-    "outputs": {"formats": ["csv"], "figure": True},
+    "outputs": {"formats": ["csv"], "figure": False},
 }
 
 
