@@ -235,6 +235,30 @@ def test_no_background_compile_once_warm_or_when_not_wanted(monkeypatch, tmp_pat
         assert os.environ["HYLOS_JIT"] == "1"
 
 
+def test_unset_a_one_off_command_goes_background_off_a_terminal_too(monkeypatch):
+    """HYLOS_BACKGROUND_COMPILE unset: a one-off command (one with warm-up steps of its own)
+    runs interpreted while compiling in the background wherever it runs (a script, CI); a
+    long command (sweep, reproduce) does so only at a terminal; set, the variable decides."""
+
+    class _Stderr:
+        def __init__(self, tty):
+            self.tty = tty
+
+        def isatty(self):
+            return self.tty
+
+    monkeypatch.delenv(jit.BACKGROUND_ENV, raising=False)
+    for tty in (False, True):
+        monkeypatch.setattr(sys, "stderr", _Stderr(tty))
+        assert jit._background_wanted(one_off=True)
+        assert jit._background_wanted(one_off=False) is tty
+        for value in ("0", "1"):
+            monkeypatch.setenv(jit.BACKGROUND_ENV, value)
+            assert jit._background_wanted(one_off=True) is (value == "1")
+            assert jit._background_wanted(one_off=False) is (value == "1")
+        monkeypatch.delenv(jit.BACKGROUND_ENV)
+
+
 def test_sources_digest_changes_with_a_source_file(tmp_path, monkeypatch):
     before = jit.sources_digest()
     assert jit.sources_digest() == before  # stable

@@ -12,7 +12,8 @@ that numba compiles and caches it once; add a tiny run of its path to
 - :func:`enable_compile_note` (the CLI calls it) writes one line on stderr, once per process,
   when compiling takes more than :data:`NOTE_AFTER_S` (a first run, or a changed source); a
   kernel loaded from the cache is no compile and prints nothing;
-- :func:`interpret_while_compiling` (the CLI calls it): a first run at a terminal, before
+- :func:`interpret_while_compiling` (the CLI calls it): a first run of a one-off command
+  (anywhere: at a terminal, in a script or CI) or of any command at a terminal, before
   ``hylos warmup`` ever ran for these sources, runs interpreted while a background
   ``hylos warmup`` compiles the kernels (``HYLOS_BACKGROUND_COMPILE``).
 """
@@ -331,7 +332,10 @@ def process_age_s() -> float | None:
 # --- the first run on a machine whose kernels were never compiled ------------------------------
 #: environment variable: "1" a first run with no compiled kernels runs interpreted while
 #: ``hylos warmup`` compiles them in the background, "0" it compiles them itself (numba's
-#: usual way), unset: "1" when stderr is a terminal (a person waiting), else "0"
+#: usual way), unset: "1" for a one-off command (analyze, optimize, slope-map, simulate: its
+#: interpreted run takes seconds, compiling its kernels in the process one to ten minutes, so
+#: a script or CI job waits less too), and for the long ones (sweep, reproduce: many runs, which
+#: gain from compiled kernels) "1" only when stderr is a terminal (a person waiting)
 BACKGROUND_ENV = "HYLOS_BACKGROUND_COMPILE"
 
 
@@ -377,10 +381,14 @@ def step_stamp(label: str, stamp=None):
     return stamp.with_name(f"{stamp.stem}-{hashlib.sha1(label.encode()).hexdigest()[:10]}.step")
 
 
-def _background_wanted() -> bool:
+def _background_wanted(one_off: bool = False) -> bool:
+    """:data:`BACKGROUND_ENV` if set, else True for a one-off command (``one_off``) or when
+    stderr is a terminal."""
     value = os.environ.get(BACKGROUND_ENV, "").strip()
     if value in ("0", "1"):
         return value == "1"
+    if one_off:
+        return True
     try:
         return sys.stderr.isatty()
     except (AttributeError, ValueError):
@@ -390,12 +398,13 @@ def _background_wanted() -> bool:
 def interpret_while_compiling(stream=None, own_steps: tuple[str, ...] = ()) -> bool:
     """On a first run (no warm-up stamp for these sources, see :func:`warmup_stamp`, and not
     every one of ``own_steps``, the command's warm-up steps, stamped, see :func:`step_stamp`)
-    when wanted (:data:`BACKGROUND_ENV`): start ``hylos warmup`` in a background process (one
-    at a time: a lock file holds its pid) that compiles ``own_steps`` first, then the rest;
+    when wanted (:data:`BACKGROUND_ENV`; a command with ``own_steps`` is a one-off one): start
+    ``hylos warmup`` in a background process (one at a time: a lock file holds its pid) that
+    compiles ``own_steps`` first, then the rest;
     switch this process to the interpreted path (``HYLOS_JIT=0``: same results, slower) and
     say so on ``stream``; True if it did. The command's next run is compiled as soon as its
     own steps are. Call it before any kernel is used."""
-    if not jit_enabled() or not _background_wanted():
+    if not jit_enabled() or not _background_wanted(one_off=bool(own_steps)):
         return False
     stamp = warmup_stamp()
     if stamp is None or stamp.exists():
