@@ -72,14 +72,20 @@ def test_tilted_steering_names_the_axes_near_the_ground() -> None:
     assert tilted_steering(v, nominal, _rotation_y(1.3), nominal, R, flat) != []
 
 
-def test_the_guard_keeps_the_rigid_posture_for_an_optimum_that_lays_the_steering_down() -> None:
-    """quad_steer's optimum on a 12 deg side slope (m_s 0.644 against the rigid 0.304) puts the
-    rear steering axes 80 deg from the ground normal: the guard keeps the rigid posture."""
+def test_the_guard_keeps_the_rigid_posture_for_an_optimum_that_lays_the_steering_down(
+    monkeypatch,
+) -> None:
+    """quad_steer's optimum on a 12 deg side slope without the optimiser's steering-tilt rows
+    (m_s 0.644 against the rigid 0.304) puts the rear steering axes 80 deg from the ground
+    normal: the guard keeps the rigid posture. (With the rows the optimum keeps them within
+    the limit: tests/test_steering_tilt_rows.py.)"""
+    from hylos.posture import optimal_problem
     from hylos.posture.optimal import optimal_posture
 
     v = load_scenario(QUAD_STEER).build_vehicle()
     roll = math.radians(12.0)
     plane = plane_of_normal(np.array([0.0, -math.sin(roll), math.cos(roll)]))
+    monkeypatch.setattr(optimal_problem, "STEER_TILT_ROWS", False)
     res = optimal_posture(v, plane, 0.0, joint_margin=(math.radians(10.0), 0.01))
     assert res.admissible and res.margin > 0.5  # better than rigid by m_s: the old guard took it
     ctl = PostureController(v, target=FixedTarget(res.p))

@@ -65,8 +65,13 @@ def test_values_and_gradients_equal_the_numpy_path(name, slope, heading, monkeyp
     # segment get none)
     n_rows = len(joint_clearances(v)[3])
     assert (n_rows > 0) == (name != str(ZOO / "rover6.urdf"))
-    assert g.shape[1] == len(ref.constraint_names()) == fast._tree.n_g
-    assert ref.constraint_names()[g.shape[1] - n_rows :] == ref.joint_clearance_names()
+    # quad_steer's steering-tilt rows (hylos.posture.steering_tilt) come after them, computed
+    # from the kernel's configurations in NumPy
+    n_steer = 0 if ref.steer_rows is None else len(ref.steer_rows.names)
+    assert (n_steer > 0) == (name == str(ZOO / "quad_steer.xml"))
+    assert g.shape[1] == len(ref.constraint_names()) == fast._tree.n_g + n_steer
+    names = ref.constraint_names()[: g.shape[1] - n_steer]
+    assert names[len(names) - n_rows :] == ref.joint_clearance_names()
     # the same numbers to the last bit (the same operations in the same order), so that the
     # optimiser takes the same path: the same slope map as the NumPy front-ends
     np.testing.assert_array_equal(phi, t["phi"])

@@ -3,10 +3,12 @@
 :func:`criteria_terms` gives contacts, forces (Eq. 13) and criteria (Eq. 10-12) of a batch of
 configurations; :class:`PostureProblem` maps posture vectors p (Eq. 15) through the inverse
 model and evaluates Phi's finite extension and g(p) >= 0 (leg workspace, hip clearance,
-theta_i, f_n, the other joints' clearance) for :func:`hylos.posture.optimal.optimal_posture`
-(see its module docstring); :func:`default_posture_bounds` and :func:`default_clearance` are its
-default box and hip clearance (the other joints' rows:
-:func:`hylos.posture.ground_check.joint_clearances`).
+theta_i, f_n, the other joints' clearance, the steering axes' tilt) for
+:func:`hylos.posture.optimal.optimal_posture` (see its module docstring);
+:func:`default_posture_bounds` and :func:`default_clearance` are its default box and hip
+clearance (the other joints' rows: :func:`hylos.posture.ground_check.joint_clearances`; the
+steering rows, on vehicles whose steering moves the contact only:
+:func:`hylos.posture.steering_tilt.steering_rows_of`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from hylos.posture.inverse import (
 )
 from hylos.posture.phi_kernel import kernel_parameters
 from hylos.posture.seeds import nominal_posture_vector
+from hylos.posture.steering_tilt import steering_rows_of
 from hylos.posture.units import JointMargin, joint_is_slide, joint_value_text
 from hylos.posture.vector import PITCH, ROLL, Z_G
 from hylos.terrain.base import Terrain
@@ -51,6 +54,9 @@ NEWTON_ITERATIONS = 20
 #: everywhere, the earlier path; the benchmarks compare both in one process)
 EXACT_GRADIENTS = True
 LOG_OFFSET = 1e-9  #: the solvers minimise log(Phi + LOG_OFFSET): same minimisers, Phi spans 1e0-1e5
+#: the steering-tilt rows (hylos.posture.steering_tilt) where they apply (False: none, the
+#: problem of session 12; the tests and benchmarks compare both)
+STEER_TILT_ROWS = True
 
 
 def _floor_inverse_square(x: np.ndarray, floor: float) -> np.ndarray:
@@ -270,6 +276,9 @@ def set_workspace_rows(problem, vehicle: Vehicle, static: dict) -> None:
 class PostureProblem:
     """Phi, the constraints and their finite-difference Jacobians, batched (internal)."""
 
+    #: the steering-tilt rows (the last rows of g), or None (hylos.posture.steering_tilt)
+    steer_rows = None
+
     def __init__(
         self,
         vehicle: Vehicle,
@@ -304,6 +313,8 @@ class PostureProblem:
         self.normal = terrain.normal(xy)
         self.height = terrain.height(xy)
         set_workspace_rows(self, vehicle, static)
+        if STEER_TILT_ROWS and not self.closed:
+            self.steer_rows = steering_rows_of(vehicle, terrain, xy, yaw, contact_model)
         self.evaluations = 0
         self._q_warm: np.ndarray | None = None
         #: the finite differences' scheme: forward (m + 1 postures per gradient) where asked
@@ -323,6 +334,8 @@ class PostureProblem:
             from hylos.posture.tree_problem import tree_evaluator
 
             self._tree = tree_evaluator(self)
+            if self._tree is not None and self.steer_rows is not None:
+                self.steer_rows.append_to(self._tree, self)
 
     def constraint_names(self) -> tuple[str, ...]:
         """Names of the entries of g (the order of :meth:`terms`)."""
@@ -338,6 +351,7 @@ class PostureProblem:
             + tuple(f"tip-over angle about {axis} > 0" for axis in axes)
             + tuple(f"{leg} normal force f_n > 0" for leg in legs)
             + self.joint_clearance_names()
+            + (() if self.steer_rows is None else self.steer_rows.names)
         )
 
     def joint_clearance_names(self) -> tuple[str, ...]:
@@ -356,6 +370,13 @@ class PostureProblem:
         anchor = posture_chain(self.vehicle)(q).joint_anchor
         world = _rotated(pos, R, anchor[..., self.joint_legs, self.joint_slots, :])
         return world[..., 2] - self.terrain.height(world)
+
+    def steering_tilt_rows(self, q: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """The steering-tilt rows (B, s) (``steer_rows``; (B, 0) where there are none) of
+        configurations q (B, n, k) at postures P (B, m): the tree path's too, from its q."""
+        if self.steer_rows is None:
+            return np.zeros(q.shape[:-2] + (0,))
+        return self.steer_rows.rows_of(self.vehicle, q, P, self.yaw)
 
     def configurations(self, P: np.ndarray):
         """Inverse model for a batch (B, m) -> q, position, R, ok (B,)."""
@@ -424,6 +445,7 @@ class PostureProblem:
                 ev.theta - THETA_FLOOR,
                 (fn - self.load_floor) / self.weight,
                 self.joint_heights(q, pos, R) - self.joint_clearance,
+                self.steering_tilt_rows(q, P),
             ],
             axis=-1,
         )
