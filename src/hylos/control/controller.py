@@ -53,7 +53,7 @@ All arrays may carry leading batch axes (several runs in lockstep).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -76,7 +76,6 @@ from hylos.control.inverse_velocity import (
     platform_contacts,
     posture_inverse_velocity,
 )
-from hylos.control.leg_corrections import steering_compensation
 from hylos.control.load_balance import (
     DEFAULT_INTEGRAL_LIMIT,
     DEFAULT_LIFT_FRACTION,
@@ -89,8 +88,7 @@ from hylos.control.load_balance import (
     two_regime_twist_rates,
 )
 from hylos.control.singular_escape import escape_track, escaped_inverse
-from hylos.control.steering_margin import margin_limited_posture, steering_moves_contact
-from hylos.control.steering_range import range_limited_posture, turn_limited
+from hylos.control.steered_legs import set_steered_flags, steered_command
 from hylos.control.targets import SuboptimalTarget
 from hylos.control.tick_io import (
     ControlCommand,
@@ -280,16 +278,10 @@ class PostureController:
         lateral = _lateral_freedom(v, self._posture)
         self._lateral = lateral if lateral.any() else None
         self._y_ref = v.chain(v.q_nominal).wheel_center[:, 1]
-        # steered legs of a generic vehicle: compensate the steering's own wheel motion
-        # (Hylos: Section 4.2's approximation, as its compiled tick)
-        self._caster = bool(self._has.any()) and not isinstance(v, HylosClosedForm)
-        # steering joints of a limited range (hylos.control.steering_range)
-        narrow = self._has & (self._hi_s - self._lo_s < np.pi)
-        self._ranged = self._caster and bool(narrow.any())
-        # the steering's own m_s judged one period ahead (hylos.control.steering_margin)
-        self._look_ahead = (
-            self._caster and isinstance(self.target, GuardedTarget) and steering_moves_contact(v)
-        )
+        # steered legs of a generic vehicle: the steering range, the compensation of its own
+        # wheel motion (Hylos: Section 4.2's approximation, as its compiled tick) and the
+        # look-ahead (hylos.control.steered_legs)
+        set_steered_flags(self)
 
     def _lateral_rate(self, chain: ChainGeometry) -> np.ndarray | None:
         """The lateral wheel-centre rates ydot_i [m/s] asked of legs that move their wheel
@@ -509,26 +501,10 @@ class PostureController:
             pd = pdot * s[..., None]
             return self._inverse(q_check, pd, v_t, pitch, roll, normals, s_twist, lat, passes)
 
-        s = np.ones(batch)
-        if self._ranged and self.mode == "posture":
-            # a wheel line beyond the steering range: the posture part slowed until it is not
-            inv, s = range_limited_posture(self, q_check, chain, inv, solve)
-            self.range_ticks += int(np.any(s < 1.0))
-        steering = self._turned(q_check, chain, contact, inv)
-        inv = self._compensated(chain, contact, q_check, inv, steering)
-        if self._look_ahead and self.mode == "posture":
-            # the steering it asks for must not take the margin below the rigid posture's
-
-            def command_of(s_try):
-                inv_s = solve(s_try, self.iterations)
-                steer_s = self._turned(q_check, chain, contact, inv_s)
-                return self._compensated(chain, contact, q_check, inv_s, steer_s), steer_s
-
-            inv, steering, s_m = margin_limited_posture(
-                self, q_check, inv, steering, command_of, s, pitch, roll, pdot
-            )
-            self.margin_ticks += int(np.any(s_m < s))
-            s = s_m
+        # steered legs: range, turn rate, compensation, look-ahead (hylos.control.steered_legs)
+        inv, steering, s = steered_command(
+            self, q_check, chain, contact, inv, solve, pitch, roll, pdot
+        )
         pdot = pdot * s[..., None]
         inv = escaped_inverse(self, q_check, chain, inv)  # a leg singular where it stands
         return self._limit(
@@ -544,25 +520,6 @@ class PostureController:
             imbalance if forces is not None else None,
             steering,
         )
-
-    def _turned(self, q, chain, contact, inv: InverseVelocity):
-        """The steering command of ``inv``; under posture control, legs of a limited range whose
-        steering moves the contact turn at most the turn rate
-        (:func:`~hylos.control.steering_range.turn_limited`)."""
-        steering = self._steering_command(q, inv)
-        if self._ranged and self.mode == "posture":
-            steering = turn_limited(self, q, chain, contact, steering)
-        return steering
-
-    def _compensated(self, chain, contact, q, inv: InverseVelocity, steering) -> InverseVelocity:
-        """``inv`` with the legs taking out the steering's own motion of the wheel (a tilted or
-        offset steering axis, :func:`~hylos.control.leg_corrections.steering_compensation`)
-        under posture control; as it is otherwise."""
-        if not (self._caster and self.mode == "posture"):
-            return inv
-        turn = (steering[0] - q[..., self._legs, self._slot]) / self.period
-        dq = steering_compensation(chain, contact, inv.J_star, self._steer, turn)
-        return replace(inv, qdot=inv.qdot + dq)
 
     def _inverse(self, q, pdot, v_t, pitch, roll, normals, s_twist, lateral_rate, passes=None):
         """Eq. (27), (22), (23) for one tick: the compiled inverse velocity of a tree vehicle
