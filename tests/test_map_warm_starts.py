@@ -76,3 +76,37 @@ def test_the_extrapolated_start_is_linear_and_stays_in_the_box():
     np.testing.assert_allclose(guess, [0.3, 0.5])  # 0.8 clipped to the box
     assert _extrapolated(Res([0.2, 0.4]), None, slopes, 2, (lo, hi)) is None
     assert math.isfinite(float(np.sum(_extrapolated(Res([0, 0]), Res([0, 0]), slopes, 2, None))))
+
+
+@pytest.mark.skipif(os.environ.get("HYLOS_JIT", "1").strip() == "0", reason="slow uncompiled")
+@pytest.mark.parametrize("name", ["quadruped", str(ZOO / "rover6.urdf")])
+def test_short_solves_past_the_controllability_limit_keep_the_limits(name, monkeypatch):
+    """Past a heading's controllability limit the warm solves run at most
+    MAP_PAST_ITERATIONS iterations (optimal_map.MAP_PAST_CONTROLLABILITY): the same
+    stability, controllability and workspace limits, the same admissible cells, and the
+    cells before the limit the same optimum, as every slope solved alike (2-deg grid to 60 deg;
+    rover6's stability limit at 45 deg is 41 deg on the 1-deg grid, well inside it)."""
+    from hylos.posture.slope_grid import first_crossing
+
+    v = get_vehicle(name)
+    opts = dict(
+        bounds=default_posture_bounds(v), clearance=default_clearance(v), tolerance=MAP_TOLERANCE
+    )
+    slopes = np.radians(np.arange(0.0, 61.0, 2.0))
+    runs = []
+    for past in (False, True):
+        monkeypatch.setattr(optimal_map, "MAP_PAST_CONTROLLABILITY", past)
+        runs.append(
+            heading_chains(v, slopes, np.radians([45.0, 135.0]), v.friction, opts, workers=1)
+        )
+    for before, after in zip(*runs, strict=True):
+        for a, b in (
+            (before.margin, after.margin),
+            (v.friction - before.rho_max, v.friction - after.rho_max),
+            (before.workspace, after.workspace),
+        ):
+            assert np.array_equal(first_crossing(slopes, a)[0], first_crossing(slopes, b)[0])
+        assert np.array_equal(np.isfinite(before.phi), np.isfinite(after.phi))
+        crossed = int(np.argmax(~(v.friction - before.rho_max > 0)))
+        assert crossed > 0
+        assert np.array_equal(before.phi[: crossed + 1], after.phi[: crossed + 1])

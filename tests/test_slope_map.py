@@ -299,7 +299,7 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
     k_rho = [1.2]
 
     def fake(vehicle, eta, heading, **kwargs):
-        calls.append(eta)
+        calls.append((eta, kwargs))
         m_s = 0.6 - eta
         return SimpleNamespace(
             p=np.zeros(7), margin=m_s, rho_max=k_rho[0] * math.tan(eta), q=V.q_nominal,
@@ -326,6 +326,14 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
         # previous optimum (MAP_SCOUT_ITERATIONS), the failing slope extrapolated, previous
         # and cold
         assert n_calls == 3 * (1 + 2 * (stop - 2) + 3) + 1
+        # past the controllability limit (om.past_limit) the warm solves are short; the
+        # checks keep their budget, the cold solve from every seed its own
+        crossed = int(np.argmax(0.8 - k_rho[0] * np.tan(slopes) <= 0))  # 36 / 24 deg
+        for eta, kwargs in calls[:n_calls]:
+            cap = kwargs.get("max_iterations")
+            if cap != om.MAP_SCOUT_ITERATIONS:
+                past = slopes[crossed] < eta - 1e-12 and "x0" in kwargs
+                assert (cap == om.MAP_PAST_ITERATIONS) == past
         assert len(calls) > n_calls + 3 * (len(slopes) - stop - 1)  # the full grid solved all
         assert m.computed[0, :, : stop + 1].all() and full.computed.all()
         assert not m.computed[0, :, stop + 1 :].any()

@@ -17,6 +17,12 @@ from the previous optimum alone, 2.3 s extrapolated without the check, 6.9 s wit
 cell 0.47-1.26 x the earlier path's (6 of 305 cells above 1.05 x, 19 below 0.95 x, mean log
 -0.019: its long warm solves land in other local minima, either way); rover6 the same Phi.
 
+Past the heading's controllability limit (:data:`MAP_PAST_CONTROLLABILITY`) the warm solves
+run at most :data:`MAP_PAST_ITERATIONS` iterations (stability and the workspace only ask there
+whether an admissible posture exists). Measured (5 headings 0-180 deg x 61 slopes, one
+process, before / after): quadruped 7.48 / 6.15 s CPU, rover6 3.42 / 2.72 s, lf6 (an unseen
+12-joint six-wheeler) 29.3 / 28.1 s, the same limits; quad_steer at 90 deg 22.0 / 14.8 s.
+
 Measured and left out: an admissibility probe beyond the controllability limit (one solver
 iteration from the previous optimum instead of a solve; stability and the workspace only ask
 there whether an admissible posture exists) gave the same limits but cost 26 % more CPU on
@@ -56,6 +62,16 @@ MAP_WARM_EXTRAPOLATE = True
 #: (measured on rover6, 5 headings x 61 slopes: with 12 every cell's Phi as the earlier path's;
 #: with 6 or 8 up to 1.25 / 1.22 x at a few cells; without the check up to 2.9 x)
 MAP_SCOUT_ITERATIONS = 12
+#: past a heading's controllability limit (:func:`past_limit`) a slope's warm solves (and the
+#: continuation of their check) run at most :data:`MAP_PAST_ITERATIONS` iterations: an
+#: unfinished run returns the best admissible posture it evaluated, and the limits left there,
+#: stability and the workspace, only ask whether an admissible posture exists; the cold solve
+#: from every seed keeps its budget. Measured and left out: no check there, or the seed of
+#: lowest Phi alone before every seed: each kept a worse chain, whose later slopes then had no
+#: admissible posture (rover6 at 45 deg: stability limit 41 -> 39 deg; lf6 at 180 deg: 59 ->
+#: 55 deg). False: every slope solved alike, the earlier path
+MAP_PAST_CONTROLLABILITY = True
+MAP_PAST_ITERATIONS = 30
 
 
 @dataclass
@@ -97,6 +113,18 @@ def all_crossed(*values: np.ndarray) -> bool:
     """True when each criterion's margin (n_eta_so_far,) has dropped to <= 0 (or NaN) once:
     its first crossing, hence its limit, is then known."""
     return all(bool(np.any(~(np.asarray(v) > 0))) for v in values)
+
+
+def past_limit(criteria, friction: float, rho: np.ndarray) -> bool:
+    """True when the heading's controllability limit is known from the slopes so far
+    (``rho`` their rho_max, inf where not admissible: f_s - rho_max has dropped to <= 0
+    once) and the chain records the optimum's own force-angle margin (``criteria`` None;
+    :data:`MAP_PAST_CONTROLLABILITY`): the larger slopes' stability and workspace limits
+    then only ask whether an admissible posture exists (an admissible posture has
+    theta_i >= THETA_FLOOR and its joints within their limits)."""
+    if not MAP_PAST_CONTROLLABILITY or criteria is not None or rho.size == 0:
+        return False
+    return bool(np.any(~(friction - rho > 0)))
 
 
 def _extrapolated(prev, before, slopes: np.ndarray, i: int, bounds) -> np.ndarray | None:
@@ -164,15 +192,19 @@ def heading_chain(
             res = flat  # flat ground: the heading does not matter
         else:
             res = None
+            # past the heading's controllability limit: short warm solves
+            past = past_limit(criteria, friction, rho[:i])
+            cap = min(int(common.get("max_iterations", MAP_PAST_ITERATIONS)), MAP_PAST_ITERATIONS)
+            budget = {**common, "max_iterations": cap} if past else common
             guess = _extrapolated(prev, before, slopes, i, solve_options.get("bounds"))
             warm = dict(multistart=warm_multistart, forward_differences=MAP_WARM_FORWARD)
             if guess is not None:
-                res = optimal_posture(vehicle, terrain, heading, x0=guess, **warm, **common)
+                res = optimal_posture(vehicle, terrain, heading, x0=guess, **warm, **budget)
             if prev is not None and res is not None and admissible(res):
                 if MAP_SCOUT_ITERATIONS > 0:
-                    res = _scouted(vehicle, terrain, heading, prev, res, warm, common)
+                    res = _scouted(vehicle, terrain, heading, prev, res, warm, budget)
             elif prev is not None:  # warm start from the previous slope alone
-                res = optimal_posture(vehicle, terrain, heading, x0=prev.p, **warm, **common)
+                res = optimal_posture(vehicle, terrain, heading, x0=prev.p, **warm, **budget)
             if res is None or not admissible(res):  # cold: every seed
                 res = optimal_posture(vehicle, terrain, heading, **common)
         if i == 0:
