@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hylos.control.controller import PostureController, SensorReading
+from hylos.control.guard import GUARD_REACHED_MARGIN_TOLERANCE
 from hylos.model.registry import get_vehicle
 from hylos.model.vehicle import POSTURE
 from hylos.sim.scenario import load_scenario, run_kinematic
@@ -123,3 +124,30 @@ def test_the_guard_reverts_to_rigid_when_the_reached_posture_is_worse():
     np.testing.assert_allclose(cmd.p_target, cmd.p, atol=1e-6)  # rigid: what it measures
     ctl.reset()
     assert ctl.target.reverted == {} and ctl.target.guarded_ticks == 0
+
+
+def test_the_guard_judges_the_reached_posture_against_the_rigid_one_as_realised():
+    # compliant servos (a user's own, on MuJoCo) sag under the load before the controller acts:
+    # all hips abducted 0.06 rad at the first tick, m_s 0.025 rad below the placed nominal.
+    # That is the rigid posture as realised, not the controller's doing: no revert, the target
+    # is adopted; a reached posture worse than that realised rigid one still reverts.
+    quad = get_vehicle("quadruped")
+    ctl = PostureController(quad)  # guarded sub-optimal target
+    sagged = quad.q_nominal.copy()
+    sagged[:, 0] += 0.06
+    cmd = ctl.step(SensorReading(pitch=0.0, roll=0.0, q=sagged), [0.0, 0.0, 0.0])
+    dm, drho = ctl.target.rigid_shortfall[0]
+    assert dm > GUARD_REACHED_MARGIN_TOLERANCE  # the old check reverted here, at t = 0
+    assert ctl.target.reverted == {} and ctl.target.guarded_ticks == 0
+    assert 0 in ctl.target.adopted
+    cmd = ctl.step(SensorReading(pitch=0.0, roll=0.0, q=sagged), [0.0, 0.0, 0.0])
+    assert ctl.target.reverted == {} and ctl.target.rigid_shortfall[0] == (dm, drho)
+    bad = sagged.copy()
+    bad[:2, 1] += 0.5  # the wheels drawn in under the body: worse than the realised rigid
+    bad[2:, 1] -= 0.5
+    with pytest.warns(RuntimeWarning, match="reached posture m_s"):
+        cmd = ctl.step(SensorReading(pitch=0.0, roll=0.0, q=bad), [0.0, 0.0, 0.0])
+    assert set(ctl.target.reverted) == {0}
+    assert np.isfinite(cmd.p_target).all()
+    ctl.reset()
+    assert ctl.target.rigid_shortfall == {} and ctl.target.adopted == set()

@@ -63,7 +63,16 @@ class GuardedTarget:
     higher rho_max than the rigid one (beyond :data:`GUARD_REACHED_MARGIN_TOLERANCE`,
     :data:`GUARD_REACHED_RHO_TOLERANCE`), that run goes back to the rigid posture for the rest
     of the run (until :meth:`reset`; no switching back and forth), its reason kept in
-    ``reverted`` (run index of the batch -> reason) and counted like the others.
+    ``reverted`` (run index of the batch -> reason) and counted like the others. "The rigid
+    one" is the rigid posture *as the vehicle realises it*: until a run's first adopted target
+    the reached posture is the rigid posture itself (compliant servos sag under the load, e.g.
+    a hip 0.02 rad on a side slope), so it is not judged; its shortfall from the placed
+    nominal (m_r - m_a, rho_a - rho_r, the last tick before adoption, at least 0) is kept in
+    ``rigid_shortfall`` and allowed for afterwards. On the kinematic engine the measured q is
+    the commanded one and the shortfall is 0. Not on a vehicle with a leg singular at its
+    nominal posture (a straight knee, :func:`~hylos.control.singular_escape.singular_at_nominal`):
+    there the escape drives the sagged joints fast (on MuJoCo a run tipped over in 0.4 s), so
+    the reached posture is judged against the placed nominal from the first tick.
 
     A target that lays a steering axis toward the ground is not followed either: where any
     steering joint's axis in the realised target is tilted from the ground normal by more than
@@ -107,11 +116,16 @@ class GuardedTarget:
     fast: bool = True
     configuration: np.ndarray | None = None
     reference: dict = field(default_factory=dict)
+    rigid_shortfall: dict = field(default_factory=dict)
+    adopted: set = field(default_factory=set)
     _z_last: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         self._nominal_chain = self.vehicle.chain(self.vehicle.q_nominal)
         self._steered = bool(steering_slots(self.vehicle)[0].size)
+        from hylos.control.singular_escape import vehicle_singular_at_nominal
+
+        self._sag_allowed = not vehicle_singular_at_nominal(self.vehicle)
 
     @property
     def name(self) -> str:
@@ -124,6 +138,8 @@ class GuardedTarget:
         self.reference = {}
         self.last_reason = ""
         self.reverted = {}
+        self.rigid_shortfall = {}
+        self.adopted = set()
         if hasattr(self.target, "reset"):
             self.target.reset()
 
@@ -273,10 +289,14 @@ class GuardedTarget:
         if reached is not None and not isinstance(reached, HylosError):
             m_a, rho_a = reached
             why = ""
-            if m_a < m_r - self.reached_margin_tolerance:
-                why = f"reached posture m_s {m_a:.3f} rad < rigid {m_r:.3f} rad"
-            elif rho_a > rho_r + self.reached_rho_tolerance:
-                why = f"reached posture rho_max {rho_a:.3f} > rigid {rho_r:.3f}"
+            if run not in self.adopted and self._sag_allowed:  # the rigid posture as realised
+                self.rigid_shortfall[run] = (max(0.0, m_r - m_a), max(0.0, rho_a - rho_r))
+            else:
+                dm, drho = self.rigid_shortfall.get(run, (0.0, 0.0))
+                if m_a < m_r - dm - self.reached_margin_tolerance:
+                    why = f"reached posture m_s {m_a:.3f} rad < rigid {m_r - dm:.3f} rad"
+                elif rho_a > rho_r + drho + self.reached_rho_tolerance:
+                    why = f"reached posture rho_max {rho_a:.3f} > rigid {rho_r + drho:.3f}"
             if why:
                 self.reverted[run] = f"{why}: back to the rigid posture for the rest of the run"
                 return p_rigid, self.reverted[run], rigid
@@ -307,6 +327,7 @@ class GuardedTarget:
             p_use[Z_G] = z
         else:
             self._z_last.pop(run, None)
+        self.adopted.add(run)
         return p_use, "", target[0]
 
     def __call__(self, inp: TargetInput) -> np.ndarray:

@@ -199,7 +199,11 @@ def _target_chain(ctl: PostureController, q_star: np.ndarray) -> tuple[ChainGeom
 def singular_at_nominal(ctl: PostureController) -> bool:
     """True when a leg of the controller's vehicle is near singular at its nominal posture (a
     straight knee: :func:`escape_weight` > 0 there). Cached per vehicle."""
-    v = ctl.vehicle
+    return vehicle_singular_at_nominal(ctl.vehicle)
+
+
+def vehicle_singular_at_nominal(v) -> bool:
+    """:func:`singular_at_nominal` of a vehicle. Cached per vehicle."""
     cached = v.__dict__.get("_singular_at_nominal")
     if cached is None:
         rho, _ = singular_directions(v, v.chain(v.q_nominal), directions=False)
