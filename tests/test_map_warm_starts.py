@@ -110,3 +110,47 @@ def test_short_solves_past_the_controllability_limit_keep_the_limits(name, monke
         crossed = int(np.argmax(~(v.friction - before.rho_max > 0)))
         assert crossed > 0
         assert np.array_equal(before.phi[: crossed + 1], after.phi[: crossed + 1])
+
+
+@pytest.mark.parametrize("switch", [5, 6])
+def test_a_check_left_out_is_run_once_the_next_one_finds_a_lower_branch(switch, monkeypatch):
+    """A stand-in optimiser with two branches: the upper one (Phi 10 + eta) wherever a run
+    starts on it, the lower one (Phi 5 + eta) from slope ``switch`` on, found there by the
+    check from the previous optimum (a run of MAP_SCOUT_ITERATIONS) or from a start on it.
+    Checking every other slope (MAP_SCOUT_EVERY = 2: at slopes 2, 4, 6, ...), the chain
+    records the lower branch from ``switch`` on, as checking every slope does: a switch at
+    the unchecked slope 5 is found by the check at 6, which runs the one left out at 5."""
+    from types import SimpleNamespace
+
+    import hylos.analysis
+    from hylos.model.hylos_closed_form import HylosClosedForm
+    from hylos.posture.optimal_result import OptimizationStatus
+
+    vehicle = HylosClosedForm()
+    slopes = np.arange(12) * 0.05
+    calls = []
+
+    def fake(vehicle_, eta, heading, x0=None, **kwargs):
+        check = kwargs.get("max_iterations") == optimal_map.MAP_SCOUT_ITERATIONS
+        calls.append(check)
+        step = int(round(eta / 0.05))
+        lower = step >= switch and (check or (x0 is not None and x0[0] > 0.5))
+        return SimpleNamespace(
+            p=np.full(7, 1.0 if lower else 0.0), margin=0.5, rho_max=0.1,
+            q=vehicle.q_nominal, phi=(5.0 if lower else 10.0) + eta, max_violation=0.0,
+            status=OptimizationStatus.CONVERGED,
+        )  # fmt: skip
+
+    monkeypatch.setattr(hylos.analysis, "slope_terrain", lambda eta: eta)
+    monkeypatch.setattr(optimal_map, "optimal_posture", fake)
+    phis, checks = [], []
+    for every in (1, 2):
+        monkeypatch.setattr(optimal_map, "MAP_SCOUT_EVERY", every)
+        calls.clear()
+        chain = optimal_map.heading_chain(vehicle, slopes, 0.0, 0.8, {}, stop_early=False)
+        phis.append(chain.phi)
+        checks.append(sum(calls))
+    expected = np.where(np.arange(12) >= switch, 5.0, 10.0) + slopes
+    np.testing.assert_array_equal(phis[0], expected)
+    np.testing.assert_array_equal(phis[1], expected)
+    assert checks[1] < checks[0]

@@ -322,10 +322,11 @@ def test_optimal_chain_left_out_slopes_do_not_change_the_limits(monkeypatch):
         stop = int(np.argmax(0.6 - slopes <= 0))
         assert slopes[stop] == pytest.approx(math.radians(36.0))
         # 3 headings computed (mirror), slope 0 solved once; per heading slope 1 warm from
-        # slope 0, each later one from the extrapolated start and its check from the
-        # previous optimum (MAP_SCOUT_ITERATIONS), the failing slope extrapolated, previous
-        # and cold
-        assert n_calls == 3 * (1 + 2 * (stop - 2) + 3) + 1
+        # slope 0, each later one from the extrapolated start, every MAP_SCOUT_EVERY-th with
+        # its check from the previous optimum (MAP_SCOUT_ITERATIONS; the stand-in's Phi is
+        # constant, no check gains), the failing slope extrapolated, previous and cold
+        checks = len(range(2, stop, om.MAP_SCOUT_EVERY))
+        assert n_calls == 3 * (1 + (stop - 2) + checks + 3) + 1
         # past the controllability limit (om.past_limit) the warm solves are short; the
         # checks keep their budget, the cold solve from every seed its own
         crossed = int(np.argmax(0.8 - k_rho[0] * np.tan(slopes) <= 0))  # 36 / 24 deg

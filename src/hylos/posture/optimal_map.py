@@ -8,14 +8,15 @@ limits exactly as the full chain gives them: once every criterion has failed at 
 the larger slopes are not solved (NaN, ``solved`` False).
 
 Warm starts: from the optimum extrapolated linearly from the two previous slopes' optima
-(:data:`MAP_WARM_EXTRAPOLATE`; the optimum moves smoothly with the slope, so SLSQP starts
-next to it), checked by :data:`MAP_SCOUT_ITERATIONS` iterations from the previous optimum
-(continued where they reach a lower Phi: the extrapolation can keep an active set one slope
-too long); where the extrapolated solve is not admissible, the previous optimum alone, then
-the seeds. Measured (quadruped, 5 headings 60-180 deg x 61 slopes, one process): 21.2 s CPU
-from the previous optimum alone, 2.3 s extrapolated without the check, 6.9 s with it; Phi per
-cell 0.47-1.26 x the earlier path's (6 of 305 cells above 1.05 x, 19 below 0.95 x, mean log
--0.019: its long warm solves land in other local minima, either way); rover6 the same Phi.
+(:data:`MAP_WARM_EXTRAPOLATE`; the optimum moves smoothly with the slope, so SLSQP starts next
+to it), checked by :data:`MAP_SCOUT_ITERATIONS` iterations from the previous optimum at every
+:data:`MAP_SCOUT_EVERY`-th slope (continued where they reach a lower Phi: the extrapolation can
+keep an active set one slope too long); where the extrapolated solve is not admissible, the
+previous optimum alone, then the seeds. Measured (quadruped, 5 headings 60-180 deg x 61 slopes,
+one process): 21.2 s CPU from the previous optimum alone, 2.3 s extrapolated without the check,
+6.9 s with it; Phi per cell 0.47-1.26 x the earlier path's (6 of 305 cells above 1.05 x, 19
+below 0.95 x, mean log -0.019: its long warm solves land in other local minima, either way);
+rover6 the same Phi.
 
 Past the heading's controllability limit (:data:`MAP_PAST_CONTROLLABILITY`) the warm solves
 run at most :data:`MAP_PAST_ITERATIONS` iterations (stability and the workspace only ask there
@@ -62,6 +63,16 @@ MAP_WARM_EXTRAPOLATE = True
 #: (measured on rover6, 5 headings x 61 slopes: with 12 every cell's Phi as the earlier path's;
 #: with 6 or 8 up to 1.25 / 1.22 x at a few cells; without the check up to 2.9 x)
 MAP_SCOUT_ITERATIONS = 12
+#: the check runs after every MAP_SCOUT_EVERY-th admissible extrapolated solve, and after each
+#: one following a check that lowered Phi by more than MAP_SCOUT_GAIN (a share of it); such a
+#: check also runs the one left out at the slope before (where the chain may have met the
+#: lower branch first), so that slope gets the optimum a check there gives. 1: every slope
+#: (the earlier path). Measured (5 headings 0-180 deg x 61 slopes, one process, 1 / 2):
+#: quadruped 6.50 / 4.27 s CPU, rover6 (7 headings) 4.38 / 3.01 s, slider4 4.51 / 3.21 s,
+#: lf6 30.1 / 29.8 s, the same limits; Phi per cell rover6 within 5e-7, slider4 6e-6, the
+#: quadruped 0.81-1.30 x (mean log -0.008: other local minima, either way)
+MAP_SCOUT_EVERY = 2
+MAP_SCOUT_GAIN = 1e-3
 #: past a heading's controllability limit (:func:`past_limit`) a slope's warm solves (and the
 #: continuation of their check) run at most :data:`MAP_PAST_ITERATIONS` iterations: an
 #: unfinished run returns the best admissible posture it evaluated, and the limits left there,
@@ -185,6 +196,19 @@ def heading_chain(
     common = dict(friction=friction, **solve_options)
     prev: OptimalPosture | None = None
     before: OptimalPosture | None = None  # the optimum before prev (None: not admissible)
+    wait = 0  # extrapolated solves left before the next check (MAP_SCOUT_EVERY)
+    skipped = None  # (slope index, terrain, previous optimum, options) of a check left out
+
+    def record(j: int, res: OptimalPosture) -> None:
+        ok = admissible(res)
+        margin[j] = res.margin if ok else -np.inf
+        rho[j] = res.rho_max if ok else np.inf
+        work[j] = limit_margin(vehicle, res.q) if ok else -np.inf
+        rho_t[j] = np.inf
+        phi[j] = res.phi if ok else np.inf
+        if ok and criteria is not None:
+            margin[j], rho_t[j] = criteria(res, float(slopes[j]))
+
     for i in range(n):
         terrain = slope_terrain(float(slopes[i]))
         solved[i] = True
@@ -201,8 +225,22 @@ def heading_chain(
             if guess is not None:
                 res = optimal_posture(vehicle, terrain, heading, x0=guess, **warm, **budget)
             if prev is not None and res is not None and admissible(res):
-                if MAP_SCOUT_ITERATIONS > 0:
-                    res = _scouted(vehicle, terrain, heading, prev, res, warm, budget)
+                if MAP_SCOUT_ITERATIONS > 0 and wait == 0:
+                    checked = _scouted(vehicle, terrain, heading, prev, res, warm, budget)
+                    gained = checked.phi < res.phi * (1 - MAP_SCOUT_GAIN)
+                    wait = 0 if gained else MAP_SCOUT_EVERY - 1
+                    res = checked
+                    if gained and skipped is not None and skipped[0] == i - 1:
+                        # the check of the slope before, left out there, done now
+                        j, at_j, prev_j, warm_j, budget_j = skipped
+                        redo = _scouted(vehicle, at_j, heading, prev_j, prev, warm_j, budget_j)
+                        if redo is not prev:
+                            prev = redo
+                            record(j, redo)
+                    skipped = None
+                elif wait > 0:
+                    wait -= 1
+                    skipped = (i, terrain, prev, warm, budget)
             elif prev is not None:  # warm start from the previous slope alone
                 res = optimal_posture(vehicle, terrain, heading, x0=prev.p, **warm, **budget)
             if res is None or not admissible(res):  # cold: every seed
@@ -212,13 +250,7 @@ def heading_chain(
         ok = admissible(res)
         before = prev if prev is not None and admissible(prev) and ok else None
         prev = res
-        margin[i] = res.margin if ok else -np.inf
-        rho[i] = res.rho_max if ok else np.inf
-        work[i] = limit_margin(vehicle, res.q) if ok else -np.inf
-        rho_t[i] = np.inf
-        phi[i] = res.phi if ok else np.inf
-        if ok and criteria is not None:
-            margin[i], rho_t[i] = criteria(res, float(slopes[i]))
+        record(i, res)
         if on_point is not None:
             on_point(1)
         traction = () if criteria is None else (friction - rho_t[: i + 1],)
