@@ -2,6 +2,8 @@
 
 - ``kinematic_jit_batch.chain_moved``: the chain is recomputed exactly when a chain joint moved
   (a spinning wheel does not move Hylos' chain), and equals the closed form then;
+- ``kinematic_jit_batch.chain_samples`` (the logged samples' chains): the chain of each sample
+  equals the vehicle's, copied from the previous sample where only the wheels spun;
 - ``kinematic_jit_batch.log_geometry``: the logged samples' ground normals and rotations equal
   ``plane_fit.plane_normal`` and ``rotations.platform_to_world``;
 - ``kinematic_jit_loop.place_initial``: the initial placement equals the NumPy placement of
@@ -13,6 +15,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +25,7 @@ from hylos.errors import InvalidParameterError
 from hylos.geometry.plane_fit import plane_normal
 from hylos.geometry.rotations import platform_to_world
 from hylos.model.hylos_closed_form import HylosClosedForm
+from hylos.model.registry import get_vehicle
 from hylos.sim.kinematic import KinematicSimulator
 from hylos.sim.kinematic_jit import compiled_kernels
 from hylos.terrain.generators import random_rough
@@ -71,6 +75,43 @@ def test_chain_moved_recomputes_only_when_a_chain_joint_moved(kernels):
     call()
     assert np.all(out[0][0] == -7.0)
     np.testing.assert_allclose(out[0][1], VEHICLE.chain(q[1:]).wheel_center[0], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["hylos", "slider4.xml"])
+def test_chain_samples_equal_the_vehicle_chain_and_copy_a_spin(kernels, name):
+    import hylos.sim.kinematic_jit_batch as batch
+
+    zoo = Path(__file__).resolve().parent.parent / "examples" / "vehicles"
+    v = VEHICLE if name == "hylos" else get_vehicle(str(zoo / name))
+    sim = KinematicSimulator(v, PlaneTerrain(0.1, 0.0), PostureController(v))
+    chain = sim._compiled[0]["chain"]
+    n, k = v.n_legs, v.n_joints
+    # the wheel joint of each leg (Hylos' closed form: the fourth), a freely spinning wheel
+    spin = [3] * n if chain[0] == 0 else [int(chain[9][i, 1]) for i in range(n)]
+    assert chain[0] == 0 or all(chain[9][:, 2] == 1)
+    rng = np.random.default_rng(11)
+    q = np.broadcast_to(np.asarray(v.q_nominal, dtype=float), (5, n, k)).copy()
+    lo, hi = np.asarray(v.q_lower, dtype=float), np.asarray(v.q_upper, dtype=float)
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    q[0] = np.clip(q[0] + rng.uniform(-0.2, 0.2, (n, k)) * span, lo, hi)
+    q[1] = q[0]
+    for i in range(n):
+        q[1, i, spin[i]] += 0.7  # the wheels spin: the same chain, copied
+    q[2] = q[1]
+    moved = next(j for j in range(k) if j != spin[0] and hi[0, j] > lo[0, j])
+    q[2, 0, moved] = 0.5 * (q[2, 0, moved] + (lo[0, moved] + hi[0, moved]) / 2)  # a joint
+    q[3] = q[2]
+    q[4] = q[3]
+    q[4, 1, moved] = q[4, 1, moved] + 0.25 * (lo[1, moved] - q[4, 1, moved])
+    center, sigma, com = np.empty((5, n, 3)), np.empty((5, n, 3)), np.empty((5, 3))
+    batch.chain_samples(q, chain, center, sigma, com, batch.make_work(n, chain[5].shape[0]))
+    ref = v.chain(q)
+    np.testing.assert_allclose(center, ref.wheel_center, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(com, ref.com, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sigma, ref.wheel_axis, rtol=0, atol=1e-12)
+    assert np.array_equal(center[1], center[0]) and np.array_equal(com[1], com[0])
+    assert not np.allclose(center[2], center[1], rtol=0, atol=1e-9)  # the joint moved
+    assert not np.allclose(center[4], center[3], rtol=0, atol=1e-9)
 
 
 def test_log_geometry_equals_plane_normal_and_platform_to_world(kernels):

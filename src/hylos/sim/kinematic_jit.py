@@ -49,11 +49,14 @@ _MODULES = (
 )
 #: functions compiled, per module, callees first; the public entry points are the last group.
 _STEP = ("solve_into", "_solve_sym3", "_chain_run", "_contacts_run", "_normal_equations")
+_STEP += ("_row_added", "_normal_equations_skip")
 _STEP += ("_tripod_score", "_tripod_support", "_support_run", "_step_run")
 _BATCH = (
     "make_work",
+    "same_chain",
     "chain_all",
     "chain_moved",
+    "chain_samples",
     "chain_into",
     "contacts_all",
     "contacts_into",
@@ -79,7 +82,8 @@ _CRITERIA = ("_classical_margins", "_sample_criteria", "criteria_batch")
 #: logged sample (period_begin_into, the logged pose's contacts) stays calls
 _HOT = frozenset({("hylos.sim.kinematic_jit_loop", "period_steps")})
 #: (solve_into: _solve_sym3's rare LU fallback, a call)
-_INLINED = frozenset(_STEP) - {"solve_into"} | {"chain_moved", "contacts_all", "support_all"}
+_INLINED = frozenset(_STEP) - {"solve_into"} | {"same_chain", "chain_moved", "contacts_all"}
+_INLINED |= {"support_all"}
 _INLINED |= {"step_all", "log_row"}
 #: where the terrain queries are inlined besides: the logged samples' contacts
 #: (evaluation_jit.contacts_run, itself inlined there; four queries per wheel off a plane)

@@ -73,49 +73,74 @@ def chain_all(
         )  # fmt: skip
 
 
+def same_chain(q, a, q_ref, b, kind, wheel) -> bool:
+    """Whether the chain joints of run a of q (B, n, k) equal those of run b of q_ref: the
+    first three joints of each leg for Hylos' closed form (kind 0; the wheel spins freely),
+    for a tree vehicle every joint but the wheel joint of a leg whose ``wheel[i, 2]`` is 1
+    (the wheel body a leaf whose origin and centre of mass lie on its spin axis,
+    :func:`hylos.sim.kinematic.spin_free_wheels`). NaN joints never compare equal."""
+    nk = q.shape[2] if kind != 0 else 3
+    for i in range(q.shape[1]):
+        skip = wheel[i, 1] if kind != 0 and wheel[i, 2] != 0 else -1
+        for c in range(nk):
+            if c != skip and not q[a, i, c] == q_ref[b, i, c]:
+                return False
+    return True
+
+
 def chain_moved(
     q, q_seen, kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel, pts, X, Rw, acc,
     center, sigma, axis, anchor, com,
 ):  # fmt: skip
-    """:func:`chain_all` for the runs whose chain joints moved since the chain was last
-    computed by this function (q_seen (B, n, k) holds their joints then; NaN: never): Hylos'
-    closed form depends on the first three joints of each leg only (the wheel spins freely),
-    so a rigid posture computes its chain once. A tree vehicle's chain does not depend on the
-    wheel joint of a leg whose ``wheel[i, 2]`` is 1 (the wheel body a leaf whose origin and
-    centre of mass lie on its spin axis, :func:`hylos.sim.kinematic.spin_free_wheels`); its
-    other joints are compared."""
-    if kind != 0:
-        nk = q.shape[2]
-        for bi in range(q.shape[0]):
-            same = True
-            for i in range(q.shape[1]):
-                skip = wheel[i, 1] if wheel[i, 2] != 0 else -1
-                for c in range(nk):
-                    same = same and (c == skip or q[bi, i, c] == q_seen[bi, i, c])
-            if same:
-                continue
+    """:func:`chain_all` for the runs whose chain joints (:func:`same_chain`) moved since the
+    chain was last computed by this function (q_seen (B, n, k) holds their joints then; NaN:
+    never): a rigid posture computes its chain once."""
+    for bi in range(q.shape[0]):
+        if same_chain(q, bi, q_seen, bi, kind, wheel):
+            continue
+        if kind != 0:
             _tree_chain_run(
                 q[bi], t_i, t_f, j_i, j_f, wheel, X, Rw, acc, center[bi], sigma[bi], axis[bi],
                 anchor[bi], com[bi],
             )  # fmt: skip
-            for i in range(q.shape[1]):
-                for c in range(nk):
-                    q_seen[bi, i, c] = q[bi, i, c]
-        return
-    for bi in range(q.shape[0]):
-        same = True
+        else:
+            _chain_run(
+                q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi],
+                anchor[bi], com[bi], True,
+            )  # fmt: skip
         for i in range(q.shape[1]):
-            for c in range(3):
-                same = same and q[bi, i, c] == q_seen[bi, i, c]
-        if same:
-            continue
-        _chain_run(
-            q, bi, M, hinge, leg_mass, total, pts, center[bi], sigma[bi], axis[bi], anchor[bi],
-            com[bi], True,
-        )  # fmt: skip
-        for i in range(q.shape[1]):
-            for c in range(3):
+            for c in range(q.shape[2]):
                 q_seen[bi, i, c] = q[bi, i, c]
+
+
+def chain_samples(q, chain, center, sigma, com, work):
+    """The wheel centres, axes (S, n, 3) and centre of mass (S, 3) of S samples q (S, n, k)
+    (``chain`` as :func:`chain_batch`): computed where the chain joints (:func:`same_chain`)
+    differ from the previous sample's, copied from it otherwise (a logged run's rigid stretches
+    compute one chain; the logged criteria read no joint anchor or axis). ``work``:
+    :func:`make_work`."""
+    kind, M, hinge, leg_mass, total, t_i, t_f, j_i, j_f, wheel = chain
+    nw, nj = q.shape[1], q.shape[2]
+    axis = np.empty((nw, nj, 3))  # scratch: the joints' axes and anchors are not returned
+    anchor = np.empty((nw, nj, 3))
+    for s in range(q.shape[0]):
+        if s > 0 and same_chain(q, s, q, s - 1, kind, wheel):
+            for i in range(nw):
+                for c in range(3):
+                    center[s, i, c] = center[s - 1, i, c]
+                    sigma[s, i, c] = sigma[s - 1, i, c]
+            for c in range(3):
+                com[s, c] = com[s - 1, c]
+        elif kind != 0:
+            _tree_chain_run(
+                q[s], t_i, t_f, j_i, j_f, wheel, work[1], work[2], work[3], center[s],
+                sigma[s], axis, anchor, com[s],
+            )  # fmt: skip
+        else:  # the closed form asked for the wheel centres, axes and COM only
+            _chain_run(
+                q, s, M, hinge, leg_mass, total, work[0], center[s], sigma[s], axis, anchor,
+                com[s], False,
+            )  # fmt: skip
 
 
 def chain_into(q, chain, center, sigma, axis, anchor, com, work):

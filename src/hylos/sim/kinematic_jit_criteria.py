@@ -34,7 +34,7 @@ from hylos.kinetostatics.evaluation_jit import (  # noqa: F401 - the method code
     criteria_run,
     min_norm_forces_run,
 )
-from hylos.sim.kinematic_jit_batch import chain_into, make_work
+from hylos.sim.kinematic_jit_batch import chain_samples, make_work
 
 
 def _classical_margins(s, on_cycle, m, point, com_w, up, weight, dd, ee) -> bool:
@@ -197,13 +197,11 @@ def criteria_batch(
     (S, n, 3) [N, contact frames], rho (S, n), theta (S, n_axes) [rad], margin (S,), phi (S,),
     ax_static (S, n_axes) [m], ax_energy (S, n_axes) [J], static (S,) [m], energy (S,) [J],
     status (S,) 0 or 1 (singular: outputs not set). Returns the number of singular samples."""
-    S, nw, nj = q.shape[0], q.shape[1], q.shape[2]
+    S, nw = q.shape[0], q.shape[1]
     center = np.empty((S, nw, 3))
     sigma = np.empty((S, nw, 3))
-    axis = np.empty((S, nw, nj, 3))
-    anchor = np.empty((S, nw, nj, 3))
     com = np.empty((S, 3))
-    chain_into(q, chain, center, sigma, axis, anchor, com, make_work(nw, chain[5].shape[0]))
+    chain_samples(q, chain, center, sigma, com, make_work(nw, chain[5].shape[0]))
     k = max(nw, cycle.shape[0])
     nn = np.empty(3)
     point = np.empty((S, nw, 3))

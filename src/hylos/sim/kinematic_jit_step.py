@@ -201,6 +201,30 @@ def _normal_equations(Jg, nw, skip, JtJ, Jtg):
     Jtg[0], Jtg[1], Jtg[2] = t0, t1, t2
 
 
+def _row_added(sums, Jg, i):
+    """The nine sums of :func:`_normal_equations` (J^t J's upper triangle, J^t g) with row i of
+    Jg added."""
+    return (
+        sums[0] + Jg[i, 3], sums[1] + Jg[i, 4], sums[2] + Jg[i, 5], sums[3] + Jg[i, 6],
+        sums[4] + Jg[i, 7], sums[5] + Jg[i, 8], sums[6] + Jg[i, 9], sums[7] + Jg[i, 10],
+        sums[8] + Jg[i, 11],
+    )  # fmt: skip
+
+
+def _normal_equations_skip(Jg, nw, k, before, JtJ, Jtg):
+    """:func:`_normal_equations` of the rows i != k from ``before``, the sums of the rows
+    i < k (:func:`_row_added` in row order, from zeros): the same sums, in the same order,
+    without adding the rows before k again for each k."""
+    sums = before
+    for i in range(k + 1, nw):
+        sums = _row_added(sums, Jg, i)
+    s00, s01, s02, s11, s12, s22, t0, t1, t2 = sums
+    JtJ[0, 0], JtJ[0, 1], JtJ[0, 2] = s00, s01, s02
+    JtJ[1, 0], JtJ[1, 1], JtJ[1, 2] = s01, s11, s12
+    JtJ[2, 0], JtJ[2, 1], JtJ[2, 2] = s02, s12, s22
+    Jtg[0], Jtg[1], Jtg[2] = t0, t1, t2
+
+
 def _support_run(
     pos, yaw, pitch, bi, point, n, gap, com, R, tol, Jg, JtJ, Jtg, delta, pred, dk, pred_k,
     in_c, om, kept,
@@ -260,8 +284,10 @@ def _support_run(
         best = -1
         best_score = np.inf
         any_valid = False
+        before = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # the sums of the rows < k
         for k in range(nw):  # more wheels: the valid support with the lowest centre of mass
-            _normal_equations(Jg, nw, k, JtJ, Jtg)
+            _normal_equations_skip(Jg, nw, k, before, JtJ, Jtg)
+            before = _row_added(before, Jg, k)
             _solve_sym3(JtJ, Jtg, om)
             d0, d1, d2 = -om[0], -om[1], -om[2]
             dk[k, 0], dk[k, 1], dk[k, 2] = d0, d1, d2
