@@ -6,6 +6,8 @@
   equals the vehicle's, copied from the previous sample where only the wheels spun;
 - ``kinematic_jit_batch.log_geometry``: the logged samples' ground normals and rotations equal
   ``plane_fit.plane_normal`` and ``rotations.platform_to_world``;
+- ``kinematic_jit_batch.log_posture``: their postures and ground attitudes equal
+  ``vector.posture_from_contacts`` and ``placement.attitude_on_normal``;
 - ``kinematic_jit_loop.place_initial``: the initial placement equals the NumPy placement of
   ``KinematicSimulator.initial_state`` on a plane, a profile and a heightfield;
 - a simulator reused after a run that went off a heightfield starts with a fresh off-grid
@@ -26,6 +28,8 @@ from hylos.geometry.plane_fit import plane_normal
 from hylos.geometry.rotations import platform_to_world
 from hylos.model.hylos_closed_form import HylosClosedForm
 from hylos.model.registry import get_vehicle
+from hylos.posture.placement import attitude_on_normal
+from hylos.posture.vector import posture_from_contacts
 from hylos.sim.kinematic import KinematicSimulator
 from hylos.sim.kinematic_jit import compiled_kernels
 from hylos.terrain.generators import random_rough
@@ -127,6 +131,28 @@ def test_log_geometry_equals_plane_normal_and_platform_to_world(kernels):
     np.testing.assert_allclose(n_g[ok], ref[ok], rtol=0, atol=1e-12)
     assert ok[1:].all()
     np.testing.assert_allclose(R, platform_to_world(yaw, pitch, roll), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [4, 6])
+def test_log_posture_equals_posture_from_contacts_and_attitude_on_normal(kernels, n):
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(9)
+    S = 40
+    r = rng.normal(0.0, 0.3, (S, n, 3))
+    yaw, pitch, roll = (rng.uniform(-3.0, 3.0, S) for _ in range(3))
+    n_g = rng.normal(0.0, 0.2, (S, 3))
+    n_g[:, 2] = 1.0
+    n_g /= np.linalg.norm(n_g, axis=-1, keepdims=True)
+    n_g[0], yaw[0] = [0.0, -1.0 - 4e-16, 0.0], 0.0  # asin's argument clipped to 1
+    p, gp, gr = np.empty((S, 3 + n)), np.empty(S), np.empty(S)
+    kernels["log_posture"](r, yaw, pitch, roll, n_g, p, gp, gr)
+    np.testing.assert_allclose(
+        p, posture_from_contacts(roll, pitch, SimpleNamespace(r=r)), rtol=0, atol=1e-15
+    )
+    ref_pitch, ref_roll = attitude_on_normal(n_g, yaw)
+    np.testing.assert_allclose(gp, ref_pitch, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(gr, ref_roll, rtol=0, atol=1e-14)
 
 
 @pytest.mark.parametrize("terrain_name", ["plane", "profile", "heightfield"])

@@ -71,6 +71,7 @@ _BATCH = (
     "loads_batch",
     "log_row",
     "log_geometry",
+    "log_posture",
 )
 _LOOP = ("period_begin_into", "make_log_work", "period_steps", "period_begin", "period_run")
 _LOOP += ("place_batch", "place_initial")
@@ -97,6 +98,7 @@ ENTRY_POINTS = (
     "loads_batch",
     "log_row",
     "log_geometry",
+    "log_posture",
     "period_begin",
     "period_run",
     "place_batch",

@@ -6,7 +6,8 @@ forms do the same with caller-owned scratch arrays (``work``, :func:`make_work`)
 compiled run loop (:mod:`hylos.sim.kinematic_jit_loop`) allocates them once per run, not at
 every step. :func:`loads_batch` gives the sensed normal wheel loads (Eq. 13 and the tyre
 term), :func:`log_row` writes one logged sample, :func:`log_geometry` the logged samples'
-ground normals and attitudes.
+ground normals and attitudes, :func:`log_posture` their postures (Eq. 15) and attitudes on the
+ground normal.
 """
 
 from __future__ import annotations
@@ -396,3 +397,29 @@ def log_geometry(point, yaw, pitch, roll, n_g, ok, R):
         R[s, 0, 0], R[s, 0, 1], R[s, 0, 2] = ct * cp, ct * sp * sr - st * cr, ct * sp * cr + st * sr
         R[s, 1, 0], R[s, 1, 1], R[s, 1, 2] = st * cp, st * sp * sr + ct * cr, st * sp * cr - ct * sr
         R[s, 2, 0], R[s, 2, 1], R[s, 2, 2] = -sp, cp * sr, cp * cr
+
+
+def log_posture(r, yaw, pitch, roll, n_g, p, gp, gr):
+    """Per logged sample s: its posture p of Eq. (15) into p[s] (``posture.vector.
+    posture_from_contacts``: roll, pitch, z_g the mean of the contacts' r_z (platform), the
+    contacts' r_x) and the attitude that puts the platform z axis along its ground normal
+    n_g[s] into gp[s], gr[s] (``placement.attitude_on_normal``: with n' = Rz(yaw)^t n,
+    roll = asin(-n'_y), pitch = atan2(n'_x, n'_z))."""
+    n = r.shape[1]
+    for s in range(r.shape[0]):
+        zg = 0.0
+        for i in range(n):
+            zg += r[s, i, 2]
+        p[s, 0], p[s, 1], p[s, 2] = roll[s], pitch[s], zg / n
+        for i in range(n):
+            p[s, 3 + i] = r[s, i, 0]
+        c, sn = math.cos(yaw[s]), math.sin(yaw[s])
+        nx = c * n_g[s, 0] + sn * n_g[s, 1]
+        ny = -sn * n_g[s, 0] + c * n_g[s, 1]
+        m = -ny  # clipped to [-1, 1] (NaN stays NaN, as np.clip)
+        if m < -1.0:
+            m = -1.0
+        elif m > 1.0:
+            m = 1.0
+        gr[s] = math.asin(m)
+        gp[s] = math.atan2(nx, n_g[s, 2])

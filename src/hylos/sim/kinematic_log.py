@@ -86,10 +86,13 @@ class KinematicLog:
         r, point = data.pop("_r"), data.pop("_point")
         data["contact_point"] = point  # (B, T, n, 3) world [m], as MuJoCo's log has it
         errors = self._normal_error_results(data, point, B)
-        data["p"] = posture_from_contacts(data["roll"], data["pitch"], _Radii(r))
-        n_g, R = self._log_geometry(point.reshape((B * T,) + point.shape[2:]), data)
-        gp, gr = attitude_on_normal(n_g.reshape(B, T, 3), data["yaw"])
-        data["ground_pitch"], data["ground_roll"] = gp, gr
+        n_g, R, derived = self._log_geometry(point.reshape((B * T,) + point.shape[2:]), r, data)
+        if derived is None:
+            data["p"] = posture_from_contacts(data["roll"], data["pitch"], _Radii(r))
+            derived = attitude_on_normal(n_g.reshape(B, T, 3), data["yaw"])
+        else:
+            data["p"] = derived.pop()
+        data["ground_pitch"], data["ground_roll"] = derived
         data = {k: data[k] for k in _RECORDED if k in data} | {
             k: a for k, a in data.items() if k not in _RECORDED
         }
@@ -171,14 +174,18 @@ class KinematicLog:
             cached = self._log_names_for = (v, legs, joints, labels)
         return cached[1], cached[2], cached[3]
 
-    def _log_geometry(self, points: np.ndarray, data: dict) -> tuple:
-        """(n_g (S, 3), R (S, 3, 3) or None) of the S = B T logged samples: the upward normal of
-        each sample's contact-point plane and its R_world_platform, by one compiled pass
-        (``kinematic_jit_batch.log_geometry``) when the run went compiled (the samples where its
-        closed form does not apply by ``plane_normal``), else NumPy (R None: the caller's)."""
+    def _log_geometry(self, points: np.ndarray, r: np.ndarray, data: dict) -> tuple:
+        """(n_g (S, 3), R (S, 3, 3) or None, derived or None) of the S = B T logged samples:
+        the upward normal of each sample's contact-point plane and its R_world_platform, by one
+        compiled pass (``kinematic_jit_batch.log_geometry``) when the run went compiled (the
+        samples where its closed form does not apply by ``plane_normal``), and then by a second
+        (``log_posture``) ``derived`` = [ground pitch, ground roll, p] (B, T, ...): the
+        attitude on n_g (``attitude_on_normal``) and the posture of Eq. (15)
+        (``posture_from_contacts``, r (B, T, n, 3)); else NumPy's n_g (R, derived None: the
+        caller's)."""
         compiled = getattr(self, "_compiled", None)
         if compiled is None or "log_geometry" not in compiled[2]:
-            return _plane_normal(points), None
+            return _plane_normal(points), None, None
         S = points.shape[0]
         n_g, R, ok = np.empty((S, 3)), np.empty((S, 3, 3)), np.empty(S, dtype=np.bool_)
         yaw, pitch, roll = (
@@ -189,7 +196,13 @@ class KinematicLog:
         compiled[2]["log_geometry"](pts, yaw, pitch, roll, n_g, ok, R)
         if not np.all(ok):
             n_g[~ok] = _plane_normal(pts[~ok])
-        return n_g, R.reshape(data["yaw"].shape + (3, 3))
+        shape = data["yaw"].shape
+        n = r.shape[-2]
+        p, gp, gr = np.empty((S, 3 + n)), np.empty(S), np.empty(S)
+        rr = np.ascontiguousarray(r, dtype=float).reshape(S, n, 3)
+        compiled[2]["log_posture"](rr, yaw, pitch, roll, n_g, p, gp, gr)
+        derived = [gp.reshape(shape), gr.reshape(shape), p.reshape(shape + (3 + n,))]
+        return n_g, R.reshape(shape + (3, 3)), derived
 
     def _compiled_criteria(self, q, position, R, in_contact) -> dict | None:
         """:func:`quasi_static_criteria` by the compiled pass
