@@ -2,12 +2,13 @@
 of the generic vehicles, whose optimal posture map is the cost (issue 11 item 5: <= 60 s).
 
 Baseline in the same process: the optimal posture's chains of three headings (0, 90, 150 deg,
-every slope) warm-started from the previous slope's optimum alone
-(``optimal_map.MAP_WARM_EXTRAPOLATE = False``, the earlier path) against the start
-extrapolated from the two previous optima with its check from the previous one (the default),
-both with forward differences in the warm solves, on the compiled pipeline;
-``subset_phi_*``: how the optimum's Phi of the new chains compares cell by cell (other paths
-through a rugged Phi: other local minima, either way).
+every slope) as session 12 solved them (the start extrapolated from the two previous optima,
+checked at every slope from the previous one, every slope's warm solves with the full budget:
+``optimal_map.MAP_SCOUT_EVERY = 1``, ``MAP_PAST_CONTROLLABILITY = False``) against the
+default (the check every other slope, short warm solves past the controllability limit), both
+with forward differences in the warm solves, on the compiled pipeline; ``subset_phi_*``: how
+the optimum's Phi of the new chains compares cell by cell (other paths through a rugged Phi:
+other local minima, either way); ``subset_limits_same``: the three limits of every heading.
 Then the whole default map with the compiled pipeline: serial (``workers=1``, CPU
 seconds of this process) and on the process pool (``workers=None``: wall seconds, and the
 CPU of this process plus its reaped workers). Wall times depend on the load of the machine
@@ -30,7 +31,8 @@ from _common import table, write
 from hylos.model.registry import get_vehicle
 from hylos.posture import optimal_map
 from hylos.posture.optimal import default_clearance, default_posture_bounds
-from hylos.posture.optimal_map import heading_chains
+from hylos.posture.optimal_map import WORKSPACE_TOLERANCE, heading_chains
+from hylos.posture.slope_grid import first_crossing
 from hylos.posture.slope_map import MAP_TOLERANCE, slope_map
 from hylos.warmup import warm_kernels
 
@@ -51,9 +53,15 @@ def cpu_children() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def subset(vehicle, extrapolate: bool) -> tuple[float, list]:
+#: the session-12 settings of the chain (the baseline) and today's defaults
+EARLIER = {"MAP_SCOUT_EVERY": 1, "MAP_PAST_CONTROLLABILITY": False}
+DEFAULT = {name: getattr(optimal_map, name) for name in EARLIER}
+
+
+def subset(vehicle, settings: dict) -> tuple[float, list]:
     """CPU seconds of the optimal chains of SUBSET_HEADINGS (serial) and the chains."""
-    optimal_map.MAP_WARM_EXTRAPOLATE = extrapolate
+    for name, value in settings.items():
+        setattr(optimal_map, name, value)
     slopes = np.radians(np.arange(61.0))
     opts = dict(
         bounds=default_posture_bounds(vehicle), clearance=default_clearance(vehicle),
@@ -64,6 +72,20 @@ def subset(vehicle, extrapolate: bool) -> tuple[float, list]:
         vehicle, slopes, np.radians(SUBSET_HEADINGS), vehicle.friction, opts, workers=1
     )
     return time.process_time() - t0, chains
+
+
+def limits_same(a: list, b: list, friction: float) -> bool:
+    """The stability, controllability and workspace limits of chains a and b are equal."""
+    slopes = np.radians(np.arange(61.0))
+    return all(
+        np.array_equal(first_crossing(slopes, va)[0], first_crossing(slopes, vb)[0])
+        for ca, cb in zip(a, b, strict=True)
+        for va, vb in (
+            (ca.margin, cb.margin),
+            (friction - ca.rho_max, friction - cb.rho_max),
+            (ca.workspace + WORKSPACE_TOLERANCE, cb.workspace + WORKSPACE_TOLERANCE),
+        )
+    )
 
 
 def phi_ratios(a: list, b: list) -> dict:
@@ -93,10 +115,11 @@ def main() -> None:
             continue
         vehicle = get_vehicle(spec)
         row: dict = {"vehicle": name, "load_start": os.getloadavg()[0]}
-        t_previous, ref = subset(vehicle, False)
-        t_extrapolated, fast = subset(vehicle, True)
-        row.update(subset_previous_cpu_s=t_previous, subset_extrapolated_cpu_s=t_extrapolated)
-        row.update(subset_ratio=t_previous / t_extrapolated, **phi_ratios(ref, fast))
+        t_earlier, ref = subset(vehicle, EARLIER)
+        t_default, fast = subset(vehicle, DEFAULT)
+        row.update(subset_earlier_cpu_s=t_earlier, subset_default_cpu_s=t_default)
+        row.update(subset_ratio=t_earlier / t_default, **phi_ratios(ref, fast))
+        row["subset_limits_same"] = limits_same(ref, fast, vehicle.friction)
         if not args.quick or name in ("quadruped", "rover6"):
             t0 = time.process_time()
             serial = slope_map(vehicle, workers=1)
@@ -120,11 +143,12 @@ def main() -> None:
             rows,
             [
                 ("vehicle", "vehicle", "s"),
-                ("subset_previous_cpu_s", "3 headings previous", ".2f"),
-                ("subset_extrapolated_cpu_s", "3 headings extrapolated", ".2f"),
+                ("subset_earlier_cpu_s", "3 headings session 12", ".2f"),
+                ("subset_default_cpu_s", "3 headings now", ".2f"),
                 ("subset_ratio", "ratio", ".2f"),
                 ("subset_phi_max_ratio", "Phi ratio max", ".3f"),
                 ("subset_phi_mean_log", "mean log", ".4f"),
+                ("subset_limits_same", "limits same", ""),
                 ("map_serial_cpu_s", "map CPU serial", ".1f"),
                 ("map_pool_wall_s", "map wall pool", ".1f"),
                 ("map_pool_cpu_s", "map CPU pool", ".1f"),
