@@ -26,6 +26,15 @@ factor over the plane's (issue 17's heightmap target: >= 0.8): the ratio of the 
 rounds, and the smallest and median of the rounds' own ratios (a terrain's run over the
 plane's run of the same round). The load average (1 min) before and after is printed and
 written.
+
+``--parts`` instead times the parts of the rigid runs' compiled loop (the vehicles and terrains
+selected): one 20 s run's ``kinematic_jit_loop.run_full`` call is captured and called again
+from copies of its inputs, as run and with the logging and/or the control ticks after the
+first one cut (their periods set beyond the run), best CPU of ``--rounds`` x 3 calls each:
+the steps alone, the logged rows (as run less without logging) and the control ticks with
+each period's start (as run less one tick), per step; and the rest of a run (``sim.run``'s CPU
+less its loop's: the set-up, the logged samples' criteria, building the log). Written as
+``bench_kinematic_parts.json``.
 """
 
 from __future__ import annotations
@@ -137,6 +146,107 @@ def rows_interleaved(label, mode, v, ters, duration, ref_duration, rounds) -> li
     return out
 
 
+def _copied(x):
+    """A deep copy of run_full's inputs (arrays, tuples of arrays, scalars)."""
+    if isinstance(x, np.ndarray):
+        return x.copy()
+    if isinstance(x, tuple):
+        return tuple(_copied(y) for y in x)
+    return x
+
+
+def loop_parts(label, v, t_label, ter, duration, rounds) -> dict:
+    """The ``--parts`` row of a rigid run of ``v`` on ``ter`` (module docstring)."""
+    import inspect
+
+    sim = KinematicSimulator(v, ter, PostureController(v, mode="none", fast=True))
+    timed_run(sim, 0.2)
+    kernels = sim._compiled[2] if sim._compiled is not None else {}
+    if "run_full" not in kernels:
+        return {"vehicle": label, "terrain": t_label, "failed": "no compiled loop"}
+    run_full = kernels["run_full"]
+    names = list(inspect.signature(run_full.py_func).parameters)
+    i_ce, i_le = names.index("control_every"), names.index("log_every")
+    captured = []
+
+    def capture(*args):
+        captured.append(_copied(args))
+        return run_full(*args)
+
+    kernels["run_full"] = capture
+    try:
+        timed_run(sim, duration)
+    finally:
+        kernels["run_full"] = run_full
+    args = captured[-1]
+    cpu_run = min(timed_run(sim, duration)[1] for _ in range(rounds))
+    far = 10**9  # a period beyond the run: no logged row / no tick after the first
+    variants = {
+        "as run": (args[i_ce], args[i_le]),
+        "no logging": (args[i_ce], far),
+        "one tick": (far, args[i_le]),
+        "steps": (far, far),
+    }
+    cpu = {}
+    for name, (ce, le) in variants.items():
+        best = math.inf
+        for _ in range(3 * rounds):
+            a = list(_copied(args))
+            a[i_ce], a[i_le] = ce, le
+            c0 = time.process_time()
+            status = run_full(*a)[0]
+            best = min(best, time.process_time() - c0)
+            if status != 0:
+                return {"vehicle": label, "terrain": t_label, "failed": f"status {status}"}
+        cpu[name] = best
+    steps = duration / STEP
+    us = {name: 1e6 * c / steps for name, c in cpu.items()}
+    return {
+        "vehicle": label,
+        "terrain": t_label,
+        "us_per_step_loop": us["as run"],
+        "us_per_step_steps": us["steps"],
+        "us_per_step_logged_rows": us["as run"] - us["no logging"],
+        "us_per_step_ticks": us["as run"] - us["one tick"],
+        "us_per_step_outside_loop": 1e6 * (cpu_run - cpu["as run"]) / steps,
+        "us_per_step_run": 1e6 * cpu_run / steps,
+    }
+
+
+def main_parts(args, ters, wanted) -> int:
+    """``--parts`` (module docstring)."""
+    load_before = os.getloadavg()[0]
+    print(f"load average (1 min) before: {load_before:.1f}")
+    print("rigid, CPU us per step: run = loop + outside; loop = steps + logged rows + ticks")
+    head = f"{'vehicle':22s} {'terrain':30s} {'run':>6s} {'loop':>6s} {'steps':>6s}"
+    print(head + f" {'rows':>6s} {'ticks':>6s} {'outside':>7s}")
+    rows = []
+    for label, v in vehicles():
+        if not wanted(label, args.vehicle):
+            continue
+        for t_label, ter in ters:
+            r = loop_parts(label, v, t_label, ter, 20.0, max(args.rounds, 1))
+            rows.append(r)
+            if "failed" in r:
+                print(f"{label:22s} {t_label:30s} failed: {r['failed']}", flush=True)
+                continue
+            print(
+                f"{label:22s} {t_label:30s} {r['us_per_step_run']:6.2f}"
+                f" {r['us_per_step_loop']:6.2f} {r['us_per_step_steps']:6.2f}"
+                f" {r['us_per_step_logged_rows']:6.2f} {r['us_per_step_ticks']:6.2f}"
+                f" {r['us_per_step_outside_loop']:7.2f}",
+                flush=True,
+            )
+    load_after = os.getloadavg()[0]
+    print(f"load average (1 min) after: {load_after:.1f}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    setup = {"step_s": STEP, "duration_s": 20.0, "rounds": args.rounds}
+    setup |= {"load_before": load_before, "load_after": load_after}
+    print(f"written {write(out, 'bench_kinematic_parts', rows, {'setup': setup})}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
@@ -146,12 +256,17 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--vehicle", action="append", help="only vehicles whose label has this")
     ap.add_argument("--terrain", action="append", help="only terrains whose label has this")
+    ap.add_argument(
+        "--parts", action="store_true", help="time the parts of the rigid runs' compiled loop"
+    )
     args = ap.parse_args(argv)
     duration, ref_duration = (5.0, 1.0) if args.quick else (20.0, 3.0)
 
     def wanted(label: str, keys: list[str] | None) -> bool:
         return keys is None or any(k in label for k in keys)
 
+    if args.parts:
+        return main_parts(args, [t for t in terrains() if wanted(t[0], args.terrain)], wanted)
     load_before = os.getloadavg()[0]
     print(f"load average (1 min) before: {load_before:.1f}")
     rows = []
