@@ -33,6 +33,28 @@ GUARD_RHO_TOLERANCE = 1e-3
 GUARD_REACHED_MARGIN_TOLERANCE = 0.01
 GUARD_REACHED_RHO_TOLERANCE = 0.01
 
+#: the decisions of GuardedTarget._judge, by code (the compiled judge,
+#: :mod:`hylos.control.guard_judge_jit`, returns the code and the numbers of its reason):
+#: the target followed; no rigid reference on this ground (p* followed, not guarded); the run
+#: went back to the rigid posture earlier; it goes back now (reached posture worse by m_s, by
+#: rho_max); the target not realisable (no clearance reached, joint limits, no contact); a
+#: joint below the ground; a steering axis near the ground; the target worse by m_s, rho_max
+ACCEPT, NO_REFERENCE, KEPT_REVERTED, REVERT_MARGIN, REVERT_RHO = 0, 1, 2, 3, 4
+TARGET_UNREACHABLE, TARGET_LIMITS, TARGET_SINGULAR, BURIED, TILTED = 5, 6, 7, 8, 9
+TARGET_MARGIN, TARGET_RHO = 10, 11
+#: the reason of each decision that keeps the rigid posture (str.format of its numbers)
+REASONS = {
+    REVERT_MARGIN: "reached posture m_s {:.3f} rad < rigid {:.3f} rad",
+    REVERT_RHO: "reached posture rho_max {:.3f} > rigid {:.3f}",
+    TARGET_UNREACHABLE: "target not realisable on this ground ({})",
+    BURIED: "target puts {}",
+    TILTED: "target puts the {}",
+    TARGET_MARGIN: "target m_s {:.3f} rad < rigid {:.3f} rad",
+    TARGET_RHO: "target rho_max {:.3f} > rigid {:.3f}",
+}
+#: a reverted run's reason, kept in GuardedTarget.reverted
+REVERTED = "{}: back to the rigid posture for the rest of the run"
+
 
 @dataclass(frozen=True)
 class _PlacementChain:
@@ -294,31 +316,32 @@ class GuardedTarget:
             else:
                 dm, drho = self.rigid_shortfall.get(run, (0.0, 0.0))
                 if m_a < m_r - dm - self.reached_margin_tolerance:
-                    why = f"reached posture m_s {m_a:.3f} rad < rigid {m_r - dm:.3f} rad"
+                    why = REASONS[REVERT_MARGIN].format(m_a, m_r - dm)
                 elif rho_a > rho_r + drho + self.reached_rho_tolerance:
-                    why = f"reached posture rho_max {rho_a:.3f} > rigid {rho_r + drho:.3f}"
+                    why = REASONS[REVERT_RHO].format(rho_a, rho_r + drho)
             if why:
-                self.reverted[run] = f"{why}: back to the rigid posture for the rest of the run"
+                self.reverted[run] = REVERTED.format(why)
                 return p_rigid, self.reverted[run], rigid
         if not isinstance(target, HylosError) and isinstance(crit[k], HylosError):
             target = crit[k]
         if isinstance(target, HylosError):
-            return p_rigid, f"target not realisable on this ground ({target})", rigid
+            return p_rigid, REASONS[TARGET_UNREACHABLE].format(target), rigid
         buried = buried_joints(v, target[0], target[1], target[2], plane)
         if buried:  # a knee through the ground: no vehicle takes it (hylos.posture.ground_check)
-            return p_rigid, f"target puts {buried_text(buried)}", rigid
+            return p_rigid, REASONS[BURIED].format(buried_text(buried)), rigid
         if self._steered:  # a steering axis near the ground: Eq. 19 cannot steer it
             tilted = tilted_steering(
                 v, self._chain(target[0]).joint_axis, target[2],
                 self._nominal_chain.joint_axis, R_r, normal, self.max_steer_tilt,
             )  # fmt: skip
             if tilted:
-                return p_rigid, f"target puts the {tilted_text(tilted, self.max_steer_tilt)}", rigid
+                why = tilted_text(tilted, self.max_steer_tilt)
+                return p_rigid, REASONS[TILTED].format(why), rigid
         m_t, rho_t = crit[k]
         if m_t < m_r - self.margin_tolerance:
-            return p_rigid, f"target m_s {m_t:.3f} rad < rigid {m_r:.3f} rad", rigid
+            return p_rigid, REASONS[TARGET_MARGIN].format(m_t, m_r), rigid
         if rho_t > rho_r + self.rho_tolerance:
-            return p_rigid, f"target rho_max {rho_t:.3f} > rigid {rho_r:.3f}", rigid
+            return p_rigid, REASONS[TARGET_RHO].format(rho_t, rho_r), rigid
         p_use = np.array(p_star, dtype=float)
         z = target[3]
         if abs(z - p_use[Z_G]) > 1e-12:
@@ -341,9 +364,14 @@ class GuardedTarget:
         q = np.asarray(inp.q, dtype=float).reshape((-1,) + self.vehicle.q_nominal.shape)
         configuration = q.copy()
         self.reference = {}
+        judge = self._judge
+        if self.fast:  # the same decisions by one compiled call (hylos.control.guard_judge_jit)
+            from hylos.control.guard_judge_jit import compiled_judge
+
+            judge = compiled_judge(self) or judge
         for b in range(flat.shape[0]):
             self.ticks += 1
-            p_use, reason, configuration[b] = self._judge(
+            p_use, reason, configuration[b] = judge(
                 flat[b], q[b], r[b], float(pitch[b]), float(roll[b]), b
             )
             if reason:

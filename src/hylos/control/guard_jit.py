@@ -245,9 +245,11 @@ def placed_on_plane(vehicle, chain, plane, contact_model: str = "exact"):
 
 
 def warm_up() -> None:
-    """Compile (or load from the cache) :func:`place_on_plane` and the clearance search of
-    :mod:`hylos.control.guard_reach` by one tiny placement and search of the built-in
-    quadruped (``hylos warmup``)."""
+    """Compile (or load from the cache) :func:`place_on_plane`, the clearance search of
+    :mod:`hylos.control.guard_reach` and the judge of :mod:`hylos.control.guard_judge_jit` by
+    one tiny placement, search and judged tick of the built-in quadruped (``hylos warmup``)."""
+    from hylos.control.guard import GuardedTarget
+    from hylos.control.guard_judge_jit import compiled_judge
     from hylos.control.guard_reach import reachable_on_plane
     from hylos.control.targets import SuboptimalTarget
     from hylos.model.registry import get_vehicle
@@ -255,6 +257,10 @@ def warm_up() -> None:
 
     v = get_vehicle("quadruped")
     plane = PlaneTerrain(0.1)
-    placed_on_plane(v, v.chain(v.q_nominal), plane)
+    status, (_, pitch, roll), r = placed_on_plane(v, v.chain(v.q_nominal), plane)
     target = SuboptimalTarget.for_vehicle(v)
-    reachable_on_plane(v, np.concatenate([[0.0, 0.0, target.z_g], target.x_nominal]), plane)
+    p = np.concatenate([[0.0, 0.0, target.z_g], target.x_nominal])
+    reachable_on_plane(v, p, plane)
+    judge = compiled_judge(GuardedTarget(v, target))
+    if judge is not None and status == PLACED:
+        judge(p, v.q_nominal, r, pitch, roll, 0)

@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from hylos.control.guard_jit import _rotation
 from hylos.control.small_svd import svd_rows_into
 from hylos.errors import UnreachablePostureError
 from hylos.model.kinematic_tree import tree_chain_run
 from hylos.posture.inverse import check_posture_vector
+from hylos.posture.newton import NORMAL_GRID
 from hylos.posture.newton_jit import newton_planes_batch
 from hylos.posture.suboptimal_reach import (
     CLEARANCE_CANDIDATES,
@@ -52,6 +54,7 @@ LIMIT_TOLERANCE = 1e-9
 FOUND, UNREACHABLE, DECLINED = 0, 1, 2
 
 #: the Newton kernel, the chain and the SVD, rebound to their compiled versions by _compile
+#: (and _rotation, _problem_into below)
 _newton = newton_planes_batch
 _chain = tree_chain_run
 _svd = svd_rows_into
@@ -79,17 +82,22 @@ def _first_error(vehicle, p: np.ndarray, plane) -> UnreachablePostureError:
     """The error the reference raises for p itself (posture_to_configuration's message)."""
     _, q, _, res, iterations = _solve(vehicle, p[None], plane)
     if not res[0] <= TOLERANCE:
-        return UnreachablePostureError(
-            f"no configuration of {vehicle.name!r} realises this posture on {plane.name!r}: "
-            f"residual {float(res[0]):.3g} m after {iterations} Newton iterations (tolerance "
-            f"{TOLERANCE:.1e} m); the legs cannot reach the requested wheelbases and ground "
-            "clearance"
-        )
+        return residual_error(vehicle, plane, float(res[0]), int(iterations))
     try:
         vehicle.check_limits(q[0])
     except UnreachablePostureError as exc:
         return exc
     return UnreachablePostureError("no clearance realises this posture")  # pragma: no cover
+
+
+def residual_error(vehicle, plane, residual: float, iterations: int) -> UnreachablePostureError:
+    """posture_to_configuration's error for a residual above TOLERANCE after ``iterations``."""
+    return UnreachablePostureError(
+        f"no configuration of {vehicle.name!r} realises this posture on {plane.name!r}: "
+        f"residual {residual:.3g} m after {iterations} Newton iterations (tolerance "
+        f"{TOLERANCE:.1e} m); the legs cannot reach the requested wheelbases and ground "
+        "clearance"
+    )
 
 
 def far_row(q, tree, posture, slide, nominal, rank, work) -> bool:
@@ -257,8 +265,9 @@ def _compile():
     opts["cache"] = bool(opts["cache"]) and _drop_stale_cache()
     g = globals()
     g["_newton"], g["_chain"], g["_svd"] = newton, jit_tree._chain, jit_tree._svd
-    for name in ("far_row", "solve_row", "_accept"):
+    for name in ("far_row", "solve_row", "_accept", "_rotation"):
         g[name] = numba.njit(**opts)(g[name])
+    g["_problem_into"] = numba.njit(**opts)(plane_problem_into)
     return numba.njit(**opts)(reach_kernel)
 
 
@@ -271,7 +280,8 @@ def _drop_stale_cache() -> bool:
     from hylos._compile_cache import drop_stale_cache
 
     names = ("posture.newton_jit", "model.kinematic_tree", "control.small_svd")
-    names += ("control.small_linalg", "posture.suboptimal_reach")
+    names += ("control.small_linalg", "posture.suboptimal_reach", "control.guard_jit")
+    names += ("posture.newton",)
     sources = [importlib.import_module(f"hylos.{name}").__file__ for name in names]
     return drop_stale_cache(__file__, "guard_reach.*-*.nb*", "guard_reach.embedded-sha256", sources)
 
@@ -326,33 +336,65 @@ def _build_constants(vehicle):
     }  # fmt: skip
 
 
+def plane_problem_into(n_w, pitch, roll, mirrored, sigma, sign, start, p, pb, q_start, n_c, R):
+    """newton._newton_on_planes' set-up for postures of attitude (pitch, roll) on the plane of
+    unit normal ``n_w`` (3,) at xy = 0, yaw = 0, in loops (the compiled judge's too,
+    :mod:`hylos.control.guard_judge_jit`): the normal's platform coordinates n_p = R^t n_w;
+    for a ``mirrored`` vehicle with n_p,y > 0 the mirror image (legs ``sigma``, joint signs
+    ``sign``: p's wheelbases permuted into ``pb``, the start ``start`` into ``q_start``,
+    n_p,y negated); n_c (1, 3) snapped to the 2^-40 grid and normalised, as there. R (3, 3) is
+    scratch. Returns whether the problem is mirrored."""
+    _rotation(pitch, roll, R)  # platform_to_world(0, pitch, roll)
+    for a in range(3):
+        n_c[0, a] = R[0, a] * n_w[0] + R[1, a] * n_w[1] + R[2, a] * n_w[2]  # R^t n
+    flip = mirrored and n_c[0, 1] > 0
+    for a in range(p.shape[0]):
+        pb[a] = p[a]
+    n, k = start.shape[0], start.shape[1]
+    for i in range(n):
+        s = sigma[i] if flip else i
+        if flip:
+            pb[X_FIRST + i] = p[X_FIRST + s]
+        for j in range(k):
+            q_start[i, j] = sign[s, j] * start[s, j] if flip else start[i, j]
+    if flip:
+        n_c[0, 1] = -n_c[0, 1]
+    norm = 0.0
+    for a in range(3):
+        n_c[0, a] = np.rint(n_c[0, a] * NORMAL_GRID) / NORMAL_GRID
+        norm += n_c[0, a] * n_c[0, a]
+    norm = np.sqrt(norm)
+    for a in range(3):
+        n_c[0, a] = n_c[0, a] / norm
+    return flip
+
+
+_problem_into = plane_problem_into  # the compiled one after _compile
+
+
 def _plane_problem(vehicle, consts, p: np.ndarray, plane):
     """(pb, problem) of :func:`reach_kernel`: newton._newton_on_planes' set-up for postures
-    of p's attitude on ``plane`` at xy = 0, yaw = 0 (the same for every candidate z_g)."""
-    from hylos.geometry.rotations import platform_to_world
-    from hylos.posture.newton import NORMAL_GRID
-
+    of p's attitude on ``plane`` at xy = 0, yaw = 0 (the same for every candidate z_g), by
+    :func:`plane_problem_into`."""
     xy = np.zeros(2)
-    n_w = np.asarray(plane.normal(xy), dtype=float)
+    n_w = np.ascontiguousarray(plane.normal(xy), dtype=float)
     h = float(plane.height(xy))
-    R = platform_to_world(0.0, p[PITCH], p[ROLL])
-    n_p = np.einsum("...ji,...j->...i", R[None], n_w[None])  # R^t n, as there
     mirror = consts["mirror"]
-    flip = mirror is not None and bool(n_p[0, 1] > 0)
-    pb, q_start, n_c = np.array(p), np.array(consts["start"]), np.array(n_p)
-    sigma, sign = (np.arange(vehicle.n_legs), np.ones(q_start.shape)) if mirror is None else mirror
-    if flip:
-        pb[X_FIRST:] = p[X_FIRST + sigma]
-        q_start = sign[sigma] * q_start[sigma]
-        n_c[:, 1] = -n_p[:, 1]
-    n_c = np.round(n_c * NORMAL_GRID) / NORMAL_GRID
-    n_c = n_c / np.linalg.norm(n_c, axis=-1, keepdims=True)
-    problem = (
-        np.ascontiguousarray(n_c), flip, np.ascontiguousarray(sigma, dtype=np.int64),
-        np.ascontiguousarray(sign, dtype=float), np.ascontiguousarray(q_start), h,
-        float(n_w[2]), *consts["limits"], consts["newton"],
+    start = consts["start"]
+    sigma, sign = (np.arange(vehicle.n_legs), np.ones(start.shape)) if mirror is None else mirror
+    sigma = np.ascontiguousarray(sigma, dtype=np.int64)
+    sign = np.ascontiguousarray(sign, dtype=float)
+    p = np.ascontiguousarray(p, dtype=float)
+    pb, q_start, n_c = np.empty(p.shape), np.empty(start.shape), np.empty((1, 3))
+    flip = _problem_into(
+        n_w, float(p[PITCH]), float(p[ROLL]), mirror is not None, sigma, sign, start, p, pb,
+        q_start, n_c, np.empty((3, 3)),
     )  # fmt: skip
-    return np.ascontiguousarray(pb), problem
+    problem = (
+        n_c, bool(flip), sigma, sign, q_start, h, float(n_w[2]), *consts["limits"],
+        consts["newton"],
+    )  # fmt: skip
+    return pb, problem
 
 
 def _far_from_singular(vehicle, q: np.ndarray) -> bool:
