@@ -19,7 +19,7 @@ import pytest
 from hylos.control import guard_judge_jit as gj
 from hylos.control.controller import PostureController
 from hylos.control.ground_plane import fit_plane_normal, plane_of_normal
-from hylos.control.guard import ACCEPT, KEPT_REVERTED, GuardedTarget
+from hylos.control.guard import ACCEPT, KEPT_REVERTED, TILTED, GuardedTarget
 from hylos.control.guard_reach import _constants, _plane_problem
 from hylos.control.targets import SuboptimalTarget, nominal_posture
 from hylos.geometry.plane_fit import plane_normal_into
@@ -142,9 +142,9 @@ def _drive(v, terrain, duration, yaw, start=(0.0, 0.0)):
     return rec.inputs
 
 
-def _counting_guard(v):
+def _counting_guard(v, **kw):
     """A fast guard whose compiled judge records each decision code."""
-    guard = GuardedTarget(v, SuboptimalTarget.for_vehicle(v))
+    guard = GuardedTarget(v, SuboptimalTarget.for_vehicle(v), **kw)
     assert gj.compiled_judge(guard) is not None
     consts, kernel, codes = gj.judge_constants(guard), gj.compiled_judge_kernel(), []
 
@@ -159,11 +159,11 @@ def _counting_guard(v):
     return guard, codes
 
 
-def _python_guard(v, readable: bool):
+def _python_guard(v, readable: bool, **kw):
     """The guard of ``_judge`` in Python: the readable functions (``fast=False``) or the
     compiled placements, clearance search and criteria it calls (tests/test_guard_fast.py:
     the same decisions), without the compiled judge."""
-    guard = GuardedTarget(v, SuboptimalTarget.for_vehicle(v), fast=not readable)
+    guard = GuardedTarget(v, SuboptimalTarget.for_vehicle(v), fast=not readable, **kw)
     gj.compiled_judge(guard)
     guard.__dict__["_compiled_judge"] = (guard.__dict__["_compiled_judge"][0], None)
     return guard
@@ -286,6 +286,30 @@ def test_compiled_judge_equals_the_reference_on_made_up_ticks(name):
         codes += seen
     assert gj.FALLBACK not in codes
     assert len(set(codes)) >= 4, sorted(set(codes))  # several decisions compared
+
+
+@compiled
+def test_compiled_judge_equals_the_reference_on_steering_axes_near_the_ground():
+    """quad_steer with a steering-tilt limit of 3 deg: a level target on a slope tilts the
+    steering axes from the ground normal by the slope (the rigid posture: ~0), so the guard
+    refuses it by the tilt rule (TILTED), the same reason as the reference."""
+    v = get_vehicle("examples/vehicles/quad_steer.xml")
+    xn, zg = nominal_posture(v)
+    rng = np.random.default_rng(4)
+    codes, limit = [], math.radians(3.0)
+    for _ in range(12):
+        plane = PlaneTerrain(math.radians(rng.uniform(4.0, 15.0)), rng.uniform(-math.pi, math.pi))
+        ref = _python_guard(v, readable=False, max_steer_tilt=limit)
+        fast, seen = _counting_guard(v, max_steer_tilt=limit)
+        _, _, pitch, roll, r = ref._place(v.q_nominal, plane)
+        p = np.concatenate([[0.0, 0.0, zg], xn])
+        a = fast._compiled_judge[1](p, v.q_nominal, r, pitch, roll, 0)
+        b = ref._judge(p, v.q_nominal, r, pitch, roll, 0)
+        assert a[1] == b[1]
+        np.testing.assert_allclose(a[0], b[0], atol=1e-9, rtol=0)
+        np.testing.assert_allclose(a[2], b[2], atol=1e-9, rtol=0)
+        codes += seen
+    assert codes.count(TILTED) >= 6, codes
 
 
 _INTERPRETED = """
