@@ -6,7 +6,8 @@ heightmap); the recorded target inputs are then replayed, interleaved, through
 ``GuardedTarget`` with the compiled judge (:mod:`hylos.control.guard_judge_jit`, what
 ``fast=True`` runs) and without it (the same decisions, tests/test_guard_judge_jit.py), and
 through the kernel alone (called from Python: its dispatch included). CPU time
-(``time.process_time``) per tick, three rounds.
+(``time.process_time``) per tick, three rounds. Then whole 20 s posture runs (the default
+controller) with and without the compiled judge.
 """
 
 from __future__ import annotations
@@ -82,15 +83,36 @@ def _row(name: str, label: str, v, terrain) -> dict:
     }  # fmt: skip
 
 
+def _runs(name: str, label: str, v, terrain) -> dict:
+    """CPU [s] of a 20 s posture run (the default PostureController: guarded sub-optimal
+    target) with and without the compiled judge, best of two interleaved rounds."""
+    compiled_judge = gj.compiled_judge
+    cpu = {True: math.inf, False: math.inf}
+    try:
+        for _ in range(2):
+            for on in (True, False):  # off: GuardedTarget finds no compiled judge
+                gj.compiled_judge = compiled_judge if on else (lambda guard: None)
+                sim = KinematicSimulator(v, terrain, PostureController(v))
+                t0 = time.process_time()
+                sim.run(20.0, [0.15, 0.0, 0.0])
+                cpu[on] = min(cpu[on], time.process_time() - t0)
+    finally:
+        gj.compiled_judge = compiled_judge
+    return {
+        "vehicle": name, "terrain": label, "judge_s": cpu[True], "python_s": cpu[False],
+        "judge_rt": 20.0 / cpu[True], "python_rt": 20.0 / cpu[False],
+    }  # fmt: skip
+
+
 def main() -> None:
     out = parse_out(__doc__)
     if gj.compiled_judge_kernel() is None:
         print("no compiled judge (HYLOS_JIT=0): nothing to compare")
         return
-    rows = []
+    rows, runs = [], []
     terrains = {
         "plane 10 deg": PlaneTerrain(math.radians(10.0)),
-        "heightmap": random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015),
+        "heightmap": random_rough(2, extent=((-1.0, 5.0), (-1.5, 1.5)), rms=0.015),
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -98,6 +120,7 @@ def main() -> None:
             v = get_vehicle(name)
             for label, terrain in terrains.items():
                 rows.append(_row(Path(name).stem, label, v, terrain))
+                runs.append(_runs(Path(name).stem, label, v, terrain))
     print(
         table(
             rows,
@@ -113,7 +136,21 @@ def main() -> None:
             ],
         )  # fmt: skip
     )
-    print("wrote", write(out, "guard", rows))
+    print("\n20 s posture runs, CPU [s] and x real time (best of two):")
+    print(
+        table(
+            runs,
+            [
+                ("vehicle", "vehicle", "s"),
+                ("terrain", "terrain", "s"),
+                ("judge_s", "judged s", ".3f"),
+                ("python_s", "Python s", ".3f"),
+                ("judge_rt", "judged x rt", ".0f"),
+                ("python_rt", "Python x rt", ".0f"),
+            ],
+        )  # fmt: skip
+    )
+    print("wrote", write(out, "guard", rows, {"runs": runs}))
 
 
 if __name__ == "__main__":
