@@ -133,6 +133,7 @@ class KinematicLog:
             "target_ticks": getattr(self.controller.target, "ticks", None),
             "escape_ticks": getattr(self.controller, "escape_ticks", None),
             "range_ticks": getattr(self.controller, "range_ticks", None),
+            "margin_ticks": getattr(self.controller, "margin_ticks", None),
             "guard_reason": getattr(self.controller.target, "last_reason", None) or None,
             "gains": self.controller.K.tolist(),
             "normals": self.controller.normals,

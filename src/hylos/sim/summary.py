@@ -183,7 +183,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     ``escape_ticks`` (controller ticks with a leg singular where it stood, e.g. a straight
     knee, on the joint-space feedback of :mod:`hylos.control.singular_escape`),
     ``range_ticks`` (ticks with the posture slowed for the steering range,
-    :mod:`hylos.control.steering_range`),
+    :mod:`hylos.control.steering_range`), ``margin_ticks`` (ticks with the posture slowed by
+    the steering look-ahead, :mod:`hylos.control.steering_margin`: the steering it asked for
+    would have cost m_s below the rigid posture's one period ahead; 0 where it does not
+    apply, None: not recorded),
     ``normals`` (the controller's normals mode), ``normal_error_mean_deg`` /
     ``normal_error_max_deg`` (angle between the controller's contact normals and the true ones
     at the control ticks, wheels on the ground: :mod:`hylos.sim.normal_error`),
@@ -276,6 +279,9 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         # ticks with the posture part slowed so that the steered wheels can follow their
         # Eq. (19) lines within the steering range (hylos.control.steering_range)
         "range_ticks": log.meta.get("range_ticks"),
+        # ticks with the posture part slowed by the steering look-ahead, whose steering would
+        # have cost m_s below the rigid posture's one period ahead (hylos.control.steering_margin)
+        "margin_ticks": log.meta.get("margin_ticks"),
         # the controller's contact normals against the terrain's, wheels on the ground
         # (hylos.sim.normal_error; None when nothing was measured)
         "normals": log.meta.get("normals"),

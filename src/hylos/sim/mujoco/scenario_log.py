@@ -263,6 +263,7 @@ def result_to_log(res, sim, adapter: ScenarioControllerAdapter, sc=None) -> SimL
         meta["guard_reason"] = getattr(inner.target, "last_reason", None) or None
         meta["escape_ticks"] = getattr(inner, "escape_ticks", None)  # singular_escape
         meta["range_ticks"] = getattr(inner, "range_ticks", None)  # steering_range
+        meta["margin_ticks"] = getattr(inner, "margin_ticks", None)  # steering_margin
     else:
         meta["controller_mode"] = "posture" if res.controller != "none" else "none"
     if sc is not None:
