@@ -82,15 +82,13 @@ def test_vehicles_whose_steering_does_not_move_the_contact_get_no_row(name, monk
     assert with_rows.phi == without.phi
 
 
-@pytest.mark.parametrize(
-    "name,followed", [(QUAD_STEER, True), (SHANK_STEER, False)], ids=["quad_steer", "shank_steer4"]
-)
-def test_the_optimum_keeps_the_steering_axes_within_the_guards_limit(name, followed) -> None:
+@pytest.mark.parametrize("name", [QUAD_STEER, SHANK_STEER], ids=["quad_steer", "shank_steer4"])
+def test_the_optimum_keeps_the_steering_axes_within_the_guards_limit(name) -> None:
     """quad_steer on a 12 deg side slope: the rear axes of the optimum were 80.4 deg from the
     ground normal (the guard refused it); now within 60 deg - slack, and the guard follows it.
-    shank_steer4's optimum is within too, but sits at the edge of its legs' reach: the guard
-    realises it 6 mm higher (its clearance adapted, hylos.posture.suboptimal_reach), where the
-    FR axis is 62 deg from the normal, and refuses it (the rows do not see that adaptation)."""
+    shank_steer4's optimum is within too and sits at the edge of its legs' reach: the guard
+    realises it higher (its clearance adapted, hylos.posture.suboptimal_reach), which tilts
+    the FR axis 3 deg further (with a 1 deg slack: 62 deg, refused); the slack covers it."""
     v = get_vehicle(name)
     plane, normal = _side_slope(12.0)
     res = optimal_posture(v, plane, 0.0, joint_margin=MARGIN)
@@ -107,7 +105,7 @@ def test_the_optimum_keeps_the_steering_axes_within_the_guards_limit(name, follo
     ctl.step(SensorReading(pitch=0.0, roll=math.radians(12.0), q=v.q_nominal, time=0.0),
              np.array([0.1, 0.0, 0.0]))  # fmt: skip
     guard = ctl.target
-    assert (guard.guarded_ticks == 0) == followed, guard.last_reason
+    assert guard.guarded_ticks == 0, guard.last_reason
 
 
 def test_without_the_rows_the_optimum_lays_quad_steers_axes_down(monkeypatch) -> None:
@@ -120,3 +118,19 @@ def test_without_the_rows_the_optimum_lays_quad_steers_axes_down(monkeypatch) ->
     bare = optimal_posture(v, plane, 0.0, joint_margin=MARGIN)
     assert np.max(_tilts(v, bare.q, bare.p, normal)) > STEER_TILT_MAX + STEER_TILT_SLACK
     assert bare.phi < res.phi  # the rows cost Phi: they are active
+
+
+def test_the_guard_follows_the_online_optimal_target_on_quad_steer() -> None:
+    """--controller optimal on quad_steer (kinematic, 12 deg side slope, 4 s): session 12's
+    guard refused the optimum on 46 of 101 ticks of a 10 s run (a rear axis 88 deg from the
+    normal), m_s ended at the rigid 0.304; now no tick is refused and m_s rises to 0.50
+    without ever falling below the rigid run's."""
+    from hylos.sim.scenario import load_scenario, run_kinematic
+
+    sc = load_scenario(ZOO / "quad_steer.toml").with_overrides(duration=4.0)
+    rigid = np.asarray(run_kinematic(sc.with_overrides(controller="none"))["margin"])
+    log = run_kinematic(sc.with_overrides(controller="optimal"))
+    margin = np.asarray(log["margin"])
+    assert log.meta["guarded_ticks"] == 0, log.meta["guard_reason"]
+    assert margin.min() >= rigid.min() - 3e-3
+    assert margin[-1] > rigid[-1] + 0.1

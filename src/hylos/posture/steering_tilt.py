@@ -44,10 +44,15 @@ from hylos.model.vehicle import STEERING, Vehicle
 STEER_TILT_MAX = math.radians(60.0)
 #: [rad] rounding tolerance of the comparison with the rigid posture's tilt
 STEER_TILT_TOLERANCE = 1e-9
-#: [rad] the optimiser's rows keep each steering axis this much inside the guard's limit: the
-#: solvers accept rows violated by their feasibility tolerance, and the guard judges the target
-#: on its own plane (the least-squares plane of the estimated contacts), not the optimiser's
-STEER_TILT_SLACK = math.radians(1.0)
+#: [rad] the optimiser's rows keep each steering axis this much inside the guard's limit. The
+#: guard judges what the controller asks, which is not the optimum itself: the on-line target
+#: moves toward it at a limited rate (the postures on the way, realised by the guard, laid an
+#: axis of the unseen aks4 up to 68 deg down with the rows at 59 deg), the optimum moves tick
+#: to tick on MuJoCo's contact estimates (held posture 0.04-0.09 off it: 61-64 deg), and the
+#: guard raises a target at the edge of the legs' reach (shank_steer4 +6.5 mm: 62 deg). With
+#: 1 deg the guard refused 0-39 of 80-101 ticks on quad_steer, shank_steer4 and aks4 (both
+#: engines, 8-10 s), with 5 deg none for the steering (README, *Posture control*)
+STEER_TILT_SLACK = math.radians(5.0)
 #: floor of the rows' scale sin(2 L) (a limit L near 90 deg: a rigid posture built that way)
 _ROW_SCALE_FLOOR = 0.1
 
