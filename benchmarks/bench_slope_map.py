@@ -8,7 +8,8 @@ checked at every slope from the previous one, every slope's warm solves with the
 default (the check every other slope, short warm solves past the controllability limit), both
 with forward differences in the warm solves, on the compiled pipeline; ``subset_phi_*``: how
 the optimum's Phi of the new chains compares cell by cell (other paths through a rugged Phi:
-other local minima, either way); ``subset_limits_same``: the three limits of every heading.
+other local minima, either way); ``subset_limits_max_diff_deg``: the largest difference [deg] of
+the three limits of any heading.
 Then the whole default map with the compiled pipeline: serial (``workers=1``, CPU
 seconds of this process) and on the process pool (``workers=None``: wall seconds, and the
 CPU of this process plus its reaped workers). Wall times depend on the load of the machine
@@ -74,11 +75,14 @@ def subset(vehicle, settings: dict) -> tuple[float, list]:
     return time.process_time() - t0, chains
 
 
-def limits_same(a: list, b: list, friction: float) -> bool:
-    """The stability, controllability and workspace limits of chains a and b are equal."""
+def limits_difference(a: list, b: list, friction: float) -> float:
+    """The largest difference [deg] between the stability, controllability and workspace limits
+    of chains a and b, over their headings (0: the same limits)."""
     slopes = np.radians(np.arange(61.0))
-    return all(
-        np.array_equal(first_crossing(slopes, va)[0], first_crossing(slopes, vb)[0])
+    return max(
+        math.degrees(
+            float(np.max(np.abs(first_crossing(slopes, va)[0] - first_crossing(slopes, vb)[0])))
+        )
         for ca, cb in zip(a, b, strict=True)
         for va, vb in (
             (ca.margin, cb.margin),
@@ -119,7 +123,7 @@ def main() -> None:
         t_default, fast = subset(vehicle, DEFAULT)
         row.update(subset_earlier_cpu_s=t_earlier, subset_default_cpu_s=t_default)
         row.update(subset_ratio=t_earlier / t_default, **phi_ratios(ref, fast))
-        row["subset_limits_same"] = limits_same(ref, fast, vehicle.friction)
+        row["subset_limits_max_diff_deg"] = limits_difference(ref, fast, vehicle.friction)
         if not args.quick or name in ("quadruped", "rover6"):
             t0 = time.process_time()
             serial = slope_map(vehicle, workers=1)
@@ -148,7 +152,7 @@ def main() -> None:
                 ("subset_ratio", "ratio", ".2f"),
                 ("subset_phi_max_ratio", "Phi ratio max", ".3f"),
                 ("subset_phi_mean_log", "mean log", ".4f"),
-                ("subset_limits_same", "limits same", ""),
+                ("subset_limits_max_diff_deg", "limits max diff deg", ".2g"),
                 ("map_serial_cpu_s", "map CPU serial", ".1f"),
                 ("map_pool_wall_s", "map wall pool", ".1f"),
                 ("map_pool_cpu_s", "map CPU pool", ".1f"),
