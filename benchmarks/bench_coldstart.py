@@ -69,7 +69,7 @@ COMMANDS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ),
     (
         "simulate kinematic 50 s, with figures",
-        ("simulate", "paper-exp-slopes", "--engine", "kinematic", "--out", "{out}"),
+        ("simulate", "paper-exp-slopes", "--engine", "kinematic", "--figures", "--out", "{out}"),
     ),
     (
         "simulate zoo quad_steer kinematic 20 s, no figures",

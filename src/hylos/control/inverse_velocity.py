@@ -178,11 +178,11 @@ def platform_contacts(
     platform-frame values (the controller does not know the world pose); ``gap`` is 0.
     """
     n = np.asarray(normals, dtype=float)
-    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    n = n / np.sqrt((n * n).sum(axis=-1, keepdims=True))  # np.linalg.norm, its own sum
     sigma = chain.wheel_axis
-    u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
-    un = np.linalg.norm(u, axis=-1, keepdims=True)
-    if np.any(un < 1e-9):
+    u = n - (n * sigma).sum(axis=-1, keepdims=True) * sigma
+    un = np.sqrt((u * u).sum(axis=-1, keepdims=True))
+    if (un < 1e-9).any():
         raise SingularConfigurationError(
             "a wheel axis is parallel to the contact normal: no contact point is defined"
         )
@@ -267,7 +267,7 @@ def _solve_legs(
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(smin > 0, smax / np.where(smin > 0, smin, 1.0), np.inf)
     bad = ~(cond <= cond_max)
-    if np.any(bad) and singular == "raise":
+    if bad.any() and singular == "raise":
         idx = np.argwhere(bad)[0]
         leg = int(idx[-1])
         raise SingularConfigurationError(
@@ -332,7 +332,7 @@ def _solve(
     _check_option(steering, STEERING_METHODS, "steering method")
     q = vehicle.check_q(q).copy()
     nrm = np.asarray(normals, dtype=float)
-    if not np.all(np.isfinite(nrm)):
+    if not np.isfinite(nrm).all():
         raise InvalidParameterError("contact normals contain NaN or inf")
     steer_mask = vehicle.role_mask(STEERING)
     has = steer_mask.any(axis=-1)
@@ -364,9 +364,9 @@ def _solve(
             + cross(w, contact.r)
             + np.einsum("...nk,...nkj->...nj", np.where(posture, qdot, 0.0), cols)
         )
-        f = np.sum(chain.wheel_axis * v_prime, axis=-1)  # Eq. (19), signed
+        f = (chain.wheel_axis * v_prime).sum(axis=-1)  # Eq. (19), signed
         residual = np.abs(f)
-        if it == iterations - 1 or np.all(residual[..., has] < tol):
+        if it == iterations - 1 or (residual[..., has] < tol).all():
             break
         current = q[..., legs, slot]
         gamma = _steer(vehicle, q, chain, v_prime, steering)  # fixed-point update
@@ -525,7 +525,7 @@ def posture_inverse_velocity(
     pitch = np.asarray(pitch, dtype=float)
     roll = np.asarray(roll, dtype=float)
     for label, arr in (("pdot", pdot), ("v_t", v_t), ("pitch", pitch), ("roll", roll)):
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr).all():
             raise InvalidParameterError(f"{label} contains NaN or inf")
     if pdot.shape[-1] != 3 + vehicle.n_legs or v_t.shape[-1] != 3:
         raise InvalidParameterError(
@@ -564,9 +564,9 @@ def posture_inverse_velocity(
         arg = np.concatenate(
             [np.broadcast_to(base[..., None, :], xdot.shape + (6,)), xdot[..., None]], axis=-1
         )
-        rest = np.sum(G * arg, axis=-1) + drift
+        rest = (G * arg).sum(axis=-1) + drift
         if extra is not None:
-            rest = rest + np.sum(jz * extra, axis=-1)
+            rest = rest + (jz * extra).sum(axis=-1)
         rest = rest.mean(axis=-1)
         a = G[..., 2].mean(axis=-1)
         ok = np.abs(a) > 1e-6

@@ -20,13 +20,14 @@ def cross(a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
     """Cross product over the last axis (broadcasting); a faster ``np.cross`` for 3-vectors."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
+    # (a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0) in four array operations (a per-component
+    # form costs ~9 small operations more a call; the same products and differences)
+    return a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT]
+
+
+#: the component indices (1, 2, 0) and (2, 0, 1) of :func:`cross`
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
 
 
 def skew(u: npt.ArrayLike) -> np.ndarray:

@@ -58,8 +58,8 @@ class ContactGeometry:
 def contact_frames(sigma: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """Rows (t, l, n) with t = sigma x n / |sigma x n|, l = n x t; shape (..., 3, 3)."""
     t = cross(sigma, normal)
-    norm = np.linalg.norm(t, axis=-1, keepdims=True)
-    if np.any(norm < 1e-9):
+    norm = np.sqrt((t * t).sum(axis=-1, keepdims=True))  # np.linalg.norm, its own sum
+    if (norm < 1e-9).any():
         raise SingularConfigurationError(
             "a wheel axis is parallel to the terrain normal (wheel lying flat): the contact frame "
             "t = sigma x n is undefined; keep each wheel plane within 90 deg of the normal"
@@ -128,6 +128,36 @@ def contact_geometry(
     terrain : height/normal queries in world.
     model : "exact" (disk-plane contact) or "paper" (Appendix B-1, straight below the centre).
     """
+    p, R, point, n, gap, sigma_w = _lowest_points(
+        position, R_world_platform, chain, wheel_radius, terrain, model, iterations
+    )
+    frame_w = contact_frames(sigma_w, n)
+    # platform coordinates: u_p = R^T u_w ; rows of frame are vectors, so frame_p = frame_w @ R
+    frame_p = frame_w @ R[..., None, :, :]
+    r = np.einsum("...ji,...nj->...ni", R, point - p[..., None, :])
+    return ContactGeometry(point_world=point, frame_world=frame_w, r=r, frame=frame_p, gap=gap)
+
+
+def contact_gaps(
+    position: npt.ArrayLike,
+    R_world_platform: npt.ArrayLike,
+    chain: ChainGeometry,
+    wheel_radius: npt.ArrayLike,
+    terrain: Terrain,
+    model: str = "exact",
+    iterations: int = 3,
+) -> np.ndarray:
+    """The ``gap`` (..., n) [m] of :func:`contact_geometry` alone (the same numbers, without
+    the contact frames: a placement's least-squares fit asks only for the gaps, seven times an
+    iteration)."""
+    return _lowest_points(
+        position, R_world_platform, chain, wheel_radius, terrain, model, iterations
+    )[4]
+
+
+def _lowest_points(position, R_world_platform, chain, wheel_radius, terrain, model, iterations):
+    """(p, R, point, n, gap, sigma_w) of :func:`contact_geometry` (arguments as there): the
+    contact points and terrain normals in world, the gaps and the wheel axes in world."""
     if model not in CONTACT_MODELS:
         raise InvalidParameterError(
             f"contact model {model!r} unknown; choose one of {', '.join(CONTACT_MODELS)}"
@@ -138,14 +168,13 @@ def contact_geometry(
     check_pose_shapes(p, R, chain.wheel_center.shape[:-1])
     center_w = p[..., None, :] + np.einsum("...ij,...nj->...ni", R, chain.wheel_center)
     sigma_w = np.einsum("...ij,...nj->...ni", R, chain.wheel_axis)
-    z_platform_w = np.broadcast_to(R[..., None, :, 2], center_w.shape)
 
     def lowest_point(n: np.ndarray) -> np.ndarray:
         if model == "paper":
-            return center_w - rw * z_platform_w
-        u = n - np.sum(n * sigma_w, axis=-1, keepdims=True) * sigma_w
-        un = np.linalg.norm(u, axis=-1, keepdims=True)
-        if np.any(un < 1e-9):
+            return center_w - rw * np.broadcast_to(R[..., None, :, 2], center_w.shape)
+        u = n - (n * sigma_w).sum(axis=-1, keepdims=True) * sigma_w
+        un = np.sqrt((u * u).sum(axis=-1, keepdims=True))
+        if (un < 1e-9).any():
             raise SingularConfigurationError(
                 "a wheel axis is parallel to the terrain normal: no lowest point is defined"
             )
@@ -158,8 +187,4 @@ def contact_geometry(
         point = lowest_point(n)
     h = terrain.height(point)
     gap = n[..., 2] * (point[..., 2] - h)
-    frame_w = contact_frames(sigma_w, n)
-    # platform coordinates: u_p = R^T u_w ; rows of frame are vectors, so frame_p = frame_w @ R
-    frame_p = frame_w @ R[..., None, :, :]
-    r = np.einsum("...ji,...nj->...ni", R, point - p[..., None, :])
-    return ContactGeometry(point_world=point, frame_world=frame_w, r=r, frame=frame_p, gap=gap)
+    return p, R, point, n, gap, sigma_w

@@ -72,12 +72,14 @@ class HylosClosedForm(Vehicle):
         ab = alpha + beta
         sx, sy = SIGN_X, SIGN_Y
         batch = q.shape[:-2]
-        zeros = np.zeros(batch + (4,))
-        ones = np.ones(batch + (4,))
+        legs = batch + (4, 3)  # (..., leg, xyz): filled component by component (fewer calls)
 
-        hip = np.stack([sx * p.l_x * ones, sy * p.l_y * ones, zeros], axis=-1)
-        d1 = np.stack([sx * np.cos(alpha), zeros, np.sin(alpha)], axis=-1)  # link 1 direction
-        d2 = np.stack([sx * np.cos(ab), zeros, np.sin(ab)], axis=-1)  # link 2 direction
+        hip = np.zeros(legs)
+        hip[..., 0], hip[..., 1] = sx * p.l_x, sy * p.l_y
+        d1 = np.zeros(legs)  # link 1 direction
+        d1[..., 0], d1[..., 2] = sx * np.cos(alpha), np.sin(alpha)
+        d2 = np.zeros(legs)  # link 2 direction
+        d2[..., 0], d2[..., 2] = sx * np.cos(ab), np.sin(ab)
         knee = hip + p.l_1 * d1
         center = knee + p.l_2 * d2  # Eq. (B-1), corrected
 
@@ -91,11 +93,15 @@ class HylosClosedForm(Vehicle):
         co, so = np.cos(omega)[..., None], np.sin(omega)[..., None]
         w1 = co * forward - so * mu
         w3 = so * forward + co * mu
-        wheel_rot = np.stack([w1, sigma, w3], axis=-1)
+        wheel_rot = np.empty(legs + (3,))
+        wheel_rot[..., 0], wheel_rot[..., 1], wheel_rot[..., 2] = w1, sigma, w3
 
-        hinge = np.stack([zeros, -sx * ones, zeros], axis=-1)
-        joint_axis = np.stack([hinge, hinge, mu, sigma], axis=-2)
-        joint_anchor = np.stack([hip, knee, center, center], axis=-2)
+        joint_axis = np.zeros(batch + (4, 4, 3))  # hinge, hinge (-s_x y), mu, sigma
+        joint_axis[..., :2, 1] = -sx[:, None]
+        joint_axis[..., 2, :], joint_axis[..., 3, :] = mu, sigma
+        joint_anchor = np.empty(batch + (4, 4, 3))  # hip, knee, centre, centre
+        joint_anchor[..., 0, :], joint_anchor[..., 1, :] = hip, knee
+        joint_anchor[..., 2, :] = joint_anchor[..., 3, :] = center
 
         m1, m2, mw = p.m_link_1, p.m_link_2, p.m_wheel
         c1 = hip + 0.5 * p.l_1 * d1
@@ -103,7 +109,9 @@ class HylosClosedForm(Vehicle):
         leg_mass = m1 + m2 + mw
         com_hip = (m1 * c1 + m2 * c2 + mw * center) / leg_mass
         com_knee = (m2 * c2 + mw * center) / (m2 + mw)
-        subtree_com = np.stack([com_hip, com_knee, center, center], axis=-2)
+        subtree_com = np.empty(batch + (4, 4, 3))  # hip, knee, centre, centre
+        subtree_com[..., 0, :], subtree_com[..., 1, :] = com_hip, com_knee
+        subtree_com[..., 2, :] = subtree_com[..., 3, :] = center
         subtree_mass = np.tile([leg_mass, m2 + mw, mw, WHEEL_BODY_SHARE * mw], (4, 1))
         total = p.m_platform + 4 * leg_mass
         com = (leg_mass * com_hip).sum(axis=-2) / total  # platform COM at the origin G

@@ -550,6 +550,26 @@ class MujocoVehicle(Vehicle):
         mujoco.mj_comPos(self.model, self.data)
         return self.data
 
+    def _chain_constants(self):
+        """What :meth:`chain` needs of the model at every call, computed once: the qpos of
+        :meth:`_qpos` before the legs' joints are set, the legs' qpos addresses, the wheel
+        joints' ids and the joints' subtree masses (an interpreted run calls :meth:`chain`
+        ~10,000 times, one configuration each)."""
+        consts = self.__dict__.get("_chain_consts")
+        if consts is None:
+            qpos0 = self.model.qpos0.copy()
+            if self.free_qpos_adr is not None:
+                a = self.free_qpos_adr
+                qpos0[a : a + 7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+            n_legs = self._valid.shape[0]
+            consts = self._chain_consts = (
+                qpos0,
+                self.qpos_adr[self._valid],
+                self.joint_ids[np.arange(n_legs), self._wheel_slots],
+                np.where(self._valid, self.model.body_subtreemass[self._joint_bodies], 0.0),
+            )
+        return consts
+
     def chain(self, q: npt.ArrayLike) -> ChainGeometry:
         """Forward kinematics by MuJoCo, in platform coordinates (loops over batch axes)."""
         q = self.check_q(q)
@@ -566,10 +586,12 @@ class MujocoVehicle(Vehicle):
         com = np.empty((count, 3))
         d = self.data
         pb = self.platform_body
-        wheel_jids = self.joint_ids[np.arange(n_legs), self._wheel_slots]
+        qpos0, adr, wheel_jids, sub_mass = self._chain_constants()
         valid = self._valid[..., None]
         for n in range(count):
-            d.qpos[:] = self._qpos(flat[n])
+            qpos = qpos0.copy()  # self._qpos(flat[n]) with its constants kept
+            qpos[adr] = flat[n][self._valid]
+            d.qpos[:] = qpos
             self._forward()
             r_p = d.xmat[pb].reshape(3, 3)
             x_p = d.xpos[pb]
@@ -583,7 +605,6 @@ class MujocoVehicle(Vehicle):
                 valid, (d.subtree_com[self._joint_bodies] - x_p) @ r_p, c[:, None, :]
             )
             com[n] = (d.subtree_com[pb] - x_p) @ r_p
-        sub_mass = np.where(self._valid, self.model.body_subtreemass[self._joint_bodies], 0.0)
         return ChainGeometry(
             wheel_center=center.reshape(batch + (n_legs, 3)),
             wheel_axis=sigma.reshape(batch + (n_legs, 3)),
@@ -592,7 +613,7 @@ class MujocoVehicle(Vehicle):
             joint_anchor=anchor.reshape(batch + (n_legs, n_joints, 3)),
             joint_is_slide=self._is_slide.copy(),
             subtree_com=sub_com.reshape(batch + (n_legs, n_joints, 3)),
-            subtree_mass=sub_mass,
+            subtree_mass=sub_mass.copy(),
             com=com.reshape(batch + (3,)),
             mass=float(self.model.body_subtreemass[pb]),
         )

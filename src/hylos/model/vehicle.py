@@ -211,7 +211,7 @@ class Vehicle(ABC):
                 f"joint array for {self.name!r} has shape {q.shape}; expected (..., "
                 f"{self.n_legs}, {self.n_joints}) (legs {', '.join(self.leg_names)})"
             )
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             raise InvalidParameterError(f"joint array for {self.name!r} contains NaN or inf")
         for group in self.shared_slots:
             first = q[(..., *group[0])]

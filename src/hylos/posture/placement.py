@@ -18,7 +18,7 @@ import numpy.typing as npt
 from hylos._arrays import freeze_array_fields
 from hylos.errors import InvalidParameterError, WheelsOffGroundError
 from hylos.geometry.rotations import platform_to_world
-from hylos.kinetostatics.contact import contact_geometry
+from hylos.kinetostatics.contact import contact_gaps
 from hylos.model.vehicle import Vehicle
 from hylos.terrain.base import Terrain
 
@@ -133,19 +133,19 @@ def _fit_pose(vehicle, q, terrain, xy, yaw, contact_model, max_iterations):
     def gaps(x: np.ndarray) -> np.ndarray:
         pos = np.concatenate([xy, x[..., :1]], axis=-1)
         Rx = platform_to_world(yaw, x[..., 1], x[..., 2])
-        return contact_geometry(pos, Rx, chain, vehicle.wheel_radius, terrain, contact_model).gap
+        return contact_gaps(pos, Rx, chain, vehicle.wheel_radius, terrain, contact_model)
 
     eps = 1e-7
     for _ in range(max_iterations):
         g = gaps(x)
-        if np.all(np.abs(g) < 1e-13):
+        if (np.abs(g) < 1e-13).all():
             break
         Jac = np.empty(g.shape + (3,))
         for k in range(3):
             dx = np.zeros(3)
             dx[k] = eps
             Jac[..., k] = (gaps(x + dx) - gaps(x - dx)) / (2 * eps)
-        if not (np.all(np.isfinite(g)) and np.all(np.isfinite(Jac))):
+        if not (np.isfinite(g).all() and np.isfinite(Jac).all()):
             break  # the terrain gave no finite height/normal here: reported below
         try:
             step = (
@@ -156,7 +156,7 @@ def _fit_pose(vehicle, q, terrain, xy, yaw, contact_model, max_iterations):
         except np.linalg.LinAlgError:
             break  # a singular fit: the gaps below say which wheels stay off the ground
         x = x + step
-        if np.max(np.abs(step)) < 1e-14:
+        if np.abs(step).max() < 1e-14:
             break
     return x, gaps
 
@@ -333,7 +333,7 @@ def settle_on_terrain(
         pos = np.array([xy_a[0], xy_a[1], x[0]])
         R = platform_to_world(yaw_a, x[1], x[2])
         chain = vehicle.chain(config(x))
-        return contact_geometry(pos, R, chain, vehicle.wheel_radius, terrain, contact_model).gap
+        return contact_gaps(pos, R, chain, vehicle.wheel_radius, terrain, contact_model)
 
     eps = 1e-7
     for _ in range(max_iterations):

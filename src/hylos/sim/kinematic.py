@@ -476,7 +476,7 @@ class KinematicSimulator(KinematicStep, KinematicLog, CompiledRunLoop):
                 c_log, _ = self._contacts(s_log, chain)  # the chain of s_log.q
                 self._record(rec, t, s_log, c_log, in_contact, pred, qdot, cmd)
             s = s_new
-            if not np.all(np.isfinite(s.pos)):
+            if not np.isfinite(s.pos).all():
                 raise SimulationError(
                     f"the kinematic simulation diverged at t = {t:.3f} s (non-finite pose); "
                     "check the terrain and the commands"

@@ -8,6 +8,7 @@ computed by :mod:`hylos.sim.kinematic_jit` (the same operations, tested equal).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +52,7 @@ class _StepChain:
         self.wheel_center, self.wheel_axis = center, sigma
         self.joint_axis, self.joint_anchor, self.joint_is_slide = axis, anchor, slide
         self.com, self.mass = com, mass
-        self.has_slide = bool(np.any(slide))
+        self.has_slide = bool(slide.any())
 
 
 class _HylosStepChain:
@@ -71,9 +72,10 @@ class _HylosStepChain:
     def __call__(self, q: np.ndarray) -> _StepChain:
         q0 = q[..., 0]
         ab = q0 + q[..., 1]
-        basis = np.stack(
-            [np.ones_like(q0), np.cos(q0), np.sin(q0), np.cos(ab), np.sin(ab)], axis=-1
-        )
+        basis = np.empty(q0.shape + (5,))  # (1, cos a, sin a, cos(a+b), sin(a+b))
+        basis[..., 0] = 1.0
+        basis[..., 1], basis[..., 2] = np.cos(q0), np.sin(q0)
+        basis[..., 3], basis[..., 4] = np.cos(ab), np.sin(ab)
         pts = (basis[..., None, :] @ self.M)[..., 0, :].reshape(q.shape[:-1] + (5, 3))
         center, mu = pts[..., 2, :], pts[..., 4, :]
         cg, sg = np.cos(q[..., 2]), np.sin(q[..., 2])
@@ -100,29 +102,49 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _solve_sym3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x with A x = b for symmetric (..., 3, 3) A, b (..., 3), by the adjugate (Cramer's rule);
-    ``np.linalg.solve`` (LU) where a determinant is not safely away from 0 relative to |A|^3."""
-    a00, a01, a02 = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
-    a11, a12, a22 = A[..., 1, 1], A[..., 1, 2], A[..., 2, 2]
+    ``np.linalg.solve`` (LU) where a determinant is not safely away from 0 relative to |A|^3.
+
+    One system (an interpreted run's usual case, ~10,000 a run) is solved in plain floats by
+    the same formula (:func:`_adjugate`: the same IEEE operations in the same order, so the
+    same bits as on arrays, tests/test_kinematic_loop_pieces.py), without ~70 small array
+    operations."""
+    if A.size == 9 and b.size == 3:
+        a = A.reshape(9).tolist()
+        x = _adjugate(a[0], a[1], a[2], a[4], a[5], a[8], *b.reshape(3).tolist(), math.sqrt)
+        if x is not None:
+            return np.array(x).reshape(np.broadcast_shapes(A.shape[:-1], b.shape))
+        return np.linalg.solve(A, b[..., None])[..., 0]
+    x = _adjugate(
+        A[..., 0, 0], A[..., 0, 1], A[..., 0, 2], A[..., 1, 1], A[..., 1, 2], A[..., 2, 2],
+        b[..., 0], b[..., 1], b[..., 2], np.sqrt,
+    )  # fmt: skip
+    if x is None:
+        return np.linalg.solve(A, b[..., None])[..., 0]
+    out = np.empty(np.broadcast_shapes(x[0].shape, b.shape[:-1]) + (3,))
+    out[..., 0], out[..., 1], out[..., 2] = x
+    return out
+
+
+def _adjugate(a00, a01, a02, a11, a12, a22, b0, b1, b2, sqrt):
+    """(x0, x1, x2) of :func:`_solve_sym3` for numbers or arrays alike (the upper triangle of
+    A read), or None where a determinant is not safely away from 0 relative to |A|^3."""
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
     det = a00 * c00 + a01 * c01 + a02 * c02
     norm2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)
-    scale = norm2 * np.sqrt(norm2)  # |A|^3 (Frobenius; a square root, not a power)
-    if not np.all(np.abs(det) > 1e-10 * scale):
-        return np.linalg.solve(A, b[..., None])[..., 0]
+    scale = norm2 * sqrt(norm2)  # |A|^3 (Frobenius; a square root, not a power)
+    ok = abs(det) > 1e-10 * scale
+    if not (ok.all() if isinstance(ok, np.ndarray) else ok):
+        return None
     c11 = a00 * a22 - a02 * a02
     c12 = a01 * a02 - a00 * a12
     c22 = a00 * a11 - a01 * a01
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     inv = 1.0 / det
-    return np.stack(
-        [
-            (c00 * b0 + c01 * b1 + c02 * b2) * inv,
-            (c01 * b0 + c11 * b1 + c12 * b2) * inv,
-            (c02 * b0 + c12 * b1 + c22 * b2) * inv,
-        ],
-        axis=-1,
+    return (
+        (c00 * b0 + c01 * b1 + c02 * b2) * inv,
+        (c01 * b0 + c11 * b1 + c12 * b2) * inv,
+        (c02 * b0 + c12 * b1 + c22 * b2) * inv,
     )
 
 
@@ -171,8 +193,8 @@ class KinematicStep:
             if n is None or n.shape != center.shape:
                 n = self.terrain.normal(center)
             for _ in range(2):
-                u = n - np.sum(n * sigma, axis=-1, keepdims=True) * sigma
-                point = center - rw * u / np.sqrt(np.sum(u * u, axis=-1, keepdims=True))
+                u = n - (n * sigma).sum(axis=-1, keepdims=True) * sigma
+                point = center - rw * u / np.sqrt((u * u).sum(axis=-1, keepdims=True))
                 if _ == 0:
                     n = self.terrain.normal(point)
             self._last_normal = n
@@ -233,8 +255,8 @@ class KinematicStep:
         delta = -_solve_sym3(Jt @ Jg, (Jt @ g[..., None])[..., 0])
         pred = g + (Jg @ delta[..., None])[..., 0]
         in_contact = np.ones(g.shape, dtype=bool)
-        need = np.max(np.abs(pred), axis=-1) > self.config.contact_tolerance
-        if np.any(need) and n >= 4:
+        need = np.abs(pred).max(axis=-1) > self.config.contact_tolerance
+        if need.any() and n >= 4:
             keep = ~np.eye(n, dtype=bool)  # tripod k drops wheel k
             Jk = np.stack([Jg[:, keep[k]] for k in range(n)], axis=1)  # (B, n, n-1, 3)
             gk = np.stack([g[:, keep[k]] for k in range(n)], axis=1)
@@ -313,7 +335,7 @@ class KinematicStep:
         # K = r2 I - rr + [sr]x [sr]x / W = (r2 - |sr|^2 / W) I - rr + sr sr^t / W
         iW = 1.0 / W
         K = (sr[:, :, None] * sr[:, None, :]) * iW[:, None, None] - rr
-        diag = r2 - np.sum(sr * sr, axis=-1) * iW
+        diag = r2 - (sr * sr).sum(axis=-1) * iW
         K[:, 0, 0] += diag
         K[:, 1, 1] += diag
         K[:, 2, 2] += diag
@@ -381,7 +403,7 @@ class KinematicStep:
         if len(legs):
             cur = s.q[:, legs, slots]
             rate = self._steer_rate
-            step = np.clip(steer_cmd[:, legs] - cur, -rate * dt, rate * dt) / dt
+            step = (steer_cmd[:, legs] - cur).clip(-rate * dt, rate * dt) / dt
             qdot[:, legs, slots] = step
         twist = self._twist(contact, chain, qdot, in_contact)
         # pose: correction of the support, then the rolling motion
@@ -391,19 +413,16 @@ class KinematicStep:
         sp, cp = np.sin(s.pitch), np.cos(s.pitch)
         sr, cr = np.sin(s.roll), np.cos(s.roll)
         yaw_rate = (sr * wy + cr * wz) / cp
-        rates = np.stack([wx + sp * yaw_rate, cr * wy - sr * wz, yaw_rate], axis=-1)
+        roll_rate, pitch_rate = wx + sp * yaw_rate, cr * wy - sr * wz
         pos = s.pos + vel_w * dt
         pos[:, 2] += delta[:, 0]
         new = _State(
-            q=np.clip(
-                (s.q if delta.shape[1] == 3 else self._passive.apply(s.q, delta[:, 3:]))
-                + qdot * dt,
-                v.q_lower,
-                v.q_upper,
-            ),
+            q=(
+                (s.q if delta.shape[1] == 3 else self._passive.apply(s.q, delta[:, 3:])) + qdot * dt
+            ).clip(v.q_lower, v.q_upper),
             pos=pos,
-            yaw=s.yaw + rates[:, 2] * dt,
-            pitch=s.pitch + delta[:, 1] + rates[:, 1] * dt,
-            roll=s.roll + delta[:, 2] + rates[:, 0] * dt,
+            yaw=s.yaw + yaw_rate * dt,
+            pitch=s.pitch + delta[:, 1] + pitch_rate * dt,
+            roll=s.roll + delta[:, 2] + roll_rate * dt,
         )
         return new, contact, in_contact, pred, qdot, delta, chain

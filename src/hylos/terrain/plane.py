@@ -50,7 +50,9 @@ class PlaneTerrain(Terrain):
 
     def normal(self, xy: npt.ArrayLike) -> np.ndarray:
         p = self._xy(xy)
-        return np.broadcast_to(self._normal, p.shape[:-1] + (3,)).copy()
+        out = np.empty(p.shape[:-1] + (3,))  # the normal at every point (a copy)
+        out[...] = self._normal
+        return out
 
     def describe(self) -> dict:
         return {

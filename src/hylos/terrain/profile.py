@@ -115,6 +115,12 @@ class ProfileTerrain(Terrain):
         self.name = name
         self._d = np.array([math.cos(azimuth), math.sin(azimuth)])
         self._dm = np.diff(m)
+        # constants of profile_height / profile_slope (computed once: a query is many small
+        # array operations, an interpreted run makes ~18,000 of them)
+        self._blended = b > 0
+        self._quad = 4 * np.where(self._blended, b, 1.0)  # 4 b (1 where b = 0)
+        self._width = np.where(self._blended, 2 * b, 1.0)  # 2 b (1 where b = 0)
+        self._end = s + b
         for arr in (self.breakpoints, self.slopes, self.blend, self._d, self._dm):
             arr.setflags(write=False)
 
@@ -127,18 +133,17 @@ class ProfileTerrain(Terrain):
         """h(s) [m]."""
         s = np.asarray(s, dtype=float)[..., None]
         k, b = self.breakpoints, self.blend
-        safe_b = np.where(b > 0, b, 1.0)
         u = s - k + b
-        inside = np.where(b > 0, u * u / (4 * safe_b), 0.0)
-        ramp = np.where(u <= 0, 0.0, np.where(s >= k + b, s - k, inside))
+        inside = np.where(self._blended, u * u / self._quad, 0.0)
+        ramp = np.where(u <= 0, 0.0, np.where(s >= self._end, s - k, inside))
         return self.h0 + self.slopes[0] * s[..., 0] + ramp @ self._dm
 
     def profile_slope(self, s: npt.ArrayLike) -> np.ndarray:
         """h'(s) = dh/ds, shape (...)."""
         s = np.asarray(s, dtype=float)[..., None]
         k, b = self.breakpoints, self.blend
-        safe_b = np.where(b > 0, 2 * b, 1.0)
-        frac = np.where(b > 0, np.clip((s - k + b) / safe_b, 0.0, 1.0), (s >= k).astype(float))
+        ramp = ((s - k + b) / self._width).clip(0.0, 1.0)
+        frac = np.where(self._blended, ramp, (s >= k).astype(float))
         return self.slopes[0] + frac @ self._dm
 
     # --- the Terrain interface --------------------------------------------------------------
@@ -148,7 +153,11 @@ class ProfileTerrain(Terrain):
     def normal(self, xy: npt.ArrayLike) -> np.ndarray:
         g = self.profile_slope(self.profile_coordinate(xy))
         inv = 1.0 / np.sqrt(1.0 + g * g)
-        return np.stack([-g * self._d[0] * inv, -g * self._d[1] * inv, inv], axis=-1)
+        out = np.empty(g.shape + (3,))
+        out[..., 0] = -g * self._d[0] * inv
+        out[..., 1] = -g * self._d[1] * inv
+        out[..., 2] = inv
+        return out
 
     def inclination(self, xy: npt.ArrayLike) -> np.ndarray:
         """Local slope angle eta_s = atan|h'| [rad] at (x, y)."""
