@@ -202,7 +202,7 @@ def test_cli_mujoco_writes_summary_figures_and_video(tmp_path, capsys):
     )
     path = _write(tmp_path, text)
     out = tmp_path / "out"
-    assert main(["simulate", str(path), "--out", str(out), "--video"]) == 0
+    assert main(["simulate", str(path), "--out", str(out), "--video", "--figures"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     for key in SUMMARY_KEYS:
         assert key in summary, key
