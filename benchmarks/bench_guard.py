@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from _common import parse_out, table, write
 
-from hylos.control import guard_judge_jit as gj
+from hylos.control import guard_judge as gj
 from hylos.control.controller import PostureController
 from hylos.control.guard import GuardedTarget
 from hylos.control.targets import SuboptimalTarget

@@ -1,9 +1,10 @@
-"""The guard's compiled judge (hylos.control.guard_judge_jit) against the reference guard
-(``GuardedTarget(fast=False)``, the readable functions) tick by tick on recorded drives of the
-quadruped and slider4 on a plane, a two-slope profile and heightmaps (one rough enough that the
-guard refuses the target): the same decisions, reasons, counts and reversions, the same p and
-configurations to 1e-9; and its pieces (plane fit, plane problem, buried joints) against
-theirs. With ``HYLOS_JIT=0`` the kernel runs interpreted (a subprocess)."""
+"""The guard's compiled judge (hylos.control.guard_judge_jit, guard_judge) against the Python
+guard (``_judge`` with its compiled pieces, and ``fast=False``, the readable functions) tick by
+tick on recorded drives of the quadruped and slider4 on a plane, a two-slope profile and
+heightmaps (one rough enough that the guard refuses the target) and on made-up ticks: the same
+decisions, reasons, counts and reversions, the same p and configurations to 1e-9; and its
+pieces (plane fit, plane problem, buried joints, placeholder constants) against theirs. With
+``HYLOS_JIT=0`` the kernel runs interpreted (a subprocess)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import warnings
 import numpy as np
 import pytest
 
-from hylos.control import guard_judge_jit as gj
+from hylos.control import guard_judge as gj
 from hylos.control.controller import PostureController
 from hylos.control.ground_plane import fit_plane_normal, plane_of_normal
 from hylos.control.guard import ACCEPT, KEPT_REVERTED, TILTED, GuardedTarget
@@ -76,6 +77,26 @@ def _numpy_plane_problem(vehicle, consts, p, plane):
         n_c[:, 1] = -n_p[:, 1]
     n_c = np.round(n_c * NORMAL_GRID) / NORMAL_GRID
     return pb, flip, q_start, n_c / np.linalg.norm(n_c, axis=-1, keepdims=True)
+
+
+@pytest.mark.parametrize("name", [*VEHICLES, "examples/vehicles/rover6.urdf"])
+def test_placeholder_constants_have_the_judge_constants_types(name):
+    """A compiled loop passes placeholder_constants() where the judge does not apply: the
+    same numba type as every vehicle's constants, so that it compiles once."""
+    numba = pytest.importorskip("numba")
+    v = get_vehicle(name)
+    consts = gj.judge_constants(GuardedTarget(v, SuboptimalTarget.for_vehicle(v)))
+    assert consts is not None
+    assert numba.typeof(gj.placeholder_constants()) == numba.typeof(consts)
+
+
+def test_run_state_reads_the_guards_state():
+    v = get_vehicle("quadruped")
+    guard = GuardedTarget(v, SuboptimalTarget.for_vehicle(v))
+    guard.reverted[1], guard._z_last[0], guard.adopted = "why", -0.3, {0}
+    guard.rigid_shortfall[1] = (0.01, 0.02)
+    state = gj.judge_state(guard, 2)
+    np.testing.assert_array_equal(state, [[0, 1, -0.3, 1, 0, 0], [1, 0, 0, 0, 0.01, 0.02]])
 
 
 @pytest.mark.parametrize("name", [*VEHICLES, "examples/vehicles/rover6.urdf"])
@@ -315,7 +336,8 @@ def test_compiled_judge_equals_the_reference_on_steering_axes_near_the_ground():
 _INTERPRETED = """
 import json, math, warnings
 import numpy as np
-from hylos.control import guard_judge_jit as gj
+from hylos.control import guard_judge as gj
+from hylos.control.guard_judge_jit import judge_kernel
 from hylos.control.guard import GuardedTarget
 from hylos.control.targets import SuboptimalTarget
 from hylos.model.registry import get_vehicle
@@ -346,7 +368,7 @@ for inp in inputs[:3]:
     q, r = inp.q.reshape(v.q_nominal.shape), inp.contact.r.reshape(-1, 3)
     pitch, roll = float(np.ravel(inp.pitch)[0]), float(np.ravel(inp.roll)[0])
     def kernel(*args):
-        codes.append(gj.judge_kernel(*args))
+        codes.append(judge_kernel(*args))
         return codes[-1]
     a = gj.judge_run(guard, consts, kernel, p_star, q, r, pitch, roll, 0)
     b = ref._judge(p_star, q, r, pitch, roll, 0)

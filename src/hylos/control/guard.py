@@ -366,7 +366,7 @@ class GuardedTarget:
         self.reference = {}
         judge = self._judge
         if self.fast:  # the same decisions by one compiled call (hylos.control.guard_judge_jit)
-            from hylos.control.guard_judge_jit import compiled_judge
+            from hylos.control.guard_judge import compiled_judge
 
             judge = compiled_judge(self) or judge
         for b in range(flat.shape[0]):

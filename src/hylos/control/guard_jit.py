@@ -249,7 +249,7 @@ def warm_up() -> None:
     :mod:`hylos.control.guard_reach` and the judge of :mod:`hylos.control.guard_judge_jit` by
     one tiny placement, search and judged tick of the built-in quadruped (``hylos warmup``)."""
     from hylos.control.guard import GuardedTarget
-    from hylos.control.guard_judge_jit import compiled_judge
+    from hylos.control.guard_judge import compiled_judge
     from hylos.control.guard_reach import reachable_on_plane
     from hylos.control.targets import SuboptimalTarget
     from hylos.model.registry import get_vehicle

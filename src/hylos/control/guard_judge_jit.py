@@ -23,16 +23,16 @@ roll) and the guard's state of the run, and does what ``_judge`` does, in its or
    (:mod:`hylos.posture.steering_tilt`), the margin and rho tolerances, the adapted clearance.
 
 It returns a decision code (:data:`hylos.control.guard.ACCEPT` ... ``TARGET_RHO``) and the
-numbers of its reason in ``info`` (slots below); :func:`judge_reason` makes the reason's text
-from them, the same text ``_judge`` makes (its templates, :data:`hylos.control.guard.REASONS`).
+numbers of its reason in ``info`` (slots below); :func:`hylos.control.guard_judge.judge_reason`
+makes the reason's text from them, the same text ``_judge`` makes (its templates,
+:data:`hylos.control.guard.REASONS`).
 :data:`FALLBACK` where the kernel declines the tick (the reference then decides: the Newton
 kernel declines a start, a vehicle whose posture map has rank < dim p finds no clearance, a
 malformed target, a degenerate plane fit, a target whose wheel lies flat on the plane); the
-run's state is then untouched. :func:`judge_constants` builds the kernel's constants once per
-guard (None where it does not apply: no numba or ``HYLOS_JIT=0``, Hylos' closed form, no
-kinematic tree, passive joints, ``adapt_clearance=False``); with ``HYLOS_JIT=0`` the kernel
-runs interpreted. :func:`judge_call` is ``GuardedTarget.__call__`` on the kernel (the tests').
-Tested against the reference guard tick by tick (tests/test_guard_judge_jit.py).
+run's state is then untouched. The Python side (the kernel's constants, the run's state, the
+reason's text, ``_judge`` on the kernel) is :mod:`hylos.control.guard_judge` (no kernel there:
+editing it recompiles nothing); with ``HYLOS_JIT=0`` the kernel runs interpreted. Tested
+against the reference guard tick by tick (tests/test_guard_judge_jit.py).
 """
 
 from __future__ import annotations
@@ -46,10 +46,8 @@ from hylos.control.guard import (
     BURIED,
     KEPT_REVERTED,
     NO_REFERENCE,
-    REASONS,
     REVERT_MARGIN,
     REVERT_RHO,
-    REVERTED,
     TARGET_LIMITS,
     TARGET_MARGIN,
     TARGET_RHO,
@@ -83,6 +81,7 @@ FALLBACK = -1
 #: the rigid posture's m_s (NaN where none); 1 if the clearance was adapted; the z_g followed;
 #: 1 if the rigid posture's shortfall was recorded (state's DM, DRHO)
 A, B, LEG, SLOT, COUNT, NORMAL, M_RIGID, ADAPTED, Z_USED, SHORTFALL = 0, 1, 2, 3, 4, 5, 8, 9, 10, 11
+INFO_ADAPTED, INFO_Z = ADAPTED, Z_USED  # the names the compiled loop uses
 INFO_SIZE = 12
 #: the state of a run (judge_kernel's ``state``, (STATE_SIZE,)): reverted (0/1), has a last
 #: adapted clearance (0/1), that clearance, a target adopted (0/1), the rigid posture's
@@ -404,91 +403,6 @@ def judge_work(n: int, k: int, nb: int, m_axes: int) -> tuple:
     return work + (chain, rows, evaluated)
 
 
-def judge_constants(guard) -> tuple | None:
-    """The constants of :func:`judge_kernel` for ``guard`` (a
-    :class:`~hylos.control.guard.GuardedTarget`; build once per run: its tolerances are read
-    now), or None where the kernel does not apply (module docstring)."""
-    from hylos.control import guard_reach
-    from hylos.model.kinematic_tree import kinematic_tree
-    from hylos.model.vehicle import INERT, STEERING, WHEEL
-    from hylos.posture.joint_space import joint_space_needed
-    from hylos.posture.placement import GAP_TOLERANCE
-    from hylos.posture.steering_tilt import steering_slots
-
-    v = guard.vehicle
-    if not (guard.fast and guard.adapt_clearance) or v.passive_groups:
-        return None
-    reach = guard_reach._constants(v)
-    tree = kinematic_tree(v)
-    if reach is None or tree is None:
-        return None
-    f = np.ascontiguousarray
-    n, k = v.q_nominal.shape
-    tol = (float(guard.margin_tolerance), float(guard.rho_tolerance))
-    tol += (float(guard.reached_margin_tolerance), float(guard.reached_rho_tolerance))
-    tol += (float(guard.max_steer_tilt), float(GAP_TOLERANCE), bool(joint_space_needed(v)))
-    tol += (bool(guard._sag_allowed),)
-    chain = guard._nominal_chain
-    nominal = (f(v.q_nominal, dtype=float), f(v.role_mask(STEERING), dtype=np.bool_))
-    nominal += (f(chain.wheel_center, dtype=float), f(chain.wheel_axis, dtype=float))
-    nominal += (f(chain.joint_axis, dtype=float), f(np.broadcast_to(v.wheel_radius, (n,)), float))
-    mirror = reach["mirror"]
-    sigma, sign = (np.arange(n), np.ones((n, k))) if mirror is None else mirror
-    lo, hi = reach["limits"]
-    reach_in = (mirror is not None, f(sigma, dtype=np.int64), f(sign, dtype=float))
-    reach_in += (f(reach["start"], dtype=float), lo, hi, reach["newton"], reach["far"])
-    reach_in += (guard_reach.reach_work(n, k, tree[0].shape[0]),)
-    cycle = f(v.support_cycle, dtype=np.int64)
-    crit = (float(tree[1][0, 16]), cycle, 9.81, np.zeros(0))  # total mass, as compiled_criteria
-    names = [name for leg in v.joint_names for name in leg]
-    ids = {name: i for i, name in reversed(list(enumerate(names)))}
-    name_id = np.array([ids[name] for name in names], dtype=np.int64).reshape(n, k)
-    legs, slots = steering_slots(v) if guard._steered else (np.zeros(0), np.zeros(0))
-    ground = (f(~(v.role_mask(WHEEL) | v.role_mask(INERT)), dtype=np.bool_), name_id)
-    ground += (f(legs, dtype=np.int64), f(slots, dtype=np.int64))
-    work = judge_work(n, k, tree[0].shape[0], cycle.size)
-    return tol, nominal, tree, reach_in, crit, ground, work
-
-
-def judge_reason(guard, code: int, info: np.ndarray, run: int = 0) -> str:
-    """The reason ``GuardedTarget._judge`` gives for decision ``code`` of run ``run`` with
-    :func:`judge_kernel`'s ``info`` ("" where the target or p* is followed)."""
-    from hylos.control.ground_plane import plane_of_normal
-    from hylos.control.guard_reach import residual_error
-    from hylos.errors import UnreachablePostureError
-    from hylos.posture.ground_check import buried_text
-    from hylos.posture.steering_tilt import tilted_text
-
-    v = guard.vehicle
-    leg, slot, count = int(info[LEG]), int(info[SLOT]), int(info[COUNT])
-    if code in (ACCEPT, NO_REFERENCE):
-        return ""
-    if code == KEPT_REVERTED:
-        return guard.reverted[run]
-    if code in (REVERT_MARGIN, REVERT_RHO):
-        return REVERTED.format(REASONS[code].format(info[A], info[B]))
-    if code == TARGET_UNREACHABLE:
-        plane = plane_of_normal(np.array(info[NORMAL : NORMAL + 3]))
-        exc = residual_error(v, plane, float(info[A]), int(info[B]))
-        return REASONS[TARGET_UNREACHABLE].format(exc)
-    if code == TARGET_LIMITS:
-        q = v.q_nominal.copy()  # within its limits: the first joint out is this one
-        q[leg, slot] = info[A]
-        try:
-            v.check_limits(q)
-        except UnreachablePostureError as exc:
-            return REASONS[TARGET_UNREACHABLE].format(exc)
-    if code == BURIED:
-        name = v.joint_names[leg][slot]
-        return REASONS[BURIED].format(buried_text([(name, float(info[A]))] * count))
-    if code == TILTED:
-        tilted = [(v.joint_names[leg][slot], float(info[A]), float(info[B]))] * count
-        return REASONS[TILTED].format(tilted_text(tilted, guard.max_steer_tilt))
-    if code in (TARGET_MARGIN, TARGET_RHO):
-        return REASONS[code].format(info[A], info[B])
-    raise ValueError(f"judge code {code}: no reason")  # pragma: no cover - a kernel bug
-
-
 def _drop_stale_cache() -> bool:
     """Delete this module's numba cache files if a file whose loops they embed changed
     (:func:`hylos._compile_cache.drop_stale_cache`); True if caching is safe."""
@@ -546,61 +460,3 @@ def compiled_judge_kernel():
     if not _COMPILED:
         _COMPILED.append(_compile())
     return _COMPILED[0]
-
-
-def judge_run(guard, consts, kernel, p_star, q, r, pitch, roll, run):
-    """``guard._judge(p_star, q, r, pitch, roll, run)`` by ``kernel`` (:func:`judge_kernel`,
-    compiled or not) with ``consts`` (:func:`judge_constants`): the same (p, reason,
-    configuration) and the same changes of the guard's state (``reverted``, ``_z_last``,
-    ``adapted_ticks``, ``reference``); the reference ``_judge`` where the kernel declines."""
-    state = np.zeros(STATE_SIZE)
-    state[REVERTED_FLAG], state[HAS_Z] = run in guard.reverted, run in guard._z_last
-    state[Z_LAST], state[ADOPTED] = guard._z_last.get(run, 0.0), run in guard.adopted
-    state[DM], state[DRHO] = guard.rigid_shortfall.get(run, (0.0, 0.0))
-    p_out, q_out = np.empty(p_star.shape), np.empty(guard.vehicle.q_nominal.shape)
-    info = np.empty(INFO_SIZE)
-    f = np.ascontiguousarray
-    code = kernel(
-        f(p_star, dtype=float), f(q, dtype=float), f(r, dtype=float), float(pitch),
-        float(roll), state, consts, p_out, q_out, info,
-    )  # fmt: skip
-    if code == FALLBACK:
-        return guard._judge(p_star, q, r, pitch, roll, run)
-    reason = judge_reason(guard, code, info, run)
-    if code != NO_REFERENCE:
-        from hylos.control.ground_plane import plane_of_normal
-
-        normal = np.array(info[NORMAL : NORMAL + 3])
-        guard.reference[run] = (plane_of_normal(normal), normal, float(info[M_RIGID]))
-    if code in (REVERT_MARGIN, REVERT_RHO):
-        guard.reverted[run] = reason
-    if info[SHORTFALL]:
-        guard.rigid_shortfall[run] = (float(state[DM]), float(state[DRHO]))
-    if code == ACCEPT:
-        guard.adopted.add(run)
-        if info[ADAPTED]:
-            guard.adapted_ticks += 1
-            guard._z_last[run] = float(state[Z_LAST])
-        else:
-            guard._z_last.pop(run, None)
-    return p_out, reason, q_out
-
-
-def compiled_judge(guard):
-    """``guard._judge`` on the compiled kernel (a function of the same arguments), or None
-    where it does not apply (module docstring); kept on the guard while its options stay."""
-    key = (guard.margin_tolerance, guard.rho_tolerance, guard.reached_margin_tolerance)
-    key += (guard.reached_rho_tolerance, guard.max_steer_tilt, guard.adapt_clearance, guard.fast)
-    hit = guard.__dict__.get("_compiled_judge")
-    if hit is not None and hit[0] == key:
-        return hit[1]
-    kernel = compiled_judge_kernel()
-    consts = judge_constants(guard) if kernel is not None else None
-    judge = None
-    if consts is not None:
-
-        def judge(p_star, q, r, pitch, roll, run):
-            return judge_run(guard, consts, kernel, p_star, q, r, pitch, roll, run)
-
-    guard.__dict__["_compiled_judge"] = (key, judge)
-    return judge
