@@ -76,5 +76,5 @@ for log, label in ((rigid, "rigid"), (controlled, "controlled")):
           f"m_s min {np.degrees(log['margin'].min()):5.2f} deg")
 
 # %% [markdown]
-# `hylos simulate paper-exp-slopes --out out/slopes` writes the same log (CSV), a
+# `hylos simulate paper-exp-slopes --figures --out out/slopes` writes the same log (CSV), a
 # `summary.json` and these figures; `hylos.simulate` writes nothing (`log.save(folder)` does).
