@@ -2,8 +2,8 @@
   <!-- rocker6: a six-wheeled rocker-bogie rover for hylos (examples/vehicles/README.md).
        Each side: a rocker (passive hinge about y) on the body carries the front wheel (with
        steering) and a bogie (passive hinge about y) that carries the middle and the rear wheel
-       (the rear one steered). Wheels radius 0.1 m. There is no differential bar (a closed loop,
-       which hylos refuses): the body hangs on the rocker axle through its own centre of mass,
+       (the rear one steered). Wheels radius 0.1 m. There is no differential bar (hylos would
+       accept one as a joint equality between the rockers): the body hangs on the rocker axle through its own centre of mass,
        so it balances at any pitch; the statics hold the four passive joints at zero torque.
        Legs, roles and the shared passive joints are listed in the sidecar rocker6.hylos.toml.
        Zero pose = nominal stance (all six wheel centres 0.25 m below the axle).
