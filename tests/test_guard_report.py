@@ -90,3 +90,13 @@ def test_unlevellable_slide_vehicle_run_says_the_guard_kept_rigid(tmp_path, caps
     assert "posture target never adopted" in text and "settled within" not in text
     # never worse: the run held the rigid posture's margin
     assert summary["tipped_over"] is False
+
+
+def test_notes_say_how_often_the_steering_look_ahead_slowed_the_posture():
+    base = {"controller": "suboptimal", "settling_time_s": 1.0, "settling_band_deg": 1.0}
+    base |= {"pitch_error_max_after_settling_deg": 0.1, "roll_error_max_after_settling_deg": 0.2}
+    base |= {"guarded_ticks": 0, "target_ticks": 11}
+    slowed = transient_notes(base | {"margin_ticks": 9})
+    assert any("look-ahead slowed the posture on 9 of 11" in line for line in slowed)
+    for quiet in (base | {"margin_ticks": 0}, base | {"margin_ticks": None}, base):
+        assert not any("look-ahead" in line for line in transient_notes(quiet))

@@ -299,6 +299,12 @@ def transient_notes(summary: dict) -> list[str]:
             f"the guard kept the rigid posture on {guarded} of {judged} controller ticks "
             f"(last reason: {summary.get('guard_reason')})"
         )
+    slowed = summary.get("margin_ticks")
+    if slowed and judged:  # hylos.control.steering_margin
+        lines.append(
+            f"the steering look-ahead slowed the posture on {slowed} of {judged} controller ticks "
+            "(the commanded steering would have cost stability margin one period ahead)"
+        )
     if summary.get("course_note") and not summary.get("course_complete", True):
         lines.append(f"course not covered: {summary['course_note']}")
     return lines
