@@ -79,9 +79,12 @@ _CRITERIA = ("_classical_margins", "_sample_criteria", "criteria_batch")
 #: the step loop's callees inlined into it (numba IR; hylos.terrain.jit.inline_into): a call
 #: with some twenty array arguments costs ~20 ns (each array unpacked, its reference count
 #: taken and given back), of the order of a step piece's arithmetic. Each inlined copy costs
-#: compile time (the terrain queries' three kinds in each): the code run once per tick or per
-#: logged sample (period_begin_into, the logged pose's contacts) stays calls
+#: compile time (the terrain queries' three kinds in each): the code run once per tick
+#: (period_begin_into) stays calls; the logged pose's contacts are a call from the loop to
+#: contacts_into, which has them inlined (the logged rows of a 20 s rigid slider4 run on the
+#: +-0.23 m grid 0.38 -> 0.23 us per step, bench_kinematic.py --parts; compile +5 %)
 _HOT = frozenset({("hylos.sim.kinematic_jit_loop", "period_steps")})
+_HOT |= {("hylos.sim.kinematic_jit_batch", "contacts_into")}
 #: (solve_into: _solve_sym3's rare LU fallback, a call)
 _INLINED = frozenset(_STEP) - {"solve_into"} | {"same_chain", "chain_moved", "contacts_all"}
 _INLINED |= {"support_all"}
