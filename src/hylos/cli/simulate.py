@@ -294,6 +294,14 @@ def transient_notes(summary: dict) -> list[str]:
             f"{summary['pitch_error_max_after_settling_deg']:.2f} / "
             f"{summary['roll_error_max_after_settling_deg']:.2f} deg"
         ]
+    rest = summary.get("rest_check")
+    if rest and rest["negative_samples"] > rest["tipped_samples"]:
+        lines.append(
+            f"m_s < 0 at {rest['negative_samples']} logged sample(s), "
+            f"{rest['negative_samples'] - rest['tipped_samples']} of them resting on another "
+            f"tripod with m_s >= 0 (re-rested m_s min {rest['margin_rested_min_rad']:.3f} rad): "
+            "the quasi-static support's resolution on this ground, not a tip-over"
+        )
     if guarded and judged and guarded < judged:
         lines.append(
             f"the guard kept the rigid posture on {guarded} of {judged} controller ticks "
@@ -412,8 +420,11 @@ def run_outcome(log) -> dict:
 
         margin = np.asarray(log["margin"])
         neg = np.flatnonzero(margin < 0)
+        rest = log.meta.get("rest_check")  # a four-wheeler's negative samples re-rested
+        if rest is not None and not rest["tipped_samples"]:
+            neg = neg[:0]  # each rests on a tripod with m_s >= 0 (hylos.sim.rest_check)
         if len(neg):
-            t = float(log.time[neg[0]])
+            t = float(log.time[neg[0]] if rest is None else rest["first_tipped_time_s"])
             extra["tipped_over"] = True
             extra["tipped_over_reason"] = (
                 f"stability margin m_s < 0 from t = {t:.2f} s (quasi-static engine: the run "

@@ -28,6 +28,7 @@ from hylos.posture.vector import posture_from_contacts, posture_names
 from hylos.sim.log import SimLog, standard_labels
 from hylos.sim.normal_error import BatchNormalErrors
 from hylos.sim.passive_settle import supported_forces, supported_margin
+from hylos.sim.rest_check import run_checks
 from hylos.terrain.base import Terrain
 from hylos.terrain.jit import raise_if_off
 
@@ -118,6 +119,14 @@ class KinematicLog:
             )
         for key, arr in crit.items():
             data[key] = arr.reshape((B, T) + arr.shape[1:])
+        # samples with m_s < 0 of a four-wheeler: re-rested on the tripods (hylos.sim.rest_check)
+        rest = run_checks(
+            v,
+            self.terrain,
+            data,
+            contact_model=self.config.contact_model,
+            stability_method=self.config.stability_method,
+        )
         wall = _time.perf_counter() - wall0
         legs, joints, labels = self._log_names()
         base_meta = {
@@ -154,7 +163,8 @@ class KinematicLog:
             SimLog(
                 channels={k: a[b] for k, a in data.items()},
                 labels=labels,
-                meta=dict(base_meta, run_index=b, **errors[b]),
+                meta=dict(base_meta, run_index=b, **errors[b])
+                | ({} if rest is None else {"rest_check": rest[b]}),
             )
             for b in range(B)
         ]

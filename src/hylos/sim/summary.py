@@ -175,7 +175,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     the contact solver's step-to-step chatter removed, a wheel that really left the ground
     still counts; None when the run is shorter than the window),
     ``normal_std_max_N`` / ``normal_std_mean_N`` (std of the four normal forces at each sample),
-    ``tipped_over`` (m_s < 0 at some sample), ``wheel_lift_fraction`` (share of samples with a
+    ``tipped_over`` (m_s < 0 at some sample; on the kinematic engine for a four-wheeler: at a
+    sample where no tripod it can rest on holds its centre of mass, ``rest_check``, see
+    :mod:`hylos.sim.rest_check`, None otherwise; ``margin_rested_min_rad`` its m_s minimum with
+    the negative samples re-rested), ``wheel_lift_fraction`` (share of samples with a
     wheel in the air), ``speed_saturated_fraction``, ``joint_limited_fraction``,
     ``simulated_time_s``, ``wall_time_s``, ``real_time_factor``, ``distance_m``,
     ``guarded_ticks`` / ``guard_reason`` / ``target_ticks`` (the controller's guard: ticks
@@ -225,6 +228,7 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
     t_settle = settling_time(t, err)
     after = None if t_settle is None else np.abs(err[t - t[0] >= t_settle])
     distance = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=-1)))
+    rest = log.meta.get("rest_check")
     return {
         "scenario": log.meta.get("scenario"),
         "engine": log.meta.get("engine"),
@@ -256,7 +260,10 @@ def summarize(log: SimLog, wall_time: float | None = None) -> dict[str, Any]:
         "normal_filter_window_s": FILTER_WINDOW,
         "normal_std_max_N": float(np.max(np.std(fn, axis=-1))),
         "normal_std_mean_N": float(np.mean(np.std(fn, axis=-1))),
-        "tipped_over": bool(np.any(margin < 0)),
+        # a four-wheeler's samples with m_s < 0 re-rested on its tripods (hylos.sim.rest_check)
+        "tipped_over": bool(np.any(margin < 0)) if rest is None else rest["tipped_samples"] > 0,
+        "margin_rested_min_rad": None if rest is None else rest["margin_rested_min_rad"],
+        "rest_check": rest,
         "wheel_lift_fraction": float(np.mean(~np.all(in_contact, axis=-1))),
         "speed_saturated_fraction": float(np.mean(log["speed_saturated"])),
         "joint_limited_fraction": float(
