@@ -220,3 +220,97 @@ def test_spin_free_wheels_leave_the_chain_unchanged(name, rover):
     off[1][int(off[4][0, 0]), 13] += 0.01  # leg 0's wheel body COM, 1 cm off in x
     flags = spin_free_wheels(off)[:, 2]
     assert flags[0] == 0 and np.all(flags[1:] == wheel[1:, 2])
+
+
+def _summaries_equal(a_logs, b_logs, atol=1e-9):
+    """The run summaries (hylos.sim.summary.summarize) agree: numbers to ``atol`` (relative
+    beyond 1), in lists and dicts too, the rest exactly (wall times and rates left out)."""
+    from hylos.sim.summary import summarize
+
+    def same(x, y, key):
+        # the normal errors [deg] are arccos of dot products near 1 (angles ~1e-6 rad): a
+        # rounding of 1e-16 in the normals moves them by ~1e-10 rad, ~1e-4 of themselves
+        tol = 1e-6 if key.startswith("normal_error") else atol
+        if isinstance(x, dict) and isinstance(y, dict):
+            assert x.keys() == y.keys(), key
+            for sub in x:
+                same(x[sub], y[sub], f"{key}.{sub}")
+        elif isinstance(x, (list, tuple)) and isinstance(y, (list, tuple)):
+            assert len(x) == len(y), key
+            for a, b in zip(x, y, strict=True):
+                same(a, b, key)
+        elif isinstance(x, float) and isinstance(y, float):
+            assert math.isnan(x) == math.isnan(y), key
+            assert math.isnan(x) or x == y or abs(x - y) <= tol * max(1.0, abs(y)), (key, x, y)
+        else:
+            assert x == y, (key, x, y)
+
+    for a, b in zip(a_logs, b_logs, strict=True):
+        sa, sb = summarize(a), summarize(b)
+        assert sa.keys() == sb.keys()
+        for key in sa:
+            if "wall" not in key and "real_time" not in key:
+                same(sa[key], sb[key], key)
+
+
+@pytest.mark.parametrize(
+    "name, terrain, kw",
+    [
+        ("quadruped", "plane", {}),
+        ("quadruped", "profile", {}),
+        ("quadruped", "heightfield", {}),
+        ("zoo slider4.xml", "plane", {}),
+        ("zoo slider4.xml", "profile", {"normals": "known"}),
+        ("zoo slider4.xml", "heightfield", {"twist_integral_time": 0.5}),
+    ],
+)
+def test_compiled_posture_tick_equals_the_general_path(name, terrain, kw, rover, monkeypatch):
+    """Posture control with load balancing (sub-optimal target, unguarded): the compiled
+    posture tick inside run_full (hylos.control.jit_tree_posture) gives the NumPy loop's logs,
+    summaries and controller state; nearly every tick runs compiled."""
+    if compiled_kernels() is None:
+        pytest.skip("numba not installed or HYLOS_JIT=0")
+    vehicles = _vehicles(rover)
+    if name not in vehicles:
+        pytest.skip(f"{name} is not in examples/vehicles")
+    v = vehicles[name]
+    ter = {
+        "plane": lambda: PlaneTerrain(math.radians(12), 0.6),
+        "profile": two_slopes,
+        "heightfield": lambda: random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015),
+    }[terrain]()
+    kw = dict(kw, guard=False)
+    ticks, controllers = [], []
+    step = PostureController.step
+
+    def counted(c, *a):
+        ticks.append(1)
+        return step(c, *a)
+
+    monkeypatch.setattr(PostureController, "step", counted)
+    init = PostureController.__post_init__
+    monkeypatch.setattr(
+        PostureController, "__post_init__", lambda c: controllers.append(c) or init(c)
+    )
+    a_logs = _logs(v, ter, True, kw)
+    general_ticks = len(ticks)
+    b_logs = _logs(v, ter, False, kw)
+    all_ticks = len(ticks) - general_ticks
+    assert_logs_equal(a_logs, b_logs, atol=1e-9)
+    _summaries_equal(a_logs, b_logs)
+    # compiled, but the ticks where a posture joint reaches a limit take the general path
+    # (about half of them on this plane and profile)
+    assert general_ticks < all_ticks, (general_ticks, all_ticks)
+    if terrain == "heightfield":  # no limit reached there: every tick compiled
+        assert general_ticks == 0, general_ticks
+    ca, cb = controllers
+    for key in ("_twist_int", "_last_steering"):
+        x, y = getattr(ca, key), getattr(cb, key)
+        assert (x is None) == (y is None), key
+        if x is not None:
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-9, err_msg=key)
+    assert ca.escape_ticks == cb.escape_ticks and ca.range_ticks == cb.range_ticks
+    imbalance = np.concatenate([b.channels["load_imbalance"] for b in a_logs])
+    assert np.ptp(imbalance) > 1e-3  # the load balancing acted
+    if "twist_integral_time" in kw:
+        assert np.any(np.abs(ca._twist_int) > 1e-6)

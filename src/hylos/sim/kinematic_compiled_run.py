@@ -13,8 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from hylos.control.controller import SensorReading
+from hylos.control.guard import GuardedTarget
 from hylos.errors import SimulationError
 from hylos.kinetostatics.statics import GRAVITY
+from hylos.sim import kinematic_guard_sync as guard_sync
 from hylos.terrain.jit import raise_if_off
 
 
@@ -80,7 +82,7 @@ class CompiledRunLoop:
             for i in range(n_ticks):
                 draws[i, 0] = rng.normal(0.0, noise, B)
                 draws[i, 1] = rng.normal(0.0, noise, B)
-        full = self._full_loop_inputs(B, sense, v_t, heading, heading_gain)
+        full = self._full_loop_inputs(B, sense, v_t, heading, heading_gain, n_ticks)
         # the normals of the compiled ticks (used, true; NaN rows: ticks not run there)
         tick_normals = (np.full((n_ticks, B, nw, 3), np.nan), np.zeros((n_ticks, B, nw, 3)))
         tick_normals += (np.zeros((n_ticks, B, nw), dtype=bool),)
@@ -89,13 +91,16 @@ class CompiledRunLoop:
         while True:
             t = k * dt
             if in_full and k % ce == 0:  # ticks and periods compiled until a tick declines
+                if full["guarded"]:  # the guard's state as its own ticks left it
+                    full["guard_rec"][0][:] = guard_sync.judge_state(self.controller.target, B)
                 status, k, j = kj["run_full"](
                     k, n_steps, ce, le, dt, q, pos, yaw, pitch, roll, last, qdot_cmd,
                     steer_cmd, full["heading"], full["v_t"], float(heading_gain), draws,
                     *(P[key] for key in pre),
                     chain, rw, steer_rate, steer_slot, slide, q_lower, q_upper, tol, paper,
                     kind, tp, tk, tb, tdm, sense, float(total), GRAVITY, float(k_tyre),
-                    *full["controller"], full["acc"], full["tree"],
+                    *full["controller"], full["acc"], full["tree"], full["post"],
+                    full["guard_rec"],
                     *(c[key] for key in cmd_keys),
                     *(L[key] for key in shapes), *tick_normals, j,
                 )  # fmt: skip
@@ -182,10 +187,11 @@ class CompiledRunLoop:
                 meter.add(used[:, b], truth[:, b], on[:, b])
         return {key: L[key][:j] for key in shapes}
 
-    def _full_loop_inputs(self, B, sense, v_t, heading, heading_gain) -> dict | None:
+    def _full_loop_inputs(self, B, sense, v_t, heading, heading_gain, n_ticks) -> dict | None:
         """The controller's compiled-tick inputs for ``kinematic_jit.run_full`` when a compiled
         tick applies, else None: Hylos' closed form (``PostureController._jit``; a constant
-        target), or a tree vehicle in rigid mode (:func:`_tree_tick_applies`)."""
+        target), or a tree vehicle in rigid mode or under posture control
+        (:func:`_tree_tick_applies`)."""
         ctl = self.controller
         if "run_full" not in self._compiled[2]:
             return None
@@ -201,8 +207,10 @@ class CompiledRunLoop:
         from hylos.control.inverse_velocity import COND_MAX, STEERING_TOL
 
         nw = self.vehicle.n_legs
+        guarded = tree and ctl.mode == "posture" and isinstance(ctl.target, GuardedTarget)
+        constant = ctl.target.target if guarded else ctl.target  # the guard judges per tick
         p_star = np.asarray(
-            ctl.target(TargetInput(0.0, np.zeros((B, 3 + nw)), None, None, None, None, None, None)),
+            constant(TargetInput(0.0, np.zeros((B, 3 + nw)), None, None, None, None, None, None)),
             dtype=float,
         )
         if p_star.shape != (B, 3 + nw) or not np.all(np.isfinite(p_star)):
@@ -222,11 +230,16 @@ class CompiledRunLoop:
                 c(t.has_steer, np.bool_), ctl._lateral is not None, 1e-3,
                 ctl.singular == "raise",
             )  # fmt: skip
+            post_ctl = _posture_constants(ctl, guarded)
+            conf_shape = (B, nw, self.vehicle.n_joints)
         else:
             geom, sign_x, sign_y = k["geom"], k["sign_x"], k["sign_y"]
             no_mask = np.zeros((1, 1), dtype=np.bool_)
             tree_ctl = (no_mask, no_mask.copy(), np.zeros(1, dtype=np.int64))
             tree_ctl += (np.zeros(1, dtype=np.bool_), False, 1e-3, False)
+            post_ctl = (np.zeros(1, dtype=np.bool_), np.zeros(1), 0.0, False)
+            post_ctl += (np.zeros(1, dtype=np.int64), guard_sync.placeholder_constants())
+            conf_shape = (B, nw, 4)
         controller = (
             c(p_star), c(ctl.K), ctl.mode == "posture", ctl.normals == "known", use_forces,
             c(geom), c(sign_x), c(sign_y), c(ctl._inv_qmax), c(self.vehicle.qdot_max),
@@ -238,6 +251,10 @@ class CompiledRunLoop:
             "controller": controller,
             "acc": acc,
             "tree": tree_ctl,
+            "post": post_ctl,
+            "guarded": guarded,
+            "guard_rec": guard_sync.records(B, n_ticks, conf_shape),
+            "guard_next": 0,  # the first tick whose records are not yet handed to the guard
             "use_forces": use_forces,
             "heading": np.ascontiguousarray(heading, dtype=float),
             "v_t": np.ascontiguousarray(v_t, dtype=float),
@@ -245,30 +262,83 @@ class CompiledRunLoop:
 
     def _sync_controller(self, full: dict, k: int, steering=None) -> None:
         """Hand the compiled loop's controller state (integral term, last steering) back to
-        the controller, as its own ticks would have left it."""
+        the controller, as its own ticks would have left it; the guard's judgements of the
+        compiled ticks before step k replayed into it (:mod:`hylos.sim.kinematic_guard_sync`)."""
         ctl = self.controller
+        if full["guarded"]:
+            ce, dt = self.control_every, self.config.dt
+            last = k // ce + 1  # (the rows of ticks the kernel did not judge are skipped)
+            guard_sync.replay(ctl.target, full["guard_rec"], full["guard_next"], last, ce * dt)
+            full["guard_next"] = last
         if full["use_forces"] and ctl.twist_integral_time > 0 and k > 0:
             ctl._twist_int = full["acc"].copy()
         if steering is not None and k > 0:
             ctl._last_steering = np.array(steering, dtype=float)
 
 
-def _tree_tick_applies(ctl) -> bool:
-    """Whether :func:`hylos.control.jit_tree_tick.tree_tick_kernel` computes ``ctl``'s tick:
-    the compiled paths on, a tree vehicle (``ctl._tree``), the rigid mode, a constant target
-    (sub-optimal at the target pitch, or fixed), the average-plane or known normals and the
-    generic steering (what ``PostureController.step`` then runs on the same kernels)."""
+#: the guard's own call (a subclass with another one keeps the general path)
+_GUARD_CALL = GuardedTarget.__call__
+
+
+def _constant(target) -> bool:
+    """A target p* that does not change during a run: the sub-optimal one at the target pitch,
+    or a fixed one."""
     from hylos.control.targets import FixedTarget, SuboptimalTarget
 
-    target = ctl.target
-    constant = type(target) is FixedTarget or (
+    return type(target) is FixedTarget or (
         type(target) is SuboptimalTarget and not target.use_measured_pitch
     )
-    return bool(
+
+
+def _tree_tick_applies(ctl) -> bool:
+    """Whether a compiled tree tick computes ``ctl``'s tick: the compiled paths on, a tree
+    vehicle (``ctl._tree``), the average-plane or known normals, the generic steering, and
+
+    - the rigid mode and a constant target (:func:`hylos.control.jit_tree_tick.tree_tick_kernel`),
+    - or posture control (:func:`hylos.control.jit_tree_posture.tree_posture_kernel`) of a
+      vehicle without steering joints (no steering compensation, range or look-ahead) whose
+      legs are not singular at the nominal posture (the escape's track), toward a constant
+      target, unguarded or guarded once the guard's compiled judge is bound, with the
+      proportional twist law.
+
+    What ``PostureController.step`` then runs on the same kernels."""
+    if not (
         ctl.fast
         and getattr(ctl, "_tree", None) is not None
-        and ctl.mode == "none"
-        and constant
         and ctl.normals in ("average-plane", "known")
         and ctl.steering in ("auto", "generic")
+    ):
+        return False
+    if ctl.mode == "none":
+        return _constant(ctl.target)
+    from hylos.control.singular_escape import singular_at_nominal
+
+    target = ctl.target
+    if isinstance(target, GuardedTarget):
+        if type(target).__call__ is not _GUARD_CALL:
+            return False
+        target = target.target
+    return bool(
+        guard_sync.judge_applies(ctl)
+        and _constant(target)
+        and ctl.twist_law == "proportional"
+        and not ctl._has.any()
+        and not singular_at_nominal(ctl)
     )
+
+
+def _posture_constants(ctl, guarded: bool) -> tuple:
+    """``post_ctl`` of :func:`hylos.control.jit_tree_posture.tree_posture_kernel`: the legs on
+    the lateral hold, their nominal track, the hold's gain (the mean wheelbase gain), whether
+    the target is guarded, the legs' full rank, the guard's judge constants."""
+    from hylos.control.singular_escape import full_leg_rank
+    from hylos.posture.vector import X_FIRST
+
+    n = ctl.vehicle.n_legs
+    lateral = np.zeros(n, dtype=np.bool_) if ctl._lateral is None else ctl._lateral
+    return (
+        np.array(lateral, dtype=np.bool_), np.array(ctl._y_ref, dtype=float),
+        float(np.mean(ctl.K[X_FIRST:])), bool(guarded),
+        np.array(full_leg_rank(ctl.vehicle), dtype=np.int64),
+        guard_sync.judge_constants(ctl.target) if guarded else guard_sync.placeholder_constants(),
+    )  # fmt: skip

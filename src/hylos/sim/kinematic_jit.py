@@ -158,16 +158,20 @@ def _compile():
             bind(name, numba.njit(inline=inline, **opts)(getattr(module, name)))
     out = {name: getattr(m, name) for m in modules for name in ENTRY_POINTS if name in vars(m)}
     from hylos.control.jit import compiled_tick
+    from hylos.control.jit_tree_posture import compiled_posture_tick
     from hylos.control.jit_tree_tick import compiled_tree_tick
 
     tick = compiled_tick()
-    # the tree vehicles' rigid tick: compiled into run_full (no cache of its own: the stamp of
-    # run_full's cache covers its files)
-    tree_tick = compiled_tree_tick(numba.njit(**dict(NJIT_OPTIONS, cache=False)))
-    if tick is not None and tree_tick is not None:
+    # the tree vehicles' rigid and posture ticks: compiled into run_full (no cache of their
+    # own: the stamp of run_full's cache covers their files)
+    uncached = numba.njit(**dict(NJIT_OPTIONS, cache=False))
+    tree_tick = compiled_tree_tick(uncached)
+    posture_tick = compiled_posture_tick(uncached)
+    if tick is not None and tree_tick is not None and posture_tick is not None:
         loop = modules[2]
         loop._tick = tick
         loop._tree_tick, loop._tree_tick_work = tree_tick
+        loop._tree_posture, loop._tree_posture_work = posture_tick
         loop.run_full = numba.njit(**opts)(loop.run_full)
         out["run_full"] = loop.run_full
     return out

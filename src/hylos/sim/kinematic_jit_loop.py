@@ -33,11 +33,14 @@ _height = terrain_height
 _normal = terrain_normal
 
 #: the controller's compiled ticks, bound by the compiler: Hylos' closed form
-#: (hylos.control.jit.tick_kernel) and any tree vehicle's rigid tick
-#: (hylos.control.jit_tree_tick.tree_tick_kernel).
+#: (hylos.control.jit.tick_kernel), any tree vehicle's rigid tick
+#: (hylos.control.jit_tree_tick.tree_tick_kernel) and its posture tick
+#: (hylos.control.jit_tree_posture.tree_posture_kernel).
 _tick = None
 _tree_tick = None
 _tree_tick_work = None
+_tree_posture = None
+_tree_posture_work = None
 
 
 def period_begin_into(
@@ -202,18 +205,21 @@ def run_full(
     kind, tp, tk, tb, tdm, sense, mass, gravity, k_tyre,
     p_star, K, posture_mode, use_known, use_forces, geom, sign_x, sign_y, inv_qmax,
     qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max, twist_gain, twist_ti,
-    twist_limit, acc, tree_ctl,
+    twist_limit, acc, tree_ctl, post_ctl, guard_rec,
     c_steer, c_pt, c_scale, c_sat, c_jlim, c_slim, c_tw, c_imb,
     L_time, L_pos, L_yaw, L_pitch, L_roll, L_q, L_qdot, L_inc, L_gap, L_r, L_point,
     L_steer, L_pt, L_scale, L_sat, L_jlim, L_slim, L_tw, L_imb, N_used, N_true, N_on, j0,
 ):  # fmt: skip
     """The loop of ``run_batch`` from control tick k0 to the end, the controller's compiled
     tick included: :func:`hylos.control.jit.tick_kernel` for Hylos' closed form (chain kind
-    0), :func:`hylos.control.jit_tree_tick.tree_tick_kernel` for a tree vehicle (kind 1; its
-    constants ``tree_ctl``; geom, sign_x, sign_y unused). Returns (status, k, j): status 0
-    done (k = n_steps), 1 the tick at k needs the general controller path (the state, the
-    ``pre`` arrays of step k and the warm start are then as the Python loop has them before
-    its ``controller.step``), 2 a pose became non-finite at step k; j the next log row.
+    0), :func:`hylos.control.jit_tree_tick.tree_tick_kernel` for a tree vehicle in rigid mode
+    and :func:`hylos.control.jit_tree_posture.tree_posture_kernel` under posture control (kind
+    1; their constants ``tree_ctl`` and ``post_ctl``, the guard's state and records
+    ``guard_rec``; geom, sign_x, sign_y unused). Returns
+    (status, k, j): status 0 done (k = n_steps), 1 the tick at k needs the general
+    controller path (the state, the ``pre`` arrays of step k and the warm start are then as
+    the Python loop has them before its ``controller.step``), 2 a pose became non-finite at
+    step k; j the next log row.
 
     Each compiled tick i also records the normals the controller used and the true ones
     (platform frame) into N_used[i], N_true[i] (B, n, 3) and the wheels on the ground into
@@ -236,9 +242,11 @@ def run_full(
     o_slim = np.empty((B, nw), dtype=np.bool_)
     o_jlim = np.empty((B, nw, nj), dtype=np.bool_)
     o_acc = np.empty((B, nw))
+    o_pt = np.empty((B, 3 + nw))
     work = make_work(nw, chain[5].shape[0])
     log_work = make_log_work(B, nw, nj)
     tick_work = _tree_tick_work(nw, nj, t_i.shape[0])  # (tiny for Hylos: t_i has no rows)
+    post_work = _tree_posture_work(B, nw, nj, guard_rec[0].shape[1])
     j = j0
     k = k0
     while True:
@@ -267,6 +275,15 @@ def run_full(
                     twist_gain, twist_ti, twist_limit, acc, o_qdot, o_steer, o_p, o_n, o_pdot,
                     o_scale, o_tw, o_imb, o_slim, o_jlim, o_acc,
                 )  # fmt: skip
+            elif posture_mode:
+                status = _tree_posture(
+                    q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K, t_i, t_f,
+                    j_i, j_f, wheel, tree_ctl, post_ctl, rw, slide, q_lower, q_upper, inv_qmax,
+                    qdot_max, lo_s, hi_s, period, zg_exact, iterations, stol, cond_max,
+                    twist_gain, twist_ti, twist_limit, acc, tick_work, post_work, it, guard_rec,
+                    o_qdot, o_steer, o_p, o_n, o_pdot, o_scale, o_tw, o_imb, o_slim, o_jlim,
+                    o_acc, o_pt,
+                )  # fmt: skip
             else:
                 status = _tree_tick(
                     q, pm, rm, v_cmd, n_p, use_known, loads, use_forces, p_star, K,
@@ -288,8 +305,8 @@ def run_full(
             qdot_cmd[:] = o_qdot
             steer_cmd[:] = o_steer
             c_steer[:] = o_steer
-            for bi in range(B):
-                c_pt[bi] = p_star[bi]
+            for bi in range(B):  # the target followed (the guard's choice: its own)
+                c_pt[bi] = o_pt[bi] if ck != 0 and posture_mode else p_star[bi]
             c_scale[:] = o_scale
             for bi in range(B):
                 c_sat[bi] = o_scale[bi] < 1.0
