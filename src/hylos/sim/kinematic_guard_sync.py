@@ -57,8 +57,52 @@ def records(B: int, n_ticks: int, conf_shape: tuple) -> tuple:
 
 
 def replay(guard, rec: tuple, first: int, last: int, period: float) -> None:
-    """Hand the compiled ticks ``first`` .. ``last - 1`` (their judged rows) to ``guard``."""
+    """Hand the compiled ticks ``first`` .. ``last - 1`` (their judged rows; ``period`` the
+    control period [s]) to ``guard`` as its own ``__call__`` would have left it, in the
+    order of its loop (tick by tick, run by run): ``ticks``, ``guarded_ticks`` and
+    ``last_reason`` (ticks where it kept the rigid posture), the once-per-run warning (the
+    first such tick, with its time), ``reverted`` (the run's reason at its revert),
+    ``adapted_ticks`` and ``_z_last`` (the clearance used where it was adapted), ``reference``
+    and ``configuration`` (the last judged tick's)."""
+    from hylos.control import guard_judge_jit as judge
+
     codes = rec[1][first:last]
-    if not np.any(codes != jit_tree_posture.NOT_JUDGED):
+    judged = codes != jit_tree_posture.NOT_JUDGED
+    if not np.any(judged):
         return
-    raise NotImplementedError("the guard's compiled judge is not bound yet")
+    info = rec[2][first:last]
+    rows = np.flatnonzero(np.any(judged, axis=1))
+    guard.ticks += int(np.sum(judged))
+    accept = judged & (codes == judge.ACCEPT)
+    adapted = accept & (info[..., judge.INFO_ADAPTED] != 0)
+    guard.adapted_ticks += int(np.sum(adapted))
+    for b in np.flatnonzero(np.any(accept, axis=0)):  # the run's last accepted tick
+        t = int(np.flatnonzero(accept[:, b])[-1])
+        if adapted[t, b]:
+            guard._z_last[int(b)] = float(info[t, b, judge.INFO_Z])
+        else:
+            guard._z_last.pop(int(b), None)
+    kept = judged & (codes >= judge.KEPT_REVERTED)
+    if np.any(kept):
+        its, bs = np.nonzero(kept)  # row-major: tick by tick, run by run
+        reverts = (codes == judge.REVERT_MARGIN) | (codes == judge.REVERT_RHO)
+        for t, b in zip(*np.nonzero(reverts & judged), strict=True):
+            guard.reverted[int(b)] = judge.judge_reason(guard, int(codes[t, b]), info[t, b], int(b))
+        if guard.guarded_ticks == 0:
+            t, b = int(its[0]), int(bs[0])
+            reason = judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
+            import warnings
+
+            warnings.warn(
+                f"posture target {getattr(guard.target, 'name', guard.target)!r}: {reason} at "
+                f"t = {(first + t) * period:.2f} s; the controller keeps the rigid posture while "
+                "the target is worse (counted in guarded_ticks)",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+        t, b = int(its[-1]), int(bs[-1])
+        guard.last_reason = judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
+        guard.guarded_ticks += len(its)
+    last_row = int(rows[-1])
+    guard.reference = judge.reference_of(guard, codes[last_row], info[last_row])
+    guard.configuration = np.array(rec[3])
