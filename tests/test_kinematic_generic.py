@@ -262,12 +262,19 @@ def _summaries_equal(a_logs, b_logs, atol=1e-9):
         ("zoo slider4.xml", "plane", {}),
         ("zoo slider4.xml", "profile", {"normals": "known"}),
         ("zoo slider4.xml", "heightfield", {"twist_integral_time": 0.5}),
+        # guarded (the default): the guard's compiled judge inside the tick
+        ("quadruped", "plane", {"guard": True}),
+        ("quadruped", "heightfield", {"guard": True, "refuses": True}),
+        ("quadruped", "rough", {"guard": True}),
+        ("zoo slider4.xml", "profile", {"guard": True}),
+        ("zoo slider4.xml", "rough4", {"guard": True}),
     ],
 )
 def test_compiled_posture_tick_equals_the_general_path(name, terrain, kw, rover, monkeypatch):
-    """Posture control with load balancing (sub-optimal target, unguarded): the compiled
-    posture tick inside run_full (hylos.control.jit_tree_posture) gives the NumPy loop's logs,
-    summaries and controller state; nearly every tick runs compiled."""
+    """Posture control with load balancing (sub-optimal target, unguarded or guarded): the
+    compiled posture tick inside run_full (hylos.control.jit_tree_posture, the guard's judge
+    hylos.control.guard_judge_jit) gives the NumPy loop's logs, summaries and controller and
+    guard state; the ticks run compiled but where a joint reaches a limit."""
     if compiled_kernels() is None:
         pytest.skip("numba not installed or HYLOS_JIT=0")
     vehicles = _vehicles(rover)
@@ -278,8 +285,16 @@ def test_compiled_posture_tick_equals_the_general_path(name, terrain, kw, rover,
         "plane": lambda: PlaneTerrain(math.radians(12), 0.6),
         "profile": two_slopes,
         "heightfield": lambda: random_rough(2, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.015),
+        # rough enough for the guard to keep the rigid posture on some ticks
+        "rough": lambda: random_rough(
+            5, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.06, correlation_length=0.25
+        ),
+        "rough4": lambda: random_rough(
+            4, extent=((-1.0, 3.0), (-1.5, 1.5)), rms=0.04, correlation_length=0.25
+        ),
     }[terrain]()
-    kw = dict(kw, guard=False)
+    kw = dict({"guard": False}, **kw)
+    refuses = kw.pop("refuses", False)
     ticks, controllers = [], []
     step = PostureController.step
 
@@ -301,7 +316,7 @@ def test_compiled_posture_tick_equals_the_general_path(name, terrain, kw, rover,
     # compiled, but the ticks where a posture joint reaches a limit take the general path
     # (about half of them on this plane and profile)
     assert general_ticks < all_ticks, (general_ticks, all_ticks)
-    if terrain == "heightfield":  # no limit reached there: every tick compiled
+    if terrain == "heightfield" and not kw["guard"]:  # no limit reached: every tick compiled
         assert general_ticks == 0, general_ticks
     ca, cb = controllers
     for key in ("_twist_int", "_last_steering"):
@@ -310,7 +325,41 @@ def test_compiled_posture_tick_equals_the_general_path(name, terrain, kw, rover,
         if x is not None:
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-9, err_msg=key)
     assert ca.escape_ticks == cb.escape_ticks and ca.range_ticks == cb.range_ticks
+    if kw["guard"]:
+        ga, gb = ca.target, cb.target
+        for key in ("ticks", "guarded_ticks", "adapted_ticks", "last_reason", "reverted"):
+            assert getattr(ga, key) == getattr(gb, key), key
+        assert ga.adopted == gb.adopted and ga._z_last.keys() == gb._z_last.keys()
+        assert ga.rigid_shortfall.keys() == gb.rigid_shortfall.keys()
+        for run in ga._z_last:
+            assert abs(ga._z_last[run] - gb._z_last[run]) <= 1e-9
+        for run in ga.rigid_shortfall:
+            np.testing.assert_allclose(ga.rigid_shortfall[run], gb.rigid_shortfall[run], atol=1e-9)
+        np.testing.assert_allclose(ga.configuration, gb.configuration, rtol=0, atol=1e-9)
+        assert ga.reference.keys() == gb.reference.keys()
+        for run in ga.reference:
+            np.testing.assert_allclose(ga.reference[run][1], gb.reference[run][1], atol=1e-9)
+            assert abs(ga.reference[run][2] - gb.reference[run][2]) <= 1e-9
+        if refuses:  # the guard kept the rigid posture on some compiled ticks
+            assert ga.guarded_ticks > 0 and ga.last_reason
     imbalance = np.concatenate([b.channels["load_imbalance"] for b in a_logs])
     assert np.ptp(imbalance) > 1e-3  # the load balancing acted
     if "twist_integral_time" in kw:
         assert np.any(np.abs(ca._twist_int) > 1e-6)
+
+
+def test_the_judge_placeholder_has_the_types_of_a_guards_constants():
+    """run_full is compiled once for every run: the judge's constants passed where no guard
+    judges (hylos.sim.kinematic_guard_sync.placeholder_constants) must have exactly the numba
+    types of a guard's (hylos.control.guard_judge_jit.judge_constants)."""
+    numba = pytest.importorskip("numba")
+    from hylos.control.guard import GuardedTarget
+    from hylos.control.guard_judge_jit import judge_constants
+    from hylos.control.targets import SuboptimalTarget
+    from hylos.sim.kinematic_guard_sync import placeholder_constants
+
+    for name in ("quadruped", str(ZOO / "slider4.xml")):
+        v = get_vehicle(name)
+        consts = judge_constants(GuardedTarget(v, SuboptimalTarget.for_vehicle(v)))
+        assert consts is not None
+        assert numba.typeof(placeholder_constants()) == numba.typeof(consts), name

@@ -10,7 +10,8 @@ operations in the same order as the general path:
 1. the measurement (:func:`hylos.control.jit_tree.tree_measure_run`: the chain, the known
    normals or the paper's average plane, Section 4.3; the disk contacts) and p of Eq. (15);
 2. the target p*: the constant one, or the never-worse guard's choice on the current ground
-   (``_judge``, :class:`hylos.control.guard.GuardedTarget`; the stub here declines);
+   (:func:`hylos.control.guard_judge_jit.judge_kernel`, ``GuardedTarget._judge`` compiled;
+   the loop hands its decisions to the Python guard, :mod:`hylos.sim.kinematic_guard_sync`);
 3. Eq. (24) ``pdot = K_p (p* - p)``; the load-balancing normal rates
    ``s = k_w n P f / sum f`` (:func:`hylos.control.load_balance.twist_rates`, P the support's
    null-space projector) with the optional integral term (clamped, anti-windup); the lateral
@@ -27,7 +28,7 @@ It returns :data:`FALLBACK` (the tick then runs in ``PostureController.step``, f
 state: the kernel writes only its outputs) for a bad sensor value, a measurement or inverse
 the compiled kernels decline, a leg near its singularity under the guard, a posture joint at
 a limit, degenerate contacts for the load balancing, or a non-finite command. Tested equal
-to the general path through whole kinematic runs (tests/test_kinematic_posture.py, 1e-9).
+to the general path through whole kinematic runs (tests/test_kinematic_generic.py, 1e-9).
 """
 
 from __future__ import annotations
@@ -69,9 +70,9 @@ def judge_stub(p_star, q, r, pitch, roll, state, consts, p_out, q_out, info) -> 
     return JUDGE_DECLINED
 
 
-#: the guard's compiled judge (or the stub), bound by :func:`compiled_posture_tick`; while
-#: the stub is bound, the kinematic loop runs guarded targets on the general path
-#: (hylos.sim.kinematic_compiled_run._tree_tick_applies).
+#: the guard's compiled judge (:func:`hylos.control.guard_judge_jit.judge_kernel`, or the
+#: stub), bound by :func:`compiled_posture_tick`; while the stub is bound, the kinematic loop
+#: runs guarded targets on the general path (hylos.sim.kinematic_compiled_run).
 _judge = judge_stub
 JUDGE_BOUND = False
 
@@ -392,7 +393,11 @@ def compiled_posture_tick(njit):
     g["_inverse"] = jit_tree.tree_inverse_run
     g["_inverse_work"] = jit_tree.inverse_work
     g["_svd"] = jit_tree._svd
-    g["_judge"] = njit(judge_stub)
+    from hylos.control.guard_judge_jit import compiled_judge_kernel
+
+    judge = compiled_judge_kernel()  # the guard's judge (its own cache)
+    g["_judge"] = njit(judge_stub) if judge is None else judge
+    g["JUDGE_BOUND"] = judge is not None
     g["twist_into"] = njit(twist_into)
     g["leg_rho"] = njit(leg_rho)
     g["posture_runs"] = njit(posture_runs)

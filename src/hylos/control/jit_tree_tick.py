@@ -17,7 +17,7 @@ Per run, the same operations as the general path:
 
 The kernel returns :data:`FALLBACK` (the tick then runs in ``PostureController.step``, which
 gives the same command or raises the named error) for posture control (``posture_mode``: the
-guard, the load balancing and the singular-leg escape stay there), a bad sensor value, a
+loop calls :func:`hylos.control.jit_tree_posture.tree_posture_kernel` then), a bad sensor value, a
 measurement or inverse the compiled kernels decline (``singular="raise"`` at a singular leg),
 or a non-finite command (a leg solved by damped least squares is not one: the command is the
 general path's, and the kinematic loop logs no singular-leg flag). It never writes the

@@ -2,24 +2,40 @@
 
 Under a guarded target (:class:`hylos.control.guard.GuardedTarget`) the compiled posture tick
 (:func:`hylos.control.jit_tree_posture.tree_posture_kernel`) calls the guard's compiled judge
-for each run, keeps the judge's state per run across ticks and records each judged tick's
-decision code and numbers. This module builds those inputs from the Python guard
-(:func:`judge_state`, :func:`records`) and replays the records into it afterwards
-(:func:`replay`): the counters, the last reason (the text formatted from the code and numbers
-as ``GuardedTarget._judge`` formats it), the reverted runs, the adapted clearances, the
-configuration and the once-per-run warning, as its own ticks would have left them.
+(:func:`hylos.control.guard_judge_jit.judge_kernel`) for each run, keeps the judge's state per
+run across ticks and records each judged tick's decision code and numbers. This module builds
+those inputs from the Python guard (:func:`judge_state`, :func:`records`) and replays the
+records into it afterwards (:func:`replay`): the counters, the last reason (the text
+formatted from the code and numbers, :func:`~hylos.control.guard_judge_jit.judge_reason`), the
+reverted runs, the adapted clearances, the rigid reference, the configuration and the
+once-per-run warning, as its own ticks (``GuardedTarget.__call__``) would have left them.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
+from hylos.control import guard_judge_jit as judge
 from hylos.control import jit_tree_posture
+from hylos.control.guard import ACCEPT, KEPT_REVERTED, NO_REFERENCE, REVERT_MARGIN, REVERT_RHO
 
-#: the judge's state per run and its record of numbers per tick (placeholders until the
-#: compiled judge is bound)
-STATE_SIZE = 3
-INFO_SIZE = 12
+#: the judge's state per run and its record of numbers per tick
+STATE_SIZE = judge.STATE_SIZE
+INFO_SIZE = judge.INFO_SIZE
+
+
+def _constants(guard) -> tuple | None:
+    """:func:`~hylos.control.guard_judge_jit.judge_constants` of ``guard``, kept on it while
+    its options stay (None: the judge does not apply to it)."""
+    key = (guard.margin_tolerance, guard.rho_tolerance, guard.reached_margin_tolerance)
+    key += (guard.reached_rho_tolerance, guard.max_steer_tilt, guard.adapt_clearance, guard.fast)
+    hit = guard.__dict__.get("_loop_judge")
+    if hit is None or hit[0] != key:
+        hit = (key, judge.judge_constants(guard))
+        guard.__dict__["_loop_judge"] = hit
+    return hit[1]
 
 
 def judge_applies(ctl) -> bool:
@@ -29,23 +45,82 @@ def judge_applies(ctl) -> bool:
 
     if not isinstance(ctl.target, GuardedTarget):
         return True
-    return bool(jit_tree_posture.JUDGE_BOUND)
+    return bool(jit_tree_posture.JUDGE_BOUND) and _constants(ctl.target) is not None
+
+
+#: the numba types of :func:`~hylos.control.guard_judge_jit.judge_constants`' tuple, leaf by
+#: leaf: F / I / B + ndim a float64 / int64 / bool array (r before it: read-only, numba types
+#: those apart), f / i / b a float / int / bool (tests/test_kinematic_generic.py checks it
+#: against a guard's constants)
+CONSTANT_TYPES = (
+    "((f, f, f, f, f, f, b, b), (rF2, B2, rF2, rF2, rF3, rF1), (I2, F2, I2, F2, I2), (b, I1, F2,"
+    " F2, rF2, rF2, ((I2, F2, I2, F2, I2), rB2, B2, B1, B1, F1, b, b, I1, I1, F1, rF1), ((I2,"
+    " F2, I2, F2, I2), B2, rB2, F1, I1), (F2, F3, F2, F2, F2, F3, F3, F1, F2, F1, F2, F2, F2,"
+    " F2, F2, F3, F2, F2, I1, I1, F2, F2, F1)), (f, I1, f, F1), (B2, I2, I1, I1), (F2, F2, F1,"
+    " F1, F1, F1, F1, F2, F2, F1, F2, F2, F1, F1, F2, F2, F1, I1, F1, F1, (F2, F3, F2, F2, F2,"
+    " F3, F3, F1), (F3, F3, F2, F2, F3), (F3, F2, F2, F1, F1, F2, F3, F2, F1, I1)))"
+)
+_DTYPES = {"F": np.float64, "I": np.int64, "B": np.bool_}
+_SCALARS = {"f": 0.0, "i": 0, "b": False}
+_PLACEHOLDER: list = []
+
+
+def _placeholder(spec: str):
+    """The tuple of tiny arrays and scalars that :data:`CONSTANT_TYPES` describes."""
+    stack: list = [[]]
+    for token in spec.replace("(", " ( ").replace(")", " ) ").replace(",", " ").split():
+        if token == "(":
+            stack.append([])
+        elif token == ")":
+            done = tuple(stack.pop())
+            stack[-1].append(done)
+        elif token in _SCALARS:
+            stack[-1].append(_SCALARS[token])
+        else:
+            a = np.zeros((1,) * int(token[-1]), dtype=_DTYPES[token[-2]])
+            a.flags.writeable = not token.startswith("r")
+            stack[-1].append(a)
+    return stack[0][0]
 
 
 def placeholder_constants() -> tuple:
     """The judge's constants where no guard judges (Hylos, the rigid mode, guard=False): the
-    same types as a guard's, so that one compiled loop serves every run."""
-    return (np.zeros(1),)
+    same types as a guard's (:data:`CONSTANT_TYPES`), so that one compiled loop serves every
+    run, and no vehicle to build them from."""
+    if not _PLACEHOLDER:
+        _PLACEHOLDER.append(_placeholder(CONSTANT_TYPES))
+    return _PLACEHOLDER[0]
 
 
 def judge_constants(guard) -> tuple:
-    """The judge's constants of ``guard`` (built once per run)."""
-    return placeholder_constants()
+    """The judge's constants of ``guard`` (:func:`judge_applies` said they exist)."""
+    return _constants(guard)
 
 
 def judge_state(guard, B: int) -> np.ndarray:
-    """The judge's state (B, STATE_SIZE) of the B runs, from the Python guard."""
-    return np.zeros((B, STATE_SIZE))
+    """The judge's state (B, STATE_SIZE) of the B runs from the Python guard, as
+    :func:`~hylos.control.guard_judge_jit.judge_run` builds a run's."""
+    state = np.zeros((B, STATE_SIZE))
+    for run in range(B):
+        row = state[run]
+        row[judge.REVERTED_FLAG], row[judge.HAS_Z] = run in guard.reverted, run in guard._z_last
+        row[judge.Z_LAST], row[judge.ADOPTED] = guard._z_last.get(run, 0.0), run in guard.adopted
+        row[judge.DM], row[judge.DRHO] = guard.rigid_shortfall.get(run, (0.0, 0.0))
+    return state
+
+
+def _apply_state(guard, run: int, row: np.ndarray, shortfall: bool) -> None:
+    """The Python guard's state of ``run`` from the judge's state ``row`` after the compiled
+    ticks (the inverse of :func:`judge_state`, as ``judge_run`` leaves it): the last adapted
+    clearance, the adopted flag, the rigid posture's shortfall where a tick recorded one."""
+    if row[judge.HAS_Z]:
+        guard._z_last[run] = float(row[judge.Z_LAST])
+    else:
+        guard._z_last.pop(run, None)
+    if row[judge.ADOPTED]:
+        guard.adopted.add(run)
+    if shortfall:
+        guard.rigid_shortfall[run] = (float(row[judge.DM]), float(row[judge.DRHO]))
 
 
 def records(B: int, n_ticks: int, conf_shape: tuple) -> tuple:
@@ -62,37 +137,24 @@ def replay(guard, rec: tuple, first: int, last: int, period: float) -> None:
     order of its loop (tick by tick, run by run): ``ticks``, ``guarded_ticks`` and
     ``last_reason`` (ticks where it kept the rigid posture), the once-per-run warning (the
     first such tick, with its time), ``reverted`` (the run's reason at its revert),
-    ``adapted_ticks`` and ``_z_last`` (the clearance used where it was adapted), ``reference``
-    and ``configuration`` (the last judged tick's)."""
-    from hylos.control import guard_judge_jit as judge
-
-    codes = rec[1][first:last]
+    ``adapted_ticks`` and the runs' state (``_z_last``, from the loop's state of the last
+    judged tick), ``reference`` and ``configuration`` (the last judged tick's)."""
+    state, codes, info = rec[0], rec[1][first:last], rec[2][first:last]
     judged = codes != jit_tree_posture.NOT_JUDGED
     if not np.any(judged):
         return
-    info = rec[2][first:last]
-    rows = np.flatnonzero(np.any(judged, axis=1))
     guard.ticks += int(np.sum(judged))
-    accept = judged & (codes == judge.ACCEPT)
-    adapted = accept & (info[..., judge.INFO_ADAPTED] != 0)
+    adapted = judged & (codes == ACCEPT) & (info[..., judge.ADAPTED] != 0)
     guard.adapted_ticks += int(np.sum(adapted))
-    for b in np.flatnonzero(np.any(accept, axis=0)):  # the run's last accepted tick
-        t = int(np.flatnonzero(accept[:, b])[-1])
-        if adapted[t, b]:
-            guard._z_last[int(b)] = float(info[t, b, judge.INFO_Z])
-        else:
-            guard._z_last.pop(int(b), None)
-    kept = judged & (codes >= judge.KEPT_REVERTED)
-    if np.any(kept):
-        its, bs = np.nonzero(kept)  # row-major: tick by tick, run by run
-        reverts = (codes == judge.REVERT_MARGIN) | (codes == judge.REVERT_RHO)
-        for t, b in zip(*np.nonzero(reverts & judged), strict=True):
-            guard.reverted[int(b)] = judge.judge_reason(guard, int(codes[t, b]), info[t, b], int(b))
+    its, bs = np.nonzero(judged & (codes >= KEPT_REVERTED))  # row-major: tick, then run
+    for t, b in zip(its, bs, strict=True):
+        code = int(codes[t, b])
+        if code in (REVERT_MARGIN, REVERT_RHO):
+            guard.reverted[int(b)] = judge.judge_reason(guard, code, info[t, b], int(b))
+    if its.size:
         if guard.guarded_ticks == 0:
             t, b = int(its[0]), int(bs[0])
             reason = judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
-            import warnings
-
             warnings.warn(
                 f"posture target {getattr(guard.target, 'name', guard.target)!r}: {reason} at "
                 f"t = {(first + t) * period:.2f} s; the controller keeps the rigid posture while "
@@ -102,7 +164,17 @@ def replay(guard, rec: tuple, first: int, last: int, period: float) -> None:
             )
         t, b = int(its[-1]), int(bs[-1])
         guard.last_reason = judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
-        guard.guarded_ticks += len(its)
-    last_row = int(rows[-1])
-    guard.reference = judge.reference_of(guard, codes[last_row], info[last_row])
+        guard.guarded_ticks += int(its.size)
+    shortfall = np.any(judged & (info[..., judge.SHORTFALL] != 0), axis=0)
+    for b in range(state.shape[0]):
+        _apply_state(guard, b, state[b], bool(shortfall[b]))
+    row = int(np.flatnonzero(np.any(judged, axis=1))[-1])
+    from hylos.control.ground_plane import plane_of_normal
+
+    guard.reference = {}
+    for b in range(codes.shape[1]):
+        if codes[row, b] != NO_REFERENCE:
+            normal = np.array(info[row, b, judge.NORMAL : judge.NORMAL + 3])
+            m_r = float(info[row, b, judge.M_RIGID])
+            guard.reference[b] = (plane_of_normal(normal), normal, m_r)
     guard.configuration = np.array(rec[3])
