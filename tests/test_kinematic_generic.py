@@ -351,10 +351,10 @@ def test_compiled_posture_tick_equals_the_general_path(name, terrain, kw, rover,
 def test_the_judge_placeholder_has_the_types_of_a_guards_constants():
     """run_full is compiled once for every run: the judge's constants passed where no guard
     judges (hylos.sim.kinematic_guard_sync.placeholder_constants) must have exactly the numba
-    types of a guard's (hylos.control.guard_judge_jit.judge_constants)."""
+    types of a guard's (hylos.control.guard_judge.judge_constants)."""
     numba = pytest.importorskip("numba")
     from hylos.control.guard import GuardedTarget
-    from hylos.control.guard_judge_jit import judge_constants
+    from hylos.control.guard_judge import judge_constants
     from hylos.control.targets import SuboptimalTarget
     from hylos.sim.kinematic_guard_sync import placeholder_constants
 

@@ -6,7 +6,7 @@ Under a guarded target (:class:`hylos.control.guard.GuardedTarget`) the compiled
 run across ticks and records each judged tick's decision code and numbers. This module builds
 those inputs from the Python guard (:func:`judge_state`, :func:`records`) and replays the
 records into it afterwards (:func:`replay`): the counters, the last reason (the text
-formatted from the code and numbers, :func:`~hylos.control.guard_judge_jit.judge_reason`), the
+formatted from the code and numbers, :func:`~hylos.control.guard_judge.judge_reason`), the
 reverted runs, the adapted clearances, the rigid reference, the configuration and the
 once-per-run warning, as its own ticks (``GuardedTarget.__call__``) would have left them.
 """
@@ -17,8 +17,8 @@ import warnings
 
 import numpy as np
 
+from hylos.control import guard_judge, jit_tree_posture
 from hylos.control import guard_judge_jit as judge
-from hylos.control import jit_tree_posture
 from hylos.control.guard import ACCEPT, KEPT_REVERTED, NO_REFERENCE, REVERT_MARGIN, REVERT_RHO
 
 #: the judge's state per run and its record of numbers per tick
@@ -27,13 +27,13 @@ INFO_SIZE = judge.INFO_SIZE
 
 
 def _constants(guard) -> tuple | None:
-    """:func:`~hylos.control.guard_judge_jit.judge_constants` of ``guard``, kept on it while
+    """:func:`~hylos.control.guard_judge.judge_constants` of ``guard``, kept on it while
     its options stay (None: the judge does not apply to it)."""
     key = (guard.margin_tolerance, guard.rho_tolerance, guard.reached_margin_tolerance)
     key += (guard.reached_rho_tolerance, guard.max_steer_tilt, guard.adapt_clearance, guard.fast)
     hit = guard.__dict__.get("_loop_judge")
     if hit is None or hit[0] != key:
-        hit = (key, judge.judge_constants(guard))
+        hit = (key, guard_judge.judge_constants(guard))
         guard.__dict__["_loop_judge"] = hit
     return hit[1]
 
@@ -48,48 +48,16 @@ def judge_applies(ctl) -> bool:
     return bool(jit_tree_posture.JUDGE_BOUND) and _constants(ctl.target) is not None
 
 
-#: the numba types of :func:`~hylos.control.guard_judge_jit.judge_constants`' tuple, leaf by
-#: leaf: F / I / B + ndim a float64 / int64 / bool array (r before it: read-only, numba types
-#: those apart), f / i / b a float / int / bool (tests/test_kinematic_generic.py checks it
-#: against a guard's constants)
-CONSTANT_TYPES = (
-    "((f, f, f, f, f, f, b, b), (rF2, B2, rF2, rF2, rF3, rF1), (I2, F2, I2, F2, I2), (b, I1, F2,"
-    " F2, rF2, rF2, ((I2, F2, I2, F2, I2), rB2, B2, B1, B1, F1, b, b, I1, I1, F1, rF1), ((I2,"
-    " F2, I2, F2, I2), B2, rB2, F1, I1), (F2, F3, F2, F2, F2, F3, F3, F1, F2, F1, F2, F2, F2,"
-    " F2, F2, F3, F2, F2, I1, I1, F2, F2, F1)), (f, I1, f, F1), (B2, I2, I1, I1), (F2, F2, F1,"
-    " F1, F1, F1, F1, F2, F2, F1, F2, F2, F1, F1, F2, F2, F1, I1, F1, F1, (F2, F3, F2, F2, F2,"
-    " F3, F3, F1), (F3, F3, F2, F2, F3), (F3, F2, F2, F1, F1, F2, F3, F2, F1, I1)))"
-)
-_DTYPES = {"F": np.float64, "I": np.int64, "B": np.bool_}
-_SCALARS = {"f": 0.0, "i": 0, "b": False}
-_PLACEHOLDER: list = []
-
-
-def _placeholder(spec: str):
-    """The tuple of tiny arrays and scalars that :data:`CONSTANT_TYPES` describes."""
-    stack: list = [[]]
-    for token in spec.replace("(", " ( ").replace(")", " ) ").replace(",", " ").split():
-        if token == "(":
-            stack.append([])
-        elif token == ")":
-            done = tuple(stack.pop())
-            stack[-1].append(done)
-        elif token in _SCALARS:
-            stack[-1].append(_SCALARS[token])
-        else:
-            a = np.zeros((1,) * int(token[-1]), dtype=_DTYPES[token[-2]])
-            a.flags.writeable = not token.startswith("r")
-            stack[-1].append(a)
-    return stack[0][0]
-
-
 def placeholder_constants() -> tuple:
     """The judge's constants where no guard judges (Hylos, the rigid mode, guard=False): the
-    same types as a guard's (:data:`CONSTANT_TYPES`), so that one compiled loop serves every
-    run, and no vehicle to build them from."""
+    same numba types as a guard's (:func:`hylos.control.guard_judge.placeholder_constants`),
+    so that one compiled loop serves every run."""
     if not _PLACEHOLDER:
-        _PLACEHOLDER.append(_placeholder(CONSTANT_TYPES))
+        _PLACEHOLDER.append(guard_judge.placeholder_constants())
     return _PLACEHOLDER[0]
+
+
+_PLACEHOLDER: list = []
 
 
 def judge_constants(guard) -> tuple:
@@ -98,21 +66,16 @@ def judge_constants(guard) -> tuple:
 
 
 def judge_state(guard, B: int) -> np.ndarray:
-    """The judge's state (B, STATE_SIZE) of the B runs from the Python guard, as
-    :func:`~hylos.control.guard_judge_jit.judge_run` builds a run's."""
-    state = np.zeros((B, STATE_SIZE))
-    for run in range(B):
-        row = state[run]
-        row[judge.REVERTED_FLAG], row[judge.HAS_Z] = run in guard.reverted, run in guard._z_last
-        row[judge.Z_LAST], row[judge.ADOPTED] = guard._z_last.get(run, 0.0), run in guard.adopted
-        row[judge.DM], row[judge.DRHO] = guard.rigid_shortfall.get(run, (0.0, 0.0))
-    return state
+    """The judge's state (B, STATE_SIZE) of the B runs from the Python guard
+    (:func:`hylos.control.guard_judge.judge_state`)."""
+    return guard_judge.judge_state(guard, B)
 
 
 def _apply_state(guard, run: int, row: np.ndarray, shortfall: bool) -> None:
     """The Python guard's state of ``run`` from the judge's state ``row`` after the compiled
-    ticks (the inverse of :func:`judge_state`, as ``judge_run`` leaves it): the last adapted
-    clearance, the adopted flag, the rigid posture's shortfall where a tick recorded one."""
+    ticks (the inverse of :func:`judge_state`, as ``guard_judge.judge_run`` leaves it): the
+    last adapted clearance, the adopted flag, the rigid posture's shortfall where a tick
+    recorded one."""
     if row[judge.HAS_Z]:
         guard._z_last[run] = float(row[judge.Z_LAST])
     else:
@@ -150,11 +113,11 @@ def replay(guard, rec: tuple, first: int, last: int, period: float) -> None:
     for t, b in zip(its, bs, strict=True):
         code = int(codes[t, b])
         if code in (REVERT_MARGIN, REVERT_RHO):
-            guard.reverted[int(b)] = judge.judge_reason(guard, code, info[t, b], int(b))
+            guard.reverted[int(b)] = guard_judge.judge_reason(guard, code, info[t, b], int(b))
     if its.size:
         if guard.guarded_ticks == 0:
             t, b = int(its[0]), int(bs[0])
-            reason = judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
+            reason = guard_judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
             warnings.warn(
                 f"posture target {getattr(guard.target, 'name', guard.target)!r}: {reason} at "
                 f"t = {(first + t) * period:.2f} s; the controller keeps the rigid posture while "
@@ -163,7 +126,7 @@ def replay(guard, rec: tuple, first: int, last: int, period: float) -> None:
                 stacklevel=4,
             )
         t, b = int(its[-1]), int(bs[-1])
-        guard.last_reason = judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
+        guard.last_reason = guard_judge.judge_reason(guard, int(codes[t, b]), info[t, b], b)
         guard.guarded_ticks += int(its.size)
     shortfall = np.any(judged & (info[..., judge.SHORTFALL] != 0), axis=0)
     for b in range(state.shape[0]):
